@@ -1,0 +1,721 @@
+openapi: 3.1.0
+jsonSchemaDialect: https://json-schema.org/draft/2020-12/schema
+info:
+  title: lumberjack
+  version: 0.1.0
+  summary: Anytime air-traffic conflict resolution for en-route controllers.
+  description: |
+    Submits a conflict (a set of aircraft, each with a position, speed and exit
+    point) and streams better and better manoeuvre advisories as server-sent
+    events until the conflict's deadline (`deadline_s`, default 20 s).
+
+    Positions are either `{"x_nm", "y_nm"}` (local plane in nautical miles,
+    x east, y north) or `{"lat_deg", "lon_deg"}` (WGS84); a request uses one
+    kind only. Outputs (trajectory points) always carry `x_nm`/`y_nm`, and also
+    `lat_deg`/`lon_deg` when the request used lat/lon.
+
+    Headings are true headings in degrees: 0 = north, 90 = east, clockwise.
+    Times `t_s` are seconds since the request was accepted (T+0).
+    Motion between consecutive trajectory points is a straight line at constant
+    acceleration.
+
+    Errors are `application/problem+json` (RFC 9457), see `Problem`.
+  license:
+    name: Apache-2.0
+    identifier: Apache-2.0
+tags:
+  - name: conflicts
+  - name: examples
+  - name: operations
+paths:
+  /v1/conflicts:
+    post:
+      tags: [conflicts]
+      operationId: createConflict
+      summary: Submit a conflict to resolve.
+      description: |
+        With `Accept: text/event-stream` the response is `200` and its body is
+        the event stream itself (same events as `GET /v1/conflicts/{id}/events`,
+        see there). Otherwise the conflict is resolved in the background and the
+        response is `201 Created` with a `Location` header.
+      parameters:
+        - name: Accept
+          in: header
+          required: false
+          description: "`text/event-stream` to receive the event stream directly (200); anything else gives 201."
+          schema:
+            type: string
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: "#/components/schemas/ConflictRequest"
+            example:
+              separation_nm: 5.0
+              vertical_separation_ft: 1000
+              deadline_s: 20
+              aircraft:
+                - callsign: AFR123
+                  type: A320
+                  position: {x_nm: -40.0, y_nm: 0.0}
+                  altitude_ft: 35000
+                  speed_kt: 450
+                  exit: {x_nm: 40.0, y_nm: 0.0}
+                  exit_speed_kt: 450
+                  exit_by_s: 900
+                  performance: null
+                - callsign: BAW456
+                  type: B738
+                  position: {x_nm: 0.0, y_nm: -40.0}
+                  altitude_ft: 35000
+                  speed_kt: 440
+                  exit: {x_nm: 0.0, y_nm: 40.0}
+              forbidden_zones:
+                - name: R1
+                  polygon:
+                    - {x_nm: 0, y_nm: 5}
+                    - {x_nm: 5, y_nm: 5}
+                    - {x_nm: 5, y_nm: 10}
+      responses:
+        "200":
+          description: |
+            Sent when the request has `Accept: text/event-stream`: the event
+            stream of this conflict (events `advisory`, `progress`, `done`,
+            `error`; see `GET /v1/conflicts/{id}/events`). The stream ends after
+            the `done` event.
+          headers:
+            Location:
+              description: The conflict's resource, `/v1/conflicts/{id}`.
+              required: false
+              schema:
+                type: string
+          content:
+            text/event-stream:
+              schema:
+                type: string
+                description: "SSE stream; each event's `data` is JSON: Advisory, ProgressEvent, DoneEvent or ErrorEvent."
+        "201":
+          description: Accepted; resolution runs in the background.
+          headers:
+            Location:
+              description: "`/v1/conflicts/{id}`"
+              required: true
+              schema:
+                type: string
+          content:
+            application/json:
+              schema:
+                $ref: "#/components/schemas/Created"
+        "400":
+          description: Malformed JSON.
+          content:
+            application/problem+json:
+              schema:
+                $ref: "#/components/schemas/Problem"
+        "413":
+          description: Request body too large.
+          content:
+            application/problem+json:
+              schema:
+                $ref: "#/components/schemas/Problem"
+        "415":
+          description: Content-Type is not `application/json`.
+          content:
+            application/problem+json:
+              schema:
+                $ref: "#/components/schemas/Problem"
+        "422":
+          description: |
+            Well-formed JSON but an invalid conflict. `errors` lists each
+            offending field as a JSON Pointer into the request body, e.g.
+            `{"pointer": "/aircraft/0/speed_kt", "reason": "must be > 0"}`.
+          content:
+            application/problem+json:
+              schema:
+                $ref: "#/components/schemas/Problem"
+        "503":
+          description: The service is saturated or draining; retry after `Retry-After` seconds.
+          headers:
+            Retry-After:
+              description: Seconds to wait before retrying.
+              required: true
+              schema:
+                type: integer
+                minimum: 0
+          content:
+            application/problem+json:
+              schema:
+                $ref: "#/components/schemas/Problem"
+  /v1/conflicts/{id}:
+    parameters:
+      - name: id
+        in: path
+        required: true
+        schema:
+          type: string
+    get:
+      tags: [conflicts]
+      operationId: getConflict
+      summary: Current state of a conflict and its best advisory so far.
+      responses:
+        "200":
+          description: The conflict's state.
+          content:
+            application/json:
+              schema:
+                $ref: "#/components/schemas/ConflictState"
+        "404":
+          description: Unknown conflict.
+          content:
+            application/problem+json:
+              schema:
+                $ref: "#/components/schemas/Problem"
+    delete:
+      tags: [conflicts]
+      operationId: cancelConflict
+      summary: Cancel a conflict's resolution.
+      description: |
+        Stops the search; the event stream then ends with a `done` event whose
+        reason is `cancelled` (unless it had already finished). The best
+        advisory found so far stays available via `GET /v1/conflicts/{id}`.
+      responses:
+        "204":
+          description: Cancelled (or already finished).
+        "404":
+          description: Unknown conflict.
+          content:
+            application/problem+json:
+              schema:
+                $ref: "#/components/schemas/Problem"
+  /v1/conflicts/{id}/events:
+    parameters:
+      - name: id
+        in: path
+        required: true
+        schema:
+          type: string
+    get:
+      tags: [conflicts]
+      operationId: conflictEvents
+      summary: Server-sent event stream of a conflict's advisories and progress.
+      description: |
+        A `text/event-stream` (server-sent events). Each event has an
+        `event:` line with its name and one `data:` line holding JSON:
+
+        | event      | `data` schema   | `id:`        | meaning |
+        |------------|-----------------|--------------|---------|
+        | `advisory` | `Advisory`      | its `seq`    | a new best advisory (strictly better than the previous one) |
+        | `progress` | `ProgressEvent` | none         | a discretisation of the search started, finished or was abandoned |
+        | `done`     | `DoneEvent`     | none         | the search is over (`reason`); the stream ends after it |
+        | `error`    | `ErrorEvent`    | none         | an internal error of the search (the stream may then end with `done`) |
+
+        Example:
+
+        ```
+        event: progress
+        data: {"phase":"started","discretisation":{"segments":4,"max_orders":2,"granularity":2},"elapsed_ms":3,"trajectories":[120,120],"nodes":0,"compat_checks":0,"improved":false,"reason":null}
+
+        event: advisory
+        id: 1
+        data: {"seq":1,"elapsed_ms":12,"solver":"greedy", ...}
+
+        event: done
+        data: {"reason":"deadline","elapsed_ms":20001,"advisories":7}
+        ```
+
+        The stream first repeats the latest advisory (if any), then continues
+        live. With a `Last-Event-ID` header (the `seq` of the last advisory the
+        client saw) that advisory is not repeated if no newer one exists, and
+        only advisories with a greater `seq` are sent. On a conflict that is
+        already done, the stream sends the latest advisory (unless already seen)
+        and the `done` event, then ends.
+      parameters:
+        - name: Last-Event-ID
+          in: header
+          required: false
+          description: "`seq` of the last advisory received (standard SSE reconnection header)."
+          schema:
+            type: integer
+            minimum: 0
+      responses:
+        "200":
+          description: The event stream.
+          content:
+            text/event-stream:
+              schema:
+                type: string
+                description: "SSE stream; each event's `data` is JSON: Advisory, ProgressEvent, DoneEvent or ErrorEvent."
+        "404":
+          description: Unknown conflict.
+          content:
+            application/problem+json:
+              schema:
+                $ref: "#/components/schemas/Problem"
+  /v1/examples:
+    get:
+      tags: [examples]
+      operationId: listExamples
+      summary: Built-in example conflicts.
+      responses:
+        "200":
+          description: The examples.
+          content:
+            application/json:
+              schema:
+                type: array
+                items:
+                  $ref: "#/components/schemas/ExampleSummary"
+              example:
+                - {name: crossing, title: Two aircraft crossing at right angles, aircraft: 2}
+  /v1/examples/{name}:
+    parameters:
+      - name: name
+        in: path
+        required: true
+        schema:
+          type: string
+    get:
+      tags: [examples]
+      operationId: getExample
+      summary: One example, as a conflict request ready to POST.
+      responses:
+        "200":
+          description: The example's conflict request.
+          content:
+            application/json:
+              schema:
+                $ref: "#/components/schemas/ConflictRequest"
+        "404":
+          description: Unknown example.
+          content:
+            application/problem+json:
+              schema:
+                $ref: "#/components/schemas/Problem"
+  /healthz:
+    get:
+      tags: [operations]
+      operationId: healthz
+      summary: Liveness probe.
+      responses:
+        "200":
+          description: Alive; body `ok`.
+          content:
+            text/plain:
+              schema:
+                type: string
+                const: ok
+  /readyz:
+    get:
+      tags: [operations]
+      operationId: readyz
+      summary: Readiness probe.
+      responses:
+        "200":
+          description: Ready to accept conflicts.
+          content:
+            text/plain:
+              schema:
+                type: string
+        "503":
+          description: Not ready (starting or draining).
+          content:
+            text/plain:
+              schema:
+                type: string
+            application/problem+json:
+              schema:
+                $ref: "#/components/schemas/Problem"
+  /metrics:
+    get:
+      tags: [operations]
+      operationId: metrics
+      summary: Prometheus metrics.
+      responses:
+        "200":
+          description: Prometheus / OpenMetrics text exposition format.
+          content:
+            text/plain:
+              schema:
+                type: string
+components:
+  schemas:
+    # ---------------------------------------------------------------- request
+    ConflictRequest:
+      type: object
+      description: A conflict to resolve. Everything but `aircraft` is optional.
+      required: [aircraft]
+      properties:
+        separation_nm:
+          type: number
+          default: 5
+          description: Required horizontal separation, NM.
+        vertical_separation_ft:
+          type: number
+          default: 1000
+          description: Required vertical separation, ft. Aircraft vertically separated by at least this never conflict.
+        deadline_s:
+          type: number
+          default: 20
+          description: Time budget of the search, seconds.
+        aircraft:
+          type: array
+          minItems: 1
+          items:
+            $ref: "#/components/schemas/Aircraft"
+        forbidden_zones:
+          type: array
+          items:
+            $ref: "#/components/schemas/ForbiddenZone"
+    Aircraft:
+      type: object
+      required: [callsign, type, position, altitude_ft, speed_kt, exit]
+      properties:
+        callsign:
+          type: string
+          description: Unique within the request.
+        type:
+          type: string
+          description: ICAO aircraft type designator (e.g. A320); selects the performance table entry.
+        position:
+          $ref: "#/components/schemas/Position"
+        altitude_ft:
+          type: number
+        speed_kt:
+          type: number
+          description: Current speed, kt (must be > 0).
+        exit:
+          $ref: "#/components/schemas/Position"
+        exit_speed_kt:
+          type: number
+          description: Speed at the exit point, kt; defaults to `speed_kt`.
+        exit_by_s:
+          type: number
+          description: Optional latest time to reach the exit, seconds.
+        performance:
+          description: Performance override; required for a type not in the built-in table.
+          anyOf:
+            - $ref: "#/components/schemas/Performance"
+            - type: "null"
+    Position:
+      description: A position, in the local plane or WGS84 (one kind per request).
+      oneOf:
+        - $ref: "#/components/schemas/PlanePosition"
+        - $ref: "#/components/schemas/GeoPosition"
+    PlanePosition:
+      type: object
+      description: Local plane, NM; x east, y north.
+      required: [x_nm, y_nm]
+      additionalProperties: false
+      properties:
+        x_nm:
+          type: number
+        y_nm:
+          type: number
+    GeoPosition:
+      type: object
+      description: WGS84, degrees.
+      required: [lat_deg, lon_deg]
+      additionalProperties: false
+      properties:
+        lat_deg:
+          type: number
+        lon_deg:
+          type: number
+    Performance:
+      type: object
+      required: [min_speed_kt, max_speed_kt, cruise_speed_kt, accel_kt_per_s, decel_kt_per_s, cruise_fuel_kg_per_s]
+      properties:
+        min_speed_kt:
+          type: number
+        max_speed_kt:
+          type: number
+        cruise_speed_kt:
+          type: number
+        accel_kt_per_s:
+          type: number
+        decel_kt_per_s:
+          type: number
+        cruise_fuel_kg_per_s:
+          type: number
+    ForbiddenZone:
+      type: object
+      description: A polygon aircraft must not enter.
+      required: [polygon]
+      properties:
+        name:
+          type: string
+        polygon:
+          type: array
+          minItems: 3
+          items:
+            $ref: "#/components/schemas/Position"
+    # --------------------------------------------------------------- responses
+    Created:
+      type: object
+      additionalProperties: false
+      required: [id, state, links]
+      properties:
+        id:
+          type: string
+        state:
+          type: string
+          enum: [running, done]
+        links:
+          type: object
+          additionalProperties: false
+          required: [self, events]
+          properties:
+            self:
+              type: string
+              description: "`/v1/conflicts/{id}`"
+            events:
+              type: string
+              description: "`/v1/conflicts/{id}/events`"
+    ConflictState:
+      type: object
+      additionalProperties: false
+      required: [id, state, elapsed_ms, deadline_s, advisories, best, done]
+      properties:
+        id:
+          type: string
+        state:
+          type: string
+          enum: [running, done]
+        elapsed_ms:
+          type: integer
+          minimum: 0
+        deadline_s:
+          type: number
+        advisories:
+          type: integer
+          minimum: 0
+          description: Number of advisories found so far.
+        best:
+          description: Best advisory so far, null if none yet.
+          anyOf:
+            - $ref: "#/components/schemas/Advisory"
+            - type: "null"
+        done:
+          description: The `done` event once the search is over, null while running.
+          anyOf:
+            - $ref: "#/components/schemas/DoneEvent"
+            - type: "null"
+    Discretisation:
+      type: object
+      description: The discretisation of the manoeuvre space being searched.
+      additionalProperties: false
+      required: [segments, max_orders, granularity]
+      properties:
+        segments:
+          type: integer
+          minimum: 1
+        max_orders:
+          type: integer
+          minimum: 0
+        granularity:
+          type: integer
+          minimum: 1
+    Advisory:
+      type: object
+      description: Data of the `advisory` SSE event (whose `id:` is `seq`), and `best` of ConflictState.
+      additionalProperties: false
+      required: [seq, elapsed_ms, solver, discretisation, proven_optimal, total_fuel_kg, extra_fuel_kg, min_separation_nm, aircraft]
+      properties:
+        seq:
+          type: integer
+          minimum: 1
+          description: 1, 2, 3, ... within a conflict; each advisory is better than the previous one.
+        elapsed_ms:
+          type: integer
+          minimum: 0
+        solver:
+          type: string
+          enum: [greedy, exact, direct]
+        discretisation:
+          $ref: "#/components/schemas/Discretisation"
+        proven_optimal:
+          type: boolean
+        total_fuel_kg:
+          type: number
+        extra_fuel_kg:
+          type: number
+          description: Total fuel minus the fuel of every aircraft flying direct to its exit.
+        min_separation_nm:
+          type: number
+          description: Smallest horizontal distance between any two vertically non-separated aircraft.
+        aircraft:
+          type: array
+          items:
+            $ref: "#/components/schemas/AircraftAdvisory"
+    AircraftAdvisory:
+      type: object
+      additionalProperties: false
+      required: [callsign, fuel_kg, extra_fuel_kg, orders, trajectory]
+      properties:
+        callsign:
+          type: string
+        fuel_kg:
+          type: number
+        extra_fuel_kg:
+          type: number
+        orders:
+          type: array
+          items:
+            $ref: "#/components/schemas/Order"
+        trajectory:
+          type: array
+          items:
+            $ref: "#/components/schemas/TrajectoryPoint"
+    Order:
+      type: object
+      description: One ATC instruction. Fields not relevant to `kind` are null but present.
+      additionalProperties: false
+      required: [t_s, kind, turn_direction, turn_deg, heading_deg, speed_kt, speed_change_pct, text]
+      properties:
+        t_s:
+          type: number
+          description: When to issue it, seconds since T+0.
+        kind:
+          type: string
+          enum: [turn, speed, turn_and_speed, direct_to_exit]
+        turn_direction:
+          type: [string, "null"]
+          enum: [left, right, null]
+        turn_deg:
+          type: [number, "null"]
+          description: Turn amount, degrees.
+        heading_deg:
+          type: [number, "null"]
+          description: Resulting true heading, degrees (0 = north, clockwise).
+        speed_kt:
+          type: [number, "null"]
+          description: Resulting speed, kt.
+        speed_change_pct:
+          type: [number, "null"]
+          description: Speed change, percent (negative = slow down).
+        text:
+          type: string
+          description: The order in ATC phrasing, e.g. "AFR123 TURN LEFT 20 DEGREES".
+    TrajectoryPoint:
+      type: object
+      description: |
+        A point of a trajectory. Motion between consecutive points is a
+        straight line at constant acceleration. `lat_deg`/`lon_deg` are present
+        only when the request used lat/lon.
+      additionalProperties: false
+      required: [t_s, x_nm, y_nm, speed_kt, heading_deg]
+      properties:
+        t_s:
+          type: number
+        x_nm:
+          type: number
+        y_nm:
+          type: number
+        speed_kt:
+          type: number
+        heading_deg:
+          type: number
+        lat_deg:
+          type: number
+        lon_deg:
+          type: number
+    ProgressEvent:
+      type: object
+      description: Data of the `progress` SSE event.
+      additionalProperties: false
+      required: [phase, discretisation, elapsed_ms, trajectories, nodes, compat_checks, improved, reason]
+      properties:
+        phase:
+          type: string
+          enum: [started, finished, abandoned]
+        discretisation:
+          $ref: "#/components/schemas/Discretisation"
+        elapsed_ms:
+          type: integer
+          minimum: 0
+        trajectories:
+          type: array
+          description: Number of candidate trajectories, per aircraft (request order).
+          items:
+            type: integer
+            minimum: 0
+        nodes:
+          type: integer
+          minimum: 0
+        compat_checks:
+          type: integer
+          minimum: 0
+        improved:
+          type: boolean
+          description: Whether this discretisation produced a better advisory.
+        reason:
+          type: [string, "null"]
+          enum: [deadline, cancelled, memory, null]
+          description: Why the discretisation was abandoned; null unless `phase` is `abandoned`.
+    DoneEvent:
+      type: object
+      description: Data of the `done` SSE event; also `done` of ConflictState.
+      additionalProperties: false
+      required: [reason, elapsed_ms, advisories]
+      properties:
+        reason:
+          type: string
+          enum: [deadline, exhausted, cancelled, no_solution, shutdown]
+        elapsed_ms:
+          type: integer
+          minimum: 0
+        advisories:
+          type: integer
+          minimum: 0
+    ErrorEvent:
+      type: object
+      description: Data of the `error` SSE event.
+      additionalProperties: false
+      required: [message]
+      properties:
+        message:
+          type: string
+    Problem:
+      type: object
+      description: RFC 9457 problem details.
+      additionalProperties: false
+      required: [type, title, status, detail, errors]
+      properties:
+        type:
+          type: string
+          description: "`about:blank` or a URI identifying the problem type."
+        title:
+          type: string
+        status:
+          type: integer
+          minimum: 400
+          maximum: 599
+        detail:
+          type: string
+        errors:
+          type: array
+          description: Offending fields (may be empty).
+          items:
+            type: object
+            additionalProperties: false
+            required: [pointer, reason]
+            properties:
+              pointer:
+                type: string
+                description: JSON Pointer (RFC 6901) into the request body, e.g. `/aircraft/2/speed_kt`.
+              reason:
+                type: string
+    ExampleSummary:
+      type: object
+      additionalProperties: false
+      required: [name, title, aircraft]
+      properties:
+        name:
+          type: string
+        title:
+          type: string
+        aircraft:
+          type: integer
+          minimum: 1
+          description: Number of aircraft in the example.

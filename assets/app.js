@@ -1,0 +1,964 @@
+// lumberjack controller display. Plain JS, no dependencies.
+'use strict';
+
+(() => {
+  const SVGNS = 'http://www.w3.org/2000/svg';
+  const COLORS = ['#4fc3f7', '#ffb74d', '#aed581', '#f48fb1', '#fff176', '#ce93d8', '#80cbc4', '#ffab91', '#e0e0e0', '#90caf9'];
+  const DEFAULT_SEPARATION_NM = 5;
+  const DEFAULT_VSEP_FT = 1000;
+  const DEFAULT_DEADLINE_S = 20;
+
+  const $ = (sel) => document.querySelector(sel);
+
+  const ui = {
+    status: $('#status'),
+    example: $('#example'),
+    request: $('#request'),
+    requestHint: $('#request-hint'),
+    file: $('#file'),
+    resolve: $('#resolve'),
+    cancel: $('#cancel'),
+    error: $('#error'),
+    map: $('#map'),
+    mapWrap: $('#map-wrap'),
+    time: $('#time'),
+    timeLabel: $('#time-label'),
+    play: $('#play'),
+    gotoCpa: $('#goto-cpa'),
+    legendHalfSep: $('#legend-halfsep'),
+    deadline: $('#deadline-progress'),
+    deadlineLabel: $('#deadline-label'),
+    discretisation: $('#discretisation'),
+    summary: $('#summary'),
+    fuelChart: $('#fuel-chart'),
+    orders: $('#orders'),
+  };
+
+  const st = {
+    req: null,          // parsed conflict request
+    world: null,        // derived geometry of the request (see buildWorld)
+    advisory: null,     // latest (best) advisory
+    tracks: null,       // tracks of the best advisory (or nominal ones), by callsign
+    cpa: null,          // closest pair at closest approach
+    fuel: [],           // [{t_ms, kg}]
+    progress: null,
+    done: null,
+    count: 0,
+    bounds: null,       // world bounds, only grows during a run
+    running: false,
+    controller: null,
+    conflictUrl: null,
+    startedAt: 0,
+    timer: null,
+    playTimer: null,
+    view: null,         // world -> pixel transform of the last render
+  };
+
+  // ------------------------------------------------------------------ utils
+
+  function el(tag, attrs, ...children) {
+    const e = document.createElement(tag);
+    setAttrs(e, attrs);
+    for (const c of children) if (c != null) e.append(c);
+    return e;
+  }
+  function sv(tag, attrs, ...children) {
+    const e = document.createElementNS(SVGNS, tag);
+    setAttrs(e, attrs);
+    for (const c of children) if (c != null) e.append(c);
+    return e;
+  }
+  function setAttrs(e, attrs) {
+    if (!attrs) return;
+    for (const [k, v] of Object.entries(attrs)) if (v != null && v !== false) e.setAttribute(k, String(v));
+  }
+  const arr = (v) => (Array.isArray(v) ? v : []);
+  const isNum = (v) => typeof v === 'number' && Number.isFinite(v);
+  const fmt = (v, d = 1) => (isNum(v) ? v.toFixed(d) : '—');
+  const plural = (n, one, many) => `${n} ${n === 1 ? one : many}`;
+
+  function fmtT(t) {
+    if (!isNum(t)) return 'T+--:--';
+    const s = Math.max(0, Math.round(t));
+    const mm = Math.floor(s / 60);
+    const ss = s % 60;
+    return `T+${String(mm).padStart(2, '0')}:${String(ss).padStart(2, '0')}`;
+  }
+
+  function niceStep(raw) {
+    if (!(raw > 0)) return 1;
+    const p = Math.pow(10, Math.floor(Math.log10(raw)));
+    const m = raw / p;
+    const n = m < 1.5 ? 1 : m < 3.5 ? 2 : m < 7.5 ? 5 : 10;
+    return n * p;
+  }
+  function niceFloor(raw) { // largest 1/2/5 * 10^k <= raw
+    if (!(raw > 0)) return 1;
+    const p = Math.pow(10, Math.floor(Math.log10(raw)));
+    const m = raw / p;
+    return (m >= 5 ? 5 : m >= 2 ? 2 : 1) * p;
+  }
+
+  function setStatus(state, text) {
+    ui.status.dataset.state = state;
+    ui.status.textContent = text;
+  }
+
+  // ------------------------------------------------------------- geometry
+
+  function allRequestPositions(req) {
+    const out = [];
+    for (const a of arr(req.aircraft)) {
+      if (a && a.position) out.push(a.position);
+      if (a && a.exit) out.push(a.exit);
+    }
+    for (const z of arr(req.forbidden_zones)) for (const p of arr(z && z.polygon)) out.push(p);
+    return out.filter((p) => p && typeof p === 'object');
+  }
+
+  // Plane positions are used as is. For lat/lon requests we project everything
+  // (request and trajectory points) with one local equirectangular projection, so
+  // the picture is self-consistent whatever projection the server uses.
+  function makeProjection(req) {
+    const pts = allRequestPositions(req);
+    const geo = pts.some((p) => isNum(p.lat_deg) && isNum(p.lon_deg));
+    if (!geo) {
+      return { geo: false, fn: (p) => (p && isNum(p.x_nm) && isNum(p.y_nm) ? { x: p.x_nm, y: p.y_nm } : null) };
+    }
+    const g = pts.filter((p) => isNum(p.lat_deg) && isNum(p.lon_deg));
+    const lat0 = g.reduce((s, p) => s + p.lat_deg, 0) / g.length;
+    const lon0 = g.reduce((s, p) => s + p.lon_deg, 0) / g.length;
+    const k = Math.cos((lat0 * Math.PI) / 180);
+    return {
+      geo: true,
+      fn: (p) => {
+        if (!p) return null;
+        if (isNum(p.lat_deg) && isNum(p.lon_deg)) return { x: (p.lon_deg - lon0) * 60 * k, y: (p.lat_deg - lat0) * 60 };
+        if (isNum(p.x_nm) && isNum(p.y_nm)) return { x: p.x_nm, y: p.y_nm };
+        return null;
+      },
+    };
+  }
+
+  function buildWorld(req) {
+    const proj = makeProjection(req);
+    const color = new Map();
+    const aircraft = [];
+    arr(req.aircraft).forEach((a, i) => {
+      if (!a || typeof a !== 'object') return;
+      const cs = typeof a.callsign === 'string' ? a.callsign : `#${i}`;
+      color.set(cs, COLORS[i % COLORS.length]);
+      const start = proj.fn(a.position);
+      const exit = proj.fn(a.exit);
+      const v0 = isNum(a.speed_kt) && a.speed_kt > 0 ? a.speed_kt : 400;
+      const v1 = isNum(a.exit_speed_kt) && a.exit_speed_kt > 0 ? a.exit_speed_kt : v0;
+      let nominal = [];
+      if (start && exit) {
+        const d = Math.hypot(exit.x - start.x, exit.y - start.y);
+        const hdg = headingOf(exit.x - start.x, exit.y - start.y, 0);
+        const T = (2 * d) / (v0 + v1) * 3600; // constant acceleration from v0 to v1
+        nominal = [{ t: 0, x: start.x, y: start.y, v: v0, hdg }, { t: T, x: exit.x, y: exit.y, v: v1, hdg }];
+      }
+      aircraft.push({ cs, type: a.type, alt: isNum(a.altitude_ft) ? a.altitude_ft : null, start, exit, nominal, color: color.get(cs) });
+    });
+    const zones = arr(req.forbidden_zones)
+      .filter((z) => z && Array.isArray(z.polygon))
+      .map((z) => ({ name: z.name || '', pts: z.polygon.map(proj.fn).filter(Boolean) }));
+    return {
+      proj,
+      aircraft,
+      zones,
+      color,
+      sep: isNum(req.separation_nm) && req.separation_nm > 0 ? req.separation_nm : DEFAULT_SEPARATION_NM,
+      vsep: isNum(req.vertical_separation_ft) ? req.vertical_separation_ft : DEFAULT_VSEP_FT,
+      deadline: isNum(req.deadline_s) && req.deadline_s > 0 ? req.deadline_s : DEFAULT_DEADLINE_S,
+    };
+  }
+
+  function headingOf(dx, dy, fallback) {
+    if (Math.hypot(dx, dy) < 1e-9) return fallback;
+    const h = (Math.atan2(dx, dy) * 180) / Math.PI;
+    return (h + 360) % 360;
+  }
+
+  function trackFromAdvisory(a, proj) {
+    const tr = [];
+    for (const p of arr(a.trajectory)) {
+      const q = proj.geo && isNum(p.lat_deg) && isNum(p.lon_deg) ? proj.fn(p) : { x: p.x_nm, y: p.y_nm };
+      if (!q || !isNum(q.x) || !isNum(q.y) || !isNum(p.t_s)) continue;
+      tr.push({ t: p.t_s, x: q.x, y: q.y, v: isNum(p.speed_kt) ? p.speed_kt : 0, hdg: isNum(p.heading_deg) ? p.heading_deg : 0 });
+    }
+    tr.sort((u, w) => u.t - w.t);
+    return tr;
+  }
+
+  // Position at time t: straight line between points at constant acceleration.
+  function posAt(tr, t) {
+    if (!tr || tr.length === 0) return null;
+    const first = tr[0];
+    const last = tr[tr.length - 1];
+    if (t <= first.t) return { x: first.x, y: first.y, v: first.v, hdg: first.hdg, before: t < first.t };
+    if (t >= last.t) return { x: last.x, y: last.y, v: last.v, hdg: last.hdg, after: t > last.t };
+    let lo = 0;
+    let hi = tr.length - 1;
+    while (hi - lo > 1) {
+      const mid = (lo + hi) >> 1;
+      if (tr[mid].t <= t) lo = mid; else hi = mid;
+    }
+    const a = tr[lo];
+    const b = tr[hi];
+    const T = b.t - a.t;
+    const tau = t - a.t;
+    let f = 1;
+    if (T > 0) {
+      const total = ((a.v + b.v) / 2) * T;
+      if (total > 1e-9) {
+        const acc = (b.v - a.v) / T;
+        f = (a.v * tau + 0.5 * acc * tau * tau) / total;
+      } else {
+        f = tau / T;
+      }
+    }
+    f = Math.min(1, Math.max(0, f));
+    return {
+      x: a.x + f * (b.x - a.x),
+      y: a.y + f * (b.y - a.y),
+      v: T > 0 ? a.v + ((b.v - a.v) * tau) / T : b.v,
+      hdg: headingOf(b.x - a.x, b.y - a.y, a.hdg),
+    };
+  }
+
+  // Closest pair of (vertically non-separated) aircraft and its time of closest
+  // approach, sampled every second over the time both are flying, then refined.
+  function closestApproach(list, vsep) {
+    const pairs = [];
+    for (let i = 0; i < list.length; i++) {
+      for (let j = i + 1; j < list.length; j++) {
+        const ai = list[i].alt;
+        const aj = list[j].alt;
+        const vertSep = isNum(ai) && isNum(aj) && Math.abs(ai - aj) >= vsep;
+        pairs.push({ i, j, vertSep });
+      }
+    }
+    const considered = pairs.some((p) => !p.vertSep) ? pairs.filter((p) => !p.vertSep) : pairs;
+    let best = null;
+    for (const { i, j } of considered) {
+      const A = list[i].tr;
+      const B = list[j].tr;
+      if (!A.length || !B.length) continue;
+      const t0 = Math.max(A[0].t, B[0].t);
+      const t1 = Math.max(t0, Math.min(A[A.length - 1].t, B[B.length - 1].t));
+      const dist = (t) => {
+        const p = posAt(A, t);
+        const q = posAt(B, t);
+        return Math.hypot(p.x - q.x, p.y - q.y);
+      };
+      let bt = t0;
+      let bd = Infinity;
+      for (let t = t0; ; t += 1) {
+        const tt = Math.min(t, t1);
+        const d = dist(tt);
+        if (d < bd) { bd = d; bt = tt; }
+        if (tt >= t1) break;
+      }
+      // ternary refinement around the best sample
+      let lo = Math.max(t0, bt - 1);
+      let hi = Math.min(t1, bt + 1);
+      for (let k = 0; k < 30 && hi - lo > 1e-3; k++) {
+        const m1 = lo + (hi - lo) / 3;
+        const m2 = hi - (hi - lo) / 3;
+        if (dist(m1) < dist(m2)) hi = m2; else lo = m1;
+      }
+      const tr = (lo + hi) / 2;
+      const dr = dist(tr);
+      if (dr < bd) { bd = dr; bt = tr; }
+      if (!best || bd < best.d) best = { i, j, t: bt, d: bd, a: list[i], b: list[j], pa: posAt(A, bt), pb: posAt(B, bt) };
+    }
+    return best;
+  }
+
+  // ---------------------------------------------------------------- state
+
+  function setRequest(req) {
+    st.req = req;
+    st.world = buildWorld(req);
+    resetResults();
+    ui.legendHalfSep.textContent = String(+(st.world.sep / 2).toFixed(2));
+    updateDeadline(0);
+    renderAll();
+  }
+
+  function resetResults() {
+    st.advisory = null;
+    st.fuel = [];
+    st.progress = null;
+    st.done = null;
+    st.count = 0;
+    st.bounds = null;
+    st.conflictUrl = null;
+    computeTracks();
+  }
+
+  function computeTracks() {
+    const w = st.world;
+    if (!w) { st.tracks = null; st.cpa = null; return; }
+    const list = w.aircraft.map((a) => {
+      let tr = a.nominal;
+      if (st.advisory) {
+        const adv = (st.advisory.aircraft || []).find((x) => x.callsign === a.cs);
+        if (adv) tr = trackFromAdvisory(adv, w.proj);
+      }
+      return { cs: a.cs, alt: a.alt, color: a.color, tr };
+    });
+    // aircraft that are in the advisory but not in the request (should not happen)
+    if (st.advisory) {
+      for (const adv of st.advisory.aircraft || []) {
+        if (!w.color.has(adv.callsign)) {
+          w.color.set(adv.callsign, COLORS[w.color.size % COLORS.length]);
+          list.push({ cs: adv.callsign, alt: null, color: w.color.get(adv.callsign), tr: trackFromAdvisory(adv, w.proj) });
+        }
+      }
+    }
+    st.tracks = list;
+    st.cpa = list.length >= 2 ? closestApproach(list, w.vsep) : null;
+    let tmax = 0;
+    for (const a of list) if (a.tr.length) tmax = Math.max(tmax, a.tr[a.tr.length - 1].t);
+    const max = Math.max(60, Math.ceil(tmax));
+    ui.time.max = String(max);
+    if (+ui.time.value > max) ui.time.value = String(max);
+    ui.gotoCpa.disabled = !st.cpa;
+  }
+
+  // ------------------------------------------------------------------ map
+
+  function growBounds() {
+    const w = st.world;
+    let b = st.bounds ? { ...st.bounds } : { x0: Infinity, y0: Infinity, x1: -Infinity, y1: -Infinity };
+    const add = (p) => {
+      if (!p) return;
+      b.x0 = Math.min(b.x0, p.x); b.x1 = Math.max(b.x1, p.x);
+      b.y0 = Math.min(b.y0, p.y); b.y1 = Math.max(b.y1, p.y);
+    };
+    for (const a of w.aircraft) { add(a.start); add(a.exit); }
+    for (const z of w.zones) z.pts.forEach(add);
+    for (const a of st.tracks || []) a.tr.forEach(add);
+    if (!isFinite(b.x0)) b = { x0: -10, y0: -10, x1: 10, y1: 10 };
+    st.bounds = b;
+    return b;
+  }
+
+  function renderMap() {
+    const svg = ui.map;
+    const W = Math.max(200, ui.mapWrap.clientWidth);
+    const H = Math.max(200, ui.mapWrap.clientHeight);
+    svg.setAttribute('viewBox', `0 0 ${W} ${H}`);
+    svg.setAttribute('width', W);
+    svg.setAttribute('height', H);
+    svg.replaceChildren();
+    const w = st.world;
+    if (!w || !w.aircraft.length) {
+      svg.append(sv('text', { x: W / 2, y: H / 2, class: 'map-hint', 'text-anchor': 'middle' },
+        'Choose an example or paste a conflict request'));
+      st.view = null;
+      return;
+    }
+    const b = growBounds();
+    const margin = 0.08;
+    let dx = Math.max(b.x1 - b.x0, 10);
+    let dy = Math.max(b.y1 - b.y0, 10);
+    const cx = (b.x0 + b.x1) / 2;
+    const cy = (b.y0 + b.y1) / 2;
+    dx *= 1 + 2 * margin;
+    dy *= 1 + 2 * margin;
+    const pad = 24;
+    const s = Math.min((W - 2 * pad) / dx, (H - 2 * pad) / dy);
+    const X = (x) => W / 2 + (x - cx) * s;
+    const Y = (y) => H / 2 - (y - cy) * s;
+    st.view = { X, Y, s, W, H };
+    const P = (p) => `${X(p.x).toFixed(1)},${Y(p.y).toFixed(1)}`;
+
+    // grid
+    const gx0 = cx - W / 2 / s;
+    const gx1 = cx + W / 2 / s;
+    const gy0 = cy - H / 2 / s;
+    const gy1 = cy + H / 2 / s;
+    const step = niceStep(Math.max(gx1 - gx0, gy1 - gy0) / 12);
+    const grid = sv('g', { class: 'grid' });
+    for (let x = Math.ceil(gx0 / step) * step; x <= gx1; x += step) {
+      const xr = Math.round(x / step) * step;
+      grid.append(sv('line', { x1: X(xr), y1: 0, x2: X(xr), y2: H, class: Math.abs(xr) < 1e-9 ? 'axis' : null }));
+      grid.append(sv('text', { x: X(xr) + 3, y: H - 6, class: 'grid-label' }, String(+xr.toFixed(6))));
+    }
+    for (let y = Math.ceil(gy0 / step) * step; y <= gy1; y += step) {
+      const yr = Math.round(y / step) * step;
+      grid.append(sv('line', { x1: 0, y1: Y(yr), x2: W, y2: Y(yr), class: Math.abs(yr) < 1e-9 ? 'axis' : null }));
+      grid.append(sv('text', { x: 4, y: Y(yr) - 3, class: 'grid-label' }, String(+yr.toFixed(6))));
+    }
+    svg.append(grid);
+
+    // forbidden zones
+    const zones = sv('g', { class: 'zones' });
+    for (const z of w.zones) {
+      if (z.pts.length < 2) continue;
+      zones.append(sv('polygon', { class: 'zone', points: z.pts.map(P).join(' ') }, sv('title', null, `Forbidden zone ${z.name}`)));
+      const c = z.pts.reduce((acc, p) => ({ x: acc.x + p.x / z.pts.length, y: acc.y + p.y / z.pts.length }), { x: 0, y: 0 });
+      if (z.name) zones.append(sv('text', { x: X(c.x), y: Y(c.y), class: 'zone-label', 'text-anchor': 'middle', 'dominant-baseline': 'middle' }, z.name));
+    }
+    svg.append(zones);
+
+    // nominal direct paths, start and exit markers
+    const base = sv('g', { class: 'aircraft-static' });
+    for (const a of w.aircraft) {
+      if (a.start && a.exit) {
+        base.append(sv('line', { class: 'nominal', 'data-callsign': a.cs, x1: X(a.start.x), y1: Y(a.start.y), x2: X(a.exit.x), y2: Y(a.exit.y), stroke: a.color }));
+      }
+      if (a.exit) {
+        base.append(sv('rect', { class: 'exit', 'data-callsign': a.cs, x: X(a.exit.x) - 5, y: Y(a.exit.y) - 5, width: 10, height: 10, stroke: a.color },
+          sv('title', null, `${a.cs} exit`)));
+      }
+      if (a.start) {
+        base.append(sv('circle', { class: 'start', 'data-callsign': a.cs, cx: X(a.start.x), cy: Y(a.start.y), r: 5, fill: a.color },
+          sv('title', null, `${a.cs} start`)));
+      }
+    }
+    svg.append(base);
+
+    // best trajectories and order points
+    const trajs = sv('g', { class: 'trajectories' });
+    if (st.advisory) {
+      for (const a of st.tracks) {
+        if (a.tr.length < 1) continue;
+        const d = a.tr.map((p, k) => `${k ? 'L' : 'M'}${P(p)}`).join(' ');
+        trajs.append(sv('path', { class: 'trajectory', 'data-callsign': a.cs, d, stroke: a.color }));
+        const adv = st.advisory.aircraft.find((x) => x.callsign === a.cs);
+        for (const o of (adv && adv.orders) || []) {
+          const p = posAt(a.tr, o.t_s);
+          if (!p) continue;
+          trajs.append(sv('circle', { class: 'order-mark', 'data-callsign': a.cs, cx: X(p.x), cy: Y(p.y), r: 4, stroke: a.color },
+            sv('title', null, `${fmtT(o.t_s)} ${o.text}`)));
+        }
+      }
+    }
+    svg.append(trajs);
+
+    // callsign labels near the start
+    const labels = sv('g', { class: 'labels' });
+    for (const a of w.aircraft) {
+      if (!a.start) continue;
+      const lx = X(a.start.x) + 8;
+      const ly = Y(a.start.y) - 8;
+      const alt = isNum(a.alt) ? ` FL${String(Math.round(a.alt / 100)).padStart(3, '0')}` : '';
+      labels.append(sv('text', { class: 'callsign', x: lx, y: ly, fill: a.color }, a.cs + alt));
+    }
+    svg.append(labels);
+
+    // protected circles of the closest pair at closest approach
+    const cpaG = sv('g', { class: 'cpa' });
+    if (st.cpa) {
+      const c = st.cpa;
+      const lost = c.d < w.sep - 1e-6;
+      const r = (w.sep / 2) * s;
+      const cls = lost ? 'protected lost' : 'protected';
+      cpaG.append(sv('line', { class: 'cpa-line', x1: X(c.pa.x), y1: Y(c.pa.y), x2: X(c.pb.x), y2: Y(c.pb.y) }));
+      for (const [ac, p] of [[c.a, c.pa], [c.b, c.pb]]) {
+        cpaG.append(sv('circle', { class: cls, 'data-callsign': ac.cs, cx: X(p.x), cy: Y(p.y), r },
+          sv('title', null, `${ac.cs} at ${fmtT(c.t)}: protected radius ${w.sep / 2} NM`)));
+      }
+      const mx = (X(c.pa.x) + X(c.pb.x)) / 2;
+      const my = Math.min(Y(c.pa.y), Y(c.pb.y)) - r - 6;
+      cpaG.append(sv('text', { class: lost ? 'cpa-label lost' : 'cpa-label', x: mx, y: Math.max(14, my), 'text-anchor': 'middle' },
+        `${c.a.cs}/${c.b.cs} ${c.d.toFixed(2)} NM at ${fmtT(c.t)}${lost ? ' — LOSS OF SEPARATION' : ''}`));
+    }
+    svg.append(cpaG);
+
+    // positions at slider time
+    svg.append(sv('g', { id: 'now-layer', class: 'now' }));
+    renderNow();
+
+    // scale bar and north arrow
+    const lenNm = niceFloor(140 / s);
+    const px = lenNm * s;
+    const sx = 16;
+    const sy = H - 26;
+    const bar = sv('g', { class: 'scalebar' });
+    bar.append(sv('rect', { x: sx - 6, y: sy - 18, width: px + 12, height: 28, class: 'scalebar-bg' }));
+    bar.append(sv('path', { d: `M${sx},${sy - 5} V${sy} H${sx + px} V${sy - 5}` }));
+    bar.append(sv('text', { x: sx + px / 2, y: sy - 7, 'text-anchor': 'middle' }, `${+lenNm.toFixed(6)} NM`));
+    svg.append(bar);
+    const north = sv('g', { class: 'north', transform: `translate(${W - 24},${30})` });
+    north.append(sv('path', { d: 'M0,-14 L6,4 L0,0 L-6,4 Z' }));
+    north.append(sv('text', { x: 0, y: 18, 'text-anchor': 'middle' }, 'N'));
+    svg.append(north);
+    svg.append(sv('text', { x: W - 10, y: H - 8, class: 'grid-label', 'text-anchor': 'end' },
+      `grid ${+step.toFixed(6)} NM${w.proj.geo ? ' (local projection of lat/lon)' : ''}`));
+  }
+
+  function renderNow() {
+    const layer = ui.map.querySelector('#now-layer');
+    const t = +ui.time.value;
+    ui.timeLabel.textContent = fmtT(t);
+    if (!layer || !st.view || !st.tracks) return;
+    const { X, Y } = st.view;
+    layer.replaceChildren();
+    for (const a of st.tracks) {
+      const p = posAt(a.tr, t);
+      if (!p) continue;
+      const g = sv('g', {
+        class: p.after ? 'aircraft-now exited' : 'aircraft-now',
+        'data-callsign': a.cs,
+        transform: `translate(${X(p.x).toFixed(1)},${Y(p.y).toFixed(1)})`,
+      });
+      g.append(sv('path', { d: 'M0,-9 L6,7 L0,3 L-6,7 Z', fill: a.color, transform: `rotate(${p.hdg.toFixed(1)})` }));
+      g.append(sv('text', { x: 9, y: 14, class: 'now-label', fill: a.color }, `${a.cs} ${Math.round(p.v)}kt`));
+      g.append(sv('title', null, `${a.cs} ${fmtT(t)} hdg ${Math.round(p.hdg)} ${Math.round(p.v)} kt`));
+      layer.append(g);
+    }
+  }
+
+  // ------------------------------------------------------------ side panel
+
+  function renderSummary() {
+    const dl = ui.summary;
+    dl.replaceChildren();
+    const a = st.advisory;
+    if (!a) {
+      dl.append(el('dt', null, 'Advisory'), el('dd', null, 'none yet'));
+    } else {
+      const sep = st.world ? st.world.sep : DEFAULT_SEPARATION_NM;
+      const rows = [
+        ['Advisory', `#${a.seq} at ${fmt(a.elapsed_ms / 1000, 2)} s`],
+        ['Solver', `${a.solver}${a.proven_optimal ? ' (proven optimal)' : ''}`],
+        ['Found with', discText(a.discretisation)],
+        ['Total fuel', `${fmt(a.total_fuel_kg)} kg`],
+        ['Extra fuel', `${fmt(a.extra_fuel_kg)} kg`],
+        ['Min separation', `${fmt(a.min_separation_nm, 2)} NM (required ${sep})`],
+      ];
+      for (const [k, v] of rows) dl.append(el('dt', null, k), el('dd', null, v));
+    }
+    if (st.cpa) {
+      dl.append(el('dt', null, 'Closest pair'),
+        el('dd', null, `${st.cpa.a.cs}/${st.cpa.b.cs} ${st.cpa.d.toFixed(2)} NM at ${fmtT(st.cpa.t)}${st.advisory ? '' : ' (direct)'}`));
+    }
+  }
+
+  function discText(d) {
+    if (!d || typeof d !== 'object') return '—';
+    return `${d.segments} segments · ${d.max_orders} max orders · granularity ${d.granularity}`;
+  }
+
+  function renderDiscretisation() {
+    const p = st.progress;
+    if (!p) { ui.discretisation.textContent = st.running ? 'waiting…' : '—'; return; }
+    const lines = [discText(p.discretisation)];
+    let phase = p.phase;
+    if (p.phase === 'abandoned' && p.reason) phase += ` (${p.reason})`;
+    if (p.improved) phase += ', improved';
+    lines.push(`${phase} at ${fmt(p.elapsed_ms / 1000, 2)} s`);
+    const tr = Array.isArray(p.trajectories) ? p.trajectories.join(' × ') : '';
+    lines.push(`trajectories ${tr || '—'}`);
+    lines.push(`nodes ${isNum(p.nodes) ? p.nodes.toLocaleString('en') : '—'} · checks ${isNum(p.compat_checks) ? p.compat_checks.toLocaleString('en') : '—'}`);
+    ui.discretisation.replaceChildren(...lines.flatMap((l, i) => (i ? [el('br'), l] : [l])));
+    ui.discretisation.dataset.phase = p.phase;
+  }
+
+  function renderOrders() {
+    const root = ui.orders;
+    root.replaceChildren();
+    const a = st.advisory;
+    if (!a) { root.append(el('p', { class: 'muted' }, 'No advisory yet.')); return; }
+    for (const ac of a.aircraft || []) {
+      const color = (st.world && st.world.color.get(ac.callsign)) || COLORS[0];
+      const swatch = el('span', { class: 'swatch' });
+      swatch.style.background = color;
+      const sec = el('section', { class: 'ac-orders', 'data-callsign': ac.callsign });
+      sec.append(el('h3', null, swatch, ac.callsign,
+        el('span', { class: 'fuel' }, ` ${fmt(ac.fuel_kg, 0)} kg (${ac.extra_fuel_kg >= 0 ? '+' : ''}${fmt(ac.extra_fuel_kg)})`)));
+      const orders = (ac.orders || []).slice().sort((u, w) => u.t_s - w.t_s);
+      if (!orders.length) {
+        sec.append(el('p', { class: 'muted' }, 'No orders: continue direct to exit.'));
+      } else {
+        const ol = el('ol', { class: 'order-list' });
+        for (const o of orders) {
+          ol.append(el('li', { 'data-kind': o.kind }, el('time', null, fmtT(o.t_s)), ' ', el('span', { class: 'order-text' }, o.text)));
+        }
+        sec.append(ol);
+      }
+      root.append(sec);
+    }
+  }
+
+  function renderFuel() {
+    const svg = ui.fuelChart;
+    svg.replaceChildren();
+    const W = 320;
+    const H = 150;
+    const m = { l: 46, r: 10, t: 10, b: 24 };
+    const deadlineMs = (st.world ? st.world.deadline : DEFAULT_DEADLINE_S) * 1000;
+    const pts = st.fuel;
+    const tMax = Math.max(deadlineMs, ...pts.map((p) => p.t));
+    let vMin = Math.min(0, ...pts.map((p) => p.kg));
+    let vMax = Math.max(...pts.map((p) => p.kg), 0);
+    if (vMax - vMin < 1e-9) vMax = vMin + 1;
+    vMax += (vMax - vMin) * 0.1;
+    const X = (t) => m.l + (t / tMax) * (W - m.l - m.r);
+    const Y = (v) => H - m.b - ((v - vMin) / (vMax - vMin)) * (H - m.t - m.b);
+    svg.append(sv('rect', { x: m.l, y: m.t, width: W - m.l - m.r, height: H - m.t - m.b, class: 'chart-bg' }));
+    const yStep = niceStep((vMax - vMin) / 4);
+    for (let v = Math.ceil(vMin / yStep) * yStep; v <= vMax; v += yStep) {
+      svg.append(sv('line', { x1: m.l, x2: W - m.r, y1: Y(v), y2: Y(v), class: 'chart-grid' }));
+      svg.append(sv('text', { x: m.l - 4, y: Y(v) + 4, 'text-anchor': 'end', class: 'chart-label' }, String(+v.toFixed(3))));
+    }
+    const tStep = niceStep(tMax / 1000 / 5);
+    for (let t = 0; t <= tMax / 1000 + 1e-9; t += tStep) {
+      svg.append(sv('text', { x: X(t * 1000), y: H - 8, 'text-anchor': 'middle', class: 'chart-label' }, `${+t.toFixed(3)}s`));
+    }
+    svg.append(sv('text', { x: m.l + 4, y: m.t + 12, class: 'chart-label' }, 'extra fuel, kg'));
+    if (!pts.length) return;
+    let d = `M${X(pts[0].t).toFixed(1)},${Y(pts[0].kg).toFixed(1)}`;
+    for (let k = 1; k < pts.length; k++) d += ` H${X(pts[k].t).toFixed(1)} V${Y(pts[k].kg).toFixed(1)}`;
+    const endT = st.done ? st.done.elapsed_ms : st.running ? performance.now() - st.startedAt : pts[pts.length - 1].t;
+    d += ` H${X(Math.min(tMax, Math.max(endT, pts[pts.length - 1].t))).toFixed(1)}`;
+    svg.append(sv('path', { d, class: 'chart-line' }));
+    for (const p of pts) {
+      svg.append(sv('circle', { cx: X(p.t), cy: Y(p.kg), r: 3, class: 'fuel-point' }, sv('title', null, `${fmt(p.t / 1000, 2)} s: ${fmt(p.kg)} kg`)));
+    }
+    const last = pts[pts.length - 1];
+    svg.append(sv('text', { x: W - m.r - 4, y: m.t + 12, 'text-anchor': 'end', class: 'chart-value' }, `${fmt(last.kg)} kg`));
+  }
+
+  function updateDeadline(ms) {
+    const dl = st.world ? st.world.deadline : DEFAULT_DEADLINE_S;
+    ui.deadline.max = 1;
+    ui.deadline.value = Math.min(1, Math.max(0, ms / (dl * 1000)));
+    ui.deadlineLabel.textContent = `${(ms / 1000).toFixed(1)} s / ${dl} s`;
+  }
+
+  function renderAll() {
+    renderMap();
+    renderSummary();
+    renderOrders();
+    renderDiscretisation();
+    renderFuel();
+  }
+
+  // ---------------------------------------------------------------- errors
+
+  function clearError() {
+    ui.error.hidden = true;
+    ui.error.replaceChildren();
+  }
+
+  function showError(...nodes) {
+    ui.error.hidden = false;
+    ui.error.append(el('div', { class: 'error-item' }, ...nodes));
+  }
+
+  async function showHttpError(resp) {
+    const ct = (resp.headers.get('Content-Type') || '').toLowerCase();
+    let body = null;
+    let text = '';
+    try { text = await resp.text(); } catch (_) { /* ignore */ }
+    if (ct.includes('json')) { try { body = JSON.parse(text); } catch (_) { body = null; } }
+    const head = el('strong', null, `HTTP ${resp.status}${resp.statusText ? ' ' + resp.statusText : ''}`);
+    const parts = [head];
+    if (body && typeof body === 'object') {
+      if (body.title) parts.push(el('div', { class: 'problem-title' }, String(body.title)));
+      if (body.detail) parts.push(el('div', { class: 'problem-detail' }, String(body.detail)));
+      if (Array.isArray(body.errors) && body.errors.length) {
+        const ul = el('ul', { class: 'problem-errors' });
+        for (const e of body.errors) {
+          ul.append(el('li', null, el('code', null, String(e && e.pointer != null ? e.pointer : '')), ' ', String((e && e.reason) || '')));
+        }
+        parts.push(ul);
+      }
+    } else if (text) {
+      parts.push(el('div', { class: 'problem-detail' }, text.slice(0, 500)));
+    }
+    if (resp.status === 503) {
+      const ra = resp.headers.get('Retry-After');
+      parts.push(el('div', { class: 'retry' }, ra ? `Service saturated or draining: retry after ${ra} s (Retry-After).` : 'Service saturated or draining: retry later.'));
+    }
+    showError(...parts);
+    return body;
+  }
+
+  // ------------------------------------------------------------------- SSE
+
+  // Minimal server-sent events parser over a fetch() body (EventSource cannot POST).
+  async function readSse(body, onEvent) {
+    const reader = body.getReader();
+    const dec = new TextDecoder();
+    let buf = '';
+    let data = [];
+    let event = '';
+    let id = null;
+    const dispatch = () => {
+      if (data.length) onEvent({ event: event || 'message', data: data.join('\n'), id });
+      data = [];
+      event = '';
+    };
+    const line = (l) => {
+      if (l === '') { dispatch(); return; }
+      if (l[0] === ':') return;
+      const c = l.indexOf(':');
+      const field = c < 0 ? l : l.slice(0, c);
+      let value = c < 0 ? '' : l.slice(c + 1);
+      if (value[0] === ' ') value = value.slice(1);
+      if (field === 'event') event = value;
+      else if (field === 'data') data.push(value);
+      else if (field === 'id') id = value;
+    };
+    for (;;) {
+      const { value, done } = await reader.read();
+      if (done) break;
+      buf += dec.decode(value, { stream: true });
+      for (;;) {
+        const i = buf.search(/[\r\n]/);
+        if (i < 0) break;
+        if (buf[i] === '\r' && i === buf.length - 1) break; // maybe \r\n split across chunks
+        const n = buf[i] === '\r' && buf[i + 1] === '\n' ? 2 : 1;
+        line(buf.slice(0, i));
+        buf = buf.slice(i + n);
+      }
+    }
+    buf += dec.decode();
+    if (buf) for (const l of buf.split(/\r\n|\r|\n/)) line(l);
+    dispatch();
+  }
+
+  function handleEvent(ev) {
+    let d;
+    try { d = JSON.parse(ev.data); } catch (e) {
+      showError(`Unreadable ${ev.event} event: ${e.message}`);
+      return;
+    }
+    switch (ev.event) {
+      case 'advisory':
+        st.advisory = d;
+        st.count += 1;
+        if (isNum(d.elapsed_ms) && isNum(d.extra_fuel_kg)) st.fuel.push({ t: d.elapsed_ms, kg: d.extra_fuel_kg });
+        computeTracks();
+        renderMap();
+        renderSummary();
+        renderOrders();
+        renderFuel();
+        setStatus('running', `Running — ${plural(st.count, 'advisory', 'advisories')}`);
+        break;
+      case 'progress':
+        st.progress = d;
+        renderDiscretisation();
+        break;
+      case 'done': {
+        st.done = d;
+        const n = isNum(d.advisories) ? d.advisories : st.count;
+        const ms = isNum(d.elapsed_ms) ? d.elapsed_ms : performance.now() - st.startedAt;
+        updateDeadline(ms);
+        setStatus('done', `Done: ${d.reason} — ${plural(n, 'advisory', 'advisories')}`);
+        renderFuel();
+        break;
+      }
+      case 'error':
+        showError(el('strong', null, 'Solver error: '), String(d && d.message));
+        break;
+      default:
+        break;
+    }
+  }
+
+  // --------------------------------------------------------------- resolve
+
+  function setRunning(on) {
+    st.running = on;
+    ui.resolve.disabled = on;
+    ui.cancel.disabled = !on;
+    ui.example.disabled = on;
+    ui.file.disabled = on;
+    ui.request.readOnly = on;
+    if (on) {
+      st.startedAt = performance.now();
+      clearInterval(st.timer);
+      st.timer = setInterval(() => {
+        if (!st.done) updateDeadline(performance.now() - st.startedAt);
+        if (st.fuel.length && !st.done) renderFuel();
+      }, 100);
+    } else {
+      clearInterval(st.timer);
+      st.timer = null;
+    }
+  }
+
+  async function resolve() {
+    if (st.running) return;
+    clearError();
+    const body = ui.request.value;
+    let req = null;
+    try { req = JSON.parse(body); } catch (_) { req = null; }
+    if (req && typeof req === 'object' && !Array.isArray(req)) setRequest(req);
+    else { resetResults(); renderAll(); }
+    const ctrl = new AbortController();
+    st.controller = ctrl;
+    setRunning(true);
+    renderDiscretisation();
+    setStatus('running', 'Submitting…');
+    let gotDone = false;
+    try {
+      let resp = await fetch('/v1/conflicts', {
+        method: 'POST',
+        headers: { 'Content-Type': 'application/json', Accept: 'text/event-stream' },
+        body,
+        signal: ctrl.signal,
+      });
+      if (!resp.ok) {
+        await showHttpError(resp);
+        setStatus('error', `Error: HTTP ${resp.status}`);
+        return;
+      }
+      st.conflictUrl = resp.headers.get('Location');
+      const ct = (resp.headers.get('Content-Type') || '').toLowerCase();
+      if (!ct.includes('text/event-stream')) {
+        // The server answered 201 Created: follow its event stream instead.
+        const created = await resp.json();
+        st.conflictUrl = (created.links && created.links.self) || st.conflictUrl;
+        const events = (created.links && created.links.events) || `/v1/conflicts/${encodeURIComponent(created.id)}/events`;
+        resp = await fetch(events, { headers: { Accept: 'text/event-stream' }, signal: ctrl.signal });
+        if (!resp.ok) {
+          await showHttpError(resp);
+          setStatus('error', `Error: HTTP ${resp.status}`);
+          return;
+        }
+      }
+      st.startedAt = performance.now();
+      setStatus('running', 'Running — 0 advisories');
+      await readSse(resp.body, (ev) => {
+        if (ev.event === 'done') gotDone = true;
+        handleEvent(ev);
+      });
+      if (!gotDone) {
+        showError('The event stream ended before the done event.');
+        setStatus('error', `Stream ended — ${plural(st.count, 'advisory', 'advisories')}`);
+      }
+    } catch (e) {
+      if (ctrl.signal.aborted) {
+        if (!gotDone) setStatus('cancelled', `Cancelled — ${plural(st.count, 'advisory', 'advisories')}`);
+      } else {
+        showError(el('strong', null, 'Network error: '), String(e && e.message ? e.message : e));
+        setStatus('error', 'Error: network');
+      }
+    } finally {
+      setRunning(false);
+      st.controller = null;
+      renderDiscretisation();
+    }
+  }
+
+  function cancel() {
+    if (!st.controller) return;
+    if (st.conflictUrl) {
+      fetch(st.conflictUrl, { method: 'DELETE' }).catch(() => {});
+    }
+    st.controller.abort();
+  }
+
+  // --------------------------------------------------------------- inputs
+
+  async function loadExamples() {
+    try {
+      const resp = await fetch('/v1/examples', { headers: { Accept: 'application/json' } });
+      if (!resp.ok) { await showHttpError(resp); return; }
+      const list = await resp.json();
+      for (const ex of list) {
+        const label = ex.title ? `${ex.name} — ${ex.title}` : ex.name;
+        ui.example.append(el('option', { value: ex.name }, `${label} (${plural(ex.aircraft, 'aircraft', 'aircraft')})`));
+      }
+    } catch (e) {
+      showError(el('strong', null, 'Could not load examples: '), String(e.message || e));
+    }
+  }
+
+  async function loadExample(name) {
+    if (!name) return;
+    clearError();
+    try {
+      const resp = await fetch(`/v1/examples/${encodeURIComponent(name)}`, { headers: { Accept: 'application/json' } });
+      if (!resp.ok) { await showHttpError(resp); return; }
+      const req = await resp.json();
+      ui.request.value = JSON.stringify(req, null, 2);
+      ui.requestHint.hidden = true;
+      setRequest(req);
+      setStatus('idle', `Loaded example ${name}`);
+    } catch (e) {
+      showError(el('strong', null, `Could not load example ${name}: `), String(e.message || e));
+    }
+  }
+
+  let parseTimer = null;
+  function onRequestEdited() {
+    clearTimeout(parseTimer);
+    parseTimer = setTimeout(() => {
+      if (st.running) return;
+      const text = ui.request.value.trim();
+      if (!text) { ui.requestHint.hidden = true; return; }
+      try {
+        const req = JSON.parse(text);
+        if (!req || typeof req !== 'object' || Array.isArray(req)) throw new Error('expected a JSON object');
+        ui.requestHint.hidden = true;
+        setRequest(req);
+      } catch (e) {
+        ui.requestHint.hidden = false;
+        ui.requestHint.textContent = `Not valid JSON yet: ${e.message}`;
+      }
+    }, 250);
+  }
+
+  function togglePlay() {
+    if (st.playTimer) {
+      clearInterval(st.playTimer);
+      st.playTimer = null;
+      ui.play.textContent = '▶ Play';
+      return;
+    }
+    if (+ui.time.value >= +ui.time.max) ui.time.value = '0';
+    ui.play.textContent = '❚❚ Pause';
+    const stepS = Math.max(1, Math.round(+ui.time.max / 300)); // whole replay in ~15 s
+    st.playTimer = setInterval(() => {
+      const t = Math.min(+ui.time.max, +ui.time.value + stepS);
+      ui.time.value = String(t);
+      renderNow();
+      if (t >= +ui.time.max) togglePlay();
+    }, 50);
+  }
+
+  ui.example.addEventListener('change', () => loadExample(ui.example.value));
+  ui.request.addEventListener('input', onRequestEdited);
+  ui.request.addEventListener('keydown', (e) => {
+    if (e.key === 'Enter' && (e.ctrlKey || e.metaKey)) { e.preventDefault(); resolve(); }
+  });
+  ui.file.addEventListener('change', async () => {
+    const f = ui.file.files && ui.file.files[0];
+    if (!f) return;
+    ui.request.value = await f.text();
+    ui.example.value = '';
+    onRequestEdited();
+  });
+  ui.resolve.addEventListener('click', resolve);
+  ui.cancel.addEventListener('click', cancel);
+  ui.time.addEventListener('input', renderNow);
+  ui.play.addEventListener('click', togglePlay);
+  ui.gotoCpa.addEventListener('click', () => {
+    if (!st.cpa) return;
+    ui.time.value = String(Math.round(st.cpa.t));
+    renderNow();
+  });
+  if (typeof ResizeObserver === 'function') {
+    let raf = 0;
+    new ResizeObserver(() => {
+      cancelAnimationFrame(raf);
+      raf = requestAnimationFrame(() => renderMap());
+    }).observe(ui.mapWrap);
+  } else {
+    window.addEventListener('resize', () => renderMap());
+  }
+
+  renderAll();
+  loadExamples();
+})();

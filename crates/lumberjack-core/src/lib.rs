@@ -1,0 +1,15 @@
+//! The pure core of lumberjack: the multi-manoeuvre Lumberjack method of Schmidt, Chaboud and
+//! Pralet ("Tackling Air Traffic Conflicts as a Weighted CSP", `shared/paper`).
+//!
+//! The modules follow the paper's steps: [`model`] (the conflict), [`trajectory`] (Step 1),
+//! [`separation`] (Step 2), [`search`] (Step 3), [`anytime`] (Section 5), plus [`advisory`]
+//! (orders in ATC phrasing) and [`scenario`] (the benchmarks).
+//!
+//! **Invariant:** nothing here does I/O, spawns processes, reads the clock except through
+//! [`search::Budget`], or knows about HTTP.
+
+pub mod geometry;
+pub mod kinematics;
+pub mod model;
+pub mod separation;
+pub mod trajectory;

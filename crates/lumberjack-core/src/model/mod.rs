@@ -1,0 +1,561 @@
+//! The conflict as the core sees it: aircraft, separation minima, forbidden zones, all
+//! validated on construction. A [`Conflict`] cannot be invalid; every rejection is a
+//! [`ModelError`] that names the aircraft (or zone) and the field, so that the edge can turn
+//! it into a JSON pointer. No I/O, no serde: the wire types live in the service.
+
+pub mod performance;
+
+use crate::geometry::{self, GeoPoint, LocalProjection, Vec2};
+use crate::kinematics;
+pub use performance::Performance;
+
+/// A position as given: in the local plane, or WGS84.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Position {
+    Plane(Vec2),
+    Geo(GeoPoint),
+}
+
+/// One aircraft as requested, before validation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AircraftSpec {
+    pub callsign: String,
+    pub type_code: String,
+    pub position: Position,
+    pub altitude_ft: f64,
+    pub speed_kt: f64,
+    pub exit: Position,
+    pub exit_speed_kt: Option<f64>,
+    pub exit_by_s: Option<f64>,
+    pub performance: Option<Performance>,
+}
+
+/// A forbidden zone as requested.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ZoneSpec {
+    pub name: String,
+    pub polygon: Vec<Position>,
+}
+
+/// A conflict as requested, before validation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConflictSpec {
+    pub aircraft: Vec<AircraftSpec>,
+    pub separation_nm: f64,
+    pub vertical_separation_ft: f64,
+    pub forbidden_zones: Vec<ZoneSpec>,
+}
+
+impl ConflictSpec {
+    pub const DEFAULT_SEPARATION_NM: f64 = 5.0;
+    pub const DEFAULT_VERTICAL_SEPARATION_FT: f64 = 1000.0;
+}
+
+/// Limits set by configuration, not by physics.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Limits {
+    pub max_aircraft: usize,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self { max_aircraft: 24 }
+    }
+}
+
+/// Where in the request a problem lies.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Location {
+    Conflict,
+    Aircraft { index: usize, callsign: String },
+    Zone { index: usize },
+}
+
+/// A conflict that cannot be solved as requested.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{}{field}: {reason}", location_prefix(.location))]
+pub struct ModelError {
+    pub location: Location,
+    /// The field, with `/` between levels (`position/x_nm`, `polygon/2/lat_deg`).
+    pub field: String,
+    pub reason: String,
+}
+
+fn location_prefix(location: &Location) -> String {
+    match location {
+        Location::Conflict => String::new(),
+        Location::Aircraft { index, callsign } if callsign.is_empty() => {
+            format!("aircraft {index}: ")
+        }
+        Location::Aircraft { index, callsign } => format!("aircraft {index} ({callsign}): "),
+        Location::Zone { index } => format!("forbidden zone {index}: "),
+    }
+}
+
+impl ModelError {
+    /// The RFC 6901 pointer of the offending field in the request document.
+    pub fn pointer(&self) -> String {
+        match &self.location {
+            Location::Conflict => format!("/{}", self.field),
+            Location::Aircraft { index, .. } => format!("/aircraft/{index}/{}", self.field),
+            Location::Zone { index } => format!("/forbidden_zones/{index}/{}", self.field),
+        }
+    }
+}
+
+/// Separation minima.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Separation {
+    pub horizontal_nm: f64,
+    pub vertical_ft: f64,
+}
+
+/// A validated aircraft, in the local plane.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Aircraft {
+    pub callsign: String,
+    pub type_code: String,
+    pub perf: Performance,
+    pub start: Vec2,
+    pub altitude_ft: f64,
+    pub speed_kt: f64,
+    pub exit: Vec2,
+    pub exit_speed_kt: f64,
+    /// Latest time at the exit: the requested one, or [`DEFAULT_DUE_FACTOR`] times the direct
+    /// flight time.
+    pub due_s: f64,
+    pub due_requested: bool,
+}
+
+/// Without a requested exit time, an aircraft may take this much longer than its direct
+/// flight to reach its exit.
+pub const DEFAULT_DUE_FACTOR: f64 = 1.25;
+
+impl Aircraft {
+    pub fn direct_distance_nm(&self) -> f64 {
+        (self.exit - self.start).norm()
+    }
+
+    /// Time of the direct flight: straight to the exit, changing speed at once to the exit
+    /// speed.
+    pub fn direct_time_s(&self) -> f64 {
+        kinematics::time_to_cover_s(
+            self.direct_distance_nm(),
+            self.speed_kt,
+            self.exit_speed_kt,
+            self.perf.accel_kt_per_s,
+            self.perf.decel_kt_per_s,
+        )
+    }
+
+    pub fn direct_heading_deg(&self) -> f64 {
+        (self.exit - self.start).heading_deg()
+    }
+}
+
+/// A forbidden zone in the local plane.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ForbiddenZone {
+    pub name: String,
+    pub polygon: Vec<Vec2>,
+}
+
+/// A validated conflict.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Conflict {
+    pub aircraft: Vec<Aircraft>,
+    pub separation: Separation,
+    pub zones: Vec<ForbiddenZone>,
+    /// Set when the request was in WGS84: converts the outputs back.
+    pub projection: Option<LocalProjection>,
+}
+
+const MAX_COORD_NM: f64 = 1000.0;
+const MAX_DUE_S: f64 = 4.0 * 3600.0;
+
+struct Checker {
+    location: Location,
+}
+
+impl Checker {
+    fn err(&self, field: impl Into<String>, reason: impl Into<String>) -> ModelError {
+        ModelError {
+            location: self.location.clone(),
+            field: field.into(),
+            reason: reason.into(),
+        }
+    }
+
+    fn finite(&self, field: &str, v: f64) -> Result<f64, ModelError> {
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(self.err(field, "must be a finite number"))
+        }
+    }
+
+    fn range(&self, field: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<f64, ModelError> {
+        self.finite(field, v)?;
+        if v < lo || v > hi {
+            return Err(self.err(field, format!("{v} is outside [{lo}, {hi}] {unit}")));
+        }
+        Ok(v)
+    }
+}
+
+impl Conflict {
+    /// Validates a request.
+    pub fn new(spec: &ConflictSpec, limits: &Limits) -> Result<Conflict, ModelError> {
+        let top = Checker {
+            location: Location::Conflict,
+        };
+        if spec.aircraft.is_empty() {
+            return Err(top.err("aircraft", "must hold at least one aircraft"));
+        }
+        if spec.aircraft.len() > limits.max_aircraft {
+            return Err(top.err(
+                "aircraft",
+                format!(
+                    "holds {} aircraft; at most {} are accepted",
+                    spec.aircraft.len(),
+                    limits.max_aircraft
+                ),
+            ));
+        }
+        let horizontal_nm = top.range("separation_nm", spec.separation_nm, 0.5, 50.0, "NM")?;
+        let vertical_ft = top.range(
+            "vertical_separation_ft",
+            spec.vertical_separation_ft,
+            0.0,
+            10_000.0,
+            "ft",
+        )?;
+        let projection = Self::projection(spec)?;
+        let to_plane = |p: Position, c: &Checker, field: &str| -> Result<Vec2, ModelError> {
+            match (p, projection) {
+                (Position::Plane(v), None) => {
+                    c.range(&format!("{field}/x_nm"), v.x_nm, -MAX_COORD_NM, MAX_COORD_NM, "NM")?;
+                    c.range(&format!("{field}/y_nm"), v.y_nm, -MAX_COORD_NM, MAX_COORD_NM, "NM")?;
+                    Ok(v)
+                }
+                (Position::Geo(g), Some(proj)) => {
+                    c.range(&format!("{field}/lat_deg"), g.lat_deg, -85.0, 85.0, "degrees")?;
+                    c.range(&format!("{field}/lon_deg"), g.lon_deg, -180.0, 180.0, "degrees")?;
+                    let v = proj.to_plane(g);
+                    if v.norm() > MAX_COORD_NM {
+                        return Err(c.err(
+                            field,
+                            format!("is {:.0} NM from the conflict's centre; at most {MAX_COORD_NM} NM", v.norm()),
+                        ));
+                    }
+                    Ok(v)
+                }
+                (Position::Plane(_), Some(_)) => Err(c.err(
+                    field,
+                    "is x_nm/y_nm but the request's first position is lat_deg/lon_deg; use one kind per request",
+                )),
+                (Position::Geo(_), None) => Err(c.err(
+                    field,
+                    "is lat_deg/lon_deg but the request's first position is x_nm/y_nm; use one kind per request",
+                )),
+            }
+        };
+
+        let mut aircraft: Vec<Aircraft> = Vec::with_capacity(spec.aircraft.len());
+        for (index, a) in spec.aircraft.iter().enumerate() {
+            let c = Checker {
+                location: Location::Aircraft {
+                    index,
+                    callsign: a.callsign.clone(),
+                },
+            };
+            let callsign = a.callsign.trim();
+            if callsign.is_empty() {
+                return Err(c.err("callsign", "must not be empty"));
+            }
+            if callsign.len() > 10 || !callsign.chars().all(|ch| ch.is_ascii_alphanumeric()) {
+                return Err(c.err("callsign", "must be 1 to 10 letters or digits"));
+            }
+            if let Some(other) = aircraft.iter().position(|o| o.callsign == callsign) {
+                return Err(c.err(
+                    "callsign",
+                    format!("duplicates the callsign of aircraft {other}"),
+                ));
+            }
+            let perf = match (&a.performance, performance::lookup(&a.type_code)) {
+                (Some(p), _) => {
+                    if let Some((field, reason)) = p.invalid_field() {
+                        return Err(c.err(format!("performance/{field}"), reason));
+                    }
+                    *p
+                }
+                (None, Some(rec)) => rec.performance(),
+                (None, None) => {
+                    return Err(c.err(
+                        "type",
+                        format!(
+                            "'{}' is not in the performance table; give `performance` explicitly or use ZZZZ for the default category",
+                            a.type_code
+                        ),
+                    ))
+                }
+            };
+            let start = to_plane(a.position, &c, "position")?;
+            let exit = to_plane(a.exit, &c, "exit")?;
+            let altitude_ft = c.range("altitude_ft", a.altitude_ft, 0.0, 60_000.0, "ft")?;
+            let envelope = |field: &str, v: f64| -> Result<f64, ModelError> {
+                c.finite(field, v)?;
+                if v < perf.min_speed_kt || v > perf.max_speed_kt {
+                    return Err(c.err(
+                        field,
+                        format!(
+                            "{v} kt is outside the {} envelope [{}, {}] kt",
+                            a.type_code, perf.min_speed_kt, perf.max_speed_kt
+                        ),
+                    ));
+                }
+                Ok(v)
+            };
+            let speed_kt = envelope("speed_kt", a.speed_kt)?;
+            let exit_speed_kt = envelope("exit_speed_kt", a.exit_speed_kt.unwrap_or(a.speed_kt))?;
+            let dist = (exit - start).norm();
+            if dist < 1.0 {
+                return Err(c.err("exit", format!("is {dist:.3} NM from the start; at least 1 NM")));
+            }
+            let mut ac = Aircraft {
+                callsign: callsign.to_string(),
+                type_code: a.type_code.to_ascii_uppercase(),
+                perf,
+                start,
+                altitude_ft,
+                speed_kt,
+                exit,
+                exit_speed_kt,
+                due_s: 0.0,
+                due_requested: a.exit_by_s.is_some(),
+            };
+            let direct_s = ac.direct_time_s();
+            ac.due_s = match a.exit_by_s {
+                Some(due) => {
+                    c.range("exit_by_s", due, 1.0, MAX_DUE_S, "s")?;
+                    if due < direct_s {
+                        return Err(c.err(
+                            "exit_by_s",
+                            format!("{due} s is earlier than the direct flight's arrival at {direct_s:.0} s"),
+                        ));
+                    }
+                    due
+                }
+                None => {
+                    if direct_s > MAX_DUE_S {
+                        return Err(c.err("exit", format!("is {direct_s:.0} s away; at most {MAX_DUE_S} s")));
+                    }
+                    direct_s * DEFAULT_DUE_FACTOR
+                }
+            };
+            aircraft.push(ac);
+        }
+
+        let mut zones = Vec::with_capacity(spec.forbidden_zones.len());
+        for (index, z) in spec.forbidden_zones.iter().enumerate() {
+            let c = Checker {
+                location: Location::Zone { index },
+            };
+            if z.name.trim().is_empty() {
+                return Err(c.err("name", "must not be empty"));
+            }
+            if z.polygon.len() < 3 {
+                return Err(c.err("polygon", "needs at least 3 vertices"));
+            }
+            if z.polygon.len() > 256 {
+                return Err(c.err("polygon", "has more than 256 vertices"));
+            }
+            let polygon = z
+                .polygon
+                .iter()
+                .enumerate()
+                .map(|(k, p)| to_plane(*p, &c, &format!("polygon/{k}")))
+                .collect::<Result<Vec<_>, _>>()?;
+            if geometry::polygon_self_intersects(&polygon) {
+                return Err(c.err("polygon", "intersects itself"));
+            }
+            let area2: f64 = (0..polygon.len())
+                .map(|k| polygon[k].cross(polygon[(k + 1) % polygon.len()]))
+                .sum();
+            if area2.abs() < 1e-9 {
+                return Err(c.err("polygon", "has no area"));
+            }
+            for (ai, a) in aircraft.iter().enumerate() {
+                for (what, p) in [("start", a.start), ("exit", a.exit)] {
+                    if geometry::point_in_polygon(p, &polygon) {
+                        return Err(c.err(
+                            "polygon",
+                            format!("contains the {what} of aircraft {ai} ({})", a.callsign),
+                        ));
+                    }
+                }
+            }
+            zones.push(ForbiddenZone {
+                name: z.name.trim().to_string(),
+                polygon,
+            });
+        }
+
+        Ok(Conflict {
+            aircraft,
+            separation: Separation {
+                horizontal_nm,
+                vertical_ft,
+            },
+            zones,
+            projection,
+        })
+    }
+
+    fn projection(spec: &ConflictSpec) -> Result<Option<LocalProjection>, ModelError> {
+        let first = spec.aircraft.first().map(|a| a.position);
+        let Some(Position::Geo(_)) = first else {
+            return Ok(None);
+        };
+        let mut points = Vec::new();
+        for a in &spec.aircraft {
+            for p in [a.position, a.exit] {
+                if let Position::Geo(g) = p {
+                    if g.lat_deg.is_finite() && g.lon_deg.is_finite() {
+                        points.push(g);
+                    }
+                }
+            }
+        }
+        Ok(LocalProjection::around(&points))
+    }
+
+    /// Aircraft that are vertically separated never conflict.
+    pub fn vertically_separated(&self, i: usize, j: usize) -> bool {
+        (self.aircraft[i].altitude_ft - self.aircraft[j].altitude_ft).abs()
+            >= self.separation.vertical_ft
+            && self.separation.vertical_ft > 0.0
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+
+    pub fn plane(x: f64, y: f64) -> Position {
+        Position::Plane(Vec2::new(x, y))
+    }
+
+    pub fn spec_aircraft(callsign: &str, from: (f64, f64), to: (f64, f64)) -> AircraftSpec {
+        AircraftSpec {
+            callsign: callsign.into(),
+            type_code: "A320".into(),
+            position: plane(from.0, from.1),
+            altitude_ft: 35_000.0,
+            speed_kt: 450.0,
+            exit: plane(to.0, to.1),
+            exit_speed_kt: None,
+            exit_by_s: None,
+            performance: None,
+        }
+    }
+
+    pub fn crossing_spec() -> ConflictSpec {
+        ConflictSpec {
+            aircraft: vec![
+                spec_aircraft("AFR123", (-40.0, 0.0), (40.0, 0.0)),
+                spec_aircraft("BAW456", (0.0, -40.0), (0.0, 40.0)),
+            ],
+            separation_nm: 5.0,
+            vertical_separation_ft: 1000.0,
+            forbidden_zones: vec![],
+        }
+    }
+
+    fn pointer_of(spec: &ConflictSpec) -> String {
+        Conflict::new(spec, &Limits::default())
+            .expect_err("invalid")
+            .pointer()
+    }
+
+    #[test]
+    fn valid_crossing() {
+        let c = Conflict::new(&crossing_spec(), &Limits::default()).expect("valid");
+        assert_eq!(c.aircraft.len(), 2);
+        assert!((c.aircraft[0].direct_time_s() - 640.0).abs() < 1e-6);
+        assert!((c.aircraft[0].due_s - 800.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn errors_name_the_field() {
+        let mut s = crossing_spec();
+        s.aircraft[1].speed_kt = f64::NAN;
+        assert_eq!(pointer_of(&s), "/aircraft/1/speed_kt");
+
+        let mut s = crossing_spec();
+        s.aircraft[1].speed_kt = 600.0;
+        let e = Conflict::new(&s, &Limits::default()).expect_err("envelope");
+        assert!(e.to_string().contains("envelope"), "{e}");
+
+        let mut s = crossing_spec();
+        s.aircraft[1].callsign = "AFR123".into();
+        assert_eq!(pointer_of(&s), "/aircraft/1/callsign");
+
+        let mut s = crossing_spec();
+        s.aircraft[0].exit = plane(-40.0, 0.5);
+        assert_eq!(pointer_of(&s), "/aircraft/0/exit");
+
+        let mut s = crossing_spec();
+        s.aircraft[0].type_code = "XX99".into();
+        assert_eq!(pointer_of(&s), "/aircraft/0/type");
+
+        let mut s = crossing_spec();
+        s.aircraft[0].exit_by_s = Some(100.0);
+        assert_eq!(pointer_of(&s), "/aircraft/0/exit_by_s");
+
+        let mut s = crossing_spec();
+        s.aircraft[0].position = Position::Geo(GeoPoint { lat_deg: 45.0, lon_deg: 1.0 });
+        assert_eq!(pointer_of(&s), "/aircraft/0/exit");
+
+        let mut s = crossing_spec();
+        s.separation_nm = -1.0;
+        assert_eq!(pointer_of(&s), "/separation_nm");
+
+        let s = ConflictSpec {
+            aircraft: (0..30)
+                .map(|i| spec_aircraft(&format!("A{i}"), (-40.0, i as f64), (40.0, i as f64)))
+                .collect(),
+            ..crossing_spec()
+        };
+        assert_eq!(pointer_of(&s), "/aircraft");
+
+        let mut s = crossing_spec();
+        s.forbidden_zones.push(ZoneSpec {
+            name: "R1".into(),
+            polygon: vec![plane(0.0, 0.0), plane(5.0, 5.0), plane(5.0, 0.0), plane(0.0, 5.0)],
+        });
+        assert_eq!(pointer_of(&s), "/forbidden_zones/0/polygon");
+    }
+
+    #[test]
+    fn geo_positions_are_projected() {
+        let mut s = crossing_spec();
+        for a in &mut s.aircraft {
+            a.position = Position::Geo(GeoPoint { lat_deg: 45.0, lon_deg: 0.0 });
+            a.exit = Position::Geo(GeoPoint { lat_deg: 45.0, lon_deg: 2.0 });
+        }
+        s.aircraft[1].position = Position::Geo(GeoPoint { lat_deg: 44.5, lon_deg: 1.0 });
+        s.aircraft[1].exit = Position::Geo(GeoPoint { lat_deg: 45.5, lon_deg: 1.0 });
+        let c = Conflict::new(&s, &Limits::default()).expect("valid");
+        assert!(c.projection.is_some());
+        assert!((c.aircraft[1].direct_distance_nm() - 60.0).abs() < 0.5);
+    }
+
+    #[test]
+    fn vertical_separation() {
+        let mut s = crossing_spec();
+        s.aircraft[1].altitude_ft = 36_000.0;
+        let c = Conflict::new(&s, &Limits::default()).expect("valid");
+        assert!(c.vertically_separated(0, 1));
+    }
+}

@@ -1,0 +1,243 @@
+//! Aircraft performance: speed envelope, acceleration, and the fuel model that costs a
+//! trajectory.
+//!
+//! # Fuel model
+//! Fuel burned per nautical mile at true airspeed `v` is
+//! `f(v) = f_c * (1 + K * (v / v_c - 1)^2)`, where `v_c` is the type's normal cruise speed and
+//! `f_c = ff_c * 3600 / v_c` the fuel per NM there. The fuel flow is `ff(v) = f(v) * v / 3600`
+//! (kg/s). So `f` is lowest at `v_c`: a detour costs its extra distance, and both speeding up
+//! and slowing down cost extra fuel per NM (with `K = 2`, a 10 % speed change costs 2 % more
+//! fuel per NM). During a speed change the speed is linear in time, so `ff` is a cubic in
+//! time and Simpson's rule integrates it exactly.
+//!
+//! # Sources and calibration
+//! `ff_c` and `v_c` are level cruise at FL350, mid mass, from OpenAP (Sun, Hoekstra, Ellerbroek,
+//! "OpenAP: An open-source aircraft performance model for air transportation studies and
+//! simulations", Aerospace 2020) as quoted in the project's issue: A320 0.71 kg/s at 450 kt,
+//! B738 0.69 at 450, E190 0.53 at 444, A333 1.53 at 467, B789 1.92 at 490, B77W 3.04 at 484,
+//! A388 3.70 at 484, C550 0.20 at 386. The other types are scaled from those neighbours by
+//! published mass and engine data and are marked as estimates below. The speed envelope at
+//! cruise level is `[0.80 v_c, 1.07 v_c]` (buffet margin below, MMO above) for the jets;
+//! accelerations at altitude are 0.5 to 0.8 kt/s, slower for heavies.
+//!
+//! # Default category
+//! The ICAO designator `ZZZZ` ("type not designated") uses [`DEFAULT_CATEGORY`], a medium
+//! twin-jet equal to the A320 figures. Any other unknown designator is an error unless the
+//! request gives explicit performance: guessing a type silently would change the costs.
+//!
+//! This module is data and arithmetic only.
+
+/// Curvature of the fuel-per-NM penalty around the cruise speed.
+pub const FUEL_SPEED_PENALTY: f64 = 2.0;
+
+/// Performance of one aircraft, at its cruise level.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Performance {
+    pub min_speed_kt: f64,
+    pub max_speed_kt: f64,
+    pub cruise_speed_kt: f64,
+    /// Acceleration in level flight, kt per second.
+    pub accel_kt_per_s: f64,
+    /// Deceleration in level flight, kt per second (positive).
+    pub decel_kt_per_s: f64,
+    /// Fuel flow at the cruise speed, kg per second.
+    pub cruise_fuel_kg_per_s: f64,
+}
+
+impl Performance {
+    /// Fuel burned per NM at `speed_kt`.
+    pub fn fuel_kg_per_nm(&self, speed_kt: f64) -> f64 {
+        let f_c = self.cruise_fuel_kg_per_s * 3600.0 / self.cruise_speed_kt;
+        let r = speed_kt / self.cruise_speed_kt - 1.0;
+        f_c * (1.0 + FUEL_SPEED_PENALTY * r * r)
+    }
+
+    /// Fuel flow at `speed_kt`, kg per second.
+    pub fn fuel_flow_kg_per_s(&self, speed_kt: f64) -> f64 {
+        self.fuel_kg_per_nm(speed_kt) * speed_kt / 3600.0
+    }
+
+    /// Fuel burned over `duration_s` while the speed goes linearly from `v0_kt` to `v1_kt`.
+    pub fn fuel_kg_linear(&self, v0_kt: f64, v1_kt: f64, duration_s: f64) -> f64 {
+        // The flow is cubic in time here, so Simpson's rule is exact.
+        let mid = self.fuel_flow_kg_per_s(0.5 * (v0_kt + v1_kt));
+        duration_s / 6.0
+            * (self.fuel_flow_kg_per_s(v0_kt) + 4.0 * mid + self.fuel_flow_kg_per_s(v1_kt))
+    }
+
+    /// Checks that the figures make physical sense; returns the name of the bad field.
+    pub fn invalid_field(&self) -> Option<(&'static str, &'static str)> {
+        let fields = [
+            ("min_speed_kt", self.min_speed_kt),
+            ("max_speed_kt", self.max_speed_kt),
+            ("cruise_speed_kt", self.cruise_speed_kt),
+            ("accel_kt_per_s", self.accel_kt_per_s),
+            ("decel_kt_per_s", self.decel_kt_per_s),
+            ("cruise_fuel_kg_per_s", self.cruise_fuel_kg_per_s),
+        ];
+        for (name, v) in fields {
+            if !v.is_finite() {
+                return Some((name, "must be a finite number"));
+            }
+            if v <= 0.0 {
+                return Some((name, "must be positive"));
+            }
+        }
+        if self.min_speed_kt >= self.max_speed_kt {
+            return Some(("min_speed_kt", "must be below max_speed_kt"));
+        }
+        if self.max_speed_kt > 1200.0 {
+            return Some(("max_speed_kt", "must be at most 1200 kt"));
+        }
+        if self.accel_kt_per_s > 20.0 {
+            return Some(("accel_kt_per_s", "must be at most 20 kt/s"));
+        }
+        if self.decel_kt_per_s > 20.0 {
+            return Some(("decel_kt_per_s", "must be at most 20 kt/s"));
+        }
+        if self.cruise_speed_kt < self.min_speed_kt || self.cruise_speed_kt > self.max_speed_kt {
+            return Some(("cruise_speed_kt", "must lie within [min_speed_kt, max_speed_kt]"));
+        }
+        None
+    }
+}
+
+/// One row of the type table.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TypeRecord {
+    pub icao: &'static str,
+    pub cruise_speed_kt: f64,
+    pub cruise_fuel_kg_per_s: f64,
+    pub accel_kt_per_s: f64,
+    pub decel_kt_per_s: f64,
+    /// True when the fuel figure is OpenAP's, false when scaled from a neighbour.
+    pub openap_calibrated: bool,
+}
+
+impl TypeRecord {
+    pub fn performance(&self) -> Performance {
+        Performance {
+            min_speed_kt: (0.80 * self.cruise_speed_kt).round(),
+            max_speed_kt: (1.07 * self.cruise_speed_kt).round(),
+            cruise_speed_kt: self.cruise_speed_kt,
+            accel_kt_per_s: self.accel_kt_per_s,
+            decel_kt_per_s: self.decel_kt_per_s,
+            cruise_fuel_kg_per_s: self.cruise_fuel_kg_per_s,
+        }
+    }
+}
+
+const fn rec(icao: &'static str, v: f64, ff: f64, acc: f64, dec: f64, openap: bool) -> TypeRecord {
+    TypeRecord {
+        icao,
+        cruise_speed_kt: v,
+        cruise_fuel_kg_per_s: ff,
+        accel_kt_per_s: acc,
+        decel_kt_per_s: dec,
+        openap_calibrated: openap,
+    }
+}
+
+/// The type table, in ICAO designator order.
+pub const TYPES: &[TypeRecord] = &[
+    rec("A19N", 450.0, 0.56, 0.7, 0.9, false),
+    rec("A20N", 450.0, 0.60, 0.7, 0.9, false),
+    rec("A21N", 450.0, 0.70, 0.6, 0.8, false),
+    rec("A319", 447.0, 0.66, 0.7, 0.9, false),
+    rec("A320", 450.0, 0.71, 0.7, 0.9, true),
+    rec("A321", 450.0, 0.83, 0.6, 0.8, false),
+    rec("A332", 470.0, 1.45, 0.5, 0.7, false),
+    rec("A333", 467.0, 1.53, 0.5, 0.7, true),
+    rec("A359", 488.0, 1.58, 0.5, 0.7, false),
+    rec("A388", 484.0, 3.70, 0.4, 0.6, true),
+    rec("B737", 445.0, 0.64, 0.7, 0.9, false),
+    rec("B738", 450.0, 0.69, 0.7, 0.9, true),
+    rec("B739", 450.0, 0.74, 0.6, 0.8, false),
+    rec("B38M", 453.0, 0.59, 0.7, 0.9, false),
+    rec("B744", 493.0, 3.30, 0.4, 0.6, false),
+    rec("B748", 493.0, 3.20, 0.4, 0.6, false),
+    rec("B772", 480.0, 2.50, 0.5, 0.7, false),
+    rec("B77W", 484.0, 3.04, 0.5, 0.7, true),
+    rec("B788", 488.0, 1.55, 0.5, 0.7, false),
+    rec("B789", 490.0, 1.92, 0.5, 0.7, true),
+    rec("C550", 386.0, 0.20, 0.8, 1.0, true),
+    rec("CRJ9", 447.0, 0.50, 0.7, 0.9, false),
+    rec("E170", 440.0, 0.47, 0.7, 0.9, false),
+    rec("E190", 444.0, 0.53, 0.7, 0.9, true),
+    rec("E195", 444.0, 0.57, 0.7, 0.9, false),
+];
+
+/// `ZZZZ`: a medium twin-jet with the A320's figures.
+pub const DEFAULT_CATEGORY: TypeRecord = rec("ZZZZ", 450.0, 0.71, 0.7, 0.9, false);
+
+/// Looks a designator up (case-insensitive); `ZZZZ` gives the default category.
+pub fn lookup(icao: &str) -> Option<&'static TypeRecord> {
+    if icao.eq_ignore_ascii_case(DEFAULT_CATEGORY.icao) {
+        return Some(&DEFAULT_CATEGORY);
+    }
+    TYPES.iter().find(|t| t.icao.eq_ignore_ascii_case(icao))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn calibrated_flows_match_openap() {
+        let expected = [
+            ("A320", 450.0, 0.71),
+            ("B738", 450.0, 0.69),
+            ("E190", 444.0, 0.53),
+            ("A333", 467.0, 1.53),
+            ("B789", 490.0, 1.92),
+            ("B77W", 484.0, 3.04),
+            ("A388", 484.0, 3.70),
+            ("C550", 386.0, 0.20),
+        ];
+        for (icao, v, ff) in expected {
+            let perf = lookup(icao).expect("type in table").performance();
+            let got = perf.fuel_flow_kg_per_s(v);
+            assert!((got - ff).abs() / ff < 0.02, "{icao}: {got} vs {ff}");
+        }
+        let a320 = lookup("a320").expect("case-insensitive").performance();
+        assert!((a320.fuel_kg_per_nm(450.0) - 5.68).abs() < 0.01);
+    }
+
+    #[test]
+    fn fuel_per_nm_is_lowest_at_cruise() {
+        for t in TYPES {
+            let p = t.performance();
+            let at = p.fuel_kg_per_nm(p.cruise_speed_kt);
+            assert!(p.fuel_kg_per_nm(p.cruise_speed_kt * 0.9) > at, "{}", t.icao);
+            assert!(p.fuel_kg_per_nm(p.cruise_speed_kt * 1.05) > at, "{}", t.icao);
+            assert!(p.invalid_field().is_none(), "{}", t.icao);
+        }
+    }
+
+    #[test]
+    fn simpson_matches_fine_quadrature() {
+        let p = lookup("A320").expect("type").performance();
+        let (v0, v1, d) = (450.0, 400.0, 70.0);
+        let n = 100_000;
+        let fine: f64 = (0..n)
+            .map(|i| {
+                let t = (i as f64 + 0.5) / n as f64;
+                p.fuel_flow_kg_per_s(v0 + (v1 - v0) * t) * d / n as f64
+            })
+            .sum();
+        assert!((p.fuel_kg_linear(v0, v1, d) - fine).abs() < 1e-6);
+    }
+
+    #[test]
+    fn table_has_the_required_types() {
+        for icao in [
+            "A319", "A320", "A321", "A20N", "B737", "B738", "B739", "B38M", "E170", "E190", "E195",
+            "CRJ9", "A332", "A333", "A359", "B772", "B77W", "B788", "B789", "B744", "B748",
+            "A388", "C550",
+        ] {
+            assert!(lookup(icao).is_some(), "{icao}");
+        }
+        assert!(lookup("XXXX").is_none());
+        assert_eq!(lookup("zzzz").map(|t| t.icao), Some("ZZZZ"));
+    }
+}

@@ -1,0 +1,455 @@
+//! Step 2 of the method (paper, Section 2, "Step 2 - constraints graph generation"): are two
+//! trajectories of different aircraft separated at every instant?
+//!
+//! Two entry points:
+//! - [`min_distance_nm`]: the exact minimum horizontal distance over continuous time. Each
+//!   pair of overlapping legs gives a relative position that is quadratic in time, so the
+//!   squared distance is a quartic; its minimum is at an interval end or at a root of its
+//!   cubic derivative, which is bracketed between the derivative's own turning points and
+//!   found by bisection. No close approach between sample points can be missed, because there
+//!   are no sample points.
+//! - [`Separation::compatible`]: the predicate the search calls lazily. It first compares, for
+//!   each of [`CHUNKS`] time windows, the bounding boxes of the two trajectories; only windows
+//!   whose boxes come closer than the minimum run the exact test, with early exit.
+//!
+//! A pair is checked from time 0 until the later of the two exits: an aircraft that has left
+//! goes on straight along its last leg, so it cannot vanish from under the other one.
+//! This module reads trajectories and nothing else.
+
+use crate::model::Conflict;
+use crate::trajectory::{Leg, TrajectoryRef, TrajectorySet};
+
+/// Number of time windows of the prefilter.
+pub const CHUNKS: usize = 16;
+
+/// Relative motion of two legs over `[0, len]` from a common start: `d(t) = d0 + d1 t + d2 t^2`.
+#[derive(Debug, Clone, Copy)]
+struct Relative {
+    d0: (f64, f64),
+    d1: (f64, f64),
+    d2: (f64, f64),
+    len: f64,
+}
+
+#[inline]
+fn relative(a: &Leg, b: &Leg, t0: f64, t1: f64) -> Relative {
+    let (pa, wa, qa) = leg_poly(a, t0);
+    let (pb, wb, qb) = leg_poly(b, t0);
+    Relative {
+        d0: (pa.0 - pb.0, pa.1 - pb.1),
+        d1: (a.ux * wa - b.ux * wb, a.uy * wa - b.uy * wb),
+        d2: (a.ux * qa - b.ux * qb, a.uy * qa - b.uy * qb),
+        len: t1 - t0,
+    }
+}
+
+/// Position at `t0`, speed in NM/s at `t0`, and half the acceleration in NM/s^2.
+#[inline]
+fn leg_poly(l: &Leg, t0: f64) -> ((f64, f64), f64, f64) {
+    let dt = t0 - l.t0_s;
+    let s = (l.v0_kt * dt + 0.5 * l.a_kt_per_s * dt * dt) / 3600.0;
+    (
+        (l.x0_nm + l.ux * s, l.y0_nm + l.uy * s),
+        (l.v0_kt + l.a_kt_per_s * dt) / 3600.0,
+        l.a_kt_per_s / 7200.0,
+    )
+}
+
+impl Relative {
+    #[inline]
+    fn dist2(&self, t: f64) -> f64 {
+        let x = self.d0.0 + t * (self.d1.0 + t * self.d2.0);
+        let y = self.d0.1 + t * (self.d1.1 + t * self.d2.1);
+        x * x + y * y
+    }
+
+    /// Minimum squared distance over `[0, len]`.
+    #[inline]
+    fn min_dist2(&self) -> f64 {
+        let (d0, d1, d2) = (self.d0, self.d1, self.d2);
+        let dot = |a: (f64, f64), b: (f64, f64)| a.0 * b.0 + a.1 * b.1;
+        let mut best = self.dist2(0.0).min(self.dist2(self.len));
+        let c3 = 2.0 * dot(d2, d2);
+        if c3 == 0.0 {
+            let vv = dot(d1, d1);
+            if vv > 0.0 {
+                let t = (-dot(d0, d1) / vv).clamp(0.0, self.len);
+                best = best.min(self.dist2(t));
+            }
+            return best;
+        }
+        // f'(t)/2 = c3 t^3 + c2 t^2 + c1 t + c0; its turning points split [0, len] into
+        // intervals on which it is monotone, each holding at most one root.
+        let c2 = 3.0 * dot(d1, d2);
+        let c1 = dot(d1, d1) + 2.0 * dot(d0, d2);
+        let c0 = dot(d0, d1);
+        let g = |t: f64| ((c3 * t + c2) * t + c1) * t + c0;
+        let mut cuts = [0.0, self.len, self.len, self.len];
+        let (qa, qb, qc) = (3.0 * c3, 2.0 * c2, c1);
+        let disc = qb * qb - 4.0 * qa * qc;
+        if disc >= 0.0 {
+            let sq = disc.sqrt();
+            let q = -0.5 * (qb + qb.signum() * sq);
+            let (mut r1, mut r2) = (q / qa, if q != 0.0 { qc / q } else { 0.0 });
+            if r1 > r2 {
+                std::mem::swap(&mut r1, &mut r2);
+            }
+            cuts[1] = r1.clamp(0.0, self.len);
+            cuts[2] = r2.clamp(0.0, self.len);
+        }
+        for w in 0..3 {
+            let (mut lo, mut hi) = (cuts[w], cuts[w + 1]);
+            if hi <= lo {
+                continue;
+            }
+            let (glo, ghi) = (g(lo), g(hi));
+            if glo == 0.0 {
+                best = best.min(self.dist2(lo));
+                continue;
+            }
+            if glo.signum() == ghi.signum() {
+                continue;
+            }
+            for _ in 0..60 {
+                let mid = 0.5 * (lo + hi);
+                if g(mid).signum() == glo.signum() {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+                if hi - lo < 1e-9 {
+                    break;
+                }
+            }
+            best = best.min(self.dist2(0.5 * (lo + hi)));
+        }
+        best
+    }
+}
+
+/// Walks the overlapping legs of two trajectories over `[t_from, t_to]`, calling `f` with
+/// each relative motion; stops early when `f` returns false.
+#[inline]
+fn for_each_overlap(
+    a: &[Leg],
+    b: &[Leg],
+    t_from: f64,
+    t_to: f64,
+    mut f: impl FnMut(&Relative) -> bool,
+) -> bool {
+    let start = |legs: &[Leg]| legs.partition_point(|l| l.t0_s <= t_from).saturating_sub(1);
+    let (mut i, mut j) = (start(a), start(b));
+    let mut t = t_from;
+    while t < t_to {
+        let end_a = a.get(i + 1).map_or(f64::INFINITY, |l| l.t0_s);
+        let end_b = b.get(j + 1).map_or(f64::INFINITY, |l| l.t0_s);
+        let end = end_a.min(end_b).min(t_to);
+        if end > t && !f(&relative(&a[i], &b[j], t, end)) {
+            return false;
+        }
+        t = end;
+        if end_a <= end {
+            i += 1;
+        }
+        if end_b <= end {
+            j += 1;
+        }
+    }
+    true
+}
+
+/// The exact minimum horizontal distance between two trajectories, from time 0 until the
+/// later of their exits.
+pub fn min_distance_nm(a: TrajectoryRef<'_>, b: TrajectoryRef<'_>) -> f64 {
+    let mut best = f64::INFINITY;
+    for_each_overlap(a.legs, b.legs, 0.0, a.t_exit_s.max(b.t_exit_s), |r| {
+        best = best.min(r.min_dist2());
+        true
+    });
+    best.sqrt()
+}
+
+/// True when the two trajectories stay at least `sep_nm` apart.
+pub fn separated(a: TrajectoryRef<'_>, b: TrajectoryRef<'_>, sep_nm: f64) -> bool {
+    let sep2 = sep_nm * sep_nm;
+    for_each_overlap(a.legs, b.legs, 0.0, a.t_exit_s.max(b.t_exit_s), |r| {
+        r.min_dist2() >= sep2
+    })
+}
+
+/// Bounding boxes of one aircraft's trajectories over the prefilter's time windows.
+#[derive(Debug, Clone)]
+struct Boxes {
+    /// `[min_x, min_y, max_x, max_y]` for trajectory `i`, window `k` at `i * CHUNKS + k`.
+    boxes: Vec<[f64; 4]>,
+    /// The whole aircraft: the union over all its trajectories.
+    union: [f64; 4],
+}
+
+fn boxes_of(set: &TrajectorySet, chunk_s: f64) -> Boxes {
+    let mut boxes = Vec::with_capacity(set.len() * CHUNKS);
+    let mut union = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+    for i in 0..set.len() {
+        let t = set.get(i);
+        for k in 0..CHUNKS {
+            let (w0, w1) = (k as f64 * chunk_s, (k + 1) as f64 * chunk_s);
+            let mut bx = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+            // Speeds stay positive, so a leg's extent over a window is its two end points.
+            let mut add = |x: f64, y: f64| {
+                bx[0] = bx[0].min(x);
+                bx[1] = bx[1].min(y);
+                bx[2] = bx[2].max(x);
+                bx[3] = bx[3].max(y);
+            };
+            for (li, l) in t.legs.iter().enumerate() {
+                let l_end = t.legs.get(li + 1).map_or(f64::INFINITY, |n| n.t0_s);
+                let (s0, s1) = (l.t0_s.max(w0), l_end.min(w1));
+                if s1 < s0 {
+                    continue;
+                }
+                let p0 = l.position_at(s0);
+                let p1 = l.position_at(s1);
+                add(p0.x_nm, p0.y_nm);
+                add(p1.x_nm, p1.y_nm);
+            }
+            for d in 0..2 {
+                union[d] = union[d].min(bx[d]);
+                union[d + 2] = union[d + 2].max(bx[d + 2]);
+            }
+            boxes.push(bx);
+        }
+    }
+    Boxes { boxes, union }
+}
+
+#[inline]
+fn box_gap2(a: &[f64; 4], b: &[f64; 4]) -> f64 {
+    let dx = (a[0] - b[2]).max(b[0] - a[2]).max(0.0);
+    let dy = (a[1] - b[3]).max(b[1] - a[3]).max(0.0);
+    dx * dx + dy * dy
+}
+
+/// Compatibility oracle over the trajectory sets of a conflict's aircraft.
+#[derive(Debug)]
+pub struct Separation<'a> {
+    sets: Vec<&'a TrajectorySet>,
+    boxes: Vec<Boxes>,
+    chunk_s: f64,
+    sep_nm: f64,
+    sep2: f64,
+    /// `interacts[i * n + j]`: false when aircraft `i` and `j` can never conflict (vertically
+    /// separated, or every trajectory of one always far from every one of the other).
+    interacts: Vec<bool>,
+}
+
+impl<'a> Separation<'a> {
+    /// Builds the oracle. `check_sep_nm` is the distance that compatible pairs must keep.
+    pub fn new(conflict: &Conflict, sets: Vec<&'a TrajectorySet>, check_sep_nm: f64) -> Self {
+        let horizon_s = sets
+            .iter()
+            .flat_map(|s| s.t_exit_s.iter().copied())
+            .fold(1.0, f64::max);
+        let chunk_s = horizon_s / CHUNKS as f64 * (1.0 + 1e-12);
+        let boxes: Vec<Boxes> = sets.iter().map(|s| boxes_of(s, chunk_s)).collect();
+        let n = sets.len();
+        let sep2 = check_sep_nm * check_sep_nm;
+        let mut interacts = vec![false; n * n];
+        for i in 0..n {
+            for j in 0..n {
+                interacts[i * n + j] = i != j
+                    && !conflict.vertically_separated(i, j)
+                    && box_gap2(&boxes[i].union, &boxes[j].union) < sep2;
+            }
+        }
+        Self {
+            sets,
+            boxes,
+            chunk_s,
+            sep_nm: check_sep_nm,
+            sep2,
+            interacts,
+        }
+    }
+
+    pub fn separation_nm(&self) -> f64 {
+        self.sep_nm
+    }
+
+    pub fn aircraft(&self) -> usize {
+        self.sets.len()
+    }
+
+    pub fn set(&self, i: usize) -> &TrajectorySet {
+        self.sets[i]
+    }
+
+    /// False when aircraft `i` and `j` can never come within the minimum.
+    pub fn interacts(&self, i: usize, j: usize) -> bool {
+        self.interacts[i * self.sets.len() + j]
+    }
+
+    /// True when trajectory `a` of aircraft `i` and trajectory `b` of aircraft `j` keep the
+    /// minimum at all times.
+    #[inline]
+    pub fn compatible(&self, i: usize, a: usize, j: usize, b: usize) -> bool {
+        if !self.interacts(i, j) {
+            return true;
+        }
+        let (si, sj) = (self.sets[i], self.sets[j]);
+        let (la, lb) = (si.legs_of(a), sj.legs_of(b));
+        let t_to = si.t_exit_s[a].max(sj.t_exit_s[b]);
+        let ba = &self.boxes[i].boxes[a * CHUNKS..(a + 1) * CHUNKS];
+        let bb = &self.boxes[j].boxes[b * CHUNKS..(b + 1) * CHUNKS];
+        for k in 0..CHUNKS {
+            let w0 = k as f64 * self.chunk_s;
+            if w0 >= t_to {
+                break;
+            }
+            if box_gap2(&ba[k], &bb[k]) >= self.sep2 {
+                continue;
+            }
+            let w1 = (w0 + self.chunk_s).min(t_to);
+            if !for_each_overlap(la, lb, w0, w1, |r| r.min_dist2() >= self.sep2) {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// The exact minimum distance between two trajectories of different aircraft.
+    pub fn min_distance_nm(&self, i: usize, a: usize, j: usize, b: usize) -> f64 {
+        min_distance_nm(self.sets[i].get(a), self.sets[j].get(b))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn leg(t0: f64, x: f64, y: f64, heading: f64, v: f64, a: f64) -> Leg {
+        let d = crate::geometry::Vec2::from_heading_deg(heading);
+        Leg {
+            t0_s: t0,
+            x0_nm: x,
+            y0_nm: y,
+            ux: d.x_nm,
+            uy: d.y_nm,
+            v0_kt: v,
+            a_kt_per_s: a,
+        }
+    }
+
+    /// A random piecewise trajectory: up to 4 legs, continuous, speeds positive.
+    fn random_legs(
+        x: f64,
+        y: f64,
+        pieces: Vec<(f64, f64, f64)>,
+        v0: f64,
+    ) -> (Vec<Leg>, f64) {
+        let mut legs = Vec::new();
+        let mut t = 0.0;
+        let mut p = crate::geometry::Vec2::new(x, y);
+        let mut v = v0;
+        for (dur, heading, a) in pieces {
+            // Keep the speed positive through the leg.
+            let a = if v + a * dur < 50.0 { 0.0 } else { a };
+            let l = leg(t, p.x_nm, p.y_nm, heading, v, a);
+            p = l.position_at(t + dur);
+            v = l.speed_at(t + dur);
+            legs.push(l);
+            t += dur;
+        }
+        (legs, t)
+    }
+
+    fn reference_min(a: &[Leg], b: &[Leg], t_end: f64, steps: usize) -> f64 {
+        let ta = TrajectoryRef { legs: a, orders: &[], t_exit_s: t_end, fuel_kg: 0.0 };
+        let tb = TrajectoryRef { legs: b, orders: &[], t_exit_s: t_end, fuel_kg: 0.0 };
+        (0..=steps)
+            .map(|k| {
+                let t = t_end * k as f64 / steps as f64;
+                (ta.position_at(t) - tb.position_at(t)).norm()
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    #[test]
+    fn head_on_meets() {
+        let a = [leg(0.0, -10.0, 0.0, 90.0, 360.0, 0.0)];
+        let b = [leg(0.0, 10.0, 1.0, 270.0, 360.0, 0.0)];
+        let ta = TrajectoryRef { legs: &a, orders: &[], t_exit_s: 200.0, fuel_kg: 0.0 };
+        let tb = TrajectoryRef { legs: &b, orders: &[], t_exit_s: 200.0, fuel_kg: 0.0 };
+        assert!((min_distance_nm(ta, tb) - 1.0).abs() < 1e-12);
+        assert!(!separated(ta, tb, 5.0));
+        assert!(separated(ta, tb, 0.9));
+    }
+
+    #[test]
+    fn closest_approach_between_samples_is_found() {
+        // Crossing at 600 kt closing speed: a 1 s sampler would miss the 0.01 NM minimum.
+        let a = [leg(0.0, -10.0, 0.0, 90.0, 450.0, 0.0)];
+        let b = [leg(0.0, 10.0, 0.01, 270.0, 450.0, 0.0)];
+        let ta = TrajectoryRef { legs: &a, orders: &[], t_exit_s: 100.0, fuel_kg: 0.0 };
+        let tb = TrajectoryRef { legs: &b, orders: &[], t_exit_s: 100.0, fuel_kg: 0.0 };
+        assert!((min_distance_nm(ta, tb) - 0.01).abs() < 1e-9);
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(150))]
+        #[test]
+        fn exact_min_matches_dense_sampling(
+            xa in -30.0f64..30.0, ya in -30.0f64..30.0, xb in -30.0f64..30.0, yb in -30.0f64..30.0,
+            va in 300.0f64..500.0, vb in 300.0f64..500.0,
+            pa in proptest::collection::vec((10.0f64..120.0, 0.0f64..360.0, -1.0f64..1.0), 1..4),
+            pb in proptest::collection::vec((10.0f64..120.0, 0.0f64..360.0, -1.0f64..1.0), 1..4),
+        ) {
+            let (la, ea) = random_legs(xa, ya, pa, va);
+            let (lb, eb) = random_legs(xb, yb, pb, vb);
+            let t_end = ea.max(eb);
+            let ta = TrajectoryRef { legs: &la, orders: &[], t_exit_s: t_end, fuel_kg: 0.0 };
+            let tb = TrajectoryRef { legs: &lb, orders: &[], t_exit_s: t_end, fuel_kg: 0.0 };
+            let exact = min_distance_nm(ta, tb);
+            // Dense sampling: the true minimum is between the sampled one and the sampled
+            // one minus the largest relative motion in half a step.
+            let steps = 100_000;
+            let sampled = reference_min(&la, &lb, t_end, steps);
+            let half_step_motion = 2.0 * 600.0 / 3600.0 * (t_end / steps as f64) / 2.0;
+            prop_assert!(exact <= sampled + 1e-6, "exact {exact} > sampled {sampled}");
+            prop_assert!(exact >= sampled - half_step_motion - 1e-6,
+                "exact {exact} far below sampled {sampled}");
+            // Refine around the sampled minimum: the exact value is met to 1e-6 NM.
+            let fine = golden_refine(&ta, &tb, t_end);
+            prop_assert!((exact - fine).abs() < 1e-6 || exact < fine,
+                "exact {exact} vs refined {fine}");
+        }
+    }
+
+    /// Minimum by dense sampling followed by local refinement (independent of the exact code).
+    fn golden_refine(a: &TrajectoryRef<'_>, b: &TrajectoryRef<'_>, t_end: f64) -> f64 {
+        let d = |t: f64| (a.position_at(t) - b.position_at(t)).norm();
+        let steps = 20_000;
+        let h = t_end / steps as f64;
+        let mut best = f64::INFINITY;
+        for k in 0..=steps {
+            let t = k as f64 * h;
+            if d(t) < best + 0.5 {
+                // Ternary search within the neighbouring steps (d is unimodal at this scale
+                // except at leg joints, which are sampled themselves).
+                let (mut lo, mut hi) = ((t - h).max(0.0), (t + h).min(t_end));
+                for _ in 0..100 {
+                    let m1 = lo + (hi - lo) / 3.0;
+                    let m2 = hi - (hi - lo) / 3.0;
+                    if d(m1) < d(m2) { hi = m2 } else { lo = m1 }
+                }
+                best = best.min(d(lo)).min(d(t));
+            }
+        }
+        for l in a.legs.iter().chain(b.legs.iter()) {
+            if l.t0_s <= t_end {
+                best = best.min(d(l.t0_s));
+            }
+        }
+        best.min(d(t_end))
+    }
+}

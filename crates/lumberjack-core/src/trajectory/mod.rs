@@ -1,0 +1,220 @@
+//! Step 1 of the method (paper, Section 2, "Step 1 - trajectory generation"): the orders a
+//! controller can give, the discretisation that enumerates them, and the trajectories they
+//! produce, each legal and costed in fuel.
+//!
+//! A trajectory is a list of [`Leg`]s: straight lines flown at constant acceleration (turns
+//! are points, speed changes run at the type's constant rate). The last leg starts at the
+//! exit and goes on along the final heading, so that separation can still be checked while
+//! the other aircraft of a pair has not left yet. This module may not know about search,
+//! HTTP or files.
+
+pub mod generate;
+
+use crate::geometry::Vec2;
+use crate::kinematics;
+
+pub use generate::{generate, Generated, TrajectorySet};
+
+/// How finely the manoeuvre space is cut (paper, Section 2 and Table 1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct Discretisation {
+    /// `p`: the resolution period is split into this many equal segments; an order may start
+    /// at the start of each, and the final direct-to-exit at the end of the last one.
+    pub segments: u8,
+    /// `m`: at most this many manoeuvre orders (turn, speed, turn-and-speed).
+    pub max_orders: u8,
+    /// `g` in 1..=4: steps of 20/10/5/2 degrees and 20/10/5/2 %.
+    pub granularity: u8,
+}
+
+/// A discretisation that cannot be used.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum DiscretisationError {
+    #[error("segments must be in 1..=12, got {0}")]
+    Segments(u8),
+    #[error("max_orders must be in 0..=4 and at most segments, got {0}")]
+    MaxOrders(u8),
+    #[error("granularity must be in 1..=4, got {0}")]
+    Granularity(u8),
+}
+
+/// The largest turn and speed change one order may give.
+pub const MAX_TURN_DEG: i16 = 40;
+pub const MAX_SPEED_CHANGE_PCT: i16 = 40;
+
+/// Turn-and-speed orders are offered only when the period has at most this many segments:
+/// controllers avoid compound orders, and with few segments they are the only way to combine
+/// both (paper, Section 2).
+pub const COMBINED_MAX_SEGMENTS: u8 = 1;
+
+/// The resolution period is this fraction of each aircraft's direct flight time: orders after
+/// it would come when the aircraft is near its exit, too late to help.
+pub const RESOLUTION_FRACTION: f64 = 0.6;
+
+impl Discretisation {
+    pub const fn new(segments: u8, max_orders: u8, granularity: u8) -> Self {
+        Self {
+            segments,
+            max_orders,
+            granularity,
+        }
+    }
+
+    pub fn validate(&self) -> Result<(), DiscretisationError> {
+        if !(1..=12).contains(&self.segments) {
+            return Err(DiscretisationError::Segments(self.segments));
+        }
+        if self.max_orders > 4 || self.max_orders > self.segments {
+            return Err(DiscretisationError::MaxOrders(self.max_orders));
+        }
+        if !(1..=4).contains(&self.granularity) {
+            return Err(DiscretisationError::Granularity(self.granularity));
+        }
+        Ok(())
+    }
+
+    /// Step of turns in degrees and of speed changes in percent.
+    pub fn step(&self) -> i16 {
+        match self.granularity {
+            1 => 20,
+            2 => 10,
+            3 => 5,
+            _ => 2,
+        }
+    }
+
+    /// The manoeuvre orders available at the start of a segment.
+    pub fn manoeuvres(&self) -> Vec<Manoeuvre> {
+        let step = self.step();
+        let turns: Vec<i16> = (1..)
+            .map(|k| k * step)
+            .take_while(|d| *d <= MAX_TURN_DEG)
+            .flat_map(|d| [-d, d])
+            .collect();
+        let speeds: Vec<i16> = (1..)
+            .map(|k| k * step)
+            .take_while(|d| *d <= MAX_SPEED_CHANGE_PCT)
+            .flat_map(|d| [-d, d])
+            .collect();
+        let mut out: Vec<Manoeuvre> = turns
+            .iter()
+            .map(|&turn_deg| Manoeuvre::Turn { turn_deg })
+            .collect();
+        out.extend(speeds.iter().map(|&pct| Manoeuvre::Speed { pct }));
+        if self.segments <= COMBINED_MAX_SEGMENTS {
+            for &turn_deg in &turns {
+                for &pct in &speeds {
+                    out.push(Manoeuvre::TurnAndSpeed { turn_deg, pct });
+                }
+            }
+        }
+        out
+    }
+
+    /// The paper's `n`: manoeuvres plus Do-Nothing (Table 1 gives 17 for granularity 2).
+    pub fn choices_per_segment(&self) -> usize {
+        self.manoeuvres().len() + 1
+    }
+}
+
+impl std::fmt::Display for Discretisation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "p={} m={} g={}",
+            self.segments, self.max_orders, self.granularity
+        )
+    }
+}
+
+/// A manoeuvre order before it is placed in time. Turns are signed: positive is right.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Manoeuvre {
+    Turn { turn_deg: i16 },
+    Speed { pct: i16 },
+    TurnAndSpeed { turn_deg: i16, pct: i16 },
+}
+
+/// What an order tells the pilot.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum OrderKind {
+    /// Turn by `turn_deg` (positive right) onto `heading_deg`.
+    Turn { turn_deg: i16, heading_deg: f64 },
+    /// Change speed by `pct` of the current speed, to `speed_kt`.
+    Speed { pct: i16, speed_kt: f64 },
+    TurnAndSpeed {
+        turn_deg: i16,
+        heading_deg: f64,
+        pct: i16,
+        speed_kt: f64,
+    },
+    /// Proceed direct to the exit on `heading_deg`, at `speed_kt`.
+    DirectToExit { heading_deg: f64, speed_kt: f64 },
+}
+
+/// An order at a time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Order {
+    pub t_s: f64,
+    pub kind: OrderKind,
+}
+
+impl Order {
+    pub fn is_manoeuvre(&self) -> bool {
+        !matches!(self.kind, OrderKind::DirectToExit { .. })
+    }
+}
+
+/// A straight leg at constant acceleration, flown from `t0_s` until the next leg starts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Leg {
+    pub t0_s: f64,
+    pub x0_nm: f64,
+    pub y0_nm: f64,
+    /// Unit direction of flight.
+    pub ux: f64,
+    pub uy: f64,
+    pub v0_kt: f64,
+    /// Signed, kt per second.
+    pub a_kt_per_s: f64,
+}
+
+impl Leg {
+    pub fn start(&self) -> Vec2 {
+        Vec2::new(self.x0_nm, self.y0_nm)
+    }
+
+    pub fn dir(&self) -> Vec2 {
+        Vec2::new(self.ux, self.uy)
+    }
+
+    pub fn position_at(&self, t_s: f64) -> Vec2 {
+        let s = kinematics::distance_nm(self.v0_kt, self.a_kt_per_s, t_s - self.t0_s);
+        Vec2::new(self.x0_nm + self.ux * s, self.y0_nm + self.uy * s)
+    }
+
+    pub fn speed_at(&self, t_s: f64) -> f64 {
+        self.v0_kt + self.a_kt_per_s * (t_s - self.t0_s)
+    }
+}
+
+/// A borrowed view of one generated trajectory.
+#[derive(Debug, Clone, Copy)]
+pub struct TrajectoryRef<'a> {
+    pub legs: &'a [Leg],
+    pub orders: &'a [Order],
+    pub t_exit_s: f64,
+    pub fuel_kg: f64,
+}
+
+impl TrajectoryRef<'_> {
+    /// Position at any time from 0 on (after the exit: straight on along the last leg).
+    pub fn position_at(&self, t_s: f64) -> Vec2 {
+        self.leg_at(t_s).position_at(t_s)
+    }
+
+    pub fn leg_at(&self, t_s: f64) -> &Leg {
+        let k = self.legs.partition_point(|l| l.t0_s <= t_s);
+        &self.legs[k.saturating_sub(1)]
+    }
+}
