@@ -284,7 +284,6 @@
     st.world = buildWorld(req);
     resetResults();
     ui.legendHalfSep.textContent = String(+(st.world.sep / 2).toFixed(2));
-    updateDeadline(0);
     renderAll();
   }
 
@@ -296,6 +295,7 @@
     st.count = 0;
     st.bounds = null;
     st.conflictUrl = null;
+    updateDeadline(0);
     computeTracks();
   }
 
@@ -489,7 +489,7 @@
     north.append(sv('path', { d: 'M0,-14 L6,4 L0,0 L-6,4 Z' }));
     north.append(sv('text', { x: 0, y: 18, 'text-anchor': 'middle' }, 'N'));
     svg.append(north);
-    svg.append(sv('text', { x: W - 10, y: H - 8, class: 'grid-label', 'text-anchor': 'end' },
+    svg.append(sv('text', { x: W - 44, y: 16, class: 'grid-label', 'text-anchor': 'end' },
       `grid ${+step.toFixed(6)} NM${w.proj.geo ? ' (local projection of lat/lon)' : ''}`));
   }
 
@@ -592,7 +592,7 @@
     svg.replaceChildren();
     const W = 320;
     const H = 150;
-    const m = { l: 46, r: 10, t: 10, b: 24 };
+    const m = { l: 46, r: 10, t: 22, b: 24 };
     const deadlineMs = (st.world ? st.world.deadline : DEFAULT_DEADLINE_S) * 1000;
     const pts = st.fuel;
     const tMax = Math.max(deadlineMs, ...pts.map((p) => p.t));
@@ -612,7 +612,7 @@
     for (let t = 0; t <= tMax / 1000 + 1e-9; t += tStep) {
       svg.append(sv('text', { x: X(t * 1000), y: H - 8, 'text-anchor': 'middle', class: 'chart-label' }, `${+t.toFixed(3)}s`));
     }
-    svg.append(sv('text', { x: m.l + 4, y: m.t + 12, class: 'chart-label' }, 'extra fuel, kg'));
+    svg.append(sv('text', { x: m.l, y: 14, class: 'chart-label' }, 'extra fuel, kg'));
     if (!pts.length) return;
     let d = `M${X(pts[0].t).toFixed(1)},${Y(pts[0].kg).toFixed(1)}`;
     for (let k = 1; k < pts.length; k++) d += ` H${X(pts[k].t).toFixed(1)} V${Y(pts[k].kg).toFixed(1)}`;
@@ -623,7 +623,7 @@
       svg.append(sv('circle', { cx: X(p.t), cy: Y(p.kg), r: 3, class: 'fuel-point' }, sv('title', null, `${fmt(p.t / 1000, 2)} s: ${fmt(p.kg)} kg`)));
     }
     const last = pts[pts.length - 1];
-    svg.append(sv('text', { x: W - m.r - 4, y: m.t + 12, 'text-anchor': 'end', class: 'chart-value' }, `${fmt(last.kg)} kg`));
+    svg.append(sv('text', { x: W - m.r, y: 14, 'text-anchor': 'end', class: 'chart-value' }, `latest ${fmt(last.kg)} kg`));
   }
 
   function updateDeadline(ms) {
@@ -789,12 +789,13 @@
 
   async function resolve() {
     if (st.running) return;
+    clearTimeout(parseTimer);
     clearError();
     const body = ui.request.value;
     let req = null;
     try { req = JSON.parse(body); } catch (_) { req = null; }
     if (req && typeof req === 'object' && !Array.isArray(req)) setRequest(req);
-    else { resetResults(); renderAll(); }
+    else { st.req = null; st.world = null; resetResults(); renderAll(); }
     const ctrl = new AbortController();
     st.controller = ctrl;
     setRunning(true);

@@ -8,8 +8,12 @@
 //! **Invariant:** nothing here does I/O, spawns processes, reads the clock except through
 //! [`search::Budget`], or knows about HTTP.
 
+pub mod advisory;
+pub mod anytime;
 pub mod geometry;
 pub mod kinematics;
 pub mod model;
+pub mod scenario;
+pub mod search;
 pub mod separation;
 pub mod trajectory;

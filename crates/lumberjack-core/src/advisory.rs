@@ -1,0 +1,227 @@
+//! What leaves the solver for a controller: per aircraft, the orders as an ATC would say
+//! them, and the trajectory as breakpoints (the motion between two consecutive points is a
+//! straight line at constant acceleration). Pure formatting: no search, no I/O.
+
+use crate::geometry::{GeoPoint, Vec2};
+use crate::model::Conflict;
+use crate::separation;
+use crate::trajectory::{Order, OrderKind, TrajectorySet};
+
+/// One point of an emitted trajectory.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Breakpoint {
+    pub t_s: f64,
+    pub position: Vec2,
+    /// Set when the conflict was given in WGS84.
+    pub geo: Option<GeoPoint>,
+    pub speed_kt: f64,
+    /// Heading flown from this point on.
+    pub heading_deg: f64,
+}
+
+/// An order with its phrasing.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpokenOrder {
+    pub order: Order,
+    pub text: String,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct AircraftAdvisory {
+    pub callsign: String,
+    pub fuel_kg: f64,
+    pub extra_fuel_kg: f64,
+    /// Empty when the aircraft keeps its direct flight.
+    pub orders: Vec<SpokenOrder>,
+    pub trajectory: Vec<Breakpoint>,
+    pub exit_t_s: f64,
+}
+
+/// A full resolution: one trajectory per aircraft.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Advisory {
+    pub aircraft: Vec<AircraftAdvisory>,
+    pub total_fuel_kg: f64,
+    pub extra_fuel_kg: f64,
+    /// Smallest horizontal distance between two aircraft that are not vertically separated;
+    /// `None` when there is no such pair.
+    pub min_separation_nm: Option<f64>,
+}
+
+/// Phrases an order for `callsign`.
+pub fn phrase(callsign: &str, order: &Order, speed_before_kt: f64) -> String {
+    let turn = |deg: i16| {
+        let side = if deg < 0 { "LEFT" } else { "RIGHT" };
+        format!("TURN {side} {} DEGREES", deg.unsigned_abs())
+    };
+    let speed = |pct: i16, kt: f64| {
+        let verb = if pct < 0 { "REDUCE" } else { "INCREASE" };
+        format!("{verb} SPEED TO {kt:.0} KNOTS")
+    };
+    match order.kind {
+        OrderKind::Turn { turn_deg, .. } => format!("{callsign} {}", turn(turn_deg)),
+        OrderKind::Speed { pct, speed_kt } => format!("{callsign} {}", speed(pct, speed_kt)),
+        OrderKind::TurnAndSpeed {
+            turn_deg,
+            pct,
+            speed_kt,
+            ..
+        } => format!("{callsign} {} AND {}", turn(turn_deg), speed(pct, speed_kt)),
+        OrderKind::DirectToExit { speed_kt, .. } => {
+            if (speed_kt - speed_before_kt).abs() < 0.5 {
+                format!("{callsign} PROCEED DIRECT EXIT")
+            } else {
+                format!("{callsign} PROCEED DIRECT EXIT, SPEED {speed_kt:.0} KNOTS")
+            }
+        }
+    }
+}
+
+/// Builds the advisory for trajectory `choice[i]` of each aircraft `i`.
+pub fn build(conflict: &Conflict, sets: &[&TrajectorySet], choice: &[usize]) -> Advisory {
+    let mut aircraft = Vec::with_capacity(choice.len());
+    for (i, (&set, &c)) in sets.iter().zip(choice).enumerate() {
+        let ac = &conflict.aircraft[i];
+        let t = set.get(c);
+        let mut trajectory: Vec<Breakpoint> = Vec::with_capacity(t.legs.len());
+        for (k, leg) in t.legs.iter().enumerate() {
+            // Orders at one instant may leave a zero-length leg; a point per instant is enough.
+            if let Some(next) = t.legs.get(k + 1) {
+                if next.t0_s <= leg.t0_s {
+                    continue;
+                }
+            }
+            let p = leg.start();
+            trajectory.push(Breakpoint {
+                t_s: leg.t0_s,
+                position: p,
+                geo: conflict.projection.map(|proj| proj.to_geo(p)),
+                speed_kt: leg.v0_kt,
+                heading_deg: leg.dir().heading_deg(),
+            });
+            if leg.t0_s >= t.t_exit_s {
+                break;
+            }
+        }
+        let manoeuvres = t.orders.iter().any(Order::is_manoeuvre);
+        let orders = if manoeuvres {
+            t.orders
+                .iter()
+                .map(|o| SpokenOrder {
+                    order: *o,
+                    text: phrase(&ac.callsign, o, t.leg_at(o.t_s - 1e-9).speed_at(o.t_s)),
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        aircraft.push(AircraftAdvisory {
+            callsign: ac.callsign.clone(),
+            fuel_kg: t.fuel_kg,
+            extra_fuel_kg: set.extra_fuel_kg(c),
+            orders,
+            trajectory,
+            exit_t_s: t.t_exit_s,
+        });
+    }
+    let mut min_sep: Option<f64> = None;
+    for i in 0..sets.len() {
+        for j in (i + 1)..sets.len() {
+            if conflict.vertically_separated(i, j) {
+                continue;
+            }
+            let d = separation::min_distance_nm(sets[i].get(choice[i]), sets[j].get(choice[j]));
+            min_sep = Some(min_sep.map_or(d, |m: f64| m.min(d)));
+        }
+    }
+    Advisory {
+        total_fuel_kg: aircraft.iter().map(|a| a.fuel_kg).sum(),
+        extra_fuel_kg: aircraft.iter().map(|a| a.extra_fuel_kg).sum(),
+        aircraft,
+        min_separation_nm: min_sep,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::tests::crossing_spec;
+    use crate::model::{Conflict, Limits};
+    use crate::trajectory::{generate, Discretisation};
+
+    #[test]
+    fn phrasing() {
+        let o = |kind| Order { t_s: 60.0, kind };
+        assert_eq!(
+            phrase("AFR123", &o(OrderKind::Turn { turn_deg: -20, heading_deg: 70.0 }), 450.0),
+            "AFR123 TURN LEFT 20 DEGREES"
+        );
+        assert_eq!(
+            phrase("AFR123", &o(OrderKind::Speed { pct: -5, speed_kt: 430.0 }), 450.0),
+            "AFR123 REDUCE SPEED TO 430 KNOTS"
+        );
+        assert_eq!(
+            phrase("AFR123", &o(OrderKind::DirectToExit { heading_deg: 90.0, speed_kt: 450.0 }), 450.0),
+            "AFR123 PROCEED DIRECT EXIT"
+        );
+        assert_eq!(
+            phrase(
+                "AFR123",
+                &o(OrderKind::TurnAndSpeed { turn_deg: 10, heading_deg: 100.0, pct: 10, speed_kt: 480.0 }),
+                450.0
+            ),
+            "AFR123 TURN RIGHT 10 DEGREES AND INCREASE SPEED TO 480 KNOTS"
+        );
+    }
+
+    /// Replaying the orders from the start reproduces the breakpoints.
+    #[test]
+    fn orders_replay_to_breakpoints() {
+        let c = Conflict::new(&crossing_spec(), &Limits::default()).expect("valid");
+        let ac = &c.aircraft[0];
+        let set = generate(ac, &[], &Discretisation::new(3, 2, 2), &|| false).set;
+        for idx in 0..set.len() {
+            let adv = build(&c, &[&set, &set], &[idx, idx]);
+            let a = &adv.aircraft[0];
+            let (mut heading, mut pos, mut t) = (ac.direct_heading_deg(), ac.start, 0.0);
+            let mut speed = ac.speed_kt;
+            let mut target = ac.speed_kt;
+            let orders: Vec<Order> = set.orders_of(idx).to_vec();
+            let mut next = 0;
+            // Fly at 0.01 s steps, applying orders at their times; compare at each breakpoint.
+            let dt: f64 = 0.01;
+            for bp in &a.trajectory {
+                while t + 1e-9 < bp.t_s {
+                    while next < orders.len() && orders[next].t_s <= t + 1e-9 {
+                        match orders[next].kind {
+                            OrderKind::Turn { heading_deg, .. } => heading = heading_deg,
+                            OrderKind::Speed { speed_kt, .. } => target = speed_kt,
+                            OrderKind::TurnAndSpeed { heading_deg, speed_kt, .. } => {
+                                heading = heading_deg;
+                                target = speed_kt;
+                            }
+                            OrderKind::DirectToExit { heading_deg, speed_kt } => {
+                                heading = heading_deg;
+                                target = speed_kt;
+                            }
+                        }
+                        next += 1;
+                    }
+                    let step = dt.min(bp.t_s - t);
+                    let rate = if target > speed { ac.perf.accel_kt_per_s } else { ac.perf.decel_kt_per_s };
+                    let v1 = if target > speed {
+                        (speed + rate * step).min(target)
+                    } else {
+                        (speed - rate * step).max(target)
+                    };
+                    pos = pos + Vec2::from_heading_deg(heading) * (0.5 * (speed + v1) * step / 3600.0);
+                    speed = v1;
+                    t += step;
+                }
+                assert!((pos - bp.position).norm() < 0.01, "traj {idx} at {}: {pos:?} vs {:?}", bp.t_s, bp.position);
+                assert!((speed - bp.speed_kt).abs() < 0.05, "traj {idx} speed at {}", bp.t_s);
+            }
+            assert!((pos - ac.exit).norm() < 0.01);
+        }
+    }
+}

@@ -1,0 +1,190 @@
+//! Step 3 of the method (paper, Sections 3 and 4): choose one trajectory per aircraft, all
+//! pairwise compatible, at least total cost. The variables are the aircraft, the domains
+//! their trajectory sets (sorted by cost), the unary costs fuel in grams, the binary hard
+//! constraints [`Separation::compatible`], checked lazily.
+//!
+//! - [`greedy`]: the paper's sequential method (Section 3.4), an upper bound in milliseconds.
+//! - [`sbf_classic`]: Algorithm 1 as published, the baseline.
+//! - [`exact`]: the default, a depth-first branch and bound with bitset forward checking.
+//! - [`wcsp`]: ToulBar2's `.wcsp` text, and the parsing of its answers.
+//!
+//! Every search takes a [`Meter`] and returns when its budget says so. This module and its
+//! children may not do I/O.
+
+pub mod budget;
+pub mod exact;
+pub mod greedy;
+pub mod sbf_classic;
+pub mod wcsp;
+
+pub use budget::{Budget, Meter, StopReason};
+
+use crate::separation::Separation;
+
+/// One trajectory index per aircraft, and the total cost in grams.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct Solution {
+    pub choice: Vec<usize>,
+    pub cost_g: i64,
+}
+
+impl Solution {
+    pub fn from_choice(sep: &Separation<'_>, choice: Vec<usize>) -> Self {
+        let cost_g = choice
+            .iter()
+            .enumerate()
+            .map(|(i, &c)| sep.set(i).cost_g[c])
+            .sum();
+        Self { choice, cost_g }
+    }
+
+    /// Re-checks every pair with the oracle.
+    pub fn is_feasible(&self, sep: &Separation<'_>) -> bool {
+        let n = self.choice.len();
+        (0..n).all(|i| {
+            ((i + 1)..n).all(|j| sep.compatible(i, self.choice[i], j, self.choice[j]))
+        })
+    }
+}
+
+/// Counters of one search.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct SearchStats {
+    /// Nodes expanded (partial tuples for SBF, assignments for the exact search).
+    pub nodes: u64,
+    /// Calls of the compatibility predicate (memo misses).
+    pub compat_checks: u64,
+    /// Bytes held at the peak by memoised compatibility and open lists.
+    pub peak_bytes: usize,
+}
+
+/// How a search ended.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Outcome {
+    /// The best solution this search found (better than the bound it was given).
+    pub best: Option<Solution>,
+    /// `None` when the search finished: then `best` is optimal below the bound, or there is
+    /// no solution below it.
+    pub stopped: Option<StopReason>,
+    pub stats: SearchStats,
+}
+
+impl Outcome {
+    pub fn is_complete(&self) -> bool {
+        self.stopped.is_none()
+    }
+}
+
+/// The solvers that can be named on the command line and in results.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum SolverKind {
+    Exact,
+    SbfClassic,
+    Greedy,
+    Toulbar2,
+}
+
+impl SolverKind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SolverKind::Exact => "exact",
+            SolverKind::SbfClassic => "sbf-classic",
+            SolverKind::Greedy => "greedy",
+            SolverKind::Toulbar2 => "toulbar2",
+        }
+    }
+}
+
+impl std::str::FromStr for SolverKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "exact" => Ok(SolverKind::Exact),
+            "sbf-classic" => Ok(SolverKind::SbfClassic),
+            "greedy" => Ok(SolverKind::Greedy),
+            "toulbar2" => Ok(SolverKind::Toulbar2),
+            other => Err(format!(
+                "unknown solver '{other}': expected exact, sbf-classic, greedy or toulbar2"
+            )),
+        }
+    }
+}
+
+pub use exact::exact;
+pub use greedy::greedy;
+pub use sbf_classic::sbf_classic;
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::model::{Conflict, Limits};
+    use crate::scenario::{self, Noise};
+    use crate::trajectory::{generate, Discretisation, TrajectorySet};
+
+    pub fn sets_for(conflict: &Conflict, d: Discretisation) -> Vec<TrajectorySet> {
+        conflict
+            .aircraft
+            .iter()
+            .map(|a| generate(a, &conflict.zones, &d, &|| false).set)
+            .collect()
+    }
+
+    /// Exhaustive enumeration: the oracle for small instances.
+    pub fn brute_force(sep: &Separation<'_>, ub: Option<i64>) -> Option<Solution> {
+        let n = sep.aircraft();
+        let mut best: Option<Solution> = None;
+        let mut choice = vec![0usize; n];
+        fn rec(
+            sep: &Separation<'_>,
+            k: usize,
+            choice: &mut Vec<usize>,
+            cost: i64,
+            best: &mut Option<Solution>,
+            ub: Option<i64>,
+        ) {
+            let n = sep.aircraft();
+            if k == n {
+                let better = best.as_ref().is_none_or(|b| cost < b.cost_g);
+                if better && ub.is_none_or(|u| cost < u) {
+                    *best = Some(Solution { choice: choice.clone(), cost_g: cost });
+                }
+                return;
+            }
+            for a in 0..sep.set(k).len() {
+                if (0..k).all(|i| sep.compatible(i, choice[i], k, a)) {
+                    choice[k] = a;
+                    rec(sep, k + 1, choice, cost + sep.set(k).cost_g[a], best, ub);
+                }
+            }
+        }
+        rec(sep, 0, &mut choice, 0, &mut best, ub);
+        best
+    }
+
+    #[test]
+    fn exact_and_sbf_agree_with_brute_force() {
+        for seed in 0..6 {
+            for n in [2, 3] {
+                let spec = scenario::roundabout(n, seed, Noise::PAPER);
+                let c = Conflict::new(&spec, &Limits::default()).expect("valid");
+                let sets = sets_for(&c, Discretisation::new(2, 1, 1));
+                let sep = Separation::new(&c, sets.iter().collect(), 5.0);
+                let oracle = brute_force(&sep, None);
+                let b = Budget::unlimited();
+                let e = exact(&sep, None, &mut b.meter(), &mut |_| {});
+                let s = sbf_classic(&sep, None, &mut b.meter());
+                assert!(e.is_complete() && s.is_complete());
+                let cost = |o: &Option<Solution>| o.as_ref().map(|s| s.cost_g);
+                assert_eq!(cost(&e.best), cost(&oracle), "exact, seed {seed} n {n}");
+                assert_eq!(cost(&s.best), cost(&oracle), "sbf, seed {seed} n {n}");
+                if let Some(sol) = &e.best {
+                    assert!(sol.is_feasible(&sep));
+                }
+                let g = greedy(&sep, &(0..n).collect::<Vec<_>>(), &mut b.meter());
+                if let (Ok(Some(g)), Some(o)) = (g, &oracle) {
+                    assert!(g.cost_g >= o.cost_g && g.is_feasible(&sep));
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,91 @@
+//! The paper's "smart brute force" (Algorithm 1, `MinCostMaxClique`) as published: each
+//! aircraft's trajectories sorted by cost; partial tuples in a binary min-heap by cost; the
+//! cheapest is extracted, and if its newest element is compatible with the others
+//! ("legal"), either it is complete (the optimum, since every tuple in the heap costs at
+//! least as much) or it is extended by the next aircraft's cheapest trajectory; in any case
+//! its newest element is replaced by the next one. Compatibility is checked only when a tuple
+//! is extracted, and memoised.
+//!
+//! Kept as the baseline the faster search is measured against. The only addition is an
+//! optional strict upper bound (tuples that cost at least that much are never inserted), which
+//! the paper's own anytime loop uses.
+
+use std::cmp::Reverse;
+use std::collections::{BinaryHeap, HashMap};
+
+use super::{Meter, Outcome, SearchStats, Solution};
+use crate::separation::Separation;
+
+#[derive(Debug, PartialEq, Eq, PartialOrd, Ord)]
+struct Entry {
+    /// Min-heap on cost, then first in, first out, so that runs are deterministic.
+    key: Reverse<(i64, u64)>,
+    tab: Box<[u32]>,
+}
+
+/// Bytes one heap entry holds, for the memory budget.
+fn entry_bytes(n: usize) -> usize {
+    std::mem::size_of::<Entry>() + 4 * n + 16
+}
+
+pub fn sbf_classic(sep: &Separation<'_>, ub: Option<i64>, meter: &mut Meter<'_>) -> Outcome {
+    let n = sep.aircraft();
+    let mut stats = SearchStats::default();
+    let bound = ub.unwrap_or(i64::MAX);
+    if n == 0 || (0..n).any(|i| sep.set(i).is_empty()) {
+        return Outcome { best: None, stopped: None, stats };
+    }
+    let mut memo: HashMap<u64, bool> = HashMap::new();
+    let mut heap = BinaryHeap::new();
+    let mut seq = 0u64;
+    let mut push = |heap: &mut BinaryHeap<Entry>, cost: i64, tab: Box<[u32]>| {
+        if cost < bound {
+            heap.push(Entry { key: Reverse((cost, seq)), tab });
+            seq += 1;
+        }
+    };
+    // The tuple holds one trajectory of aircraft 0; `tab.len() - 1` is the paper's `index`.
+    push(&mut heap, sep.set(0).cost_g[0], vec![0u32].into_boxed_slice());
+    while let Some(Entry { key: Reverse((cost, _)), tab }) = heap.pop() {
+        stats.nodes += 1;
+        let bytes = heap.len() * entry_bytes(n) + memo.len() * 32;
+        stats.peak_bytes = stats.peak_bytes.max(bytes);
+        if let Err(r) = meter.step().and_then(|_| meter.memory(bytes)) {
+            return Outcome { best: None, stopped: Some(r), stats };
+        }
+        let index = tab.len() - 1;
+        let value = tab[index] as usize;
+        let legal = (0..index).all(|k| {
+            if !sep.interacts(k, index) {
+                return true;
+            }
+            // Trajectory indices fit in 24 bits (sets stay far below 16 million).
+            let key = ((k as u64) << 56)
+                | ((tab[k] as u64) << 32)
+                | ((index as u64) << 24)
+                | value as u64;
+            *memo.entry(key).or_insert_with(|| {
+                stats.compat_checks += 1;
+                sep.compatible(k, tab[k] as usize, index, value)
+            })
+        });
+        if legal {
+            if index + 1 == n {
+                let sol = Solution { choice: tab.iter().map(|&v| v as usize).collect(), cost_g: cost };
+                return Outcome { best: Some(sol), stopped: None, stats };
+            }
+            let mut ext = Vec::with_capacity(index + 2);
+            ext.extend_from_slice(&tab);
+            ext.push(0);
+            push(&mut heap, cost + sep.set(index + 1).cost_g[0], ext.into_boxed_slice());
+        }
+        let set = sep.set(index);
+        if value + 1 < set.len() {
+            let next_cost = cost - set.cost_g[value] + set.cost_g[value + 1];
+            let mut next = tab;
+            next[index] += 1;
+            push(&mut heap, next_cost, next);
+        }
+    }
+    Outcome { best: None, stopped: None, stats }
+}
