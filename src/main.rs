@@ -1,1 +1,5 @@
-fn main(){}
+//! The `lumberjack` binary: parses the command line and hands over to [`lumberjack::cli`].
+
+fn main() -> std::process::ExitCode {
+    lumberjack::cli::main()
+}

@@ -110,20 +110,62 @@ impl Relative {
             if glo.signum() == ghi.signum() {
                 continue;
             }
-            for _ in 0..60 {
-                let mid = 0.5 * (lo + hi);
-                if g(mid).signum() == glo.signum() {
-                    lo = mid;
-                } else {
-                    hi = mid;
-                }
-                if hi - lo < 1e-9 {
+            // Safeguarded Newton: quadratic convergence, bisection when a step leaves the
+            // bracket.
+            let dg = |t: f64| (3.0 * c3 * t + 2.0 * c2) * t + c1;
+            let mut t = 0.5 * (lo + hi);
+            for _ in 0..100 {
+                let gt = g(t);
+                if gt == 0.0 {
                     break;
                 }
+                if gt.signum() == glo.signum() {
+                    lo = t;
+                } else {
+                    hi = t;
+                }
+                let d = dg(t);
+                let newton = if d != 0.0 { t - gt / d } else { f64::NAN };
+                let next = if newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
+                if (next - t).abs() < 1e-10 || hi - lo < 1e-10 {
+                    t = next;
+                    break;
+                }
+                t = next;
             }
-            best = best.min(self.dist2(0.5 * (lo + hi)));
+            best = best.min(self.dist2(t.clamp(cuts[w], cuts[w + 1])));
         }
         best
+    }
+}
+
+impl Relative {
+    /// True when the distance stays at least `sqrt(sep2)` over `[0, len]`: the exact answer,
+    /// reached through cheap bounds first.
+    #[inline]
+    fn separated(&self, sep2: f64) -> bool {
+        if self.dist2(0.0) < sep2 || self.dist2(self.len) < sep2 {
+            return false;
+        }
+        let (d0, d1, d2) = (self.d0, self.d1, self.d2);
+        let vv = d1.0 * d1.0 + d1.1 * d1.1;
+        let lin_min2 = if vv > 0.0 {
+            let t = (-(d0.0 * d1.0 + d0.1 * d1.1) / vv).clamp(0.0, self.len);
+            let (x, y) = (d0.0 + d1.0 * t, d0.1 + d1.1 * t);
+            x * x + y * y
+        } else {
+            d0.0 * d0.0 + d0.1 * d0.1
+        };
+        let curve = (d2.0 * d2.0 + d2.1 * d2.1).sqrt() * self.len * self.len;
+        if curve == 0.0 {
+            return lin_min2 >= sep2;
+        }
+        // |d(t)| >= |d0 + d1 t| - |d2| len^2 over the interval.
+        let lower = lin_min2.sqrt() - curve;
+        if lower > 0.0 && lower * lower >= sep2 {
+            return true;
+        }
+        self.min_dist2() >= sep2
     }
 }
 
@@ -137,7 +179,14 @@ fn for_each_overlap(
     t_to: f64,
     mut f: impl FnMut(&Relative) -> bool,
 ) -> bool {
-    let start = |legs: &[Leg]| legs.partition_point(|l| l.t0_s <= t_from).saturating_sub(1);
+    // Trajectories have a handful of legs: a forward scan beats a binary search.
+    let start = |legs: &[Leg]| {
+        let mut k = 0;
+        while k + 1 < legs.len() && legs[k + 1].t0_s <= t_from {
+            k += 1;
+        }
+        k
+    };
     let (mut i, mut j) = (start(a), start(b));
     let mut t = t_from;
     while t < t_to {
@@ -180,20 +229,47 @@ pub fn separated(a: TrajectoryRef<'_>, b: TrajectoryRef<'_>, sep_nm: f64) -> boo
 /// Bounding boxes of one aircraft's trajectories over the prefilter's time windows.
 #[derive(Debug, Clone)]
 struct Boxes {
-    /// `[min_x, min_y, max_x, max_y]` for trajectory `i`, window `k` at `i * CHUNKS + k`.
-    boxes: Vec<[f64; 4]>,
-    /// The whole aircraft: the union over all its trajectories.
+    /// `[min_x, min_y, max_x, max_y]`, window-major: window `k` of trajectory `i` at
+    /// `k * len + i`, so that a row (one trajectory against all of another aircraft) reads
+    /// each window's boxes in sequence. `f32` rounded outwards: half the memory, still
+    /// conservative.
+    boxes: Vec<[f32; 4]>,
+    len: usize,
+    /// Per window, the union over all trajectories.
+    window_union: Vec<[f64; 4]>,
+    /// The whole aircraft: the union over all windows.
     union: [f64; 4],
 }
 
+const EMPTY_BOX: [f64; 4] = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+
+fn down(x: f64) -> f32 {
+    let f = x as f32;
+    if f64::from(f) > x {
+        f.next_down()
+    } else {
+        f
+    }
+}
+
+fn up(x: f64) -> f32 {
+    let f = x as f32;
+    if f64::from(f) < x {
+        f.next_up()
+    } else {
+        f
+    }
+}
+
 fn boxes_of(set: &TrajectorySet, chunk_s: f64) -> Boxes {
-    let mut boxes = Vec::with_capacity(set.len() * CHUNKS);
-    let mut union = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
-    for i in 0..set.len() {
+    let len = set.len();
+    let mut boxes = vec![[0f32; 4]; len * CHUNKS];
+    let mut window_union = vec![EMPTY_BOX; CHUNKS];
+    for i in 0..len {
         let t = set.get(i);
         for k in 0..CHUNKS {
             let (w0, w1) = (k as f64 * chunk_s, (k + 1) as f64 * chunk_s);
-            let mut bx = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+            let mut bx = EMPTY_BOX;
             // Speeds stay positive, so a leg's extent over a window is its two end points.
             let mut add = |x: f64, y: f64| {
                 bx[0] = bx[0].min(x);
@@ -212,20 +288,37 @@ fn boxes_of(set: &TrajectorySet, chunk_s: f64) -> Boxes {
                 add(p0.x_nm, p0.y_nm);
                 add(p1.x_nm, p1.y_nm);
             }
+            let u = &mut window_union[k];
             for d in 0..2 {
-                union[d] = union[d].min(bx[d]);
-                union[d + 2] = union[d + 2].max(bx[d + 2]);
+                u[d] = u[d].min(bx[d]);
+                u[d + 2] = u[d + 2].max(bx[d + 2]);
             }
-            boxes.push(bx);
+            boxes[k * len + i] = [down(bx[0]), down(bx[1]), up(bx[2]), up(bx[3])];
         }
     }
-    Boxes { boxes, union }
+    let mut union = EMPTY_BOX;
+    for u in &window_union {
+        for d in 0..2 {
+            union[d] = union[d].min(u[d]);
+            union[d + 2] = union[d + 2].max(u[d + 2]);
+        }
+    }
+    Boxes { boxes, len, window_union, union }
 }
 
 #[inline]
 fn box_gap2(a: &[f64; 4], b: &[f64; 4]) -> f64 {
     let dx = (a[0] - b[2]).max(b[0] - a[2]).max(0.0);
     let dy = (a[1] - b[3]).max(b[1] - a[3]).max(0.0);
+    dx * dx + dy * dy
+}
+
+#[inline]
+fn box_gap2_f32(a: &[f32; 4], b: &[f32; 4]) -> f64 {
+    // In f64, so that the subtraction itself cannot round the gap up.
+    let f = f64::from;
+    let dx = (f(a[0]) - f(b[2])).max(f(b[0]) - f(a[2])).max(0.0);
+    let dy = (f(a[1]) - f(b[3])).max(f(b[1]) - f(a[3])).max(0.0);
     dx * dx + dy * dy
 }
 
@@ -237,9 +330,10 @@ pub struct Separation<'a> {
     chunk_s: f64,
     sep_nm: f64,
     sep2: f64,
-    /// `interacts[i * n + j]`: false when aircraft `i` and `j` can never conflict (vertically
-    /// separated, or every trajectory of one always far from every one of the other).
-    interacts: Vec<bool>,
+    /// `live[i * n + j]`: the windows in which some trajectory of `i` may come within the
+    /// minimum of some trajectory of `j`. Empty when the two can never conflict (vertically
+    /// separated, or always far apart).
+    live: Vec<Vec<u8>>,
 }
 
 impl<'a> Separation<'a> {
@@ -252,13 +346,21 @@ impl<'a> Separation<'a> {
         let chunk_s = horizon_s / CHUNKS as f64 * (1.0 + 1e-12);
         let boxes: Vec<Boxes> = sets.iter().map(|s| boxes_of(s, chunk_s)).collect();
         let n = sets.len();
+        // The f32 boxes are rounded outwards by at most a few 1e-6 NM; the exact test decides.
         let sep2 = check_sep_nm * check_sep_nm;
-        let mut interacts = vec![false; n * n];
+        let mut live = vec![Vec::new(); n * n];
         for i in 0..n {
             for j in 0..n {
-                interacts[i * n + j] = i != j
-                    && !conflict.vertically_separated(i, j)
-                    && box_gap2(&boxes[i].union, &boxes[j].union) < sep2;
+                if i == j
+                    || conflict.vertically_separated(i, j)
+                    || box_gap2(&boxes[i].union, &boxes[j].union) >= sep2
+                {
+                    continue;
+                }
+                live[i * n + j] = (0..CHUNKS)
+                    .filter(|&k| box_gap2(&boxes[i].window_union[k], &boxes[j].window_union[k]) < sep2)
+                    .map(|k| k as u8)
+                    .collect();
             }
         }
         Self {
@@ -267,7 +369,7 @@ impl<'a> Separation<'a> {
             chunk_s,
             sep_nm: check_sep_nm,
             sep2,
-            interacts,
+            live,
         }
     }
 
@@ -285,35 +387,105 @@ impl<'a> Separation<'a> {
 
     /// False when aircraft `i` and `j` can never come within the minimum.
     pub fn interacts(&self, i: usize, j: usize) -> bool {
-        self.interacts[i * self.sets.len() + j]
+        !self.live[i * self.sets.len() + j].is_empty()
     }
 
     /// True when trajectory `a` of aircraft `i` and trajectory `b` of aircraft `j` keep the
     /// minimum at all times.
     #[inline]
     pub fn compatible(&self, i: usize, a: usize, j: usize, b: usize) -> bool {
-        if !self.interacts(i, j) {
+        let live = &self.live[i * self.sets.len() + j];
+        if live.is_empty() {
             return true;
         }
         let (si, sj) = (self.sets[i], self.sets[j]);
-        let (la, lb) = (si.legs_of(a), sj.legs_of(b));
         let t_to = si.t_exit_s[a].max(sj.t_exit_s[b]);
-        let ba = &self.boxes[i].boxes[a * CHUNKS..(a + 1) * CHUNKS];
-        let bb = &self.boxes[j].boxes[b * CHUNKS..(b + 1) * CHUNKS];
-        for k in 0..CHUNKS {
+        let (bi, bj) = (&self.boxes[i], &self.boxes[j]);
+        for &k in live {
+            let k = k as usize;
             let w0 = k as f64 * self.chunk_s;
             if w0 >= t_to {
                 break;
             }
-            if box_gap2(&ba[k], &bb[k]) >= self.sep2 {
+            if box_gap2_f32(&bi.boxes[k * bi.len + a], &bj.boxes[k * bj.len + b]) >= self.sep2 {
                 continue;
             }
             let w1 = (w0 + self.chunk_s).min(t_to);
-            if !for_each_overlap(la, lb, w0, w1, |r| r.min_dist2() >= self.sep2) {
+            if !for_each_overlap(si.legs_of(a), sj.legs_of(b), w0, w1, |r| r.separated(self.sep2)) {
                 return false;
             }
         }
         true
+    }
+
+    /// Fills a compatibility row: for every trajectory `b` of aircraft `j` whose bit is set in
+    /// `mask`, sets the same bit of `out` when `b` is compatible with trajectory `a` of
+    /// aircraft `i` (other bits of `out` are left alone). Returns the number of pairs decided.
+    ///
+    /// Same answers as [`Self::compatible`], faster on dense masks: the window boxes of all
+    /// `b` are compared in one sequential pass per window, and only the windows where they
+    /// touch get the exact test.
+    pub fn fill_row(&self, i: usize, a: usize, j: usize, mask: &[u64], out: &mut [u64]) -> u64 {
+        let live = &self.live[i * self.sets.len() + j];
+        let len = self.sets[j].len();
+        let count: u64 = mask.iter().map(|w| u64::from(w.count_ones())).sum();
+        if live.is_empty() {
+            for (o, m) in out.iter_mut().zip(mask) {
+                *o |= m;
+            }
+            return count;
+        }
+        if count * 8 < len as u64 {
+            for (w, &m) in mask.iter().enumerate() {
+                let mut bits = m;
+                while bits != 0 {
+                    let b = w * 64 + bits.trailing_zeros() as usize;
+                    bits &= bits - 1;
+                    if self.compatible(i, a, j, b) {
+                        out[w] |= 1u64 << (b % 64);
+                    }
+                }
+            }
+            return count;
+        }
+        let (si, sj) = (self.sets[i], self.sets[j]);
+        let te_a = si.t_exit_s[a];
+        let te_b = &sj.t_exit_s[..len];
+        let (bi, bj) = (&self.boxes[i], &self.boxes[j]);
+        // touching[b]: the windows in which the boxes of a and b come within the minimum.
+        let mut touching = vec![0u32; len];
+        for &k in live {
+            let k = k as usize;
+            let w0 = k as f64 * self.chunk_s;
+            let ba = bi.boxes[k * bi.len + a];
+            let row = &bj.boxes[k * len..(k + 1) * len];
+            for ((t, bb), &te) in touching.iter_mut().zip(row).zip(te_b) {
+                let near = box_gap2_f32(&ba, bb) < self.sep2 && (w0 < te_a || w0 < te);
+                *t |= u32::from(near) << k;
+            }
+        }
+        let legs_a = si.legs_of(a);
+        for (w, &m) in mask.iter().enumerate() {
+            let mut bits = m;
+            while bits != 0 {
+                let b = w * 64 + bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                let mut windows = touching[b];
+                let t_to = te_a.max(te_b[b]);
+                let mut ok = true;
+                while windows != 0 && ok {
+                    let k = windows.trailing_zeros() as usize;
+                    windows &= windows - 1;
+                    let w0 = k as f64 * self.chunk_s;
+                    let w1 = (w0 + self.chunk_s).min(t_to);
+                    ok = for_each_overlap(legs_a, sj.legs_of(b), w0, w1, |r| r.separated(self.sep2));
+                }
+                if ok {
+                    out[w] |= 1u64 << (b % 64);
+                }
+            }
+        }
+        count
     }
 
     /// The exact minimum distance between two trajectories of different aircraft.
@@ -422,6 +594,52 @@ mod tests {
             let fine = golden_refine(&ta, &tb, t_end);
             prop_assert!((exact - fine).abs() < 1e-6 || exact < fine,
                 "exact {exact} vs refined {fine}");
+        }
+    }
+
+    /// The prefiltered predicate and the batched rows agree with the exact distance.
+    #[test]
+    fn compatible_and_rows_match_the_exact_distance() {
+        use crate::model::{Conflict, Limits};
+        use crate::scenario::{self, Noise};
+        use crate::trajectory::{generate, Discretisation};
+        for (seed, spec) in [
+            (1, scenario::roundabout(3, 1, Noise::PAPER)),
+            (2, scenario::crossing_flows(4, 2, Noise::PAPER)),
+            (3, scenario::overtake(3, Noise::PAPER)),
+        ] {
+            let c = Conflict::new(&spec, &Limits::default()).expect("valid");
+            let sets: Vec<_> = c
+                .aircraft
+                .iter()
+                .map(|a| generate(a, &c.zones, &Discretisation::new(3, 2, 1), &|| false).set)
+                .collect();
+            let sep = Separation::new(&c, sets.iter().collect(), 5.0);
+            let n = sets.len();
+            for i in 0..n {
+                for j in 0..n {
+                    if i == j {
+                        continue;
+                    }
+                    let step = 1 + sets[i].len() / 40;
+                    for a in (0..sets[i].len()).step_by(step) {
+                        let len = sets[j].len();
+                        let mut mask = vec![u64::MAX; len.div_ceil(64)];
+                        if len % 64 != 0 {
+                            mask[len / 64] = (1u64 << (len % 64)) - 1;
+                        }
+                        let mut out = vec![0u64; mask.len()];
+                        sep.fill_row(i, a, j, &mask, &mut out);
+                        for b in 0..len {
+                            let exact = min_distance_nm(sets[i].get(a), sets[j].get(b)) >= 5.0;
+                            let fast = sep.compatible(i, a, j, b);
+                            let row = out[b / 64] >> (b % 64) & 1 == 1;
+                            assert_eq!(fast, exact, "seed {seed} {i}/{a} {j}/{b}");
+                            assert_eq!(row, exact, "row, seed {seed} {i}/{a} {j}/{b}");
+                        }
+                    }
+                }
+            }
         }
     }
 

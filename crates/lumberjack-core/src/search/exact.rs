@@ -177,6 +177,7 @@ struct Component<'s, 'a> {
     best: Option<(Vec<usize>, i64)>,
     stats: &'s mut SearchStats,
     memo_bytes: usize,
+    scratch: Vec<u64>,
 }
 
 type Stop = (StopReason, Option<(Vec<usize>, i64)>);
@@ -192,6 +193,7 @@ impl<'s, 'a> Component<'s, 'a> {
             dom_offset.push(acc);
             acc += w;
         }
+        let scratch = vec![0; words.iter().copied().max().unwrap_or(0)];
         let adjacent: Vec<Vec<bool>> = (0..k)
             .map(|x| (0..k).map(|y| x != y && sep.interacts(vars[x], vars[y])).collect())
             .collect();
@@ -223,6 +225,7 @@ impl<'s, 'a> Component<'s, 'a> {
             best: None,
             stats,
             memo_bytes: 0,
+            scratch,
         }
     }
 
@@ -375,21 +378,28 @@ impl<'s, 'a> Component<'s, 'a> {
             } else {
                 let rows = &mut self.rows[x];
                 let base = slot * rows.words + rows.offset[y];
+                let known = &mut rows.known[base..base + nw];
+                let compat = &mut rows.compat[base..base + nw];
+                let unknown = &mut self.scratch[..nw];
+                let mut todo = 0u64;
+                for w in 0..nw {
+                    unknown[w] = src[off + w] & !known[w];
+                    todo += u64::from(unknown[w].count_ones());
+                }
+                if todo > 0 {
+                    // One step per pair decided, so cancellation stays prompt on huge rows.
+                    for _ in 0..todo.div_ceil(64) {
+                        meter.step()?;
+                    }
+                    self.stats.compat_checks +=
+                        self.sep.fill_row(self.vars[x], a, self.vars[y], unknown, compat);
+                    for w in 0..nw {
+                        known[w] |= unknown[w];
+                    }
+                }
                 let mut any = false;
                 for w in 0..nw {
-                    let d = src[off + w];
-                    let mut unknown = d & !rows.known[base + w];
-                    while unknown != 0 {
-                        let b = w * 64 + unknown.trailing_zeros() as usize;
-                        unknown &= unknown - 1;
-                        meter.step()?;
-                        self.stats.compat_checks += 1;
-                        if self.sep.compatible(self.vars[x], a, self.vars[y], b) {
-                            rows.compat[base + w] |= 1u64 << (b % 64);
-                        }
-                    }
-                    rows.known[base + w] |= d;
-                    let out = d & rows.compat[base + w];
+                    let out = src[off + w] & compat[w];
                     dst[off + w] = out;
                     any |= out != 0;
                 }
