@@ -27,12 +27,16 @@ tags:
   - name: conflicts
   - name: examples
   - name: operations
+  - name: display
 paths:
   /v1/conflicts:
     post:
       tags: [conflicts]
       operationId: createConflict
       summary: Submit a conflict to resolve.
+      security:
+        - {}
+        - bearer: []
       description: |
         With `Accept: text/event-stream` the response is `200` and its body is
         the event stream itself (same events as `GET /v1/conflicts/{id}/events`,
@@ -87,7 +91,7 @@ paths:
           headers:
             Location:
               description: The conflict's resource, `/v1/conflicts/{id}`.
-              required: false
+              required: true
               schema:
                 type: string
           content:
@@ -108,13 +112,25 @@ paths:
               schema:
                 $ref: "#/components/schemas/Created"
         "400":
-          description: Malformed JSON.
+          description: Malformed JSON (or a body that cannot be read).
+          content:
+            application/problem+json:
+              schema:
+                $ref: "#/components/schemas/Problem"
+        "401":
+          description: A bearer token is configured and the request's is missing or wrong.
+          content:
+            application/problem+json:
+              schema:
+                $ref: "#/components/schemas/Problem"
+        "408":
+          description: The request body did not arrive in time.
           content:
             application/problem+json:
               schema:
                 $ref: "#/components/schemas/Problem"
         "413":
-          description: Request body too large.
+          description: Request body too large (`--body-limit-bytes`, default 1 MiB).
           content:
             application/problem+json:
               schema:
@@ -127,8 +143,11 @@ paths:
                 $ref: "#/components/schemas/Problem"
         "422":
           description: |
-            Well-formed JSON but an invalid conflict. `errors` lists each
-            offending field as a JSON Pointer into the request body, e.g.
+            Well-formed JSON but an invalid conflict: a wrong type, a missing or
+            unknown field, a value that cannot be flown, more aircraft than
+            `--max-aircraft`, or a `deadline_s` above `--deadline-max-s` (refused,
+            never clamped). `errors` lists the offending field as a JSON Pointer
+            into the request body, e.g.
             `{"pointer": "/aircraft/0/speed_kt", "reason": "must be > 0"}`.
           content:
             application/problem+json:
@@ -138,11 +157,11 @@ paths:
           description: The service is saturated or draining; retry after `Retry-After` seconds.
           headers:
             Retry-After:
-              description: Seconds to wait before retrying.
+              description: Seconds to wait before retrying (when saturated, until the first running solve reaches its deadline).
               required: true
               schema:
                 type: integer
-                minimum: 0
+                minimum: 1
           content:
             application/problem+json:
               schema:
@@ -175,6 +194,9 @@ paths:
       tags: [conflicts]
       operationId: cancelConflict
       summary: Cancel a conflict's resolution.
+      security:
+        - {}
+        - bearer: []
       description: |
         Stops the search; the event stream then ends with a `done` event whose
         reason is `cancelled` (unless it had already finished). The best
@@ -182,6 +204,12 @@ paths:
       responses:
         "204":
           description: Cancelled (or already finished).
+        "401":
+          description: A bearer token is configured and the request's is missing or wrong.
+          content:
+            application/problem+json:
+              schema:
+                $ref: "#/components/schemas/Problem"
         "404":
           description: Unknown conflict.
           content:
@@ -226,10 +254,17 @@ paths:
 
         The stream first repeats the latest advisory (if any), then continues
         live. With a `Last-Event-ID` header (the `seq` of the last advisory the
-        client saw) that advisory is not repeated if no newer one exists, and
-        only advisories with a greater `seq` are sent. On a conflict that is
-        already done, the stream sends the latest advisory (unless already seen)
-        and the `done` event, then ends.
+        client saw) every advisory with a greater `seq` is replayed in order
+        (none if there is no newer one), then the stream continues live. On a
+        conflict that is already done, the stream sends those advisories and the
+        `done` event, then ends. A client that falls behind receives only the
+        newest of the advisories it missed (each is better than the previous
+        one); progress and error events are never skipped. Comment lines
+        (`:`) are sent every 15 s as keep-alive. Responses carry
+        `Cache-Control: no-cache` and `X-Accel-Buffering: no`.
+
+        Closing a `POST` stream before its `done` cancels the solve; closing a
+        `GET .../events` stream does not.
       parameters:
         - name: Last-Event-ID
           in: header
@@ -246,6 +281,12 @@ paths:
               schema:
                 type: string
                 description: "SSE stream; each event's `data` is JSON: Advisory, ProgressEvent, DoneEvent or ErrorEvent."
+        "400":
+          description: "`Last-Event-ID` is not a non-negative integer."
+          content:
+            application/problem+json:
+              schema:
+                $ref: "#/components/schemas/Problem"
         "404":
           description: Unknown conflict.
           content:
@@ -312,20 +353,17 @@ paths:
       summary: Readiness probe.
       responses:
         "200":
-          description: Ready to accept conflicts.
+          description: Ready to accept conflicts; body `ready`.
           content:
             text/plain:
               schema:
                 type: string
         "503":
-          description: Not ready (starting or draining).
+          description: Not ready (draining); body `draining`.
           content:
             text/plain:
               schema:
                 type: string
-            application/problem+json:
-              schema:
-                $ref: "#/components/schemas/Problem"
   /metrics:
     get:
       tags: [operations]
@@ -333,18 +371,67 @@ paths:
       summary: Prometheus metrics.
       responses:
         "200":
-          description: Prometheus / OpenMetrics text exposition format.
+          description: |
+            OpenMetrics text exposition format. Families (prefix `lumberjack_`):
+            `http_requests_total{route,method,status}`, `solves_total{reason}`,
+            `first_advisory_seconds`, `advisories_per_solve`, `fuel_saved_kg`,
+            `busy_workers`, `solves_running`, `admissions_refused_total{cause}`,
+            `deadline_overrun_seconds`, `verify_failures_total`,
+            `advisories_suppressed_total`, `solve_panics_total`,
+            `cancellations_total{cause}`.
           content:
-            text/plain:
+            application/openmetrics-text:
+              schema:
+                type: string
+  /:
+    get:
+      tags: [display]
+      operationId: display
+      summary: The controller display (HTML page).
+      responses:
+        "200":
+          description: The page.
+          content:
+            text/html:
+              schema:
+                type: string
+  /assets/app.js:
+    get:
+      tags: [display]
+      operationId: displayScript
+      summary: The display's script.
+      responses:
+        "200":
+          description: JavaScript.
+          content:
+            text/javascript:
+              schema:
+                type: string
+  /assets/style.css:
+    get:
+      tags: [display]
+      operationId: displayStyle
+      summary: The display's style sheet.
+      responses:
+        "200":
+          description: CSS.
+          content:
+            text/css:
               schema:
                 type: string
 components:
+  securitySchemes:
+    bearer:
+      type: http
+      scheme: bearer
+      description: Required on POST and DELETE only when the service is started with `--auth-token`.
   schemas:
     # ---------------------------------------------------------------- request
     ConflictRequest:
       type: object
-      description: A conflict to resolve. Everything but `aircraft` is optional.
+      description: A conflict to resolve. Everything but `aircraft` is optional; unknown fields are refused (422).
       required: [aircraft]
+      additionalProperties: false
       properties:
         separation_nm:
           type: number
@@ -357,10 +444,15 @@ components:
         deadline_s:
           type: number
           default: 20
-          description: Time budget of the search, seconds.
+          description: |
+            Time budget of the search, seconds, from the request's arrival: the
+            stream ends with `done` at the latest 100 ms after it. Must be in
+            (0, `--deadline-max-s`] (default maximum 20); a larger value is a 422,
+            not clamped.
         aircraft:
           type: array
           minItems: 1
+          description: At most `--max-aircraft` (default 24).
           items:
             $ref: "#/components/schemas/Aircraft"
         forbidden_zones:
@@ -370,6 +462,7 @@ components:
     Aircraft:
       type: object
       required: [callsign, type, position, altitude_ft, speed_kt, exit]
+      additionalProperties: false
       properties:
         callsign:
           type: string
@@ -425,6 +518,7 @@ components:
     Performance:
       type: object
       required: [min_speed_kt, max_speed_kt, cruise_speed_kt, accel_kt_per_s, decel_kt_per_s, cruise_fuel_kg_per_s]
+      additionalProperties: false
       properties:
         min_speed_kt:
           type: number
@@ -442,9 +536,10 @@ components:
       type: object
       description: A polygon aircraft must not enter.
       required: [polygon]
+      additionalProperties: false
       properties:
         name:
-          type: string
+          type: [string, "null"]
         polygon:
           type: array
           minItems: 3
@@ -520,15 +615,16 @@ components:
       type: object
       description: Data of the `advisory` SSE event (whose `id:` is `seq`), and `best` of ConflictState.
       additionalProperties: false
-      required: [seq, elapsed_ms, solver, discretisation, proven_optimal, total_fuel_kg, extra_fuel_kg, min_separation_nm, aircraft]
+      required: [seq, elapsed_ms, solver, discretisation, proven_optimal, cost_g, total_fuel_kg, extra_fuel_kg, min_separation_nm, aircraft]
       properties:
         seq:
           type: integer
           minimum: 1
-          description: 1, 2, 3, ... within a conflict; each advisory is better than the previous one.
+          description: 1, 2, 3, ... within a conflict; each advisory is better than the previous one (or the same one, now `proven_optimal`).
         elapsed_ms:
           type: integer
           minimum: 0
+          description: Time since the request's arrival when the advisory was found.
         solver:
           type: string
           enum: [greedy, exact, direct]
@@ -536,14 +632,18 @@ components:
           $ref: "#/components/schemas/Discretisation"
         proven_optimal:
           type: boolean
+          description: Optimal within `discretisation` (not over every possible manoeuvre).
+        cost_g:
+          type: integer
+          description: The search's cost, total fuel in integer grams; never rises along a stream.
         total_fuel_kg:
           type: number
         extra_fuel_kg:
           type: number
-          description: Total fuel minus the fuel of every aircraft flying direct to its exit.
+          description: Total fuel minus the fuel of every aircraft flying direct to its exit; never rises along a stream.
         min_separation_nm:
-          type: number
-          description: Smallest horizontal distance between any two vertically non-separated aircraft.
+          type: [number, "null"]
+          description: Smallest horizontal distance between any two vertically non-separated aircraft; null when there is no such pair (one aircraft, or every pair vertically separated).
         aircraft:
           type: array
           items:
@@ -551,7 +651,7 @@ components:
     AircraftAdvisory:
       type: object
       additionalProperties: false
-      required: [callsign, fuel_kg, extra_fuel_kg, orders, trajectory]
+      required: [callsign, fuel_kg, extra_fuel_kg, exit_t_s, orders, trajectory]
       properties:
         callsign:
           type: string
@@ -559,12 +659,20 @@ components:
           type: number
         extra_fuel_kg:
           type: number
+        exit_t_s:
+          type: number
+          description: Time at the exit, seconds since T+0; the last trajectory point is there.
         orders:
           type: array
           items:
             $ref: "#/components/schemas/Order"
         trajectory:
           type: array
+          minItems: 1
+          description: |
+            Breakpoints from T+0 to the exit. After its last point an aircraft is
+            taken to fly on straight at its last speed and heading (separation is
+            checked until the later of two aircraft's exits).
           items:
             $ref: "#/components/schemas/TrajectoryPoint"
     Order:
@@ -634,6 +742,7 @@ components:
         elapsed_ms:
           type: integer
           minimum: 0
+          description: Time since the request's arrival.
         trajectories:
           type: array
           description: Number of candidate trajectories, per aircraft (request order).
@@ -661,7 +770,14 @@ components:
       properties:
         reason:
           type: string
-          enum: [deadline, exhausted, cancelled, no_solution, shutdown]
+          enum: [deadline, exhausted, cancelled, no_solution, shutdown, error]
+          description: |
+            `deadline`: the deadline was reached; `exhausted`: every discretisation
+            was searched (or the conflict needed no orders); `cancelled`: DELETE, or
+            the client of a POST stream went away; `no_solution`: no discretisation
+            has a solution; `shutdown`: the service was stopping and cut the search
+            short; `error`: the search failed (an `error` event came first; the best
+            advisory so far stands).
         elapsed_ms:
           type: integer
           minimum: 0

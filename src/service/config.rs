@@ -1,0 +1,327 @@
+//! Settings of `lumberjack serve`: the flags and environment variables ([`ServeArgs`]) and the
+//! validated [`Config`] the rest of the service is built from. Everything is checked once, at
+//! start, with an error that names the flag and its variable; nothing below this module ever
+//! sees an unchecked setting. This module reads no files and starts nothing.
+
+use std::net::SocketAddr;
+use std::time::Duration;
+
+use axum::http::HeaderValue;
+
+/// Flags of `lumberjack serve`; each has an environment variable.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ServeArgs {
+    /// Address to listen on (`HOST:PORT`; port 0 picks a free port).
+    #[arg(long, env = "LUMBERJACK_LISTEN", default_value = "127.0.0.1:8080")]
+    pub listen: String,
+    /// Search threads inside each solve [default: the number of available cores].
+    #[arg(long, env = "LUMBERJACK_WORKERS")]
+    pub workers: Option<usize>,
+    /// Solves running at once; beyond that a POST is answered 503 with Retry-After.
+    #[arg(long, env = "LUMBERJACK_MAX_CONCURRENT_SOLVES", default_value_t = 4)]
+    pub max_concurrent_solves: usize,
+    /// Largest deadline a request may ask for, seconds (also the default deadline).
+    #[arg(long, env = "LUMBERJACK_DEADLINE_MAX_S", default_value_t = 20.0)]
+    pub deadline_max_s: f64,
+    /// Most aircraft in one conflict.
+    #[arg(long, env = "LUMBERJACK_MAX_AIRCRAFT", default_value_t = 24)]
+    pub max_aircraft: usize,
+    /// Largest request body, bytes.
+    #[arg(long, env = "LUMBERJACK_BODY_LIMIT_BYTES", default_value_t = 1 << 20)]
+    pub body_limit_bytes: usize,
+    /// Log format: `text` or `json`.
+    #[arg(long, env = "LUMBERJACK_LOG_FORMAT", default_value = "text")]
+    pub log_format: String,
+    /// How long a finished solve stays readable, seconds.
+    #[arg(long, env = "LUMBERJACK_RETAIN_S", default_value_t = 300)]
+    pub retain_s: u64,
+    /// Bearer token required on POST and DELETE (unset: no authentication).
+    #[arg(long, env = "LUMBERJACK_AUTH_TOKEN", hide_env_values = true)]
+    pub auth_token: Option<String>,
+    /// Origin allowed by CORS, e.g. `https://display.example` (unset: no CORS headers).
+    #[arg(long, env = "LUMBERJACK_CORS_ORIGIN")]
+    pub cors_origin: Option<String>,
+}
+
+/// How log lines are written.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LogFormat {
+    Text,
+    Json,
+}
+
+/// The validated settings.
+#[derive(Clone)]
+pub struct Config {
+    pub listen: SocketAddr,
+    pub workers: usize,
+    pub max_concurrent_solves: usize,
+    pub deadline_max_s: f64,
+    pub max_aircraft: usize,
+    pub body_limit_bytes: usize,
+    pub log_format: LogFormat,
+    pub retain: Duration,
+    pub auth_token: Option<String>,
+    pub cors_origin: Option<HeaderValue>,
+    /// A client must send its request headers within this time (slowloris).
+    pub header_read_timeout: Duration,
+    /// A client must send its request body within this time (slowloris).
+    pub body_read_timeout: Duration,
+}
+
+// By hand, so that the token never reaches a log line.
+impl std::fmt::Debug for Config {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Config")
+            .field("listen", &self.listen)
+            .field("workers", &self.workers)
+            .field("max_concurrent_solves", &self.max_concurrent_solves)
+            .field("deadline_max_s", &self.deadline_max_s)
+            .field("max_aircraft", &self.max_aircraft)
+            .field("body_limit_bytes", &self.body_limit_bytes)
+            .field("log_format", &self.log_format)
+            .field("retain", &self.retain)
+            .field("auth_token", &self.auth_token.as_ref().map(|_| "<set>"))
+            .field("cors_origin", &self.cors_origin)
+            .field("header_read_timeout", &self.header_read_timeout)
+            .field("body_read_timeout", &self.body_read_timeout)
+            .finish()
+    }
+}
+
+/// Bounds of the settings: generous, but they keep a typo from taking the machine down.
+const MAX_WORKERS: usize = 256;
+const MAX_CONCURRENT_SOLVES: usize = 1024;
+const MAX_DEADLINE_S: f64 = 3600.0;
+const MAX_AIRCRAFT: usize = 200;
+const MIN_BODY_LIMIT_BYTES: usize = 1024;
+const MAX_BODY_LIMIT_BYTES: usize = 64 << 20;
+const MAX_RETAIN_S: u64 = 7 * 24 * 3600;
+
+fn available_cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+impl Default for Config {
+    /// The defaults of the flags, except `listen`, which is `127.0.0.1:0` (any free port).
+    fn default() -> Self {
+        Self {
+            listen: SocketAddr::from(([127, 0, 0, 1], 0)),
+            workers: available_cores(),
+            max_concurrent_solves: 4,
+            deadline_max_s: 20.0,
+            max_aircraft: 24,
+            body_limit_bytes: 1 << 20,
+            log_format: LogFormat::Text,
+            retain: Duration::from_secs(300),
+            auth_token: None,
+            cors_origin: None,
+            header_read_timeout: Duration::from_secs(10),
+            body_read_timeout: Duration::from_secs(10),
+        }
+    }
+}
+
+fn in_range<T: PartialOrd + std::fmt::Display + Copy>(
+    flag: &str,
+    env: &str,
+    v: T,
+    lo: T,
+    hi: T,
+) -> anyhow::Result<T> {
+    if v < lo || v > hi {
+        anyhow::bail!("--{flag} ({env}) must be in [{lo}, {hi}], got {v}");
+    }
+    Ok(v)
+}
+
+impl TryFrom<ServeArgs> for Config {
+    type Error = anyhow::Error;
+
+    fn try_from(a: ServeArgs) -> anyhow::Result<Self> {
+        let listen: SocketAddr = a.listen.trim().parse().map_err(|_| {
+            anyhow::anyhow!(
+                "--listen (LUMBERJACK_LISTEN) must be an IP address and port such as \
+                 127.0.0.1:8080 or 0.0.0.0:8080, got {:?}",
+                a.listen
+            )
+        })?;
+        let workers = in_range(
+            "workers",
+            "LUMBERJACK_WORKERS",
+            a.workers.unwrap_or_else(available_cores),
+            1,
+            MAX_WORKERS,
+        )?;
+        let max_concurrent_solves = in_range(
+            "max-concurrent-solves",
+            "LUMBERJACK_MAX_CONCURRENT_SOLVES",
+            a.max_concurrent_solves,
+            1,
+            MAX_CONCURRENT_SOLVES,
+        )?;
+        if !a.deadline_max_s.is_finite() || a.deadline_max_s <= 0.0 {
+            anyhow::bail!(
+                "--deadline-max-s (LUMBERJACK_DEADLINE_MAX_S) must be a positive number of \
+                 seconds, got {}",
+                a.deadline_max_s
+            );
+        }
+        let deadline_max_s = in_range(
+            "deadline-max-s",
+            "LUMBERJACK_DEADLINE_MAX_S",
+            a.deadline_max_s,
+            0.001,
+            MAX_DEADLINE_S,
+        )?;
+        let max_aircraft = in_range(
+            "max-aircraft",
+            "LUMBERJACK_MAX_AIRCRAFT",
+            a.max_aircraft,
+            1,
+            MAX_AIRCRAFT,
+        )?;
+        let body_limit_bytes = in_range(
+            "body-limit-bytes",
+            "LUMBERJACK_BODY_LIMIT_BYTES",
+            a.body_limit_bytes,
+            MIN_BODY_LIMIT_BYTES,
+            MAX_BODY_LIMIT_BYTES,
+        )?;
+        let log_format = match a.log_format.trim().to_ascii_lowercase().as_str() {
+            "text" => LogFormat::Text,
+            "json" => LogFormat::Json,
+            other => anyhow::bail!(
+                "--log-format (LUMBERJACK_LOG_FORMAT) must be text or json, got {other:?}"
+            ),
+        };
+        let retain_s = in_range(
+            "retain-s",
+            "LUMBERJACK_RETAIN_S",
+            a.retain_s,
+            0,
+            MAX_RETAIN_S,
+        )?;
+        let auth_token = match a.auth_token {
+            None => None,
+            Some(t) => {
+                // A token that cannot appear in an Authorization header would lock everyone
+                // out; an empty one would be a typo that disables nothing.
+                if t.len() < 8
+                    || !t.bytes().all(|b| b.is_ascii_graphic())
+                    || HeaderValue::from_str(&format!("Bearer {t}")).is_err()
+                {
+                    anyhow::bail!(
+                        "--auth-token (LUMBERJACK_AUTH_TOKEN) must be at least 8 printable \
+                         ASCII characters without spaces"
+                    );
+                }
+                Some(t)
+            }
+        };
+        let cors_origin = match a.cors_origin {
+            None => None,
+            Some(o) => Some(parse_origin(o.trim())?),
+        };
+        Ok(Self {
+            listen,
+            workers,
+            max_concurrent_solves,
+            deadline_max_s,
+            max_aircraft,
+            body_limit_bytes,
+            log_format,
+            retain: Duration::from_secs(retain_s),
+            auth_token,
+            cors_origin,
+            ..Config::default()
+        })
+    }
+}
+
+/// `*`, or `scheme://host[:port]` with no path: what a browser sends in `Origin`.
+fn parse_origin(o: &str) -> anyhow::Result<HeaderValue> {
+    let bad = || {
+        anyhow::anyhow!(
+            "--cors-origin (LUMBERJACK_CORS_ORIGIN) must be * or an origin such as \
+             https://display.example:8443 (scheme, host, optional port, no path), got {o:?}"
+        )
+    };
+    if o != "*" {
+        let rest = o
+            .strip_prefix("https://")
+            .or_else(|| o.strip_prefix("http://"))
+            .ok_or_else(bad)?;
+        if rest.is_empty()
+            || rest.contains('/')
+            || !rest
+                .bytes()
+                .all(|b| b.is_ascii_alphanumeric() || b"-.:[]".contains(&b))
+        {
+            return Err(bad());
+        }
+    }
+    HeaderValue::from_str(o).map_err(|_| bad())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Debug, Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: ServeArgs,
+    }
+
+    fn parse(flags: &[&str]) -> anyhow::Result<Config> {
+        let mut argv = vec!["serve"];
+        argv.extend_from_slice(flags);
+        let cli = Cli::try_parse_from(argv)?;
+        Config::try_from(cli.args)
+    }
+
+    #[test]
+    fn defaults_are_valid() {
+        let c = parse(&["--listen", "127.0.0.1:0"]).expect("valid");
+        assert_eq!(c.max_concurrent_solves, 4);
+        assert_eq!(c.deadline_max_s, 20.0);
+        assert_eq!(c.body_limit_bytes, 1 << 20);
+        assert_eq!(c.retain, Duration::from_secs(300));
+        assert!(c.workers >= 1);
+    }
+
+    #[test]
+    fn bad_settings_name_their_flag() {
+        let cases: &[(&[&str], &str)] = &[
+            (&["--listen", "localhost"], "--listen"),
+            (&["--workers", "0"], "--workers"),
+            (&["--max-concurrent-solves", "0"], "--max-concurrent-solves"),
+            (&["--deadline-max-s", "NaN"], "--deadline-max-s"),
+            (&["--deadline-max-s=-1"], "--deadline-max-s"),
+            (&["--max-aircraft", "0"], "--max-aircraft"),
+            (&["--body-limit-bytes", "10"], "--body-limit-bytes"),
+            (&["--log-format", "xml"], "--log-format"),
+            (&["--auth-token", "short"], "--auth-token"),
+            (&["--auth-token", "with space inside"], "--auth-token"),
+            (
+                &["--cors-origin", "https://a.example/path"],
+                "--cors-origin",
+            ),
+            (&["--cors-origin", "a.example"], "--cors-origin"),
+        ];
+        for (flags, name) in cases {
+            let e = parse(flags).expect_err("invalid");
+            assert!(e.to_string().contains(name), "{flags:?}: {e}");
+        }
+    }
+
+    #[test]
+    fn debug_hides_the_token() {
+        let c = parse(&["--auth-token", "s3cret-token"]).expect("valid");
+        assert!(!format!("{c:?}").contains("s3cret"));
+        let c = parse(&["--cors-origin", "https://display.example:8443"]).expect("valid");
+        assert!(c.cors_origin.is_some());
+    }
+}

@@ -1,0 +1,680 @@
+//! The HTTP API of `api/openapi.yaml`: [`app`] builds the router, the handlers below parse
+//! and check each request at the edge (content type, size, JSON, semantics, admission) and
+//! hand solves to [`pool`](super::pool). Every failure is an [`ApiError`]. Handlers never
+//! block: the search runs on solve threads, and nothing here waits for it.
+
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use axum::body::Body;
+use axum::extract::{FromRequestParts, MatchedPath, Path, Request, State};
+use axum::http::request::Parts;
+use axum::http::{header, HeaderMap, HeaderName, HeaderValue, Method, StatusCode};
+use axum::middleware::Next;
+use axum::response::{IntoResponse, Response};
+use axum::routing::{get, post};
+use axum::{Json, Router};
+use futures_util::StreamExt;
+use lumberjack_core::anytime::{solve_anytime, AnytimeConfig};
+use lumberjack_core::model::Limits;
+use lumberjack_core::search::Budget;
+use serde::Serialize;
+use tower_http::cors::CorsLayer;
+use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
+use tower_http::trace::{DefaultOnResponse, TraceLayer};
+
+use super::error::ApiError;
+use super::metrics::{self, CancelCause, RefusedCause, RequestLabels};
+use super::pool::{self, SolveSink, Work, BUDGET_HEADROOM};
+use super::registry::Solve;
+use super::sse::{self, Start};
+use super::state::AppState;
+use super::verify::VerifySpec;
+use crate::examples;
+use crate::wire::{self, AdvisoryDto, DoneDto};
+
+/// Every route of the service, as `(method, path template)`: the list that
+/// `tests/openapi_contract.rs` holds against `api/openapi.yaml`. [`app`] routes exactly
+/// these.
+pub const ROUTES: &[(&str, &str)] = &[
+    ("POST", "/v1/conflicts"),
+    ("GET", "/v1/conflicts/{id}"),
+    ("DELETE", "/v1/conflicts/{id}"),
+    ("GET", "/v1/conflicts/{id}/events"),
+    ("GET", "/v1/examples"),
+    ("GET", "/v1/examples/{name}"),
+    ("GET", "/healthz"),
+    ("GET", "/readyz"),
+    ("GET", "/metrics"),
+    ("GET", "/"),
+    ("GET", "/assets/app.js"),
+    ("GET", "/assets/style.css"),
+];
+
+const REQUEST_ID: HeaderName = HeaderName::from_static("x-request-id");
+
+/// The router with all its layers: request ids, tracing, request metrics, CORS.
+pub fn app(state: AppState) -> Router {
+    let router = Router::new()
+        .route("/v1/conflicts", post(create_conflict))
+        .route(
+            "/v1/conflicts/{id}",
+            get(get_conflict).delete(delete_conflict),
+        )
+        .route("/v1/conflicts/{id}/events", get(conflict_events))
+        .route("/v1/examples", get(list_examples))
+        .route("/v1/examples/{name}", get(get_example))
+        .route("/healthz", get(healthz))
+        .route("/readyz", get(readyz))
+        .route("/metrics", get(metrics_text))
+        .route("/", get(super::assets::index))
+        .route("/assets/app.js", get(super::assets::app_js))
+        .route("/assets/style.css", get(super::assets::style_css))
+        .fallback(no_route)
+        .method_not_allowed_fallback(method_not_allowed)
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            count_requests,
+        ))
+        .with_state(state.clone());
+    let traced = router
+        .layer(PropagateRequestIdLayer::new(REQUEST_ID))
+        .layer(
+            TraceLayer::new_for_http()
+                .make_span_with(|req: &Request| {
+                    let id = req
+                        .headers()
+                        .get(REQUEST_ID)
+                        .and_then(|v| v.to_str().ok())
+                        .unwrap_or("-");
+                    tracing::info_span!(
+                        "request",
+                        request_id = %id,
+                        method = %req.method(),
+                        path = %req.uri().path(),
+                    )
+                })
+                .on_response(DefaultOnResponse::new().level(tracing::Level::INFO)),
+        )
+        .layer(SetRequestIdLayer::new(REQUEST_ID, MakeRequestUuid));
+    match &state.config.cors_origin {
+        None => traced,
+        Some(origin) => traced.layer(
+            CorsLayer::new()
+                .allow_origin(origin.clone())
+                .allow_methods([Method::GET, Method::POST, Method::DELETE])
+                .allow_headers([
+                    header::CONTENT_TYPE,
+                    header::AUTHORIZATION,
+                    header::ACCEPT,
+                    HeaderName::from_static("last-event-id"),
+                ])
+                .expose_headers([header::LOCATION, header::RETRY_AFTER, REQUEST_ID])
+                .max_age(Duration::from_secs(600)),
+        ),
+    }
+}
+
+/// Counts every response by route template, method and status.
+async fn count_requests(State(st): State<AppState>, req: Request, next: Next) -> Response {
+    let route = req
+        .extensions()
+        .get::<MatchedPath>()
+        .map_or_else(|| "unmatched".to_string(), |m| m.as_str().to_string());
+    // Only the methods the API knows, so that clients cannot mint label values.
+    let method = match *req.method() {
+        Method::GET => "GET",
+        Method::POST => "POST",
+        Method::DELETE => "DELETE",
+        Method::HEAD => "HEAD",
+        Method::OPTIONS => "OPTIONS",
+        Method::PUT => "PUT",
+        Method::PATCH => "PATCH",
+        _ => "other",
+    };
+    let resp = next.run(req).await;
+    st.metrics
+        .requests
+        .get_or_create(&RequestLabels {
+            route,
+            method: method.to_string(),
+            status: resp.status().as_u16(),
+        })
+        .inc();
+    resp
+}
+
+async fn no_route(method: Method, uri: axum::http::Uri) -> ApiError {
+    ApiError::NoRoute(format!("{method} {}", uri.path()))
+}
+
+async fn method_not_allowed(method: Method, uri: axum::http::Uri) -> ApiError {
+    ApiError::MethodNotAllowed {
+        method: method.to_string(),
+        path: uri.path().to_string(),
+    }
+}
+
+/// The one path parameter of a route (`{id}`, `{name}`), with axum's plain-text rejection
+/// (a segment that is not UTF-8 once percent-decoded) turned into a problem.
+struct Param(String);
+
+impl<S: Send + Sync> FromRequestParts<S> for Param {
+    type Rejection = ApiError;
+
+    async fn from_request_parts(parts: &mut Parts, state: &S) -> Result<Self, ApiError> {
+        match Path::<String>::from_request_parts(parts, state).await {
+            Ok(Path(v)) => Ok(Self(v)),
+            Err(e) => Err(ApiError::BadRequest {
+                detail: format!("bad path parameter: {e}"),
+                errors: Vec::new(),
+            }),
+        }
+    }
+}
+
+/// Bearer-token check of POST and DELETE, when a token is configured.
+fn authorize(st: &AppState, headers: &HeaderMap) -> Result<(), ApiError> {
+    let Some(expected) = &st.config.auth_token else {
+        return Ok(());
+    };
+    let given = headers
+        .get(header::AUTHORIZATION)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| {
+            let (scheme, token) = v.trim().split_once(' ')?;
+            scheme.eq_ignore_ascii_case("bearer").then(|| token.trim())
+        })
+        .unwrap_or("");
+    if constant_time_eq(given.as_bytes(), expected.as_bytes()) {
+        Ok(())
+    } else {
+        Err(ApiError::Unauthorized)
+    }
+}
+
+/// Compares every byte of `expected` whatever `given` holds, so that the time taken tells
+/// nothing about how much of a guess was right. (A length mismatch is still refused; the
+/// length of the token is not the secret.)
+fn constant_time_eq(given: &[u8], expected: &[u8]) -> bool {
+    let mut diff = u8::from(given.len() != expected.len());
+    for (i, &e) in expected.iter().enumerate() {
+        diff |= given.get(i).copied().unwrap_or(0) ^ e;
+    }
+    std::hint::black_box(diff) == 0
+}
+
+fn require_json(headers: &HeaderMap) -> Result<(), ApiError> {
+    let ct = headers
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .unwrap_or("");
+    let media = ct.split(';').next().unwrap_or("").trim();
+    if media.eq_ignore_ascii_case("application/json") {
+        Ok(())
+    } else if ct.is_empty() {
+        Err(ApiError::UnsupportedMediaType(
+            "a conflict is sent as Content-Type: application/json; none was given".into(),
+        ))
+    } else {
+        Err(ApiError::UnsupportedMediaType(format!(
+            "a conflict is sent as Content-Type: application/json, not {media:?}"
+        )))
+    }
+}
+
+fn wants_event_stream(headers: &HeaderMap) -> bool {
+    headers
+        .get_all(header::ACCEPT)
+        .iter()
+        .filter_map(|v| v.to_str().ok())
+        .flat_map(|v| v.split(','))
+        .any(|range| {
+            range
+                .split(';')
+                .next()
+                .is_some_and(|m| m.trim().eq_ignore_ascii_case("text/event-stream"))
+        })
+}
+
+/// Reads the body within the size limit and the body timeout.
+async fn read_body(body: Body, limit: usize, timeout: Duration) -> Result<Vec<u8>, ApiError> {
+    let read = async {
+        let mut data = body.into_data_stream();
+        let mut buf = Vec::new();
+        while let Some(chunk) = data.next().await {
+            let chunk = chunk.map_err(|e| ApiError::BadRequest {
+                detail: format!("the body could not be read: {e}"),
+                errors: Vec::new(),
+            })?;
+            if buf.len() + chunk.len() > limit {
+                return Err(ApiError::PayloadTooLarge { limit_bytes: limit });
+            }
+            buf.extend_from_slice(&chunk);
+        }
+        Ok(buf)
+    };
+    tokio::time::timeout(timeout, read)
+        .await
+        .map_err(|_| ApiError::BodyTimeout(timeout.as_secs()))?
+}
+
+/// `Retry-After` for a full pool: when the first running solve reaches its deadline.
+fn retry_after_s(st: &AppState) -> u64 {
+    st.registry
+        .soonest_deadline_in(Instant::now())
+        .map_or(1, |d| d.as_secs_f64().ceil() as u64)
+        .clamp(1, st.config.deadline_max_s.ceil() as u64)
+}
+
+#[derive(Debug, Serialize)]
+struct Links {
+    #[serde(rename = "self")]
+    this: String,
+    events: String,
+}
+
+#[derive(Debug, Serialize)]
+struct Created {
+    id: String,
+    state: &'static str,
+    links: Links,
+}
+
+async fn create_conflict(
+    State(st): State<AppState>,
+    headers: HeaderMap,
+    body: Body,
+) -> Result<Response, ApiError> {
+    // The deadline counts from here: headers are in, the body is not read yet.
+    let arrived = Instant::now();
+    authorize(&st, &headers)?;
+    require_json(&headers)?;
+    let limit = st.config.body_limit_bytes;
+    let declared = headers
+        .get(header::CONTENT_LENGTH)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.parse::<u64>().ok());
+    if declared.is_some_and(|n| n > limit as u64) {
+        return Err(ApiError::PayloadTooLarge { limit_bytes: limit });
+    }
+    let bytes = read_body(body, limit, st.config.body_read_timeout).await?;
+    let req = wire::parse_conflict(&bytes)?;
+    let deadline_s = req.deadline_s(st.config.deadline_max_s)?;
+    let conflict = req.to_conflict(&Limits {
+        max_aircraft: st.config.max_aircraft,
+    })?;
+    if st.is_draining() {
+        st.metrics.refused(RefusedCause::Draining);
+        return Err(ApiError::Unavailable {
+            detail: "the service is shutting down; retry on another instance".into(),
+            retry_after_s: 1,
+        });
+    }
+    let Some(permit) = st.pool.try_admit() else {
+        st.metrics.refused(RefusedCause::Saturated);
+        let retry_after_s = retry_after_s(&st);
+        tracing::info!(retry_after_s, "solve refused: every permit is taken");
+        return Err(ApiError::Unavailable {
+            detail: format!(
+                "all {} solve slots are busy; retry after {retry_after_s} s",
+                st.config.max_concurrent_solves
+            ),
+            retry_after_s,
+        });
+    };
+
+    let id = uuid::Uuid::new_v4().simple().to_string();
+    let solve = Arc::new(Solve::new(id.clone(), arrived, deadline_s));
+    st.registry.insert(Arc::clone(&solve));
+    let stream_it = wants_event_stream(&headers);
+    // Built before the thread starts, so that the stream sees every event from the first.
+    let events = stream_it.then(|| {
+        sse::stream(
+            Arc::clone(&solve),
+            Start::Beginning,
+            true,
+            Arc::clone(&st.metrics),
+        )
+    });
+
+    let workers = st.pool.workers();
+    let cfg = AnytimeConfig {
+        workers,
+        ..AnytimeConfig::default()
+    };
+    let budget = Budget::unlimited()
+        .with_deadline(
+            solve
+                .deadline
+                .checked_sub(BUDGET_HEADROOM)
+                .unwrap_or(arrived)
+                .max(arrived),
+        )
+        .with_cancel(solve.cancel_flag());
+    let sink = SolveSink {
+        solve: Arc::clone(&solve),
+        spec: VerifySpec::from_request(&req),
+        metrics: Arc::clone(&st.metrics),
+    };
+    let work: Work = Box::new(move |sink| solve_anytime(&conflict, &cfg, &budget, sink));
+    if let Err(e) = pool::start(
+        Arc::clone(&solve),
+        sink,
+        work,
+        permit,
+        workers,
+        st.stage.subscribe(),
+        headers
+            .get(REQUEST_ID)
+            .and_then(|v| v.to_str().ok())
+            .unwrap_or("-"),
+    ) {
+        solve.finish("error", &st.metrics);
+        return Err(ApiError::Internal(format!(
+            "cannot start a solve thread: {e}"
+        )));
+    }
+    tracing::info!(
+        conflict_id = %id,
+        aircraft = req.aircraft.len(),
+        deadline_s,
+        stream = stream_it,
+        "solve admitted"
+    );
+
+    let location = format!("/v1/conflicts/{id}");
+    match events {
+        Some(events) => Ok(sse::response(events, Some(&location))),
+        None => {
+            let body = Created {
+                id: id.clone(),
+                state: "running",
+                links: Links {
+                    this: location.clone(),
+                    events: format!("{location}/events"),
+                },
+            };
+            let mut resp = (StatusCode::CREATED, Json(body)).into_response();
+            if let Ok(v) = HeaderValue::from_str(&location) {
+                resp.headers_mut().insert(header::LOCATION, v);
+            }
+            Ok(resp)
+        }
+    }
+}
+
+fn find(st: &AppState, id: &str) -> Result<Arc<Solve>, ApiError> {
+    st.registry.get(id).ok_or_else(|| {
+        ApiError::NotFound(format!(
+            "no conflict {id:?} (unknown, or forgotten after its retention)"
+        ))
+    })
+}
+
+#[derive(Debug, Serialize)]
+struct ConflictState<'a> {
+    id: &'a str,
+    state: &'static str,
+    elapsed_ms: u64,
+    deadline_s: f64,
+    advisories: u64,
+    best: Option<&'a AdvisoryDto>,
+    done: Option<&'a DoneDto>,
+}
+
+async fn get_conflict(State(st): State<AppState>, Param(id): Param) -> Result<Response, ApiError> {
+    let solve = find(&st, &id)?;
+    let body = solve.read(|log| {
+        let done = log.done.as_ref().map(|d| &d.dto);
+        serde_json::to_vec(&ConflictState {
+            id: &solve.id,
+            state: if done.is_some() { "done" } else { "running" },
+            elapsed_ms: done.map_or_else(|| solve.elapsed_ms(), |d| d.elapsed_ms),
+            deadline_s: solve.deadline_s,
+            advisories: log.advisories,
+            best: log.latest.as_ref().map(|a| &a.dto),
+            done,
+        })
+    });
+    let body = body.map_err(|e| ApiError::Internal(format!("cannot serialise a state: {e}")))?;
+    Ok(([(header::CONTENT_TYPE, "application/json")], body).into_response())
+}
+
+async fn delete_conflict(
+    State(st): State<AppState>,
+    Param(id): Param,
+    headers: HeaderMap,
+) -> Result<StatusCode, ApiError> {
+    authorize(&st, &headers)?;
+    let solve = find(&st, &id)?;
+    if solve.cancel(CancelCause::Delete) {
+        st.metrics.cancelled(CancelCause::Delete);
+        tracing::info!(conflict_id = %id, "solve cancelled by delete");
+    }
+    Ok(StatusCode::NO_CONTENT)
+}
+
+async fn conflict_events(
+    State(st): State<AppState>,
+    Param(id): Param,
+    headers: HeaderMap,
+) -> Result<Response, ApiError> {
+    let solve = find(&st, &id)?;
+    let start = match headers.get("last-event-id") {
+        None => Start::Latest,
+        Some(v) => {
+            let n = v
+                .to_str()
+                .ok()
+                .and_then(|s| s.trim().parse::<u64>().ok())
+                .ok_or_else(|| ApiError::BadRequest {
+                    detail: "Last-Event-ID must be the seq of an advisory (a non-negative integer)"
+                        .into(),
+                    errors: Vec::new(),
+                })?;
+            Start::After(n)
+        }
+    };
+    Ok(sse::response(
+        sse::stream(solve, start, false, Arc::clone(&st.metrics)),
+        None,
+    ))
+}
+
+#[derive(Debug, Serialize)]
+struct ExampleSummary {
+    name: &'static str,
+    title: &'static str,
+    aircraft: usize,
+}
+
+async fn list_examples() -> Json<Vec<ExampleSummary>> {
+    let list = examples::EXAMPLES
+        .iter()
+        .filter_map(|e| {
+            // An example that does not parse is a build defect caught by its unit test;
+            // leave it out rather than fail the list.
+            let req = wire::parse_conflict(e.json.as_bytes()).ok()?;
+            Some(ExampleSummary {
+                name: e.name,
+                title: e.title,
+                aircraft: req.aircraft.len(),
+            })
+        })
+        .collect();
+    Json(list)
+}
+
+async fn get_example(Param(name): Param) -> Result<Response, ApiError> {
+    let e =
+        examples::find(&name).ok_or_else(|| ApiError::NotFound(format!("no example {name:?}")))?;
+    Ok(([(header::CONTENT_TYPE, "application/json")], e.json).into_response())
+}
+
+async fn healthz() -> &'static str {
+    "ok"
+}
+
+async fn readyz(State(st): State<AppState>) -> Response {
+    if st.is_draining() {
+        (StatusCode::SERVICE_UNAVAILABLE, "draining").into_response()
+    } else {
+        (StatusCode::OK, "ready").into_response()
+    }
+}
+
+async fn metrics_text(State(st): State<AppState>) -> Result<Response, ApiError> {
+    let text = st
+        .metrics
+        .render()
+        .map_err(|e| ApiError::Internal(format!("cannot encode metrics: {e}")))?;
+    Ok(([(header::CONTENT_TYPE, metrics::CONTENT_TYPE)], text).into_response())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::service::config::Config;
+    use tower::ServiceExt;
+
+    fn test_app(cfg: Config) -> Router {
+        app(AppState::new(cfg))
+    }
+
+    async fn call(app: &Router, req: axum::http::Request<Body>) -> Response {
+        app.clone().oneshot(req).await.expect("infallible")
+    }
+
+    #[tokio::test]
+    async fn every_listed_route_is_routed() {
+        let app = test_app(Config::default());
+        for (method, path) in ROUTES {
+            let uri = path.replace("{id}", "nope").replace("{name}", "crossing");
+            let req = axum::http::Request::builder()
+                .method(*method)
+                .uri(&uri)
+                .header(header::CONTENT_TYPE, "text/plain")
+                .body(Body::empty())
+                .expect("request");
+            let resp = call(&app, req).await;
+            assert_ne!(
+                resp.status(),
+                StatusCode::METHOD_NOT_ALLOWED,
+                "{method} {path}"
+            );
+            let body = axum::body::to_bytes(resp.into_body(), 1 << 20)
+                .await
+                .expect("body");
+            assert!(
+                !String::from_utf8_lossy(&body).contains("no route for"),
+                "{method} {path}"
+            );
+        }
+    }
+
+    #[tokio::test]
+    async fn unknown_routes_and_methods_are_problems() {
+        let app = test_app(Config::default());
+        let resp = call(
+            &app,
+            axum::http::Request::get("/nope")
+                .body(Body::empty())
+                .expect("req"),
+        )
+        .await;
+        assert_eq!(resp.status(), StatusCode::NOT_FOUND);
+        assert_eq!(
+            resp.headers()[header::CONTENT_TYPE],
+            super::super::error::PROBLEM_JSON
+        );
+        let resp = call(
+            &app,
+            axum::http::Request::put("/v1/conflicts")
+                .body(Body::empty())
+                .expect("req"),
+        )
+        .await;
+        assert_eq!(resp.status(), StatusCode::METHOD_NOT_ALLOWED);
+        assert_eq!(
+            resp.headers()[header::CONTENT_TYPE],
+            super::super::error::PROBLEM_JSON
+        );
+    }
+
+    #[tokio::test]
+    async fn the_token_guards_post_and_delete() {
+        let cfg = Config {
+            auth_token: Some("s3cret-token".into()),
+            ..Config::default()
+        };
+        let app = test_app(cfg);
+        let post = |auth: Option<&str>| {
+            let mut b = axum::http::Request::post("/v1/conflicts")
+                .header(header::CONTENT_TYPE, "text/plain");
+            if let Some(a) = auth {
+                b = b.header(header::AUTHORIZATION, a);
+            }
+            b.body(Body::empty()).expect("req")
+        };
+        assert_eq!(
+            call(&app, post(None)).await.status(),
+            StatusCode::UNAUTHORIZED
+        );
+        assert_eq!(
+            call(&app, post(Some("Bearer s3cret-tokem"))).await.status(),
+            StatusCode::UNAUTHORIZED
+        );
+        assert_eq!(
+            call(&app, post(Some("Bearer s3cret-token-longer")))
+                .await
+                .status(),
+            StatusCode::UNAUTHORIZED
+        );
+        // The right token gets past authentication to the content-type check.
+        assert_eq!(
+            call(&app, post(Some("bearer s3cret-token"))).await.status(),
+            StatusCode::UNSUPPORTED_MEDIA_TYPE
+        );
+        let del = axum::http::Request::delete("/v1/conflicts/x")
+            .body(Body::empty())
+            .expect("req");
+        assert_eq!(call(&app, del).await.status(), StatusCode::UNAUTHORIZED);
+        // Reads stay open.
+        let get = axum::http::Request::get("/v1/examples")
+            .body(Body::empty())
+            .expect("req");
+        assert_eq!(call(&app, get).await.status(), StatusCode::OK);
+    }
+
+    #[test]
+    fn constant_time_eq_is_eq() {
+        assert!(constant_time_eq(b"abcdefgh", b"abcdefgh"));
+        assert!(!constant_time_eq(b"abcdefgi", b"abcdefgh"));
+        assert!(!constant_time_eq(b"abcdefg", b"abcdefgh"));
+        assert!(!constant_time_eq(b"abcdefgh\0", b"abcdefgh"));
+        assert!(!constant_time_eq(b"", b"abcdefgh"));
+    }
+
+    #[test]
+    fn accept_and_content_type_parsing() {
+        let mut h = HeaderMap::new();
+        h.insert(
+            header::ACCEPT,
+            HeaderValue::from_static("application/json, Text/Event-Stream;q=0.9"),
+        );
+        assert!(wants_event_stream(&h));
+        h.insert(header::ACCEPT, HeaderValue::from_static("*/*"));
+        assert!(!wants_event_stream(&h));
+        h.insert(
+            header::CONTENT_TYPE,
+            HeaderValue::from_static("application/json; charset=utf-8"),
+        );
+        assert!(require_json(&h).is_ok());
+        h.insert(
+            header::CONTENT_TYPE,
+            HeaderValue::from_static("application/jsonx"),
+        );
+        assert!(require_json(&h).is_err());
+    }
+}

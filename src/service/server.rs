@@ -1,0 +1,176 @@
+//! The listening socket and the life of the server: accept connections (HTTP/1.1 through
+//! hyper, with a header read timeout against slowloris), sweep finished solves, and shut down
+//! gracefully.
+//!
+//! Shutdown, in stages driven by a [`ShutdownHandle`] (signals in production, tests call it):
+//! 1. **Drain**: `/readyz` answers 503 and new solves are refused with 503 at once, but the
+//!    socket stays open, so that probes and late clients get a precise answer while the load
+//!    balancer takes the instance out. Running solves go on to their deadline.
+//! 2. When no solve is running (at the latest after `--deadline-max-s` plus a margin), the
+//!    socket closes and open connections are finished gracefully: event streams have sent
+//!    `done` by then and end.
+//! 3. **Cut** (a second signal, or the drain bound): running solves end now with `done`
+//!    reason `shutdown`.
+//!
+//! This module does not look inside requests (that is `routes`) and only reads the solve
+//! registry, to know when draining is over.
+
+use std::net::SocketAddr;
+use std::time::Duration;
+
+use hyper::server::conn::http1;
+use hyper_util::rt::{TokioIo, TokioTimer};
+use hyper_util::server::graceful::GracefulShutdown;
+use hyper_util::service::TowerToHyperService;
+use tokio::net::TcpListener;
+
+use super::config::Config;
+use super::routes::app;
+use super::state::{AppState, ShutdownHandle, Stage};
+
+/// After the drain bound, how long cut solves get to send `done` and connections to finish.
+const FINISH_GRACE: Duration = Duration::from_secs(3);
+
+/// A bound server, not yet serving.
+#[derive(Debug)]
+pub struct Server {
+    listener: TcpListener,
+    addr: SocketAddr,
+    state: AppState,
+}
+
+impl Server {
+    /// Binds `config.listen` (port 0 picks a free port).
+    pub async fn bind(config: Config) -> anyhow::Result<Self> {
+        let listener = TcpListener::bind(config.listen)
+            .await
+            .map_err(|e| anyhow::anyhow!("cannot listen on {}: {e}", config.listen))?;
+        let addr = listener.local_addr()?;
+        Ok(Self {
+            listener,
+            addr,
+            state: AppState::new(config),
+        })
+    }
+
+    /// The address really bound.
+    pub fn local_addr(&self) -> SocketAddr {
+        self.addr
+    }
+
+    pub fn state(&self) -> AppState {
+        self.state.clone()
+    }
+
+    pub fn shutdown_handle(&self) -> ShutdownHandle {
+        ShutdownHandle(self.state.clone())
+    }
+
+    /// Serves until shut down through [`Server::shutdown_handle`], then returns.
+    pub async fn run(self) -> anyhow::Result<()> {
+        let Server {
+            listener,
+            addr,
+            state,
+        } = self;
+        let router = app(state.clone());
+        let mut http = http1::Builder::new();
+        http.timer(TokioTimer::new())
+            .header_read_timeout(state.config.header_read_timeout)
+            .keep_alive(true);
+        let graceful = GracefulShutdown::new();
+        let sweeper = tokio::spawn(sweep(state.clone()));
+        let mut stage = state.stage.subscribe();
+
+        let accept = |stream: tokio::net::TcpStream| {
+            // Events are small and must not wait for Nagle.
+            let _ = stream.set_nodelay(true);
+            let svc = TowerToHyperService::new(router.clone());
+            let conn = http.serve_connection(TokioIo::new(stream), svc);
+            let conn = graceful.watch(conn);
+            tokio::spawn(async move {
+                if let Err(e) = conn.await {
+                    tracing::debug!(error = %e, "connection ended with an error");
+                }
+            });
+        };
+
+        // Serving, then draining: accept either way.
+        let mut drain_bound = None;
+        loop {
+            let bound = async {
+                match drain_bound {
+                    Some(at) => tokio::time::sleep_until(at).await,
+                    None => std::future::pending().await,
+                }
+            };
+            tokio::select! {
+                accepted = listener.accept() => match accepted {
+                    Ok((stream, _peer)) => accept(stream),
+                    Err(e) => {
+                        // Out of file descriptors, typically: back off instead of spinning.
+                        tracing::warn!(error = %e, "accept failed");
+                        tokio::time::sleep(Duration::from_millis(50)).await;
+                    }
+                },
+                changed = stage.changed() => {
+                    if changed.is_err() {
+                        break;
+                    }
+                    let now = *stage.borrow_and_update();
+                    if now >= Stage::Draining && drain_bound.is_none() {
+                        let longest = Duration::from_secs_f64(state.config.deadline_max_s);
+                        drain_bound =
+                            Some(tokio::time::Instant::now() + longest + Duration::from_secs(2));
+                        let running = state.registry.running().len();
+                        tracing::info!(running, "draining: new solves refused");
+                    }
+                }
+                () = tokio::time::sleep(Duration::from_millis(20)), if drain_bound.is_some() => {
+                    if state.registry.running().is_empty() {
+                        break;
+                    }
+                }
+                () = bound => {
+                    tracing::warn!("drain bound reached: cutting running solves");
+                    ShutdownHandle(state.clone()).cut();
+                    break;
+                }
+            }
+        }
+        drop(listener);
+        // Solves being cut send `done` within their grace.
+        let until = tokio::time::Instant::now() + FINISH_GRACE;
+        while !state.registry.running().is_empty() && tokio::time::Instant::now() < until {
+            tokio::time::sleep(Duration::from_millis(10)).await;
+        }
+        if tokio::time::timeout(FINISH_GRACE, graceful.shutdown())
+            .await
+            .is_err()
+        {
+            tracing::warn!("some connections did not finish in time");
+        }
+        sweeper.abort();
+        tracing::info!(%addr, "stopped");
+        Ok(())
+    }
+}
+
+/// Forgets finished solves after their retention.
+async fn sweep(state: AppState) {
+    let every =
+        (state.config.retain / 4).clamp(Duration::from_millis(250), Duration::from_secs(30));
+    let mut tick = tokio::time::interval(every);
+    tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+    loop {
+        tick.tick().await;
+        let gone = state.registry.sweep(std::time::Instant::now());
+        if gone > 0 {
+            tracing::debug!(
+                gone,
+                kept = state.registry.len(),
+                "finished solves forgotten"
+            );
+        }
+    }
+}

@@ -1,0 +1,283 @@
+//! Helpers shared by the integration tests: a real server on 127.0.0.1 port 0 in this
+//! process ([`spawn_app`]), request documents from the shipped examples, an SSE reader, and a
+//! separation check of the test's own (dense sampling of the emitted breakpoints), so that
+//! the tests do not take the service's word for what it sends.
+#![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
+
+use std::time::{Duration, Instant};
+
+use eventsource_stream::Eventsource;
+use futures_util::StreamExt;
+use lumberjack::service::{AppState, Config, Server, ShutdownHandle};
+use serde_json::Value;
+
+/// Solves of different tests must not compete for the 2 cores while a test times a
+/// deadline: tests that run solves hold this.
+pub static SOLVES: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
+
+pub struct TestApp {
+    pub base: String,
+    pub client: reqwest::Client,
+    pub shutdown: ShutdownHandle,
+    pub state: AppState,
+    pub server: tokio::task::JoinHandle<anyhow::Result<()>>,
+}
+
+/// Settings for tests: one search thread per solve, so that two solves fit on two cores.
+pub fn test_config() -> Config {
+    Config {
+        workers: 1,
+        ..Config::default()
+    }
+}
+
+pub async fn spawn_app(config: Config) -> TestApp {
+    let config = Config {
+        listen: "127.0.0.1:0".parse().unwrap(),
+        ..config
+    };
+    let server = Server::bind(config).await.expect("binds");
+    let base = format!("http://{}", server.local_addr());
+    let shutdown = server.shutdown_handle();
+    let state = server.state();
+    let server = tokio::spawn(server.run());
+    TestApp {
+        base,
+        client: reqwest::Client::new(),
+        shutdown,
+        state,
+        server,
+    }
+}
+
+impl TestApp {
+    pub fn url(&self, path: &str) -> String {
+        format!("{}{path}", self.base)
+    }
+
+    /// POSTs a conflict asking for the event stream.
+    pub async fn post_stream(&self, body: &Value) -> reqwest::Response {
+        self.client
+            .post(self.url("/v1/conflicts"))
+            .header("accept", "text/event-stream")
+            .json(body)
+            .send()
+            .await
+            .expect("post")
+    }
+
+    /// POSTs a conflict without asking for the stream (201).
+    pub async fn post(&self, body: &Value) -> reqwest::Response {
+        self.client
+            .post(self.url("/v1/conflicts"))
+            .json(body)
+            .send()
+            .await
+            .expect("post")
+    }
+
+    pub async fn get_json(&self, path: &str) -> (u16, Value) {
+        let resp = self.client.get(self.url(path)).send().await.expect("get");
+        let status = resp.status().as_u16();
+        (status, resp.json().await.expect("json"))
+    }
+
+    pub async fn metrics(&self) -> String {
+        self.client
+            .get(self.url("/metrics"))
+            .send()
+            .await
+            .expect("metrics")
+            .text()
+            .await
+            .expect("text")
+    }
+
+    /// The value of one metric line (`name{labels}` exactly as rendered), 0 when absent.
+    pub async fn metric(&self, series: &str) -> f64 {
+        metric_value(&self.metrics().await, series)
+    }
+}
+
+pub fn metric_value(text: &str, series: &str) -> f64 {
+    text.lines()
+        .find_map(|l| {
+            l.strip_prefix(series)
+                .and_then(|rest| rest.strip_prefix(' '))
+        })
+        .map_or(0.0, |v| v.trim().parse().expect("number"))
+}
+
+/// An example request with its deadline set.
+pub fn example(name: &str, deadline_s: f64) -> Value {
+    let e = lumberjack::examples::find(name).expect("example");
+    let mut v: Value = serde_json::from_str(e.json).expect("json");
+    v["deadline_s"] = deadline_s.into();
+    v
+}
+
+/// The crossing, with the second aircraft 2000 ft higher: no conflict at all.
+pub fn conflict_free() -> Value {
+    let mut v = example("crossing", 2.0);
+    v["aircraft"][1]["altitude_ft"] = 37000.0.into();
+    v
+}
+
+/// One SSE event as received.
+#[derive(Debug, Clone)]
+pub struct Received {
+    pub event: String,
+    pub id: String,
+    pub data: Value,
+    pub at: Instant,
+}
+
+/// Reads events until the stream ends (or `limit` passes, which fails the test).
+pub async fn read_events(resp: reqwest::Response, limit: Duration) -> Vec<Received> {
+    let mut stream = resp.bytes_stream().eventsource();
+    let mut out = Vec::new();
+    let until = tokio::time::Instant::now() + limit;
+    loop {
+        match tokio::time::timeout_at(until, stream.next()).await {
+            Err(_) => panic!("stream still open after {limit:?}; got {out:?}"),
+            Ok(None) => return out,
+            Ok(Some(Err(e))) => panic!("bad event stream: {e}"),
+            Ok(Some(Ok(ev))) => out.push(Received {
+                event: ev.event,
+                id: ev.id,
+                data: serde_json::from_str(&ev.data).expect("event data is JSON"),
+                at: Instant::now(),
+            }),
+        }
+    }
+}
+
+/// Reads events until one named `name` arrives; returns them with the open stream.
+pub async fn read_until(
+    stream: &mut (impl futures_util::Stream<
+        Item = Result<
+            eventsource_stream::Event,
+            eventsource_stream::EventStreamError<reqwest::Error>,
+        >,
+    > + Unpin),
+    name: &str,
+    limit: Duration,
+) -> Vec<Received> {
+    let mut out = Vec::new();
+    let until = tokio::time::Instant::now() + limit;
+    loop {
+        let ev = tokio::time::timeout_at(until, stream.next())
+            .await
+            .unwrap_or_else(|_| panic!("no {name} event within {limit:?}; got {out:?}"))
+            .expect("stream open")
+            .expect("valid event");
+        let last = ev.event == name;
+        out.push(Received {
+            event: ev.event,
+            id: ev.id,
+            data: serde_json::from_str(&ev.data).expect("event data is JSON"),
+            at: Instant::now(),
+        });
+        if last {
+            return out;
+        }
+    }
+}
+
+pub fn advisories(events: &[Received]) -> Vec<&Value> {
+    events
+        .iter()
+        .filter(|e| e.event == "advisory")
+        .map(|e| &e.data)
+        .collect()
+}
+
+/// The position of a trajectory (wire breakpoints) at `t`, by the test's own reading of
+/// the wire's promise: constant acceleration along the line between two points, straight on
+/// at the last speed and heading after the last one.
+fn position_at(traj: &[Value], t: f64) -> (f64, f64) {
+    let f = |p: &Value, k: &str| p[k].as_f64().expect("number");
+    let k = traj.iter().rposition(|p| f(p, "t_s") <= t).unwrap_or(0);
+    let p = &traj[k];
+    let dt = t - f(p, "t_s");
+    match traj.get(k + 1) {
+        Some(q) => {
+            let dur = f(q, "t_s") - f(p, "t_s");
+            let (v0, v1) = (f(p, "speed_kt"), f(q, "speed_kt"));
+            let along = v0 * dt + 0.5 * (v1 - v0) / dur * dt * dt;
+            let total = 0.5 * (v0 + v1) * dur;
+            let s = along / total;
+            (
+                f(p, "x_nm") + (f(q, "x_nm") - f(p, "x_nm")) * s,
+                f(p, "y_nm") + (f(q, "y_nm") - f(p, "y_nm")) * s,
+            )
+        }
+        None => {
+            let h = f(p, "heading_deg").to_radians();
+            let d = f(p, "speed_kt") * dt / 3600.0;
+            (f(p, "x_nm") + h.sin() * d, f(p, "y_nm") + h.cos() * d)
+        }
+    }
+}
+
+/// Samples every pair of an advisory every 50 ms from T+0 to the later exit and asserts
+/// the requested separation (pairs vertically separated excepted). Returns the smallest
+/// distance seen.
+pub fn assert_separated(request: &Value, advisory: &Value) -> Option<f64> {
+    let sep = request["separation_nm"].as_f64().unwrap_or(5.0);
+    let vsep = request["vertical_separation_ft"].as_f64().unwrap_or(1000.0);
+    let req_ac = request["aircraft"].as_array().expect("aircraft");
+    let adv_ac = advisory["aircraft"].as_array().expect("aircraft");
+    assert_eq!(req_ac.len(), adv_ac.len());
+    let mut min: Option<f64> = None;
+    for i in 0..adv_ac.len() {
+        for j in (i + 1)..adv_ac.len() {
+            let (ai, aj) = (
+                req_ac[i]["altitude_ft"].as_f64().unwrap(),
+                req_ac[j]["altitude_ft"].as_f64().unwrap(),
+            );
+            if vsep > 0.0 && (ai - aj).abs() >= vsep {
+                continue;
+            }
+            let (ti, tj) = (
+                adv_ac[i]["trajectory"].as_array().unwrap(),
+                adv_ac[j]["trajectory"].as_array().unwrap(),
+            );
+            let end = adv_ac[i]["exit_t_s"]
+                .as_f64()
+                .unwrap()
+                .max(adv_ac[j]["exit_t_s"].as_f64().unwrap());
+            let mut t = 0.0;
+            while t <= end {
+                let (p, q) = (position_at(ti, t), position_at(tj, t));
+                let d = (p.0 - q.0).hypot(p.1 - q.1);
+                assert!(
+                    d >= sep,
+                    "advisory {} puts {} and {} {d} NM apart at t = {t} s",
+                    advisory["seq"],
+                    adv_ac[i]["callsign"],
+                    adv_ac[j]["callsign"]
+                );
+                min = Some(min.map_or(d, |m| m.min(d)));
+                t += 0.05;
+            }
+        }
+    }
+    min
+}
+
+/// Polls `f` every 5 ms until it is true or `limit` passes; returns the time it took.
+pub async fn eventually<F, Fut>(limit: Duration, mut f: F) -> Option<Duration>
+where
+    F: FnMut() -> Fut,
+    Fut: std::future::Future<Output = bool>,
+{
+    let t0 = Instant::now();
+    while t0.elapsed() < limit {
+        if f().await {
+            return Some(t0.elapsed());
+        }
+        tokio::time::sleep(Duration::from_millis(5)).await;
+    }
+    None
+}

@@ -1,0 +1,212 @@
+//! `deploy/*.yaml` and the `Dockerfile` agree with the service: the probes point at paths the
+//! app really serves with 200, the container port is the one the image exposes and the
+//! service listens on, the environment is accepted by the service's own validation, and the
+//! grace period and proxy timeouts outlast the longest deadline.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use clap::Parser;
+use common::*;
+use lumberjack::service::{Config, ServeArgs};
+use serde_json::Value;
+
+fn manifest(name: &str) -> Value {
+    let path = format!("{}/deploy/{name}.yaml", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    serde_norway::from_str(&text).unwrap_or_else(|e| panic!("{path}: {e}"))
+}
+
+fn dockerfile() -> String {
+    std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/Dockerfile")).expect("Dockerfile")
+}
+
+fn container(deployment: &Value) -> &Value {
+    let containers = deployment["spec"]["template"]["spec"]["containers"]
+        .as_array()
+        .expect("containers");
+    assert_eq!(containers.len(), 1);
+    &containers[0]
+}
+
+fn env_of(c: &Value) -> Vec<(String, String)> {
+    c["env"]
+        .as_array()
+        .map(|e| {
+            e.iter()
+                .map(|v| {
+                    (
+                        v["name"].as_str().unwrap().to_string(),
+                        v["value"].as_str().unwrap_or("").to_string(),
+                    )
+                })
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// The longest deadline a request may have, as the deployment configures it.
+fn deadline_max_s(deployment: &Value) -> f64 {
+    env_of(container(deployment))
+        .iter()
+        .find(|(k, _)| k == "LUMBERJACK_DEADLINE_MAX_S")
+        .map_or(Config::default().deadline_max_s, |(_, v)| {
+            v.parse().unwrap()
+        })
+}
+
+#[test]
+fn each_manifest_is_one_resource_of_its_kind() {
+    for (file, kind) in [
+        ("deployment", "Deployment"),
+        ("service", "Service"),
+        ("hpa", "HorizontalPodAutoscaler"),
+        ("pdb", "PodDisruptionBudget"),
+        ("ingress", "Ingress"),
+    ] {
+        let m = manifest(file);
+        assert_eq!(m["kind"], kind, "{file}");
+        assert_eq!(m["metadata"]["name"], "lumberjack", "{file}");
+    }
+}
+
+#[test]
+fn ports_agree_between_the_image_the_pod_and_the_service() {
+    let d = manifest("deployment");
+    let c = container(&d);
+    let ports = c["ports"].as_array().unwrap();
+    let http = ports
+        .iter()
+        .find(|p| p["name"] == "http")
+        .expect("a port named http");
+    let port = http["containerPort"].as_u64().unwrap();
+    assert_eq!(port, 8080);
+
+    let docker = dockerfile();
+    let exposed: Vec<u64> = docker
+        .lines()
+        .filter_map(|l| l.trim().strip_prefix("EXPOSE "))
+        .flat_map(|l| {
+            l.split_whitespace()
+                .map(|p| p.trim_end_matches("/tcp").parse::<u64>().unwrap())
+        })
+        .collect();
+    assert_eq!(exposed, vec![port], "Dockerfile EXPOSE");
+    assert!(
+        docker.contains(&format!("LUMBERJACK_LISTEN=0.0.0.0:{port}")),
+        "Dockerfile ENV LUMBERJACK_LISTEN"
+    );
+    assert!(
+        docker.contains(&format!("http://127.0.0.1:{port}/healthz")),
+        "Dockerfile HEALTHCHECK"
+    );
+
+    let listen = env_of(c)
+        .into_iter()
+        .find(|(k, _)| k == "LUMBERJACK_LISTEN")
+        .expect("LUMBERJACK_LISTEN")
+        .1;
+    let addr: std::net::SocketAddr = listen.parse().unwrap();
+    assert_eq!(u64::from(addr.port()), port);
+    assert!(
+        addr.ip().is_unspecified(),
+        "a pod must listen on every interface, not {addr}"
+    );
+
+    let svc = manifest("service");
+    let sp = &svc["spec"]["ports"][0];
+    assert!(sp["targetPort"] == "http" || sp["targetPort"].as_u64() == Some(port));
+    let selector = &svc["spec"]["selector"];
+    let labels = &d["spec"]["template"]["metadata"]["labels"];
+    for (k, v) in selector.as_object().unwrap() {
+        assert_eq!(&labels[k], v, "the Service selects the pods");
+    }
+    let ing = manifest("ingress");
+    let backend = &ing["spec"]["rules"][0]["http"]["paths"][0]["backend"]["service"];
+    assert_eq!(backend["name"], svc["metadata"]["name"]);
+    assert_eq!(backend["port"]["name"], sp["name"]);
+}
+
+#[derive(Debug, Parser)]
+struct Cli {
+    #[command(flatten)]
+    args: ServeArgs,
+}
+
+#[test]
+fn the_deployments_environment_is_a_valid_configuration() {
+    let d = manifest("deployment");
+    let mut argv = vec!["serve".to_string()];
+    for (k, v) in env_of(container(&d)) {
+        if let Some(flag) = k.strip_prefix("LUMBERJACK_") {
+            argv.push(format!("--{}={v}", flag.to_lowercase().replace('_', "-")));
+        }
+    }
+    let cli = Cli::try_parse_from(&argv).unwrap_or_else(|e| panic!("{argv:?}: {e}"));
+    let cfg = Config::try_from(cli.args).unwrap_or_else(|e| panic!("{argv:?}: {e}"));
+    assert_eq!(cfg.listen.port(), 8080);
+}
+
+#[test]
+fn shutdown_and_proxies_outlast_the_longest_deadline() {
+    let d = manifest("deployment");
+    let max = deadline_max_s(&d);
+    let grace = d["spec"]["template"]["spec"]["terminationGracePeriodSeconds"]
+        .as_f64()
+        .unwrap();
+    // Draining waits for running solves (at most the longest deadline) plus a margin.
+    assert!(
+        grace > max + 2.0,
+        "terminationGracePeriodSeconds {grace} vs deadline {max}"
+    );
+    let ing = manifest("ingress");
+    let ann = &ing["metadata"]["annotations"];
+    for key in ["proxy-read-timeout", "proxy-send-timeout"] {
+        let v: f64 = ann[format!("nginx.ingress.kubernetes.io/{key}")]
+            .as_str()
+            .unwrap()
+            .parse()
+            .unwrap();
+        // Longer than a stream, and than the gap between keep-alive comments.
+        assert!(
+            v > max && v > lumberjack::service::sse::KEEP_ALIVE.as_secs_f64(),
+            "{key} {v}"
+        );
+    }
+    assert_eq!(ann["nginx.ingress.kubernetes.io/proxy-buffering"], "off");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_probes_are_served() {
+    let d = manifest("deployment");
+    let c = container(&d);
+    let app = spawn_app(test_config()).await;
+    for (probe, want) in [("livenessProbe", "/healthz"), ("readinessProbe", "/readyz")] {
+        let get = &c[probe]["httpGet"];
+        let path = get["path"].as_str().unwrap();
+        assert_eq!(path, want);
+        assert_eq!(get["port"], "http", "{probe} uses the named port");
+        let resp = app.client.get(app.url(path)).send().await.unwrap();
+        assert_eq!(resp.status(), 200, "{probe} {path}");
+    }
+    // Readiness, unlike liveness, turns 503 while draining.
+    app.shutdown.drain();
+    assert_eq!(
+        app.client
+            .get(app.url("/readyz"))
+            .send()
+            .await
+            .unwrap()
+            .status(),
+        503
+    );
+    assert_eq!(
+        app.client
+            .get(app.url("/healthz"))
+            .send()
+            .await
+            .unwrap()
+            .status(),
+        200
+    );
+}

@@ -1,0 +1,454 @@
+//! `api/openapi.yaml` is kept true: its schemas compile (JSON Schema 2020-12, local `$ref`s
+//! resolved against the document's `components`), real responses of a running server
+//! validate against them (every event payload by its event's schema), every status and
+//! content type the server answered is documented for its operation, and the document's
+//! paths are exactly the router's.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use std::collections::{BTreeSet, HashMap};
+use std::time::Duration;
+
+use common::*;
+use eventsource_stream::Eventsource;
+use lumberjack::service::routes::ROUTES;
+use lumberjack::service::Config;
+use serde_json::{json, Value};
+
+fn document() -> Value {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/api/openapi.yaml");
+    let text = std::fs::read_to_string(path).expect("api/openapi.yaml");
+    serde_norway::from_str(&text).expect("valid YAML")
+}
+
+/// A validator per component schema. Each is compiled from a root document that holds the
+/// components and refers to one of them, so that `#/components/schemas/...` resolves.
+struct Schemas {
+    validators: HashMap<String, jsonschema::Validator>,
+}
+
+impl Schemas {
+    fn new(doc: &Value) -> Self {
+        let names = doc["components"]["schemas"].as_object().expect("schemas");
+        let validators = names
+            .keys()
+            .map(|name| {
+                let root = json!({
+                    "$schema": "https://json-schema.org/draft/2020-12/schema",
+                    "components": doc["components"],
+                    "$ref": format!("#/components/schemas/{name}"),
+                });
+                let v = jsonschema::options()
+                    .with_draft(jsonschema::Draft::Draft202012)
+                    .build(&root)
+                    .unwrap_or_else(|e| panic!("schema {name} does not compile: {e}"));
+                (name.clone(), v)
+            })
+            .collect();
+        Self { validators }
+    }
+
+    fn errors(&self, name: &str, instance: &Value) -> Vec<String> {
+        let v = self
+            .validators
+            .get(name)
+            .unwrap_or_else(|| panic!("no schema {name}"));
+        v.iter_errors(instance)
+            .map(|e| format!("{e} (at {})", e.instance_path))
+            .collect()
+    }
+
+    fn check(&self, name: &str, instance: &Value) {
+        let errors = self.errors(name, instance);
+        assert!(
+            errors.is_empty(),
+            "{name} does not validate:\n{}\n{instance:#}",
+            errors.join("\n")
+        );
+    }
+}
+
+/// Every (method, path template, status, media type) the server answered.
+#[derive(Default)]
+struct Seen(BTreeSet<(String, String, u16, String)>);
+
+impl Seen {
+    fn record(&mut self, method: &str, template: &str, resp: &reqwest::Response) {
+        let ct = resp
+            .headers()
+            .get("content-type")
+            .map(|v| {
+                v.to_str()
+                    .unwrap()
+                    .split(';')
+                    .next()
+                    .unwrap()
+                    .trim()
+                    .to_string()
+            })
+            .unwrap_or_default();
+        self.0.insert((
+            method.to_lowercase(),
+            template.to_string(),
+            resp.status().as_u16(),
+            ct,
+        ));
+    }
+
+    /// Each answer is documented: the status under the operation's responses, and the media
+    /// type under that response's content (none for 204).
+    fn assert_documented(&self, doc: &Value) {
+        for (method, template, status, ct) in &self.0 {
+            let op = &doc["paths"][template][method];
+            assert!(op.is_object(), "{method} {template} is not in the document");
+            let resp = &op["responses"][status.to_string()];
+            assert!(
+                resp.is_object(),
+                "{method} {template} answered {status}, which is not documented"
+            );
+            if *status == 204 {
+                assert!(resp["content"].is_null());
+            } else {
+                assert!(
+                    resp["content"][ct].is_object(),
+                    "{method} {template} {status} answered {ct}, documented: {}",
+                    resp["content"]
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn every_component_schema_compiles() {
+    let doc = document();
+    assert_eq!(doc["openapi"], "3.1.0");
+    let s = Schemas::new(&doc);
+    assert!(s.validators.len() >= 15);
+    // They do reject: a wrong enum value, a missing field, a wrong type behind a `$ref`.
+    assert!(!s
+        .errors(
+            "DoneEvent",
+            &json!({"reason": "bored", "elapsed_ms": 1, "advisories": 0})
+        )
+        .is_empty());
+    assert!(!s
+        .errors("DoneEvent", &json!({"reason": "deadline", "elapsed_ms": 1}))
+        .is_empty());
+    let state = json!({
+        "id": "a", "state": "done", "elapsed_ms": 1, "deadline_s": 1.0, "advisories": 0,
+        "best": null, "done": {"reason": "deadline", "elapsed_ms": "late", "advisories": 0}
+    });
+    assert!(!s.errors("ConflictState", &state).is_empty());
+}
+
+#[test]
+fn the_request_schema_agrees_with_the_parser() {
+    let doc = document();
+    let s = Schemas::new(&doc);
+    for e in lumberjack::examples::EXAMPLES {
+        let v: Value = serde_json::from_str(e.json).unwrap();
+        s.check("ConflictRequest", &v);
+        assert!(lumberjack::wire::parse_conflict(e.json.as_bytes()).is_ok());
+    }
+    // Both refuse unknown fields, at every level, and a missing `aircraft`.
+    let mut unknown = example("crossing", 2.0);
+    unknown["aircraft"][0]["wingspan_m"] = json!(35);
+    let mut zone = example("crossing", 2.0);
+    zone["forbidden_zones"] = json!([{
+        "polygon": [{"x_nm": 0, "y_nm": 0}, {"x_nm": 1, "y_nm": 0}, {"x_nm": 0, "y_nm": 1}],
+        "height_ft": 3
+    }]);
+    let mut perf = example("crossing", 2.0);
+    perf["aircraft"][0]["performance"] = json!({
+        "min_speed_kt": 300, "max_speed_kt": 480, "cruise_speed_kt": 450, "accel_kt_per_s": 0.5,
+        "decel_kt_per_s": 0.8, "cruise_fuel_kg_per_s": 0.7, "ceiling_ft": 41000
+    });
+    let mut top = example("crossing", 2.0);
+    top["priority"] = json!(1);
+    for bad in [unknown, zone, perf, top, json!({"separation_nm": 5})] {
+        assert!(
+            !s.errors("ConflictRequest", &bad).is_empty(),
+            "schema accepts {bad}"
+        );
+        let parsed = lumberjack::wire::parse_conflict(bad.to_string().as_bytes());
+        assert!(parsed.is_err(), "parser accepts {bad}");
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_documents_paths_are_the_routers() {
+    let doc = document();
+    let methods = ["get", "post", "put", "delete", "patch", "head", "options"];
+    let documented: BTreeSet<(String, String)> = doc["paths"]
+        .as_object()
+        .unwrap()
+        .iter()
+        .flat_map(|(path, item)| {
+            methods
+                .iter()
+                .filter(|m| item.get(**m).is_some())
+                .map(move |m| (m.to_uppercase(), path.clone()))
+        })
+        .collect();
+    let routed: BTreeSet<(String, String)> = ROUTES
+        .iter()
+        .map(|(m, p)| (m.to_string(), p.to_string()))
+        .collect();
+    assert_eq!(
+        documented, routed,
+        "api/openapi.yaml and the router disagree"
+    );
+
+    // And the router really serves each of them (not its fallback, not 405).
+    let app = spawn_app(test_config()).await;
+    for (method, path) in &documented {
+        let url = app.url(
+            &path
+                .replace("{id}", "unknown")
+                .replace("{name}", "crossing"),
+        );
+        let resp = app
+            .client
+            .request(method.parse().unwrap(), url)
+            .header("content-type", "text/plain")
+            .send()
+            .await
+            .unwrap();
+        assert_ne!(resp.status(), 405, "{method} {path}");
+        let body = resp.text().await.unwrap();
+        assert!(
+            !body.contains("no route for"),
+            "{method} {path} fell through to the fallback"
+        );
+    }
+}
+
+async fn check_events(s: &Schemas, resp: reqwest::Response) -> Vec<Received> {
+    let events = read_events(resp, Duration::from_secs(5)).await;
+    for e in &events {
+        let schema = match e.event.as_str() {
+            "advisory" => "Advisory",
+            "progress" => "ProgressEvent",
+            "done" => "DoneEvent",
+            "error" => "ErrorEvent",
+            other => panic!("undocumented event {other}"),
+        };
+        s.check(schema, &e.data);
+    }
+    events
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn real_responses_validate_against_their_schemas() {
+    let _solves = SOLVES.lock().await;
+    let doc = document();
+    let s = Schemas::new(&doc);
+    let mut seen = Seen::default();
+    let app = spawn_app(Config {
+        max_concurrent_solves: 1,
+        body_limit_bytes: 4096,
+        ..test_config()
+    })
+    .await;
+    const CONFLICTS: &str = "/v1/conflicts";
+    const ONE: &str = "/v1/conflicts/{id}";
+    const EVENTS: &str = "/v1/conflicts/{id}/events";
+
+    // 201 and a running state, then 503 while it runs.
+    let resp = app.post(&example("crossing", 1.0)).await;
+    seen.record("post", CONFLICTS, &resp);
+    assert_eq!(resp.status(), 201);
+    let created: Value = resp.json().await.unwrap();
+    s.check("Created", &created);
+    let self_url = app.url(created["links"]["self"].as_str().unwrap());
+    let events_url = app.url(created["links"]["events"].as_str().unwrap());
+    let resp = app.client.get(&self_url).send().await.unwrap();
+    seen.record("get", ONE, &resp);
+    let state: Value = resp.json().await.unwrap();
+    assert_eq!(state["state"], "running");
+    s.check("ConflictState", &state);
+    let busy = app.post(&conflict_free()).await;
+    seen.record("post", CONFLICTS, &busy);
+    assert_eq!(busy.status(), 503);
+    assert!(busy.headers().contains_key("retry-after"));
+    s.check("Problem", &busy.json().await.unwrap());
+
+    // Its events, live, then its final state.
+    let resp = app.client.get(&events_url).send().await.unwrap();
+    seen.record("get", EVENTS, &resp);
+    let events = check_events(&s, resp).await;
+    assert!(
+        events.iter().any(|e| e.event == "advisory")
+            && events.iter().any(|e| e.event == "progress")
+    );
+    let resp = app.client.get(&self_url).send().await.unwrap();
+    seen.record("get", ONE, &resp);
+    let state: Value = resp.json().await.unwrap();
+    assert_eq!(state["state"], "done");
+    s.check("ConflictState", &state);
+    let resp = app.client.delete(&self_url).send().await.unwrap();
+    seen.record("delete", ONE, &resp);
+    assert_eq!(resp.status(), 204);
+    let resp = app
+        .client
+        .get(&events_url)
+        .header("last-event-id", "x")
+        .send()
+        .await
+        .unwrap();
+    seen.record("get", EVENTS, &resp);
+    s.check("Problem", &resp.json().await.unwrap());
+
+    // POST streams: no pair to measure (null minimum), and positions in WGS84.
+    for request in [conflict_free(), example("crossing-geo", 1.0)] {
+        let resp = app.post_stream(&request).await;
+        seen.record("post", CONFLICTS, &resp);
+        assert_eq!(resp.status(), 200);
+        let events = check_events(&s, resp).await;
+        assert_eq!(events.last().unwrap().event, "done");
+    }
+
+    // Problems.
+    let post_raw = |body: &'static [u8], ct: &'static str| {
+        app.client
+            .post(app.url(CONFLICTS))
+            .header("content-type", ct)
+            .body(body)
+            .send()
+    };
+    let mut bad = example("crossing", 1.0);
+    bad["aircraft"][0]["speed_kt"] = json!(-5);
+    let bad = serde_json::to_vec(&bad).unwrap();
+    let big: &'static [u8] = Box::leak(vec![b' '; 5000].into_boxed_slice());
+    let bad: &'static [u8] = Box::leak(bad.into_boxed_slice());
+    for (body, ct, status) in [
+        (&b"{\"aircraft\": ["[..], "application/json", 400),
+        (&b"{}"[..], "text/plain", 415),
+        (big, "application/json", 413),
+        (bad, "application/json", 422),
+    ] {
+        let resp = post_raw(body, ct).await.unwrap();
+        seen.record("post", CONFLICTS, &resp);
+        assert_eq!(resp.status(), status);
+        s.check("Problem", &resp.json().await.unwrap());
+    }
+    for (template, url) in [
+        (ONE, "/v1/conflicts/unknown"),
+        (EVENTS, "/v1/conflicts/unknown/events"),
+        ("/v1/examples/{name}", "/v1/examples/unknown"),
+    ] {
+        let resp = app.client.get(app.url(url)).send().await.unwrap();
+        seen.record("get", template, &resp);
+        assert_eq!(resp.status(), 404);
+        s.check("Problem", &resp.json().await.unwrap());
+    }
+    let resp = app
+        .client
+        .delete(app.url("/v1/conflicts/unknown"))
+        .send()
+        .await
+        .unwrap();
+    seen.record("delete", ONE, &resp);
+    s.check("Problem", &resp.json().await.unwrap());
+    // Outside the document: an unknown route and a wrong method are problems too.
+    for resp in [
+        app.client.get(app.url("/nope")).send().await.unwrap(),
+        app.client.put(app.url(CONFLICTS)).send().await.unwrap(),
+    ] {
+        assert!([404, 405].contains(&resp.status().as_u16()));
+        s.check("Problem", &resp.json().await.unwrap());
+    }
+
+    // Examples.
+    let resp = app
+        .client
+        .get(app.url("/v1/examples"))
+        .send()
+        .await
+        .unwrap();
+    seen.record("get", "/v1/examples", &resp);
+    let list: Value = resp.json().await.unwrap();
+    assert!(!list.as_array().unwrap().is_empty());
+    for e in list.as_array().unwrap() {
+        s.check("ExampleSummary", e);
+        let resp = app
+            .client
+            .get(app.url(&format!("/v1/examples/{}", e["name"].as_str().unwrap())))
+            .send()
+            .await
+            .unwrap();
+        seen.record("get", "/v1/examples/{name}", &resp);
+        s.check("ConflictRequest", &resp.json().await.unwrap());
+    }
+
+    // Operations and the display.
+    for path in [
+        "/healthz",
+        "/readyz",
+        "/metrics",
+        "/",
+        "/assets/app.js",
+        "/assets/style.css",
+    ] {
+        let resp = app.client.get(app.url(path)).send().await.unwrap();
+        seen.record("get", path, &resp);
+        assert_eq!(resp.status(), 200, "{path}");
+    }
+
+    // 401 with a token configured.
+    let guarded = spawn_app(Config {
+        auth_token: Some("contract-token".into()),
+        ..test_config()
+    })
+    .await;
+    for resp in [
+        guarded.post(&conflict_free()).await,
+        guarded
+            .client
+            .delete(guarded.url("/v1/conflicts/x"))
+            .send()
+            .await
+            .unwrap(),
+    ] {
+        let method = if resp.url().path() == CONFLICTS {
+            "post"
+        } else {
+            "delete"
+        };
+        seen.record(
+            method,
+            if method == "post" { CONFLICTS } else { ONE },
+            &resp,
+        );
+        assert_eq!(resp.status(), 401);
+        assert_eq!(resp.headers()["www-authenticate"], "Bearer");
+        s.check("Problem", &resp.json().await.unwrap());
+    }
+
+    // 503 from /readyz while draining.
+    app.shutdown.drain();
+    let resp = app.client.get(app.url("/readyz")).send().await.unwrap();
+    seen.record("get", "/readyz", &resp);
+    assert_eq!(resp.status(), 503);
+
+    seen.assert_documented(&doc);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_post_stream_is_documented_with_its_location() {
+    let _solves = SOLVES.lock().await;
+    let doc = document();
+    let app = spawn_app(test_config()).await;
+    let resp = app.post_stream(&conflict_free()).await;
+    let documented =
+        &doc["paths"]["/v1/conflicts"]["post"]["responses"]["200"]["headers"]["Location"];
+    assert_eq!(documented["required"], true);
+    assert!(resp.headers()["location"]
+        .to_str()
+        .unwrap()
+        .starts_with("/v1/conflicts/"));
+    let mut events = resp.bytes_stream().eventsource();
+    read_until(&mut events, "done", Duration::from_secs(2)).await;
+}
