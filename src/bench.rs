@@ -59,7 +59,10 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     let all = args.experiment == "all";
     let mut known = false;
     for (name, f) in [
-        ("separation", separation as fn(&BenchArgs, &[SolverKind]) -> anyhow::Result<()>),
+        (
+            "separation",
+            separation as fn(&BenchArgs, &[SolverKind]) -> anyhow::Result<()>,
+        ),
         ("table1", table1),
         ("table2", table2),
         ("graph1", graph1),
@@ -81,8 +84,16 @@ fn conflict(spec: &ConflictSpec) -> anyhow::Result<Conflict> {
 
 fn separation(args: &BenchArgs, _: &[SolverKind]) -> anyhow::Result<()> {
     println!("## Separation and generation\n");
-    separation_on("Crossing Flows", &scenario::crossing_flows(4, args.seed, Noise::PAPER), args)?;
-    separation_on("Roundabout", &scenario::roundabout(4, args.seed, Noise::PAPER), args)
+    separation_on(
+        "Crossing Flows",
+        &scenario::crossing_flows(4, args.seed, Noise::PAPER),
+        args,
+    )?;
+    separation_on(
+        "Roundabout",
+        &scenario::roundabout(4, args.seed, Noise::PAPER),
+        args,
+    )
 }
 
 fn separation_on(label: &str, spec: &ConflictSpec, args: &BenchArgs) -> anyhow::Result<()> {
@@ -108,7 +119,12 @@ fn separation_on(label: &str, spec: &ConflictSpec, args: &BenchArgs) -> anyhow::
         .map(|_| {
             let i = rng.random_range(0..sets.len());
             let j = (i + rng.random_range(1..sets.len())) % sets.len();
-            (i, rng.random_range(0..sets[i].len()), j, rng.random_range(0..sets[j].len()))
+            (
+                i,
+                rng.random_range(0..sets[i].len()),
+                j,
+                rng.random_range(0..sets[j].len()),
+            )
         })
         .collect();
     let t1 = Instant::now();
@@ -154,17 +170,35 @@ fn separation_on(label: &str, spec: &ConflictSpec, args: &BenchArgs) -> anyhow::
         batch_compatible += out.iter().map(|w| w.count_ones() as usize).sum::<usize>();
     }
     let batch_ns = t3.elapsed().as_secs_f64() * 1e9 / batch_calls as f64;
-    anyhow::ensure!(batch_compatible == row_compatible, "fill_row disagrees with compatible");
+    anyhow::ensure!(
+        batch_compatible == row_compatible,
+        "fill_row disagrees with compatible"
+    );
     let sizes: Vec<usize> = sets.iter().map(TrajectorySet::len).collect();
-    println!("instance: {label}, 4 aircraft, {disc}, trajectories {sizes:?}, seed {}\n", args.seed);
+    println!(
+        "instance: {label}, 4 aircraft, {disc}, trajectories {sizes:?}, seed {}\n",
+        args.seed
+    );
     println!("| measure | value |\n|---|---|");
     println!("| compatibility check, mean over random pairs | {ns:.1} ns/call |");
-    println!("| compatible fraction | {:.1} % |", 100.0 * compatible as f64 / calls as f64);
+    println!(
+        "| compatible fraction | {:.1} % |",
+        100.0 * compatible as f64 / calls as f64
+    );
     println!("| compatibility check, whole rows, one call per pair | {row_ns:.1} ns/call |");
     println!("| compatibility check, whole rows, batched (`fill_row`, the search's path) | {batch_ns:.1} ns/pair |");
-    println!("| compatible fraction in rows | {:.1} % |", 100.0 * row_compatible as f64 / row_calls as f64);
-    println!("| legal trajectories generated | {:.0} /s |", generated as f64 / gen_s);
-    println!("| candidates enumerated | {:.0} /s |\n", enumerated as f64 / gen_s);
+    println!(
+        "| compatible fraction in rows | {:.1} % |",
+        100.0 * row_compatible as f64 / row_calls as f64
+    );
+    println!(
+        "| legal trajectories generated | {:.0} /s |",
+        generated as f64 / gen_s
+    );
+    println!(
+        "| candidates enumerated | {:.0} /s |\n",
+        enumerated as f64 / gen_s
+    );
     Ok(())
 }
 
@@ -228,10 +262,18 @@ impl Cell {
 
     fn show(&self) -> String {
         if self.ok == 0 {
-            return if self.skipped > 0 { "t-o".into() } else { "-".into() };
+            return if self.skipped > 0 {
+                "t-o".into()
+            } else {
+                "-".into()
+            };
         }
         let rate = 100.0 * self.ok as f64 / (self.tried + self.skipped) as f64;
-        let rate = if rate < 100.0 { format!(" ({rate:.0} %)") } else { String::new() };
+        let rate = if rate < 100.0 {
+            format!(" ({rate:.0} %)")
+        } else {
+            String::new()
+        };
         format!(
             "{:.3} + {:.3} s{rate}",
             self.gen_s / self.ok as f64,
@@ -262,10 +304,12 @@ fn row(
             }
             let r: FixedRun = run_fixed(&c, &disc, m, timeout);
             if mi == 0 {
-                trajectories += r.trajectories.iter().sum::<usize>() as f64 / r.trajectories.len() as f64;
+                trajectories +=
+                    r.trajectories.iter().sum::<usize>() as f64 / r.trajectories.len() as f64;
             }
             cell.tried += 1;
-            let done = matches!(r.status, "optimal") || (m == SolverKind::Greedy && r.solution.is_some());
+            let done =
+                matches!(r.status, "optimal") || (m == SolverKind::Greedy && r.solution.is_some());
             let no_solution = r.status == "no_solution";
             if done || no_solution {
                 cell.ok += 1;
@@ -285,16 +329,24 @@ fn row(
         }
     }
     // The exact methods must agree wherever both finished.
-    let exact_methods: Vec<usize> = (0..methods.len()).filter(|&i| methods[i] != SolverKind::Greedy).collect();
+    let exact_methods: Vec<usize> = (0..methods.len())
+        .filter(|&i| methods[i] != SolverKind::Greedy)
+        .collect();
     let mut disagreements = 0;
     for k in 0..args.runs {
-        let finished: Vec<i64> = exact_methods.iter().filter_map(|&i| cells[i].costs[k]).collect();
+        let finished: Vec<i64> = exact_methods
+            .iter()
+            .filter_map(|&i| cells[i].costs[k])
+            .collect();
         if finished.windows(2).any(|w| w[0] != w[1]) {
             disagreements += 1;
         }
     }
     let base = methods.iter().position(|&m| m == SolverKind::Exact);
-    let mut line = format!("| {label} | {disc} | {:.0} |", trajectories / args.runs as f64);
+    let mut line = format!(
+        "| {label} | {disc} | {:.0} |",
+        trajectories / args.runs as f64
+    );
     for cell in &cells {
         line.push_str(&format!(" {} |", cell.show()));
     }
@@ -351,9 +403,13 @@ fn table2(args: &BenchArgs, methods: &[SolverKind]) -> anyhow::Result<()> {
             continue;
         }
         for (p, m, g) in [(2, 2, 3), (4, 2, 2), (5, 2, 2), (7, 2, 2)] {
-            row(&n.to_string(), args, methods, Discretisation::new(p, m, g), &|seed| {
-                scenario::crossing_flows(n, seed, Noise::PAPER)
-            })?;
+            row(
+                &n.to_string(),
+                args,
+                methods,
+                Discretisation::new(p, m, g),
+                &|seed| scenario::crossing_flows(n, seed, Noise::PAPER),
+            )?;
         }
     }
     footer(args);
@@ -373,15 +429,21 @@ fn graph1(args: &BenchArgs, methods: &[SolverKind]) -> anyhow::Result<()> {
 }
 
 fn graph2(args: &BenchArgs, methods: &[SolverKind]) -> anyhow::Result<()> {
-    println!("## Fig. graph2: Roundabout against aircraft count, about 850 trajectories per aircraft\n");
+    println!(
+        "## Fig. graph2: Roundabout against aircraft count, about 850 trajectories per aircraft\n"
+    );
     header("aircraft", methods);
     for n in 2..=10usize {
         if n > args.max_aircraft {
             continue;
         }
-        row(&n.to_string(), args, methods, Discretisation::new(4, 2, 2), &|seed| {
-            scenario::roundabout(n, seed, Noise::PAPER)
-        })?;
+        row(
+            &n.to_string(),
+            args,
+            methods,
+            Discretisation::new(4, 2, 2),
+            &|seed| scenario::roundabout(n, seed, Noise::PAPER),
+        )?;
     }
     footer(args);
     Ok(())
@@ -395,7 +457,11 @@ struct Trace {
 impl Sink for Trace {
     fn improvement(&self, i: &Improvement) {
         if let Ok(mut p) = self.points.lock() {
-            p.push((self.t0.elapsed(), i.cost_g, format!("{} {}", i.producer.as_str(), i.discretisation)));
+            p.push((
+                self.t0.elapsed(),
+                i.cost_g,
+                format!("{} {}", i.producer.as_str(), i.discretisation),
+            ));
         }
     }
 }
@@ -408,18 +474,28 @@ fn anytime_20(args: &BenchArgs, _: &[SolverKind]) -> anyhow::Result<()> {
         sets.iter().map(|s| s.direct_fuel_kg).sum()
     };
     // The driver for 6 s.
-    let trace = Trace { t0: Instant::now(), points: std::sync::Mutex::new(Vec::new()) };
+    let trace = Trace {
+        t0: Instant::now(),
+        points: std::sync::Mutex::new(Vec::new()),
+    };
     let budget = Budget::unlimited().with_timeout(Duration::from_secs(6));
     let result = anytime::solve_anytime(&c, &AnytimeConfig::default(), &budget, &trace);
     let points = trace.points.into_inner().unwrap_or_default();
     println!("| t (s) | extra fuel (kg) | from |\n|---|---|---|");
     for (t, cost, from) in &points {
-        println!("| {:.3} | {:.1} | {from} |", t.as_secs_f64(), *cost as f64 / 1000.0 - direct);
+        println!(
+            "| {:.3} | {:.1} | {from} |",
+            t.as_secs_f64(),
+            *cost as f64 / 1000.0 - direct
+        );
     }
     println!("\nanytime stop: {}\n", result.stop.as_str());
     // Greedy on a rung of about 10000 trajectories per aircraft.
     println!("| method | discretisation | trajectories/aircraft | time (s) | extra fuel (kg) |\n|---|---|---|---|---|");
-    let anytime_best = result.best.as_ref().map(|b| b.cost_g as f64 / 1000.0 - direct);
+    let anytime_best = result
+        .best
+        .as_ref()
+        .map(|b| b.cost_g as f64 / 1000.0 - direct);
     println!(
         "| anytime (6 s) | ladder | - | 6.0 | {} |",
         anytime_best.map_or("-".into(), |v| format!("{v:.1}"))
@@ -436,14 +512,25 @@ fn anytime_20(args: &BenchArgs, _: &[SolverKind]) -> anyhow::Result<()> {
         println!(
             "| greedy | {d} | {mean} | {:.2} | {} |",
             t0.elapsed().as_secs_f64(),
-            g_res.map_or("none".into(), |s| format!("{:.1}", s.cost_g as f64 / 1000.0 - direct))
+            g_res.map_or("none".into(), |s| format!(
+                "{:.1}",
+                s.cost_g as f64 / 1000.0 - direct
+            ))
         );
         if p <= 3 {
-            let r = run_fixed(&c, &d, SolverKind::Exact, Duration::from_secs_f64(args.timeout_s));
+            let r = run_fixed(
+                &c,
+                &d,
+                SolverKind::Exact,
+                Duration::from_secs_f64(args.timeout_s),
+            );
             println!(
                 "| exact | {d} | {mean} | {:.2} | {} ({}) |",
                 (r.generation + r.solve).as_secs_f64(),
-                r.solution.map_or("none".into(), |s| format!("{:.1}", s.cost_g as f64 / 1000.0 - direct)),
+                r.solution.map_or("none".into(), |s| format!(
+                    "{:.1}",
+                    s.cost_g as f64 / 1000.0 - direct
+                )),
                 r.status
             );
         }

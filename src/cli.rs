@@ -5,6 +5,9 @@
 //! or the flags are invalid; 3 no solution exists within the search space; 4 the time limit
 //! ran out before any solution; 1 anything else.
 
+// The command line reports its failures on standard error.
+#![allow(clippy::print_stderr)]
+
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Mutex;
@@ -25,7 +28,11 @@ use crate::wire::{self, AdvisoryDto, DiscretisationDto};
 use crate::{bench, service, toulbar2};
 
 #[derive(Debug, Parser)]
-#[command(name = "lumberjack", version, about = "Anytime air-traffic conflict resolution")]
+#[command(
+    name = "lumberjack",
+    version,
+    about = "Anytime air-traffic conflict resolution"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -41,6 +48,22 @@ enum Command {
     ExportWcsp(ExportArgs),
     /// Run the paper's experiments and micro-benchmarks.
     Bench(bench::BenchArgs),
+    /// Print a benchmark conflict (seeded, with the paper's noise) as a request document.
+    Scenario(ScenarioArgs),
+}
+
+#[derive(Debug, Args)]
+struct ScenarioArgs {
+    /// roundabout, crossing or overtake.
+    kind: String,
+    /// Number of aircraft (roundabout and crossing).
+    #[arg(long, default_value_t = 4)]
+    aircraft: usize,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Leave the paper's noise out.
+    #[arg(long)]
+    no_noise: bool,
 }
 
 /// One fixed discretisation: all three flags, or none (then the anytime ladder runs).
@@ -115,7 +138,10 @@ pub fn main() -> ExitCode {
         },
         Command::Solve(args) => run(solve(args)),
         Command::ExportWcsp(args) => run(export_wcsp(args)),
-        Command::Bench(args) => run(bench::run(args).map_err(|e| CliError::Other(format!("{e:#}")))),
+        Command::Bench(args) => {
+            run(bench::run(args).map_err(|e| CliError::Other(format!("{e:#}"))))
+        }
+        Command::Scenario(args) => run(scenario(args)),
     }
 }
 
@@ -147,7 +173,10 @@ fn run(r: Result<(), CliError>) -> ExitCode {
     }
 }
 
-fn read_conflict(file: &PathBuf, limits: &Limits) -> Result<(wire::ConflictRequest, Conflict), CliError> {
+fn read_conflict(
+    file: &PathBuf,
+    limits: &Limits,
+) -> Result<(wire::ConflictRequest, Conflict), CliError> {
     let body = if file.as_os_str() == "-" {
         let mut v = Vec::new();
         std::io::Read::read_to_end(&mut std::io::stdin(), &mut v)
@@ -157,12 +186,18 @@ fn read_conflict(file: &PathBuf, limits: &Limits) -> Result<(wire::ConflictReque
         std::fs::read(file).map_err(|e| CliError::Usage(format!("{}: {e}", file.display())))?
     };
     let req = wire::parse_conflict(&body).map_err(|e| CliError::Usage(e.to_string()))?;
-    let conflict = req.to_conflict(limits).map_err(|e| CliError::Usage(e.to_string()))?;
+    let conflict = req
+        .to_conflict(limits)
+        .map_err(|e| CliError::Usage(e.to_string()))?;
     Ok((req, conflict))
 }
 
 /// The trajectory sets of a conflict at one discretisation, and how long they took.
-pub fn generate_all(conflict: &Conflict, disc: &Discretisation, budget: &Budget) -> (Vec<TrajectorySet>, Duration) {
+pub fn generate_all(
+    conflict: &Conflict,
+    disc: &Discretisation,
+    budget: &Budget,
+) -> (Vec<TrajectorySet>, Duration) {
     let t0 = Instant::now();
     let stop = || budget.check().is_err();
     let sets = conflict
@@ -186,7 +221,12 @@ pub struct FixedRun {
 }
 
 /// Runs `solver` on `conflict` at `disc` within `timeout` (generation included).
-pub fn run_fixed(conflict: &Conflict, disc: &Discretisation, solver: SolverKind, timeout: Duration) -> FixedRun {
+pub fn run_fixed(
+    conflict: &Conflict,
+    disc: &Discretisation,
+    solver: SolverKind,
+    timeout: Duration,
+) -> FixedRun {
     let budget = Budget::unlimited().with_timeout(timeout);
     let (sets, generation) = generate_all(conflict, disc, &budget);
     let trajectories = sets.iter().map(TrajectorySet::len).collect();
@@ -194,7 +234,13 @@ pub fn run_fixed(conflict: &Conflict, disc: &Discretisation, solver: SolverKind,
     let sep = Separation::new(conflict, sets.iter().collect(), check_nm);
     let t0 = Instant::now();
     let mut stats = SearchStats::default();
-    let stopped = |r: StopReason| if r == StopReason::Memory { "memory" } else { "timeout" };
+    let stopped = |r: StopReason| {
+        if r == StopReason::Memory {
+            "memory"
+        } else {
+            "timeout"
+        }
+    };
     let (solution, status) = if budget.check().is_err() {
         (None, "timeout")
     } else {
@@ -235,7 +281,11 @@ pub fn run_fixed(conflict: &Conflict, disc: &Discretisation, solver: SolverKind,
 
 /// ToulBar2 as the paper runs it: the greedy cost + 1 as `-ub`, the full `.wcsp` export
 /// (counted in the solve time here; `bench` reports it apart).
-fn run_toulbar2(sep: &Separation<'_>, budget: &Budget, timeout: Duration) -> (Option<Solution>, &'static str) {
+fn run_toulbar2(
+    sep: &Separation<'_>,
+    budget: &Budget,
+    timeout: Duration,
+) -> (Option<Solution>, &'static str) {
     let order: Vec<usize> = (0..sep.aircraft()).collect();
     let ub = match greedy(sep, &order, &mut budget.meter()) {
         Ok(g) => g.map(|s| s.cost_g + 1),
@@ -254,18 +304,26 @@ fn run_toulbar2(sep: &Separation<'_>, budget: &Budget, timeout: Duration) -> (Op
             let sol = values
                 .filter(|v| v.len() == sep.aircraft())
                 .map(|v| Solution::from_choice(sep, v))
-                .unwrap_or(Solution { choice: Vec::new(), cost_g: cost });
+                .unwrap_or(Solution {
+                    choice: Vec::new(),
+                    cost_g: cost,
+                });
             (Some(sol), "optimal")
         }
         Ok(wcsp::Toulbar2Answer::Feasible { cost, values }) => {
             let sol = values
                 .filter(|v| v.len() == sep.aircraft())
                 .map(|v| Solution::from_choice(sep, v))
-                .unwrap_or(Solution { choice: Vec::new(), cost_g: cost });
+                .unwrap_or(Solution {
+                    choice: Vec::new(),
+                    cost_g: cost,
+                });
             (Some(sol), "timeout")
         }
         Ok(wcsp::Toulbar2Answer::NoSolution) => (None, "no_solution"),
-        Ok(wcsp::Toulbar2Answer::TimeLimit) | Err(toulbar2::Toulbar2Error::Timeout(_)) => (None, "timeout"),
+        Ok(wcsp::Toulbar2Answer::TimeLimit) | Err(toulbar2::Toulbar2Error::Timeout(_)) => {
+            (None, "timeout")
+        }
         Ok(wcsp::Toulbar2Answer::Unknown(_)) => (None, "error"),
         Err(toulbar2::Toulbar2Error::NotInstalled) => (None, "not_installed"),
         Err(_) => (None, "error"),
@@ -299,14 +357,20 @@ impl Sink for Latest {
 
 fn solve(args: SolveArgs) -> Result<(), CliError> {
     if !(args.timeout_s.is_finite() && args.timeout_s > 0.0) {
-        return Err(CliError::Usage("--timeout-s must be a positive number".into()));
+        return Err(CliError::Usage(
+            "--timeout-s must be a positive number".into(),
+        ));
     }
-    let limits = Limits { max_aircraft: args.max_aircraft };
+    let limits = Limits {
+        max_aircraft: args.max_aircraft,
+    };
     let (req, conflict) = read_conflict(&args.file, &limits)?;
     let disc = args.disc.get().map_err(CliError::Usage)?;
     let report = match disc {
         None => {
-            let deadline = req.deadline_s(f64::MAX).map_err(|e| CliError::Usage(e.to_string()))?;
+            let deadline = req
+                .deadline_s(f64::MAX)
+                .map_err(|e| CliError::Usage(e.to_string()))?;
             let cfg = AnytimeConfig {
                 workers: args.workers.unwrap_or(AnytimeConfig::default().workers),
                 ..AnytimeConfig::default()
@@ -333,23 +397,27 @@ fn solve(args: SolveArgs) -> Result<(), CliError> {
         Some(d) => {
             let timeout = Duration::from_secs_f64(args.timeout_s);
             let run = run_fixed(&conflict, &d, args.solver, timeout);
-            let advisory = run.solution.as_ref().filter(|s| !s.choice.is_empty()).map(|s| {
-                let budget = Budget::unlimited();
-                let (sets, _) = generate_all(&conflict, &d, &budget);
-                let refs: Vec<&TrajectorySet> = sets.iter().collect();
-                AdvisoryDto::from_improvement(&Improvement {
-                    seq: 1,
-                    elapsed: run.generation + run.solve,
-                    producer: match args.solver {
-                        SolverKind::Greedy => Producer::Greedy,
-                        _ => Producer::Exact,
-                    },
-                    discretisation: d,
-                    proven_optimal: run.status == "optimal",
-                    cost_g: s.cost_g,
-                    advisory: advisory::build(&conflict, &refs, &s.choice),
-                })
-            });
+            let advisory = run
+                .solution
+                .as_ref()
+                .filter(|s| !s.choice.is_empty())
+                .map(|s| {
+                    let budget = Budget::unlimited();
+                    let (sets, _) = generate_all(&conflict, &d, &budget);
+                    let refs: Vec<&TrajectorySet> = sets.iter().collect();
+                    AdvisoryDto::from_improvement(&Improvement {
+                        seq: 1,
+                        elapsed: run.generation + run.solve,
+                        producer: match args.solver {
+                            SolverKind::Greedy => Producer::Greedy,
+                            _ => Producer::Exact,
+                        },
+                        discretisation: d,
+                        proven_optimal: run.status == "optimal",
+                        cost_g: s.cost_g,
+                        advisory: advisory::build(&conflict, &refs, &s.choice),
+                    })
+                });
             SolveReport {
                 mode: "fixed",
                 solver: args.solver.as_str(),
@@ -371,18 +439,18 @@ fn solve(args: SolveArgs) -> Result<(), CliError> {
         (Some(_), _) => Ok(()),
         (None, "no_solution") | (None, "no_solution_found") => Err(CliError::NoSolution),
         (None, "not_installed") => Err(CliError::Other("toulbar2 is not installed".into())),
-        (None, "error") => Err(CliError::Other("toulbar2 gave an answer we cannot read".into())),
+        (None, "error") => Err(CliError::Other(
+            "toulbar2 gave an answer we cannot read".into(),
+        )),
         (None, _) => Err(CliError::Timeout),
     }
 }
 
 fn export_wcsp(args: ExportArgs) -> Result<(), CliError> {
     let (_, conflict) = read_conflict(&args.file, &Limits::default())?;
-    let disc = args
-        .disc
-        .get()
-        .map_err(CliError::Usage)?
-        .ok_or_else(|| CliError::Usage("export-wcsp needs --segments, --max-orders and --granularity".into()))?;
+    let disc = args.disc.get().map_err(CliError::Usage)?.ok_or_else(|| {
+        CliError::Usage("export-wcsp needs --segments, --max-orders and --granularity".into())
+    })?;
     let budget = Budget::unlimited();
     let (sets, _) = generate_all(&conflict, &disc, &budget);
     let check_nm = conflict.separation.horizontal_nm + anytime::SOLVER_MARGIN_NM;
@@ -398,5 +466,31 @@ fn export_wcsp(args: ExportArgs) -> Result<(), CliError> {
     let (text, _, _) = search::wcsp::export("lumberjack", &sep, ub, &mut budget.meter())
         .map_err(|r| CliError::Other(format!("export stopped: {}", r.as_str())))?;
     print!("{text}");
+    Ok(())
+}
+
+fn scenario(args: ScenarioArgs) -> Result<(), CliError> {
+    use lumberjack_core::scenario::{self, Noise};
+    let noise = if args.no_noise {
+        Noise::NONE
+    } else {
+        Noise::PAPER
+    };
+    if args.aircraft == 0 || args.aircraft > 64 {
+        return Err(CliError::Usage("--aircraft must be in 1..=64".into()));
+    }
+    let spec = match args.kind.as_str() {
+        "roundabout" => scenario::roundabout(args.aircraft, args.seed, noise),
+        "crossing" => scenario::crossing_flows(args.aircraft, args.seed, noise),
+        "overtake" => scenario::overtake(args.seed, noise),
+        other => {
+            return Err(CliError::Usage(format!(
+                "unknown scenario '{other}': expected roundabout, crossing or overtake"
+            )))
+        }
+    };
+    let doc = wire::ConflictRequest::from_spec(&spec);
+    let json = serde_json::to_string_pretty(&doc).map_err(|e| CliError::Other(e.to_string()))?;
+    println!("{json}");
     Ok(())
 }

@@ -153,21 +153,47 @@ mod tests {
     fn phrasing() {
         let o = |kind| Order { t_s: 60.0, kind };
         assert_eq!(
-            phrase("AFR123", &o(OrderKind::Turn { turn_deg: -20, heading_deg: 70.0 }), 450.0),
+            phrase(
+                "AFR123",
+                &o(OrderKind::Turn {
+                    turn_deg: -20,
+                    heading_deg: 70.0
+                }),
+                450.0
+            ),
             "AFR123 TURN LEFT 20 DEGREES"
         );
         assert_eq!(
-            phrase("AFR123", &o(OrderKind::Speed { pct: -5, speed_kt: 430.0 }), 450.0),
+            phrase(
+                "AFR123",
+                &o(OrderKind::Speed {
+                    pct: -5,
+                    speed_kt: 430.0
+                }),
+                450.0
+            ),
             "AFR123 REDUCE SPEED TO 430 KNOTS"
         );
         assert_eq!(
-            phrase("AFR123", &o(OrderKind::DirectToExit { heading_deg: 90.0, speed_kt: 450.0 }), 450.0),
+            phrase(
+                "AFR123",
+                &o(OrderKind::DirectToExit {
+                    heading_deg: 90.0,
+                    speed_kt: 450.0
+                }),
+                450.0
+            ),
             "AFR123 PROCEED DIRECT EXIT"
         );
         assert_eq!(
             phrase(
                 "AFR123",
-                &o(OrderKind::TurnAndSpeed { turn_deg: 10, heading_deg: 100.0, pct: 10, speed_kt: 480.0 }),
+                &o(OrderKind::TurnAndSpeed {
+                    turn_deg: 10,
+                    heading_deg: 100.0,
+                    pct: 10,
+                    speed_kt: 480.0
+                }),
                 450.0
             ),
             "AFR123 TURN RIGHT 10 DEGREES AND INCREASE SPEED TO 480 KNOTS"
@@ -196,11 +222,18 @@ mod tests {
                         match orders[next].kind {
                             OrderKind::Turn { heading_deg, .. } => heading = heading_deg,
                             OrderKind::Speed { speed_kt, .. } => target = speed_kt,
-                            OrderKind::TurnAndSpeed { heading_deg, speed_kt, .. } => {
+                            OrderKind::TurnAndSpeed {
+                                heading_deg,
+                                speed_kt,
+                                ..
+                            } => {
                                 heading = heading_deg;
                                 target = speed_kt;
                             }
-                            OrderKind::DirectToExit { heading_deg, speed_kt } => {
+                            OrderKind::DirectToExit {
+                                heading_deg,
+                                speed_kt,
+                            } => {
                                 heading = heading_deg;
                                 target = speed_kt;
                             }
@@ -208,18 +241,32 @@ mod tests {
                         next += 1;
                     }
                     let step = dt.min(bp.t_s - t);
-                    let rate = if target > speed { ac.perf.accel_kt_per_s } else { ac.perf.decel_kt_per_s };
+                    let rate = if target > speed {
+                        ac.perf.accel_kt_per_s
+                    } else {
+                        ac.perf.decel_kt_per_s
+                    };
                     let v1 = if target > speed {
                         (speed + rate * step).min(target)
                     } else {
                         (speed - rate * step).max(target)
                     };
-                    pos = pos + Vec2::from_heading_deg(heading) * (0.5 * (speed + v1) * step / 3600.0);
+                    pos = pos
+                        + Vec2::from_heading_deg(heading) * (0.5 * (speed + v1) * step / 3600.0);
                     speed = v1;
                     t += step;
                 }
-                assert!((pos - bp.position).norm() < 0.01, "traj {idx} at {}: {pos:?} vs {:?}", bp.t_s, bp.position);
-                assert!((speed - bp.speed_kt).abs() < 0.05, "traj {idx} speed at {}", bp.t_s);
+                assert!(
+                    (pos - bp.position).norm() < 0.01,
+                    "traj {idx} at {}: {pos:?} vs {:?}",
+                    bp.t_s,
+                    bp.position
+                );
+                assert!(
+                    (speed - bp.speed_kt).abs() < 0.05,
+                    "traj {idx} speed at {}",
+                    bp.t_s
+                );
             }
             assert!((pos - ac.exit).norm() < 0.01);
         }

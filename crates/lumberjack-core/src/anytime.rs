@@ -272,7 +272,11 @@ pub fn solve_anytime(
     }
 
     let next = AtomicUsize::new(0);
-    let workers = if budget.has_step_limit() { 1 } else { cfg.workers.max(1) };
+    let workers = if budget.has_step_limit() {
+        1
+    } else {
+        cfg.workers.max(1)
+    };
     let stopped: Mutex<Option<StopReason>> = Mutex::new(None);
     std::thread::scope(|scope| {
         for _ in 0..workers {
@@ -437,8 +441,11 @@ mod tests {
 
     #[test]
     fn costs_never_rise_and_every_advisory_is_separated() {
-        let c = Conflict::new(&scenario::roundabout(4, 3, Noise::PAPER), &Limits::default())
-            .expect("valid");
+        let c = Conflict::new(
+            &scenario::roundabout(4, 3, Noise::PAPER),
+            &Limits::default(),
+        )
+        .expect("valid");
         let sink = Collect::default();
         let r = solve_anytime(&c, &small_ladder(), &Budget::unlimited(), &sink);
         assert_eq!(r.stop, DriverStop::Exhausted);
@@ -452,9 +459,18 @@ mod tests {
             let min = imp.advisory.min_separation_nm.expect("pairs");
             assert!(min >= 5.0, "{min}");
         }
-        assert_eq!(r.best.as_ref().map(|b| b.cost_g), imps.last().map(|b| b.cost_g));
+        assert_eq!(
+            r.best.as_ref().map(|b| b.cost_g),
+            imps.last().map(|b| b.cost_g)
+        );
         let progress = sink.1.lock().expect("lock");
-        assert_eq!(progress.iter().filter(|p| p.phase == Phase::Finished).count(), 5);
+        assert_eq!(
+            progress
+                .iter()
+                .filter(|p| p.phase == Phase::Finished)
+                .count(),
+            5
+        );
     }
 
     #[test]
@@ -468,18 +484,31 @@ mod tests {
         let imps = sink.0.lock().expect("lock");
         assert_eq!(imps.len(), 1);
         assert_eq!(imps[0].producer, Producer::Direct);
-        assert!(imps[0].advisory.aircraft.iter().all(|a| a.orders.is_empty()));
+        assert!(imps[0]
+            .advisory
+            .aircraft
+            .iter()
+            .all(|a| a.orders.is_empty()));
     }
 
     #[test]
     fn step_budget_is_deterministic() {
-        let c = Conflict::new(&scenario::roundabout(5, 9, Noise::PAPER), &Limits::default())
-            .expect("valid");
+        let c = Conflict::new(
+            &scenario::roundabout(5, 9, Noise::PAPER),
+            &Limits::default(),
+        )
+        .expect("valid");
         let run = || {
             let sink = Collect::default();
             let b = Budget::unlimited().with_step_limit(300_000);
             let r = solve_anytime(&c, &AnytimeConfig::default(), &b, &sink);
-            let costs: Vec<i64> = sink.0.lock().expect("lock").iter().map(|i| i.cost_g).collect();
+            let costs: Vec<i64> = sink
+                .0
+                .lock()
+                .expect("lock")
+                .iter()
+                .map(|i| i.cost_g)
+                .collect();
             (r.stop, costs)
         };
         let (a, b) = (run(), run());
@@ -489,8 +518,11 @@ mod tests {
 
     #[test]
     fn cancel_stops_promptly() {
-        let c = Conflict::new(&scenario::roundabout(8, 2, Noise::PAPER), &Limits::default())
-            .expect("valid");
+        let c = Conflict::new(
+            &scenario::roundabout(8, 2, Noise::PAPER),
+            &Limits::default(),
+        )
+        .expect("valid");
         let budget = Budget::unlimited();
         let flag = budget.cancel_flag();
         let sink = Collect::default();

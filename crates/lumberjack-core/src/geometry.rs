@@ -261,8 +261,14 @@ mod tests {
 
     #[test]
     fn one_degree_of_latitude_is_sixty_nm() {
-        let proj = LocalProjection::new(GeoPoint { lat_deg: 45.0, lon_deg: 2.0 });
-        let p = proj.to_plane(GeoPoint { lat_deg: 46.0, lon_deg: 2.0 });
+        let proj = LocalProjection::new(GeoPoint {
+            lat_deg: 45.0,
+            lon_deg: 2.0,
+        });
+        let p = proj.to_plane(GeoPoint {
+            lat_deg: 46.0,
+            lon_deg: 2.0,
+        });
         assert!((p.y_nm - 60.04).abs() < 0.1, "{p:?}");
         assert!(p.x_nm.abs() < 1e-9);
     }
@@ -277,8 +283,16 @@ mod tests {
         ];
         assert!(point_in_polygon(Vec2::new(5.0, 5.0), &square));
         assert!(!point_in_polygon(Vec2::new(15.0, 5.0), &square));
-        assert!(segment_enters_polygon(Vec2::new(-5.0, 5.0), Vec2::new(15.0, 5.0), &square));
-        assert!(!segment_enters_polygon(Vec2::new(-5.0, 15.0), Vec2::new(15.0, 15.0), &square));
+        assert!(segment_enters_polygon(
+            Vec2::new(-5.0, 5.0),
+            Vec2::new(15.0, 5.0),
+            &square
+        ));
+        assert!(!segment_enters_polygon(
+            Vec2::new(-5.0, 15.0),
+            Vec2::new(15.0, 15.0),
+            &square
+        ));
         assert!(!polygon_self_intersects(&square));
         let bow = [
             Vec2::new(0.0, 0.0),

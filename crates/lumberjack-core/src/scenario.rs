@@ -49,7 +49,13 @@ impl Draw {
         }
     }
 
-    fn aircraft(&mut self, callsign: String, start: Vec2, exit: Vec2, speed_frac: f64) -> AircraftSpec {
+    fn aircraft(
+        &mut self,
+        callsign: String,
+        start: Vec2,
+        exit: Vec2,
+        speed_frac: f64,
+    ) -> AircraftSpec {
         let type_code = TYPES[self.rng.random_range(0..TYPES.len())];
         let mut perf = lookup(type_code).map(|t| t.performance());
         if let Some(p) = perf.as_mut() {
@@ -60,7 +66,8 @@ impl Draw {
         }
         let cruise = perf.map_or(450.0, |p| p.cruise_speed_kt);
         let speed = (cruise * speed_frac * (1.0 + self.sym(self.noise.speed_pct) / 100.0)).round();
-        let jitter = |d: &mut Self| Vec2::new(d.sym(d.noise.position_nm), d.sym(d.noise.position_nm));
+        let jitter =
+            |d: &mut Self| Vec2::new(d.sym(d.noise.position_nm), d.sym(d.noise.position_nm));
         let start = start + jitter(self);
         let exit = exit + jitter(self);
         AircraftSpec {
@@ -126,13 +133,19 @@ pub fn crossing_flows(n: usize, seed: u64, noise: Noise) -> ConflictSpec {
     let aircraft = (0..n)
         .map(|k| {
             let (stream, rank) = if k < east { (0, k) } else { (1, k - east) };
-            let back = 50.0 + CROSSING_SPACING_NM * rank as f64 + if stream == 1 { 3.0 } else { 0.0 };
+            let back =
+                50.0 + CROSSING_SPACING_NM * rank as f64 + if stream == 1 { 3.0 } else { 0.0 };
             let (start, exit) = if stream == 0 {
                 (Vec2::new(-back, 0.0), Vec2::new(60.0, 0.0))
             } else {
                 (Vec2::new(0.0, -back), Vec2::new(0.0, 60.0))
             };
-            d.aircraft(format!("{}{rank:02}", ["EST", "NTH"][stream]), start, exit, 1.0)
+            d.aircraft(
+                format!("{}{rank:02}", ["EST", "NTH"][stream]),
+                start,
+                exit,
+                1.0,
+            )
         })
         .collect();
     spec(aircraft)
@@ -144,9 +157,19 @@ pub fn overtake(seed: u64, noise: Noise) -> ConflictSpec {
         rng: ChaCha8Rng::seed_from_u64(seed),
         noise,
     };
-    let mut slow = d.aircraft("SLW01".into(), Vec2::new(-80.0, 0.0), Vec2::new(120.0, 0.0), 0.93);
+    let mut slow = d.aircraft(
+        "SLW01".into(),
+        Vec2::new(-80.0, 0.0),
+        Vec2::new(120.0, 0.0),
+        0.93,
+    );
     slow.type_code = "A320".into();
-    let mut fast = d.aircraft("FST02".into(), Vec2::new(-100.0, 0.0), Vec2::new(120.0, 0.0), 1.0);
+    let mut fast = d.aircraft(
+        "FST02".into(),
+        Vec2::new(-100.0, 0.0),
+        Vec2::new(120.0, 0.0),
+        1.0,
+    );
     fast.type_code = "B789".into();
     for a in [&mut slow, &mut fast] {
         let base = lookup(&a.type_code).map(|t| t.performance());
@@ -154,7 +177,8 @@ pub fn overtake(seed: u64, noise: Noise) -> ConflictSpec {
             p.cruise_speed_kt = b.cruise_speed_kt;
             p.min_speed_kt = b.min_speed_kt;
             p.max_speed_kt = b.max_speed_kt;
-            a.speed_kt = (b.cruise_speed_kt * if a.callsign == "SLW01" { 0.93 } else { 1.0 }).round();
+            a.speed_kt =
+                (b.cruise_speed_kt * if a.callsign == "SLW01" { 0.93 } else { 1.0 }).round();
         }
     }
     spec(vec![slow, fast])
@@ -175,7 +199,13 @@ mod tests {
             }
         }
         Conflict::new(&overtake(1, Noise::PAPER), &Limits::default()).expect("overtake");
-        assert_eq!(roundabout(4, 7, Noise::PAPER), roundabout(4, 7, Noise::PAPER));
-        assert_ne!(roundabout(4, 7, Noise::PAPER), roundabout(4, 8, Noise::PAPER));
+        assert_eq!(
+            roundabout(4, 7, Noise::PAPER),
+            roundabout(4, 7, Noise::PAPER)
+        );
+        assert_ne!(
+            roundabout(4, 7, Noise::PAPER),
+            roundabout(4, 8, Noise::PAPER)
+        );
     }
 }

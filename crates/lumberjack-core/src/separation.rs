@@ -126,7 +126,11 @@ impl Relative {
                 }
                 let d = dg(t);
                 let newton = if d != 0.0 { t - gt / d } else { f64::NAN };
-                let next = if newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
+                let next = if newton > lo && newton < hi {
+                    newton
+                } else {
+                    0.5 * (lo + hi)
+                };
                 if (next - t).abs() < 1e-10 || hi - lo < 1e-10 {
                     t = next;
                     break;
@@ -234,6 +238,9 @@ struct Boxes {
     /// each window's boxes in sequence. `f32` rounded outwards: half the memory, still
     /// conservative.
     boxes: Vec<[f32; 4]>,
+    /// The same boxes trajectory-major (`i * CHUNKS + k`), for single checks: one
+    /// trajectory's windows sit in four cache lines.
+    by_trajectory: Vec<[f32; 4]>,
     len: usize,
     /// Per window, the union over all trajectories.
     window_union: Vec<[f64; 4]>,
@@ -241,7 +248,12 @@ struct Boxes {
     union: [f64; 4],
 }
 
-const EMPTY_BOX: [f64; 4] = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+const EMPTY_BOX: [f64; 4] = [
+    f64::INFINITY,
+    f64::INFINITY,
+    f64::NEG_INFINITY,
+    f64::NEG_INFINITY,
+];
 
 fn down(x: f64) -> f32 {
     let f = x as f32;
@@ -303,7 +315,19 @@ fn boxes_of(set: &TrajectorySet, chunk_s: f64) -> Boxes {
             union[d + 2] = union[d + 2].max(u[d + 2]);
         }
     }
-    Boxes { boxes, len, window_union, union }
+    let mut by_trajectory = vec![[0f32; 4]; len * CHUNKS];
+    for k in 0..CHUNKS {
+        for i in 0..len {
+            by_trajectory[i * CHUNKS + k] = boxes[k * len + i];
+        }
+    }
+    Boxes {
+        boxes,
+        by_trajectory,
+        len,
+        window_union,
+        union,
+    }
 }
 
 #[inline]
@@ -358,7 +382,9 @@ impl<'a> Separation<'a> {
                     continue;
                 }
                 live[i * n + j] = (0..CHUNKS)
-                    .filter(|&k| box_gap2(&boxes[i].window_union[k], &boxes[j].window_union[k]) < sep2)
+                    .filter(|&k| {
+                        box_gap2(&boxes[i].window_union[k], &boxes[j].window_union[k]) < sep2
+                    })
                     .map(|k| k as u8)
                     .collect();
             }
@@ -407,11 +433,17 @@ impl<'a> Separation<'a> {
             if w0 >= t_to {
                 break;
             }
-            if box_gap2_f32(&bi.boxes[k * bi.len + a], &bj.boxes[k * bj.len + b]) >= self.sep2 {
+            if box_gap2_f32(
+                &bi.by_trajectory[a * CHUNKS + k],
+                &bj.by_trajectory[b * CHUNKS + k],
+            ) >= self.sep2
+            {
                 continue;
             }
             let w1 = (w0 + self.chunk_s).min(t_to);
-            if !for_each_overlap(si.legs_of(a), sj.legs_of(b), w0, w1, |r| r.separated(self.sep2)) {
+            if !for_each_overlap(si.legs_of(a), sj.legs_of(b), w0, w1, |r| {
+                r.separated(self.sep2)
+            }) {
                 return false;
             }
         }
@@ -422,12 +454,14 @@ impl<'a> Separation<'a> {
     /// `mask`, sets the same bit of `out` when `b` is compatible with trajectory `a` of
     /// aircraft `i` (other bits of `out` are left alone). Returns the number of pairs decided.
     ///
+    /// `mask` may be shorter than the set: the trajectories past it are not looked at.
     /// Same answers as [`Self::compatible`], faster on dense masks: the window boxes of all
     /// `b` are compared in one sequential pass per window, and only the windows where they
     /// touch get the exact test.
     pub fn fill_row(&self, i: usize, a: usize, j: usize, mask: &[u64], out: &mut [u64]) -> u64 {
         let live = &self.live[i * self.sets.len() + j];
-        let len = self.sets[j].len();
+        // The mask may cover only a prefix of the set (the search cuts domains by cost).
+        let len = self.sets[j].len().min(mask.len() * 64);
         let count: u64 = mask.iter().map(|w| u64::from(w.count_ones())).sum();
         if live.is_empty() {
             for (o, m) in out.iter_mut().zip(mask) {
@@ -458,7 +492,7 @@ impl<'a> Separation<'a> {
             let k = k as usize;
             let w0 = k as f64 * self.chunk_s;
             let ba = bi.boxes[k * bi.len + a];
-            let row = &bj.boxes[k * len..(k + 1) * len];
+            let row = &bj.boxes[k * bj.len..k * bj.len + len];
             for ((t, bb), &te) in touching.iter_mut().zip(row).zip(te_b) {
                 let near = box_gap2_f32(&ba, bb) < self.sep2 && (w0 < te_a || w0 < te);
                 *t |= u32::from(near) << k;
@@ -478,7 +512,8 @@ impl<'a> Separation<'a> {
                     windows &= windows - 1;
                     let w0 = k as f64 * self.chunk_s;
                     let w1 = (w0 + self.chunk_s).min(t_to);
-                    ok = for_each_overlap(legs_a, sj.legs_of(b), w0, w1, |r| r.separated(self.sep2));
+                    ok =
+                        for_each_overlap(legs_a, sj.legs_of(b), w0, w1, |r| r.separated(self.sep2));
                 }
                 if ok {
                     out[w] |= 1u64 << (b % 64);
@@ -513,12 +548,7 @@ mod tests {
     }
 
     /// A random piecewise trajectory: up to 4 legs, continuous, speeds positive.
-    fn random_legs(
-        x: f64,
-        y: f64,
-        pieces: Vec<(f64, f64, f64)>,
-        v0: f64,
-    ) -> (Vec<Leg>, f64) {
+    fn random_legs(x: f64, y: f64, pieces: Vec<(f64, f64, f64)>, v0: f64) -> (Vec<Leg>, f64) {
         let mut legs = Vec::new();
         let mut t = 0.0;
         let mut p = crate::geometry::Vec2::new(x, y);
@@ -536,8 +566,18 @@ mod tests {
     }
 
     fn reference_min(a: &[Leg], b: &[Leg], t_end: f64, steps: usize) -> f64 {
-        let ta = TrajectoryRef { legs: a, orders: &[], t_exit_s: t_end, fuel_kg: 0.0 };
-        let tb = TrajectoryRef { legs: b, orders: &[], t_exit_s: t_end, fuel_kg: 0.0 };
+        let ta = TrajectoryRef {
+            legs: a,
+            orders: &[],
+            t_exit_s: t_end,
+            fuel_kg: 0.0,
+        };
+        let tb = TrajectoryRef {
+            legs: b,
+            orders: &[],
+            t_exit_s: t_end,
+            fuel_kg: 0.0,
+        };
         (0..=steps)
             .map(|k| {
                 let t = t_end * k as f64 / steps as f64;
@@ -550,8 +590,18 @@ mod tests {
     fn head_on_meets() {
         let a = [leg(0.0, -10.0, 0.0, 90.0, 360.0, 0.0)];
         let b = [leg(0.0, 10.0, 1.0, 270.0, 360.0, 0.0)];
-        let ta = TrajectoryRef { legs: &a, orders: &[], t_exit_s: 200.0, fuel_kg: 0.0 };
-        let tb = TrajectoryRef { legs: &b, orders: &[], t_exit_s: 200.0, fuel_kg: 0.0 };
+        let ta = TrajectoryRef {
+            legs: &a,
+            orders: &[],
+            t_exit_s: 200.0,
+            fuel_kg: 0.0,
+        };
+        let tb = TrajectoryRef {
+            legs: &b,
+            orders: &[],
+            t_exit_s: 200.0,
+            fuel_kg: 0.0,
+        };
         assert!((min_distance_nm(ta, tb) - 1.0).abs() < 1e-12);
         assert!(!separated(ta, tb, 5.0));
         assert!(separated(ta, tb, 0.9));
@@ -562,8 +612,18 @@ mod tests {
         // Crossing at 600 kt closing speed: a 1 s sampler would miss the 0.01 NM minimum.
         let a = [leg(0.0, -10.0, 0.0, 90.0, 450.0, 0.0)];
         let b = [leg(0.0, 10.0, 0.01, 270.0, 450.0, 0.0)];
-        let ta = TrajectoryRef { legs: &a, orders: &[], t_exit_s: 100.0, fuel_kg: 0.0 };
-        let tb = TrajectoryRef { legs: &b, orders: &[], t_exit_s: 100.0, fuel_kg: 0.0 };
+        let ta = TrajectoryRef {
+            legs: &a,
+            orders: &[],
+            t_exit_s: 100.0,
+            fuel_kg: 0.0,
+        };
+        let tb = TrajectoryRef {
+            legs: &b,
+            orders: &[],
+            t_exit_s: 100.0,
+            fuel_kg: 0.0,
+        };
         assert!((min_distance_nm(ta, tb) - 0.01).abs() < 1e-9);
     }
 
@@ -658,7 +718,11 @@ mod tests {
                 for _ in 0..100 {
                     let m1 = lo + (hi - lo) / 3.0;
                     let m2 = hi - (hi - lo) / 3.0;
-                    if d(m1) < d(m2) { hi = m2 } else { lo = m1 }
+                    if d(m1) < d(m2) {
+                        hi = m2
+                    } else {
+                        lo = m1
+                    }
                 }
                 best = best.min(d(lo)).min(d(t));
             }

@@ -320,7 +320,10 @@ impl Conflict {
             let exit_speed_kt = envelope("exit_speed_kt", a.exit_speed_kt.unwrap_or(a.speed_kt))?;
             let dist = (exit - start).norm();
             if dist < 1.0 {
-                return Err(c.err("exit", format!("is {dist:.3} NM from the start; at least 1 NM")));
+                return Err(c.err(
+                    "exit",
+                    format!("is {dist:.3} NM from the start; at least 1 NM"),
+                ));
             }
             let mut ac = Aircraft {
                 callsign: callsign.to_string(),
@@ -348,7 +351,10 @@ impl Conflict {
                 }
                 None => {
                     if direct_s > MAX_DUE_S {
-                        return Err(c.err("exit", format!("is {direct_s:.0} s away; at most {MAX_DUE_S} s")));
+                        return Err(c.err(
+                            "exit",
+                            format!("is {direct_s:.0} s away; at most {MAX_DUE_S} s"),
+                        ));
                     }
                     direct_s * DEFAULT_DUE_FACTOR
                 }
@@ -514,7 +520,10 @@ pub(crate) mod tests {
         assert_eq!(pointer_of(&s), "/aircraft/0/exit_by_s");
 
         let mut s = crossing_spec();
-        s.aircraft[0].position = Position::Geo(GeoPoint { lat_deg: 45.0, lon_deg: 1.0 });
+        s.aircraft[0].position = Position::Geo(GeoPoint {
+            lat_deg: 45.0,
+            lon_deg: 1.0,
+        });
         assert_eq!(pointer_of(&s), "/aircraft/0/exit");
 
         let mut s = crossing_spec();
@@ -532,7 +541,12 @@ pub(crate) mod tests {
         let mut s = crossing_spec();
         s.forbidden_zones.push(ZoneSpec {
             name: "R1".into(),
-            polygon: vec![plane(0.0, 0.0), plane(5.0, 5.0), plane(5.0, 0.0), plane(0.0, 5.0)],
+            polygon: vec![
+                plane(0.0, 0.0),
+                plane(5.0, 5.0),
+                plane(5.0, 0.0),
+                plane(0.0, 5.0),
+            ],
         });
         assert_eq!(pointer_of(&s), "/forbidden_zones/0/polygon");
     }
@@ -541,11 +555,23 @@ pub(crate) mod tests {
     fn geo_positions_are_projected() {
         let mut s = crossing_spec();
         for a in &mut s.aircraft {
-            a.position = Position::Geo(GeoPoint { lat_deg: 45.0, lon_deg: 0.0 });
-            a.exit = Position::Geo(GeoPoint { lat_deg: 45.0, lon_deg: 2.0 });
+            a.position = Position::Geo(GeoPoint {
+                lat_deg: 45.0,
+                lon_deg: 0.0,
+            });
+            a.exit = Position::Geo(GeoPoint {
+                lat_deg: 45.0,
+                lon_deg: 2.0,
+            });
         }
-        s.aircraft[1].position = Position::Geo(GeoPoint { lat_deg: 44.5, lon_deg: 1.0 });
-        s.aircraft[1].exit = Position::Geo(GeoPoint { lat_deg: 45.5, lon_deg: 1.0 });
+        s.aircraft[1].position = Position::Geo(GeoPoint {
+            lat_deg: 44.5,
+            lon_deg: 1.0,
+        });
+        s.aircraft[1].exit = Position::Geo(GeoPoint {
+            lat_deg: 45.5,
+            lon_deg: 1.0,
+        });
         let c = Conflict::new(&s, &Limits::default()).expect("valid");
         assert!(c.projection.is_some());
         assert!((c.aircraft[1].direct_distance_nm() - 60.0).abs() < 0.5);

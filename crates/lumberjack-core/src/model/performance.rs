@@ -96,7 +96,10 @@ impl Performance {
             return Some(("decel_kt_per_s", "must be at most 20 kt/s"));
         }
         if self.cruise_speed_kt < self.min_speed_kt || self.cruise_speed_kt > self.max_speed_kt {
-            return Some(("cruise_speed_kt", "must lie within [min_speed_kt, max_speed_kt]"));
+            return Some((
+                "cruise_speed_kt",
+                "must lie within [min_speed_kt, max_speed_kt]",
+            ));
         }
         None
     }
@@ -209,7 +212,11 @@ mod tests {
             let p = t.performance();
             let at = p.fuel_kg_per_nm(p.cruise_speed_kt);
             assert!(p.fuel_kg_per_nm(p.cruise_speed_kt * 0.9) > at, "{}", t.icao);
-            assert!(p.fuel_kg_per_nm(p.cruise_speed_kt * 1.05) > at, "{}", t.icao);
+            assert!(
+                p.fuel_kg_per_nm(p.cruise_speed_kt * 1.05) > at,
+                "{}",
+                t.icao
+            );
             assert!(p.invalid_field().is_none(), "{}", t.icao);
         }
     }
@@ -232,8 +239,8 @@ mod tests {
     fn table_has_the_required_types() {
         for icao in [
             "A319", "A320", "A321", "A20N", "B737", "B738", "B739", "B38M", "E170", "E190", "E195",
-            "CRJ9", "A332", "A333", "A359", "B772", "B77W", "B788", "B789", "B744", "B748",
-            "A388", "C550",
+            "CRJ9", "A332", "A333", "A359", "B772", "B77W", "B788", "B789", "B744", "B748", "A388",
+            "C550",
         ] {
             assert!(lookup(icao).is_some(), "{icao}");
         }

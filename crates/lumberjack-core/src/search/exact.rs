@@ -16,9 +16,19 @@
 //!   trajectory still in its domain. Trajectories are sorted by cost, so that is the first
 //!   set bit. Values are tried cheapest first and the loop stops at the first that cannot
 //!   beat the bound.
-//! - **Fail first.** The next aircraft is the one with the smallest domain.
+//! - **Pair term.** The bound also adds, over disjoint pairs of unassigned aircraft, what
+//!   their cheapest *compatible* pair of values costs beyond their two minima (each pair's
+//!   answer is reused down the tree while its witness survives): in a dense conflict the
+//!   cheapest values clash, and this is what makes the bound bite.
+//! - **Greedy incumbent.** [`exact`] starts from the greedy's cost, so that only strictly
+//!   better solutions are searched for.
+//! - **dom/wdeg.** The next aircraft is the one with the fewest values left per unit of
+//!   recent trouble (how often its constraints wiped a domain out).
 //! - **Shared bound.** The bound is re-read from a [`SharedBound`] at every node, so that
 //!   workers on other discretisations prune this one too.
+
+// Index-parallel arrays in the hot loops read clearer with indices.
+#![allow(clippy::needless_range_loop)]
 
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicI64, Ordering};
@@ -46,6 +56,9 @@ impl SharedBound {
 }
 
 /// Exact search below `ub` (strictly), reporting each improvement to `on_improve` as found.
+///
+/// The greedy (in two aircraft orders) runs first: its cost is the initial bound, and it is
+/// the optimum when nothing cheaper exists.
 pub fn exact(
     sep: &Separation<'_>,
     ub: Option<i64>,
@@ -53,10 +66,34 @@ pub fn exact(
     on_improve: &mut dyn FnMut(&Solution),
 ) -> Outcome {
     let bound = SharedBound::new(ub);
-    exact_shared(sep, &bound, meter, &mut |s| {
+    let n = sep.aircraft();
+    let mut incumbent: Option<Solution> = None;
+    let orders: [Vec<usize>; 2] = [(0..n).collect(), (0..n).rev().collect()];
+    for order in &orders {
+        match super::greedy(sep, order, meter) {
+            Ok(Some(sol)) if sol.cost_g < bound.get() => {
+                bound.offer(sol.cost_g);
+                on_improve(&sol);
+                incumbent = Some(sol);
+            }
+            Ok(_) => {}
+            Err(r) => {
+                return Outcome {
+                    best: None,
+                    stopped: Some(r),
+                    stats: SearchStats::default(),
+                };
+            }
+        }
+    }
+    let mut out = exact_shared(sep, &bound, meter, &mut |s| {
         bound.offer(s.cost_g);
         on_improve(s);
-    })
+    });
+    if out.best.is_none() {
+        out.best = incumbent;
+    }
+    out
 }
 
 /// Exact search below the shared bound. `on_improve` is called with each solution cheaper
@@ -71,52 +108,65 @@ pub fn exact_shared(
     let n = sep.aircraft();
     let mut stats = SearchStats::default();
     if n == 0 || (0..n).any(|i| sep.set(i).is_empty()) {
-        return Outcome { best: None, stopped: None, stats };
+        return Outcome {
+            best: None,
+            stopped: None,
+            stats,
+        };
     }
     let components = components(sep);
-    let lb: Vec<i64> = (0..n).map(|i| sep.set(i).cost_g[0]).collect();
     // Per aircraft, the cost it contributes: its optimum once its component is solved, its
     // cheapest trajectory until then.
-    let mut floor = lb.clone();
+    let mut floor: Vec<i64> = (0..n).map(|i| sep.set(i).cost_g[0]).collect();
     let mut choice: Vec<usize> = vec![0; n];
-    let mut solved_any_improvement = false;
     let last = components.len() - 1;
     for (ci, comp) in components.iter().enumerate() {
         let others: i64 = (0..n).filter(|i| !comp.contains(i)).map(|i| floor[i]).sum();
-        let fixed: Vec<usize> = choice.clone();
-        let mut search = Component::new(sep, comp.clone(), &mut stats);
+        let fixed = choice.clone();
         let is_last = ci == last;
+        let mut search = Component::new(sep, comp.clone(), &mut stats);
         let result = search.run(bound, others, meter, &mut |local: &[usize], cost: i64| {
+            // Only the last component completes a solution: the others are solved already.
             if is_last {
                 let mut full = fixed.clone();
                 for (k, &v) in comp.iter().enumerate() {
                     full[v] = local[k];
                 }
-                on_improve(&Solution { choice: full, cost_g: cost + others });
+                on_improve(&Solution {
+                    choice: full,
+                    cost_g: cost + others,
+                });
             }
         });
-        let best_local = match result {
-            Ok(best) => best,
+        let local = match result {
+            Ok(Some((local, _))) => local,
+            // Nothing in this component beats the bound: nothing overall does.
+            Ok(None) => {
+                return Outcome {
+                    best: None,
+                    stopped: None,
+                    stats,
+                }
+            }
             Err((reason, _)) => {
-                return Outcome { best: None, stopped: Some(reason), stats };
+                return Outcome {
+                    best: None,
+                    stopped: Some(reason),
+                    stats,
+                }
             }
         };
-        let Some((local, cost)) = best_local else {
-            // Nothing in this component beats the bound: nothing overall does.
-            return Outcome { best: None, stopped: None, stats };
-        };
-        let _ = cost;
         for (k, &v) in comp.iter().enumerate() {
             choice[v] = local[k];
             floor[v] = sep.set(v).cost_g[local[k]];
         }
-        solved_any_improvement = true;
-    }
-    if !solved_any_improvement {
-        return Outcome { best: None, stopped: None, stats };
     }
     let sol = Solution::from_choice(sep, choice);
-    Outcome { best: Some(sol), stopped: None, stats }
+    Outcome {
+        best: Some(sol),
+        stopped: None,
+        stats,
+    }
 }
 
 /// Connected components of the interaction graph, smallest first (the largest, solved last,
@@ -164,7 +214,8 @@ struct Rows {
 struct Component<'s, 'a> {
     sep: &'s Separation<'a>,
     vars: Vec<usize>,
-    lens: Vec<usize>,
+    /// Cost arrays, sorted ascending.
+    costs: Vec<&'s [i64]>,
     words: Vec<usize>,
     /// Offset of each variable's domain within a level's buffer.
     dom_offset: Vec<usize>,
@@ -172,21 +223,52 @@ struct Component<'s, 'a> {
     adjacent: Vec<Vec<bool>>,
     rows: Vec<Rows>,
     levels: Vec<Vec<u64>>,
+    /// `hi[depth][x]`: words of `x`'s domain at that depth that may be non-zero. Domains are
+    /// cost-sorted and truncated by the bound, so this shrinks fast.
+    hi: Vec<Vec<usize>>,
     assigned: Vec<bool>,
     values: Vec<usize>,
     best: Option<(Vec<usize>, i64)>,
     stats: &'s mut SearchStats,
     memo_bytes: usize,
     scratch: Vec<u64>,
+    /// dom/wdeg weights: how often the constraint between two aircraft wiped a domain out.
+    weight: Vec<u64>,
+    /// Per unassigned aircraft, its cheapest value at the current node.
+    mins: Vec<i64>,
+    /// Pairs `(y, z, cost)`: the cheapest compatible pair of values of `y` and `z` in the root
+    /// domains, dearest extra first. Disjoint pairs add their extra to the bound.
+    pairs: Vec<(usize, usize, i64)>,
+    /// `pair_cache[depth][p]`: the cheapest compatible pair of `pairs[p]` in that depth's
+    /// domains (a lower bound when capped), with its witness, valid for the node whose
+    /// stamp it carries.
+    pair_cache: Vec<Vec<PairValue>>,
+    node_stamp: Vec<u64>,
+    /// Matched pairs at the current node of each depth, with their extra cost.
+    matched: Vec<Vec<(usize, i64)>>,
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct PairValue {
+    stamp: u64,
+    value: i64,
+    /// The pair of values achieving `value`, when exact (not capped).
+    witness: Option<(u32, u32)>,
 }
 
 type Stop = (StopReason, Option<(Vec<usize>, i64)>);
 
+/// Number of values of a cost-sorted domain that cost less than `slack`.
+#[inline]
+fn below(costs: &[i64], slack: i64) -> usize {
+    costs.partition_point(|&c| c < slack)
+}
+
 impl<'s, 'a> Component<'s, 'a> {
     fn new(sep: &'s Separation<'a>, vars: Vec<usize>, stats: &'s mut SearchStats) -> Self {
         let k = vars.len();
-        let lens: Vec<usize> = vars.iter().map(|&v| sep.set(v).len()).collect();
-        let words: Vec<usize> = lens.iter().map(|l| l.div_ceil(64)).collect();
+        let costs: Vec<&[i64]> = vars.iter().map(|&v| sep.set(v).cost_g.as_slice()).collect();
+        let words: Vec<usize> = costs.iter().map(|c| c.len().div_ceil(64)).collect();
         let mut dom_offset = Vec::with_capacity(k);
         let mut acc = 0;
         for w in &words {
@@ -195,7 +277,11 @@ impl<'s, 'a> Component<'s, 'a> {
         }
         let scratch = vec![0; words.iter().copied().max().unwrap_or(0)];
         let adjacent: Vec<Vec<bool>> = (0..k)
-            .map(|x| (0..k).map(|y| x != y && sep.interacts(vars[x], vars[y])).collect())
+            .map(|x| {
+                (0..k)
+                    .map(|y| x != y && sep.interacts(vars[x], vars[y]))
+                    .collect()
+            })
             .collect();
         let rows = (0..k)
             .map(|x| {
@@ -207,30 +293,39 @@ impl<'s, 'a> Component<'s, 'a> {
                         w += words[y];
                     }
                 }
-                Rows { slot: HashMap::new(), words: w, offset, known: Vec::new(), compat: Vec::new() }
+                Rows {
+                    slot: HashMap::new(),
+                    words: w,
+                    offset,
+                    known: Vec::new(),
+                    compat: Vec::new(),
+                }
             })
             .collect();
         Self {
             sep,
             vars,
-            lens,
+            costs,
             words,
             dom_offset,
             level_words: acc,
             adjacent,
             rows,
             levels: vec![vec![0; acc]; k + 1],
+            hi: vec![vec![0; k]; k + 1],
             assigned: vec![false; k],
             values: vec![0; k],
             best: None,
             stats,
             memo_bytes: 0,
             scratch,
+            weight: vec![1; k * k],
+            mins: vec![0; k],
+            pairs: Vec::new(),
+            pair_cache: Vec::new(),
+            node_stamp: vec![u64::MAX; k + 1],
+            matched: vec![Vec::new(); k + 1],
         }
-    }
-
-    fn cost(&self, x: usize, a: usize) -> i64 {
-        self.sep.set(self.vars[x]).cost_g[a]
     }
 
     fn run(
@@ -243,14 +338,12 @@ impl<'s, 'a> Component<'s, 'a> {
         let k = self.vars.len();
         // Level 0: every trajectory that could still beat the bound on its own.
         let ub = bound.get().saturating_sub(others);
-        let lb_all: i64 = (0..k).map(|x| self.cost(x, 0)).sum();
+        let lb_all: i64 = (0..k).map(|x| self.costs[x][0]).sum();
         if lb_all >= ub {
             return Ok(None);
         }
         for x in 0..k {
-            let slack = ub - (lb_all - self.cost(x, 0));
-            let costs = &self.sep.set(self.vars[x]).cost_g;
-            let len = costs.partition_point(|&c| c < slack);
+            let len = below(self.costs[x], ub - (lb_all - self.costs[x][0]));
             let off = self.dom_offset[x];
             let dom = &mut self.levels[0][off..off + self.words[x]];
             for (w, word) in dom.iter_mut().enumerate() {
@@ -263,18 +356,26 @@ impl<'s, 'a> Component<'s, 'a> {
                     0
                 };
             }
+            self.hi[0][x] = len.div_ceil(64);
         }
+        self.root_pairs(ub, meter).map_err(|r| (r, None))?;
         self.dfs(0, 0, bound, others, meter, report)
             .map_err(|r| (r, self.best.clone()))?;
         Ok(self.best.take())
     }
 
-    fn min_cost(&self, level: usize, x: usize) -> Option<i64> {
+    #[inline]
+    fn dom(&self, level: usize, x: usize) -> &[u64] {
         let off = self.dom_offset[x];
-        let dom = &self.levels[level][off..off + self.words[x]];
+        &self.levels[level][off..off + self.hi[level][x]]
+    }
+
+    #[inline]
+    fn min_cost(&self, level: usize, x: usize) -> Option<i64> {
+        let dom = self.dom(level, x);
         dom.iter()
             .position(|&w| w != 0)
-            .map(|w| self.cost(x, w * 64 + dom[w].trailing_zeros() as usize))
+            .map(|w| self.costs[x][w * 64 + dom[w].trailing_zeros() as usize])
     }
 
     fn dfs(
@@ -297,33 +398,58 @@ impl<'s, 'a> Component<'s, 'a> {
             }
             return Ok(());
         }
-        // Fail first: the unassigned aircraft with the fewest values left.
+        // dom/wdeg: the unassigned aircraft with the fewest values left per unit of recent
+        // trouble with the other unassigned ones.
         let mut x = usize::MAX;
-        let mut best_count = u32::MAX;
+        let mut best_score = u64::MAX;
         let mut rest_lb = 0i64;
         for y in 0..k {
             if self.assigned[y] {
                 continue;
             }
-            let off = self.dom_offset[y];
-            let dom = &self.levels[depth][off..off + self.words[y]];
-            let count: u32 = dom.iter().map(|w| w.count_ones()).sum();
-            if count < best_count {
-                best_count = count;
+            let Some(min_y) = self.min_cost(depth, y) else {
+                return Ok(());
+            };
+            self.mins[y] = min_y;
+            rest_lb += min_y;
+            let count = u64::from(
+                self.dom(depth, y)
+                    .iter()
+                    .map(|w| w.count_ones())
+                    .sum::<u32>(),
+            );
+            let wdeg: u64 = (0..k)
+                .filter(|&z| z != y && !self.assigned[z])
+                .map(|z| self.weight[y * k + z])
+                .sum::<u64>()
+                + 1;
+            let score = (count << 20) / wdeg;
+            if score < best_score {
+                best_score = score;
                 x = y;
             }
-            rest_lb += self.min_cost(depth, y).unwrap_or(i64::MAX / 4);
         }
-        let x_min = self.min_cost(depth, x).unwrap_or(i64::MAX / 4);
-        let others_lb = rest_lb - x_min;
+        let ub = bound.get().saturating_sub(others);
+        self.node_stamp[depth] = self.stats.nodes;
+        let Some(bonus_all) = self.node_pairs(depth, ub - g - rest_lb, meter)? else {
+            return Ok(());
+        };
+        let others_lb = rest_lb - self.mins[x];
+        let bonus = bonus_all
+            - self.matched[depth]
+                .iter()
+                .filter(|&&(p, _)| self.pairs[p].0 == x || self.pairs[p].1 == x)
+                .map(|&(_, e)| e)
+                .sum::<i64>();
         self.assigned[x] = true;
         let off = self.dom_offset[x];
+        let hi = self.hi[depth][x];
         let mut w = 0;
-        let mut word = self.levels[depth][off];
+        let mut word = if hi > 0 { self.levels[depth][off] } else { 0 };
         loop {
             while word == 0 {
                 w += 1;
-                if w >= self.words[x] {
+                if w >= hi {
                     self.assigned[x] = false;
                     return Ok(());
                 }
@@ -332,13 +458,18 @@ impl<'s, 'a> Component<'s, 'a> {
             let a = w * 64 + word.trailing_zeros() as usize;
             word &= word - 1;
             let ub = bound.get().saturating_sub(others);
-            let ga = g + self.cost(x, a);
-            if ga + others_lb >= ub {
+            let ga = g + self.costs[x][a];
+            if ga + others_lb + bonus >= ub {
                 break;
             }
             self.values[x] = a;
-            match self.forward(depth, x, a, ga, ub, meter) {
-                Ok(true) => self.dfs(depth + 1, ga, bound, others, meter, report)?,
+            match self.forward(depth, x, a, ga, others_lb, ub, meter) {
+                Ok(true) => {
+                    if let Err(r) = self.dfs(depth + 1, ga, bound, others, meter, report) {
+                        self.assigned[x] = false;
+                        return Err(r);
+                    }
+                }
                 Ok(false) => {}
                 Err(r) => {
                     self.assigned[x] = false;
@@ -351,76 +482,269 @@ impl<'s, 'a> Component<'s, 'a> {
     }
 
     /// Builds level `depth + 1` from level `depth` with `x = a`; false when a domain empties
-    /// or the bound cannot be beaten any more.
+    /// or the bound cannot be beaten any more. Each neighbour's domain is first cut to the
+    /// values that could still beat the bound given everyone else's cheapest, then ANDed with
+    /// the memoised row, filling only the unknown bits that survive the cut.
+    #[allow(clippy::too_many_arguments)]
     fn forward(
         &mut self,
         depth: usize,
         x: usize,
         a: usize,
         ga: i64,
+        others_lb: i64,
         ub: i64,
         meter: &mut Meter<'_>,
     ) -> Result<bool, StopReason> {
         let k = self.vars.len();
-        let slot = self.row_slot(x, a, meter)?;
         let mut lb = ga;
-        let (src, dst) = {
-            let (lo, hi) = self.levels.split_at_mut(depth + 1);
-            (&lo[depth], &mut hi[0])
-        };
+        // Per unassigned y, the cheapest value at this depth, for the cut.
         for y in 0..k {
-            let (off, nw) = (self.dom_offset[y], self.words[y]);
             if self.assigned[y] {
                 continue;
             }
-            if !self.adjacent[x][y] {
-                dst[off..off + nw].copy_from_slice(&src[off..off + nw]);
-            } else {
-                let rows = &mut self.rows[x];
-                let base = slot * rows.words + rows.offset[y];
-                let known = &mut rows.known[base..base + nw];
-                let compat = &mut rows.compat[base..base + nw];
-                let unknown = &mut self.scratch[..nw];
-                let mut todo = 0u64;
-                for w in 0..nw {
-                    unknown[w] = src[off + w] & !known[w];
-                    todo += u64::from(unknown[w].count_ones());
-                }
-                if todo > 0 {
-                    // One step per pair decided, so cancellation stays prompt on huge rows.
-                    for _ in 0..todo.div_ceil(64) {
-                        meter.step()?;
-                    }
-                    self.stats.compat_checks +=
-                        self.sep.fill_row(self.vars[x], a, self.vars[y], unknown, compat);
-                    for w in 0..nw {
-                        known[w] |= unknown[w];
-                    }
-                }
+            let y_min = match self.min_cost(depth, y) {
+                Some(c) => c,
+                None => return Ok(false),
+            };
+            let slack = ub - ga - (others_lb - y_min);
+            let len = below(self.costs[y], slack);
+            let off = self.dom_offset[y];
+            let nw = self.hi[depth][y].min(len.div_ceil(64));
+            let (src, dst) = {
+                let (lo, hi) = self.levels.split_at_mut(depth + 1);
+                (&lo[depth], &mut hi[0])
+            };
+            dst[off..off + nw].copy_from_slice(&src[off..off + nw]);
+            if nw > 0 && len < nw * 64 {
+                dst[off + nw - 1] &= (1u64 << (len % 64)) - 1;
+            }
+            self.hi[depth + 1][y] = nw;
+            if self.adjacent[x][y] {
+                let base = self.ensure_row(depth + 1, x, a, y, nw, meter)?;
+                let compat = &self.rows[x].compat[base..base + nw];
+                let dst = &mut self.levels[depth + 1][off..off + nw];
                 let mut any = false;
-                for w in 0..nw {
-                    let out = src[off + w] & compat[w];
-                    dst[off + w] = out;
-                    any |= out != 0;
+                for (d, c) in dst.iter_mut().zip(compat) {
+                    *d &= c;
+                    any |= *d != 0;
                 }
                 if !any {
+                    self.weight[x * k + y] += 1;
+                    self.weight[y * k + x] += 1;
                     return Ok(false);
                 }
             }
-            let dom = &dst[off..off + nw];
-            let first = dom.iter().position(|&w| w != 0);
-            match first {
+            let dom = &self.levels[depth + 1][off..off + nw];
+            match dom.iter().position(|&w| w != 0) {
                 None => return Ok(false),
-                Some(w) => {
-                    let b = w * 64 + dom[w].trailing_zeros() as usize;
-                    lb += self.sep.set(self.vars[y]).cost_g[b];
-                }
+                Some(w) => lb += self.costs[y][w * 64 + dom[w].trailing_zeros() as usize],
             }
             if lb >= ub {
                 return Ok(false);
             }
         }
         Ok(lb < ub)
+    }
+
+    /// Orders the pairs of neighbours for the bound's pair term: by how much their cheapest
+    /// compatible pair of values in the root domains costs beyond their two minima.
+    fn root_pairs(&mut self, ub: i64, meter: &mut Meter<'_>) -> Result<(), StopReason> {
+        let k = self.vars.len();
+        for y in 0..k {
+            self.mins[y] = self.min_cost(0, y).unwrap_or(i64::MAX / 4);
+        }
+        self.pairs = (0..k)
+            .flat_map(|y| ((y + 1)..k).map(move |z| (y, z, 0)))
+            .filter(|&(y, z, _)| self.adjacent[y][z])
+            .collect();
+        self.pair_cache = vec![
+            vec![
+                PairValue {
+                    stamp: u64::MAX,
+                    ..PairValue::default()
+                };
+                self.pairs.len()
+            ];
+            k + 1
+        ];
+        self.node_stamp[0] = u64::MAX - 1;
+        for p in 0..self.pairs.len() {
+            let (y, z, _) = self.pairs[p];
+            // Capped at the bound: a pair that cannot fit below it prunes the root.
+            let value = self.pair_value(0, p, ub, meter)?;
+            self.pairs[p].2 = value - self.mins[y] - self.mins[z];
+        }
+        self.pairs.retain(|&(_, _, extra)| extra > 0);
+        self.pairs
+            .sort_by_key(|&(y, z, extra)| (std::cmp::Reverse(extra), y, z));
+        for (_, _, extra) in self.pairs.iter_mut() {
+            *extra = 0;
+        }
+        let np = self.pairs.len();
+        self.pair_cache = vec![
+            vec![
+                PairValue {
+                    stamp: u64::MAX,
+                    ..PairValue::default()
+                };
+                np
+            ];
+            k + 1
+        ];
+        self.node_stamp[0] = u64::MAX;
+        Ok(())
+    }
+
+    /// The bound's pair term at the current node: over disjoint pairs of unassigned aircraft
+    /// (greedily, in the root's dearest-first order), what their cheapest compatible pair in
+    /// the current domains costs beyond their two current minima. `None` when the term alone
+    /// reaches `room` (the node cannot beat the bound).
+    fn node_pairs(
+        &mut self,
+        depth: usize,
+        room: i64,
+        meter: &mut Meter<'_>,
+    ) -> Result<Option<i64>, StopReason> {
+        if room <= 0 {
+            return Ok(None);
+        }
+        let mut used: u64 = 0;
+        let mut bonus = 0;
+        let mut matched = std::mem::take(&mut self.matched[depth]);
+        matched.clear();
+        for p in 0..self.pairs.len() {
+            let (y, z, _) = self.pairs[p];
+            if self.assigned[y] || self.assigned[z] || used >> y & 1 == 1 || used >> z & 1 == 1 {
+                continue;
+            }
+            let base = self.mins[y] + self.mins[z];
+            let value = self.pair_value(depth, p, base + room - bonus, meter)?;
+            let extra = value - base;
+            if extra > 0 {
+                bonus += extra;
+                used |= 1 << y | 1 << z;
+                matched.push((p, extra));
+                if bonus >= room {
+                    self.matched[depth] = matched;
+                    return Ok(None);
+                }
+            }
+        }
+        self.matched[depth] = matched;
+        Ok(Some(bonus))
+    }
+
+    /// The cheapest compatible pair of values of `pairs[p]` in the domains at `depth`, or
+    /// `cap` if it is at least that. Reuses the parent's answer when its witness survives.
+    fn pair_value(
+        &mut self,
+        depth: usize,
+        p: usize,
+        cap: i64,
+        meter: &mut Meter<'_>,
+    ) -> Result<i64, StopReason> {
+        let (y, z, _) = self.pairs[p];
+        let stamp = self.node_stamp[depth];
+        let here = self.pair_cache[depth][p];
+        if here.stamp == stamp {
+            return Ok(here.value.min(cap));
+        }
+        let has = |me: &Self, x: usize, v: u32| {
+            let v = v as usize;
+            let w = v / 64;
+            w < me.hi[depth][x] && me.levels[depth][me.dom_offset[x] + w] >> (v % 64) & 1 == 1
+        };
+        if depth > 0 {
+            let parent = self.pair_cache[depth - 1][p];
+            if parent.stamp == self.node_stamp[depth - 1] {
+                if let Some((b, c)) = parent.witness {
+                    if has(self, y, b) && has(self, z, c) {
+                        self.pair_cache[depth][p] = PairValue { stamp, ..parent };
+                        return Ok(parent.value.min(cap));
+                    }
+                }
+            }
+        }
+        let min_z = self.mins[z];
+        let mut best = cap;
+        let mut witness = None;
+        let off_y = self.dom_offset[y];
+        let off_z = self.dom_offset[z];
+        let nw_z = self.hi[depth][z];
+        'values: for w in 0..self.hi[depth][y] {
+            let mut word = self.levels[depth][off_y + w];
+            while word != 0 {
+                let b = w * 64 + word.trailing_zeros() as usize;
+                word &= word - 1;
+                let cy = self.costs[y][b];
+                if cy + min_z >= best {
+                    break 'values;
+                }
+                let base = self.ensure_row(depth, y, b, z, nw_z, meter)?;
+                let rows = &self.rows[y];
+                for v in 0..nw_z {
+                    let both = self.levels[depth][off_z + v] & rows.compat[base + v];
+                    if both != 0 {
+                        let c = v * 64 + both.trailing_zeros() as usize;
+                        let total = cy + self.costs[z][c];
+                        if total < best {
+                            best = total;
+                            witness = Some((b as u32, c as u32));
+                        }
+                        break;
+                    }
+                }
+            }
+        }
+        self.pair_cache[depth][p] = PairValue {
+            stamp,
+            value: best,
+            witness,
+        };
+        Ok(best)
+    }
+
+    /// Makes sure the row of `x = a` into `y` is known for every value in `y`'s domain at
+    /// `level` (its first `nw` words); returns the offset of that part of the row.
+    fn ensure_row(
+        &mut self,
+        level: usize,
+        x: usize,
+        a: usize,
+        y: usize,
+        nw: usize,
+        meter: &mut Meter<'_>,
+    ) -> Result<usize, StopReason> {
+        let slot = self.row_slot(x, a, meter)?;
+        let off = self.dom_offset[y];
+        let rows = &mut self.rows[x];
+        let base = slot * rows.words + rows.offset[y];
+        let dom = &self.levels[level][off..off + nw];
+        let known = &mut rows.known[base..base + nw];
+        let unknown = &mut self.scratch[..nw];
+        let mut todo = 0u64;
+        for ((u, d), k) in unknown.iter_mut().zip(dom).zip(known.iter()) {
+            *u = d & !k;
+            todo += u64::from(u.count_ones());
+        }
+        if todo > 0 {
+            // One step per 64 pairs decided, so cancellation stays prompt on big rows.
+            for _ in 0..todo.div_ceil(64) {
+                meter.step()?;
+            }
+            self.stats.compat_checks += self.sep.fill_row(
+                self.vars[x],
+                a,
+                self.vars[y],
+                unknown,
+                &mut rows.compat[base..base + nw],
+            );
+            for (k, u) in known.iter_mut().zip(unknown.iter()) {
+                *k |= u;
+            }
+        }
+        Ok(base)
     }
 
     fn row_slot(&mut self, x: usize, a: usize, meter: &mut Meter<'_>) -> Result<usize, StopReason> {
@@ -436,7 +760,6 @@ impl<'s, 'a> Component<'s, 'a> {
         let levels = self.levels.len() * self.level_words * 8;
         self.stats.peak_bytes = self.stats.peak_bytes.max(self.memo_bytes + levels);
         meter.memory(self.memo_bytes + levels)?;
-        let _ = self.lens[x];
         Ok(s)
     }
 }

@@ -41,9 +41,7 @@ impl Solution {
     /// Re-checks every pair with the oracle.
     pub fn is_feasible(&self, sep: &Separation<'_>) -> bool {
         let n = self.choice.len();
-        (0..n).all(|i| {
-            ((i + 1)..n).all(|j| sep.compatible(i, self.choice[i], j, self.choice[j]))
-        })
+        (0..n).all(|i| ((i + 1)..n).all(|j| sep.compatible(i, self.choice[i], j, self.choice[j])))
     }
 }
 
@@ -146,7 +144,10 @@ pub(crate) mod tests {
             if k == n {
                 let better = best.as_ref().is_none_or(|b| cost < b.cost_g);
                 if better && ub.is_none_or(|u| cost < u) {
-                    *best = Some(Solution { choice: choice.clone(), cost_g: cost });
+                    *best = Some(Solution {
+                        choice: choice.clone(),
+                        cost_g: cost,
+                    });
                 }
                 return;
             }

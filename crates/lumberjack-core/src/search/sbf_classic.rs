@@ -33,25 +33,44 @@ pub fn sbf_classic(sep: &Separation<'_>, ub: Option<i64>, meter: &mut Meter<'_>)
     let mut stats = SearchStats::default();
     let bound = ub.unwrap_or(i64::MAX);
     if n == 0 || (0..n).any(|i| sep.set(i).is_empty()) {
-        return Outcome { best: None, stopped: None, stats };
+        return Outcome {
+            best: None,
+            stopped: None,
+            stats,
+        };
     }
     let mut memo: HashMap<u64, bool> = HashMap::new();
     let mut heap = BinaryHeap::new();
     let mut seq = 0u64;
     let mut push = |heap: &mut BinaryHeap<Entry>, cost: i64, tab: Box<[u32]>| {
         if cost < bound {
-            heap.push(Entry { key: Reverse((cost, seq)), tab });
+            heap.push(Entry {
+                key: Reverse((cost, seq)),
+                tab,
+            });
             seq += 1;
         }
     };
     // The tuple holds one trajectory of aircraft 0; `tab.len() - 1` is the paper's `index`.
-    push(&mut heap, sep.set(0).cost_g[0], vec![0u32].into_boxed_slice());
-    while let Some(Entry { key: Reverse((cost, _)), tab }) = heap.pop() {
+    push(
+        &mut heap,
+        sep.set(0).cost_g[0],
+        vec![0u32].into_boxed_slice(),
+    );
+    while let Some(Entry {
+        key: Reverse((cost, _)),
+        tab,
+    }) = heap.pop()
+    {
         stats.nodes += 1;
         let bytes = heap.len() * entry_bytes(n) + memo.len() * 32;
         stats.peak_bytes = stats.peak_bytes.max(bytes);
         if let Err(r) = meter.step().and_then(|_| meter.memory(bytes)) {
-            return Outcome { best: None, stopped: Some(r), stats };
+            return Outcome {
+                best: None,
+                stopped: Some(r),
+                stats,
+            };
         }
         let index = tab.len() - 1;
         let value = tab[index] as usize;
@@ -71,13 +90,24 @@ pub fn sbf_classic(sep: &Separation<'_>, ub: Option<i64>, meter: &mut Meter<'_>)
         });
         if legal {
             if index + 1 == n {
-                let sol = Solution { choice: tab.iter().map(|&v| v as usize).collect(), cost_g: cost };
-                return Outcome { best: Some(sol), stopped: None, stats };
+                let sol = Solution {
+                    choice: tab.iter().map(|&v| v as usize).collect(),
+                    cost_g: cost,
+                };
+                return Outcome {
+                    best: Some(sol),
+                    stopped: None,
+                    stats,
+                };
             }
             let mut ext = Vec::with_capacity(index + 2);
             ext.extend_from_slice(&tab);
             ext.push(0);
-            push(&mut heap, cost + sep.set(index + 1).cost_g[0], ext.into_boxed_slice());
+            push(
+                &mut heap,
+                cost + sep.set(index + 1).cost_g[0],
+                ext.into_boxed_slice(),
+            );
         }
         let set = sep.set(index);
         if value + 1 < set.len() {
@@ -87,5 +117,9 @@ pub fn sbf_classic(sep: &Separation<'_>, ub: Option<i64>, meter: &mut Meter<'_>)
             push(&mut heap, next_cost, next);
         }
     }
-    Outcome { best: None, stopped: None, stats }
+    Outcome {
+        best: None,
+        stopped: None,
+        stats,
+    }
 }

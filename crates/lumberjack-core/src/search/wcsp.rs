@@ -77,7 +77,11 @@ pub fn export(
     }
     let max_dom = (0..n).map(|i| sep.set(i).len()).max().unwrap_or(0);
     let mut out = String::with_capacity(binaries.len() + 64 * n);
-    let _ = writeln!(out, "{name} {n} {max_dom} {} {top}", n + stats.binary_constraints);
+    let _ = writeln!(
+        out,
+        "{name} {n} {max_dom} {} {top}",
+        n + stats.binary_constraints
+    );
     let doms: Vec<String> = (0..n).map(|i| sep.set(i).len().to_string()).collect();
     let _ = writeln!(out, "{}", doms.join(" "));
     for i in 0..n {
@@ -95,9 +99,15 @@ pub fn export(
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Toulbar2Answer {
     /// `Optimum: C`, with the values of the last solution printed.
-    Optimum { cost: i64, values: Option<Vec<usize>> },
+    Optimum {
+        cost: i64,
+        values: Option<Vec<usize>>,
+    },
     /// A solution without proof (time limit after a `New solution`).
-    Feasible { cost: i64, values: Option<Vec<usize>> },
+    Feasible {
+        cost: i64,
+        values: Option<Vec<usize>>,
+    },
     NoSolution,
     TimeLimit,
     /// Output we do not understand, kept for the error message.
@@ -145,7 +155,9 @@ pub fn parse_toulbar2_output(out: &str) -> Toulbar2Answer {
 }
 
 fn first_int(s: &str) -> Option<i64> {
-    s.split_whitespace().next().and_then(|t| t.parse::<i64>().ok())
+    s.split_whitespace()
+        .next()
+        .and_then(|t| t.parse::<i64>().ok())
 }
 
 #[cfg(test)]
@@ -158,8 +170,11 @@ mod tests {
 
     #[test]
     fn export_is_well_formed() {
-        let c = Conflict::new(&scenario::roundabout(3, 1, Noise::PAPER), &Limits::default())
-            .expect("valid");
+        let c = Conflict::new(
+            &scenario::roundabout(3, 1, Noise::PAPER),
+            &Limits::default(),
+        )
+        .expect("valid");
         let sets = sets_for(&c, Discretisation::new(2, 1, 1));
         let sep = Separation::new(&c, sets.iter().collect(), 5.0);
         let b = Budget::unlimited();
@@ -168,7 +183,10 @@ mod tests {
         let header: Vec<&str> = lines.next().expect("header").split(' ').collect();
         assert_eq!(header[1], "3");
         assert_eq!(header[4].parse::<i64>().expect("top"), top);
-        assert_eq!(header[3].parse::<usize>().expect("count"), 3 + stats.binary_constraints);
+        assert_eq!(
+            header[3].parse::<usize>().expect("count"),
+            3 + stats.binary_constraints
+        );
         assert!(stats.binary_constraints > 0);
     }
 
@@ -177,13 +195,27 @@ mod tests {
         let out = "Read 3 variables\nNew solution: 1520 (0 backtracks, 3 nodes, depth 4)\n 0 2 1\nOptimum: 1520 in 0 backtracks and 3 nodes\n";
         assert_eq!(
             parse_toulbar2_output(out),
-            Toulbar2Answer::Optimum { cost: 1520, values: Some(vec![0, 2, 1]) }
+            Toulbar2Answer::Optimum {
+                cost: 1520,
+                values: Some(vec![0, 2, 1])
+            }
         );
-        assert_eq!(parse_toulbar2_output("No solution found by DFBB"), Toulbar2Answer::NoSolution);
         assert_eq!(
-            parse_toulbar2_output("New solution: 9 (1 backtracks)\n 1 1\n\nTime limit expired... Aborting..."),
-            Toulbar2Answer::Feasible { cost: 9, values: Some(vec![1, 1]) }
+            parse_toulbar2_output("No solution found by DFBB"),
+            Toulbar2Answer::NoSolution
         );
-        assert!(matches!(parse_toulbar2_output("garbage"), Toulbar2Answer::Unknown(_)));
+        assert_eq!(
+            parse_toulbar2_output(
+                "New solution: 9 (1 backtracks)\n 1 1\n\nTime limit expired... Aborting..."
+            ),
+            Toulbar2Answer::Feasible {
+                cost: 9,
+                values: Some(vec![1, 1])
+            }
+        );
+        assert!(matches!(
+            parse_toulbar2_output("garbage"),
+            Toulbar2Answer::Unknown(_)
+        ));
     }
 }

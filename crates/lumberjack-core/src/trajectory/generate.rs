@@ -177,7 +177,11 @@ pub fn generate(
 impl Candidates {
     fn into_sorted(self, direct_fuel_kg: f64, enumerated: usize) -> TrajectorySet {
         let n = self.t_exit_s.len();
-        let cost_g: Vec<i64> = self.fuel_kg.iter().map(|f| (f * 1000.0).round() as i64).collect();
+        let cost_g: Vec<i64> = self
+            .fuel_kg
+            .iter()
+            .map(|f| (f * 1000.0).round() as i64)
+            .collect();
         let mut order: Vec<usize> = (0..n).collect();
         // Stable sort: equal costs keep generation order, so results are deterministic.
         order.sort_by_key(|&i| cost_g[i]);
@@ -196,10 +200,16 @@ impl Candidates {
         set.leg_offsets.push(0);
         set.order_offsets.push(0);
         for (new, &old) in order.iter().enumerate() {
-            let (l0, l1) = (self.leg_offsets[old] as usize, self.leg_offsets[old + 1] as usize);
+            let (l0, l1) = (
+                self.leg_offsets[old] as usize,
+                self.leg_offsets[old + 1] as usize,
+            );
             set.legs.extend_from_slice(&self.legs[l0..l1]);
             set.leg_offsets.push(set.legs.len() as u32);
-            let (o0, o1) = (self.order_offsets[old] as usize, self.order_offsets[old + 1] as usize);
+            let (o0, o1) = (
+                self.order_offsets[old] as usize,
+                self.order_offsets[old + 1] as usize,
+            );
             set.orders.extend_from_slice(&self.orders[o0..o1]);
             set.order_offsets.push(set.orders.len() as u32);
             set.t_exit_s.push(self.t_exit_s[old]);
@@ -264,7 +274,11 @@ impl Builder<'_> {
         }
         state.heading_deg = heading_deg;
         state.target_kt = target_kt;
-        state.change_end_s = if a == 0.0 { t_s } else { t_s + (target_kt - v) / a };
+        state.change_end_s = if a == 0.0 {
+            t_s
+        } else {
+            t_s + (target_kt - v) / a
+        };
     }
 
     fn speed_now(&self, state: &State, t_s: f64) -> f64 {
@@ -469,7 +483,7 @@ impl Builder<'_> {
 
     fn straight_to_end(&mut self, state: &mut State, t_s: f64, is_direct: bool) {
         self.enumerated += 1;
-        if self.enumerated % 256 == 0 && (self.stop)() {
+        if self.enumerated.is_multiple_of(256) && (self.stop)() {
             self.interrupted = true;
             return;
         }
@@ -506,7 +520,9 @@ mod tests {
     #[test]
     fn direct_is_cheapest_without_speed_gain() {
         let c = crossing();
-        let g = generate(&c.aircraft[0], &[], &Discretisation::new(4, 2, 2), &|| false);
+        let g = generate(&c.aircraft[0], &[], &Discretisation::new(4, 2, 2), &|| {
+            false
+        });
         let set = &g.set;
         assert!(!g.interrupted);
         assert!(set.len() > 100, "{}", set.len());
