@@ -117,6 +117,7 @@ pub(crate) mod tests {
     use super::*;
     use crate::model::{Conflict, Limits};
     use crate::scenario::{self, Noise};
+    use crate::search::exact::{exact_shared, SharedBound};
     use crate::trajectory::{generate, Discretisation, TrajectorySet};
 
     pub fn sets_for(conflict: &Conflict, d: Discretisation) -> Vec<TrajectorySet> {
@@ -162,30 +163,51 @@ pub(crate) mod tests {
         best
     }
 
-    #[test]
-    fn exact_and_sbf_agree_with_brute_force() {
-        for seed in 0..6 {
-            for n in [2, 3] {
-                let spec = scenario::roundabout(n, seed, Noise::PAPER);
-                let c = Conflict::new(&spec, &Limits::default()).expect("valid");
-                let sets = sets_for(&c, Discretisation::new(2, 1, 1));
-                let sep = Separation::new(&c, sets.iter().collect(), 5.0);
-                let oracle = brute_force(&sep, None);
-                let b = Budget::unlimited();
-                let e = exact(&sep, None, &mut b.meter(), &mut |_| {});
-                let s = sbf_classic(&sep, None, &mut b.meter());
-                assert!(e.is_complete() && s.is_complete());
-                let cost = |o: &Option<Solution>| o.as_ref().map(|s| s.cost_g);
-                assert_eq!(cost(&e.best), cost(&oracle), "exact, seed {seed} n {n}");
-                assert_eq!(cost(&s.best), cost(&oracle), "sbf, seed {seed} n {n}");
-                if let Some(sol) = &e.best {
-                    assert!(sol.is_feasible(&sep));
-                }
-                let g = greedy(&sep, &(0..n).collect::<Vec<_>>(), &mut b.meter());
-                if let (Ok(Some(g)), Some(o)) = (g, &oracle) {
-                    assert!(g.cost_g >= o.cost_g && g.is_feasible(&sep));
-                }
-            }
+    fn check_agreement(spec: &crate::model::ConflictSpec, d: Discretisation) {
+        let c = Conflict::new(spec, &Limits::default()).expect("valid");
+        let n = c.aircraft.len();
+        let sets = sets_for(&c, d);
+        let sep = Separation::new(&c, sets.iter().collect(), 5.0);
+        let oracle = brute_force(&sep, None);
+        let b = Budget::unlimited();
+        let e = exact(&sep, None, &mut b.meter(), &mut |_| {});
+        let s = sbf_classic(&sep, None, &mut b.meter());
+        assert!(e.is_complete() && s.is_complete());
+        let cost = |o: &Option<Solution>| o.as_ref().map(|s| s.cost_g);
+        assert_eq!(cost(&e.best), cost(&oracle), "exact");
+        assert_eq!(cost(&s.best), cost(&oracle), "sbf-classic");
+        if let Some(sol) = &e.best {
+            assert!(sol.is_feasible(&sep));
+            assert_eq!(Solution::from_choice(&sep, sol.choice.clone()).cost_g, sol.cost_g);
+        }
+        // A strict bound at the optimum leaves nothing to find.
+        if let Some(o) = &oracle {
+            let bounded = exact_shared(&sep, &SharedBound::new(Some(o.cost_g)), &mut b.meter(), &mut |_| {});
+            assert!(bounded.is_complete() && bounded.best.is_none());
+        }
+        let g = greedy(&sep, &(0..n).collect::<Vec<_>>(), &mut b.meter());
+        if let (Ok(Some(g)), Some(o)) = (g, &oracle) {
+            assert!(g.cost_g >= o.cost_g && g.is_feasible(&sep));
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(24))]
+        /// On random small instances, the exact search, sbf-classic and exhaustive
+        /// enumeration find the same optimum.
+        #[test]
+        fn exact_and_sbf_agree_with_brute_force(
+            seed in 0u64..10_000,
+            kind in 0usize..3,
+            n in 2usize..4,
+            segments in 1u8..5,
+        ) {
+            let spec = match kind {
+                0 => scenario::roundabout(n, seed, Noise::PAPER),
+                1 => scenario::crossing_flows(n, seed, Noise::PAPER),
+                _ => scenario::overtake(seed, Noise::PAPER),
+            };
+            check_agreement(&spec, Discretisation::new(segments, 1, 1));
         }
     }
 }
