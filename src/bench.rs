@@ -317,7 +317,7 @@ fn row(
                 cell.gen_s += r.generation.as_secs_f64();
                 cell.solve_s += r.solve.as_secs_f64();
                 let cost = r.solution.as_ref().map(|s| s.cost_g);
-                cell.cost_kg += cost.map_or(0.0, |c| c as f64 / 1000.0);
+                cell.cost_kg += cost.map_or(0.0, |c| c as f64 / 1000.0 - r.direct_fuel_kg);
                 cell.costs.push(cost);
             } else {
                 if r.status == "not_installed" {
@@ -353,6 +353,7 @@ fn row(
     let cost = base
         .and_then(|b| (cells[b].ok > 0).then(|| cells[b].cost_kg / cells[b].ok as f64))
         .map_or("-".into(), |c| format!("{c:.2}"));
+    // Where no exact method finished, the greedy's figure, marked.
     line.push_str(&format!(" {cost} |"));
     for (mi, &m) in methods.iter().enumerate() {
         if m == SolverKind::Exact {
@@ -379,7 +380,7 @@ fn header(first: &str, methods: &[SolverKind]) {
         h.push_str(&format!(" {} gen + solve |", m.as_str()));
         sep.push_str("---|");
     }
-    h.push_str(" mean optimum (kg) |");
+    h.push_str(" mean optimum, extra fuel (kg) |");
     sep.push_str("---|");
     for m in methods.iter().filter(|&&m| m != SolverKind::Exact) {
         h.push_str(&format!(" {} / exact |", m.as_str()));

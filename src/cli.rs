@@ -218,6 +218,8 @@ pub struct FixedRun {
     pub solve: Duration,
     pub stats: SearchStats,
     pub trajectories: Vec<usize>,
+    /// Fuel of every aircraft flying direct, kg: costs above it are the paper's "extra fuel".
+    pub direct_fuel_kg: f64,
 }
 
 /// Runs `solver` on `conflict` at `disc` within `timeout` (generation included).
@@ -230,6 +232,7 @@ pub fn run_fixed(
     let budget = Budget::unlimited().with_timeout(timeout);
     let (sets, generation) = generate_all(conflict, disc, &budget);
     let trajectories = sets.iter().map(TrajectorySet::len).collect();
+    let direct_fuel_kg = sets.iter().map(|s| s.direct_fuel_kg).sum();
     let check_nm = conflict.separation.horizontal_nm + anytime::SOLVER_MARGIN_NM;
     let sep = Separation::new(conflict, sets.iter().collect(), check_nm);
     let t0 = Instant::now();
@@ -276,6 +279,7 @@ pub fn run_fixed(
         solve: t0.elapsed(),
         stats,
         trajectories,
+        direct_fuel_kg,
     }
 }
 

@@ -50,7 +50,8 @@ mod tests {
     #[test]
     fn every_example_is_a_valid_conflict() {
         for e in EXAMPLES {
-            let req = parse_conflict(e.json.as_bytes()).unwrap_or_else(|err| panic!("{}: {err}", e.name));
+            let req =
+                parse_conflict(e.json.as_bytes()).unwrap_or_else(|err| panic!("{}: {err}", e.name));
             req.to_conflict(&Limits::default())
                 .unwrap_or_else(|err| panic!("{}: {err}", e.name));
         }

@@ -36,7 +36,11 @@ pub fn binary() -> Option<PathBuf> {
 }
 
 /// Runs ToulBar2 on a `.wcsp` text; `ub` is passed as `-ub=` (the paper gives greedy + 1).
-pub fn solve(wcsp: &str, ub: Option<i64>, timeout: Duration) -> Result<Toulbar2Answer, Toulbar2Error> {
+pub fn solve(
+    wcsp: &str,
+    ub: Option<i64>,
+    timeout: Duration,
+) -> Result<Toulbar2Answer, Toulbar2Error> {
     let bin = binary().ok_or(Toulbar2Error::NotInstalled)?;
     let dir = std::env::temp_dir();
     let path = dir.join(format!(
@@ -56,7 +60,10 @@ pub fn solve(wcsp: &str, ub: Option<i64>, timeout: Duration) -> Result<Toulbar2A
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()?;
-    let mut stdout = child.stdout.take().ok_or_else(|| std::io::Error::other("no stdout"))?;
+    let mut stdout = child
+        .stdout
+        .take()
+        .ok_or_else(|| std::io::Error::other("no stdout"))?;
     let reader = std::thread::spawn(move || {
         let mut s = String::new();
         let _ = stdout.read_to_string(&mut s);

@@ -122,7 +122,10 @@ pub fn parse_conflict(body: &[u8]) -> Result<ConflictRequest, RequestError> {
     let text = std::str::from_utf8(body).map_err(|e| {
         RequestError::Syntax(FieldError {
             pointer: String::new(),
-            reason: format!("body is not UTF-8 (invalid byte at offset {})", e.valid_up_to()),
+            reason: format!(
+                "body is not UTF-8 (invalid byte at offset {})",
+                e.valid_up_to()
+            ),
         })
     })?;
     let mut de = serde_json::Deserializer::from_str(text);
@@ -232,7 +235,9 @@ impl ConflictRequest {
         }
         Ok(ConflictSpec {
             aircraft,
-            separation_nm: self.separation_nm.unwrap_or(ConflictSpec::DEFAULT_SEPARATION_NM),
+            separation_nm: self
+                .separation_nm
+                .unwrap_or(ConflictSpec::DEFAULT_SEPARATION_NM),
             vertical_separation_ft: self
                 .vertical_separation_ft
                 .unwrap_or(ConflictSpec::DEFAULT_VERTICAL_SEPARATION_FT),
@@ -387,7 +392,10 @@ fn order_dto(kind: &OrderKind, t_s: f64, text: String) -> OrderDto {
         text,
     };
     match *kind {
-        OrderKind::Turn { turn_deg, heading_deg } => OrderDto {
+        OrderKind::Turn {
+            turn_deg,
+            heading_deg,
+        } => OrderDto {
             kind: "turn",
             turn_direction: side(turn_deg),
             turn_deg: Some(f64::from(turn_deg.unsigned_abs())),
@@ -554,16 +562,25 @@ mod tests {
         assert!(matches!(e, RequestError::Semantic(_)));
         assert_eq!(e.field().pointer, "/aircraft/1/speed_kt");
 
-        let e = err(&CROSSING.replace("\"exit_speed\"", "x").replace("\"altitude_ft\": 35000, \"speed_kt\": 450", "\"altitude_ft\": 35000, \"speed_kt\": 450, \"exit_speed\": 3"));
+        let e = err(&CROSSING.replace("\"exit_speed\"", "x").replace(
+            "\"altitude_ft\": 35000, \"speed_kt\": 450",
+            "\"altitude_ft\": 35000, \"speed_kt\": 450, \"exit_speed\": 3",
+        ));
         assert_eq!(e.field().pointer, "/aircraft/0/exit_speed");
 
         let e = err(&CROSSING.replace("{\"x_nm\": 0, \"y_nm\": 40}", "{\"x_nm\": 0}"));
         assert_eq!(e.field().pointer, "/aircraft/1/exit");
 
         assert!(matches!(err("{\"aircraft\": ["), RequestError::Syntax(_)));
-        assert!(matches!(parse_conflict(b"\xff\xfe"), Err(RequestError::Syntax(_))));
+        assert!(matches!(
+            parse_conflict(b"\xff\xfe"),
+            Err(RequestError::Syntax(_))
+        ));
         let deep = "[".repeat(10_000);
-        assert!(matches!(parse_conflict(deep.as_bytes()), Err(RequestError::Syntax(_)) | Err(RequestError::Shape(_))));
+        assert!(matches!(
+            parse_conflict(deep.as_bytes()),
+            Err(RequestError::Syntax(_)) | Err(RequestError::Shape(_))
+        ));
 
         let e = err(r#"{"aircraft": [], "aircraft": []}"#);
         assert!(e.field().reason.contains("duplicate"), "{e}");
@@ -573,7 +590,10 @@ mod tests {
     fn deadline_is_checked_not_clamped() {
         let mut req = parse_conflict(CROSSING.as_bytes()).expect("parses");
         req.deadline_s = Some(60.0);
-        assert_eq!(req.deadline_s(20.0).expect_err("too long").field().pointer, "/deadline_s");
+        assert_eq!(
+            req.deadline_s(20.0).expect_err("too long").field().pointer,
+            "/deadline_s"
+        );
         req.deadline_s = Some(3.0);
         assert_eq!(req.deadline_s(20.0), Ok(3.0));
     }

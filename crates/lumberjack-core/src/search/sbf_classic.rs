@@ -6,6 +6,11 @@
 //! its newest element is replaced by the next one. Compatibility is checked only when a tuple
 //! is extracted, and memoised.
 //!
+//! Costs are taken relative to each aircraft's cheapest trajectory, as the paper's are (its
+//! costs are extra fuel, Table 2's last column): the order of solutions is the same, and only
+//! then is a partial tuple's cost a lower bound of its completions, which is what makes the
+//! first complete tuple extracted the optimum.
+//!
 //! Kept as the baseline the faster search is measured against. The only addition is an
 //! optional strict upper bound (tuples that cost at least that much are never inserted), which
 //! the paper's own anytime loop uses.
@@ -31,7 +36,6 @@ fn entry_bytes(n: usize) -> usize {
 pub fn sbf_classic(sep: &Separation<'_>, ub: Option<i64>, meter: &mut Meter<'_>) -> Outcome {
     let n = sep.aircraft();
     let mut stats = SearchStats::default();
-    let bound = ub.unwrap_or(i64::MAX);
     if n == 0 || (0..n).any(|i| sep.set(i).is_empty()) {
         return Outcome {
             best: None,
@@ -39,6 +43,10 @@ pub fn sbf_classic(sep: &Separation<'_>, ub: Option<i64>, meter: &mut Meter<'_>)
             stats,
         };
     }
+    let base: Vec<i64> = (0..n).map(|i| sep.set(i).cost_g[0]).collect();
+    let offset: i64 = base.iter().sum();
+    let cost_of = |i: usize, v: usize| sep.set(i).cost_g[v] - base[i];
+    let bound = ub.map_or(i64::MAX, |u| u.saturating_sub(offset));
     let mut memo: HashMap<u64, bool> = HashMap::new();
     let mut heap = BinaryHeap::new();
     let mut seq = 0u64;
@@ -54,7 +62,7 @@ pub fn sbf_classic(sep: &Separation<'_>, ub: Option<i64>, meter: &mut Meter<'_>)
     // The tuple holds one trajectory of aircraft 0; `tab.len() - 1` is the paper's `index`.
     push(
         &mut heap,
-        sep.set(0).cost_g[0],
+        cost_of(0, 0),
         vec![0u32].into_boxed_slice(),
     );
     while let Some(Entry {
@@ -92,7 +100,7 @@ pub fn sbf_classic(sep: &Separation<'_>, ub: Option<i64>, meter: &mut Meter<'_>)
             if index + 1 == n {
                 let sol = Solution {
                     choice: tab.iter().map(|&v| v as usize).collect(),
-                    cost_g: cost,
+                    cost_g: cost + offset,
                 };
                 return Outcome {
                     best: Some(sol),
@@ -105,13 +113,13 @@ pub fn sbf_classic(sep: &Separation<'_>, ub: Option<i64>, meter: &mut Meter<'_>)
             ext.push(0);
             push(
                 &mut heap,
-                cost + sep.set(index + 1).cost_g[0],
+                cost + cost_of(index + 1, 0),
                 ext.into_boxed_slice(),
             );
         }
         let set = sep.set(index);
         if value + 1 < set.len() {
-            let next_cost = cost - set.cost_g[value] + set.cost_g[value + 1];
+            let next_cost = cost - cost_of(index, value) + cost_of(index, value + 1);
             let mut next = tab;
             next[index] += 1;
             push(&mut heap, next_cost, next);
