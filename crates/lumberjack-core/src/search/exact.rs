@@ -30,7 +30,6 @@
 // Index-parallel arrays in the hot loops read clearer with indices.
 #![allow(clippy::needless_range_loop)]
 
-use std::collections::HashMap;
 use std::sync::atomic::{AtomicI64, Ordering};
 
 use super::{Meter, Outcome, SearchStats, Solution, StopReason};
@@ -202,7 +201,9 @@ fn components(sep: &Separation<'_>) -> Vec<Vec<usize>> {
 /// Memoised rows of one aircraft's values against its neighbours.
 struct Rows {
     /// Slot of value `a`, allocated on first use.
-    slot: HashMap<u32, u32>,
+    /// Slot of each value, `u32::MAX` until first used (a dense index: hashing cost more).
+    slot: Vec<u32>,
+    slots: usize,
     /// Words per slot, and the offset of each neighbour's part (`usize::MAX` when not a
     /// neighbour).
     words: usize,
@@ -294,7 +295,8 @@ impl<'s, 'a> Component<'s, 'a> {
                     }
                 }
                 Rows {
-                    slot: HashMap::new(),
+                    slot: vec![u32::MAX; costs[x].len()],
+                    slots: 0,
                     words: w,
                     offset,
                     known: Vec::new(),
@@ -749,11 +751,12 @@ impl<'s, 'a> Component<'s, 'a> {
 
     fn row_slot(&mut self, x: usize, a: usize, meter: &mut Meter<'_>) -> Result<usize, StopReason> {
         let rows = &mut self.rows[x];
-        if let Some(&s) = rows.slot.get(&(a as u32)) {
-            return Ok(s as usize);
+        if rows.slot[a] != u32::MAX {
+            return Ok(rows.slot[a] as usize);
         }
-        let s = rows.slot.len();
-        rows.slot.insert(a as u32, s as u32);
+        let s = rows.slots;
+        rows.slots += 1;
+        rows.slot[a] = s as u32;
         rows.known.resize(rows.known.len() + rows.words, 0);
         rows.compat.resize(rows.compat.len() + rows.words, 0);
         self.memo_bytes += rows.words * 16 + 16;
