@@ -252,14 +252,12 @@ struct Cell {
     solve_s: f64,
     cost_kg: f64,
     costs: Vec<Option<i64>>,
+    /// Generation plus solve of each run, `None` when it did not finish.
+    times: Vec<Option<f64>>,
     consecutive_timeouts: usize,
 }
 
 impl Cell {
-    fn total_s(&self) -> Option<f64> {
-        (self.ok > 0).then(|| (self.gen_s + self.solve_s) / self.ok as f64)
-    }
-
     fn show(&self) -> String {
         if self.ok == 0 {
             return if self.skipped > 0 {
@@ -300,6 +298,7 @@ fn row(
             if cell.consecutive_timeouts >= 2 {
                 cell.skipped += 1;
                 cell.costs.push(None);
+                cell.times.push(None);
                 continue;
             }
             let r: FixedRun = run_fixed(&c, &disc, m, timeout);
@@ -319,12 +318,15 @@ fn row(
                 let cost = r.solution.as_ref().map(|s| s.cost_g);
                 cell.cost_kg += cost.map_or(0.0, |c| c as f64 / 1000.0 - r.direct_fuel_kg);
                 cell.costs.push(cost);
+                cell.times
+                    .push(Some((r.generation + r.solve).as_secs_f64()));
             } else {
                 if r.status == "not_installed" {
                     anyhow::bail!("toulbar2 is not installed: apt-get install toulbar2, or drop it from --methods");
                 }
                 cell.consecutive_timeouts += 1;
                 cell.costs.push(None);
+                cell.times.push(None);
             }
         }
     }
@@ -359,10 +361,26 @@ fn row(
         if m == SolverKind::Exact {
             continue;
         }
-        let ratio = match (base.and_then(|b| cells[b].total_s()), cells[mi].total_s()) {
-            (Some(ours), Some(theirs)) => format!("{:.1}x", theirs / ours),
-            (Some(_), None) if cells[mi].tried > 0 => "they t-o".into(),
-            _ => "-".into(),
+        // Paired: over the runs that both finished, their total time over ours.
+        let ratio = match base {
+            Some(b) => {
+                let pairs: Vec<(f64, f64)> = (0..args.runs)
+                    .filter_map(|k| Some((cells[b].times[k]?, cells[mi].times[k]?)))
+                    .collect();
+                if pairs.is_empty() {
+                    if cells[mi].tried > 0 {
+                        "they t-o".to_string()
+                    } else {
+                        "-".to_string()
+                    }
+                } else {
+                    let (ours, theirs) = pairs
+                        .iter()
+                        .fold((0.0, 0.0), |(o, t), &(a, b)| (o + a, t + b));
+                    format!("{:.1}x", theirs / ours.max(1e-6))
+                }
+            }
+            None => "-".into(),
         };
         line.push_str(&format!(" {ratio} |"));
     }
@@ -391,7 +409,7 @@ fn header(first: &str, methods: &[SolverKind]) {
 
 fn footer(args: &BenchArgs) {
     println!(
-        "\n{} runs per row, time-out {} s per run; times are means over successful runs; (x %) is the success rate; 't-o' means no run finished.\n",
+        "\n{} runs per row, time-out {} s per run; times are means over successful runs; (x %) is the success rate; 't-o' means no run finished; ratios are paired, over the runs both methods finished (total time, generation included).\n",
         args.runs, args.timeout_s
     );
 }

@@ -20,10 +20,22 @@ fn toulbar2_optimum_equals_ours() {
         return;
     }
     let cases = [
-        (scenario::roundabout(3, 1, Noise::PAPER), Discretisation::new(2, 2, 1)),
-        (scenario::roundabout(4, 2, Noise::PAPER), Discretisation::new(3, 2, 1)),
-        (scenario::crossing_flows(4, 3, Noise::PAPER), Discretisation::new(2, 2, 2)),
-        (scenario::overtake(4, Noise::PAPER), Discretisation::new(3, 2, 2)),
+        (
+            scenario::roundabout(3, 1, Noise::PAPER),
+            Discretisation::new(2, 2, 1),
+        ),
+        (
+            scenario::roundabout(4, 2, Noise::PAPER),
+            Discretisation::new(3, 2, 1),
+        ),
+        (
+            scenario::crossing_flows(4, 3, Noise::PAPER),
+            Discretisation::new(2, 2, 2),
+        ),
+        (
+            scenario::overtake(4, Noise::PAPER),
+            Discretisation::new(3, 2, 2),
+        ),
     ];
     for (k, (spec, disc)) in cases.iter().enumerate() {
         let c = Conflict::new(spec, &Limits::default()).unwrap();
@@ -41,7 +53,9 @@ fn toulbar2_optimum_equals_ours() {
             let ub = with_ub
                 .then(|| {
                     let order: Vec<usize> = (0..sets.len()).collect();
-                    greedy(&sep, &order, &mut budget.meter()).unwrap().map(|g| g.cost_g + 1)
+                    greedy(&sep, &order, &mut budget.meter())
+                        .unwrap()
+                        .map(|g| g.cost_g + 1)
                 })
                 .flatten();
             let (text, _, _) = wcsp::export("t", &sep, ub, &mut budget.meter()).unwrap();
@@ -66,7 +80,11 @@ fn toulbar2_reports_no_solution_below_the_optimum() {
         eprintln!("SKIPPED: toulbar2 is not installed (apt-get install toulbar2)");
         return;
     }
-    let c = Conflict::new(&scenario::roundabout(3, 5, Noise::PAPER), &Limits::default()).unwrap();
+    let c = Conflict::new(
+        &scenario::roundabout(3, 5, Noise::PAPER),
+        &Limits::default(),
+    )
+    .unwrap();
     let disc = Discretisation::new(2, 1, 1);
     let sets: Vec<TrajectorySet> = c
         .aircraft
@@ -75,7 +93,9 @@ fn toulbar2_reports_no_solution_below_the_optimum() {
         .collect();
     let sep = Separation::new(&c, sets.iter().collect(), 5.0);
     let budget = Budget::unlimited();
-    let ours = exact(&sep, None, &mut budget.meter(), &mut |_| {}).best.unwrap();
+    let ours = exact(&sep, None, &mut budget.meter(), &mut |_| {})
+        .best
+        .unwrap();
     // With the top at our optimum, nothing is strictly cheaper.
     let (text, _, _) = wcsp::export("t", &sep, Some(ours.cost_g), &mut budget.meter()).unwrap();
     let answer = toulbar2::solve(&text, Some(ours.cost_g), Duration::from_secs(60)).unwrap();

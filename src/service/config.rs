@@ -67,6 +67,13 @@ pub struct Config {
     pub header_read_timeout: Duration,
     /// A client must send its request body within this time (slowloris).
     pub body_read_timeout: Duration,
+    /// Test-only fault hook: a solve whose conflict has an aircraft with this callsign
+    /// panics on its solve thread right after its first advisory has been sent, so that
+    /// tests can watch a panicking solve end in an `error` event. No flag, environment
+    /// variable or request sets it ([`TryFrom<ServeArgs>`] always leaves it `None`): only
+    /// Rust code that builds a [`Config`] itself, such as the integration tests, can.
+    #[doc(hidden)]
+    pub fault_panic_callsign: Option<String>,
 }
 
 // By hand, so that the token never reaches a log line.
@@ -85,6 +92,7 @@ impl std::fmt::Debug for Config {
             .field("cors_origin", &self.cors_origin)
             .field("header_read_timeout", &self.header_read_timeout)
             .field("body_read_timeout", &self.body_read_timeout)
+            .field("fault_panic_callsign", &self.fault_panic_callsign)
             .finish()
     }
 }
@@ -118,6 +126,7 @@ impl Default for Config {
             cors_origin: None,
             header_read_timeout: Duration::from_secs(10),
             body_read_timeout: Duration::from_secs(10),
+            fault_panic_callsign: None,
         }
     }
 }
@@ -234,6 +243,8 @@ impl TryFrom<ServeArgs> for Config {
             retain: Duration::from_secs(retain_s),
             auth_token,
             cors_origin,
+            // Never from the outside: see the field.
+            fault_panic_callsign: None,
             ..Config::default()
         })
     }
@@ -290,6 +301,10 @@ mod tests {
         assert_eq!(c.body_limit_bytes, 1 << 20);
         assert_eq!(c.retain, Duration::from_secs(300));
         assert!(c.workers >= 1);
+        assert!(
+            c.fault_panic_callsign.is_none(),
+            "the fault hook is never configurable"
+        );
     }
 
     #[test]

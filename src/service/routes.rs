@@ -15,7 +15,7 @@ use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
 use axum::{Json, Router};
 use futures_util::StreamExt;
-use lumberjack_core::anytime::{solve_anytime, AnytimeConfig};
+use lumberjack_core::anytime::{solve_anytime, AnytimeConfig, Improvement, Progress, Sink};
 use lumberjack_core::model::Limits;
 use lumberjack_core::search::Budget;
 use serde::Serialize;
@@ -357,7 +357,16 @@ async fn create_conflict(
         spec: VerifySpec::from_request(&req),
         metrics: Arc::clone(&st.metrics),
     };
-    let work: Work = Box::new(move |sink| solve_anytime(&conflict, &cfg, &budget, sink));
+    let fault = st
+        .config
+        .fault_panic_callsign
+        .as_deref()
+        .is_some_and(|cs| req.aircraft.iter().any(|a| a.callsign == cs));
+    let work: Work = if fault {
+        Box::new(move |sink| solve_anytime(&conflict, &cfg, &budget, &PanicAfterFirst(sink)))
+    } else {
+        Box::new(move |sink| solve_anytime(&conflict, &cfg, &budget, sink))
+    };
     if let Err(e) = pool::start(
         Arc::clone(&solve),
         sink,
@@ -401,6 +410,21 @@ async fn create_conflict(
             }
             Ok(resp)
         }
+    }
+}
+
+/// The test-only fault of [`Config::fault_panic_callsign`](super::config::Config): passes the
+/// first advisory on, then panics on the driver's thread.
+struct PanicAfterFirst<'a>(&'a dyn Sink);
+
+impl Sink for PanicAfterFirst<'_> {
+    fn improvement(&self, improvement: &Improvement) {
+        self.0.improvement(improvement);
+        panic!("fault injection: a solve panics after its first advisory");
+    }
+
+    fn progress(&self, progress: &Progress) {
+        self.0.progress(progress);
     }
 }
 

@@ -178,11 +178,19 @@ pub(crate) mod tests {
         assert_eq!(cost(&s.best), cost(&oracle), "sbf-classic");
         if let Some(sol) = &e.best {
             assert!(sol.is_feasible(&sep));
-            assert_eq!(Solution::from_choice(&sep, sol.choice.clone()).cost_g, sol.cost_g);
+            assert_eq!(
+                Solution::from_choice(&sep, sol.choice.clone()).cost_g,
+                sol.cost_g
+            );
         }
         // A strict bound at the optimum leaves nothing to find.
         if let Some(o) = &oracle {
-            let bounded = exact_shared(&sep, &SharedBound::new(Some(o.cost_g)), &mut b.meter(), &mut |_| {});
+            let bounded = exact_shared(
+                &sep,
+                &SharedBound::new(Some(o.cost_g)),
+                &mut b.meter(),
+                &mut |_| {},
+            );
             assert!(bounded.is_complete() && bounded.best.is_none());
         }
         let g = greedy(&sep, &(0..n).collect::<Vec<_>>(), &mut b.meter());

@@ -60,11 +60,7 @@ pub fn sbf_classic(sep: &Separation<'_>, ub: Option<i64>, meter: &mut Meter<'_>)
         }
     };
     // The tuple holds one trajectory of aircraft 0; `tab.len() - 1` is the paper's `index`.
-    push(
-        &mut heap,
-        cost_of(0, 0),
-        vec![0u32].into_boxed_slice(),
-    );
+    push(&mut heap, cost_of(0, 0), vec![0u32].into_boxed_slice());
     while let Some(Entry {
         key: Reverse((cost, _)),
         tab,

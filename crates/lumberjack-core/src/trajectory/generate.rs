@@ -381,12 +381,14 @@ impl Builder<'_> {
     /// Fuel of the direct flight, computed whatever its legality.
     fn direct_fuel_kg(&mut self, state: State) -> f64 {
         let mut s = state;
-        let saved = self.legs.clone();
+        let saved_legs = self.legs.clone();
+        let saved_orders = self.orders.len();
         let fuel = match self.fly_direct(&mut s, 0.0) {
             Some(t_exit) => self.fuel_until(t_exit),
             None => f64::NAN,
         };
-        self.legs = saved;
+        self.legs = saved_legs;
+        self.orders.truncate(saved_orders);
         fuel
     }
 
@@ -555,6 +557,15 @@ mod tests {
                 t.orders.last().map(|o| o.kind),
                 Some(OrderKind::DirectToExit { .. })
             ));
+            // Exactly one direct-to-exit, last; manoeuvres before it, in time order.
+            let directs = t
+                .orders
+                .iter()
+                .filter(|o| matches!(o.kind, OrderKind::DirectToExit { .. }))
+                .count();
+            assert_eq!(directs, 1, "trajectory {i}: {:?}", t.orders);
+            assert!(t.orders.windows(2).all(|w| w[0].t_s <= w[1].t_s));
+            assert!(t.orders.len() <= 3);
         }
     }
 
