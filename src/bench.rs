@@ -46,6 +46,10 @@ pub struct BenchArgs {
     /// First seed; run k uses seed + k.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Threads of the exact search (sbf-classic, greedy and ToulBar2 use one); default: the
+    /// machine's cores.
+    #[arg(long)]
+    pub threads: Option<usize>,
 }
 
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {
@@ -76,6 +80,12 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     }
     anyhow::ensure!(known, "unknown experiment '{}'", args.experiment);
     Ok(())
+}
+
+fn threads(args: &BenchArgs) -> usize {
+    args.threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+        .max(1)
 }
 
 fn conflict(spec: &ConflictSpec) -> anyhow::Result<Conflict> {
@@ -301,7 +311,7 @@ fn row(
                 cell.times.push(None);
                 continue;
             }
-            let r: FixedRun = run_fixed(&c, &disc, m, timeout);
+            let r: FixedRun = run_fixed(&c, &disc, m, timeout, threads(args));
             if mi == 0 {
                 trajectories +=
                     r.trajectories.iter().sum::<usize>() as f64 / r.trajectories.len() as f64;
@@ -391,11 +401,16 @@ fn row(
     Ok(())
 }
 
-fn header(first: &str, methods: &[SolverKind]) {
+fn header(first: &str, methods: &[SolverKind], args: &BenchArgs) {
     let mut h = format!("| {first} | discretisation | trajectories/aircraft |");
     let mut sep = String::from("|---|---|---|");
     for m in methods {
-        h.push_str(&format!(" {} gen + solve |", m.as_str()));
+        let label = if *m == SolverKind::Exact {
+            format!("exact ({} threads)", threads(args))
+        } else {
+            m.as_str().to_string()
+        };
+        h.push_str(&format!(" {label} gen + solve |"));
         sep.push_str("---|");
     }
     h.push_str(" mean optimum, extra fuel (kg) |");
@@ -416,7 +431,7 @@ fn footer(args: &BenchArgs) {
 
 fn table2(args: &BenchArgs, methods: &[SolverKind]) -> anyhow::Result<()> {
     println!("## Table 2: Crossing Flows\n");
-    header("aircraft", methods);
+    header("aircraft", methods, args);
     for n in [2usize, 4, 6, 8] {
         if n > args.max_aircraft {
             continue;
@@ -437,7 +452,7 @@ fn table2(args: &BenchArgs, methods: &[SolverKind]) -> anyhow::Result<()> {
 
 fn graph1(args: &BenchArgs, methods: &[SolverKind]) -> anyhow::Result<()> {
     println!("## Fig. graph1: 3-aircraft Roundabout against trajectories per aircraft\n");
-    header("aircraft", methods);
+    header("aircraft", methods, args);
     for (p, m, g, _, _) in TABLE1 {
         row("3", args, methods, Discretisation::new(p, m, g), &|seed| {
             scenario::roundabout(3, seed, Noise::PAPER)
@@ -451,7 +466,7 @@ fn graph2(args: &BenchArgs, methods: &[SolverKind]) -> anyhow::Result<()> {
     println!(
         "## Fig. graph2: Roundabout against aircraft count, about 850 trajectories per aircraft\n"
     );
-    header("aircraft", methods);
+    header("aircraft", methods, args);
     for n in 2..=10usize {
         if n > args.max_aircraft {
             continue;
@@ -542,6 +557,7 @@ fn anytime_20(args: &BenchArgs, _: &[SolverKind]) -> anyhow::Result<()> {
                 &d,
                 SolverKind::Exact,
                 Duration::from_secs_f64(args.timeout_s),
+                threads(args),
             );
             println!(
                 "| exact | {d} | {mean} | {:.2} | {} ({}) |",

@@ -107,7 +107,8 @@ struct SolveArgs {
     /// `deadline_s`, default 20).
     #[arg(long, default_value_t = 60.0)]
     timeout_s: f64,
-    /// Worker threads of the anytime driver.
+    /// Worker threads: of the anytime driver, or of the exact search on one discretisation
+    /// (default: the machine's cores).
     #[arg(long)]
     workers: Option<usize>,
     /// Most aircraft accepted.
@@ -228,6 +229,7 @@ pub fn run_fixed(
     disc: &Discretisation,
     solver: SolverKind,
     timeout: Duration,
+    threads: usize,
 ) -> FixedRun {
     let budget = Budget::unlimited().with_timeout(timeout);
     let (sets, generation) = generate_all(conflict, disc, &budget);
@@ -258,7 +260,7 @@ pub fn run_fixed(
             }
             SolverKind::SbfClassic | SolverKind::Exact => {
                 let out = if solver == SolverKind::Exact {
-                    exact(&sep, None, &mut budget.meter(), &mut |_| {})
+                    exact::exact_parallel(&sep, None, &budget, threads, &|_| {})
                 } else {
                     sbf_classic(&sep, None, &mut budget.meter())
                 };
@@ -400,7 +402,11 @@ fn solve(args: SolveArgs) -> Result<(), CliError> {
         }
         Some(d) => {
             let timeout = Duration::from_secs_f64(args.timeout_s);
-            let run = run_fixed(&conflict, &d, args.solver, timeout);
+            let threads = args
+                .workers
+                .unwrap_or(AnytimeConfig::default().workers)
+                .max(1);
+            let run = run_fixed(&conflict, &d, args.solver, timeout, threads);
             let advisory = run
                 .solution
                 .as_ref()

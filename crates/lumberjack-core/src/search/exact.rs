@@ -95,6 +95,115 @@ pub fn exact(
     out
 }
 
+/// [`exact`] on `threads` workers: each explores its share of the root values of the (single)
+/// cluster, all sharing the bound, so that one worker's solution prunes the others. Falls back
+/// to one worker when the conflict splits into several clusters. `on_improve` may be called
+/// from any worker, one call at a time.
+pub fn exact_parallel(
+    sep: &Separation<'_>,
+    ub: Option<i64>,
+    budget: &super::Budget,
+    threads: usize,
+    on_improve: &(dyn Fn(&Solution) + Sync),
+) -> Outcome {
+    let n = sep.aircraft();
+    if threads <= 1 || n == 0 || components(sep).len() != 1 || (0..n).any(|i| sep.set(i).is_empty())
+    {
+        return exact(sep, ub, &mut budget.meter(), &mut |s| on_improve(s));
+    }
+    let bound = SharedBound::new(ub);
+    let mut incumbent: Option<Solution> = None;
+    {
+        let mut meter = budget.meter();
+        let orders: [Vec<usize>; 2] = [(0..n).collect(), (0..n).rev().collect()];
+        for order in &orders {
+            match super::greedy(sep, order, &mut meter) {
+                Ok(Some(sol)) if sol.cost_g < bound.get() => {
+                    bound.offer(sol.cost_g);
+                    on_improve(&sol);
+                    incumbent = Some(sol);
+                }
+                Ok(_) => {}
+                Err(r) => {
+                    return Outcome {
+                        best: None,
+                        stopped: Some(r),
+                        stats: SearchStats::default(),
+                    };
+                }
+            }
+        }
+    }
+    let report = std::sync::Mutex::new(());
+    let vars: Vec<usize> = (0..n).collect();
+    let results: Vec<(Result<Option<(Vec<usize>, i64)>, Stop>, SearchStats)> =
+        std::thread::scope(|scope| {
+            let handles: Vec<_> = (0..threads)
+                .map(|t| {
+                    let (bound, report, vars) = (&bound, &report, vars.clone());
+                    scope.spawn(move || {
+                        let mut stats = SearchStats::default();
+                        let mut meter = budget.meter();
+                        let result = {
+                            let mut search = Component::new(sep, vars, &mut stats);
+                            search.split = (t, threads);
+                            search.run(bound, 0, &mut meter, &mut |local: &[usize], cost: i64| {
+                                if let Ok(_guard) = report.lock() {
+                                    if bound.offer(cost) {
+                                        on_improve(&Solution {
+                                            choice: local.to_vec(),
+                                            cost_g: cost,
+                                        });
+                                    }
+                                }
+                            })
+                        };
+                        (result, stats)
+                    })
+                })
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| {
+                    h.join().unwrap_or_else(|_| {
+                        (Err((StopReason::Cancelled, None)), SearchStats::default())
+                    })
+                })
+                .collect()
+        });
+    let mut stats = SearchStats::default();
+    let mut best: Option<Solution> = None;
+    let mut stopped = None;
+    for (result, s) in results {
+        stats.nodes += s.nodes;
+        stats.compat_checks += s.compat_checks;
+        stats.peak_bytes += s.peak_bytes;
+        let found = match result {
+            Ok(found) => found,
+            Err((reason, found)) => {
+                stopped.get_or_insert(reason);
+                found
+            }
+        };
+        if let Some((choice, cost)) = found {
+            if best.as_ref().is_none_or(|b| cost < b.cost_g) {
+                best = Some(Solution {
+                    choice,
+                    cost_g: cost,
+                });
+            }
+        }
+    }
+    if best.is_none() {
+        best = incumbent;
+    }
+    Outcome {
+        best,
+        stopped,
+        stats,
+    }
+}
+
 /// Exact search below the shared bound. `on_improve` is called with each solution cheaper
 /// than the bound when found; it is expected to lower the bound (the driver does, under its
 /// own lock, so that improvements reach the sink in order).
@@ -231,6 +340,9 @@ struct Component<'s, 'a> {
     values: Vec<usize>,
     best: Option<(Vec<usize>, i64)>,
     stats: &'s mut SearchStats,
+    /// `(index, count)`: this search explores only the root values whose rank modulo
+    /// `count` is `index` (parallel workers split the root this way).
+    split: (usize, usize),
     memo_bytes: usize,
     scratch: Vec<u64>,
     /// dom/wdeg weights: how often the constraint between two aircraft wiped a domain out.
@@ -319,6 +431,7 @@ impl<'s, 'a> Component<'s, 'a> {
             values: vec![0; k],
             best: None,
             stats,
+            split: (0, 1),
             memo_bytes: 0,
             scratch,
             weight: vec![1; k * k],
@@ -447,6 +560,7 @@ impl<'s, 'a> Component<'s, 'a> {
         let off = self.dom_offset[x];
         let hi = self.hi[depth][x];
         let mut w = 0;
+        let mut rank = 0usize;
         let mut word = if hi > 0 { self.levels[depth][off] } else { 0 };
         loop {
             while word == 0 {
@@ -459,6 +573,15 @@ impl<'s, 'a> Component<'s, 'a> {
             }
             let a = w * 64 + word.trailing_zeros() as usize;
             word &= word - 1;
+            rank += 1;
+            if depth == 0 && (rank - 1) % self.split.1 != self.split.0 {
+                // Another worker's share; the bound check below still applies to it, so
+                // the loop stops at the same place.
+                if g + self.costs[x][a] + others_lb + bonus >= bound.get().saturating_sub(others) {
+                    break;
+                }
+                continue;
+            }
             let ub = bound.get().saturating_sub(others);
             let ga = g + self.costs[x][a];
             if ga + others_lb + bonus >= ub {

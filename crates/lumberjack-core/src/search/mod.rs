@@ -183,6 +183,9 @@ pub(crate) mod tests {
                 sol.cost_g
             );
         }
+        let par = exact::exact_parallel(&sep, None, &b, 2, &|_| {});
+        assert!(par.is_complete());
+        assert_eq!(cost(&par.best), cost(&oracle), "exact on 2 workers");
         // A strict bound at the optimum leaves nothing to find.
         if let Some(o) = &oracle {
             let bounded = exact_shared(
