@@ -136,41 +136,40 @@ pub fn exact_parallel(
     }
     let report = std::sync::Mutex::new(());
     let vars: Vec<usize> = (0..n).collect();
-    let results: Vec<(Result<Option<(Vec<usize>, i64)>, Stop>, SearchStats)> =
-        std::thread::scope(|scope| {
-            let handles: Vec<_> = (0..threads)
-                .map(|t| {
-                    let (bound, report, vars) = (&bound, &report, vars.clone());
-                    scope.spawn(move || {
-                        let mut stats = SearchStats::default();
-                        let mut meter = budget.meter();
-                        let result = {
-                            let mut search = Component::new(sep, vars, &mut stats);
-                            search.split = (t, threads);
-                            search.run(bound, 0, &mut meter, &mut |local: &[usize], cost: i64| {
-                                if let Ok(_guard) = report.lock() {
-                                    if bound.offer(cost) {
-                                        on_improve(&Solution {
-                                            choice: local.to_vec(),
-                                            cost_g: cost,
-                                        });
-                                    }
+    let results: Vec<(ComponentResult, SearchStats)> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..threads)
+            .map(|t| {
+                let (bound, report, vars) = (&bound, &report, vars.clone());
+                scope.spawn(move || {
+                    let mut stats = SearchStats::default();
+                    let mut meter = budget.meter();
+                    let result = {
+                        let mut search = Component::new(sep, vars, &mut stats);
+                        search.split = (t, threads);
+                        search.run(bound, 0, &mut meter, &mut |local: &[usize], cost: i64| {
+                            if let Ok(_guard) = report.lock() {
+                                if bound.offer(cost) {
+                                    on_improve(&Solution {
+                                        choice: local.to_vec(),
+                                        cost_g: cost,
+                                    });
                                 }
-                            })
-                        };
-                        (result, stats)
-                    })
+                            }
+                        })
+                    };
+                    (result, stats)
                 })
-                .collect();
-            handles
-                .into_iter()
-                .map(|h| {
-                    h.join().unwrap_or_else(|_| {
-                        (Err((StopReason::Cancelled, None)), SearchStats::default())
-                    })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| {
+                h.join().unwrap_or_else(|_| {
+                    (Err((StopReason::Cancelled, None)), SearchStats::default())
                 })
-                .collect()
-        });
+            })
+            .collect()
+    });
     let mut stats = SearchStats::default();
     let mut best: Option<Solution> = None;
     let mut stopped = None;
@@ -370,6 +369,7 @@ struct PairValue {
 }
 
 type Stop = (StopReason, Option<(Vec<usize>, i64)>);
+type ComponentResult = Result<Option<(Vec<usize>, i64)>, Stop>;
 
 /// Number of values of a cost-sorted domain that cost less than `slack`.
 #[inline]
@@ -449,7 +449,7 @@ impl<'s, 'a> Component<'s, 'a> {
         others: i64,
         meter: &mut Meter<'_>,
         report: &mut dyn FnMut(&[usize], i64),
-    ) -> Result<Option<(Vec<usize>, i64)>, Stop> {
+    ) -> ComponentResult {
         let k = self.vars.len();
         // Level 0: every trajectory that could still beat the bound on its own.
         let ub = bound.get().saturating_sub(others);
