@@ -19,7 +19,8 @@ use anyhow::Context;
 use lumberjack_core::anytime::{self, AnytimeConfig, Improvement, Sink};
 use lumberjack_core::model::{Conflict, ConflictSpec, Limits};
 use lumberjack_core::scenario::{self, Noise};
-use lumberjack_core::search::{greedy, Budget, SolverKind};
+use lumberjack_core::search::greedy::greedy_best;
+use lumberjack_core::search::{Budget, SolverKind};
 use lumberjack_core::separation::Separation;
 use lumberjack_core::trajectory::{generate, Discretisation, TrajectorySet};
 use rand::{Rng, SeedableRng};
@@ -540,11 +541,10 @@ fn anytime_20(args: &BenchArgs, _: &[SolverKind]) -> anyhow::Result<()> {
         let budget = Budget::unlimited().with_timeout(Duration::from_secs_f64(args.timeout_s));
         let (sets, _) = generate_all(&c, &d, &budget);
         let sep = Separation::new(&c, sets.iter().collect(), 5.0 + anytime::SOLVER_MARGIN_NM);
-        let order: Vec<usize> = (0..sets.len()).collect();
-        let g_res = greedy(&sep, &order, &mut budget.meter()).ok().flatten();
+        let g_res = greedy_best(&sep, &mut budget.meter()).ok().flatten();
         let mean = sets.iter().map(TrajectorySet::len).sum::<usize>() / sets.len();
         println!(
-            "| greedy | {d} | {mean} | {:.2} | {} |",
+            "| greedy (best of 4 orders) | {d} | {mean} | {:.2} | {} |",
             t0.elapsed().as_secs_f64(),
             g_res.map_or("none".into(), |s| format!(
                 "{:.1}",

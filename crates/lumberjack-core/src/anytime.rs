@@ -20,7 +20,8 @@ use std::time::{Duration, Instant};
 use crate::advisory::{self, Advisory};
 use crate::model::Conflict;
 use crate::search::exact::{exact_shared, SharedBound};
-use crate::search::{greedy, Budget, SearchStats, Solution, StopReason};
+use crate::search::greedy::greedy_best;
+use crate::search::{Budget, SearchStats, Solution, StopReason};
 use crate::separation::Separation;
 use crate::trajectory::{generate, Discretisation, TrajectorySet};
 
@@ -278,19 +279,27 @@ pub fn solve_anytime(
         cfg.workers.max(1)
     };
     let stopped: Mutex<Option<StopReason>> = Mutex::new(None);
+    let sweep = workers >= 2 && conflict.aircraft.len() >= GREEDY_SWEEP_MIN_AIRCRAFT;
     std::thread::scope(|scope| {
-        for _ in 0..workers {
-            scope.spawn(|| loop {
+        for w in 0..workers {
+            let (shared, stopped, next) = (&shared, &stopped, &next);
+            scope.spawn(move || loop {
+                if sweep && w == 1 {
+                    if let Err(r) = greedy_sweep(shared, budget, &cfg.ladder, check_nm) {
+                        record(stopped, r);
+                        return;
+                    }
+                }
                 if let Err(r) = budget.check() {
-                    record(&stopped, r);
+                    record(stopped, r);
                     return;
                 }
                 let rung = next.fetch_add(1, Ordering::Relaxed);
                 let Some(&disc) = cfg.ladder.get(rung) else {
                     return;
                 };
-                if let Err(r) = run_rung(&shared, budget, rung, disc, check_nm) {
-                    record(&stopped, r);
+                if let Err(r) = run_rung(shared, budget, rung, disc, check_nm) {
+                    record(stopped, r);
                     return;
                 }
             });
@@ -301,6 +310,37 @@ pub fn solve_anytime(
         None => DriverStop::Exhausted,
     };
     finish(shared, stop)
+}
+
+/// From this many aircraft on, one worker first runs the greedy over the whole ladder, largest
+/// rung first: the exact search can then take seconds per rung, and the paper (Section 4.3)
+/// finds that a greedy on a large rung beats an exact answer on a small one.
+pub const GREEDY_SWEEP_MIN_AIRCRAFT: usize = 6;
+
+/// Greedy on every rung, largest first; each improvement goes to the sink.
+fn greedy_sweep(
+    shared: &Shared<'_>,
+    budget: &Budget,
+    ladder: &[Discretisation],
+    check_nm: f64,
+) -> Result<(), StopReason> {
+    let conflict = shared.conflict;
+    let stop = || budget.check().is_err();
+    for (rung, &disc) in ladder.iter().enumerate().rev() {
+        budget.check()?;
+        let sets: Vec<TrajectorySet> = conflict
+            .aircraft
+            .iter()
+            .map(|a| generate(a, &conflict.zones, &disc, &stop).set)
+            .collect();
+        budget.check()?;
+        let refs: Vec<&TrajectorySet> = sets.iter().collect();
+        let sep = Separation::new(conflict, refs.clone(), check_nm);
+        if let Some(sol) = greedy_best(&sep, &mut budget.meter())? {
+            shared.offer(&refs, &sol, Producer::Greedy, rung, disc, false);
+        }
+    }
+    Ok(())
 }
 
 fn record(stopped: &Mutex<Option<StopReason>>, r: StopReason) {
@@ -370,18 +410,14 @@ fn run_rung(
     let sep = Separation::new(conflict, refs.clone(), check_nm);
     let mut improved = false;
     let mut meter = budget.meter();
-    let n = conflict.aircraft.len();
-    let orders: [Vec<usize>; 2] = [(0..n).collect(), (0..n).rev().collect()];
-    for order in &orders {
-        match greedy(&sep, order, &mut meter) {
-            Ok(Some(sol)) => {
-                improved |= shared.offer(&refs, &sol, Producer::Greedy, rung, disc, false);
-            }
-            Ok(None) => {}
-            Err(r) => {
-                abandon(r, SearchStats::default());
-                return Err(r);
-            }
+    match greedy_best(&sep, &mut meter) {
+        Ok(Some(sol)) => {
+            improved |= shared.offer(&refs, &sol, Producer::Greedy, rung, disc, false);
+        }
+        Ok(None) => {}
+        Err(r) => {
+            abandon(r, SearchStats::default());
+            return Err(r);
         }
     }
     let outcome = exact_shared(&sep, &shared.bound, &mut meter, &mut |sol| {

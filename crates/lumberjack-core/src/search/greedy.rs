@@ -31,3 +31,57 @@ pub fn greedy(
     }
     Ok(Some(Solution::from_choice(sep, choice)))
 }
+
+/// The aircraft orders the greedy is tried in: as given, reversed, fewest trajectories first,
+/// and from both ends inwards. The greedy is order-sensitive (on a 20-aircraft Roundabout the
+/// given order can find nothing where another finds a solution), and each try is cheap.
+pub fn orders(sep: &Separation<'_>) -> Vec<Vec<usize>> {
+    let n = sep.aircraft();
+    let natural: Vec<usize> = (0..n).collect();
+    let reversed: Vec<usize> = (0..n).rev().collect();
+    let mut by_size = natural.clone();
+    by_size.sort_by_key(|&i| (sep.set(i).len(), i));
+    let inwards: Vec<usize> = (0..n)
+        .map(|k| if k % 2 == 0 { k / 2 } else { n - 1 - k / 2 })
+        .collect();
+    let mut out: Vec<Vec<usize>> = Vec::with_capacity(4);
+    for o in [natural, reversed, by_size, inwards] {
+        if !out.contains(&o) {
+            out.push(o);
+        }
+    }
+    out
+}
+
+/// The cheapest greedy solution over [`orders`].
+pub fn greedy_best(
+    sep: &Separation<'_>,
+    meter: &mut Meter<'_>,
+) -> Result<Option<Solution>, StopReason> {
+    let mut best: Option<Solution> = None;
+    for order in orders(sep) {
+        if let Some(s) = greedy(sep, &order, meter)? {
+            if best.as_ref().is_none_or(|b| s.cost_g < b.cost_g) {
+                best = Some(s);
+            }
+        }
+    }
+    Ok(best)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn orders_are_permutations() {
+        for n in 1..7 {
+            let inwards: Vec<usize> = (0..n)
+                .map(|k| if k % 2 == 0 { k / 2 } else { n - 1 - k / 2 })
+                .collect();
+            let mut sorted = inwards.clone();
+            sorted.sort_unstable();
+            assert_eq!(sorted, (0..n).collect::<Vec<_>>());
+        }
+    }
+}
