@@ -72,16 +72,34 @@ pub fn greedy_best(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::{Conflict, Limits};
+    use crate::scenario::{self, Noise};
+    use crate::search::tests::sets_for;
+    use crate::search::Budget;
+    use crate::trajectory::Discretisation;
 
     #[test]
-    fn orders_are_permutations() {
-        for n in 1..7 {
-            let inwards: Vec<usize> = (0..n)
-                .map(|k| if k % 2 == 0 { k / 2 } else { n - 1 - k / 2 })
-                .collect();
-            let mut sorted = inwards.clone();
-            sorted.sort_unstable();
-            assert_eq!(sorted, (0..n).collect::<Vec<_>>());
+    fn orders_are_permutations_and_the_best_is_feasible() {
+        for n in [1, 2, 5, 8] {
+            let c = Conflict::new(
+                &scenario::roundabout(n, 3, Noise::PAPER),
+                &Limits::default(),
+            )
+            .expect("valid");
+            let sets = sets_for(&c, Discretisation::new(2, 1, 1));
+            let sep = Separation::new(&c, sets.iter().collect(), 5.0);
+            for o in orders(&sep) {
+                let mut sorted = o.clone();
+                sorted.sort_unstable();
+                assert_eq!(sorted, (0..n).collect::<Vec<_>>());
+            }
+            let b = Budget::unlimited();
+            if let Some(s) = greedy_best(&sep, &mut b.meter()).expect("no budget") {
+                assert!(s.is_feasible(&sep));
+                let natural =
+                    greedy(&sep, &(0..n).collect::<Vec<_>>(), &mut b.meter()).expect("no budget");
+                assert!(natural.is_none_or(|g| g.cost_g >= s.cost_g));
+            }
         }
     }
 }
