@@ -94,7 +94,8 @@ mod tests {
                 assert_eq!(sorted, (0..n).collect::<Vec<_>>());
             }
             let b = Budget::unlimited();
-            if let Some(s) = greedy_best(&sep, &mut b.meter()).expect("no budget") {
+            let best = greedy_best(&sep, &mut b.meter()).expect("no budget");
+            if let Some(s) = best {
                 assert!(s.is_feasible(&sep));
                 let natural =
                     greedy(&sep, &(0..n).collect::<Vec<_>>(), &mut b.meter()).expect("no budget");
