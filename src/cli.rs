@@ -307,24 +307,10 @@ fn run_toulbar2(
         .map_or(timeout, |d| d.saturating_duration_since(Instant::now()));
     match toulbar2::solve(&text, ub, left) {
         Ok(wcsp::Toulbar2Answer::Optimum { cost, values }) => {
-            let sol = values
-                .filter(|v| v.len() == sep.aircraft())
-                .map(|v| Solution::from_choice(sep, v))
-                .unwrap_or(Solution {
-                    choice: Vec::new(),
-                    cost_g: cost,
-                });
-            (Some(sol), "optimal")
+            (Some(solution_of(sep, cost, values)), "optimal")
         }
         Ok(wcsp::Toulbar2Answer::Feasible { cost, values }) => {
-            let sol = values
-                .filter(|v| v.len() == sep.aircraft())
-                .map(|v| Solution::from_choice(sep, v))
-                .unwrap_or(Solution {
-                    choice: Vec::new(),
-                    cost_g: cost,
-                });
-            (Some(sol), "timeout")
+            (Some(solution_of(sep, cost, values)), "timeout")
         }
         Ok(wcsp::Toulbar2Answer::NoSolution) => (None, "no_solution"),
         Ok(wcsp::Toulbar2Answer::TimeLimit) | Err(toulbar2::Toulbar2Error::Timeout(_)) => {
@@ -334,6 +320,17 @@ fn run_toulbar2(
         Err(toulbar2::Toulbar2Error::NotInstalled) => (None, "not_installed"),
         Err(_) => (None, "error"),
     }
+}
+
+/// ToulBar2's values mapped back to trajectories (its cost alone when it printed none).
+fn solution_of(sep: &Separation<'_>, cost: i64, values: Option<Vec<usize>>) -> Solution {
+    values
+        .filter(|v| v.len() == sep.aircraft())
+        .map(|v| Solution::from_choice(sep, v))
+        .unwrap_or(Solution {
+            choice: Vec::new(),
+            cost_g: cost,
+        })
 }
 
 #[derive(Debug, Serialize)]

@@ -56,7 +56,7 @@ impl SharedBound {
 
 /// Exact search below `ub` (strictly), reporting each improvement to `on_improve` as found.
 ///
-/// The greedy (in two aircraft orders) runs first: its cost is the initial bound, and it is
+/// The greedy (in its four aircraft orders) runs first: its cost is the initial bound, and it is
 /// the optimum when nothing cheaper exists.
 pub fn exact(
     sep: &Separation<'_>,
@@ -65,26 +65,16 @@ pub fn exact(
     on_improve: &mut dyn FnMut(&Solution),
 ) -> Outcome {
     let bound = SharedBound::new(ub);
-    let n = sep.aircraft();
-    let mut incumbent: Option<Solution> = None;
-    let orders: [Vec<usize>; 2] = [(0..n).collect(), (0..n).rev().collect()];
-    for order in &orders {
-        match super::greedy(sep, order, meter) {
-            Ok(Some(sol)) if sol.cost_g < bound.get() => {
-                bound.offer(sol.cost_g);
-                on_improve(&sol);
-                incumbent = Some(sol);
-            }
-            Ok(_) => {}
-            Err(r) => {
-                return Outcome {
-                    best: None,
-                    stopped: Some(r),
-                    stats: SearchStats::default(),
-                };
+    let incumbent = match incumbent(sep, &bound, meter, &mut |s| on_improve(s)) {
+        Ok(found) => found,
+        Err(r) => {
+            return Outcome {
+                best: None,
+                stopped: Some(r),
+                stats: SearchStats::default(),
             }
         }
-    }
+    };
     let mut out = exact_shared(sep, &bound, meter, &mut |s| {
         bound.offer(s.cost_g);
         on_improve(s);
@@ -93,6 +83,24 @@ pub fn exact(
         out.best = incumbent;
     }
     out
+}
+
+/// The greedy's best over its orders, when it beats the bound: lowers the bound and is
+/// reported, so that the exact search only looks for strictly cheaper solutions.
+fn incumbent(
+    sep: &Separation<'_>,
+    bound: &SharedBound,
+    meter: &mut Meter<'_>,
+    on_improve: &mut dyn FnMut(&Solution),
+) -> Result<Option<Solution>, StopReason> {
+    match super::greedy::greedy_best(sep, meter)? {
+        Some(sol) if sol.cost_g < bound.get() => {
+            bound.offer(sol.cost_g);
+            on_improve(&sol);
+            Ok(Some(sol))
+        }
+        _ => Ok(None),
+    }
 }
 
 /// [`exact`] on `threads` workers: each explores its share of the root values of the (single)
@@ -112,28 +120,16 @@ pub fn exact_parallel(
         return exact(sep, ub, &mut budget.meter(), &mut |s| on_improve(s));
     }
     let bound = SharedBound::new(ub);
-    let mut incumbent: Option<Solution> = None;
-    {
-        let mut meter = budget.meter();
-        let orders: [Vec<usize>; 2] = [(0..n).collect(), (0..n).rev().collect()];
-        for order in &orders {
-            match super::greedy(sep, order, &mut meter) {
-                Ok(Some(sol)) if sol.cost_g < bound.get() => {
-                    bound.offer(sol.cost_g);
-                    on_improve(&sol);
-                    incumbent = Some(sol);
-                }
-                Ok(_) => {}
-                Err(r) => {
-                    return Outcome {
-                        best: None,
-                        stopped: Some(r),
-                        stats: SearchStats::default(),
-                    };
-                }
+    let incumbent = match incumbent(sep, &bound, &mut budget.meter(), &mut |s| on_improve(s)) {
+        Ok(found) => found,
+        Err(r) => {
+            return Outcome {
+                best: None,
+                stopped: Some(r),
+                stats: SearchStats::default(),
             }
         }
-    }
+    };
     let report = std::sync::Mutex::new(());
     let vars: Vec<usize> = (0..n).collect();
     let results: Vec<(ComponentResult, SearchStats)> = std::thread::scope(|scope| {
