@@ -115,7 +115,14 @@ pub fn exact_parallel(
     on_improve: &(dyn Fn(&Solution) + Sync),
 ) -> Outcome {
     let n = sep.aircraft();
-    if threads <= 1 || n == 0 || components(sep).len() != 1 || (0..n).any(|i| sep.set(i).is_empty())
+    // Below this many aircraft the search takes milliseconds: starting workers and filling
+    // their rows twice would cost more than it saves.
+    const MIN_AIRCRAFT: usize = 5;
+    if threads <= 1
+        || n < MIN_AIRCRAFT
+        || n == 0
+        || components(sep).len() != 1
+        || (0..n).any(|i| sep.set(i).is_empty())
     {
         return exact(sep, ub, &mut budget.meter(), &mut |s| on_improve(s));
     }
@@ -883,5 +890,53 @@ impl<'s, 'a> Component<'s, 'a> {
         self.stats.peak_bytes = self.stats.peak_bytes.max(self.memo_bytes + levels);
         meter.memory(self.memo_bytes + levels)?;
         Ok(s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{Conflict, Limits};
+    use crate::scenario::{self, Noise};
+    use crate::search::tests::sets_for;
+    use crate::search::Budget;
+    use crate::trajectory::Discretisation;
+
+    /// Splitting the root between workers finds the same optimum as one worker, on
+    /// instances big enough to take the parallel path.
+    #[test]
+    fn parallel_matches_sequential() {
+        for (spec, d) in [
+            (
+                scenario::roundabout(5, 4, Noise::PAPER),
+                Discretisation::new(3, 2, 1),
+            ),
+            (
+                scenario::roundabout(6, 8, Noise::PAPER),
+                Discretisation::new(2, 2, 1),
+            ),
+            (
+                scenario::crossing_flows(6, 2, Noise::PAPER),
+                Discretisation::new(3, 2, 2),
+            ),
+        ] {
+            let c = Conflict::new(&spec, &Limits::default()).expect("valid");
+            let sets = sets_for(&c, d);
+            let sep = Separation::new(&c, sets.iter().collect(), 5.0);
+            assert_eq!(
+                components(&sep).len(),
+                1,
+                "one cluster, so the parallel path runs"
+            );
+            let b = Budget::unlimited();
+            let one = exact(&sep, None, &mut b.meter(), &mut |_| {});
+            let two = exact_parallel(&sep, None, &b, 2, &|_| {});
+            assert!(one.is_complete() && two.is_complete());
+            let cost = |o: &Outcome| o.best.as_ref().map(|s| s.cost_g);
+            assert_eq!(cost(&one), cost(&two));
+            if let Some(s) = &two.best {
+                assert!(s.is_feasible(&sep));
+            }
+        }
     }
 }
