@@ -16,8 +16,12 @@ echo "test.sh: cargo test --release --workspace --all-targets"
 cargo test --release --workspace --all-targets
 
 if [ -f tests/browser/package.json ]; then
-    echo "test.sh: cargo build --release --bin lumberjack"
-    cargo build --release --bin lumberjack
+    # `cargo test` above built target/release/lumberjack for the integration tests; a separate
+    # `cargo build` would rebuild every dependency with other features (minutes on 2 cores).
+    if [ ! -x target/release/lumberjack ]; then
+        echo "test.sh: cargo build --release --bin lumberjack"
+        cargo build --release --bin lumberjack
+    fi
 
     # For the browser tests: the server binary to spawn and the browser to drive.
     export LUMBERJACK_BIN="${LUMBERJACK_BIN:-$ROOT/target/release/lumberjack}"
