@@ -97,8 +97,7 @@ paths:
           content:
             text/event-stream:
               schema:
-                type: string
-                description: "SSE stream; each event's `data` is JSON: Advisory, ProgressEvent, DoneEvent or ErrorEvent."
+                $ref: "#/components/schemas/ServerSentEvent"
         "201":
           description: Accepted; resolution runs in the background.
           headers:
@@ -279,8 +278,7 @@ paths:
           content:
             text/event-stream:
               schema:
-                type: string
-                description: "SSE stream; each event's `data` is JSON: Advisory, ProgressEvent, DoneEvent or ErrorEvent."
+                $ref: "#/components/schemas/ServerSentEvent"
         "400":
           description: "`Last-Event-ID` is not a non-negative integer."
           content:
@@ -792,6 +790,47 @@ components:
       properties:
         message:
           type: string
+    ServerSentEvent:
+      type: object
+      description: |
+        One event of a `text/event-stream` response, as its SSE fields (the
+        schema of each event, not of the stream: OpenAPI 3.1 has no
+        `itemSchema`). `data` is one line of JSON whose schema depends on
+        `event`. `id` is set on advisories (their `seq`); an SSE client keeps
+        the last one for the events after it. Keep-alive comments carry no
+        event.
+      required: [event, data]
+      properties:
+        event:
+          type: string
+          enum: [advisory, progress, done, error]
+        data:
+          type: string
+          contentMediaType: application/json
+        id:
+          type: string
+          pattern: "^[0-9]+$"
+        retry:
+          type: integer
+          minimum: 0
+      oneOf:
+        - properties:
+            event: {const: advisory}
+            data:
+              contentSchema: {$ref: "#/components/schemas/Advisory"}
+          required: [id]
+        - properties:
+            event: {const: progress}
+            data:
+              contentSchema: {$ref: "#/components/schemas/ProgressEvent"}
+        - properties:
+            event: {const: done}
+            data:
+              contentSchema: {$ref: "#/components/schemas/DoneEvent"}
+        - properties:
+            event: {const: error}
+            data:
+              contentSchema: {$ref: "#/components/schemas/ErrorEvent"}
     Problem:
       type: object
       description: RFC 9457 problem details.

@@ -8,7 +8,10 @@
 #   chromium   headless browser for the controller-display tests (tests/browser/)
 #   node, npm  only when tests/browser/package.json exists
 #   npm deps   `npm ci` (or `npm install` without a lockfile) in tests/browser/
-#   schemathesis  only when LUMBERJACK_INSTALL_SCHEMATHESIS=1 (off by default)
+#   schemathesis  only when LUMBERJACK_INSTALL_SCHEMATHESIS=1 (off by default; .ci/run sets it)
+#   cargo-deny    only when LUMBERJACK_INSTALL_CARGO_DENY=1 (off by default; .ci/run sets it),
+#                 and only when missing: it compiles for a few minutes, once
+#   cargo-fuzz    only when LUMBERJACK_INSTALL_CARGO_FUZZ=1 (scripts/fuzz.sh sets it)
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -94,6 +97,23 @@ if [ "${LUMBERJACK_INSTALL_SCHEMATHESIS:-0}" = "1" ]; then
         log "python3 -m pip ${pip_args[*]}"
         python3 -m pip "${pip_args[@]}"
     fi
+fi
+
+# --- cargo tools (opt-in) -----------------------------------------------------------------------
+cargo_tool() {
+    # $1: the cargo subcommand, $2: the crate that provides it.
+    if cargo "$1" --version >/dev/null 2>&1; then
+        log "cargo $1 already installed ($(cargo "$1" --version 2>/dev/null | head -n 1))"
+    else
+        log "cargo install --locked $2"
+        cargo install --locked "$2"
+    fi
+}
+if [ "${LUMBERJACK_INSTALL_CARGO_DENY:-0}" = "1" ]; then
+    cargo_tool deny cargo-deny
+fi
+if [ "${LUMBERJACK_INSTALL_CARGO_FUZZ:-0}" = "1" ]; then
+    cargo_tool fuzz cargo-fuzz
 fi
 
 log "done"

@@ -16,9 +16,10 @@ use axum::routing::{get, post};
 use axum::{Json, Router};
 use futures_util::StreamExt;
 use lumberjack_core::anytime::{solve_anytime, AnytimeConfig, Improvement, Progress, Sink};
-use lumberjack_core::model::Limits;
+use lumberjack_core::model::{Conflict, Limits};
 use lumberjack_core::search::Budget;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
+use tower_http::classify::ServerErrorsFailureClass;
 use tower_http::cors::CorsLayer;
 use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
 use tower_http::trace::{DefaultOnResponse, TraceLayer};
@@ -31,7 +32,7 @@ use super::sse::{self, Start};
 use super::state::AppState;
 use super::verify::VerifySpec;
 use crate::examples;
-use crate::wire::{self, AdvisoryDto, DoneDto};
+use crate::wire::{self, AdvisoryDto, ConflictRequest, DoneDto, FieldError, RequestError};
 
 /// Every route of the service, as `(method, path template)`: the list that
 /// `tests/openapi_contract.rs` holds against `api/openapi.yaml`. [`app`] routes exactly
@@ -94,7 +95,8 @@ pub fn app(state: AppState) -> Router {
                         path = %req.uri().path(),
                     )
                 })
-                .on_response(DefaultOnResponse::new().level(tracing::Level::INFO)),
+                .on_response(DefaultOnResponse::new().level(tracing::Level::INFO))
+                .on_failure(log_failure),
         )
         .layer(SetRequestIdLayer::new(REQUEST_ID, MakeRequestUuid));
     match &state.config.cors_origin {
@@ -111,6 +113,21 @@ pub fn app(state: AppState) -> Router {
                 ])
                 .expose_headers([header::LOCATION, header::RETRY_AFTER, REQUEST_ID])
                 .max_age(Duration::from_secs(600)),
+        ),
+    }
+}
+
+/// The trace layer's word on a failed response. A 503 is a refusal by design (a full pool or
+/// a draining service), counted in `lumberjack_admissions_refused_total` and logged by its
+/// handler: logging each as an error would flood the log exactly when the service is busiest
+/// (tower-http's default) and cry wolf. A 500 is logged with its cause by [`ApiError`].
+fn log_failure(class: ServerErrorsFailureClass, latency: Duration, _span: &tracing::Span) {
+    match class {
+        ServerErrorsFailureClass::StatusCode(StatusCode::SERVICE_UNAVAILABLE) => {}
+        other => tracing::warn!(
+            classification = %other,
+            latency_ms = u64::try_from(latency.as_millis()).unwrap_or(u64::MAX),
+            "response failed"
         ),
     }
 }
@@ -259,6 +276,40 @@ async fn read_body(body: Body, limit: usize, timeout: Duration) -> Result<Vec<u8
         .map_err(|_| ApiError::BodyTimeout(timeout.as_secs()))?
 }
 
+/// A request body to its document, its deadline and its validated conflict: the whole check
+/// of `POST /v1/conflicts` short of admission, and what the fuzz target (`fuzz/`) runs.
+///
+/// A body is refused as not being JSON (400) whenever it is not, even when the parser met a
+/// shape error first: a streaming parser reports the first problem it meets, so an unknown
+/// field followed by garbage would otherwise be called JSON that is not a conflict (422).
+/// The second look skips values without building them, iteratively (serde_json's
+/// `IgnoredAny`), so deep nesting costs no stack.
+pub fn parse_request(
+    bytes: &[u8],
+    max_deadline_s: f64,
+    limits: &Limits,
+) -> Result<(ConflictRequest, f64, Conflict), RequestError> {
+    let req = wire::parse_conflict(bytes).map_err(|e| match e {
+        RequestError::Shape(_) => not_json(bytes).unwrap_or(e),
+        other => other,
+    })?;
+    let deadline_s = req.deadline_s(max_deadline_s)?;
+    let conflict = req.to_conflict(limits)?;
+    Ok((req, deadline_s, conflict))
+}
+
+/// The syntax error of a body that is not one JSON document, if it is not.
+fn not_json(bytes: &[u8]) -> Option<RequestError> {
+    let mut de = serde_json::Deserializer::from_slice(bytes);
+    let checked = serde::de::IgnoredAny::deserialize(&mut de).and_then(|_| de.end());
+    checked.err().map(|e| {
+        RequestError::Syntax(FieldError {
+            pointer: String::new(),
+            reason: e.to_string(),
+        })
+    })
+}
+
 /// `Retry-After` for a full pool: when the first running solve reaches its deadline.
 fn retry_after_s(st: &AppState) -> u64 {
     st.registry
@@ -299,11 +350,10 @@ async fn create_conflict(
         return Err(ApiError::PayloadTooLarge { limit_bytes: limit });
     }
     let bytes = read_body(body, limit, st.config.body_read_timeout).await?;
-    let req = wire::parse_conflict(&bytes)?;
-    let deadline_s = req.deadline_s(st.config.deadline_max_s)?;
-    let conflict = req.to_conflict(&Limits {
+    let limits = Limits {
         max_aircraft: st.config.max_aircraft,
-    })?;
+    };
+    let (req, deadline_s, conflict) = parse_request(&bytes, st.config.deadline_max_s, &limits)?;
     if st.is_draining() {
         st.metrics.refused(RefusedCause::Draining);
         return Err(ApiError::Unavailable {
@@ -669,6 +719,24 @@ mod tests {
             .body(Body::empty())
             .expect("req");
         assert_eq!(call(&app, get).await.status(), StatusCode::OK);
+    }
+
+    #[test]
+    fn a_body_that_is_not_json_is_a_syntax_error_whatever_comes_first() {
+        let limits = Limits::default();
+        // An unknown field, then garbage: the parser meets the field first.
+        let e = parse_request(br#"{"wingspan_m": 3, ]"#, 20.0, &limits).expect_err("bad");
+        assert!(matches!(e, RequestError::Syntax(_)), "{e:?}");
+        // JSON but not a conflict stays a shape error, with its pointer.
+        let e = parse_request(br#"{"wingspan_m": 3}"#, 20.0, &limits).expect_err("bad");
+        assert!(
+            matches!(&e, RequestError::Shape(f) if f.pointer == "/wingspan_m"),
+            "{e:?}"
+        );
+        // Deeply nested JSON costs no stack on the second look.
+        let deep = format!("{}{}", "[".repeat(200_000), "]".repeat(200_000));
+        let e = parse_request(deep.as_bytes(), 20.0, &limits).expect_err("bad");
+        assert!(matches!(e, RequestError::Shape(_)), "{e:?}");
     }
 
     #[test]
