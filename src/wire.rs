@@ -98,6 +98,32 @@ pub struct ZoneRequest {
     pub polygon: Vec<PositionRequest>,
 }
 
+impl From<PerformanceRequest> for Performance {
+    fn from(p: PerformanceRequest) -> Self {
+        Performance {
+            min_speed_kt: p.min_speed_kt,
+            max_speed_kt: p.max_speed_kt,
+            cruise_speed_kt: p.cruise_speed_kt,
+            accel_kt_per_s: p.accel_kt_per_s,
+            decel_kt_per_s: p.decel_kt_per_s,
+            cruise_fuel_kg_per_s: p.cruise_fuel_kg_per_s,
+        }
+    }
+}
+
+impl From<Performance> for PerformanceRequest {
+    fn from(p: Performance) -> Self {
+        PerformanceRequest {
+            min_speed_kt: p.min_speed_kt,
+            max_speed_kt: p.max_speed_kt,
+            cruise_speed_kt: p.cruise_speed_kt,
+            accel_kt_per_s: p.accel_kt_per_s,
+            decel_kt_per_s: p.decel_kt_per_s,
+            cruise_fuel_kg_per_s: p.cruise_fuel_kg_per_s,
+        }
+    }
+}
+
 /// `POST /v1/conflicts` body.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
@@ -210,14 +236,7 @@ impl ConflictRequest {
                 exit: position(&a.exit, format!("/aircraft/{i}/exit"))?,
                 exit_speed_kt: a.exit_speed_kt,
                 exit_by_s: a.exit_by_s,
-                performance: a.performance.map(|p| Performance {
-                    min_speed_kt: p.min_speed_kt,
-                    max_speed_kt: p.max_speed_kt,
-                    cruise_speed_kt: p.cruise_speed_kt,
-                    accel_kt_per_s: p.accel_kt_per_s,
-                    decel_kt_per_s: p.decel_kt_per_s,
-                    cruise_fuel_kg_per_s: p.cruise_fuel_kg_per_s,
-                }),
+                performance: a.performance.map(Performance::from),
             });
         }
         let mut zones = Vec::with_capacity(self.forbidden_zones.len());
@@ -288,14 +307,7 @@ impl ConflictRequest {
                     exit: pos(a.exit),
                     exit_speed_kt: a.exit_speed_kt,
                     exit_by_s: a.exit_by_s,
-                    performance: a.performance.map(|p| PerformanceRequest {
-                        min_speed_kt: p.min_speed_kt,
-                        max_speed_kt: p.max_speed_kt,
-                        cruise_speed_kt: p.cruise_speed_kt,
-                        accel_kt_per_s: p.accel_kt_per_s,
-                        decel_kt_per_s: p.decel_kt_per_s,
-                        cruise_fuel_kg_per_s: p.cruise_fuel_kg_per_s,
-                    }),
+                    performance: a.performance.map(PerformanceRequest::from),
                 })
                 .collect(),
             forbidden_zones: spec

@@ -67,13 +67,7 @@ pub fn exact(
     let bound = SharedBound::new(ub);
     let incumbent = match incumbent(sep, &bound, meter, &mut |s| on_improve(s)) {
         Ok(found) => found,
-        Err(r) => {
-            return Outcome {
-                best: None,
-                stopped: Some(r),
-                stats: SearchStats::default(),
-            }
-        }
+        Err(r) => return Outcome::stopped(r),
     };
     let mut out = exact_shared(sep, &bound, meter, &mut |s| {
         bound.offer(s.cost_g);
@@ -129,13 +123,7 @@ pub fn exact_parallel(
     let bound = SharedBound::new(ub);
     let incumbent = match incumbent(sep, &bound, &mut budget.meter(), &mut |s| on_improve(s)) {
         Ok(found) => found,
-        Err(r) => {
-            return Outcome {
-                best: None,
-                stopped: Some(r),
-                stats: SearchStats::default(),
-            }
-        }
+        Err(r) => return Outcome::stopped(r),
     };
     let report = std::sync::Mutex::new(());
     let vars: Vec<usize> = (0..n).collect();

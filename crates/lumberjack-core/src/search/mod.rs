@@ -68,6 +68,15 @@ pub struct Outcome {
 }
 
 impl Outcome {
+    /// A search that stopped before finding anything.
+    pub fn stopped(reason: StopReason) -> Self {
+        Self {
+            best: None,
+            stopped: Some(reason),
+            stats: SearchStats::default(),
+        }
+    }
+
     pub fn is_complete(&self) -> bool {
         self.stopped.is_none()
     }
