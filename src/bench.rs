@@ -17,15 +17,16 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use lumberjack_core::anytime::{self, AnytimeConfig, Improvement, Sink};
+use lumberjack_core::instance::{FixedStatus, Instance, RunnerError};
 use lumberjack_core::model::{Conflict, ConflictSpec, Limits};
 use lumberjack_core::scenario::{self, Noise};
 use lumberjack_core::search::greedy::greedy_best;
-use lumberjack_core::search::{Budget, SolverKind};
+use lumberjack_core::search::{Budget, Solver};
 use lumberjack_core::separation::Separation;
-use lumberjack_core::trajectory::{generate, Discretisation, TrajectorySet};
+use lumberjack_core::trajectory::{generate, Discretisation};
 use rand::{Rng, SeedableRng};
 
-use crate::cli::{generate_all, run_fixed, FixedRun};
+use crate::toulbar2::Toulbar2;
 
 #[derive(Debug, clap::Args)]
 pub struct BenchArgs {
@@ -54,10 +55,10 @@ pub struct BenchArgs {
 }
 
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {
-    let methods: Vec<SolverKind> = args
+    let methods: Vec<Solver> = args
         .methods
         .split(',')
-        .map(|m| m.trim().parse::<SolverKind>().map_err(anyhow::Error::msg))
+        .map(|m| m.trim().parse::<Solver>().map_err(anyhow::Error::msg))
         .collect::<anyhow::Result<_>>()?;
     anyhow::ensure!(args.runs > 0, "--runs must be at least 1");
     anyhow::ensure!(args.timeout_s > 0.0, "--timeout-s must be positive");
@@ -66,7 +67,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     for (name, f) in [
         (
             "separation",
-            separation as fn(&BenchArgs, &[SolverKind]) -> anyhow::Result<()>,
+            separation as fn(&BenchArgs, &[Solver]) -> anyhow::Result<()>,
         ),
         ("table1", table1),
         ("table2", table2),
@@ -93,7 +94,7 @@ fn conflict(spec: &ConflictSpec) -> anyhow::Result<Conflict> {
     Conflict::new(spec, &Limits { max_aircraft: 64 }).map_err(|e| anyhow::anyhow!("{e}"))
 }
 
-fn separation(args: &BenchArgs, _: &[SolverKind]) -> anyhow::Result<()> {
+fn separation(args: &BenchArgs, _: &[Solver]) -> anyhow::Result<()> {
     println!("## Separation and generation\n");
     separation_on(
         "Crossing Flows",
@@ -110,107 +111,138 @@ fn separation(args: &BenchArgs, _: &[SolverKind]) -> anyhow::Result<()> {
 fn separation_on(label: &str, spec: &ConflictSpec, args: &BenchArgs) -> anyhow::Result<()> {
     let c = conflict(spec)?;
     let disc = Discretisation::new(5, 2, 2);
+    let (generated_per_s, enumerated_per_s) = generation_rates(&c, &disc);
+    let instance = Instance::generate(&c, disc, &Budget::unlimited())
+        .map_err(|r| anyhow::anyhow!("generation stopped: {r:?}"))?;
+    let sep = instance.separation();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(args.seed);
+    let random = random_pairs(&sep, &mut rng);
+    let rows = rows_of(&sep, &mut rng);
+    anyhow::ensure!(
+        rows.batched_compatible == rows.compatible,
+        "fill_row disagrees with compatible"
+    );
+    println!(
+        "instance: {label}, 4 aircraft, {disc}, trajectories {:?}, seed {}\n",
+        instance.trajectory_counts(),
+        args.seed
+    );
+    println!("| measure | value |\n|---|---|");
+    println!(
+        "| compatibility check, mean over random pairs | {:.1} ns/call |",
+        random.ns
+    );
+    println!("| compatible fraction | {:.1} % |", 100.0 * random.fraction);
+    println!(
+        "| compatibility check, whole rows, one call per pair | {:.1} ns/call |",
+        rows.ns
+    );
+    println!(
+        "| compatibility check, whole rows, batched (`fill_row`, the search's path) | {:.1} ns/pair |",
+        rows.batched_ns
+    );
+    println!(
+        "| compatible fraction in rows | {:.1} % |",
+        100.0 * rows.compatible as f64 / rows.calls as f64
+    );
+    println!("| legal trajectories generated | {generated_per_s:.0} /s |");
+    println!("| candidates enumerated | {enumerated_per_s:.0} /s |\n");
+    Ok(())
+}
+
+/// Legal trajectories and candidates per second, generating every aircraft's set for 2 s.
+fn generation_rates(c: &Conflict, disc: &Discretisation) -> (f64, f64) {
     let t0 = Instant::now();
-    let mut generated = 0usize;
-    let mut enumerated = 0usize;
-    let mut rounds = 0;
+    let (mut generated, mut enumerated, mut rounds) = (0usize, 0usize, 0);
     while t0.elapsed() < Duration::from_secs(2) || rounds == 0 {
         for a in &c.aircraft {
-            let g = generate(a, &c.zones, &disc, &|| false);
+            let g = generate(a, &c.zones, disc, &|| false);
             generated += g.set.len();
             enumerated += g.set.enumerated;
         }
         rounds += 1;
     }
-    let gen_s = t0.elapsed().as_secs_f64();
-    let (sets, _) = generate_all(&c, &disc, &Budget::unlimited());
-    let sep = Separation::new(&c, sets.iter().collect(), 5.0 + anytime::SOLVER_MARGIN_NM);
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(args.seed);
+    let s = t0.elapsed().as_secs_f64();
+    (generated as f64 / s, enumerated as f64 / s)
+}
+
+struct RandomPairs {
+    ns: f64,
+    fraction: f64,
+}
+
+/// One compatibility check per random pair of trajectories, a million pairs for 2 s.
+fn random_pairs(sep: &Separation<'_>, rng: &mut impl Rng) -> RandomPairs {
+    let n = sep.aircraft();
     let pairs: Vec<(usize, usize, usize, usize)> = (0..1_000_000)
         .map(|_| {
-            let i = rng.random_range(0..sets.len());
-            let j = (i + rng.random_range(1..sets.len())) % sets.len();
-            (
-                i,
-                rng.random_range(0..sets[i].len()),
-                j,
-                rng.random_range(0..sets[j].len()),
-            )
+            let i = rng.random_range(0..n);
+            let j = (i + rng.random_range(1..n)) % n;
+            let a = rng.random_range(0..sep.set(i).len());
+            (i, a, j, rng.random_range(0..sep.set(j).len()))
         })
         .collect();
-    let t1 = Instant::now();
-    let mut compatible = 0usize;
-    let mut calls = 0usize;
-    while t1.elapsed() < Duration::from_secs(2) || calls == 0 {
+    let t0 = Instant::now();
+    let (mut compatible, mut calls) = (0usize, 0usize);
+    while t0.elapsed() < Duration::from_secs(2) || calls == 0 {
         for &(i, a, j, b) in &pairs {
             compatible += usize::from(sep.compatible(i, a, j, b));
         }
         calls += pairs.len();
     }
-    let ns = t1.elapsed().as_secs_f64() * 1e9 / calls as f64;
-    // The search's own pattern: one trajectory against every trajectory of another aircraft
-    // (a compatibility row), one call per pair, and batched with `fill_row`.
-    let row_draws: Vec<(usize, usize, usize)> = (0..2000)
+    RandomPairs {
+        ns: t0.elapsed().as_secs_f64() * 1e9 / calls as f64,
+        fraction: compatible as f64 / calls as f64,
+    }
+}
+
+struct Rows {
+    ns: f64,
+    batched_ns: f64,
+    calls: usize,
+    compatible: usize,
+    batched_compatible: usize,
+}
+
+/// The search's own pattern: one trajectory against every trajectory of another aircraft
+/// (a compatibility row), one call per pair, then batched with `fill_row`.
+fn rows_of(sep: &Separation<'_>, rng: &mut impl Rng) -> Rows {
+    let n = sep.aircraft();
+    let draws: Vec<(usize, usize, usize)> = (0..2000)
         .map(|_| {
-            let i = rng.random_range(0..sets.len());
-            let j = (i + rng.random_range(1..sets.len())) % sets.len();
-            (i, rng.random_range(0..sets[i].len()), j)
+            let i = rng.random_range(0..n);
+            let j = (i + rng.random_range(1..n)) % n;
+            (i, rng.random_range(0..sep.set(i).len()), j)
         })
         .collect();
-    let t2 = Instant::now();
-    let mut row_calls = 0usize;
-    let mut row_compatible = 0usize;
-    for &(i, a, j) in &row_draws {
-        for b in 0..sets[j].len() {
-            row_compatible += usize::from(sep.compatible(i, a, j, b));
+    let t0 = Instant::now();
+    let (mut calls, mut compatible) = (0usize, 0usize);
+    for &(i, a, j) in &draws {
+        for b in 0..sep.set(j).len() {
+            compatible += usize::from(sep.compatible(i, a, j, b));
         }
-        row_calls += sets[j].len();
+        calls += sep.set(j).len();
     }
-    let row_ns = t2.elapsed().as_secs_f64() * 1e9 / row_calls as f64;
-    let t3 = Instant::now();
-    let mut batch_calls = 0u64;
-    let mut batch_compatible = 0usize;
-    for &(i, a, j) in &row_draws {
-        let len = sets[j].len();
+    let ns = t0.elapsed().as_secs_f64() * 1e9 / calls as f64;
+    let t1 = Instant::now();
+    let (mut batch_calls, mut batched_compatible) = (0u64, 0usize);
+    for &(i, a, j) in &draws {
+        let len = sep.set(j).len();
         let mut mask = vec![u64::MAX; len.div_ceil(64)];
-        if len % 64 != 0 {
+        if !len.is_multiple_of(64) {
             mask[len / 64] = (1u64 << (len % 64)) - 1;
         }
         let mut out = vec![0u64; mask.len()];
         batch_calls += sep.fill_row(i, a, j, &mask, &mut out);
-        batch_compatible += out.iter().map(|w| w.count_ones() as usize).sum::<usize>();
+        batched_compatible += out.iter().map(|w| w.count_ones() as usize).sum::<usize>();
     }
-    let batch_ns = t3.elapsed().as_secs_f64() * 1e9 / batch_calls as f64;
-    anyhow::ensure!(
-        batch_compatible == row_compatible,
-        "fill_row disagrees with compatible"
-    );
-    let sizes: Vec<usize> = sets.iter().map(TrajectorySet::len).collect();
-    println!(
-        "instance: {label}, 4 aircraft, {disc}, trajectories {sizes:?}, seed {}\n",
-        args.seed
-    );
-    println!("| measure | value |\n|---|---|");
-    println!("| compatibility check, mean over random pairs | {ns:.1} ns/call |");
-    println!(
-        "| compatible fraction | {:.1} % |",
-        100.0 * compatible as f64 / calls as f64
-    );
-    println!("| compatibility check, whole rows, one call per pair | {row_ns:.1} ns/call |");
-    println!("| compatibility check, whole rows, batched (`fill_row`, the search's path) | {batch_ns:.1} ns/pair |");
-    println!(
-        "| compatible fraction in rows | {:.1} % |",
-        100.0 * row_compatible as f64 / row_calls as f64
-    );
-    println!(
-        "| legal trajectories generated | {:.0} /s |",
-        generated as f64 / gen_s
-    );
-    println!(
-        "| candidates enumerated | {:.0} /s |\n",
-        enumerated as f64 / gen_s
-    );
-    Ok(())
+    Rows {
+        ns,
+        batched_ns: t1.elapsed().as_secs_f64() * 1e9 / batch_calls as f64,
+        calls,
+        compatible,
+        batched_compatible,
+    }
 }
 
 /// Table 1 of the paper: (segments, orders, granularity, manoeuvres, mean legal trajectories).
@@ -226,7 +258,7 @@ const TABLE1: [(u8, u8, u8, usize, f64); 9] = [
     (7, 2, 3, 33, 24225.66),
 ];
 
-fn table1(args: &BenchArgs, _: &[SolverKind]) -> anyhow::Result<()> {
+fn table1(args: &BenchArgs, _: &[Solver]) -> anyhow::Result<()> {
     println!("## Table 1: trajectories per aircraft, 3-aircraft Roundabout\n");
     println!("| p | m | g | n (paper) | n (ours) | legal trajectories (paper) | legal (ours, mean) | enumerated (ours, mean) |");
     println!("|---|---|---|---|---|---|---|---|");
@@ -254,6 +286,7 @@ fn table1(args: &BenchArgs, _: &[SolverKind]) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// One method's results over the runs of a row.
 #[derive(Default)]
 struct Cell {
     ok: usize,
@@ -289,13 +322,106 @@ impl Cell {
             self.solve_s / self.ok as f64
         )
     }
+
+    fn not_run(&mut self) {
+        self.costs.push(None);
+        self.times.push(None);
+    }
+
+    /// Records one run; an error when the method cannot be run at all.
+    fn record(&mut self, solver: Solver, run: &Run) -> anyhow::Result<()> {
+        self.tried += 1;
+        let finished = match &run.status {
+            FixedStatus::Optimal | FixedStatus::NoSolution => true,
+            FixedStatus::Feasible => solver == Solver::Greedy,
+            FixedStatus::Failed(RunnerError::NotInstalled) => anyhow::bail!(
+                "toulbar2 is not installed: apt-get install toulbar2, or drop it from --methods"
+            ),
+            FixedStatus::NotFound | FixedStatus::Stopped(_) | FixedStatus::Failed(_) => false,
+        };
+        if !finished {
+            self.consecutive_timeouts += 1;
+            self.not_run();
+            return Ok(());
+        }
+        self.ok += 1;
+        self.consecutive_timeouts = 0;
+        self.gen_s += run.generation.as_secs_f64();
+        self.solve_s += run.solve.as_secs_f64();
+        self.cost_kg += run
+            .cost_g
+            .map_or(0.0, |c| c as f64 / 1000.0 - run.direct_fuel_kg);
+        self.costs.push(run.cost_g);
+        self.times
+            .push(Some((run.generation + run.solve).as_secs_f64()));
+        Ok(())
+    }
+}
+
+/// One method on one instance.
+struct Run {
+    status: FixedStatus,
+    cost_g: Option<i64>,
+    generation: Duration,
+    solve: Duration,
+    direct_fuel_kg: f64,
+}
+
+/// Generates once and runs every method on the same sets, each within `timeout` including
+/// the generation time; `None` for a method already skipped.
+fn run_methods(
+    c: &Conflict,
+    disc: Discretisation,
+    methods: &[Solver],
+    skip: &[bool],
+    timeout: Duration,
+    threads: usize,
+) -> (Vec<Option<Run>>, f64) {
+    let t0 = Instant::now();
+    let generated = Instance::generate(c, disc, &Budget::unlimited().with_timeout(timeout));
+    let generation = t0.elapsed();
+    let instance = match generated {
+        Ok(instance) => instance,
+        Err(reason) => {
+            let stopped = || Run {
+                status: FixedStatus::Stopped(reason),
+                cost_g: None,
+                generation,
+                solve: Duration::ZERO,
+                direct_fuel_kg: 0.0,
+            };
+            return (methods.iter().map(|_| Some(stopped())).collect(), 0.0);
+        }
+    };
+    let counts = instance.trajectory_counts();
+    let mean = counts.iter().sum::<usize>() as f64 / counts.len().max(1) as f64;
+    let runs = methods
+        .iter()
+        .zip(skip)
+        .map(|(&m, &skipped)| {
+            if skipped {
+                return None;
+            }
+            let budget = Budget::unlimited().with_timeout(timeout.saturating_sub(generation));
+            let t1 = Instant::now();
+            let out = instance.solve(m, &budget, threads, &Toulbar2);
+            Some(Run {
+                status: out.status,
+                cost_g: out.solution.map(|s| s.cost_g),
+                generation,
+                solve: t1.elapsed(),
+                direct_fuel_kg: instance.direct_fuel_kg(),
+            })
+        })
+        .collect();
+    (runs, mean)
 }
 
 /// Runs every method on `runs` instances of one row and prints a table line.
 fn row(
     label: &str,
     args: &BenchArgs,
-    methods: &[SolverKind],
+    methods: &[Solver],
     disc: Discretisation,
     make: &dyn Fn(u64) -> ConflictSpec,
 ) -> anyhow::Result<()> {
@@ -304,58 +430,20 @@ fn row(
     let mut trajectories = 0.0;
     for k in 0..args.runs {
         let c = conflict(&make(args.seed + k as u64))?;
-        for (mi, &m) in methods.iter().enumerate() {
-            let cell = &mut cells[mi];
-            if cell.consecutive_timeouts >= 2 {
-                cell.skipped += 1;
-                cell.costs.push(None);
-                cell.times.push(None);
-                continue;
-            }
-            let r: FixedRun = run_fixed(&c, &disc, m, timeout, threads(args));
-            if mi == 0 {
-                trajectories +=
-                    r.trajectories.iter().sum::<usize>() as f64 / r.trajectories.len() as f64;
-            }
-            cell.tried += 1;
-            let done =
-                matches!(r.status, "optimal") || (m == SolverKind::Greedy && r.solution.is_some());
-            let no_solution = r.status == "no_solution";
-            if done || no_solution {
-                cell.ok += 1;
-                cell.consecutive_timeouts = 0;
-                cell.gen_s += r.generation.as_secs_f64();
-                cell.solve_s += r.solve.as_secs_f64();
-                let cost = r.solution.as_ref().map(|s| s.cost_g);
-                cell.cost_kg += cost.map_or(0.0, |c| c as f64 / 1000.0 - r.direct_fuel_kg);
-                cell.costs.push(cost);
-                cell.times
-                    .push(Some((r.generation + r.solve).as_secs_f64()));
-            } else {
-                if r.status == "not_installed" {
-                    anyhow::bail!("toulbar2 is not installed: apt-get install toulbar2, or drop it from --methods");
+        // A method that timed out twice in a row on this row is not run again.
+        let skip: Vec<bool> = cells.iter().map(|c| c.consecutive_timeouts >= 2).collect();
+        let (runs, mean) = run_methods(&c, disc, methods, &skip, timeout, threads(args));
+        trajectories += mean;
+        for ((cell, &m), run) in cells.iter_mut().zip(methods).zip(runs) {
+            match run {
+                Some(run) => cell.record(m, &run)?,
+                None => {
+                    cell.skipped += 1;
+                    cell.not_run();
                 }
-                cell.consecutive_timeouts += 1;
-                cell.costs.push(None);
-                cell.times.push(None);
             }
         }
     }
-    // The exact methods must agree wherever both finished.
-    let exact_methods: Vec<usize> = (0..methods.len())
-        .filter(|&i| methods[i] != SolverKind::Greedy)
-        .collect();
-    let mut disagreements = 0;
-    for k in 0..args.runs {
-        let finished: Vec<i64> = exact_methods
-            .iter()
-            .filter_map(|&i| cells[i].costs[k])
-            .collect();
-        if finished.windows(2).any(|w| w[0] != w[1]) {
-            disagreements += 1;
-        }
-    }
-    let base = methods.iter().position(|&m| m == SolverKind::Exact);
     let mut line = format!(
         "| {label} | {disc} | {:.0} |",
         trajectories / args.runs as f64
@@ -363,38 +451,17 @@ fn row(
     for cell in &cells {
         line.push_str(&format!(" {} |", cell.show()));
     }
+    let base = methods.iter().position(|&m| m == Solver::Exact);
     let cost = base
         .and_then(|b| (cells[b].ok > 0).then(|| cells[b].cost_kg / cells[b].ok as f64))
         .map_or("-".into(), |c| format!("{c:.2}"));
-    // Where no exact method finished, the greedy's figure, marked.
     line.push_str(&format!(" {cost} |"));
     for (mi, &m) in methods.iter().enumerate() {
-        if m == SolverKind::Exact {
-            continue;
+        if m != Solver::Exact {
+            line.push_str(&format!(" {} |", ratio(&cells, base, mi, args.runs)));
         }
-        // Paired: over the runs that both finished, their total time over ours.
-        let ratio = match base {
-            Some(b) => {
-                let pairs: Vec<(f64, f64)> = (0..args.runs)
-                    .filter_map(|k| Some((cells[b].times[k]?, cells[mi].times[k]?)))
-                    .collect();
-                if pairs.is_empty() {
-                    if cells[mi].tried > 0 {
-                        "they t-o".to_string()
-                    } else {
-                        "-".to_string()
-                    }
-                } else {
-                    let (ours, theirs) = pairs
-                        .iter()
-                        .fold((0.0, 0.0), |(o, t), &(a, b)| (o + a, t + b));
-                    format!("{:.1}x", theirs / ours.max(1e-6))
-                }
-            }
-            None => "-".into(),
-        };
-        line.push_str(&format!(" {ratio} |"));
     }
+    let disagreements = disagreements(&cells, methods, args.runs);
     if disagreements > 0 {
         line.push_str(&format!(" **{disagreements} DISAGREE** |"));
     }
@@ -402,22 +469,56 @@ fn row(
     Ok(())
 }
 
-fn header(first: &str, methods: &[SolverKind], args: &BenchArgs) {
+/// Runs where two exact methods (all but the greedy) both finished with different optima.
+fn disagreements(cells: &[Cell], methods: &[Solver], runs: usize) -> usize {
+    let exact: Vec<usize> = (0..methods.len())
+        .filter(|&i| methods[i] != Solver::Greedy)
+        .collect();
+    (0..runs)
+        .filter(|&k| {
+            let finished: Vec<i64> = exact.iter().filter_map(|&i| cells[i].costs[k]).collect();
+            finished.windows(2).any(|w| w[0] != w[1])
+        })
+        .count()
+}
+
+/// Method `mi`'s total time over ours, paired over the runs that both finished.
+fn ratio(cells: &[Cell], base: Option<usize>, mi: usize, runs: usize) -> String {
+    let Some(b) = base else {
+        return "-".into();
+    };
+    let pairs: Vec<(f64, f64)> = (0..runs)
+        .filter_map(|k| Some((cells[b].times[k]?, cells[mi].times[k]?)))
+        .collect();
+    if pairs.is_empty() {
+        return if cells[mi].tried > 0 {
+            "they t-o".into()
+        } else {
+            "-".into()
+        };
+    }
+    let (ours, theirs) = pairs
+        .iter()
+        .fold((0.0, 0.0), |(o, t), &(a, b)| (o + a, t + b));
+    format!("{:.1}x", theirs / ours.max(1e-6))
+}
+
+fn header(first: &str, methods: &[Solver], args: &BenchArgs) {
     let mut h = format!("| {first} | discretisation | trajectories/aircraft |");
     let mut sep = String::from("|---|---|---|");
     for m in methods {
-        let label = if *m == SolverKind::Exact {
+        let label = if *m == Solver::Exact {
             format!("exact ({} threads)", threads(args))
         } else {
-            m.as_str().to_string()
+            m.name().to_string()
         };
         h.push_str(&format!(" {label} gen + solve |"));
         sep.push_str("---|");
     }
     h.push_str(" mean optimum, extra fuel (kg) |");
     sep.push_str("---|");
-    for m in methods.iter().filter(|&&m| m != SolverKind::Exact) {
-        h.push_str(&format!(" {} / exact |", m.as_str()));
+    for m in methods.iter().filter(|&&m| m != Solver::Exact) {
+        h.push_str(&format!(" {} / exact |", m.name()));
         sep.push_str("---|");
     }
     println!("{h}\n{sep}");
@@ -430,7 +531,7 @@ fn footer(args: &BenchArgs) {
     );
 }
 
-fn table2(args: &BenchArgs, methods: &[SolverKind]) -> anyhow::Result<()> {
+fn table2(args: &BenchArgs, methods: &[Solver]) -> anyhow::Result<()> {
     println!("## Table 2: Crossing Flows\n");
     header("aircraft", methods, args);
     for n in [2usize, 4, 6, 8] {
@@ -451,7 +552,7 @@ fn table2(args: &BenchArgs, methods: &[SolverKind]) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn graph1(args: &BenchArgs, methods: &[SolverKind]) -> anyhow::Result<()> {
+fn graph1(args: &BenchArgs, methods: &[Solver]) -> anyhow::Result<()> {
     println!("## Fig. graph1: 3-aircraft Roundabout against trajectories per aircraft\n");
     header("aircraft", methods, args);
     for (p, m, g, _, _) in TABLE1 {
@@ -463,7 +564,7 @@ fn graph1(args: &BenchArgs, methods: &[SolverKind]) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn graph2(args: &BenchArgs, methods: &[SolverKind]) -> anyhow::Result<()> {
+fn graph2(args: &BenchArgs, methods: &[Solver]) -> anyhow::Result<()> {
     println!(
         "## Fig. graph2: Roundabout against aircraft count, about 850 trajectories per aircraft\n"
     );
@@ -495,19 +596,19 @@ impl Sink for Trace {
             p.push((
                 self.t0.elapsed(),
                 i.cost_g,
-                format!("{} {}", i.producer.as_str(), i.discretisation),
+                format!("{} {}", i.producer.name(), i.discretisation),
             ));
         }
     }
 }
 
-fn anytime_20(args: &BenchArgs, _: &[SolverKind]) -> anyhow::Result<()> {
+fn anytime_20(args: &BenchArgs, _: &[Solver]) -> anyhow::Result<()> {
     println!("## Section 4.3: 20-aircraft Roundabout\n");
     let c = conflict(&scenario::roundabout(20, args.seed, Noise::PAPER))?;
-    let direct: f64 = {
-        let (sets, _) = generate_all(&c, &Discretisation::new(1, 0, 1), &Budget::unlimited());
-        sets.iter().map(|s| s.direct_fuel_kg).sum()
-    };
+    let direct = Instance::generate(&c, Discretisation::new(1, 0, 1), &Budget::unlimited())
+        .map_err(|r| anyhow::anyhow!("generation stopped: {r:?}"))?
+        .direct_fuel_kg();
+    let extra = |cost_g: i64| format!("{:.1}", cost_g as f64 / 1000.0 - direct);
     // The driver for 6 s.
     let trace = Trace {
         t0: Instant::now(),
@@ -518,55 +619,41 @@ fn anytime_20(args: &BenchArgs, _: &[SolverKind]) -> anyhow::Result<()> {
     let points = trace.points.into_inner().unwrap_or_default();
     println!("| t (s) | extra fuel (kg) | from |\n|---|---|---|");
     for (t, cost, from) in &points {
-        println!(
-            "| {:.3} | {:.1} | {from} |",
-            t.as_secs_f64(),
-            *cost as f64 / 1000.0 - direct
-        );
+        println!("| {:.3} | {} | {from} |", t.as_secs_f64(), extra(*cost));
     }
-    println!("\nanytime stop: {}\n", result.stop.as_str());
-    // Greedy on a rung of about 10000 trajectories per aircraft.
+    println!("\nanytime stop: {:?}\n", result.stop);
     println!("| method | discretisation | trajectories/aircraft | time (s) | extra fuel (kg) |\n|---|---|---|---|---|");
-    let anytime_best = result
-        .best
-        .as_ref()
-        .map(|b| b.cost_g as f64 / 1000.0 - direct);
     println!(
         "| anytime (6 s) | ladder | - | 6.0 | {} |",
-        anytime_best.map_or("-".into(), |v| format!("{v:.1}"))
+        result.best.as_ref().map_or("-".into(), |b| extra(b.cost_g))
     );
+    // Greedy on a rung of about 10000 trajectories per aircraft, and on small rungs beside
+    // the exact search.
     for (p, m, g) in [(8, 2, 2), (2, 1, 1), (3, 2, 1)] {
         let d = Discretisation::new(p, m, g);
         let t0 = Instant::now();
         let budget = Budget::unlimited().with_timeout(Duration::from_secs_f64(args.timeout_s));
-        let (sets, _) = generate_all(&c, &d, &budget);
-        let sep = Separation::new(&c, sets.iter().collect(), 5.0 + anytime::SOLVER_MARGIN_NM);
-        let g_res = greedy_best(&sep, &mut budget.meter()).ok().flatten();
-        let mean = sets.iter().map(TrajectorySet::len).sum::<usize>() / sets.len();
+        let instance = Instance::generate(&c, d, &budget)
+            .map_err(|r| anyhow::anyhow!("generation of {d} stopped: {r:?}"))?;
+        let generation = t0.elapsed();
+        let counts = instance.trajectory_counts();
+        let mean = counts.iter().sum::<usize>() / counts.len();
+        let greedy = greedy_best(&instance.separation(), &mut budget.meter())
+            .ok()
+            .flatten();
         println!(
             "| greedy (best of 4 orders) | {d} | {mean} | {:.2} | {} |",
             t0.elapsed().as_secs_f64(),
-            g_res.map_or("none".into(), |s| format!(
-                "{:.1}",
-                s.cost_g as f64 / 1000.0 - direct
-            ))
+            greedy.map_or("none".into(), |s| extra(s.cost_g))
         );
         if p <= 3 {
-            let r = run_fixed(
-                &c,
-                &d,
-                SolverKind::Exact,
-                Duration::from_secs_f64(args.timeout_s),
-                threads(args),
-            );
+            let t1 = Instant::now();
+            let out = instance.solve(Solver::Exact, &budget, threads(args), &Toulbar2);
             println!(
-                "| exact | {d} | {mean} | {:.2} | {} ({}) |",
-                (r.generation + r.solve).as_secs_f64(),
-                r.solution.map_or("none".into(), |s| format!(
-                    "{:.1}",
-                    s.cost_g as f64 / 1000.0 - direct
-                )),
-                r.status
+                "| exact | {d} | {mean} | {:.2} | {} ({:?}) |",
+                (generation + t1.elapsed()).as_secs_f64(),
+                out.solution.map_or("none".into(), |s| extra(s.cost_g)),
+                out.status
             );
         }
     }

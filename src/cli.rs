@@ -8,24 +8,24 @@
 // The command line reports its failures on standard error.
 #![allow(clippy::print_stderr)]
 
+use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use clap::{Args, Parser, Subcommand};
-use lumberjack_core::advisory;
-use lumberjack_core::anytime::{self, AnytimeConfig, Improvement, Producer, Sink};
+use lumberjack_core::anytime::{self, AnytimeConfig, DriverStop, Improvement, Producer, Sink};
+use lumberjack_core::instance::{FixedStatus, Instance, RunnerError};
 use lumberjack_core::model::{Conflict, Limits};
-use lumberjack_core::search::{
-    self, exact, greedy, sbf_classic, wcsp, Budget, SearchStats, Solution, SolverKind, StopReason,
-};
-use lumberjack_core::separation::Separation;
-use lumberjack_core::trajectory::{generate, Discretisation, TrajectorySet};
+use lumberjack_core::search::greedy::greedy;
+use lumberjack_core::search::{wcsp, Budget, Solver, StopReason};
+use lumberjack_core::trajectory::Discretisation;
 use serde::Serialize;
 
+use crate::toulbar2::Toulbar2;
 use crate::wire::{self, AdvisoryDto, DiscretisationDto};
-use crate::{bench, service, toulbar2};
+use crate::{bench, service};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -102,7 +102,7 @@ struct SolveArgs {
     disc: FixedDisc,
     /// Solver for a fixed discretisation: exact, sbf-classic, greedy or toulbar2.
     #[arg(long, default_value = "exact")]
-    solver: SolverKind,
+    solver: Solver,
     /// Time limit in seconds (a fixed discretisation; the anytime ladder uses the file's
     /// `deadline_s`, default 20).
     #[arg(long, default_value_t = 60.0)]
@@ -137,7 +137,7 @@ pub fn main() -> ExitCode {
                 ExitCode::from(1)
             }
         },
-        Command::Solve(args) => run(solve(args)),
+        Command::Solve(args) => run(catch_panic(|| solve(args))),
         Command::ExportWcsp(args) => run(export_wcsp(args)),
         Command::Bench(args) => {
             run(bench::run(args).map_err(|e| CliError::Other(format!("{e:#}"))))
@@ -157,6 +157,20 @@ pub enum CliError {
     Timeout,
     #[error("{0}")]
     Other(String),
+}
+
+/// A panic in a solve is an internal error (exit 1), never a time-out: the message says so.
+fn catch_panic(f: impl FnOnce() -> Result<(), CliError>) -> Result<(), CliError> {
+    catch_unwind(AssertUnwindSafe(f)).unwrap_or_else(|payload| {
+        let message = payload
+            .downcast_ref::<&str>()
+            .map(|s| (*s).to_string())
+            .or_else(|| payload.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "unknown panic".into());
+        Err(CliError::Other(format!(
+            "internal error in the solver: {message}"
+        )))
+    })
 }
 
 fn run(r: Result<(), CliError>) -> ExitCode {
@@ -193,144 +207,85 @@ fn read_conflict(
     Ok((req, conflict))
 }
 
-/// The trajectory sets of a conflict at one discretisation, and how long they took.
-pub fn generate_all(
-    conflict: &Conflict,
-    disc: &Discretisation,
-    budget: &Budget,
-) -> (Vec<TrajectorySet>, Duration) {
-    let t0 = Instant::now();
-    let stop = || budget.check().is_err();
-    let sets = conflict
-        .aircraft
-        .iter()
-        .map(|a| generate(a, &conflict.zones, disc, &stop).set)
-        .collect();
-    (sets, t0.elapsed())
+/// How `solve` ended, as printed in its `status` and mapped to its exit code.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+enum SolveStatus {
+    /// A fixed discretisation searched to the end: the advisory is its optimum.
+    Optimal,
+    /// A solution without proof of optimality (the greedy).
+    Feasible,
+    /// The anytime ladder ran to its top rung.
+    Exhausted,
+    /// Proven: no solution within the search space.
+    NoSolution,
+    /// The greedy found none (which proves nothing).
+    NotFound,
+    Deadline,
+    Cancelled,
+    Steps,
+    Memory,
+    /// ToulBar2 could not be run.
+    NotInstalled,
+    /// ToulBar2 gave an answer that cannot be read.
+    Error,
 }
 
-/// One solver on one fixed discretisation.
-#[derive(Debug, Clone)]
-pub struct FixedRun {
-    pub solution: Option<Solution>,
-    /// Optimal (complete search), feasible (not proven), no solution, or stopped.
-    pub status: &'static str,
-    pub generation: Duration,
-    pub solve: Duration,
-    pub stats: SearchStats,
-    pub trajectories: Vec<usize>,
-    /// Fuel of every aircraft flying direct, kg: costs above it are the paper's "extra fuel".
-    pub direct_fuel_kg: f64,
-}
-
-/// Runs `solver` on `conflict` at `disc` within `timeout` (generation included).
-pub fn run_fixed(
-    conflict: &Conflict,
-    disc: &Discretisation,
-    solver: SolverKind,
-    timeout: Duration,
-    threads: usize,
-) -> FixedRun {
-    let budget = Budget::unlimited().with_timeout(timeout);
-    let (sets, generation) = generate_all(conflict, disc, &budget);
-    let trajectories = sets.iter().map(TrajectorySet::len).collect();
-    let direct_fuel_kg = sets.iter().map(|s| s.direct_fuel_kg).sum();
-    let check_nm = conflict.separation.horizontal_nm + anytime::SOLVER_MARGIN_NM;
-    let sep = Separation::new(conflict, sets.iter().collect(), check_nm);
-    let t0 = Instant::now();
-    let mut stats = SearchStats::default();
-    let stopped = |r: StopReason| {
-        if r == StopReason::Memory {
-            "memory"
-        } else {
-            "timeout"
+impl From<&FixedStatus> for SolveStatus {
+    fn from(s: &FixedStatus) -> Self {
+        match s {
+            FixedStatus::Optimal => SolveStatus::Optimal,
+            FixedStatus::Feasible => SolveStatus::Feasible,
+            FixedStatus::NoSolution => SolveStatus::NoSolution,
+            FixedStatus::NotFound => SolveStatus::NotFound,
+            FixedStatus::Stopped(r) => SolveStatus::from(*r),
+            FixedStatus::Failed(RunnerError::NotInstalled) => SolveStatus::NotInstalled,
+            FixedStatus::Failed(_) => SolveStatus::Error,
         }
-    };
-    let (solution, status) = if budget.check().is_err() {
-        (None, "timeout")
-    } else {
-        match solver {
-            SolverKind::Greedy => {
-                let order: Vec<usize> = (0..sets.len()).collect();
-                match greedy(&sep, &order, &mut budget.meter()) {
-                    Ok(Some(s)) => (Some(s), "feasible"),
-                    Ok(None) => (None, "no_solution_found"),
-                    Err(r) => (None, stopped(r)),
-                }
-            }
-            SolverKind::SbfClassic | SolverKind::Exact => {
-                let out = if solver == SolverKind::Exact {
-                    exact::exact_parallel(&sep, None, &budget, threads, &|_| {})
-                } else {
-                    sbf_classic(&sep, None, &mut budget.meter())
-                };
-                stats = out.stats;
-                match (out.stopped, out.best) {
-                    (None, Some(s)) => (Some(s), "optimal"),
-                    (None, None) => (None, "no_solution"),
-                    (Some(r), best) => (best, stopped(r)),
-                }
-            }
-            SolverKind::Toulbar2 => run_toulbar2(&sep, &budget, timeout.saturating_sub(generation)),
-        }
-    };
-    FixedRun {
-        solution,
-        status,
-        generation,
-        solve: t0.elapsed(),
-        stats,
-        trajectories,
-        direct_fuel_kg,
     }
 }
 
-/// ToulBar2 as the paper runs it: the greedy cost + 1 as `-ub`, the full `.wcsp` export
-/// (counted in the solve time here; `bench` reports it apart).
-fn run_toulbar2(
-    sep: &Separation<'_>,
-    budget: &Budget,
-    timeout: Duration,
-) -> (Option<Solution>, &'static str) {
-    let order: Vec<usize> = (0..sep.aircraft()).collect();
-    let ub = match greedy(sep, &order, &mut budget.meter()) {
-        Ok(g) => g.map(|s| s.cost_g + 1),
-        Err(_) => return (None, "timeout"),
-    };
-    let text = match wcsp::export("lumberjack", sep, ub, &mut budget.meter()) {
-        Ok((text, _, _)) => text,
-        Err(StopReason::Memory) => return (None, "memory"),
-        Err(_) => return (None, "timeout"),
-    };
-    let left = budget
-        .deadline()
-        .map_or(timeout, |d| d.saturating_duration_since(Instant::now()));
-    match toulbar2::solve(&text, ub, left) {
-        Ok(wcsp::Toulbar2Answer::Optimum { cost, values }) => {
-            (Some(solution_of(sep, cost, values)), "optimal")
+impl From<StopReason> for SolveStatus {
+    fn from(r: StopReason) -> Self {
+        match r {
+            StopReason::Deadline => SolveStatus::Deadline,
+            StopReason::Cancelled => SolveStatus::Cancelled,
+            StopReason::Steps => SolveStatus::Steps,
+            StopReason::Memory => SolveStatus::Memory,
         }
-        Ok(wcsp::Toulbar2Answer::Feasible { cost, values }) => {
-            (Some(solution_of(sep, cost, values)), "timeout")
-        }
-        Ok(wcsp::Toulbar2Answer::NoSolution) => (None, "no_solution"),
-        Ok(wcsp::Toulbar2Answer::TimeLimit) | Err(toulbar2::Toulbar2Error::Timeout(_)) => {
-            (None, "timeout")
-        }
-        Ok(wcsp::Toulbar2Answer::Unknown(_)) => (None, "error"),
-        Err(toulbar2::Toulbar2Error::NotInstalled) => (None, "not_installed"),
-        Err(_) => (None, "error"),
     }
 }
 
-/// ToulBar2's values mapped back to trajectories (its cost alone when it printed none).
-fn solution_of(sep: &Separation<'_>, cost: i64, values: Option<Vec<usize>>) -> Solution {
-    values
-        .filter(|v| v.len() == sep.aircraft())
-        .map(|v| Solution::from_choice(sep, v))
-        .unwrap_or(Solution {
-            choice: Vec::new(),
-            cost_g: cost,
-        })
+impl From<DriverStop> for SolveStatus {
+    fn from(s: DriverStop) -> Self {
+        match s {
+            DriverStop::Deadline => SolveStatus::Deadline,
+            DriverStop::Exhausted => SolveStatus::Exhausted,
+            DriverStop::Cancelled => SolveStatus::Cancelled,
+            DriverStop::NoSolution => SolveStatus::NoSolution,
+            DriverStop::Steps => SolveStatus::Steps,
+        }
+    }
+}
+
+impl SolveStatus {
+    /// The exit code's error when no advisory was found (module doc: 3, 4 or 1).
+    fn failure(self, detail: Option<String>) -> CliError {
+        match self {
+            SolveStatus::NoSolution | SolveStatus::NotFound => CliError::NoSolution,
+            SolveStatus::Deadline | SolveStatus::Cancelled | SolveStatus::Steps => {
+                CliError::Timeout
+            }
+            SolveStatus::NotInstalled => CliError::Other("toulbar2 is not installed".into()),
+            SolveStatus::Memory => {
+                CliError::Other("the memory budget ran out before any solution".into())
+            }
+            SolveStatus::Optimal
+            | SolveStatus::Feasible
+            | SolveStatus::Exhausted
+            | SolveStatus::Error => CliError::Other(detail.unwrap_or_else(|| "no advisory".into())),
+        }
+    }
 }
 
 #[derive(Debug, Serialize)]
@@ -338,7 +293,7 @@ struct SolveReport {
     mode: &'static str,
     solver: &'static str,
     discretisation: Option<DiscretisationDto>,
-    status: &'static str,
+    status: SolveStatus,
     cost_g: Option<i64>,
     trajectories: Vec<usize>,
     generation_ms: f64,
@@ -346,6 +301,9 @@ struct SolveReport {
     nodes: u64,
     compat_checks: u64,
     advisory: Option<AdvisoryDto>,
+    /// Why an external solver failed, when it did.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    error: Option<String>,
 }
 
 struct Latest(Mutex<Option<Improvement>>);
@@ -369,87 +327,117 @@ fn solve(args: SolveArgs) -> Result<(), CliError> {
     };
     let (req, conflict) = read_conflict(&args.file, &limits)?;
     let disc = args.disc.get().map_err(CliError::Usage)?;
+    let workers = args
+        .workers
+        .unwrap_or(AnytimeConfig::default().workers)
+        .max(1);
     let report = match disc {
         None => {
-            let deadline = req
+            let deadline_s = req
                 .deadline_s(f64::MAX)
                 .map_err(|e| CliError::Usage(e.to_string()))?;
-            let cfg = AnytimeConfig {
-                workers: args.workers.unwrap_or(AnytimeConfig::default().workers),
-                ..AnytimeConfig::default()
-            };
-            let budget = Budget::unlimited().with_timeout(Duration::from_secs_f64(deadline));
-            let sink = Latest(Mutex::new(None));
-            let t0 = Instant::now();
-            let result = anytime::solve_anytime(&conflict, &cfg, &budget, &sink);
-            let best = result.best;
-            SolveReport {
-                mode: "anytime",
-                solver: best.as_ref().map_or("exact", |b| b.producer.as_str()),
-                discretisation: best.as_ref().map(|b| b.discretisation.into()),
-                status: wire::done_reason(result.stop),
-                cost_g: best.as_ref().map(|b| b.cost_g),
-                trajectories: Vec::new(),
-                generation_ms: 0.0,
-                solve_ms: t0.elapsed().as_secs_f64() * 1000.0,
-                nodes: 0,
-                compat_checks: 0,
-                advisory: best.as_ref().map(AdvisoryDto::from_improvement),
-            }
+            solve_anytime(&conflict, Duration::from_secs_f64(deadline_s), workers)
         }
-        Some(d) => {
-            let timeout = Duration::from_secs_f64(args.timeout_s);
-            let threads = args
-                .workers
-                .unwrap_or(AnytimeConfig::default().workers)
-                .max(1);
-            let run = run_fixed(&conflict, &d, args.solver, timeout, threads);
-            let advisory = run
-                .solution
-                .as_ref()
-                .filter(|s| !s.choice.is_empty())
-                .map(|s| {
-                    let budget = Budget::unlimited();
-                    let (sets, _) = generate_all(&conflict, &d, &budget);
-                    let refs: Vec<&TrajectorySet> = sets.iter().collect();
-                    AdvisoryDto::from_improvement(&Improvement {
-                        seq: 1,
-                        elapsed: run.generation + run.solve,
-                        producer: match args.solver {
-                            SolverKind::Greedy => Producer::Greedy,
-                            _ => Producer::Exact,
-                        },
-                        discretisation: d,
-                        proven_optimal: run.status == "optimal",
-                        cost_g: s.cost_g,
-                        advisory: advisory::build(&conflict, &refs, &s.choice),
-                    })
-                });
-            SolveReport {
-                mode: "fixed",
-                solver: args.solver.as_str(),
-                discretisation: Some(d.into()),
-                status: run.status,
-                cost_g: run.solution.as_ref().map(|s| s.cost_g),
-                trajectories: run.trajectories,
-                generation_ms: run.generation.as_secs_f64() * 1000.0,
-                solve_ms: run.solve.as_secs_f64() * 1000.0,
-                nodes: run.stats.nodes,
-                compat_checks: run.stats.compat_checks,
-                advisory,
-            }
-        }
+        Some(d) => solve_fixed(
+            &conflict,
+            d,
+            args.solver,
+            Duration::from_secs_f64(args.timeout_s),
+            workers,
+        ),
     };
     let json = serde_json::to_string_pretty(&report).map_err(|e| CliError::Other(e.to_string()))?;
     println!("{json}");
-    match (report.cost_g, report.status) {
-        (Some(_), _) => Ok(()),
-        (None, "no_solution") | (None, "no_solution_found") => Err(CliError::NoSolution),
-        (None, "not_installed") => Err(CliError::Other("toulbar2 is not installed".into())),
-        (None, "error") => Err(CliError::Other(
-            "toulbar2 gave an answer we cannot read".into(),
-        )),
-        (None, _) => Err(CliError::Timeout),
+    match report.cost_g {
+        Some(_) => Ok(()),
+        None => Err(report.status.failure(report.error)),
+    }
+}
+
+/// The anytime ladder, as the service runs it, until `deadline`.
+fn solve_anytime(conflict: &Conflict, deadline: Duration, workers: usize) -> SolveReport {
+    let cfg = AnytimeConfig {
+        workers,
+        ..AnytimeConfig::default()
+    };
+    let budget = Budget::unlimited().with_timeout(deadline);
+    let sink = Latest(Mutex::new(None));
+    let t0 = Instant::now();
+    let result = anytime::solve_anytime(conflict, &cfg, &budget, &sink);
+    let elapsed = t0.elapsed();
+    let best = result.best;
+    SolveReport {
+        mode: "anytime",
+        solver: best.as_ref().map_or("exact", |b| b.producer.name()),
+        discretisation: best.as_ref().map(|b| b.discretisation.into()),
+        status: result.stop.into(),
+        cost_g: best.as_ref().map(|b| b.cost_g),
+        trajectories: Vec::new(),
+        generation_ms: 0.0,
+        solve_ms: elapsed.as_secs_f64() * 1000.0,
+        nodes: 0,
+        compat_checks: 0,
+        advisory: best
+            .as_ref()
+            .map(|b| AdvisoryDto::from_improvement(b, 1, elapsed)),
+        error: None,
+    }
+}
+
+/// One solver on one discretisation, within `timeout` (generation included).
+fn solve_fixed(
+    conflict: &Conflict,
+    disc: Discretisation,
+    solver: Solver,
+    timeout: Duration,
+    workers: usize,
+) -> SolveReport {
+    let t0 = Instant::now();
+    let budget = Budget::unlimited().with_timeout(timeout);
+    let report = |status: SolveStatus| SolveReport {
+        mode: "fixed",
+        solver: solver.name(),
+        discretisation: Some(disc.into()),
+        status,
+        cost_g: None,
+        trajectories: Vec::new(),
+        generation_ms: t0.elapsed().as_secs_f64() * 1000.0,
+        solve_ms: 0.0,
+        nodes: 0,
+        compat_checks: 0,
+        advisory: None,
+        error: None,
+    };
+    let instance = match Instance::generate(conflict, disc, &budget) {
+        Ok(instance) => instance,
+        Err(r) => return report(r.into()),
+    };
+    let generated = t0.elapsed();
+    let out = instance.solve(solver, &budget, workers, &Toulbar2);
+    let elapsed = t0.elapsed();
+    let advisory = out.solution.as_ref().map(|s| {
+        let imp = Improvement {
+            producer: Producer::Solver(solver),
+            discretisation: disc,
+            proven_optimal: out.status == FixedStatus::Optimal,
+            cost_g: s.cost_g,
+            advisory: instance.advisory(&s.choice),
+        };
+        AdvisoryDto::from_improvement(&imp, 1, elapsed)
+    });
+    SolveReport {
+        trajectories: instance.trajectory_counts(),
+        generation_ms: generated.as_secs_f64() * 1000.0,
+        solve_ms: (elapsed - generated).as_secs_f64() * 1000.0,
+        nodes: out.stats.nodes,
+        compat_checks: out.stats.compat_checks,
+        cost_g: out.solution.as_ref().map(|s| s.cost_g),
+        advisory,
+        error: match &out.status {
+            FixedStatus::Failed(e) => Some(format!("{solver}: {e}", solver = solver.name())),
+            _ => None,
+        },
+        ..report((&out.status).into())
     }
 }
 
@@ -459,19 +447,19 @@ fn export_wcsp(args: ExportArgs) -> Result<(), CliError> {
         CliError::Usage("export-wcsp needs --segments, --max-orders and --granularity".into())
     })?;
     let budget = Budget::unlimited();
-    let (sets, _) = generate_all(&conflict, &disc, &budget);
-    let check_nm = conflict.separation.horizontal_nm + anytime::SOLVER_MARGIN_NM;
-    let sep = Separation::new(&conflict, sets.iter().collect(), check_nm);
+    let stopped = |r: StopReason| CliError::Other(format!("export stopped: {r:?}"));
+    let instance = Instance::generate(&conflict, disc, &budget).map_err(stopped)?;
+    let sep = instance.separation();
     let ub = if args.greedy_ub {
-        let order: Vec<usize> = (0..sets.len()).collect();
+        let order: Vec<usize> = (0..sep.aircraft()).collect();
         greedy(&sep, &order, &mut budget.meter())
-            .map_err(|r| CliError::Other(r.as_str().into()))?
+            .map_err(stopped)?
             .map(|s| s.cost_g + 1)
     } else {
         None
     };
-    let (text, _, _) = search::wcsp::export("lumberjack", &sep, ub, &mut budget.meter())
-        .map_err(|r| CliError::Other(format!("export stopped: {}", r.as_str())))?;
+    let (text, _, _) =
+        wcsp::export("lumberjack", &sep, ub, &mut budget.meter()).map_err(stopped)?;
     print!("{text}");
     Ok(())
 }

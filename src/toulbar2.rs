@@ -8,7 +8,9 @@ use std::path::PathBuf;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+use lumberjack_core::instance::{RunnerError, WcspRunner};
 use lumberjack_core::search::wcsp::{parse_toulbar2_output, Toulbar2Answer};
+use lumberjack_core::search::Budget;
 
 /// Why ToulBar2 could not be run.
 #[derive(Debug, thiserror::Error)]
@@ -19,6 +21,29 @@ pub enum Toulbar2Error {
     Io(#[from] std::io::Error),
     #[error("toulbar2 was killed after the {0:?} wall-clock timeout")]
     Timeout(Duration),
+}
+
+/// ToulBar2 as the core's [`WcspRunner`]: the wall-clock limit is the budget's deadline.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Toulbar2;
+
+impl WcspRunner for Toulbar2 {
+    fn run(
+        &self,
+        wcsp: &str,
+        ub: Option<i64>,
+        budget: &Budget,
+    ) -> Result<Toulbar2Answer, RunnerError> {
+        let timeout = budget.deadline().map_or(Duration::MAX, |d| {
+            d.saturating_duration_since(Instant::now())
+        });
+        match solve(wcsp, ub, timeout) {
+            Ok(answer) => Ok(answer),
+            Err(Toulbar2Error::Timeout(_)) => Ok(Toulbar2Answer::TimeLimit),
+            Err(Toulbar2Error::NotInstalled) => Err(RunnerError::NotInstalled),
+            Err(Toulbar2Error::Io(e)) => Err(RunnerError::Io(e.to_string())),
+        }
+    }
 }
 
 /// The binary to run: `LUMBERJACK_TOULBAR2` or `toulbar2` on the `PATH`.

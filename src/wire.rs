@@ -9,6 +9,7 @@ use lumberjack_core::geometry::{GeoPoint, Vec2};
 use lumberjack_core::model::{
     AircraftSpec, Conflict, ConflictSpec, Limits, Performance, Position, ZoneSpec,
 };
+use lumberjack_core::search::StopReason;
 use lumberjack_core::trajectory::{Discretisation, OrderKind};
 use serde::{Deserialize, Serialize};
 
@@ -447,12 +448,14 @@ fn order_dto(kind: &OrderKind, t_s: f64, text: String) -> OrderDto {
 }
 
 impl AdvisoryDto {
-    pub fn from_improvement(imp: &Improvement) -> Self {
+    /// The wire form of an improvement, stamped with its `seq` and its time since the
+    /// request's arrival (the core stamps neither).
+    pub fn from_improvement(imp: &Improvement, seq: u64, elapsed: std::time::Duration) -> Self {
         let a = &imp.advisory;
         AdvisoryDto {
-            seq: imp.seq,
-            elapsed_ms: imp.elapsed.as_millis() as u64,
-            solver: imp.producer.as_str(),
+            seq,
+            elapsed_ms: u64::try_from(elapsed.as_millis()).unwrap_or(u64::MAX),
+            solver: imp.producer.name(),
             discretisation: imp.discretisation.into(),
             proven_optimal: imp.proven_optimal,
             cost_g: imp.cost_g,
@@ -509,18 +512,29 @@ impl From<&Progress> for ProgressDto {
         let (phase, reason) = match p.phase {
             Phase::Started => ("started", None),
             Phase::Finished => ("finished", None),
-            Phase::Abandoned(r) => ("abandoned", Some(r.as_str())),
+            Phase::Abandoned(r) => ("abandoned", Some(abandon_reason(r))),
         };
         ProgressDto {
             phase,
             discretisation: p.discretisation.into(),
-            elapsed_ms: p.elapsed.as_millis() as u64,
+            // Stamped by the service's log, the one place that reads the time.
+            elapsed_ms: 0,
             trajectories: p.trajectories.clone(),
             nodes: p.stats.nodes,
             compat_checks: p.stats.compat_checks,
             improved: p.improved,
             reason,
         }
+    }
+}
+
+/// The wire name of why a rung was abandoned (a step budget only exists offline).
+fn abandon_reason(r: StopReason) -> &'static str {
+    match r {
+        StopReason::Deadline => "deadline",
+        StopReason::Cancelled => "cancelled",
+        StopReason::Steps => "steps",
+        StopReason::Memory => "memory",
     }
 }
 
@@ -535,8 +549,10 @@ pub struct DoneDto {
 /// The wire name of a driver stop (a step budget only exists offline; it reads as a deadline).
 pub fn done_reason(stop: DriverStop) -> &'static str {
     match stop {
-        DriverStop::Steps => "deadline",
-        other => other.as_str(),
+        DriverStop::Deadline | DriverStop::Steps => "deadline",
+        DriverStop::Exhausted => "exhausted",
+        DriverStop::Cancelled => "cancelled",
+        DriverStop::NoSolution => "no_solution",
     }
 }
 

@@ -86,12 +86,11 @@ pub struct SolveSink {
 
 impl Sink for SolveSink {
     fn improvement(&self, imp: &Improvement) {
-        let dto = AdvisoryDto::from_improvement(imp);
+        let dto = AdvisoryDto::from_improvement(imp, 0, std::time::Duration::ZERO);
         if let Err(e) = verify(&self.spec, &dto) {
             self.metrics.verify_failures.inc();
             tracing::error!(
                 conflict_id = %self.solve.id,
-                driver_seq = imp.seq,
                 solver = dto.solver,
                 error = %e,
                 "advisory failed the independent re-check; not sent"
@@ -109,8 +108,7 @@ impl Sink for SolveSink {
                 self.metrics.advisories_suppressed.inc();
                 tracing::warn!(
                     conflict_id = %self.solve.id,
-                    driver_seq = imp.seq,
-                    "advisory not sent: its extra fuel is above the previous one's"
+                        "advisory not sent: its extra fuel is above the previous one's"
                 );
             }
             Pushed::Closed => {}
@@ -163,7 +161,7 @@ pub fn start(
             let outcome = match result {
                 Ok(r) => {
                     tracing::debug!(
-                        stop = r.stop.as_str(),
+                        stop = ?r.stop,
                         improvements = r.improvements,
                         ms = started.elapsed().as_millis() as u64,
                         "driver returned"

@@ -690,10 +690,13 @@ mod tests {
         struct Collect(Mutex<Vec<AdvisoryDto>>);
         impl Sink for Collect {
             fn improvement(&self, i: &Improvement) {
-                self.0
-                    .lock()
-                    .expect("lock")
-                    .push(AdvisoryDto::from_improvement(i));
+                let mut got = self.0.lock().expect("lock");
+                let seq = got.len() as u64 + 1;
+                got.push(AdvisoryDto::from_improvement(
+                    i,
+                    seq,
+                    std::time::Duration::ZERO,
+                ));
             }
         }
         for e in crate::examples::EXAMPLES {

@@ -15,41 +15,47 @@
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
-use std::time::{Duration, Instant};
 
-use crate::advisory::{self, Advisory};
+use crate::advisory::Advisory;
+use crate::instance::Instance;
 use crate::model::Conflict;
 use crate::search::exact::{exact_shared, SharedBound};
 use crate::search::greedy::greedy_best;
-use crate::search::{Budget, SearchStats, Solution, StopReason};
-use crate::separation::Separation;
-use crate::trajectory::{generate, Discretisation, TrajectorySet};
+use crate::search::{Budget, SearchStats, Solution, Solver, StopReason};
+use crate::trajectory::Discretisation;
 
-/// The solver that produced an advisory.
+/// What produced an advisory.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Producer {
-    /// The direct flights: no conflict to solve.
+    /// The direct flights are already separated: no search, no orders.
     Direct,
-    Greedy,
-    Exact,
+    Solver(Solver),
 }
 
 impl Producer {
-    pub fn as_str(self) -> &'static str {
+    /// Every producer, for contract tests over the wire's names.
+    pub const ALL: [Producer; 5] = [
+        Producer::Direct,
+        Producer::Solver(Solver::Exact),
+        Producer::Solver(Solver::SbfClassic),
+        Producer::Solver(Solver::Greedy),
+        Producer::Solver(Solver::Toulbar2),
+    ];
+
+    /// The name in results and on the wire: `direct`, or the solver's name.
+    pub fn name(self) -> &'static str {
         match self {
             Producer::Direct => "direct",
-            Producer::Greedy => "greedy",
-            Producer::Exact => "exact",
+            Producer::Solver(s) => s.name(),
         }
     }
 }
 
-/// A better solution, as pushed to the sink.
+/// A better solution, as pushed to the sink. It carries no sequence number and no time: the
+/// sink sees improvements one at a time, in order, and stamps them itself (the core reads no
+/// clock but through the budget).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Improvement {
-    /// 1, 2, ... in the order pushed.
-    pub seq: u64,
-    pub elapsed: Duration,
     pub producer: Producer,
     pub discretisation: Discretisation,
     /// True when the search proved it optimal within its discretisation.
@@ -71,12 +77,23 @@ pub enum Phase {
 pub struct Progress {
     pub discretisation: Discretisation,
     pub phase: Phase,
-    pub elapsed: Duration,
-    /// Legal trajectories per aircraft (empty on `Started`).
+    /// Legal trajectories per aircraft (empty on `Started`, and when generation was given up).
     pub trajectories: Vec<usize>,
     pub stats: SearchStats,
     /// True when this rung lowered the best cost.
     pub improved: bool,
+}
+
+impl Progress {
+    fn started(discretisation: Discretisation) -> Self {
+        Self {
+            discretisation,
+            phase: Phase::Started,
+            trajectories: Vec::new(),
+            stats: SearchStats::default(),
+            improved: false,
+        }
+    }
 }
 
 /// Receives results while the driver runs; called from worker threads, one call at a time.
@@ -99,29 +116,25 @@ pub enum DriverStop {
 }
 
 impl DriverStop {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            DriverStop::Deadline => "deadline",
-            DriverStop::Exhausted => "exhausted",
-            DriverStop::Cancelled => "cancelled",
-            DriverStop::NoSolution => "no_solution",
-            DriverStop::Steps => "steps",
+    /// The driver's end when the budget stopped it. A rung over its memory budget is
+    /// abandoned, not the solve, so `Memory` only ends the driver when nothing else can run:
+    /// then the ladder is as done as it will get.
+    fn of(reason: StopReason) -> Self {
+        match reason {
+            StopReason::Deadline => DriverStop::Deadline,
+            StopReason::Cancelled => DriverStop::Cancelled,
+            StopReason::Steps => DriverStop::Steps,
+            StopReason::Memory => DriverStop::Exhausted,
         }
     }
 }
 
 /// Settings of one anytime solve.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub struct AnytimeConfig {
     pub ladder: Vec<Discretisation>,
     pub workers: usize,
-    /// Added to the requested separation inside the solver, so that an emitted advisory keeps
-    /// a margin over the minimum when re-checked from its rounded breakpoints.
-    pub margin_nm: f64,
 }
-
-/// Added to the separation inside the solver (about 6 ft).
-pub const SOLVER_MARGIN_NM: f64 = 0.001;
 
 /// Rungs of growing size: the first answers in milliseconds, the last are the paper's
 /// largest settings (Table 1, Table 2).
@@ -154,7 +167,6 @@ impl Default for AnytimeConfig {
         Self {
             ladder: default_ladder(),
             workers: std::thread::available_parallelism().map_or(1, |n| n.get()),
-            margin_nm: SOLVER_MARGIN_NM,
         }
     }
 }
@@ -164,77 +176,84 @@ impl Default for AnytimeConfig {
 pub struct AnytimeResult {
     pub stop: DriverStop,
     pub best: Option<Improvement>,
+    /// Improvements pushed to the sink.
     pub improvements: u64,
 }
 
-struct Shared<'a> {
+/// What the workers of one solve share: the bound every search prunes with, and the best
+/// improvement, under the one lock that orders what reaches the sink.
+struct Driver<'a> {
     conflict: &'a Conflict,
     sink: &'a dyn Sink,
-    started: Instant,
     bound: SharedBound,
-    state: Mutex<State>,
+    best: Mutex<Best>,
 }
 
+/// The best improvement so far.
 #[derive(Default)]
-struct State {
-    seq: u64,
-    best: Option<Improvement>,
-    /// The rung that produced the best, to mark it optimal when that rung completes.
-    best_rung: Option<usize>,
+struct Best {
+    pushed: u64,
+    improvement: Option<Improvement>,
+    /// The rung that produced it, to mark it optimal when that rung completes.
+    rung: Option<usize>,
 }
 
-impl Shared<'_> {
-    fn offer(
-        &self,
-        sets: &[&TrajectorySet],
-        sol: &Solution,
-        producer: Producer,
-        rung: usize,
-        disc: Discretisation,
-        proven_optimal: bool,
-    ) -> bool {
-        let Ok(mut st) = self.state.lock() else {
+/// A solution offered to the driver, with where it comes from.
+struct Offer<'i> {
+    instance: &'i Instance<'i>,
+    rung: usize,
+    producer: Producer,
+    proven_optimal: bool,
+}
+
+impl Driver<'_> {
+    /// Pushes `sol` if it is strictly cheaper than the best, or the best itself now proven
+    /// optimal by its own rung; true when it pushed.
+    fn offer(&self, sol: &Solution, from: Offer<'_>) -> bool {
+        let Ok(mut best) = self.best.lock() else {
             return false;
         };
-        let current = st.best.as_ref().map_or(i64::MAX, |b| b.cost_g);
-        let confirms = proven_optimal && sol.cost_g == current && st.best_rung == Some(rung);
+        let current = best.improvement.as_ref().map_or(i64::MAX, |b| b.cost_g);
+        let confirms = from.proven_optimal && sol.cost_g == current && best.rung == Some(from.rung);
         if sol.cost_g >= current && !confirms {
             return false;
         }
-        if confirms && st.best.as_ref().is_some_and(|b| b.proven_optimal) {
+        if confirms && best.improvement.as_ref().is_some_and(|b| b.proven_optimal) {
             return false;
         }
         self.bound.offer(sol.cost_g);
-        st.seq += 1;
         let imp = Improvement {
-            seq: st.seq,
-            elapsed: self.started.elapsed(),
-            producer,
-            discretisation: disc,
-            proven_optimal,
+            producer: from.producer,
+            discretisation: from.instance.discretisation(),
+            proven_optimal: from.proven_optimal,
             cost_g: sol.cost_g,
-            advisory: advisory::build(self.conflict, sets, &sol.choice),
+            advisory: from.instance.advisory(&sol.choice),
         };
         self.sink.improvement(&imp);
-        st.best = Some(imp);
-        st.best_rung = Some(rung);
+        best.pushed += 1;
+        best.improvement = Some(imp);
+        best.rung = Some(from.rung);
         true
     }
 
     fn progress(&self, p: Progress) {
-        if let Ok(_guard) = self.state.lock() {
+        if let Ok(_guard) = self.best.lock() {
             self.sink.progress(&p);
         }
     }
-}
 
-fn stop_of(r: StopReason) -> DriverStop {
-    match r {
-        StopReason::Deadline => DriverStop::Deadline,
-        StopReason::Cancelled => DriverStop::Cancelled,
-        StopReason::Steps => DriverStop::Steps,
-        // A rung over its memory is abandoned, not the solve; this is not reached.
-        StopReason::Memory => DriverStop::Exhausted,
+    fn finish(self, stop: DriverStop) -> AnytimeResult {
+        let best = self.best.into_inner().unwrap_or_default();
+        let stop = if stop == DriverStop::Exhausted && best.improvement.is_none() {
+            DriverStop::NoSolution
+        } else {
+            stop
+        };
+        AnytimeResult {
+            stop,
+            improvements: best.pushed,
+            best: best.improvement,
+        }
     }
 }
 
@@ -245,33 +264,17 @@ pub fn solve_anytime(
     budget: &Budget,
     sink: &dyn Sink,
 ) -> AnytimeResult {
-    let shared = Shared {
+    let driver = Driver {
         conflict,
         sink,
-        started: Instant::now(),
         bound: SharedBound::new(None),
-        state: Mutex::new(State::default()),
+        best: Mutex::new(Best::default()),
     };
-    let check_nm = conflict.separation.horizontal_nm + cfg.margin_nm;
-
-    // Already separated? Then no orders at all.
-    let direct_disc = Discretisation::new(1, 0, 1);
-    let direct: Vec<TrajectorySet> = conflict
-        .aircraft
-        .iter()
-        .map(|a| generate(a, &conflict.zones, &direct_disc, &|| false).set)
-        .collect();
-    if direct.iter().all(|s| s.direct_index == Some(0)) {
-        let sep = Separation::new(conflict, direct.iter().collect(), check_nm);
-        let choice = vec![0; direct.len()];
-        let sol = Solution::from_choice(&sep, choice);
-        if sol.is_feasible(&sep) {
-            let sets: Vec<&TrajectorySet> = direct.iter().collect();
-            shared.offer(&sets, &sol, Producer::Direct, usize::MAX, direct_disc, true);
-            return finish(shared, DriverStop::Exhausted);
-        }
+    match direct_flights(&driver, budget) {
+        Ok(true) => return driver.finish(DriverStop::Exhausted),
+        Ok(false) => {}
+        Err(r) => return driver.finish(DriverStop::of(r)),
     }
-
     let next = AtomicUsize::new(0);
     let workers = if budget.has_step_limit() {
         1
@@ -282,34 +285,56 @@ pub fn solve_anytime(
     let sweep = workers >= 2 && conflict.aircraft.len() >= GREEDY_SWEEP_MIN_AIRCRAFT;
     std::thread::scope(|scope| {
         for w in 0..workers {
-            let (shared, stopped, next) = (&shared, &stopped, &next);
-            scope.spawn(move || loop {
-                if sweep && w == 1 {
-                    if let Err(r) = greedy_sweep(shared, budget, &cfg.ladder, check_nm) {
-                        record(stopped, r);
-                        return;
+            let (driver, stopped, next) = (&driver, &stopped, &next);
+            scope.spawn(move || {
+                let run = || -> Result<(), StopReason> {
+                    if sweep && w == 1 {
+                        greedy_sweep(driver, budget, &cfg.ladder)?;
                     }
-                }
-                if let Err(r) = budget.check() {
-                    record(stopped, r);
-                    return;
-                }
-                let rung = next.fetch_add(1, Ordering::Relaxed);
-                let Some(&disc) = cfg.ladder.get(rung) else {
-                    return;
+                    loop {
+                        budget.check()?;
+                        let rung = next.fetch_add(1, Ordering::Relaxed);
+                        let Some(&disc) = cfg.ladder.get(rung) else {
+                            return Ok(());
+                        };
+                        run_rung(driver, budget, rung, disc)?;
+                    }
                 };
-                if let Err(r) = run_rung(shared, budget, rung, disc, check_nm) {
-                    record(stopped, r);
-                    return;
+                if let Err(r) = run() {
+                    if let Ok(mut s) = stopped.lock() {
+                        s.get_or_insert(r);
+                    }
                 }
             });
         }
     });
     let stop = match stopped.lock().ok().and_then(|s| *s) {
-        Some(r) => stop_of(r),
+        Some(r) => DriverStop::of(r),
         None => DriverStop::Exhausted,
     };
-    finish(shared, stop)
+    driver.finish(stop)
+}
+
+/// If the direct flights are already separated, that is the only advisory (no orders); true
+/// when it was.
+fn direct_flights(driver: &Driver<'_>, budget: &Budget) -> Result<bool, StopReason> {
+    let instance = Instance::generate(driver.conflict, Discretisation::new(1, 0, 1), budget)?;
+    if !instance.sets().iter().all(|s| s.direct_index == Some(0)) {
+        return Ok(false);
+    }
+    let sep = instance.separation();
+    let sol = Solution::from_choice(&sep, vec![0; sep.aircraft()]);
+    if !sol.is_feasible(&sep) {
+        return Ok(false);
+    }
+    let from = Offer {
+        instance: &instance,
+        rung: usize::MAX,
+        producer: Producer::Direct,
+        proven_optimal: true,
+    };
+    driver.offer(&sol, from);
+    Ok(true)
 }
 
 /// From this many aircraft on, one worker first runs the greedy over the whole ladder, largest
@@ -317,121 +342,92 @@ pub fn solve_anytime(
 /// finds that a greedy on a large rung beats an exact answer on a small one.
 pub const GREEDY_SWEEP_MIN_AIRCRAFT: usize = 6;
 
-/// Greedy on every rung, largest first; each improvement goes to the sink.
+/// Greedy on every rung, largest first; each improvement goes to the sink. A rung over the
+/// memory budget is skipped (the rung worker reports it when it reaches it).
 fn greedy_sweep(
-    shared: &Shared<'_>,
+    driver: &Driver<'_>,
     budget: &Budget,
     ladder: &[Discretisation],
-    check_nm: f64,
 ) -> Result<(), StopReason> {
-    let conflict = shared.conflict;
-    let stop = || budget.check().is_err();
     for (rung, &disc) in ladder.iter().enumerate().rev() {
-        budget.check()?;
-        let sets: Vec<TrajectorySet> = conflict
-            .aircraft
-            .iter()
-            .map(|a| generate(a, &conflict.zones, &disc, &stop).set)
-            .collect();
-        budget.check()?;
-        let refs: Vec<&TrajectorySet> = sets.iter().collect();
-        let sep = Separation::new(conflict, refs.clone(), check_nm);
+        let instance = match Instance::generate(driver.conflict, disc, budget) {
+            Ok(instance) => instance,
+            Err(StopReason::Memory) => continue,
+            Err(r) => return Err(r),
+        };
+        let sep = instance.separation();
         if let Some(sol) = greedy_best(&sep, &mut budget.meter())? {
-            shared.offer(&refs, &sol, Producer::Greedy, rung, disc, false);
+            let from = Offer {
+                instance: &instance,
+                rung,
+                producer: Producer::Solver(Solver::Greedy),
+                proven_optimal: false,
+            };
+            driver.offer(&sol, from);
         }
     }
     Ok(())
 }
 
-fn record(stopped: &Mutex<Option<StopReason>>, r: StopReason) {
-    if let Ok(mut s) = stopped.lock() {
-        s.get_or_insert(r);
-    }
-}
-
-fn finish(shared: Shared<'_>, stop: DriverStop) -> AnytimeResult {
-    let st = shared.state.into_inner().unwrap_or_default();
-    let stop = if stop == DriverStop::Exhausted && st.best.is_none() {
-        DriverStop::NoSolution
-    } else {
-        stop
-    };
-    AnytimeResult {
-        stop,
-        improvements: st.seq,
-        best: st.best,
-    }
-}
-
-/// One rung; `Err` only for reasons that stop the whole solve.
+/// One rung: generate, greedy, then the exact search below the shared bound. `Err` only for
+/// reasons that stop the whole solve; a rung over its memory budget is abandoned and reported.
 fn run_rung(
-    shared: &Shared<'_>,
+    driver: &Driver<'_>,
     budget: &Budget,
     rung: usize,
     disc: Discretisation,
-    check_nm: f64,
 ) -> Result<(), StopReason> {
-    let conflict = shared.conflict;
-    shared.progress(Progress {
-        discretisation: disc,
-        phase: Phase::Started,
-        elapsed: shared.started.elapsed(),
-        trajectories: Vec::new(),
-        stats: SearchStats::default(),
-        improved: false,
-    });
-    let stop = || budget.check().is_err();
-    let mut sets = Vec::with_capacity(conflict.aircraft.len());
-    let mut bytes = 0;
-    for a in &conflict.aircraft {
-        let g = generate(a, &conflict.zones, &disc, &stop);
-        if g.interrupted {
-            budget.check()?;
-        }
-        bytes += g.set.heap_bytes();
-        sets.push(g.set);
-    }
-    let counts: Vec<usize> = sets.iter().map(TrajectorySet::len).collect();
-    let abandon = |reason, stats| {
-        shared.progress(Progress {
+    driver.progress(Progress::started(disc));
+    let abandon = |reason, trajectories, stats| {
+        driver.progress(Progress {
             discretisation: disc,
             phase: Phase::Abandoned(reason),
-            elapsed: shared.started.elapsed(),
-            trajectories: counts.clone(),
+            trajectories,
             stats,
             improved: false,
         });
     };
-    if bytes > budget.memory_limit_bytes {
-        abandon(StopReason::Memory, SearchStats::default());
-        return Ok(());
-    }
-    let refs: Vec<&TrajectorySet> = sets.iter().collect();
-    let sep = Separation::new(conflict, refs.clone(), check_nm);
+    let instance = match Instance::generate(driver.conflict, disc, budget) {
+        Ok(instance) => instance,
+        Err(StopReason::Memory) => {
+            abandon(StopReason::Memory, Vec::new(), SearchStats::default());
+            return Ok(());
+        }
+        Err(r) => return Err(r),
+    };
+    let counts = instance.trajectory_counts();
+    let sep = instance.separation();
+    let offer = |sol: &Solution, producer, proven_optimal| {
+        let from = Offer {
+            instance: &instance,
+            rung,
+            producer,
+            proven_optimal,
+        };
+        driver.offer(sol, from)
+    };
+    let exact = Producer::Solver(Solver::Exact);
     let mut improved = false;
     let mut meter = budget.meter();
     match greedy_best(&sep, &mut meter) {
-        Ok(Some(sol)) => {
-            improved |= shared.offer(&refs, &sol, Producer::Greedy, rung, disc, false);
-        }
+        Ok(Some(sol)) => improved |= offer(&sol, Producer::Solver(Solver::Greedy), false),
         Ok(None) => {}
         Err(r) => {
-            abandon(r, SearchStats::default());
+            abandon(r, counts, SearchStats::default());
             return Err(r);
         }
     }
-    let outcome = exact_shared(&sep, &shared.bound, &mut meter, &mut |sol| {
-        improved |= shared.offer(&refs, sol, Producer::Exact, rung, disc, false);
+    let outcome = exact_shared(&sep, &driver.bound, &mut meter, &mut |sol| {
+        improved |= offer(sol, exact, false);
     });
     match outcome.stopped {
         None => {
             if let Some(sol) = &outcome.best {
-                shared.offer(&refs, sol, Producer::Exact, rung, disc, true);
+                offer(sol, exact, true);
             }
-            shared.progress(Progress {
+            driver.progress(Progress {
                 discretisation: disc,
                 phase: Phase::Finished,
-                elapsed: shared.started.elapsed(),
                 trajectories: counts,
                 stats: outcome.stats,
                 improved,
@@ -439,11 +435,11 @@ fn run_rung(
             Ok(())
         }
         Some(StopReason::Memory) => {
-            abandon(StopReason::Memory, outcome.stats);
+            abandon(StopReason::Memory, counts, outcome.stats);
             Ok(())
         }
         Some(r) => {
-            abandon(r, outcome.stats);
+            abandon(r, counts, outcome.stats);
             Err(r)
         }
     }
@@ -454,6 +450,7 @@ mod tests {
     use super::*;
     use crate::model::Limits;
     use crate::scenario::{self, Noise};
+    use std::time::{Duration, Instant};
 
     #[derive(Default)]
     struct Collect(Mutex<Vec<Improvement>>, Mutex<Vec<Progress>>);
@@ -471,7 +468,6 @@ mod tests {
         AnytimeConfig {
             ladder: default_ladder().into_iter().take(5).collect(),
             workers: 2,
-            margin_nm: SOLVER_MARGIN_NM,
         }
     }
 
@@ -489,7 +485,6 @@ mod tests {
         assert!(!imps.is_empty());
         for w in imps.windows(2) {
             assert!(w[1].cost_g <= w[0].cost_g);
-            assert_eq!(w[1].seq, w[0].seq + 1);
         }
         for imp in imps.iter() {
             let min = imp.advisory.min_separation_nm.expect("pairs");
@@ -499,6 +494,7 @@ mod tests {
             r.best.as_ref().map(|b| b.cost_g),
             imps.last().map(|b| b.cost_g)
         );
+        assert_eq!(r.improvements, imps.len() as u64);
         let progress = sink.1.lock().expect("lock");
         assert_eq!(
             progress
@@ -520,6 +516,7 @@ mod tests {
         let imps = sink.0.lock().expect("lock");
         assert_eq!(imps.len(), 1);
         assert_eq!(imps[0].producer, Producer::Direct);
+        assert_eq!(r.improvements, 1);
         assert!(imps[0]
             .advisory
             .aircraft
@@ -573,5 +570,41 @@ mod tests {
         assert_eq!(r.stop, DriverStop::Cancelled);
         // Bounded, not timed: far below the ladder's full run.
         assert!(t0.elapsed() < Duration::from_secs(5));
+    }
+
+    /// The greedy sweep (from 6 aircraft, on a second worker) builds its rungs under the same
+    /// memory budget as the rung workers: a rung too big for it gives no advisory.
+    #[test]
+    fn the_greedy_sweep_respects_the_memory_budget() {
+        let c = Conflict::new(
+            &scenario::roundabout(8, 5, Noise::PAPER),
+            &Limits::default(),
+        )
+        .expect("valid");
+        let (small, big) = (Discretisation::new(2, 1, 1), Discretisation::new(7, 2, 3));
+        let bytes = |d| {
+            Instance::generate(&c, d, &Budget::unlimited())
+                .expect("generates")
+                .heap_bytes()
+        };
+        let (small_bytes, big_bytes) = (bytes(small), bytes(big));
+        assert!(4 * small_bytes < big_bytes, "{small_bytes} {big_bytes}");
+        let cfg = AnytimeConfig {
+            ladder: vec![small, big],
+            workers: 2,
+        };
+        let budget = Budget::unlimited().with_memory_limit(2 * small_bytes);
+        let sink = Collect::default();
+        solve_anytime(&c, &cfg, &budget, &sink);
+        let imps = sink.0.lock().expect("lock");
+        assert!(
+            imps.iter().all(|i| i.discretisation == small),
+            "{:?}",
+            imps.iter().map(|i| i.discretisation).collect::<Vec<_>>()
+        );
+        let progress = sink.1.lock().expect("lock");
+        assert!(progress
+            .iter()
+            .any(|p| p.discretisation == big && p.phase == Phase::Abandoned(StopReason::Memory)));
     }
 }

@@ -11,6 +11,7 @@
 pub mod advisory;
 pub mod anytime;
 pub mod geometry;
+pub mod instance;
 pub mod kinematics;
 pub mod model;
 pub mod scenario;

@@ -21,17 +21,6 @@ pub enum StopReason {
     Memory,
 }
 
-impl StopReason {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            StopReason::Deadline => "deadline",
-            StopReason::Cancelled => "cancelled",
-            StopReason::Steps => "steps",
-            StopReason::Memory => "memory",
-        }
-    }
-}
-
 /// Shared limits of one solve.
 #[derive(Debug)]
 pub struct Budget {

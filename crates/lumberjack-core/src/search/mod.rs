@@ -82,38 +82,44 @@ impl Outcome {
     }
 }
 
-/// The solvers that can be named on the command line and in results.
+/// The searches of Step 3 that can be asked for by name (the CLI's `--solver`, the
+/// benchmark's `--methods`), and that label the advisories they produce.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum SolverKind {
+pub enum Solver {
     Exact,
     SbfClassic,
     Greedy,
     Toulbar2,
 }
 
-impl SolverKind {
-    pub fn as_str(self) -> &'static str {
+impl Solver {
+    pub const ALL: [Solver; 4] = [
+        Solver::Exact,
+        Solver::SbfClassic,
+        Solver::Greedy,
+        Solver::Toulbar2,
+    ];
+
+    /// The name on the command line, in results and on the wire.
+    pub fn name(self) -> &'static str {
         match self {
-            SolverKind::Exact => "exact",
-            SolverKind::SbfClassic => "sbf-classic",
-            SolverKind::Greedy => "greedy",
-            SolverKind::Toulbar2 => "toulbar2",
+            Solver::Exact => "exact",
+            Solver::SbfClassic => "sbf-classic",
+            Solver::Greedy => "greedy",
+            Solver::Toulbar2 => "toulbar2",
         }
     }
 }
 
-impl std::str::FromStr for SolverKind {
+impl std::str::FromStr for Solver {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "exact" => Ok(SolverKind::Exact),
-            "sbf-classic" => Ok(SolverKind::SbfClassic),
-            "greedy" => Ok(SolverKind::Greedy),
-            "toulbar2" => Ok(SolverKind::Toulbar2),
-            other => Err(format!(
-                "unknown solver '{other}': expected exact, sbf-classic, greedy or toulbar2"
-            )),
-        }
+        Solver::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| {
+                format!("unknown solver '{s}': expected exact, sbf-classic, greedy or toulbar2")
+            })
     }
 }
 
