@@ -1,0 +1,190 @@
+//! The memory budget, through the public API: a rung whose trajectory sets, or whose exact
+//! search, would hold more than [`Budget::with_memory_limit`] allows is abandoned and reported
+//! as `Phase::Abandoned(StopReason::Memory)`, and the anytime solve goes on with the other
+//! rungs; the exact search on its own stops with `StopReason::Memory`.
+//!
+//! The limits are computed from the sizes the core reports (`TrajectorySet::heap_bytes`,
+//! `SearchStats::peak_bytes`), and each test first checks that the rungs it relies on are on
+//! the intended side of the limit, so that a change in sizes fails loudly instead of passing
+//! without testing anything.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::sync::Mutex;
+
+use lumberjack_core::anytime::{
+    solve_anytime, AnytimeConfig, DriverStop, Improvement, Phase, Progress, Sink, SOLVER_MARGIN_NM,
+};
+use lumberjack_core::model::{Conflict, Limits};
+use lumberjack_core::scenario::{self, Noise};
+use lumberjack_core::search::{exact, Budget, StopReason};
+use lumberjack_core::separation::Separation;
+use lumberjack_core::trajectory::{generate, Discretisation, TrajectorySet};
+
+#[derive(Default)]
+struct Collect {
+    improvements: Mutex<Vec<Improvement>>,
+    progress: Mutex<Vec<Progress>>,
+}
+
+impl Sink for Collect {
+    fn improvement(&self, i: &Improvement) {
+        self.improvements.lock().unwrap().push(i.clone());
+    }
+    fn progress(&self, p: &Progress) {
+        self.progress.lock().unwrap().push(p.clone());
+    }
+}
+
+fn roundabout(aircraft: usize) -> Conflict {
+    Conflict::new(
+        &scenario::roundabout(aircraft, 2, Noise::PAPER),
+        &Limits::default(),
+    )
+    .expect("valid scenario")
+}
+
+fn sets_at(c: &Conflict, d: Discretisation) -> Vec<TrajectorySet> {
+    c.aircraft
+        .iter()
+        .map(|a| generate(a, &c.zones, &d, &|| false).set)
+        .collect()
+}
+
+/// What the anytime driver counts against the budget before searching a rung.
+fn sets_bytes(c: &Conflict, d: Discretisation) -> usize {
+    sets_at(c, d).iter().map(TrajectorySet::heap_bytes).sum()
+}
+
+/// One worker takes the rungs in ladder order, so the progress reads in that order.
+fn one_worker(ladder: &[Discretisation]) -> AnytimeConfig {
+    AnytimeConfig {
+        ladder: ladder.to_vec(),
+        workers: 1,
+        margin_nm: SOLVER_MARGIN_NM,
+    }
+}
+
+/// The last phase the sink saw for each rung, in ladder order.
+fn last_phases(sink: &Collect, ladder: &[Discretisation]) -> Vec<Option<Progress>> {
+    let progress = sink.progress.lock().unwrap();
+    ladder
+        .iter()
+        .map(|d| {
+            progress
+                .iter()
+                .rev()
+                .find(|p| p.discretisation == *d)
+                .cloned()
+        })
+        .collect()
+}
+
+/// A rung whose trajectory sets alone exceed the budget, between two that fit: it is
+/// abandoned before any search, the rungs on either side finish, the best advisory comes
+/// from them.
+#[test]
+fn a_rung_over_the_memory_budget_is_abandoned_and_the_solve_goes_on() {
+    let c = roundabout(3);
+    let small = Discretisation::new(2, 1, 1);
+    let big = Discretisation::new(4, 2, 2);
+    let after = Discretisation::new(2, 2, 1);
+    let ladder = [small, big, after];
+    let limit_bytes = sets_bytes(&c, big) / 2;
+    for d in [small, after] {
+        assert!(sets_bytes(&c, d) < limit_bytes / 4, "{d:?} no longer small");
+    }
+
+    let sink = Collect::default();
+    let budget = Budget::unlimited().with_memory_limit(limit_bytes);
+    let r = solve_anytime(&c, &one_worker(&ladder), &budget, &sink);
+
+    // The ladder ran to its end: the abandoned rung did not stop the solve.
+    assert_eq!(r.stop, DriverStop::Exhausted);
+    let phases = last_phases(&sink, &ladder);
+    let [Some(first), Some(abandoned), Some(last)] = &phases[..] else {
+        panic!("a rung was never reported: {phases:?}");
+    };
+    assert_eq!(first.phase, Phase::Finished);
+    assert_eq!(abandoned.phase, Phase::Abandoned(StopReason::Memory));
+    assert_eq!(last.phase, Phase::Finished);
+    // Abandoned after generation (its sets were counted), before any search.
+    assert_eq!(abandoned.trajectories.len(), 3);
+    assert!(abandoned.trajectories.iter().all(|&n| n > 0));
+    assert_eq!(abandoned.stats.nodes, 0);
+    assert!(!abandoned.improved);
+    // Every rung that fits stayed within the budget.
+    assert!(first.stats.peak_bytes <= limit_bytes);
+    assert!(last.stats.peak_bytes <= limit_bytes);
+
+    let best = r.best.expect("the small rungs give an advisory");
+    assert_ne!(best.discretisation, big);
+    let improvements = sink.improvements.lock().unwrap();
+    assert!(!improvements.is_empty());
+    assert!(improvements.iter().all(|i| i.discretisation != big));
+    assert_eq!(improvements.last().map(|i| i.cost_g), Some(best.cost_g));
+}
+
+/// A rung whose sets fit but whose exact search would memoise more than the budget: the
+/// search stops, the rung is reported abandoned with the search's counters, and the next
+/// rung still runs. First in the ladder, so that its search starts from its own greedy bound,
+/// as in the calibration run of `exact`.
+#[test]
+fn a_search_over_the_memory_budget_abandons_its_rung_and_the_solve_goes_on() {
+    let c = roundabout(4);
+    let heavy = Discretisation::new(6, 2, 3);
+    let after = Discretisation::new(2, 1, 1);
+    let ladder = [heavy, after];
+    let heavy_sets = sets_bytes(&c, heavy);
+    let limit_bytes = heavy_sets + heavy_sets / 4;
+    assert!(sets_bytes(&c, after) < limit_bytes / 100);
+
+    let sink = Collect::default();
+    let budget = Budget::unlimited().with_memory_limit(limit_bytes);
+    let r = solve_anytime(&c, &one_worker(&ladder), &budget, &sink);
+
+    assert_eq!(r.stop, DriverStop::Exhausted);
+    let phases = last_phases(&sink, &ladder);
+    let [Some(abandoned), Some(last)] = &phases[..] else {
+        panic!("a rung was never reported: {phases:?}");
+    };
+    assert_eq!(abandoned.phase, Phase::Abandoned(StopReason::Memory));
+    // The search ran and its memo went over the limit (the sets alone fitted).
+    assert!(abandoned.stats.nodes > 0, "{abandoned:?}");
+    assert!(
+        abandoned.stats.peak_bytes > limit_bytes,
+        "{} <= {limit_bytes}",
+        abandoned.stats.peak_bytes
+    );
+    assert_eq!(last.phase, Phase::Finished);
+    assert!(r.best.is_some());
+}
+
+/// The exact search alone: over a budget below its peak it stops with `Memory`; at its peak
+/// it completes, with the same optimum as without a limit.
+#[test]
+fn exact_stops_at_its_memory_budget() {
+    let c = roundabout(4);
+    let sets = sets_at(&c, Discretisation::new(4, 2, 2));
+    let check_nm = c.separation.horizontal_nm + SOLVER_MARGIN_NM;
+    let sep = Separation::new(&c, sets.iter().collect(), check_nm);
+
+    let free = Budget::unlimited();
+    let full = exact(&sep, None, &mut free.meter(), &mut |_| {});
+    assert_eq!(full.stopped, None);
+    let optimum = full.best.as_ref().expect("solvable").cost_g;
+    let peak_bytes = full.stats.peak_bytes;
+    assert!(peak_bytes > 1024, "too small to test: {peak_bytes}");
+
+    for limit_bytes in [0, 1024, peak_bytes / 2, peak_bytes - 1] {
+        let tight = Budget::unlimited().with_memory_limit(limit_bytes);
+        let out = exact(&sep, None, &mut tight.meter(), &mut |_| {});
+        assert_eq!(out.stopped, Some(StopReason::Memory), "limit {limit_bytes}");
+        assert!(!out.is_complete());
+        assert!(out.stats.peak_bytes > limit_bytes, "limit {limit_bytes}");
+    }
+
+    let at_peak = Budget::unlimited().with_memory_limit(peak_bytes);
+    let out = exact(&sep, None, &mut at_peak.meter(), &mut |_| {});
+    assert_eq!(out.stopped, None);
+    assert_eq!(out.best.map(|b| b.cost_g), Some(optimum));
+}
