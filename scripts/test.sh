@@ -9,6 +9,21 @@ cd "$ROOT"
 export CARGO_BUILD_JOBS="${CARGO_BUILD_JOBS:-2}"
 export RUST_BACKTRACE="${RUST_BACKTRACE:-1}"
 
+# The non-null values of `field` in the JSON lines on stdin (cargo's messages), one a line.
+# Node parses them: the browser tests below need it anyway.
+json_field() {
+    node -e '
+        const field = process.argv[1];
+        let text = "";
+        process.stdin.on("data", (d) => (text += d)).on("end", () => {
+            for (const line of text.split("\n")) {
+                if (!line.startsWith("{")) continue;
+                const v = JSON.parse(line)[field];
+                if (v !== undefined && v !== null) console.log(v);
+            }
+        });' "$1"
+}
+
 echo "test.sh: installing dependencies"
 bash scripts/install-deps.sh
 
@@ -16,15 +31,20 @@ echo "test.sh: cargo test --release --workspace --all-targets"
 cargo test --release --workspace --all-targets
 
 if [ -f tests/browser/package.json ]; then
-    # `cargo test` above built target/release/lumberjack for the integration tests; a separate
-    # `cargo build` would rebuild every dependency with other features (minutes on 2 cores).
-    if [ ! -x target/release/lumberjack ]; then
+    # `cargo test` above built the release binary for the integration tests, in cargo's target
+    # directory: `target/` unless CARGO_TARGET_DIR or the cargo config moves it, so ask cargo.
+    # A separate `cargo build` would rebuild every dependency with other features (minutes on
+    # 2 cores): only when the binary is not there, and then cargo says where it put it.
+    target_dir="$(cargo metadata --format-version 1 --no-deps | json_field target_directory)"
+    bin="$target_dir/release/lumberjack"
+    if [ ! -x "$bin" ]; then
         echo "test.sh: cargo build --release --bin lumberjack"
-        cargo build --release --bin lumberjack
+        bin="$(cargo build --release --bin lumberjack --message-format=json-render-diagnostics \
+            | json_field executable | tail -n 1)"
     fi
 
     # For the browser tests: the server binary to spawn and the browser to drive.
-    export LUMBERJACK_BIN="${LUMBERJACK_BIN:-$ROOT/target/release/lumberjack}"
+    export LUMBERJACK_BIN="${LUMBERJACK_BIN:-$bin}"
     if command -v chromium >/dev/null 2>&1; then
         export CHROMIUM_PATH="${CHROMIUM_PATH:-$(command -v chromium)}"
         export PUPPETEER_EXECUTABLE_PATH="${PUPPETEER_EXECUTABLE_PATH:-$CHROMIUM_PATH}"
