@@ -199,6 +199,31 @@ fn exit_3_when_the_search_space_has_no_solution() {
     }
 }
 
+/// Without a fixed discretisation the anytime ladder runs, and maps its end to the same codes.
+#[test]
+fn the_anytime_ladder_exits_0_when_solved_and_3_when_nothing_is() {
+    let out = lumberjack(
+        &["solve", "examples/crossing.json", "--workers", "1"],
+        None,
+        &[],
+    );
+    assert_eq!(code(&out), 0, "stderr: {}", stderr(&out));
+    let v = report(&out);
+    assert_eq!(v["mode"], "anytime", "{v}");
+    assert!(v["cost_g"].as_i64().is_some(), "{v}");
+
+    // A deadline far beyond the ladder's few seconds, so that only "no solution" can end it.
+    let mut corridor: Value = serde_json::from_str(CORRIDOR).expect("corridor");
+    corridor["deadline_s"] = 600.into();
+    let body = serde_json::to_vec(&corridor).expect("json");
+    let out = lumberjack(&["solve", "-", "--workers", "1"], Some(&body), &[]);
+    assert_eq!(code(&out), 3, "stderr: {}", stderr(&out));
+    let v = report(&out);
+    assert_eq!(v["mode"], "anytime", "{v}");
+    assert!(v["cost_g"].is_null(), "{v}");
+    assert!(stderr(&out).contains("no solution"), "{}", stderr(&out));
+}
+
 #[test]
 fn exit_4_when_the_time_limit_comes_before_any_solution() {
     let scenario = lumberjack(&["scenario", "roundabout", "--aircraft", "20"], None, &[]);
