@@ -12,7 +12,7 @@
 use std::sync::Mutex;
 
 use lumberjack_core::anytime::{
-    solve_anytime, AnytimeConfig, DriverStop, Improvement, Phase, Progress, Sink, SOLVER_MARGIN_NM,
+    solve_anytime, AnytimeConfig, DriverStop, Improvement, Phase, Progress, Sink,
 };
 use lumberjack_core::model::{Conflict, Limits};
 use lumberjack_core::scenario::{self, Noise};
@@ -60,7 +60,6 @@ fn one_worker(ladder: &[Discretisation]) -> AnytimeConfig {
     AnytimeConfig {
         ladder: ladder.to_vec(),
         workers: 1,
-        margin_nm: SOLVER_MARGIN_NM,
     }
 }
 
@@ -107,9 +106,9 @@ fn a_rung_over_the_memory_budget_is_abandoned_and_the_solve_goes_on() {
     assert_eq!(first.phase, Phase::Finished);
     assert_eq!(abandoned.phase, Phase::Abandoned(StopReason::Memory));
     assert_eq!(last.phase, Phase::Finished);
-    // Abandoned after generation (its sets were counted), before any search.
-    assert_eq!(abandoned.trajectories.len(), 3);
-    assert!(abandoned.trajectories.iter().all(|&n| n > 0));
+    // Given up during generation (as soon as the sets so far exceed the budget, so no
+    // complete counts), before any search.
+    assert!(abandoned.trajectories.is_empty());
     assert_eq!(abandoned.stats.nodes, 0);
     assert!(!abandoned.improved);
     // Every rung that fits stayed within the budget.
@@ -165,7 +164,7 @@ fn a_search_over_the_memory_budget_abandons_its_rung_and_the_solve_goes_on() {
 fn exact_stops_at_its_memory_budget() {
     let c = roundabout(4);
     let sets = sets_at(&c, Discretisation::new(4, 2, 2));
-    let check_nm = c.separation.horizontal_nm + SOLVER_MARGIN_NM;
+    let check_nm = c.separation.horizontal_nm + lumberjack_core::instance::SOLVER_MARGIN_NM;
     let sep = Separation::new(&c, sets.iter().collect(), check_nm);
 
     let free = Budget::unlimited();
