@@ -33,41 +33,54 @@ fn entry_bytes(n: usize) -> usize {
     std::mem::size_of::<Entry>() + 4 * n + 16
 }
 
+/// The open list: partial tuples by cost, first in first out, below the strict bound.
+struct Open {
+    heap: BinaryHeap<Entry>,
+    seq: u64,
+    bound: i64,
+}
+
+impl Open {
+    fn push(&mut self, cost: i64, tab: Box<[u32]>) {
+        if cost < self.bound {
+            self.heap.push(Entry {
+                key: Reverse((cost, self.seq)),
+                tab,
+            });
+            self.seq += 1;
+        }
+    }
+}
+
 pub fn sbf_classic(sep: &Separation<'_>, ub: Option<i64>, meter: &mut Meter<'_>) -> Outcome {
     let n = sep.aircraft();
     let mut stats = SearchStats::default();
+    let finished = |best, stats| Outcome {
+        best,
+        stopped: None,
+        stats,
+    };
     if n == 0 || (0..n).any(|i| sep.set(i).is_empty()) {
-        return Outcome {
-            best: None,
-            stopped: None,
-            stats,
-        };
+        return finished(None, stats);
     }
     let base: Vec<i64> = (0..n).map(|i| sep.set(i).cost_g[0]).collect();
     let offset: i64 = base.iter().sum();
     let cost_of = |i: usize, v: usize| sep.set(i).cost_g[v] - base[i];
-    let bound = ub.map_or(i64::MAX, |u| u.saturating_sub(offset));
     let mut memo: HashMap<u64, bool> = HashMap::new();
-    let mut heap = BinaryHeap::new();
-    let mut seq = 0u64;
-    let mut push = |heap: &mut BinaryHeap<Entry>, cost: i64, tab: Box<[u32]>| {
-        if cost < bound {
-            heap.push(Entry {
-                key: Reverse((cost, seq)),
-                tab,
-            });
-            seq += 1;
-        }
+    let mut open = Open {
+        heap: BinaryHeap::new(),
+        seq: 0,
+        bound: ub.map_or(i64::MAX, |u| u.saturating_sub(offset)),
     };
     // The tuple holds one trajectory of aircraft 0; `tab.len() - 1` is the paper's `index`.
-    push(&mut heap, cost_of(0, 0), vec![0u32].into_boxed_slice());
+    open.push(cost_of(0, 0), vec![0u32].into_boxed_slice());
     while let Some(Entry {
         key: Reverse((cost, _)),
         tab,
-    }) = heap.pop()
+    }) = open.heap.pop()
     {
         stats.nodes += 1;
-        let bytes = heap.len() * entry_bytes(n) + memo.len() * 32;
+        let bytes = open.heap.len() * entry_bytes(n) + memo.len() * 32;
         stats.peak_bytes = stats.peak_bytes.max(bytes);
         if let Err(r) = meter.step().and_then(|_| meter.memory(bytes)) {
             return Outcome {
@@ -78,52 +91,49 @@ pub fn sbf_classic(sep: &Separation<'_>, ub: Option<i64>, meter: &mut Meter<'_>)
         }
         let index = tab.len() - 1;
         let value = tab[index] as usize;
-        let legal = (0..index).all(|k| {
-            if !sep.interacts(k, index) {
-                return true;
-            }
-            // Trajectory indices fit in 24 bits (sets stay far below 16 million).
-            let key = ((k as u64) << 56)
-                | ((tab[k] as u64) << 32)
-                | ((index as u64) << 24)
-                | value as u64;
-            *memo.entry(key).or_insert_with(|| {
-                stats.compat_checks += 1;
-                sep.compatible(k, tab[k] as usize, index, value)
-            })
-        });
-        if legal {
+        if is_legal(sep, &tab, &mut memo, &mut stats) {
             if index + 1 == n {
                 let sol = Solution {
                     choice: tab.iter().map(|&v| v as usize).collect(),
                     cost_g: cost + offset,
                 };
-                return Outcome {
-                    best: Some(sol),
-                    stopped: None,
-                    stats,
-                };
+                return finished(Some(sol), stats);
             }
             let mut ext = Vec::with_capacity(index + 2);
             ext.extend_from_slice(&tab);
             ext.push(0);
-            push(
-                &mut heap,
-                cost + cost_of(index + 1, 0),
-                ext.into_boxed_slice(),
-            );
+            open.push(cost + cost_of(index + 1, 0), ext.into_boxed_slice());
         }
-        let set = sep.set(index);
-        if value + 1 < set.len() {
+        if value + 1 < sep.set(index).len() {
             let next_cost = cost - cost_of(index, value) + cost_of(index, value + 1);
             let mut next = tab;
             next[index] += 1;
-            push(&mut heap, next_cost, next);
+            open.push(next_cost, next);
         }
     }
-    Outcome {
-        best: None,
-        stopped: None,
-        stats,
-    }
+    finished(None, stats)
+}
+
+/// Whether the tuple's newest element is compatible with every other (memoised).
+fn is_legal(
+    sep: &Separation<'_>,
+    tab: &[u32],
+    memo: &mut HashMap<u64, bool>,
+    stats: &mut SearchStats,
+) -> bool {
+    let index = tab.len() - 1;
+    let value = tab[index] as usize;
+    (0..index).all(|k| {
+        if !sep.interacts(k, index) {
+            return true;
+        }
+        // Trajectory indices fit in 24 bits (sets stay far below 16 million), aircraft
+        // indices in 8.
+        let key =
+            ((k as u64) << 56) | ((tab[k] as u64) << 32) | ((index as u64) << 24) | value as u64;
+        *memo.entry(key).or_insert_with(|| {
+            stats.compat_checks += 1;
+            sep.compatible(k, tab[k] as usize, index, value)
+        })
+    })
 }
