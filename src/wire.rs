@@ -5,7 +5,7 @@
 //! event payloads here.
 
 use lumberjack_core::anytime::{DriverStop, Improvement, Phase, Progress};
-use lumberjack_core::geometry::{GeoPoint, Vec2};
+use lumberjack_core::geometry::{GeoPoint, PointNm};
 use lumberjack_core::model::{
     AircraftSpec, Conflict, ConflictSpec, Limits, Performance, Position, ZoneSpec,
 };
@@ -199,7 +199,7 @@ fn escape(key: &str) -> String {
 
 fn position(p: &PositionRequest, pointer: String) -> Result<Position, RequestError> {
     match (p.x_nm, p.y_nm, p.lat_deg, p.lon_deg) {
-        (Some(x), Some(y), None, None) => Ok(Position::Plane(Vec2::new(x, y))),
+        (Some(x), Some(y), None, None) => Ok(Position::Plane(PointNm::new(x, y))),
         (None, None, Some(lat), Some(lon)) => Ok(Position::Geo(GeoPoint {
             lat_deg: lat,
             lon_deg: lon,
@@ -279,8 +279,8 @@ impl ConflictRequest {
     pub fn from_spec(spec: &ConflictSpec) -> Self {
         let pos = |p: Position| match p {
             Position::Plane(v) => PositionRequest {
-                x_nm: Some(v.x_nm),
-                y_nm: Some(v.y_nm),
+                x_nm: Some(v.x),
+                y_nm: Some(v.y),
                 lat_deg: None,
                 lon_deg: None,
             },
@@ -477,8 +477,8 @@ impl AdvisoryDto {
                         .iter()
                         .map(|b| TrajectoryPointDto {
                             t_s: b.t_s,
-                            x_nm: b.position.x_nm,
-                            y_nm: b.position.y_nm,
+                            x_nm: b.position.x,
+                            y_nm: b.position.y,
                             speed_kt: b.speed_kt,
                             heading_deg: b.heading_deg,
                             lat_deg: b.geo.map(|g| g.lat_deg),

@@ -2,7 +2,7 @@
 //! them, and the trajectory as breakpoints (the motion between two consecutive points is a
 //! straight line at constant acceleration). Pure formatting: no search, no I/O.
 
-use crate::geometry::{GeoPoint, Vec2};
+use crate::geometry::{self, GeoPoint, PointNm};
 use crate::model::Conflict;
 use crate::separation;
 use crate::trajectory::{Order, OrderKind, TrajectorySet};
@@ -11,7 +11,7 @@ use crate::trajectory::{Order, OrderKind, TrajectorySet};
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Breakpoint {
     pub t_s: f64,
-    pub position: Vec2,
+    pub position: PointNm,
     /// Set when the conflict was given in WGS84.
     pub geo: Option<GeoPoint>,
     pub speed_kt: f64,
@@ -91,13 +91,13 @@ pub fn build(conflict: &Conflict, sets: &[&TrajectorySet], choice: &[usize]) -> 
                     continue;
                 }
             }
-            let p = leg.start();
+            let p = leg.start;
             trajectory.push(Breakpoint {
                 t_s: leg.t0_s,
                 position: p,
                 geo: conflict.projection.map(|proj| proj.to_geo(p)),
                 speed_kt: leg.v0_kt,
-                heading_deg: leg.dir().heading_deg(),
+                heading_deg: geometry::heading_deg_of(&leg.dir),
             });
             if leg.t0_s >= t.t_exit_s {
                 break;
@@ -251,8 +251,8 @@ mod tests {
                     } else {
                         (speed - rate * step).max(target)
                     };
-                    pos = pos
-                        + Vec2::from_heading_deg(heading) * (0.5 * (speed + v1) * step / 3600.0);
+                    pos += geometry::direction_of_heading(heading).into_inner()
+                        * (0.5 * (speed + v1) * step / 3600.0);
                     speed = v1;
                     t += step;
                 }

@@ -1,77 +1,42 @@
-//! Plane geometry in nautical miles: vectors, headings, the local projection to and from
-//! WGS84, and the segment/polygon tests used for forbidden zones.
+//! Plane geometry in nautical miles: points, vectors and directions (nalgebra types), headings,
+//! the local projection to and from WGS84, and the segment/polygon tests used for forbidden
+//! zones.
 //!
-//! Conventions: `x_nm` points east, `y_nm` north; headings are true, in degrees, 0 = north,
-//! clockwise. Pure arithmetic: this module may not touch anything but `f64`.
+//! Conventions: `x` points east, `y` north, both in NM; headings are true, in degrees,
+//! 0 = north, clockwise. Headings stay in degrees rather than as `Rotation2`/`UnitComplex`:
+//! orders are spoken in whole degrees, turns are added to headings exactly in degrees, and a
+//! direction is derived from a heading once per leg, so a chain of rotations would only add
+//! rounding to the heading a controller reads out. The aliases below carry the unit that
+//! nalgebra's `x`/`y` field names cannot; altitude is kept apart (in feet) until the vertical
+//! manoeuvres need `Point3`. Pure arithmetic: this module may not touch anything but numbers.
 
-use std::ops::{Add, Mul, Sub};
+use nalgebra::{Point2, Unit, Vector2};
 
-/// A point or displacement in the local plane, in NM.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Vec2 {
-    pub x_nm: f64,
-    pub y_nm: f64,
+/// A point of the local plane: `x` NM east and `y` NM north of the projection's centre.
+pub type PointNm = Point2<f64>;
+
+/// A displacement in the local plane, in NM (east, north).
+pub type VectorNm = Vector2<f64>;
+
+/// A unit direction in the local plane (east, north components, no unit).
+pub type Direction = Unit<Vector2<f64>>;
+
+/// Unit direction of a true heading.
+pub fn direction_of_heading(heading_deg: f64) -> Direction {
+    let (s, c) = heading_deg.to_radians().sin_cos();
+    // sin^2 + cos^2 = 1 up to rounding: renormalising would only move the last bit.
+    Unit::new_unchecked(Vector2::new(s, c))
 }
 
-impl Vec2 {
-    pub const fn new(x_nm: f64, y_nm: f64) -> Self {
-        Self { x_nm, y_nm }
-    }
-
-    pub fn dot(self, other: Self) -> f64 {
-        self.x_nm * other.x_nm + self.y_nm * other.y_nm
-    }
-
-    /// The z component of the 3-D cross product: positive when `other` is to the left.
-    pub fn cross(self, other: Self) -> f64 {
-        self.x_nm * other.y_nm - self.y_nm * other.x_nm
-    }
-
-    pub fn norm(self) -> f64 {
-        self.x_nm.hypot(self.y_nm)
-    }
-
-    pub fn is_finite(self) -> bool {
-        self.x_nm.is_finite() && self.y_nm.is_finite()
-    }
-
-    /// Unit vector of a true heading.
-    pub fn from_heading_deg(heading_deg: f64) -> Self {
-        let (s, c) = heading_deg.to_radians().sin_cos();
-        Self::new(s, c)
-    }
-
-    /// True heading of this direction, in [0, 360).
-    pub fn heading_deg(self) -> f64 {
-        let h = self.x_nm.atan2(self.y_nm).to_degrees();
-        if h < 0.0 {
-            h + 360.0
-        } else if h >= 360.0 {
-            h - 360.0
-        } else {
-            h
-        }
-    }
-}
-
-impl Add for Vec2 {
-    type Output = Vec2;
-    fn add(self, o: Vec2) -> Vec2 {
-        Vec2::new(self.x_nm + o.x_nm, self.y_nm + o.y_nm)
-    }
-}
-
-impl Sub for Vec2 {
-    type Output = Vec2;
-    fn sub(self, o: Vec2) -> Vec2 {
-        Vec2::new(self.x_nm - o.x_nm, self.y_nm - o.y_nm)
-    }
-}
-
-impl Mul<f64> for Vec2 {
-    type Output = Vec2;
-    fn mul(self, k: f64) -> Vec2 {
-        Vec2::new(self.x_nm * k, self.y_nm * k)
+/// True heading of a displacement or direction, in [0, 360).
+pub fn heading_deg_of(v: &VectorNm) -> f64 {
+    let h = v.x.atan2(v.y).to_degrees();
+    if h < 0.0 {
+        h + 360.0
+    } else if h >= 360.0 {
+        h - 360.0
+    } else {
+        h
     }
 }
 
@@ -138,7 +103,7 @@ impl LocalProjection {
         }))
     }
 
-    pub fn to_plane(&self, p: GeoPoint) -> Vec2 {
+    pub fn to_plane(&self, p: GeoPoint) -> PointNm {
         let lat = p.lat_deg.to_radians();
         let dlon = (p.lon_deg - self.centre.lon_deg).to_radians();
         let (sin_lat, cos_lat) = lat.sin_cos();
@@ -146,24 +111,24 @@ impl LocalProjection {
         let cos_c = (self.sin_lat0 * sin_lat + self.cos_lat0 * cos_lat * cos_dlon).clamp(-1.0, 1.0);
         let c = cos_c.acos();
         let k = if c.abs() < 1e-12 { 1.0 } else { c / c.sin() };
-        Vec2::new(
+        PointNm::new(
             EARTH_RADIUS_NM * k * cos_lat * sin_dlon,
             EARTH_RADIUS_NM * k * (self.cos_lat0 * sin_lat - self.sin_lat0 * cos_lat * cos_dlon),
         )
     }
 
-    pub fn to_geo(&self, v: Vec2) -> GeoPoint {
-        let rho = v.norm();
+    pub fn to_geo(&self, p: PointNm) -> GeoPoint {
+        let rho = p.coords.norm();
         if rho < 1e-12 {
             return self.centre;
         }
         let c = rho / EARTH_RADIUS_NM;
         let (sin_c, cos_c) = c.sin_cos();
-        let lat = (cos_c * self.sin_lat0 + v.y_nm * sin_c * self.cos_lat0 / rho)
+        let lat = (cos_c * self.sin_lat0 + p.y * sin_c * self.cos_lat0 / rho)
             .clamp(-1.0, 1.0)
             .asin();
         let lon = self.centre.lon_deg.to_radians()
-            + (v.x_nm * sin_c).atan2(rho * self.cos_lat0 * cos_c - v.y_nm * self.sin_lat0 * sin_c);
+            + (p.x * sin_c).atan2(rho * self.cos_lat0 * cos_c - p.y * self.sin_lat0 * sin_c);
         let mut lon_deg = lon.to_degrees();
         if lon_deg > 180.0 {
             lon_deg -= 360.0;
@@ -178,36 +143,38 @@ impl LocalProjection {
 }
 
 /// True when the closed segments `a0-a1` and `b0-b1` share a point.
-pub fn segments_intersect(a0: Vec2, a1: Vec2, b0: Vec2, b1: Vec2) -> bool {
-    let d1 = (a1 - a0).cross(b0 - a0);
-    let d2 = (a1 - a0).cross(b1 - a0);
-    let d3 = (b1 - b0).cross(a0 - b0);
-    let d4 = (b1 - b0).cross(a1 - b0);
+pub fn segments_intersect(a0: PointNm, a1: PointNm, b0: PointNm, b1: PointNm) -> bool {
+    // `perp` is the z component of the 3-D cross product: positive when the second vector
+    // is to the left of the first.
+    let d1 = (a1 - a0).perp(&(b0 - a0));
+    let d2 = (a1 - a0).perp(&(b1 - a0));
+    let d3 = (b1 - b0).perp(&(a0 - b0));
+    let d4 = (b1 - b0).perp(&(a1 - b0));
     if ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0))
         && ((d3 > 0.0 && d4 < 0.0) || (d3 < 0.0 && d4 > 0.0))
     {
         return true;
     }
-    let on = |p: Vec2, q: Vec2, r: Vec2, d: f64| {
+    let on = |p: PointNm, q: PointNm, r: PointNm, d: f64| {
         d == 0.0
-            && r.x_nm >= p.x_nm.min(q.x_nm)
-            && r.x_nm <= p.x_nm.max(q.x_nm)
-            && r.y_nm >= p.y_nm.min(q.y_nm)
-            && r.y_nm <= p.y_nm.max(q.y_nm)
+            && r.x >= p.x.min(q.x)
+            && r.x <= p.x.max(q.x)
+            && r.y >= p.y.min(q.y)
+            && r.y <= p.y.max(q.y)
     };
     on(a0, a1, b0, d1) || on(a0, a1, b1, d2) || on(b0, b1, a0, d3) || on(b0, b1, a1, d4)
 }
 
 /// Even-odd rule point-in-polygon test (the polygon is implicitly closed).
-pub fn point_in_polygon(p: Vec2, polygon: &[Vec2]) -> bool {
+pub fn point_in_polygon(p: PointNm, polygon: &[PointNm]) -> bool {
     let mut inside = false;
     let n = polygon.len();
     for i in 0..n {
         let a = polygon[i];
         let b = polygon[(i + 1) % n];
-        if (a.y_nm > p.y_nm) != (b.y_nm > p.y_nm) {
-            let x = a.x_nm + (p.y_nm - a.y_nm) / (b.y_nm - a.y_nm) * (b.x_nm - a.x_nm);
-            if p.x_nm < x {
+        if (a.y > p.y) != (b.y > p.y) {
+            let x = a.x + (p.y - a.y) / (b.y - a.y) * (b.x - a.x);
+            if p.x < x {
                 inside = !inside;
             }
         }
@@ -216,14 +183,14 @@ pub fn point_in_polygon(p: Vec2, polygon: &[Vec2]) -> bool {
 }
 
 /// True when the segment `a-b` enters the polygon (crosses an edge or lies inside it).
-pub fn segment_enters_polygon(a: Vec2, b: Vec2, polygon: &[Vec2]) -> bool {
+pub fn segment_enters_polygon(a: PointNm, b: PointNm, polygon: &[PointNm]) -> bool {
     let n = polygon.len();
     (0..n).any(|i| segments_intersect(a, b, polygon[i], polygon[(i + 1) % n]))
         || point_in_polygon(a, polygon)
 }
 
 /// True when two non-adjacent edges of the closed polygon cross.
-pub fn polygon_self_intersects(polygon: &[Vec2]) -> bool {
+pub fn polygon_self_intersects(polygon: &[PointNm]) -> bool {
     let n = polygon.len();
     for i in 0..n {
         for j in (i + 1)..n {
@@ -251,12 +218,13 @@ mod tests {
 
     #[test]
     fn headings_follow_the_compass() {
-        assert!((Vec2::new(0.0, 1.0).heading_deg() - 0.0).abs() < 1e-12);
-        assert!((Vec2::new(1.0, 0.0).heading_deg() - 90.0).abs() < 1e-12);
-        assert!((Vec2::new(0.0, -1.0).heading_deg() - 180.0).abs() < 1e-12);
-        assert!((Vec2::new(-1.0, 0.0).heading_deg() - 270.0).abs() < 1e-12);
-        let e = Vec2::from_heading_deg(90.0);
-        assert!((e.x_nm - 1.0).abs() < 1e-12 && e.y_nm.abs() < 1e-12);
+        let heading = |x, y| heading_deg_of(&VectorNm::new(x, y));
+        assert!((heading(0.0, 1.0) - 0.0).abs() < 1e-12);
+        assert!((heading(1.0, 0.0) - 90.0).abs() < 1e-12);
+        assert!((heading(0.0, -1.0) - 180.0).abs() < 1e-12);
+        assert!((heading(-1.0, 0.0) - 270.0).abs() < 1e-12);
+        let e = direction_of_heading(90.0);
+        assert!((e.x - 1.0).abs() < 1e-12 && e.y.abs() < 1e-12);
     }
 
     #[test]
@@ -269,36 +237,36 @@ mod tests {
             lat_deg: 46.0,
             lon_deg: 2.0,
         });
-        assert!((p.y_nm - 60.04).abs() < 0.1, "{p:?}");
-        assert!(p.x_nm.abs() < 1e-9);
+        assert!((p.y - 60.04).abs() < 0.1, "{p:?}");
+        assert!(p.x.abs() < 1e-9);
     }
 
     #[test]
     fn polygon_tests() {
         let square = [
-            Vec2::new(0.0, 0.0),
-            Vec2::new(10.0, 0.0),
-            Vec2::new(10.0, 10.0),
-            Vec2::new(0.0, 10.0),
+            PointNm::new(0.0, 0.0),
+            PointNm::new(10.0, 0.0),
+            PointNm::new(10.0, 10.0),
+            PointNm::new(0.0, 10.0),
         ];
-        assert!(point_in_polygon(Vec2::new(5.0, 5.0), &square));
-        assert!(!point_in_polygon(Vec2::new(15.0, 5.0), &square));
+        assert!(point_in_polygon(PointNm::new(5.0, 5.0), &square));
+        assert!(!point_in_polygon(PointNm::new(15.0, 5.0), &square));
         assert!(segment_enters_polygon(
-            Vec2::new(-5.0, 5.0),
-            Vec2::new(15.0, 5.0),
+            PointNm::new(-5.0, 5.0),
+            PointNm::new(15.0, 5.0),
             &square
         ));
         assert!(!segment_enters_polygon(
-            Vec2::new(-5.0, 15.0),
-            Vec2::new(15.0, 15.0),
+            PointNm::new(-5.0, 15.0),
+            PointNm::new(15.0, 15.0),
             &square
         ));
         assert!(!polygon_self_intersects(&square));
         let bow = [
-            Vec2::new(0.0, 0.0),
-            Vec2::new(10.0, 10.0),
-            Vec2::new(10.0, 0.0),
-            Vec2::new(0.0, 10.0),
+            PointNm::new(0.0, 0.0),
+            PointNm::new(10.0, 10.0),
+            PointNm::new(10.0, 0.0),
+            PointNm::new(0.0, 10.0),
         ];
         assert!(polygon_self_intersects(&bow));
     }
@@ -308,13 +276,13 @@ mod tests {
         fn projection_round_trips(lat in -70.0f64..70.0, lon in -179.0f64..179.0,
                                   dx in -300.0f64..300.0, dy in -300.0f64..300.0) {
             let proj = LocalProjection::new(GeoPoint { lat_deg: lat, lon_deg: lon });
-            let back = proj.to_plane(proj.to_geo(Vec2::new(dx, dy)));
-            prop_assert!((back.x_nm - dx).abs() < 1e-6 && (back.y_nm - dy).abs() < 1e-6);
+            let back = proj.to_plane(proj.to_geo(PointNm::new(dx, dy)));
+            prop_assert!((back.x - dx).abs() < 1e-6 && (back.y - dy).abs() < 1e-6);
         }
 
         #[test]
         fn heading_round_trips(h in 0.0f64..359.999) {
-            let back = Vec2::from_heading_deg(h).heading_deg();
+            let back = heading_deg_of(&direction_of_heading(h));
             prop_assert!((back - h).abs() < 1e-9);
         }
     }

@@ -7,7 +7,7 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::geometry::Vec2;
+use crate::geometry::{direction_of_heading, PointNm, VectorNm};
 use crate::model::performance::lookup;
 use crate::model::{AircraftSpec, ConflictSpec, Position};
 
@@ -52,8 +52,8 @@ impl Draw {
     fn aircraft(
         &mut self,
         callsign: String,
-        start: Vec2,
-        exit: Vec2,
+        start: PointNm,
+        exit: PointNm,
         speed_frac: f64,
     ) -> AircraftSpec {
         let type_code = TYPES[self.rng.random_range(0..TYPES.len())];
@@ -67,7 +67,7 @@ impl Draw {
         let cruise = perf.map_or(450.0, |p| p.cruise_speed_kt);
         let speed = (cruise * speed_frac * (1.0 + self.sym(self.noise.speed_pct) / 100.0)).round();
         let jitter =
-            |d: &mut Self| Vec2::new(d.sym(d.noise.position_nm), d.sym(d.noise.position_nm));
+            |d: &mut Self| VectorNm::new(d.sym(d.noise.position_nm), d.sym(d.noise.position_nm));
         let start = start + jitter(self);
         let exit = exit + jitter(self);
         AircraftSpec {
@@ -107,11 +107,11 @@ pub fn roundabout(n: usize, seed: u64, noise: Noise) -> ConflictSpec {
             // A small offset keeps opposite aircraft of an even count from being exactly head-on
             // on the same line, as in the literature's version.
             let bearing = 360.0 * k as f64 / n as f64 + 360.0 / (4.0 * n as f64);
-            let u = Vec2::from_heading_deg(bearing);
+            let u = direction_of_heading(bearing).into_inner();
             d.aircraft(
                 format!("RND{k:02}"),
-                u * ROUNDABOUT_RADIUS_NM,
-                u * -ROUNDABOUT_RADIUS_NM,
+                PointNm::from(u * ROUNDABOUT_RADIUS_NM),
+                PointNm::from(u * -ROUNDABOUT_RADIUS_NM),
                 1.0,
             )
         })
@@ -136,9 +136,9 @@ pub fn crossing_flows(n: usize, seed: u64, noise: Noise) -> ConflictSpec {
             let back =
                 50.0 + CROSSING_SPACING_NM * rank as f64 + if stream == 1 { 3.0 } else { 0.0 };
             let (start, exit) = if stream == 0 {
-                (Vec2::new(-back, 0.0), Vec2::new(60.0, 0.0))
+                (PointNm::new(-back, 0.0), PointNm::new(60.0, 0.0))
             } else {
-                (Vec2::new(0.0, -back), Vec2::new(0.0, 60.0))
+                (PointNm::new(0.0, -back), PointNm::new(0.0, 60.0))
             };
             d.aircraft(
                 format!("{}{rank:02}", ["EST", "NTH"][stream]),
@@ -159,15 +159,15 @@ pub fn overtake(seed: u64, noise: Noise) -> ConflictSpec {
     };
     let mut slow = d.aircraft(
         "SLW01".into(),
-        Vec2::new(-80.0, 0.0),
-        Vec2::new(120.0, 0.0),
+        PointNm::new(-80.0, 0.0),
+        PointNm::new(120.0, 0.0),
         0.93,
     );
     slow.type_code = "A320".into();
     let mut fast = d.aircraft(
         "FST02".into(),
-        Vec2::new(-100.0, 0.0),
-        Vec2::new(120.0, 0.0),
+        PointNm::new(-100.0, 0.0),
+        PointNm::new(120.0, 0.0),
         1.0,
     );
     fast.type_code = "B789".into();

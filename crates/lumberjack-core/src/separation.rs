@@ -16,18 +16,20 @@
 //! goes on straight along its last leg, so it cannot vanish from under the other one.
 //! This module reads trajectories and nothing else.
 
+use crate::geometry::{PointNm, VectorNm};
 use crate::model::Conflict;
 use crate::trajectory::{Leg, TrajectoryRef, TrajectorySet};
 
 /// Number of time windows of the prefilter.
 pub const CHUNKS: usize = 16;
 
-/// Relative motion of two legs over `[0, len]` from a common start: `d(t) = d0 + d1 t + d2 t^2`.
+/// Relative motion of two legs over `[0, len]` seconds from a common start:
+/// `d(t) = d0 + d1 t + d2 t^2`, with `d0` in NM, `d1` in NM/s and `d2` in NM/s^2.
 #[derive(Debug, Clone, Copy)]
 struct Relative {
-    d0: (f64, f64),
-    d1: (f64, f64),
-    d2: (f64, f64),
+    d0: VectorNm,
+    d1: VectorNm,
+    d2: VectorNm,
     len: f64,
 }
 
@@ -35,21 +37,22 @@ struct Relative {
 fn relative(a: &Leg, b: &Leg, t0: f64, t1: f64) -> Relative {
     let (pa, wa, qa) = leg_poly(a, t0);
     let (pb, wb, qb) = leg_poly(b, t0);
+    let (ua, ub) = (a.dir.into_inner(), b.dir.into_inner());
     Relative {
-        d0: (pa.0 - pb.0, pa.1 - pb.1),
-        d1: (a.ux * wa - b.ux * wb, a.uy * wa - b.uy * wb),
-        d2: (a.ux * qa - b.ux * qb, a.uy * qa - b.uy * qb),
+        d0: pa - pb,
+        d1: ua * wa - ub * wb,
+        d2: ua * qa - ub * qb,
         len: t1 - t0,
     }
 }
 
 /// Position at `t0`, speed in NM/s at `t0`, and half the acceleration in NM/s^2.
 #[inline]
-fn leg_poly(l: &Leg, t0: f64) -> ((f64, f64), f64, f64) {
+fn leg_poly(l: &Leg, t0: f64) -> (PointNm, f64, f64) {
     let dt = t0 - l.t0_s;
     let s = (l.v0_kt * dt + 0.5 * l.a_kt_per_s * dt * dt) / 3600.0;
     (
-        (l.x0_nm + l.ux * s, l.y0_nm + l.uy * s),
+        l.start + l.dir.into_inner() * s,
         (l.v0_kt + l.a_kt_per_s * dt) / 3600.0,
         l.a_kt_per_s / 7200.0,
     )
@@ -58,31 +61,29 @@ fn leg_poly(l: &Leg, t0: f64) -> ((f64, f64), f64, f64) {
 impl Relative {
     #[inline]
     fn dist2(&self, t: f64) -> f64 {
-        let x = self.d0.0 + t * (self.d1.0 + t * self.d2.0);
-        let y = self.d0.1 + t * (self.d1.1 + t * self.d2.1);
-        x * x + y * y
+        let d = self.d0 + (self.d1 + self.d2 * t) * t;
+        d.dot(&d)
     }
 
     /// Minimum squared distance over `[0, len]`.
     #[inline]
     fn min_dist2(&self) -> f64 {
-        let (d0, d1, d2) = (self.d0, self.d1, self.d2);
-        let dot = |a: (f64, f64), b: (f64, f64)| a.0 * b.0 + a.1 * b.1;
+        let (d0, d1, d2) = (&self.d0, &self.d1, &self.d2);
         let mut best = self.dist2(0.0).min(self.dist2(self.len));
-        let c3 = 2.0 * dot(d2, d2);
+        let c3 = 2.0 * d2.dot(d2);
         if c3 == 0.0 {
-            let vv = dot(d1, d1);
+            let vv = d1.dot(d1);
             if vv > 0.0 {
-                let t = (-dot(d0, d1) / vv).clamp(0.0, self.len);
+                let t = (-d0.dot(d1) / vv).clamp(0.0, self.len);
                 best = best.min(self.dist2(t));
             }
             return best;
         }
         // f'(t)/2 = c3 t^3 + c2 t^2 + c1 t + c0; its turning points split [0, len] into
         // intervals on which it is monotone, each holding at most one root.
-        let c2 = 3.0 * dot(d1, d2);
-        let c1 = dot(d1, d1) + 2.0 * dot(d0, d2);
-        let c0 = dot(d0, d1);
+        let c2 = 3.0 * d1.dot(d2);
+        let c1 = d1.dot(d1) + 2.0 * d0.dot(d2);
+        let c0 = d0.dot(d1);
         let g = |t: f64| ((c3 * t + c2) * t + c1) * t + c0;
         let mut cuts = [0.0, self.len, self.len, self.len];
         let (qa, qb, qc) = (3.0 * c3, 2.0 * c2, c1);
@@ -151,16 +152,17 @@ impl Relative {
         if self.dist2(0.0) < sep2 || self.dist2(self.len) < sep2 {
             return false;
         }
-        let (d0, d1, d2) = (self.d0, self.d1, self.d2);
-        let vv = d1.0 * d1.0 + d1.1 * d1.1;
+        let (d0, d1, d2) = (&self.d0, &self.d1, &self.d2);
+        let vv = d1.dot(d1);
         let lin_min2 = if vv > 0.0 {
-            let t = (-(d0.0 * d1.0 + d0.1 * d1.1) / vv).clamp(0.0, self.len);
-            let (x, y) = (d0.0 + d1.0 * t, d0.1 + d1.1 * t);
-            x * x + y * y
+            let t = (-d0.dot(d1) / vv).clamp(0.0, self.len);
+            let d = d0 + d1 * t;
+            d.dot(&d)
         } else {
-            d0.0 * d0.0 + d0.1 * d0.1
+            d0.dot(d0)
         };
-        let curve = (d2.0 * d2.0 + d2.1 * d2.1).sqrt() * self.len * self.len;
+        // `dot` rather than `norm`: nalgebra's `norm_squared` starts from a zero it adds.
+        let curve = d2.dot(d2).sqrt() * self.len * self.len;
         if curve == 0.0 {
             return lin_min2 >= sep2;
         }
@@ -297,8 +299,8 @@ fn boxes_of(set: &TrajectorySet, chunk_s: f64) -> Boxes {
                 }
                 let p0 = l.position_at(s0);
                 let p1 = l.position_at(s1);
-                add(p0.x_nm, p0.y_nm);
-                add(p1.x_nm, p1.y_nm);
+                add(p0.x, p0.y);
+                add(p1.x, p1.y);
             }
             let u = &mut window_union[k];
             for d in 0..2 {
@@ -535,13 +537,10 @@ mod tests {
     use proptest::prelude::*;
 
     fn leg(t0: f64, x: f64, y: f64, heading: f64, v: f64, a: f64) -> Leg {
-        let d = crate::geometry::Vec2::from_heading_deg(heading);
         Leg {
             t0_s: t0,
-            x0_nm: x,
-            y0_nm: y,
-            ux: d.x_nm,
-            uy: d.y_nm,
+            start: PointNm::new(x, y),
+            dir: crate::geometry::direction_of_heading(heading),
             v0_kt: v,
             a_kt_per_s: a,
         }
@@ -551,12 +550,12 @@ mod tests {
     fn random_legs(x: f64, y: f64, pieces: Vec<(f64, f64, f64)>, v0: f64) -> (Vec<Leg>, f64) {
         let mut legs = Vec::new();
         let mut t = 0.0;
-        let mut p = crate::geometry::Vec2::new(x, y);
+        let mut p = PointNm::new(x, y);
         let mut v = v0;
         for (dur, heading, a) in pieces {
             // Keep the speed positive through the leg.
             let a = if v + a * dur < 50.0 { 0.0 } else { a };
-            let l = leg(t, p.x_nm, p.y_nm, heading, v, a);
+            let l = leg(t, p.x, p.y, heading, v, a);
             p = l.position_at(t + dur);
             v = l.speed_at(t + dur);
             legs.push(l);

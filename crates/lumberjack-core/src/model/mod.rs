@@ -5,14 +5,14 @@
 
 pub mod performance;
 
-use crate::geometry::{self, GeoPoint, LocalProjection, Vec2};
+use crate::geometry::{self, GeoPoint, LocalProjection, PointNm};
 use crate::kinematics;
 pub use performance::Performance;
 
 /// A position as given: in the local plane, or WGS84.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Position {
-    Plane(Vec2),
+    Plane(PointNm),
     Geo(GeoPoint),
 }
 
@@ -103,9 +103,9 @@ impl ModelError {
     }
 }
 
-/// Separation minima.
+/// Separation minima: the distances two aircraft must keep, horizontally or vertically.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Separation {
+pub struct SeparationMinima {
     pub horizontal_nm: f64,
     pub vertical_ft: f64,
 }
@@ -116,10 +116,10 @@ pub struct Aircraft {
     pub callsign: String,
     pub type_code: String,
     pub perf: Performance,
-    pub start: Vec2,
+    pub start: PointNm,
     pub altitude_ft: f64,
     pub speed_kt: f64,
-    pub exit: Vec2,
+    pub exit: PointNm,
     pub exit_speed_kt: f64,
     /// Latest time at the exit: the requested one, or [`DEFAULT_DUE_FACTOR`] times the direct
     /// flight time.
@@ -149,7 +149,7 @@ impl Aircraft {
     }
 
     pub fn direct_heading_deg(&self) -> f64 {
-        (self.exit - self.start).heading_deg()
+        geometry::heading_deg_of(&(self.exit - self.start))
     }
 }
 
@@ -157,14 +157,14 @@ impl Aircraft {
 #[derive(Debug, Clone, PartialEq)]
 pub struct ForbiddenZone {
     pub name: String,
-    pub polygon: Vec<Vec2>,
+    pub polygon: Vec<PointNm>,
 }
 
 /// A validated conflict.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Conflict {
     pub aircraft: Vec<Aircraft>,
-    pub separation: Separation,
+    pub separation: SeparationMinima,
     pub zones: Vec<ForbiddenZone>,
     /// Set when the request was in WGS84: converts the outputs back.
     pub projection: Option<LocalProjection>,
@@ -204,224 +204,43 @@ impl Checker {
 }
 
 impl Conflict {
-    /// Validates a request.
+    /// Validates a request. The checks run in request order (the conflict's own fields, then
+    /// each aircraft, then each zone), so the first error reported is the first in the
+    /// document.
     pub fn new(spec: &ConflictSpec, limits: &Limits) -> Result<Conflict, ModelError> {
         let top = Checker {
             location: Location::Conflict,
         };
-        if spec.aircraft.is_empty() {
-            return Err(top.err("aircraft", "must hold at least one aircraft"));
-        }
-        if spec.aircraft.len() > limits.max_aircraft {
-            return Err(top.err(
-                "aircraft",
-                format!(
-                    "holds {} aircraft; at most {} are accepted",
-                    spec.aircraft.len(),
-                    limits.max_aircraft
-                ),
-            ));
-        }
-        let horizontal_nm = top.range("separation_nm", spec.separation_nm, 0.5, 50.0, "NM")?;
-        let vertical_ft = top.range(
-            "vertical_separation_ft",
-            spec.vertical_separation_ft,
-            0.0,
-            10_000.0,
-            "ft",
-        )?;
-        let projection = Self::projection(spec)?;
-        let to_plane = |p: Position, c: &Checker, field: &str| -> Result<Vec2, ModelError> {
-            match (p, projection) {
-                (Position::Plane(v), None) => {
-                    c.range(&format!("{field}/x_nm"), v.x_nm, -MAX_COORD_NM, MAX_COORD_NM, "NM")?;
-                    c.range(&format!("{field}/y_nm"), v.y_nm, -MAX_COORD_NM, MAX_COORD_NM, "NM")?;
-                    Ok(v)
-                }
-                (Position::Geo(g), Some(proj)) => {
-                    c.range(&format!("{field}/lat_deg"), g.lat_deg, -85.0, 85.0, "degrees")?;
-                    c.range(&format!("{field}/lon_deg"), g.lon_deg, -180.0, 180.0, "degrees")?;
-                    let v = proj.to_plane(g);
-                    if v.norm() > MAX_COORD_NM {
-                        return Err(c.err(
-                            field,
-                            format!("is {:.0} NM from the conflict's centre; at most {MAX_COORD_NM} NM", v.norm()),
-                        ));
-                    }
-                    Ok(v)
-                }
-                (Position::Plane(_), Some(_)) => Err(c.err(
-                    field,
-                    "is x_nm/y_nm but the request's first position is lat_deg/lon_deg; use one kind per request",
-                )),
-                (Position::Geo(_), None) => Err(c.err(
-                    field,
-                    "is lat_deg/lon_deg but the request's first position is x_nm/y_nm; use one kind per request",
-                )),
-            }
+        top.aircraft_count(spec.aircraft.len(), limits)?;
+        let separation = top.minima(spec)?;
+        let plane = ToPlane {
+            projection: Self::projection(spec),
         };
-
         let mut aircraft: Vec<Aircraft> = Vec::with_capacity(spec.aircraft.len());
         for (index, a) in spec.aircraft.iter().enumerate() {
-            let c = Checker {
-                location: Location::Aircraft {
-                    index,
-                    callsign: a.callsign.clone(),
-                },
-            };
-            let callsign = a.callsign.trim();
-            if callsign.is_empty() {
-                return Err(c.err("callsign", "must not be empty"));
-            }
-            if callsign.len() > 10 || !callsign.chars().all(|ch| ch.is_ascii_alphanumeric()) {
-                return Err(c.err("callsign", "must be 1 to 10 letters or digits"));
-            }
-            if let Some(other) = aircraft.iter().position(|o| o.callsign == callsign) {
-                return Err(c.err(
-                    "callsign",
-                    format!("duplicates the callsign of aircraft {other}"),
-                ));
-            }
-            let perf = match (&a.performance, performance::lookup(&a.type_code)) {
-                (Some(p), _) => {
-                    if let Some((field, reason)) = p.invalid_field() {
-                        return Err(c.err(format!("performance/{field}"), reason));
-                    }
-                    *p
-                }
-                (None, Some(rec)) => rec.performance(),
-                (None, None) => {
-                    return Err(c.err(
-                        "type",
-                        format!(
-                            "'{}' is not in the performance table; give `performance` explicitly or use ZZZZ for the default category",
-                            a.type_code
-                        ),
-                    ))
-                }
-            };
-            let start = to_plane(a.position, &c, "position")?;
-            let exit = to_plane(a.exit, &c, "exit")?;
-            let altitude_ft = c.range("altitude_ft", a.altitude_ft, 0.0, 60_000.0, "ft")?;
-            let envelope = |field: &str, v: f64| -> Result<f64, ModelError> {
-                c.finite(field, v)?;
-                if v < perf.min_speed_kt || v > perf.max_speed_kt {
-                    return Err(c.err(
-                        field,
-                        format!(
-                            "{v} kt is outside the {} envelope [{}, {}] kt",
-                            a.type_code, perf.min_speed_kt, perf.max_speed_kt
-                        ),
-                    ));
-                }
-                Ok(v)
-            };
-            let speed_kt = envelope("speed_kt", a.speed_kt)?;
-            let exit_speed_kt = envelope("exit_speed_kt", a.exit_speed_kt.unwrap_or(a.speed_kt))?;
-            let dist = (exit - start).norm();
-            if dist < 1.0 {
-                return Err(c.err(
-                    "exit",
-                    format!("is {dist:.3} NM from the start; at least 1 NM"),
-                ));
-            }
-            let mut ac = Aircraft {
-                callsign: callsign.to_string(),
-                type_code: a.type_code.to_ascii_uppercase(),
-                perf,
-                start,
-                altitude_ft,
-                speed_kt,
-                exit,
-                exit_speed_kt,
-                due_s: 0.0,
-                due_requested: a.exit_by_s.is_some(),
-            };
-            let direct_s = ac.direct_time_s();
-            ac.due_s = match a.exit_by_s {
-                Some(due) => {
-                    c.range("exit_by_s", due, 1.0, MAX_DUE_S, "s")?;
-                    if due < direct_s {
-                        return Err(c.err(
-                            "exit_by_s",
-                            format!("{due} s is earlier than the direct flight's arrival at {direct_s:.0} s"),
-                        ));
-                    }
-                    due
-                }
-                None => {
-                    if direct_s > MAX_DUE_S {
-                        return Err(c.err(
-                            "exit",
-                            format!("is {direct_s:.0} s away; at most {MAX_DUE_S} s"),
-                        ));
-                    }
-                    direct_s * DEFAULT_DUE_FACTOR
-                }
-            };
+            let ac = validate_aircraft(index, a, &aircraft, &plane)?;
             aircraft.push(ac);
         }
-
-        let mut zones = Vec::with_capacity(spec.forbidden_zones.len());
-        for (index, z) in spec.forbidden_zones.iter().enumerate() {
-            let c = Checker {
-                location: Location::Zone { index },
-            };
-            if z.name.trim().is_empty() {
-                return Err(c.err("name", "must not be empty"));
-            }
-            if z.polygon.len() < 3 {
-                return Err(c.err("polygon", "needs at least 3 vertices"));
-            }
-            if z.polygon.len() > 256 {
-                return Err(c.err("polygon", "has more than 256 vertices"));
-            }
-            let polygon = z
-                .polygon
-                .iter()
-                .enumerate()
-                .map(|(k, p)| to_plane(*p, &c, &format!("polygon/{k}")))
-                .collect::<Result<Vec<_>, _>>()?;
-            if geometry::polygon_self_intersects(&polygon) {
-                return Err(c.err("polygon", "intersects itself"));
-            }
-            let area2: f64 = (0..polygon.len())
-                .map(|k| polygon[k].cross(polygon[(k + 1) % polygon.len()]))
-                .sum();
-            if area2.abs() < 1e-9 {
-                return Err(c.err("polygon", "has no area"));
-            }
-            for (ai, a) in aircraft.iter().enumerate() {
-                for (what, p) in [("start", a.start), ("exit", a.exit)] {
-                    if geometry::point_in_polygon(p, &polygon) {
-                        return Err(c.err(
-                            "polygon",
-                            format!("contains the {what} of aircraft {ai} ({})", a.callsign),
-                        ));
-                    }
-                }
-            }
-            zones.push(ForbiddenZone {
-                name: z.name.trim().to_string(),
-                polygon,
-            });
-        }
-
+        let zones = spec
+            .forbidden_zones
+            .iter()
+            .enumerate()
+            .map(|(index, z)| validate_zone(index, z, &aircraft, &plane))
+            .collect::<Result<Vec<_>, _>>()?;
         Ok(Conflict {
             aircraft,
-            separation: Separation {
-                horizontal_nm,
-                vertical_ft,
-            },
+            separation,
             zones,
-            projection,
+            projection: plane.projection,
         })
     }
 
-    fn projection(spec: &ConflictSpec) -> Result<Option<LocalProjection>, ModelError> {
+    /// The projection of a WGS84 request (decided by its first position), `None` for a
+    /// plane one. Non-finite coordinates are left out here and rejected by the field checks.
+    fn projection(spec: &ConflictSpec) -> Option<LocalProjection> {
         let first = spec.aircraft.first().map(|a| a.position);
         let Some(Position::Geo(_)) = first else {
-            return Ok(None);
+            return None;
         };
         let mut points = Vec::new();
         for a in &spec.aircraft {
@@ -433,7 +252,7 @@ impl Conflict {
                 }
             }
         }
-        Ok(LocalProjection::around(&points))
+        LocalProjection::around(&points)
     }
 
     /// Aircraft that are vertically separated never conflict.
@@ -444,12 +263,308 @@ impl Conflict {
     }
 }
 
+/// The conflict-level checks.
+impl Checker {
+    fn aircraft_count(&self, n: usize, limits: &Limits) -> Result<(), ModelError> {
+        if n == 0 {
+            return Err(self.err("aircraft", "must hold at least one aircraft"));
+        }
+        if n > limits.max_aircraft {
+            return Err(self.err(
+                "aircraft",
+                format!(
+                    "holds {n} aircraft; at most {} are accepted",
+                    limits.max_aircraft
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    fn minima(&self, spec: &ConflictSpec) -> Result<SeparationMinima, ModelError> {
+        let horizontal_nm = self.range("separation_nm", spec.separation_nm, 0.5, 50.0, "NM")?;
+        let vertical_ft = self.range(
+            "vertical_separation_ft",
+            spec.vertical_separation_ft,
+            0.0,
+            10_000.0,
+            "ft",
+        )?;
+        Ok(SeparationMinima {
+            horizontal_nm,
+            vertical_ft,
+        })
+    }
+}
+
+/// Brings the request's positions into the local plane, checking their ranges; one kind of
+/// position per request.
+struct ToPlane {
+    projection: Option<LocalProjection>,
+}
+
+impl ToPlane {
+    fn point(&self, p: Position, c: &Checker, field: &str) -> Result<PointNm, ModelError> {
+        match (p, self.projection) {
+            (Position::Plane(v), None) => {
+                c.range(&format!("{field}/x_nm"), v.x, -MAX_COORD_NM, MAX_COORD_NM, "NM")?;
+                c.range(&format!("{field}/y_nm"), v.y, -MAX_COORD_NM, MAX_COORD_NM, "NM")?;
+                Ok(v)
+            }
+            (Position::Geo(g), Some(proj)) => Self::projected(proj, g, c, field),
+            (Position::Plane(_), Some(_)) => Err(c.err(
+                field,
+                "is x_nm/y_nm but the request's first position is lat_deg/lon_deg; use one kind per request",
+            )),
+            (Position::Geo(_), None) => Err(c.err(
+                field,
+                "is lat_deg/lon_deg but the request's first position is x_nm/y_nm; use one kind per request",
+            )),
+        }
+    }
+
+    fn projected(
+        proj: LocalProjection,
+        g: GeoPoint,
+        c: &Checker,
+        field: &str,
+    ) -> Result<PointNm, ModelError> {
+        c.range(
+            &format!("{field}/lat_deg"),
+            g.lat_deg,
+            -85.0,
+            85.0,
+            "degrees",
+        )?;
+        c.range(
+            &format!("{field}/lon_deg"),
+            g.lon_deg,
+            -180.0,
+            180.0,
+            "degrees",
+        )?;
+        let v = proj.to_plane(g);
+        let dist_nm = v.coords.norm();
+        if dist_nm > MAX_COORD_NM {
+            return Err(c.err(
+                field,
+                format!("is {dist_nm:.0} NM from the conflict's centre; at most {MAX_COORD_NM} NM"),
+            ));
+        }
+        Ok(v)
+    }
+}
+
+/// Validates aircraft `index`; `earlier` are the aircraft before it, already valid.
+fn validate_aircraft(
+    index: usize,
+    a: &AircraftSpec,
+    earlier: &[Aircraft],
+    plane: &ToPlane,
+) -> Result<Aircraft, ModelError> {
+    let c = Checker {
+        location: Location::Aircraft {
+            index,
+            callsign: a.callsign.clone(),
+        },
+    };
+    let callsign = c.callsign(&a.callsign, earlier)?;
+    let perf = c.performance(a)?;
+    let start = plane.point(a.position, &c, "position")?;
+    let exit = plane.point(a.exit, &c, "exit")?;
+    let altitude_ft = c.range("altitude_ft", a.altitude_ft, 0.0, 60_000.0, "ft")?;
+    let speed_kt = c.envelope("speed_kt", a.speed_kt, &a.type_code, &perf)?;
+    let exit_speed = a.exit_speed_kt.unwrap_or(a.speed_kt);
+    let exit_speed_kt = c.envelope("exit_speed_kt", exit_speed, &a.type_code, &perf)?;
+    let dist = (exit - start).norm();
+    if dist < 1.0 {
+        return Err(c.err(
+            "exit",
+            format!("is {dist:.3} NM from the start; at least 1 NM"),
+        ));
+    }
+    let mut ac = Aircraft {
+        callsign: callsign.to_string(),
+        type_code: a.type_code.to_ascii_uppercase(),
+        perf,
+        start,
+        altitude_ft,
+        speed_kt,
+        exit,
+        exit_speed_kt,
+        due_s: 0.0,
+        due_requested: a.exit_by_s.is_some(),
+    };
+    ac.due_s = c.due_s(a.exit_by_s, ac.direct_time_s())?;
+    Ok(ac)
+}
+
+/// The aircraft-level checks.
+impl Checker {
+    /// The trimmed callsign, when it is well formed and not taken by an earlier aircraft.
+    fn callsign<'s>(&self, raw: &'s str, earlier: &[Aircraft]) -> Result<&'s str, ModelError> {
+        let callsign = raw.trim();
+        if callsign.is_empty() {
+            return Err(self.err("callsign", "must not be empty"));
+        }
+        if callsign.len() > 10 || !callsign.chars().all(|ch| ch.is_ascii_alphanumeric()) {
+            return Err(self.err("callsign", "must be 1 to 10 letters or digits"));
+        }
+        if let Some(other) = earlier.iter().position(|o| o.callsign == callsign) {
+            return Err(self.err(
+                "callsign",
+                format!("duplicates the callsign of aircraft {other}"),
+            ));
+        }
+        Ok(callsign)
+    }
+
+    /// The performance given explicitly, or else the table's for the type.
+    fn performance(&self, a: &AircraftSpec) -> Result<Performance, ModelError> {
+        match (&a.performance, performance::lookup(&a.type_code)) {
+            (Some(p), _) => match p.invalid_field() {
+                Some((field, reason)) => Err(self.err(format!("performance/{field}"), reason)),
+                None => Ok(*p),
+            },
+            (None, Some(rec)) => Ok(rec.performance()),
+            (None, None) => Err(self.err(
+                "type",
+                format!(
+                    "'{}' is not in the performance table; give `performance` explicitly or use ZZZZ for the default category",
+                    a.type_code
+                ),
+            )),
+        }
+    }
+
+    /// A speed within the type's envelope.
+    fn envelope(
+        &self,
+        field: &str,
+        v: f64,
+        type_code: &str,
+        perf: &Performance,
+    ) -> Result<f64, ModelError> {
+        self.finite(field, v)?;
+        if v < perf.min_speed_kt || v > perf.max_speed_kt {
+            return Err(self.err(
+                field,
+                format!(
+                    "{v} kt is outside the {type_code} envelope [{}, {}] kt",
+                    perf.min_speed_kt, perf.max_speed_kt
+                ),
+            ));
+        }
+        Ok(v)
+    }
+
+    /// The latest time at the exit: the requested one when it leaves time for the direct
+    /// flight, else the default share of slack.
+    fn due_s(&self, exit_by_s: Option<f64>, direct_s: f64) -> Result<f64, ModelError> {
+        match exit_by_s {
+            Some(due) => {
+                self.range("exit_by_s", due, 1.0, MAX_DUE_S, "s")?;
+                if due < direct_s {
+                    return Err(self.err(
+                        "exit_by_s",
+                        format!("{due} s is earlier than the direct flight's arrival at {direct_s:.0} s"),
+                    ));
+                }
+                Ok(due)
+            }
+            None => {
+                if direct_s > MAX_DUE_S {
+                    return Err(self.err(
+                        "exit",
+                        format!("is {direct_s:.0} s away; at most {MAX_DUE_S} s"),
+                    ));
+                }
+                Ok(direct_s * DEFAULT_DUE_FACTOR)
+            }
+        }
+    }
+}
+
+/// Validates forbidden zone `index` against the (valid) aircraft.
+fn validate_zone(
+    index: usize,
+    z: &ZoneSpec,
+    aircraft: &[Aircraft],
+    plane: &ToPlane,
+) -> Result<ForbiddenZone, ModelError> {
+    let c = Checker {
+        location: Location::Zone { index },
+    };
+    if z.name.trim().is_empty() {
+        return Err(c.err("name", "must not be empty"));
+    }
+    if z.polygon.len() < 3 {
+        return Err(c.err("polygon", "needs at least 3 vertices"));
+    }
+    if z.polygon.len() > 256 {
+        return Err(c.err("polygon", "has more than 256 vertices"));
+    }
+    let polygon = z
+        .polygon
+        .iter()
+        .enumerate()
+        .map(|(k, p)| plane.point(*p, &c, &format!("polygon/{k}")))
+        .collect::<Result<Vec<_>, _>>()?;
+    c.polygon_shape(&polygon)?;
+    c.clear_of_aircraft(&polygon, aircraft)?;
+    Ok(ForbiddenZone {
+        name: z.name.trim().to_string(),
+        polygon,
+    })
+}
+
+/// The zone-level checks.
+impl Checker {
+    /// A simple polygon with an area.
+    fn polygon_shape(&self, polygon: &[PointNm]) -> Result<(), ModelError> {
+        if geometry::polygon_self_intersects(polygon) {
+            return Err(self.err("polygon", "intersects itself"));
+        }
+        // Twice the signed area (shoelace formula).
+        let area2: f64 = (0..polygon.len())
+            .map(|k| {
+                polygon[k]
+                    .coords
+                    .perp(&polygon[(k + 1) % polygon.len()].coords)
+            })
+            .sum();
+        if area2.abs() < 1e-9 {
+            return Err(self.err("polygon", "has no area"));
+        }
+        Ok(())
+    }
+
+    /// No aircraft may start or end inside a zone: no trajectory could be legal.
+    fn clear_of_aircraft(
+        &self,
+        polygon: &[PointNm],
+        aircraft: &[Aircraft],
+    ) -> Result<(), ModelError> {
+        for (ai, a) in aircraft.iter().enumerate() {
+            for (what, p) in [("start", a.start), ("exit", a.exit)] {
+                if geometry::point_in_polygon(p, polygon) {
+                    return Err(self.err(
+                        "polygon",
+                        format!("contains the {what} of aircraft {ai} ({})", a.callsign),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
 
     pub fn plane(x: f64, y: f64) -> Position {
-        Position::Plane(Vec2::new(x, y))
+        Position::Plane(PointNm::new(x, y))
     }
 
     pub fn spec_aircraft(callsign: &str, from: (f64, f64), to: (f64, f64)) -> AircraftSpec {

@@ -12,7 +12,7 @@
 //! (up to the envelope) only when that is needed to arrive in time.
 
 use super::{Discretisation, Leg, Manoeuvre, Order, OrderKind, TrajectoryRef, RESOLUTION_FRACTION};
-use crate::geometry::{self, normalise_heading_deg, Vec2};
+use crate::geometry::{self, direction_of_heading, normalise_heading_deg};
 use crate::kinematics;
 use crate::model::{Aircraft, ForbiddenZone};
 
@@ -86,9 +86,11 @@ pub struct Generated {
     pub interrupted: bool,
 }
 
-/// Motion state between orders.
+/// What the aircraft was last told to fly: the heading and the speed target, and when the
+/// speed change towards that target ends. The position and speed themselves are in the
+/// builder's last leg.
 #[derive(Debug, Clone, Copy)]
-struct State {
+struct Clearance {
     heading_deg: f64,
     /// Target of the speed change in progress (equal to the speed when none).
     target_kt: f64,
@@ -149,17 +151,14 @@ pub fn generate(
     b.out.leg_offsets.push(0);
     b.out.order_offsets.push(0);
     let heading = ac.direct_heading_deg();
-    let dir = Vec2::from_heading_deg(heading);
     b.legs.push(Leg {
         t0_s: 0.0,
-        x0_nm: ac.start.x_nm,
-        y0_nm: ac.start.y_nm,
-        ux: dir.x_nm,
-        uy: dir.y_nm,
+        start: ac.start,
+        dir: direction_of_heading(heading),
         v0_kt: ac.speed_kt,
         a_kt_per_s: 0.0,
     });
-    let state = State {
+    let state = Clearance {
         heading_deg: heading,
         target_kt: ac.speed_kt,
         change_end_s: 0.0,
@@ -230,14 +229,13 @@ impl Builder<'_> {
     }
 
     /// Flies on to `t_s`, closing a speed change that ends before it.
-    fn advance(&mut self, state: &mut State, t_s: f64) {
+    fn advance(&mut self, state: &mut Clearance, t_s: f64) {
         let leg = self.last_leg();
         if leg.a_kt_per_s != 0.0 && state.change_end_s <= t_s {
             let p = leg.position_at(state.change_end_s);
             self.legs.push(Leg {
                 t0_s: state.change_end_s,
-                x0_nm: p.x_nm,
-                y0_nm: p.y_nm,
+                start: p,
                 v0_kt: state.target_kt,
                 a_kt_per_s: 0.0,
                 ..leg
@@ -246,7 +244,7 @@ impl Builder<'_> {
     }
 
     /// Starts a new leg at `t_s` with a new heading and/or speed target.
-    fn order(&mut self, state: &mut State, t_s: f64, heading_deg: f64, target_kt: f64) {
+    fn order(&mut self, state: &mut Clearance, t_s: f64, heading_deg: f64, target_kt: f64) {
         let leg = self.last_leg();
         let p = leg.position_at(t_s);
         let v = if leg.a_kt_per_s != 0.0 && t_s >= state.change_end_s {
@@ -256,13 +254,10 @@ impl Builder<'_> {
         };
         let perf = &self.ac.perf;
         let a = kinematics::rate_towards(v, target_kt, perf.accel_kt_per_s, perf.decel_kt_per_s);
-        let dir = Vec2::from_heading_deg(heading_deg);
         let new = Leg {
             t0_s: t_s,
-            x0_nm: p.x_nm,
-            y0_nm: p.y_nm,
-            ux: dir.x_nm,
-            uy: dir.y_nm,
+            start: p,
+            dir: direction_of_heading(heading_deg),
             v0_kt: v,
             a_kt_per_s: a,
         };
@@ -281,7 +276,7 @@ impl Builder<'_> {
         };
     }
 
-    fn speed_now(&self, state: &State, t_s: f64) -> f64 {
+    fn speed_now(&self, state: &Clearance, t_s: f64) -> f64 {
         let leg = self.last_leg();
         if leg.a_kt_per_s != 0.0 && t_s >= state.change_end_s {
             state.target_kt
@@ -290,7 +285,7 @@ impl Builder<'_> {
         }
     }
 
-    fn visit(&mut self, k: usize, used: u8, state: State) {
+    fn visit(&mut self, k: usize, used: u8, state: Clearance) {
         if self.interrupted {
             return;
         }
@@ -379,7 +374,7 @@ impl Builder<'_> {
     }
 
     /// Fuel of the direct flight, computed whatever its legality.
-    fn direct_fuel_kg(&mut self, state: State) -> f64 {
+    fn direct_fuel_kg(&mut self, state: Clearance) -> f64 {
         let mut s = state;
         let saved_legs = self.legs.clone();
         let saved_orders = self.orders.len();
@@ -394,7 +389,7 @@ impl Builder<'_> {
 
     /// Appends the direct-to-exit legs from `t_s`; returns the exit time, or `None` when the
     /// exit cannot be reached by its due time within the envelope.
-    fn fly_direct(&mut self, state: &mut State, t_s: f64) -> Option<f64> {
+    fn fly_direct(&mut self, state: &mut Clearance, t_s: f64) -> Option<f64> {
         let ac = self.ac;
         let perf = ac.perf;
         let pos = self.last_leg().position_at(t_s);
@@ -402,7 +397,7 @@ impl Builder<'_> {
         let to_exit = ac.exit - pos;
         let dist = to_exit.norm();
         let heading = if dist > 1e-9 {
-            to_exit.heading_deg()
+            geometry::heading_deg_of(&to_exit)
         } else {
             state.heading_deg
         };
@@ -449,8 +444,7 @@ impl Builder<'_> {
         };
         self.legs.push(Leg {
             t0_s: t_exit,
-            x0_nm: ac.exit.x_nm,
-            y0_nm: ac.exit.y_nm,
+            start: ac.exit,
             v0_kt: v_exit,
             a_kt_per_s: 0.0,
             ..leg
@@ -476,14 +470,14 @@ impl Builder<'_> {
             return false;
         }
         self.legs.windows(2).any(|w| {
-            let (a, b) = (w[0].start(), w[1].start());
+            let (a, b) = (w[0].start, w[1].start);
             self.zones
                 .iter()
                 .any(|z| geometry::segment_enters_polygon(a, b, &z.polygon))
         })
     }
 
-    fn straight_to_end(&mut self, state: &mut State, t_s: f64, is_direct: bool) {
+    fn straight_to_end(&mut self, state: &mut Clearance, t_s: f64, is_direct: bool) {
         self.enumerated += 1;
         if self.enumerated.is_multiple_of(256) && (self.stop)() {
             self.interrupted = true;
@@ -512,6 +506,7 @@ impl Builder<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geometry::PointNm;
     use crate::model::tests::crossing_spec;
     use crate::model::{Conflict, Limits};
 
@@ -543,12 +538,12 @@ mod tests {
         for i in 0..set.len() {
             let t = set.get(i);
             let exit_leg = t.legs.last().expect("legs");
-            assert!((exit_leg.start() - ac.exit).norm() < 1e-9);
+            assert!((exit_leg.start - ac.exit).norm() < 1e-9);
             assert!(t.t_exit_s <= ac.due_s + 1e-9);
             // Continuity: each leg starts where the previous one is at that time.
             for w in t.legs.windows(2) {
                 let p = w[0].position_at(w[1].t0_s);
-                assert!((p - w[1].start()).norm() < 1e-6, "{i}: {p:?} vs {:?}", w[1]);
+                assert!((p - w[1].start).norm() < 1e-6, "{i}: {p:?} vs {:?}", w[1]);
                 let v = w[0].speed_at(w[1].t0_s);
                 assert!((v - w[1].v0_kt).abs() < 1e-6);
                 assert!(v >= ac.perf.min_speed_kt - 1e-9 && v <= ac.perf.max_speed_kt + 1e-9);
@@ -575,10 +570,10 @@ mod tests {
         let zone = ForbiddenZone {
             name: "R1".into(),
             polygon: vec![
-                Vec2::new(-5.0, -2.0),
-                Vec2::new(5.0, -2.0),
-                Vec2::new(5.0, 2.0),
-                Vec2::new(-5.0, 2.0),
+                PointNm::new(-5.0, -2.0),
+                PointNm::new(5.0, -2.0),
+                PointNm::new(5.0, 2.0),
+                PointNm::new(-5.0, 2.0),
             ],
         };
         let d = Discretisation::new(3, 2, 2);

@@ -10,7 +10,7 @@
 
 pub mod generate;
 
-use crate::geometry::Vec2;
+use crate::geometry::{Direction, PointNm};
 use crate::kinematics;
 
 pub use generate::{generate, Generated, TrajectorySet};
@@ -169,28 +169,19 @@ impl Order {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Leg {
     pub t0_s: f64,
-    pub x0_nm: f64,
-    pub y0_nm: f64,
-    /// Unit direction of flight.
-    pub ux: f64,
-    pub uy: f64,
+    /// Position at `t0_s`.
+    pub start: PointNm,
+    /// Direction of flight.
+    pub dir: Direction,
     pub v0_kt: f64,
     /// Signed, kt per second.
     pub a_kt_per_s: f64,
 }
 
 impl Leg {
-    pub fn start(&self) -> Vec2 {
-        Vec2::new(self.x0_nm, self.y0_nm)
-    }
-
-    pub fn dir(&self) -> Vec2 {
-        Vec2::new(self.ux, self.uy)
-    }
-
-    pub fn position_at(&self, t_s: f64) -> Vec2 {
+    pub fn position_at(&self, t_s: f64) -> PointNm {
         let s = kinematics::distance_nm(self.v0_kt, self.a_kt_per_s, t_s - self.t0_s);
-        Vec2::new(self.x0_nm + self.ux * s, self.y0_nm + self.uy * s)
+        self.start + self.dir.into_inner() * s
     }
 
     pub fn speed_at(&self, t_s: f64) -> f64 {
@@ -209,7 +200,7 @@ pub struct TrajectoryRef<'a> {
 
 impl TrajectoryRef<'_> {
     /// Position at any time from 0 on (after the exit: straight on along the last leg).
-    pub fn position_at(&self, t_s: f64) -> Vec2 {
+    pub fn position_at(&self, t_s: f64) -> PointNm {
         self.leg_at(t_s).position_at(t_s)
     }
 
