@@ -99,6 +99,14 @@ struct Clearance {
     change_end_s: f64,
 }
 
+/// A point of the enumeration to come back to: the lengths of the leg and order lists and
+/// the last leg as it was (a branch may rewrite it in place).
+struct Mark {
+    legs: usize,
+    orders: usize,
+    last_leg: Leg,
+}
+
 struct Builder<'a> {
     ac: &'a Aircraft,
     zones: &'a [ForbiddenZone],
@@ -285,32 +293,44 @@ impl Builder<'_> {
         }
     }
 
+    /// Where the enumeration stands before a branch: restoring it undoes the branch.
+    fn mark(&self) -> Mark {
+        Mark {
+            legs: self.legs.len(),
+            orders: self.orders.len(),
+            last_leg: self.last_leg(),
+        }
+    }
+
+    fn restore(&mut self, mark: &Mark) {
+        self.legs.truncate(mark.legs);
+        let last = self.legs.len() - 1;
+        self.legs[last] = mark.last_leg;
+        self.orders.truncate(mark.orders);
+    }
+
+    /// True when even a dash to the exit at top speed from `t_s` would arrive late.
+    fn too_late(&self, t_s: f64) -> bool {
+        let pos = self.last_leg().position_at(t_s);
+        let remaining_nm = (self.ac.exit - pos).norm();
+        t_s + remaining_nm * 3600.0 / self.ac.perf.max_speed_kt > self.ac.due_s
+    }
+
+    /// Enumerates every choice at slot `k` (Straight-to-end, Do-Nothing, each manoeuvre) and
+    /// recurses into the next slot.
     fn visit(&mut self, k: usize, used: u8, state: Clearance) {
         if self.interrupted {
             return;
         }
         let t = self.slot_s[k];
-        let legs_mark = self.legs.len();
-        let orders_mark = self.orders.len();
-        let saved_leg = self.last_leg();
-        let restore = |b: &mut Self| {
-            b.legs.truncate(legs_mark);
-            let last = b.legs.len() - 1;
-            b.legs[last] = saved_leg;
-            b.orders.truncate(orders_mark);
-        };
-
-        // No point going on when even a dash to the exit at top speed would be late.
-        let pos = self.last_leg().position_at(t);
-        let remaining_nm = (self.ac.exit - pos).norm();
-        if t + remaining_nm * 3600.0 / self.ac.perf.max_speed_kt > self.ac.due_s {
+        let mark = self.mark();
+        if self.too_late(t) {
             return;
         }
-
         if used > 0 || k == 0 {
             let mut s = state;
             self.straight_to_end(&mut s, t, used == 0);
-            restore(self);
+            self.restore(&mark);
         }
         let last = self.slot_s.len() - 1;
         if k == last {
@@ -321,56 +341,71 @@ impl Builder<'_> {
             let mut s = state;
             self.advance(&mut s, t_next);
             self.visit(k + 1, used, s);
-            restore(self);
+            self.restore(&mark);
         }
         if used >= self.max_orders {
             return;
         }
-        let perf = self.ac.perf;
         for mi in 0..self.manoeuvres.len() {
-            let m = self.manoeuvres[mi];
-            let mut s = state;
-            let v_now = self.speed_now(&s, t);
-            let (turn, pct) = match m {
-                Manoeuvre::Turn { turn_deg } => (turn_deg, 0),
-                Manoeuvre::Speed { pct } => (0, pct),
-                Manoeuvre::TurnAndSpeed { turn_deg, pct } => (turn_deg, pct),
-            };
-            let heading = normalise_heading_deg(s.heading_deg + f64::from(turn));
-            let target = if pct == 0 {
-                s.target_kt
-            } else {
-                (v_now * (1.0 + f64::from(pct) / 100.0)).round()
-            };
-            if pct != 0 && (target < perf.min_speed_kt || target > perf.max_speed_kt) {
+            let Some((heading, target, kind)) =
+                self.manoeuvre_order(self.manoeuvres[mi], &state, t)
+            else {
                 self.enumerated += 1;
                 continue;
-            }
-            let kind = match m {
-                Manoeuvre::Turn { turn_deg } => OrderKind::Turn {
-                    turn_deg,
-                    heading_deg: heading,
-                },
-                Manoeuvre::Speed { pct } => OrderKind::Speed {
-                    pct,
-                    speed_kt: target,
-                },
-                Manoeuvre::TurnAndSpeed { turn_deg, pct } => OrderKind::TurnAndSpeed {
-                    turn_deg,
-                    heading_deg: heading,
-                    pct,
-                    speed_kt: target,
-                },
             };
+            let mut s = state;
             self.order(&mut s, t, heading, target);
             self.orders.push(Order { t_s: t, kind });
             self.advance(&mut s, t_next);
             self.visit(k + 1, used + 1, s);
-            restore(self);
+            self.restore(&mark);
             if self.interrupted {
                 return;
             }
         }
+    }
+
+    /// The heading, the speed target and the order of manoeuvre `m` given at `t_s`; `None`
+    /// when it asks for a speed outside the envelope.
+    fn manoeuvre_order(
+        &self,
+        m: Manoeuvre,
+        state: &Clearance,
+        t_s: f64,
+    ) -> Option<(f64, f64, OrderKind)> {
+        let perf = &self.ac.perf;
+        let v_now = self.speed_now(state, t_s);
+        let (turn, pct) = match m {
+            Manoeuvre::Turn { turn_deg } => (turn_deg, 0),
+            Manoeuvre::Speed { pct } => (0, pct),
+            Manoeuvre::TurnAndSpeed { turn_deg, pct } => (turn_deg, pct),
+        };
+        let heading = normalise_heading_deg(state.heading_deg + f64::from(turn));
+        let target = if pct == 0 {
+            state.target_kt
+        } else {
+            (v_now * (1.0 + f64::from(pct) / 100.0)).round()
+        };
+        if pct != 0 && (target < perf.min_speed_kt || target > perf.max_speed_kt) {
+            return None;
+        }
+        let kind = match m {
+            Manoeuvre::Turn { turn_deg } => OrderKind::Turn {
+                turn_deg,
+                heading_deg: heading,
+            },
+            Manoeuvre::Speed { pct } => OrderKind::Speed {
+                pct,
+                speed_kt: target,
+            },
+            Manoeuvre::TurnAndSpeed { turn_deg, pct } => OrderKind::TurnAndSpeed {
+                turn_deg,
+                heading_deg: heading,
+                pct,
+                speed_kt: target,
+            },
+        };
+        Some((heading, target, kind))
     }
 
     /// Fuel of the direct flight, computed whatever its legality.
