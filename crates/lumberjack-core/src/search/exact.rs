@@ -890,6 +890,92 @@ mod tests {
     use crate::search::Budget;
     use crate::trajectory::Discretisation;
 
+    /// Two Roundabouts of `n` aircraft, the second `offset_nm` east of the first (so that the
+    /// two never interact): a conflict of two independent clusters.
+    fn two_roundabouts(n: usize, seed: u64, offset_nm: f64) -> crate::model::ConflictSpec {
+        use crate::geometry::Vec2;
+        use crate::model::Position;
+        let mut spec = scenario::roundabout(n, seed, Noise::PAPER);
+        let shift = |p: &Position| match p {
+            Position::Plane(v) => Position::Plane(*v + Vec2::new(offset_nm, 0.0)),
+            other => other.clone(),
+        };
+        let second: Vec<_> = scenario::roundabout(n, seed + 1, Noise::PAPER)
+            .aircraft
+            .into_iter()
+            .map(|mut a| {
+                a.callsign = format!("EAST{}", a.callsign);
+                a.position = shift(&a.position);
+                a.exit = shift(&a.exit);
+                a
+            })
+            .collect();
+        spec.aircraft.extend(second);
+        spec
+    }
+
+    /// Figures, not a check: nodes and wall time of [`exact`] on independent clusters (two
+    /// Roundabouts 200 NM apart) and, as a control, on single clusters. Run with
+    /// `cargo test --release -p lumberjack-core clusters_figures -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn clusters_figures() {
+        let cases: Vec<(&str, crate::model::ConflictSpec, Discretisation)> = vec![
+            (
+                "2 x Roundabout 5",
+                two_roundabouts(5, 1, 200.0),
+                Discretisation::new(3, 2, 1),
+            ),
+            (
+                "2 x Roundabout 5",
+                two_roundabouts(5, 1, 200.0),
+                Discretisation::new(4, 2, 2),
+            ),
+            (
+                "2 x Roundabout 6",
+                two_roundabouts(6, 1, 200.0),
+                Discretisation::new(3, 2, 1),
+            ),
+            (
+                "2 x Roundabout 6",
+                two_roundabouts(6, 1, 200.0),
+                Discretisation::new(4, 2, 2),
+            ),
+            (
+                "Roundabout 7",
+                scenario::roundabout(7, 1, Noise::PAPER),
+                Discretisation::new(4, 2, 2),
+            ),
+            (
+                "Crossing Flows 8",
+                scenario::crossing_flows(8, 1, Noise::PAPER),
+                Discretisation::new(7, 2, 2),
+            ),
+        ];
+        println!("| conflict | p m g | clusters | nodes | compat checks | solve s | optimum g | stopped |");
+        println!("|---|---|---|---|---|---|---|---|");
+        for (label, spec, d) in cases {
+            let c = Conflict::new(&spec, &Limits::default()).expect("valid");
+            let sets = sets_for(&c, d);
+            let sep = Separation::new(&c, sets.iter().collect(), 5.001);
+            let b = Budget::unlimited().with_timeout(std::time::Duration::from_secs(120));
+            let t0 = std::time::Instant::now();
+            let out = exact(&sep, None, &mut b.meter(), &mut |_| {});
+            let solve_s = t0.elapsed().as_secs_f64();
+            println!(
+                "| {label} | {} {} {} | {} | {} | {} | {solve_s:.3} | {:?} | {:?} |",
+                d.segments,
+                d.max_orders,
+                d.granularity,
+                components(&sep).len(),
+                out.stats.nodes,
+                out.stats.compat_checks,
+                out.best.as_ref().map(|s| s.cost_g),
+                out.stopped,
+            );
+        }
+    }
+
     /// Splitting the root between workers finds the same optimum as one worker, on
     /// instances big enough to take the parallel path.
     #[test]
