@@ -192,7 +192,9 @@ pub(crate) mod tests {
                 sol.cost_g
             );
         }
-        let par = exact::exact_parallel(&sep, None, &b, 2, &|_| {});
+        // With no threshold, so that these small instances split the root between the two
+        // workers whenever they form one cluster.
+        let par = exact::split_root(&sep, None, &b, 2, 1, &|_| {});
         assert!(par.is_complete());
         assert_eq!(cost(&par.best), cost(&oracle), "exact on 2 workers");
         // A strict bound at the optimum leaves nothing to find.
@@ -228,6 +230,69 @@ pub(crate) mod tests {
                 _ => scenario::overtake(seed, Noise::PAPER),
             };
             check_agreement(&spec, Discretisation::new(segments, 1, 1));
+        }
+    }
+
+    /// Brute force only below this many complete assignments (tens of milliseconds).
+    const BRUTE_FORCE_MAX_TUPLES: u64 = 2_000_000;
+
+    /// [`exact::exact_parallel`] on two workers, on instances big enough for its own
+    /// threshold (one cluster of 5 or 6 aircraft): the same optimum as [`exact`], and as
+    /// exhaustive enumeration where that is small enough.
+    fn check_parallel(sep: &Separation<'_>) {
+        assert!(exact::splits(sep, 2, 5), "takes the parallel path");
+        let b = Budget::unlimited();
+        let one = exact(sep, None, &mut b.meter(), &mut |_| {});
+        let streamed = std::sync::Mutex::new(Vec::new());
+        let two = exact::exact_parallel(sep, None, &b, 2, &|s| {
+            assert!(s.is_feasible(sep), "streamed an infeasible solution");
+            streamed.lock().expect("no panic").push(s.cost_g);
+        });
+        assert!(one.is_complete() && two.is_complete());
+        let cost = |o: &Option<Solution>| o.as_ref().map(|s| s.cost_g);
+        assert_eq!(cost(&two.best), cost(&one.best), "2 workers against 1");
+        let streamed = streamed.into_inner().expect("no panic");
+        assert!(streamed.windows(2).all(|w| w[1] < w[0]), "{streamed:?}");
+        if let Some(s) = &two.best {
+            assert!(s.is_feasible(sep));
+            assert_eq!(
+                streamed.last(),
+                Some(&s.cost_g),
+                "the last streamed is the best"
+            );
+        }
+        let tuples =
+            (0..sep.aircraft()).try_fold(1u64, |acc, i| acc.checked_mul(sep.set(i).len() as u64));
+        if tuples.is_some_and(|t| t <= BRUTE_FORCE_MAX_TUPLES) {
+            assert_eq!(
+                cost(&two.best),
+                cost(&brute_force(sep, None)),
+                "brute force"
+            );
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(12))]
+        /// On random instances of one cluster of 5 or 6 aircraft, the parallel exact search
+        /// agrees with the sequential one (and with brute force when small).
+        #[test]
+        fn parallel_exact_agrees_with_sequential(
+            seed in 0u64..10_000,
+            kind in 0usize..2,
+            n in 5usize..7,
+            segments in 1u8..3,
+        ) {
+            let spec = match kind {
+                0 => scenario::roundabout(n, seed, Noise::PAPER),
+                _ => scenario::crossing_flows(n, seed, Noise::PAPER),
+            };
+            let c = Conflict::new(&spec, &Limits::default()).expect("valid");
+            let sets = sets_for(&c, Discretisation::new(segments, 1, 1));
+            let sep = Separation::new(&c, sets.iter().collect(), 5.0);
+            // Crossing Flows may split into clusters; the parallel path needs one.
+            proptest::prop_assume!(exact::splits(&sep, 2, 5));
+            check_parallel(&sep);
         }
     }
 }

@@ -1,0 +1,454 @@
+//! The branch and bound over one cluster of aircraft (a connected component of the
+//! interaction graph).
+//!
+//! Depth-first: at each node the aircraft to branch on is chosen by dom/wdeg, its values are
+//! tried cheapest first, and the loop stops at the first value that cannot beat the bound.
+//! Assigning a value forward-checks: each neighbour's domain is first cut to the values that
+//! could still beat the bound given everyone else's cheapest, then ANDed with the memoised
+//! compatibility row. The bound a cluster must beat is the lower of the shared bound (less
+//! what the other clusters cost at least) and the cluster's own best so far, so that a
+//! cluster that does not stream full solutions still prunes with what it has found.
+//!
+//! This module owns the tree; the domains, rows and the bound's terms are its parts
+//! ([`Domains`], [`RowMemo`], [`PairBound`]).
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use super::domains::{below, Domains};
+use super::pairs::PairBound;
+use super::rows::RowMemo;
+use super::SharedBound;
+use crate::search::{Meter, SearchStats, StopReason};
+use crate::separation::Separation;
+
+/// A cluster's solution: one value per aircraft of the cluster, and its cost.
+pub(super) type Found = (Vec<usize>, i64);
+
+/// How a cluster's search ended: its best below the bound (none when nothing beats it), or
+/// why it stopped, with the best found until then.
+pub(super) type ComponentResult = Result<Option<Found>, (StopReason, Option<Found>)>;
+
+/// What a cluster's search answers to from outside.
+pub(super) struct Limit<'b> {
+    /// The bound shared with the other searches: full solutions must be strictly cheaper.
+    pub(super) shared: &'b SharedBound,
+    /// What the other clusters cost at least, subtracted from the shared bound.
+    pub(super) others: i64,
+    /// Raised when a sibling worker panicked: stop, the panic is the answer.
+    pub(super) halt: Option<&'b AtomicBool>,
+}
+
+/// How often (in nodes) the search looks at [`Limit::halt`].
+const HALT_POLL_NODES: u64 = 1024;
+
+/// dom/wdeg weights: how often the constraint between two aircraft wiped a domain out.
+struct Weights {
+    k: usize,
+    weight: Vec<u64>,
+}
+
+impl Weights {
+    fn new(k: usize) -> Self {
+        Self {
+            k,
+            weight: vec![1; k * k],
+        }
+    }
+
+    /// The constraint between `x` and `y` just wiped a domain out.
+    #[inline]
+    fn bump(&mut self, x: usize, y: usize) {
+        self.weight[x * self.k + y] += 1;
+        self.weight[y * self.k + x] += 1;
+    }
+
+    /// `y`'s weighted degree among the unassigned aircraft (plus one, so never zero).
+    #[inline]
+    fn wdeg(&self, y: usize, assigned: &[bool]) -> u64 {
+        let row = &self.weight[y * self.k..(y + 1) * self.k];
+        row.iter()
+            .zip(assigned)
+            .enumerate()
+            .filter(|&(z, (_, &done))| z != y && !done)
+            .map(|(_, (&w, _))| w)
+            .sum::<u64>()
+            + 1
+    }
+}
+
+/// The aircraft a node branches on, and what the bound says about its values.
+#[derive(Clone, Copy)]
+struct Branch {
+    x: usize,
+    /// The unary term of the bound over the other unassigned aircraft.
+    others_lb: i64,
+    /// The pair term of the bound without the pairs that contain `x`.
+    bonus: i64,
+}
+
+/// The search over one cluster.
+pub(super) struct Component<'s, 'a> {
+    dom: Domains<'s>,
+    rows: RowMemo<'s, 'a>,
+    bound: PairBound,
+    weights: Weights,
+    adjacent: Vec<Vec<bool>>,
+    assigned: Vec<bool>,
+    /// The value of each assigned aircraft.
+    values: Vec<usize>,
+    /// The cluster's best solution so far, and its cost (`i64::MAX` until there is one).
+    best: Option<Found>,
+    best_cost: i64,
+    /// `(index, count)`: this search explores only the root values whose rank modulo
+    /// `count` is `index` (parallel workers split the root this way).
+    split: (usize, usize),
+    nodes: u64,
+}
+
+impl<'s, 'a> Component<'s, 'a> {
+    /// The search over the aircraft `vars` (as `sep` numbers them).
+    pub(super) fn new(sep: &'s Separation<'a>, vars: Vec<usize>) -> Self {
+        let k = vars.len();
+        let dom = Domains::new(vars.iter().map(|&v| sep.set(v).cost_g.as_slice()).collect());
+        let adjacent: Vec<Vec<bool>> = (0..k)
+            .map(|x| {
+                (0..k)
+                    .map(|y| x != y && sep.interacts(vars[x], vars[y]))
+                    .collect()
+            })
+            .collect();
+        let words: Vec<usize> = (0..k).map(|x| dom.words(x)).collect();
+        let rows = RowMemo::new(sep, vars, &adjacent, &words, dom.bytes());
+        Self {
+            dom,
+            rows,
+            bound: PairBound::new(k),
+            weights: Weights::new(k),
+            adjacent,
+            assigned: vec![false; k],
+            values: vec![0; k],
+            best: None,
+            best_cost: i64::MAX,
+            split: (0, 1),
+            nodes: 0,
+        }
+    }
+
+    /// Explores only the root values whose rank modulo `count` is `index`.
+    pub(super) fn with_split(mut self, index: usize, count: usize) -> Self {
+        self.split = (index, count);
+        self
+    }
+
+    /// Searches the cluster's cheapest solution below the limit, calling `report` with each
+    /// improvement (values in the order of `vars`, and the cluster's cost).
+    pub(super) fn run(
+        &mut self,
+        limit: &Limit<'_>,
+        meter: &mut Meter<'_>,
+        report: &mut dyn FnMut(&[usize], i64),
+    ) -> ComponentResult {
+        if !self.root(limit, meter).map_err(|r| (r, None))? {
+            return Ok(None);
+        }
+        self.dfs(0, 0, limit, meter, report)
+            .map_err(|r| (r, self.best.clone()))?;
+        Ok(self.best.take())
+    }
+
+    /// What the search has counted so far.
+    pub(super) fn stats(&self) -> SearchStats {
+        SearchStats {
+            nodes: self.nodes,
+            compat_checks: self.rows.compat_checks,
+            peak_bytes: self.rows.peak_bytes,
+        }
+    }
+
+    /// Level 0 (every trajectory that could still beat the bound on its own) and the pair
+    /// term's order; false when even the cheapest values cannot beat the bound.
+    fn root(&mut self, limit: &Limit<'_>, meter: &mut Meter<'_>) -> Result<bool, StopReason> {
+        let k = self.assigned.len();
+        let ub = self.ub(limit);
+        let lb_all: i64 = (0..k).map(|x| self.dom.cost(x, 0)).sum();
+        if lb_all >= ub {
+            return Ok(false);
+        }
+        for x in 0..k {
+            let costs = self.dom.costs(x);
+            self.dom.set_root(x, below(costs, ub - (lb_all - costs[0])));
+        }
+        self.bound
+            .root(&self.adjacent, ub, &self.dom, &mut self.rows, meter)?;
+        Ok(true)
+    }
+
+    /// What a solution of this cluster must cost less than.
+    #[inline]
+    fn ub(&self, limit: &Limit<'_>) -> i64 {
+        limit
+            .shared
+            .get()
+            .saturating_sub(limit.others)
+            .min(self.best_cost)
+    }
+
+    fn dfs(
+        &mut self,
+        depth: usize,
+        g: i64,
+        limit: &Limit<'_>,
+        meter: &mut Meter<'_>,
+        report: &mut dyn FnMut(&[usize], i64),
+    ) -> Result<(), StopReason> {
+        self.nodes += 1;
+        meter.step()?;
+        if self.nodes.is_multiple_of(HALT_POLL_NODES)
+            && limit.halt.is_some_and(|h| h.load(Ordering::Relaxed))
+        {
+            return Err(StopReason::Cancelled);
+        }
+        if depth == self.assigned.len() {
+            if g < self.ub(limit) {
+                self.best = Some((self.values.clone(), g));
+                self.best_cost = g;
+                report(&self.values, g);
+            }
+            return Ok(());
+        }
+        let Some(branch) = self.branch_at(depth, g, limit, meter)? else {
+            return Ok(());
+        };
+        self.assigned[branch.x] = true;
+        let result = self.try_values(depth, g, branch, limit, meter, report);
+        self.assigned[branch.x] = false;
+        result
+    }
+
+    /// Chooses the aircraft to branch on at `depth` and computes the bound's terms for its
+    /// values; `None` when the node cannot beat the bound (a domain is empty, or the bound
+    /// reaches the limit).
+    fn branch_at(
+        &mut self,
+        depth: usize,
+        g: i64,
+        limit: &Limit<'_>,
+        meter: &mut Meter<'_>,
+    ) -> Result<Option<Branch>, StopReason> {
+        let Some((x, rest_lb)) = self.choose(depth) else {
+            return Ok(None);
+        };
+        let ub = self.ub(limit);
+        self.bound.enter(depth, self.nodes);
+        let term = self.bound.term(
+            depth,
+            ub - g - rest_lb,
+            &self.assigned,
+            &self.dom,
+            &mut self.rows,
+            meter,
+        )?;
+        Ok(term.map(|bonus_all| Branch {
+            x,
+            others_lb: rest_lb - self.bound.mins[x],
+            bonus: bonus_all - self.bound.extra_of(depth, x),
+        }))
+    }
+
+    /// dom/wdeg: the unassigned aircraft with the fewest values left per unit of recent
+    /// trouble with the other unassigned ones, and the unary term of the bound (the sum of
+    /// every unassigned aircraft's cheapest value, which it records in the bound's `mins`).
+    /// `None` when a domain is empty.
+    fn choose(&mut self, depth: usize) -> Option<(usize, i64)> {
+        let mut x = usize::MAX;
+        let mut best_score = u64::MAX;
+        let mut rest_lb = 0i64;
+        for y in 0..self.assigned.len() {
+            if self.assigned[y] {
+                continue;
+            }
+            let min_y = self.dom.min_cost(depth, y)?;
+            self.bound.mins[y] = min_y;
+            rest_lb += min_y;
+            let score = (self.dom.count(depth, y) << 20) / self.weights.wdeg(y, &self.assigned);
+            if score < best_score {
+                best_score = score;
+                x = y;
+            }
+        }
+        Some((x, rest_lb))
+    }
+
+    /// Tries the values of `branch.x` at `depth`, cheapest first, until one cannot beat the
+    /// bound.
+    fn try_values(
+        &mut self,
+        depth: usize,
+        g: i64,
+        branch: Branch,
+        limit: &Limit<'_>,
+        meter: &mut Meter<'_>,
+        report: &mut dyn FnMut(&[usize], i64),
+    ) -> Result<(), StopReason> {
+        let x = branch.x;
+        let hi = self.dom.hi(depth, x);
+        let mut rank = 0usize;
+        for w in 0..hi {
+            // Read word by word: the recursion rewrites deeper levels only.
+            let mut word = self.dom.word(depth, x, w);
+            while word != 0 {
+                let a = w * 64 + word.trailing_zeros() as usize;
+                word &= word - 1;
+                rank += 1;
+                let ub = self.ub(limit);
+                let ga = g + self.dom.cost(x, a);
+                if ga + branch.others_lb + branch.bonus >= ub {
+                    return Ok(());
+                }
+                // Another worker's share: the bound check above still applies to it, so
+                // every worker's loop stops at the same place.
+                if depth == 0 && (rank - 1) % self.split.1 != self.split.0 {
+                    continue;
+                }
+                self.values[x] = a;
+                if self.forward(depth, branch, a, ga, ub, meter)? {
+                    self.dfs(depth + 1, ga, limit, meter, report)?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Builds level `depth + 1` from level `depth` with `x = a` (`ga` the cost so far with
+    /// it); false when a domain empties or the bound cannot be beaten any more.
+    fn forward(
+        &mut self,
+        depth: usize,
+        branch: Branch,
+        a: usize,
+        ga: i64,
+        ub: i64,
+        meter: &mut Meter<'_>,
+    ) -> Result<bool, StopReason> {
+        let x = branch.x;
+        let mut lb = ga;
+        for y in 0..self.assigned.len() {
+            if self.assigned[y] {
+                continue;
+            }
+            let Some(y_min) = self.dom.min_cost(depth, y) else {
+                return Ok(false);
+            };
+            // Only the values that could still beat the bound given everyone else's cheapest.
+            let slack = ub - ga - (branch.others_lb - y_min);
+            self.dom
+                .cut_into_child(depth, y, below(self.dom.costs(y), slack));
+            if self.adjacent[x][y] && !self.and_row(depth + 1, x, a, y, meter)? {
+                self.weights.bump(x, y);
+                return Ok(false);
+            }
+            let dom = self.dom.dom(depth + 1, y);
+            match dom.iter().position(|&w| w != 0) {
+                None => return Ok(false),
+                Some(w) => lb += self.dom.cost(y, w * 64 + dom[w].trailing_zeros() as usize),
+            }
+            if lb >= ub {
+                return Ok(false);
+            }
+        }
+        Ok(lb < ub)
+    }
+
+    /// ANDs the row of `x = a` into `y`'s domain at `level`, filling the row's unknown bits
+    /// that the domain still holds; false when the domain empties.
+    #[inline]
+    fn and_row(
+        &mut self,
+        level: usize,
+        x: usize,
+        a: usize,
+        y: usize,
+        meter: &mut Meter<'_>,
+    ) -> Result<bool, StopReason> {
+        let base = self.rows.ensure(x, a, y, self.dom.dom(level, y), meter)?;
+        let dst = self.dom.dom_mut(level, y);
+        let compat = self.rows.compat(x, base, dst.len());
+        let mut any = false;
+        for (d, c) in dst.iter_mut().zip(compat) {
+            *d &= c;
+            any |= *d != 0;
+        }
+        Ok(any)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{Conflict, Limits};
+    use crate::scenario::{self, Noise};
+    use crate::search::tests::sets_for;
+    use crate::search::Budget;
+    use crate::trajectory::Discretisation;
+
+    /// In a cluster of more than 64 aircraft the pair term still takes each aircraft in one
+    /// matched pair at most, and misses no pair it could take: at the root, the matched
+    /// pairs are exactly the greedy matching over the pair order. (With one `u64` for the
+    /// aircraft used, aircraft `i` and `i + 64` shared a bit: a shift overflow in debug
+    /// builds, and in release pairs skipped for an aircraft that was not used.)
+    #[test]
+    fn pair_term_matches_disjoint_pairs_beyond_64_aircraft() {
+        let spec = scenario::roundabout(70, 1, Noise::NONE);
+        let c = Conflict::new(&spec, &Limits { max_aircraft: 200 }).expect("valid");
+        let sets = sets_for(&c, Discretisation::new(1, 1, 1));
+        let sep = Separation::new(&c, sets.iter().collect(), 5.001);
+        let k = sep.aircraft();
+        // Dearer than any solution: the bound does not cut anything.
+        let ub = 1
+            + (0..k)
+                .map(|i| sep.set(i).cost_g.last().copied().unwrap_or(0))
+                .sum::<i64>();
+        let shared = SharedBound::new(Some(ub));
+        let limit = Limit {
+            shared: &shared,
+            others: 0,
+            halt: None,
+        };
+        let b = Budget::unlimited();
+        let mut meter = b.meter();
+        let mut search = Component::new(&sep, (0..k).collect());
+        assert_eq!(search.root(&limit, &mut meter), Ok(true));
+        search.nodes = 1;
+        let branch = search
+            .branch_at(0, 0, &limit, &mut meter)
+            .expect("unlimited");
+        let matched = search.bound.matched_pairs(0);
+        let mut in_pair = vec![0; k];
+        for &(y, z) in &matched {
+            in_pair[y] += 1;
+            in_pair[z] += 1;
+        }
+        assert!(in_pair.iter().all(|&n| n <= 1), "an aircraft in two pairs");
+        let mut used = vec![false; k];
+        let mut greedy = Vec::new();
+        for &(y, z) in search.bound.order() {
+            if !used[y] && !used[z] {
+                used[y] = true;
+                used[z] = true;
+                greedy.push((y, z));
+            }
+        }
+        assert!(
+            greedy.iter().any(|&(y, z)| y >= 64 || z >= 64),
+            "the instance must have pairs beyond aircraft 64 to match"
+        );
+        // Every pair in the order costs more than its minima at the root; the term stops
+        // early only when it alone reaches the bound.
+        let expected = if branch.is_some() {
+            &greedy[..]
+        } else {
+            &greedy[..matched.len()]
+        };
+        assert_eq!(matched, expected);
+    }
+}

@@ -1,0 +1,157 @@
+//! The level store of the exact search: for every depth of the tree, the domain of every
+//! aircraft of one cluster, as a bitset over its cost-sorted trajectories.
+//!
+//! Level `d` holds the domains at the node currently open at depth `d`; a child writes
+//! level `d + 1` only, so backtracking costs nothing. Because trajectories are sorted by cost
+//! and domains are cut by the bound, only a prefix of each bitset can be non-zero: `hi`
+//! remembers how many words, and every loop stops there.
+//!
+//! Plain bit manipulation: this module may not touch the compatibility oracle or the budget.
+
+/// Per depth, per aircraft, the bitset of the trajectories still in its domain.
+pub(super) struct Domains<'s> {
+    /// Per aircraft, its trajectories' costs in grams, ascending.
+    costs: Vec<&'s [i64]>,
+    /// Per aircraft, the words of a full bitset of its trajectories.
+    words: Vec<usize>,
+    /// Per aircraft, where its domain starts within a level.
+    offset: Vec<usize>,
+    /// `levels[depth]`: every aircraft's domain at that depth, end to end.
+    levels: Vec<Vec<u64>>,
+    /// `hi[depth][x]`: the words of `x`'s domain at that depth that may be non-zero.
+    hi: Vec<Vec<usize>>,
+}
+
+impl<'s> Domains<'s> {
+    /// Empty domains for aircraft whose cost arrays (ascending) are `costs`, one level per
+    /// depth from the root to the leaves.
+    pub(super) fn new(costs: Vec<&'s [i64]>) -> Self {
+        let k = costs.len();
+        let words: Vec<usize> = costs.iter().map(|c| c.len().div_ceil(64)).collect();
+        let offset = words
+            .iter()
+            .scan(0, |acc, w| {
+                let start = *acc;
+                *acc += w;
+                Some(start)
+            })
+            .collect();
+        let level_words = words.iter().sum();
+        Self {
+            costs,
+            words,
+            offset,
+            levels: vec![vec![0; level_words]; k + 1],
+            hi: vec![vec![0; k]; k + 1],
+        }
+    }
+
+    /// The aircraft's trajectories' costs, ascending.
+    #[inline]
+    pub(super) fn costs(&self, x: usize) -> &'s [i64] {
+        self.costs[x]
+    }
+
+    #[inline]
+    pub(super) fn cost(&self, x: usize, a: usize) -> i64 {
+        self.costs[x][a]
+    }
+
+    /// Words of a full bitset of `x`'s trajectories.
+    pub(super) fn words(&self, x: usize) -> usize {
+        self.words[x]
+    }
+
+    /// Bytes held by the levels.
+    pub(super) fn bytes(&self) -> usize {
+        self.levels.len() * self.levels.first().map_or(0, Vec::len) * 8
+    }
+
+    /// Sets `x`'s root domain to its `len` cheapest trajectories.
+    pub(super) fn set_root(&mut self, x: usize, len: usize) {
+        let off = self.offset[x];
+        let dom = &mut self.levels[0][off..off + self.words[x]];
+        for (w, word) in dom.iter_mut().enumerate() {
+            let lo = w * 64;
+            *word = if len >= lo + 64 {
+                u64::MAX
+            } else if len > lo {
+                (1u64 << (len - lo)) - 1
+            } else {
+                0
+            };
+        }
+        self.hi[0][x] = len.div_ceil(64);
+    }
+
+    /// `x`'s domain at `level`, up to its last possibly non-zero word.
+    #[inline]
+    pub(super) fn dom(&self, level: usize, x: usize) -> &[u64] {
+        let off = self.offset[x];
+        &self.levels[level][off..off + self.hi[level][x]]
+    }
+
+    /// Word `w` of `x`'s domain at `level`; `w` below [`Self::hi`].
+    #[inline]
+    pub(super) fn word(&self, level: usize, x: usize, w: usize) -> u64 {
+        self.levels[level][self.offset[x] + w]
+    }
+
+    /// The words of `x`'s domain at `level` that may be non-zero.
+    #[inline]
+    pub(super) fn hi(&self, level: usize, x: usize) -> usize {
+        self.hi[level][x]
+    }
+
+    /// True when trajectory `v` is in `x`'s domain at `level`.
+    #[inline]
+    pub(super) fn has(&self, level: usize, x: usize, v: usize) -> bool {
+        let w = v / 64;
+        w < self.hi[level][x] && self.word(level, x, w) >> (v % 64) & 1 == 1
+    }
+
+    /// The cost of the cheapest trajectory in `x`'s domain at `level`: its first set bit.
+    #[inline]
+    pub(super) fn min_cost(&self, level: usize, x: usize) -> Option<i64> {
+        let dom = self.dom(level, x);
+        dom.iter()
+            .position(|&w| w != 0)
+            .map(|w| self.costs[x][w * 64 + dom[w].trailing_zeros() as usize])
+    }
+
+    /// How many trajectories `x`'s domain at `level` holds.
+    #[inline]
+    pub(super) fn count(&self, level: usize, x: usize) -> u64 {
+        self.dom(level, x)
+            .iter()
+            .map(|w| u64::from(w.count_ones()))
+            .sum()
+    }
+
+    /// Copies `y`'s domain from `depth` to `depth + 1`, cut to its `len` cheapest trajectories.
+    #[inline]
+    pub(super) fn cut_into_child(&mut self, depth: usize, y: usize, len: usize) {
+        let off = self.offset[y];
+        let nw = self.hi[depth][y].min(len.div_ceil(64));
+        let (lo, hi) = self.levels.split_at_mut(depth + 1);
+        let (src, dst) = (&lo[depth][off..off + nw], &mut hi[0][off..off + nw]);
+        dst.copy_from_slice(src);
+        if nw > 0 && len < nw * 64 {
+            dst[nw - 1] &= (1u64 << (len % 64)) - 1;
+        }
+        self.hi[depth + 1][y] = nw;
+    }
+
+    /// `x`'s domain at `level`, to be narrowed in place.
+    #[inline]
+    pub(super) fn dom_mut(&mut self, level: usize, x: usize) -> &mut [u64] {
+        let off = self.offset[x];
+        &mut self.levels[level][off..off + self.hi[level][x]]
+    }
+}
+
+/// Number of values of a cost-sorted domain that cost less than `slack`.
+#[inline]
+pub(super) fn below(costs: &[i64], slack: i64) -> usize {
+    costs.partition_point(|&c| c < slack)
+}

@@ -1,0 +1,481 @@
+//! The default exact search: provably optimal within the same search space as
+//! [`super::sbf_classic`], and far faster on many aircraft.
+//!
+//! Depth-first branch and bound over cost-sorted bitset domains. This module holds what
+//! spans the whole conflict; its children hold the search over one cluster:
+//! - **Greedy incumbent.** [`exact`] and [`exact_parallel`] start from the greedy's cost (in
+//!   its four aircraft orders), so that only strictly better solutions are searched for.
+//! - **Independent clusters.** Aircraft that can never interact ([`Separation::interacts`])
+//!   are split into connected components, solved one after the other, smallest first. Each
+//!   searches below the global bound less what the others cost at least (their optimum once
+//!   solved, their cheapest values until then), and below its own best so far; only the
+//!   last, the largest, streams full solutions.
+//! - **Shared bound.** The bound is re-read from a [`SharedBound`] at every node, so that
+//!   workers on other discretisations (or other shares of the root) prune this one too.
+//! - `component`: the tree over one cluster: dom/wdeg ordering (the aircraft with the fewest
+//!   values left per unit of recent trouble), values cheapest first, forward checking.
+//! - `domains`: the domains of every depth as bitsets, cut by the bound at every node.
+//! - `rows`: lazily filled, memoised compatibility rows, the paper's laziness kept.
+//! - `pairs`: the admissible bound: cost so far, every unassigned aircraft's cheapest value,
+//!   and over disjoint pairs of neighbours what their cheapest compatible pair costs more.
+//! - `parallel`: [`exact_parallel`], the root's values split between worker threads.
+//!
+//! Like all of `search`, this module may not do I/O; `parallel` spawns scoped threads only.
+
+mod component;
+mod domains;
+mod pairs;
+mod parallel;
+mod rows;
+
+use std::sync::atomic::{AtomicI64, Ordering};
+
+use super::greedy::greedy_best;
+use super::{Meter, Outcome, SearchStats, Solution, StopReason};
+use crate::separation::Separation;
+use component::{Component, Limit};
+
+pub use parallel::exact_parallel;
+#[cfg(test)]
+pub(crate) use parallel::{split_root, splits};
+
+/// The best cost known across workers; searches look for strictly cheaper solutions.
+#[derive(Debug)]
+pub struct SharedBound(AtomicI64);
+
+impl SharedBound {
+    pub fn new(ub: Option<i64>) -> Self {
+        Self(AtomicI64::new(ub.unwrap_or(i64::MAX)))
+    }
+
+    pub fn get(&self) -> i64 {
+        self.0.load(Ordering::Relaxed)
+    }
+
+    /// Lowers the bound to `cost` if that is lower; true when it did.
+    pub fn offer(&self, cost: i64) -> bool {
+        self.0.fetch_min(cost, Ordering::Relaxed) > cost
+    }
+}
+
+/// Exact search below `ub` (strictly), reporting each improvement to `on_improve` as found.
+///
+/// The greedy (in its four aircraft orders) runs first: its cost is the initial bound, and it is
+/// the optimum when nothing cheaper exists.
+pub fn exact(
+    sep: &Separation<'_>,
+    ub: Option<i64>,
+    meter: &mut Meter<'_>,
+    on_improve: &mut dyn FnMut(&Solution),
+) -> Outcome {
+    let start = match Start::new(sep, ub, meter, on_improve) {
+        Ok(start) => start,
+        Err(r) => return Outcome::stopped(r),
+    };
+    let out = exact_shared(sep, &start.bound, meter, &mut |s| {
+        start.bound.offer(s.cost_g);
+        on_improve(s);
+    });
+    start.finish(out)
+}
+
+/// Where [`exact`] and [`exact_parallel`] start: the bound, lowered to the greedy's cost
+/// when that beats it, and the greedy's solution then (already reported).
+struct Start {
+    bound: SharedBound,
+    incumbent: Option<Solution>,
+}
+
+impl Start {
+    fn new(
+        sep: &Separation<'_>,
+        ub: Option<i64>,
+        meter: &mut Meter<'_>,
+        on_improve: &mut dyn FnMut(&Solution),
+    ) -> Result<Self, StopReason> {
+        let bound = SharedBound::new(ub);
+        let incumbent = match greedy_best(sep, meter)? {
+            Some(sol) if sol.cost_g < bound.get() => {
+                bound.offer(sol.cost_g);
+                on_improve(&sol);
+                Some(sol)
+            }
+            _ => None,
+        };
+        Ok(Self { bound, incumbent })
+    }
+
+    /// The search's outcome, with the greedy's solution when the search found nothing
+    /// cheaper.
+    fn finish(self, mut out: Outcome) -> Outcome {
+        if out.best.is_none() {
+            out.best = self.incumbent;
+        }
+        out
+    }
+}
+
+/// Exact search below the shared bound. `on_improve` is called with each solution cheaper
+/// than the bound when found; it is expected to lower the bound (the driver does, under its
+/// own lock, so that improvements reach the sink in order).
+pub fn exact_shared(
+    sep: &Separation<'_>,
+    bound: &SharedBound,
+    meter: &mut Meter<'_>,
+    on_improve: &mut dyn FnMut(&Solution),
+) -> Outcome {
+    let mut stats = SearchStats::default();
+    let n = sep.aircraft();
+    if n == 0 || (0..n).any(|i| sep.set(i).is_empty()) {
+        return Outcome {
+            best: None,
+            stopped: None,
+            stats,
+        };
+    }
+    let clusters = components(sep);
+    let last = clusters.len() - 1;
+    let mut solved = Solved::new(sep);
+    for (ci, comp) in clusters.iter().enumerate() {
+        let limit = Limit {
+            shared: bound,
+            others: solved.others(comp),
+            halt: None,
+        };
+        let mut search = Component::new(sep, comp.clone());
+        let result = if ci == last {
+            search.run(&limit, meter, &mut |local: &[usize], cost: i64| {
+                on_improve(&Solution {
+                    choice: solved.with(comp, local),
+                    cost_g: cost + limit.others,
+                });
+            })
+        } else {
+            // The other clusters are not all solved yet: nothing complete to stream.
+            search.run(&limit, meter, &mut |_, _| {})
+        };
+        let part = search.stats();
+        stats.nodes += part.nodes;
+        stats.compat_checks += part.compat_checks;
+        // One cluster after the other: each frees its memory before the next starts.
+        stats.peak_bytes = stats.peak_bytes.max(part.peak_bytes);
+        let (best, stopped) = match result {
+            Ok(Some((local, _))) => {
+                solved.fix(sep, comp, &local);
+                continue;
+            }
+            // Nothing in this cluster beats the bound: nothing overall does.
+            Ok(None) => (None, None),
+            Err((reason, _)) => (None, Some(reason)),
+        };
+        return Outcome {
+            best,
+            stopped,
+            stats,
+        };
+    }
+    Outcome {
+        best: Some(Solution::from_choice(sep, solved.choice)),
+        stopped: None,
+        stats,
+    }
+}
+
+/// The clusters solved so far: per aircraft, its value and the cost it contributes (its
+/// optimum once its cluster is solved, its cheapest trajectory until then).
+struct Solved {
+    choice: Vec<usize>,
+    floor: Vec<i64>,
+}
+
+impl Solved {
+    fn new(sep: &Separation<'_>) -> Self {
+        let n = sep.aircraft();
+        Self {
+            choice: vec![0; n],
+            floor: (0..n).map(|i| sep.set(i).cost_g[0]).collect(),
+        }
+    }
+
+    /// What the aircraft outside `comp` cost at least.
+    fn others(&self, comp: &[usize]) -> i64 {
+        let all: i64 = self.floor.iter().sum();
+        all - comp.iter().map(|&i| self.floor[i]).sum::<i64>()
+    }
+
+    /// The full choice with `comp`'s aircraft at `local`.
+    fn with(&self, comp: &[usize], local: &[usize]) -> Vec<usize> {
+        let mut full = self.choice.clone();
+        for (&v, &a) in comp.iter().zip(local) {
+            full[v] = a;
+        }
+        full
+    }
+
+    /// Records `comp`'s optimum.
+    fn fix(&mut self, sep: &Separation<'_>, comp: &[usize], local: &[usize]) {
+        for (&v, &a) in comp.iter().zip(local) {
+            self.choice[v] = a;
+            self.floor[v] = sep.set(v).cost_g[a];
+        }
+    }
+}
+
+/// Connected components of the interaction graph, smallest first (the largest, solved last,
+/// streams its improvements).
+fn components(sep: &Separation<'_>) -> Vec<Vec<usize>> {
+    let n = sep.aircraft();
+    let mut seen = vec![false; n];
+    let mut out = Vec::new();
+    for s in 0..n {
+        if seen[s] {
+            continue;
+        }
+        let mut comp = vec![s];
+        seen[s] = true;
+        let mut k = 0;
+        while k < comp.len() {
+            let i = comp[k];
+            for (j, seen_j) in seen.iter_mut().enumerate() {
+                if !*seen_j && sep.interacts(i, j) {
+                    *seen_j = true;
+                    comp.push(j);
+                }
+            }
+            k += 1;
+        }
+        comp.sort_unstable();
+        out.push(comp);
+    }
+    out.sort_by_key(|c| c.len());
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{Conflict, Limits};
+    use crate::scenario::{self, Noise};
+    use crate::search::tests::sets_for;
+    use crate::search::Budget;
+    use crate::trajectory::Discretisation;
+
+    /// Two Roundabouts of `n` aircraft, the second `offset_nm` east of the first (so that the
+    /// two never interact): a conflict of two independent clusters.
+    fn two_roundabouts(n: usize, seed: u64, offset_nm: f64) -> crate::model::ConflictSpec {
+        use crate::geometry::Vec2;
+        use crate::model::Position;
+        let mut spec = scenario::roundabout(n, seed, Noise::PAPER);
+        let shift = |p: &Position| match p {
+            Position::Plane(v) => Position::Plane(*v + Vec2::new(offset_nm, 0.0)),
+            other => *other,
+        };
+        let second: Vec<_> = scenario::roundabout(n, seed + 1, Noise::PAPER)
+            .aircraft
+            .into_iter()
+            .map(|mut a| {
+                a.callsign = format!("EAST{}", a.callsign);
+                a.position = shift(&a.position);
+                a.exit = shift(&a.exit);
+                a
+            })
+            .collect();
+        spec.aircraft.extend(second);
+        spec
+    }
+
+    /// Figures, not a check: nodes and wall time of [`exact`] on independent clusters (two
+    /// Roundabouts 200 NM apart) and, as a control, on single clusters. Run with
+    /// `cargo test --release -p lumberjack-core clusters_figures -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn clusters_figures() {
+        let cases: Vec<(&str, crate::model::ConflictSpec, Discretisation)> = vec![
+            (
+                "2 x Roundabout 5",
+                two_roundabouts(5, 1, 200.0),
+                Discretisation::new(3, 2, 1),
+            ),
+            (
+                "2 x Roundabout 5",
+                two_roundabouts(5, 1, 200.0),
+                Discretisation::new(4, 2, 2),
+            ),
+            (
+                "2 x Roundabout 6",
+                two_roundabouts(6, 1, 200.0),
+                Discretisation::new(3, 2, 1),
+            ),
+            (
+                "2 x Roundabout 6",
+                two_roundabouts(6, 1, 200.0),
+                Discretisation::new(4, 2, 2),
+            ),
+            (
+                "Roundabout 7",
+                scenario::roundabout(7, 1, Noise::PAPER),
+                Discretisation::new(4, 2, 2),
+            ),
+            (
+                "Crossing Flows 8",
+                scenario::crossing_flows(8, 1, Noise::PAPER),
+                Discretisation::new(7, 2, 2),
+            ),
+        ];
+        println!("| conflict | p m g | clusters | nodes | compat checks | solve s | optimum g | stopped |");
+        println!("|---|---|---|---|---|---|---|---|");
+        for (label, spec, d) in cases {
+            let c = Conflict::new(&spec, &Limits::default()).expect("valid");
+            let sets = sets_for(&c, d);
+            let sep = Separation::new(&c, sets.iter().collect(), 5.001);
+            let b = Budget::unlimited().with_timeout(std::time::Duration::from_secs(120));
+            let t0 = std::time::Instant::now();
+            let out = exact(&sep, None, &mut b.meter(), &mut |_| {});
+            let solve_s = t0.elapsed().as_secs_f64();
+            println!(
+                "| {label} | {} {} {} | {} | {} | {} | {solve_s:.3} | {:?} | {:?} |",
+                d.segments,
+                d.max_orders,
+                d.granularity,
+                components(&sep).len(),
+                out.stats.nodes,
+                out.stats.compat_checks,
+                out.best.as_ref().map(|s| s.cost_g),
+                out.stopped,
+            );
+        }
+    }
+
+    /// Splitting the root between workers finds the same optimum as one worker, on
+    /// instances big enough to take the parallel path.
+    #[test]
+    fn parallel_matches_sequential() {
+        for (spec, d) in [
+            (
+                scenario::roundabout(5, 4, Noise::PAPER),
+                Discretisation::new(3, 2, 1),
+            ),
+            (
+                scenario::roundabout(6, 8, Noise::PAPER),
+                Discretisation::new(2, 2, 1),
+            ),
+            (
+                scenario::crossing_flows(6, 2, Noise::PAPER),
+                Discretisation::new(3, 2, 2),
+            ),
+        ] {
+            let c = Conflict::new(&spec, &Limits::default()).expect("valid");
+            let sets = sets_for(&c, d);
+            let sep = Separation::new(&c, sets.iter().collect(), 5.0);
+            assert_eq!(
+                components(&sep).len(),
+                1,
+                "one cluster, so the parallel path runs"
+            );
+            let b = Budget::unlimited();
+            let one = exact(&sep, None, &mut b.meter(), &mut |_| {});
+            let two = exact_parallel(&sep, None, &b, 2, &|_| {});
+            assert!(one.is_complete() && two.is_complete());
+            let cost = |o: &Outcome| o.best.as_ref().map(|s| s.cost_g);
+            assert_eq!(cost(&one), cost(&two));
+            if let Some(s) = &two.best {
+                assert!(s.is_feasible(&sep));
+            }
+        }
+    }
+
+    /// The sub-conflict of `spec` made of the aircraft `range`.
+    fn part(
+        spec: &crate::model::ConflictSpec,
+        range: std::ops::Range<usize>,
+    ) -> crate::model::ConflictSpec {
+        crate::model::ConflictSpec {
+            aircraft: spec.aircraft[range].to_vec(),
+            ..spec.clone()
+        }
+    }
+
+    /// Solves `spec` with [`exact`] at `d`, checking that what it streams is feasible and
+    /// strictly cheaper each time; the optimum and the nodes.
+    fn solve(spec: &crate::model::ConflictSpec, d: Discretisation) -> (Option<i64>, u64) {
+        let c = Conflict::new(spec, &Limits::default()).expect("valid");
+        let sets = sets_for(&c, d);
+        let sep = Separation::new(&c, sets.iter().collect(), 5.001);
+        let mut streamed: Vec<i64> = Vec::new();
+        let out = exact(&sep, None, &mut Budget::unlimited().meter(), &mut |s| {
+            assert!(s.is_feasible(&sep), "streamed an infeasible solution");
+            assert_eq!(
+                Solution::from_choice(&sep, s.choice.clone()).cost_g,
+                s.cost_g
+            );
+            streamed.push(s.cost_g);
+        });
+        assert!(out.is_complete());
+        assert!(streamed.windows(2).all(|w| w[1] < w[0]), "{streamed:?}");
+        let best = out.best.map(|s| s.cost_g);
+        assert_eq!(
+            best,
+            streamed.last().copied(),
+            "the last streamed is the optimum"
+        );
+        (best, out.stats.nodes)
+    }
+
+    /// Independent clusters: the optimum of the whole is the sum of the clusters' optima,
+    /// and every cluster but the last prunes with its own incumbent, so the whole costs
+    /// about as many nodes as its parts (before, the first cluster was enumerated below the
+    /// global bound: 968,699 nodes against 45 for the two Roundabouts of 5 at `3 2 1`).
+    #[test]
+    fn independent_clusters_sum_their_optima() {
+        for (n, seed, d) in [
+            (3, 7, Discretisation::new(2, 2, 1)),
+            (4, 2, Discretisation::new(2, 1, 2)),
+            (5, 1, Discretisation::new(3, 2, 1)),
+        ] {
+            let spec = two_roundabouts(n, seed, 200.0);
+            let (whole, whole_nodes) = solve(&spec, d);
+            let (west, west_nodes) = solve(&part(&spec, 0..n), d);
+            let (east, east_nodes) = solve(&part(&spec, n..2 * n), d);
+            let sum = west.zip(east).map(|(w, e)| w + e);
+            assert!(sum.is_some(), "n = {n}: both clusters solvable");
+            assert_eq!(whole, sum, "n = {n}");
+            assert!(
+                whole_nodes <= 2 * (west_nodes + east_nodes),
+                "n = {n}: {whole_nodes} nodes for the whole, {west_nodes} + {east_nodes} for \
+                 its parts"
+            );
+        }
+    }
+
+    /// A panic in a worker is not a stop reason: [`exact_parallel`] panics with the
+    /// worker's payload instead of returning an outcome (that the CLI would report as a
+    /// time-out).
+    #[test]
+    fn a_worker_panic_propagates() {
+        let spec = scenario::roundabout(5, 4, Noise::PAPER);
+        let c = Conflict::new(&spec, &Limits::default()).expect("valid");
+        let sets = sets_for(&c, Discretisation::new(3, 2, 1));
+        let sep = Separation::new(&c, sets.iter().collect(), 5.001);
+        assert!(splits(&sep, 2, 5), "the instance takes the parallel path");
+        // The workers find something cheaper than the greedy: `on_improve` is called there.
+        let mut improvements = 0;
+        exact(&sep, None, &mut Budget::unlimited().meter(), &mut |_| {
+            improvements += 1
+        });
+        assert!(improvements >= 2, "the search improves on the greedy");
+        let caller = std::thread::current().id();
+        let b = Budget::unlimited();
+        let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            exact_parallel(&sep, None, &b, 2, &|_| {
+                if std::thread::current().id() != caller {
+                    panic!("on_improve failed in a worker");
+                }
+            })
+        }));
+        let payload = result.expect_err("a worker panic makes exact_parallel panic");
+        assert_eq!(
+            payload.downcast_ref::<&str>(),
+            Some(&"on_improve failed in a worker")
+        );
+    }
+}
