@@ -33,7 +33,7 @@ use std::sync::atomic::{AtomicI64, Ordering};
 use super::greedy::greedy_best;
 use super::{Meter, Outcome, SearchStats, Solution, StopReason};
 use crate::separation::Separation;
-use component::{Component, Limit};
+use component::{Component, ComponentResult, Limit};
 
 pub use parallel::exact_parallel;
 #[cfg(test)]
@@ -137,24 +137,13 @@ pub fn exact_shared(
     let last = clusters.len() - 1;
     let mut solved = Solved::new(sep);
     for (ci, comp) in clusters.iter().enumerate() {
-        let limit = Limit {
-            shared: bound,
-            others: solved.others(comp),
-            halt: None,
-        };
-        let mut search = Component::new(sep, comp.clone());
-        let result = if ci == last {
-            search.run(&limit, meter, &mut |local: &[usize], cost: i64| {
-                on_improve(&Solution {
-                    choice: solved.with(comp, local),
-                    cost_g: cost + limit.others,
-                });
-            })
+        // Only the last cluster completes a solution: the others are not all solved yet.
+        let stream: Option<&mut dyn FnMut(&Solution)> = if ci == last {
+            Some(&mut *on_improve)
         } else {
-            // The other clusters are not all solved yet: nothing complete to stream.
-            search.run(&limit, meter, &mut |_, _| {})
+            None
         };
-        let part = search.stats();
+        let (result, part) = solve_cluster(sep, comp, bound, &solved, stream, meter);
         stats.nodes += part.nodes;
         stats.compat_checks += part.compat_checks;
         // One cluster after the other: each frees its memory before the next starts.
@@ -179,6 +168,35 @@ pub fn exact_shared(
         stopped: None,
         stats,
     }
+}
+
+/// Searches the cluster `comp` below the shared bound, the other aircraft costing what
+/// `solved` says; with `stream`, reports each improvement as a full solution (the other
+/// aircraft at their `solved` values).
+fn solve_cluster(
+    sep: &Separation<'_>,
+    comp: &[usize],
+    bound: &SharedBound,
+    solved: &Solved,
+    stream: Option<&mut dyn FnMut(&Solution)>,
+    meter: &mut Meter<'_>,
+) -> (ComponentResult, SearchStats) {
+    let limit = Limit {
+        shared: bound,
+        others: solved.others(comp),
+        halt: None,
+    };
+    let mut search = Component::new(sep, comp.to_vec());
+    let result = match stream {
+        Some(on_improve) => search.run(&limit, meter, &mut |local: &[usize], cost: i64| {
+            on_improve(&Solution {
+                choice: solved.with(comp, local),
+                cost_g: cost + limit.others,
+            });
+        }),
+        None => search.run(&limit, meter, &mut |_, _| {}),
+    };
+    (result, search.stats())
 }
 
 /// The clusters solved so far: per aircraft, its value and the cost it contributes (its
