@@ -273,7 +273,7 @@ pub(crate) mod tests {
     }
 
     proptest::proptest! {
-        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(12))]
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(24))]
         /// On random instances of one cluster of 5 or 6 aircraft, the parallel exact search
         /// agrees with the sequential one (and with brute force when small).
         #[test]

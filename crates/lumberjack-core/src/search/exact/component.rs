@@ -76,6 +76,18 @@ impl Weights {
     }
 }
 
+/// A parallel worker's share of the root's values.
+#[derive(Clone, Copy)]
+pub(super) struct Share {
+    /// The worker explores the root values whose rank modulo `count` is `index`.
+    pub(super) index: usize,
+    pub(super) count: usize,
+    /// The bound the root's domains are cut with, the same for every worker (the shared
+    /// bound before they start): then all of them branch on the same aircraft at the root
+    /// and rank the same values, however far the shared bound has dropped when each starts.
+    pub(super) root_ub: i64,
+}
+
 /// The aircraft a node branches on, and what the bound says about its values.
 #[derive(Clone, Copy)]
 struct Branch {
@@ -99,9 +111,8 @@ pub(super) struct Component<'s, 'a> {
     /// The cluster's best solution so far, and its cost (`i64::MAX` until there is one).
     best: Option<Found>,
     best_cost: i64,
-    /// `(index, count)`: this search explores only the root values whose rank modulo
-    /// `count` is `index` (parallel workers split the root this way).
-    split: (usize, usize),
+    /// A parallel worker's share of the root; `None` explores the whole root.
+    share: Option<Share>,
     nodes: u64,
 }
 
@@ -129,14 +140,14 @@ impl<'s, 'a> Component<'s, 'a> {
             values: vec![0; k],
             best: None,
             best_cost: i64::MAX,
-            split: (0, 1),
+            share: None,
             nodes: 0,
         }
     }
 
-    /// Explores only the root values whose rank modulo `count` is `index`.
-    pub(super) fn with_split(mut self, index: usize, count: usize) -> Self {
-        self.split = (index, count);
+    /// Explores only `share` of the root's values.
+    pub(super) fn with_share(mut self, share: Share) -> Self {
+        self.share = Some(share);
         self
     }
 
@@ -166,10 +177,12 @@ impl<'s, 'a> Component<'s, 'a> {
     }
 
     /// Level 0 (every trajectory that could still beat the bound on its own) and the pair
-    /// term's order; false when even the cheapest values cannot beat the bound.
+    /// term's order; false when even the cheapest values cannot beat the bound. A parallel
+    /// worker cuts with its share's `root_ub`, so that all workers have the same root.
     fn root(&mut self, limit: &Limit<'_>, meter: &mut Meter<'_>) -> Result<bool, StopReason> {
         let k = self.assigned.len();
-        let ub = self.ub(limit);
+        // Parallel workers cut the root alike, whatever the shared bound is by now.
+        let ub = self.share.map_or_else(|| self.ub(limit), |s| s.root_ub);
         let lb_all: i64 = (0..k).map(|x| self.dom.cost(x, 0)).sum();
         if lb_all >= ub {
             return Ok(false);
@@ -307,7 +320,7 @@ impl<'s, 'a> Component<'s, 'a> {
                 }
                 // Another worker's share: the bound check above still applies to it, so
                 // every worker's loop stops at the same place.
-                if depth == 0 && (rank - 1) % self.split.1 != self.split.0 {
+                if depth == 0 && self.share.is_some_and(|s| (rank - 1) % s.count != s.index) {
                     continue;
                 }
                 self.values[x] = a;
@@ -390,6 +403,56 @@ mod tests {
     use crate::search::tests::sets_for;
     use crate::search::Budget;
     use crate::trajectory::Discretisation;
+
+    /// The shares of the root between parallel workers cover every root value, however far
+    /// the shared bound has dropped when a worker starts: here the second worker starts
+    /// only after the first has finished (and lowered the bound), and together they still
+    /// find the sequential optimum. (Each worker used to cut its root domains with the
+    /// bound it saw, so a late worker could branch on another aircraft at the root and
+    /// leave values of the first one's aircraft unexplored: a worse cost reported as
+    /// optimal; `crossing_flows(6, 7536)` at `2 1 1` was found by the parallel proptest.)
+    #[test]
+    fn root_shares_cover_the_root_whatever_the_bound_when_they_start() {
+        let spec = scenario::crossing_flows(6, 7536, Noise::PAPER);
+        let c = Conflict::new(&spec, &Limits::default()).expect("valid");
+        let sets = sets_for(&c, Discretisation::new(2, 1, 1));
+        let sep = Separation::new(&c, sets.iter().collect(), 5.0);
+        let b = Budget::unlimited();
+        let one = crate::search::exact(&sep, None, &mut b.meter(), &mut |_| {});
+        let greedy = greedy_cost(&sep, &b);
+        let shared = SharedBound::new(greedy);
+        let root_ub = shared.get();
+        let limit = Limit {
+            shared: &shared,
+            others: 0,
+            halt: None,
+        };
+        let mut best = None;
+        for index in 0..2 {
+            let share = Share {
+                index,
+                count: 2,
+                root_ub,
+            };
+            let mut search = Component::new(&sep, (0..sep.aircraft()).collect()).with_share(share);
+            let found = search
+                .run(&limit, &mut b.meter(), &mut |_, cost| {
+                    shared.offer(cost);
+                })
+                .expect("unlimited");
+            if let Some((_, cost)) = found {
+                best = Some(best.map_or(cost, |b: i64| b.min(cost)));
+            }
+        }
+        let best = best.or(greedy);
+        assert_eq!(best, one.best.map(|s| s.cost_g));
+    }
+
+    fn greedy_cost(sep: &Separation<'_>, b: &Budget) -> Option<i64> {
+        crate::search::greedy::greedy_best(sep, &mut b.meter())
+            .expect("unlimited")
+            .map(|g| g.cost_g)
+    }
 
     /// In a cluster of more than 64 aircraft the pair term still takes each aircraft in one
     /// matched pair at most, and misses no pair it could take: at the root, the matched

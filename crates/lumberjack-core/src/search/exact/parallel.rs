@@ -1,7 +1,10 @@
 //! [`exact_parallel`]: the exact search on several worker threads, for one fixed
 //! discretisation (`solve`, `bench`; inside the anytime driver the workers take whole rungs
 //! instead). Each worker explores its share of the root's values of the (single) cluster, all
-//! sharing the bound, so that one worker's solution prunes the others.
+//! sharing the bound, so that one worker's solution prunes the others. Every worker cuts its
+//! root with the same bound (the shared one before they start), so that all of them branch
+//! on the same aircraft at the root and the shares cover its values whatever the shared bound
+//! is when each worker starts.
 //!
 //! A panic in a worker (in the search or in `on_improve`) is a bug, not a stop: the other
 //! workers are told to stop, and the panic is resumed in the caller's thread with its
@@ -12,7 +15,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
 
-use super::component::{Component, ComponentResult, Limit};
+use super::component::{Component, ComponentResult, Limit, Share};
 use super::{components, exact, SharedBound, Start};
 use crate::search::{Budget, Outcome, SearchStats, Solution};
 use crate::separation::Separation;
@@ -60,6 +63,7 @@ pub(crate) fn split_root(
         bound: &start.bound,
         budget,
         threads,
+        root_ub: start.bound.get(),
         report: Mutex::new(()),
         halt: AtomicBool::new(false),
         on_improve,
@@ -84,6 +88,8 @@ struct Crew<'c, 'a> {
     bound: &'c SharedBound,
     budget: &'c Budget,
     threads: usize,
+    /// The bound every worker cuts its root with: see [`Share::root_ub`].
+    root_ub: i64,
     /// Serialises the reports, so that `on_improve` sees one call at a time, each cheaper.
     report: Mutex<()>,
     /// Raised when a worker panics, so that the others stop.
@@ -116,7 +122,12 @@ impl Crew<'_, '_> {
         let _raise = RaiseOnPanic(&self.halt);
         let mut meter = self.budget.meter();
         let vars = (0..self.sep.aircraft()).collect();
-        let mut search = Component::new(self.sep, vars).with_split(t, self.threads);
+        let share = Share {
+            index: t,
+            count: self.threads,
+            root_ub: self.root_ub,
+        };
+        let mut search = Component::new(self.sep, vars).with_share(share);
         let limit = Limit {
             shared: self.bound,
             others: 0,
