@@ -1,5 +1,5 @@
 //! The default exact search: provably optimal within the same search space as
-//! [`super::sbf_classic`], and far faster on many aircraft.
+//! [`super::sbf_classic()`], and far faster on many aircraft.
 //!
 //! Depth-first branch and bound over cost-sorted bitset domains. This module holds what
 //! spans the whole conflict; its children hold the search over one cluster:
