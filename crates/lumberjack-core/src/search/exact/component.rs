@@ -206,6 +206,8 @@ impl<'s, 'a> Component<'s, 'a> {
             .min(self.best_cost)
     }
 
+    /// One node at `depth`, the assigned aircraft costing `g`: a leaf records and reports a
+    /// solution that beats the bound; an inner node branches on one aircraft.
     fn dfs(
         &mut self,
         depth: usize,
