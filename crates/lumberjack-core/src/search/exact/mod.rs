@@ -281,11 +281,11 @@ mod tests {
     /// Two Roundabouts of `n` aircraft, the second `offset_nm` east of the first (so that the
     /// two never interact): a conflict of two independent clusters.
     fn two_roundabouts(n: usize, seed: u64, offset_nm: f64) -> crate::model::ConflictSpec {
-        use crate::geometry::Vec2;
+        use crate::geometry::VectorNm;
         use crate::model::Position;
         let mut spec = scenario::roundabout(n, seed, Noise::PAPER);
         let shift = |p: &Position| match p {
-            Position::Plane(v) => Position::Plane(*v + Vec2::new(offset_nm, 0.0)),
+            Position::Plane(v) => Position::Plane(*v + VectorNm::new(offset_nm, 0.0)),
             other => *other,
         };
         let second: Vec<_> = scenario::roundabout(n, seed + 1, Noise::PAPER)
