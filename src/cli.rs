@@ -188,6 +188,19 @@ fn run(r: Result<(), CliError>) -> ExitCode {
     }
 }
 
+/// Writes a command's output to stdout. A reader that went away (`solve ... | head`) is not
+/// an error of ours; any other write failure is.
+fn emit(text: &str) -> Result<(), CliError> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
+            Err(CliError::Other(format!("stdout: {e}")))
+        }
+        _ => Ok(()),
+    }
+}
+
 fn read_conflict(
     file: &PathBuf,
     limits: &Limits,
@@ -347,7 +360,7 @@ fn solve(args: SolveArgs) -> Result<(), CliError> {
         ),
     };
     let json = serde_json::to_string_pretty(&report).map_err(|e| CliError::Other(e.to_string()))?;
-    println!("{json}");
+    emit(&format!("{json}\n"))?;
     match report.cost_g {
         Some(_) => Ok(()),
         None => Err(report.status.failure(report.error)),
@@ -460,7 +473,7 @@ fn export_wcsp(args: ExportArgs) -> Result<(), CliError> {
     };
     let (text, _, _) =
         wcsp::export("lumberjack", &sep, ub, &mut budget.meter()).map_err(stopped)?;
-    print!("{text}");
+    emit(&text)?;
     Ok(())
 }
 
@@ -486,6 +499,5 @@ fn scenario(args: ScenarioArgs) -> Result<(), CliError> {
     };
     let doc = wire::ConflictRequest::from_spec(&spec);
     let json = serde_json::to_string_pretty(&doc).map_err(|e| CliError::Other(e.to_string()))?;
-    println!("{json}");
-    Ok(())
+    emit(&format!("{json}\n"))
 }
