@@ -758,8 +758,14 @@ components:
           description: Whether this discretisation produced a better advisory.
         reason:
           type: [string, "null"]
-          enum: [deadline, cancelled, memory, null]
-          description: Why the discretisation was abandoned; null unless `phase` is `abandoned`.
+          enum: [deadline, cancelled, memory, steps, null]
+          description: |
+            Why the discretisation was abandoned; null unless `phase` is `abandoned`.
+            `deadline`: the deadline came first; `cancelled`: the solve was cancelled
+            (DELETE, the client went away, shutdown); `memory`: its compatibility rows
+            or search heap would have exceeded the memory budget. `steps`: its step
+            budget ran out; only the offline `lumberjack solve` and `bench` set a step
+            budget, so the service never sends it.
     DoneEvent:
       type: object
       description: Data of the `done` SSE event; also `done` of ConflictState.

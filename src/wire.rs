@@ -9,6 +9,7 @@ use lumberjack_core::geometry::{GeoPoint, Vec2};
 use lumberjack_core::model::{
     AircraftSpec, Conflict, ConflictSpec, Limits, Performance, Position, ZoneSpec,
 };
+use lumberjack_core::search::StopReason;
 use lumberjack_core::trajectory::{Discretisation, OrderKind};
 use serde::{Deserialize, Serialize};
 
@@ -177,6 +178,40 @@ pub fn parse_conflict(body: &[u8]) -> Result<ConflictRequest, RequestError> {
         })
     })?;
     Ok(req)
+}
+
+/// A request body to its document, its deadline and its validated conflict: the whole check
+/// of `POST /v1/conflicts` short of admission, and what the fuzz target (`fuzz/`) runs.
+///
+/// A body is refused as not being JSON (400) whenever it is not, even when the parser met a
+/// shape error first: a streaming parser reports the first problem it meets, so an unknown
+/// field followed by garbage would otherwise be called JSON that is not a conflict (422).
+/// The second look skips values without building them, iteratively (serde_json's
+/// `IgnoredAny`), so deep nesting costs no stack.
+pub fn parse_request(
+    bytes: &[u8],
+    max_deadline_s: f64,
+    limits: &Limits,
+) -> Result<(ConflictRequest, f64, Conflict), RequestError> {
+    let req = parse_conflict(bytes).map_err(|e| match e {
+        RequestError::Shape(_) => not_json(bytes).unwrap_or(e),
+        other => other,
+    })?;
+    let deadline_s = req.deadline_s(max_deadline_s)?;
+    let conflict = req.to_conflict(limits)?;
+    Ok((req, deadline_s, conflict))
+}
+
+/// The syntax error of a body that is not one JSON document, if it is not.
+fn not_json(bytes: &[u8]) -> Option<RequestError> {
+    let mut de = serde_json::Deserializer::from_slice(bytes);
+    let checked = serde::de::IgnoredAny::deserialize(&mut de).and_then(|_| de.end());
+    checked.err().map(|e| {
+        RequestError::Syntax(FieldError {
+            pointer: String::new(),
+            reason: e.to_string(),
+        })
+    })
 }
 
 fn pointer_of(path: &serde_path_to_error::Path) -> String {
@@ -491,30 +526,130 @@ impl AdvisoryDto {
     }
 }
 
+/// A closed set of names on the wire: the enum, its [`ALL`](DoneReason::ALL) list and the
+/// name of each variant (its serde name and its `as_str`) are written once, here, so that
+/// they cannot drift apart; `tests/openapi_contract.rs` holds each `ALL` against the `enum:`
+/// of `api/openapi.yaml`.
+macro_rules! wire_names {
+    (
+        $(#[$meta:meta])*
+        pub enum $name:ident { $($(#[$vmeta:meta])* $variant:ident => $wire:literal,)+ }
+    ) => {
+        $(#[$meta])*
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+        pub enum $name {
+            $($(#[$vmeta])* #[serde(rename = $wire)] $variant,)+
+        }
+
+        impl $name {
+            /// Every variant, in declaration order.
+            pub const ALL: &'static [$name] = &[$($name::$variant,)+];
+
+            /// The wire name (the same as serde's).
+            pub fn as_str(self) -> &'static str {
+                match self {
+                    $($name::$variant => $wire,)+
+                }
+            }
+        }
+    };
+}
+
+wire_names! {
+    /// How a solve ended: the `reason` of the `done` event, and the `reason` label of
+    /// `lumberjack_solves_total`.
+    pub enum DoneReason {
+        /// The deadline was reached (or, offline, the step budget ran out).
+        Deadline => "deadline",
+        /// Every discretisation of the ladder was searched.
+        Exhausted => "exhausted",
+        /// DELETE, or the client of a POST stream went away.
+        Cancelled => "cancelled",
+        /// No discretisation has a solution.
+        NoSolution => "no_solution",
+        /// The service was stopping and cut the search short.
+        Shutdown => "shutdown",
+        /// The search failed (panicked); an `error` event came first.
+        Error => "error",
+    }
+}
+
+/// The one mapping from the driver's stop. A step budget exists only offline (`lumberjack
+/// solve`, `bench`; the service never sets one): running out of it is running out of the
+/// time the caller gave, so it reads as a deadline.
+impl From<DriverStop> for DoneReason {
+    fn from(stop: DriverStop) -> Self {
+        match stop {
+            DriverStop::Deadline | DriverStop::Steps => DoneReason::Deadline,
+            DriverStop::Exhausted => DoneReason::Exhausted,
+            DriverStop::Cancelled => DoneReason::Cancelled,
+            DriverStop::NoSolution => DoneReason::NoSolution,
+        }
+    }
+}
+
+wire_names! {
+    /// What happened to a discretisation: the `phase` of the `progress` event.
+    pub enum ProgressPhase {
+        Started => "started",
+        Finished => "finished",
+        /// Given up before it was searched through; `reason` says why.
+        Abandoned => "abandoned",
+    }
+}
+
+wire_names! {
+    /// Why a discretisation was abandoned: the `reason` of an `abandoned` progress event.
+    pub enum AbandonReason {
+        Deadline => "deadline",
+        Cancelled => "cancelled",
+        /// Its rows or heap would have exceeded the memory budget.
+        Memory => "memory",
+        /// The step budget ran out: only offline (`lumberjack solve`, `bench`), as the
+        /// service never sets a step budget.
+        Steps => "steps",
+    }
+}
+
+/// The one mapping from the search's stop.
+impl From<StopReason> for AbandonReason {
+    fn from(stop: StopReason) -> Self {
+        match stop {
+            StopReason::Deadline => AbandonReason::Deadline,
+            StopReason::Cancelled => AbandonReason::Cancelled,
+            StopReason::Memory => AbandonReason::Memory,
+            StopReason::Steps => AbandonReason::Steps,
+        }
+    }
+}
+
 /// Data of the `progress` event.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ProgressDto {
-    pub phase: &'static str,
+    pub phase: ProgressPhase,
     pub discretisation: DiscretisationDto,
+    /// Since the request's arrival; stamped by the service's event log, which is the one
+    /// clock of the wire (the core reads none), 0 until then.
     pub elapsed_ms: u64,
     pub trajectories: Vec<usize>,
     pub nodes: u64,
     pub compat_checks: u64,
     pub improved: bool,
-    pub reason: Option<&'static str>,
+    /// Set exactly when `phase` is `abandoned`.
+    pub reason: Option<AbandonReason>,
 }
 
 impl From<&Progress> for ProgressDto {
     fn from(p: &Progress) -> Self {
         let (phase, reason) = match p.phase {
-            Phase::Started => ("started", None),
-            Phase::Finished => ("finished", None),
-            Phase::Abandoned(r) => ("abandoned", Some(r.as_str())),
+            Phase::Started => (ProgressPhase::Started, None),
+            Phase::Finished => (ProgressPhase::Finished, None),
+            Phase::Abandoned(r) => (ProgressPhase::Abandoned, Some(r.into())),
         };
         ProgressDto {
             phase,
             discretisation: p.discretisation.into(),
-            elapsed_ms: p.elapsed.as_millis() as u64,
+            elapsed_ms: 0,
             trajectories: p.trajectories.clone(),
             nodes: p.stats.nodes,
             compat_checks: p.stats.compat_checks,
@@ -527,17 +662,14 @@ impl From<&Progress> for ProgressDto {
 /// Data of the `done` event.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
 pub struct DoneDto {
-    pub reason: &'static str,
+    pub reason: DoneReason,
     pub elapsed_ms: u64,
     pub advisories: u64,
 }
 
-/// The wire name of a driver stop (a step budget only exists offline; it reads as a deadline).
+/// The wire name of a driver stop, for the offline `solve` report.
 pub fn done_reason(stop: DriverStop) -> &'static str {
-    match stop {
-        DriverStop::Steps => "deadline",
-        other => other.as_str(),
-    }
+    DoneReason::from(stop).as_str()
 }
 
 #[cfg(test)]
@@ -596,6 +728,38 @@ mod tests {
 
         let e = err(r#"{"aircraft": [], "aircraft": []}"#);
         assert!(e.field().reason.contains("duplicate"), "{e}");
+    }
+
+    #[test]
+    fn a_body_that_is_not_json_is_a_syntax_error_whatever_comes_first() {
+        let limits = Limits::default();
+        // An unknown field, then garbage: the parser meets the field first.
+        let e = parse_request(br#"{"wingspan_m": 3, ]"#, 20.0, &limits).expect_err("bad");
+        assert!(matches!(e, RequestError::Syntax(_)), "{e:?}");
+        // JSON but not a conflict stays a shape error, with its pointer.
+        let e = parse_request(br#"{"wingspan_m": 3}"#, 20.0, &limits).expect_err("bad");
+        assert!(
+            matches!(&e, RequestError::Shape(f) if f.pointer == "/wingspan_m"),
+            "{e:?}"
+        );
+        // Deeply nested JSON costs no stack on the second look.
+        let deep = format!("{}{}", "[".repeat(200_000), "]".repeat(200_000));
+        let e = parse_request(deep.as_bytes(), 20.0, &limits).expect_err("bad");
+        assert!(matches!(e, RequestError::Shape(_)), "{e:?}");
+    }
+
+    #[test]
+    fn wire_names_are_the_serde_names() {
+        fn check<T: Serialize>(all: &[T], name: fn(&T) -> &'static str) {
+            for v in all {
+                assert_eq!(serde_json::to_value(v).ok(), Some(name(v).into()));
+            }
+        }
+        check(DoneReason::ALL, |r| r.as_str());
+        check(ProgressPhase::ALL, |p| p.as_str());
+        check(AbandonReason::ALL, |r| r.as_str());
+        assert_eq!(DoneReason::from(DriverStop::Steps), DoneReason::Deadline);
+        assert_eq!(AbandonReason::from(StopReason::Steps), AbandonReason::Steps);
     }
 
     #[test]

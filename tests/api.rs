@@ -400,7 +400,7 @@ async fn delete_cancels_and_frees_the_worker() {
         t0.elapsed()
     );
     assert!(eventually(Duration::from_millis(200), || async {
-        app.state.pool.in_use() == 0
+        app.state.solver.in_use() == 0
     })
     .await
     .is_some());

@@ -143,6 +143,66 @@ fn every_component_schema_compiles() {
     assert!(!s.errors("ConflictState", &state).is_empty());
 }
 
+/// The `enum:` of a property of a component schema, without `null` (nullability is the
+/// schema's `type`, not a value of the enum).
+fn documented_enum(doc: &Value, schema: &str, property: &str) -> Vec<String> {
+    let list = &doc["components"]["schemas"][schema]["properties"][property]["enum"];
+    let list = list
+        .as_array()
+        .unwrap_or_else(|| panic!("{schema}.{property} has no enum"));
+    list.iter()
+        .filter(|v| !v.is_null())
+        .map(|v| v.as_str().expect("a string").to_string())
+        .collect()
+}
+
+/// The serde names of every variant, in order.
+fn serde_names<T: serde::Serialize>(all: &[T]) -> Vec<String> {
+    all.iter()
+        .map(|v| match serde_json::to_value(v).unwrap() {
+            Value::String(s) => s,
+            other => panic!("not a name: {other}"),
+        })
+        .collect()
+}
+
+/// Every variant of every wire enum is documented, and the document allows nothing else:
+/// how a solve ended (`done`), what happened to a discretisation and why it was abandoned
+/// (`progress`).
+#[test]
+fn every_variant_of_every_wire_enum_is_documented() {
+    use lumberjack::wire::{AbandonReason, DoneReason, ProgressPhase};
+    let doc = document();
+    for (schema, property, names) in [
+        ("DoneEvent", "reason", serde_names(DoneReason::ALL)),
+        ("ProgressEvent", "phase", serde_names(ProgressPhase::ALL)),
+        ("ProgressEvent", "reason", serde_names(AbandonReason::ALL)),
+    ] {
+        assert_eq!(
+            documented_enum(&doc, schema, property),
+            names,
+            "{schema}.{property}: api/openapi.yaml against the wire enum"
+        );
+    }
+    // And each documented value validates, null only where the schema says so.
+    let s = Schemas::new(&doc);
+    let progress = |phase: &str, reason: Value| {
+        json!({"phase": phase, "discretisation": {"segments": 1, "max_orders": 1,
+               "granularity": 1}, "elapsed_ms": 0, "trajectories": [], "nodes": 0,
+               "compat_checks": 0, "improved": false, "reason": reason})
+    };
+    for r in AbandonReason::ALL {
+        s.check("ProgressEvent", &progress("abandoned", json!(r.as_str())));
+    }
+    for p in ProgressPhase::ALL {
+        s.check("ProgressEvent", &progress(p.as_str(), Value::Null));
+    }
+    for r in DoneReason::ALL {
+        let done = json!({"reason": r.as_str(), "elapsed_ms": 1, "advisories": 0});
+        s.check("DoneEvent", &done);
+    }
+}
+
 #[test]
 fn the_request_schema_agrees_with_the_parser() {
     let doc = document();

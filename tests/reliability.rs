@@ -28,7 +28,9 @@ use common::*;
 use eventsource_stream::Eventsource;
 use futures_util::StreamExt;
 use fuzz_check::{pointer_parent_exists, well_formed_pointer, Verdict};
+use lumberjack::service::job::{run_anytime, Runner, SolveInput};
 use lumberjack::service::{app, AppState, Config};
+use lumberjack_core::anytime::{AnytimeResult, DriverStop, Improvement, Progress, Sink};
 use proptest::prelude::*;
 use proptest::test_runner::{Config as ProptestConfig, RngAlgorithm, TestRng, TestRunner};
 use serde_json::{json, Value};
@@ -73,7 +75,7 @@ impl Edge {
     /// the re-check, and no request got a 500.
     async fn assert_clean(&self) {
         let settled = eventually(Duration::from_secs(5), || async {
-            self.state.registry.running().is_empty() && self.state.pool.in_use() == 0
+            self.state.registry.running().is_empty() && self.state.solver.in_use() == 0
         })
         .await;
         assert!(settled.is_some(), "solves still running");
@@ -439,7 +441,7 @@ fn arbitrary_documents_get_4xx_problems_never_5xx() {
             // solved too, not only refused.
             rt.block_on(async {
                 eventually(Duration::from_secs(2), || async {
-                    edge.state.pool.in_use() < edge.state.config.max_concurrent_solves
+                    edge.state.solver.in_use() < edge.state.config.max_concurrent_solves
                 })
                 .await;
                 (status, headers, answer) = edge.post(Body::from(body.clone())).await;
@@ -1074,15 +1076,118 @@ async fn the_biggest_allowed_body_is_refused_in_bounded_time() {
 
 // ------------------------------------------------------------------------------ faults
 
-/// A solve that panics (through the test-only fault hook) sends an `error` event and a
-/// `done` with reason `error`; the best advisory so far stands, the permit is back, the
-/// panic is counted, and the next solve is served normally.
+/// A workstation POSTs its next conflict the moment it reads `done`: its own finished solve
+/// must never make the service refuse it, with one slot, however busy the cores are. (The
+/// slot used to be freed only when the solve thread returned, a few ms after a `done` sent
+/// at the deadline; on a loaded machine the next POST then got 503.)
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_next_post_right_after_done_is_never_refused() {
+    let _solves = SOLVES.lock().await;
+    let app = spawn_app(Config {
+        max_concurrent_solves: 1,
+        ..test_config()
+    })
+    .await;
+    // The roundabout does not finish its ladder in 0.2 s: every solve ends at the deadline,
+    // where the supervisor's `done` races the solve thread's return.
+    let request = example("roundabout", 0.2);
+    for round in 0..20 {
+        let resp = app.post_stream(&request).await;
+        assert_eq!(
+            resp.status(),
+            200,
+            "round {round}: refused after the previous done"
+        );
+        let events = read_events(resp, Duration::from_secs(5)).await;
+        assert_eq!(
+            events.last().map(|e| e.event.as_str()),
+            Some("done"),
+            "round {round}"
+        );
+    }
+}
+
+/// The same through the real server, deterministically: a solve thread that only stops
+/// when told to and then takes 300 ms to return (far longer than any scheduling delay), so
+/// every `done` is sent while the thread still runs. With one slot, the next POST is still
+/// admitted each time.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_thread_slow_to_return_does_not_hold_the_slot_past_done() {
+    let _solves = SOLVES.lock().await;
+    let lingering: Runner = Arc::new(|input: &SolveInput, _sink: &dyn Sink| {
+        let flag = input.budget.cancel_flag();
+        while !flag.load(Ordering::Relaxed) {
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        std::thread::sleep(Duration::from_millis(300));
+        AnytimeResult {
+            stop: DriverStop::Cancelled,
+            best: None,
+            improvements: 0,
+        }
+    });
+    let app = spawn_app(Config {
+        max_concurrent_solves: 1,
+        runner: lingering,
+        ..test_config()
+    })
+    .await;
+    let request = example("crossing", 0.1);
+    for round in 0..5 {
+        let resp = app.post_stream(&request).await;
+        assert_eq!(
+            resp.status(),
+            200,
+            "round {round}: refused after the previous done"
+        );
+        let events = read_events(resp, Duration::from_secs(3)).await;
+        let done = events.last().unwrap();
+        assert_eq!(done.event, "done", "round {round}");
+        assert_eq!(done.data["reason"], "deadline", "round {round}");
+    }
+}
+
+/// The fault injected through the runner seam of [`Config`]: passes the first advisory on,
+/// then panics on the solve thread.
+struct PanicAfterFirst<'a>(&'a dyn Sink);
+
+impl Sink for PanicAfterFirst<'_> {
+    fn improvement(&self, improvement: &Improvement) {
+        self.0.improvement(improvement);
+        panic!("fault injection: a solve panics after its first advisory");
+    }
+
+    fn progress(&self, progress: &Progress) {
+        self.0.progress(progress);
+    }
+}
+
+/// The production runner, except that a conflict with an aircraft called `callsign` panics
+/// after its first advisory.
+fn panics_for(callsign: &'static str) -> Runner {
+    Arc::new(move |input: &SolveInput, sink: &dyn Sink| {
+        if input
+            .request
+            .aircraft
+            .iter()
+            .any(|a| a.callsign == callsign)
+        {
+            run_anytime(input, &PanicAfterFirst(sink))
+        } else {
+            run_anytime(input, sink)
+        }
+    })
+}
+
+/// A solve that panics (through the runner seam) sends an `error` event and a `done` with
+/// reason `error`; the best advisory so far stands, the slot is back, the panic is counted,
+/// and the next solve is served normally.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_solve_that_panics_ends_with_an_error_event_and_the_server_keeps_serving() {
     let _solves = SOLVES.lock().await;
     let app = spawn_app(Config {
         max_concurrent_solves: 1,
-        fault_panic_callsign: Some("FAULT1".into()),
+        runner: panics_for("FAULT1"),
         ..test_config()
     })
     .await;
@@ -1120,7 +1225,7 @@ async fn a_solve_that_panics_ends_with_an_error_event_and_the_server_keeps_servi
 
     // The slot is free and the next solve is normal.
     assert!(eventually(Duration::from_millis(200), || async {
-        app.state.pool.in_use() == 0
+        app.state.solver.in_use() == 0
     })
     .await
     .is_some());
@@ -1280,7 +1385,7 @@ async fn a_reader_that_never_reads_holds_no_worker_past_its_deadline() {
     .unwrap();
     assert!(
         eventually(Duration::from_secs(1), || async {
-            app.state.pool.in_use() == 1
+            app.state.solver.in_use() == 1
         })
         .await
         .is_some(),
@@ -1298,7 +1403,7 @@ async fn a_reader_that_never_reads_holds_no_worker_past_its_deadline() {
     let deadline = sent + Duration::from_secs(2);
     tokio::time::sleep_until((deadline + DONE_SLACK).into()).await;
     let admitted = eventually(Duration::from_millis(100), || async {
-        app.state.pool.in_use() == 0
+        app.state.solver.in_use() == 0
     })
     .await;
     assert!(

@@ -3,7 +3,7 @@
 //! integration test `tests/reliability.rs` (which includes this file as a module).
 //!
 //! Given any bytes as a request body, [`check`] runs the edge's whole path from bytes to a
-//! validated conflict, `service::routes::parse_request` (that is `wire::parse_conflict`,
+//! validated conflict, `wire::parse_request` (that is `wire::parse_conflict`,
 //! `deadline_s` and `to_conflict`), and asserts:
 //! - it never panics (the fuzzer's own oracle);
 //! - a refusal maps to a 4xx `ApiError`, never a 5xx;
@@ -14,8 +14,7 @@
 //! It knows nothing of HTTP beyond the status an error maps to, and does no I/O.
 
 use lumberjack::service::error::ApiError;
-use lumberjack::service::routes::parse_request;
-use lumberjack::wire::RequestError;
+use lumberjack::wire::{parse_request, RequestError};
 use lumberjack_core::model::Limits;
 use serde_json::Value;
 

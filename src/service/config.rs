@@ -8,6 +8,8 @@ use std::time::Duration;
 
 use axum::http::HeaderValue;
 
+use super::job::{anytime_runner, Runner};
+
 /// Flags of `lumberjack serve`; each has an environment variable.
 #[derive(Debug, Clone, clap::Args)]
 pub struct ServeArgs {
@@ -67,13 +69,11 @@ pub struct Config {
     pub header_read_timeout: Duration,
     /// A client must send its request body within this time (slowloris).
     pub body_read_timeout: Duration,
-    /// Test-only fault hook: a solve whose conflict has an aircraft with this callsign
-    /// panics on its solve thread right after its first advisory has been sent, so that
-    /// tests can watch a panicking solve end in an `error` event. No flag, environment
-    /// variable or request sets it ([`TryFrom<ServeArgs>`] always leaves it `None`): only
-    /// Rust code that builds a [`Config`] itself, such as the integration tests, can.
-    #[doc(hidden)]
-    pub fault_panic_callsign: Option<String>,
+    /// What a solve thread runs: always [`anytime_runner`] from flags
+    /// ([`TryFrom<ServeArgs>`] has no way to set another). A seam for Rust code that builds
+    /// a [`Config`] itself: the integration tests inject faults here (a solve that panics,
+    /// a thread slow to return) through the real server.
+    pub runner: Runner,
 }
 
 // By hand, so that the token never reaches a log line.
@@ -92,7 +92,7 @@ impl std::fmt::Debug for Config {
             .field("cors_origin", &self.cors_origin)
             .field("header_read_timeout", &self.header_read_timeout)
             .field("body_read_timeout", &self.body_read_timeout)
-            .field("fault_panic_callsign", &self.fault_panic_callsign)
+            .field("runner", &"<fn>")
             .finish()
     }
 }
@@ -126,7 +126,7 @@ impl Default for Config {
             cors_origin: None,
             header_read_timeout: Duration::from_secs(10),
             body_read_timeout: Duration::from_secs(10),
-            fault_panic_callsign: None,
+            runner: anytime_runner(),
         }
     }
 }
@@ -148,106 +148,98 @@ impl TryFrom<ServeArgs> for Config {
     type Error = anyhow::Error;
 
     fn try_from(a: ServeArgs) -> anyhow::Result<Self> {
-        let listen: SocketAddr = a.listen.trim().parse().map_err(|_| {
-            anyhow::anyhow!(
-                "--listen (LUMBERJACK_LISTEN) must be an IP address and port such as \
-                 127.0.0.1:8080 or 0.0.0.0:8080, got {:?}",
-                a.listen
-            )
-        })?;
-        let workers = in_range(
-            "workers",
-            "LUMBERJACK_WORKERS",
-            a.workers.unwrap_or_else(available_cores),
-            1,
-            MAX_WORKERS,
-        )?;
-        let max_concurrent_solves = in_range(
-            "max-concurrent-solves",
-            "LUMBERJACK_MAX_CONCURRENT_SOLVES",
-            a.max_concurrent_solves,
-            1,
-            MAX_CONCURRENT_SOLVES,
-        )?;
-        if !a.deadline_max_s.is_finite() || a.deadline_max_s <= 0.0 {
-            anyhow::bail!(
-                "--deadline-max-s (LUMBERJACK_DEADLINE_MAX_S) must be a positive number of \
-                 seconds, got {}",
-                a.deadline_max_s
-            );
-        }
-        let deadline_max_s = in_range(
-            "deadline-max-s",
-            "LUMBERJACK_DEADLINE_MAX_S",
-            a.deadline_max_s,
-            0.001,
-            MAX_DEADLINE_S,
-        )?;
-        let max_aircraft = in_range(
-            "max-aircraft",
-            "LUMBERJACK_MAX_AIRCRAFT",
-            a.max_aircraft,
-            1,
-            MAX_AIRCRAFT,
-        )?;
-        let body_limit_bytes = in_range(
-            "body-limit-bytes",
-            "LUMBERJACK_BODY_LIMIT_BYTES",
-            a.body_limit_bytes,
-            MIN_BODY_LIMIT_BYTES,
-            MAX_BODY_LIMIT_BYTES,
-        )?;
-        let log_format = match a.log_format.trim().to_ascii_lowercase().as_str() {
-            "text" => LogFormat::Text,
-            "json" => LogFormat::Json,
-            other => anyhow::bail!(
-                "--log-format (LUMBERJACK_LOG_FORMAT) must be text or json, got {other:?}"
-            ),
-        };
-        let retain_s = in_range(
-            "retain-s",
-            "LUMBERJACK_RETAIN_S",
-            a.retain_s,
-            0,
-            MAX_RETAIN_S,
-        )?;
-        let auth_token = match a.auth_token {
-            None => None,
-            Some(t) => {
-                // A token that cannot appear in an Authorization header would lock everyone
-                // out; an empty one would be a typo that disables nothing.
-                if t.len() < 8
-                    || !t.bytes().all(|b| b.is_ascii_graphic())
-                    || HeaderValue::from_str(&format!("Bearer {t}")).is_err()
-                {
-                    anyhow::bail!(
-                        "--auth-token (LUMBERJACK_AUTH_TOKEN) must be at least 8 printable \
-                         ASCII characters without spaces"
-                    );
-                }
-                Some(t)
-            }
-        };
-        let cors_origin = match a.cors_origin {
-            None => None,
-            Some(o) => Some(parse_origin(o.trim())?),
-        };
+        let workers = a.workers.unwrap_or_else(available_cores);
         Ok(Self {
-            listen,
-            workers,
-            max_concurrent_solves,
-            deadline_max_s,
-            max_aircraft,
-            body_limit_bytes,
-            log_format,
-            retain: Duration::from_secs(retain_s),
-            auth_token,
-            cors_origin,
-            // Never from the outside: see the field.
-            fault_panic_callsign: None,
+            listen: parse_listen(&a.listen)?,
+            workers: in_range("workers", "LUMBERJACK_WORKERS", workers, 1, MAX_WORKERS)?,
+            max_concurrent_solves: in_range(
+                "max-concurrent-solves",
+                "LUMBERJACK_MAX_CONCURRENT_SOLVES",
+                a.max_concurrent_solves,
+                1,
+                MAX_CONCURRENT_SOLVES,
+            )?,
+            deadline_max_s: parse_deadline_max_s(a.deadline_max_s)?,
+            max_aircraft: in_range(
+                "max-aircraft",
+                "LUMBERJACK_MAX_AIRCRAFT",
+                a.max_aircraft,
+                1,
+                MAX_AIRCRAFT,
+            )?,
+            body_limit_bytes: in_range(
+                "body-limit-bytes",
+                "LUMBERJACK_BODY_LIMIT_BYTES",
+                a.body_limit_bytes,
+                MIN_BODY_LIMIT_BYTES,
+                MAX_BODY_LIMIT_BYTES,
+            )?,
+            log_format: parse_log_format(&a.log_format)?,
+            retain: Duration::from_secs(in_range(
+                "retain-s",
+                "LUMBERJACK_RETAIN_S",
+                a.retain_s,
+                0,
+                MAX_RETAIN_S,
+            )?),
+            auth_token: a.auth_token.map(parse_auth_token).transpose()?,
+            cors_origin: a.cors_origin.map(|o| parse_origin(o.trim())).transpose()?,
+            // The timeouts have no flags; the runner is never set from the outside.
             ..Config::default()
         })
     }
+}
+
+fn parse_listen(listen: &str) -> anyhow::Result<SocketAddr> {
+    listen.trim().parse().map_err(|_| {
+        anyhow::anyhow!(
+            "--listen (LUMBERJACK_LISTEN) must be an IP address and port such as \
+             127.0.0.1:8080 or 0.0.0.0:8080, got {listen:?}"
+        )
+    })
+}
+
+fn parse_deadline_max_s(s: f64) -> anyhow::Result<f64> {
+    if !s.is_finite() || s <= 0.0 {
+        anyhow::bail!(
+            "--deadline-max-s (LUMBERJACK_DEADLINE_MAX_S) must be a positive number of \
+             seconds, got {s}"
+        );
+    }
+    in_range(
+        "deadline-max-s",
+        "LUMBERJACK_DEADLINE_MAX_S",
+        s,
+        0.001,
+        MAX_DEADLINE_S,
+    )
+}
+
+fn parse_log_format(f: &str) -> anyhow::Result<LogFormat> {
+    match f.trim().to_ascii_lowercase().as_str() {
+        "text" => Ok(LogFormat::Text),
+        "json" => Ok(LogFormat::Json),
+        other => {
+            anyhow::bail!(
+                "--log-format (LUMBERJACK_LOG_FORMAT) must be text or json, got {other:?}"
+            )
+        }
+    }
+}
+
+/// A token that cannot appear in an Authorization header would lock everyone out; an
+/// empty one would be a typo that disables nothing.
+fn parse_auth_token(t: String) -> anyhow::Result<String> {
+    if t.len() < 8
+        || !t.bytes().all(|b| b.is_ascii_graphic())
+        || HeaderValue::from_str(&format!("Bearer {t}")).is_err()
+    {
+        anyhow::bail!(
+            "--auth-token (LUMBERJACK_AUTH_TOKEN) must be at least 8 printable ASCII \
+             characters without spaces"
+        );
+    }
+    Ok(t)
 }
 
 /// `*`, or `scheme://host[:port]` with no path: what a browser sends in `Origin`.
@@ -301,10 +293,6 @@ mod tests {
         assert_eq!(c.body_limit_bytes, 1 << 20);
         assert_eq!(c.retain, Duration::from_secs(300));
         assert!(c.workers >= 1);
-        assert!(
-            c.fault_panic_callsign.is_none(),
-            "the fault hook is never configurable"
-        );
     }
 
     #[test]

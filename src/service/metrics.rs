@@ -12,6 +12,8 @@ use prometheus_client::metrics::gauge::Gauge;
 use prometheus_client::metrics::histogram::{exponential_buckets, Histogram};
 use prometheus_client::registry::Registry;
 
+use crate::wire::DoneReason;
+
 /// The content type of [`Metrics::render`].
 pub const CONTENT_TYPE: &str = "application/openmetrics-text; version=1.0.0; charset=utf-8";
 
@@ -26,6 +28,7 @@ pub struct RequestLabels {
 
 #[derive(Debug, Clone, Hash, PartialEq, Eq, EncodeLabelSet)]
 pub struct ReasonLabels {
+    /// [`DoneReason::as_str`]: the `reason` of the `done` event, the same word.
     pub reason: &'static str,
 }
 
@@ -96,103 +99,104 @@ impl Default for Metrics {
     }
 }
 
+/// Registers `metric` under `name` and hands it back (a metric is a shared handle: the clone
+/// kept in the registry and the one returned are the same series).
+fn add<M>(registry: &mut Registry, name: &str, help: &str, metric: M) -> M
+where
+    M: prometheus_client::registry::Metric + Clone,
+{
+    registry.register(name, help, metric.clone());
+    metric
+}
+
 impl Metrics {
+    /// Every family, registered. A flat table: one entry per metric.
     pub fn new() -> Self {
-        let mut registry = Registry::with_prefix("lumberjack");
-        let requests = Family::<RequestLabels, Counter>::default();
-        registry.register(
-            "http_requests",
-            "HTTP requests by route, method and status",
-            requests.clone(),
-        );
-        let solves = Family::<ReasonLabels, Counter>::default();
-        registry.register(
-            "solves",
-            "Finished solves by the reason of their done event",
-            solves.clone(),
-        );
-        // 1 ms .. ~16 s.
-        let first_advisory_seconds = Histogram::new(exponential_buckets(0.001, 2.0, 15));
-        registry.register(
-            "first_advisory_seconds",
-            "Time from a request's arrival to its first advisory",
-            first_advisory_seconds.clone(),
-        );
-        let advisories_per_solve = Histogram::new(exponential_buckets(1.0, 2.0, 10));
-        registry.register(
-            "advisories_per_solve",
-            "Advisories sent per finished solve",
-            advisories_per_solve.clone(),
-        );
-        let fuel_saved_kg =
-            Histogram::new(std::iter::once(0.0).chain(exponential_buckets(1.0, 2.0, 14)));
-        registry.register(
-            "fuel_saved_kg",
-            "Extra fuel of a solve's first advisory minus that of its last",
-            fuel_saved_kg.clone(),
-        );
-        let busy_workers = Gauge::default();
-        registry.register(
-            "busy_workers",
-            "Search threads in use (running solves times --workers)",
-            busy_workers.clone(),
-        );
-        let solves_running = Gauge::default();
-        registry.register(
-            "solves_running",
-            "Solves holding an admission permit",
-            solves_running.clone(),
-        );
-        let admissions_refused = Family::<CauseLabels, Counter>::default();
-        registry.register(
-            "admissions_refused",
-            "Solves refused with 503, by cause",
-            admissions_refused.clone(),
-        );
-        // 1 ms .. ~1 s; anything past 100 ms breaks the promise of the API.
-        let deadline_overrun_seconds =
-            Histogram::new(std::iter::once(0.0).chain(exponential_buckets(0.001, 2.0, 11)));
-        registry.register(
-            "deadline_overrun_seconds",
-            "How long after its deadline a stream's done event was sent \
-             (streams that ended at the deadline)",
-            deadline_overrun_seconds.clone(),
-        );
-        let verify_failures = Counter::default();
-        registry.register(
-            "verify_failures",
-            "Advisories refused by the independent re-check (never sent)",
-            verify_failures.clone(),
-        );
-        let advisories_suppressed = Counter::default();
-        registry.register(
-            "advisories_suppressed",
-            "Advisories not sent because their extra fuel was above the previous one's",
-            advisories_suppressed.clone(),
-        );
-        let solve_panics = Counter::default();
-        registry.register("solve_panics", "Solves that panicked", solve_panics.clone());
-        let cancellations = Family::<CauseLabels, Counter>::default();
-        registry.register(
-            "cancellations",
-            "Solves cancelled, by cause",
-            cancellations.clone(),
-        );
+        let mut r = Registry::with_prefix("lumberjack");
         Self {
-            registry,
-            requests,
-            solves,
-            first_advisory_seconds,
-            advisories_per_solve,
-            fuel_saved_kg,
-            busy_workers,
-            solves_running,
-            admissions_refused,
-            deadline_overrun_seconds,
-            verify_failures,
-            advisories_suppressed,
-            solve_panics,
-            cancellations,
+            requests: add(
+                &mut r,
+                "http_requests",
+                "HTTP requests by route, method and status",
+                Family::<RequestLabels, Counter>::default(),
+            ),
+            solves: add(
+                &mut r,
+                "solves",
+                "Finished solves by the reason of their done event",
+                Family::<ReasonLabels, Counter>::default(),
+            ),
+            first_advisory_seconds: add(
+                &mut r,
+                "first_advisory_seconds",
+                "Time from a request's arrival to its first advisory",
+                // 1 ms .. ~16 s.
+                Histogram::new(exponential_buckets(0.001, 2.0, 15)),
+            ),
+            advisories_per_solve: add(
+                &mut r,
+                "advisories_per_solve",
+                "Advisories sent per finished solve",
+                Histogram::new(exponential_buckets(1.0, 2.0, 10)),
+            ),
+            fuel_saved_kg: add(
+                &mut r,
+                "fuel_saved_kg",
+                "Extra fuel of a solve's first advisory minus that of its last",
+                Histogram::new(std::iter::once(0.0).chain(exponential_buckets(1.0, 2.0, 14))),
+            ),
+            busy_workers: add(
+                &mut r,
+                "busy_workers",
+                "Search threads in use (running solve threads times --workers)",
+                Gauge::default(),
+            ),
+            solves_running: add(
+                &mut r,
+                "solves_running",
+                "Solve threads running (one told to stop may outlive its done, and its slot, by \
+                 a few ms)",
+                Gauge::default(),
+            ),
+            admissions_refused: add(
+                &mut r,
+                "admissions_refused",
+                "Solves refused with 503, by cause",
+                Family::<CauseLabels, Counter>::default(),
+            ),
+            deadline_overrun_seconds: add(
+                &mut r,
+                "deadline_overrun_seconds",
+                "How long after its deadline a stream's done event was sent \
+                 (streams that ended at the deadline)",
+                // 1 ms .. ~1 s; anything past 100 ms breaks the promise of the API.
+                Histogram::new(std::iter::once(0.0).chain(exponential_buckets(0.001, 2.0, 11))),
+            ),
+            verify_failures: add(
+                &mut r,
+                "verify_failures",
+                "Advisories refused by the independent re-check (never sent)",
+                Counter::default(),
+            ),
+            advisories_suppressed: add(
+                &mut r,
+                "advisories_suppressed",
+                "Advisories not sent because their extra fuel was above the previous one's",
+                Counter::default(),
+            ),
+            solve_panics: add(
+                &mut r,
+                "solve_panics",
+                "Solves that panicked",
+                Counter::default(),
+            ),
+            cancellations: add(
+                &mut r,
+                "cancellations",
+                "Solves cancelled, by cause",
+                Family::<CauseLabels, Counter>::default(),
+            ),
+            registry: r,
         }
     }
 
@@ -201,6 +205,15 @@ impl Metrics {
         let mut out = String::new();
         prometheus_client::encoding::text::encode(&mut out, &self.registry)?;
         Ok(out)
+    }
+
+    /// Counts a finished solve under the wire name of its `done` reason.
+    pub fn solve_done(&self, reason: DoneReason) {
+        self.solves
+            .get_or_create(&ReasonLabels {
+                reason: reason.as_str(),
+            })
+            .inc();
     }
 
     pub fn cancelled(&self, cause: CancelCause) {

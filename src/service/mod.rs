@@ -4,9 +4,12 @@
 //!
 //! Code map:
 //! - [`config`]: flags and environment, validated once ([`ServeArgs`] -> [`Config`]).
-//! - [`routes`]: the router ([`app`]) and the handlers; input is checked here, at the edge.
-//! - [`pool`]: admission (permits), one dedicated thread per solve, the sink, the supervisor
-//!   that sends `done` by the deadline.
+//! - [`routes`]: the router ([`app`]) and the handlers; input is checked here, at the edge
+//!   (the document itself by [`wire::parse_request`](crate::wire::parse_request)).
+//! - [`pool`]: the [`Solver`](pool::Solver) a handler submits a parsed job to: admission
+//!   (solve slots), one dedicated thread per solve, the sink, the supervisor that sends
+//!   `done` by the deadline. [`job`]: what a solve thread runs (the runner seam).
+//! - [`state`]: what every handler shares; [`stage`]: serving, draining, cutting.
 //! - [`verify`]: the independent re-check every advisory passes before it is sent.
 //! - [`registry`]: solves by id and their event logs (`watch` channels), retention.
 //! - [`sse`]: a log as an event stream; a POST stream's drop cancels its solve.
@@ -20,12 +23,14 @@
 pub mod assets;
 pub mod config;
 pub mod error;
+pub mod job;
 pub mod metrics;
 pub mod pool;
 pub mod registry;
 pub mod routes;
 pub mod server;
 pub mod sse;
+pub mod stage;
 pub mod state;
 pub mod verify;
 

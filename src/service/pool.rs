@@ -1,19 +1,27 @@
 //! Where solves run: admission, a dedicated thread per solve, and the supervisor that ends
-//! every solve with `done` in time.
+//! every solve with `done` in time. The handler hands a parsed [`Job`] to
+//! [`Solver::submit`]; everything a solve needs beyond it (budget, sink, re-check, thread,
+//! supervisor) is assembled here.
 //!
-//! - **Admission.** A semaphore of `--max-concurrent-solves` permits, taken without waiting:
-//!   when none is free the caller answers 503 with `Retry-After` instead of queueing work
-//!   that could not meet its deadline.
-//! - **The solve thread.** Each admitted solve runs `solve_anytime` on its own `std::thread`
-//!   (the driver then uses `--workers` scoped threads), never on the tokio workers nor in
-//!   `spawn_blocking`, so that CPU-bound search cannot stall I/O. The permit lives in the
-//!   thread and is released the moment the driver returns. A panic is caught at this edge
-//!   and becomes an `error` event, a metric and a log line; the server keeps serving.
+//! - **Admission.** [`SolveSlots`], a semaphore of `--max-concurrent-solves` permits taken
+//!   without waiting: when none is free the caller answers 503 with `Retry-After` instead of
+//!   queueing work that could not meet its deadline.
+//! - **The solve thread.** Each admitted solve runs its [`Runner`] (the anytime driver) on
+//!   its own `std::thread` (the driver then uses `--workers` scoped threads), never on the
+//!   tokio workers nor in `spawn_blocking`, so that CPU-bound search cannot stall I/O. A
+//!   panic is caught at this edge and becomes an `error` event, a metric and a log line;
+//!   the server keeps serving.
 //! - **The sink.** Each improvement is converted to its wire form, re-checked by
 //!   [`verify`](super::verify) on the emitted breakpoints, and only then pushed to the log.
 //! - **The supervisor** (a tokio task per solve) ends the solve with `done` at the first of:
 //!   the driver returning, the deadline passing (whatever the thread is doing: the timer
-//!   fires regardless and the thread is told to stop), or a cancellation.
+//!   fires regardless and the thread is told to stop), or a cancellation. It owns the
+//!   solve's permit and frees it just before pushing `done`, so that a client that reads
+//!   `done` and POSTs its next conflict is never refused because of its own finished solve.
+//!   A thread can outlive its `done` only after being told to stop (the deadline and every
+//!   cancellation set the flag the driver polls every 1024 steps), so the extra CPU is
+//!   bounded; `lumberjack_solves_running` counts threads, not permits, so it shows it, and a
+//!   thread still running 5 s after its `done` is logged as an error.
 //!
 //! This module does not know HTTP.
 
@@ -21,13 +29,20 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use lumberjack_core::anytime::{AnytimeResult, DriverStop, Improvement, Progress, Sink};
-use tokio::sync::{oneshot, OwnedSemaphorePermit, Semaphore};
+use lumberjack_core::anytime::{
+    AnytimeConfig, AnytimeResult, DriverStop, Improvement, Progress, Sink,
+};
+use lumberjack_core::model::Conflict;
+use lumberjack_core::search::Budget;
+use tokio::sync::{oneshot, watch, OwnedSemaphorePermit, Semaphore};
 
-use super::metrics::{CancelCause, Metrics};
-use super::registry::{Event, Pushed, Solve};
+use super::config::Config;
+use super::job::{Runner, SolveInput};
+use super::metrics::{CancelCause, Metrics, RefusedCause};
+use super::registry::{Event, Pushed, Registry, Solve};
+use super::stage::Stage;
 use super::verify::{verify, VerifySpec};
-use crate::wire::{self, AdvisoryDto, ProgressDto};
+use crate::wire::{AdvisoryDto, ConflictRequest, DoneReason, ProgressDto};
 
 /// The driver's budget ends this long before the request's deadline, so that it returns in
 /// time and its own `done` (with its own reason) is the one sent.
@@ -37,33 +52,34 @@ pub const BUDGET_HEADROOM: Duration = Duration::from_millis(30);
 /// result before sending `done` anyway.
 const CANCEL_GRACE: Duration = Duration::from_millis(50);
 
-/// Admission to the solve threads.
+/// How long after `done` a thread told to stop may run before it is logged as stuck.
+const STRAGGLER_LIMIT: Duration = Duration::from_secs(5);
+
+/// Admission: one permit per solve that may run at once.
 #[derive(Debug)]
-pub struct Pool {
+pub struct SolveSlots {
     permits: Arc<Semaphore>,
     capacity: usize,
-    workers: usize,
 }
 
-impl Pool {
-    pub fn new(capacity: usize, workers: usize) -> Self {
+impl SolveSlots {
+    pub fn new(capacity: usize) -> Self {
         Self {
             permits: Arc::new(Semaphore::new(capacity)),
             capacity,
-            workers,
         }
     }
 
     /// A permit if one is free now.
-    pub fn try_admit(&self) -> Option<OwnedSemaphorePermit> {
+    pub fn try_take(&self) -> Option<OwnedSemaphorePermit> {
         Arc::clone(&self.permits).try_acquire_owned().ok()
     }
 
-    pub fn workers(&self) -> usize {
-        self.workers
+    pub fn capacity(&self) -> usize {
+        self.capacity
     }
 
-    /// Solves holding a permit.
+    /// Permits taken: solves admitted and not `done` yet.
     pub fn in_use(&self) -> usize {
         self.capacity - self.permits.available_permits()
     }
@@ -71,9 +87,163 @@ impl Pool {
 
 /// How a solve thread ended.
 #[derive(Debug)]
-pub enum Outcome {
-    Finished(AnytimeResult),
+pub enum ThreadEnd {
+    Returned(AnytimeResult),
     Panicked(String),
+}
+
+/// A parsed, valid `POST /v1/conflicts`: what the handler submits.
+#[derive(Debug)]
+pub struct Job {
+    pub request: ConflictRequest,
+    pub conflict: Conflict,
+    pub deadline_s: f64,
+    /// When the request's headers were in: `t = 0` of the deadline.
+    pub arrived: Instant,
+    /// For the solve's log lines (`x-request-id`).
+    pub request_id: String,
+}
+
+/// Why a job was not started.
+#[derive(Debug, thiserror::Error)]
+pub enum Refused {
+    #[error("the service is shutting down")]
+    Draining,
+    #[error("all {slots} solve slots are busy; retry after {retry_after_s} s")]
+    Saturated { slots: usize, retry_after_s: u64 },
+    #[error("cannot start a solve thread: {0}")]
+    NoThread(std::io::Error),
+}
+
+/// Runs admitted solves: the admission, the settings every solve shares and the runner.
+#[derive(Debug)]
+pub struct Solver {
+    slots: SolveSlots,
+    workers: usize,
+    deadline_max_s: f64,
+    runner: RunnerDebug,
+    registry: Arc<Registry>,
+    metrics: Arc<Metrics>,
+    stage: watch::Receiver<Stage>,
+}
+
+/// The runner, printable.
+struct RunnerDebug(Runner);
+
+impl std::fmt::Debug for RunnerDebug {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Runner")
+    }
+}
+
+impl Solver {
+    pub fn new(
+        config: &Config,
+        registry: Arc<Registry>,
+        metrics: Arc<Metrics>,
+        stage: watch::Receiver<Stage>,
+    ) -> Self {
+        Self {
+            slots: SolveSlots::new(config.max_concurrent_solves),
+            workers: config.workers,
+            deadline_max_s: config.deadline_max_s,
+            runner: RunnerDebug(Arc::clone(&config.runner)),
+            registry,
+            metrics,
+            stage,
+        }
+    }
+
+    /// Solves admitted and not `done` yet.
+    pub fn in_use(&self) -> usize {
+        self.slots.in_use()
+    }
+
+    /// Admits `job` and starts it: registered, its thread running, its supervisor watching.
+    /// Must be called inside the tokio runtime. Refused when the service is draining or
+    /// every slot is taken (counted in the metrics); on `NoThread` the solve is registered
+    /// and already `done` with reason `error`, and nothing is left running.
+    pub fn submit(&self, job: Job) -> Result<Arc<Solve>, Refused> {
+        if *self.stage.borrow() != Stage::Serving {
+            self.metrics.refused(RefusedCause::Draining);
+            return Err(Refused::Draining);
+        }
+        let Some(permit) = self.slots.try_take() else {
+            self.metrics.refused(RefusedCause::Saturated);
+            return Err(Refused::Saturated {
+                slots: self.slots.capacity(),
+                retry_after_s: self.retry_after_s(),
+            });
+        };
+        let id = uuid::Uuid::new_v4().simple().to_string();
+        let solve = Arc::new(Solve::new(id, job.arrived, job.deadline_s));
+        self.registry.insert(Arc::clone(&solve));
+        let aircraft = job.request.aircraft.len();
+        let sink = SolveSink {
+            solve: Arc::clone(&solve),
+            spec: VerifySpec::from_request(&job.request),
+            metrics: Arc::clone(&self.metrics),
+        };
+        let input = self.input_of(&solve, job.request, job.conflict);
+        let thread = SolveThread {
+            runner: Arc::clone(&self.runner.0),
+            input,
+            sink,
+            busy_workers: i64::try_from(self.workers).unwrap_or(i64::MAX),
+        };
+        match thread.spawn(&job.request_id) {
+            Ok(result) => {
+                let supervisor = Supervisor {
+                    solve: Arc::clone(&solve),
+                    result,
+                    permit,
+                    metrics: Arc::clone(&self.metrics),
+                    stage: self.stage.clone(),
+                };
+                tokio::spawn(supervisor.run());
+            }
+            Err(e) => {
+                drop(permit);
+                solve.finish(DoneReason::Error, &self.metrics);
+                return Err(Refused::NoThread(e));
+            }
+        }
+        tracing::info!(
+            conflict_id = %solve.id,
+            request_id = %job.request_id,
+            aircraft,
+            deadline_s = job.deadline_s,
+            "solve admitted"
+        );
+        Ok(solve)
+    }
+
+    fn input_of(&self, solve: &Solve, request: ConflictRequest, conflict: Conflict) -> SolveInput {
+        let stop_at = solve
+            .deadline
+            .checked_sub(BUDGET_HEADROOM)
+            .unwrap_or(solve.arrived)
+            .max(solve.arrived);
+        SolveInput {
+            request,
+            conflict,
+            anytime: AnytimeConfig {
+                workers: self.workers,
+                ..AnytimeConfig::default()
+            },
+            budget: Budget::unlimited()
+                .with_deadline(stop_at)
+                .with_cancel(solve.cancel_flag()),
+        }
+    }
+
+    /// `Retry-After` for full slots: when the first running solve reaches its deadline.
+    fn retry_after_s(&self) -> u64 {
+        self.registry
+            .soonest_deadline_in(Instant::now())
+            .map_or(1, |d| d.as_secs_f64().ceil() as u64)
+            .clamp(1, self.deadline_max_s.ceil() as u64)
+    }
 }
 
 /// The driver's sink for one solve: wire form, re-check, log.
@@ -91,7 +261,7 @@ impl Sink for SolveSink {
             self.metrics.verify_failures.inc();
             tracing::error!(
                 conflict_id = %self.solve.id,
-                driver_seq = imp.seq,
+                cost_g = imp.cost_g,
                 solver = dto.solver,
                 error = %e,
                 "advisory failed the independent re-check; not sent"
@@ -109,7 +279,7 @@ impl Sink for SolveSink {
                 self.metrics.advisories_suppressed.inc();
                 tracing::warn!(
                     conflict_id = %self.solve.id,
-                    driver_seq = imp.seq,
+                    cost_g = imp.cost_g,
                     "advisory not sent: its extra fuel is above the previous one's"
                 );
             }
@@ -118,65 +288,56 @@ impl Sink for SolveSink {
     }
 
     fn progress(&self, p: &Progress) {
-        let mut dto = ProgressDto::from(p);
-        dto.elapsed_ms = self.solve.elapsed_ms();
-        if let Ok(json) = serde_json::to_string(&dto) {
-            self.solve.push_event(Event::Progress(json.into()));
-        }
+        self.solve.push_progress(ProgressDto::from(p));
     }
 }
 
-/// The work of a solve thread, given its sink (the real one calls `solve_anytime`; tests
-/// pass others).
-pub type Work = Box<dyn FnOnce(&dyn Sink) -> AnytimeResult + Send + 'static>;
-
-/// Starts an admitted solve: its thread and its supervisor. Must be called inside the tokio
-/// runtime. On error (the OS refused a thread) nothing is left running.
-pub fn start(
-    solve: Arc<Solve>,
+/// A solve thread, before it starts.
+struct SolveThread {
+    runner: Runner,
+    input: SolveInput,
     sink: SolveSink,
-    work: Work,
-    permit: OwnedSemaphorePermit,
-    workers: usize,
-    cut: tokio::sync::watch::Receiver<super::state::Stage>,
-    request_id: &str,
-) -> std::io::Result<()> {
-    let metrics = Arc::clone(&sink.metrics);
-    let (tx, rx) = oneshot::channel();
-    let id = solve.id.clone();
-    let request_id = request_id.to_string();
-    let thread_metrics = Arc::clone(&metrics);
-    let busy = i64::try_from(workers).unwrap_or(i64::MAX);
-    std::thread::Builder::new()
-        .name(format!("solve-{}", id.get(..8).unwrap_or(&id)))
-        .spawn(move || {
-            let span = tracing::info_span!("solve", conflict_id = %id, request_id = %request_id);
-            let _entered = span.enter();
-            thread_metrics.solves_running.inc();
-            thread_metrics.busy_workers.inc_by(busy);
-            let started = Instant::now();
-            let result = catch_unwind(AssertUnwindSafe(|| work(&sink)));
-            thread_metrics.busy_workers.dec_by(busy);
-            thread_metrics.solves_running.dec();
-            // Free the permit before reporting, so that whoever sees `done` can be admitted.
-            drop(permit);
-            let outcome = match result {
-                Ok(r) => {
-                    tracing::debug!(
-                        stop = r.stop.as_str(),
-                        improvements = r.improvements,
-                        ms = started.elapsed().as_millis() as u64,
-                        "driver returned"
-                    );
-                    Outcome::Finished(r)
-                }
-                Err(payload) => Outcome::Panicked(panic_message(payload.as_ref())),
-            };
-            // The supervisor may be gone (runtime shutting down); nothing to do then.
-            let _ = tx.send(outcome);
-        })?;
-    tokio::spawn(supervise(solve, rx, metrics, cut));
-    Ok(())
+    /// Search threads it occupies (`--workers`), for the gauge.
+    busy_workers: i64,
+}
+
+impl SolveThread {
+    /// Starts the thread; its end arrives on the receiver.
+    fn spawn(self, request_id: &str) -> std::io::Result<oneshot::Receiver<ThreadEnd>> {
+        let (tx, rx) = oneshot::channel();
+        let id = self.sink.solve.id.clone();
+        let span = tracing::info_span!("solve", conflict_id = %id, request_id = %request_id);
+        std::thread::Builder::new()
+            .name(format!("solve-{}", id.get(..8).unwrap_or(&id)))
+            .spawn(move || {
+                let _entered = span.enter();
+                // The supervisor may be gone (runtime shutting down); nothing to do then.
+                let _ = tx.send(self.run());
+            })?;
+        Ok(rx)
+    }
+
+    fn run(self) -> ThreadEnd {
+        let metrics = Arc::clone(&self.sink.metrics);
+        metrics.solves_running.inc();
+        metrics.busy_workers.inc_by(self.busy_workers);
+        let started = Instant::now();
+        let result = catch_unwind(AssertUnwindSafe(|| (self.runner)(&self.input, &self.sink)));
+        metrics.busy_workers.dec_by(self.busy_workers);
+        metrics.solves_running.dec();
+        match result {
+            Ok(r) => {
+                tracing::debug!(
+                    stop = ?r.stop,
+                    improvements = r.improvements,
+                    ms = u64::try_from(started.elapsed().as_millis()).unwrap_or(u64::MAX),
+                    "driver returned"
+                );
+                ThreadEnd::Returned(r)
+            }
+            Err(payload) => ThreadEnd::Panicked(panic_message(payload.as_ref())),
+        }
+    }
 }
 
 fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
@@ -189,108 +350,120 @@ fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
     }
 }
 
-/// The reason of `done` for a driver that returned.
+/// The task that ends one solve with `done`.
+struct Supervisor {
+    solve: Arc<Solve>,
+    result: oneshot::Receiver<ThreadEnd>,
+    /// Held until just before `done`.
+    permit: OwnedSemaphorePermit,
+    metrics: Arc<Metrics>,
+    stage: watch::Receiver<Stage>,
+}
+
+impl Supervisor {
+    async fn run(mut self) {
+        let (reason, returned) = self.wait_for_end().await;
+        // Free the slot before `done` is out: whoever sees `done` can be admitted.
+        drop(self.permit);
+        if let Some(done) = self.solve.finish(reason, &self.metrics) {
+            tracing::info!(
+                conflict_id = %self.solve.id,
+                reason = done.reason.as_str(),
+                advisories = done.advisories,
+                elapsed_ms = done.elapsed_ms,
+                "solve done"
+            );
+        }
+        // `done` is out; a driver that has not returned yet has been told to stop. Wait for
+        // it off the critical path, so that one that never returns is at least logged.
+        if !returned {
+            let id = &self.solve.id;
+            match tokio::time::timeout(STRAGGLER_LIMIT, &mut self.result).await {
+                Ok(Ok(ThreadEnd::Panicked(message))) => {
+                    self.metrics.solve_panics.inc();
+                    tracing::error!(conflict_id = %id, panic = %message, "solve panicked after done");
+                }
+                Ok(_) => {}
+                Err(_) => {
+                    tracing::error!(conflict_id = %id, "solve thread still running 5 s after done")
+                }
+            }
+        }
+    }
+
+    /// The reason of `done`, and whether the thread's end has been received (the receiver
+    /// may not be polled again then).
+    async fn wait_for_end(&mut self) -> (DoneReason, bool) {
+        let solve = Arc::clone(&self.solve);
+        let metrics = Arc::clone(&self.metrics);
+        let deadline = tokio::time::Instant::from_std(solve.deadline);
+        let mut stage = self.stage.clone();
+        let cut = async move {
+            // A closed channel means the server is gone: nothing to cut for.
+            if stage.wait_for(|s| *s == Stage::Cutting).await.is_err() {
+                std::future::pending::<()>().await;
+            }
+        };
+        let result = &mut self.result;
+        tokio::select! {
+            biased;
+            r = &mut *result => (reason_of(&solve, r, &metrics), true),
+            () = tokio::time::sleep_until(deadline) => {
+                solve.stop_driver();
+                (DoneReason::Deadline, false)
+            }
+            () = solve.cancelled() => after_cancel(&solve, result, &metrics).await,
+            () = cut => {
+                if solve.cancel(CancelCause::Shutdown) {
+                    metrics.cancelled(CancelCause::Shutdown);
+                }
+                after_cancel(&solve, result, &metrics).await
+            }
+        }
+    }
+}
+
+/// The reason of `done` for a thread that ended.
 fn reason_of(
     solve: &Solve,
-    outcome: Result<Outcome, oneshot::error::RecvError>,
+    end: Result<ThreadEnd, oneshot::error::RecvError>,
     metrics: &Metrics,
-) -> &'static str {
-    match outcome {
-        Ok(Outcome::Finished(r)) => match r.stop {
+) -> DoneReason {
+    match end {
+        Ok(ThreadEnd::Returned(r)) => match r.stop {
             DriverStop::Cancelled => cancelled_reason(solve),
-            stop => wire::done_reason(stop),
+            stop => stop.into(),
         },
-        Ok(Outcome::Panicked(message)) => {
+        Ok(ThreadEnd::Panicked(message)) => {
             metrics.solve_panics.inc();
             tracing::error!(conflict_id = %solve.id, panic = %message, "solve panicked");
             let message = "internal error in the solver; the best advisory so far stands";
             let json = serde_json::json!({ "message": message });
             solve.push_event(Event::Error(json.to_string().into()));
-            "error"
+            DoneReason::Error
         }
         // The thread ended without a word: cannot happen short of an abort.
         Err(_) => {
             let json = serde_json::json!({ "message": "the solver stopped unexpectedly" });
             solve.push_event(Event::Error(json.to_string().into()));
-            "error"
+            DoneReason::Error
         }
     }
 }
 
-fn cancelled_reason(solve: &Solve) -> &'static str {
+fn cancelled_reason(solve: &Solve) -> DoneReason {
     match solve.cancel_cause() {
-        Some(CancelCause::Shutdown) => "shutdown",
-        _ => "cancelled",
-    }
-}
-
-async fn supervise(
-    solve: Arc<Solve>,
-    mut result: oneshot::Receiver<Outcome>,
-    metrics: Arc<Metrics>,
-    mut stage: tokio::sync::watch::Receiver<super::state::Stage>,
-) {
-    let deadline = tokio::time::Instant::from_std(solve.deadline);
-    let cut = async {
-        // A closed channel means the server is gone: nothing to cut for.
-        if stage
-            .wait_for(|s| *s == super::state::Stage::Cutting)
-            .await
-            .is_err()
-        {
-            std::future::pending::<()>().await;
-        }
-    };
-    // `returned`: whether the driver's outcome has been received (the receiver may not be
-    // polled again then).
-    let (reason, returned) = tokio::select! {
-        biased;
-        r = &mut result => (reason_of(&solve, r, &metrics), true),
-        () = tokio::time::sleep_until(deadline) => {
-            solve.stop_driver();
-            ("deadline", false)
-        }
-        () = solve.cancelled() => after_cancel(&solve, &mut result, &metrics).await,
-        () = cut => {
-            if solve.cancel(CancelCause::Shutdown) {
-                metrics.cancelled(CancelCause::Shutdown);
-            }
-            after_cancel(&solve, &mut result, &metrics).await
-        }
-    };
-    if let Some(done) = solve.finish(reason, &metrics) {
-        tracing::info!(
-            conflict_id = %solve.id,
-            reason = done.reason,
-            advisories = done.advisories,
-            elapsed_ms = done.elapsed_ms,
-            "solve done"
-        );
-    }
-    // `done` is out; a driver that has not returned yet has been told to stop. Wait for it
-    // off the critical path, so that one that never returns is at least logged.
-    if !returned {
-        match tokio::time::timeout(Duration::from_secs(5), &mut result).await {
-            Ok(Ok(Outcome::Panicked(message))) => {
-                metrics.solve_panics.inc();
-                let id = &solve.id;
-                tracing::error!(conflict_id = %id, panic = %message, "solve panicked after done");
-            }
-            Ok(_) => {}
-            Err(_) => {
-                let id = &solve.id;
-                tracing::error!(conflict_id = %id, "solve thread still running 5 s after done");
-            }
-        }
+        Some(CancelCause::Shutdown) => DoneReason::Shutdown,
+        _ => DoneReason::Cancelled,
     }
 }
 
 /// Gives a cancelled driver [`CANCEL_GRACE`] to hand back its result.
 async fn after_cancel(
     solve: &Solve,
-    result: &mut oneshot::Receiver<Outcome>,
+    result: &mut oneshot::Receiver<ThreadEnd>,
     metrics: &Metrics,
-) -> (&'static str, bool) {
+) -> (DoneReason, bool) {
     match tokio::time::timeout(CANCEL_GRACE, result).await {
         Ok(r) => (reason_of(solve, r, metrics), true),
         Err(_) => (cancelled_reason(solve), false),
@@ -300,101 +473,142 @@ async fn after_cancel(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::service::state::Stage;
+    use crate::service::job::anytime_runner;
     use crate::wire::parse_conflict;
-    use lumberjack_core::anytime::{solve_anytime, AnytimeConfig};
     use lumberjack_core::model::Limits;
-    use lumberjack_core::search::Budget;
+    use std::sync::atomic::Ordering;
 
     const CROSSING: &str = include_str!("../../examples/crossing.json");
 
-    fn setup(deadline_s: f64) -> (Arc<Solve>, SolveSink, Arc<Metrics>) {
-        let metrics = Arc::new(Metrics::new());
-        let solve = Arc::new(Solve::new("test".into(), Instant::now(), deadline_s));
-        let req = parse_conflict(CROSSING.as_bytes()).expect("example");
-        let sink = SolveSink {
-            solve: Arc::clone(&solve),
-            spec: VerifySpec::from_request(&req),
-            metrics: Arc::clone(&metrics),
-        };
-        (solve, sink, metrics)
+    struct Setup {
+        solver: Solver,
+        metrics: Arc<Metrics>,
+        _stage: watch::Sender<Stage>,
     }
 
-    async fn wait_done(solve: &Solve) -> &'static str {
+    fn setup(runner: Runner, workers: usize) -> Setup {
+        let config = Config {
+            max_concurrent_solves: 1,
+            workers,
+            runner,
+            ..Config::default()
+        };
+        let metrics = Arc::new(Metrics::new());
+        let registry = Arc::new(Registry::new(config.retain));
+        let stage = watch::Sender::new(Stage::Serving);
+        let solver = Solver::new(&config, registry, Arc::clone(&metrics), stage.subscribe());
+        Setup {
+            solver,
+            metrics,
+            _stage: stage,
+        }
+    }
+
+    fn job(deadline_s: f64) -> Job {
+        let request = parse_conflict(CROSSING.as_bytes()).expect("example");
+        let conflict = request.to_conflict(&Limits::default()).expect("valid");
+        Job {
+            request,
+            conflict,
+            deadline_s,
+            arrived: Instant::now(),
+            request_id: "test".into(),
+        }
+    }
+
+    async fn wait_done(solve: &Solve) -> DoneReason {
         let mut rx = solve.subscribe();
         let done = rx.wait_for(|l| l.done.is_some()).await.expect("open");
-        done.done.as_ref().map(|d| d.dto.reason).unwrap_or_default()
+        done.done
+            .as_ref()
+            .map_or(DoneReason::Error, |d| d.dto.reason)
     }
 
-    #[tokio::test]
-    async fn a_panic_becomes_an_error_event_and_frees_the_permit() {
-        let pool = Pool::new(1, 1);
-        let (solve, sink, metrics) = setup(5.0);
-        let (_tx, stage) = tokio::sync::watch::channel(Stage::Serving);
-        let permit = pool.try_admit().expect("free");
-        assert!(pool.try_admit().is_none());
-        let work: Work = Box::new(|_sink| panic!("boom"));
-        start(Arc::clone(&solve), sink, work, permit, 1, stage, "test").expect("thread");
-        assert_eq!(wait_done(&solve).await, "error");
-        solve.read(|log| assert!(matches!(log.events.last(), Some(Event::Error(_)))));
-        assert!(metrics
-            .render()
-            .expect("renders")
-            .contains("lumberjack_solve_panics_total 1"));
-        assert!(pool.try_admit().is_some(), "permit back");
-    }
-
-    #[tokio::test]
-    async fn the_deadline_holds_when_the_thread_does_not_return() {
-        let pool = Pool::new(1, 1);
-        let (solve, sink, _metrics) = setup(0.2);
-        let (_tx, stage) = tokio::sync::watch::channel(Stage::Serving);
-        let flag = solve.cancel_flag();
-        // A "driver" that ignores its deadline and only stops when told to.
-        let work: Work = Box::new(move |_sink| {
-            while !flag.load(std::sync::atomic::Ordering::Relaxed) {
-                std::thread::sleep(Duration::from_millis(5));
+    /// A "driver" that ignores its deadline, only stops when told to (its budget's cancel
+    /// flag), then takes `linger` to return.
+    fn lingering(linger: Duration) -> Runner {
+        Arc::new(move |input, _sink| {
+            let flag = input.budget.cancel_flag();
+            while !flag.load(Ordering::Relaxed) {
+                std::thread::sleep(Duration::from_millis(1));
             }
-            std::thread::sleep(Duration::from_millis(300));
+            std::thread::sleep(linger);
             AnytimeResult {
                 stop: DriverStop::Cancelled,
                 best: None,
                 improvements: 0,
             }
-        });
-        let permit = pool.try_admit().expect("free");
-        start(Arc::clone(&solve), sink, work, permit, 1, stage, "test").expect("thread");
-        assert_eq!(wait_done(&solve).await, "deadline");
+        })
+    }
+
+    #[tokio::test]
+    async fn a_panic_becomes_an_error_event_and_frees_the_slot() {
+        let s = setup(Arc::new(|_input, _sink| panic!("boom")), 1);
+        let solve = s.solver.submit(job(5.0)).expect("admitted");
+        assert!(matches!(
+            s.solver.submit(job(5.0)),
+            Err(Refused::Saturated { slots: 1, .. })
+        ));
+        assert_eq!(wait_done(&solve).await, DoneReason::Error);
+        solve.read(|log| assert!(matches!(log.events.last(), Some(Event::Error(_)))));
+        assert!(s
+            .metrics
+            .render()
+            .expect("renders")
+            .contains("lumberjack_solve_panics_total 1"));
+        assert_eq!(s.solver.in_use(), 0, "slot back");
+    }
+
+    #[tokio::test]
+    async fn the_deadline_holds_when_the_thread_does_not_return() {
+        let s = setup(lingering(Duration::from_millis(300)), 1);
+        let solve = s.solver.submit(job(0.2)).expect("admitted");
+        assert_eq!(wait_done(&solve).await, DoneReason::Deadline);
         let late = Instant::now().saturating_duration_since(solve.deadline);
         assert!(late < Duration::from_millis(100), "{late:?}");
     }
 
+    /// A workstation that POSTs its next conflict as soon as it reads `done` must find the
+    /// slot of its finished solve free, even when the solve thread needs a while to return.
+    #[tokio::test]
+    async fn the_slot_is_free_when_done_is_sent_even_if_the_thread_lingers() {
+        let s = setup(lingering(Duration::from_millis(300)), 1);
+        for _ in 0..3 {
+            let solve = s
+                .solver
+                .submit(job(0.1))
+                .expect("the previous solve is done");
+            assert_eq!(wait_done(&solve).await, DoneReason::Deadline);
+            assert_eq!(
+                s.solver.in_use(),
+                0,
+                "the finished solve still holds its slot"
+            );
+        }
+    }
+
+    #[tokio::test]
+    async fn a_draining_service_refuses() {
+        let s = setup(anytime_runner(), 1);
+        s._stage.send_replace(Stage::Draining);
+        assert!(matches!(s.solver.submit(job(1.0)), Err(Refused::Draining)));
+        assert_eq!(s.solver.in_use(), 0);
+    }
+
     #[tokio::test]
     async fn an_advisory_that_fails_the_recheck_is_never_sent() {
-        let pool = Pool::new(1, 1);
-        let (solve, mut sink, metrics) = setup(0.5);
+        let s = setup(anytime_runner(), 1);
         // The solver separates by 5 NM; the check asks for 60: every advisory fails it.
-        sink.spec.separation_nm = 60.0;
-        let (_tx, stage) = tokio::sync::watch::channel(Stage::Serving);
-        let req = parse_conflict(CROSSING.as_bytes()).expect("example");
-        let conflict = req.to_conflict(&Limits::default()).expect("valid");
-        let budget = Budget::unlimited()
-            .with_deadline(solve.deadline - BUDGET_HEADROOM)
-            .with_cancel(solve.cancel_flag());
-        let cfg = AnytimeConfig {
-            workers: 1,
-            ..AnytimeConfig::default()
-        };
-        let work: Work = Box::new(move |sink| solve_anytime(&conflict, &cfg, &budget, sink));
-        let permit = pool.try_admit().expect("free");
-        start(Arc::clone(&solve), sink, work, permit, 1, stage, "test").expect("thread");
+        let mut j = job(0.5);
+        j.request.separation_nm = Some(60.0);
+        let solve = s.solver.submit(j).expect("admitted");
         wait_done(&solve).await;
         solve.read(|log| {
             assert_eq!(log.advisories, 0);
             assert!(log.latest.is_none());
             assert_eq!(log.done.as_ref().map(|d| d.dto.advisories), Some(0));
         });
-        let text = metrics.render().expect("renders");
+        let text = s.metrics.render().expect("renders");
         let failures: f64 = text
             .lines()
             .find_map(|l| l.strip_prefix("lumberjack_verify_failures_total "))
@@ -405,23 +619,13 @@ mod tests {
 
     #[tokio::test]
     async fn a_real_solve_sends_verified_advisories() {
-        let pool = Pool::new(1, 2);
-        let (solve, sink, metrics) = setup(1.0);
-        let (_tx, stage) = tokio::sync::watch::channel(Stage::Serving);
-        let req = parse_conflict(CROSSING.as_bytes()).expect("example");
-        let conflict = req.to_conflict(&Limits::default()).expect("valid");
-        let budget = Budget::unlimited()
-            .with_deadline(solve.deadline - BUDGET_HEADROOM)
-            .with_cancel(solve.cancel_flag());
-        let cfg = AnytimeConfig {
-            workers: 2,
-            ..AnytimeConfig::default()
-        };
-        let work: Work = Box::new(move |sink| solve_anytime(&conflict, &cfg, &budget, sink));
-        let permit = pool.try_admit().expect("free");
-        start(Arc::clone(&solve), sink, work, permit, 2, stage, "test").expect("thread");
+        let s = setup(anytime_runner(), 2);
+        let solve = s.solver.submit(job(1.0)).expect("admitted");
         let reason = wait_done(&solve).await;
-        assert!(["deadline", "exhausted"].contains(&reason), "{reason}");
+        assert!(
+            [DoneReason::Deadline, DoneReason::Exhausted].contains(&reason),
+            "{reason:?}"
+        );
         solve.read(|log| {
             assert!(log.advisories >= 1);
             let fuel: Vec<f64> = log
@@ -430,7 +634,8 @@ mod tests {
                 .collect();
             assert!(fuel.windows(2).all(|w| w[1] <= w[0]), "{fuel:?}");
         });
-        assert!(metrics
+        assert!(s
+            .metrics
             .render()
             .expect("renders")
             .contains("lumberjack_verify_failures_total 0"));

@@ -19,7 +19,7 @@ use std::time::{Duration, Instant};
 use tokio::sync::{watch, Notify};
 
 use super::metrics::{CancelCause, Metrics};
-use crate::wire::{AdvisoryDto, DoneDto};
+use crate::wire::{AdvisoryDto, DoneDto, DoneReason, ProgressDto};
 
 /// Most finished solves kept, whatever `--retain-s` says: bounds memory under a flood of
 /// quick solves.
@@ -164,7 +164,8 @@ impl Solve {
     }
 
     /// Sends a verified advisory: numbers it, stamps it with the time since the request's
-    /// arrival, renders it.
+    /// arrival (the only `seq` and `elapsed_ms` an advisory gets: the core numbers nothing and
+    /// reads no clock), renders it.
     pub fn push_advisory(&self, mut dto: AdvisoryDto, metrics: &Metrics) -> Pushed {
         let mut result = Pushed::Closed;
         self.log.send_if_modified(|log| {
@@ -201,6 +202,16 @@ impl Solve {
         result
     }
 
+    /// Appends a progress event, stamped with the time since the request's arrival (this
+    /// log is the one clock of the wire); false once the solve is over.
+    pub fn push_progress(&self, mut dto: ProgressDto) -> bool {
+        dto.elapsed_ms = self.elapsed_ms();
+        match serde_json::to_string(&dto) {
+            Ok(json) => self.push_event(Event::Progress(json.into())),
+            Err(_) => false,
+        }
+    }
+
     /// Appends a progress or error event; false once the solve is over.
     pub fn push_event(&self, event: Event) -> bool {
         self.log.send_if_modified(|log| {
@@ -214,7 +225,7 @@ impl Solve {
 
     /// Ends the solve with `reason`; returns the `done` if this call ended it. Records the
     /// per-solve metrics once.
-    pub fn finish(&self, reason: &'static str, metrics: &Metrics) -> Option<DoneDto> {
+    pub fn finish(&self, reason: DoneReason, metrics: &Metrics) -> Option<DoneDto> {
         let mut out = None;
         self.log.send_if_modified(|log| {
             if log.done.is_some() {
@@ -225,10 +236,7 @@ impl Solve {
                 elapsed_ms: self.elapsed_ms(),
                 advisories: log.advisories,
             };
-            metrics
-                .solves
-                .get_or_create(&super::metrics::ReasonLabels { reason })
-                .inc();
+            metrics.solve_done(reason);
             metrics.advisories_per_solve.observe(log.advisories as f64);
             if let (Some(first), Some(last)) = (log.first_extra_fuel_kg, &log.latest) {
                 metrics
@@ -363,15 +371,21 @@ mod tests {
         assert_eq!(s.push_advisory(adv(10.5), &m), Pushed::Suppressed);
         assert_eq!(s.push_advisory(adv(10.0), &m), Pushed::Sent(2));
         assert_eq!(s.push_advisory(adv(4.0), &m), Pushed::Sent(3));
-        let done = s.finish("exhausted", &m).expect("first finish");
+        let done = s.finish(DoneReason::Exhausted, &m).expect("first finish");
         assert_eq!(done.advisories, 3);
-        assert!(s.finish("deadline", &m).is_none(), "done only once");
+        assert!(
+            s.finish(DoneReason::Deadline, &m).is_none(),
+            "done only once"
+        );
         assert_eq!(s.push_advisory(adv(1.0), &m), Pushed::Closed);
         assert!(!s.push_event(Event::Progress("{}".into())));
         s.read(|log| {
             let seqs: Vec<u64> = log.advisories_after(1).map(|a| a.dto.seq).collect();
             assert_eq!(seqs, vec![2, 3]);
-            assert_eq!(log.done.as_ref().map(|d| d.dto.reason), Some("exhausted"));
+            assert_eq!(
+                log.done.as_ref().map(|d| d.dto.reason),
+                Some(DoneReason::Exhausted)
+            );
         });
         assert!(m
             .render()
@@ -388,7 +402,7 @@ mod tests {
         assert_eq!(s.cancel_cause(), Some(CancelCause::Delete));
         assert!(s.cancel_flag().load(Ordering::Relaxed));
         let t = Solve::new("b".into(), Instant::now(), 1.0);
-        t.finish("deadline", &m);
+        t.finish(DoneReason::Deadline, &m);
         assert!(!t.cancel(CancelCause::Delete));
     }
 
@@ -398,7 +412,7 @@ mod tests {
         let r = Registry::new(Duration::from_secs(10));
         let running = Arc::new(Solve::new("run".into(), Instant::now(), 5.0));
         let finished = Arc::new(Solve::new("fin".into(), Instant::now(), 5.0));
-        finished.finish("exhausted", &m);
+        finished.finish(DoneReason::Exhausted, &m);
         r.insert(Arc::clone(&running));
         r.insert(finished);
         assert_eq!(r.sweep(Instant::now()), 0);

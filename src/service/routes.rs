@@ -1,7 +1,8 @@
-//! The HTTP API of `api/openapi.yaml`: [`app`] builds the router, the handlers below parse
-//! and check each request at the edge (content type, size, JSON, semantics, admission) and
-//! hand solves to [`pool`](super::pool). Every failure is an [`ApiError`]. Handlers never
-//! block: the search runs on solve threads, and nothing here waits for it.
+//! The HTTP API of `api/openapi.yaml`: [`app`] builds the router, the handlers below check
+//! each request at the edge (token, content type, size; the document itself through
+//! [`wire::parse_request`]) and submit solves to the [`Solver`](super::pool::Solver). Every
+//! failure is an [`ApiError`]. Handlers never block: the search runs on solve threads, and
+//! nothing here waits for it.
 
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -15,24 +16,21 @@ use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
 use axum::{Json, Router};
 use futures_util::StreamExt;
-use lumberjack_core::anytime::{solve_anytime, AnytimeConfig, Improvement, Progress, Sink};
-use lumberjack_core::model::{Conflict, Limits};
-use lumberjack_core::search::Budget;
-use serde::{Deserialize, Serialize};
+use lumberjack_core::model::Limits;
+use serde::Serialize;
 use tower_http::classify::ServerErrorsFailureClass;
 use tower_http::cors::CorsLayer;
 use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
 use tower_http::trace::{DefaultOnResponse, TraceLayer};
 
 use super::error::ApiError;
-use super::metrics::{self, CancelCause, RefusedCause, RequestLabels};
-use super::pool::{self, SolveSink, Work, BUDGET_HEADROOM};
+use super::metrics::{self, CancelCause, RequestLabels};
+use super::pool::{Job, Refused};
 use super::registry::Solve;
 use super::sse::{self, Start};
 use super::state::AppState;
-use super::verify::VerifySpec;
 use crate::examples;
-use crate::wire::{self, AdvisoryDto, ConflictRequest, DoneDto, FieldError, RequestError};
+use crate::wire::{self, AdvisoryDto, DoneDto};
 
 /// Every route of the service, as `(method, path template)`: the list that
 /// `tests/openapi_contract.rs` holds against `api/openapi.yaml`. [`app`] routes exactly
@@ -132,7 +130,8 @@ fn log_failure(class: ServerErrorsFailureClass, latency: Duration, _span: &traci
     }
 }
 
-/// Counts every response by route template, method and status.
+/// Counts every response by route template, method and status (tower-http has no metrics
+/// layer; `TraceLayer` logs, it does not count).
 async fn count_requests(State(st): State<AppState>, req: Request, next: Next) -> Response {
     let route = req
         .extensions()
@@ -190,7 +189,9 @@ impl<S: Send + Sync> FromRequestParts<S> for Param {
     }
 }
 
-/// Bearer-token check of POST and DELETE, when a token is configured.
+/// Bearer-token check of POST and DELETE, when a token is configured. By hand rather than
+/// with tower-http's `ValidateRequestHeaderLayer::bearer`, which compares with `==` (its
+/// time tells how much of a guess was right) and answers a bare 401, not a problem.
 fn authorize(st: &AppState, headers: &HeaderMap) -> Result<(), ApiError> {
     let Some(expected) = &st.config.auth_token else {
         return Ok(());
@@ -254,8 +255,24 @@ fn wants_event_stream(headers: &HeaderMap) -> bool {
         })
 }
 
-/// Reads the body within the size limit and the body timeout.
-async fn read_body(body: Body, limit: usize, timeout: Duration) -> Result<Vec<u8>, ApiError> {
+/// Reads the body within the size limit (a declared `Content-Length` over it is refused
+/// before reading a byte) and the body timeout, both answered as problems.
+///
+/// By hand rather than with tower-http's layers, whose answers are worse here:
+/// `RequestBodyLimitLayer` answers an oversized `Content-Length` with its own plain-text
+/// 413 before the handler runs (so also before the bearer check: an anonymous client would
+/// learn the limit instead of getting 401), and `RequestBodyTimeoutLayer` times each frame,
+/// not the body (a client trickling a byte every few seconds never times out), while
+/// `TimeoutLayer` answers a bare 408 and also times what the handler does after the read.
+async fn read_body(headers: &HeaderMap, body: Body, st: &AppState) -> Result<Vec<u8>, ApiError> {
+    let limit = st.config.body_limit_bytes;
+    let declared = headers
+        .get(header::CONTENT_LENGTH)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.parse::<u64>().ok());
+    if declared.is_some_and(|n| n > limit as u64) {
+        return Err(ApiError::PayloadTooLarge { limit_bytes: limit });
+    }
     let read = async {
         let mut data = body.into_data_stream();
         let mut buf = Vec::new();
@@ -271,51 +288,10 @@ async fn read_body(body: Body, limit: usize, timeout: Duration) -> Result<Vec<u8
         }
         Ok(buf)
     };
+    let timeout = st.config.body_read_timeout;
     tokio::time::timeout(timeout, read)
         .await
         .map_err(|_| ApiError::BodyTimeout(timeout.as_secs()))?
-}
-
-/// A request body to its document, its deadline and its validated conflict: the whole check
-/// of `POST /v1/conflicts` short of admission, and what the fuzz target (`fuzz/`) runs.
-///
-/// A body is refused as not being JSON (400) whenever it is not, even when the parser met a
-/// shape error first: a streaming parser reports the first problem it meets, so an unknown
-/// field followed by garbage would otherwise be called JSON that is not a conflict (422).
-/// The second look skips values without building them, iteratively (serde_json's
-/// `IgnoredAny`), so deep nesting costs no stack.
-pub fn parse_request(
-    bytes: &[u8],
-    max_deadline_s: f64,
-    limits: &Limits,
-) -> Result<(ConflictRequest, f64, Conflict), RequestError> {
-    let req = wire::parse_conflict(bytes).map_err(|e| match e {
-        RequestError::Shape(_) => not_json(bytes).unwrap_or(e),
-        other => other,
-    })?;
-    let deadline_s = req.deadline_s(max_deadline_s)?;
-    let conflict = req.to_conflict(limits)?;
-    Ok((req, deadline_s, conflict))
-}
-
-/// The syntax error of a body that is not one JSON document, if it is not.
-fn not_json(bytes: &[u8]) -> Option<RequestError> {
-    let mut de = serde_json::Deserializer::from_slice(bytes);
-    let checked = serde::de::IgnoredAny::deserialize(&mut de).and_then(|_| de.end());
-    checked.err().map(|e| {
-        RequestError::Syntax(FieldError {
-            pointer: String::new(),
-            reason: e.to_string(),
-        })
-    })
-}
-
-/// `Retry-After` for a full pool: when the first running solve reaches its deadline.
-fn retry_after_s(st: &AppState) -> u64 {
-    st.registry
-        .soonest_deadline_in(Instant::now())
-        .map_or(1, |d| d.as_secs_f64().ceil() as u64)
-        .clamp(1, st.config.deadline_max_s.ceil() as u64)
 }
 
 #[derive(Debug, Serialize)]
@@ -332,6 +308,7 @@ struct Created {
     links: Links,
 }
 
+/// `POST /v1/conflicts`: check the request, submit it, answer with its stream or its links.
 async fn create_conflict(
     State(st): State<AppState>,
     headers: HeaderMap,
@@ -341,140 +318,60 @@ async fn create_conflict(
     let arrived = Instant::now();
     authorize(&st, &headers)?;
     require_json(&headers)?;
-    let limit = st.config.body_limit_bytes;
-    let declared = headers
-        .get(header::CONTENT_LENGTH)
-        .and_then(|v| v.to_str().ok())
-        .and_then(|v| v.parse::<u64>().ok());
-    if declared.is_some_and(|n| n > limit as u64) {
-        return Err(ApiError::PayloadTooLarge { limit_bytes: limit });
-    }
-    let bytes = read_body(body, limit, st.config.body_read_timeout).await?;
+    let bytes = read_body(&headers, body, &st).await?;
     let limits = Limits {
         max_aircraft: st.config.max_aircraft,
     };
-    let (req, deadline_s, conflict) = parse_request(&bytes, st.config.deadline_max_s, &limits)?;
-    if st.is_draining() {
-        st.metrics.refused(RefusedCause::Draining);
-        return Err(ApiError::Unavailable {
-            detail: "the service is shutting down; retry on another instance".into(),
-            retry_after_s: 1,
-        });
-    }
-    let Some(permit) = st.pool.try_admit() else {
-        st.metrics.refused(RefusedCause::Saturated);
-        let retry_after_s = retry_after_s(&st);
-        tracing::info!(retry_after_s, "solve refused: every permit is taken");
-        return Err(ApiError::Unavailable {
-            detail: format!(
-                "all {} solve slots are busy; retry after {retry_after_s} s",
-                st.config.max_concurrent_solves
-            ),
-            retry_after_s,
-        });
-    };
-
-    let id = uuid::Uuid::new_v4().simple().to_string();
-    let solve = Arc::new(Solve::new(id.clone(), arrived, deadline_s));
-    st.registry.insert(Arc::clone(&solve));
-    let stream_it = wants_event_stream(&headers);
-    // Built before the thread starts, so that the stream sees every event from the first.
-    let events = stream_it.then(|| {
-        sse::stream(
-            Arc::clone(&solve),
-            Start::Beginning,
-            true,
-            Arc::clone(&st.metrics),
-        )
-    });
-
-    let workers = st.pool.workers();
-    let cfg = AnytimeConfig {
-        workers,
-        ..AnytimeConfig::default()
-    };
-    let budget = Budget::unlimited()
-        .with_deadline(
-            solve
-                .deadline
-                .checked_sub(BUDGET_HEADROOM)
-                .unwrap_or(arrived)
-                .max(arrived),
-        )
-        .with_cancel(solve.cancel_flag());
-    let sink = SolveSink {
-        solve: Arc::clone(&solve),
-        spec: VerifySpec::from_request(&req),
-        metrics: Arc::clone(&st.metrics),
-    };
-    let fault = st
-        .config
-        .fault_panic_callsign
-        .as_deref()
-        .is_some_and(|cs| req.aircraft.iter().any(|a| a.callsign == cs));
-    let work: Work = if fault {
-        Box::new(move |sink| solve_anytime(&conflict, &cfg, &budget, &PanicAfterFirst(sink)))
-    } else {
-        Box::new(move |sink| solve_anytime(&conflict, &cfg, &budget, sink))
-    };
-    if let Err(e) = pool::start(
-        Arc::clone(&solve),
-        sink,
-        work,
-        permit,
-        workers,
-        st.stage.subscribe(),
-        headers
-            .get(REQUEST_ID)
-            .and_then(|v| v.to_str().ok())
-            .unwrap_or("-"),
-    ) {
-        solve.finish("error", &st.metrics);
-        return Err(ApiError::Internal(format!(
-            "cannot start a solve thread: {e}"
-        )));
-    }
-    tracing::info!(
-        conflict_id = %id,
-        aircraft = req.aircraft.len(),
+    let (request, deadline_s, conflict) =
+        wire::parse_request(&bytes, st.config.deadline_max_s, &limits)?;
+    let request_id = headers
+        .get(REQUEST_ID)
+        .and_then(|v| v.to_str().ok())
+        .unwrap_or("-")
+        .to_string();
+    let job = Job {
+        request,
+        conflict,
         deadline_s,
-        stream = stream_it,
-        "solve admitted"
-    );
-
-    let location = format!("/v1/conflicts/{id}");
-    match events {
-        Some(events) => Ok(sse::response(events, Some(&location))),
-        None => {
-            let body = Created {
-                id: id.clone(),
-                state: "running",
-                links: Links {
-                    this: location.clone(),
-                    events: format!("{location}/events"),
-                },
-            };
-            let mut resp = (StatusCode::CREATED, Json(body)).into_response();
-            if let Ok(v) = HeaderValue::from_str(&location) {
-                resp.headers_mut().insert(header::LOCATION, v);
-            }
-            Ok(resp)
-        }
+        arrived,
+        request_id,
+    };
+    let solve = st.solver.submit(job).map_err(refusal)?;
+    let location = format!("/v1/conflicts/{}", solve.id);
+    if wants_event_stream(&headers) {
+        let events = sse::stream(solve, Start::Beginning, true, Arc::clone(&st.metrics));
+        return Ok(sse::response(events, Some(&location)));
     }
+    let body = Created {
+        id: solve.id.clone(),
+        state: "running",
+        links: Links {
+            this: location.clone(),
+            events: format!("{location}/events"),
+        },
+    };
+    let mut resp = (StatusCode::CREATED, Json(body)).into_response();
+    if let Ok(v) = HeaderValue::from_str(&location) {
+        resp.headers_mut().insert(header::LOCATION, v);
+    }
+    Ok(resp)
 }
 
-/// The test-only fault of [`Config::fault_panic_callsign`](super::config::Config): passes the
-/// first advisory on, then panics on the driver's thread.
-struct PanicAfterFirst<'a>(&'a dyn Sink);
-
-impl Sink for PanicAfterFirst<'_> {
-    fn improvement(&self, improvement: &Improvement) {
-        self.0.improvement(improvement);
-        panic!("fault injection: a solve panics after its first advisory");
-    }
-
-    fn progress(&self, progress: &Progress) {
-        self.0.progress(progress);
+/// The answer to a job the solver did not start.
+fn refusal(r: Refused) -> ApiError {
+    match r {
+        Refused::Draining => ApiError::Unavailable {
+            detail: "the service is shutting down; retry on another instance".into(),
+            retry_after_s: 1,
+        },
+        Refused::Saturated { retry_after_s, .. } => {
+            tracing::info!(retry_after_s, "solve refused: every slot is taken");
+            ApiError::Unavailable {
+                detail: r.to_string(),
+                retry_after_s,
+            }
+        }
+        Refused::NoThread(_) => ApiError::Internal(r.to_string()),
     }
 }
 
@@ -719,24 +616,6 @@ mod tests {
             .body(Body::empty())
             .expect("req");
         assert_eq!(call(&app, get).await.status(), StatusCode::OK);
-    }
-
-    #[test]
-    fn a_body_that_is_not_json_is_a_syntax_error_whatever_comes_first() {
-        let limits = Limits::default();
-        // An unknown field, then garbage: the parser meets the field first.
-        let e = parse_request(br#"{"wingspan_m": 3, ]"#, 20.0, &limits).expect_err("bad");
-        assert!(matches!(e, RequestError::Syntax(_)), "{e:?}");
-        // JSON but not a conflict stays a shape error, with its pointer.
-        let e = parse_request(br#"{"wingspan_m": 3}"#, 20.0, &limits).expect_err("bad");
-        assert!(
-            matches!(&e, RequestError::Shape(f) if f.pointer == "/wingspan_m"),
-            "{e:?}"
-        );
-        // Deeply nested JSON costs no stack on the second look.
-        let deep = format!("{}{}", "[".repeat(200_000), "]".repeat(200_000));
-        let e = parse_request(deep.as_bytes(), 20.0, &limits).expect_err("bad");
-        assert!(matches!(e, RequestError::Shape(_)), "{e:?}");
     }
 
     #[test]

@@ -26,7 +26,8 @@ use tokio::net::TcpListener;
 
 use super::config::Config;
 use super::routes::app;
-use super::state::{AppState, ShutdownHandle, Stage};
+use super::stage::Stage;
+use super::state::{AppState, ShutdownHandle};
 
 /// After the drain bound, how long cut solves get to send `done` and connections to finish.
 const FINISH_GRACE: Duration = Duration::from_secs(3);
@@ -80,7 +81,6 @@ impl Server {
             .keep_alive(true);
         let graceful = GracefulShutdown::new();
         let sweeper = tokio::spawn(sweep(state.clone()));
-        let mut stage = state.stage.subscribe();
 
         let accept = |stream: tokio::net::TcpStream| {
             // Events are small and must not wait for Nagle.
@@ -95,49 +95,7 @@ impl Server {
             });
         };
 
-        // Serving, then draining: accept either way.
-        let mut drain_bound = None;
-        loop {
-            let bound = async {
-                match drain_bound {
-                    Some(at) => tokio::time::sleep_until(at).await,
-                    None => std::future::pending().await,
-                }
-            };
-            tokio::select! {
-                accepted = listener.accept() => match accepted {
-                    Ok((stream, _peer)) => accept(stream),
-                    Err(e) => {
-                        // Out of file descriptors, typically: back off instead of spinning.
-                        tracing::warn!(error = %e, "accept failed");
-                        tokio::time::sleep(Duration::from_millis(50)).await;
-                    }
-                },
-                changed = stage.changed() => {
-                    if changed.is_err() {
-                        break;
-                    }
-                    let now = *stage.borrow_and_update();
-                    if now >= Stage::Draining && drain_bound.is_none() {
-                        let longest = Duration::from_secs_f64(state.config.deadline_max_s);
-                        drain_bound =
-                            Some(tokio::time::Instant::now() + longest + Duration::from_secs(2));
-                        let running = state.registry.running().len();
-                        tracing::info!(running, "draining: new solves refused");
-                    }
-                }
-                () = tokio::time::sleep(Duration::from_millis(20)), if drain_bound.is_some() => {
-                    if state.registry.running().is_empty() {
-                        break;
-                    }
-                }
-                () = bound => {
-                    tracing::warn!("drain bound reached: cutting running solves");
-                    ShutdownHandle(state.clone()).cut();
-                    break;
-                }
-            }
-        }
+        accept_until_drained(&listener, &state, accept).await;
         drop(listener);
         // Solves being cut send `done` within their grace.
         let until = tokio::time::Instant::now() + FINISH_GRACE;
@@ -153,6 +111,58 @@ impl Server {
         sweeper.abort();
         tracing::info!(%addr, "stopped");
         Ok(())
+    }
+}
+
+/// Accepts connections while serving and while draining, until no solve runs or the drain
+/// bound is reached (then running solves are cut).
+async fn accept_until_drained(
+    listener: &TcpListener,
+    state: &AppState,
+    mut accept: impl FnMut(tokio::net::TcpStream),
+) {
+    let mut stage = state.stage.subscribe();
+    let mut drain_bound = None;
+    loop {
+        let bound = async {
+            match drain_bound {
+                Some(at) => tokio::time::sleep_until(at).await,
+                None => std::future::pending().await,
+            }
+        };
+        tokio::select! {
+            accepted = listener.accept() => match accepted {
+                Ok((stream, _peer)) => accept(stream),
+                Err(e) => {
+                    // Out of file descriptors, typically: back off instead of spinning.
+                    tracing::warn!(error = %e, "accept failed");
+                    tokio::time::sleep(Duration::from_millis(50)).await;
+                }
+            },
+            changed = stage.changed() => {
+                if changed.is_err() {
+                    break;
+                }
+                let now = *stage.borrow_and_update();
+                if now >= Stage::Draining && drain_bound.is_none() {
+                    let longest = Duration::from_secs_f64(state.config.deadline_max_s);
+                    drain_bound =
+                        Some(tokio::time::Instant::now() + longest + Duration::from_secs(2));
+                    let running = state.registry.running().len();
+                    tracing::info!(running, "draining: new solves refused");
+                }
+            }
+            () = tokio::time::sleep(Duration::from_millis(20)), if drain_bound.is_some() => {
+                if state.registry.running().is_empty() {
+                    break;
+                }
+            }
+            () = bound => {
+                tracing::warn!("drain bound reached: cutting running solves");
+                ShutdownHandle(state.clone()).cut();
+                break;
+            }
+        }
     }
 }
 

@@ -25,6 +25,7 @@ use tokio::sync::watch;
 
 use super::metrics::{CancelCause, Metrics};
 use super::registry::{Event, Log, Solve};
+use crate::wire::DoneReason;
 
 /// Interval of keep-alive comments.
 pub const KEEP_ALIVE: Duration = Duration::from_secs(15);
@@ -55,7 +56,8 @@ impl Drop for CancelOnDrop {
     }
 }
 
-struct State {
+/// Where one stream is in its solve's log, and what it still has to send.
+struct StreamCursor {
     solve: Arc<Solve>,
     rx: watch::Receiver<Log>,
     /// Next log index to look at.
@@ -64,20 +66,21 @@ struct State {
     last_seq: u64,
     queue: VecDeque<Event>,
     finished: bool,
-    /// The solve was running when this stream started: its `done` is live, and timed.
+    /// The solve was running when this stream started (a POST stream's always was: it was
+    /// admitted for it): its `done` is live, and timed.
     live: bool,
     // Held for its Drop only.
     _guard: Option<CancelOnDrop>,
     metrics: Arc<Metrics>,
 }
 
-impl State {
+impl StreamCursor {
     fn new(solve: Arc<Solve>, start: Start, owns_solve: bool, metrics: Arc<Metrics>) -> Self {
         let mut rx = solve.subscribe();
         let mut queue = VecDeque::new();
         let (next, last_seq, live) = {
             let log = rx.borrow_and_update();
-            let live = log.done.is_none();
+            let live = owns_solve || log.done.is_none();
             match start {
                 Start::Beginning => (0, 0, live),
                 Start::Latest => {
@@ -116,7 +119,7 @@ impl State {
 
     /// Queues what the log gained since the last look; `done` (JSON and reason) if the log
     /// is closed.
-    fn collect(&mut self) -> Option<(String, &'static str)> {
+    fn collect(&mut self) -> Option<(String, DoneReason)> {
         let log = self.rx.borrow_and_update();
         let new = log.events.get(self.next..).unwrap_or_default();
         let newest_advisory = new.iter().rposition(|e| matches!(e, Event::Advisory(_)));
@@ -156,8 +159,8 @@ pub fn stream(
     owns_solve: bool,
     metrics: Arc<Metrics>,
 ) -> impl Stream<Item = Result<SseEvent, Infallible>> + Send + 'static {
-    let state = State::new(solve, start, owns_solve, metrics);
-    futures_util::stream::unfold(state, |mut st| async move {
+    let cursor = StreamCursor::new(solve, start, owns_solve, metrics);
+    futures_util::stream::unfold(cursor, |mut st| async move {
         loop {
             if let Some(e) = st.queue.pop_front() {
                 return Some((Ok(render(&e)), st));
@@ -175,7 +178,7 @@ pub fn stream(
                 st.finished = true;
                 // Over: disarm (the guard finds the solve done and does nothing).
                 st._guard = None;
-                if st.live && reason == "deadline" {
+                if st.live && reason == DoneReason::Deadline {
                     let late = Instant::now().saturating_duration_since(st.solve.deadline);
                     st.metrics
                         .deadline_overrun_seconds

@@ -1,5 +1,6 @@
-//! The state every handler shares: settings, solves, admission, metrics and the shutdown
-//! stage. Cheap to clone (one `Arc`). Holds no logic beyond small accessors.
+//! The state every handler shares: settings, solves, the solver (admission and solve
+//! threads), metrics and the shutdown stage. Cheap to clone (one `Arc`). Holds no logic
+//! beyond small accessors and the stage's one-way moves.
 
 use std::sync::Arc;
 
@@ -7,47 +8,47 @@ use tokio::sync::watch;
 
 use super::config::Config;
 use super::metrics::Metrics;
-use super::pool::Pool;
+use super::pool::Solver;
 use super::registry::Registry;
+use super::stage::Stage;
 
-/// Where the service is in its life.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
-pub enum Stage {
-    Serving,
-    /// Not ready, refusing new solves, letting running ones reach their deadline.
-    Draining,
-    /// Cutting running solves short (done reason `shutdown`).
-    Cutting,
-}
-
+/// What [`AppState`] points to.
 #[derive(Debug)]
-pub struct Shared {
+pub struct ServiceState {
     pub config: Config,
-    pub registry: Registry,
-    pub pool: Pool,
+    pub registry: Arc<Registry>,
+    pub solver: Solver,
     pub metrics: Arc<Metrics>,
     pub stage: watch::Sender<Stage>,
 }
 
 #[derive(Debug, Clone)]
-pub struct AppState(pub Arc<Shared>);
+pub struct AppState(pub Arc<ServiceState>);
 
 impl std::ops::Deref for AppState {
-    type Target = Shared;
+    type Target = ServiceState;
 
-    fn deref(&self) -> &Shared {
+    fn deref(&self) -> &ServiceState {
         &self.0
     }
 }
 
 impl AppState {
     pub fn new(config: Config) -> Self {
-        let pool = Pool::new(config.max_concurrent_solves, config.workers);
-        Self(Arc::new(Shared {
-            registry: Registry::new(config.retain),
-            pool,
-            metrics: Arc::new(Metrics::new()),
-            stage: watch::Sender::new(Stage::Serving),
+        let registry = Arc::new(Registry::new(config.retain));
+        let metrics = Arc::new(Metrics::new());
+        let stage = watch::Sender::new(Stage::Serving);
+        let solver = Solver::new(
+            &config,
+            Arc::clone(&registry),
+            Arc::clone(&metrics),
+            stage.subscribe(),
+        );
+        Self(Arc::new(ServiceState {
+            registry,
+            solver,
+            metrics,
+            stage,
             config,
         }))
     }

@@ -142,7 +142,7 @@ struct Track {
 
 /// Position and velocity at a time.
 #[derive(Debug, Clone, Copy)]
-struct State {
+struct Motion {
     x: f64,
     y: f64,
     vx: f64,
@@ -233,9 +233,9 @@ impl Track {
         self.points.partition_point(|p| p.t <= t).saturating_sub(1)
     }
 
-    /// The state at `t` on segment `k` (times outside the segment extend its motion, which
+    /// The motion at `t` on segment `k` (times outside the segment extend its motion, which
     /// only happens by rounding at its ends).
-    fn state(&self, k: usize, t: f64) -> State {
+    fn motion(&self, k: usize, t: f64) -> Motion {
         let a = self.points[k];
         match self.points.get(k + 1) {
             Some(&b) => {
@@ -249,7 +249,7 @@ impl Track {
                 let (dx, dy) = (b.x - a.x, b.y - a.y);
                 let frac = (a.v * tau + 0.5 * acc * tau * tau) / flown;
                 let rate = (a.v + acc * tau) / flown;
-                State {
+                Motion {
                     x: a.x + dx * frac,
                     y: a.y + dy * frac,
                     vx: dx * rate,
@@ -258,7 +258,7 @@ impl Track {
             }
             None => {
                 let dt = t - a.t;
-                State {
+                Motion {
                     x: a.x + a.hx * a.v * dt,
                     y: a.y + a.hy * a.v * dt,
                     vx: a.hx * a.v,
@@ -341,7 +341,7 @@ fn probe_ahead(
     loop {
         let t = (from + k * MIN_STEP_S).min(end);
         *samples += 1;
-        let (sa, sb) = (a.state(ka, t), b.state(kb, t));
+        let (sa, sb) = (a.motion(ka, t), b.motion(kb, t));
         let d = (sa.x - sb.x).hypot(sa.y - sb.y);
         if d < sep {
             return Some(Failure::Below { t_s: t, dist_nm: d });
@@ -377,7 +377,7 @@ fn check_pair(a: &Track, b: &Track, sep: f64, samples: &mut u64) -> Result<f64, 
         let mid = 0.5 * (t0 + t1);
         let (ka, kb) = (a.segment_after(mid), b.segment_after(mid));
         let rel_speed = |t: f64| {
-            let (sa, sb) = (a.state(ka, t), b.state(kb, t));
+            let (sa, sb) = (a.motion(ka, t), b.motion(kb, t));
             (sa.vx - sb.vx).hypot(sa.vy - sb.vy)
         };
         // Both velocities are linear on the piece, so their difference is too: its norm is
@@ -389,7 +389,7 @@ fn check_pair(a: &Track, b: &Track, sep: f64, samples: &mut u64) -> Result<f64, 
             if *samples > MAX_SAMPLES {
                 return Err(Failure::TooCostly);
             }
-            let (sa, sb) = (a.state(ka, t), b.state(kb, t));
+            let (sa, sb) = (a.motion(ka, t), b.motion(kb, t));
             let d = (sa.x - sb.x).hypot(sa.y - sb.y);
             min_seen = min_seen.min(d);
             if d < sep {
@@ -415,8 +415,8 @@ fn check_pair(a: &Track, b: &Track, sep: f64, samples: &mut u64) -> Result<f64, 
     // A single instant (both tracks of one point at t = 0 and no horizon) still needs a sample.
     if cuts.len() < 2 {
         let (sa, sb) = (
-            a.state(a.segment_after(0.0), 0.0),
-            b.state(b.segment_after(0.0), 0.0),
+            a.motion(a.segment_after(0.0), 0.0),
+            b.motion(b.segment_after(0.0), 0.0),
         );
         let d = (sa.x - sb.x).hypot(sa.y - sb.y);
         *samples += 1;

@@ -1,0 +1,39 @@
+//! What a solve thread runs: the inputs of one admitted solve ([`SolveInput`]) and the
+//! [`Runner`] that turns them into a result. Production runs [`run_anytime`], the core's
+//! anytime driver; the runner is a seam of [`Config`](super::config::Config) so that tests
+//! can inject faults (a panicking solve, a thread slow to return) through the real server,
+//! with no test hook in the production path. This module knows nothing of HTTP, threads or
+//! the event log.
+
+use std::sync::Arc;
+
+use lumberjack_core::anytime::{solve_anytime, AnytimeConfig, AnytimeResult, Sink};
+use lumberjack_core::model::Conflict;
+use lumberjack_core::search::Budget;
+
+use crate::wire::ConflictRequest;
+
+/// Everything one solve thread needs.
+#[derive(Debug)]
+pub struct SolveInput {
+    /// The document as received (a runner may look at it; the production one does not).
+    pub request: ConflictRequest,
+    pub conflict: Conflict,
+    pub anytime: AnytimeConfig,
+    /// Ends before the request's deadline, with the solve's cancel flag.
+    pub budget: Budget,
+}
+
+/// What a solve thread runs, given its inputs and its sink. Called on the solve thread; a
+/// panic in it is caught there.
+pub type Runner = Arc<dyn Fn(&SolveInput, &dyn Sink) -> AnytimeResult + Send + Sync>;
+
+/// The production runner: the anytime driver.
+pub fn run_anytime(input: &SolveInput, sink: &dyn Sink) -> AnytimeResult {
+    solve_anytime(&input.conflict, &input.anytime, &input.budget, sink)
+}
+
+/// [`run_anytime`] as a [`Runner`].
+pub fn anytime_runner() -> Runner {
+    Arc::new(run_anytime)
+}
