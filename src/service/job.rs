@@ -1,6 +1,6 @@
 //! What a solve thread runs: the inputs of one admitted solve ([`SolveInput`]) and the
 //! [`Runner`] that turns them into a result. Production runs [`run_anytime`], the core's
-//! anytime driver; the runner is a seam of [`Config`](super::config::Config) so that tests
+//! anytime driver; the runner is a seam of the service's `Config` (`runner`) so that tests
 //! can inject faults (a panicking solve, a thread slow to return) through the real server,
 //! with no test hook in the production path. This module knows nothing of HTTP, threads or
 //! the event log.
