@@ -1411,7 +1411,15 @@ async fn a_reader_that_never_reads_holds_no_worker_past_its_deadline() {
         "the slot is still held after the deadline"
     );
     assert_eq!(app.post(&conflict_free()).await.status(), 201);
-    assert_eq!(app.metric("lumberjack_solves_running").await, 0.0);
+    // The slot is freed at `done`; the thread, told to stop then, returns soon after.
+    let returned = eventually(Duration::from_secs(1), || async {
+        app.metric("lumberjack_solves_running").await == 0.0
+    })
+    .await;
+    assert!(
+        returned.is_some(),
+        "a solve thread still runs after its done"
+    );
     // Now read: the whole stream is there, ending with done, then the server closes.
     let t0 = Instant::now();
     let (got, closed) = tokio::task::spawn_blocking(move || {

@@ -16,6 +16,10 @@
 //! - [`error`]: `ApiError`, the problem+json answers. [`metrics`]: Prometheus.
 //! - [`server`]: the socket, timeouts and graceful shutdown. [`assets`]: the display.
 //!
+//! Dependencies point one way: `server` -> `routes` -> `state` -> `pool` -> {`registry`,
+//! `verify`, `job`, `stage`, `metrics`, `config`}; `stage`, `verify`, `error` and `assets`
+//! import nothing of the service.
+//!
 //! **Architecture Invariant:** no search runs on a tokio thread; handlers and streams only
 //! read logs and flip flags. **Architecture Invariant:** an advisory reaches a client only
 //! after [`verify`] has accepted it, and `extra_fuel_kg` never rises along a log.
