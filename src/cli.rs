@@ -390,10 +390,17 @@ fn solve_anytime(conflict: &Conflict, deadline: Duration, workers: usize) -> Sol
         solve_ms: elapsed.as_secs_f64() * 1000.0,
         nodes: 0,
         compat_checks: 0,
-        advisory: best
-            .as_ref()
-            .map(|b| AdvisoryDto::from_improvement(b, 1, elapsed)),
+        advisory: best.as_ref().map(|b| stamped(b, elapsed)),
         error: None,
+    }
+}
+
+/// The one advisory of an offline solve: seq 1, found `elapsed` after the start.
+fn stamped(imp: &Improvement, elapsed: Duration) -> AdvisoryDto {
+    AdvisoryDto {
+        seq: 1,
+        elapsed_ms: u64::try_from(elapsed.as_millis()).unwrap_or(u64::MAX),
+        ..AdvisoryDto::from_improvement(imp)
     }
 }
 
@@ -436,7 +443,7 @@ fn solve_fixed(
             cost_g: s.cost_g,
             advisory: instance.advisory(&s.choice),
         };
-        AdvisoryDto::from_improvement(&imp, 1, elapsed)
+        stamped(&imp, elapsed)
     });
     SolveReport {
         trajectories: instance.trajectory_counts(),

@@ -2,7 +2,7 @@
 //! the modules under one parent (the crate's top-level modules; `service::*`; `search::*`;
 //! ...) must form a directed acyclic graph, so that every layer uses only those below it.
 //!
-//!     cargo test --release --test module_graph -- --include-ignored --nocapture
+//!     cargo test --release --test module_graph -- --nocapture
 //!
 //! prints every layer's edges and fails on a cycle, naming each edge's file and line.
 //!
@@ -28,15 +28,7 @@ const CRATES: [(&str, &str); 2] = [
     ("lumberjack-core", "crates/lumberjack-core/src"),
 ];
 
-/// The cycles known when this check was written (issue 10 removes them), as the sets of
-/// modules that form them: `(crate, parent, modules)`.
-const KNOWN_CYCLES: [(&str, &str, &[&str]); 2] = [
-    ("lumberjack", "crate", &["bench", "cli"]),
-    ("lumberjack", "crate::service", &["pool", "state"]),
-];
-
 #[test]
-#[ignore = "fails on cli <-> bench and service::pool <-> service::state until issue 10 removes them"]
 fn no_import_cycle_between_modules() {
     let mut report = String::new();
     for (name, root) in CRATES {
@@ -49,34 +41,6 @@ fn no_import_cycle_between_modules() {
     assert!(
         report.is_empty(),
         "import cycles between modules:\n{report}"
-    );
-}
-
-/// Until the known cycles are gone (then this test goes, and the one above is un-ignored): no
-/// other cycle may appear meanwhile.
-#[test]
-fn no_import_cycle_but_the_known_ones() {
-    let mut report = String::new();
-    for (name, root) in CRATES {
-        let graph = crate_graph(root);
-        for cycle in graph.cycles() {
-            let known = KNOWN_CYCLES.iter().any(|(c, parent, modules)| {
-                *c == name
-                    && *parent == module_name(&cycle.parent)
-                    && cycle
-                        .members
-                        .iter()
-                        .map(String::as_str)
-                        .eq(modules.iter().copied())
-            });
-            if !known {
-                report.push_str(&graph.explain(name, &cycle));
-            }
-        }
-    }
-    assert!(
-        report.is_empty(),
-        "new import cycles between modules:\n{report}"
     );
 }
 
