@@ -172,7 +172,7 @@ struct RandomPairs {
 }
 
 /// One compatibility check per random pair of trajectories, a million pairs for 2 s.
-fn random_pairs(sep: &Separation<'_>, rng: &mut impl Rng) -> RandomPairs {
+fn random_pairs(sep: &Separation<'_>, rng: &mut rand_chacha::ChaCha8Rng) -> RandomPairs {
     let n = sep.aircraft();
     let pairs: Vec<(usize, usize, usize, usize)> = (0..1_000_000)
         .map(|_| {
@@ -185,15 +185,23 @@ fn random_pairs(sep: &Separation<'_>, rng: &mut impl Rng) -> RandomPairs {
     let t0 = Instant::now();
     let (mut compatible, mut calls) = (0usize, 0usize);
     while t0.elapsed() < Duration::from_secs(2) || calls == 0 {
-        for &(i, a, j, b) in &pairs {
-            compatible += usize::from(sep.compatible(i, a, j, b));
-        }
+        compatible += count_compatible(sep, &pairs);
         calls += pairs.len();
     }
     RandomPairs {
         ns: t0.elapsed().as_secs_f64() * 1e9 / calls as f64,
         fraction: compatible as f64 / calls as f64,
     }
+}
+
+/// The timed loop, kept out of line so that what is measured does not depend on how the
+/// caller around it is compiled.
+#[inline(never)]
+fn count_compatible(sep: &Separation<'_>, pairs: &[(usize, usize, usize, usize)]) -> usize {
+    pairs
+        .iter()
+        .map(|&(i, a, j, b)| usize::from(sep.compatible(i, a, j, b)))
+        .sum()
 }
 
 struct Rows {
@@ -206,7 +214,7 @@ struct Rows {
 
 /// The search's own pattern: one trajectory against every trajectory of another aircraft
 /// (a compatibility row), one call per pair, then batched with `fill_row`.
-fn rows_of(sep: &Separation<'_>, rng: &mut impl Rng) -> Rows {
+fn rows_of(sep: &Separation<'_>, rng: &mut rand_chacha::ChaCha8Rng) -> Rows {
     let n = sep.aircraft();
     let draws: Vec<(usize, usize, usize)> = (0..2000)
         .map(|_| {
