@@ -467,24 +467,46 @@ components:
           description: Unique within the request.
         type:
           type: string
-          description: ICAO aircraft type designator (e.g. A320); selects the performance table entry.
+          description: |
+            ICAO aircraft type designator (e.g. A320). Any designator is accepted: one in the
+            performance table flies as its own row (`type`), a common variant as its family's
+            row (`family`: B39M as B739, E75L as E170), anything else (ZZZZ included) as the
+            row of its wake category (`fallback`: light C550, medium A320, heavy A333, super
+            A388; medium when the category is not known). Each advisory reports the model
+            used in `performance_model`.
         position:
           $ref: "#/components/schemas/Position"
         altitude_ft:
           type: number
+          minimum: -2000
+          maximum: 60000
+          description: |
+            Current pressure altitude, ft. From -2,000 ft (the lowest airfield on a
+            high-pressure day) to 60,000 ft (above every airliner's ceiling).
         speed_kt:
           type: number
-          description: Current speed, kt (must be > 0).
+          exclusiveMinimum: 0
+          maximum: 700
+          description: |
+            Current true airspeed, kt. Always admissible when physically possible (> 0 and at
+            most 700 kt, faster than any subsonic aircraft): a speed outside the type's
+            envelope widens the envelope used for the orders, so the aircraft may keep its
+            speed or be slowed from it, but is never ordered faster than
+            max(this speed, the type's maximum).
         exit:
           $ref: "#/components/schemas/Position"
         exit_speed_kt:
           type: number
-          description: Speed at the exit point, kt; defaults to `speed_kt`.
+          exclusiveMinimum: 0
+          maximum: 700
+          description: |
+            Speed at the exit point, kt; defaults to `speed_kt`. The same limits as
+            `speed_kt`, and it widens the envelope the same way.
         exit_by_s:
           type: number
           description: Optional latest time to reach the exit, seconds.
         performance:
-          description: Performance override; required for a type not in the built-in table.
+          description: Performance override, used instead of the model of `type` (reported as source `request`).
           anyOf:
             - $ref: "#/components/schemas/Performance"
             - type: "null"
@@ -649,10 +671,12 @@ components:
     AircraftAdvisory:
       type: object
       additionalProperties: false
-      required: [callsign, fuel_kg, extra_fuel_kg, exit_t_s, orders, trajectory]
+      required: [callsign, performance_model, fuel_kg, extra_fuel_kg, exit_t_s, orders, trajectory]
       properties:
         callsign:
           type: string
+        performance_model:
+          $ref: "#/components/schemas/PerformanceModel"
         fuel_kg:
           type: number
         extra_fuel_kg:
@@ -673,6 +697,21 @@ components:
             checked until the later of two aircraft's exits).
           items:
             $ref: "#/components/schemas/TrajectoryPoint"
+    PerformanceModel:
+      type: object
+      description: The performance model the aircraft's trajectory was flown and costed with.
+      additionalProperties: false
+      required: [source, model]
+      properties:
+        source:
+          type: string
+          enum: [type, family, fallback, request]
+          description: |
+            `type`: the designator's own table row; `family`: the row of its family;
+            `fallback`: the row of its wake category; `request`: the request's `performance`.
+        model:
+          type: string
+          description: The table row's designator (e.g. A320), or the requested type for `request`.
     Order:
       type: object
       description: One ATC instruction. Fields not relevant to `kind` are null but present.

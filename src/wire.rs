@@ -7,7 +7,8 @@
 use lumberjack_core::anytime::{DriverStop, Improvement, Phase, Progress};
 use lumberjack_core::geometry::{GeoPoint, PointNm};
 use lumberjack_core::model::{
-    AircraftSpec, Conflict, ConflictSpec, Limits, Performance, Position, ZoneSpec,
+    AircraftSpec, Conflict, ConflictSpec, Limits, ModelSource, Performance, PerformanceModel,
+    Position, ZoneSpec,
 };
 use lumberjack_core::search::StopReason;
 use lumberjack_core::trajectory::{Discretisation, OrderKind};
@@ -399,9 +400,27 @@ pub struct TrajectoryPointDto {
     pub lon_deg: Option<f64>,
 }
 
+/// Which performance model an aircraft was flown with.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PerformanceModelDto {
+    pub source: ModelSourceName,
+    /// The table row's designator, or the requested type when the request gave the figures.
+    pub model: String,
+}
+
+impl From<&PerformanceModel> for PerformanceModelDto {
+    fn from(m: &PerformanceModel) -> Self {
+        Self {
+            source: m.source.into(),
+            model: m.model.clone(),
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct AircraftAdvisoryDto {
     pub callsign: String,
+    pub performance_model: PerformanceModelDto,
     pub fuel_kg: f64,
     pub extra_fuel_kg: f64,
     /// Time at the exit; the last trajectory point is there.
@@ -501,6 +520,7 @@ impl AdvisoryDto {
                 .iter()
                 .map(|ac| AircraftAdvisoryDto {
                     callsign: ac.callsign.clone(),
+                    performance_model: (&ac.performance_model).into(),
                     fuel_kg: ac.fuel_kg,
                     extra_fuel_kg: ac.extra_fuel_kg,
                     exit_t_s: ac.exit_t_s,
@@ -621,6 +641,33 @@ impl From<StopReason> for AbandonReason {
             StopReason::Cancelled => AbandonReason::Cancelled,
             StopReason::Memory => AbandonReason::Memory,
             StopReason::Steps => AbandonReason::Steps,
+        }
+    }
+}
+
+wire_names! {
+    /// Where an aircraft's performance figures come from: the `source` of its
+    /// `performance_model`.
+    pub enum ModelSourceName {
+        /// The designator's own row of the type table.
+        Type => "type",
+        /// The row of the designator's family (a B39M flies as the B739).
+        Family => "family",
+        /// The row of the designator's wake category (medium when unknown).
+        Fallback => "fallback",
+        /// The request gave the figures.
+        Request => "request",
+    }
+}
+
+/// The one mapping from the core's model source.
+impl From<ModelSource> for ModelSourceName {
+    fn from(source: ModelSource) -> Self {
+        match source {
+            ModelSource::Type => ModelSourceName::Type,
+            ModelSource::Family => ModelSourceName::Family,
+            ModelSource::Fallback => ModelSourceName::Fallback,
+            ModelSource::Request => ModelSourceName::Request,
         }
     }
 }

@@ -171,12 +171,17 @@ fn serde_names<T: serde::Serialize>(all: &[T]) -> Vec<String> {
 /// (`progress`).
 #[test]
 fn every_variant_of_every_wire_enum_is_documented() {
-    use lumberjack::wire::{AbandonReason, DoneReason, ProgressPhase};
+    use lumberjack::wire::{AbandonReason, DoneReason, ModelSourceName, ProgressPhase};
     let doc = document();
     for (schema, property, names) in [
         ("DoneEvent", "reason", serde_names(DoneReason::ALL)),
         ("ProgressEvent", "phase", serde_names(ProgressPhase::ALL)),
         ("ProgressEvent", "reason", serde_names(AbandonReason::ALL)),
+        (
+            "PerformanceModel",
+            "source",
+            serde_names(ModelSourceName::ALL),
+        ),
     ] {
         assert_eq!(
             documented_enum(&doc, schema, property),

@@ -3,7 +3,7 @@
 //! straight line at constant acceleration). Pure formatting: no search, no I/O.
 
 use crate::geometry::{self, GeoPoint, PointNm};
-use crate::model::Conflict;
+use crate::model::{Conflict, PerformanceModel};
 use crate::separation;
 use crate::trajectory::{Order, OrderKind, TrajectorySet};
 
@@ -29,6 +29,8 @@ pub struct SpokenOrder {
 #[derive(Debug, Clone, PartialEq)]
 pub struct AircraftAdvisory {
     pub callsign: String,
+    /// The performance model the trajectory was flown and costed with.
+    pub performance_model: PerformanceModel,
     pub fuel_kg: f64,
     pub extra_fuel_kg: f64,
     /// Empty when the aircraft keeps its direct flight.
@@ -117,6 +119,7 @@ pub fn build(conflict: &Conflict, sets: &[&TrajectorySet], choice: &[usize]) -> 
         };
         aircraft.push(AircraftAdvisory {
             callsign: ac.callsign.clone(),
+            performance_model: ac.performance_model.clone(),
             fuel_kg: t.fuel_kg,
             extra_fuel_kg: set.extra_fuel_kg(c),
             orders,

@@ -7,7 +7,7 @@ pub mod performance;
 
 use crate::geometry::{self, GeoPoint, LocalProjection, PointNm};
 use crate::kinematics;
-pub use performance::Performance;
+pub use performance::{ModelSource, Performance, PerformanceModel};
 
 /// A position as given: in the local plane, or WGS84.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -115,7 +115,11 @@ pub struct SeparationMinima {
 pub struct Aircraft {
     pub callsign: String,
     pub type_code: String,
+    /// The figures flown: the model's, with the envelope widened to include the speeds the
+    /// request gives (see [`Performance::widened_to`]).
     pub perf: Performance,
+    /// Which model the figures come from.
+    pub performance_model: PerformanceModel,
     pub start: PointNm,
     pub altitude_ft: f64,
     pub speed_kt: f64,
@@ -172,6 +176,17 @@ pub struct Conflict {
 
 const MAX_COORD_NM: f64 = 1000.0;
 const MAX_DUE_S: f64 = 4.0 * 3600.0;
+
+/// The fastest true airspeed accepted. The fastest subsonic jets (Citation X, G650, B747 at
+/// MMO 0.92-0.935) fly about 540 kt TAS at altitude; 700 kt leaves a margin above them and
+/// still catches the commonest mistake, a speed in km/h (491 kt is 909 km/h).
+pub const MAX_TAS_KT: f64 = 700.0;
+/// The highest level accepted: above every airliner's and business jet's ceiling (51,000 ft).
+pub const MAX_ALTITUDE_FT: f64 = 60_000.0;
+/// The lowest level accepted: a pressure altitude, so below sea level on a high-pressure day;
+/// the lowest airfield (Bar Yehuda, -1,266 ft) under a QNH of 1040 hPa reads about -2,000 ft,
+/// and ADS-B's altitude code starts at -1,000 ft.
+pub const MIN_ALTITUDE_FT: f64 = -2_000.0;
 
 struct Checker {
     location: Location,
@@ -369,13 +384,20 @@ fn validate_aircraft(
         },
     };
     let callsign = c.callsign(&a.callsign, earlier)?;
-    let perf = c.performance(a)?;
+    let (table_perf, performance_model) = c.performance(a)?;
     let start = plane.point(a.position, &c, "position")?;
     let exit = plane.point(a.exit, &c, "exit")?;
-    let altitude_ft = c.range("altitude_ft", a.altitude_ft, 0.0, 60_000.0, "ft")?;
-    let speed_kt = c.envelope("speed_kt", a.speed_kt, &a.type_code, &perf)?;
-    let exit_speed = a.exit_speed_kt.unwrap_or(a.speed_kt);
-    let exit_speed_kt = c.envelope("exit_speed_kt", exit_speed, &a.type_code, &perf)?;
+    let altitude_ft = c.range(
+        "altitude_ft",
+        a.altitude_ft,
+        MIN_ALTITUDE_FT,
+        MAX_ALTITUDE_FT,
+        "ft",
+    )?;
+    let speed_kt = c.airspeed("speed_kt", a.speed_kt)?;
+    let exit_speed_kt = c.airspeed("exit_speed_kt", a.exit_speed_kt.unwrap_or(speed_kt))?;
+    // The state is admissible whatever the table says: the envelope only bounds the orders.
+    let perf = table_perf.widened_to(speed_kt).widened_to(exit_speed_kt);
     let dist = (exit - start).norm();
     if dist < 1.0 {
         return Err(c.err(
@@ -387,6 +409,7 @@ fn validate_aircraft(
         callsign: callsign.to_string(),
         type_code: a.type_code.to_ascii_uppercase(),
         perf,
+        performance_model,
         start,
         altitude_ft,
         speed_kt,
@@ -419,43 +442,44 @@ impl Checker {
         Ok(callsign)
     }
 
-    /// The performance given explicitly, or else the table's for the type.
-    fn performance(&self, a: &AircraftSpec) -> Result<Performance, ModelError> {
-        match (&a.performance, performance::lookup(&a.type_code)) {
-            (Some(p), _) => match p.invalid_field() {
-                Some((field, reason)) => Err(self.err(format!("performance/{field}"), reason)),
-                None => Ok(*p),
-            },
-            (None, Some(rec)) => Ok(rec.performance()),
-            (None, None) => Err(self.err(
-                "type",
-                format!(
-                    "'{}' is not in the performance table; give `performance` explicitly or use ZZZZ for the default category",
-                    a.type_code
-                ),
-            )),
+    /// The performance given explicitly, or else the model the type resolves to (its row,
+    /// its family's or its wake category's: never an error).
+    fn performance(&self, a: &AircraftSpec) -> Result<(Performance, PerformanceModel), ModelError> {
+        let type_code = a.type_code.trim().to_ascii_uppercase();
+        if let Some(p) = &a.performance {
+            if let Some((field, reason)) = p.invalid_field() {
+                return Err(self.err(format!("performance/{field}"), reason));
+            }
+            let model = PerformanceModel {
+                source: ModelSource::Request,
+                model: type_code,
+            };
+            return Ok((*p, model));
         }
+        let (source, rec) = performance::resolve(&type_code);
+        let model = PerformanceModel {
+            source,
+            model: rec.icao.to_string(),
+        };
+        Ok((rec.performance(), model))
     }
 
-    /// A speed within the type's envelope.
-    fn envelope(
-        &self,
-        field: &str,
-        v: f64,
-        type_code: &str,
-        perf: &Performance,
-    ) -> Result<f64, ModelError> {
-        self.finite(field, v)?;
-        if v < perf.min_speed_kt || v > perf.max_speed_kt {
+    /// A true airspeed an aircraft can physically have: positive, subsonic.
+    fn airspeed(&self, field: &str, v_kt: f64) -> Result<f64, ModelError> {
+        self.finite(field, v_kt)?;
+        if v_kt <= 0.0 {
             return Err(self.err(
                 field,
-                format!(
-                    "{v} kt is outside the {type_code} envelope [{}, {}] kt",
-                    perf.min_speed_kt, perf.max_speed_kt
-                ),
+                format!("{v_kt} kt: a true airspeed must be positive"),
             ));
         }
-        Ok(v)
+        if v_kt > MAX_TAS_KT {
+            return Err(self.err(
+                field,
+                format!("{v_kt} kt is above {MAX_TAS_KT} kt, faster than any subsonic aircraft flies (is it in km/h?)"),
+            ));
+        }
+        Ok(v_kt)
     }
 
     /// The latest time at the exit: the requested one when it leaves time for the direct
@@ -562,6 +586,9 @@ impl Checker {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+    use crate::instance::{FixedStatus, Instance, NoRunner};
+    use crate::search::{Budget, Solver};
+    use crate::trajectory::{Discretisation, OrderKind};
 
     pub fn plane(x: f64, y: f64) -> Position {
         Position::Plane(PointNm::new(x, y))
@@ -614,21 +641,12 @@ pub(crate) mod tests {
         assert_eq!(pointer_of(&s), "/aircraft/1/speed_kt");
 
         let mut s = crossing_spec();
-        s.aircraft[1].speed_kt = 600.0;
-        let e = Conflict::new(&s, &Limits::default()).expect_err("envelope");
-        assert!(e.to_string().contains("envelope"), "{e}");
-
-        let mut s = crossing_spec();
         s.aircraft[1].callsign = "AFR123".into();
         assert_eq!(pointer_of(&s), "/aircraft/1/callsign");
 
         let mut s = crossing_spec();
         s.aircraft[0].exit = plane(-40.0, 0.5);
         assert_eq!(pointer_of(&s), "/aircraft/0/exit");
-
-        let mut s = crossing_spec();
-        s.aircraft[0].type_code = "XX99".into();
-        assert_eq!(pointer_of(&s), "/aircraft/0/type");
 
         let mut s = crossing_spec();
         s.aircraft[0].exit_by_s = Some(100.0);
@@ -664,6 +682,114 @@ pub(crate) mod tests {
             ],
         });
         assert_eq!(pointer_of(&s), "/forbidden_zones/0/polygon");
+    }
+
+    /// The crossing with aircraft 0 an A320 at `a320_kt` and aircraft 1 an E190 at `e190_kt`.
+    fn fast_crossing(a320_kt: f64, e190_kt: f64) -> ConflictSpec {
+        let mut s = crossing_spec();
+        s.aircraft[0].speed_kt = a320_kt;
+        s.aircraft[1].type_code = "E190".into();
+        s.aircraft[1].speed_kt = e190_kt;
+        s
+    }
+
+    #[test]
+    fn speeds_above_the_envelope_are_accepted_and_resolved() {
+        // Real en-route traffic: both above 1.07 x cruise (A320 482 kt, E190 475 kt).
+        let c = Conflict::new(&fast_crossing(491.0, 476.0), &Limits::default()).expect("valid");
+        assert_eq!(c.aircraft[0].perf.max_speed_kt, 491.0);
+        assert_eq!(c.aircraft[1].perf.max_speed_kt, 476.0);
+        let b = Budget::unlimited();
+        let inst = Instance::generate(&c, Discretisation::new(2, 1, 1), &b).expect("generates");
+        let out = inst.solve(Solver::Exact, &b, 1, &NoRunner);
+        assert_eq!(out.status, FixedStatus::Optimal);
+        assert!(out.solution.is_some());
+        // Speed reductions from the current speed are offered; no speed above it is.
+        let sets = inst.sets();
+        let speeds: Vec<(i16, f64)> = (0..sets[0].len())
+            .flat_map(|k| sets[0].orders_of(k).to_vec())
+            .filter_map(|o| match o.kind {
+                OrderKind::Speed { pct, speed_kt } => Some((pct, speed_kt)),
+                _ => None,
+            })
+            .collect();
+        assert!(speeds.iter().any(|&(pct, _)| pct < 0), "{speeds:?}");
+        assert!(speeds.iter().all(|&(_, v)| v <= 491.0), "{speeds:?}");
+    }
+
+    #[test]
+    fn a_fast_exit_speed_is_accepted() {
+        let mut s = crossing_spec();
+        s.aircraft[0].exit_speed_kt = Some(495.0);
+        let c = Conflict::new(&s, &Limits::default()).expect("valid");
+        assert_eq!(c.aircraft[0].exit_speed_kt, 495.0);
+        assert_eq!(c.aircraft[0].perf.max_speed_kt, 495.0);
+    }
+
+    #[test]
+    fn only_the_physically_impossible_is_refused() {
+        for (speed_kt, exit_speed_kt) in [(0.0, None), (-5.0, None), (800.0, None)] {
+            let mut s = crossing_spec();
+            s.aircraft[1].speed_kt = speed_kt;
+            s.aircraft[1].exit_speed_kt = exit_speed_kt;
+            assert_eq!(pointer_of(&s), "/aircraft/1/speed_kt", "{speed_kt}");
+        }
+        for exit_speed_kt in [0.0, 701.0] {
+            let mut s = crossing_spec();
+            s.aircraft[0].exit_speed_kt = Some(exit_speed_kt);
+            assert_eq!(
+                pointer_of(&s),
+                "/aircraft/0/exit_speed_kt",
+                "{exit_speed_kt}"
+            );
+        }
+        for altitude_ft in [70_000.0, -2_500.0] {
+            let mut s = crossing_spec();
+            s.aircraft[0].altitude_ft = altitude_ft;
+            assert_eq!(pointer_of(&s), "/aircraft/0/altitude_ft", "{altitude_ft}");
+        }
+        let mut s = crossing_spec();
+        s.aircraft[0].speed_kt = 700.0;
+        s.aircraft[1].altitude_ft = -1_000.0;
+        assert!(Conflict::new(&s, &Limits::default()).is_ok());
+        let mut s = fast_crossing(450.0, 800.0);
+        let e = Conflict::new(&s, &Limits::default()).expect_err("800 kt");
+        assert!(e.reason.contains("700 kt"), "{e}");
+        s.aircraft[1].speed_kt = 0.0;
+        let e = Conflict::new(&s, &Limits::default()).expect_err("0 kt");
+        assert!(e.reason.contains("positive"), "{e}");
+    }
+
+    #[test]
+    fn every_type_gets_a_model_and_says_which() {
+        let mut s = crossing_spec();
+        s.aircraft
+            .push(spec_aircraft("C3", (-40.0, 10.0), (40.0, 10.0)));
+        s.aircraft
+            .push(spec_aircraft("C4", (-40.0, 20.0), (40.0, 20.0)));
+        s.aircraft[1].type_code = "e75l".into();
+        s.aircraft[2].type_code = "XXXX".into();
+        s.aircraft[3].performance = performance::lookup("A320").map(|r| r.performance());
+        let c = Conflict::new(&s, &Limits::default()).expect("valid");
+        let got: Vec<(ModelSource, &str)> = c
+            .aircraft
+            .iter()
+            .map(|a| {
+                (
+                    a.performance_model.source,
+                    a.performance_model.model.as_str(),
+                )
+            })
+            .collect();
+        assert_eq!(
+            got,
+            [
+                (ModelSource::Type, "A320"),
+                (ModelSource::Family, "E170"),
+                (ModelSource::Fallback, "A320"),
+                (ModelSource::Request, "A320"),
+            ]
+        );
     }
 
     #[test]

@@ -20,10 +20,22 @@
 //! cruise level is `[0.80 v_c, 1.07 v_c]` (buffet margin below, MMO above) for the jets;
 //! accelerations at altitude are 0.5 to 0.8 kt/s, slower for heavies.
 //!
-//! # Default category
-//! The ICAO designator `ZZZZ` ("type not designated") uses [`DEFAULT_CATEGORY`], a medium
-//! twin-jet equal to the A320 figures. Any other unknown designator is an error unless the
-//! request gives explicit performance: guessing a type silently would change the costs.
+//! # Any designator: type, family, fallback
+//! [`resolve`] never fails. A designator in [`TYPES`] uses its own row (`Type`); a variant in
+//! [`FAMILIES`] uses its family's row (`Family`: a B39M flies as the B739, an E75L as the
+//! E170, a BCS1 as the BCS3); anything else falls back by wake
+//! category (`Fallback`): the category of the designators in [`WAKE_CATEGORIES`], else
+//! medium, the most common en-route category. Each category flies as one calibrated row:
+//! light as the C550, medium as the A320, heavy as the A333, super as the A388. `ZZZZ` ("type
+//! not designated") is such a fallback. The source is reported with every advisory, so that
+//! a guessed model is never silent.
+//!
+//! # The envelope limits the orders, never the state
+//! The table's envelope bounds the speeds the service may *order*. An aircraft reported
+//! outside it (a tailwind, an old table, a fast pilot) is flying that speed, so
+//! [`Performance::widened_to`] stretches the envelope to include it: the do-nothing trajectory
+//! stays legal, speed reductions from it are offered, and no speed-up is ever ordered above
+//! `max(current, table max)`.
 //!
 //! This module is data and arithmetic only.
 
@@ -63,6 +75,16 @@ impl Performance {
         let mid = self.fuel_flow_kg_per_s(0.5 * (v0_kt + v1_kt));
         duration_s / 6.0
             * (self.fuel_flow_kg_per_s(v0_kt) + 4.0 * mid + self.fuel_flow_kg_per_s(v1_kt))
+    }
+
+    /// The envelope stretched to include `speed_kt`, a speed the aircraft is flying or was
+    /// asked to reach: the state given is admissible by definition.
+    pub fn widened_to(self, speed_kt: f64) -> Self {
+        Self {
+            min_speed_kt: self.min_speed_kt.min(speed_kt),
+            max_speed_kt: self.max_speed_kt.max(speed_kt),
+            ..self
+        }
     }
 
     /// Checks that the figures make physical sense; returns the name of the bad field.
@@ -153,6 +175,8 @@ pub const TYPES: &[TypeRecord] = &[
     rec("A333", 467.0, 1.53, 0.5, 0.7, true),
     rec("A359", 488.0, 1.58, 0.5, 0.7, false),
     rec("A388", 484.0, 3.70, 0.4, 0.6, true),
+    // Estimate: ATR 72-600 at FL250, about 700 kg/h at 275 kt TAS.
+    rec("AT76", 275.0, 0.19, 0.6, 0.8, false),
     rec("B737", 445.0, 0.64, 0.7, 0.9, false),
     rec("B738", 450.0, 0.69, 0.7, 0.9, true),
     rec("B739", 450.0, 0.74, 0.6, 0.8, false),
@@ -163,6 +187,8 @@ pub const TYPES: &[TypeRecord] = &[
     rec("B77W", 484.0, 3.04, 0.5, 0.7, true),
     rec("B788", 488.0, 1.55, 0.5, 0.7, false),
     rec("B789", 490.0, 1.92, 0.5, 0.7, true),
+    // Estimate: A220-300, between the E195 and the A20N.
+    rec("BCS3", 447.0, 0.58, 0.7, 0.9, false),
     rec("C550", 386.0, 0.20, 0.8, 1.0, true),
     rec("CRJ9", 447.0, 0.50, 0.7, 0.9, false),
     rec("E170", 440.0, 0.47, 0.7, 0.9, false),
@@ -170,16 +196,138 @@ pub const TYPES: &[TypeRecord] = &[
     rec("E195", 444.0, 0.57, 0.7, 0.9, false),
 ];
 
-/// `ZZZZ`: a medium twin-jet with the A320's figures.
-pub const DEFAULT_CATEGORY: TypeRecord = rec("ZZZZ", 450.0, 0.71, 0.7, 0.9, false);
+/// Common variants flown as a row of [`TYPES`]: (variant, row). Same airframe family and
+/// engine generation, so the row's speeds and a fuel flow within a few percent.
+pub const FAMILIES: &[(&str, &str)] = &[
+    ("A318", "A319"),
+    ("A339", "A333"),
+    ("A338", "A332"),
+    ("A35K", "A359"),
+    ("B736", "B737"),
+    ("B37M", "B38M"),
+    ("B39M", "B739"),
+    ("B3XM", "B739"),
+    ("B773", "B77W"),
+    ("B77L", "B772"),
+    ("B78X", "B789"),
+    ("B743", "B744"),
+    ("BCS1", "BCS3"),
+    ("CRJ7", "CRJ9"),
+    ("CRJX", "CRJ9"),
+    ("E75L", "E170"),
+    ("E75S", "E170"),
+    ("E290", "E190"),
+    ("E295", "E195"),
+    ("AT72", "AT76"),
+    ("AT73", "AT76"),
+    ("AT75", "AT76"),
+    ("C56X", "C550"),
+    ("C560", "C550"),
+];
 
-/// Looks a designator up (case-insensitive); `ZZZZ` gives the default category.
-pub fn lookup(icao: &str) -> Option<&'static TypeRecord> {
-    if icao.eq_ignore_ascii_case(DEFAULT_CATEGORY.icao) {
-        return Some(&DEFAULT_CATEGORY);
+/// ICAO wake turbulence category: what a type without a model falls back on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WakeCategory {
+    Light,
+    Medium,
+    Heavy,
+    Super,
+}
+
+impl WakeCategory {
+    /// The calibrated row a type of this category flies as.
+    fn fallback_icao(self) -> &'static str {
+        match self {
+            WakeCategory::Light => "C550",
+            WakeCategory::Medium => "A320",
+            WakeCategory::Heavy => "A333",
+            WakeCategory::Super => "A388",
+        }
     }
+}
+
+/// Wake categories of common designators that have no row or family here (ICAO Doc 8643).
+/// Any designator not listed is taken as medium.
+pub const WAKE_CATEGORIES: &[(&str, WakeCategory)] = &[
+    ("C172", WakeCategory::Light),
+    ("C208", WakeCategory::Light),
+    ("C25A", WakeCategory::Light),
+    ("C25B", WakeCategory::Light),
+    ("C510", WakeCategory::Light),
+    ("E55P", WakeCategory::Light),
+    ("PA28", WakeCategory::Light),
+    ("PC12", WakeCategory::Light),
+    ("SR22", WakeCategory::Light),
+    ("A306", WakeCategory::Heavy),
+    ("A310", WakeCategory::Heavy),
+    ("A342", WakeCategory::Heavy),
+    ("A343", WakeCategory::Heavy),
+    ("A346", WakeCategory::Heavy),
+    ("B762", WakeCategory::Heavy),
+    ("B763", WakeCategory::Heavy),
+    ("B764", WakeCategory::Heavy),
+    ("C17", WakeCategory::Heavy),
+    ("IL76", WakeCategory::Heavy),
+    ("MD11", WakeCategory::Heavy),
+    ("A124", WakeCategory::Super),
+    ("A225", WakeCategory::Super),
+];
+
+/// Where an aircraft's performance figures come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ModelSource {
+    /// The designator's own row of [`TYPES`].
+    Type,
+    /// The row of the designator's family ([`FAMILIES`]).
+    Family,
+    /// The row of the designator's wake category.
+    Fallback,
+    /// Figures given in the request.
+    Request,
+}
+
+/// The performance model an aircraft flies with, as reported in its advisory.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PerformanceModel {
+    pub source: ModelSource,
+    /// The row's designator, or the requested type for [`ModelSource::Request`].
+    pub model: String,
+}
+
+/// Looks a designator up in [`TYPES`] (case-insensitive).
+pub fn lookup(icao: &str) -> Option<&'static TypeRecord> {
     TYPES.iter().find(|t| t.icao.eq_ignore_ascii_case(icao))
 }
+
+/// The wake category of a designator without a row or family: listed, or else medium.
+pub fn wake_category(icao: &str) -> WakeCategory {
+    WAKE_CATEGORIES
+        .iter()
+        .find(|(t, _)| t.eq_ignore_ascii_case(icao))
+        .map_or(WakeCategory::Medium, |&(_, w)| w)
+}
+
+/// The row any designator flies as, and why; never fails.
+pub fn resolve(icao: &str) -> (ModelSource, &'static TypeRecord) {
+    if let Some(rec) = lookup(icao) {
+        return (ModelSource::Type, rec);
+    }
+    let family = FAMILIES
+        .iter()
+        .find(|(variant, _)| variant.eq_ignore_ascii_case(icao))
+        .and_then(|&(_, row)| lookup(row));
+    if let Some(rec) = family {
+        return (ModelSource::Family, rec);
+    }
+    let row = wake_category(icao).fallback_icao();
+    // Every category's row is in the table (`every_fallback_row_is_in_the_table`); the A320
+    // row is the last resort should one go missing.
+    let rec = lookup(row).unwrap_or(&TYPES[A320_INDEX]);
+    (ModelSource::Fallback, rec)
+}
+
+/// Index of the A320 row in [`TYPES`].
+const A320_INDEX: usize = 4;
 
 #[cfg(test)]
 mod tests {
@@ -245,6 +393,67 @@ mod tests {
             assert!(lookup(icao).is_some(), "{icao}");
         }
         assert!(lookup("XXXX").is_none());
-        assert_eq!(lookup("zzzz").map(|t| t.icao), Some("ZZZZ"));
+        assert!(lookup("ZZZZ").is_none());
+    }
+
+    #[test]
+    fn every_designator_resolves() {
+        let cases = [
+            ("A320", ModelSource::Type, "A320"),
+            ("a21n", ModelSource::Type, "A21N"),
+            ("B39M", ModelSource::Family, "B739"),
+            ("E75L", ModelSource::Family, "E170"),
+            ("BCS1", ModelSource::Family, "BCS3"),
+            ("CRJ7", ModelSource::Family, "CRJ9"),
+            ("AT75", ModelSource::Family, "AT76"),
+            ("B78X", ModelSource::Family, "B789"),
+            ("A35K", ModelSource::Family, "A359"),
+            ("XXXX", ModelSource::Fallback, "A320"),
+            ("ZZZZ", ModelSource::Fallback, "A320"),
+            ("SR22", ModelSource::Fallback, "C550"),
+            ("B763", ModelSource::Fallback, "A333"),
+            ("A124", ModelSource::Fallback, "A388"),
+        ];
+        for (icao, source, row) in cases {
+            let (got_source, rec) = resolve(icao);
+            assert_eq!((got_source, rec.icao), (source, row), "{icao}");
+        }
+    }
+
+    #[test]
+    fn every_fallback_row_is_in_the_table() {
+        assert_eq!(TYPES[A320_INDEX].icao, "A320");
+        for w in [
+            WakeCategory::Light,
+            WakeCategory::Medium,
+            WakeCategory::Heavy,
+            WakeCategory::Super,
+        ] {
+            assert!(lookup(w.fallback_icao()).is_some(), "{w:?}");
+        }
+        for (variant, row) in FAMILIES {
+            assert!(lookup(variant).is_none(), "{variant} has its own row");
+            assert!(lookup(row).is_some(), "{variant} -> {row}");
+        }
+        for (icao, _) in WAKE_CATEGORIES {
+            assert_eq!(resolve(icao).0, ModelSource::Fallback, "{icao}");
+        }
+    }
+
+    #[test]
+    fn widening_keeps_the_table_envelope_and_adds_the_state() {
+        let p = lookup("A320").expect("type").performance();
+        let fast = p.widened_to(491.0);
+        assert_eq!(
+            (fast.min_speed_kt, fast.max_speed_kt),
+            (p.min_speed_kt, 491.0)
+        );
+        let slow = p.widened_to(300.0);
+        assert_eq!(
+            (slow.min_speed_kt, slow.max_speed_kt),
+            (300.0, p.max_speed_kt)
+        );
+        assert_eq!(p.widened_to(450.0), p);
+        assert!(fast.invalid_field().is_none());
     }
 }
