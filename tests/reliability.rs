@@ -930,9 +930,9 @@ async fn extreme_but_valid_documents_are_solved_in_time() {
             "the largest acceleration",
             with(&|d| {
                 d["aircraft"][1]["performance"] = json!({
-                "min_speed_kt": 100, "max_speed_kt": 1200, "cruise_speed_kt": 1200,
+                "min_speed_kt": 100, "max_speed_kt": 700, "cruise_speed_kt": 700,
                 "accel_kt_per_s": 20, "decel_kt_per_s": 20, "cruise_fuel_kg_per_s": 1000});
-                d["aircraft"][1]["speed_kt"] = json!(1200);
+                d["aircraft"][1]["speed_kt"] = json!(700);
             }),
         ),
         (

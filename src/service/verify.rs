@@ -434,7 +434,9 @@ fn check_pair(a: &Track, b: &Track, sep: f64, samples: &mut u64) -> Result<f64, 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::wire::{AircraftAdvisoryDto, DiscretisationDto};
+    use crate::wire::{
+        AircraftAdvisoryDto, DiscretisationDto, ModelSourceName, PerformanceModelDto,
+    };
     use proptest::prelude::*;
 
     /// A leg of a hand-built trajectory: heading, start speed, acceleration, duration.
@@ -535,6 +537,10 @@ mod tests {
                 .iter()
                 .map(|(c, traj)| AircraftAdvisoryDto {
                     callsign: (*c).to_string(),
+                    performance_model: PerformanceModelDto {
+                        source: ModelSourceName::Type,
+                        model: "A320".into(),
+                    },
                     fuel_kg: 0.0,
                     extra_fuel_kg: 0.0,
                     exit_t_s: traj.last().map_or(0.0, |p| p.t_s),

@@ -7,7 +7,7 @@ pub mod performance;
 
 use crate::geometry::{self, GeoPoint, LocalProjection, PointNm};
 use crate::kinematics;
-pub use performance::{ModelSource, Performance, PerformanceModel};
+pub use performance::{ModelSource, Performance, PerformanceModel, MAX_TAS_KT};
 
 /// A position as given: in the local plane, or WGS84.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -177,10 +177,6 @@ pub struct Conflict {
 const MAX_COORD_NM: f64 = 1000.0;
 const MAX_DUE_S: f64 = 4.0 * 3600.0;
 
-/// The fastest true airspeed accepted. The fastest subsonic jets (Citation X, G650, B747 at
-/// MMO 0.92-0.935) fly about 540 kt TAS at altitude; 700 kt leaves a margin above them and
-/// still catches the commonest mistake, a speed in km/h (491 kt is 909 km/h).
-pub const MAX_TAS_KT: f64 = 700.0;
 /// The highest level accepted: above every airliner's and business jet's ceiling (51,000 ft).
 pub const MAX_ALTITUDE_FT: f64 = 60_000.0;
 /// The lowest level accepted: a pressure altitude, so below sea level on a high-pressure day;

@@ -39,6 +39,12 @@
 //!
 //! This module is data and arithmetic only.
 
+/// The fastest true airspeed accepted, as a state or as a model's top speed. The fastest
+/// subsonic jets (Citation X, G650, B747 at MMO 0.92-0.935) fly about 540 kt TAS at
+/// altitude; 700 kt leaves a margin above them and still catches the commonest mistake, a
+/// speed in km/h (491 kt is 909 km/h).
+pub const MAX_TAS_KT: f64 = 700.0;
+
 /// Curvature of the fuel-per-NM penalty around the cruise speed.
 pub const FUEL_SPEED_PENALTY: f64 = 2.0;
 
@@ -108,8 +114,8 @@ impl Performance {
         if self.min_speed_kt >= self.max_speed_kt {
             return Some(("min_speed_kt", "must be below max_speed_kt"));
         }
-        if self.max_speed_kt > 1200.0 {
-            return Some(("max_speed_kt", "must be at most 1200 kt"));
+        if self.max_speed_kt > MAX_TAS_KT {
+            return Some(("max_speed_kt", "must be at most 700 kt"));
         }
         if self.accel_kt_per_s > 20.0 {
             return Some(("accel_kt_per_s", "must be at most 20 kt/s"));
