@@ -691,7 +691,7 @@ async fn hostile_documents_are_refused_naming_the_field() {
             "accel_kt_per_s": 1e-300, "decel_kt_per_s": 1e-300, "cruise_fuel_kg_per_s": 1e-300})
             }),
             422,
-            "/aircraft/0/speed_kt",
+            "/aircraft/0/performance/min_speed_kt",
         ),
         (
             "duplicate top-level key",

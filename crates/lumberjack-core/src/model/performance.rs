@@ -45,6 +45,11 @@
 /// speed in km/h (491 kt is 909 km/h).
 pub const MAX_TAS_KT: f64 = 700.0;
 
+/// The slowest speed a model's envelope may reach: the slowest powered aircraft (microlights,
+/// airships) fly about 20 kt. Below it the figures are not an aircraft's, and the fuel model
+/// (quadratic in speed over cruise speed) would overflow for a state far above them.
+pub const MIN_MODEL_SPEED_KT: f64 = 20.0;
+
 /// Curvature of the fuel-per-NM penalty around the cruise speed.
 pub const FUEL_SPEED_PENALTY: f64 = 2.0;
 
@@ -110,6 +115,9 @@ impl Performance {
             if v <= 0.0 {
                 return Some((name, "must be positive"));
             }
+        }
+        if self.min_speed_kt < MIN_MODEL_SPEED_KT {
+            return Some(("min_speed_kt", "must be at least 20 kt"));
         }
         if self.min_speed_kt >= self.max_speed_kt {
             return Some(("min_speed_kt", "must be below max_speed_kt"));
@@ -461,5 +469,22 @@ mod tests {
         );
         assert_eq!(p.widened_to(450.0), p);
         assert!(fast.invalid_field().is_none());
+    }
+
+    #[test]
+    fn figures_no_aircraft_has_are_refused() {
+        let p = lookup("A320").expect("type").performance();
+        let crawl = Performance {
+            min_speed_kt: 1e-300,
+            cruise_speed_kt: 1e-300,
+            max_speed_kt: 1e-299,
+            ..p
+        };
+        assert_eq!(crawl.invalid_field().map(|f| f.0), Some("min_speed_kt"));
+        let rocket = Performance {
+            max_speed_kt: 701.0,
+            ..p
+        };
+        assert_eq!(rocket.invalid_field().map(|f| f.0), Some("max_speed_kt"));
     }
 }
