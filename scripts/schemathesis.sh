@@ -6,7 +6,8 @@
 #
 # Knobs (environment): SCHEMATHESIS_MAX_EXAMPLES (100), SCHEMATHESIS_TIMEOUT_S (300: a hard
 # bound on the whole run; the examples bound it well before that),
-# SCHEMATHESIS_SEED (1), LUMBERJACK_BIN (target/release/lumberjack, built when missing).
+# SCHEMATHESIS_SEED (1), LUMBERJACK_BIN (release/lumberjack in cargo's target directory, built
+# when missing).
 # Installs schemathesis through scripts/install-deps.sh when it is not there.
 #
 # The server runs with --deadline-max-s 1, so that every solve schemathesis manages to start
@@ -23,7 +24,10 @@ cd "$ROOT"
 MAX_EXAMPLES="${SCHEMATHESIS_MAX_EXAMPLES:-100}"
 TIMEOUT_S="${SCHEMATHESIS_TIMEOUT_S:-300}"
 SEED="${SCHEMATHESIS_SEED:-1}"
-BIN="${LUMBERJACK_BIN:-$ROOT/target/release/lumberjack}"
+# Cargo's target directory: `target/` unless CARGO_TARGET_DIR or the cargo config moves it.
+TARGET_DIR="$(cargo metadata --format-version 1 --no-deps \
+    | python3 -c 'import json, sys; print(json.load(sys.stdin)["target_directory"])')"
+BIN="${LUMBERJACK_BIN:-$TARGET_DIR/release/lumberjack}"
 
 log() { printf 'schemathesis.sh: %s\n' "$*"; }
 
