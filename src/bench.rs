@@ -403,6 +403,7 @@ fn run_methods(
     };
     let counts = instance.trajectory_counts();
     let mean = counts.iter().sum::<usize>() as f64 / counts.len().max(1) as f64;
+    let direct_fuel_kg = instance.direct_fuel_kg();
     let runs = methods
         .iter()
         .zip(skip)
@@ -418,7 +419,7 @@ fn run_methods(
                 cost_g: out.solution.map(|s| s.cost_g),
                 generation,
                 solve: t1.elapsed(),
-                direct_fuel_kg: instance.direct_fuel_kg(),
+                direct_fuel_kg,
             })
         })
         .collect();

@@ -33,15 +33,6 @@ pub enum Producer {
 }
 
 impl Producer {
-    /// Every producer, for contract tests over the wire's names.
-    pub const ALL: [Producer; 5] = [
-        Producer::Direct,
-        Producer::Solver(Solver::Exact),
-        Producer::Solver(Solver::SbfClassic),
-        Producer::Solver(Solver::Greedy),
-        Producer::Solver(Solver::Toulbar2),
-    ];
-
     /// The name in results and on the wire: `direct`, or the solver's name.
     pub fn name(self) -> &'static str {
         match self {

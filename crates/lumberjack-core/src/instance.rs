@@ -62,10 +62,6 @@ impl<'c> Instance<'c> {
         })
     }
 
-    pub fn conflict(&self) -> &'c Conflict {
-        self.conflict
-    }
-
     pub fn discretisation(&self) -> Discretisation {
         self.discretisation
     }
