@@ -7,8 +7,8 @@
 use lumberjack_core::anytime::{DriverStop, Improvement, Phase, Progress};
 use lumberjack_core::geometry::{GeoPoint, PointNm};
 use lumberjack_core::model::{
-    AircraftSpec, Conflict, ConflictSpec, Limits, ModelSource, Performance, PerformanceModel,
-    Position, ZoneSpec,
+    AircraftSpec, Conflict, ConflictSpec, Limits, ModelSource, MotionSpec, Performance,
+    PerformanceModel, Position, ZoneSpec,
 };
 use lumberjack_core::search::StopReason;
 use lumberjack_core::trajectory::{Discretisation, OrderKind};
@@ -82,7 +82,9 @@ pub struct AircraftRequest {
     pub type_code: String,
     pub position: PositionRequest,
     pub altitude_ft: f64,
-    pub speed_kt: f64,
+    /// True airspeed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed_kt: Option<f64>,
     pub exit: PositionRequest,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub exit_speed_kt: Option<f64>,
@@ -273,6 +275,7 @@ impl ConflictRequest {
                 exit_speed_kt: a.exit_speed_kt,
                 exit_by_s: a.exit_by_s,
                 performance: a.performance.map(Performance::from),
+                motion: MotionSpec::default(),
             });
         }
         let mut zones = Vec::with_capacity(self.forbidden_zones.len());
@@ -297,6 +300,7 @@ impl ConflictRequest {
                 .vertical_separation_ft
                 .unwrap_or(ConflictSpec::DEFAULT_VERTICAL_SEPARATION_FT),
             forbidden_zones: zones,
+            wind: None,
         })
     }
 
@@ -488,9 +492,10 @@ fn order_dto(kind: &OrderKind, t_s: f64, text: String) -> OrderDto {
             speed_change_pct: Some(f64::from(pct)),
             ..base
         },
-        OrderKind::DirectToExit {
+        OrderKind::Direct {
             heading_deg,
             speed_kt,
+            ..
         } => OrderDto {
             kind: "direct_to_exit",
             heading_deg: Some(heading_deg),

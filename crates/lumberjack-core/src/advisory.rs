@@ -3,7 +3,7 @@
 //! straight line at constant acceleration). Pure formatting: no search, no I/O.
 
 use crate::geometry::{self, GeoPoint, PointNm};
-use crate::model::{Conflict, PerformanceModel};
+use crate::model::{Conflict, PerformanceModel, Waypoint};
 use crate::separation;
 use crate::trajectory::{Order, OrderKind, TrajectorySet};
 
@@ -14,9 +14,16 @@ pub struct Breakpoint {
     pub position: PointNm,
     /// Set when the conflict was given in WGS84.
     pub geo: Option<GeoPoint>,
+    /// True airspeed.
     pub speed_kt: f64,
     /// Heading flown from this point on.
     pub heading_deg: f64,
+    pub alt_ft: f64,
+    /// Vertical rate from this point on, ft/min.
+    pub vertical_rate_fpm: f64,
+    /// Over the ground, from this point on (equal to the speed and heading in still air).
+    pub ground_speed_kt: f64,
+    pub track_deg: f64,
 }
 
 /// An order with its phrasing.
@@ -24,6 +31,8 @@ pub struct Breakpoint {
 pub struct SpokenOrder {
     pub order: Order,
     pub text: String,
+    /// The name of the route point a direct order goes to (see [`waypoint_name`]).
+    pub waypoint: Option<String>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -45,13 +54,29 @@ pub struct Advisory {
     pub aircraft: Vec<AircraftAdvisory>,
     pub total_fuel_kg: f64,
     pub extra_fuel_kg: f64,
-    /// Smallest horizontal distance between two aircraft that are not vertically separated;
-    /// `None` when there is no such pair.
+    /// Smallest horizontal distance between two aircraft while they are closer than the
+    /// vertical minimum; `None` when no pair ever is.
     pub min_separation_nm: Option<f64>,
+    /// False for a best-effort advisory: some pair loses separation (see `losses`).
+    pub separated: bool,
+    /// The losses of separation of the trajectories chosen (empty when separated).
+    pub losses: Vec<Loss>,
 }
 
-/// Phrases an order for `callsign`.
-pub fn phrase(callsign: &str, order: &Order, speed_before_kt: f64) -> String {
+/// A loss of separation between two aircraft: closer than both minima at once.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Loss {
+    /// Indices of the two aircraft, lower first.
+    pub pair: [usize; 2],
+    pub from_s: f64,
+    pub to_s: f64,
+    /// Smallest horizontal distance during the loss.
+    pub min_separation_nm: f64,
+}
+
+/// Phrases an order for `callsign`; `to` names the route points a direct order may go to
+/// (the aircraft's route, whose last point is the exit).
+pub fn phrase(callsign: &str, order: &Order, speed_before_kt: f64, to: &[Waypoint]) -> String {
     let turn = |deg: i16| {
         let side = if deg < 0 { "LEFT" } else { "RIGHT" };
         format!("TURN {side} {} DEGREES", deg.unsigned_abs())
@@ -69,13 +94,26 @@ pub fn phrase(callsign: &str, order: &Order, speed_before_kt: f64) -> String {
             speed_kt,
             ..
         } => format!("{callsign} {} AND {}", turn(turn_deg), speed(pct, speed_kt)),
-        OrderKind::DirectToExit { speed_kt, .. } => {
+        OrderKind::Direct {
+            to: k, speed_kt, ..
+        } => {
+            let name = waypoint_name(to, usize::from(k));
             if (speed_kt - speed_before_kt).abs() < 0.5 {
-                format!("{callsign} PROCEED DIRECT EXIT")
+                format!("{callsign} PROCEED DIRECT {name}")
             } else {
-                format!("{callsign} PROCEED DIRECT EXIT, SPEED {speed_kt:.0} KNOTS")
+                format!("{callsign} PROCEED DIRECT {name}, SPEED {speed_kt:.0} KNOTS")
             }
         }
+    }
+}
+
+/// What a controller calls route point `k`: its name, `EXIT` for an unnamed exit, `WP<k+1>`
+/// for an unnamed route point.
+pub fn waypoint_name(route: &[Waypoint], k: usize) -> String {
+    match route.get(k).and_then(|w| w.name.clone()) {
+        Some(name) => name,
+        None if k + 1 >= route.len() => "EXIT".to_string(),
+        None => format!("WP{}", k + 1),
     }
 }
 
@@ -94,12 +132,17 @@ pub fn build(conflict: &Conflict, sets: &[&TrajectorySet], choice: &[usize]) -> 
                 }
             }
             let p = leg.start;
+            let ground = leg.ground_velocity_kt(leg.t0_s);
             trajectory.push(Breakpoint {
                 t_s: leg.t0_s,
                 position: p,
                 geo: conflict.projection.map(|proj| proj.to_geo(p)),
                 speed_kt: leg.v0_kt,
                 heading_deg: geometry::heading_deg_of(&leg.dir),
+                alt_ft: leg.alt_ft,
+                vertical_rate_fpm: leg.rate_fpm,
+                ground_speed_kt: ground.norm(),
+                track_deg: geometry::heading_deg_of(&ground),
             });
             if leg.t0_s >= t.t_exit_s {
                 break;
@@ -111,7 +154,18 @@ pub fn build(conflict: &Conflict, sets: &[&TrajectorySet], choice: &[usize]) -> 
                 .iter()
                 .map(|o| SpokenOrder {
                     order: *o,
-                    text: phrase(&ac.callsign, o, t.leg_at(o.t_s - 1e-9).speed_at(o.t_s)),
+                    waypoint: match o.kind {
+                        OrderKind::Direct { to, .. } => {
+                            Some(waypoint_name(&ac.route, usize::from(to)))
+                        }
+                        _ => None,
+                    },
+                    text: phrase(
+                        &ac.callsign,
+                        o,
+                        t.leg_at(o.t_s - 1e-9).speed_at(o.t_s),
+                        &ac.route,
+                    ),
                 })
                 .collect()
         } else {
@@ -142,6 +196,8 @@ pub fn build(conflict: &Conflict, sets: &[&TrajectorySet], choice: &[usize]) -> 
         extra_fuel_kg: aircraft.iter().map(|a| a.extra_fuel_kg).sum(),
         aircraft,
         min_separation_nm: min_sep,
+        separated: true,
+        losses: Vec::new(),
     }
 }
 
@@ -162,7 +218,8 @@ mod tests {
                     turn_deg: -20,
                     heading_deg: 70.0
                 }),
-                450.0
+                450.0,
+                &[],
             ),
             "AFR123 TURN LEFT 20 DEGREES"
         );
@@ -173,18 +230,21 @@ mod tests {
                     pct: -5,
                     speed_kt: 430.0
                 }),
-                450.0
+                450.0,
+                &[],
             ),
             "AFR123 REDUCE SPEED TO 430 KNOTS"
         );
         assert_eq!(
             phrase(
                 "AFR123",
-                &o(OrderKind::DirectToExit {
+                &o(OrderKind::Direct {
+                    to: 0,
                     heading_deg: 90.0,
                     speed_kt: 450.0
                 }),
-                450.0
+                450.0,
+                &[],
             ),
             "AFR123 PROCEED DIRECT EXIT"
         );
@@ -197,7 +257,8 @@ mod tests {
                     pct: 10,
                     speed_kt: 480.0
                 }),
-                450.0
+                450.0,
+                &[],
             ),
             "AFR123 TURN RIGHT 10 DEGREES AND INCREASE SPEED TO 480 KNOTS"
         );
@@ -212,7 +273,7 @@ mod tests {
         for idx in 0..set.len() {
             let adv = build(&c, &[&set, &set], &[idx, idx]);
             let a = &adv.aircraft[0];
-            let (mut heading, mut pos, mut t) = (ac.direct_heading_deg(), ac.start, 0.0);
+            let (mut heading, mut pos, mut t) = (ac.heading_deg, ac.start, 0.0);
             let mut speed = ac.speed_kt;
             let mut target = ac.speed_kt;
             let orders: Vec<Order> = set.orders_of(idx).to_vec();
@@ -233,9 +294,10 @@ mod tests {
                                 heading = heading_deg;
                                 target = speed_kt;
                             }
-                            OrderKind::DirectToExit {
+                            OrderKind::Direct {
                                 heading_deg,
                                 speed_kt,
+                                ..
                             } => {
                                 heading = heading_deg;
                                 target = speed_kt;

@@ -9,7 +9,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::geometry::{direction_of_heading, PointNm, VectorNm};
 use crate::model::performance::lookup;
-use crate::model::{AircraftSpec, ConflictSpec, Position};
+use crate::model::{AircraftSpec, ConflictSpec, MotionSpec, Position};
 
 /// Noise amplitudes (uniform, symmetric).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -75,11 +75,12 @@ impl Draw {
             type_code: type_code.to_string(),
             position: Position::Plane(start),
             altitude_ft: 35_000.0,
-            speed_kt: speed,
+            speed_kt: Some(speed),
             exit: Position::Plane(exit),
             exit_speed_kt: None,
             exit_by_s: None,
             performance: perf,
+            motion: MotionSpec::default(),
         }
     }
 }
@@ -90,6 +91,7 @@ fn spec(aircraft: Vec<AircraftSpec>) -> ConflictSpec {
         separation_nm: ConflictSpec::DEFAULT_SEPARATION_NM,
         vertical_separation_ft: ConflictSpec::DEFAULT_VERTICAL_SEPARATION_FT,
         forbidden_zones: Vec::new(),
+        wind: None,
     }
 }
 
@@ -178,7 +180,7 @@ pub fn overtake(seed: u64, noise: Noise) -> ConflictSpec {
             p.min_speed_kt = b.min_speed_kt;
             p.max_speed_kt = b.max_speed_kt;
             a.speed_kt =
-                (b.cruise_speed_kt * if a.callsign == "SLW01" { 0.93 } else { 1.0 }).round();
+                Some((b.cruise_speed_kt * if a.callsign == "SLW01" { 0.93 } else { 1.0 }).round());
         }
     }
     spec(vec![slow, fast])

@@ -543,6 +543,9 @@ mod tests {
             dir: crate::geometry::direction_of_heading(heading),
             v0_kt: v,
             a_kt_per_s: a,
+            wind_kt: VectorNm::zeros(),
+            alt_ft: 35_000.0,
+            rate_fpm: 0.0,
         }
     }
 

@@ -3,10 +3,12 @@
 //! [`ModelError`] that names the aircraft (or zone) and the field, so that the edge can turn
 //! it into a JSON pointer. No I/O, no serde: the wire types live in the service.
 
+pub mod air;
+mod motion;
 pub mod performance;
 
 use crate::geometry::{self, GeoPoint, LocalProjection, PointNm};
-use crate::kinematics;
+pub use air::{Vertical, Waypoint, Wind, WindLayer};
 pub use performance::{ModelSource, Performance, PerformanceModel, MAX_TAS_KT};
 
 /// A position as given: in the local plane, or WGS84.
@@ -23,11 +25,45 @@ pub struct AircraftSpec {
     pub type_code: String,
     pub position: Position,
     pub altitude_ft: f64,
-    pub speed_kt: f64,
+    /// True airspeed; may be left out when `motion.ground_speed_kt` is given.
+    pub speed_kt: Option<f64>,
     pub exit: Position,
     pub exit_speed_kt: Option<f64>,
     pub exit_by_s: Option<f64>,
     pub performance: Option<Performance>,
+    pub motion: MotionSpec,
+}
+
+/// How an aircraft is moving and where it is going, beyond its position and level: all
+/// optional, and the default is the paper's aircraft (level, on course to its exit, free to
+/// manoeuvre).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct MotionSpec {
+    pub ground_speed_kt: Option<f64>,
+    /// Current ground track, degrees true.
+    pub track_deg: Option<f64>,
+    /// Points still ahead before the exit.
+    pub route: Vec<WaypointSpec>,
+    pub exit_name: Option<String>,
+    pub vertical_rate_fpm: Option<f64>,
+    pub cleared_level_ft: Option<f64>,
+    /// `manoeuvrable: false` on the wire: the aircraft keeps its nominal trajectory.
+    pub locked: bool,
+}
+
+/// A route point as requested.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WaypointSpec {
+    pub name: Option<String>,
+    pub position: Position,
+}
+
+/// A wind layer as requested; `base_ft` may be left out only in a single, uniform layer.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WindSpec {
+    pub base_ft: Option<f64>,
+    pub from_deg: f64,
+    pub speed_kt: f64,
 }
 
 /// A forbidden zone as requested.
@@ -44,6 +80,15 @@ pub struct ConflictSpec {
     pub separation_nm: f64,
     pub vertical_separation_ft: f64,
     pub forbidden_zones: Vec<ZoneSpec>,
+    /// `None`: still air.
+    pub wind: Option<WindSpecs>,
+}
+
+/// The wind as requested: one uniform wind, or layers each applying from its base up.
+#[derive(Debug, Clone, PartialEq)]
+pub enum WindSpecs {
+    Uniform(WindSpec),
+    Layers(Vec<WindSpec>),
 }
 
 impl ConflictSpec {
@@ -92,14 +137,35 @@ fn location_prefix(location: &Location) -> String {
     }
 }
 
+impl Location {
+    /// The RFC 6901 pointer of `field` here in the request document.
+    pub fn pointer(&self, field: &str) -> String {
+        match self {
+            Location::Conflict => format!("/{field}"),
+            Location::Aircraft { index, .. } => format!("/aircraft/{index}/{field}"),
+            Location::Zone { index } => format!("/forbidden_zones/{index}/{field}"),
+        }
+    }
+}
+
 impl ModelError {
     /// The RFC 6901 pointer of the offending field in the request document.
     pub fn pointer(&self) -> String {
-        match &self.location {
-            Location::Conflict => format!("/{}", self.field),
-            Location::Aircraft { index, .. } => format!("/aircraft/{index}/{}", self.field),
-            Location::Zone { index } => format!("/forbidden_zones/{index}/{}", self.field),
-        }
+        self.location.pointer(&self.field)
+    }
+}
+
+/// Something accepted that the response should mention, at a field of the request.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ModelWarning {
+    pub location: Location,
+    pub field: String,
+    pub message: String,
+}
+
+impl ModelWarning {
+    pub fn pointer(&self) -> String {
+        self.location.pointer(&self.field)
     }
 }
 
@@ -121,12 +187,27 @@ pub struct Aircraft {
     /// Which model the figures come from.
     pub performance_model: PerformanceModel,
     pub start: PointNm,
-    pub altitude_ft: f64,
+    /// True airspeed at `t = 0`.
     pub speed_kt: f64,
+    /// Heading flown at `t = 0`, degrees true: the one that keeps the reported (or the route's)
+    /// ground track in the wind at the aircraft's level.
+    pub heading_deg: f64,
+    /// True when the aircraft is on a heading (its reported track is not towards its next
+    /// route point): it holds that heading until an order changes it. Otherwise its
+    /// navigation flies the route.
+    pub on_heading: bool,
+    /// The points its navigation flies to, in order; the last one is the exit.
+    pub route: Vec<Waypoint>,
     pub exit: PointNm,
     pub exit_speed_kt: f64,
-    /// Latest time at the exit: the requested one, or [`DEFAULT_DUE_FACTOR`] times the direct
-    /// flight time.
+    pub vertical: Vertical,
+    /// False for locked traffic: it keeps its nominal trajectory, the others avoid it.
+    pub manoeuvrable: bool,
+    /// Time along the route to the exit at the current speed in the wind at the current level
+    /// (an estimate: it sets the resolution period and the default due time).
+    pub route_time_s: f64,
+    /// Latest time at the exit: the requested one, or [`DEFAULT_DUE_FACTOR`] times the
+    /// nominal flight time.
     pub due_s: f64,
     pub due_requested: bool,
 }
@@ -135,25 +216,41 @@ pub struct Aircraft {
 /// flight to reach its exit.
 pub const DEFAULT_DUE_FACTOR: f64 = 1.25;
 
+/// A reported track within this many degrees of the course to the next route point is the
+/// aircraft's own navigation flying its route (ADS-B tracks wander by a degree or two);
+/// beyond it, the aircraft is on a heading.
+pub const ON_ROUTE_TOLERANCE_DEG: f64 = 3.0;
+
+/// A ground speed given beside the true airspeed may differ from the one the wind triangle
+/// derives by this much before the response warns (kt): the reported wind is an estimate.
+pub const GROUND_SPEED_TOLERANCE_KT: f64 = 5.0;
+
+/// The strongest wind accepted, kt: above the strongest jet streams measured (about 230 kt).
+pub const MAX_WIND_KT: f64 = 250.0;
+
+/// The fastest climb or descent accepted, ft/min.
+pub const MAX_VERTICAL_RATE_FPM: f64 = 8_000.0;
+
+/// Most points in a route, and most wind layers.
+pub const MAX_ROUTE_POINTS: usize = 20;
+pub const MAX_WIND_LAYERS: usize = 20;
+
+/// A route point closer than this to the aircraft is being passed: it is dropped, with a
+/// warning.
+pub const PASSING_NM: f64 = 0.5;
+
+/// The resolution period is this fraction of each aircraft's flight time to its exit: orders
+/// after it would come when the aircraft is near its exit, too late to help.
+pub const RESOLUTION_FRACTION: f64 = 0.6;
+
 impl Aircraft {
-    pub fn direct_distance_nm(&self) -> f64 {
-        (self.exit - self.start).norm()
+    pub fn altitude_ft(&self) -> f64 {
+        self.vertical.altitude_ft
     }
 
-    /// Time of the direct flight: straight to the exit, changing speed at once to the exit
-    /// speed.
-    pub fn direct_time_s(&self) -> f64 {
-        kinematics::time_to_cover_s(
-            self.direct_distance_nm(),
-            self.speed_kt,
-            self.exit_speed_kt,
-            self.perf.accel_kt_per_s,
-            self.perf.decel_kt_per_s,
-        )
-    }
-
-    pub fn direct_heading_deg(&self) -> f64 {
-        geometry::heading_deg_of(&(self.exit - self.start))
+    /// The resolution period: orders are given within it.
+    pub fn resolution_period_s(&self) -> f64 {
+        RESOLUTION_FRACTION * self.route_time_s
     }
 }
 
@@ -170,6 +267,10 @@ pub struct Conflict {
     pub aircraft: Vec<Aircraft>,
     pub separation: SeparationMinima,
     pub zones: Vec<ForbiddenZone>,
+    pub wind: Wind,
+    /// What was accepted but deserves a word (a ground speed that disagrees with the wind
+    /// triangle, a route point being passed): the response carries them.
+    pub warnings: Vec<ModelWarning>,
     /// Set when the request was in WGS84: converts the outputs back.
     pub projection: Option<LocalProjection>,
 }
@@ -224,12 +325,14 @@ impl Conflict {
         };
         top.aircraft_count(spec.aircraft.len(), limits)?;
         let separation = top.minima(spec)?;
+        let wind = top.wind(spec.wind.as_ref())?;
         let plane = ToPlane {
             projection: Self::projection(spec),
         };
         let mut aircraft: Vec<Aircraft> = Vec::with_capacity(spec.aircraft.len());
+        let mut warnings = Vec::new();
         for (index, a) in spec.aircraft.iter().enumerate() {
-            let ac = validate_aircraft(index, a, &aircraft, &plane)?;
+            let ac = validate_aircraft(index, a, &aircraft, &plane, &wind, &mut warnings)?;
             aircraft.push(ac);
         }
         let zones = spec
@@ -242,6 +345,8 @@ impl Conflict {
             aircraft,
             separation,
             zones,
+            wind,
+            warnings,
             projection: plane.projection,
         })
     }
@@ -255,7 +360,8 @@ impl Conflict {
         };
         let mut points = Vec::new();
         for a in &spec.aircraft {
-            for p in [a.position, a.exit] {
+            let route = a.motion.route.iter().map(|w| w.position);
+            for p in [a.position, a.exit].into_iter().chain(route) {
                 if let Position::Geo(g) = p {
                     if g.lat_deg.is_finite() && g.lon_deg.is_finite() {
                         points.push(g);
@@ -266,11 +372,13 @@ impl Conflict {
         LocalProjection::around(&points)
     }
 
-    /// Aircraft that are vertically separated never conflict.
+    /// Aircraft whose level bands (current to cleared level) stay the vertical minimum apart
+    /// never conflict.
     pub fn vertically_separated(&self, i: usize, j: usize) -> bool {
-        (self.aircraft[i].altitude_ft - self.aircraft[j].altitude_ft).abs()
-            >= self.separation.vertical_ft
-            && self.separation.vertical_ft > 0.0
+        let (lo_i, hi_i) = self.aircraft[i].vertical.band_ft();
+        let (lo_j, hi_j) = self.aircraft[j].vertical.band_ft();
+        let gap_ft = (lo_j - hi_i).max(lo_i - hi_j);
+        gap_ft >= self.separation.vertical_ft && self.separation.vertical_ft > 0.0
     }
 }
 
@@ -366,12 +474,15 @@ impl ToPlane {
     }
 }
 
-/// Validates aircraft `index`; `earlier` are the aircraft before it, already valid.
+/// Validates aircraft `index`; `earlier` are the aircraft before it, already valid. What is
+/// accepted with a remark goes to `warnings`.
 fn validate_aircraft(
     index: usize,
     a: &AircraftSpec,
     earlier: &[Aircraft],
     plane: &ToPlane,
+    wind: &Wind,
+    warnings: &mut Vec<ModelWarning>,
 ) -> Result<Aircraft, ModelError> {
     let c = Checker {
         location: Location::Aircraft {
@@ -382,7 +493,7 @@ fn validate_aircraft(
     let callsign = c.callsign(&a.callsign, earlier)?;
     let (table_perf, performance_model) = c.performance(a)?;
     let start = plane.point(a.position, &c, "position")?;
-    let exit = plane.point(a.exit, &c, "exit")?;
+    let route = c.route(a, start, plane, warnings)?;
     let altitude_ft = c.range(
         "altitude_ft",
         a.altitude_ft,
@@ -390,31 +501,42 @@ fn validate_aircraft(
         MAX_ALTITUDE_FT,
         "ft",
     )?;
-    let speed_kt = c.airspeed("speed_kt", a.speed_kt)?;
-    let exit_speed_kt = c.airspeed("exit_speed_kt", a.exit_speed_kt.unwrap_or(speed_kt))?;
+    let vertical = c.vertical(&a.motion, altitude_ft)?;
+    let air = c.air_state(a, route[0].point - start, wind.at_kt(altitude_ft), warnings)?;
+    let exit_speed_kt = c.airspeed("exit_speed_kt", a.exit_speed_kt.unwrap_or(air.speed_kt))?;
     // The state is admissible whatever the table says: the envelope only bounds the orders.
-    let perf = table_perf.widened_to(speed_kt).widened_to(exit_speed_kt);
-    let dist = (exit - start).norm();
-    if dist < 1.0 {
-        return Err(c.err(
-            "exit",
-            format!("is {dist:.3} NM from the start; at least 1 NM"),
-        ));
-    }
+    let perf = table_perf
+        .widened_to(air.speed_kt)
+        .widened_to(exit_speed_kt);
+    let exit = route[route.len() - 1].point;
+    let route_time_s = motion::route_time_s(
+        start,
+        &route,
+        air.speed_kt,
+        exit_speed_kt,
+        &perf,
+        wind.at_kt(altitude_ft),
+    );
     let mut ac = Aircraft {
         callsign: callsign.to_string(),
         type_code: a.type_code.to_ascii_uppercase(),
         perf,
         performance_model,
         start,
-        altitude_ft,
-        speed_kt,
+        speed_kt: air.speed_kt,
+        heading_deg: air.heading_deg,
+        on_heading: air.on_heading,
+        route,
         exit,
         exit_speed_kt,
+        vertical,
+        manoeuvrable: !a.motion.locked,
+        route_time_s,
         due_s: 0.0,
         due_requested: a.exit_by_s.is_some(),
     };
-    ac.due_s = c.due_s(a.exit_by_s, ac.direct_time_s())?;
+    let nominal_s = motion::nominal_time_s(&ac, wind.at_kt(altitude_ft));
+    ac.due_s = c.due_s(a.exit_by_s, route_time_s, nominal_s)?;
     Ok(ac)
 }
 
@@ -478,28 +600,34 @@ impl Checker {
         Ok(v_kt)
     }
 
-    /// The latest time at the exit: the requested one when it leaves time for the direct
-    /// flight, else the default share of slack.
-    fn due_s(&self, exit_by_s: Option<f64>, direct_s: f64) -> Result<f64, ModelError> {
+    /// The latest time at the exit: the requested one when it leaves time for the flight
+    /// along the route, else the default share of slack over the nominal flight (which, for
+    /// an aircraft on a heading, holds it through the resolution period first).
+    fn due_s(
+        &self,
+        exit_by_s: Option<f64>,
+        route_s: f64,
+        nominal_s: f64,
+    ) -> Result<f64, ModelError> {
         match exit_by_s {
             Some(due) => {
                 self.range("exit_by_s", due, 1.0, MAX_DUE_S, "s")?;
-                if due < direct_s {
+                if due < route_s {
                     return Err(self.err(
                         "exit_by_s",
-                        format!("{due} s is earlier than the direct flight's arrival at {direct_s:.0} s"),
+                        format!("{due} s is earlier than the flight along the route, which arrives at {route_s:.0} s"),
                     ));
                 }
                 Ok(due)
             }
             None => {
-                if direct_s > MAX_DUE_S {
+                if route_s > MAX_DUE_S {
                     return Err(self.err(
                         "exit",
-                        format!("is {direct_s:.0} s away; at most {MAX_DUE_S} s"),
+                        format!("is {route_s:.0} s away; at most {MAX_DUE_S} s"),
                     ));
                 }
-                Ok(direct_s * DEFAULT_DUE_FACTOR)
+                Ok(route_s.max(nominal_s) * DEFAULT_DUE_FACTOR)
             }
         }
     }
@@ -596,11 +724,12 @@ pub(crate) mod tests {
             type_code: "A320".into(),
             position: plane(from.0, from.1),
             altitude_ft: 35_000.0,
-            speed_kt: 450.0,
+            speed_kt: Some(450.0),
             exit: plane(to.0, to.1),
             exit_speed_kt: None,
             exit_by_s: None,
             performance: None,
+            motion: MotionSpec::default(),
         }
     }
 
@@ -613,6 +742,7 @@ pub(crate) mod tests {
             separation_nm: 5.0,
             vertical_separation_ft: 1000.0,
             forbidden_zones: vec![],
+            wind: None,
         }
     }
 
@@ -626,14 +756,14 @@ pub(crate) mod tests {
     fn valid_crossing() {
         let c = Conflict::new(&crossing_spec(), &Limits::default()).expect("valid");
         assert_eq!(c.aircraft.len(), 2);
-        assert!((c.aircraft[0].direct_time_s() - 640.0).abs() < 1e-6);
+        assert!((c.aircraft[0].route_time_s - 640.0).abs() < 1e-6);
         assert!((c.aircraft[0].due_s - 800.0).abs() < 1e-6);
     }
 
     #[test]
     fn errors_name_the_field() {
         let mut s = crossing_spec();
-        s.aircraft[1].speed_kt = f64::NAN;
+        s.aircraft[1].speed_kt = Some(f64::NAN);
         assert_eq!(pointer_of(&s), "/aircraft/1/speed_kt");
 
         let mut s = crossing_spec();
@@ -683,9 +813,9 @@ pub(crate) mod tests {
     /// The crossing with aircraft 0 an A320 at `a320_kt` and aircraft 1 an E190 at `e190_kt`.
     fn fast_crossing(a320_kt: f64, e190_kt: f64) -> ConflictSpec {
         let mut s = crossing_spec();
-        s.aircraft[0].speed_kt = a320_kt;
+        s.aircraft[0].speed_kt = Some(a320_kt);
         s.aircraft[1].type_code = "E190".into();
-        s.aircraft[1].speed_kt = e190_kt;
+        s.aircraft[1].speed_kt = Some(e190_kt);
         s
     }
 
@@ -726,7 +856,7 @@ pub(crate) mod tests {
     fn only_the_physically_impossible_is_refused() {
         for (speed_kt, exit_speed_kt) in [(0.0, None), (-5.0, None), (800.0, None)] {
             let mut s = crossing_spec();
-            s.aircraft[1].speed_kt = speed_kt;
+            s.aircraft[1].speed_kt = Some(speed_kt);
             s.aircraft[1].exit_speed_kt = exit_speed_kt;
             assert_eq!(pointer_of(&s), "/aircraft/1/speed_kt", "{speed_kt}");
         }
@@ -745,13 +875,13 @@ pub(crate) mod tests {
             assert_eq!(pointer_of(&s), "/aircraft/0/altitude_ft", "{altitude_ft}");
         }
         let mut s = crossing_spec();
-        s.aircraft[0].speed_kt = 700.0;
+        s.aircraft[0].speed_kt = Some(700.0);
         s.aircraft[1].altitude_ft = -1_000.0;
         assert!(Conflict::new(&s, &Limits::default()).is_ok());
         let mut s = fast_crossing(450.0, 800.0);
         let e = Conflict::new(&s, &Limits::default()).expect_err("800 kt");
         assert!(e.reason.contains("700 kt"), "{e}");
-        s.aircraft[1].speed_kt = 0.0;
+        s.aircraft[1].speed_kt = Some(0.0);
         let e = Conflict::new(&s, &Limits::default()).expect_err("0 kt");
         assert!(e.reason.contains("positive"), "{e}");
     }
@@ -811,7 +941,7 @@ pub(crate) mod tests {
         });
         let c = Conflict::new(&s, &Limits::default()).expect("valid");
         assert!(c.projection.is_some());
-        assert!((c.aircraft[1].direct_distance_nm() - 60.0).abs() < 0.5);
+        assert!(((c.aircraft[1].exit - c.aircraft[1].start).norm() - 60.0).abs() < 0.5);
     }
 
     #[test]

@@ -140,7 +140,7 @@ pub fn generate(
     disc: &Discretisation,
     stop: &dyn Fn() -> bool,
 ) -> Generated {
-    let period_s = RESOLUTION_FRACTION * ac.direct_time_s();
+    let period_s = RESOLUTION_FRACTION * ac.route_time_s;
     let seg_s = (period_s / f64::from(disc.segments)).round().max(1.0);
     let slot_s = (0..=disc.segments).map(|k| f64::from(k) * seg_s).collect();
     let mut b = Builder {
@@ -158,13 +158,16 @@ pub fn generate(
     };
     b.out.leg_offsets.push(0);
     b.out.order_offsets.push(0);
-    let heading = ac.direct_heading_deg();
+    let heading = ac.heading_deg;
     b.legs.push(Leg {
         t0_s: 0.0,
         start: ac.start,
         dir: direction_of_heading(heading),
         v0_kt: ac.speed_kt,
         a_kt_per_s: 0.0,
+        wind_kt: crate::geometry::VectorNm::zeros(),
+        alt_ft: ac.altitude_ft(),
+        rate_fpm: 0.0,
     });
     let state = Clearance {
         heading_deg: heading,
@@ -268,6 +271,7 @@ impl Builder<'_> {
             dir: direction_of_heading(heading_deg),
             v0_kt: v,
             a_kt_per_s: a,
+            ..leg
         };
         if leg.t0_s == t_s {
             let k = self.legs.len() - 1;
@@ -464,7 +468,8 @@ impl Builder<'_> {
         self.order(state, t_s, heading, target);
         self.orders.push(Order {
             t_s,
-            kind: OrderKind::DirectToExit {
+            kind: OrderKind::Direct {
+                to: (ac.route.len() - 1) as u8,
                 heading_deg: heading,
                 speed_kt: target,
             },
@@ -585,13 +590,13 @@ mod tests {
             }
             assert!(matches!(
                 t.orders.last().map(|o| o.kind),
-                Some(OrderKind::DirectToExit { .. })
+                Some(OrderKind::Direct { .. })
             ));
             // Exactly one direct-to-exit, last; manoeuvres before it, in time order.
             let directs = t
                 .orders
                 .iter()
-                .filter(|o| matches!(o.kind, OrderKind::DirectToExit { .. }))
+                .filter(|o| matches!(o.kind, OrderKind::Direct { .. }))
                 .count();
             assert_eq!(directs, 1, "trajectory {i}: {:?}", t.orders);
             assert!(t.orders.windows(2).all(|w| w[0].t_s <= w[1].t_s));

@@ -10,7 +10,7 @@
 
 pub mod generate;
 
-use crate::geometry::{Direction, PointNm};
+use crate::geometry::{Direction, PointNm, VectorNm};
 use crate::kinematics;
 
 pub use generate::{generate, Generated, TrajectorySet};
@@ -47,9 +47,7 @@ pub const MAX_SPEED_CHANGE_PCT: i16 = 40;
 /// both (paper, Section 2).
 pub const COMBINED_MAX_SEGMENTS: u8 = 1;
 
-/// The resolution period is this fraction of each aircraft's direct flight time: orders after
-/// it would come when the aircraft is near its exit, too late to help.
-pub const RESOLUTION_FRACTION: f64 = 0.6;
+pub use crate::model::RESOLUTION_FRACTION;
 
 impl Discretisation {
     pub const fn new(segments: u8, max_orders: u8, granularity: u8) -> Self {
@@ -148,8 +146,14 @@ pub enum OrderKind {
         pct: i16,
         speed_kt: f64,
     },
-    /// Proceed direct to the exit on `heading_deg`, at `speed_kt`.
-    DirectToExit { heading_deg: f64, speed_kt: f64 },
+    /// Proceed direct to route point `to` (an index into the aircraft's `route`, whose last
+    /// point is the exit) on `heading_deg`, at `speed_kt`; the navigation then flies the rest
+    /// of the route. The final order of every trajectory.
+    Direct {
+        to: u8,
+        heading_deg: f64,
+        speed_kt: f64,
+    },
 }
 
 /// An order at a time.
@@ -161,31 +165,51 @@ pub struct Order {
 
 impl Order {
     pub fn is_manoeuvre(&self) -> bool {
-        !matches!(self.kind, OrderKind::DirectToExit { .. })
+        !matches!(self.kind, OrderKind::Direct { .. })
     }
 }
 
-/// A straight leg at constant acceleration, flown from `t0_s` until the next leg starts.
+/// A leg flown from `t0_s` until the next leg starts: a held heading, the true airspeed
+/// changing at a constant rate, a constant wind added, and a constant vertical rate. Over the
+/// ground it is a straight line when the speed is constant (a parabola's arc when it changes
+/// in a crosswind); legs break wherever one of these changes (an order, the end of a speed
+/// change, a route point, a level-off, a wind layer's base).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Leg {
     pub t0_s: f64,
     /// Position at `t0_s`.
     pub start: PointNm,
-    /// Direction of flight.
+    /// Heading, in the air mass.
     pub dir: Direction,
+    /// True airspeed at `t0_s`.
     pub v0_kt: f64,
     /// Signed, kt per second.
     pub a_kt_per_s: f64,
+    /// The air mass's motion, kt (east, north).
+    pub wind_kt: VectorNm,
+    /// Altitude at `t0_s`.
+    pub alt_ft: f64,
+    pub rate_fpm: f64,
 }
 
 impl Leg {
     pub fn position_at(&self, t_s: f64) -> PointNm {
-        let s = kinematics::distance_nm(self.v0_kt, self.a_kt_per_s, t_s - self.t0_s);
-        self.start + self.dir.into_inner() * s
+        let dt = t_s - self.t0_s;
+        let s = kinematics::distance_nm(self.v0_kt, self.a_kt_per_s, dt);
+        self.start + self.dir.into_inner() * s + self.wind_kt * (dt / 3600.0)
     }
 
+    /// True airspeed.
     pub fn speed_at(&self, t_s: f64) -> f64 {
         self.v0_kt + self.a_kt_per_s * (t_s - self.t0_s)
+    }
+
+    pub fn ground_velocity_kt(&self, t_s: f64) -> VectorNm {
+        self.dir.into_inner() * self.speed_at(t_s) + self.wind_kt
+    }
+
+    pub fn altitude_at(&self, t_s: f64) -> f64 {
+        self.alt_ft + self.rate_fpm * (t_s - self.t0_s) / 60.0
     }
 }
 
