@@ -1,6 +1,8 @@
 //! What leaves the solver for a controller: per aircraft, the orders as an ATC would say
-//! them, and the trajectory as breakpoints (the motion between two consecutive points is a
-//! straight line at constant acceleration). Pure formatting: no search, no I/O.
+//! them, and the trajectory as breakpoints, one per leg (between two consecutive points: the
+//! heading held, the true airspeed changing linearly, the wind added, the altitude linear;
+//! the last point is level and the motion goes on from it unchanged); and whether the set is
+//! separated, with its losses when it is not. Pure formatting: no search, no I/O.
 
 use crate::geometry::{self, GeoPoint, PointNm};
 use crate::model::{Conflict, PerformanceModel, Waypoint};
@@ -144,11 +146,9 @@ pub fn build(conflict: &Conflict, sets: &[&TrajectorySet], choice: &[usize]) -> 
                 ground_speed_kt: ground.norm(),
                 track_deg: geometry::heading_deg_of(&ground),
             });
-            if leg.t0_s >= t.t_exit_s {
-                break;
-            }
         }
-        let manoeuvres = t.orders.iter().any(Order::is_manoeuvre);
+        // An aircraft on a heading must be told to rejoin its route, even with no manoeuvre.
+        let manoeuvres = t.orders.iter().any(Order::is_manoeuvre) || ac.on_heading;
         let orders = if manoeuvres {
             t.orders
                 .iter()
@@ -181,31 +181,55 @@ pub fn build(conflict: &Conflict, sets: &[&TrajectorySet], choice: &[usize]) -> 
             exit_t_s: t.t_exit_s,
         });
     }
+    let (min_separation_nm, losses) = separation_of(conflict, sets, choice);
+    Advisory {
+        total_fuel_kg: aircraft.iter().map(|a| a.fuel_kg).sum(),
+        extra_fuel_kg: aircraft.iter().map(|a| a.extra_fuel_kg).sum(),
+        aircraft,
+        min_separation_nm,
+        separated: losses.is_empty(),
+        losses,
+    }
+}
+
+/// The smallest horizontal distance of a pair while vertically too close, and every loss of
+/// separation, at the conflict's own minima.
+fn separation_of(
+    conflict: &Conflict,
+    sets: &[&TrajectorySet],
+    choice: &[usize],
+) -> (Option<f64>, Vec<Loss>) {
+    let minima = conflict.separation;
     let mut min_sep: Option<f64> = None;
+    let mut losses = Vec::new();
     for i in 0..sets.len() {
         for j in (i + 1)..sets.len() {
             if conflict.vertically_separated(i, j) {
                 continue;
             }
-            let d = separation::min_distance_nm(sets[i].get(choice[i]), sets[j].get(choice[j]));
-            min_sep = Some(min_sep.map_or(d, |m: f64| m.min(d)));
+            let (a, b) = (sets[i].get(choice[i]), sets[j].get(choice[j]));
+            let d = separation::min_distance_nm(a, b, minima.vertical_ft);
+            if d.is_finite() {
+                min_sep = Some(min_sep.map_or(d, |m: f64| m.min(d)));
+            }
+            if d < minima.horizontal_nm {
+                losses.extend(separation::losses(a, b, minima).into_iter().map(|w| Loss {
+                    pair: [i, j],
+                    from_s: w.from_s,
+                    to_s: w.to_s,
+                    min_separation_nm: w.min_nm,
+                }));
+            }
         }
     }
-    Advisory {
-        total_fuel_kg: aircraft.iter().map(|a| a.fuel_kg).sum(),
-        extra_fuel_kg: aircraft.iter().map(|a| a.extra_fuel_kg).sum(),
-        aircraft,
-        min_separation_nm: min_sep,
-        separated: true,
-        losses: Vec::new(),
-    }
+    (min_sep, losses)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::model::tests::crossing_spec;
-    use crate::model::{Conflict, Limits};
+    use crate::model::{Conflict, Limits, Wind};
     use crate::trajectory::{generate, Discretisation};
 
     #[test]
@@ -269,7 +293,14 @@ mod tests {
     fn orders_replay_to_breakpoints() {
         let c = Conflict::new(&crossing_spec(), &Limits::default()).expect("valid");
         let ac = &c.aircraft[0];
-        let set = generate(ac, &[], &Discretisation::new(3, 2, 2), &|| false).set;
+        let set = generate(
+            ac,
+            &[],
+            &Wind::calm(),
+            &Discretisation::new(3, 2, 2),
+            &|| false,
+        )
+        .set;
         for idx in 0..set.len() {
             let adv = build(&c, &[&set, &set], &[idx, idx]);
             let a = &adv.aircraft[0];

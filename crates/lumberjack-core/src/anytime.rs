@@ -17,6 +17,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
 use crate::advisory::Advisory;
+use crate::best_effort::{best_effort, BestEffort};
 use crate::instance::Instance;
 use crate::model::Conflict;
 use crate::search::exact::{exact_shared, SharedBound};
@@ -30,6 +31,8 @@ pub enum Producer {
     /// The direct flights are already separated: no search, no orders.
     Direct,
     Solver(Solver),
+    /// No separated set exists: the best effort of [`crate::best_effort`].
+    BestEffort,
 }
 
 impl Producer {
@@ -38,6 +41,7 @@ impl Producer {
         match self {
             Producer::Direct => "direct",
             Producer::Solver(s) => s.name(),
+            Producer::BestEffort => "best_effort",
         }
     }
 }
@@ -187,6 +191,19 @@ struct Best {
     improvement: Option<Improvement>,
     /// The rung that produced it, to mark it optimal when that rung completes.
     rung: Option<usize>,
+    /// Set while the best is a best effort: the minimum its relaxed pairs keep, NM. Any
+    /// separated solution beats it, whatever its cost.
+    effort_kept_nm: Option<f64>,
+}
+
+impl Best {
+    /// The cost a separated solution must beat.
+    fn separated_cost(&self) -> i64 {
+        match (&self.improvement, self.effort_kept_nm) {
+            (Some(b), None) => b.cost_g,
+            _ => i64::MAX,
+        }
+    }
 }
 
 /// A solution offered to the driver, with where it comes from.
@@ -204,7 +221,7 @@ impl Driver<'_> {
         let Ok(mut best) = self.best.lock() else {
             return false;
         };
-        let current = best.improvement.as_ref().map_or(i64::MAX, |b| b.cost_g);
+        let current = best.separated_cost();
         let confirms = from.proven_optimal && sol.cost_g == current && best.rung == Some(from.rung);
         if sol.cost_g >= current && !confirms {
             return false;
@@ -224,7 +241,47 @@ impl Driver<'_> {
         best.pushed += 1;
         best.improvement = Some(imp);
         best.rung = Some(from.rung);
+        best.effort_kept_nm = None;
         true
+    }
+
+    /// Pushes a best effort if there is no separated solution yet and it keeps a larger
+    /// minimum than the last best effort, or the same one for less fuel.
+    fn offer_effort(&self, effort: &BestEffort, instance: &Instance<'_>, rung: usize) -> bool {
+        let Ok(mut best) = self.best.lock() else {
+            return false;
+        };
+        let better = match (&best.improvement, best.effort_kept_nm) {
+            (None, _) => true,
+            (Some(_), None) => false,
+            (Some(b), Some(kept)) => {
+                effort.kept_nm > kept + 1e-9
+                    || (effort.kept_nm >= kept - 1e-9 && effort.solution.cost_g < b.cost_g)
+            }
+        };
+        if !better {
+            return false;
+        }
+        let imp = Improvement {
+            producer: Producer::BestEffort,
+            discretisation: instance.discretisation(),
+            proven_optimal: false,
+            cost_g: effort.solution.cost_g,
+            advisory: instance.advisory(&effort.solution.choice),
+        };
+        self.sink.improvement(&imp);
+        best.pushed += 1;
+        best.improvement = Some(imp);
+        best.rung = Some(rung);
+        best.effort_kept_nm = Some(effort.kept_nm);
+        true
+    }
+
+    /// True while no separated solution has been found.
+    fn lacks_separated(&self) -> bool {
+        self.best
+            .lock()
+            .is_ok_and(|b| b.improvement.is_none() || b.effort_kept_nm.is_some())
     }
 
     fn progress(&self, p: Progress) {
@@ -415,6 +472,17 @@ fn run_rung(
         None => {
             if let Some(sol) = &outcome.best {
                 offer(sol, exact, true);
+            } else if driver.lacks_separated() {
+                // Proven: no separated set in this rung. Say the least bad one instead.
+                match best_effort(&instance, budget) {
+                    Ok(Some(effort)) => improved |= driver.offer_effort(&effort, &instance, rung),
+                    Ok(None) => {}
+                    Err(StopReason::Memory) => {}
+                    Err(r) => {
+                        abandon(r, counts, outcome.stats);
+                        return Err(r);
+                    }
+                }
             }
             driver.progress(Progress {
                 discretisation: disc,

@@ -11,7 +11,7 @@
 //! This module does no I/O and reads no clock: time limits are the [`Budget`]'s.
 
 use crate::advisory::{self, Advisory};
-use crate::model::Conflict;
+use crate::model::{Conflict, SeparationMinima};
 use crate::search::exact::exact_parallel;
 use crate::search::greedy::greedy;
 use crate::search::wcsp::{self, Toulbar2Answer};
@@ -23,6 +23,10 @@ use crate::trajectory::{generate, Discretisation, TrajectorySet};
 /// emitted advisory keeps a margin over the minimum when the independent verify re-checks it
 /// from its rounded breakpoints.
 pub const SOLVER_MARGIN_NM: f64 = 0.001;
+
+/// The same margin vertically, ft: a pair exactly at the vertical minimum is separated, and
+/// the solver treats it as not, so that the verify's own rounding cannot disagree.
+pub const SOLVER_MARGIN_FT: f64 = 1.0;
 
 /// The trajectory sets of every aircraft of a conflict at one discretisation.
 #[derive(Debug)]
@@ -45,7 +49,13 @@ impl<'c> Instance<'c> {
         let mut sets = Vec::with_capacity(conflict.aircraft.len());
         let mut bytes = 0;
         for aircraft in &conflict.aircraft {
-            let generated = generate(aircraft, &conflict.zones, &discretisation, &stop);
+            let generated = generate(
+                aircraft,
+                &conflict.zones,
+                &conflict.wind,
+                &discretisation,
+                &stop,
+            );
             if generated.interrupted {
                 budget.check()?;
             }
@@ -87,8 +97,17 @@ impl<'c> Instance<'c> {
 
     /// Step 2 on this instance, at the conflict's own separation plus [`SOLVER_MARGIN_NM`].
     pub fn separation(&self) -> Separation<'_> {
-        let check_nm = self.conflict.separation.horizontal_nm + SOLVER_MARGIN_NM;
-        Separation::new(self.conflict, self.sets(), check_nm)
+        let minima = self.conflict.separation;
+        let check = SeparationMinima {
+            horizontal_nm: minima.horizontal_nm + SOLVER_MARGIN_NM,
+            // A zero vertical minimum separates nobody, with or without the margin.
+            vertical_ft: if minima.vertical_ft > 0.0 {
+                minima.vertical_ft + SOLVER_MARGIN_FT
+            } else {
+                0.0
+            },
+        };
+        Separation::with_minima(self.conflict, self.sets(), check)
     }
 
     /// The advisory of one trajectory per aircraft (`choice[i]` of aircraft `i`).

@@ -1,10 +1,16 @@
 //! Step 2 of the method (paper, Section 2, "Step 2 - constraints graph generation"): are two
 //! trajectories of different aircraft separated at every instant?
 //!
+//! Separation is 3-D: a pair is in conflict only while it is closer than the horizontal
+//! minimum *and* than the vertical minimum at the same instant. On a pair of overlapping legs
+//! the altitude difference is linear in time, so the instants when the pair is vertically
+//! too close form one interval, found exactly; the horizontal test runs on that interval only.
+//!
 //! Two entry points:
-//! - [`min_distance_nm`]: the exact minimum horizontal distance over continuous time. Each
-//!   pair of overlapping legs gives a relative position that is quadratic in time, so the
-//!   squared distance is a quartic; its minimum is at an interval end or at a root of its
+//! - [`min_distance_nm`]: the exact minimum horizontal distance over continuous time while
+//!   vertically too close. Each pair of overlapping legs gives a relative position that is
+//!   quadratic in time (speeds change linearly, headings and winds are constant on a leg), so
+//!   the squared distance is a quartic; its minimum is at an interval end or at a root of its
 //!   cubic derivative, which is bracketed between the derivative's own turning points and
 //!   found by bisection. No close approach between sample points can be missed, because there
 //!   are no sample points.
@@ -17,7 +23,7 @@
 //! This module reads trajectories and nothing else.
 
 use crate::geometry::{PointNm, VectorNm};
-use crate::model::Conflict;
+use crate::model::{Conflict, SeparationMinima};
 use crate::trajectory::{Leg, TrajectoryRef, TrajectorySet};
 
 /// Number of time windows of the prefilter.
@@ -35,30 +41,59 @@ struct Relative {
 
 #[inline]
 fn relative(a: &Leg, b: &Leg, t0: f64, t1: f64) -> Relative {
-    let (pa, wa, qa) = leg_poly(a, t0);
-    let (pb, wb, qb) = leg_poly(b, t0);
-    let (ua, ub) = (a.dir.into_inner(), b.dir.into_inner());
+    let (pa, va, qa) = leg_poly(a, t0);
+    let (pb, vb, qb) = leg_poly(b, t0);
     Relative {
         d0: pa - pb,
-        d1: ua * wa - ub * wb,
-        d2: ua * qa - ub * qb,
+        d1: va - vb,
+        d2: qa - qb,
         len: t1 - t0,
     }
 }
 
-/// Position at `t0`, speed in NM/s at `t0`, and half the acceleration in NM/s^2.
+/// Ground position at `t0`, ground velocity in NM/s at `t0`, and half the acceleration in
+/// NM/s^2 (along the heading: the wind is constant on a leg).
 #[inline]
-fn leg_poly(l: &Leg, t0: f64) -> (PointNm, f64, f64) {
+fn leg_poly(l: &Leg, t0: f64) -> (PointNm, VectorNm, VectorNm) {
     let dt = t0 - l.t0_s;
+    let u = l.dir.into_inner();
     let s = (l.v0_kt * dt + 0.5 * l.a_kt_per_s * dt * dt) / 3600.0;
     (
-        l.start + l.dir.into_inner() * s,
-        (l.v0_kt + l.a_kt_per_s * dt) / 3600.0,
-        l.a_kt_per_s / 7200.0,
+        l.start + u * s + l.wind_kt * (dt / 3600.0),
+        (u * (l.v0_kt + l.a_kt_per_s * dt) + l.wind_kt) / 3600.0,
+        u * (l.a_kt_per_s / 7200.0),
     )
 }
 
+/// The part of `[t0, t1]` during which two legs are closer than `vert_ft` vertically (the
+/// whole of it when the minimum is zero: it then separates nobody); `None` when they never
+/// are. The altitude difference is linear in time, so this is one interval.
+#[inline]
+fn vertically_close(a: &Leg, b: &Leg, t0: f64, t1: f64, vert_ft: f64) -> Option<(f64, f64)> {
+    if vert_ft <= 0.0 {
+        return Some((t0, t1));
+    }
+    let dz0 = a.altitude_at(t0) - b.altitude_at(t0);
+    let k = (a.rate_fpm - b.rate_fpm) / 60.0;
+    if k == 0.0 {
+        return (dz0.abs() < vert_ft).then_some((t0, t1));
+    }
+    let (ta, tb) = (t0 + (vert_ft - dz0) / k, t0 + (-vert_ft - dz0) / k);
+    let (lo, hi) = (ta.min(tb).max(t0), ta.max(tb).min(t1));
+    (lo < hi).then_some((lo, hi))
+}
+
 impl Relative {
+    /// The same motion over `[s, e]` (relative times), restarted at `s`.
+    fn window(&self, s: f64, e: f64) -> Relative {
+        Relative {
+            d0: self.d0 + (self.d1 + self.d2 * s) * s,
+            d1: self.d1 + self.d2 * (2.0 * s),
+            d2: self.d2,
+            len: e - s,
+        }
+    }
+
     #[inline]
     fn dist2(&self, t: f64) -> f64 {
         let d = self.d0 + (self.d1 + self.d2 * t) * t;
@@ -176,13 +211,15 @@ impl Relative {
 }
 
 /// Walks the overlapping legs of two trajectories over `[t_from, t_to]`, calling `f` with
-/// each relative motion; stops early when `f` returns false.
+/// each relative motion while they are closer than `vert_ft` vertically; stops early when
+/// `f` returns false.
 #[inline]
 fn for_each_overlap(
     a: &[Leg],
     b: &[Leg],
     t_from: f64,
     t_to: f64,
+    vert_ft: f64,
     mut f: impl FnMut(&Relative) -> bool,
 ) -> bool {
     // Trajectories have a handful of legs: a forward scan beats a binary search.
@@ -199,8 +236,12 @@ fn for_each_overlap(
         let end_a = a.get(i + 1).map_or(f64::INFINITY, |l| l.t0_s);
         let end_b = b.get(j + 1).map_or(f64::INFINITY, |l| l.t0_s);
         let end = end_a.min(end_b).min(t_to);
-        if end > t && !f(&relative(&a[i], &b[j], t, end)) {
-            return false;
+        if end > t {
+            if let Some((lo, hi)) = vertically_close(&a[i], &b[j], t, end, vert_ft) {
+                if !f(&relative(&a[i], &b[j], lo, hi)) {
+                    return false;
+                }
+            }
         }
         t = end;
         if end_a <= end {
@@ -213,23 +254,131 @@ fn for_each_overlap(
     true
 }
 
-/// The exact minimum horizontal distance between two trajectories, from time 0 until the
-/// later of their exits.
-pub fn min_distance_nm(a: TrajectoryRef<'_>, b: TrajectoryRef<'_>) -> f64 {
+/// The exact minimum horizontal distance between two trajectories while they are closer than
+/// `vert_ft` vertically, from time 0 until the later of their exits (`INFINITY` when they
+/// never are).
+pub fn min_distance_nm(a: TrajectoryRef<'_>, b: TrajectoryRef<'_>, vert_ft: f64) -> f64 {
     let mut best = f64::INFINITY;
-    for_each_overlap(a.legs, b.legs, 0.0, a.t_exit_s.max(b.t_exit_s), |r| {
-        best = best.min(r.min_dist2());
-        true
-    });
+    for_each_overlap(
+        a.legs,
+        b.legs,
+        0.0,
+        a.t_exit_s.max(b.t_exit_s),
+        vert_ft,
+        |r| {
+            best = best.min(r.min_dist2());
+            true
+        },
+    );
     best.sqrt()
 }
 
-/// True when the two trajectories stay at least `sep_nm` apart.
-pub fn separated(a: TrajectoryRef<'_>, b: TrajectoryRef<'_>, sep_nm: f64) -> bool {
-    let sep2 = sep_nm * sep_nm;
-    for_each_overlap(a.legs, b.legs, 0.0, a.t_exit_s.max(b.t_exit_s), |r| {
+/// True when the two trajectories keep at least one of the two minima at every instant.
+pub fn separated(a: TrajectoryRef<'_>, b: TrajectoryRef<'_>, minima: SeparationMinima) -> bool {
+    let sep2 = minima.horizontal_nm * minima.horizontal_nm;
+    let t_to = a.t_exit_s.max(b.t_exit_s);
+    for_each_overlap(a.legs, b.legs, 0.0, t_to, minima.vertical_ft, |r| {
         r.min_dist2() >= sep2
     })
+}
+
+/// A stretch of time during which two trajectories are closer than both minima.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LossWindow {
+    pub from_s: f64,
+    pub to_s: f64,
+    /// The smallest horizontal distance during it.
+    pub min_nm: f64,
+}
+
+/// The losses of separation between two trajectories, in time order, adjacent stretches
+/// merged. Their ends are found by a 1 s scan refined by bisection to a millisecond: this is
+/// a report for the controller, the exact tests above decide compatibility.
+pub fn losses(
+    a: TrajectoryRef<'_>,
+    b: TrajectoryRef<'_>,
+    minima: SeparationMinima,
+) -> Vec<LossWindow> {
+    let sep2 = minima.horizontal_nm * minima.horizontal_nm;
+    let t_to = a.t_exit_s.max(b.t_exit_s);
+    let mut out: Vec<LossWindow> = Vec::new();
+    let mut t_piece = 0.0;
+    let (mut i, mut j) = (0, 0);
+    // Walk the pieces in the same order as `for_each_overlap`, keeping their absolute start.
+    while t_piece < t_to {
+        let end_a = a.legs.get(i + 1).map_or(f64::INFINITY, |l| l.t0_s);
+        let end_b = b.legs.get(j + 1).map_or(f64::INFINITY, |l| l.t0_s);
+        let end = end_a.min(end_b).min(t_to);
+        if end > t_piece {
+            let (la, lb) = (&a.legs[i], &b.legs[j]);
+            if let Some((lo, hi)) = vertically_close(la, lb, t_piece, end, minima.vertical_ft) {
+                let r = relative(la, lb, lo, hi);
+                if r.min_dist2() < sep2 {
+                    push_losses(&r, lo, sep2, &mut out);
+                }
+            }
+        }
+        t_piece = end;
+        if end_a <= end {
+            i += 1;
+        }
+        if end_b <= end {
+            j += 1;
+        }
+    }
+    out
+}
+
+/// Appends the stretches of `r` (starting at absolute time `t0`) closer than `sqrt(sep2)`,
+/// each with its exact minimum.
+fn push_losses(r: &Relative, t0: f64, sep2: f64, out: &mut Vec<LossWindow>) {
+    let inside = |t: f64| r.dist2(t) < sep2;
+    let refine = |mut lo: f64, mut hi: f64| {
+        // `inside` differs at lo and hi.
+        let at_lo = inside(lo);
+        for _ in 0..40 {
+            let mid = 0.5 * (lo + hi);
+            if inside(mid) == at_lo {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        0.5 * (lo + hi)
+    };
+    let mut close = |s: f64, e: f64| push_merged(out, t0 + s, t0 + e, r.window(s, e).min_dist2());
+    let steps = (r.len.ceil() as usize).max(1);
+    let at = |k: usize| (k as f64).min(r.len);
+    let mut start = inside(0.0).then_some(0.0);
+    for k in 1..=steps {
+        let (prev, t) = (at(k - 1), at(k));
+        match (start, inside(t)) {
+            (None, true) => start = Some(refine(prev, t)),
+            (Some(s), false) => {
+                close(s, refine(prev, t));
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    if let Some(s) = start {
+        close(s, r.len);
+    }
+}
+
+fn push_merged(out: &mut Vec<LossWindow>, from_s: f64, to_s: f64, min2: f64) {
+    let min_nm = min2.sqrt();
+    match out.last_mut() {
+        Some(l) if from_s - l.to_s < 1e-6 => {
+            l.to_s = to_s;
+            l.min_nm = l.min_nm.min(min_nm);
+        }
+        _ => out.push(LossWindow {
+            from_s,
+            to_s,
+            min_nm,
+        }),
+    }
 }
 
 /// Bounding boxes of one aircraft's trajectories over the prefilter's time windows.
@@ -284,7 +433,8 @@ fn boxes_of(set: &TrajectorySet, chunk_s: f64) -> Boxes {
         for k in 0..CHUNKS {
             let (w0, w1) = (k as f64 * chunk_s, (k + 1) as f64 * chunk_s);
             let mut bx = EMPTY_BOX;
-            // Speeds stay positive, so a leg's extent over a window is its two end points.
+            // A coordinate of a leg is monotone but where its velocity (linear in time) changes
+            // sign: the extent is the end points and those turning points.
             let mut add = |x: f64, y: f64| {
                 bx[0] = bx[0].min(x);
                 bx[1] = bx[1].min(y);
@@ -297,10 +447,10 @@ fn boxes_of(set: &TrajectorySet, chunk_s: f64) -> Boxes {
                 if s1 < s0 {
                     continue;
                 }
-                let p0 = l.position_at(s0);
-                let p1 = l.position_at(s1);
-                add(p0.x, p0.y);
-                add(p1.x, p1.y);
+                for t in [s0, s1].into_iter().chain(turning_points(*l, s0, s1)) {
+                    let p = l.position_at(t);
+                    add(p.x, p.y);
+                }
             }
             let u = &mut window_union[k];
             for d in 0..2 {
@@ -332,6 +482,22 @@ fn boxes_of(set: &TrajectorySet, chunk_s: f64) -> Boxes {
     }
 }
 
+/// The instants in `(s0, s1)` at which a coordinate of the leg's ground velocity is zero.
+fn turning_points(l: Leg, s0: f64, s1: f64) -> impl Iterator<Item = f64> {
+    let u = l.dir.into_inner();
+    let (a, v0, w) = (l.a_kt_per_s, l.v0_kt, l.wind_kt);
+    [(u.x, w.x), (u.y, w.y)]
+        .into_iter()
+        .filter_map(move |(uc, wc)| {
+            let rate = a * uc;
+            if rate == 0.0 {
+                return None;
+            }
+            let t = l.t0_s - (v0 * uc + wc) / rate;
+            (t > s0 && t < s1).then_some(t)
+        })
+}
+
 #[inline]
 fn box_gap2(a: &[f64; 4], b: &[f64; 4]) -> f64 {
     let dx = (a[0] - b[2]).max(b[0] - a[2]).max(0.0);
@@ -348,6 +514,13 @@ fn box_gap2_f32(a: &[f32; 4], b: &[f32; 4]) -> f64 {
     dx * dx + dy * dy
 }
 
+/// A pair's lower horizontal minimum, until a time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Relaxation {
+    sep2: f64,
+    until_s: f64,
+}
+
 /// Compatibility oracle over the trajectory sets of a conflict's aircraft.
 #[derive(Debug)]
 pub struct Separation<'a> {
@@ -356,6 +529,10 @@ pub struct Separation<'a> {
     chunk_s: f64,
     sep_nm: f64,
     sep2: f64,
+    /// `relaxed[i * n + j]`: a lower horizontal minimum the pair keeps instead, until a time
+    /// (a best effort for pairs that cannot keep the full one); `None` for most pairs.
+    relaxed: Vec<Option<Relaxation>>,
+    vert_ft: f64,
     /// `live[i * n + j]`: the windows in which some trajectory of `i` may come within the
     /// minimum of some trajectory of `j`. Empty when the two can never conflict (vertically
     /// separated, or always far apart).
@@ -363,8 +540,24 @@ pub struct Separation<'a> {
 }
 
 impl<'a> Separation<'a> {
-    /// Builds the oracle. `check_sep_nm` is the distance that compatible pairs must keep.
+    /// Builds the oracle. `check_sep_nm` is the horizontal distance that compatible pairs must
+    /// keep; vertically, the conflict's own minimum.
     pub fn new(conflict: &Conflict, sets: Vec<&'a TrajectorySet>, check_sep_nm: f64) -> Self {
+        let minima = SeparationMinima {
+            horizontal_nm: check_sep_nm,
+            vertical_ft: conflict.separation.vertical_ft,
+        };
+        Self::with_minima(conflict, sets, minima)
+    }
+
+    /// Builds the oracle for pairs that must keep `minima` (one of the two at every instant).
+    pub fn with_minima(
+        conflict: &Conflict,
+        sets: Vec<&'a TrajectorySet>,
+        minima: SeparationMinima,
+    ) -> Self {
+        let check_sep_nm = minima.horizontal_nm;
+        let vert_ft = minima.vertical_ft;
         let horizon_s = sets
             .iter()
             .flat_map(|s| s.t_exit_s.iter().copied())
@@ -378,7 +571,7 @@ impl<'a> Separation<'a> {
         for i in 0..n {
             for j in 0..n {
                 if i == j
-                    || conflict.vertically_separated(i, j)
+                    || bands_apart(conflict, i, j, vert_ft)
                     || box_gap2(&boxes[i].union, &boxes[j].union) >= sep2
                 {
                     continue;
@@ -397,12 +590,46 @@ impl<'a> Separation<'a> {
             chunk_s,
             sep_nm: check_sep_nm,
             sep2,
+            relaxed: vec![None; n * n],
+            vert_ft,
             live,
         }
     }
 
     pub fn separation_nm(&self) -> f64 {
         self.sep_nm
+    }
+
+    pub fn vertical_ft(&self) -> f64 {
+        self.vert_ft
+    }
+
+    /// Lowers the horizontal minimum of `pairs` to `sep_nm` until `until_s`, the full one
+    /// applying after it (a best effort for pairs that cannot keep the full one from the
+    /// start). The prefilter keeps the full minimum: a larger one only sends more windows to
+    /// the exact test.
+    pub fn relax(&mut self, pairs: &[(usize, usize)], sep_nm: f64, until_s: f64) {
+        let n = self.sets.len();
+        let r = Relaxation {
+            sep2: sep_nm.min(self.sep_nm).powi(2),
+            until_s,
+        };
+        for &(i, j) in pairs {
+            self.relaxed[i * n + j] = Some(r);
+            self.relaxed[j * n + i] = Some(r);
+        }
+    }
+
+    /// The exact test of one window `[w0, w1]` of a pair, with its relaxation if it has one.
+    #[inline]
+    fn window_separated(&self, pair: usize, a: &[Leg], b: &[Leg], w0: f64, w1: f64) -> bool {
+        let v = self.vert_ft;
+        let Some(rx) = self.relaxed[pair] else {
+            return for_each_overlap(a, b, w0, w1, v, |r| r.separated(self.sep2));
+        };
+        let mid = rx.until_s.clamp(w0, w1);
+        (mid <= w0 || for_each_overlap(a, b, w0, mid, v, |r| r.separated(rx.sep2)))
+            && (mid >= w1 || for_each_overlap(a, b, mid, w1, v, |r| r.separated(self.sep2)))
     }
 
     pub fn aircraft(&self) -> usize {
@@ -422,7 +649,9 @@ impl<'a> Separation<'a> {
     /// minimum at all times.
     #[inline]
     pub fn compatible(&self, i: usize, a: usize, j: usize, b: usize) -> bool {
-        let live = &self.live[i * self.sets.len() + j];
+        let pair = i * self.sets.len() + j;
+        let live = &self.live[pair];
+        let sep2 = self.sep2;
         if live.is_empty() {
             return true;
         }
@@ -438,14 +667,12 @@ impl<'a> Separation<'a> {
             if box_gap2_f32(
                 &bi.by_trajectory[a * CHUNKS + k],
                 &bj.by_trajectory[b * CHUNKS + k],
-            ) >= self.sep2
+            ) >= sep2
             {
                 continue;
             }
             let w1 = (w0 + self.chunk_s).min(t_to);
-            if !for_each_overlap(si.legs_of(a), sj.legs_of(b), w0, w1, |r| {
-                r.separated(self.sep2)
-            }) {
+            if !self.window_separated(pair, si.legs_of(a), sj.legs_of(b), w0, w1) {
                 return false;
             }
         }
@@ -461,7 +688,9 @@ impl<'a> Separation<'a> {
     /// `b` are compared in one sequential pass per window, and only the windows where they
     /// touch get the exact test.
     pub fn fill_row(&self, i: usize, a: usize, j: usize, mask: &[u64], out: &mut [u64]) -> u64 {
-        let live = &self.live[i * self.sets.len() + j];
+        let pair = i * self.sets.len() + j;
+        let live = &self.live[pair];
+        let sep2 = self.sep2;
         // The mask may cover only a prefix of the set (the search cuts domains by cost).
         let len = self.sets[j].len().min(mask.len() * 64);
         let count: u64 = mask.iter().map(|w| u64::from(w.count_ones())).sum();
@@ -496,7 +725,7 @@ impl<'a> Separation<'a> {
             let ba = bi.boxes[k * bi.len + a];
             let row = &bj.boxes[k * bj.len..k * bj.len + len];
             for ((t, bb), &te) in touching.iter_mut().zip(row).zip(te_b) {
-                let near = box_gap2_f32(&ba, bb) < self.sep2 && (w0 < te_a || w0 < te);
+                let near = box_gap2_f32(&ba, bb) < sep2 && (w0 < te_a || w0 < te);
                 *t |= u32::from(near) << k;
             }
         }
@@ -514,8 +743,7 @@ impl<'a> Separation<'a> {
                     windows &= windows - 1;
                     let w0 = k as f64 * self.chunk_s;
                     let w1 = (w0 + self.chunk_s).min(t_to);
-                    ok =
-                        for_each_overlap(legs_a, sj.legs_of(b), w0, w1, |r| r.separated(self.sep2));
+                    ok = self.window_separated(pair, legs_a, sj.legs_of(b), w0, w1);
                 }
                 if ok {
                     out[w] |= 1u64 << (b % 64);
@@ -527,14 +755,28 @@ impl<'a> Separation<'a> {
 
     /// The exact minimum distance between two trajectories of different aircraft.
     pub fn min_distance_nm(&self, i: usize, a: usize, j: usize, b: usize) -> f64 {
-        min_distance_nm(self.sets[i].get(a), self.sets[j].get(b))
+        min_distance_nm(self.sets[i].get(a), self.sets[j].get(b), self.vert_ft)
     }
+}
+
+/// True when the level bands of two aircraft (from their level to their cleared level) stay
+/// `vert_ft` apart: they can never be vertically too close (a zero minimum separates nobody).
+fn bands_apart(conflict: &Conflict, i: usize, j: usize, vert_ft: f64) -> bool {
+    vert_ft > 0.0 && conflict.vertical_gap_ft(i, j) >= vert_ft
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    /// Minima for level legs at one altitude: only the horizontal one matters.
+    fn horizontal(nm: f64) -> SeparationMinima {
+        SeparationMinima {
+            horizontal_nm: nm,
+            vertical_ft: 1000.0,
+        }
+    }
 
     fn leg(t0: f64, x: f64, y: f64, heading: f64, v: f64, a: f64) -> Leg {
         Leg {
@@ -588,6 +830,87 @@ mod tests {
             .fold(f64::INFINITY, f64::min)
     }
 
+    /// Legs with a wind and vertical rates: `pieces` are (duration, heading, accel, rate).
+    fn random_legs_3d(
+        start: (f64, f64, f64),
+        pieces: Vec<(f64, f64, f64, f64)>,
+        v0: f64,
+        wind_kt: VectorNm,
+    ) -> (Vec<Leg>, f64) {
+        let mut legs = Vec::new();
+        let (mut t, mut v) = (0.0, v0);
+        let (mut p, mut alt) = (PointNm::new(start.0, start.1), start.2);
+        for (dur, heading, a, rate) in pieces {
+            let a = if v + a * dur < 150.0 { 0.0 } else { a };
+            let l = Leg {
+                wind_kt,
+                alt_ft: alt,
+                rate_fpm: rate,
+                ..leg(t, p.x, p.y, heading, v, a)
+            };
+            p = l.position_at(t + dur);
+            v = l.speed_at(t + dur);
+            alt = l.altitude_at(t + dur);
+            legs.push(l);
+            t += dur;
+        }
+        (legs, t)
+    }
+
+    proptest! {
+        /// In 3-D with wind, the exact minimum (horizontal distance while vertically closer
+        /// than the minimum) matches dense sampling of the same definition.
+        #[test]
+        fn exact_3d_min_matches_dense_sampling(
+            a0 in (-30.0..30.0f64, -30.0..30.0f64, 33_000.0..37_000.0f64),
+            b0 in (-30.0..30.0f64, -30.0..30.0f64, 33_000.0..37_000.0f64),
+            pa in prop::collection::vec(
+                (20.0..200.0f64, 0.0..360.0f64, -1.0..1.0f64, -2_000.0..2_000.0f64), 1..4),
+            pb in prop::collection::vec(
+                (20.0..200.0f64, 0.0..360.0f64, -1.0..1.0f64, -2_000.0..2_000.0f64), 1..4),
+            wind in (-120.0..120.0f64, -120.0..120.0f64),
+        ) {
+            let w = VectorNm::new(wind.0, wind.1);
+            let (la, ea) = random_legs_3d(a0, pa, 430.0, w);
+            let (lb, eb) = random_legs_3d(b0, pb, 450.0, w);
+            let t_end = ea.max(eb);
+            let ta = TrajectoryRef { legs: &la, orders: &[], t_exit_s: t_end, fuel_kg: 0.0 };
+            let tb = TrajectoryRef { legs: &lb, orders: &[], t_exit_s: t_end, fuel_kg: 0.0 };
+            let exact = min_distance_nm(ta, tb, 1000.0);
+            let steps = 40_000;
+            let mut sampled = f64::INFINITY;
+            for k in 0..=steps {
+                let t = t_end * k as f64 / steps as f64;
+                let dz = ta.leg_at(t).altitude_at(t) - tb.leg_at(t).altitude_at(t);
+                if dz.abs() < 1000.0 {
+                    sampled = sampled.min((ta.position_at(t) - tb.position_at(t)).norm());
+                }
+            }
+            // The exact value is never above what sampling sees; sampling misses at most a
+            // step's worth of relative motion (closing speed <= ~1300 kt).
+            prop_assert!(exact <= sampled + 1e-9, "exact {exact} > sampled {sampled}");
+            if sampled.is_finite() {
+                let step_nm = t_end / steps as f64 * 1300.0 / 3600.0;
+                // Where the vertical distance crosses the minimum, a stretch shorter than a
+                // step may be unseen by sampling: the upper check holds away from crossings.
+                prop_assert!(sampled - exact <= step_nm + 1e-6 || vertical_edge(&ta, &tb, 1000.0),
+                    "exact {exact} vs sampled {sampled}");
+            }
+        }
+    }
+
+    /// True when the pair's vertical distance crosses the minimum: the sampled minimum may then
+    /// sit far from the exact one at the crossing instant, by up to the distance covered in
+    /// the step around it.
+    fn vertical_edge(a: &TrajectoryRef<'_>, b: &TrajectoryRef<'_>, vert_ft: f64) -> bool {
+        let n = 2_000;
+        let t_end = a.t_exit_s;
+        let close =
+            |t: f64| (a.leg_at(t).altitude_at(t) - b.leg_at(t).altitude_at(t)).abs() < vert_ft;
+        (1..=n)
+            .any(|k| close(t_end * (k - 1) as f64 / n as f64) != close(t_end * k as f64 / n as f64))
+    }
+
     #[test]
     fn head_on_meets() {
         let a = [leg(0.0, -10.0, 0.0, 90.0, 360.0, 0.0)];
@@ -604,9 +927,9 @@ mod tests {
             t_exit_s: 200.0,
             fuel_kg: 0.0,
         };
-        assert!((min_distance_nm(ta, tb) - 1.0).abs() < 1e-12);
-        assert!(!separated(ta, tb, 5.0));
-        assert!(separated(ta, tb, 0.9));
+        assert!((min_distance_nm(ta, tb, 1000.0) - 1.0).abs() < 1e-12);
+        assert!(!separated(ta, tb, horizontal(5.0)));
+        assert!(separated(ta, tb, horizontal(0.9)));
     }
 
     #[test]
@@ -626,7 +949,7 @@ mod tests {
             t_exit_s: 100.0,
             fuel_kg: 0.0,
         };
-        assert!((min_distance_nm(ta, tb) - 0.01).abs() < 1e-9);
+        assert!((min_distance_nm(ta, tb, 1000.0) - 0.01).abs() < 1e-9);
     }
 
     proptest! {
@@ -643,7 +966,7 @@ mod tests {
             let t_end = ea.max(eb);
             let ta = TrajectoryRef { legs: &la, orders: &[], t_exit_s: t_end, fuel_kg: 0.0 };
             let tb = TrajectoryRef { legs: &lb, orders: &[], t_exit_s: t_end, fuel_kg: 0.0 };
-            let exact = min_distance_nm(ta, tb);
+            let exact = min_distance_nm(ta, tb, 1000.0);
             // Dense sampling: the true minimum is between the sampled one and the sampled
             // one minus the largest relative motion in half a step.
             let steps = 100_000;
@@ -674,7 +997,12 @@ mod tests {
             let sets: Vec<_> = c
                 .aircraft
                 .iter()
-                .map(|a| generate(a, &c.zones, &Discretisation::new(3, 2, 1), &|| false).set)
+                .map(|a| {
+                    generate(a, &c.zones, &c.wind, &Discretisation::new(3, 2, 1), &|| {
+                        false
+                    })
+                    .set
+                })
                 .collect();
             let sep = Separation::new(&c, sets.iter().collect(), 5.0);
             let n = sets.len();
@@ -693,7 +1021,8 @@ mod tests {
                         let mut out = vec![0u64; mask.len()];
                         sep.fill_row(i, a, j, &mask, &mut out);
                         for b in 0..len {
-                            let exact = min_distance_nm(sets[i].get(a), sets[j].get(b)) >= 5.0;
+                            let exact =
+                                min_distance_nm(sets[i].get(a), sets[j].get(b), 1000.0) >= 5.0;
                             let fast = sep.compatible(i, a, j, b);
                             let row = out[b / 64] >> (b % 64) & 1 == 1;
                             assert_eq!(fast, exact, "seed {seed} {i}/{a} {j}/{b}");

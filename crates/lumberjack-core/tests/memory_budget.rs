@@ -46,7 +46,7 @@ fn roundabout(aircraft: usize) -> Conflict {
 fn sets_at(c: &Conflict, d: Discretisation) -> Vec<TrajectorySet> {
     c.aircraft
         .iter()
-        .map(|a| generate(a, &c.zones, &d, &|| false).set)
+        .map(|a| generate(a, &c.zones, &c.wind, &d, &|| false).set)
         .collect()
 }
 
@@ -134,7 +134,8 @@ fn a_search_over_the_memory_budget_abandons_its_rung_and_the_solve_goes_on() {
     let after = Discretisation::new(2, 1, 1);
     let ladder = [heavy, after];
     let heavy_sets = sets_bytes(&c, heavy);
-    let limit_bytes = heavy_sets + heavy_sets / 4;
+    // Legs are 88 bytes (wind and altitude on each): an eighth over the sets is below the memo.
+    let limit_bytes = heavy_sets + heavy_sets / 8;
     assert!(sets_bytes(&c, after) < limit_bytes / 100);
 
     let sink = Collect::default();

@@ -375,10 +375,16 @@ impl Conflict {
     /// Aircraft whose level bands (current to cleared level) stay the vertical minimum apart
     /// never conflict.
     pub fn vertically_separated(&self, i: usize, j: usize) -> bool {
+        self.vertical_gap_ft(i, j) >= self.separation.vertical_ft
+            && self.separation.vertical_ft > 0.0
+    }
+
+    /// The vertical distance between the level bands (current to cleared level) of two
+    /// aircraft; negative when the bands overlap.
+    pub fn vertical_gap_ft(&self, i: usize, j: usize) -> f64 {
         let (lo_i, hi_i) = self.aircraft[i].vertical.band_ft();
         let (lo_j, hi_j) = self.aircraft[j].vertical.band_ft();
-        let gap_ft = (lo_j - hi_i).max(lo_i - hi_j);
-        gap_ft >= self.separation.vertical_ft && self.separation.vertical_ft > 0.0
+        (lo_j - hi_i).max(lo_i - hi_j)
     }
 }
 
@@ -817,6 +823,111 @@ pub(crate) mod tests {
         s.aircraft[1].type_code = "E190".into();
         s.aircraft[1].speed_kt = Some(e190_kt);
         s
+    }
+
+    #[test]
+    fn the_motion_fields_are_checked_with_their_pointers() {
+        let with = |f: &dyn Fn(&mut ConflictSpec)| {
+            let mut s = crossing_spec();
+            f(&mut s);
+            pointer_of(&s)
+        };
+        type Edit<'a> = &'a dyn Fn(&mut ConflictSpec);
+        let cases: [(Edit, &str); 9] = [
+            (
+                &|s| s.aircraft[0].motion.vertical_rate_fpm = Some(1_500.0),
+                "/aircraft/0/cleared_level_ft",
+            ),
+            (
+                &|s| {
+                    s.aircraft[0].motion.vertical_rate_fpm = Some(-1_500.0);
+                    s.aircraft[0].motion.cleared_level_ft = Some(37_000.0);
+                },
+                "/aircraft/0/vertical_rate_fpm",
+            ),
+            (
+                &|s| s.aircraft[1].motion.vertical_rate_fpm = Some(9_000.0),
+                "/aircraft/1/vertical_rate_fpm",
+            ),
+            (
+                &|s| s.aircraft[1].motion.track_deg = Some(400.0),
+                "/aircraft/1/track_deg",
+            ),
+            (
+                &|s| {
+                    s.aircraft[1].speed_kt = None;
+                },
+                "/aircraft/1/speed_kt",
+            ),
+            (
+                &|s| s.aircraft[0].motion.exit_name = Some("TOO LONG NAME".into()),
+                "/aircraft/0/exit/name",
+            ),
+            (
+                &|s| {
+                    s.wind = Some(WindSpecs::Uniform(WindSpec {
+                        base_ft: None,
+                        from_deg: 90.0,
+                        speed_kt: 300.0,
+                    }))
+                },
+                "/wind/speed_kt",
+            ),
+            (
+                &|s| {
+                    s.wind = Some(WindSpecs::Layers(vec![
+                        WindSpec {
+                            base_ft: Some(0.0),
+                            from_deg: 90.0,
+                            speed_kt: 30.0,
+                        },
+                        WindSpec {
+                            base_ft: None,
+                            from_deg: 90.0,
+                            speed_kt: 30.0,
+                        },
+                    ]))
+                },
+                "/wind/1/base_ft",
+            ),
+            (
+                &|s| {
+                    s.aircraft[0].motion.route = vec![WaypointSpec {
+                        name: Some("ABC".into()),
+                        position: plane(2000.0, 0.0),
+                    }]
+                },
+                "/aircraft/0/route/0/x_nm",
+            ),
+        ];
+        for (f, want) in cases {
+            assert_eq!(with(f), want);
+        }
+    }
+
+    #[test]
+    fn a_real_state_is_taken_as_it_is() {
+        let mut s = crossing_spec();
+        // ADS-B noise on the rate of a level aircraft, a track a degree off its course, and a
+        // ground speed with a 60 kt tailwind.
+        s.aircraft[0].motion.vertical_rate_fpm = Some(64.0);
+        s.aircraft[0].motion.track_deg = Some(91.0);
+        s.aircraft[0].speed_kt = None;
+        s.aircraft[0].motion.ground_speed_kt = Some(510.0);
+        s.aircraft[1].motion.ground_speed_kt = Some(300.0);
+        s.wind = Some(WindSpecs::Uniform(WindSpec {
+            base_ft: None,
+            from_deg: 270.0,
+            speed_kt: 60.0,
+        }));
+        let c = Conflict::new(&s, &Limits::default()).expect("valid");
+        let a = &c.aircraft[0];
+        assert!(a.vertical.is_level() && !a.on_heading);
+        assert!((a.speed_kt - 450.0).abs() < 1.0, "{}", a.speed_kt);
+        // Aircraft 1 flies north at 450 kt TAS in a west wind: about 446 kt over the ground,
+        // not the 300 given, which is warned about.
+        assert_eq!(c.warnings.len(), 1);
+        assert_eq!(c.warnings[0].pointer(), "/aircraft/1/ground_speed_kt");
     }
 
     #[test]

@@ -139,7 +139,7 @@ pub(crate) mod tests {
         conflict
             .aircraft
             .iter()
-            .map(|a| generate(a, &conflict.zones, &d, &|| false).set)
+            .map(|a| generate(a, &conflict.zones, &conflict.wind, &d, &|| false).set)
             .collect()
     }
 

@@ -2,19 +2,26 @@
 //! ones and costs them.
 //!
 //! A trajectory is a sequence of orders at the segment starts `t_k = k * T / p` (whole
-//! seconds): at each, either a manoeuvre (at most `m` in all), Do-Nothing, or Straight-to-end,
-//! which ends the order list; at `t_p` Straight-to-end is forced. With no manoeuvre at all,
-//! only the direct flight (Straight-to-end at `t_0`) is kept: waiting on the direct course
-//! before going direct is the same path.
+//! seconds, `T` the aircraft's resolution period): at each, either a manoeuvre (at most `m`
+//! in all), Do-Nothing, or Straight-to-end, which ends the order list; at `t_p`
+//! Straight-to-end is forced. Straight-to-end is a direct order to a route point still ahead
+//! (the next one, or after a manoeuvre any later one: rejoining further on may save fuel),
+//! after which the navigation flies the rest of the route. Before its first order an aircraft
+//! flies its route, or holds its heading if it is on one; after a manoeuvre it holds the
+//! heading ordered. With no manoeuvre at all, only the direct order at `t_0` is kept (waiting
+//! on the route before rejoining it is the same path), except for an aircraft on a heading,
+//! which may be told to rejoin at any `t_k`; its nominal trajectory rejoins at `t_p`.
 //!
-//! Legality: every commanded speed within the envelope, no leg entering a forbidden zone,
-//! exit reached by its due time. Straight-to-end aims for the exit speed, and goes faster
-//! (up to the envelope) only when that is needed to arrive in time.
+//! Legality: every commanded speed within the envelope (and above the wind), no leg entering
+//! a forbidden zone, exit reached by its due time. Straight-to-end aims for the exit speed,
+//! and goes faster (up to the envelope) only when that is needed to arrive in time. A locked
+//! aircraft has one trajectory, its nominal one, whatever its legality. How the legs are flown
+//! (wind, climbs, route points) is [`super::flight`]'s.
 
-use super::{Discretisation, Leg, Manoeuvre, Order, OrderKind, TrajectoryRef, RESOLUTION_FRACTION};
-use crate::geometry::{self, direction_of_heading, normalise_heading_deg};
-use crate::kinematics;
-use crate::model::{Aircraft, ForbiddenZone};
+use super::flight::{Clearance, Flight};
+use super::{Discretisation, Leg, Manoeuvre, Order, OrderKind, TrajectoryRef};
+use crate::geometry::{self, normalise_heading_deg, VectorNm};
+use crate::model::{Aircraft, ForbiddenZone, Wind};
 
 /// All legal trajectories of one aircraft, sorted by cost (then by generation order), as
 /// plain arrays for the separation hot loop.
@@ -86,19 +93,6 @@ pub struct Generated {
     pub interrupted: bool,
 }
 
-/// What the aircraft was last told to fly: the heading and the speed target, and when the
-/// speed change towards that target ends. The position and speed themselves are in the
-/// builder's last leg.
-#[derive(Debug, Clone, Copy)]
-struct Clearance {
-    heading_deg: f64,
-    /// Target of the speed change in progress (equal to the speed when none).
-    target_kt: f64,
-    /// When the speed change in progress ends (`f64::INFINITY`-free: equal to the leg start
-    /// when there is none).
-    change_end_s: f64,
-}
-
 /// A point of the enumeration to come back to: the lengths of the leg and order lists and
 /// the last leg as it was (a branch may rewrite it in place).
 struct Mark {
@@ -113,7 +107,7 @@ struct Builder<'a> {
     manoeuvres: Vec<Manoeuvre>,
     slot_s: Vec<f64>,
     max_orders: u8,
-    legs: Vec<Leg>,
+    flight: Flight<'a>,
     orders: Vec<Order>,
     out: Candidates,
     enumerated: usize,
@@ -132,24 +126,28 @@ struct Candidates {
     direct: Option<usize>,
 }
 
-/// Generates the legal trajectories of `ac`. `stop` is polled every few hundred candidates;
-/// when it returns true the set so far is returned with `interrupted` set.
+/// Generates the legal trajectories of `ac` in `wind`. `stop` is polled every few hundred
+/// candidates; when it returns true the set so far is returned with `interrupted` set.
+/// A locked aircraft gets its nominal trajectory only, legal or not: it will fly it anyway.
 pub fn generate(
     ac: &Aircraft,
     zones: &[ForbiddenZone],
+    wind: &Wind,
     disc: &Discretisation,
     stop: &dyn Fn() -> bool,
 ) -> Generated {
-    let period_s = RESOLUTION_FRACTION * ac.route_time_s;
-    let seg_s = (period_s / f64::from(disc.segments)).round().max(1.0);
+    let seg_s = (ac.resolution_period_s() / f64::from(disc.segments))
+        .round()
+        .max(1.0);
     let slot_s = (0..=disc.segments).map(|k| f64::from(k) * seg_s).collect();
+    let (flight, state) = Flight::start(ac, wind);
     let mut b = Builder {
         ac,
         zones,
         manoeuvres: disc.manoeuvres(),
         slot_s,
         max_orders: disc.max_orders,
-        legs: Vec::with_capacity(16),
+        flight,
         orders: Vec::with_capacity(8),
         out: Candidates::default(),
         enumerated: 0,
@@ -158,24 +156,12 @@ pub fn generate(
     };
     b.out.leg_offsets.push(0);
     b.out.order_offsets.push(0);
-    let heading = ac.heading_deg;
-    b.legs.push(Leg {
-        t0_s: 0.0,
-        start: ac.start,
-        dir: direction_of_heading(heading),
-        v0_kt: ac.speed_kt,
-        a_kt_per_s: 0.0,
-        wind_kt: crate::geometry::VectorNm::zeros(),
-        alt_ft: ac.altitude_ft(),
-        rate_fpm: 0.0,
-    });
-    let state = Clearance {
-        heading_deg: heading,
-        target_kt: ac.speed_kt,
-        change_end_s: 0.0,
-    };
     let direct_fuel_kg = b.direct_fuel_kg(state);
-    b.visit(0, 0, state);
+    if ac.manoeuvrable {
+        b.visit(0, 0, state);
+    } else {
+        b.nominal(state);
+    }
     let interrupted = b.interrupted;
     let enumerated = b.enumerated;
     Generated {
@@ -234,94 +220,34 @@ impl Candidates {
 }
 
 impl Builder<'_> {
-    fn last_leg(&self) -> Leg {
-        // The builder always holds the initial leg.
-        self.legs[self.legs.len() - 1]
-    }
-
-    /// Flies on to `t_s`, closing a speed change that ends before it.
-    fn advance(&mut self, state: &mut Clearance, t_s: f64) {
-        let leg = self.last_leg();
-        if leg.a_kt_per_s != 0.0 && state.change_end_s <= t_s {
-            let p = leg.position_at(state.change_end_s);
-            self.legs.push(Leg {
-                t0_s: state.change_end_s,
-                start: p,
-                v0_kt: state.target_kt,
-                a_kt_per_s: 0.0,
-                ..leg
-            });
-        }
-    }
-
-    /// Starts a new leg at `t_s` with a new heading and/or speed target.
-    fn order(&mut self, state: &mut Clearance, t_s: f64, heading_deg: f64, target_kt: f64) {
-        let leg = self.last_leg();
-        let p = leg.position_at(t_s);
-        let v = if leg.a_kt_per_s != 0.0 && t_s >= state.change_end_s {
-            state.target_kt
-        } else {
-            leg.speed_at(t_s)
-        };
-        let perf = &self.ac.perf;
-        let a = kinematics::rate_towards(v, target_kt, perf.accel_kt_per_s, perf.decel_kt_per_s);
-        let new = Leg {
-            t0_s: t_s,
-            start: p,
-            dir: direction_of_heading(heading_deg),
-            v0_kt: v,
-            a_kt_per_s: a,
-            ..leg
-        };
-        if leg.t0_s == t_s {
-            let k = self.legs.len() - 1;
-            self.legs[k] = new;
-        } else {
-            self.legs.push(new);
-        }
-        state.heading_deg = heading_deg;
-        state.target_kt = target_kt;
-        state.change_end_s = if a == 0.0 {
-            t_s
-        } else {
-            t_s + (target_kt - v) / a
-        };
-    }
-
-    fn speed_now(&self, state: &Clearance, t_s: f64) -> f64 {
-        let leg = self.last_leg();
-        if leg.a_kt_per_s != 0.0 && t_s >= state.change_end_s {
-            state.target_kt
-        } else {
-            leg.speed_at(t_s)
-        }
-    }
-
     /// Where the enumeration stands before a branch: restoring it undoes the branch.
     fn mark(&self) -> Mark {
         Mark {
-            legs: self.legs.len(),
+            legs: self.flight.legs.len(),
             orders: self.orders.len(),
-            last_leg: self.last_leg(),
+            last_leg: self.flight.last_leg(),
         }
     }
 
     fn restore(&mut self, mark: &Mark) {
-        self.legs.truncate(mark.legs);
-        let last = self.legs.len() - 1;
-        self.legs[last] = mark.last_leg;
+        let legs = &mut self.flight.legs;
+        legs.truncate(mark.legs);
+        let last = legs.len() - 1;
+        legs[last] = mark.last_leg;
         self.orders.truncate(mark.orders);
     }
 
-    /// True when even a dash to the exit at top speed from `t_s` would arrive late.
+    /// True when even a dash to the exit at top speed with the strongest wind behind would
+    /// arrive late: a lower bound of the remaining time, so no legal trajectory is cut.
     fn too_late(&self, t_s: f64) -> bool {
-        let pos = self.last_leg().position_at(t_s);
+        let pos = self.flight.last_leg().position_at(t_s);
         let remaining_nm = (self.ac.exit - pos).norm();
-        t_s + remaining_nm * 3600.0 / self.ac.perf.max_speed_kt > self.ac.due_s
+        let fastest_kt = self.ac.perf.max_speed_kt + self.flight.strongest_wind_kt;
+        t_s + remaining_nm * 3600.0 / fastest_kt > self.ac.due_s
     }
 
-    /// Enumerates every choice at slot `k` (Straight-to-end, Do-Nothing, each manoeuvre) and
-    /// recurses into the next slot.
+    /// Enumerates every choice at slot `k` (Straight-to-end to each route point it may rejoin,
+    /// Do-Nothing, each manoeuvre) and recurses into the next slot.
     fn visit(&mut self, k: usize, used: u8, state: Clearance) {
         if self.interrupted {
             return;
@@ -331,10 +257,21 @@ impl Builder<'_> {
         if self.too_late(t) {
             return;
         }
-        if used > 0 || k == 0 {
-            let mut s = state;
-            self.straight_to_end(&mut s, t, used == 0);
-            self.restore(&mark);
+        // Without a manoeuvre, a direct order later than t_0 is the same path as the
+        // navigation's, except for an aircraft on a heading, which holds it until told.
+        if used > 0 || k == 0 || self.ac.on_heading {
+            let last_point = (self.ac.route.len() - 1) as u8;
+            // Rejoining further on is an order of its own: only after a manoeuvre.
+            let farthest = if used == 0 {
+                state.next_point
+            } else {
+                last_point
+            };
+            for to in state.next_point..=farthest {
+                let mut s = state;
+                self.straight_to_end(&mut s, t, to, used == 0 && k == 0);
+                self.restore(&mark);
+            }
         }
         let last = self.slot_s.len() - 1;
         if k == last {
@@ -343,7 +280,7 @@ impl Builder<'_> {
         let t_next = self.slot_s[k + 1];
         {
             let mut s = state;
-            self.advance(&mut s, t_next);
+            self.flight.advance(&mut s, t_next);
             self.visit(k + 1, used, s);
             self.restore(&mark);
         }
@@ -358,9 +295,9 @@ impl Builder<'_> {
                 continue;
             };
             let mut s = state;
-            self.order(&mut s, t, heading, target);
+            self.flight.order(&mut s, t, heading, target);
             self.orders.push(Order { t_s: t, kind });
-            self.advance(&mut s, t_next);
+            self.flight.advance(&mut s, t_next);
             self.visit(k + 1, used + 1, s);
             self.restore(&mark);
             if self.interrupted {
@@ -370,7 +307,7 @@ impl Builder<'_> {
     }
 
     /// The heading, the speed target and the order of manoeuvre `m` given at `t_s`; `None`
-    /// when it asks for a speed outside the envelope.
+    /// when it asks for a speed outside the envelope (or too slow for the wind met).
     fn manoeuvre_order(
         &self,
         m: Manoeuvre,
@@ -378,7 +315,7 @@ impl Builder<'_> {
         t_s: f64,
     ) -> Option<(f64, f64, OrderKind)> {
         let perf = &self.ac.perf;
-        let v_now = self.speed_now(state, t_s);
+        let v_now = self.flight.speed_now(state, t_s);
         let (turn, pct) = match m {
             Manoeuvre::Turn { turn_deg } => (turn_deg, 0),
             Manoeuvre::Speed { pct } => (0, pct),
@@ -390,7 +327,10 @@ impl Builder<'_> {
         } else {
             (v_now * (1.0 + f64::from(pct) / 100.0)).round()
         };
-        if pct != 0 && (target < perf.min_speed_kt || target > perf.max_speed_kt) {
+        let slowest = perf
+            .min_speed_kt
+            .max(self.flight.strongest_wind_kt + MIN_WIND_MARGIN_KT);
+        if pct != 0 && (target < slowest || target > perf.max_speed_kt) {
             return None;
         }
         let kind = match m {
@@ -412,92 +352,72 @@ impl Builder<'_> {
         Some((heading, target, kind))
     }
 
-    /// Fuel of the direct flight, computed whatever its legality.
+    /// Fuel of the direct order at `t = 0` to the next route point, whatever its legality:
+    /// the reference of extra fuel.
     fn direct_fuel_kg(&mut self, state: Clearance) -> f64 {
+        let mark = self.mark();
         let mut s = state;
-        let saved_legs = self.legs.clone();
-        let saved_orders = self.orders.len();
-        let fuel = match self.fly_direct(&mut s, 0.0) {
-            Some(t_exit) => self.fuel_until(t_exit),
-            None => f64::NAN,
+        let (t_exit, _) =
+            self.flight
+                .fly_direct(&mut s, 0.0, state.next_point, self.ac.exit_speed_kt);
+        let fuel = if t_exit.is_finite() {
+            self.fuel_until(t_exit)
+        } else {
+            f64::NAN
         };
-        self.legs = saved_legs;
-        self.orders.truncate(saved_orders);
+        self.restore(&mark);
         fuel
     }
 
-    /// Appends the direct-to-exit legs from `t_s`; returns the exit time, or `None` when the
-    /// exit cannot be reached by its due time within the envelope.
-    fn fly_direct(&mut self, state: &mut Clearance, t_s: f64) -> Option<f64> {
-        let ac = self.ac;
-        let perf = ac.perf;
-        let pos = self.last_leg().position_at(t_s);
-        let v_now = self.speed_now(state, t_s);
-        let to_exit = ac.exit - pos;
-        let dist = to_exit.norm();
-        let heading = if dist > 1e-9 {
-            geometry::heading_deg_of(&to_exit)
-        } else {
-            state.heading_deg
-        };
-        let arrival = |v_target: f64| {
-            t_s + kinematics::time_to_cover_s(
-                dist,
-                v_now,
-                v_target,
-                perf.accel_kt_per_s,
-                perf.decel_kt_per_s,
-            )
+    /// Appends a direct order to route point `to` at `t_s` and the legs after it; returns the
+    /// exit time, or `None` when the exit cannot be reached by its due time within the
+    /// envelope. The order aims for the exit speed, faster only when that is needed to
+    /// arrive in time.
+    fn fly_direct(&mut self, state: &mut Clearance, t_s: f64, to: u8) -> Option<f64> {
+        let (ac, perf) = (self.ac, self.ac.perf);
+        let mark = self.mark();
+        let before = *state;
+        let mut arrive = |b: &mut Self, target_kt: f64| {
+            b.restore(&mark);
+            *state = before;
+            b.flight.fly_direct(state, t_s, to, target_kt)
         };
         let mut target = ac.exit_speed_kt;
-        if arrival(target) > ac.due_s {
-            if arrival(perf.max_speed_kt) > ac.due_s {
+        let (mut t_exit, mut heading) = arrive(self, target);
+        if t_exit > ac.due_s {
+            if arrive(self, perf.max_speed_kt).0 > ac.due_s {
+                self.restore(&mark);
                 return None;
             }
             let (mut lo, mut hi) = (target, perf.max_speed_kt);
-            for _ in 0..40 {
+            for _ in 0..DUE_BISECTIONS {
                 let mid = 0.5 * (lo + hi);
-                if arrival(mid) > ac.due_s {
+                if arrive(self, mid).0 > ac.due_s {
                     lo = mid;
                 } else {
                     hi = mid;
                 }
             }
             target = hi.ceil().min(perf.max_speed_kt);
+            (t_exit, heading) = arrive(self, target);
         }
-        self.order(state, t_s, heading, target);
         self.orders.push(Order {
             t_s,
             kind: OrderKind::Direct {
-                to: (ac.route.len() - 1) as u8,
+                to,
                 heading_deg: heading,
                 speed_kt: target,
             },
-        });
-        let t_exit = arrival(target);
-        self.advance(state, t_exit);
-        let leg = self.last_leg();
-        let v_exit = if leg.a_kt_per_s != 0.0 {
-            leg.speed_at(t_exit)
-        } else {
-            leg.v0_kt
-        };
-        self.legs.push(Leg {
-            t0_s: t_exit,
-            start: ac.exit,
-            v0_kt: v_exit,
-            a_kt_per_s: 0.0,
-            ..leg
         });
         Some(t_exit)
     }
 
     fn fuel_until(&self, t_exit: f64) -> f64 {
         let perf = &self.ac.perf;
+        let legs = &self.flight.legs;
         let mut fuel = 0.0;
-        for w in self.legs.windows(2) {
-            let (l, next) = (w[0], w[1]);
-            let t1 = next.t0_s.min(t_exit);
+        for (k, l) in legs.iter().enumerate() {
+            let t1 = legs.get(k + 1).map_or(t_exit, |n| n.t0_s).min(t_exit);
             if t1 > l.t0_s {
                 fuel += perf.fuel_kg_linear(l.v0_kt, l.speed_at(t1), t1 - l.t0_s);
             }
@@ -505,50 +425,99 @@ impl Builder<'_> {
         fuel
     }
 
-    fn enters_zone(&self) -> bool {
+    /// True when a leg before `t_exit` enters a zone. A speed change in a crosswind bends the
+    /// ground track: such legs are tested as four chords.
+    fn enters_zone(&self, t_exit: f64) -> bool {
         if self.zones.is_empty() {
             return false;
         }
-        self.legs.windows(2).any(|w| {
-            let (a, b) = (w[0].start, w[1].start);
-            self.zones
-                .iter()
-                .any(|z| geometry::segment_enters_polygon(a, b, &z.polygon))
+        let legs = &self.flight.legs;
+        legs.windows(2).take_while(|w| w[0].t0_s < t_exit).any(|w| {
+            let (l, t1) = (w[0], w[1].t0_s);
+            let bends = l.a_kt_per_s != 0.0 && l.wind_kt != VectorNm::zeros();
+            let cuts = if bends { 4 } else { 1 };
+            (0..cuts).any(|c| {
+                let at = |k: usize| l.t0_s + (t1 - l.t0_s) * k as f64 / cuts as f64;
+                let (a, b) = (l.position_at(at(c)), l.position_at(at(c + 1)));
+                self.zones
+                    .iter()
+                    .any(|z| geometry::segment_enters_polygon(a, b, &z.polygon))
+            })
         })
     }
 
-    fn straight_to_end(&mut self, state: &mut Clearance, t_s: f64, is_direct: bool) {
+    fn straight_to_end(&mut self, state: &mut Clearance, t_s: f64, to: u8, is_direct: bool) {
         self.enumerated += 1;
         if self.enumerated.is_multiple_of(256) && (self.stop)() {
             self.interrupted = true;
             return;
         }
-        let Some(t_exit) = self.fly_direct(state, t_s) else {
+        let Some(t_exit) = self.fly_direct(state, t_s, to) else {
             return;
         };
-        if self.enters_zone() {
+        if self.enters_zone(t_exit) {
             return;
         }
+        self.keep(t_exit, is_direct);
+    }
+
+    /// Keeps the trajectory built as a candidate.
+    fn keep(&mut self, t_exit: f64, is_direct: bool) {
         let fuel = self.fuel_until(t_exit);
         let out = &mut self.out;
         if is_direct {
             out.direct = Some(out.t_exit_s.len());
         }
-        out.legs.extend_from_slice(&self.legs);
+        out.legs.extend_from_slice(&self.flight.legs);
         out.leg_offsets.push(out.legs.len() as u32);
         out.orders.extend_from_slice(&self.orders);
         out.order_offsets.push(out.orders.len() as u32);
         out.t_exit_s.push(t_exit);
         out.fuel_kg.push(fuel);
     }
+
+    /// The one trajectory of a locked aircraft: its route to the exit, or its heading held
+    /// through the look-ahead (until its due time) when it is on one.
+    fn nominal(&mut self, state: Clearance) {
+        let mut s = state;
+        let t_exit = if self.ac.on_heading {
+            self.flight.hold_to_end(&mut s);
+            self.ac.due_s
+        } else {
+            let to = s.next_point;
+            let speed_kt = self.ac.exit_speed_kt;
+            let (t_exit, heading) = self.flight.fly_direct(&mut s, 0.0, to, speed_kt);
+            self.orders.push(Order {
+                t_s: 0.0,
+                kind: OrderKind::Direct {
+                    to,
+                    heading_deg: heading,
+                    speed_kt,
+                },
+            });
+            t_exit
+        };
+        self.enumerated += 1;
+        if t_exit.is_finite() {
+            self.keep(t_exit, true);
+        }
+    }
 }
+
+/// Bisection steps on the speed that arrives in time: 2^-20 of the speed range, well under
+/// the knot the target is rounded up to.
+const DUE_BISECTIONS: usize = 20;
+
+/// An ordered true airspeed must exceed the strongest wind met by this much (kt), so that the
+/// aircraft keeps moving forward over the ground whatever its heading.
+const MIN_WIND_MARGIN_KT: f64 = 20.0;
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::geometry::PointNm;
     use crate::model::tests::crossing_spec;
-    use crate::model::{Conflict, Limits};
+    use crate::model::{Conflict, Limits, Wind};
 
     fn crossing() -> Conflict {
         Conflict::new(&crossing_spec(), &Limits::default()).expect("valid")
@@ -557,9 +526,13 @@ mod tests {
     #[test]
     fn direct_is_cheapest_without_speed_gain() {
         let c = crossing();
-        let g = generate(&c.aircraft[0], &[], &Discretisation::new(4, 2, 2), &|| {
-            false
-        });
+        let g = generate(
+            &c.aircraft[0],
+            &[],
+            &Wind::calm(),
+            &Discretisation::new(4, 2, 2),
+            &|| false,
+        );
         let set = &g.set;
         assert!(!g.interrupted);
         assert!(set.len() > 100, "{}", set.len());
@@ -574,7 +547,14 @@ mod tests {
     fn every_trajectory_ends_at_the_exit_in_time() {
         let c = crossing();
         let ac = &c.aircraft[0];
-        let set = generate(ac, &[], &Discretisation::new(3, 2, 2), &|| false).set;
+        let set = generate(
+            ac,
+            &[],
+            &Wind::calm(),
+            &Discretisation::new(3, 2, 2),
+            &|| false,
+        )
+        .set;
         for i in 0..set.len() {
             let t = set.get(i);
             let exit_leg = t.legs.last().expect("legs");
@@ -617,11 +597,172 @@ mod tests {
             ],
         };
         let d = Discretisation::new(3, 2, 2);
-        let free = generate(&c.aircraft[0], &[], &d, &|| false).set;
-        let zoned = generate(&c.aircraft[0], std::slice::from_ref(&zone), &d, &|| false).set;
+        let free = generate(&c.aircraft[0], &[], &Wind::calm(), &d, &|| false).set;
+        let zoned = generate(
+            &c.aircraft[0],
+            std::slice::from_ref(&zone),
+            &Wind::calm(),
+            &d,
+            &|| false,
+        )
+        .set;
         assert!(zoned.direct_index.is_none());
         assert!(zoned.len() < free.len() && !zoned.is_empty());
         assert!(zoned.direct_fuel_kg.is_finite());
+    }
+
+    /// The crossing's first aircraft with a route point north of its course, a wind from the
+    /// north-west in two layers, and a climb through the upper layer's base.
+    fn real_traffic() -> Conflict {
+        use crate::model::{MotionSpec, Position, WaypointSpec, WindSpec, WindSpecs};
+        let mut spec = crossing_spec();
+        spec.aircraft[0].motion = MotionSpec {
+            route: vec![WaypointSpec {
+                name: Some("TOP".into()),
+                position: Position::Plane(PointNm::new(0.0, 10.0)),
+            }],
+            vertical_rate_fpm: Some(1_500.0),
+            cleared_level_ft: Some(37_000.0),
+            ..MotionSpec::default()
+        };
+        let layer = |base_ft, speed_kt| WindSpec {
+            base_ft: Some(base_ft),
+            from_deg: 315.0,
+            speed_kt,
+        };
+        spec.wind = Some(WindSpecs::Layers(vec![
+            layer(0.0, 30.0),
+            layer(36_000.0, 90.0),
+        ]));
+        Conflict::new(&spec, &Limits::default()).expect("valid")
+    }
+
+    /// Every leg starts where and as the previous one ends: position, speed, altitude.
+    fn assert_continuous(legs: &[Leg]) {
+        for w in legs.windows(2) {
+            let (l, n) = (w[0], w[1]);
+            assert!(
+                (l.position_at(n.t0_s) - n.start).norm() < 1e-6,
+                "{l:?} -> {n:?}"
+            );
+            assert!((l.speed_at(n.t0_s) - n.v0_kt).abs() < 1e-6);
+            assert!((l.altitude_at(n.t0_s) - n.alt_ft).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn in_wind_along_a_route_every_trajectory_passes_its_points_and_reaches_the_exit() {
+        let c = real_traffic();
+        let ac = &c.aircraft[0];
+        let set = generate(ac, &[], &c.wind, &Discretisation::new(3, 2, 2), &|| false).set;
+        assert!(set.len() > 50, "{}", set.len());
+        assert!(set.direct_index.is_some());
+        for i in 0..set.len() {
+            let t = set.get(i);
+            assert_continuous(t.legs);
+            assert!(t.t_exit_s <= ac.due_s + 1e-9);
+            let Some(OrderKind::Direct { to, .. }) = t.orders.last().map(|o| o.kind) else {
+                panic!("trajectory {i} does not end with a direct order");
+            };
+            // Every route point from the one rejoined on is flown over, then the exit.
+            for k in usize::from(to)..ac.route.len() {
+                let p = ac.route[k].point;
+                assert!(
+                    t.legs.iter().any(|l| (l.start - p).norm() < 1e-9),
+                    "{i}: misses point {k}"
+                );
+            }
+            let exit_leg = t.leg_at(t.t_exit_s);
+            assert!((exit_leg.start - ac.exit).norm() < 1e-9);
+            // The climb: a leg at the layer base (36,000 ft) and one at the level-off.
+            let last = t.legs[t.legs.len() - 1];
+            assert_eq!(last.rate_fpm, 0.0);
+            assert!((last.alt_ft - 37_000.0).abs() < 1e-6);
+            assert!(t
+                .legs
+                .iter()
+                .any(|l| (l.alt_ft - 36_000.0).abs() < 1e-6 && l.rate_fpm > 0.0));
+            // The wind of each leg is that of the layer holding its middle.
+            for l in t.legs {
+                let upper = l.alt_ft >= 36_000.0 - 1e-6 && l.rate_fpm >= 0.0;
+                let want = if upper { 90.0 } else { 30.0 };
+                assert!((l.wind_kt.norm() - want).abs() < 1e-9, "{l:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_tailwind_shortens_the_flight_and_a_headwind_costs_fuel() {
+        use crate::model::{WindSpec, WindSpecs};
+        let flight = |from_deg: f64| {
+            let mut spec = crossing_spec();
+            spec.wind = Some(WindSpecs::Uniform(WindSpec {
+                base_ft: None,
+                from_deg,
+                speed_kt: 60.0,
+            }));
+            let c = Conflict::new(&spec, &Limits::default()).expect("valid");
+            let set = generate(
+                &c.aircraft[0],
+                &[],
+                &c.wind,
+                &Discretisation::new(2, 1, 1),
+                &|| false,
+            )
+            .set;
+            let d = set.direct_index.expect("direct");
+            (set.t_exit_s[d], set.fuel_kg[d])
+        };
+        // Aircraft 0 flies east, 80 NM at 450 kt TAS.
+        let (t_tail, f_tail) = flight(270.0);
+        let (t_head, f_head) = flight(90.0);
+        assert!((t_tail - 80.0 / 510.0 * 3600.0).abs() < 0.5, "{t_tail}");
+        assert!((t_head - 80.0 / 390.0 * 3600.0).abs() < 0.5, "{t_head}");
+        assert!(f_head > f_tail * 1.2);
+    }
+
+    #[test]
+    fn a_locked_aircraft_keeps_its_nominal_trajectory() {
+        let mut spec = crossing_spec();
+        spec.aircraft[0].motion.locked = true;
+        let c = Conflict::new(&spec, &Limits::default()).expect("valid");
+        let set = generate(
+            &c.aircraft[0],
+            &[],
+            &c.wind,
+            &Discretisation::new(4, 2, 2),
+            &|| false,
+        )
+        .set;
+        assert_eq!(set.len(), 1);
+        assert_eq!(set.direct_index, Some(0));
+        assert!(set.orders_of(0).iter().all(|o| !o.is_manoeuvre()));
+    }
+
+    #[test]
+    fn an_aircraft_on_a_heading_holds_it_until_told_and_its_nominal_rejoins_late() {
+        let mut spec = crossing_spec();
+        // 30 degrees right of its course (east).
+        spec.aircraft[0].motion.track_deg = Some(120.0);
+        let c = Conflict::new(&spec, &Limits::default()).expect("valid");
+        let ac = &c.aircraft[0];
+        assert!(ac.on_heading);
+        let d = Discretisation::new(3, 1, 1);
+        let set = generate(ac, &[], &c.wind, &d, &|| false).set;
+        // Without a manoeuvre: a direct order at each of the p + 1 slots.
+        let rejoins: Vec<f64> = (0..set.len())
+            .filter(|&i| set.orders_of(i).len() == 1)
+            .map(|i| set.orders_of(i)[0].t_s)
+            .collect();
+        assert_eq!(rejoins.len(), 4, "{rejoins:?}");
+        for i in 0..set.len() {
+            let t = set.get(i);
+            let first = t.orders.first().map_or(f64::INFINITY, |o| o.t_s);
+            // Until the first order: the heading held, 120 degrees.
+            for l in t.legs.iter().take_while(|l| l.t0_s < first) {
+                assert!((geometry::heading_deg_of(&l.dir) - 120.0).abs() < 1e-9);
+            }
+        }
     }
 
     #[test]
@@ -634,7 +775,13 @@ mod tests {
     #[test]
     fn stop_interrupts() {
         let c = crossing();
-        let g = generate(&c.aircraft[0], &[], &Discretisation::new(6, 3, 3), &|| true);
+        let g = generate(
+            &c.aircraft[0],
+            &[],
+            &Wind::calm(),
+            &Discretisation::new(6, 3, 3),
+            &|| true,
+        );
         assert!(g.interrupted);
     }
 }

@@ -8,6 +8,7 @@
 //! the other aircraft of a pair has not left yet. This module may not know about search,
 //! HTTP or files.
 
+mod flight;
 pub mod generate;
 
 use crate::geometry::{Direction, PointNm, VectorNm};

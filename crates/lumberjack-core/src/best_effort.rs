@@ -1,0 +1,236 @@
+//! Best effort for a conflict that no separated set of trajectories resolves: a pair already
+//! closer than the minima at the state time, or locked traffic that leaves no way out. The
+//! answer then keeps the smallest separation of the pairs that cannot be separated as large
+//! as possible, keeps every other pair at the full minima, and spends the least fuel doing
+//! so; it is flagged as not separated (its advisory lists the losses) and never presented as
+//! a resolution.
+//!
+//! How: the pairs that cannot be separated are those with no compatible pair of
+//! trajectories at all; the largest minimum `s` they can all keep is found by bisection on
+//! `s`, each step an exact search with their horizontal minimum relaxed to `s`; then, keeping
+//! `s`, the earliest time `T` after which they keep the full minima again, by bisection on
+//! `T`. Fuel decides among what is left. When even no horizontal minimum for them leaves no
+//! solution (the impossibility involves three aircraft or more), every pair is relaxed.
+//! This module reads an [`Instance`] and runs the exact search; it may not touch I/O.
+
+use crate::instance::{Instance, SOLVER_MARGIN_NM};
+use crate::search::{exact, Budget, Solution, StopReason};
+use crate::separation::Separation;
+
+/// Steps of the bisection on the minimum kept: 5 NM / 2^7, about 0.04 NM.
+const BISECTIONS: usize = 7;
+/// Steps of the bisection on the time the minima are restored: a 15-minute look-ahead / 2^8,
+/// about 4 s.
+const RESTORE_BISECTIONS: usize = 8;
+
+/// The best-effort solution of an instance with no separated one.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BestEffort {
+    pub solution: Solution,
+    /// The horizontal minimum the relaxed pairs keep (at least), NM.
+    pub kept_nm: f64,
+    /// From when on they keep the full minima again (the end of the look-ahead when never).
+    pub restored_s: f64,
+    /// The pairs whose minimum was relaxed, lower index first.
+    pub relaxed: Vec<(usize, usize)>,
+}
+
+/// The best-effort solution, or `None` when there is no set of trajectories at all (an
+/// aircraft with no legal trajectory).
+pub fn best_effort(
+    instance: &Instance<'_>,
+    budget: &Budget,
+) -> Result<Option<BestEffort>, StopReason> {
+    let base = instance.separation();
+    let n = base.aircraft();
+    if (0..n).any(|i| base.set(i).is_empty()) {
+        return Ok(None);
+    }
+    let stuck = inseparable_pairs(&base, budget)?;
+    let everyone: Vec<(usize, usize)> = (0..n)
+        .flat_map(|i| ((i + 1)..n).map(move |j| (i, j)))
+        .filter(|&(i, j)| base.interacts(i, j))
+        .collect();
+    for relaxed in [stuck, everyone] {
+        if relaxed.is_empty() {
+            continue;
+        }
+        if let Some(found) = widest(instance, &relaxed, budget)? {
+            return Ok(Some(found));
+        }
+    }
+    Ok(None)
+}
+
+/// The pairs of aircraft that no two of their trajectories keep separated.
+fn inseparable_pairs(
+    sep: &Separation<'_>,
+    budget: &Budget,
+) -> Result<Vec<(usize, usize)>, StopReason> {
+    let n = sep.aircraft();
+    let mut out = Vec::new();
+    for i in 0..n {
+        for j in (i + 1)..n {
+            if !sep.interacts(i, j) {
+                continue;
+            }
+            let len = sep.set(j).len();
+            // Every trajectory of j: whole words, then the bits of the last one.
+            let mut mask = vec![u64::MAX; len / 64];
+            if !len.is_multiple_of(64) {
+                mask.push((1u64 << (len % 64)) - 1);
+            }
+            let mut row = vec![0u64; mask.len()];
+            let mut any = false;
+            for a in 0..sep.set(i).len() {
+                budget.check()?;
+                sep.fill_row(i, a, j, &mask, &mut row);
+                if row.iter().any(|w| *w != 0) {
+                    any = true;
+                    break;
+                }
+            }
+            if !any {
+                out.push((i, j));
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The cheapest solution keeping the largest relaxed minimum for `relaxed` and the full
+/// minima again as early as possible, the full minima elsewhere; `None` when even no
+/// horizontal minimum for them leaves no solution.
+fn widest(
+    instance: &Instance<'_>,
+    relaxed: &[(usize, usize)],
+    budget: &Budget,
+) -> Result<Option<BestEffort>, StopReason> {
+    let full_nm = instance.separation().separation_nm();
+    let horizon_s = instance
+        .sets()
+        .iter()
+        .flat_map(|s| s.t_exit_s.iter().copied())
+        .fold(0.0, f64::max);
+    let solve_at = |kept_nm: f64, until_s: f64| -> Result<Option<Solution>, StopReason> {
+        let mut sep = instance.separation();
+        // Zero means no horizontal minimum at all: even a pair at one point passes.
+        let check_nm = if kept_nm > 0.0 {
+            kept_nm + SOLVER_MARGIN_NM
+        } else {
+            0.0
+        };
+        sep.relax(relaxed, check_nm, until_s);
+        let out = exact(&sep, None, &mut budget.meter(), &mut |_| {});
+        match out.stopped {
+            Some(r) => Err(r),
+            None => Ok(out.best),
+        }
+    };
+    let always = f64::INFINITY;
+    let Some(mut best) = solve_at(0.0, always)? else {
+        return Ok(None);
+    };
+    // The largest minimum they can keep...
+    let (mut lo, mut hi) = (0.0, full_nm - SOLVER_MARGIN_NM);
+    for _ in 0..BISECTIONS {
+        let mid = 0.5 * (lo + hi);
+        match solve_at(mid, always)? {
+            Some(sol) => {
+                lo = mid;
+                best = sol;
+            }
+            None => hi = mid,
+        }
+    }
+    // ...and the earliest time from which they keep the full one again.
+    let (mut early, mut late) = (0.0, horizon_s);
+    for _ in 0..RESTORE_BISECTIONS {
+        let mid = 0.5 * (early + late);
+        match solve_at(lo, mid)? {
+            Some(sol) => {
+                late = mid;
+                best = sol;
+            }
+            None => early = mid,
+        }
+    }
+    Ok(Some(BestEffort {
+        solution: best,
+        kept_nm: lo,
+        restored_s: late,
+        relaxed: relaxed.to_vec(),
+    }))
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::anytime::{default_ladder, solve_anytime, AnytimeConfig, Improvement, Producer};
+    use crate::anytime::{Progress, Sink};
+    use crate::model::tests::{crossing_spec, spec_aircraft};
+    use crate::model::{Conflict, Limits};
+    use crate::search::Budget;
+    use std::sync::Mutex;
+
+    #[derive(Default)]
+    struct Collect(Mutex<Vec<Improvement>>);
+
+    impl Sink for Collect {
+        fn improvement(&self, i: &Improvement) {
+            self.0.lock().expect("lock").push(i.clone());
+        }
+        fn progress(&self, _: &Progress) {}
+    }
+
+    fn solve(c: &Conflict) -> Vec<Improvement> {
+        let cfg = AnytimeConfig {
+            ladder: default_ladder().into_iter().take(3).collect(),
+            workers: 1,
+        };
+        let sink = Collect::default();
+        solve_anytime(c, &cfg, &Budget::unlimited(), &sink);
+        sink.0.into_inner().expect("lock")
+    }
+
+    #[test]
+    fn a_pair_already_too_close_gets_a_flagged_best_effort_that_keeps_what_it_has() {
+        let mut spec = crossing_spec();
+        // Side by side, 3 NM apart, same level, same way.
+        spec.aircraft = vec![
+            spec_aircraft("AFR123", (-40.0, 0.0), (40.0, 0.0)),
+            spec_aircraft("BAW456", (-40.0, 3.0), (40.0, 3.0)),
+        ];
+        let c = Conflict::new(&spec, &Limits::default()).expect("valid");
+        let imps = solve(&c);
+        let last = imps.last().expect("a best effort is streamed");
+        assert!(imps.iter().all(|i| i.producer == Producer::BestEffort));
+        let adv = &last.advisory;
+        assert!(!adv.separated);
+        let loss = adv.losses.first().expect("the loss is reported");
+        assert_eq!(loss.pair, [0, 1]);
+        assert_eq!(loss.from_s, 0.0);
+        assert!(loss.to_s > 0.0 && loss.to_s < 600.0, "{loss:?}");
+        // Nothing is lost beyond what the state imposes: the pair never gets closer.
+        assert!(loss.min_separation_nm > 2.95, "{loss:?}");
+        assert!(adv.min_separation_nm.is_some_and(|d| d > 2.95));
+    }
+
+    #[test]
+    fn two_locked_aircraft_in_conflict_are_reported_and_the_others_kept_separated() {
+        let mut spec = crossing_spec();
+        spec.aircraft[0].motion.locked = true;
+        spec.aircraft[1].motion.locked = true;
+        spec.aircraft
+            .push(spec_aircraft("EZY789", (-40.0, 20.0), (40.0, -20.0)));
+        let c = Conflict::new(&spec, &Limits::default()).expect("valid");
+        let imps = solve(&c);
+        let adv = &imps.last().expect("a best effort").advisory;
+        assert!(!adv.separated);
+        assert!(
+            adv.losses.iter().all(|l| l.pair == [0, 1]),
+            "{:?}",
+            adv.losses
+        );
+        assert!(!adv.losses.is_empty());
+    }
+}
