@@ -4,15 +4,17 @@
 //! [`ConflictSpec`], whose validation gives the semantic errors; core results are turned into
 //! event payloads here.
 
+use lumberjack_core::advisory::{AircraftAdvisory, SpokenOrder};
 use lumberjack_core::anytime::{DriverStop, Improvement, Phase, Progress};
 use lumberjack_core::geometry::{GeoPoint, PointNm};
 use lumberjack_core::model::{
-    AircraftSpec, Conflict, ConflictSpec, Limits, ModelSource, MotionSpec, Performance,
-    PerformanceModel, Position, ZoneSpec,
+    AircraftSpec, Conflict, ConflictSpec, Limits, ModelSource, ModelWarning, MotionSpec,
+    Performance, PerformanceModel, Position, WaypointSpec, WindSpec, WindSpecs, ZoneSpec,
 };
 use lumberjack_core::search::StopReason;
 use lumberjack_core::trajectory::{Discretisation, OrderKind};
-use serde::{Deserialize, Serialize};
+use serde::de::value::{MapAccessDeserializer, SeqAccessDeserializer};
+use serde::{Deserialize, Deserializer, Serialize};
 
 /// A request problem: where, and why.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
@@ -74,6 +76,51 @@ pub struct PerformanceRequest {
     pub cruise_fuel_kg_per_s: f64,
 }
 
+/// A point an aircraft flies to: a route point or its exit, with an optional fix name.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct NamedPointRequest {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub x_nm: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub y_nm: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lat_deg: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lon_deg: Option<f64>,
+}
+
+impl NamedPointRequest {
+    fn position(&self) -> PositionRequest {
+        PositionRequest {
+            x_nm: self.x_nm,
+            y_nm: self.y_nm,
+            lat_deg: self.lat_deg,
+            lon_deg: self.lon_deg,
+        }
+    }
+
+    fn named(name: Option<String>, p: PositionRequest) -> Self {
+        Self {
+            name,
+            x_nm: p.x_nm,
+            y_nm: p.y_nm,
+            lat_deg: p.lat_deg,
+            lon_deg: p.lon_deg,
+        }
+    }
+}
+
+fn manoeuvrable_by_default() -> bool {
+    true
+}
+
+fn is_true(v: &bool) -> bool {
+    *v
+}
+
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct AircraftRequest {
@@ -82,16 +129,119 @@ pub struct AircraftRequest {
     pub type_code: String,
     pub position: PositionRequest,
     pub altitude_ft: f64,
-    /// True airspeed.
+    /// True airspeed; may be left out when `ground_speed_kt` is given.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub speed_kt: Option<f64>,
-    pub exit: PositionRequest,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ground_speed_kt: Option<f64>,
+    /// Current ground track, degrees true.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub track_deg: Option<f64>,
+    /// Points still ahead before the exit.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub route: Vec<NamedPointRequest>,
+    pub exit: NamedPointRequest,
+    /// True airspeed at the exit.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub exit_speed_kt: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub exit_by_s: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vertical_rate_fpm: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cleared_level_ft: Option<f64>,
+    /// False for locked traffic, which keeps its nominal trajectory.
+    #[serde(default = "manoeuvrable_by_default", skip_serializing_if = "is_true")]
+    pub manoeuvrable: bool,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub performance: Option<PerformanceRequest>,
+}
+
+/// One wind layer; `base_ft` may be left out when it is the only one.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct WindLayerRequest {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub base_ft: Option<f64>,
+    pub from_deg: f64,
+    pub speed_kt: f64,
+}
+
+/// The conflict's wind: one object (uniform) or a list of layers.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum WindRequest {
+    Uniform(WindLayerRequest),
+    Layers(Vec<WindLayerRequest>),
+}
+
+/// By hand rather than `#[serde(untagged)]`, whose one error for every mistake inside
+/// ("did not match any variant") would lose the field's pointer: the shape of the value
+/// (object or array) picks the variant, and the inner errors keep their paths.
+impl<'de> Deserialize<'de> for WindRequest {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Shape;
+        impl<'de> serde::de::Visitor<'de> for Shape {
+            type Value = WindRequest;
+
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str(
+                    "a wind {\"from_deg\", \"speed_kt\"} or a list of layers, each with its base_ft",
+                )
+            }
+
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                map: A,
+            ) -> Result<WindRequest, A::Error> {
+                WindLayerRequest::deserialize(MapAccessDeserializer::new(map))
+                    .map(WindRequest::Uniform)
+            }
+
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                seq: A,
+            ) -> Result<WindRequest, A::Error> {
+                Vec::<WindLayerRequest>::deserialize(SeqAccessDeserializer::new(seq))
+                    .map(WindRequest::Layers)
+            }
+        }
+        d.deserialize_any(Shape)
+    }
+}
+
+fn wind_spec(w: &WindLayerRequest) -> WindSpec {
+    WindSpec {
+        base_ft: w.base_ft,
+        from_deg: w.from_deg,
+        speed_kt: w.speed_kt,
+    }
+}
+
+fn wind_request(w: &WindSpec) -> WindLayerRequest {
+    WindLayerRequest {
+        base_ft: w.base_ft,
+        from_deg: w.from_deg,
+        speed_kt: w.speed_kt,
+    }
+}
+
+impl From<&WindRequest> for WindSpecs {
+    fn from(w: &WindRequest) -> Self {
+        match w {
+            WindRequest::Uniform(l) => WindSpecs::Uniform(wind_spec(l)),
+            WindRequest::Layers(list) => WindSpecs::Layers(list.iter().map(wind_spec).collect()),
+        }
+    }
+}
+
+impl From<&WindSpecs> for WindRequest {
+    fn from(w: &WindSpecs) -> Self {
+        match w {
+            WindSpecs::Uniform(l) => WindRequest::Uniform(wind_request(l)),
+            WindSpecs::Layers(list) => WindRequest::Layers(list.iter().map(wind_request).collect()),
+        }
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
@@ -141,6 +291,9 @@ pub struct ConflictRequest {
     pub aircraft: Vec<AircraftRequest>,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub forbidden_zones: Vec<ZoneRequest>,
+    /// `None`: still air.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wind: Option<WindRequest>,
 }
 
 /// Default and largest deadline of a solve.
@@ -265,18 +418,7 @@ impl ConflictRequest {
     pub fn to_spec(&self) -> Result<ConflictSpec, RequestError> {
         let mut aircraft = Vec::with_capacity(self.aircraft.len());
         for (i, a) in self.aircraft.iter().enumerate() {
-            aircraft.push(AircraftSpec {
-                callsign: a.callsign.clone(),
-                type_code: a.type_code.clone(),
-                position: position(&a.position, format!("/aircraft/{i}/position"))?,
-                altitude_ft: a.altitude_ft,
-                speed_kt: a.speed_kt,
-                exit: position(&a.exit, format!("/aircraft/{i}/exit"))?,
-                exit_speed_kt: a.exit_speed_kt,
-                exit_by_s: a.exit_by_s,
-                performance: a.performance.map(Performance::from),
-                motion: MotionSpec::default(),
-            });
+            aircraft.push(a.to_spec(i)?);
         }
         let mut zones = Vec::with_capacity(self.forbidden_zones.len());
         for (z, zone) in self.forbidden_zones.iter().enumerate() {
@@ -300,7 +442,7 @@ impl ConflictRequest {
                 .vertical_separation_ft
                 .unwrap_or(ConflictSpec::DEFAULT_VERTICAL_SEPARATION_FT),
             forbidden_zones: zones,
-            wind: None,
+            wind: self.wind.as_ref().map(WindSpecs::from),
         })
     }
 
@@ -315,22 +457,9 @@ impl ConflictRequest {
         })
     }
 
-    /// The request document of a core conflict spec (for examples and benchmarks).
+    /// The request document of a core conflict spec (for examples and benchmarks): every
+    /// field of the spec, so that the document converts back to the same spec.
     pub fn from_spec(spec: &ConflictSpec) -> Self {
-        let pos = |p: Position| match p {
-            Position::Plane(v) => PositionRequest {
-                x_nm: Some(v.x),
-                y_nm: Some(v.y),
-                lat_deg: None,
-                lon_deg: None,
-            },
-            Position::Geo(g) => PositionRequest {
-                x_nm: None,
-                y_nm: None,
-                lat_deg: Some(g.lat_deg),
-                lon_deg: Some(g.lon_deg),
-            },
-        };
         ConflictRequest {
             separation_nm: Some(spec.separation_nm),
             vertical_separation_ft: Some(spec.vertical_separation_ft),
@@ -338,28 +467,121 @@ impl ConflictRequest {
             aircraft: spec
                 .aircraft
                 .iter()
-                .map(|a| AircraftRequest {
-                    callsign: a.callsign.clone(),
-                    type_code: a.type_code.clone(),
-                    position: pos(a.position),
-                    altitude_ft: a.altitude_ft,
-                    speed_kt: a.speed_kt,
-                    exit: pos(a.exit),
-                    exit_speed_kt: a.exit_speed_kt,
-                    exit_by_s: a.exit_by_s,
-                    performance: a.performance.map(PerformanceRequest::from),
-                })
+                .map(AircraftRequest::from_spec)
                 .collect(),
             forbidden_zones: spec
                 .forbidden_zones
                 .iter()
                 .map(|z| ZoneRequest {
                     name: Some(z.name.clone()),
-                    polygon: z.polygon.iter().map(|p| pos(*p)).collect(),
+                    polygon: z.polygon.iter().map(|p| position_request(*p)).collect(),
                 })
                 .collect(),
+            wind: spec.wind.as_ref().map(WindRequest::from),
         }
     }
+}
+
+fn position_request(p: Position) -> PositionRequest {
+    match p {
+        Position::Plane(v) => PositionRequest {
+            x_nm: Some(v.x),
+            y_nm: Some(v.y),
+            lat_deg: None,
+            lon_deg: None,
+        },
+        Position::Geo(g) => PositionRequest {
+            x_nm: None,
+            y_nm: None,
+            lat_deg: Some(g.lat_deg),
+            lon_deg: Some(g.lon_deg),
+        },
+    }
+}
+
+impl AircraftRequest {
+    /// The core's spec of aircraft `i`; shape errors point into `/aircraft/{i}`.
+    fn to_spec(&self, i: usize) -> Result<AircraftSpec, RequestError> {
+        let at = |field: &str| format!("/aircraft/{i}/{field}");
+        let route = self
+            .route
+            .iter()
+            .enumerate()
+            .map(|(k, w)| {
+                Ok(WaypointSpec {
+                    name: w.name.clone(),
+                    position: position(&w.position(), at(&format!("route/{k}")))?,
+                })
+            })
+            .collect::<Result<Vec<_>, RequestError>>()?;
+        Ok(AircraftSpec {
+            callsign: self.callsign.clone(),
+            type_code: self.type_code.clone(),
+            position: position(&self.position, at("position"))?,
+            altitude_ft: self.altitude_ft,
+            speed_kt: self.speed_kt,
+            exit: position(&self.exit.position(), at("exit"))?,
+            exit_speed_kt: self.exit_speed_kt,
+            exit_by_s: self.exit_by_s,
+            performance: self.performance.map(Performance::from),
+            motion: MotionSpec {
+                ground_speed_kt: self.ground_speed_kt,
+                track_deg: self.track_deg,
+                route,
+                exit_name: self.exit.name.clone(),
+                vertical_rate_fpm: self.vertical_rate_fpm,
+                cleared_level_ft: self.cleared_level_ft,
+                locked: !self.manoeuvrable,
+            },
+        })
+    }
+
+    fn from_spec(a: &AircraftSpec) -> Self {
+        let m = &a.motion;
+        AircraftRequest {
+            callsign: a.callsign.clone(),
+            type_code: a.type_code.clone(),
+            position: position_request(a.position),
+            altitude_ft: a.altitude_ft,
+            speed_kt: a.speed_kt,
+            ground_speed_kt: m.ground_speed_kt,
+            track_deg: m.track_deg,
+            route: m
+                .route
+                .iter()
+                .map(|w| NamedPointRequest::named(w.name.clone(), position_request(w.position)))
+                .collect(),
+            exit: NamedPointRequest::named(m.exit_name.clone(), position_request(a.exit)),
+            exit_speed_kt: a.exit_speed_kt,
+            exit_by_s: a.exit_by_s,
+            vertical_rate_fpm: m.vertical_rate_fpm,
+            cleared_level_ft: m.cleared_level_ft,
+            manoeuvrable: !m.locked,
+            performance: a.performance.map(PerformanceRequest::from),
+        }
+    }
+}
+
+/// Something the service accepted but wants the client to know, at a field of its request.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct WarningDto {
+    /// RFC 6901 pointer into the request document.
+    pub pointer: String,
+    pub message: String,
+}
+
+impl From<&ModelWarning> for WarningDto {
+    fn from(w: &ModelWarning) -> Self {
+        Self {
+            pointer: w.pointer(),
+            message: w.message.clone(),
+        }
+    }
+}
+
+/// The warnings of a validated conflict, in request order.
+pub fn warnings_of(conflict: &Conflict) -> Vec<WarningDto> {
+    conflict.warnings.iter().map(WarningDto::from).collect()
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -382,12 +604,14 @@ impl From<Discretisation> for DiscretisationDto {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct OrderDto {
     pub t_s: f64,
-    pub kind: &'static str,
+    pub kind: OrderKindName,
     pub turn_direction: Option<&'static str>,
     pub turn_deg: Option<f64>,
     pub heading_deg: Option<f64>,
     pub speed_kt: Option<f64>,
     pub speed_change_pct: Option<f64>,
+    /// The route point of a `direct` order, by name.
+    pub waypoint: Option<String>,
     pub text: String,
 }
 
@@ -396,12 +620,31 @@ pub struct TrajectoryPointDto {
     pub t_s: f64,
     pub x_nm: f64,
     pub y_nm: f64,
+    /// True airspeed.
     pub speed_kt: f64,
+    /// Heading flown from this point on, degrees true.
     pub heading_deg: f64,
+    pub alt_ft: f64,
+    /// From this point on, ft/min (positive up).
+    pub vertical_rate_fpm: f64,
+    /// Over the ground, from this point on.
+    pub ground_speed_kt: f64,
+    pub track_deg: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lat_deg: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lon_deg: Option<f64>,
+}
+
+/// A loss of separation of a best-effort advisory: a pair closer than both minima at once.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LossDto {
+    /// The two callsigns, in request order.
+    pub pair: [String; 2],
+    pub from_s: f64,
+    pub to_s: f64,
+    /// Smallest horizontal distance during the loss.
+    pub min_separation_nm: f64,
 }
 
 /// Which performance model an aircraft was flown with.
@@ -446,34 +689,38 @@ pub struct AdvisoryDto {
     pub total_fuel_kg: f64,
     pub extra_fuel_kg: f64,
     pub min_separation_nm: Option<f64>,
+    /// False for a best-effort advisory: the pairs of `losses` lose separation.
+    pub separated: bool,
+    pub losses: Vec<LossDto>,
     pub aircraft: Vec<AircraftAdvisoryDto>,
 }
 
-fn order_dto(kind: &OrderKind, t_s: f64, text: String) -> OrderDto {
+fn order_dto(o: &SpokenOrder) -> OrderDto {
     let side = |d: i16| Some(if d < 0 { "left" } else { "right" });
     let base = OrderDto {
-        t_s,
-        kind: "",
+        t_s: o.order.t_s,
+        kind: OrderKindName::Direct,
         turn_direction: None,
         turn_deg: None,
         heading_deg: None,
         speed_kt: None,
         speed_change_pct: None,
-        text,
+        waypoint: None,
+        text: o.text.clone(),
     };
-    match *kind {
+    match o.order.kind {
         OrderKind::Turn {
             turn_deg,
             heading_deg,
         } => OrderDto {
-            kind: "turn",
+            kind: OrderKindName::Turn,
             turn_direction: side(turn_deg),
             turn_deg: Some(f64::from(turn_deg.unsigned_abs())),
             heading_deg: Some(heading_deg),
             ..base
         },
         OrderKind::Speed { pct, speed_kt } => OrderDto {
-            kind: "speed",
+            kind: OrderKindName::Speed,
             speed_kt: Some(speed_kt),
             speed_change_pct: Some(f64::from(pct)),
             ..base
@@ -484,7 +731,7 @@ fn order_dto(kind: &OrderKind, t_s: f64, text: String) -> OrderDto {
             pct,
             speed_kt,
         } => OrderDto {
-            kind: "turn_and_speed",
+            kind: OrderKindName::TurnAndSpeed,
             turn_direction: side(turn_deg),
             turn_deg: Some(f64::from(turn_deg.unsigned_abs())),
             heading_deg: Some(heading_deg),
@@ -497,9 +744,10 @@ fn order_dto(kind: &OrderKind, t_s: f64, text: String) -> OrderDto {
             speed_kt,
             ..
         } => OrderDto {
-            kind: "direct_to_exit",
+            kind: OrderKindName::Direct,
             heading_deg: Some(heading_deg),
             speed_kt: Some(speed_kt),
+            waypoint: o.waypoint.clone(),
             ..base
         },
     }
@@ -520,6 +768,17 @@ impl AdvisoryDto {
             total_fuel_kg: a.total_fuel_kg,
             extra_fuel_kg: a.extra_fuel_kg,
             min_separation_nm: a.min_separation_nm,
+            separated: a.separated,
+            losses: a
+                .losses
+                .iter()
+                .map(|l| LossDto {
+                    pair: l.pair.map(|i| callsign_of(&a.aircraft, i)),
+                    from_s: l.from_s,
+                    to_s: l.to_s,
+                    min_separation_nm: l.min_separation_nm,
+                })
+                .collect(),
             aircraft: a
                 .aircraft
                 .iter()
@@ -529,11 +788,7 @@ impl AdvisoryDto {
                     fuel_kg: ac.fuel_kg,
                     extra_fuel_kg: ac.extra_fuel_kg,
                     exit_t_s: ac.exit_t_s,
-                    orders: ac
-                        .orders
-                        .iter()
-                        .map(|o| order_dto(&o.order.kind, o.order.t_s, o.text.clone()))
-                        .collect(),
+                    orders: ac.orders.iter().map(order_dto).collect(),
                     trajectory: ac
                         .trajectory
                         .iter()
@@ -543,6 +798,10 @@ impl AdvisoryDto {
                             y_nm: b.position.y,
                             speed_kt: b.speed_kt,
                             heading_deg: b.heading_deg,
+                            alt_ft: b.alt_ft,
+                            vertical_rate_fpm: b.vertical_rate_fpm,
+                            ground_speed_kt: b.ground_speed_kt,
+                            track_deg: b.track_deg,
                             lat_deg: b.geo.map(|g| g.lat_deg),
                             lon_deg: b.geo.map(|g| g.lon_deg),
                         })
@@ -551,6 +810,15 @@ impl AdvisoryDto {
                 .collect(),
         }
     }
+}
+
+/// The callsign of aircraft `i` of an advisory (an index out of range, a core defect, reads
+/// as an empty callsign, which the independent check then refuses).
+fn callsign_of(aircraft: &[AircraftAdvisory], i: usize) -> String {
+    aircraft
+        .get(i)
+        .map(|a| a.callsign.clone())
+        .unwrap_or_default()
 }
 
 /// A closed set of names on the wire: the enum, its [`ALL`](DoneReason::ALL) list and the
@@ -580,6 +848,17 @@ macro_rules! wire_names {
             }
         }
     };
+}
+
+wire_names! {
+    /// What an order asks: the `kind` of an order.
+    pub enum OrderKindName {
+        Turn => "turn",
+        Speed => "speed",
+        TurnAndSpeed => "turn_and_speed",
+        /// Proceed direct to a point of the route (`waypoint`), then fly the route on.
+        Direct => "direct",
+    }
 }
 
 wire_names! {
@@ -808,8 +1087,172 @@ mod tests {
         check(DoneReason::ALL, |r| r.as_str());
         check(ProgressPhase::ALL, |p| p.as_str());
         check(AbandonReason::ALL, |r| r.as_str());
+        check(OrderKindName::ALL, |k| k.as_str());
         assert_eq!(DoneReason::from(DriverStop::Steps), DoneReason::Deadline);
         assert_eq!(AbandonReason::from(StopReason::Steps), AbandonReason::Steps);
+    }
+
+    /// The crossing with every new field: wind layers, a route with a named point, a named
+    /// exit, ground speed and track, a climb, and a locked aircraft.
+    const TRAFFIC: &str = r#"{"wind": [{"base_ft": 0, "from_deg": 270, "speed_kt": 40},
+                                  {"base_ft": 36000, "from_deg": 250, "speed_kt": 90}],
+        "aircraft": [
+        {"callsign": "AFR123", "type": "A320", "position": {"x_nm": -40, "y_nm": 0},
+         "altitude_ft": 35000, "ground_speed_kt": 500, "track_deg": 92,
+         "route": [{"name": "TOP", "x_nm": 0, "y_nm": 1}],
+         "exit": {"name": "ABC", "x_nm": 40, "y_nm": 0},
+         "vertical_rate_fpm": 1500, "cleared_level_ft": 37000},
+        {"callsign": "BAW456", "type": "B738", "position": {"x_nm": 0, "y_nm": -40},
+         "altitude_ft": 35000, "speed_kt": 440, "exit": {"x_nm": 0, "y_nm": 40},
+         "manoeuvrable": false}]}"#;
+
+    #[test]
+    fn every_new_field_reaches_the_spec() {
+        let req = parse_conflict(TRAFFIC.as_bytes()).expect("parses");
+        let spec = req.to_spec().expect("converts");
+        let m = &spec.aircraft[0].motion;
+        assert_eq!(m.ground_speed_kt, Some(500.0));
+        assert_eq!(m.track_deg, Some(92.0));
+        assert_eq!(m.route.len(), 1);
+        assert_eq!(m.route[0].name.as_deref(), Some("TOP"));
+        assert_eq!(m.exit_name.as_deref(), Some("ABC"));
+        assert_eq!(m.vertical_rate_fpm, Some(1500.0));
+        assert_eq!(m.cleared_level_ft, Some(37000.0));
+        assert!(!m.locked);
+        assert!(spec.aircraft[1].motion.locked);
+        assert_eq!(spec.aircraft[0].speed_kt, None);
+        assert!(matches!(&spec.wind, Some(WindSpecs::Layers(l)) if l.len() == 2));
+        req.to_conflict(&Limits::default()).expect("valid");
+        // A single object is a uniform wind.
+        let uniform = TRAFFIC.replace(
+            r#"[{"base_ft": 0, "from_deg": 270, "speed_kt": 40},
+                                  {"base_ft": 36000, "from_deg": 250, "speed_kt": 90}]"#,
+            r#"{"from_deg": 270, "speed_kt": 40}"#,
+        );
+        let spec = parse_conflict(uniform.as_bytes())
+            .and_then(|r| r.to_spec())
+            .expect("uniform");
+        assert!(matches!(spec.wind, Some(WindSpecs::Uniform(w)) if w.speed_kt == 40.0));
+    }
+
+    #[test]
+    fn from_spec_is_complete() {
+        let spec = parse_conflict(TRAFFIC.as_bytes())
+            .and_then(|r| r.to_spec())
+            .expect("converts");
+        let back = ConflictRequest::from_spec(&spec)
+            .to_spec()
+            .expect("converts");
+        assert_eq!(back, spec);
+        // And through JSON: an absent `manoeuvrable` is true, a false one is written.
+        let json = serde_json::to_string(&ConflictRequest::from_spec(&spec)).expect("json");
+        assert!(json.contains("\"manoeuvrable\":false"), "{json}");
+        let again = parse_conflict(json.as_bytes()).and_then(|r| r.to_spec());
+        assert_eq!(again, Ok(spec));
+    }
+
+    #[test]
+    fn new_fields_point_at_their_errors() {
+        let cases = [
+            // Shapes.
+            (
+                r#""speed_kt": 40}"#,
+                r#""speed_kt": "fast"}"#,
+                "/wind/0/speed_kt",
+            ),
+            (
+                r#""base_ft": 36000,"#,
+                r#""base_ft": 36000, "gust_kt": 3,"#,
+                "/wind/1/gust_kt",
+            ),
+            (
+                r#""name": "TOP""#,
+                r#""name": 7"#,
+                "/aircraft/0/route/0/name",
+            ),
+            (
+                r#""x_nm": 0, "y_nm": 1}"#,
+                r#""x_nm": 0}"#,
+                "/aircraft/0/route/0",
+            ),
+            (
+                r#""name": "ABC""#,
+                r#""name": ["ABC"]"#,
+                "/aircraft/0/exit/name",
+            ),
+            (
+                r#""manoeuvrable": false"#,
+                r#""manoeuvrable": "no""#,
+                "/aircraft/1/manoeuvrable",
+            ),
+            (
+                r#""track_deg": 92"#,
+                r#""track_deg": null, "heading": 3"#,
+                "/aircraft/0/heading",
+            ),
+            // Semantics (the core's pointers).
+            (
+                r#""speed_kt": 90}"#,
+                r#""speed_kt": 300}"#,
+                "/wind/1/speed_kt",
+            ),
+            (r#"{"base_ft": 36000, "#, "{", "/wind/1/base_ft"),
+            (
+                r#""name": "TOP""#,
+                r#""name": "T-P""#,
+                "/aircraft/0/route/0/name",
+            ),
+            (r#""name": "ABC""#, r#""name": """#, "/aircraft/0/exit/name"),
+            (
+                r#""track_deg": 92"#,
+                r#""track_deg": 361"#,
+                "/aircraft/0/track_deg",
+            ),
+            (
+                r#""ground_speed_kt": 500"#,
+                r#""ground_speed_kt": -1"#,
+                "/aircraft/0/ground_speed_kt",
+            ),
+            (
+                r#", "cleared_level_ft": 37000"#,
+                "",
+                "/aircraft/0/cleared_level_ft",
+            ),
+            (
+                r#""cleared_level_ft": 37000"#,
+                r#""cleared_level_ft": 33000"#,
+                "/aircraft/0/vertical_rate_fpm",
+            ),
+            (
+                r#""vertical_rate_fpm": 1500"#,
+                r#""vertical_rate_fpm": 9000"#,
+                "/aircraft/0/vertical_rate_fpm",
+            ),
+        ];
+        for (from, to, pointer) in cases {
+            assert!(TRAFFIC.contains(from), "{from}");
+            let e = err(&TRAFFIC.replacen(from, to, 1));
+            assert_eq!(e.field().pointer, pointer, "{from} -> {to}: {e}");
+        }
+        // Both a wind object and a list get a pointer for a wrong kind of value.
+        let e = err(&TRAFFIC.replacen(r#""wind": ["#, r#""wind": 3, "w": ["#, 1));
+        assert_eq!(e.field().pointer, "/wind", "{e}");
+    }
+
+    #[test]
+    fn warnings_carry_their_pointer() {
+        // TAS and ground speed given, disagreeing by far more than the wind explains.
+        let body = CROSSING.replace(
+            "\"speed_kt\": 440",
+            "\"speed_kt\": 440, \"ground_speed_kt\": 500",
+        );
+        let c = parse_conflict(body.as_bytes())
+            .and_then(|r| r.to_conflict(&Limits::default()))
+            .expect("valid");
+        let w = warnings_of(&c);
+        assert_eq!(w.len(), 1, "{w:?}");
+        assert_eq!(w[0].pointer, "/aircraft/1/ground_speed_kt");
+        assert!(w[0].message.contains("speed_kt"), "{w:?}");
     }
 
     #[test]

@@ -13,13 +13,13 @@
 
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, OnceLock};
 use std::time::{Duration, Instant};
 
 use tokio::sync::{watch, Notify};
 
 use super::metrics::{CancelCause, Metrics};
-use crate::wire::{AdvisoryDto, DoneDto, DoneReason, ProgressDto};
+use crate::wire::{AdvisoryDto, DoneDto, DoneReason, ProgressDto, WarningDto};
 
 /// Most finished solves kept, whatever `--retain-s` says: bounds memory under a flood of
 /// quick solves.
@@ -93,6 +93,8 @@ pub struct Solve {
     cancel_cause: Mutex<Option<CancelCause>>,
     cancelled: Notify,
     log: watch::Sender<Log>,
+    /// What validation accepted with a word (set once, when the request is answered).
+    warnings: OnceLock<Vec<WarningDto>>,
 }
 
 impl Solve {
@@ -106,7 +108,18 @@ impl Solve {
             cancel_cause: Mutex::new(None),
             cancelled: Notify::new(),
             log: watch::Sender::new(Log::default()),
+            warnings: OnceLock::new(),
         }
+    }
+
+    /// Records the request's warnings; only the first call counts.
+    pub fn set_warnings(&self, warnings: Vec<WarningDto>) {
+        let _first = self.warnings.set(warnings);
+    }
+
+    /// The request's warnings (none until set).
+    pub fn warnings(&self) -> &[WarningDto] {
+        self.warnings.get().map_or(&[], Vec::as_slice)
     }
 
     pub fn elapsed_ms(&self) -> u64 {
@@ -359,6 +372,8 @@ mod tests {
             total_fuel_kg: 1000.0 + extra_fuel_kg,
             extra_fuel_kg,
             min_separation_nm: Some(5.1),
+            separated: true,
+            losses: Vec::new(),
             aircraft: Vec::new(),
         }
     }

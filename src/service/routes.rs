@@ -30,7 +30,7 @@ use super::registry::Solve;
 use super::sse::{self, Start};
 use super::state::AppState;
 use crate::examples;
-use crate::wire::{self, AdvisoryDto, DoneDto};
+use crate::wire::{self, AdvisoryDto, DoneDto, WarningDto};
 
 /// Every route of the service, as `(method, path template)`: the list that
 /// `tests/openapi_contract.rs` holds against `api/openapi.yaml`. [`app`] routes exactly
@@ -302,10 +302,11 @@ struct Links {
 }
 
 #[derive(Debug, Serialize)]
-struct Created {
+struct Created<'a> {
     id: String,
     state: &'static str,
     links: Links,
+    warnings: &'a [WarningDto],
 }
 
 /// `POST /v1/conflicts`: check the request, submit it, answer with its stream or its links.
@@ -329,6 +330,7 @@ async fn create_conflict(
         .and_then(|v| v.to_str().ok())
         .unwrap_or("-")
         .to_string();
+    let warnings = wire::warnings_of(&conflict);
     let job = Job {
         request,
         conflict,
@@ -337,6 +339,7 @@ async fn create_conflict(
         request_id,
     };
     let solve = st.launcher.submit(job).map_err(refusal)?;
+    solve.set_warnings(warnings);
     let location = format!("/v1/conflicts/{}", solve.id);
     if wants_event_stream(&headers) {
         let events = sse::stream(solve, Start::Beginning, true, Arc::clone(&st.metrics));
@@ -349,6 +352,7 @@ async fn create_conflict(
             this: location.clone(),
             events: format!("{location}/events"),
         },
+        warnings: solve.warnings(),
     };
     let mut resp = (StatusCode::CREATED, Json(body)).into_response();
     if let Ok(v) = HeaderValue::from_str(&location) {
@@ -392,6 +396,7 @@ struct ConflictState<'a> {
     advisories: u64,
     best: Option<&'a AdvisoryDto>,
     done: Option<&'a DoneDto>,
+    warnings: &'a [WarningDto],
 }
 
 async fn get_conflict(State(st): State<AppState>, Param(id): Param) -> Result<Response, ApiError> {
@@ -406,6 +411,7 @@ async fn get_conflict(State(st): State<AppState>, Param(id): Param) -> Result<Re
             advisories: log.advisories,
             best: log.latest.as_ref().map(|a| &a.dto),
             done,
+            warnings: solve.warnings(),
         })
     });
     let body = body.map_err(|e| ApiError::Internal(format!("cannot serialise a state: {e}")))?;

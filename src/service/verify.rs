@@ -1,28 +1,44 @@
 //! The independent re-check of every advisory before it leaves the process.
 //!
 //! It reads only what is about to be sent, the [`AdvisoryDto`]'s breakpoints, and the request
-//! it answers (callsigns, altitudes, separation minima), and proves that every pair of
-//! aircraft that is not vertically separated stays at least `separation_nm` apart from
-//! `t = 0` until the later of the two exits. It shares no code with
+//! it answers (callsigns, starting levels and rates, separation minima, wind layers), and
+//! proves that every pair of aircraft keeps the minima from `t = 0` until the later of the two
+//! exits: at every instant the pair is at least `separation_nm` apart horizontally or at
+//! least `vertical_separation_ft` apart vertically. It shares no code with
 //! `lumberjack_core::separation` on purpose: the solver finds minima of a quartic exactly;
 //! this module bounds the distance by sampling, a different method, so that one bug cannot
 //! hide in both. It may not call into the core's search, separation or trajectory modules.
 //!
-//! The motion it checks is the one the wire promises: between two consecutive points a
-//! straight line at constant acceleration (the speeds of the two points), and after the last
-//! point straight on at the last speed and heading.
+//! The motion it checks is the one the wire promises (`api/openapi.yaml`, "the motion
+//! rule"): between two consecutive points the heading of the first is held, the true
+//! airspeed changes linearly in time from the first's `speed_kt` to the second's, the wind of
+//! the layer holding the segment's mid-point altitude is added, and the altitude is linear
+//! between the two; after the last point straight on, same heading, speed and wind, level.
+//! Each breakpoint must be reachable from the previous one under that rule, its heading must
+//! point where the air carried it, and its `ground_speed_kt`/`track_deg` must be its heading
+//! and speed plus the wind; the first point must be at the request's level (and rate).
 //!
 //! The method. The time line of a pair is cut at every breakpoint of either aircraft. On each
-//! piece both velocities are linear in time, so the relative speed is at most its larger value
-//! at the piece's ends, `V`. The distance `d` is then `V`-Lipschitz: after a sample at `s`
-//! with `d(s) >= sep`, no time before `s + (d(s) - sep) / V` can be closer than `sep`. The
-//! check marches from sample to sample by that step (large far apart, small near a close
-//! approach), so it never skips a violation, whatever its size or duration. A step below
-//! [`MIN_STEP_S`] means the pair is within about `V * MIN_STEP_S` (at most ~1e-4 NM) of the
-//! minimum: the advisory is refused as unproven rather than accepted. The solver keeps a
-//! margin of 0.001 NM, ten times that, so a correct advisory passes.
+//! piece both altitudes are linear, so their difference is too, and the times at which the
+//! pair is vertically closer than the minimum form one interval, computed exactly; outside
+//! it there is nothing to check. Inside it both ground velocities are linear in time (the
+//! heading and the wind are constant, the airspeed linear), so the relative speed is at most
+//! its larger value at the interval's ends, `V`. The horizontal distance `d` is then
+//! `V`-Lipschitz: after a sample at `s` with `d(s) >= sep`, no time before
+//! `s + (d(s) - sep) / V` can be closer than `sep`. The check marches from sample to sample by
+//! that step (large far apart, small near a close approach), so it never skips a violation,
+//! whatever its size or duration. A step below [`MIN_STEP_S`] means the pair is within about
+//! `V * MIN_STEP_S` (at most ~1e-4 NM) of the minimum: the advisory is refused as unproven
+//! rather than accepted. The solver keeps a margin of 0.001 NM, ten times that, so a correct
+//! advisory passes.
+//!
+//! A best-effort advisory (`separated: false`, for conflicts already under way) lists its
+//! losses of separation: every pair not listed must keep the minima as above, every listed
+//! loss must be real (the march finds the pair within both minima inside the listed
+//! interval, or cannot prove it is not), and `separated` is false exactly when `losses` is
+//! not empty.
 
-use crate::wire::{AdvisoryDto, ConflictRequest, TrajectoryPointDto};
+use crate::wire::{AdvisoryDto, ConflictRequest, LossDto, TrajectoryPointDto, WindRequest};
 
 /// The smallest step of the march, seconds. At a closing speed of 1800 kt (0.5 NM/s) it
 /// refuses pairs whose minimum is within 1e-4 NM of the limit.
@@ -31,27 +47,106 @@ pub const MIN_STEP_S: f64 = 2e-4;
 /// Most samples for one advisory: bounds the time spent on adversarial input.
 pub const MAX_SAMPLES: u64 = 20_000_000;
 
-/// A breakpoint's position must be reachable from the previous one at the speeds given, to
-/// this much (NM, plus a relative part): otherwise the points describe no single motion.
+/// A breakpoint's position must be reachable from the previous one under the motion rule,
+/// to this much (NM, plus a relative part): otherwise the points describe no single motion.
 const CONSISTENCY_NM: f64 = 0.01;
 const CONSISTENCY_REL: f64 = 1e-4;
-/// The heading of a point must be that of the line to the next one, to this much (degrees),
-/// when the line is long enough to have a direction.
+/// The heading of a point must be that of the air's displacement to the next one (the
+/// ground displacement less the wind's), to this much (degrees), when it is long enough to
+/// have a direction.
 const HEADING_TOLERANCE_DEG: f64 = 0.5;
+/// A point's altitude must be the previous one's plus its rate, to this much (ft).
+const ALTITUDE_TOLERANCE_FT: f64 = 1.0;
+/// A point's `ground_speed_kt` and `track_deg` must be its heading and airspeed plus the
+/// wind, to this much.
+const GROUND_SPEED_TOLERANCE_KT: f64 = 0.5;
+const TRACK_TOLERANCE_DEG: f64 = 0.5;
+/// The first point's rate must be the request's, to this much (ft/min), when the request
+/// gives one beyond [`LEVEL_RATE_FPM`].
+const RATE_TOLERANCE_FPM: f64 = 1.0;
+/// Rates below this are level flight (ADS-B noise), as `api/openapi.yaml` says.
+const LEVEL_RATE_FPM: f64 = 300.0;
 /// Distances are kept this far above the minimum by the proof, to absorb float rounding.
 const ROUNDING_NM: f64 = 1e-9;
+/// Two levels this close to the vertical minimum apart count as separated: the rounding of
+/// an altitude computed along a climb (a level-off 1000 ft from the other aircraft).
+const ROUNDING_FT: f64 = 1e-6;
+
+/// Where each aircraft starts, as requested.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StartState {
+    pub callsign: String,
+    pub altitude_ft: f64,
+    pub vertical_rate_fpm: Option<f64>,
+}
+
+/// The request's wind: layers `(base_ft, east, north)` in NM/s, sorted by base. A layer
+/// applies from its base up to the next base; below the lowest base the lowest applies.
+/// Empty: still air.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct WindLayers(Vec<(f64, f64, f64)>);
+
+impl WindLayers {
+    pub fn from_request(wind: Option<&WindRequest>) -> Self {
+        // The air mass moves towards `from_deg + 180`.
+        let layer = |base_ft: f64, from_deg: f64, speed_kt: f64| {
+            let f = from_deg.to_radians();
+            (
+                base_ft,
+                -f.sin() * speed_kt / 3600.0,
+                -f.cos() * speed_kt / 3600.0,
+            )
+        };
+        let mut layers: Vec<(f64, f64, f64)> = match wind {
+            None => Vec::new(),
+            Some(WindRequest::Uniform(w)) => vec![layer(f64::NEG_INFINITY, w.from_deg, w.speed_kt)],
+            Some(WindRequest::Layers(list)) => list
+                .iter()
+                .map(|w| {
+                    layer(
+                        w.base_ft.unwrap_or(f64::NEG_INFINITY),
+                        w.from_deg,
+                        w.speed_kt,
+                    )
+                })
+                .collect(),
+        };
+        layers.sort_by(|a, b| a.0.total_cmp(&b.0));
+        Self(layers)
+    }
+
+    /// The air's motion at `alt_ft`, NM/s (east, north).
+    fn at(&self, alt_ft: f64) -> (f64, f64) {
+        let above = self.0.iter().take_while(|l| l.0 <= alt_ft).count();
+        self.0
+            .get(above.saturating_sub(1))
+            .map_or((0.0, 0.0), |l| (l.1, l.2))
+    }
+
+    /// A layer base strictly between two altitudes, by more than the altitude tolerance.
+    fn base_between(&self, a_ft: f64, b_ft: f64) -> Option<f64> {
+        let (lo, hi) = (a_ft.min(b_ft), a_ft.max(b_ft));
+        // The lowest layer also applies below its base: its base changes nothing.
+        self.0
+            .iter()
+            .skip(1)
+            .map(|l| l.0)
+            .find(|&b| b > lo + ALTITUDE_TOLERANCE_FT && b < hi - ALTITUDE_TOLERANCE_FT)
+    }
+}
 
 /// What the check needs from the request.
 #[derive(Debug, Clone, PartialEq)]
 pub struct VerifySpec {
     pub separation_nm: f64,
     pub vertical_separation_ft: f64,
-    /// Callsign and altitude of each aircraft, in request order.
-    pub aircraft: Vec<(String, f64)>,
+    /// Each aircraft, in request order.
+    pub aircraft: Vec<StartState>,
+    pub wind: WindLayers,
 }
 
 impl VerifySpec {
-    /// Defaults as documented in `api/openapi.yaml` (5 NM, 1000 ft).
+    /// Defaults as documented in `api/openapi.yaml` (5 NM, 1000 ft, still air).
     pub fn from_request(req: &ConflictRequest) -> Self {
         Self {
             separation_nm: req.separation_nm.unwrap_or(5.0),
@@ -59,16 +154,18 @@ impl VerifySpec {
             aircraft: req
                 .aircraft
                 .iter()
-                .map(|a| (a.callsign.clone(), a.altitude_ft))
+                .map(|a| StartState {
+                    callsign: a.callsign.clone(),
+                    altitude_ft: a.altitude_ft,
+                    vertical_rate_fpm: a.vertical_rate_fpm,
+                })
                 .collect(),
+            wind: WindLayers::from_request(req.wind.as_ref()),
         }
     }
 
-    /// A pair at least the vertical minimum apart never conflicts (a zero minimum separates
-    /// nobody).
-    fn vertically_separated(&self, i: usize, j: usize) -> bool {
-        let (ai, aj) = (self.aircraft[i].1, self.aircraft[j].1);
-        self.vertical_separation_ft > 0.0 && (ai - aj).abs() >= self.vertical_separation_ft
+    fn index_of(&self, callsign: &str) -> Option<usize> {
+        self.aircraft.iter().position(|a| a.callsign == callsign)
     }
 }
 
@@ -104,6 +201,18 @@ pub enum VerifyError {
         dist_nm: f64,
         sep_nm: f64,
     },
+    #[error("separated is {separated} but the advisory lists {losses} losses of separation")]
+    Flag { separated: bool, losses: usize },
+    #[error("loss {index} is malformed: {reason}")]
+    MalformedLoss { index: usize, reason: String },
+    #[error("loss {index}: {a} and {b} keep the minima from {from_s:.3} s to {to_s:.3} s")]
+    LossNotReal {
+        index: usize,
+        a: String,
+        b: String,
+        from_s: f64,
+        to_s: f64,
+    },
     #[error("the check needed more than {MAX_SAMPLES} samples")]
     TooCostly,
 }
@@ -111,33 +220,38 @@ pub enum VerifyError {
 /// What a successful check saw.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Verified {
-    /// Pairs checked (not vertically separated).
+    /// Pairs that are at some time vertically closer than the minimum.
     pub pairs: usize,
-    /// The smallest distance sampled (an upper bound of the true minimum, and at least the
-    /// separation); `None` without pairs.
+    /// The smallest horizontal distance sampled while vertically close, over the pairs that
+    /// keep the minima (an upper bound of their true minimum, and at least the separation);
+    /// `None` without such pairs.
     pub min_sampled_nm: Option<f64>,
+    /// Losses of separation checked real.
+    pub losses: usize,
     pub samples: u64,
 }
 
-/// One breakpoint, in NM and NM/s.
+/// The motion from one breakpoint to the next (or on, after the last one), in NM, NM/s,
+/// ft and ft/s.
 #[derive(Debug, Clone, Copy)]
-struct Point {
-    t: f64,
-    x: f64,
-    y: f64,
-    /// Speed, NM/s.
-    v: f64,
-    /// Unit vector of the heading.
+struct Segment {
+    t0: f64,
+    /// Infinite after the last point.
+    dur: f64,
+    x0: f64,
+    y0: f64,
+    /// Unit vector of the heading (east, north).
     hx: f64,
     hy: f64,
-}
-
-/// An aircraft's motion as the breakpoints describe it.
-#[derive(Debug)]
-struct Track {
-    points: Vec<Point>,
-    /// The later of the last point and the stated exit time.
-    end_s: f64,
+    /// True airspeed at `t0`, and its rate of change.
+    v0: f64,
+    acc: f64,
+    /// The wind plus the constant drift that makes the motion end exactly at the next point
+    /// (the points are the truth; the rule agrees with them to [`CONSISTENCY_NM`]).
+    wx: f64,
+    wy: f64,
+    z0: f64,
+    climb: f64,
 }
 
 /// Position and velocity at a time.
@@ -149,124 +263,283 @@ struct Motion {
     vy: f64,
 }
 
-impl Track {
-    fn new(
-        callsign: &str,
-        traj: &[TrajectoryPointDto],
-        exit_t_s: f64,
-    ) -> Result<Self, VerifyError> {
-        let bad = |reason: String| VerifyError::Malformed {
-            callsign: callsign.to_string(),
+impl Segment {
+    fn tau(&self, t: f64) -> f64 {
+        // Times outside the segment only happen by rounding at its ends.
+        (t - self.t0).clamp(0.0, self.dur)
+    }
+
+    fn motion(&self, t: f64) -> Motion {
+        let tau = self.tau(t);
+        let air = self.v0 * tau + 0.5 * self.acc * tau * tau;
+        let v = self.v0 + self.acc * tau;
+        Motion {
+            x: self.x0 + self.hx * air + self.wx * tau,
+            y: self.y0 + self.hy * air + self.wy * tau,
+            vx: self.hx * v + self.wx,
+            vy: self.hy * v + self.wy,
+        }
+    }
+
+    fn alt(&self, t: f64) -> f64 {
+        self.z0 + self.climb * self.tau(t)
+    }
+}
+
+/// An aircraft's motion as the breakpoints describe it.
+#[derive(Debug)]
+struct Track {
+    /// One per breakpoint: segment `k` starts at point `k`; the last goes on forever.
+    segments: Vec<Segment>,
+    /// The later of the last point and the stated exit time.
+    end_s: f64,
+}
+
+/// The checks of a trajectory's points, one aircraft at a time.
+struct Reader<'a> {
+    callsign: &'a str,
+    wind: &'a WindLayers,
+}
+
+impl Reader<'_> {
+    fn bad(&self, reason: String) -> VerifyError {
+        VerifyError::Malformed {
+            callsign: self.callsign.to_string(),
             reason,
-        };
-        let first = traj.first().ok_or_else(|| bad("no points".into()))?;
-        let mut points = Vec::with_capacity(traj.len());
+        }
+    }
+
+    /// Every value finite, every speed plausible, times increasing.
+    fn values(&self, traj: &[TrajectoryPointDto]) -> Result<(), VerifyError> {
         for (k, p) in traj.iter().enumerate() {
-            let finite = [p.t_s, p.x_nm, p.y_nm, p.speed_kt, p.heading_deg]
-                .iter()
-                .all(|v| v.is_finite());
-            if !finite {
-                return Err(bad(format!(
-                    "point {k} has a value that is not a finite number"
-                )));
+            let values = [
+                p.t_s,
+                p.x_nm,
+                p.y_nm,
+                p.speed_kt,
+                p.heading_deg,
+                p.alt_ft,
+                p.vertical_rate_fpm,
+                p.ground_speed_kt,
+                p.track_deg,
+            ];
+            if !values.iter().all(|v| v.is_finite()) {
+                return Err(self.bad(format!("point {k} has a value that is not a finite number")));
             }
             if p.speed_kt <= 0.0 || p.speed_kt >= 3000.0 {
-                return Err(bad(format!("point {k} has speed {} kt", p.speed_kt)));
+                return Err(self.bad(format!("point {k} has speed {} kt", p.speed_kt)));
             }
-            let h = p.heading_deg.to_radians();
-            points.push(Point {
-                t: p.t_s,
-                x: p.x_nm,
-                y: p.y_nm,
-                v: p.speed_kt / 3600.0,
-                // 0 = north (+y), 90 = east (+x).
-                hx: h.sin(),
-                hy: h.cos(),
-            });
         }
-        // Every value is finite from here on.
-        if first.t_s.abs() > 1e-6 {
-            return Err(bad(format!("starts at t = {} s, not 0", first.t_s)));
-        }
-        for (k, w) in points.windows(2).enumerate() {
-            let (a, b) = (w[0], w[1]);
-            let dt = b.t - a.t;
-            if dt <= 1e-9 {
-                return Err(bad(format!("point {} is not after point {k}", k + 1)));
+        if let Some(first) = traj.first() {
+            if first.t_s.abs() > 1e-6 {
+                return Err(self.bad(format!("starts at t = {} s, not 0", first.t_s)));
             }
-            let (dx, dy) = (b.x - a.x, b.y - a.y);
-            let len = dx.hypot(dy);
-            let flown = 0.5 * (a.v + b.v) * dt;
-            if (len - flown).abs() > CONSISTENCY_NM + CONSISTENCY_REL * flown {
-                return Err(bad(format!(
-                    "points {k} and {} are {len:.4} NM apart but {flown:.4} NM are flown between \
-                     them at the speeds given",
+        }
+        for (k, w) in traj.windows(2).enumerate() {
+            if w[1].t_s - w[0].t_s <= 1e-9 {
+                return Err(self.bad(format!("point {} is not after point {k}", k + 1)));
+            }
+        }
+        Ok(())
+    }
+
+    /// The first point is the aircraft as requested: at its level, at its rate if it climbs
+    /// or descends.
+    fn start(&self, first: &TrajectoryPointDto, start: &StartState) -> Result<(), VerifyError> {
+        if (first.alt_ft - start.altitude_ft).abs() > ALTITUDE_TOLERANCE_FT {
+            return Err(self.bad(format!(
+                "starts at {} ft, but the aircraft is at {} ft",
+                first.alt_ft, start.altitude_ft
+            )));
+        }
+        if let Some(rate) = start.vertical_rate_fpm {
+            if rate.abs() >= LEVEL_RATE_FPM
+                && (first.vertical_rate_fpm - rate).abs() > RATE_TOLERANCE_FPM
+            {
+                return Err(self.bad(format!(
+                    "starts at {} ft/min, but the aircraft climbs at {rate} ft/min",
+                    first.vertical_rate_fpm
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// The segment from point `k` to point `k + 1` under the motion rule, checked against
+    /// the second point.
+    fn segment(
+        &self,
+        k: usize,
+        a: &TrajectoryPointDto,
+        b: &TrajectoryPointDto,
+    ) -> Result<Segment, VerifyError> {
+        let dur = b.t_s - a.t_s;
+        let (hx, hy) = unit(a.heading_deg);
+        let (v0, v1) = (a.speed_kt / 3600.0, b.speed_kt / 3600.0);
+        if let Some(base) = self.wind.base_between(a.alt_ft, b.alt_ft) {
+            return Err(self.bad(format!(
+                "points {k} and {} lie in different wind layers (base {base} ft between them): \
+                 a point belongs at the base",
+                k + 1
+            )));
+        }
+        let (wx, wy) = self.wind.at(0.5 * (a.alt_ft + b.alt_ft));
+        let air = 0.5 * (v0 + v1) * dur;
+        let (ex, ey) = (a.x_nm + hx * air + wx * dur, a.y_nm + hy * air + wy * dur);
+        let (gx, gy) = (b.x_nm - a.x_nm, b.y_nm - a.y_nm);
+        let miss = (b.x_nm - ex).hypot(b.y_nm - ey);
+        let scale = gx.hypot(gy).max(air);
+        if miss > CONSISTENCY_NM + CONSISTENCY_REL * scale {
+            return Err(self.bad(format!(
+                "point {} is {miss:.4} NM from where the heading, speeds and wind of point {k} \
+                 take it",
+                k + 1
+            )));
+        }
+        let (ax, ay) = (gx - wx * dur, gy - wy * dur);
+        let air_len = ax.hypot(ay);
+        if air_len > 0.1 {
+            let off_deg = off_deg(ax, ay, hx, hy);
+            if off_deg > HEADING_TOLERANCE_DEG {
+                return Err(self.bad(format!(
+                    "point {k} heads {off_deg:.2} degrees off the air's way to point {}",
                     k + 1
                 )));
             }
-            if len > 0.1 {
-                let cos = (dx * a.hx + dy * a.hy) / len;
-                let cross = (a.hx * dy - a.hy * dx) / len;
-                let off_deg = cross.atan2(cos).to_degrees().abs();
-                if off_deg > HEADING_TOLERANCE_DEG {
-                    return Err(bad(format!(
-                        "point {k} heads {:.2} degrees off the line to point {}",
-                        off_deg,
-                        k + 1
-                    )));
-                }
-            }
         }
-        if !exit_t_s.is_finite() {
-            return Err(bad("the exit time is not a finite number".into()));
+        let climbed_ft = a.vertical_rate_fpm * dur / 60.0;
+        if (b.alt_ft - a.alt_ft - climbed_ft).abs()
+            > ALTITUDE_TOLERANCE_FT + 1e-6 * climbed_ft.abs()
+        {
+            return Err(self.bad(format!(
+                "point {} is at {} ft, but point {k} climbs at {} ft/min from {} ft",
+                k + 1,
+                b.alt_ft,
+                a.vertical_rate_fpm,
+                a.alt_ft
+            )));
         }
-        let last_t = points.last().map_or(0.0, |p| p.t);
-        Ok(Self {
-            points,
-            end_s: last_t.max(exit_t_s),
+        Ok(Segment {
+            t0: a.t_s,
+            dur,
+            x0: a.x_nm,
+            y0: a.y_nm,
+            hx,
+            hy,
+            v0,
+            acc: (v1 - v0) / dur,
+            wx: wx + (b.x_nm - ex) / dur,
+            wy: wy + (b.y_nm - ey) / dur,
+            z0: a.alt_ft,
+            climb: (b.alt_ft - a.alt_ft) / dur,
         })
     }
 
-    /// The segment flown at times just after `t`: `k` for points `k..k+1`, or the index of the
-    /// last point for the straight line after it.
-    fn segment_after(&self, t: f64) -> usize {
-        self.points.partition_point(|p| p.t <= t).saturating_sub(1)
-    }
-
-    /// The motion at `t` on segment `k` (times outside the segment extend its motion, which
-    /// only happens by rounding at its ends).
-    fn motion(&self, k: usize, t: f64) -> Motion {
-        let a = self.points[k];
-        match self.points.get(k + 1) {
-            Some(&b) => {
-                let dur = b.t - a.t;
-                let tau = (t - a.t).clamp(0.0, dur);
-                let acc = (b.v - a.v) / dur;
-                // Along the line from a to b, at the constant acceleration of the two speeds;
-                // scaled so that the motion ends exactly at b (the points are the truth, the
-                // speeds agree with them to CONSISTENCY_NM).
-                let flown = 0.5 * (a.v + b.v) * dur;
-                let (dx, dy) = (b.x - a.x, b.y - a.y);
-                let frac = (a.v * tau + 0.5 * acc * tau * tau) / flown;
-                let rate = (a.v + acc * tau) / flown;
-                Motion {
-                    x: a.x + dx * frac,
-                    y: a.y + dy * frac,
-                    vx: dx * rate,
-                    vy: dy * rate,
-                }
-            }
-            None => {
-                let dt = t - a.t;
-                Motion {
-                    x: a.x + a.hx * a.v * dt,
-                    y: a.y + a.hy * a.v * dt,
-                    vx: a.hx * a.v,
-                    vy: a.hy * a.v,
-                }
+    /// A point's ground speed and track are its heading and airspeed plus the wind of the
+    /// segment it starts.
+    fn ground(
+        &self,
+        k: usize,
+        p: &TrajectoryPointDto,
+        wind_alt_ft: f64,
+    ) -> Result<(), VerifyError> {
+        let (hx, hy) = unit(p.heading_deg);
+        let (wx, wy) = self.wind.at(wind_alt_ft);
+        let (gx, gy) = (hx * p.speed_kt + wx * 3600.0, hy * p.speed_kt + wy * 3600.0);
+        let gs_kt = gx.hypot(gy);
+        if (gs_kt - p.ground_speed_kt).abs() > GROUND_SPEED_TOLERANCE_KT {
+            return Err(self.bad(format!(
+                "point {k} says {} kt over the ground; its heading, speed and wind give {gs_kt:.2} kt",
+                p.ground_speed_kt
+            )));
+        }
+        if gs_kt > 1.0 {
+            let (tx, ty) = unit(p.track_deg);
+            let off = off_deg(gx, gy, tx, ty);
+            if off > TRACK_TOLERANCE_DEG {
+                return Err(self.bad(format!(
+                    "point {k} says track {} degrees, {off:.2} degrees off its heading plus the wind",
+                    p.track_deg
+                )));
             }
         }
+        Ok(())
     }
+
+    fn track(
+        &self,
+        traj: &[TrajectoryPointDto],
+        start: &StartState,
+        exit_t_s: f64,
+    ) -> Result<Track, VerifyError> {
+        let first = traj.first().ok_or_else(|| self.bad("no points".into()))?;
+        self.values(traj)?;
+        self.start(first, start)?;
+        if !exit_t_s.is_finite() {
+            return Err(self.bad("the exit time is not a finite number".into()));
+        }
+        let mut segments = Vec::with_capacity(traj.len());
+        for (k, w) in traj.windows(2).enumerate() {
+            self.ground(k, &w[0], 0.5 * (w[0].alt_ft + w[1].alt_ft))?;
+            segments.push(self.segment(k, &w[0], &w[1])?);
+        }
+        // After the last point: straight on, level, in the wind of its level.
+        let k = traj.len() - 1;
+        let last = &traj[k];
+        self.ground(k, last, last.alt_ft)?;
+        let (hx, hy) = unit(last.heading_deg);
+        let (wx, wy) = self.wind.at(last.alt_ft);
+        segments.push(Segment {
+            t0: last.t_s,
+            dur: f64::INFINITY,
+            x0: last.x_nm,
+            y0: last.y_nm,
+            hx,
+            hy,
+            v0: last.speed_kt / 3600.0,
+            acc: 0.0,
+            wx,
+            wy,
+            z0: last.alt_ft,
+            climb: 0.0,
+        });
+        Ok(Track {
+            segments,
+            end_s: last.t_s.max(exit_t_s),
+        })
+    }
+}
+
+/// The unit vector of a heading (0 = north, +y; 90 = east, +x).
+fn unit(heading_deg: f64) -> (f64, f64) {
+    let h = heading_deg.to_radians();
+    (h.sin(), h.cos())
+}
+
+/// The angle between vector `(x, y)` and unit vector `(ux, uy)`, degrees.
+fn off_deg(x: f64, y: f64, ux: f64, uy: f64) -> f64 {
+    let len = x.hypot(y);
+    let cos = (x * ux + y * uy) / len;
+    let cross = (ux * y - uy * x) / len;
+    cross.atan2(cos).to_degrees().abs()
+}
+
+impl Track {
+    /// The segment flown at times just after `t`.
+    fn segment_after(&self, t: f64) -> &Segment {
+        let k = self
+            .segments
+            .partition_point(|s| s.t0 <= t)
+            .saturating_sub(1);
+        &self.segments[k]
+    }
+}
+
+/// The minima a pair must keep.
+#[derive(Debug, Clone, Copy)]
+struct Minima {
+    horizontal_nm: f64,
+    vertical_ft: f64,
 }
 
 /// Checks an advisory against the request it answers.
@@ -278,71 +551,274 @@ pub fn verify(spec: &VerifySpec, adv: &AdvisoryDto) -> Result<Verified, VerifyEr
         });
     }
     let mut tracks = Vec::with_capacity(adv.aircraft.len());
-    for (index, (a, (callsign, _))) in adv.aircraft.iter().zip(&spec.aircraft).enumerate() {
-        if &a.callsign != callsign {
+    for (index, (a, start)) in adv.aircraft.iter().zip(&spec.aircraft).enumerate() {
+        if a.callsign != start.callsign {
             return Err(VerifyError::Callsign {
                 index,
                 got: a.callsign.clone(),
-                want: callsign.clone(),
+                want: start.callsign.clone(),
             });
         }
-        tracks.push(Track::new(&a.callsign, &a.trajectory, a.exit_t_s)?);
+        let reader = Reader {
+            callsign: &a.callsign,
+            wind: &spec.wind,
+        };
+        tracks.push(reader.track(&a.trajectory, start, a.exit_t_s)?);
     }
-    let sep = spec.separation_nm;
+    let losses = loss_pairs(spec, adv)?;
+    let minima = Minima {
+        horizontal_nm: spec.separation_nm,
+        vertical_ft: spec.vertical_separation_ft,
+    };
     let mut out = Verified {
         pairs: 0,
         min_sampled_nm: None,
+        losses: 0,
         samples: 0,
     };
     for i in 0..tracks.len() {
         for j in (i + 1)..tracks.len() {
-            if spec.vertically_separated(i, j) {
+            if losses.iter().any(|&(_, p)| p == [i, j]) {
                 continue;
             }
-            out.pairs += 1;
-            let min = check_pair(&tracks[i], &tracks[j], sep, &mut out.samples).map_err(|f| {
-                let (a, b) = (spec.aircraft[i].0.clone(), spec.aircraft[j].0.clone());
-                match f {
-                    Failure::Below { t_s, dist_nm } => VerifyError::TooClose {
-                        a,
-                        b,
-                        t_s,
-                        dist_nm,
-                        sep_nm: sep,
-                    },
-                    Failure::Unproven { t_s, dist_nm } => VerifyError::Unproven {
-                        a,
-                        b,
-                        t_s,
-                        dist_nm,
-                        sep_nm: sep,
-                    },
-                    Failure::TooCostly => VerifyError::TooCostly,
-                }
-            })?;
-            out.min_sampled_nm = Some(out.min_sampled_nm.map_or(min, |m| m.min(min)));
+            let (a, b) = (&tracks[i], &tracks[j]);
+            let window = (0.0, a.end_s.max(b.end_s));
+            let min = check_pair(a, b, minima, window, &mut out.samples)
+                .map_err(|f| failure(spec, [i, j], f))?;
+            if let Some(min) = min {
+                out.pairs += 1;
+                out.min_sampled_nm = Some(out.min_sampled_nm.map_or(min, |m| m.min(min)));
+            }
+        }
+    }
+    for &(index, [i, j]) in &losses {
+        let loss = &adv.losses[index];
+        let (a, b) = (&tracks[i], &tracks[j]);
+        let window = (loss.from_s.max(0.0), loss.to_s.min(a.end_s.max(b.end_s)));
+        match check_pair(a, b, minima, window, &mut out.samples) {
+            Err(Failure::TooCostly) => return Err(VerifyError::TooCostly),
+            // Within both minima, or too close to the limit to say otherwise: real.
+            Err(Failure::Below { .. } | Failure::Unproven { .. }) => out.losses += 1,
+            Ok(_) => {
+                return Err(VerifyError::LossNotReal {
+                    index,
+                    a: spec.aircraft[i].callsign.clone(),
+                    b: spec.aircraft[j].callsign.clone(),
+                    from_s: loss.from_s,
+                    to_s: loss.to_s,
+                })
+            }
         }
     }
     Ok(out)
 }
 
-/// The first sample below `sep` in the next second of the piece, at [`MIN_STEP_S`] steps.
-fn probe_ahead(
+/// The losses of an advisory as `(index in losses, [i, j])` with `i < j` aircraft indices,
+/// checked well formed and consistent with `separated`.
+fn loss_pairs(
+    spec: &VerifySpec,
+    adv: &AdvisoryDto,
+) -> Result<Vec<(usize, [usize; 2])>, VerifyError> {
+    if adv.separated != adv.losses.is_empty() {
+        return Err(VerifyError::Flag {
+            separated: adv.separated,
+            losses: adv.losses.len(),
+        });
+    }
+    adv.losses
+        .iter()
+        .enumerate()
+        .map(|(index, loss)| loss_pair(spec, index, loss).map(|p| (index, p)))
+        .collect()
+}
+
+fn loss_pair(spec: &VerifySpec, index: usize, loss: &LossDto) -> Result<[usize; 2], VerifyError> {
+    let bad = |reason: String| VerifyError::MalformedLoss { index, reason };
+    let [i, j] = [&loss.pair[0], &loss.pair[1]].map(|cs| spec.index_of(cs));
+    let (Some(i), Some(j)) = (i, j) else {
+        return Err(bad(format!(
+            "{:?} is not a pair of the request's callsigns",
+            loss.pair
+        )));
+    };
+    if i == j {
+        return Err(bad(format!("pairs {} with itself", loss.pair[0])));
+    }
+    let times_ok = loss.from_s.is_finite() && loss.to_s.is_finite() && loss.from_s <= loss.to_s;
+    if !times_ok || loss.to_s < 0.0 {
+        return Err(bad(format!(
+            "runs from {} s to {} s",
+            loss.from_s, loss.to_s
+        )));
+    }
+    let d = loss.min_separation_nm;
+    if !d.is_finite() || d < 0.0 || d >= spec.separation_nm {
+        return Err(bad(format!(
+            "has a smallest distance of {d} NM, not below the {} NM minimum",
+            spec.separation_nm
+        )));
+    }
+    Ok([i.min(j), i.max(j)])
+}
+
+fn failure(spec: &VerifySpec, [i, j]: [usize; 2], f: Failure) -> VerifyError {
+    let (a, b) = (
+        spec.aircraft[i].callsign.clone(),
+        spec.aircraft[j].callsign.clone(),
+    );
+    let sep_nm = spec.separation_nm;
+    match f {
+        Failure::Below { t_s, dist_nm } => VerifyError::TooClose {
+            a,
+            b,
+            t_s,
+            dist_nm,
+            sep_nm,
+        },
+        Failure::Unproven { t_s, dist_nm } => VerifyError::Unproven {
+            a,
+            b,
+            t_s,
+            dist_nm,
+            sep_nm,
+        },
+        Failure::TooCostly => VerifyError::TooCostly,
+    }
+}
+
+enum Failure {
+    Below { t_s: f64, dist_nm: f64 },
+    Unproven { t_s: f64, dist_nm: f64 },
+    TooCostly,
+}
+
+/// One piece of a pair's time line: both aircraft on one segment each.
+struct Piece<'a> {
+    a: &'a Segment,
+    b: &'a Segment,
+}
+
+impl Piece<'_> {
+    fn distance_nm(&self, t: f64) -> f64 {
+        let (sa, sb) = (self.a.motion(t), self.b.motion(t));
+        (sa.x - sb.x).hypot(sa.y - sb.y)
+    }
+
+    fn relative_speed(&self, t: f64) -> f64 {
+        let (sa, sb) = (self.a.motion(t), self.b.motion(t));
+        (sa.vx - sb.vx).hypot(sa.vy - sb.vy)
+    }
+
+    /// The times of `[t0, t1]` at which the pair is vertically closer than `vertical_ft`
+    /// (all of them for a zero minimum, which separates nobody), as a closed interval; `None`
+    /// when there are none. Exact: the difference of two linear altitudes is linear.
+    fn vertically_close(&self, t0: f64, t1: f64, vertical_ft: f64) -> Option<(f64, f64)> {
+        if vertical_ft <= 0.0 {
+            return Some((t0, t1));
+        }
+        let limit = vertical_ft - ROUNDING_FT;
+        let dz0 = self.a.alt(t0) - self.b.alt(t0);
+        let dz1 = self.a.alt(t1) - self.b.alt(t1);
+        if dz0.abs() < limit && dz1.abs() < limit {
+            return Some((t0, t1));
+        }
+        let slope = (dz1 - dz0) / (t1 - t0);
+        if slope == 0.0 || !slope.is_finite() {
+            // Constant (or a single instant): close throughout or never.
+            return (dz0.abs() < limit).then_some((t0, t1));
+        }
+        let at = |dz: f64| t0 + (dz - dz0) / slope;
+        let (u, v) = (at(-limit), at(limit));
+        let (lo, hi) = (u.min(v).max(t0), u.max(v).min(t1));
+        (lo <= hi).then_some((lo, hi))
+    }
+}
+
+/// Proves that the pair keeps the minima on `window`; returns the smallest horizontal
+/// distance sampled while it is vertically close (`None` when it never is).
+fn check_pair(
     a: &Track,
     b: &Track,
-    (ka, kb): (usize, usize),
-    from: f64,
-    to: f64,
-    sep: f64,
+    minima: Minima,
+    window: (f64, f64),
     samples: &mut u64,
-) -> Option<Failure> {
+) -> Result<Option<f64>, Failure> {
+    let (from, to) = window;
+    // Cut the time line at every breakpoint of either aircraft.
+    let mut cuts: Vec<f64> = [from, to]
+        .into_iter()
+        .chain(a.segments.iter().map(|s| s.t0))
+        .chain(b.segments.iter().map(|s| s.t0))
+        .filter(|t| (from..=to).contains(t))
+        .collect();
+    cuts.sort_by(f64::total_cmp);
+    cuts.dedup();
+    if cuts.len() == 1 {
+        // A single instant still needs a sample.
+        cuts.push(cuts[0]);
+    }
+    let mut min_seen: Option<f64> = None;
+    for w in cuts.windows(2) {
+        let (t0, t1) = (w[0], w[1]);
+        let mid = 0.5 * (t0 + t1);
+        let piece = Piece {
+            a: a.segment_after(mid),
+            b: b.segment_after(mid),
+        };
+        let Some((lo, hi)) = piece.vertically_close(t0, t1, minima.vertical_ft) else {
+            continue;
+        };
+        let min = march(&piece, lo, hi, minima.horizontal_nm, samples)?;
+        min_seen = Some(min_seen.map_or(min, |m| m.min(min)));
+    }
+    Ok(min_seen)
+}
+
+/// The Lipschitz march over `[t0, t1]` of one piece; returns the smallest distance sampled.
+fn march(piece: &Piece, t0: f64, t1: f64, sep: f64, samples: &mut u64) -> Result<f64, Failure> {
+    // Both velocities are linear on the piece, so their difference is too: its norm is
+    // largest at an end. Inflated a little against rounding.
+    let v_max = piece.relative_speed(t0).max(piece.relative_speed(t1)) * (1.0 + 1e-9) + 1e-12;
+    let mut min_seen = f64::INFINITY;
+    let mut t = t0;
+    loop {
+        *samples += 1;
+        if *samples > MAX_SAMPLES {
+            return Err(Failure::TooCostly);
+        }
+        let d = piece.distance_nm(t);
+        min_seen = min_seen.min(d);
+        if d < sep {
+            return Err(Failure::Below { t_s: t, dist_nm: d });
+        }
+        if t >= t1 {
+            return Ok(min_seen);
+        }
+        let step = (d - sep - ROUNDING_NM) / v_max;
+        if step >= t1 - t {
+            // The end of the piece is reached unseen; sample it too.
+            t = t1;
+            continue;
+        }
+        // NaN when both the margin and the relative speed are zero.
+        if step.is_nan() || step < MIN_STEP_S {
+            // Refused either way; look a little ahead to say whether it is a plain
+            // violation (the march only creeps towards the crossing point).
+            return Err(probe_ahead(piece, t, t1, sep, samples)
+                .unwrap_or(Failure::Unproven { t_s: t, dist_nm: d }));
+        }
+        t += step;
+    }
+}
+
+/// The first sample below `sep` in the next second of the piece, at [`MIN_STEP_S`] steps.
+fn probe_ahead(piece: &Piece, from: f64, to: f64, sep: f64, samples: &mut u64) -> Option<Failure> {
     let end = to.min(from + 1.0);
     let mut k = 1.0;
     loop {
         let t = (from + k * MIN_STEP_S).min(end);
         *samples += 1;
-        let (sa, sb) = (a.motion(ka, t), b.motion(kb, t));
-        let d = (sa.x - sb.x).hypot(sa.y - sb.y);
+        let d = piece.distance_nm(t);
         if d < sep {
             return Some(Failure::Below { t_s: t, dist_nm: d });
         }
@@ -353,167 +829,148 @@ fn probe_ahead(
     }
 }
 
-enum Failure {
-    Below { t_s: f64, dist_nm: f64 },
-    Unproven { t_s: f64, dist_nm: f64 },
-    TooCostly,
-}
-
-/// Proves `d(t) >= sep` on `[0, max(end_a, end_b)]`; returns the smallest sampled distance.
-fn check_pair(a: &Track, b: &Track, sep: f64, samples: &mut u64) -> Result<f64, Failure> {
-    let horizon = a.end_s.max(b.end_s);
-    // Cut the time line at every breakpoint of either aircraft.
-    let mut cuts: Vec<f64> = std::iter::once(0.0)
-        .chain(a.points.iter().map(|p| p.t))
-        .chain(b.points.iter().map(|p| p.t))
-        .chain(std::iter::once(horizon))
-        .filter(|t| (0.0..=horizon).contains(t))
-        .collect();
-    cuts.sort_by(f64::total_cmp);
-    cuts.dedup();
-    let mut min_seen = f64::INFINITY;
-    for w in cuts.windows(2) {
-        let (t0, t1) = (w[0], w[1]);
-        let mid = 0.5 * (t0 + t1);
-        let (ka, kb) = (a.segment_after(mid), b.segment_after(mid));
-        let rel_speed = |t: f64| {
-            let (sa, sb) = (a.motion(ka, t), b.motion(kb, t));
-            (sa.vx - sb.vx).hypot(sa.vy - sb.vy)
-        };
-        // Both velocities are linear on the piece, so their difference is too: its norm is
-        // largest at an end. Inflated a little against rounding.
-        let v_max = rel_speed(t0).max(rel_speed(t1)) * (1.0 + 1e-9) + 1e-12;
-        let mut t = t0;
-        loop {
-            *samples += 1;
-            if *samples > MAX_SAMPLES {
-                return Err(Failure::TooCostly);
-            }
-            let (sa, sb) = (a.motion(ka, t), b.motion(kb, t));
-            let d = (sa.x - sb.x).hypot(sa.y - sb.y);
-            min_seen = min_seen.min(d);
-            if d < sep {
-                return Err(Failure::Below { t_s: t, dist_nm: d });
-            }
-            if t >= t1 {
-                break;
-            }
-            let step = (d - sep - ROUNDING_NM) / v_max;
-            if step >= t1 - t {
-                break;
-            }
-            // NaN when both the margin and the relative speed are zero.
-            if step.is_nan() || step < MIN_STEP_S {
-                // Refused either way; look a little ahead to say whether it is a plain
-                // violation (the march only creeps towards the crossing point).
-                return Err(probe_ahead(a, b, (ka, kb), t, t1, sep, samples)
-                    .unwrap_or(Failure::Unproven { t_s: t, dist_nm: d }));
-            }
-            t += step;
-        }
-    }
-    // A single instant (both tracks of one point at t = 0 and no horizon) still needs a sample.
-    if cuts.len() < 2 {
-        let (sa, sb) = (
-            a.motion(a.segment_after(0.0), 0.0),
-            b.motion(b.segment_after(0.0), 0.0),
-        );
-        let d = (sa.x - sb.x).hypot(sa.y - sb.y);
-        *samples += 1;
-        if d < sep {
-            return Err(Failure::Below {
-                t_s: 0.0,
-                dist_nm: d,
-            });
-        }
-        min_seen = min_seen.min(d);
-    }
-    Ok(min_seen)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::wire::{
         AircraftAdvisoryDto, DiscretisationDto, ModelSourceName, PerformanceModelDto,
+        WindLayerRequest,
     };
     use proptest::prelude::*;
 
-    /// A leg of a hand-built trajectory: heading, start speed, acceleration, duration.
+    /// A leg of a hand-built trajectory: heading, start speed, acceleration, duration, rate.
     #[derive(Debug, Clone, Copy)]
     struct Leg {
         heading_deg: f64,
         v0_kt: f64,
         accel_kt_per_s: f64,
         dur_s: f64,
+        rate_fpm: f64,
     }
 
-    /// Flies the legs from `start` by direct kinematics (the oracle's own code).
-    fn fly(start: (f64, f64), legs: &[Leg], t_s: f64) -> (f64, f64) {
-        let (mut x, mut y, mut t0) = (start.0, start.1, 0.0);
+    /// Wind layers as `(base_ft, from_deg, speed_kt)`.
+    type Layers = Vec<(f64, f64, f64)>;
+
+    /// The oracle's own wind: the layer with the highest base at or below `alt_ft`, else the
+    /// lowest; kt (east, north).
+    fn oracle_wind(layers: &Layers, alt_ft: f64) -> (f64, f64) {
+        let below = layers
+            .iter()
+            .filter(|l| l.0 <= alt_ft)
+            .max_by(|a, b| a.0.total_cmp(&b.0));
+        let lowest = layers.iter().min_by(|a, b| a.0.total_cmp(&b.0));
+        below.or(lowest).map_or((0.0, 0.0), |&(_, from, kt)| {
+            let f = from.to_radians();
+            (-f.sin() * kt, -f.cos() * kt)
+        })
+    }
+
+    /// Splits the legs where their climb crosses a layer base (the rule puts a point there).
+    fn split_at_bases(legs: &[Leg], z0: f64, layers: &Layers) -> Vec<Leg> {
+        let mut out = Vec::new();
+        let mut z = z0;
+        for l in legs {
+            let mut rest = *l;
+            loop {
+                let z_end = z + rest.rate_fpm * rest.dur_s / 60.0;
+                let crossed = layers
+                    .iter()
+                    .map(|b| b.0)
+                    .filter(|&b| (b - z) * (b - z_end) < 0.0)
+                    .map(|b| (b - z) / rest.rate_fpm * 60.0)
+                    .filter(|&t| t > 1e-3 && t < rest.dur_s - 1e-3)
+                    .fold(f64::INFINITY, f64::min);
+                if !crossed.is_finite() {
+                    out.push(rest);
+                    z = z_end;
+                    break;
+                }
+                out.push(Leg {
+                    dur_s: crossed,
+                    ..rest
+                });
+                z += rest.rate_fpm * crossed / 60.0;
+                rest = Leg {
+                    v0_kt: rest.v0_kt + rest.accel_kt_per_s * crossed,
+                    dur_s: rest.dur_s - crossed,
+                    ..rest
+                };
+            }
+        }
+        out
+    }
+
+    /// Flies the legs from `start` by direct kinematics (the oracle's own code): position and
+    /// altitude at `t_s`; after the last leg, straight on, level, at its final speed.
+    fn fly(start: (f64, f64, f64), legs: &[Leg], layers: &Layers, t_s: f64) -> (f64, f64, f64) {
+        let (mut x, mut y, mut z, mut t0) = (start.0, start.1, start.2, 0.0);
         for (k, l) in legs.iter().enumerate() {
-            let last = k + 1 == legs.len();
             let h = l.heading_deg.to_radians();
-            let tau = if last {
-                t_s - t0
-            } else {
-                (t_s - t0).min(l.dur_s)
-            };
-            // The last leg goes on at its final speed after its end.
-            let (dist_nm, done) = if last && tau > l.dur_s {
-                let v1 = l.v0_kt + l.accel_kt_per_s * l.dur_s;
-                (
-                    (l.v0_kt * l.dur_s
-                        + 0.5 * l.accel_kt_per_s * l.dur_s.powi(2)
-                        + v1 * (tau - l.dur_s))
-                        / 3600.0,
-                    true,
-                )
-            } else {
-                (
-                    (l.v0_kt * tau + 0.5 * l.accel_kt_per_s * tau * tau) / 3600.0,
-                    tau < l.dur_s,
-                )
-            };
-            x += h.sin() * dist_nm;
-            y += h.cos() * dist_nm;
-            if done || last {
-                return (x, y);
+            let tau = (t_s - t0).min(l.dur_s).max(0.0);
+            let w = oracle_wind(layers, z + l.rate_fpm * l.dur_s / 120.0);
+            let air_nm = (l.v0_kt * tau + 0.5 * l.accel_kt_per_s * tau * tau) / 3600.0;
+            x += h.sin() * air_nm + w.0 * tau / 3600.0;
+            y += h.cos() * air_nm + w.1 * tau / 3600.0;
+            z += l.rate_fpm * tau / 60.0;
+            if t_s - t0 <= l.dur_s {
+                return (x, y, z);
             }
             t0 += l.dur_s;
+            if k + 1 == legs.len() {
+                let w = oracle_wind(layers, z);
+                let v1 = l.v0_kt + l.accel_kt_per_s * l.dur_s;
+                let after = t_s - t0;
+                x += (h.sin() * v1 + w.0) * after / 3600.0;
+                y += (h.cos() * v1 + w.1) * after / 3600.0;
+            }
         }
-        (x, y)
+        (x, y, z)
+    }
+
+    fn point(
+        t_s: f64,
+        (x, y, z): (f64, f64, f64),
+        l: &Leg,
+        speed_kt: f64,
+        rate_fpm: f64,
+        wind: (f64, f64),
+    ) -> TrajectoryPointDto {
+        let h = l.heading_deg.to_radians();
+        let (gx, gy) = (h.sin() * speed_kt + wind.0, h.cos() * speed_kt + wind.1);
+        TrajectoryPointDto {
+            t_s,
+            x_nm: x,
+            y_nm: y,
+            speed_kt,
+            heading_deg: l.heading_deg,
+            alt_ft: z,
+            vertical_rate_fpm: rate_fpm,
+            ground_speed_kt: gx.hypot(gy),
+            track_deg: gx.atan2(gy).to_degrees().rem_euclid(360.0),
+            lat_deg: None,
+            lon_deg: None,
+        }
     }
 
     /// Breakpoints of the legs: one per leg start and one at the end of the last leg (the
-    /// exit), which keeps the last heading and reaches the last speed.
-    fn breakpoints(start: (f64, f64), legs: &[Leg]) -> Vec<TrajectoryPointDto> {
+    /// exit), which keeps the last heading, reaches the last speed and is level.
+    fn breakpoints(
+        start: (f64, f64, f64),
+        legs: &[Leg],
+        layers: &Layers,
+    ) -> Vec<TrajectoryPointDto> {
         let mut out = Vec::new();
         let mut t = 0.0;
         for l in legs {
-            let (x, y) = fly(start, legs, t);
-            out.push(TrajectoryPointDto {
-                t_s: t,
-                x_nm: x,
-                y_nm: y,
-                speed_kt: l.v0_kt,
-                heading_deg: l.heading_deg,
-                lat_deg: None,
-                lon_deg: None,
-            });
+            let p = fly(start, legs, layers, t);
+            let w = oracle_wind(layers, p.2 + l.rate_fpm * l.dur_s / 120.0);
+            out.push(point(t, p, l, l.v0_kt, l.rate_fpm, w));
             t += l.dur_s;
         }
         if let Some(l) = legs.last() {
-            let (x, y) = fly(start, legs, t);
-            out.push(TrajectoryPointDto {
-                t_s: t,
-                x_nm: x,
-                y_nm: y,
-                speed_kt: l.v0_kt + l.accel_kt_per_s * l.dur_s,
-                heading_deg: l.heading_deg,
-                lat_deg: None,
-                lon_deg: None,
-            });
+            let p = fly(start, legs, layers, t);
+            let v1 = l.v0_kt + l.accel_kt_per_s * l.dur_s;
+            out.push(point(t, p, l, v1, 0.0, oracle_wind(layers, p.2)));
         }
         out
     }
@@ -533,6 +990,8 @@ mod tests {
             total_fuel_kg: 0.0,
             extra_fuel_kg: 0.0,
             min_separation_nm: None,
+            separated: true,
+            losses: Vec::new(),
             aircraft: tracks
                 .iter()
                 .map(|(c, traj)| AircraftAdvisoryDto {
@@ -551,25 +1010,56 @@ mod tests {
         }
     }
 
-    fn spec(sep: f64, alts: &[f64]) -> VerifySpec {
+    fn spec_in(sep: f64, alts: &[f64], layers: &Layers) -> VerifySpec {
+        let wind = (!layers.is_empty()).then(|| {
+            WindRequest::Layers(
+                layers
+                    .iter()
+                    .map(|&(base, from, kt)| WindLayerRequest {
+                        base_ft: Some(base),
+                        from_deg: from,
+                        speed_kt: kt,
+                    })
+                    .collect(),
+            )
+        });
         VerifySpec {
             separation_nm: sep,
             vertical_separation_ft: 1000.0,
             aircraft: alts
                 .iter()
                 .enumerate()
-                .map(|(i, &a)| (format!("AC{i}"), a))
+                .map(|(i, &a)| StartState {
+                    callsign: format!("AC{i}"),
+                    altitude_ft: a,
+                    vertical_rate_fpm: None,
+                })
                 .collect(),
+            wind: WindLayers::from_request(wind.as_ref()),
+        }
+    }
+
+    fn spec(sep: f64, alts: &[f64]) -> VerifySpec {
+        spec_in(sep, alts, &Vec::new())
+    }
+
+    fn leg(heading_deg: f64, v0_kt: f64, dur_s: f64, rate_fpm: f64) -> Leg {
+        Leg {
+            heading_deg,
+            v0_kt,
+            accel_kt_per_s: 0.0,
+            dur_s,
+            rate_fpm,
         }
     }
 
     fn straight(heading_deg: f64, speed_kt: f64, dur_s: f64) -> Vec<Leg> {
-        vec![Leg {
-            heading_deg,
-            v0_kt: speed_kt,
-            accel_kt_per_s: 0.0,
-            dur_s,
-        }]
+        vec![leg(heading_deg, speed_kt, dur_s, 0.0)]
+    }
+
+    /// Level breakpoints at FL350 in still air.
+    fn level(start: (f64, f64), legs: &[Leg]) -> Vec<TrajectoryPointDto> {
+        breakpoints((start.0, start.1, 35_000.0), legs, &Vec::new())
     }
 
     /// Closest approach of two constant-velocity motions on [0, horizon], in closed form.
@@ -591,16 +1081,20 @@ mod tests {
         (rx + wx * t).hypot(ry + wy * t)
     }
 
-    fn velocity(heading_deg: f64, speed_kt: f64) -> (f64, f64) {
+    /// Ground velocity, NM/s.
+    fn velocity(heading_deg: f64, speed_kt: f64, wind_kt: (f64, f64)) -> (f64, f64) {
         let h = heading_deg.to_radians();
-        (h.sin() * speed_kt / 3600.0, h.cos() * speed_kt / 3600.0)
+        (
+            (h.sin() * speed_kt + wind_kt.0) / 3600.0,
+            (h.cos() * speed_kt + wind_kt.1) / 3600.0,
+        )
     }
 
     #[test]
     fn crossing_at_the_same_point_is_refused() {
         // Both reach (0, 0) at t = 320 s.
-        let a = breakpoints((-40.0, 0.0), &straight(90.0, 450.0, 640.0));
-        let b = breakpoints((0.0, -40.0), &straight(0.0, 450.0, 640.0));
+        let a = level((-40.0, 0.0), &straight(90.0, 450.0, 640.0));
+        let b = level((0.0, -40.0), &straight(0.0, 450.0, 640.0));
         let e = verify(
             &spec(5.0, &[35000.0, 35000.0]),
             &advisory(&[("AC0", a.clone()), ("AC1", b.clone())]),
@@ -614,9 +1108,14 @@ mod tests {
             other => panic!("{other}"),
         }
         // 1000 ft apart: vertically separated, nothing to check.
+        let b_high = breakpoints(
+            (0.0, -40.0, 36_000.0),
+            &straight(0.0, 450.0, 640.0),
+            &vec![],
+        );
         let ok = verify(
             &spec(5.0, &[35000.0, 36000.0]),
-            &advisory(&[("AC0", a), ("AC1", b)]),
+            &advisory(&[("AC0", a), ("AC1", b_high)]),
         )
         .expect("separated");
         assert_eq!(ok.pairs, 0);
@@ -625,8 +1124,8 @@ mod tests {
     #[test]
     fn a_short_dip_between_samples_is_caught() {
         // Head-on at 1000 kt closure, passing 4.99 NM abeam: below 5 NM for well under 1 s.
-        let a = breakpoints((-50.0, 0.0), &straight(90.0, 500.0, 720.0));
-        let b = breakpoints((50.0, 4.99), &straight(270.0, 500.0, 720.0));
+        let a = level((-50.0, 0.0), &straight(90.0, 500.0, 720.0));
+        let b = level((50.0, 4.99), &straight(270.0, 500.0, 720.0));
         let e = verify(
             &spec(5.0, &[35000.0, 35000.0]),
             &advisory(&[("AC0", a), ("AC1", b)]),
@@ -637,8 +1136,8 @@ mod tests {
     #[test]
     fn an_aircraft_that_has_left_still_counts() {
         // AC0 exits at t = 100 s and goes on straight; AC1 crosses its extension at t = 300 s.
-        let a = breakpoints((0.0, 0.0), &straight(90.0, 360.0, 100.0));
-        let b = breakpoints((30.0, -30.0), &straight(0.0, 360.0, 600.0));
+        let a = level((0.0, 0.0), &straight(90.0, 360.0, 100.0));
+        let b = level((30.0, -30.0), &straight(0.0, 360.0, 600.0));
         let e = verify(
             &spec(5.0, &[35000.0, 35000.0]),
             &advisory(&[("AC0", a), ("AC1", b)]),
@@ -646,34 +1145,125 @@ mod tests {
         assert!(matches!(e, Err(VerifyError::TooClose { .. })), "{e:?}");
     }
 
+    /// The crossing of `crossing_at_the_same_point_is_refused`, with AC1 starting 3000 ft
+    /// below and climbing at `rate_fpm` through AC0's level: refused when it is within 1000 ft
+    /// of it as they cross, accepted when it is through in time.
+    #[test]
+    fn a_climb_through_the_level_counts_only_while_vertically_close() {
+        let a = level((-40.0, 0.0), &straight(90.0, 450.0, 640.0));
+        let climb = |rate_fpm: f64| {
+            // From 32,000 ft up to 38,000 ft, then level.
+            let up_s = 6000.0 / rate_fpm * 60.0;
+            let legs = [
+                leg(0.0, 450.0, up_s, rate_fpm),
+                leg(0.0, 450.0, 640.0 - up_s, 0.0),
+            ];
+            breakpoints((0.0, -40.0, 32_000.0), &legs, &vec![])
+        };
+        let s = spec(5.0, &[35_000.0, 32_000.0]);
+        // At 600 ft/min AC1 is at 35,200 ft at t = 320 s: a loss.
+        let slow = verify(&s, &advisory(&[("AC0", a.clone()), ("AC1", climb(600.0))]));
+        assert!(
+            matches!(slow, Err(VerifyError::TooClose { .. })),
+            "{slow:?}"
+        );
+        // At 4000 ft/min it passes FL360 at t = 60 s, long before the crossing.
+        let fast = verify(&s, &advisory(&[("AC0", a), ("AC1", climb(4000.0))])).expect("through");
+        assert_eq!(fast.pairs, 1);
+        assert!(fast.min_sampled_nm.is_some_and(|d| d > 5.0));
+    }
+
+    #[test]
+    fn the_wind_moves_both_and_the_check_follows() {
+        // A 100 kt wind from the west carries both eastward; the points say so.
+        let layers = vec![(0.0, 270.0, 100.0)];
+        let a = breakpoints(
+            (-40.0, 0.0, 35_000.0),
+            &straight(90.0, 450.0, 600.0),
+            &layers,
+        );
+        let b = breakpoints(
+            (10.0, -40.0, 35_000.0),
+            &straight(0.0, 450.0, 600.0),
+            &layers,
+        );
+        let s = spec_in(5.0, &[35_000.0, 35_000.0], &layers);
+        // Both drift alike, so they pass 7.1 NM apart as in still air.
+        let ok = verify(&s, &advisory(&[("AC0", a.clone()), ("AC1", b.clone())]));
+        assert!(ok.is_ok(), "{ok:?}");
+        // The same points read in still air do not follow the rule.
+        let still = verify(
+            &spec(5.0, &[35_000.0, 35_000.0]),
+            &advisory(&[("AC0", a), ("AC1", b)]),
+        );
+        assert!(
+            matches!(still, Err(VerifyError::Malformed { .. })),
+            "{still:?}"
+        );
+    }
+
     #[test]
     fn malformed_trajectories_are_refused() {
-        let mut a = breakpoints((0.0, 0.0), &straight(90.0, 400.0, 100.0));
-        let b = breakpoints((0.0, 50.0), &straight(90.0, 400.0, 100.0));
-        let s = spec(5.0, &[35000.0, 35000.0]);
-        a[1].x_nm += 1.0; // not where the speed takes it
-        assert!(matches!(
-            verify(&s, &advisory(&[("AC0", a.clone()), ("AC1", b.clone())])),
-            Err(VerifyError::Malformed { .. })
-        ));
+        let layers = vec![(0.0, 200.0, 60.0), (36_000.0, 300.0, 90.0)];
+        let legs = [
+            leg(90.0, 400.0, 100.0, 1200.0),
+            leg(90.0, 400.0, 100.0, 0.0),
+        ];
+        let legs = split_at_bases(&legs, 35_000.0, &layers);
+        let mut a = breakpoints((0.0, 0.0, 35_000.0), &legs, &layers);
+        let b = breakpoints(
+            (0.0, 50.0, 35_000.0),
+            &straight(90.0, 400.0, 100.0),
+            &layers,
+        );
+        let s = spec_in(5.0, &[35000.0, 35000.0], &layers);
+        let refused = |a: &[TrajectoryPointDto], what: &str| {
+            let r = verify(&s, &advisory(&[("AC0", a.to_vec()), ("AC1", b.clone())]));
+            assert!(
+                matches!(r, Err(VerifyError::Malformed { .. })),
+                "{what}: {r:?}"
+            );
+        };
+        // The climb crosses the base at 36,000 ft at t = 50 s: the oracle put a point there.
+        assert_eq!(a.len(), 4);
+        assert!(verify(&s, &advisory(&[("AC0", a.clone()), ("AC1", b.clone())])).is_ok());
+        let mut no_base = a.clone();
+        no_base.remove(1);
+        refused(&no_base, "a segment across a layer base");
+        a[1].x_nm += 1.0;
+        refused(&a, "not where the speed and wind take it");
         a[1].x_nm -= 1.0;
-        a[0].heading_deg = 80.0; // not the line's heading
-        assert!(matches!(
-            verify(&s, &advisory(&[("AC0", a.clone()), ("AC1", b.clone())])),
-            Err(VerifyError::Malformed { .. })
-        ));
+        a[0].heading_deg = 80.0;
+        refused(&a, "not the heading of the air's way");
         a[0].heading_deg = 90.0;
+        a[2].alt_ft += 50.0;
+        refused(&a, "not the altitude the rate gives");
+        a[2].alt_ft -= 50.0;
+        a[0].ground_speed_kt += 20.0;
+        refused(&a, "a ground speed that is not the wind triangle's");
+        a[0].ground_speed_kt -= 20.0;
+        a[3].track_deg += 5.0;
+        refused(&a, "a track that is not the wind triangle's");
+        a[3].track_deg -= 5.0;
         a[1].t_s = 0.0;
-        assert!(matches!(
-            verify(&s, &advisory(&[("AC0", a.clone()), ("AC1", b.clone())])),
-            Err(VerifyError::Malformed { .. })
-        ));
-        a[1].t_s = 100.0;
+        refused(&a, "time not increasing");
+        a[1].t_s = 50.0;
         a[0].speed_kt = f64::NAN;
-        assert!(matches!(
-            verify(&s, &advisory(&[("AC0", a.clone()), ("AC1", b.clone())])),
-            Err(VerifyError::Malformed { .. })
-        ));
+        refused(&a, "not a number");
+        a[0].speed_kt = 400.0;
+        let mut low = a.clone();
+        for p in &mut low {
+            p.alt_ft -= 2000.0;
+        }
+        refused(&low, "not at the request's level");
+        assert!(verify(&s, &advisory(&[("AC0", a.clone()), ("AC1", b.clone())])).is_ok());
+        let mut climbing = s.clone();
+        climbing.aircraft[0].vertical_rate_fpm = Some(2500.0);
+        let r = verify(&climbing, &advisory(&[("AC0", a), ("AC1", b.clone())]));
+        assert!(
+            matches!(r, Err(VerifyError::Malformed { .. })),
+            "not at the request's rate: {r:?}"
+        );
         assert!(matches!(
             verify(&s, &advisory(&[("AC0", b.clone())])),
             Err(VerifyError::AircraftCount { .. })
@@ -682,6 +1272,74 @@ mod tests {
             verify(&s, &advisory(&[("AC1", b.clone()), ("AC0", b)])),
             Err(VerifyError::Callsign { .. })
         ));
+    }
+
+    fn loss(a: &str, b: &str, from_s: f64, to_s: f64, min_nm: f64) -> LossDto {
+        LossDto {
+            pair: [a.to_string(), b.to_string()],
+            from_s,
+            to_s,
+            min_separation_nm: min_nm,
+        }
+    }
+
+    #[test]
+    fn a_best_effort_advisory_names_its_losses() {
+        // AC0 and AC1 side by side 3 NM apart at the same level: in loss from the start.
+        // AC2 crosses far ahead of both.
+        let a = level((-40.0, 0.0), &straight(90.0, 450.0, 600.0));
+        let b = level((-40.0, 3.0), &straight(90.0, 450.0, 600.0));
+        let c = level((60.0, -60.0), &straight(0.0, 450.0, 600.0));
+        let s = spec(5.0, &[35_000.0; 3]);
+        let tracks = [("AC0", a), ("AC1", b), ("AC2", c.clone())];
+        let mut adv = advisory(&tracks);
+        let r = verify(&s, &adv);
+        assert!(
+            matches!(r, Err(VerifyError::TooClose { .. })),
+            "presented as separated: {r:?}"
+        );
+        adv.separated = false;
+        assert!(matches!(verify(&s, &adv), Err(VerifyError::Flag { .. })));
+        adv.losses = vec![loss("AC0", "AC1", 0.0, 600.0, 3.0)];
+        let ok = verify(&s, &adv).expect("the loss is listed");
+        assert_eq!(ok.losses, 1);
+        adv.separated = true;
+        assert!(matches!(verify(&s, &adv), Err(VerifyError::Flag { .. })));
+        adv.separated = false;
+        // A listed loss that is no loss.
+        adv.losses.push(loss("AC2", "AC0", 0.0, 600.0, 4.0));
+        assert!(
+            matches!(
+                verify(&s, &adv),
+                Err(VerifyError::LossNotReal { index: 1, .. })
+            ),
+            "{:?}",
+            verify(&s, &adv)
+        );
+        // Malformed losses.
+        for bad in [
+            loss("AC0", "AC9", 0.0, 600.0, 3.0),
+            loss("AC0", "AC0", 0.0, 600.0, 3.0),
+            loss("AC0", "AC1", 600.0, 0.0, 3.0),
+            loss("AC0", "AC1", 0.0, f64::NAN, 3.0),
+            loss("AC0", "AC1", 0.0, 600.0, 6.0),
+        ] {
+            adv.losses = vec![bad.clone()];
+            assert!(
+                matches!(verify(&s, &adv), Err(VerifyError::MalformedLoss { .. })),
+                "{bad:?}"
+            );
+        }
+        // A pair not listed must keep the minima: AC2 now flies into AC0.
+        let c_bad = level((0.0, -40.0), &straight(0.0, 450.0, 600.0));
+        let mut adv = advisory(&[tracks[0].clone(), tracks[1].clone(), ("AC2", c_bad)]);
+        adv.separated = false;
+        adv.losses = vec![loss("AC1", "AC0", 0.0, 600.0, 3.0)];
+        let r = verify(&s, &adv);
+        assert!(
+            matches!(r, Err(VerifyError::TooClose { ref a, .. }) if a == "AC0"),
+            "{r:?}"
+        );
     }
 
     /// Every advisory the real driver emits on the shipped examples passes, with the
@@ -736,14 +1394,22 @@ mod tests {
         }
     }
 
-    fn leg() -> impl Strategy<Value = Leg> {
-        (0.0..360.0f64, 250.0..520.0f64, -1.0..1.0f64, 5.0..200.0f64).prop_map(|(h, v, a, d)| Leg {
-            heading_deg: h,
-            v0_kt: v,
-            // Keep the speed positive over the leg.
-            accel_kt_per_s: if v + a * d < 150.0 { 0.0 } else { a },
-            dur_s: d,
-        })
+    fn any_leg() -> impl Strategy<Value = Leg> {
+        (
+            0.0..360.0f64,
+            250.0..520.0f64,
+            -1.0..1.0f64,
+            5.0..200.0f64,
+            prop_oneof![Just(0.0), -3000.0..3000.0f64],
+        )
+            .prop_map(|(h, v, a, d, r)| Leg {
+                heading_deg: h,
+                v0_kt: v,
+                // Keep the speed positive over the leg.
+                accel_kt_per_s: if v + a * d < 150.0 { 0.0 } else { a },
+                dur_s: d,
+                rate_fpm: r,
+            })
     }
 
     /// Legs chained so that each starts at the previous one's final speed.
@@ -761,56 +1427,72 @@ mod tests {
         out
     }
 
+    fn any_layers() -> impl Strategy<Value = Layers> {
+        prop::collection::vec((30_000.0..40_000.0f64, 0.0..360.0f64, 0.0..150.0f64), 0..4)
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(200))]
 
-        /// Straight, constant-speed pairs against the closed-form closest approach: a pair
-        /// 0.001 NM above the minimum passes, one 1e-6 NM below it is refused.
+        /// Straight, constant-speed, level pairs in a uniform wind against the closed-form
+        /// closest approach: a pair 0.001 NM above the minimum passes, one 1e-6 NM below it
+        /// is refused.
         #[test]
         fn straight_pairs_match_the_closed_form(
             pa in (-60.0..60.0f64, -60.0..60.0f64), ha in 0.0..360.0f64, va in 200.0..520.0f64,
             pb in (-60.0..60.0f64, -60.0..60.0f64), hb in 0.0..360.0f64, vb in 200.0..520.0f64,
             da in 60.0..900.0f64, db in 60.0..900.0f64,
+            wind_from in 0.0..360.0f64, wind_kt in 0.0..200.0f64,
         ) {
-            let a = breakpoints(pa, &straight(ha, va, da));
-            let b = breakpoints(pb, &straight(hb, vb, db));
-            let min = linear_min(pa, velocity(ha, va), pb, velocity(hb, vb), da.max(db));
+            let layers = vec![(0.0, wind_from, wind_kt)];
+            let a = breakpoints((pa.0, pa.1, 35_000.0), &straight(ha, va, da), &layers);
+            let b = breakpoints((pb.0, pb.1, 35_000.0), &straight(hb, vb, db), &layers);
+            let w = oracle_wind(&layers, 35_000.0);
+            let min = linear_min(pa, velocity(ha, va, w), pb, velocity(hb, vb, w), da.max(db));
             prop_assume!(min > 0.01);
             let adv = advisory(&[("AC0", a), ("AC1", b)]);
             let alts = [35000.0, 35000.0];
-            prop_assert!(verify(&spec(min - 0.001, &alts), &adv).is_ok());
-            prop_assert!(verify(&spec(min + 1e-6, &alts), &adv).is_err());
+            prop_assert!(verify(&spec_in(min - 0.001, &alts, &layers), &adv).is_ok());
+            prop_assert!(verify(&spec_in(min + 1e-6, &alts, &layers), &adv).is_err());
         }
 
-        /// Turning, accelerating pairs against a dense sampling of the oracle's own
-        /// kinematics: whatever the check accepts is separated at every sample, and what is
-        /// separated with 0.01 NM to spare is accepted.
+        /// Turning, accelerating, climbing pairs in layered winds against a dense sampling of
+        /// the oracle's own kinematics, in 3-D: whatever the check accepts keeps the minima
+        /// at every sample, and what keeps them with 0.01 NM to spare is accepted.
         #[test]
         fn never_accepts_a_violation(
-            pa in (-40.0..40.0f64, -40.0..40.0f64), la in prop::collection::vec(leg(), 1..4),
-            pb in (-40.0..40.0f64, -40.0..40.0f64), lb in prop::collection::vec(leg(), 1..4),
+            pa in (-40.0..40.0f64, -40.0..40.0f64, 33_000.0..37_000.0f64),
+            la in prop::collection::vec(any_leg(), 1..4),
+            pb in (-40.0..40.0f64, -40.0..40.0f64, 33_000.0..37_000.0f64),
+            lb in prop::collection::vec(any_leg(), 1..4),
+            layers in any_layers(),
             offset in -0.05..0.05f64,
         ) {
-            let (la, lb) = (chained(la), chained(lb));
+            let la = split_at_bases(&chained(la), pa.2, &layers);
+            let lb = split_at_bases(&chained(lb), pb.2, &layers);
             let end = |legs: &[Leg]| legs.iter().map(|l| l.dur_s).sum::<f64>();
             let horizon = end(&la).max(end(&lb));
             let steps = (horizon / 0.005).ceil() as usize;
             let oracle_min = (0..=steps)
-                .map(|k| {
+                .filter_map(|k| {
                     let t = (k as f64 * 0.005).min(horizon);
-                    let (p, q) = (fly(pa, &la, t), fly(pb, &lb, t));
-                    (p.0 - q.0).hypot(p.1 - q.1)
+                    let (p, q) = (fly(pa, &la, &layers, t), fly(pb, &lb, &layers, t));
+                    ((p.2 - q.2).abs() < 1000.0).then(|| (p.0 - q.0).hypot(p.1 - q.1))
                 })
                 .fold(f64::INFINITY, f64::min);
-            prop_assume!(oracle_min > 0.1);
+            prop_assume!(oracle_min.is_finite() && oracle_min > 0.1);
             let sep = oracle_min + offset;
-            let adv = advisory(&[("AC0", breakpoints(pa, &la)), ("AC1", breakpoints(pb, &lb))]);
-            let r = verify(&spec(sep, &[35000.0, 35000.0]), &adv);
+            let adv = advisory(&[
+                ("AC0", breakpoints(pa, &la, &layers)),
+                ("AC1", breakpoints(pb, &lb, &layers)),
+            ]);
+            let r = verify(&spec_in(sep, &[pa.2, pb.2], &layers), &adv);
             if r.is_ok() {
                 prop_assert!(oracle_min >= sep - 1e-9, "accepted {sep}, sampled {oracle_min}");
             }
-            // 5 ms sampling can miss a dip of at most 0.5 NM/s * 2.5 ms.
-            if oracle_min - 0.0013 >= sep + 0.01 {
+            // 5 ms sampling can miss a dip of at most 0.5 NM/s * 2.5 ms, and the instant the
+            // pair comes within the vertical minimum by a whole step.
+            if oracle_min - 0.003 >= sep + 0.01 {
                 prop_assert!(r.is_ok(), "{r:?}");
             }
         }
