@@ -192,51 +192,95 @@ pub fn advisories(events: &[Received]) -> Vec<&Value> {
         .collect()
 }
 
-/// The position of a trajectory (wire breakpoints) at `t`, by the test's own reading of
-/// the wire's promise: constant acceleration along the line between two points, straight on
-/// at the last speed and heading after the last one.
-fn position_at(traj: &[Value], t: f64) -> (f64, f64) {
+/// The request's wind at `alt_ft`, kt (east, north): the layer with the highest base at or
+/// below it, else the lowest layer; a single object everywhere.
+pub fn wind_at(request: &Value, alt_ft: f64) -> (f64, f64) {
+    let f = |w: &Value, k: &str| w[k].as_f64();
+    let layers: Vec<&Value> = match &request["wind"] {
+        Value::Array(list) => list.iter().collect(),
+        Value::Object(_) => vec![&request["wind"]],
+        _ => Vec::new(),
+    };
+    let base = |w: &Value| f(w, "base_ft").unwrap_or(f64::NEG_INFINITY);
+    let below = layers
+        .iter()
+        .filter(|w| base(w) <= alt_ft)
+        .max_by(|a, b| base(a).total_cmp(&base(b)));
+    let lowest = layers.iter().min_by(|a, b| base(a).total_cmp(&base(b)));
+    below.or(lowest).map_or((0.0, 0.0), |w| {
+        let from = f(w, "from_deg").unwrap().to_radians();
+        let kt = f(w, "speed_kt").unwrap();
+        (-from.sin() * kt, -from.cos() * kt)
+    })
+}
+
+/// The position and altitude of a trajectory (wire breakpoints) at `t`, by the test's own
+/// reading of the wire's motion rule: the heading of a point held to the next, the airspeed
+/// linear in time between their speeds, the wind at the mid-point altitude added, the
+/// altitude linear; after the last point straight on, level.
+pub fn state_at(request: &Value, traj: &[Value], t: f64) -> (f64, f64, f64) {
     let f = |p: &Value, k: &str| p[k].as_f64().expect("number");
     let k = traj.iter().rposition(|p| f(p, "t_s") <= t).unwrap_or(0);
     let p = &traj[k];
     let dt = t - f(p, "t_s");
-    match traj.get(k + 1) {
+    let h = f(p, "heading_deg").to_radians();
+    let v0 = f(p, "speed_kt");
+    let (air_nm, alt_ft, wind) = match traj.get(k + 1) {
         Some(q) => {
             let dur = f(q, "t_s") - f(p, "t_s");
-            let (v0, v1) = (f(p, "speed_kt"), f(q, "speed_kt"));
-            let along = v0 * dt + 0.5 * (v1 - v0) / dur * dt * dt;
-            let total = 0.5 * (v0 + v1) * dur;
-            let s = along / total;
+            let v1 = f(q, "speed_kt");
+            let (z0, z1) = (f(p, "alt_ft"), f(q, "alt_ft"));
             (
-                f(p, "x_nm") + (f(q, "x_nm") - f(p, "x_nm")) * s,
-                f(p, "y_nm") + (f(q, "y_nm") - f(p, "y_nm")) * s,
+                (v0 * dt + 0.5 * (v1 - v0) / dur * dt * dt) / 3600.0,
+                z0 + (z1 - z0) * dt / dur,
+                wind_at(request, 0.5 * (z0 + z1)),
             )
         }
-        None => {
-            let h = f(p, "heading_deg").to_radians();
-            let d = f(p, "speed_kt") * dt / 3600.0;
-            (f(p, "x_nm") + h.sin() * d, f(p, "y_nm") + h.cos() * d)
-        }
-    }
+        None => (
+            v0 * dt / 3600.0,
+            f(p, "alt_ft"),
+            wind_at(request, f(p, "alt_ft")),
+        ),
+    };
+    (
+        f(p, "x_nm") + h.sin() * air_nm + wind.0 * dt / 3600.0,
+        f(p, "y_nm") + h.cos() * air_nm + wind.1 * dt / 3600.0,
+        alt_ft,
+    )
 }
 
-/// Samples every pair of an advisory every 50 ms from T+0 to the later exit and asserts
-/// the requested separation (pairs vertically separated excepted). Returns the smallest
-/// distance seen.
+/// The callsign pairs an advisory lists as losses of separation.
+fn listed_losses(advisory: &Value) -> Vec<(String, String)> {
+    advisory["losses"]
+        .as_array()
+        .map(|l| {
+            l.iter()
+                .map(|loss| {
+                    let cs = |k: usize| loss["pair"][k].as_str().unwrap().to_string();
+                    (cs(0), cs(1))
+                })
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// Samples every pair of an advisory every 50 ms from T+0 to the later exit and asserts,
+/// in 3-D, that it keeps the requested minima (horizontal or vertical) at every sample;
+/// pairs the advisory lists as losses of separation are left out. Returns the smallest
+/// horizontal distance seen while vertically close.
 pub fn assert_separated(request: &Value, advisory: &Value) -> Option<f64> {
     let sep = request["separation_nm"].as_f64().unwrap_or(5.0);
     let vsep = request["vertical_separation_ft"].as_f64().unwrap_or(1000.0);
     let req_ac = request["aircraft"].as_array().expect("aircraft");
     let adv_ac = advisory["aircraft"].as_array().expect("aircraft");
     assert_eq!(req_ac.len(), adv_ac.len());
+    let losses = listed_losses(advisory);
     let mut min: Option<f64> = None;
     for i in 0..adv_ac.len() {
         for j in (i + 1)..adv_ac.len() {
-            let (ai, aj) = (
-                req_ac[i]["altitude_ft"].as_f64().unwrap(),
-                req_ac[j]["altitude_ft"].as_f64().unwrap(),
-            );
-            if vsep > 0.0 && (ai - aj).abs() >= vsep {
+            let cs = |k: usize| adv_ac[k]["callsign"].as_str().unwrap().to_string();
+            let pair = (cs(i), cs(j));
+            if losses.contains(&pair) || losses.contains(&(pair.1.clone(), pair.0.clone())) {
                 continue;
             }
             let (ti, tj) = (
@@ -249,17 +293,22 @@ pub fn assert_separated(request: &Value, advisory: &Value) -> Option<f64> {
                 .max(adv_ac[j]["exit_t_s"].as_f64().unwrap());
             let mut t = 0.0;
             while t <= end {
-                let (p, q) = (position_at(ti, t), position_at(tj, t));
+                let at_s = t;
+                t += 0.05;
+                let (p, q) = (state_at(request, ti, at_s), state_at(request, tj, at_s));
+                if vsep > 0.0 && (p.2 - q.2).abs() >= vsep {
+                    continue;
+                }
                 let d = (p.0 - q.0).hypot(p.1 - q.1);
                 assert!(
                     d >= sep,
-                    "advisory {} puts {} and {} {d} NM apart at t = {t} s",
+                    "advisory {} puts {} and {} {d} NM apart at t = {at_s} s, {} ft apart",
                     advisory["seq"],
-                    adv_ac[i]["callsign"],
-                    adv_ac[j]["callsign"]
+                    pair.0,
+                    pair.1,
+                    (p.2 - q.2).abs()
                 );
                 min = Some(min.map_or(d, |m| m.min(d)));
-                t += 0.05;
             }
         }
     }
