@@ -14,10 +14,42 @@ info:
     kind only. Outputs (trajectory points) always carry `x_nm`/`y_nm`, and also
     `lat_deg`/`lon_deg` when the request used lat/lon.
 
-    Headings are true headings in degrees: 0 = north, 90 = east, clockwise.
-    Times `t_s` are seconds since the request was accepted (T+0).
-    Motion between consecutive trajectory points is a straight line at constant
-    acceleration.
+    Headings, tracks and wind directions are true, in degrees: 0 = north,
+    90 = east, clockwise. Times `t_s` are seconds since the request was
+    accepted (T+0). Speeds are knots; `speed_kt` is always the true airspeed
+    (TAS), `ground_speed_kt` the speed over the ground. Altitudes are pressure
+    altitudes in feet, vertical rates ft/min (positive up).
+
+    ## The motion rule
+
+    A trajectory is a list of points; a client replays it exactly as the
+    service checks it (`service::verify` re-checks every advisory by this rule
+    before it is sent). Between a point `P0` (time `t0`) and the next one `P1`
+    (time `t1`), for `t0 <= t <= t1`, `dt = t - t0`:
+
+    - the heading of `P0` is held: `h = (sin heading_deg, cos heading_deg)`
+      (east, north);
+    - the true airspeed changes linearly in time from `P0.speed_kt` (`v0`) to
+      `P1.speed_kt`: `a = (P1.speed_kt - v0) / (t1 - t0)` kt/s;
+    - the wind is added: `w = -(sin from_deg, cos from_deg) * speed_kt`, the
+      motion of the air mass (kt, east, north), of the request's wind layer
+      holding the segment's mid-point altitude `(P0.alt_ft + P1.alt_ft) / 2`
+      (points are placed at every layer base a climb or descent crosses, so a
+      segment lies in one layer; a layer applies from its `base_ft` up to the
+      next base, the lowest also below its base, a single wind everywhere);
+    - the ground position, NM in the local plane (x east, y north), is
+      `p(t) = P0 + h * (v0 * dt + a * dt^2 / 2) / 3600 + w * dt / 3600`;
+    - the altitude is linear from `P0.alt_ft` to `P1.alt_ft` (at
+      `P0.vertical_rate_fpm`).
+
+    After the last point the aircraft goes on straight: same heading, speed and
+    wind (the layer of its altitude), level. Separation is checked in 3-D, in
+    continuous time, until the later of two aircraft's exits: a pair is in
+    conflict only while it is closer than `separation_nm` horizontally and
+    than `vertical_separation_ft` vertically at the same instant. In still air
+    a segment is a straight line at constant acceleration; with a crosswind and
+    a speed change it is a parabola's arc. `ground_speed_kt` and `track_deg` of
+    a point are `|h * speed_kt + w|` and its direction, from that point on.
 
     Errors are `application/problem+json` (RFC 9457), see `Problem`.
   license:
@@ -457,9 +489,53 @@ components:
           type: array
           items:
             $ref: "#/components/schemas/ForbiddenZone"
+        wind:
+          description: |
+            The wind over the conflict; absent: still air. One object is a uniform
+            wind; a list gives layers, each applying from its `base_ft` up to the
+            next layer's base (the lowest layer also below its base). At most 20
+            layers, distinct bases; `base_ft` may be left out only in a list of one.
+            Kinematics run in the air mass: orders change the heading and the
+            airspeed, ground track and speed follow from the wind (see the motion
+            rule above).
+          oneOf:
+            - $ref: "#/components/schemas/WindLayer"
+            - type: array
+              minItems: 1
+              maxItems: 20
+              items:
+                $ref: "#/components/schemas/WindLayer"
+    WindLayer:
+      type: object
+      description: A wind, meteorologically (where it blows from).
+      required: [from_deg, speed_kt]
+      additionalProperties: false
+      properties:
+        base_ft:
+          type: number
+          minimum: -2000
+          maximum: 60000
+          description: Lowest altitude the layer applies at, ft (required when there are several layers).
+        from_deg:
+          type: number
+          minimum: 0
+          maximum: 360
+          description: Direction the wind blows from, degrees true.
+        speed_kt:
+          type: number
+          minimum: 0
+          maximum: 250
     Aircraft:
       type: object
-      required: [callsign, type, position, altitude_ft, speed_kt, exit]
+      description: |
+        An aircraft as surveillance reports it. `speed_kt` (true airspeed) or
+        `ground_speed_kt`, or both, must be given; the service derives what it
+        lacks through the wind triangle. The current state is always admissible:
+        only the physically impossible is refused.
+      required: [callsign, type, position, altitude_ft, exit]
+      anyOf:
+        - required: [speed_kt]
+        - required: [ground_speed_kt]
       additionalProperties: false
       properties:
         callsign:
@@ -492,9 +568,64 @@ components:
             most 700 kt, faster than any subsonic aircraft): a speed outside the type's
             envelope widens the envelope used for the orders, so the aircraft may keep its
             speed or be slowed from it, but is never ordered faster than
-            max(this speed, the type's maximum).
+            max(this speed, the type's maximum). May be left out when
+            `ground_speed_kt` is given; when both are given and disagree with the
+            wind by more than 5 kt, `speed_kt` wins and the response carries a
+            warning at `ground_speed_kt`.
+        ground_speed_kt:
+          type: number
+          exclusiveMinimum: 0
+          maximum: 950
+          description: Current ground speed, kt.
+        track_deg:
+          type: number
+          minimum: 0
+          maximum: 360
+          description: |
+            Current ground track, degrees true; default: towards the next route
+            point (or the exit). Within 3 degrees of the course to the next point
+            the aircraft is taken to fly its route; beyond, it is on a heading (the
+            one that holds this track in the wind at its level), which it keeps
+            until an order changes it. Its nominal (do-nothing) trajectory holds
+            that heading to the end of the resolution period, then rejoins its
+            route; a locked aircraft on a heading holds it throughout.
+        route:
+          type: array
+          maxItems: 20
+          description: |
+            The points still ahead of the aircraft before its exit, in order. Its
+            navigation turns at each without orders; a first point less than 0.5 NM
+            away is being passed and is dropped (with a warning). The final order of
+            a trajectory is `direct` to the point where the aircraft rejoins its
+            route.
+          items:
+            $ref: "#/components/schemas/NamedPosition"
         exit:
-          $ref: "#/components/schemas/Position"
+          $ref: "#/components/schemas/NamedPosition"
+        vertical_rate_fpm:
+          type: number
+          minimum: -8000
+          maximum: 8000
+          description: |
+            Current vertical rate, ft/min (positive climbing). Below 300 ft/min in
+            size it counts as level (ADS-B noise). A climb or descent needs a
+            `cleared_level_ft` it points to (else 422): the aircraft goes on at its
+            rate to that level, then levels off.
+        cleared_level_ft:
+          type: number
+          minimum: -2000
+          maximum: 60000
+          description: |
+            The level the aircraft is cleared to (from the selected altitude of a
+            surveillance track). Without a rate, a cleared level other than the
+            current one is reached at 1,500 ft/min climbing, 2,000 ft/min descending.
+        manoeuvrable:
+          type: boolean
+          default: true
+          description: |
+            False for locked traffic (under another sector's control, in emergency,
+            military, background): it keeps its nominal trajectory and gets no
+            orders; every other aircraft stays separated from it.
         exit_speed_kt:
           type: number
           exclusiveMinimum: 0
@@ -510,6 +641,29 @@ components:
           anyOf:
             - $ref: "#/components/schemas/Performance"
             - type: "null"
+    NamedPosition:
+      description: A route point or an exit, with an optional fix name (1 to 12 letters or digits; upper-cased).
+      oneOf:
+        - type: object
+          required: [x_nm, y_nm]
+          additionalProperties: false
+          properties:
+            name:
+              type: string
+            x_nm:
+              type: number
+            y_nm:
+              type: number
+        - type: object
+          required: [lat_deg, lon_deg]
+          additionalProperties: false
+          properties:
+            name:
+              type: string
+            lat_deg:
+              type: number
+            lon_deg:
+              type: number
     Position:
       description: A position, in the local plane or WGS84 (one kind per request).
       oneOf:
@@ -566,11 +720,27 @@ components:
           items:
             $ref: "#/components/schemas/Position"
     # --------------------------------------------------------------- responses
+    Warning:
+      type: object
+      description: Something accepted that deserves a word, at a field of the request.
+      additionalProperties: false
+      required: [pointer, message]
+      properties:
+        pointer:
+          type: string
+          description: JSON Pointer (RFC 6901) into the request body, e.g. `/aircraft/3/ground_speed_kt`.
+        message:
+          type: string
     Created:
       type: object
       additionalProperties: false
-      required: [id, state, links]
+      required: [id, state, links, warnings]
       properties:
+        warnings:
+          type: array
+          description: What validation accepted with a word (a ground speed that disagrees with the wind triangle, a route point being passed).
+          items:
+            $ref: "#/components/schemas/Warning"
         id:
           type: string
         state:
@@ -590,8 +760,13 @@ components:
     ConflictState:
       type: object
       additionalProperties: false
-      required: [id, state, elapsed_ms, deadline_s, advisories, best, done]
+      required: [id, state, elapsed_ms, deadline_s, advisories, best, done, warnings]
       properties:
+        warnings:
+          type: array
+          description: The request's warnings, as in the 201 response.
+          items:
+            $ref: "#/components/schemas/Warning"
         id:
           type: string
         state:
@@ -635,7 +810,7 @@ components:
       type: object
       description: Data of the `advisory` SSE event (whose `id:` is `seq`), and `best` of ConflictState.
       additionalProperties: false
-      required: [seq, elapsed_ms, solver, discretisation, proven_optimal, cost_g, total_fuel_kg, extra_fuel_kg, min_separation_nm, aircraft]
+      required: [seq, elapsed_ms, solver, discretisation, proven_optimal, cost_g, total_fuel_kg, extra_fuel_kg, min_separation_nm, separated, losses, aircraft]
       properties:
         seq:
           type: integer
@@ -663,11 +838,49 @@ components:
           description: Total fuel minus the fuel of every aircraft flying direct to its exit; never rises along a stream.
         min_separation_nm:
           type: [number, "null"]
-          description: Smallest horizontal distance between any two vertically non-separated aircraft; null when there is no such pair (one aircraft, or every pair vertically separated).
+          description: Smallest horizontal distance between two aircraft while they are vertically closer than `vertical_separation_ft` (3-D); null when no pair ever is.
+        separated:
+          type: boolean
+          description: |
+            False for a best-effort advisory: the conflict is already under way (a
+            pair is closer than the minima at T+0, or will be before any order can
+            take effect, or locked traffic leaves no separated solution), and this is
+            the advisory that keeps the smallest separation as large as possible,
+            restoring it as early as possible. Never a separated solution: `losses`
+            says which pairs lose separation, when. False exactly when `losses` is
+            not empty; every pair not listed keeps the minima throughout.
+        losses:
+          type: array
+          items:
+            $ref: "#/components/schemas/Loss"
         aircraft:
           type: array
           items:
             $ref: "#/components/schemas/AircraftAdvisory"
+    Loss:
+      type: object
+      description: A loss of separation of a best-effort advisory.
+      additionalProperties: false
+      required: [pair, from_s, to_s, min_separation_nm]
+      properties:
+        pair:
+          type: array
+          minItems: 2
+          maxItems: 2
+          items:
+            type: string
+          description: The two callsigns, in request order.
+        from_s:
+          type: number
+          minimum: 0
+          description: When the pair comes within both minima, seconds since T+0.
+        to_s:
+          type: number
+          description: When it is separated again.
+        min_separation_nm:
+          type: number
+          minimum: 0
+          description: The smallest horizontal distance during the loss.
     AircraftAdvisory:
       type: object
       additionalProperties: false
@@ -692,9 +905,11 @@ components:
           type: array
           minItems: 1
           description: |
-            Breakpoints from T+0 to the exit. After its last point an aircraft is
-            taken to fly on straight at its last speed and heading (separation is
-            checked until the later of two aircraft's exits).
+            Breakpoints from T+0 to the exit, flown by the motion rule (see the
+            top of this document). After its last point an aircraft flies on
+            straight at its last heading and speed, in the wind, level
+            (separation is checked until the later of two aircraft's exits). A
+            locked aircraft's trajectory is its nominal one, without orders.
           items:
             $ref: "#/components/schemas/TrajectoryPoint"
     PerformanceModel:
@@ -716,14 +931,18 @@ components:
       type: object
       description: One ATC instruction. Fields not relevant to `kind` are null but present.
       additionalProperties: false
-      required: [t_s, kind, turn_direction, turn_deg, heading_deg, speed_kt, speed_change_pct, text]
+      required: [t_s, kind, turn_direction, turn_deg, heading_deg, speed_kt, speed_change_pct, waypoint, text]
       properties:
         t_s:
           type: number
           description: When to issue it, seconds since T+0.
         kind:
           type: string
-          enum: [turn, speed, turn_and_speed, direct_to_exit]
+          enum: [turn, speed, turn_and_speed, direct]
+          description: |
+            `direct`: proceed direct to the route point `waypoint` (the next one or
+            a later one; the exit last), then fly the route on: the final order of
+            every trajectory with manoeuvres.
         turn_direction:
           type: [string, "null"]
           enum: [left, right, null]
@@ -739,17 +958,22 @@ components:
         speed_change_pct:
           type: [number, "null"]
           description: Speed change, percent (negative = slow down).
+        waypoint:
+          type: [string, "null"]
+          description: |
+            The point of a `direct` order: its fix name, `EXIT` for an unnamed
+            exit, `WP<k>` for the k-th unnamed route point.
         text:
           type: string
-          description: The order in ATC phrasing, e.g. "AFR123 TURN LEFT 20 DEGREES".
+          description: The order in ATC phrasing, e.g. "AFR123 TURN LEFT 20 DEGREES", "AFR123 PROCEED DIRECT TOP".
     TrajectoryPoint:
       type: object
       description: |
-        A point of a trajectory. Motion between consecutive points is a
-        straight line at constant acceleration. `lat_deg`/`lon_deg` are present
+        A point of a trajectory; the motion from it to the next is the motion
+        rule's (see the top of this document). `lat_deg`/`lon_deg` are present
         only when the request used lat/lon.
       additionalProperties: false
-      required: [t_s, x_nm, y_nm, speed_kt, heading_deg]
+      required: [t_s, x_nm, y_nm, speed_kt, heading_deg, alt_ft, vertical_rate_fpm, ground_speed_kt, track_deg]
       properties:
         t_s:
           type: number
@@ -759,8 +983,21 @@ components:
           type: number
         speed_kt:
           type: number
+          description: True airspeed.
         heading_deg:
           type: number
+          description: Heading flown from this point on (in the air mass).
+        alt_ft:
+          type: number
+        vertical_rate_fpm:
+          type: number
+          description: From this point on, ft/min; the next point's altitude is this point's plus it.
+        ground_speed_kt:
+          type: number
+          description: Over the ground from this point on (the speed in still air).
+        track_deg:
+          type: number
+          description: Ground track from this point on (the heading in still air).
         lat_deg:
           type: number
         lon_deg:
@@ -818,7 +1055,8 @@ components:
             `deadline`: the deadline was reached; `exhausted`: every discretisation
             was searched (or the conflict needed no orders); `cancelled`: DELETE, or
             the client of a POST stream went away; `no_solution`: no discretisation
-            has a solution; `shutdown`: the service was stopping and cut the search
+            has a solution (a conflict already under way gets a best-effort advisory,
+            `separated: false`, instead); `shutdown`: the service was stopping and cut the search
             short; `error`: the search failed (an `error` event came first; the best
             advisory so far stands).
         elapsed_ms:

@@ -171,7 +171,9 @@ fn serde_names<T: serde::Serialize>(all: &[T]) -> Vec<String> {
 /// (`progress`).
 #[test]
 fn every_variant_of_every_wire_enum_is_documented() {
-    use lumberjack::wire::{AbandonReason, DoneReason, ModelSourceName, ProgressPhase};
+    use lumberjack::wire::{
+        AbandonReason, DoneReason, ModelSourceName, OrderKindName, ProgressPhase,
+    };
     let doc = document();
     for (schema, property, names) in [
         ("DoneEvent", "reason", serde_names(DoneReason::ALL)),
@@ -182,6 +184,7 @@ fn every_variant_of_every_wire_enum_is_documented() {
             "source",
             serde_names(ModelSourceName::ALL),
         ),
+        ("Order", "kind", serde_names(OrderKindName::ALL)),
     ] {
         assert_eq!(
             documented_enum(&doc, schema, property),
@@ -232,13 +235,113 @@ fn the_request_schema_agrees_with_the_parser() {
     });
     let mut top = example("crossing", 2.0);
     top["priority"] = json!(1);
-    for bad in [unknown, zone, perf, top, json!({"separation_nm": 5})] {
+    let mut route = real_traffic();
+    route["aircraft"][0]["route"][0]["altitude_ft"] = json!(36000);
+    let mut wind = real_traffic();
+    wind["wind"][1]["gusts_kt"] = json!(20);
+    let mut exit = real_traffic();
+    exit["aircraft"][0]["exit"]["fix_type"] = json!("vor");
+    for bad in [
+        unknown,
+        zone,
+        perf,
+        top,
+        route,
+        wind,
+        exit,
+        json!({"separation_nm": 5}),
+    ] {
         assert!(
             !s.errors("ConflictRequest", &bad).is_empty(),
             "schema accepts {bad}"
         );
         let parsed = lumberjack::wire::parse_conflict(bad.to_string().as_bytes());
         assert!(parsed.is_err(), "parser accepts {bad}");
+    }
+}
+
+/// A request with every field of real traffic: wind layers, ground speed and track, a
+/// route with a named point, a named exit, a climb, a locked aircraft.
+fn real_traffic() -> Value {
+    json!({
+        "wind": [{"base_ft": 0, "from_deg": 250, "speed_kt": 40},
+                 {"base_ft": 36000, "from_deg": 270, "speed_kt": 80}],
+        "aircraft": [
+            {"callsign": "SWR12A", "type": "A320", "position": {"x_nm": -40, "y_nm": 0},
+             "altitude_ft": 35000, "ground_speed_kt": 480, "track_deg": 92,
+             "route": [{"name": "TOP", "x_nm": 0, "y_nm": 2}],
+             "exit": {"name": "LUMAR", "x_nm": 40, "y_nm": 0},
+             "vertical_rate_fpm": 1500, "cleared_level_ft": 37000},
+            {"callsign": "DLH9Y", "type": "B39M", "position": {"x_nm": 0, "y_nm": -40},
+             "altitude_ft": 36000, "speed_kt": 440, "manoeuvrable": false,
+             "exit": {"x_nm": 0, "y_nm": 40}}
+        ]
+    })
+}
+
+#[test]
+fn the_new_fields_are_in_the_schemas() {
+    let doc = document();
+    let s = Schemas::new(&doc);
+    let req = real_traffic();
+    s.check("ConflictRequest", &req);
+    let parsed = lumberjack::wire::parse_conflict(req.to_string().as_bytes()).unwrap();
+    parsed
+        .to_conflict(&lumberjack_core::model::Limits::default())
+        .unwrap();
+    // A uniform wind is one object.
+    let mut uniform = req.clone();
+    uniform["wind"] = json!({"from_deg": 270, "speed_kt": 60});
+    s.check("ConflictRequest", &uniform);
+    // Neither speed: the schema refuses it (the core does too, with a pointer).
+    let mut no_speed = req.clone();
+    no_speed["aircraft"][0]
+        .as_object_mut()
+        .unwrap()
+        .remove("ground_speed_kt");
+    assert!(!s.errors("ConflictRequest", &no_speed).is_empty());
+    // A best-effort advisory and its losses.
+    let point = json!({"t_s": 0, "x_nm": 0, "y_nm": 0, "speed_kt": 450, "heading_deg": 90,
+                       "alt_ft": 35000, "vertical_rate_fpm": 0, "ground_speed_kt": 450,
+                       "track_deg": 90});
+    let order = json!({"t_s": 60, "kind": "direct", "turn_direction": null, "turn_deg": null,
+                       "heading_deg": 92, "speed_kt": 450, "speed_change_pct": null,
+                       "waypoint": "TOP", "text": "AFR1 PROCEED DIRECT TOP"});
+    let aircraft = |cs: &str| {
+        json!({"callsign": cs, "performance_model": {"source": "type", "model": "A320"},
+               "fuel_kg": 1, "extra_fuel_kg": 0, "exit_t_s": 600, "orders": [order],
+               "trajectory": [point]})
+    };
+    let mut adv = json!({"seq": 1, "elapsed_ms": 3, "solver": "exact",
+        "discretisation": {"segments": 1, "max_orders": 1, "granularity": 1},
+        "proven_optimal": false, "cost_g": 1000, "total_fuel_kg": 2, "extra_fuel_kg": 0,
+        "min_separation_nm": 3.0, "separated": false,
+        "losses": [{"pair": ["AFR1", "AFR2"], "from_s": 0, "to_s": 95.5,
+                    "min_separation_nm": 3.0}],
+        "aircraft": [aircraft("AFR1"), aircraft("AFR2")]});
+    s.check("Advisory", &adv);
+    adv["losses"][0].as_object_mut().unwrap().remove("from_s");
+    assert!(!s.errors("Advisory", &adv).is_empty());
+    adv["losses"] = json!([]);
+    adv["aircraft"][0]["orders"][0]["kind"] = json!("direct_to_exit");
+    assert!(
+        !s.errors("Advisory", &adv).is_empty(),
+        "the old kind is gone"
+    );
+    adv["aircraft"][0]["orders"][0]["kind"] = json!("direct");
+    adv["aircraft"][0]["trajectory"][0]
+        .as_object_mut()
+        .unwrap()
+        .remove("alt_ft");
+    assert!(!s.errors("Advisory", &adv).is_empty());
+    // The motion rule is written out for a client to replay.
+    let description = doc["info"]["description"].as_str().unwrap();
+    for needle in [
+        "p(t) = P0 + h * (v0 * dt + a * dt^2 / 2) / 3600 + w * dt / 3600",
+        "mid-point altitude",
+        "level",
+    ] {
+        assert!(description.contains(needle), "{needle}");
     }
 }
 
@@ -327,6 +430,7 @@ async fn real_responses_validate_against_their_schemas() {
     assert_eq!(resp.status(), 201);
     let created: Value = resp.json().await.unwrap();
     s.check("Created", &created);
+    assert_eq!(created["warnings"], json!([]));
     let self_url = app.url(created["links"]["self"].as_str().unwrap());
     let events_url = app.url(created["links"]["events"].as_str().unwrap());
     let resp = app.client.get(&self_url).send().await.unwrap();
