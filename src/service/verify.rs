@@ -16,7 +16,8 @@
 //! between the two; after the last point straight on, same heading, speed and wind, level.
 //! Each breakpoint must be reachable from the previous one under that rule, its heading must
 //! point where the air carried it, and its `ground_speed_kt`/`track_deg` must be its heading
-//! and speed plus the wind; the first point must be at the request's level (and rate).
+//! and speed plus the wind; the first point must be at the request's level (and rate), and
+//! a locked aircraft (`manoeuvrable: false`) may be given no orders.
 //!
 //! The method. The time line of a pair is cut at every breakpoint of either aircraft. On each
 //! piece both altitudes are linear, so their difference is too, and the times at which the
@@ -78,6 +79,8 @@ pub struct StartState {
     pub callsign: String,
     pub altitude_ft: f64,
     pub vertical_rate_fpm: Option<f64>,
+    /// False for locked traffic, which may be given no orders.
+    pub manoeuvrable: bool,
 }
 
 /// The request's wind: layers `(base_ft, east, north)` in NM/s, sorted by base. A layer
@@ -158,6 +161,7 @@ impl VerifySpec {
                     callsign: a.callsign.clone(),
                     altitude_ft: a.altitude_ft,
                     vertical_rate_fpm: a.vertical_rate_fpm,
+                    manoeuvrable: a.manoeuvrable,
                 })
                 .collect(),
             wind: WindLayers::from_request(req.wind.as_ref()),
@@ -201,6 +205,8 @@ pub enum VerifyError {
         dist_nm: f64,
         sep_nm: f64,
     },
+    #[error("{callsign} is locked (manoeuvrable: false) but is given {orders} orders")]
+    LockedOrdered { callsign: String, orders: usize },
     #[error("separated is {separated} but the advisory lists {losses} losses of separation")]
     Flag { separated: bool, losses: usize },
     #[error("loss {index} is malformed: {reason}")]
@@ -557,6 +563,12 @@ pub fn verify(spec: &VerifySpec, adv: &AdvisoryDto) -> Result<Verified, VerifyEr
                 index,
                 got: a.callsign.clone(),
                 want: start.callsign.clone(),
+            });
+        }
+        if !start.manoeuvrable && !a.orders.is_empty() {
+            return Err(VerifyError::LockedOrdered {
+                callsign: a.callsign.clone(),
+                orders: a.orders.len(),
             });
         }
         let reader = Reader {
@@ -1033,6 +1045,7 @@ mod tests {
                     callsign: format!("AC{i}"),
                     altitude_ft: a,
                     vertical_rate_fpm: None,
+                    manoeuvrable: true,
                 })
                 .collect(),
             wind: WindLayers::from_request(wind.as_ref()),
@@ -1259,11 +1272,33 @@ mod tests {
         assert!(verify(&s, &advisory(&[("AC0", a.clone()), ("AC1", b.clone())])).is_ok());
         let mut climbing = s.clone();
         climbing.aircraft[0].vertical_rate_fpm = Some(2500.0);
-        let r = verify(&climbing, &advisory(&[("AC0", a), ("AC1", b.clone())]));
+        let r = verify(
+            &climbing,
+            &advisory(&[("AC0", a.clone()), ("AC1", b.clone())]),
+        );
         assert!(
             matches!(r, Err(VerifyError::Malformed { .. })),
             "not at the request's rate: {r:?}"
         );
+        let mut locked = s.clone();
+        locked.aircraft[1].manoeuvrable = false;
+        let mut ordered = advisory(&[("AC0", a), ("AC1", b.clone())]);
+        assert!(verify(&locked, &ordered).is_ok());
+        ordered.aircraft[1].orders.push(crate::wire::OrderDto {
+            t_s: 10.0,
+            kind: crate::wire::OrderKindName::Direct,
+            turn_direction: None,
+            turn_deg: None,
+            heading_deg: Some(90.0),
+            speed_kt: Some(400.0),
+            speed_change_pct: None,
+            waypoint: Some("EXIT".into()),
+            text: "AC1 PROCEED DIRECT EXIT".into(),
+        });
+        assert!(matches!(
+            verify(&locked, &ordered),
+            Err(VerifyError::LockedOrdered { .. })
+        ));
         assert!(matches!(
             verify(&s, &advisory(&[("AC0", b.clone())])),
             Err(VerifyError::AircraftCount { .. })
