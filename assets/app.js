@@ -7,6 +7,8 @@
   const DEFAULT_SEPARATION_NM = 5;
   const DEFAULT_VSEP_FT = 1000;
   const DEFAULT_DEADLINE_S = 20;
+  // Locked aircraft (`manoeuvrable: false`) are drawn grey: they keep their trajectory.
+  const LOCKED_COLOR = '#8d99a6';
 
   const $ = (sel) => document.querySelector(sel);
 
@@ -31,6 +33,10 @@
     discretisation: $('#discretisation'),
     summary: $('#summary'),
     fuelChart: $('#fuel-chart'),
+    profile: $('#profile'),
+    profileWrap: $('#profile-wrap'),
+    losses: $('#losses'),
+    warnings: $('#warnings'),
     orders: $('#orders'),
   };
 
@@ -52,6 +58,7 @@
     timer: null,
     playTimer: null,
     view: null,         // world -> pixel transform of the last render
+    profileView: null,  // time/altitude -> pixel transform of the profile strip
   };
 
   // ------------------------------------------------------------------ utils
@@ -101,6 +108,7 @@
 
   function setStatus(state, text) {
     ui.status.dataset.state = state;
+    delete ui.status.dataset.bestEffort;
     ui.status.textContent = text;
   }
 
@@ -110,6 +118,7 @@
     const out = [];
     for (const a of arr(req.aircraft)) {
       if (a && a.position) out.push(a.position);
+      for (const p of arr(a && a.route)) out.push(p);
       if (a && a.exit) out.push(a.exit);
     }
     for (const z of arr(req.forbidden_zones)) for (const p of arr(z && z.polygon)) out.push(p);
@@ -140,32 +149,91 @@
     };
   }
 
+  // The request's wind as layers sorted by base: one object is one layer from the ground
+  // up; a list is layers each applying from its base up (a single one may omit its base).
+  // Like the service, the lowest layer also applies below its base.
+  function windLayers(req) {
+    const list = Array.isArray(req.wind) ? req.wind : req.wind && typeof req.wind === 'object' ? [req.wind] : [];
+    return list
+      .filter((l) => l && isNum(l.from_deg) && isNum(l.speed_kt))
+      .map((l) => ({ base: isNum(l.base_ft) ? l.base_ft : null, from: l.from_deg, kt: l.speed_kt }))
+      .sort((u, w) => (u.base ?? -Infinity) - (w.base ?? -Infinity));
+  }
+
+  // The air mass's motion at alt_ft, kt (east, north): it blows FROM `from`.
+  function windAt(layers, altFt) {
+    if (!layers.length) return { x: 0, y: 0 };
+    let l = layers[0];
+    for (const c of layers) if (c.base == null || !isNum(altFt) || c.base <= altFt) l = c;
+    const r = (l.from * Math.PI) / 180;
+    return { x: -Math.sin(r) * l.kt, y: -Math.cos(r) * l.kt };
+  }
+
+  // Ground speed along a course at true airspeed tas in wind w (the wind triangle).
+  function groundSpeedAlong(courseDeg, tas, w) {
+    const r = (courseDeg * Math.PI) / 180;
+    const along = w.x * Math.sin(r) + w.y * Math.cos(r);
+    const cross = w.x * Math.cos(r) - w.y * Math.sin(r);
+    const gs = Math.sqrt(Math.max(tas * tas - cross * cross, 0)) + along;
+    return gs > 1 ? gs : tas;
+  }
+
+  // Standard rates the service uses for a cleared level given with no rate (ft/min).
+  const STD_CLIMB_FPM = 1500;
+  const STD_DESCENT_FPM = 2000;
+  const LEVEL_FPM = 300;
+
+  // The nominal altitude profile: on at the reported rate to the cleared level, then level.
+  function nominalProfile(a, tEnd) {
+    const alt0 = isNum(a.altitude_ft) ? a.altitude_ft : null;
+    if (alt0 == null) return [];
+    const cleared = isNum(a.cleared_level_ft) ? a.cleared_level_ft : null;
+    let rate = isNum(a.vertical_rate_fpm) && Math.abs(a.vertical_rate_fpm) >= LEVEL_FPM ? a.vertical_rate_fpm : 0;
+    if (!rate && cleared != null && cleared !== alt0) rate = cleared > alt0 ? STD_CLIMB_FPM : -STD_DESCENT_FPM;
+    if (!rate || cleared == null || (cleared - alt0) * rate <= 0) return [{ t: 0, alt: alt0 }, { t: tEnd, alt: alt0 }];
+    const tLevel = ((cleared - alt0) / rate) * 60;
+    if (tLevel >= tEnd) return [{ t: 0, alt: alt0 }, { t: tEnd, alt: alt0 + (rate * tEnd) / 60 }];
+    return [{ t: 0, alt: alt0 }, { t: tLevel, alt: cleared }, { t: tEnd, alt: cleared }];
+  }
+
   function buildWorld(req) {
     const proj = makeProjection(req);
+    const wind = windLayers(req);
     const color = new Map();
     const aircraft = [];
     arr(req.aircraft).forEach((a, i) => {
       if (!a || typeof a !== 'object') return;
       const cs = typeof a.callsign === 'string' ? a.callsign : `#${i}`;
-      color.set(cs, COLORS[i % COLORS.length]);
+      const locked = a.manoeuvrable === false;
+      color.set(cs, locked ? LOCKED_COLOR : COLORS[i % COLORS.length]);
       const start = proj.fn(a.position);
       const exit = proj.fn(a.exit);
-      const v0 = isNum(a.speed_kt) && a.speed_kt > 0 ? a.speed_kt : 400;
-      const v1 = isNum(a.exit_speed_kt) && a.exit_speed_kt > 0 ? a.exit_speed_kt : v0;
-      let nominal = [];
-      if (start && exit) {
-        const d = Math.hypot(exit.x - start.x, exit.y - start.y);
-        const hdg = headingOf(exit.x - start.x, exit.y - start.y, 0);
-        const T = (2 * d) / (v0 + v1) * 3600; // constant acceleration from v0 to v1
-        nominal = [{ t: 0, x: start.x, y: start.y, v: v0, hdg }, { t: T, x: exit.x, y: exit.y, v: v1, hdg }];
-      }
-      aircraft.push({ cs, type: a.type, alt: isNum(a.altitude_ft) ? a.altitude_ft : null, start, exit, nominal, color: color.get(cs) });
+      const route = arr(a.route)
+        .map((p, k) => ({ name: p && typeof p.name === 'string' ? p.name : `WP${k + 1}`, named: !!(p && p.name), pt: proj.fn(p) }))
+        .filter((r) => r.pt);
+      const exitName = a.exit && typeof a.exit.name === 'string' ? a.exit.name : 'EXIT';
+      const alt = isNum(a.altitude_ft) ? a.altitude_ft : null;
+      const gs = isNum(a.ground_speed_kt) && a.ground_speed_kt > 0 ? a.ground_speed_kt : null;
+      const tas = isNum(a.speed_kt) && a.speed_kt > 0 ? a.speed_kt : null;
+      const w = windAt(wind, alt);
+      const nominal = nominalPath(start, [...route.map((r) => r.pt), exit].filter(Boolean), tas, gs, w, a.exit_speed_kt);
+      const tEnd = nominal.length ? nominal[nominal.length - 1].t : 0;
+      aircraft.push({
+        cs, type: a.type, alt, start, exit, exitName, route, locked, nominal,
+        profile: nominalProfile(a, Math.max(tEnd, 60)),
+        track: isNum(a.track_deg) ? a.track_deg : null,
+        gs: gs ?? (tas ?? 400),
+        rate: isNum(a.vertical_rate_fpm) ? a.vertical_rate_fpm : 0,
+        cleared: isNum(a.cleared_level_ft) ? a.cleared_level_ft : null,
+        color: color.get(cs),
+      });
     });
     const zones = arr(req.forbidden_zones)
       .filter((z) => z && Array.isArray(z.polygon))
       .map((z) => ({ name: z.name || '', pts: z.polygon.map(proj.fn).filter(Boolean) }));
     return {
       proj,
+      wind,
       aircraft,
       zones,
       color,
@@ -175,24 +243,79 @@
     };
   }
 
+  // The do-nothing path over the ground through the route points to the exit, a display
+  // aid (the service's own nominal may hold a heading first): ground speed as reported, or
+  // the true airspeed through the wind along each leg; the exit speed is reached at the exit.
+  function nominalPath(start, points, tas, gs, w, exitSpeed) {
+    if (!start || !points.length) return [];
+    const out = [];
+    let t = 0;
+    let prev = start;
+    const speedOn = (hdg) => gs ?? groundSpeedAlong(hdg, tas ?? 400, w);
+    let hdg = headingOf(points[0].x - start.x, points[0].y - start.y, 0);
+    out.push({ t: 0, x: start.x, y: start.y, v: speedOn(hdg), hdg });
+    points.forEach((p, k) => {
+      const d = Math.hypot(p.x - prev.x, p.y - prev.y);
+      hdg = headingOf(p.x - prev.x, p.y - prev.y, hdg);
+      const v0 = speedOn(hdg);
+      const last = k === points.length - 1;
+      const v1 = last && isNum(exitSpeed) && exitSpeed > 0 && gs == null ? groundSpeedAlong(hdg, exitSpeed, w) : v0;
+      out[out.length - 1].v = v0;
+      out[out.length - 1].hdg = hdg;
+      t += ((2 * d) / (v0 + v1)) * 3600;
+      out.push({ t, x: p.x, y: p.y, v: v1, hdg });
+      prev = p;
+    });
+    return out;
+  }
+
   function headingOf(dx, dy, fallback) {
     if (Math.hypot(dx, dy) < 1e-9) return fallback;
     const h = (Math.atan2(dx, dy) * 180) / Math.PI;
     return (h + 360) % 360;
   }
 
-  function trackFromAdvisory(a, proj) {
+  // A trajectory of the advisory: breakpoints with their true airspeed and air heading
+  // (`air`: the wind is added between them, the API's motion rule) and altitude.
+  function trackFromAdvisory(a, proj, fallbackAlt) {
     const tr = [];
     for (const p of arr(a.trajectory)) {
       const q = proj.geo && isNum(p.lat_deg) && isNum(p.lon_deg) ? proj.fn(p) : { x: p.x_nm, y: p.y_nm };
       if (!q || !isNum(q.x) || !isNum(q.y) || !isNum(p.t_s)) continue;
-      tr.push({ t: p.t_s, x: q.x, y: q.y, v: isNum(p.speed_kt) ? p.speed_kt : 0, hdg: isNum(p.heading_deg) ? p.heading_deg : 0 });
+      tr.push({
+        t: p.t_s, x: q.x, y: q.y,
+        v: isNum(p.speed_kt) ? p.speed_kt : 0,
+        hdg: isNum(p.heading_deg) ? p.heading_deg : 0,
+        alt: isNum(p.alt_ft) ? p.alt_ft : fallbackAlt,
+        air: isNum(p.heading_deg) && isNum(p.speed_kt),
+      });
     }
     tr.sort((u, w) => u.t - w.t);
     return tr;
   }
 
-  // Position at time t: straight line between points at constant acceleration.
+  function profileOf(tr) {
+    return tr.filter((p) => isNum(p.alt)).map((p) => ({ t: p.t, alt: p.alt }));
+  }
+
+  // Altitude at time t: linear between profile points, level beyond them.
+  function altAt(prof, t) {
+    if (!prof || !prof.length) return null;
+    if (t <= prof[0].t) return prof[0].alt;
+    const last = prof[prof.length - 1];
+    if (t >= last.t) return last.alt;
+    let k = 1;
+    while (prof[k].t < t) k++;
+    const a = prof[k - 1];
+    const b = prof[k];
+    return b.t > a.t ? a.alt + ((b.alt - a.alt) * (t - a.t)) / (b.t - a.t) : b.alt;
+  }
+
+  // Position at time t. Between two breakpoints of an advisory, the API's motion rule: the
+  // first's heading held, the airspeed linear in time, the wind at the segment's mid-point
+  // altitude added; what remains of the difference to the second point (the display's own
+  // projection of lat/lon) is spread linearly so the path passes through both. Nominal
+  // paths are over the ground: a straight line at constant acceleration.
   function posAt(tr, t) {
     if (!tr || tr.length === 0) return null;
     const first = tr[0];
@@ -209,72 +332,83 @@
     const b = tr[hi];
     const T = b.t - a.t;
     const tau = t - a.t;
-    let f = 1;
-    if (T > 0) {
-      const total = ((a.v + b.v) / 2) * T;
-      if (total > 1e-9) {
-        const acc = (b.v - a.v) / T;
-        f = (a.v * tau + 0.5 * acc * tau * tau) / total;
-      } else {
-        f = tau / T;
-      }
+    const v = T > 0 ? a.v + ((b.v - a.v) * tau) / T : b.v;
+    const hdg = headingOf(b.x - a.x, b.y - a.y, a.hdg);
+    if (!(T > 0)) return { x: b.x, y: b.y, v, hdg };
+    const acc = (b.v - a.v) / T;
+    const airNm = (dt) => (a.v * dt + 0.5 * acc * dt * dt) / 3600;
+    if (a.air) {
+      const w = windAt(st.world ? st.world.wind : [], isNum(a.alt) && isNum(b.alt) ? (a.alt + b.alt) / 2 : a.alt);
+      const r = (a.hdg * Math.PI) / 180;
+      const rule = (dt) => ({ x: Math.sin(r) * airNm(dt) + (w.x * dt) / 3600, y: Math.cos(r) * airNm(dt) + (w.y * dt) / 3600 });
+      const end = rule(T);
+      const now = rule(tau);
+      const f = tau / T;
+      return { x: a.x + now.x + (b.x - a.x - end.x) * f, y: a.y + now.y + (b.y - a.y - end.y) * f, v, hdg };
     }
-    f = Math.min(1, Math.max(0, f));
-    return {
-      x: a.x + f * (b.x - a.x),
-      y: a.y + f * (b.y - a.y),
-      v: T > 0 ? a.v + ((b.v - a.v) * tau) / T : b.v,
-      hdg: headingOf(b.x - a.x, b.y - a.y, a.hdg),
-    };
+    const total = airNm(T);
+    const f = total > 1e-9 ? Math.min(1, Math.max(0, airNm(tau) / total)) : tau / T;
+    return { x: a.x + f * (b.x - a.x), y: a.y + f * (b.y - a.y), v, hdg };
   }
 
-  // Closest pair of (vertically non-separated) aircraft and its time of closest
-  // approach, sampled every second over the time both are flying, then refined.
+  // Closest pair of aircraft and its time of closest approach, in 3-D: the smallest
+  // horizontal distance while the pair is vertically closer than the minimum (altitudes
+  // from the profiles), sampled every second over the time both are flying, then refined.
+  // When no pair is ever vertically that close, the horizontally closest pair, flagged.
   function closestApproach(list, vsep) {
-    const pairs = [];
+    const close3d = closestOf(list, vsep, true);
+    if (close3d) return close3d;
+    const flat = closestOf(list, vsep, false);
+    return flat && { ...flat, vertSep: true };
+  }
+
+  function closestOf(list, vsep, vertical) {
+    let best = null;
     for (let i = 0; i < list.length; i++) {
       for (let j = i + 1; j < list.length; j++) {
-        const ai = list[i].alt;
-        const aj = list[j].alt;
-        const vertSep = isNum(ai) && isNum(aj) && Math.abs(ai - aj) >= vsep;
-        pairs.push({ i, j, vertSep });
+        const c = closestPair(list[i], list[j], vsep, vertical);
+        if (c && (!best || c.d < best.d)) best = { ...c, i, j, a: list[i], b: list[j] };
       }
-    }
-    const considered = pairs.some((p) => !p.vertSep) ? pairs.filter((p) => !p.vertSep) : pairs;
-    let best = null;
-    for (const { i, j } of considered) {
-      const A = list[i].tr;
-      const B = list[j].tr;
-      if (!A.length || !B.length) continue;
-      const t0 = Math.max(A[0].t, B[0].t);
-      const t1 = Math.max(t0, Math.min(A[A.length - 1].t, B[B.length - 1].t));
-      const dist = (t) => {
-        const p = posAt(A, t);
-        const q = posAt(B, t);
-        return Math.hypot(p.x - q.x, p.y - q.y);
-      };
-      let bt = t0;
-      let bd = Infinity;
-      for (let t = t0; ; t += 1) {
-        const tt = Math.min(t, t1);
-        const d = dist(tt);
-        if (d < bd) { bd = d; bt = tt; }
-        if (tt >= t1) break;
-      }
-      // ternary refinement around the best sample
-      let lo = Math.max(t0, bt - 1);
-      let hi = Math.min(t1, bt + 1);
-      for (let k = 0; k < 30 && hi - lo > 1e-3; k++) {
-        const m1 = lo + (hi - lo) / 3;
-        const m2 = hi - (hi - lo) / 3;
-        if (dist(m1) < dist(m2)) hi = m2; else lo = m1;
-      }
-      const tr = (lo + hi) / 2;
-      const dr = dist(tr);
-      if (dr < bd) { bd = dr; bt = tr; }
-      if (!best || bd < best.d) best = { i, j, t: bt, d: bd, a: list[i], b: list[j], pa: posAt(A, bt), pb: posAt(B, bt) };
     }
     return best;
+  }
+
+  function closestPair(A, B, vsep, vertical) {
+    if (!A.tr.length || !B.tr.length) return null;
+    const t0 = Math.max(A.tr[0].t, B.tr[0].t);
+    const t1 = Math.max(t0, Math.min(A.tr[A.tr.length - 1].t, B.tr[B.tr.length - 1].t));
+    const near = (t) => {
+      if (!vertical) return true;
+      const ha = altAt(A.prof, t);
+      const hb = altAt(B.prof, t);
+      return !isNum(ha) || !isNum(hb) || Math.abs(ha - hb) < vsep;
+    };
+    const dist = (t) => {
+      const p = posAt(A.tr, t);
+      const q = posAt(B.tr, t);
+      return near(t) ? Math.hypot(p.x - q.x, p.y - q.y) : Infinity;
+    };
+    let bt = t0;
+    let bd = Infinity;
+    for (let t = t0; ; t += 1) {
+      const tt = Math.min(t, t1);
+      const d = dist(tt);
+      if (d < bd) { bd = d; bt = tt; }
+      if (tt >= t1) break;
+    }
+    if (!isFinite(bd)) return null;
+    // ternary refinement around the best sample
+    let lo = Math.max(t0, bt - 1);
+    let hi = Math.min(t1, bt + 1);
+    for (let k = 0; k < 30 && hi - lo > 1e-3; k++) {
+      const m1 = lo + (hi - lo) / 3;
+      const m2 = hi - (hi - lo) / 3;
+      if (dist(m1) < dist(m2)) hi = m2; else lo = m1;
+    }
+    const tr = (lo + hi) / 2;
+    const dr = dist(tr);
+    if (dr < bd) { bd = dr; bt = tr; }
+    return { t: bt, d: bd, pa: posAt(A.tr, bt), pb: posAt(B.tr, bt) };
   }
 
   // ---------------------------------------------------------------- state
@@ -304,18 +438,23 @@
     if (!w) { st.tracks = null; st.cpa = null; return; }
     const list = w.aircraft.map((a) => {
       let tr = a.nominal;
+      let prof = a.profile;
       if (st.advisory) {
         const adv = (st.advisory.aircraft || []).find((x) => x.callsign === a.cs);
-        if (adv) tr = trackFromAdvisory(adv, w.proj);
+        if (adv) {
+          tr = trackFromAdvisory(adv, w.proj, a.alt);
+          prof = profileOf(tr);
+        }
       }
-      return { cs: a.cs, alt: a.alt, color: a.color, tr };
+      return { cs: a.cs, alt: a.alt, color: a.color, locked: a.locked, tr, prof };
     });
     // aircraft that are in the advisory but not in the request (should not happen)
     if (st.advisory) {
       for (const adv of st.advisory.aircraft || []) {
         if (!w.color.has(adv.callsign)) {
           w.color.set(adv.callsign, COLORS[w.color.size % COLORS.length]);
-          list.push({ cs: adv.callsign, alt: null, color: w.color.get(adv.callsign), tr: trackFromAdvisory(adv, w.proj) });
+          const tr = trackFromAdvisory(adv, w.proj, null);
+          list.push({ cs: adv.callsign, alt: null, color: w.color.get(adv.callsign), locked: false, tr, prof: profileOf(tr) });
         }
       }
     }
@@ -339,7 +478,7 @@
       b.x0 = Math.min(b.x0, p.x); b.x1 = Math.max(b.x1, p.x);
       b.y0 = Math.min(b.y0, p.y); b.y1 = Math.max(b.y1, p.y);
     };
-    for (const a of w.aircraft) { add(a.start); add(a.exit); }
+    for (const a of w.aircraft) { add(a.start); add(a.exit); a.route.forEach((r) => add(r.pt)); }
     for (const z of w.zones) z.pts.forEach(add);
     for (const a of st.tracks || []) a.tr.forEach(add);
     if (!isFinite(b.x0)) b = { x0: -10, y0: -10, x1: 10, y1: 10 };
@@ -348,6 +487,8 @@
   }
 
   function renderMap() {
+    renderProfile();
+    ui.mapWrap.classList.toggle('best-effort', isBestEffort(st.advisory));
     const svg = ui.map;
     const W = Math.max(200, ui.mapWrap.clientWidth);
     const H = Math.max(200, ui.mapWrap.clientHeight);
@@ -406,19 +547,42 @@
     }
     svg.append(zones);
 
-    // nominal direct paths, start and exit markers
+    // nominal paths (through the route points), route points, start and exit markers,
+    // and the reported ground track as a two-minute vector from the start
     const base = sv('g', { class: 'aircraft-static' });
+    const directTargets = directWaypoints();
     for (const a of w.aircraft) {
-      if (a.start && a.exit) {
-        base.append(sv('line', { class: 'nominal', 'data-callsign': a.cs, x1: X(a.start.x), y1: Y(a.start.y), x2: X(a.exit.x), y2: Y(a.exit.y), stroke: a.color }));
+      const lk = a.locked ? ' locked' : '';
+      if (a.nominal.length >= 2) {
+        const d = a.nominal.map((p, k) => `${k ? 'L' : 'M'}${P(p)}`).join(' ');
+        base.append(sv('path', { class: `nominal${lk}`, 'data-callsign': a.cs, d, stroke: a.color }));
+      }
+      for (const r of a.route) {
+        const g = sv('g', {
+          class: `route-point${directTargets.has(`${a.cs}/${r.name}`) ? ' direct-target' : ''}`,
+          'data-callsign': a.cs, 'data-name': r.name,
+          transform: `translate(${X(r.pt.x).toFixed(1)},${Y(r.pt.y).toFixed(1)})`,
+        });
+        g.append(sv('path', { d: 'M0,-6 L5.5,4 L-5.5,4 Z', stroke: a.color }));
+        g.append(sv('text', { x: 7, y: -5, class: 'fix-name' }, r.name));
+        g.append(sv('title', null, `${a.cs} route point ${r.name}`));
+        base.append(g);
       }
       if (a.exit) {
-        base.append(sv('rect', { class: 'exit', 'data-callsign': a.cs, x: X(a.exit.x) - 5, y: Y(a.exit.y) - 5, width: 10, height: 10, stroke: a.color },
-          sv('title', null, `${a.cs} exit`)));
+        base.append(sv('rect', { class: `exit${lk}${directTargets.has(`${a.cs}/${a.exitName}`) ? ' direct-target' : ''}`, 'data-callsign': a.cs, x: X(a.exit.x) - 5, y: Y(a.exit.y) - 5, width: 10, height: 10, stroke: a.color },
+          sv('title', null, `${a.cs} exit ${a.exitName}`)));
+        if (a.exitName !== 'EXIT') base.append(sv('text', { x: X(a.exit.x) + 8, y: Y(a.exit.y) + 4, class: 'fix-name' }, a.exitName));
+      }
+      if (a.start && isNum(a.track)) {
+        const len = (a.gs * 120) / 3600;
+        const r = (a.track * Math.PI) / 180;
+        const end = { x: a.start.x + Math.sin(r) * len, y: a.start.y + Math.cos(r) * len };
+        base.append(sv('line', { class: `track-vector${lk}`, 'data-callsign': a.cs, x1: X(a.start.x), y1: Y(a.start.y), x2: X(end.x), y2: Y(end.y), stroke: a.color },
+          sv('title', null, `${a.cs} ground track ${Math.round(a.track)}°, 2 min`)));
       }
       if (a.start) {
-        base.append(sv('circle', { class: 'start', 'data-callsign': a.cs, cx: X(a.start.x), cy: Y(a.start.y), r: 5, fill: a.color },
-          sv('title', null, `${a.cs} start`)));
+        base.append(sv('circle', { class: `start${lk}`, 'data-callsign': a.cs, cx: X(a.start.x), cy: Y(a.start.y), r: 5, fill: a.color },
+          sv('title', null, `${a.cs} start${a.locked ? ' (locked: keeps its trajectory)' : ''}`)));
       }
     }
     svg.append(base);
@@ -429,7 +593,8 @@
       for (const a of st.tracks) {
         if (a.tr.length < 1) continue;
         const d = a.tr.map((p, k) => `${k ? 'L' : 'M'}${P(p)}`).join(' ');
-        trajs.append(sv('path', { class: 'trajectory', 'data-callsign': a.cs, d, stroke: a.color }));
+        const cls = `trajectory${a.locked ? ' locked' : ''}${isBestEffort(st.advisory) ? ' best-effort' : ''}`;
+        trajs.append(sv('path', { class: cls, 'data-callsign': a.cs, d, stroke: a.color }));
         const adv = st.advisory.aircraft.find((x) => x.callsign === a.cs);
         for (const o of (adv && adv.orders) || []) {
           const p = posAt(a.tr, o.t_s);
@@ -441,14 +606,14 @@
     }
     svg.append(trajs);
 
-    // callsign labels near the start
+    // callsign labels near the start: level, and the cleared level when climbing or descending
     const labels = sv('g', { class: 'labels' });
     for (const a of w.aircraft) {
       if (!a.start) continue;
       const lx = X(a.start.x) + 8;
       const ly = Y(a.start.y) - 8;
-      const alt = isNum(a.alt) ? ` FL${String(Math.round(a.alt / 100)).padStart(3, '0')}` : '';
-      labels.append(sv('text', { class: 'callsign', x: lx, y: ly, fill: a.color }, a.cs + alt));
+      labels.append(sv('text', { class: `callsign${a.locked ? ' locked' : ''}`, 'data-callsign': a.cs, x: lx, y: ly, fill: a.color },
+        a.cs + levelText(a) + (a.locked ? ' LOCKED' : '')));
     }
     svg.append(labels);
 
@@ -456,7 +621,7 @@
     const cpaG = sv('g', { class: 'cpa' });
     if (st.cpa) {
       const c = st.cpa;
-      const lost = c.d < w.sep - 1e-6;
+      const lost = !c.vertSep && c.d < w.sep - 1e-6;
       const r = (w.sep / 2) * s;
       const cls = lost ? 'protected lost' : 'protected';
       cpaG.append(sv('line', { class: 'cpa-line', x1: X(c.pa.x), y1: Y(c.pa.y), x2: X(c.pb.x), y2: Y(c.pb.y) }));
@@ -467,13 +632,19 @@
       const mx = (X(c.pa.x) + X(c.pb.x)) / 2;
       const my = Math.min(Y(c.pa.y), Y(c.pb.y)) - r - 6;
       cpaG.append(sv('text', { class: lost ? 'cpa-label lost' : 'cpa-label', x: mx, y: Math.max(14, my), 'text-anchor': 'middle' },
-        `${c.a.cs}/${c.b.cs} ${c.d.toFixed(2)} NM at ${fmtT(c.t)}${lost ? ' — LOSS OF SEPARATION' : ''}`));
+        `${c.a.cs}/${c.b.cs} ${c.d.toFixed(2)} NM at ${fmtT(c.t)}${c.vertSep ? ' (vertically separated)' : lost ? ' — LOSS OF SEPARATION' : ''}`));
     }
     svg.append(cpaG);
 
     // positions at slider time
     svg.append(sv('g', { id: 'now-layer', class: 'now' }));
     renderNow();
+
+    renderWind(svg, W);
+    if (isBestEffort(st.advisory)) {
+      svg.append(sv('text', { class: 'best-effort-banner', x: W / 2, y: 22, 'text-anchor': 'middle' },
+        'BEST EFFORT — NOT SEPARATED'));
+    }
 
     // scale bar and north arrow
     const lenNm = niceFloor(140 / s);
@@ -497,6 +668,7 @@
     const layer = ui.map.querySelector('#now-layer');
     const t = +ui.time.value;
     ui.timeLabel.textContent = fmtT(t);
+    renderProfileNow(t);
     if (!layer || !st.view || !st.tracks) return;
     const { X, Y } = st.view;
     layer.replaceChildren();
@@ -504,14 +676,143 @@
       const p = posAt(a.tr, t);
       if (!p) continue;
       const g = sv('g', {
-        class: p.after ? 'aircraft-now exited' : 'aircraft-now',
+        class: `aircraft-now${p.after ? ' exited' : ''}${a.locked ? ' locked' : ''}`,
         'data-callsign': a.cs,
         transform: `translate(${X(p.x).toFixed(1)},${Y(p.y).toFixed(1)})`,
       });
+      const alt = altAt(a.prof, t);
+      const fl = isNum(alt) ? ` ${flText(alt)}` : '';
       g.append(sv('path', { d: 'M0,-9 L6,7 L0,3 L-6,7 Z', fill: a.color, transform: `rotate(${p.hdg.toFixed(1)})` }));
-      g.append(sv('text', { x: 9, y: 14, class: 'now-label', fill: a.color }, `${a.cs} ${Math.round(p.v)}kt`));
-      g.append(sv('title', null, `${a.cs} ${fmtT(t)} hdg ${Math.round(p.hdg)} ${Math.round(p.v)} kt`));
+      g.append(sv('text', { x: 9, y: 14, class: 'now-label', fill: a.color }, `${a.cs} ${Math.round(p.v)}kt${fl}`));
+      g.append(sv('title', null, `${a.cs} ${fmtT(t)} track ${Math.round(p.hdg)} ${Math.round(p.v)} kt${fl}`));
       layer.append(g);
+    }
+  }
+
+  const flText = (alt) => `FL${String(Math.round(alt / 100)).padStart(3, '0')}`;
+
+  // " FL350", or " FL330↑FL370" for an aircraft climbing (or descending) to a cleared level.
+  function levelText(a) {
+    if (!isNum(a.alt)) return '';
+    const to = a.profile.length ? a.profile[a.profile.length - 1].alt : a.alt;
+    if (Math.abs(to - a.alt) < 1) return ` ${flText(a.alt)}`;
+    return ` ${flText(a.alt)}${to > a.alt ? '↑' : '↓'}${flText(to)}`;
+  }
+
+  // A best-effort advisory: the service found no separated solution (a conflict already
+  // under way, or locked traffic in the way). Never to be shown as a separated one.
+  const isBestEffort = (adv) => !!adv && (adv.separated === false || arr(adv.losses).length > 0);
+
+  // "CS/NAME" of the route points that direct orders of the latest advisory go to.
+  function directWaypoints() {
+    const out = new Set();
+    for (const ac of arr(st.advisory && st.advisory.aircraft)) {
+      for (const o of arr(ac.orders)) if (o && typeof o.waypoint === 'string') out.add(`${ac.callsign}/${o.waypoint}`);
+    }
+    return out;
+  }
+
+  // The wind, top left of the map: one arrow per layer, pointing where the air goes.
+  function renderWind(svg) {
+    const w = st.world;
+    if (!w || !w.wind.length) return;
+    const layered = w.wind.length > 1;
+    const g = sv('g', { class: 'wind', 'data-layers': w.wind.length });
+    const rowH = 34;
+    g.append(sv('rect', { class: 'wind-bg', x: 8, y: 8, width: 150, height: 20 + rowH * w.wind.length, rx: 3 }));
+    g.append(sv('text', { class: 'wind-title', x: 16, y: 22 }, 'WIND'));
+    // highest layer on top, as in a vertical section
+    [...w.wind].reverse().forEach((l, k) => {
+      const cy = 28 + rowH * k + rowH / 2;
+      const row = sv('g', { class: 'wind-arrow', 'data-from': l.from, 'data-speed': l.kt, 'data-base': l.base ?? '' });
+      const len = 10 + Math.min(14, l.kt / 10);
+      row.append(sv('g', { transform: `translate(32,${cy}) rotate(${(l.from + 180) % 360})` },
+        sv('line', { x1: 0, y1: len / 2, x2: 0, y2: -len / 2 }),
+        sv('path', { d: `M0,${-len / 2 - 4} L4,${-len / 2 + 3} L-4,${-len / 2 + 3} Z` })));
+      const from = String(Math.round(l.from) % 360).padStart(3, '0');
+      const band = layered ? `${l.base == null || l.base <= 0 ? 'SFC' : flText(l.base)}+ ` : '';
+      row.append(sv('text', { class: 'wind-label', x: 54, y: cy + 4 }, `${band}${from}°/${Math.round(l.kt)} kt`));
+      row.append(sv('title', null, `wind from ${from}° at ${l.kt} kt${layered ? ` from ${l.base == null ? 'the surface' : `${l.base} ft`} up` : ''}`));
+      g.append(row);
+    });
+    svg.append(g);
+  }
+
+  // ------------------------------------------------------- vertical profile
+
+  // Altitude against time for each aircraft under the map: from the breakpoints' alt_ft
+  // once there is an advisory, else the nominal climb or descent; the losses of a
+  // best-effort advisory shaded; a cursor at the slider time.
+  function renderProfile() {
+    const svg = ui.profile;
+    const W = Math.max(200, ui.profileWrap.clientWidth);
+    const H = 150;
+    svg.setAttribute('viewBox', `0 0 ${W} ${H}`);
+    svg.setAttribute('width', W);
+    svg.setAttribute('height', H);
+    svg.replaceChildren();
+    st.profileView = null;
+    const list = (st.tracks || []).filter((a) => a.prof && a.prof.length);
+    if (!list.length) return;
+    const m = { l: 52, r: 90, t: 10, b: 20 };
+    const tMax = Math.max(60, +ui.time.max);
+    let lo = Infinity;
+    let hi = -Infinity;
+    for (const a of list) for (const p of a.prof) { lo = Math.min(lo, p.alt); hi = Math.max(hi, p.alt); }
+    lo = Math.floor((lo - 1000) / 1000) * 1000;
+    hi = Math.ceil((hi + 1000) / 1000) * 1000;
+    const X = (t) => m.l + (Math.min(t, tMax) / tMax) * (W - m.l - m.r);
+    const Y = (alt) => H - m.b - ((alt - lo) / (hi - lo)) * (H - m.t - m.b);
+    st.profileView = { X, Y, H, m, tMax };
+    svg.append(sv('rect', { class: 'chart-bg', x: m.l, y: m.t, width: W - m.l - m.r, height: H - m.t - m.b }));
+    for (const loss of arr(st.advisory && st.advisory.losses)) {
+      if (!isNum(loss.from_s) || !isNum(loss.to_s)) continue;
+      svg.append(sv('rect', { class: 'loss-band', x: X(loss.from_s), y: m.t, width: Math.max(2, X(loss.to_s) - X(loss.from_s)), height: H - m.t - m.b },
+        sv('title', null, `${arr(loss.pair).join('/')} not separated ${fmtT(loss.from_s)}–${fmtT(loss.to_s)}`)));
+    }
+    const yStep = niceStep((hi - lo) / 4);
+    for (let v = Math.ceil(lo / yStep) * yStep; v <= hi; v += yStep) {
+      svg.append(sv('line', { class: 'chart-grid', x1: m.l, x2: W - m.r, y1: Y(v), y2: Y(v) }));
+      svg.append(sv('text', { class: 'chart-label', x: m.l - 4, y: Y(v) + 4, 'text-anchor': 'end' }, flText(v)));
+    }
+    const tStep = niceStep(tMax / 60 / 8) * 60;
+    for (let t = 0; t <= tMax; t += tStep) {
+      svg.append(sv('text', { class: 'chart-label', x: X(t), y: H - 5, 'text-anchor': 'middle' }, fmtT(t)));
+    }
+    const labels = [];
+    for (const a of list) {
+      const pts = [...a.prof];
+      if (pts[pts.length - 1].t < tMax) pts.push({ t: tMax, alt: pts[pts.length - 1].alt });
+      const d = pts.map((p, k) => `${k ? 'L' : 'M'}${X(p.t).toFixed(1)},${Y(p.alt).toFixed(1)}`).join(' ');
+      const changes = Math.abs(pts[pts.length - 1].alt - pts[0].alt) >= 1;
+      svg.append(sv('path', {
+        class: `profile-line${a.locked ? ' locked' : ''}`, 'data-callsign': a.cs,
+        'data-vertical': changes ? (pts[pts.length - 1].alt > pts[0].alt ? 'climb' : 'descent') : 'level',
+        d, stroke: a.color,
+      }, sv('title', null, `${a.cs}: ${flText(pts[0].alt)} to ${flText(pts[pts.length - 1].alt)}`)));
+      labels.push({ a, alt: pts[pts.length - 1].alt, y: Y(pts[pts.length - 1].alt) + 4 });
+    }
+    // End labels top to bottom, pushed apart where aircraft end at the same level.
+    labels.sort((u, w) => u.y - w.y);
+    let prevY = -Infinity;
+    for (const l of labels) {
+      const y = Math.max(l.y, prevY + 11);
+      prevY = y;
+      svg.append(sv('text', { class: 'profile-label', x: W - m.r + 4, y, fill: l.a.color }, `${l.a.cs} ${flText(l.alt)}`));
+    }
+    svg.append(sv('g', { id: 'profile-now' }));
+    renderProfileNow(+ui.time.value);
+  }
+
+  function renderProfileNow(t) {
+    const layer = ui.profile.querySelector('#profile-now');
+    const v = st.profileView;
+    if (!layer || !v) return;
+    layer.replaceChildren(sv('line', { class: 'profile-cursor', x1: v.X(t), x2: v.X(t), y1: v.m.t, y2: v.H - v.m.b }));
+    for (const a of st.tracks || []) {
+      const alt = altAt(a.prof, t);
+      if (!isNum(alt)) continue;
+      layer.append(sv('circle', { class: 'profile-dot', cx: v.X(t), cy: v.Y(alt), r: 3, fill: a.color }));
     }
   }
 
@@ -531,14 +832,41 @@
         ['Found with', discText(a.discretisation)],
         ['Total fuel', `${fmt(a.total_fuel_kg)} kg`],
         ['Extra fuel', `${fmt(a.extra_fuel_kg)} kg`],
-        ['Min separation', `${fmt(a.min_separation_nm, 2)} NM (required ${sep})`],
+        ['Min separation', `${isNum(a.min_separation_nm) ? fmt(a.min_separation_nm, 2) : '—'} NM (required ${sep})`],
       ];
       for (const [k, v] of rows) dl.append(el('dt', null, k), el('dd', null, v));
+      const best = isBestEffort(a);
+      dl.append(el('dt', null, 'Separated'),
+        el('dd', { class: best ? 'best-effort' : 'separated', id: 'separated' }, best ? 'NO — best effort, see losses' : 'yes'));
     }
+    renderLosses();
     if (st.cpa) {
       dl.append(el('dt', null, 'Closest pair'),
         el('dd', null, `${st.cpa.a.cs}/${st.cpa.b.cs} ${st.cpa.d.toFixed(2)} NM at ${fmtT(st.cpa.t)}${st.advisory ? '' : ' (direct)'}`));
     }
+  }
+
+  // The pairs a best-effort advisory does not keep separated: who, from when to when, and
+  // how close horizontally while vertically within the minimum.
+  function renderLosses() {
+    const root = ui.losses;
+    root.replaceChildren();
+    const a = st.advisory;
+    root.hidden = !isBestEffort(a);
+    if (root.hidden) return;
+    root.append(el('h2', null, 'Not separated (best effort)'));
+    const losses = arr(a.losses);
+    if (!losses.length) {
+      root.append(el('p', null, 'The advisory is flagged not separated.'));
+      return;
+    }
+    const ul = el('ul', { class: 'loss-list' });
+    for (const l of losses) {
+      const pair = arr(l.pair).map(String).join('/');
+      const min = isNum(l.min_separation_nm) ? `min ${l.min_separation_nm.toFixed(2)} NM` : 'min —';
+      ul.append(el('li', { 'data-pair': pair }, el('strong', null, pair), ` ${fmtT(l.from_s)}–${fmtT(l.to_s)} ${min}`));
+    }
+    root.append(ul);
   }
 
   function discText(d) {
@@ -570,16 +898,23 @@
       const color = (st.world && st.world.color.get(ac.callsign)) || COLORS[0];
       const swatch = el('span', { class: 'swatch' });
       swatch.style.background = color;
-      const sec = el('section', { class: 'ac-orders', 'data-callsign': ac.callsign });
+      const req = st.world && st.world.aircraft.find((x) => x.cs === ac.callsign);
+      const locked = !!(req && req.locked);
+      const sec = el('section', { class: `ac-orders${locked ? ' locked' : ''}`, 'data-callsign': ac.callsign });
+      const pm = ac.performance_model;
       sec.append(el('h3', null, swatch, ac.callsign,
-        el('span', { class: 'fuel' }, ` ${fmt(ac.fuel_kg, 0)} kg (${ac.extra_fuel_kg >= 0 ? '+' : ''}${fmt(ac.extra_fuel_kg)})`)));
+        el('span', { class: 'fuel' }, ` ${fmt(ac.fuel_kg, 0)} kg (${ac.extra_fuel_kg >= 0 ? '+' : ''}${fmt(ac.extra_fuel_kg)})`),
+        pm && pm.model ? el('span', { class: 'perf-model', title: 'performance model used' }, `${pm.source === 'type' ? '' : `${pm.source} `}${pm.model}`) : null));
       const orders = (ac.orders || []).slice().sort((u, w) => u.t_s - w.t_s);
-      if (!orders.length) {
-        sec.append(el('p', { class: 'muted' }, 'No orders: continue direct to exit.'));
+      if (locked) {
+        sec.append(el('p', { class: 'muted' }, 'Locked (not manoeuvrable): keeps its trajectory.'));
+      } else if (!orders.length) {
+        sec.append(el('p', { class: 'muted' }, req && req.route.length ? 'No orders: continues on its route.' : 'No orders: continue direct to exit.'));
       } else {
         const ol = el('ol', { class: 'order-list' });
         for (const o of orders) {
-          ol.append(el('li', { 'data-kind': o.kind }, el('time', null, fmtT(o.t_s)), ' ', el('span', { class: 'order-text' }, o.text)));
+          ol.append(el('li', { 'data-kind': o.kind, 'data-waypoint': typeof o.waypoint === 'string' ? o.waypoint : null },
+            el('time', null, fmtT(o.t_s)), ' ', el('span', { class: 'order-text' }, o.text)));
         }
         sec.append(ol);
       }
@@ -635,6 +970,7 @@
 
   function renderAll() {
     renderMap();
+    renderLosses();
     renderSummary();
     renderOrders();
     renderDiscretisation();
@@ -642,6 +978,18 @@
   }
 
   // ---------------------------------------------------------------- errors
+
+  // What the service accepted but corrected (e.g. a ground speed disagreeing with the
+  // airspeed through the wind), from the 201 response.
+  function showWarnings(list) {
+    ui.warnings.replaceChildren();
+    const items = arr(list).filter((w) => w && typeof w === 'object');
+    ui.warnings.hidden = !items.length;
+    if (!items.length) return;
+    const ul = el('ul', null);
+    for (const w of items) ul.append(el('li', null, el('code', null, String(w.pointer ?? '')), ' ', String(w.message ?? '')));
+    ui.warnings.append(el('strong', null, 'Warnings'), ul);
+  }
 
   function clearError() {
     ui.error.hidden = true;
@@ -742,7 +1090,8 @@
         renderSummary();
         renderOrders();
         renderFuel();
-        setStatus('running', `Running — ${plural(st.count, 'advisory', 'advisories')}`);
+        setStatus('running', `Running — ${plural(st.count, 'advisory', 'advisories')}${isBestEffort(d) ? ' (best effort: NOT separated)' : ''}`);
+        ui.status.dataset.bestEffort = String(isBestEffort(d));
         break;
       case 'progress':
         st.progress = d;
@@ -753,7 +1102,9 @@
         const n = isNum(d.advisories) ? d.advisories : st.count;
         const ms = isNum(d.elapsed_ms) ? d.elapsed_ms : performance.now() - st.startedAt;
         updateDeadline(ms);
-        setStatus('done', `Done: ${d.reason} — ${plural(n, 'advisory', 'advisories')}`);
+        const best = isBestEffort(st.advisory);
+        setStatus('done', `Done: ${d.reason} — ${plural(n, 'advisory', 'advisories')}${best ? ' (best effort: NOT separated)' : ''}`);
+        ui.status.dataset.bestEffort = String(best);
         renderFuel();
         break;
       }
@@ -791,6 +1142,7 @@
     if (st.running) return;
     clearTimeout(parseTimer);
     clearError();
+    showWarnings([]);
     const body = ui.request.value;
     let req = null;
     try { req = JSON.parse(body); } catch (_) { req = null; }
@@ -819,6 +1171,7 @@
       if (!ct.includes('text/event-stream')) {
         // The server answered 201 Created: follow its event stream instead.
         const created = await resp.json();
+        showWarnings(created.warnings);
         st.conflictUrl = (created.links && created.links.self) || st.conflictUrl;
         const events = (created.links && created.links.events) || `/v1/conflicts/${encodeURIComponent(created.id)}/events`;
         resp = await fetch(events, { headers: { Accept: 'text/event-stream' }, signal: ctrl.signal });

@@ -1,5 +1,10 @@
 // Browser test of the controller display served by the real server binary.
 //
+// Covers: a real stream drawn on the map, the orders and the vertical profile; a request
+// with wind, routes, a climbing and a locked aircraft drawn before it is resolved; a
+// best-effort advisory (`separated: false`) in the warning colour, fed to the page as a
+// recorded event stream; and, once the examples of issue 11 are served, their real streams.
+//
 //   cargo build --release && (cd tests/browser && npm ci && npm test)
 //
 // Env: LUMBERJACK_BIN (default ../../target/release/lumberjack relative to this
@@ -152,6 +157,16 @@ test('resolves the crossing example and draws the advisory', { timeout: 60_000 }
     assert.ok(await page.$$eval('#map .protected', (els) => els.length) === 2, 'protected circles of the closest pair');
     assert.equal(await page.isVisible('#error'), false, `unexpected error: ${await page.textContent('#error')}`);
 
+    // The vertical profile: one line per aircraft, level at the requested altitude.
+    const profiles = await page.$$eval('#profile path.profile-line', (els) => els.map((e) => [e.getAttribute('data-callsign'), e.getAttribute('data-vertical')]));
+    assert.deepEqual(profiles.map(([cs]) => cs).sort(), req.aircraft.map((a) => a.callsign).sort());
+    for (const [cs, v] of profiles) assert.equal(v, 'level', `${cs} is level in the crossing example`);
+    // Still air, nobody locked, separated.
+    assert.equal(await page.$$eval('#map .wind', (els) => els.length), 0);
+    assert.equal(await page.$$eval('#map .locked', (els) => els.length), 0);
+    assert.equal((await page.textContent('#separated')).trim(), 'yes');
+    assert.equal(await page.isVisible('#losses'), false);
+
     await fs.mkdir(path.dirname(screenshotPath), { recursive: true });
     await page.screenshot({ path: screenshotPath, fullPage: true });
     assert.deepEqual(pageErrors.map(String), []);
@@ -183,3 +198,173 @@ test('shows the problem details of an invalid conflict', { timeout: 30_000 }, as
     await context.close();
   }
 });
+
+const EXAMPLES_DIR = path.join(repoRoot, 'examples');
+const LOCKED_RGB = 'rgb(141, 153, 166)';
+const BEST_EFFORT_RGB = 'rgb(255, 159, 28)';
+
+async function fillRequest(page, req) {
+  await page.fill('#request', JSON.stringify(req, null, 2));
+  // The page parses the edited request after a short pause and redraws the map.
+  await page.waitForFunction((n) => document.querySelectorAll('#map .start').length === n, req.aircraft.length, { timeout: 10_000 });
+}
+
+// The SVG path's points as [x, y] pixel pairs.
+const pathPoints = (d) => [...d.matchAll(/[ML]([-\d.]+),([-\d.]+)/g)].map((m) => [+m[1], +m[2]]);
+
+test('draws the wind, routes, a locked and a climbing aircraft from the request', { timeout: 30_000 }, async () => {
+  const { context, page, pageErrors } = await newPage();
+  try {
+    await page.goto(`${baseUrl}/`);
+    const req = JSON.parse(await fs.readFile(path.join(EXAMPLES_DIR, 'wind-climb-locked.json'), 'utf8'));
+    await fillRequest(page, req);
+
+    // One arrow per wind layer, the highest first, pointing where the air goes.
+    const winds = await page.$$eval('#map .wind .wind-arrow', (els) => els.map((e) => ({
+      from: +e.getAttribute('data-from'), kt: +e.getAttribute('data-speed'), text: e.querySelector('text').textContent,
+      rotate: e.querySelector('g').getAttribute('transform'),
+    })));
+    assert.deepEqual(winds.map((w) => [w.from, w.kt]), [[290, 85], [270, 45]]);
+    assert.equal(winds[0].text, 'FL340+ 290°/85 kt');
+    assert.match(winds[0].rotate, /rotate\(110\)$/);
+
+    // Route points with their names, the named exit, the path flown through them.
+    assert.deepEqual(await page.$$eval('#map .route-point', (els) => els.map((e) => `${e.getAttribute('data-callsign')}:${e.querySelector('.fix-name').textContent}`)).then((l) => l.sort()),
+      ['AFR123:TOP', 'BAW456:RESIA']);
+    assert.ok((await page.$$eval('#map .fix-name', (els) => els.map((e) => e.textContent))).includes('BIRGI'));
+    const afrPath = await page.getAttribute('#map path.nominal[data-callsign="AFR123"]', 'd');
+    assert.equal(pathPoints(afrPath).length, 3, 'start, TOP, BIRGI');
+    // The reported track, not toward the route point.
+    assert.equal(await page.$$eval('#map .track-vector[data-callsign="AFR123"]', (els) => els.length), 1);
+
+    // The locked aircraft is grey, and says so.
+    const fill = await page.$eval('#map .start.locked[data-callsign="DLH9Y"]', (e) => getComputedStyle(e).fill);
+    assert.equal(fill, LOCKED_RGB);
+    assert.match(await page.textContent('#map text.callsign.locked'), /^DLH9Y FL350 LOCKED$/);
+    assert.equal(await page.$$eval('#map .start.locked', (els) => els.length), 1);
+
+    // The profile strip: the climber goes up from FL320 to FL370, the others are level.
+    assert.match(await page.textContent('#map text.callsign[data-callsign="EZY12K"]'), /^EZY12K FL320↑FL370$/);
+    const climb = await page.$eval('#profile path.profile-line[data-callsign="EZY12K"]', (e) => [e.getAttribute('data-vertical'), e.getAttribute('d')]);
+    assert.equal(climb[0], 'climb');
+    const pts = pathPoints(climb[1]);
+    assert.ok(pts[0][1] > pts[pts.length - 1][1] + 20, `climbs on screen: ${climb[1]}`);
+    const levels = await page.$$eval('#profile path.profile-line', (els) => els.filter((e) => e.getAttribute('data-vertical') === 'level').map((e) => e.getAttribute('data-callsign')));
+    assert.deepEqual(levels.sort(), ['AFR123', 'BAW456', 'DLH9Y']);
+    assert.equal(await page.$eval('#profile path.profile-line.locked', (e) => e.getAttribute('data-callsign')), 'DLH9Y');
+    assert.deepEqual(pageErrors.map(String), []);
+  } finally {
+    await context.close();
+  }
+});
+
+// A best-effort advisory as the service streams it (issue 11's wire: breakpoints with
+// alt_ft, a direct order to a named route point, `separated: false` with the losses).
+function bestEffortStream() {
+  const bp = (t_s, x_nm, y_nm, speed_kt, heading_deg, alt_ft, vertical_rate_fpm = 0) =>
+    ({ t_s, x_nm, y_nm, speed_kt, heading_deg, alt_ft, vertical_rate_fpm, ground_speed_kt: speed_kt, track_deg: heading_deg });
+  const ac = (callsign, trajectory, orders = []) => ({
+    callsign, fuel_kg: 900, extra_fuel_kg: 12.5, orders, trajectory,
+    performance_model: { source: 'type', model: 'A320' },
+  });
+  const advisory = {
+    seq: 1, elapsed_ms: 40, solver: 'exact', proven_optimal: false,
+    discretisation: { segments: 4, max_orders: 2, granularity: 2 },
+    total_fuel_kg: 3600, extra_fuel_kg: 12.5, min_separation_nm: 3.2,
+    separated: false,
+    losses: [{ pair: ['AFR123', 'DLH9Y'], from_s: 120, to_s: 180, min_separation_nm: 3.2 }],
+    aircraft: [
+      ac('AFR123', [bp(0, -45, -5, 450, 75, 35000), bp(60, -38, -3, 450, 60, 35000), bp(240, -10, 0, 450, 80, 35000), bp(600, 50, 5, 450, 85, 35000)],
+        [{ t_s: 60, kind: 'heading', text: 'AFR123 TURN LEFT HEADING 060' },
+          { t_s: 240, kind: 'direct', waypoint: 'TOP', text: 'AFR123 PROCEED DIRECT TOP' }]),
+      ac('BAW456', [bp(0, 2, -45, 440, 357, 35000), bp(700, 0, 45, 440, 0, 35000)]),
+      ac('EZY12K', [bp(0, 35, -35, 430, 315, 32000, 1200), bp(250, 15, -15, 430, 315, 37000), bp(800, -45, 40, 430, 315, 37000)]),
+      ac('DLH9Y', [bp(0, 45, 12, 420, 270, 35000), bp(800, -50, 12, 420, 270, 35000)]),
+    ],
+  };
+  const done = { reason: 'deadline', advisories: 1, elapsed_ms: 200 };
+  return `event: advisory\nid: 1\ndata: ${JSON.stringify(advisory)}\n\nevent: done\ndata: ${JSON.stringify(done)}\n\n`;
+}
+
+test('shows a best-effort advisory in the warning colour with its losses (recorded stream)', { timeout: 30_000 }, async () => {
+  const { context, page, pageErrors } = await newPage();
+  try {
+    // The core's best-effort solving is issue 11's: this advisory is a recorded one, fed
+    // to the page in place of the server's answer, so that the display is checked alone.
+    await page.route('**/v1/conflicts', (route) => route.fulfill({
+      status: 200, headers: { 'Content-Type': 'text/event-stream' }, body: bestEffortStream(),
+    }));
+    await page.goto(`${baseUrl}/`);
+    await fillRequest(page, JSON.parse(await fs.readFile(path.join(EXAMPLES_DIR, 'wind-climb-locked.json'), 'utf8')));
+    await page.click('#resolve');
+    await page.waitForSelector('#status[data-state="done"]', { timeout: 10_000 });
+
+    assert.match((await page.textContent('#status')).trim(), /^Done: deadline — 1 advisory \(best effort: NOT separated\)$/);
+    assert.equal(await page.$eval('#status', (e) => getComputedStyle(e).color), BEST_EFFORT_RGB);
+    assert.match(await page.textContent('#separated'), /^NO — best effort/);
+    assert.equal(await page.$eval('#separated', (e) => getComputedStyle(e).color), BEST_EFFORT_RGB);
+    assert.equal(await page.isVisible('#losses'), true);
+    assert.deepEqual(await page.$$eval('#losses li', (els) => els.map((e) => e.textContent.trim())),
+      ['AFR123/DLH9Y T+02:00–T+03:00 min 3.20 NM']);
+    assert.equal(await page.$$eval('#map .best-effort-banner', (els) => els.length), 1);
+    assert.equal(await page.$$eval('#map path.trajectory.best-effort', (els) => els.length), 4);
+    assert.equal(await page.$$eval('#profile .loss-band', (els) => els.length), 1);
+
+    // The direct order names its route point, which the map marks.
+    assert.equal(await page.textContent('#orders li[data-kind="direct"][data-waypoint="TOP"] .order-text'), 'AFR123 PROCEED DIRECT TOP');
+    assert.equal(await page.$$eval('#map .route-point.direct-target[data-name="TOP"]', (els) => els.length), 1);
+    // The locked aircraft: grey trajectory, no orders, says so.
+    assert.match(await page.textContent('#orders .ac-orders.locked[data-callsign="DLH9Y"]'), /Locked \(not manoeuvrable\)/);
+    assert.equal(await page.$eval('#map path.trajectory.locked', (e) => e.getAttribute('stroke')), '#8d99a6');
+    // The profile follows the breakpoints' alt_ft: EZY12K levels at FL370 at 250 s.
+    assert.equal(await page.getAttribute('#profile path.profile-line[data-callsign="EZY12K"]', 'data-vertical'), 'climb');
+    await page.fill('#time', '125');
+    await page.dispatchEvent('#time', 'input');
+    assert.match(await page.textContent('#map .aircraft-now[data-callsign="EZY12K"] .now-label'), /FL345$/);
+    await fs.mkdir(path.dirname(screenshotPath), { recursive: true });
+    await page.screenshot({ path: path.join(path.dirname(screenshotPath), 'display-best-effort.png'), fullPage: true });
+    assert.deepEqual(pageErrors.map(String), []);
+  } finally {
+    await context.close();
+  }
+});
+
+// The examples of issue 11 use its new request fields: they are served (and so resolved
+// here from the real stream) once the service's wire parses them.
+for (const name of ['wind-climb-locked', 'swiss-fl380']) {
+  test(`resolves the ${name} example from a real stream`, { timeout: 60_000 }, async (t) => {
+    const list = await (await fetch(`${baseUrl}/v1/examples`)).json();
+    if (!list.some((e) => e.name === name)) {
+      t.skip(`${name} is not served by this build yet (issue 11's wire)`);
+      return;
+    }
+    const { context, page, pageErrors } = await newPage();
+    try {
+      await page.goto(`${baseUrl}/`);
+      await page.waitForSelector(`#example option[value="${name}"]`, { state: 'attached', timeout: 10_000 });
+      await page.selectOption('#example', name);
+      await page.waitForSelector('#map .start', { state: 'attached', timeout: 10_000 });
+      const req = JSON.parse(await page.inputValue('#request'));
+      req.deadline_s = 3;
+      await fillRequest(page, req);
+      await page.click('#resolve');
+      await page.waitForSelector('#status[data-state="done"]', { timeout: 20_000 });
+      assert.equal(await page.isVisible('#error'), false, `unexpected error: ${await page.textContent('#error')}`);
+      const drawn = await page.$$eval('#map path.trajectory', (els) => els.map((e) => e.getAttribute('data-callsign')));
+      assert.deepEqual([...new Set(drawn)].sort(), req.aircraft.map((a) => a.callsign).sort());
+      const separated = (await page.textContent('#separated')).trim();
+      assert.equal(await page.isVisible('#losses'), separated !== 'yes', `#separated says ${separated}`);
+      if (name === 'wind-climb-locked') {
+        assert.equal(await page.$$eval('#map .wind .wind-arrow', (els) => els.length), 2);
+        assert.equal(await page.getAttribute('#profile path.profile-line[data-callsign="EZY12K"]', 'data-vertical'), 'climb');
+        assert.match(await page.textContent('#orders .ac-orders.locked[data-callsign="DLH9Y"]'), /Locked/);
+        for (const o of await page.$$eval('#orders li[data-kind="direct"]', (els) => els.map((e) => e.getAttribute('data-waypoint')))) {
+          assert.ok(o, 'a direct order names its point');
+        }
+      }
+      assert.deepEqual(pageErrors.map(String), []);
+    } finally {
+      await context.close();
+    }
+  });
+}
