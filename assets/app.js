@@ -344,7 +344,8 @@
       const end = rule(T);
       const now = rule(tau);
       const f = tau / T;
-      return { x: a.x + now.x + (b.x - a.x - end.x) * f, y: a.y + now.y + (b.y - a.y - end.y) * f, v, hdg };
+      const gs = Math.hypot(Math.sin(r) * v + w.x, Math.cos(r) * v + w.y);
+      return { x: a.x + now.x + (b.x - a.x - end.x) * f, y: a.y + now.y + (b.y - a.y - end.y) * f, v, gs, hdg };
     }
     const total = airNm(T);
     const f = total > 1e-9 ? Math.min(1, Math.max(0, airNm(tau) / total)) : tau / T;
@@ -547,45 +548,7 @@
     }
     svg.append(zones);
 
-    // nominal paths (through the route points), route points, start and exit markers,
-    // and the reported ground track as a two-minute vector from the start
-    const base = sv('g', { class: 'aircraft-static' });
-    const directTargets = directWaypoints();
-    for (const a of w.aircraft) {
-      const lk = a.locked ? ' locked' : '';
-      if (a.nominal.length >= 2) {
-        const d = a.nominal.map((p, k) => `${k ? 'L' : 'M'}${P(p)}`).join(' ');
-        base.append(sv('path', { class: `nominal${lk}`, 'data-callsign': a.cs, d, stroke: a.color }));
-      }
-      for (const r of a.route) {
-        const g = sv('g', {
-          class: `route-point${directTargets.has(`${a.cs}/${r.name}`) ? ' direct-target' : ''}`,
-          'data-callsign': a.cs, 'data-name': r.name,
-          transform: `translate(${X(r.pt.x).toFixed(1)},${Y(r.pt.y).toFixed(1)})`,
-        });
-        g.append(sv('path', { d: 'M0,-6 L5.5,4 L-5.5,4 Z', stroke: a.color }));
-        g.append(sv('text', { x: 7, y: -5, class: 'fix-name' }, r.name));
-        g.append(sv('title', null, `${a.cs} route point ${r.name}`));
-        base.append(g);
-      }
-      if (a.exit) {
-        base.append(sv('rect', { class: `exit${lk}${directTargets.has(`${a.cs}/${a.exitName}`) ? ' direct-target' : ''}`, 'data-callsign': a.cs, x: X(a.exit.x) - 5, y: Y(a.exit.y) - 5, width: 10, height: 10, stroke: a.color },
-          sv('title', null, `${a.cs} exit ${a.exitName}`)));
-        if (a.exitName !== 'EXIT') base.append(sv('text', { x: X(a.exit.x) + 8, y: Y(a.exit.y) + 4, class: 'fix-name' }, a.exitName));
-      }
-      if (a.start && isNum(a.track)) {
-        const len = (a.gs * 120) / 3600;
-        const r = (a.track * Math.PI) / 180;
-        const end = { x: a.start.x + Math.sin(r) * len, y: a.start.y + Math.cos(r) * len };
-        base.append(sv('line', { class: `track-vector${lk}`, 'data-callsign': a.cs, x1: X(a.start.x), y1: Y(a.start.y), x2: X(end.x), y2: Y(end.y), stroke: a.color },
-          sv('title', null, `${a.cs} ground track ${Math.round(a.track)}°, 2 min`)));
-      }
-      if (a.start) {
-        base.append(sv('circle', { class: `start${lk}`, 'data-callsign': a.cs, cx: X(a.start.x), cy: Y(a.start.y), r: 5, fill: a.color },
-          sv('title', null, `${a.cs} start${a.locked ? ' (locked: keeps its trajectory)' : ''}`)));
-      }
-    }
-    svg.append(base);
+    svg.append(staticLayer(w, X, Y, P));
 
     // best trajectories and order points
     const trajs = sv('g', { class: 'trajectories' });
@@ -664,6 +627,48 @@
       `grid ${+step.toFixed(6)} NM${w.proj.geo ? ' (local projection of lat/lon)' : ''}`));
   }
 
+  // Nominal paths (through the route points), route points, start and exit markers, and
+  // the reported ground track as a two-minute vector from the start.
+  function staticLayer(w, X, Y, P) {
+    const base = sv('g', { class: 'aircraft-static' });
+    const directTargets = directWaypoints();
+    for (const a of w.aircraft) {
+      const lk = a.locked ? ' locked' : '';
+      if (a.nominal.length >= 2) {
+        const d = a.nominal.map((p, k) => `${k ? 'L' : 'M'}${P(p)}`).join(' ');
+        base.append(sv('path', { class: `nominal${lk}`, 'data-callsign': a.cs, d, stroke: a.color }));
+      }
+      for (const r of a.route) {
+        const g = sv('g', {
+          class: `route-point${directTargets.has(`${a.cs}/${r.name}`) ? ' direct-target' : ''}`,
+          'data-callsign': a.cs, 'data-name': r.name,
+          transform: `translate(${X(r.pt.x).toFixed(1)},${Y(r.pt.y).toFixed(1)})`,
+        });
+        g.append(sv('path', { d: 'M0,-6 L5.5,4 L-5.5,4 Z', stroke: a.color }));
+        g.append(sv('text', { x: 7, y: -5, class: 'fix-name' }, r.name));
+        g.append(sv('title', null, `${a.cs} route point ${r.name}`));
+        base.append(g);
+      }
+      if (a.exit) {
+        base.append(sv('rect', { class: `exit${lk}${directTargets.has(`${a.cs}/${a.exitName}`) ? ' direct-target' : ''}`, 'data-callsign': a.cs, x: X(a.exit.x) - 5, y: Y(a.exit.y) - 5, width: 10, height: 10, stroke: a.color },
+          sv('title', null, `${a.cs} exit ${a.exitName}`)));
+        if (a.exitName !== 'EXIT') base.append(sv('text', { x: X(a.exit.x) + 8, y: Y(a.exit.y) + 4, class: 'fix-name' }, a.exitName));
+      }
+      if (a.start && isNum(a.track)) {
+        const len = (a.gs * 120) / 3600;
+        const r = (a.track * Math.PI) / 180;
+        const end = { x: a.start.x + Math.sin(r) * len, y: a.start.y + Math.cos(r) * len };
+        base.append(sv('line', { class: `track-vector${lk}`, 'data-callsign': a.cs, x1: X(a.start.x), y1: Y(a.start.y), x2: X(end.x), y2: Y(end.y), stroke: a.color },
+          sv('title', null, `${a.cs} ground track ${Math.round(a.track)}°, 2 min`)));
+      }
+      if (a.start) {
+        base.append(sv('circle', { class: `start${lk}`, 'data-callsign': a.cs, cx: X(a.start.x), cy: Y(a.start.y), r: 5, fill: a.color },
+          sv('title', null, `${a.cs} start${a.locked ? ' (locked: keeps its trajectory)' : ''}`)));
+      }
+    }
+    return base;
+  }
+
   function renderNow() {
     const layer = ui.map.querySelector('#now-layer');
     const t = +ui.time.value;
@@ -683,8 +688,12 @@
       const alt = altAt(a.prof, t);
       const fl = isNum(alt) ? ` ${flText(alt)}` : '';
       g.append(sv('path', { d: 'M0,-9 L6,7 L0,3 L-6,7 Z', fill: a.color, transform: `rotate(${p.hdg.toFixed(1)})` }));
-      g.append(sv('text', { x: 9, y: 14, class: 'now-label', fill: a.color }, `${a.cs} ${Math.round(p.v)}kt${fl}`));
-      g.append(sv('title', null, `${a.cs} ${fmtT(t)} track ${Math.round(p.hdg)} ${Math.round(p.v)} kt${fl}`));
+      // True airspeed; the ground speed beside it where the wind makes them differ.
+      const gs = isNum(p.gs) && Math.abs(p.gs - p.v) >= 1 ? ` GS${Math.round(p.gs)}` : '';
+      // A nominal path is over the ground: in wind its speed is the ground speed.
+      const speed = a.tr[0] && !a.tr[0].air && st.world.wind.length ? `GS${Math.round(p.v)}` : `${Math.round(p.v)}kt${gs}`;
+      g.append(sv('text', { x: 9, y: 14, class: 'now-label', fill: a.color }, `${a.cs} ${speed}${fl}`));
+      g.append(sv('title', null, `${a.cs} ${fmtT(t)} track ${Math.round(p.hdg)} ${speed}${fl}`));
       layer.append(g);
     }
   }
