@@ -35,6 +35,16 @@ pub const EXAMPLES: &[Example] = &[
         title: "Two aircraft crossing, positions in WGS84 (south of Paris)",
         json: include_str!("../examples/crossing-geo.json"),
     },
+    Example {
+        name: "wind-climb-locked",
+        title: "Layered wind, routes, a climb through the others' level, a locked aircraft",
+        json: include_str!("../examples/wind-climb-locked.json"),
+    },
+    Example {
+        name: "swiss-fl380",
+        title: "Real ADS-B (Switzerland, 2018-08-01): DLH62Y and TRA421U head-on at FL380",
+        json: include_str!("../examples/swiss-fl380.json"),
+    },
 ];
 
 pub fn find(name: &str) -> Option<&'static Example> {

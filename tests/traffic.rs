@@ -432,7 +432,6 @@ async fn resolved(app: &TestApp, request: &Value) -> Vec<Value> {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-#[ignore = "needs the core's wind in generation (lead): today's legs fly in still air, which verify refuses"]
 async fn a_500_kt_encounter_at_fl380_with_a_tailwind_is_resolved() {
     let _solves = SOLVES.lock().await;
     let app = spawn_app(test_config()).await;
@@ -454,7 +453,6 @@ async fn a_500_kt_encounter_at_fl380_with_a_tailwind_is_resolved() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-#[ignore = "needs the core's wind and climbs in generation (lead): today's legs are level in still air, which verify refuses"]
 async fn wind_tracks_a_climb_and_locked_traffic_are_resolved_in_3d() {
     let _solves = SOLVES.lock().await;
     let app = spawn_app(test_config()).await;
@@ -496,7 +494,6 @@ async fn wind_tracks_a_climb_and_locked_traffic_are_resolved_in_3d() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-#[ignore = "needs the core best-effort (lead)"]
 async fn a_conflict_already_in_loss_gets_a_flagged_best_effort_advisory() {
     let _solves = SOLVES.lock().await;
     let app = spawn_app(test_config()).await;

@@ -186,9 +186,7 @@ impl Solve {
                 return false;
             }
             if let Some(prev) = &log.latest {
-                // The driver's cost in grams never rises, but the kilograms are a float sum
-                // of other roundings: hold the promise on the number the client sees.
-                if dto.extra_fuel_kg > prev.dto.extra_fuel_kg {
+                if !replaces(&prev.dto, &dto) {
                     result = Pushed::Suppressed;
                     return false;
                 }
@@ -352,6 +350,19 @@ impl Registry {
     }
 }
 
+/// Whether `new` may replace `prev` in the stream. Among separated advisories the fuel never
+/// rises: the driver's cost in grams does not, but the kilograms are a float sum of other
+/// roundings, so the promise is held on the number the client sees. A separated advisory
+/// always replaces a best effort, never the other way round; best efforts follow each other
+/// in the driver's order (a larger separation kept first, then less fuel).
+fn replaces(prev: &AdvisoryDto, new: &AdvisoryDto) -> bool {
+    match (prev.separated, new.separated) {
+        (true, true) => new.extra_fuel_kg <= prev.extra_fuel_kg,
+        (true, false) => false,
+        (false, _) => true,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -384,6 +395,15 @@ mod tests {
         let s = Solve::new("a".into(), Instant::now(), 1.0);
         assert_eq!(s.push_advisory(adv(10.0), &m), Pushed::Sent(1));
         assert_eq!(s.push_advisory(adv(10.5), &m), Pushed::Suppressed);
+        // A best effort never replaces a separated advisory, and is replaced by any.
+        let effort = |kg| AdvisoryDto {
+            separated: false,
+            ..adv(kg)
+        };
+        assert_eq!(s.push_advisory(effort(1.0), &m), Pushed::Suppressed);
+        let under_way = Solve::new("b".into(), Instant::now(), 1.0);
+        assert_eq!(under_way.push_advisory(effort(1.0), &m), Pushed::Sent(1));
+        assert_eq!(under_way.push_advisory(adv(30.0), &m), Pushed::Sent(2));
         assert_eq!(s.push_advisory(adv(10.0), &m), Pushed::Sent(2));
         assert_eq!(s.push_advisory(adv(4.0), &m), Pushed::Sent(3));
         let done = s.finish(DoneReason::Exhausted, &m).expect("first finish");
