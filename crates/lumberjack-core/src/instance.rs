@@ -12,11 +12,12 @@
 
 use crate::advisory::{self, Advisory};
 use crate::model::Conflict;
+use crate::search::budget::Charge;
 use crate::search::exact::exact_parallel;
 use crate::search::greedy::greedy;
 use crate::search::wcsp::{self, Toulbar2Answer};
 use crate::search::{sbf_classic, Budget, SearchStats, Solution, Solver, StopReason};
-use crate::separation::Separation;
+use crate::separation::{Separation, CHUNKS};
 use crate::trajectory::{generate, Discretisation, TrajectorySet};
 
 /// Added to the requested horizontal separation inside the solver (about 6 ft), so that an
@@ -24,18 +25,28 @@ use crate::trajectory::{generate, Discretisation, TrajectorySet};
 /// from its rounded breakpoints.
 pub const SOLVER_MARGIN_NM: f64 = 0.001;
 
+/// What [`Separation::new`] holds per trajectory: its window boxes, twice (window-major for
+/// rows, trajectory-major for single checks), `[f32; 4]` each. As much as the trajectory
+/// itself on the large rungs, so it is charged with the sets.
+pub const SEPARATION_BYTES_PER_TRAJECTORY: usize = 2 * CHUNKS * std::mem::size_of::<[f32; 4]>();
+
 /// The trajectory sets of every aircraft of a conflict at one discretisation.
 #[derive(Debug)]
 pub struct Instance<'c> {
     conflict: &'c Conflict,
     discretisation: Discretisation,
     sets: Vec<TrajectorySet>,
+    /// [`Instance::heap_bytes`], charged to the budget's shared account while the instance
+    /// lives.
+    _charge: Charge,
 }
 
 impl<'c> Instance<'c> {
     /// Step 1 for every aircraft, within the budget: stops at its deadline or cancel flag,
-    /// and with [`StopReason::Memory`] as soon as the sets so far exceed its memory limit
-    /// (checked after each aircraft, so that a rung too big for memory is given up early).
+    /// and with [`StopReason::Memory`] as soon as the sets so far, with the oracle that will
+    /// be built on them, exceed its memory limit or what is left of its shared account
+    /// (checked after each aircraft, so that a rung too big for memory is given up early and
+    /// what it held is given back at once).
     pub fn generate(
         conflict: &'c Conflict,
         discretisation: Discretisation,
@@ -43,22 +54,22 @@ impl<'c> Instance<'c> {
     ) -> Result<Self, StopReason> {
         let stop = || budget.check().is_err();
         let mut sets = Vec::with_capacity(conflict.aircraft.len());
+        let mut charge = budget.no_charge();
         let mut bytes = 0;
         for aircraft in &conflict.aircraft {
             let generated = generate(aircraft, &conflict.zones, &discretisation, &stop);
             if generated.interrupted {
                 budget.check()?;
             }
-            bytes += generated.set.heap_bytes();
-            if bytes > budget.memory_limit_bytes {
-                return Err(StopReason::Memory);
-            }
+            bytes += set_bytes(&generated.set);
+            budget.recharge(&mut charge, bytes)?;
             sets.push(generated.set);
         }
         Ok(Self {
             conflict,
             discretisation,
             sets,
+            _charge: charge,
         })
     }
 
@@ -80,9 +91,10 @@ impl<'c> Instance<'c> {
         self.sets.iter().map(|s| s.direct_fuel_kg).sum()
     }
 
-    /// Bytes held by the sets.
+    /// Bytes held by the sets and by the [`Separation`] built on them: what the instance
+    /// charges to the memory budget.
     pub fn heap_bytes(&self) -> usize {
-        self.sets.iter().map(TrajectorySet::heap_bytes).sum()
+        self.sets.iter().map(set_bytes).sum()
     }
 
     /// Step 2 on this instance, at the conflict's own separation plus [`SOLVER_MARGIN_NM`].
@@ -123,6 +135,11 @@ impl<'c> Instance<'c> {
             Solver::Toulbar2 => toulbar2(&sep, budget, runner),
         }
     }
+}
+
+/// What one aircraft's set costs the memory budget: the set and its part of the oracle.
+fn set_bytes(set: &TrajectorySet) -> usize {
+    set.heap_bytes() + set.len() * SEPARATION_BYTES_PER_TRAJECTORY
 }
 
 /// How a solve of one fixed discretisation ended.
@@ -354,5 +371,35 @@ mod tests {
         let b = Budget::unlimited().with_memory_limit(10_000);
         let r = Instance::generate(&c, Discretisation::new(4, 2, 2), &b);
         assert_eq!(r.err(), Some(StopReason::Memory));
+    }
+
+    /// An instance holds its bytes on the shared account while it lives, and a rung the
+    /// account cannot cover is refused with `Memory` without keeping anything charged.
+    #[test]
+    fn an_instance_charges_the_shared_account_while_it_lives() {
+        use crate::search::budget::MemoryAccount;
+        use std::sync::Arc;
+        let c = crossing(4);
+        let d = Discretisation::new(4, 2, 2);
+        let free = Instance::generate(&c, d, &Budget::unlimited()).expect("generates");
+        let need_bytes = free.heap_bytes();
+        assert!(need_bytes > free.sets.iter().map(TrajectorySet::heap_bytes).sum());
+
+        let account = Arc::new(MemoryAccount::new(need_bytes));
+        let b = Budget::unlimited().with_memory_account(Arc::clone(&account));
+        let inst = Instance::generate(&c, d, &b).expect("fits exactly");
+        assert_eq!(account.used_bytes(), need_bytes);
+        assert_eq!(
+            Instance::generate(&c, d, &b).err(),
+            Some(StopReason::Memory),
+            "a second copy does not fit"
+        );
+        assert_eq!(
+            account.used_bytes(),
+            need_bytes,
+            "the refused one gave all back"
+        );
+        drop(inst);
+        assert_eq!(account.used_bytes(), 0);
     }
 }
