@@ -153,10 +153,10 @@ paths:
               schema:
                 $ref: "#/components/schemas/Problem"
         "503":
-          description: The service is saturated or draining; retry after `Retry-After` seconds.
+          description: The service is saturated (every solve slot taken, or not enough of `--memory-limit` left for another solve) or draining; retry after `Retry-After` seconds.
           headers:
             Retry-After:
-              description: Seconds to wait before retrying (when saturated, until the first running solve reaches its deadline).
+              description: Seconds to wait before retrying (when saturated, until the first running solve reaches its deadline and gives back its slot and memory).
               required: true
               schema:
                 type: integer
@@ -376,7 +376,12 @@ paths:
             `busy_workers`, `solves_running`, `admissions_refused_total{cause}`,
             `deadline_overrun_seconds`, `verify_failures_total`,
             `advisories_suppressed_total`, `solve_panics_total`,
-            `cancellations_total{cause}`.
+            `cancellations_total{cause}`, `memory_limit_bytes`, `memory_account_bytes`,
+            `memory_charged_bytes`, `memory_charged_peak_bytes`, `memory_refusals_total`;
+            and, unprefixed as every Prometheus client names it,
+            `process_resident_memory_bytes` (VmRSS of /proc/self/status).
+            `admissions_refused_total{cause}` has the causes `saturated`, `draining` and
+            `memory`.
           content:
             application/openmetrics-text:
               schema:
@@ -801,8 +806,9 @@ components:
           description: |
             Why the discretisation was abandoned; null unless `phase` is `abandoned`.
             `deadline`: the deadline came first; `cancelled`: the solve was cancelled
-            (DELETE, the client went away, shutdown); `memory`: its compatibility rows
-            or search heap would have exceeded the memory budget. `steps`: its step
+            (DELETE, the client went away, shutdown); `memory`: its trajectory sets,
+            compatibility rows or search heap would have exceeded the memory budget (its
+            own, or what the other solves left of the process's `--memory-limit`). `steps`: its step
             budget ran out; only the offline `lumberjack solve` and `bench` set a step
             budget, so the service never sends it.
     DoneEvent:

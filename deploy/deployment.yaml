@@ -60,6 +60,15 @@ spec:
               value: "2"
             - name: LUMBERJACK_MAX_CONCURRENT_SOLVES
               value: "4"
+            # The memory all solves share is the pod's own limit (in bytes), less the
+            # service's reserve: a rung that does not fit what is left is abandoned and a
+            # solve that cannot get its minimum is refused (503), instead of an OOM kill.
+            - name: LUMBERJACK_MEMORY_LIMIT
+              valueFrom:
+                resourceFieldRef:
+                  containerName: lumberjack
+                  resource: limits.memory
+                  divisor: "1"
             - name: TMPDIR
               value: "/tmp"
           livenessProbe:

@@ -605,6 +605,12 @@ async fn health_display_and_metrics() {
         "lumberjack_advisories_suppressed",
         "lumberjack_solve_panics",
         "lumberjack_cancellations",
+        "lumberjack_memory_limit_bytes",
+        "lumberjack_memory_account_bytes",
+        "lumberjack_memory_charged_bytes",
+        "lumberjack_memory_charged_peak_bytes",
+        "lumberjack_memory_refusals",
+        "process_resident_memory_bytes",
     ] {
         // OpenMetrics names counters without `_total` in their TYPE line.
         assert!(text.contains(&format!("# TYPE {name} ")), "{name} missing");

@@ -29,16 +29,18 @@ fn container(deployment: &Value) -> &Value {
     &containers[0]
 }
 
+/// The variables set to a literal `value` (those filled by the downward API are
+/// [`env_from_resources`]).
 fn env_of(c: &Value) -> Vec<(String, String)> {
     c["env"]
         .as_array()
         .map(|e| {
             e.iter()
-                .map(|v| {
-                    (
+                .filter_map(|v| {
+                    Some((
                         v["name"].as_str().unwrap().to_string(),
-                        v["value"].as_str().unwrap_or("").to_string(),
-                    )
+                        v["value"].as_str()?.to_string(),
+                    ))
                 })
                 .collect()
         })
@@ -142,9 +144,69 @@ fn the_deployments_environment_is_a_valid_configuration() {
             argv.push(format!("--{}={v}", flag.to_lowercase().replace('_', "-")));
         }
     }
+    for (k, v) in env_from_resources(container(&d)) {
+        let flag = k.strip_prefix("LUMBERJACK_").expect("a service variable");
+        argv.push(format!("--{}={v}", flag.to_lowercase().replace('_', "-")));
+    }
     let cli = Cli::try_parse_from(&argv).unwrap_or_else(|e| panic!("{argv:?}: {e}"));
     let cfg = Config::try_from(cli.args).unwrap_or_else(|e| panic!("{argv:?}: {e}"));
     assert_eq!(cfg.listen.port(), 8080);
+}
+
+/// The variables the downward API fills from the container's resources, with the values
+/// Kubernetes would give them (`resourceFieldRef` with divisor 1: a plain number).
+fn env_from_resources(c: &Value) -> Vec<(String, String)> {
+    let env = c["env"].as_array().expect("env");
+    env.iter()
+        .filter_map(|v| {
+            let field = &v["valueFrom"]["resourceFieldRef"];
+            let resource = field["resource"].as_str()?;
+            assert_eq!(field["containerName"], c["name"], "its own container");
+            assert!(
+                field["divisor"].is_null() || field["divisor"] == "1",
+                "a divisor would change the unit"
+            );
+            let (kind, name) = resource.split_once('.').expect("limits.x or requests.x");
+            let quantity = c["resources"][kind][name]
+                .as_str()
+                .expect("the resource is set");
+            let bytes = lumberjack::service::memory::parse_bytes(quantity).expect("a quantity");
+            Some((v["name"].as_str().unwrap().to_string(), bytes.to_string()))
+        })
+        .collect()
+}
+
+/// The service's memory budget is the pod's limit, through the downward API, and it holds
+/// the reserves of as many solves as the deployment admits at once.
+#[test]
+fn the_memory_budget_is_the_pods_limit() {
+    use lumberjack::service::memory::{account_bytes, parse_bytes, SOLVE_RESERVE_BYTES};
+    let d = manifest("deployment");
+    let c = container(&d);
+    let from_pod = env_from_resources(c);
+    let limit = from_pod
+        .iter()
+        .find(|(k, _)| k == "LUMBERJACK_MEMORY_LIMIT")
+        .map(|(_, v)| v.parse::<u64>().unwrap())
+        .expect("LUMBERJACK_MEMORY_LIMIT from the pod's resources");
+    let pod_limit = parse_bytes(c["resources"]["limits"]["memory"].as_str().unwrap()).unwrap();
+    assert_eq!(limit, pod_limit);
+    assert_eq!(
+        c["env"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|v| v["name"] == "LUMBERJACK_MEMORY_LIMIT")
+            .unwrap()["valueFrom"]["resourceFieldRef"]["resource"],
+        "limits.memory"
+    );
+    let solves: usize = env_of(c)
+        .iter()
+        .find(|(k, _)| k == "LUMBERJACK_MAX_CONCURRENT_SOLVES")
+        .map_or(Config::default().max_concurrent_solves, |(_, v)| {
+            v.parse().unwrap()
+        });
+    assert!(account_bytes(limit) > solves * SOLVE_RESERVE_BYTES);
 }
 
 #[test]

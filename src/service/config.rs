@@ -9,6 +9,7 @@ use std::time::Duration;
 use axum::http::HeaderValue;
 
 use super::job::{anytime_runner, Runner};
+use super::memory::{self, LimitSource, MemoryLimit, MIN_MEMORY_LIMIT_BYTES};
 
 /// Flags of `lumberjack serve`; each has an environment variable.
 #[derive(Debug, Clone, clap::Args)]
@@ -43,6 +44,11 @@ pub struct ServeArgs {
     /// Origin allowed by CORS, e.g. `https://display.example` (unset: no CORS headers).
     #[arg(long, env = "LUMBERJACK_CORS_ORIGIN")]
     pub cors_origin: Option<String>,
+    /// Memory all solves share, bytes (`2147483648`, `2Gi`, `2GiB`, `1.5G`); a rung that
+    /// does not fit what is left is abandoned, a solve that cannot get its minimum is
+    /// refused with 503 [default: the cgroup's limit, else half the RAM].
+    #[arg(long, env = "LUMBERJACK_MEMORY_LIMIT")]
+    pub memory_limit: Option<String>,
 }
 
 /// How log lines are written.
@@ -65,6 +71,9 @@ pub struct Config {
     pub retain: Duration,
     pub auth_token: Option<String>,
     pub cors_origin: Option<HeaderValue>,
+    /// The process's memory limit: the solves share it, less a reserve
+    /// ([`memory::account_bytes`]).
+    pub memory_limit: MemoryLimit,
     /// A client must send its request headers within this time (slowloris).
     pub header_read_timeout: Duration,
     /// A client must send its request body within this time (slowloris).
@@ -90,6 +99,7 @@ impl std::fmt::Debug for Config {
             .field("retain", &self.retain)
             .field("auth_token", &self.auth_token.as_ref().map(|_| "<set>"))
             .field("cors_origin", &self.cors_origin)
+            .field("memory_limit", &self.memory_limit)
             .field("header_read_timeout", &self.header_read_timeout)
             .field("body_read_timeout", &self.body_read_timeout)
             .field("runner", &"<fn>")
@@ -124,6 +134,7 @@ impl Default for Config {
             retain: Duration::from_secs(300),
             auth_token: None,
             cors_origin: None,
+            memory_limit: memory::detect_limit(),
             header_read_timeout: Duration::from_secs(10),
             body_read_timeout: Duration::from_secs(10),
             runner: anytime_runner(),
@@ -184,6 +195,10 @@ impl TryFrom<ServeArgs> for Config {
             )?),
             auth_token: a.auth_token.map(parse_auth_token).transpose()?,
             cors_origin: a.cors_origin.map(|o| parse_origin(o.trim())).transpose()?,
+            memory_limit: match a.memory_limit {
+                Some(text) => parse_memory_limit(&text)?,
+                None => memory::detect_limit(),
+            },
             // The timeouts have no flags; the runner is never set from the outside.
             ..Config::default()
         })
@@ -225,6 +240,25 @@ fn parse_log_format(f: &str) -> anyhow::Result<LogFormat> {
             )
         }
     }
+}
+
+fn parse_memory_limit(text: &str) -> anyhow::Result<MemoryLimit> {
+    let bytes = memory::parse_bytes(text).ok_or_else(|| {
+        anyhow::anyhow!(
+            "--memory-limit (LUMBERJACK_MEMORY_LIMIT) must be a number of bytes such as \
+             2147483648, 2Gi or 512MiB, got {text:?}"
+        )
+    })?;
+    if bytes < MIN_MEMORY_LIMIT_BYTES {
+        anyhow::bail!(
+            "--memory-limit (LUMBERJACK_MEMORY_LIMIT) must be at least {} MiB, got {text:?}",
+            MIN_MEMORY_LIMIT_BYTES >> 20
+        );
+    }
+    Ok(MemoryLimit {
+        bytes,
+        source: LimitSource::Flag,
+    })
 }
 
 /// A token that cannot appear in an Authorization header would lock everyone out; an
@@ -293,6 +327,16 @@ mod tests {
         assert_eq!(c.body_limit_bytes, 1 << 20);
         assert_eq!(c.retain, Duration::from_secs(300));
         assert!(c.workers >= 1);
+        assert!(c.memory_limit.bytes >= MIN_MEMORY_LIMIT_BYTES);
+        assert_ne!(c.memory_limit.source, LimitSource::Flag);
+        let c = parse(&["--memory-limit", "2Gi"]).expect("valid");
+        assert_eq!(
+            c.memory_limit,
+            MemoryLimit {
+                bytes: 2 << 30,
+                source: LimitSource::Flag
+            }
+        );
     }
 
     #[test]
@@ -313,6 +357,8 @@ mod tests {
                 "--cors-origin",
             ),
             (&["--cors-origin", "a.example"], "--cors-origin"),
+            (&["--memory-limit", "lots"], "--memory-limit"),
+            (&["--memory-limit", "1Mi"], "--memory-limit"),
         ];
         for (flags, name) in cases {
             let e = parse(flags).expect_err("invalid");

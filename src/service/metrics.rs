@@ -4,6 +4,10 @@
 //! the whole list. Names carry their unit, as Prometheus asks. Label values come from
 //! closed sets (route templates, fixed reasons and causes), never from request data, so
 //! that clients cannot grow the number of series. This module decides nothing.
+//!
+//! Every family is prefixed `lumberjack_` but `process_resident_memory_bytes`, which keeps
+//! the name every Prometheus client library gives it, so that standard dashboards and alerts
+//! find it. It and the memory account's gauges are read when the metrics are rendered.
 
 use prometheus_client::encoding::EncodeLabelSet;
 use prometheus_client::metrics::counter::Counter;
@@ -12,6 +16,12 @@ use prometheus_client::metrics::gauge::Gauge;
 use prometheus_client::metrics::histogram::{exponential_buckets, Histogram};
 use prometheus_client::registry::Registry;
 
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, OnceLock};
+
+use lumberjack_core::search::budget::MemoryAccount;
+
+use super::memory;
 use crate::wire::DoneReason;
 
 /// The content type of [`Metrics::render`].
@@ -63,6 +73,8 @@ pub enum RefusedCause {
     Saturated,
     /// The service is shutting down.
     Draining,
+    /// The memory account cannot give a new solve its reserve.
+    Memory,
 }
 
 impl RefusedCause {
@@ -70,6 +82,7 @@ impl RefusedCause {
         match self {
             RefusedCause::Saturated => "saturated",
             RefusedCause::Draining => "draining",
+            RefusedCause::Memory => "memory",
         }
     }
 }
@@ -91,6 +104,100 @@ pub struct Metrics {
     pub advisories_suppressed: Counter,
     pub solve_panics: Counter,
     pub cancellations: Family<CauseLabels, Counter>,
+    pub memory: MemoryMetrics,
+}
+
+/// The memory gauges: the process's resident size and the solves' memory account, read
+/// when the metrics are rendered.
+#[derive(Debug)]
+pub struct MemoryMetrics {
+    pub process_resident_memory_bytes: Gauge,
+    pub limit_bytes: Gauge,
+    pub account_bytes: Gauge,
+    pub charged_bytes: Gauge,
+    pub charged_peak_bytes: Gauge,
+    pub refusals: Counter,
+    /// The solves' account (set once, by the launcher).
+    account: OnceLock<Arc<MemoryAccount>>,
+    /// The account's refusals already counted in `refusals`.
+    refusals_seen: AtomicU64,
+}
+
+impl MemoryMetrics {
+    /// Registers `process_resident_memory_bytes` in `root` itself, the rest with the
+    /// `lumberjack` prefix.
+    fn new(root: &mut Registry) -> Self {
+        let process_resident_memory_bytes = add(
+            root,
+            "process_resident_memory_bytes",
+            "Resident memory size in bytes (VmRSS of /proc/self/status)",
+            Gauge::default(),
+        );
+        let r = root.sub_registry_with_prefix("lumberjack");
+        Self {
+            process_resident_memory_bytes,
+            limit_bytes: add(
+                r,
+                "memory_limit_bytes",
+                "The process's memory limit (--memory-limit, else the cgroup's, else half the RAM)",
+                Gauge::default(),
+            ),
+            account_bytes: add(
+                r,
+                "memory_account_bytes",
+                "Bytes all solves may charge together: the limit less the process's reserve",
+                Gauge::default(),
+            ),
+            charged_bytes: add(
+                r,
+                "memory_charged_bytes",
+                "Bytes charged now by solves (trajectory sets, oracles, search memos, reserves)",
+                Gauge::default(),
+            ),
+            charged_peak_bytes: add(
+                r,
+                "memory_charged_peak_bytes",
+                "The most bytes charged by solves at once since the start",
+                Gauge::default(),
+            ),
+            refusals: add(
+                r,
+                "memory_refusals",
+                "Charges the memory account refused: rungs abandoned (or skipped by the greedy \
+                 sweep) and solves refused for memory",
+                Counter::default(),
+            ),
+            account: OnceLock::new(),
+            refusals_seen: AtomicU64::new(0),
+        }
+    }
+
+    /// Reports `account` from now on, with the process limit it is drawn from; only the
+    /// first call counts.
+    pub fn watch(&self, limit_bytes: u64, account: Arc<MemoryAccount>) {
+        self.limit_bytes.set(gauge_value(limit_bytes));
+        self.account_bytes
+            .set(gauge_value(account.limit_bytes() as u64));
+        let _ = self.account.set(account);
+    }
+
+    /// Reads the resident size and the account now.
+    fn observe(&self) {
+        if let Some(rss) = memory::resident_bytes() {
+            self.process_resident_memory_bytes.set(gauge_value(rss));
+        }
+        if let Some(account) = self.account.get() {
+            self.charged_bytes
+                .set(gauge_value(account.used_bytes() as u64));
+            self.charged_peak_bytes
+                .set(gauge_value(account.peak_bytes() as u64));
+            // The counter follows the account's own count; `fetch_max` hands each new
+            // refusal to one render only, however many run at once.
+            let now = account.refusals();
+            let seen = self.refusals_seen.fetch_max(now, Ordering::Relaxed);
+            self.refusals.inc_by(now.saturating_sub(seen));
+        }
+    }
 }
 
 impl Default for Metrics {
@@ -112,60 +219,63 @@ where
 impl Metrics {
     /// Every family, registered. A flat table: one entry per metric.
     pub fn new() -> Self {
-        let mut r = Registry::with_prefix("lumberjack");
+        let mut root = Registry::default();
+        let memory = MemoryMetrics::new(&mut root);
+        let r = root.sub_registry_with_prefix("lumberjack");
         Self {
+            memory,
             requests: add(
-                &mut r,
+                r,
                 "http_requests",
                 "HTTP requests by route, method and status",
                 Family::<RequestLabels, Counter>::default(),
             ),
             solves: add(
-                &mut r,
+                r,
                 "solves",
                 "Finished solves by the reason of their done event",
                 Family::<ReasonLabels, Counter>::default(),
             ),
             first_advisory_seconds: add(
-                &mut r,
+                r,
                 "first_advisory_seconds",
                 "Time from a request's arrival to its first advisory",
                 // 1 ms .. ~16 s.
                 Histogram::new(exponential_buckets(0.001, 2.0, 15)),
             ),
             advisories_per_solve: add(
-                &mut r,
+                r,
                 "advisories_per_solve",
                 "Advisories sent per finished solve",
                 Histogram::new(exponential_buckets(1.0, 2.0, 10)),
             ),
             fuel_saved_kg: add(
-                &mut r,
+                r,
                 "fuel_saved_kg",
                 "Extra fuel of a solve's first advisory minus that of its last",
                 Histogram::new(std::iter::once(0.0).chain(exponential_buckets(1.0, 2.0, 14))),
             ),
             busy_workers: add(
-                &mut r,
+                r,
                 "busy_workers",
                 "Search threads in use (running solve threads times --workers)",
                 Gauge::default(),
             ),
             solves_running: add(
-                &mut r,
+                r,
                 "solves_running",
                 "Solve threads running (one told to stop may outlive its done, and its slot, by \
                  a few ms)",
                 Gauge::default(),
             ),
             admissions_refused: add(
-                &mut r,
+                r,
                 "admissions_refused",
                 "Solves refused with 503, by cause",
                 Family::<CauseLabels, Counter>::default(),
             ),
             deadline_overrun_seconds: add(
-                &mut r,
+                r,
                 "deadline_overrun_seconds",
                 "How long after its deadline a stream's done event was sent \
                  (streams that ended at the deadline)",
@@ -173,35 +283,36 @@ impl Metrics {
                 Histogram::new(std::iter::once(0.0).chain(exponential_buckets(0.001, 2.0, 11))),
             ),
             verify_failures: add(
-                &mut r,
+                r,
                 "verify_failures",
                 "Advisories refused by the independent re-check (never sent)",
                 Counter::default(),
             ),
             advisories_suppressed: add(
-                &mut r,
+                r,
                 "advisories_suppressed",
                 "Advisories not sent because their extra fuel was above the previous one's",
                 Counter::default(),
             ),
             solve_panics: add(
-                &mut r,
+                r,
                 "solve_panics",
                 "Solves that panicked",
                 Counter::default(),
             ),
             cancellations: add(
-                &mut r,
+                r,
                 "cancellations",
                 "Solves cancelled, by cause",
                 Family::<CauseLabels, Counter>::default(),
             ),
-            registry: r,
+            registry: root,
         }
     }
 
     /// The OpenMetrics text of every metric.
     pub fn render(&self) -> Result<String, std::fmt::Error> {
+        self.memory.observe();
         let mut out = String::new();
         prometheus_client::encoding::text::encode(&mut out, &self.registry)?;
         Ok(out)
@@ -233,6 +344,10 @@ impl Metrics {
     }
 }
 
+fn gauge_value(bytes: u64) -> i64 {
+    i64::try_from(bytes).unwrap_or(i64::MAX)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -256,9 +371,36 @@ mod tests {
             "lumberjack_first_advisory_seconds_bucket",
             "lumberjack_busy_workers",
             "lumberjack_deadline_overrun_seconds",
+            "\nprocess_resident_memory_bytes ",
+            "lumberjack_memory_limit_bytes 0",
             "# EOF",
         ] {
             assert!(text.contains(name), "{name} missing from\n{text}");
         }
+    }
+
+    #[test]
+    fn memory_gauges_read_the_process_and_the_account() {
+        let m = Metrics::new();
+        let account = Arc::new(MemoryAccount::new(3000));
+        m.memory.watch(4000, Arc::clone(&account));
+        let _held = account.try_charge(1234).expect("fits");
+        assert!(account.try_charge(2000).is_none());
+        let text = m.render().expect("renders");
+        for line in [
+            "lumberjack_memory_limit_bytes 4000",
+            "lumberjack_memory_account_bytes 3000",
+            "lumberjack_memory_charged_bytes 1234",
+            "lumberjack_memory_charged_peak_bytes 1234",
+            "lumberjack_memory_refusals_total 1",
+        ] {
+            assert!(text.contains(line), "{line} missing from\n{text}");
+        }
+        let rss: f64 = text
+            .lines()
+            .find_map(|l| l.strip_prefix("process_resident_memory_bytes "))
+            .and_then(|v| v.parse().ok())
+            .expect("a resident size");
+        assert!(rss > 1e6, "{rss}");
     }
 }

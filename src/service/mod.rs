@@ -14,11 +14,12 @@
 //! - [`registry`]: solves by id and their event logs (`watch` channels), retention.
 //! - [`sse`]: a log as an event stream; a POST stream's drop cancels its solve.
 //! - [`error`]: `ApiError`, the problem+json answers. [`metrics`]: Prometheus.
+//! - [`memory`]: the process's memory limit (flag, cgroup, RAM) and resident memory.
 //! - [`server`]: the socket, timeouts and graceful shutdown. [`assets`]: the display.
 //!
 //! Dependencies point one way: `server` -> `routes` -> `state` -> `pool` -> {`registry`,
-//! `verify`, `job`, `stage`, `metrics`, `config`}; `stage`, `verify`, `error` and `assets`
-//! import nothing of the service.
+//! `verify`, `job`, `stage`, `metrics`, `config`} -> `memory`; `stage`, `verify`, `error`,
+//! `assets` and `memory` import nothing of the service.
 //!
 //! **Architecture Invariant:** no search runs on a tokio thread; handlers and streams only
 //! read logs and flip flags. **Architecture Invariant:** an advisory reaches a client only
@@ -28,6 +29,7 @@ pub mod assets;
 pub mod config;
 pub mod error;
 pub mod job;
+pub mod memory;
 pub mod metrics;
 pub mod pool;
 pub mod registry;

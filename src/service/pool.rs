@@ -5,7 +5,11 @@
 //!
 //! - **Admission.** [`SolveSlots`], a semaphore of `--max-concurrent-solves` permits taken
 //!   without waiting: when none is free the caller answers 503 with `Retry-After` instead of
-//!   queueing work that could not meet its deadline.
+//!   queueing work that could not meet its deadline. Memory is admitted the same way: the
+//!   process-wide [`MemoryAccount`] (`--memory-limit` less a reserve) must give a new solve
+//!   its [`SOLVE_RESERVE_BYTES`], held until its thread returns, or it is refused with 503.
+//!   Every solve's budget draws on that one account, so a rung that does not fit what the
+//!   others left is abandoned and reported (`progress`, reason `memory`), never an OOM.
 //! - **The solve thread.** Each admitted solve runs its [`Runner`] (the anytime driver) on
 //!   its own `std::thread` (the driver then uses `--workers` scoped threads), never on the
 //!   tokio workers nor in `spawn_blocking`, so that CPU-bound search cannot stall I/O. A
@@ -33,11 +37,13 @@ use lumberjack_core::anytime::{
     AnytimeConfig, AnytimeResult, DriverStop, Improvement, Progress, Sink,
 };
 use lumberjack_core::model::Conflict;
+use lumberjack_core::search::budget::{Charge, MemoryAccount};
 use lumberjack_core::search::Budget;
 use tokio::sync::{oneshot, watch, OwnedSemaphorePermit, Semaphore};
 
 use super::config::Config;
 use super::job::{Runner, SolveInput};
+use super::memory::{account_bytes, SOLVE_RESERVE_BYTES};
 use super::metrics::{CancelCause, Metrics, RefusedCause};
 use super::registry::{Event, Pushed, Registry, Solve};
 use super::stage::Stage;
@@ -111,6 +117,15 @@ pub enum Refused {
     Draining,
     #[error("all {slots} solve slots are busy; retry after {retry_after_s} s")]
     Saturated { slots: usize, retry_after_s: u64 },
+    #[error(
+        "not enough memory for another solve ({available_mib} MiB left of {account_mib} MiB); \
+         retry after {retry_after_s} s"
+    )]
+    Memory {
+        available_mib: usize,
+        account_mib: usize,
+        retry_after_s: u64,
+    },
     #[error("cannot start a solve thread: {0}")]
     NoThread(std::io::Error),
 }
@@ -119,6 +134,8 @@ pub enum Refused {
 #[derive(Debug)]
 pub struct Launcher {
     slots: SolveSlots,
+    /// What every solve's budget draws on.
+    memory: Arc<MemoryAccount>,
     workers: usize,
     deadline_max_s: f64,
     runner: RunnerDebug,
@@ -143,8 +160,13 @@ impl Launcher {
         metrics: Arc<Metrics>,
         stage: watch::Receiver<Stage>,
     ) -> Self {
+        let memory = Arc::new(MemoryAccount::new(account_bytes(config.memory_limit.bytes)));
+        metrics
+            .memory
+            .watch(config.memory_limit.bytes, Arc::clone(&memory));
         Self {
             slots: SolveSlots::new(config.max_concurrent_solves),
+            memory,
             workers: config.workers,
             deadline_max_s: config.deadline_max_s,
             runner: RunnerDebug(Arc::clone(&config.runner)),
@@ -159,10 +181,16 @@ impl Launcher {
         self.slots.in_use()
     }
 
+    /// The account every solve's budget draws on.
+    pub fn memory(&self) -> &Arc<MemoryAccount> {
+        &self.memory
+    }
+
     /// Admits `job` and starts it: registered, its thread running, its supervisor watching.
-    /// Must be called inside the tokio runtime. Refused when the service is draining or
-    /// every slot is taken (counted in the metrics); on `NoThread` the solve is registered
-    /// and already `done` with reason `error`, and nothing is left running.
+    /// Must be called inside the tokio runtime. Refused when the service is draining, every
+    /// slot is taken or the memory account cannot give the solve its reserve (counted in the
+    /// metrics); on `NoThread` the solve is registered and already `done` with reason
+    /// `error`, and nothing is left running.
     pub fn submit(&self, job: Job) -> Result<Arc<Solve>, Refused> {
         if *self.stage.borrow() != Stage::Serving {
             self.metrics.refused(RefusedCause::Draining);
@@ -172,6 +200,14 @@ impl Launcher {
             self.metrics.refused(RefusedCause::Saturated);
             return Err(Refused::Saturated {
                 slots: self.slots.capacity(),
+                retry_after_s: self.retry_after_s(),
+            });
+        };
+        let Some(reserve) = self.memory.try_charge(SOLVE_RESERVE_BYTES) else {
+            self.metrics.refused(RefusedCause::Memory);
+            return Err(Refused::Memory {
+                available_mib: self.memory.available_bytes() >> 20,
+                account_mib: self.memory.limit_bytes() >> 20,
                 retry_after_s: self.retry_after_s(),
             });
         };
@@ -189,6 +225,7 @@ impl Launcher {
             runner: Arc::clone(&self.runner.0),
             input,
             sink,
+            reserve,
             busy_workers: i64::try_from(self.workers).unwrap_or(i64::MAX),
         };
         match thread.spawn(&job.request_id) {
@@ -233,11 +270,13 @@ impl Launcher {
             },
             budget: Budget::unlimited()
                 .with_deadline(stop_at)
-                .with_cancel(solve.cancel_flag()),
+                .with_cancel(solve.cancel_flag())
+                .with_memory_account(Arc::clone(&self.memory)),
         }
     }
 
-    /// `Retry-After` for full slots: when the first running solve reaches its deadline.
+    /// `Retry-After` for full slots or memory: when the first running solve reaches its
+    /// deadline (and gives back its slot and what it charged).
     fn retry_after_s(&self) -> u64 {
         self.registry
             .soonest_deadline_in(Instant::now())
@@ -297,6 +336,8 @@ struct SolveThread {
     runner: Runner,
     input: SolveInput,
     sink: SolveSink,
+    /// [`SOLVE_RESERVE_BYTES`] of the memory account, given back when the thread returns.
+    reserve: Charge,
     /// Search threads it occupies (`--workers`), for the gauge.
     busy_workers: i64,
 }
@@ -323,6 +364,7 @@ impl SolveThread {
         metrics.busy_workers.inc_by(self.busy_workers);
         let started = Instant::now();
         let result = catch_unwind(AssertUnwindSafe(|| (self.runner)(&self.input, &self.sink)));
+        drop(self.reserve);
         metrics.busy_workers.dec_by(self.busy_workers);
         metrics.solves_running.dec();
         match result {
@@ -474,6 +516,7 @@ async fn after_cancel(
 mod tests {
     use super::*;
     use crate::service::job::anytime_runner;
+    use crate::service::memory::{LimitSource, MemoryLimit};
     use crate::wire::parse_conflict;
     use lumberjack_core::model::Limits;
     use std::sync::atomic::Ordering;
@@ -491,6 +534,10 @@ mod tests {
             max_concurrent_solves: 1,
             workers,
             runner,
+            memory_limit: MemoryLimit {
+                bytes: 256 << 20,
+                source: LimitSource::Flag,
+            },
             ..Config::default()
         };
         let metrics = Arc::new(Metrics::new());
@@ -585,6 +632,45 @@ mod tests {
                 "the finished solve still holds its slot"
             );
         }
+    }
+
+    /// Admission counts memory: with the account taken (by other solves' rungs), a new solve
+    /// is refused with its reason and a retry time, and nothing is registered or charged;
+    /// once memory is back it is admitted, and its reserve is given back when it ends.
+    #[tokio::test]
+    async fn a_solve_is_refused_when_the_memory_account_cannot_give_its_reserve() {
+        let s = setup(anytime_runner(), 1);
+        let account = Arc::clone(s.launcher.memory());
+        let taken = account
+            .try_charge(account.available_bytes() - SOLVE_RESERVE_BYTES / 2)
+            .expect("fits");
+        let before = account.used_bytes();
+        assert!(matches!(
+            s.launcher.submit(job(1.0)),
+            Err(Refused::Memory { retry_after_s, .. }) if retry_after_s >= 1
+        ));
+        assert_eq!(
+            account.used_bytes(),
+            before,
+            "a refused solve charges nothing"
+        );
+        assert_eq!(s.launcher.in_use(), 0, "nor keeps a slot");
+        assert!(s
+            .metrics
+            .render()
+            .expect("renders")
+            .contains("lumberjack_admissions_refused_total{cause=\"memory\"} 1"));
+        drop(taken);
+        let solve = s.launcher.submit(job(0.3)).expect("memory is back");
+        wait_done(&solve).await;
+        // The reserve is given back when the thread returns, shortly after `done`.
+        for _ in 0..1000 {
+            if account.used_bytes() == 0 {
+                break;
+            }
+            tokio::time::sleep(Duration::from_millis(10)).await;
+        }
+        assert_eq!(account.used_bytes(), 0);
     }
 
     #[tokio::test]

@@ -371,6 +371,13 @@ fn refusal(r: Refused) -> ApiError {
                 retry_after_s,
             }
         }
+        Refused::Memory { retry_after_s, .. } => {
+            tracing::warn!(retry_after_s, "solve refused: not enough memory left");
+            ApiError::Unavailable {
+                detail: r.to_string(),
+                retry_after_s,
+            }
+        }
         Refused::NoThread(_) => ApiError::Internal(r.to_string()),
     }
 }

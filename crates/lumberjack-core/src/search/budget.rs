@@ -229,6 +229,9 @@ pub struct MemoryAccount {
     used_bytes: AtomicUsize,
     /// The most bytes charged at once since the account was made.
     peak_bytes: AtomicUsize,
+    /// Charges refused: each is a rung given up (or skipped by the greedy sweep) or a solve
+    /// not admitted.
+    refusals: AtomicU64,
 }
 
 impl MemoryAccount {
@@ -237,6 +240,7 @@ impl MemoryAccount {
             limit_bytes,
             used_bytes: AtomicUsize::new(0),
             peak_bytes: AtomicUsize::new(0),
+            refusals: AtomicU64::new(0),
         }
     }
 
@@ -254,6 +258,10 @@ impl MemoryAccount {
 
     pub fn peak_bytes(&self) -> usize {
         self.peak_bytes.load(Ordering::Relaxed)
+    }
+
+    pub fn refusals(&self) -> u64 {
+        self.refusals.load(Ordering::Relaxed)
     }
 
     /// `bytes` charged now, given back when the charge is dropped; `None` when they are more
@@ -277,7 +285,10 @@ impl MemoryAccount {
                 self.peak_bytes.fetch_max(before + bytes, Ordering::Relaxed);
                 true
             }
-            Err(_) => false,
+            Err(_) => {
+                self.refusals.fetch_add(1, Ordering::Relaxed);
+                false
+            }
         }
     }
 
@@ -360,6 +371,7 @@ mod tests {
         drop(b);
         assert_eq!(account.used_bytes(), 0);
         assert_eq!(account.peak_bytes(), 1000);
+        assert_eq!(account.refusals(), 1);
     }
 
     #[test]
