@@ -1,11 +1,12 @@
 //! The `lumberjack` binary: parses the command line and hands over to [`lumberjack::cli`].
 //!
-//! Its allocator is jemalloc: solve threads come and go and each rung frees hundreds of MiB
-//! at once, which glibc's malloc keeps in its arenas (four concurrent 24-aircraft solves left
-//! the process at 807 MiB resident with glibc, 106 MiB with jemalloc; docs/benchmarks.md,
-//! "Memory"). Memory the process keeps but no solve holds is invisible to the memory budget,
-//! so an allocator that gives it back is what lets the budget keep the process under its
-//! limit.
+//! Its allocator is jemalloc, with background threads and a 1 s decay (`Cargo.toml`,
+//! `.cargo/config.toml`): solve threads come and go and each rung frees hundreds of MiB at
+//! once, which glibc's malloc keeps in its arenas (four concurrent 24-aircraft solves left the
+//! process at 239 to 808 MiB resident with glibc, 20 MiB with jemalloc so configured;
+//! docs/benchmarks.md, "Memory"). Memory the process keeps but no solve holds is invisible to
+//! the memory budget, so an allocator that gives it back is what lets the budget keep the
+//! process under its limit.
 
 #[cfg(not(target_env = "msvc"))]
 #[global_allocator]

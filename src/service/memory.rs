@@ -131,9 +131,11 @@ fn self_status_kb(key: &str) -> Option<u64> {
     status_kb(&status, key).map(|kb| kb * 1024)
 }
 
-/// What the process holds that no solve charges to the account: an eighth of the limit, at
-/// least 32 MiB. Measured (docs/benchmarks.md, "Memory"): the idle server holds about 6 MiB,
-/// and four concurrent 24-aircraft solves peak within this of what they charged.
+/// What the process holds that no solve charges to the account (the runtime, event logs,
+/// the allocator's cache): an eighth of the limit, at least 32 MiB. Measured
+/// (docs/benchmarks.md, "Memory"): the idle server holds about 7 MiB, and four concurrent
+/// 24-aircraft solves under 2 GiB peaked at 1.61 to 1.65 GiB resident with 1.745 GiB
+/// charged; with jemalloc's default 10 s decay the allocator's cache took one run to 1.85 GiB.
 pub fn process_reserve_bytes(limit_bytes: u64) -> u64 {
     (limit_bytes / 8).max(32 << 20)
 }
