@@ -43,6 +43,10 @@ pub struct ServeArgs {
     /// Origin allowed by CORS, e.g. `https://display.example` (unset: no CORS headers).
     #[arg(long, env = "LUMBERJACK_CORS_ORIGIN")]
     pub cors_origin: Option<String>,
+    /// Event store shared by the replicas, `redis://[:PASSWORD@]HOST:PORT[/DB]` (unset: this
+    /// process alone, in memory).
+    #[arg(long, env = "LUMBERJACK_EVENT_STORE", hide_env_values = true)]
+    pub event_store: Option<String>,
 }
 
 /// How log lines are written.
@@ -69,6 +73,8 @@ pub struct Config {
     pub header_read_timeout: Duration,
     /// A client must send its request body within this time (slowloris).
     pub body_read_timeout: Duration,
+    /// The shared event store's URL (it may hold a password: never logged).
+    pub event_store: Option<String>,
     /// What a solve thread runs: always [`anytime_runner`] from flags
     /// ([`TryFrom<ServeArgs>`] has no way to set another). A seam for Rust code that builds
     /// a [`Config`] itself: the integration tests inject faults here (a solve that panics,
@@ -90,6 +96,7 @@ impl std::fmt::Debug for Config {
             .field("retain", &self.retain)
             .field("auth_token", &self.auth_token.as_ref().map(|_| "<set>"))
             .field("cors_origin", &self.cors_origin)
+            .field("event_store", &self.event_store.as_ref().map(|_| "<set>"))
             .field("header_read_timeout", &self.header_read_timeout)
             .field("body_read_timeout", &self.body_read_timeout)
             .field("runner", &"<fn>")
@@ -124,6 +131,7 @@ impl Default for Config {
             retain: Duration::from_secs(300),
             auth_token: None,
             cors_origin: None,
+            event_store: None,
             header_read_timeout: Duration::from_secs(10),
             body_read_timeout: Duration::from_secs(10),
             runner: anytime_runner(),
@@ -184,6 +192,7 @@ impl TryFrom<ServeArgs> for Config {
             )?),
             auth_token: a.auth_token.map(parse_auth_token).transpose()?,
             cors_origin: a.cors_origin.map(|o| parse_origin(o.trim())).transpose()?,
+            event_store: a.event_store.map(parse_event_store).transpose()?,
             // The timeouts have no flags; the runner is never set from the outside.
             ..Config::default()
         })
@@ -240,6 +249,19 @@ fn parse_auth_token(t: String) -> anyhow::Result<String> {
         );
     }
     Ok(t)
+}
+
+/// A `redis://` URL the client library accepts (checked here so that a typo stops the
+/// start, not the first solve). The URL is not echoed: it may hold the password.
+fn parse_event_store(url: String) -> anyhow::Result<String> {
+    let url = url.trim().to_string();
+    if !url.starts_with("redis://") || redis::Client::open(url.as_str()).is_err() {
+        anyhow::bail!(
+            "--event-store (LUMBERJACK_EVENT_STORE) must be a URL such as \
+             redis://redis:6379 or redis://:PASSWORD@redis:6379/0"
+        );
+    }
+    Ok(url)
 }
 
 /// `*`, or `scheme://host[:port]` with no path: what a browser sends in `Origin`.
@@ -313,6 +335,8 @@ mod tests {
                 "--cors-origin",
             ),
             (&["--cors-origin", "a.example"], "--cors-origin"),
+            (&["--event-store", "http://redis:6379"], "--event-store"),
+            (&["--event-store", "redis://"], "--event-store"),
         ];
         for (flags, name) in cases {
             let e = parse(flags).expect_err("invalid");
@@ -326,5 +350,7 @@ mod tests {
         assert!(!format!("{c:?}").contains("s3cret"));
         let c = parse(&["--cors-origin", "https://display.example:8443"]).expect("valid");
         assert!(c.cors_origin.is_some());
+        let c = parse(&["--event-store", "redis://:pa55word@redis:6379/0"]).expect("valid");
+        assert!(c.event_store.is_some() && !format!("{c:?}").contains("pa55word"));
     }
 }

@@ -14,11 +14,13 @@
 //! - [`registry`]: solves by id and their event logs (`watch` channels), retention.
 //! - [`sse`]: a log as an event stream; a POST stream's drop cancels its solve.
 //! - [`error`]: `ApiError`, the problem+json answers. [`metrics`]: Prometheus.
+//! - [`store`]: the event store shared by replicas (`--event-store`): journal, mirrors,
+//!   leases and takeover, cancel across replicas. Absent by default (memory only).
 //! - [`server`]: the socket, timeouts and graceful shutdown. [`assets`]: the display.
 //!
-//! Dependencies point one way: `server` -> `routes` -> `state` -> `pool` -> {`registry`,
-//! `verify`, `job`, `stage`, `metrics`, `config`}; `stage`, `verify`, `error` and `assets`
-//! import nothing of the service.
+//! Dependencies point one way: `server` -> `routes` -> `state` -> `store` -> `pool` ->
+//! {`registry`, `verify`, `job`, `stage`, `metrics`, `config`}; `stage`, `verify`, `error` and
+//! `assets` import nothing of the service.
 //!
 //! **Architecture Invariant:** no search runs on a tokio thread; handlers and streams only
 //! read logs and flip flags. **Architecture Invariant:** an advisory reaches a client only
@@ -36,6 +38,7 @@ pub mod server;
 pub mod sse;
 pub mod stage;
 pub mod state;
+pub mod store;
 pub mod verify;
 
 use std::io::Write;

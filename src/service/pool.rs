@@ -164,27 +164,54 @@ impl Launcher {
     /// every slot is taken (counted in the metrics); on `NoThread` the solve is registered
     /// and already `done` with reason `error`, and nothing is left running.
     pub fn submit(&self, job: Job) -> Result<Arc<Solve>, Refused> {
+        let permit = self.admit()?;
+        let id = uuid::Uuid::new_v4().simple().to_string();
+        let solve = Arc::new(Solve::new(id, job.arrived, job.deadline_s));
+        self.registry.insert(Arc::clone(&solve));
+        self.start(job, &solve, permit)?;
+        Ok(solve)
+    }
+
+    /// Runs `job` again for a solve already known here (taken over from the shared store:
+    /// its log holds what the store had, and the new advisories continue its numbering).
+    /// Refused like [`Launcher::submit`]; the solve is left untouched then.
+    pub fn resume(&self, job: Job, solve: &Arc<Solve>) -> Result<(), Refused> {
+        let permit = self.admit()?;
+        self.start(job, solve, permit)
+    }
+
+    /// Solve slots free now.
+    pub fn free_slots(&self) -> usize {
+        self.slots.capacity() - self.slots.in_use()
+    }
+
+    fn admit(&self) -> Result<OwnedSemaphorePermit, Refused> {
         if *self.stage.borrow() != Stage::Serving {
             self.metrics.refused(RefusedCause::Draining);
             return Err(Refused::Draining);
         }
-        let Some(permit) = self.slots.try_take() else {
+        self.slots.try_take().ok_or_else(|| {
             self.metrics.refused(RefusedCause::Saturated);
-            return Err(Refused::Saturated {
+            Refused::Saturated {
                 slots: self.slots.capacity(),
                 retry_after_s: self.retry_after_s(),
-            });
-        };
-        let id = uuid::Uuid::new_v4().simple().to_string();
-        let solve = Arc::new(Solve::new(id, job.arrived, job.deadline_s));
-        self.registry.insert(Arc::clone(&solve));
+            }
+        })
+    }
+
+    fn start(
+        &self,
+        job: Job,
+        solve: &Arc<Solve>,
+        permit: OwnedSemaphorePermit,
+    ) -> Result<(), Refused> {
         let aircraft = job.request.aircraft.len();
         let sink = SolveSink {
-            solve: Arc::clone(&solve),
+            solve: Arc::clone(solve),
             spec: VerifySpec::from_request(&job.request),
             metrics: Arc::clone(&self.metrics),
         };
-        let input = self.input_of(&solve, job.request, job.conflict);
+        let input = self.input_of(solve, job.request, job.conflict);
         let thread = SolveThread {
             runner: Arc::clone(&self.runner.0),
             input,
@@ -194,7 +221,7 @@ impl Launcher {
         match thread.spawn(&job.request_id) {
             Ok(result) => {
                 let supervisor = Supervisor {
-                    solve: Arc::clone(&solve),
+                    solve: Arc::clone(solve),
                     result,
                     permit,
                     metrics: Arc::clone(&self.metrics),
@@ -215,7 +242,7 @@ impl Launcher {
             deadline_s = job.deadline_s,
             "solve admitted"
         );
-        Ok(solve)
+        Ok(())
     }
 
     fn input_of(&self, solve: &Solve, request: ConflictRequest, conflict: Conflict) -> SolveInput {
@@ -631,10 +658,7 @@ mod tests {
         );
         solve.read(|log| {
             assert!(log.advisories >= 1);
-            let fuel: Vec<f64> = log
-                .advisories_after(0)
-                .map(|a| a.dto.extra_fuel_kg)
-                .collect();
+            let fuel: Vec<f64> = log.advisories_after(0).map(|a| a.extra_fuel_kg).collect();
             assert!(fuel.windows(2).all(|w| w[1] <= w[0]), "{fuel:?}");
         });
         assert!(s

@@ -7,9 +7,17 @@
 //! and skips to the latest advisory instead. Two rules hold here: nothing is added after
 //! `done`, and `extra_fuel_kg` never rises along the log.
 //!
+//! With a shared event store (`--event-store`), a log is also the local copy of what the store
+//! holds: a solve this replica runs is *gated* ([`Gate`]): readers see an event only once the
+//! store has it, so that a client never holds an advisory that another replica, taking the
+//! solve over, could not replay; a solve another replica runs is *mirrored* here from the
+//! store ([`Solve::apply`]), with the seq numbers the store gave it. A solve may be *handed
+//! over* ([`Solve::hand_over`]): from then on its own thread can add nothing, and only the
+//! store's records reach the log.
+//!
 //! Finished solves are kept for `--retain-s` and at most [`MAX_FINISHED`] of them, then
-//! forgotten by [`Registry::sweep`]. This module does not start threads or tasks and does not
-//! verify advisories (the sink does, before pushing).
+//! forgotten by [`Registry::sweep`]. This module does not start threads or tasks, does not
+//! verify advisories (the sink does, before pushing) and does not talk to the store.
 
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -21,14 +29,28 @@ use tokio::sync::{watch, Notify};
 use super::metrics::{CancelCause, Metrics};
 use crate::wire::{AdvisoryDto, DoneDto, DoneReason, ProgressDto};
 
+/// What a log shows its readers (streams, `GET`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Gate {
+    /// Everything, as soon as it is in the log: no shared store, a mirrored solve, or a
+    /// store that could not be reached (the replica then serves its own streams from memory).
+    Open,
+    /// The first `events` events, and `done` once `done` is true: what the store holds.
+    Durable { events: usize, done: bool },
+}
+
 /// Most finished solves kept, whatever `--retain-s` says: bounds memory under a flood of
 /// quick solves.
 pub const MAX_FINISHED: usize = 10_000;
 
-/// An advisory as sent: its payload and the JSON of it, rendered once for every client.
+/// An advisory as sent: the numbers the log needs and the JSON of it, rendered once for every
+/// client. The JSON is opaque here: a mirrored advisory comes from the store as it was sent.
 #[derive(Debug)]
 pub struct SentAdvisory {
-    pub dto: AdvisoryDto,
+    pub seq: u64,
+    pub extra_fuel_kg: f64,
+    pub cost_g: i64,
+    pub proven_optimal: bool,
     pub json: String,
 }
 
@@ -50,23 +72,71 @@ pub struct Done {
 }
 
 /// What a solve has said so far.
-#[derive(Debug, Default)]
+#[derive(Debug)]
 pub struct Log {
     pub events: Vec<Event>,
     pub latest: Option<Arc<SentAdvisory>>,
     pub advisories: u64,
     pub first_extra_fuel_kg: Option<f64>,
     pub done: Option<Done>,
+    pub gate: Gate,
+}
+
+impl Default for Log {
+    fn default() -> Self {
+        Self {
+            events: Vec::new(),
+            latest: None,
+            advisories: 0,
+            first_extra_fuel_kg: None,
+            done: None,
+            gate: Gate::Open,
+        }
+    }
 }
 
 impl Log {
-    /// Advisories with `seq` above `after`, in order.
-    pub fn advisories_after(&self, after: u64) -> impl Iterator<Item = &Arc<SentAdvisory>> {
-        self.events.iter().filter_map(move |e| match e {
-            Event::Advisory(a) if a.dto.seq > after => Some(a),
+    /// The events readers may see, in order.
+    pub fn visible_events(&self) -> &[Event] {
+        match self.gate {
+            Gate::Open => &self.events,
+            Gate::Durable { events, .. } => self.events.get(..events).unwrap_or(&self.events),
+        }
+    }
+
+    /// The `done` readers may see: only after every event before it.
+    pub fn visible_done(&self) -> Option<&Done> {
+        match self.gate {
+            Gate::Open => self.done.as_ref(),
+            Gate::Durable { events, done } => self
+                .done
+                .as_ref()
+                .filter(|_| done && events >= self.events.len()),
+        }
+    }
+
+    /// The best advisory readers may see.
+    pub fn visible_latest(&self) -> Option<&Arc<SentAdvisory>> {
+        self.visible_events().iter().rev().find_map(|e| match e {
+            Event::Advisory(a) => Some(a),
             _ => None,
         })
     }
+
+    /// Visible advisories with `seq` above `after`, in order.
+    pub fn advisories_after(&self, after: u64) -> impl Iterator<Item = &Arc<SentAdvisory>> {
+        self.visible_events().iter().filter_map(move |e| match e {
+            Event::Advisory(a) if a.seq > after => Some(a),
+            _ => None,
+        })
+    }
+}
+
+/// One record of a solve's log as the store keeps it (and as a mirror applies it).
+#[derive(Debug, Clone)]
+pub enum Record {
+    Event(Event),
+    Done(DoneDto),
 }
 
 /// What became of an advisory offered to the log.
@@ -92,6 +162,8 @@ pub struct Solve {
     cancel: Arc<AtomicBool>,
     cancel_cause: Mutex<Option<CancelCause>>,
     cancelled: Notify,
+    /// Set once the solve is handed over: its thread's pushes are refused.
+    handed_over: AtomicBool,
     log: watch::Sender<Log>,
 }
 
@@ -105,6 +177,7 @@ impl Solve {
             cancel: Arc::new(AtomicBool::new(false)),
             cancel_cause: Mutex::new(None),
             cancelled: Notify::new(),
+            handed_over: AtomicBool::new(false),
             log: watch::Sender::new(Log::default()),
         }
     }
@@ -169,13 +242,18 @@ impl Solve {
     pub fn push_advisory(&self, mut dto: AdvisoryDto, metrics: &Metrics) -> Pushed {
         let mut result = Pushed::Closed;
         self.log.send_if_modified(|log| {
-            if log.done.is_some() {
+            if log.done.is_some() || self.is_handed_over() {
                 return false;
             }
             if let Some(prev) = &log.latest {
                 // The driver's cost in grams never rises, but the kilograms are a float sum
-                // of other roundings: hold the promise on the number the client sees.
-                if dto.extra_fuel_kg > prev.dto.extra_fuel_kg {
+                // of other roundings: hold the promise on the number the client sees. After a
+                // takeover the driver starts again from the top of its ladder and the best
+                // stored advisory is the incumbent: only a strictly cheaper one (or the same
+                // cost newly proven optimal) is news.
+                let not_better = dto.cost_g > prev.cost_g
+                    || (dto.cost_g == prev.cost_g && (prev.proven_optimal || !dto.proven_optimal));
+                if dto.extra_fuel_kg > prev.extra_fuel_kg || not_better {
                     result = Pushed::Suppressed;
                     return false;
                 }
@@ -193,7 +271,13 @@ impl Solve {
                     .first_advisory_seconds
                     .observe(self.arrived.elapsed().as_secs_f64());
             }
-            let sent = Arc::new(SentAdvisory { dto, json });
+            let sent = Arc::new(SentAdvisory {
+                seq: dto.seq,
+                extra_fuel_kg: dto.extra_fuel_kg,
+                cost_g: dto.cost_g,
+                proven_optimal: dto.proven_optimal,
+                json,
+            });
             log.latest = Some(Arc::clone(&sent));
             log.events.push(Event::Advisory(sent));
             result = Pushed::Sent(log.advisories);
@@ -215,7 +299,7 @@ impl Solve {
     /// Appends a progress or error event; false once the solve is over.
     pub fn push_event(&self, event: Event) -> bool {
         self.log.send_if_modified(|log| {
-            if log.done.is_some() {
+            if log.done.is_some() || self.is_handed_over() {
                 return false;
             }
             log.events.push(event);
@@ -228,7 +312,7 @@ impl Solve {
     pub fn finish(&self, reason: DoneReason, metrics: &Metrics) -> Option<DoneDto> {
         let mut out = None;
         self.log.send_if_modified(|log| {
-            if log.done.is_some() {
+            if log.done.is_some() || self.is_handed_over() {
                 return false;
             }
             let dto = DoneDto {
@@ -241,7 +325,7 @@ impl Solve {
             if let (Some(first), Some(last)) = (log.first_extra_fuel_kg, &log.latest) {
                 metrics
                     .fuel_saved_kg
-                    .observe((first - last.dto.extra_fuel_kg).max(0.0));
+                    .observe((first - last.extra_fuel_kg).max(0.0));
             }
             log.done = Some(Done {
                 dto: dto.clone(),
@@ -251,6 +335,132 @@ impl Solve {
             true
         });
         out
+    }
+
+    /// Readers see only what the store holds ([`Gate::Durable`]) from now on: what the log
+    /// holds now, and what the store confirms next.
+    pub fn hold_until_durable(&self) {
+        self.log.send_modify(|log| {
+            log.gate = Gate::Durable {
+                events: log.events.len(),
+                done: false,
+            };
+        });
+    }
+
+    /// The store holds the first `events` events (and `done`, when `done`). A gate that is
+    /// open stays open.
+    pub fn mark_durable(&self, events: usize, done: bool) {
+        self.log.send_if_modified(|log| match log.gate {
+            Gate::Open => false,
+            Gate::Durable { .. } => {
+                log.gate = Gate::Durable { events, done };
+                true
+            }
+        });
+    }
+
+    /// Readers see everything in the log from now on (the store is out of reach).
+    pub fn open_gate(&self) {
+        self.log.send_if_modified(|log| {
+            let closed = log.gate != Gate::Open;
+            log.gate = Gate::Open;
+            closed
+        });
+    }
+
+    /// Stops this replica's part in the solve: the driver is told to stop and nothing it
+    /// pushes is taken from now on; only [`Solve::apply`] adds to the log.
+    pub fn hand_over(&self) {
+        self.log
+            .send_modify(|_| self.handed_over.store(true, Ordering::Relaxed));
+        self.stop_driver();
+    }
+
+    /// Forgets every event from `len` on (the store never took them: another replica
+    /// continues from there), so that the log is the store's again.
+    pub fn truncate_to(&self, len: usize) {
+        self.log.send_modify(|log| {
+            log.events.truncate(len);
+            log.latest = log.events.iter().rev().find_map(|e| match e {
+                Event::Advisory(a) => Some(Arc::clone(a)),
+                _ => None,
+            });
+            log.advisories = log.latest.as_ref().map_or(0, |a| a.seq);
+            log.done = None;
+            log.gate = Gate::Open;
+        });
+    }
+
+    /// Takes the solve back after [`Solve::hand_over`] (this replica resumes it).
+    pub fn take_back(&self) {
+        self.log
+            .send_modify(|_| self.handed_over.store(false, Ordering::Relaxed));
+        // `hand_over` stopped the old driver through the flag; the new one starts clear,
+        // unless the solve was cancelled meanwhile.
+        if self.cancel_cause().is_none() {
+            self.cancel.store(false, Ordering::Relaxed);
+        }
+    }
+
+    pub fn is_handed_over(&self) -> bool {
+        self.handed_over.load(Ordering::Relaxed)
+    }
+
+    /// How many events the log holds (the store's index of the next one).
+    pub fn len(&self) -> usize {
+        self.log.borrow().events.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// What the log holds from event `from` on, as records (with `done` last, if over).
+    pub fn records_from(&self, from: usize) -> (Vec<Event>, Option<DoneDto>) {
+        let log = self.log.borrow();
+        let events = log.events.get(from..).unwrap_or_default().to_vec();
+        (events, log.done.as_ref().map(|d| d.dto.clone()))
+    }
+
+    /// Adds a record read from the store, as it was sent (its seq, its JSON). Nothing is
+    /// added after `done`.
+    pub fn apply(&self, record: Record) {
+        self.log.send_if_modified(|log| {
+            if log.done.is_some() {
+                return false;
+            }
+            match record {
+                Record::Event(event) => {
+                    if let Event::Advisory(a) = &event {
+                        log.advisories = log.advisories.max(a.seq);
+                        log.first_extra_fuel_kg.get_or_insert(a.extra_fuel_kg);
+                        log.latest = Some(Arc::clone(a));
+                    }
+                    log.events.push(event);
+                }
+                Record::Done(dto) => {
+                    log.done = Some(Done {
+                        dto,
+                        at: Instant::now(),
+                    });
+                }
+            }
+            true
+        });
+    }
+
+    /// Ends the solve here without metrics (a mirror whose store is gone for good, or a
+    /// solve found over when taken over): the `done` is this replica's word only.
+    pub fn close(&self, reason: DoneReason) -> Option<DoneDto> {
+        let dto = self.read(|log| DoneDto {
+            reason,
+            elapsed_ms: self.elapsed_ms(),
+            advisories: log.advisories,
+        });
+        let was_open = !self.is_done();
+        self.apply(Record::Done(dto.clone()));
+        was_open.then_some(dto)
     }
 
     /// When the solve ended, if it has.
@@ -264,6 +474,7 @@ impl Solve {
 pub struct Registry {
     solves: Mutex<HashMap<String, Arc<Solve>>>,
     retain: Duration,
+    gated: bool,
 }
 
 impl Registry {
@@ -271,6 +482,7 @@ impl Registry {
         Self {
             solves: Mutex::new(HashMap::new()),
             retain,
+            gated: false,
         }
     }
 
@@ -282,8 +494,29 @@ impl Registry {
             .unwrap_or_else(std::sync::PoisonError::into_inner)
     }
 
+    /// Readers of the solves this replica runs see only what the store holds (a shared
+    /// store is configured).
+    pub fn gated(mut self) -> Self {
+        self.gated = true;
+        self
+    }
+
     pub fn insert(&self, solve: Arc<Solve>) {
+        if self.gated {
+            solve.hold_until_durable();
+        }
         self.map().insert(solve.id.clone(), solve);
+    }
+
+    /// Inserts `solve` unless a solve of that id is known: returns the one kept, and whether
+    /// it is `solve`. Not gated (a mirror of the store).
+    pub fn insert_mirror(&self, solve: Arc<Solve>) -> (Arc<Solve>, bool) {
+        let mut map = self.map();
+        if let Some(known) = map.get(&solve.id) {
+            return (Arc::clone(known), false);
+        }
+        map.insert(solve.id.clone(), Arc::clone(&solve));
+        (solve, true)
     }
 
     pub fn get(&self, id: &str) -> Option<Arc<Solve>> {
@@ -345,6 +578,10 @@ mod tests {
     use crate::wire::DiscretisationDto;
 
     fn adv(extra_fuel_kg: f64) -> AdvisoryDto {
+        adv_proven(extra_fuel_kg, false)
+    }
+
+    fn adv_proven(extra_fuel_kg: f64, proven_optimal: bool) -> AdvisoryDto {
         AdvisoryDto {
             seq: 99,
             elapsed_ms: 0,
@@ -354,8 +591,8 @@ mod tests {
                 max_orders: 1,
                 granularity: 1,
             },
-            proven_optimal: false,
-            cost_g: 0,
+            proven_optimal,
+            cost_g: (extra_fuel_kg * 1000.0).round() as i64,
             total_fuel_kg: 1000.0 + extra_fuel_kg,
             extra_fuel_kg,
             min_separation_nm: Some(5.1),
@@ -369,7 +606,10 @@ mod tests {
         let s = Solve::new("a".into(), Instant::now(), 1.0);
         assert_eq!(s.push_advisory(adv(10.0), &m), Pushed::Sent(1));
         assert_eq!(s.push_advisory(adv(10.5), &m), Pushed::Suppressed);
-        assert_eq!(s.push_advisory(adv(10.0), &m), Pushed::Sent(2));
+        // The same cost again is no news (a resumed driver finding the incumbent again)...
+        assert_eq!(s.push_advisory(adv(10.0), &m), Pushed::Suppressed);
+        // ... unless it is now proven optimal.
+        assert_eq!(s.push_advisory(adv_proven(10.0, true), &m), Pushed::Sent(2));
         assert_eq!(s.push_advisory(adv(4.0), &m), Pushed::Sent(3));
         let done = s.finish(DoneReason::Exhausted, &m).expect("first finish");
         assert_eq!(done.advisories, 3);
@@ -380,7 +620,7 @@ mod tests {
         assert_eq!(s.push_advisory(adv(1.0), &m), Pushed::Closed);
         assert!(!s.push_event(Event::Progress("{}".into())));
         s.read(|log| {
-            let seqs: Vec<u64> = log.advisories_after(1).map(|a| a.dto.seq).collect();
+            let seqs: Vec<u64> = log.advisories_after(1).map(|a| a.seq).collect();
             assert_eq!(seqs, vec![2, 3]);
             assert_eq!(
                 log.done.as_ref().map(|d| d.dto.reason),
@@ -404,6 +644,77 @@ mod tests {
         let t = Solve::new("b".into(), Instant::now(), 1.0);
         t.finish(DoneReason::Deadline, &m);
         assert!(!t.cancel(CancelCause::Delete));
+    }
+
+    #[test]
+    fn a_gated_log_shows_only_what_the_store_holds() {
+        let m = Metrics::new();
+        let r = Registry::new(Duration::from_secs(10)).gated();
+        let s = Arc::new(Solve::new("g".into(), Instant::now(), 5.0));
+        r.insert(Arc::clone(&s));
+        s.push_advisory(adv(10.0), &m);
+        s.push_advisory(adv(9.0), &m);
+        s.read(|log| {
+            assert!(log.visible_events().is_empty() && log.visible_latest().is_none());
+        });
+        s.mark_durable(1, false);
+        s.finish(DoneReason::Exhausted, &m);
+        s.read(|log| {
+            assert_eq!(log.visible_latest().map(|a| a.seq), Some(1));
+            assert!(
+                log.visible_done().is_none(),
+                "done before the events it follows"
+            );
+        });
+        s.mark_durable(2, true);
+        s.read(|log| assert!(log.visible_done().is_some()));
+        // An outage opens the gate for good: the replica serves from memory.
+        let t = Arc::new(Solve::new("o".into(), Instant::now(), 5.0));
+        r.insert(Arc::clone(&t));
+        t.push_advisory(adv(3.0), &m);
+        t.open_gate();
+        t.mark_durable(0, false);
+        t.read(|log| assert_eq!(log.visible_events().len(), 1));
+    }
+
+    #[test]
+    fn a_mirror_keeps_the_stored_numbering_and_a_resumed_solve_continues_it() {
+        let m = Metrics::new();
+        let a = Solve::new("a".into(), Instant::now(), 5.0);
+        a.push_advisory(adv(10.0), &m);
+        a.push_advisory(adv(8.0), &m);
+        let (events, _) = a.records_from(0);
+        let b = Solve::new("a".into(), Instant::now(), 5.0);
+        events.into_iter().for_each(|e| b.apply(Record::Event(e)));
+        // Resumed: the incumbent is the stored best; a worse or equal one is no news.
+        assert_eq!(b.push_advisory(adv(9.0), &m), Pushed::Suppressed);
+        assert_eq!(b.push_advisory(adv(8.0), &m), Pushed::Suppressed);
+        assert_eq!(b.push_advisory(adv(7.0), &m), Pushed::Sent(3));
+        assert_eq!(b.len(), 3);
+    }
+
+    #[test]
+    fn a_handed_over_solve_takes_nothing_from_its_thread() {
+        let m = Metrics::new();
+        let s = Solve::new("h".into(), Instant::now(), 5.0);
+        s.push_advisory(adv(10.0), &m);
+        s.push_advisory(adv(9.0), &m);
+        s.hand_over();
+        assert!(
+            s.cancel_flag().load(Ordering::Relaxed),
+            "the driver is told to stop"
+        );
+        assert_eq!(s.push_advisory(adv(1.0), &m), Pushed::Closed);
+        assert!(s.finish(DoneReason::Cancelled, &m).is_none());
+        // The store had only the first: the log is the store's again.
+        s.truncate_to(1);
+        assert_eq!(s.read(|log| (log.advisories, log.events.len())), (1, 1));
+        s.take_back();
+        assert!(!s.cancel_flag().load(Ordering::Relaxed));
+        assert_eq!(s.push_advisory(adv(9.5), &m), Pushed::Sent(2));
+        let done = s.close(DoneReason::Deadline).expect("closes");
+        assert_eq!(done.advisories, 2);
+        assert!(s.close(DoneReason::Deadline).is_none());
     }
 
     #[test]

@@ -29,8 +29,9 @@ use super::pool::{Job, Refused};
 use super::registry::Solve;
 use super::sse::{self, Start};
 use super::state::AppState;
+use super::store::{StoreError, STORE_RETRY_AFTER_S};
 use crate::examples;
-use crate::wire::{self, AdvisoryDto, DoneDto};
+use crate::wire::{self, DoneDto};
 
 /// Every route of the service, as `(method, path template)`: the list that
 /// `tests/openapi_contract.rs` holds against `api/openapi.yaml`. [`app`] routes exactly
@@ -329,14 +330,25 @@ async fn create_conflict(
         .and_then(|v| v.to_str().ok())
         .unwrap_or("-")
         .to_string();
+    if st.store.as_ref().is_some_and(|s| !s.is_healthy()) {
+        return Err(store_unreachable());
+    }
     let job = Job {
         request,
         conflict,
         deadline_s,
         arrived,
-        request_id,
+        request_id: request_id.clone(),
     };
     let solve = st.launcher.submit(job).map_err(refusal)?;
+    if let Some(store) = &st.store {
+        // Recorded before it is answered, so that any replica can serve it and take it over.
+        if let Err(e) = store.register(&solve, &bytes, &request_id).await {
+            tracing::warn!(conflict_id = %solve.id, error = %e, "solve refused: not recorded");
+            solve.stop_driver();
+            return Err(store_unreachable());
+        }
+    }
     let location = format!("/v1/conflicts/{}", solve.id);
     if wants_event_stream(&headers) {
         let events = sse::stream(solve, Start::Beginning, true, Arc::clone(&st.metrics));
@@ -375,8 +387,26 @@ fn refusal(r: Refused) -> ApiError {
     }
 }
 
-fn find(st: &AppState, id: &str) -> Result<Arc<Solve>, ApiError> {
-    st.registry.get(id).ok_or_else(|| {
+/// The answer while the shared event store cannot be reached.
+fn store_unreachable() -> ApiError {
+    ApiError::Unavailable {
+        detail: "the event store is unreachable; retry shortly".into(),
+        retry_after_s: STORE_RETRY_AFTER_S,
+    }
+}
+
+/// The solve `id`: known here, or (with a shared store) run or kept by another replica.
+async fn find(st: &AppState, id: &str) -> Result<Arc<Solve>, ApiError> {
+    let found = match &st.store {
+        Some(store) if st.registry.get(id).is_none() => {
+            store.find(id).await.map_err(|e| match e {
+                StoreError::Unreachable(_) => store_unreachable(),
+                other => ApiError::Internal(other.to_string()),
+            })?
+        }
+        _ => st.registry.get(id),
+    };
+    found.ok_or_else(|| {
         ApiError::NotFound(format!(
             "no conflict {id:?} (unknown, or forgotten after its retention)"
         ))
@@ -390,21 +420,24 @@ struct ConflictState<'a> {
     elapsed_ms: u64,
     deadline_s: f64,
     advisories: u64,
-    best: Option<&'a AdvisoryDto>,
+    best: Option<serde_json::Value>,
     done: Option<&'a DoneDto>,
 }
 
 async fn get_conflict(State(st): State<AppState>, Param(id): Param) -> Result<Response, ApiError> {
-    let solve = find(&st, &id)?;
+    let solve = find(&st, &id).await?;
     let body = solve.read(|log| {
-        let done = log.done.as_ref().map(|d| &d.dto);
+        let done = log.visible_done().map(|d| &d.dto);
         serde_json::to_vec(&ConflictState {
             id: &solve.id,
             state: if done.is_some() { "done" } else { "running" },
             elapsed_ms: done.map_or_else(|| solve.elapsed_ms(), |d| d.elapsed_ms),
             deadline_s: solve.deadline_s,
-            advisories: log.advisories,
-            best: log.latest.as_ref().map(|a| &a.dto),
+            advisories: log.visible_latest().map_or(0, |a| a.seq),
+            // The advisory as sent (opaque JSON: a mirrored one comes from the store).
+            best: log
+                .visible_latest()
+                .and_then(|a| serde_json::from_str(&a.json).ok()),
             done,
         })
     });
@@ -418,7 +451,18 @@ async fn delete_conflict(
     headers: HeaderMap,
 ) -> Result<StatusCode, ApiError> {
     authorize(&st, &headers)?;
-    let solve = find(&st, &id)?;
+    if let Some(store) = st.store.as_ref().filter(|s| !s.runs_here(&id)) {
+        // Run elsewhere (or nowhere any more): its replica stops it through the store.
+        match store.cancel(&id).await {
+            Ok(true) => {
+                tracing::info!(conflict_id = %id, "cancel sent through the event store");
+                return Ok(StatusCode::NO_CONTENT);
+            }
+            Ok(false) => {}
+            Err(_) => return Err(store_unreachable()),
+        }
+    }
+    let solve = find(&st, &id).await?;
     if solve.cancel(CancelCause::Delete) {
         st.metrics.cancelled(CancelCause::Delete);
         tracing::info!(conflict_id = %id, "solve cancelled by delete");
@@ -431,7 +475,7 @@ async fn conflict_events(
     Param(id): Param,
     headers: HeaderMap,
 ) -> Result<Response, ApiError> {
-    let solve = find(&st, &id)?;
+    let solve = find(&st, &id).await?;
     let start = match headers.get("last-event-id") {
         None => Start::Latest,
         Some(v) => {
@@ -490,6 +534,8 @@ async fn healthz() -> &'static str {
 async fn readyz(State(st): State<AppState>) -> Response {
     if st.is_draining() {
         (StatusCode::SERVICE_UNAVAILABLE, "draining").into_response()
+    } else if st.store.as_ref().is_some_and(|s| !s.is_healthy()) {
+        (StatusCode::SERVICE_UNAVAILABLE, "event store unreachable").into_response()
     } else {
         (StatusCode::OK, "ready").into_response()
     }

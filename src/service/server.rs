@@ -12,6 +12,11 @@
 //! 3. **Cut** (a second signal, or the drain bound): running solves end now with `done`
 //!    reason `shutdown`.
 //!
+//! With a shared event store, draining hands every solve run here over (the store's
+//! replicas take them over at once) instead of running them to their deadline; this
+//! replica's streams then follow the store until `done`. The store's tasks (health check,
+//! subscription, takeover scan) run for as long as the server does.
+//!
 //! This module does not look inside requests (that is `routes`) and only reads the solve
 //! registry, to know when draining is over.
 
@@ -23,6 +28,7 @@ use hyper_util::rt::{TokioIo, TokioTimer};
 use hyper_util::server::graceful::GracefulShutdown;
 use hyper_util::service::TowerToHyperService;
 use tokio::net::TcpListener;
+use tokio::task::JoinHandle;
 
 use super::config::Config;
 use super::routes::app;
@@ -81,6 +87,7 @@ impl Server {
             .keep_alive(true);
         let graceful = GracefulShutdown::new();
         let sweeper = tokio::spawn(sweep(state.clone()));
+        let store_tasks = state.store.as_ref().map(|s| s.start()).unwrap_or_default();
 
         let accept = |stream: tokio::net::TcpStream| {
             // Events are small and must not wait for Nagle.
@@ -109,6 +116,7 @@ impl Server {
             tracing::warn!("some connections did not finish in time");
         }
         sweeper.abort();
+        store_tasks.iter().for_each(JoinHandle::abort);
         tracing::info!(%addr, "stopped");
         Ok(())
     }
@@ -150,6 +158,10 @@ async fn accept_until_drained(
                         Some(tokio::time::Instant::now() + longest + Duration::from_secs(2));
                     let running = state.registry.running().len();
                     tracing::info!(running, "draining: new solves refused");
+                    if let Some(store) = &state.store {
+                        // Another replica takes them over; this one's streams follow it.
+                        store.hand_over_all();
+                    }
                 }
             }
             () = tokio::time::sleep(Duration::from_millis(20)), if drain_bound.is_some() => {

@@ -8,6 +8,10 @@
 //! Live, a stream that fell behind sends only the newest of the advisories it missed (each is
 //! better than the last, so the older ones are stale), but every progress and error event.
 //!
+//! A stream shows only what the log lets readers see ([`Log::visible_events`]): with a
+//! shared store, an event of a solve run here goes out once the store holds it, so that a
+//! client reconnecting to another replica with `Last-Event-ID` finds it there.
+//!
 //! A `POST` stream owns its solve: dropping it before `done` (the client went away) cancels
 //! the solve at once. This module reads the log and never writes to it, except through that
 //! cancellation.
@@ -84,19 +88,20 @@ impl StreamCursor {
             match start {
                 Start::Beginning => (0, 0, live),
                 Start::Latest => {
-                    let seq = log.latest.as_ref().map_or(0, |a| a.dto.seq);
-                    if let Some(a) = &log.latest {
+                    let latest = log.visible_latest();
+                    let seq = latest.map_or(0, |a| a.seq);
+                    if let Some(a) = latest {
                         queue.push_back(Event::Advisory(Arc::clone(a)));
                     }
-                    (log.events.len(), seq, live)
+                    (log.visible_events().len(), seq, live)
                 }
                 Start::After(n) => {
                     let mut seq = n;
                     for a in log.advisories_after(n) {
-                        seq = seq.max(a.dto.seq);
+                        seq = seq.max(a.seq);
                         queue.push_back(Event::Advisory(Arc::clone(a)));
                     }
-                    (log.events.len(), seq, live)
+                    (log.visible_events().len(), seq, live)
                 }
             }
         };
@@ -121,21 +126,22 @@ impl StreamCursor {
     /// is closed.
     fn collect(&mut self) -> Option<(String, DoneReason)> {
         let log = self.rx.borrow_and_update();
-        let new = log.events.get(self.next..).unwrap_or_default();
+        let visible = log.visible_events();
+        let new = visible.get(self.next..).unwrap_or_default();
         let newest_advisory = new.iter().rposition(|e| matches!(e, Event::Advisory(_)));
         for (k, e) in new.iter().enumerate() {
             match e {
                 Event::Advisory(a) => {
-                    if Some(k) == newest_advisory && a.dto.seq > self.last_seq {
-                        self.last_seq = a.dto.seq;
+                    if Some(k) == newest_advisory && a.seq > self.last_seq {
+                        self.last_seq = a.seq;
                         self.queue.push_back(e.clone());
                     }
                 }
                 _ => self.queue.push_back(e.clone()),
             }
         }
-        self.next = log.events.len();
-        let done = log.done.as_ref()?;
+        self.next = visible.len();
+        let done = log.visible_done()?;
         let json = serde_json::to_string(&done.dto).unwrap_or_else(|_| "{}".into());
         Some((json, done.dto.reason))
     }
@@ -145,7 +151,7 @@ fn render(e: &Event) -> SseEvent {
     match e {
         Event::Advisory(a) => SseEvent::default()
             .event("advisory")
-            .id(a.dto.seq.to_string())
+            .id(a.seq.to_string())
             .data(a.json.as_str()),
         Event::Progress(json) => SseEvent::default().event("progress").data(json.as_ref()),
         Event::Error(json) => SseEvent::default().event("error").data(json.as_ref()),

@@ -1,5 +1,5 @@
 //! The state every handler shares: settings, solves, the solver (admission and solve
-//! threads), metrics and the shutdown stage. Cheap to clone (one `Arc`). Holds no logic
+//! threads), metrics, the shutdown stage and the shared event store if there is one. Cheap to clone (one `Arc`). Holds no logic
 //! beyond small accessors and the stage's one-way moves.
 
 use std::sync::Arc;
@@ -11,15 +11,18 @@ use super::metrics::Metrics;
 use super::pool::Launcher;
 use super::registry::Registry;
 use super::stage::Stage;
+use super::store::Store;
 
 /// What [`AppState`] points to.
 #[derive(Debug)]
 pub struct ServiceState {
     pub config: Config,
     pub registry: Arc<Registry>,
-    pub launcher: Launcher,
+    pub launcher: Arc<Launcher>,
     pub metrics: Arc<Metrics>,
     pub stage: watch::Sender<Stage>,
+    /// The shared event store (`--event-store`); `None`: this process alone, in memory.
+    pub store: Option<Arc<Store>>,
 }
 
 #[derive(Debug, Clone)]
@@ -35,20 +38,34 @@ impl std::ops::Deref for AppState {
 
 impl AppState {
     pub fn new(config: Config) -> Self {
-        let registry = Arc::new(Registry::new(config.retain));
+        let registry = Registry::new(config.retain);
+        let registry = Arc::new(match config.event_store {
+            Some(_) => registry.gated(),
+            None => registry,
+        });
         let metrics = Arc::new(Metrics::new());
         let stage = watch::Sender::new(Stage::Serving);
-        let launcher = Launcher::new(
+        let launcher = Arc::new(Launcher::new(
             &config,
             Arc::clone(&registry),
             Arc::clone(&metrics),
             stage.subscribe(),
-        );
+        ));
+        let store = config.event_store.as_deref().map(|url| {
+            Arc::new(Store::new(
+                url,
+                &config,
+                Arc::clone(&registry),
+                Arc::clone(&launcher),
+                Arc::clone(&metrics),
+            ))
+        });
         Self(Arc::new(ServiceState {
             registry,
             launcher,
             metrics,
             stage,
+            store,
             config,
         }))
     }

@@ -1,0 +1,598 @@
+//! The store's side of a solve, in Redis: the commands and Lua scripts, and how a log's
+//! records are written as stream entries and read back. Nothing here knows what a replica
+//! does with them (that is [`super::replica`]).
+//!
+//! Keys of one solve (all expire `--retain-s` after its deadline):
+//! - `lumberjack:{ID}:meta`, a hash: the request body as received (opaque bytes, parsed again
+//!   by whoever takes the solve over), its arrival (Unix ms), its deadline (s), its request id;
+//! - `lumberjack:{ID}:events`, a stream: entry `N-0` is event `N - 1` of the log, with the
+//!   fields `k` (kind), `s` (advisory seq), `f` (extra fuel, kg), `c` (cost, g), `o` (proven
+//!   optimal) and `d` (the event's JSON, opaque); the last entry of a finished solve is its
+//!   `done`;
+//! - `lumberjack:{ID}:lease`, the replica running it, with a time-to-live renewed while it
+//!   runs; `lumberjack:{ID}:cancel`, set by a `DELETE` anywhere.
+//!
+//! and `lumberjack:running`, a sorted set of the solves not done yet by deadline (Unix ms),
+//! which every replica scans for expired leases. Appends are fenced by the lease inside one
+//! script: a replica that lost its lease cannot write a single entry, and an append repeated
+//! after a lost answer writes nothing twice. Each append publishes the solve's id on
+//! `lumberjack:events`, each cancel on `lumberjack:cancel`.
+//!
+//! One Redis (a primary, with replicas or Sentinel if wanted), not Redis Cluster: the
+//! scripts touch `lumberjack:running` with the keys of a solve.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+use redis::aio::{ConnectionManager, ConnectionManagerConfig, PubSub};
+use redis::streams::{StreamId, StreamRangeReply};
+use redis::Script;
+
+use crate::service::registry::{Event, Record, SentAdvisory};
+use crate::wire::{DoneDto, DoneReason};
+
+/// Channel of "a solve's log grew" (payload: the id).
+pub const EVENTS_CHANNEL: &str = "lumberjack:events";
+/// Channel of "a solve was cancelled" (payload: the id).
+pub const CANCEL_CHANNEL: &str = "lumberjack:cancel";
+const RUNNING: &str = "lumberjack:running";
+
+/// Longest wait for one command: past it the store counts as unreachable.
+const COMMAND_TIMEOUT: Duration = Duration::from_millis(1000);
+
+/// Why a store operation failed.
+#[derive(Debug, thiserror::Error)]
+pub enum StoreError {
+    #[error("the event store is unreachable: {0}")]
+    Unreachable(String),
+    /// Another replica holds the solve's lease.
+    #[error("the lease is held by another replica")]
+    LeaseLost,
+    /// The solve is not in the store (never was, or expired).
+    #[error("the solve is not in the store")]
+    Gone,
+    /// The store holds fewer entries than this replica wrote: it lost data.
+    #[error("the store lost entries of this solve (it holds {held})")]
+    Lost { held: usize },
+    #[error("the store holds an unreadable entry: {0}")]
+    Corrupt(String),
+}
+
+impl From<redis::RedisError> for StoreError {
+    fn from(e: redis::RedisError) -> Self {
+        Self::Unreachable(e.to_string())
+    }
+}
+
+/// What an append left in the store.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Appended {
+    /// Entries of the solve's stream.
+    pub entries: usize,
+    /// A `DELETE` asked for the solve to stop.
+    pub cancel_requested: bool,
+}
+
+/// What the store keeps of a solve's request.
+#[derive(Debug, Clone)]
+pub struct Meta {
+    pub body: Vec<u8>,
+    pub arrived_unix_ms: u64,
+    pub deadline_s: f64,
+    pub request_id: String,
+}
+
+/// Keys of one solve.
+struct Keys {
+    meta: String,
+    events: String,
+    lease: String,
+    cancel: String,
+}
+
+impl Keys {
+    fn of(id: &str) -> Self {
+        Self {
+            meta: format!("lumberjack:{{{id}}}:meta"),
+            events: format!("lumberjack:{{{id}}}:events"),
+            lease: format!("lumberjack:{{{id}}}:lease"),
+            cancel: format!("lumberjack:{{{id}}}:cancel"),
+        }
+    }
+}
+
+const REGISTER: &str = r"
+redis.call('HSET', KEYS[2], 'body', ARGV[6], 'arrived_ms', ARGV[7], 'deadline_s', ARGV[8],
+           'request_id', ARGV[9])
+redis.call('PEXPIRE', KEYS[2], ARGV[3])
+redis.call('SET', KEYS[1], ARGV[1], 'PX', ARGV[2])
+redis.call('ZADD', KEYS[3], ARGV[5], ARGV[4])
+return 1
+";
+
+/// KEYS: lease, events, meta, running, cancel. ARGV: owner, lease ms, index of the first
+/// event given, keep ms, id, 1 if the last event given is `done`, then 6 fields per event.
+/// Returns {code, entries, cancel}: code 0 ok, -1 lease lost, -2 entries lost, -3 gone.
+const APPEND: &str = r"
+local lease = redis.call('GET', KEYS[1])
+if lease and lease ~= ARGV[1] then return {-1, 0, 0} end
+if redis.call('EXISTS', KEYS[3]) == 0 then return {-3, 0, 0} end
+local n = redis.call('XLEN', KEYS[2])
+local start = tonumber(ARGV[3])
+local count = (#ARGV - 6) / 6
+if n < start then return {-2, n, 0} end
+if n > start + count then return {-1, n, 0} end
+for i = 0, count - 1 do
+  local idx = start + i
+  if idx >= n then
+    local b = 7 + 6 * i
+    redis.call('XADD', KEYS[2], (idx + 1) .. '-0', 'k', ARGV[b], 's', ARGV[b + 1],
+               'f', ARGV[b + 2], 'c', ARGV[b + 3], 'o', ARGV[b + 4], 'd', ARGV[b + 5])
+    n = idx + 1
+  end
+end
+redis.call('PEXPIRE', KEYS[2], ARGV[4])
+redis.call('PEXPIRE', KEYS[3], ARGV[4])
+if ARGV[6] == '1' then
+  redis.call('DEL', KEYS[1])
+  redis.call('ZREM', KEYS[4], ARGV[5])
+else
+  redis.call('SET', KEYS[1], ARGV[1], 'PX', ARGV[2])
+end
+if count > 0 then redis.call('PUBLISH', 'lumberjack:events', ARGV[5]) end
+return {0, n, redis.call('EXISTS', KEYS[5])}
+";
+
+/// KEYS: lease, meta, running. ARGV: owner, lease ms, id. 1 if the lease is ours now.
+const CLAIM: &str = r"
+if redis.call('EXISTS', KEYS[2]) == 0 then
+  redis.call('ZREM', KEYS[3], ARGV[3])
+  return 0
+end
+if redis.call('SET', KEYS[1], ARGV[1], 'NX', 'PX', ARGV[2]) then return 1 end
+return 0
+";
+
+const RELEASE: &str = r"
+if redis.call('GET', KEYS[1]) == ARGV[1] then return redis.call('DEL', KEYS[1]) end
+return 0
+";
+
+/// KEYS: meta, cancel. ARGV: id, keep ms. 0 if the solve is unknown.
+const CANCEL: &str = r"
+if redis.call('EXISTS', KEYS[1]) == 0 then return 0 end
+redis.call('SET', KEYS[2], '1', 'PX', ARGV[2])
+redis.call('PUBLISH', 'lumberjack:cancel', ARGV[1])
+return 1
+";
+
+/// The connection to the store and its scripts. Cheap to share; reconnects by itself.
+pub struct RedisLog {
+    /// None: the URL was refused (a hand-built config); the store is then never reachable.
+    client: Option<redis::Client>,
+    conn: tokio::sync::Mutex<Option<ConnectionManager>>,
+    healthy: AtomicBool,
+    register: Script,
+    append: Script,
+    claim: Script,
+    release: Script,
+    cancel: Script,
+}
+
+impl std::fmt::Debug for RedisLog {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        // Not the URL: it may hold the password.
+        f.debug_struct("RedisLog")
+            .field("healthy", &self.is_healthy())
+            .finish_non_exhaustive()
+    }
+}
+
+impl RedisLog {
+    /// A client for `url` (checked by the config); connects on first use.
+    pub fn new(url: &str) -> Self {
+        Self {
+            client: redis::Client::open(url).ok(),
+            conn: tokio::sync::Mutex::new(None),
+            healthy: AtomicBool::new(false),
+            register: Script::new(REGISTER),
+            append: Script::new(APPEND),
+            claim: Script::new(CLAIM),
+            release: Script::new(RELEASE),
+            cancel: Script::new(CANCEL),
+        }
+    }
+
+    fn client(&self) -> Result<&redis::Client, StoreError> {
+        self.client
+            .as_ref()
+            .ok_or_else(|| StoreError::Unreachable("the store's URL was refused".into()))
+    }
+
+    /// Whether the last command (or ping) got an answer.
+    pub fn is_healthy(&self) -> bool {
+        self.healthy.load(Ordering::Relaxed)
+    }
+
+    async fn conn(&self) -> Result<ConnectionManager, StoreError> {
+        let mut slot = self.conn.lock().await;
+        if let Some(c) = slot.as_ref() {
+            return Ok(c.clone());
+        }
+        let config = ConnectionManagerConfig::new()
+            .set_connection_timeout(Some(COMMAND_TIMEOUT))
+            .set_response_timeout(Some(COMMAND_TIMEOUT))
+            .set_number_of_retries(2)
+            .set_max_delay(Duration::from_millis(500));
+        let made = tokio::time::timeout(
+            COMMAND_TIMEOUT * 2,
+            self.client()?.get_connection_manager_with_config(config),
+        )
+        .await
+        .map_err(|_| StoreError::Unreachable("connecting timed out".into()))??;
+        *slot = Some(made.clone());
+        Ok(made)
+    }
+
+    /// Runs `f` on a connection within [`COMMAND_TIMEOUT`], and records whether the store
+    /// answered.
+    async fn run<T, F, Fut>(&self, f: F) -> Result<T, StoreError>
+    where
+        F: FnOnce(ConnectionManager) -> Fut,
+        Fut: std::future::Future<Output = redis::RedisResult<T>>,
+    {
+        let result = async {
+            let conn = self.conn().await?;
+            match tokio::time::timeout(COMMAND_TIMEOUT, f(conn)).await {
+                Ok(r) => r.map_err(StoreError::from),
+                Err(_) => Err(StoreError::Unreachable("the command timed out".into())),
+            }
+        }
+        .await;
+        self.healthy.store(
+            !matches!(result, Err(StoreError::Unreachable(_))),
+            Ordering::Relaxed,
+        );
+        result
+    }
+
+    /// Checks that the store answers.
+    pub async fn ping(&self) -> Result<(), StoreError> {
+        self.run(|mut c| async move {
+            redis::cmd("PING")
+                .query_async::<String>(&mut c)
+                .await
+                .map(|_| ())
+        })
+        .await
+    }
+
+    /// A subscription to [`EVENTS_CHANNEL`] and [`CANCEL_CHANNEL`].
+    pub async fn subscribe(&self) -> Result<PubSub, StoreError> {
+        let mut ps = tokio::time::timeout(COMMAND_TIMEOUT, self.client()?.get_async_pubsub())
+            .await
+            .map_err(|_| StoreError::Unreachable("subscribing timed out".into()))??;
+        ps.subscribe(&[EVENTS_CHANNEL, CANCEL_CHANNEL]).await?;
+        Ok(ps)
+    }
+
+    /// Records a new solve with its lease held by `owner`.
+    pub async fn register(
+        &self,
+        id: &str,
+        owner: &str,
+        meta: &Meta,
+        deadline_unix_ms: u64,
+        lease: Duration,
+        keep: Duration,
+    ) -> Result<(), StoreError> {
+        let k = Keys::of(id);
+        let mut inv = self.register.prepare_invoke();
+        inv.key(&k.lease).key(&k.meta).key(RUNNING);
+        inv.arg(owner)
+            .arg(ms(lease))
+            .arg(ms(keep))
+            .arg(id)
+            .arg(deadline_unix_ms)
+            .arg(meta.body.as_slice())
+            .arg(meta.arrived_unix_ms)
+            .arg(meta.deadline_s)
+            .arg(&meta.request_id);
+        self.run(|mut c| async move { inv.invoke_async::<i64>(&mut c).await })
+            .await
+            .map(|_| ())
+    }
+
+    /// Appends `events` (event `start` of the log first; `done` after them if given) under
+    /// `owner`'s lease, renewing it (or dropping it, with `done`). With no events and no
+    /// `done`, only renews the lease.
+    #[allow(clippy::too_many_arguments)]
+    pub async fn append(
+        &self,
+        id: &str,
+        owner: &str,
+        start: usize,
+        events: &[Event],
+        done: Option<&DoneDto>,
+        lease: Duration,
+        keep: Duration,
+    ) -> Result<Appended, StoreError> {
+        let k = Keys::of(id);
+        let mut inv = self.append.prepare_invoke();
+        inv.key(&k.lease)
+            .key(&k.events)
+            .key(&k.meta)
+            .key(RUNNING)
+            .key(&k.cancel);
+        inv.arg(owner)
+            .arg(ms(lease))
+            .arg(start)
+            .arg(ms(keep))
+            .arg(id)
+            .arg(if done.is_some() { "1" } else { "0" });
+        for e in events {
+            for field in encode_event(e) {
+                inv.arg(field);
+            }
+        }
+        if let Some(d) = done {
+            for field in encode_done(d) {
+                inv.arg(field);
+            }
+        }
+        let reply: Vec<i64> = self
+            .run(|mut c| async move { inv.invoke_async(&mut c).await })
+            .await?;
+        let field = |i: usize| reply.get(i).copied().unwrap_or(0);
+        let entries = usize::try_from(field(1)).unwrap_or(0);
+        match field(0) {
+            0 => Ok(Appended {
+                entries,
+                cancel_requested: field(2) == 1,
+            }),
+            -1 => Err(StoreError::LeaseLost),
+            -2 => Err(StoreError::Lost { held: entries }),
+            _ => Err(StoreError::Gone),
+        }
+    }
+
+    /// Takes the lease of `id` if nobody holds it; false if someone does or `id` is gone.
+    pub async fn claim(&self, id: &str, owner: &str, lease: Duration) -> Result<bool, StoreError> {
+        let k = Keys::of(id);
+        let mut inv = self.claim.prepare_invoke();
+        inv.key(&k.lease).key(&k.meta).key(RUNNING);
+        inv.arg(owner).arg(ms(lease)).arg(id);
+        let got: i64 = self
+            .run(|mut c| async move { inv.invoke_async(&mut c).await })
+            .await?;
+        Ok(got == 1)
+    }
+
+    /// Gives the lease of `id` up, if `owner` holds it.
+    pub async fn release(&self, id: &str, owner: &str) -> Result<(), StoreError> {
+        let k = Keys::of(id);
+        let mut inv = self.release.prepare_invoke();
+        inv.key(&k.lease);
+        inv.arg(owner);
+        self.run(|mut c| async move { inv.invoke_async::<i64>(&mut c).await })
+            .await
+            .map(|_| ())
+    }
+
+    /// Asks whoever runs `id` to stop; false if the store does not know `id`.
+    pub async fn cancel(&self, id: &str, keep: Duration) -> Result<bool, StoreError> {
+        let k = Keys::of(id);
+        let mut inv = self.cancel.prepare_invoke();
+        inv.key(&k.meta).key(&k.cancel);
+        inv.arg(id).arg(ms(keep));
+        let known: i64 = self
+            .run(|mut c| async move { inv.invoke_async(&mut c).await })
+            .await?;
+        Ok(known == 1)
+    }
+
+    /// The solves not done yet, with their deadlines (Unix ms).
+    pub async fn running(&self) -> Result<Vec<(String, f64)>, StoreError> {
+        self.run(|mut c| async move {
+            redis::cmd("ZRANGE")
+                .arg(RUNNING)
+                .arg(0)
+                .arg(-1)
+                .arg("WITHSCORES")
+                .query_async(&mut c)
+                .await
+        })
+        .await
+    }
+
+    /// What the store keeps of `id`'s request, if it knows `id`.
+    pub async fn meta(&self, id: &str) -> Result<Option<Meta>, StoreError> {
+        let key = Keys::of(id).meta;
+        type Fields = (Option<Vec<u8>>, Option<u64>, Option<f64>, Option<String>);
+        let (body, arrived, deadline_s, request_id): Fields = self
+            .run(|mut c| async move {
+                redis::cmd("HMGET")
+                    .arg(key)
+                    .arg("body")
+                    .arg("arrived_ms")
+                    .arg("deadline_s")
+                    .arg("request_id")
+                    .query_async(&mut c)
+                    .await
+            })
+            .await?;
+        Ok(match (body, arrived, deadline_s) {
+            (Some(body), Some(arrived_unix_ms), Some(deadline_s)) => Some(Meta {
+                body,
+                arrived_unix_ms,
+                deadline_s,
+                request_id: request_id.unwrap_or_else(|| "-".into()),
+            }),
+            _ => None,
+        })
+    }
+
+    /// The records of `id`'s log from event `from` on.
+    pub async fn read_from(&self, id: &str, from: usize) -> Result<Vec<Record>, StoreError> {
+        let key = Keys::of(id).events;
+        let reply: StreamRangeReply = self
+            .run(|mut c| async move {
+                redis::cmd("XRANGE")
+                    .arg(key)
+                    .arg(format!("{}-0", from + 1))
+                    .arg("+")
+                    .query_async(&mut c)
+                    .await
+            })
+            .await?;
+        reply.ids.iter().map(decode).collect()
+    }
+}
+
+fn ms(d: Duration) -> u64 {
+    u64::try_from(d.as_millis()).unwrap_or(u64::MAX).max(1)
+}
+
+/// The six fields of an event's entry: kind, seq, extra fuel, cost, proven, JSON.
+fn encode_event(e: &Event) -> [String; 6] {
+    match e {
+        Event::Advisory(a) => [
+            "advisory".into(),
+            a.seq.to_string(),
+            a.extra_fuel_kg.to_string(),
+            a.cost_g.to_string(),
+            u8::from(a.proven_optimal).to_string(),
+            a.json.clone(),
+        ],
+        Event::Progress(json) => plain("progress", json),
+        Event::Error(json) => plain("error", json),
+    }
+}
+
+fn plain(kind: &str, json: &str) -> [String; 6] {
+    [
+        kind.into(),
+        String::new(),
+        String::new(),
+        String::new(),
+        String::new(),
+        json.into(),
+    ]
+}
+
+fn encode_done(d: &DoneDto) -> [String; 6] {
+    let json = serde_json::to_string(d).unwrap_or_else(|_| "{}".into());
+    [
+        "done".into(),
+        d.advisories.to_string(),
+        d.elapsed_ms.to_string(),
+        d.reason.as_str().into(),
+        String::new(),
+        json,
+    ]
+}
+
+fn decode(entry: &StreamId) -> Result<Record, StoreError> {
+    let text = |field: &str| -> Result<String, StoreError> {
+        entry
+            .get::<String>(field)
+            .ok_or_else(|| StoreError::Corrupt(format!("entry {} has no {field}", entry.id)))
+    };
+    decode_fields(
+        &entry.id,
+        &text("k")?,
+        &text("s")?,
+        &text("f")?,
+        &text("c")?,
+        &text("o")?,
+        text("d")?,
+    )
+}
+
+/// An entry's fields back to a record.
+fn decode_fields(
+    id: &str,
+    kind: &str,
+    s: &str,
+    f: &str,
+    c: &str,
+    o: &str,
+    json: String,
+) -> Result<Record, StoreError> {
+    let bad = |what: &str| StoreError::Corrupt(format!("entry {id}: bad {what}"));
+    Ok(match kind {
+        "advisory" => Record::Event(Event::Advisory(Arc::new(SentAdvisory {
+            seq: s.parse().map_err(|_| bad("seq"))?,
+            extra_fuel_kg: f.parse().map_err(|_| bad("extra fuel"))?,
+            cost_g: c.parse().map_err(|_| bad("cost"))?,
+            proven_optimal: o == "1",
+            json,
+        }))),
+        "progress" => Record::Event(Event::Progress(json.into())),
+        "error" => Record::Event(Event::Error(json.into())),
+        "done" => Record::Done(DoneDto {
+            advisories: s.parse().map_err(|_| bad("advisories"))?,
+            elapsed_ms: f.parse().map_err(|_| bad("elapsed"))?,
+            reason: DoneReason::ALL
+                .iter()
+                .copied()
+                .find(|r| r.as_str() == c)
+                .ok_or_else(|| bad("reason"))?,
+        }),
+        _ => return Err(bad("kind")),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn roundtrip(fields: [String; 6]) -> Record {
+        let [k, s, f, c, o, d] = fields;
+        decode_fields("1-0", &k, &s, &f, &c, &o, d).expect("decodes")
+    }
+
+    #[test]
+    fn records_survive_the_store_as_sent() {
+        let a = Event::Advisory(Arc::new(SentAdvisory {
+            seq: 7,
+            extra_fuel_kg: 12.345,
+            cost_g: 12345,
+            proven_optimal: true,
+            json: r#"{"seq":7,"future_field":[1,2]}"#.into(),
+        }));
+        match roundtrip(encode_event(&a)) {
+            Record::Event(Event::Advisory(b)) => {
+                assert_eq!((b.seq, b.cost_g, b.proven_optimal), (7, 12345, true));
+                assert_eq!(b.extra_fuel_kg, 12.345);
+                assert_eq!(b.json, r#"{"seq":7,"future_field":[1,2]}"#);
+            }
+            other => panic!("{other:?}"),
+        }
+        let p = Event::Progress(r#"{"phase":"started"}"#.into());
+        assert!(matches!(roundtrip(encode_event(&p)),
+            Record::Event(Event::Progress(j)) if j.as_ref() == r#"{"phase":"started"}"#));
+        for reason in DoneReason::ALL {
+            let d = DoneDto {
+                reason: *reason,
+                elapsed_ms: 1234,
+                advisories: 9,
+            };
+            match roundtrip(encode_done(&d)) {
+                Record::Done(e) => assert_eq!(e, d),
+                other => panic!("{other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn unreadable_entries_are_refused() {
+        let e = decode_fields("3-0", "advisory", "x", "1", "1", "0", "{}".into());
+        assert!(matches!(e, Err(StoreError::Corrupt(m)) if m.contains("seq")));
+        let e = decode_fields("3-0", "nonsense", "", "", "", "", "{}".into());
+        assert!(matches!(e, Err(StoreError::Corrupt(_))));
+        let e = decode_fields("3-0", "done", "1", "2", "bored", "", "{}".into());
+        assert!(matches!(e, Err(StoreError::Corrupt(m)) if m.contains("reason")));
+    }
+}

@@ -1,0 +1,576 @@
+//! One replica's part in the shared store: what it does for the solves it runs, the solves
+//! others run, and the solves whose replica died.
+//!
+//! - **Owned solves.** A solve admitted here is registered in the store (request and lease)
+//!   before its POST is answered; a *journal* task per solve then appends what its log gains,
+//!   in order, in batches, and renews the lease every [`RENEW_EVERY`] (an append with nothing
+//!   to add is a renewal). Readers of the log see an event once the store holds it (the
+//!   registry's gate), so that whatever a client has seen can be replayed by any replica.
+//!   When the store cannot be reached the gate opens: the replica keeps serving its own
+//!   streams from memory, and the journal writes the backlog once the store answers again.
+//! - **Mirrors.** A `GET` here for a solve run elsewhere loads it from the store into the
+//!   local registry and keeps it up to date from the store (woken by `lumberjack:events`,
+//!   polled every [`MIRROR_POLL`] in case a message was missed), so that streams, `GET` and
+//!   `Last-Event-ID` work exactly as for a local solve.
+//! - **Takeover.** Every [`SCAN_EVERY`] the replica looks for running solves without a lease
+//!   (their replica died or let go) and claims one when it has a free slot: it parses the
+//!   stored request again and resumes the solve on the same log, so that seq numbers go on
+//!   from the store's, the best stored advisory is the incumbent (only a strictly better one
+//!   is sent) and the original deadline holds. A solve found past its deadline is just ended.
+//! - **Cancel.** A `DELETE` of a solve run elsewhere sets its cancel key and publishes on
+//!   `lumberjack:cancel`; the owner stops it at once (and, should the message be lost, at its
+//!   next renewal).
+//! - **Hand-over.** On SIGTERM each owned solve stops its driver, writes what it has, gives
+//!   its lease up and becomes a mirror here: another replica takes it over within a scan, and
+//!   the streams of this replica's clients go on from the store until `done`.
+//!
+//! This module starts tasks and talks to the store through [`super::redis_log`] only; it
+//! runs searches only through the [`Launcher`] and never writes a log but through the
+//! registry's methods.
+
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use futures_util::StreamExt;
+use lumberjack_core::model::Limits;
+use tokio::sync::{watch, Notify};
+use tokio::task::JoinHandle;
+
+use super::redis_log::{Meta, RedisLog, StoreError, CANCEL_CHANNEL, EVENTS_CHANNEL};
+use crate::service::config::Config;
+use crate::service::metrics::{CancelCause, Metrics};
+use crate::service::pool::{Job, Launcher};
+use crate::service::registry::{Event, Gate, Record, Registry, Solve};
+use crate::wire::{self, DoneReason};
+
+/// A lease lives this long unless renewed: how long a dead replica's solves wait.
+pub const LEASE: Duration = Duration::from_millis(2000);
+/// How often an owner renews its leases (four chances per lease).
+pub const RENEW_EVERY: Duration = Duration::from_millis(500);
+/// How often a replica looks for solves to take over.
+pub const SCAN_EVERY: Duration = Duration::from_millis(250);
+/// How often a replica checks that the store answers (`/readyz`).
+const PING_EVERY: Duration = Duration::from_millis(250);
+/// Pause between two tries of a failed write.
+const RETRY_EVERY: Duration = Duration::from_millis(100);
+/// A mirror polls this often besides being woken.
+const MIRROR_POLL: Duration = Duration::from_secs(1);
+/// After the store comes back, leases are left this long to their owners (whose renewals
+/// failed too) before anyone takes a solve over.
+const RECOVERY_GRACE: Duration = Duration::from_millis(4000);
+/// A mirror that has heard nothing this long after its solve's deadline ends it here.
+const MIRROR_GIVE_UP: Duration = Duration::from_secs(10);
+/// How long a hand-over tries to write what the solve has.
+const HANDOVER_FLUSH: Duration = Duration::from_secs(2);
+/// `Retry-After` of a POST refused because the store cannot be reached.
+pub const STORE_RETRY_AFTER_S: u64 = 2;
+
+/// A mirror's wake-up and its task.
+#[derive(Debug)]
+struct Mirror {
+    wake: Arc<Notify>,
+    task: tokio::task::AbortHandle,
+}
+
+/// The shared event store, as this replica uses it.
+#[derive(Debug)]
+pub struct Store {
+    log: RedisLog,
+    /// This replica's name in leases.
+    owner: String,
+    registry: Arc<Registry>,
+    launcher: Arc<Launcher>,
+    metrics: Arc<Metrics>,
+    retain: Duration,
+    deadline_max_s: f64,
+    max_aircraft: usize,
+    /// Solves run here, with the switch that hands each over.
+    owned: Mutex<HashMap<String, watch::Sender<bool>>>,
+    mirrors: Mutex<HashMap<String, Mirror>>,
+    draining: AtomicBool,
+    /// When the store answered again after not answering.
+    recovered_at: Mutex<Option<Instant>>,
+}
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    // Every critical section is one map operation: a panic cannot leave one half done.
+    m.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+fn unix_ms_now() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| u64::try_from(d.as_millis()).unwrap_or(u64::MAX))
+}
+
+fn ms(d: Duration) -> u64 {
+    u64::try_from(d.as_millis()).unwrap_or(u64::MAX)
+}
+
+impl Store {
+    /// The store of `url` (connected on first use: a replica starts, unready, while the
+    /// store is down).
+    pub fn new(
+        url: &str,
+        config: &Config,
+        registry: Arc<Registry>,
+        launcher: Arc<Launcher>,
+        metrics: Arc<Metrics>,
+    ) -> Self {
+        let host = std::env::var("HOSTNAME").unwrap_or_else(|_| "replica".into());
+        let tag = uuid::Uuid::new_v4().simple().to_string();
+        Self {
+            log: RedisLog::new(url),
+            owner: format!("{host}-{}", tag.get(..8).unwrap_or(&tag)),
+            registry,
+            launcher,
+            metrics,
+            retain: config.retain,
+            deadline_max_s: config.deadline_max_s,
+            max_aircraft: config.max_aircraft,
+            owned: Mutex::new(HashMap::new()),
+            mirrors: Mutex::new(HashMap::new()),
+            draining: AtomicBool::new(false),
+            recovered_at: Mutex::new(None),
+        }
+    }
+
+    /// Whether the store answered the last command (`/readyz`, admission).
+    pub fn is_healthy(&self) -> bool {
+        self.log.is_healthy()
+    }
+
+    /// Whether this replica runs `id`.
+    pub fn runs_here(&self, id: &str) -> bool {
+        lock(&self.owned).contains_key(id)
+    }
+
+    /// How long the store keeps a solve: to its deadline, then the retention.
+    fn keep(&self, solve: &Solve) -> Duration {
+        solve.deadline.saturating_duration_since(Instant::now()) + self.retain
+    }
+
+    /// Records a solve just admitted here, then journals it. On error nothing is journaled
+    /// and the caller refuses the POST.
+    pub async fn register(
+        self: &Arc<Self>,
+        solve: &Arc<Solve>,
+        body: &[u8],
+        request_id: &str,
+    ) -> Result<(), StoreError> {
+        let arrived_unix_ms = unix_ms_now().saturating_sub(ms(solve.arrived.elapsed()));
+        let meta = Meta {
+            body: body.to_vec(),
+            arrived_unix_ms,
+            deadline_s: solve.deadline_s,
+            request_id: request_id.to_string(),
+        };
+        let deadline_unix_ms = arrived_unix_ms + ms(solve.deadline - solve.arrived);
+        self.log
+            .register(
+                &solve.id,
+                &self.owner,
+                &meta,
+                deadline_unix_ms,
+                LEASE,
+                self.keep(solve),
+            )
+            .await?;
+        self.own(Arc::clone(solve), 0);
+        Ok(())
+    }
+
+    /// Starts the journal of a solve run here, whose first `durable` events the store holds.
+    fn own(self: &Arc<Self>, solve: Arc<Solve>, durable: usize) {
+        let (switch, handover) = watch::channel(false);
+        let mut owned = lock(&self.owned);
+        if self.draining.load(Ordering::Relaxed) {
+            switch.send_replace(true);
+        }
+        owned.insert(solve.id.clone(), switch);
+        tokio::spawn(Arc::clone(self).journal(solve, durable, handover));
+    }
+
+    /// Writes a solve's log to the store as it grows, renews its lease, hands it over when
+    /// told; ends with `done` written (or the solve lost to another replica).
+    async fn journal(
+        self: Arc<Self>,
+        solve: Arc<Solve>,
+        mut durable: usize,
+        mut handover: watch::Receiver<bool>,
+    ) {
+        let id = solve.id.clone();
+        let mut rx = solve.subscribe();
+        let mut renewed = Instant::now();
+        loop {
+            if *handover.borrow_and_update() && self.hand_over(&solve, &mut durable).await {
+                break;
+            }
+            let (events, done) = solve.records_from(durable);
+            if !events.is_empty() || done.is_some() || renewed.elapsed() >= RENEW_EVERY {
+                let keep = self.keep(&solve);
+                let result = self
+                    .log
+                    .append(
+                        &id,
+                        &self.owner,
+                        durable,
+                        &events,
+                        done.as_ref(),
+                        LEASE,
+                        keep,
+                    )
+                    .await;
+                match result {
+                    Ok(a) => {
+                        renewed = Instant::now();
+                        let finished = done.is_some();
+                        durable = if finished {
+                            a.entries.saturating_sub(1)
+                        } else {
+                            a.entries
+                        };
+                        solve.mark_durable(durable, finished);
+                        if a.cancel_requested && solve.cancel(CancelCause::Delete) {
+                            self.metrics.cancelled(CancelCause::Delete);
+                            tracing::info!(conflict_id = %id, "solve cancelled through the store");
+                        }
+                        if finished {
+                            break;
+                        }
+                    }
+                    Err(StoreError::Unreachable(e)) => {
+                        if solve.read(|log| log.gate) != Gate::Open {
+                            tracing::warn!(conflict_id = %id, error = %e,
+                                "event store unreachable: serving this solve from memory");
+                        }
+                        solve.open_gate();
+                        if Instant::now() > solve.deadline + self.retain {
+                            // Forgotten by now anyway: nothing left to write for.
+                            break;
+                        }
+                        tokio::time::sleep(RETRY_EVERY).await;
+                        continue;
+                    }
+                    Err(StoreError::Lost { held }) => {
+                        // The store restarted without its data: write it again from memory.
+                        tracing::warn!(conflict_id = %id, held, durable,
+                            "event store lost entries; writing them again");
+                        solve.open_gate();
+                        durable = held;
+                        continue;
+                    }
+                    Err(StoreError::LeaseLost) => {
+                        tracing::warn!(conflict_id = %id, "lease taken by another replica; following it");
+                        solve.hand_over();
+                        solve.truncate_to(durable);
+                        self.follow(Arc::clone(&solve));
+                        break;
+                    }
+                    Err(e) => {
+                        tracing::error!(conflict_id = %id, error = %e, "solve no longer journaled");
+                        solve.open_gate();
+                        break;
+                    }
+                }
+            }
+            tokio::select! {
+                changed = rx.changed() => if changed.is_err() { break },
+                _ = handover.changed() => {}
+                () = tokio::time::sleep(RENEW_EVERY) => {}
+            }
+        }
+        lock(&self.owned).remove(&id);
+    }
+
+    /// Stops running `solve` here: the driver stops, the store gets what the log has, the
+    /// lease is given up and the solve is mirrored from then on. False (nothing done) when
+    /// the solve is over already: its `done` is then written as usual.
+    async fn hand_over(self: &Arc<Self>, solve: &Arc<Solve>, durable: &mut usize) -> bool {
+        if solve.is_done() {
+            return false;
+        }
+        solve.hand_over();
+        if solve.is_done() {
+            // It ended between the look and the hand-over: write its `done` instead.
+            solve.take_back();
+            return false;
+        }
+        let until = Instant::now() + HANDOVER_FLUSH;
+        loop {
+            let (events, _) = solve.records_from(*durable);
+            if events.is_empty() {
+                break;
+            }
+            let keep = self.keep(solve);
+            match self
+                .log
+                .append(&solve.id, &self.owner, *durable, &events, None, LEASE, keep)
+                .await
+            {
+                Ok(a) => *durable = a.entries,
+                Err(StoreError::Unreachable(_)) if Instant::now() < until => {
+                    tokio::time::sleep(RETRY_EVERY).await;
+                }
+                Err(_) => break,
+            }
+        }
+        if let Err(e) = self.log.release(&solve.id, &self.owner).await {
+            tracing::warn!(conflict_id = %solve.id, error = %e, "lease not released; it expires");
+        }
+        solve.truncate_to(*durable);
+        tracing::info!(conflict_id = %solve.id, events = *durable, "solve handed over");
+        self.follow(Arc::clone(solve));
+        true
+    }
+
+    /// Hands every solve run here over (SIGTERM), and takes none over from now on.
+    pub fn hand_over_all(&self) {
+        self.draining.store(true, Ordering::Relaxed);
+        for switch in lock(&self.owned).values() {
+            switch.send_replace(true);
+        }
+    }
+
+    /// Keeps `solve` up to date from the store until its `done`.
+    fn follow(self: &Arc<Self>, solve: Arc<Solve>) {
+        let wake = Arc::new(Notify::new());
+        let mut mirrors = lock(&self.mirrors);
+        let id = solve.id.clone();
+        let task = tokio::spawn(Arc::clone(self).mirror(solve, Arc::clone(&wake)));
+        mirrors.insert(
+            id,
+            Mirror {
+                wake,
+                task: task.abort_handle(),
+            },
+        );
+    }
+
+    async fn mirror(self: Arc<Self>, solve: Arc<Solve>, wake: Arc<Notify>) {
+        while !solve.is_done() {
+            match self.log.read_from(&solve.id, solve.len()).await {
+                Ok(records) => records.into_iter().for_each(|r| solve.apply(r)),
+                Err(e) => {
+                    if Instant::now() > solve.deadline + MIRROR_GIVE_UP {
+                        tracing::error!(conflict_id = %solve.id, error = %e,
+                            "no word from the event store past the deadline; stream ended");
+                        let json = serde_json::json!({
+                            "message": "the event store is unreachable; the best advisory so far stands"
+                        });
+                        solve.apply(Record::Event(Event::Error(json.to_string().into())));
+                        solve.close(DoneReason::Error);
+                        break;
+                    }
+                }
+            }
+            if solve.is_done() {
+                break;
+            }
+            tokio::select! {
+                () = wake.notified() => {}
+                () = tokio::time::sleep(MIRROR_POLL) => {}
+            }
+        }
+        lock(&self.mirrors).remove(&solve.id);
+    }
+
+    /// Stops mirroring `id` (this replica takes it over).
+    fn stop_mirror(&self, id: &str) {
+        if let Some(m) = lock(&self.mirrors).remove(id) {
+            m.task.abort();
+        }
+    }
+
+    /// A local solve from the store's record of its request (no events yet).
+    fn solve_of(id: &str, meta: &Meta) -> Solve {
+        let age = Duration::from_millis(unix_ms_now().saturating_sub(meta.arrived_unix_ms));
+        let now = Instant::now();
+        let arrived = now.checked_sub(age).unwrap_or(now);
+        Solve::new(id.to_string(), arrived, meta.deadline_s)
+    }
+
+    /// The solve `id`, from the registry or else from the store (then mirrored here).
+    pub async fn find(self: &Arc<Self>, id: &str) -> Result<Option<Arc<Solve>>, StoreError> {
+        if let Some(s) = self.registry.get(id) {
+            return Ok(Some(s));
+        }
+        let Some(meta) = self.log.meta(id).await? else {
+            return Ok(None);
+        };
+        let solve = Arc::new(Self::solve_of(id, &meta));
+        for r in self.log.read_from(id, 0).await? {
+            solve.apply(r);
+        }
+        let (kept, inserted) = self.registry.insert_mirror(solve);
+        if inserted && !kept.is_done() {
+            self.follow(Arc::clone(&kept));
+        }
+        Ok(Some(kept))
+    }
+
+    /// Asks whoever runs `id` to stop it; false when the store does not know `id`.
+    pub async fn cancel(&self, id: &str) -> Result<bool, StoreError> {
+        let keep = Duration::from_secs_f64(self.deadline_max_s) + self.retain;
+        self.log.cancel(id, keep).await
+    }
+
+    /// Starts the replica's background tasks: the health check, the subscription, the scan.
+    pub fn start(self: &Arc<Self>) -> Vec<JoinHandle<()>> {
+        vec![
+            tokio::spawn(Arc::clone(self).watch_health()),
+            tokio::spawn(Arc::clone(self).listen()),
+            tokio::spawn(Arc::clone(self).scan()),
+        ]
+    }
+
+    async fn watch_health(self: Arc<Self>) {
+        let mut was_ok = None;
+        loop {
+            let ok = self.log.ping().await.is_ok();
+            if was_ok != Some(ok) {
+                if ok {
+                    *lock(&self.recovered_at) = Some(Instant::now());
+                    tracing::info!("event store reachable");
+                } else {
+                    tracing::warn!("event store unreachable: not ready, new solves refused");
+                }
+                was_ok = Some(ok);
+            }
+            tokio::time::sleep(PING_EVERY).await;
+        }
+    }
+
+    /// Wakes mirrors when their log grows; stops owned solves cancelled elsewhere.
+    async fn listen(self: Arc<Self>) {
+        loop {
+            if let Ok(ps) = self.log.subscribe().await {
+                // Messages sent while not subscribed are lost: every mirror looks again.
+                for m in lock(&self.mirrors).values() {
+                    m.wake.notify_one();
+                }
+                let mut messages = ps.into_on_message();
+                while let Some(msg) = messages.next().await {
+                    let Ok(id) = msg.get_payload::<String>() else {
+                        continue;
+                    };
+                    match msg.get_channel_name() {
+                        EVENTS_CHANNEL => {
+                            if let Some(m) = lock(&self.mirrors).get(&id) {
+                                m.wake.notify_one();
+                            }
+                        }
+                        CANCEL_CHANNEL if self.runs_here(&id) => self.cancel_here(&id),
+                        _ => {}
+                    }
+                }
+                tracing::warn!("event store subscription lost");
+            }
+            tokio::time::sleep(Duration::from_millis(200)).await;
+        }
+    }
+
+    fn cancel_here(&self, id: &str) {
+        if let Some(solve) = self.registry.get(id) {
+            if solve.cancel(CancelCause::Delete) {
+                self.metrics.cancelled(CancelCause::Delete);
+                tracing::info!(conflict_id = %id, "solve cancelled by a delete on another replica");
+            }
+        }
+    }
+
+    /// Looks for solves without a lease and takes them over.
+    async fn scan(self: Arc<Self>) {
+        loop {
+            tokio::time::sleep(SCAN_EVERY).await;
+            let settling = lock(&self.recovered_at).is_none_or(|at| at.elapsed() < RECOVERY_GRACE);
+            if self.draining.load(Ordering::Relaxed) || !self.is_healthy() || settling {
+                continue;
+            }
+            let Ok(running) = self.log.running().await else {
+                continue;
+            };
+            let now_ms = unix_ms_now() as f64;
+            for (id, deadline_ms) in running {
+                let overdue = deadline_ms <= now_ms;
+                if self.runs_here(&id) || (!overdue && self.launcher.free_slots() == 0) {
+                    continue;
+                }
+                if let Ok(true) = self.log.claim(&id, &self.owner, LEASE).await {
+                    if let Err(e) = self.take_over(&id).await {
+                        tracing::warn!(conflict_id = %id, error = %e, "takeover failed");
+                        let _ = self.log.release(&id, &self.owner).await;
+                    }
+                }
+            }
+        }
+    }
+
+    /// Resumes `id`, whose lease this replica has just claimed.
+    async fn take_over(self: &Arc<Self>, id: &str) -> anyhow::Result<()> {
+        let meta = self.log.meta(id).await?.ok_or(StoreError::Gone)?;
+        let solve = match self.registry.get(id) {
+            Some(s) => {
+                self.stop_mirror(id);
+                s
+            }
+            None => {
+                let fresh = Arc::new(Self::solve_of(id, &meta));
+                self.registry.insert_mirror(fresh).0
+            }
+        };
+        for r in self.log.read_from(id, solve.len()).await? {
+            solve.apply(r);
+        }
+        let stored = solve.len();
+        solve.take_back();
+        solve.hold_until_durable();
+        if solve.is_done() {
+            // Over already: the journal only drops the lease and the running entry.
+            self.own(solve, stored);
+            return Ok(());
+        }
+        if solve.cancel_cause().is_some() {
+            solve.finish(DoneReason::Cancelled, &self.metrics);
+        } else if Instant::now() >= solve.deadline {
+            solve.finish(DoneReason::Deadline, &self.metrics);
+        } else if let Err(e) = self.resume(&solve, &meta) {
+            solve.hand_over();
+            solve.open_gate();
+            self.follow(Arc::clone(&solve));
+            return Err(e);
+        }
+        tracing::info!(conflict_id = %id, events = stored, "solve taken over");
+        self.own(solve, stored);
+        Ok(())
+    }
+
+    /// Starts the stored request again on `solve`'s log.
+    fn resume(&self, solve: &Arc<Solve>, meta: &Meta) -> anyhow::Result<()> {
+        let limits = Limits {
+            max_aircraft: self.max_aircraft,
+        };
+        let max_deadline_s = meta.deadline_s.max(self.deadline_max_s);
+        let parsed = wire::parse_request(&meta.body, max_deadline_s, &limits);
+        let (request, _, conflict) = match parsed {
+            Ok(p) => p,
+            Err(e) => {
+                // Another version of the service accepted it; this one cannot run it.
+                let json = serde_json::json!({ "message": format!("cannot resume: {e}") });
+                solve.push_event(Event::Error(json.to_string().into()));
+                solve.finish(DoneReason::Error, &self.metrics);
+                return Ok(());
+            }
+        };
+        let job = Job {
+            request,
+            conflict,
+            deadline_s: meta.deadline_s,
+            arrived: solve.arrived,
+            request_id: meta.request_id.clone(),
+        };
+        Ok(self.launcher.resume(job, solve)?)
+    }
+}
