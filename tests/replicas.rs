@@ -1,0 +1,680 @@
+//! Several replicas behind one address (issue 15), with real processes: a `redis-server`
+//! started by the test on a free port of 127.0.0.1 (its own data directory, stopped and
+//! removed afterwards) and three `lumberjack serve --event-store redis://127.0.0.1:PORT`
+//! processes on port 0. Nothing leaves 127.0.0.1.
+//!
+//!     cargo test --release --test replicas                         # the behaviour
+//!     cargo test --release --test replicas -- --ignored --nocapture  # the load test (scripts/store.sh load)
+//!
+//! `redis-server` comes from Debian's package (`scripts/store.sh install`, run by `.ci/run`
+//! and `scripts/test.sh`); without it the tests say so and pass locally, and fail under
+//! `CI=true`. The tests run one at a time (each spends the 2 cores on 20-aircraft solves),
+//! wait with generous limits and assert outcomes: what each stream holds, in what order,
+//! and how it ended. Each replica's log is in the temporary directory, named in failures.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::print_stderr)]
+
+mod common;
+
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::{TcpListener, TcpStream};
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use common::{assert_separated, eventually, example, Received};
+use eventsource_stream::Eventsource;
+use futures_util::{Stream, StreamExt};
+use serde_json::Value;
+
+/// One test at a time: they time deadlines and share two cores.
+static SERIAL: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
+
+/// How long any wait may take before the test fails: generous, for a busy machine.
+const PATIENCE: Duration = Duration::from_secs(60);
+/// Slack on "done by the original deadline": the supervisor's timer fires at the deadline;
+/// on a saturated machine the event may take a little while to be written and read.
+const DEADLINE_SLACK_MS: u64 = 2000;
+
+fn bin() -> &'static str {
+    env!("CARGO_BIN_EXE_lumberjack")
+}
+
+fn free_port() -> u16 {
+    TcpListener::bind("127.0.0.1:0")
+        .expect("a free port")
+        .local_addr()
+        .expect("addr")
+        .port()
+}
+
+fn send_signal(pid: u32, signal: &str) {
+    let ok = Command::new("kill")
+        .args([signal, &pid.to_string()])
+        .status()
+        .expect("kill runs")
+        .success();
+    assert!(ok, "kill {signal} {pid}");
+}
+
+/// A redis-server of the test's own, with append-only persistence in its own directory so
+/// that a stop and restart keeps the data (as the StatefulSet in deploy/ does).
+struct Redis {
+    child: Option<Child>,
+    port: u16,
+    dir: PathBuf,
+}
+
+impl Redis {
+    /// None (with a message) when redis-server is not installed, outside CI.
+    fn start() -> Option<Self> {
+        if Command::new("redis-server")
+            .arg("--version")
+            .output()
+            .is_err()
+        {
+            assert!(
+                std::env::var("CI").is_err(),
+                "redis-server is not installed (scripts/store.sh install)"
+            );
+            eprintln!("skipped: redis-server is not installed (scripts/store.sh install)");
+            return None;
+        }
+        let port = free_port();
+        let dir =
+            std::env::temp_dir().join(format!("lumberjack-redis-{}-{port}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("data directory");
+        let mut redis = Self {
+            child: None,
+            port,
+            dir,
+        };
+        redis.run();
+        Some(redis)
+    }
+
+    fn run(&mut self) {
+        let child = Command::new("redis-server")
+            .args(["--bind", "127.0.0.1", "--port", &self.port.to_string()])
+            .args([
+                "--save",
+                "",
+                "--appendonly",
+                "yes",
+                "--protected-mode",
+                "yes",
+            ])
+            .arg("--dir")
+            .arg(&self.dir)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("redis-server starts");
+        self.child = Some(child);
+        let t0 = Instant::now();
+        while !self.answers() {
+            assert!(t0.elapsed() < PATIENCE, "redis-server does not answer");
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    fn answers(&self) -> bool {
+        let Ok(mut s) = TcpStream::connect(("127.0.0.1", self.port)) else {
+            return false;
+        };
+        let _ = s.set_read_timeout(Some(Duration::from_secs(1)));
+        let mut buf = [0u8; 7];
+        s.write_all(b"PING\r\n").is_ok() && s.read_exact(&mut buf).is_ok() && &buf == b"+PONG\r\n"
+    }
+
+    fn url(&self) -> String {
+        format!("redis://127.0.0.1:{}", self.port)
+    }
+
+    /// SIGTERM (redis writes its append-only file and exits), and waits.
+    fn stop(&mut self) {
+        if let Some(mut c) = self.child.take() {
+            send_signal(c.id(), "-TERM");
+            c.wait().expect("redis-server exits");
+        }
+    }
+
+    fn restart(&mut self) {
+        self.stop();
+        self.run();
+    }
+}
+
+impl Drop for Redis {
+    fn drop(&mut self) {
+        if let Some(c) = self.child.as_mut() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
+
+/// One `lumberjack serve` process.
+struct Replica {
+    child: Child,
+    base: String,
+    log: PathBuf,
+}
+
+impl Replica {
+    fn start(store_url: &str, name: &str) -> Self {
+        let log = std::env::temp_dir().join(format!(
+            "lumberjack-replica-{}-{name}-{}.log",
+            std::process::id(),
+            free_port()
+        ));
+        let mut child = Command::new(bin())
+            .args(["serve", "--listen", "127.0.0.1:0", "--workers", "1"])
+            .args(["--max-concurrent-solves", "4", "--retain-s", "120"])
+            .env("LUMBERJACK_EVENT_STORE", store_url)
+            .env("RUST_LOG", "info")
+            .stdout(Stdio::piped())
+            .stderr(std::fs::File::create(&log).expect("log file"))
+            .spawn()
+            .expect("the server starts");
+        let mut line = String::new();
+        BufReader::new(child.stdout.take().expect("stdout"))
+            .read_line(&mut line)
+            .expect("reads the first line");
+        let base = line
+            .trim()
+            .strip_prefix("listening on ")
+            .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
+            .to_string();
+        Self { child, base, log }
+    }
+
+    fn url(&self, path: &str) -> String {
+        format!("{}{path}", self.base)
+    }
+
+    fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    async fn ready(&self, client: &reqwest::Client) -> bool {
+        client
+            .get(self.url("/readyz"))
+            .send()
+            .await
+            .is_ok_and(|r| r.status() == 200)
+    }
+}
+
+impl Drop for Replica {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+        let _ = std::fs::remove_file(&self.log);
+    }
+}
+
+/// Three replicas on one store, each ready.
+async fn three(redis: &Redis, client: &reqwest::Client) -> [Replica; 3] {
+    let rs = ["a", "b", "c"].map(|n| Replica::start(&redis.url(), n));
+    for r in &rs {
+        let ready = eventually(PATIENCE, || r.ready(client)).await;
+        assert!(ready.is_some(), "{} never ready (log {:?})", r.base, r.log);
+    }
+    rs
+}
+
+/// The paper's 20-aircraft Roundabout (seed 3) as a request, from the CLI.
+fn roundabout_20(deadline_s: f64) -> Value {
+    let out = Command::new(bin())
+        .args(["scenario", "roundabout", "--aircraft", "20", "--seed", "3"])
+        .output()
+        .expect("scenario runs");
+    assert!(out.status.success());
+    let mut v: Value = serde_json::from_slice(&out.stdout).expect("a request document");
+    v["deadline_s"] = deadline_s.into();
+    v
+}
+
+type Events = std::pin::Pin<
+    Box<
+        dyn Stream<
+                Item = Result<
+                    eventsource_stream::Event,
+                    eventsource_stream::EventStreamError<reqwest::Error>,
+                >,
+            > + Send,
+    >,
+>;
+
+fn events_of(resp: reqwest::Response) -> Events {
+    assert_eq!(resp.status(), 200, "an event stream");
+    Box::pin(resp.bytes_stream().eventsource())
+}
+
+/// The next event, within [`PATIENCE`]; None at the end of the stream.
+async fn next_event(stream: &mut Events) -> Option<Received> {
+    let ev = tokio::time::timeout(PATIENCE, stream.next())
+        .await
+        .expect("an event within the patience")?
+        .expect("a valid event");
+    Some(Received {
+        event: ev.event,
+        id: ev.id,
+        data: serde_json::from_str(&ev.data).expect("JSON data"),
+        at: Instant::now(),
+    })
+}
+
+/// Events until the stream ends (after `done`).
+async fn rest_of(stream: &mut Events) -> Vec<Received> {
+    let mut out = Vec::new();
+    while let Some(e) = next_event(stream).await {
+        out.push(e);
+    }
+    out
+}
+
+async fn post_stream(client: &reqwest::Client, r: &Replica, body: &Value) -> reqwest::Response {
+    client
+        .post(r.url("/v1/conflicts"))
+        .header("accept", "text/event-stream")
+        .json(body)
+        .send()
+        .await
+        .expect("post")
+}
+
+async fn post_id(client: &reqwest::Client, r: &Replica, body: &Value) -> String {
+    let resp = client
+        .post(r.url("/v1/conflicts"))
+        .json(body)
+        .send()
+        .await
+        .expect("post");
+    assert_eq!(resp.status(), 201);
+    let v: Value = resp.json().await.expect("json");
+    v["id"].as_str().expect("id").to_string()
+}
+
+async fn events_from(
+    client: &reqwest::Client,
+    r: &Replica,
+    id: &str,
+    after: Option<u64>,
+) -> Events {
+    let mut req = client.get(r.url(&format!("/v1/conflicts/{id}/events")));
+    if let Some(n) = after {
+        req = req.header("last-event-id", n.to_string());
+    }
+    events_of(req.send().await.expect("get events"))
+}
+
+fn seq(e: &Received) -> u64 {
+    e.data["seq"].as_u64().expect("seq")
+}
+
+fn fuel(e: &Received) -> f64 {
+    e.data["extra_fuel_kg"].as_f64().expect("extra fuel")
+}
+
+fn done_of(events: &[Received]) -> &Value {
+    let last = events.last().expect("some events");
+    assert_eq!(last.event, "done", "the stream ends with done: {events:?}");
+    &last.data
+}
+
+fn advisories(events: &[Received]) -> Vec<&Received> {
+    events.iter().filter(|e| e.event == "advisory").collect()
+}
+
+/// Every advisory after `after` up to the end, each once, in order: what a `Last-Event-ID`
+/// replay must give.
+async fn replay(client: &reqwest::Client, r: &Replica, id: &str, after: u64) -> Vec<Received> {
+    let mut s = events_from(client, r, id, Some(after)).await;
+    let events = rest_of(&mut s).await;
+    let seqs: Vec<u64> = advisories(&events).iter().map(|e| seq(e)).collect();
+    let last = done_of(&events)["advisories"].as_u64().expect("count");
+    assert_eq!(
+        seqs,
+        ((after + 1)..=last).collect::<Vec<_>>(),
+        "replay after {after} from {}",
+        r.base
+    );
+    events
+}
+
+macro_rules! need_redis {
+    () => {
+        match Redis::start() {
+            Some(r) => r,
+            None => return,
+        }
+    };
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_solve_posted_to_one_replica_is_read_from_the_others() {
+    let _serial = SERIAL.lock().await;
+    let redis = need_redis!();
+    let client = reqwest::Client::new();
+    let [a, b, c] = three(&redis, &client).await;
+    let body = example("roundabout", 3.0);
+    let id = post_id(&client, &a, &body).await;
+    let (mut from_b, mut from_c) = tokio::join!(
+        events_from(&client, &b, &id, Some(0)),
+        events_from(&client, &c, &id, Some(0))
+    );
+    let (on_b, on_c) = tokio::join!(rest_of(&mut from_b), rest_of(&mut from_c));
+    let done = done_of(&on_b);
+    assert_eq!(done, done_of(&on_c));
+    assert!(["deadline", "exhausted"].contains(&done["reason"].as_str().unwrap_or("")));
+    let n = done["advisories"].as_u64().expect("count");
+    assert!(n >= 1);
+    // The whole log, replayed from either, numbered from 1 without a gap, the same on both.
+    let (all_b, all_c) = tokio::join!(replay(&client, &b, &id, 0), replay(&client, &c, &id, 0));
+    let stored: Vec<&Value> = advisories(&all_b).iter().map(|e| &e.data).collect();
+    assert!(
+        stored
+            == advisories(&all_c)
+                .iter()
+                .map(|e| &e.data)
+                .collect::<Vec<_>>(),
+        "B and C replay the same advisories"
+    );
+    // What each live stream showed is the log's, in order (live, a stream sends the newest
+    // of the advisories it has not sent yet: api/openapi.yaml).
+    for live in [&on_b, &on_c] {
+        let seqs: Vec<u64> = advisories(live).iter().map(|e| seq(e)).collect();
+        assert!(seqs.windows(2).all(|w| w[0] < w[1]), "{seqs:?}");
+        assert_eq!(seqs.last().copied(), Some(n), "the best comes last");
+        for e in advisories(live) {
+            assert!(
+                stored[(seq(e) - 1) as usize] == &e.data,
+                "advisory {}",
+                seq(e)
+            );
+        }
+    }
+    let best = *stored.last().expect("one");
+    assert_separated(&body, best);
+    // The state reads the same everywhere.
+    for r in [&a, &b, &c] {
+        let state: Value = client
+            .get(r.url(&format!("/v1/conflicts/{id}")))
+            .send()
+            .await
+            .expect("get")
+            .json()
+            .await
+            .expect("json");
+        assert_eq!(state["state"], "done", "{}", r.base);
+        assert_eq!(state["advisories"], n, "{}", r.base);
+        assert!(&state["best"] == best, "the best on {}", r.base);
+    }
+    let unknown = client
+        .get(c.url("/v1/conflicts/0123456789abcdef0123456789abcdef"))
+        .send()
+        .await
+        .expect("get");
+    assert_eq!(unknown.status(), 404);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_solve_survives_the_sigkill_of_its_replica() {
+    let _serial = SERIAL.lock().await;
+    let redis = need_redis!();
+    let client = reqwest::Client::new();
+    let [mut a, b, c] = three(&redis, &client).await;
+    let deadline_s = 12.0;
+    let body = roundabout_20(deadline_s);
+    let t0 = Instant::now();
+    let resp = post_stream(&client, &a, &body).await;
+    let location = resp.headers()["location"]
+        .to_str()
+        .expect("ascii")
+        .to_string();
+    let id = location.rsplit('/').next().expect("id").to_string();
+    let mut on_a = events_of(resp);
+    let mut seen = Vec::new();
+    while advisories(&seen).len() < 2 {
+        seen.push(next_event(&mut on_a).await.expect("A streams"));
+    }
+    // Mid-solve: 2 advisories out of the dozens of this 12 s solve.
+    a.child.kill().expect("SIGKILL");
+    a.child.wait().expect("A is gone");
+    drop(on_a);
+    let from_a = advisories(&seen)
+        .iter()
+        .map(|e| (seq(e), fuel(e)))
+        .collect::<Vec<_>>();
+    let (last_seq, best_on_a) = *from_a.last().expect("two");
+
+    let mut on_b = events_from(&client, &b, &id, Some(last_seq)).await;
+    let rest = rest_of(&mut on_b).await;
+    let done = done_of(&rest);
+    let after = advisories(&rest);
+    let seqs: Vec<u64> = after.iter().map(|e| seq(e)).collect();
+    // Live, a stream sends the newest of the advisories it has not sent yet (api/openapi.yaml);
+    // the replays below show that the log itself has every one, without a gap.
+    assert!(
+        seqs.first().is_some_and(|&s| s > last_seq),
+        "B goes on after {last_seq}: {seqs:?}"
+    );
+    assert!(
+        seqs.windows(2).all(|w| w[0] < w[1]),
+        "no duplicate: {seqs:?}"
+    );
+    assert_eq!(seqs.last().copied(), done["advisories"].as_u64());
+    let fuels: Vec<f64> = from_a
+        .iter()
+        .map(|x| x.1)
+        .chain(after.iter().map(|e| fuel(e)))
+        .collect();
+    assert!(
+        fuels.windows(2).all(|w| w[1] <= w[0]),
+        "the best never rises: {fuels:?}"
+    );
+    assert!(
+        after.iter().any(|e| fuel(e) < best_on_a),
+        "improvements continue after the takeover: {fuels:?}"
+    );
+    assert!(
+        ["deadline", "exhausted"].contains(&done["reason"].as_str().unwrap_or("")),
+        "{done}"
+    );
+    let deadline_ms = (deadline_s * 1000.0) as u64;
+    let elapsed_ms = done["elapsed_ms"].as_u64().expect("ms");
+    assert!(
+        elapsed_ms <= deadline_ms + DEADLINE_SLACK_MS,
+        "done at {elapsed_ms} ms"
+    );
+    assert!(t0.elapsed() <= Duration::from_millis(deadline_ms + DEADLINE_SLACK_MS));
+    for e in &after {
+        assert_separated(&body, &e.data);
+    }
+    // The whole log, from either survivor, has no gap and no duplicate, and holds what the
+    // client saw on A as it was sent.
+    let all = replay(&client, &c, &id, 0).await;
+    for e in advisories(&seen) {
+        let stored = advisories(&all)
+            .into_iter()
+            .find(|s| seq(s) == seq(e))
+            .expect("every advisory sent by A is stored");
+        assert!(stored.data == e.data, "advisory {} as sent", seq(e));
+    }
+    replay(&client, &b, &id, last_seq).await;
+    let logs = std::fs::read_to_string(&b.log).unwrap_or_default()
+        + &std::fs::read_to_string(&c.log).unwrap_or_default();
+    assert!(logs.contains("solve taken over"), "B or C took it over");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_delete_on_one_replica_cancels_the_solve_on_another() {
+    let _serial = SERIAL.lock().await;
+    let redis = need_redis!();
+    let client = reqwest::Client::new();
+    let [_a, b, c] = three(&redis, &client).await;
+    let id = post_id(&client, &b, &roundabout_20(15.0)).await;
+    let mut on_b = events_from(&client, &b, &id, None).await;
+    loop {
+        let e = next_event(&mut on_b).await.expect("streams");
+        if e.event == "advisory" {
+            break;
+        }
+    }
+    let sent = Instant::now();
+    let resp = client
+        .delete(c.url(&format!("/v1/conflicts/{id}")))
+        .send()
+        .await
+        .expect("delete");
+    assert_eq!(resp.status(), 204);
+    let rest = rest_of(&mut on_b).await;
+    let latency = sent.elapsed();
+    let done = done_of(&rest);
+    assert_eq!(done["reason"], "cancelled", "{done}");
+    assert!(done["elapsed_ms"].as_u64().expect("ms") < 15_000);
+    eprintln!("cancel across replicas: done on B {latency:?} after the DELETE on C was sent");
+    let log = std::fs::read_to_string(&b.log).unwrap_or_default();
+    assert!(
+        log.contains("cancelled by a delete on another replica"),
+        "B stopped it"
+    );
+    // The state agrees on C, which never ran it.
+    let state: Value = client
+        .get(c.url(&format!("/v1/conflicts/{id}")))
+        .send()
+        .await
+        .expect("get")
+        .json()
+        .await
+        .expect("json");
+    assert_eq!(state["done"]["reason"], "cancelled");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_store_outage_keeps_streams_going_and_refuses_new_solves_until_it_is_back() {
+    let _serial = SERIAL.lock().await;
+    let mut redis = need_redis!();
+    let client = reqwest::Client::new();
+    let [a, b, _c] = three(&redis, &client).await;
+    let body = roundabout_20(8.0);
+    let resp = post_stream(&client, &a, &body).await;
+    let location = resp.headers()["location"]
+        .to_str()
+        .expect("ascii")
+        .to_string();
+    let mut on_a = events_of(resp);
+    let mut seen = Vec::new();
+    while advisories(&seen).is_empty() {
+        seen.push(next_event(&mut on_a).await.expect("A streams"));
+    }
+    redis.stop();
+    // Not ready, and new solves refused with Retry-After, while the store is away.
+    let unready = eventually(PATIENCE, || async {
+        client
+            .get(a.url("/readyz"))
+            .send()
+            .await
+            .is_ok_and(|r| r.status() == 503)
+    })
+    .await;
+    assert!(unready.is_some(), "A says it is not ready");
+    let refused = client
+        .post(a.url("/v1/conflicts"))
+        .json(&example("crossing", 2.0))
+        .send()
+        .await
+        .expect("post");
+    assert_eq!(refused.status(), 503);
+    assert!(refused.headers().contains_key("retry-after"));
+    let problem: Value = refused.json().await.expect("problem");
+    assert!(problem["detail"]
+        .as_str()
+        .unwrap_or("")
+        .contains("event store"));
+    // The stream A owns goes on from memory to its end.
+    seen.extend(rest_of(&mut on_a).await);
+    let done = done_of(&seen).clone();
+    assert!(["deadline", "exhausted"].contains(&done["reason"].as_str().unwrap_or("")));
+    let seqs: Vec<u64> = advisories(&seen).iter().map(|e| seq(e)).collect();
+    assert!(seqs.windows(2).all(|w| w[0] < w[1]), "{seqs:?}");
+    assert!(
+        seqs.len() >= 2,
+        "advisories kept coming during the outage: {seqs:?}"
+    );
+
+    redis.restart();
+    let ready = eventually(PATIENCE, || a.ready(&client)).await;
+    assert!(ready.is_some(), "A is ready again");
+    assert!(eventually(PATIENCE, || b.ready(&client)).await.is_some());
+    // Nothing A sent was lost: once back, the store has all of it, and B serves it.
+    let id = location.rsplit('/').next().expect("id");
+    let stored = eventually(PATIENCE, || async {
+        let Ok(r) = client.get(b.url(&location)).send().await else {
+            return false;
+        };
+        let v: Value = r.json().await.unwrap_or_default();
+        v["state"] == "done" && v["advisories"] == done["advisories"]
+    })
+    .await;
+    assert!(stored.is_some(), "the store caught up with what A sent");
+    let all = replay(&client, &b, id, 0).await;
+    for e in advisories(&seen) {
+        let kept = advisories(&all).into_iter().find(|s| seq(s) == seq(e));
+        assert!(
+            kept.map(|k| &k.data) == Some(&e.data),
+            "advisory {}",
+            seq(e)
+        );
+    }
+    // And new solves are taken again.
+    let again = client
+        .post(b.url("/v1/conflicts"))
+        .json(&example("crossing", 1.0))
+        .send()
+        .await
+        .expect("post");
+    assert_eq!(again.status(), 201);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn sigterm_hands_a_running_solve_over_and_its_stream_goes_on() {
+    let _serial = SERIAL.lock().await;
+    let redis = need_redis!();
+    let client = reqwest::Client::new();
+    let [mut a, b, c] = three(&redis, &client).await;
+    let body = roundabout_20(8.0);
+    let mut on_a = events_of(post_stream(&client, &a, &body).await);
+    let mut seen = Vec::new();
+    while advisories(&seen).len() < 2 {
+        seen.push(next_event(&mut on_a).await.expect("A streams"));
+    }
+    let best_before = fuel(advisories(&seen).last().expect("two"));
+    send_signal(a.pid(), "-TERM");
+    seen.extend(rest_of(&mut on_a).await);
+    let done = done_of(&seen);
+    assert!(
+        ["deadline", "exhausted"].contains(&done["reason"].as_str().unwrap_or("")),
+        "not cut short: {done}"
+    );
+    let adv = advisories(&seen);
+    let seqs: Vec<u64> = adv.iter().map(|e| seq(e)).collect();
+    assert!(seqs.windows(2).all(|w| w[0] < w[1]), "{seqs:?}");
+    assert!(
+        adv.iter().any(|e| fuel(e) < best_before),
+        "improved after the hand-over"
+    );
+    let exited = eventually(PATIENCE, || {
+        let gone = a.child.try_wait().is_ok_and(|s| s.is_some());
+        async move { gone }
+    })
+    .await;
+    assert!(exited.is_some(), "A exits once its streams are over");
+    let logs = std::fs::read_to_string(&a.log).unwrap_or_default();
+    assert!(logs.contains("solve handed over"), "{logs}");
+    let others = std::fs::read_to_string(&b.log).unwrap_or_default()
+        + &std::fs::read_to_string(&c.log).unwrap_or_default();
+    assert!(others.contains("solve taken over"));
+}
