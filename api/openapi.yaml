@@ -153,7 +153,9 @@ paths:
               schema:
                 $ref: "#/components/schemas/Problem"
         "503":
-          description: The service is saturated or draining; retry after `Retry-After` seconds.
+          description: |
+            The service is saturated or draining, or (with several replicas) the
+            shared event store cannot be reached; retry after `Retry-After` seconds.
           headers:
             Retry-After:
               description: Seconds to wait before retrying (when saturated, until the first running solve reaches its deadline).
@@ -189,6 +191,19 @@ paths:
             application/problem+json:
               schema:
                 $ref: "#/components/schemas/Problem"
+        "503":
+          description: The shared event store (several replicas) cannot be reached; retry after `Retry-After` seconds.
+          headers:
+            Retry-After:
+              description: Seconds to wait before retrying.
+              required: true
+              schema:
+                type: integer
+                minimum: 1
+          content:
+            application/problem+json:
+              schema:
+                $ref: "#/components/schemas/Problem"
     delete:
       tags: [conflicts]
       operationId: cancelConflict
@@ -211,6 +226,19 @@ paths:
                 $ref: "#/components/schemas/Problem"
         "404":
           description: Unknown conflict.
+          content:
+            application/problem+json:
+              schema:
+                $ref: "#/components/schemas/Problem"
+        "503":
+          description: The shared event store (several replicas) cannot be reached; retry after `Retry-After` seconds.
+          headers:
+            Retry-After:
+              description: Seconds to wait before retrying.
+              required: true
+              schema:
+                type: integer
+                minimum: 1
           content:
             application/problem+json:
               schema:
@@ -264,6 +292,12 @@ paths:
 
         Closing a `POST` stream before its `done` cancels the solve; closing a
         `GET .../events` stream does not.
+
+        With several replicas on a shared event store (`--event-store`), any
+        replica serves any conflict, and an event is sent once the store holds
+        it: a client whose replica went away reconnects to any other with
+        `Last-Event-ID` and gets every advisory after it, numbered on from the
+        same sequence by whichever replica took the solve over.
       parameters:
         - name: Last-Event-ID
           in: header
@@ -287,6 +321,19 @@ paths:
                 $ref: "#/components/schemas/Problem"
         "404":
           description: Unknown conflict.
+          content:
+            application/problem+json:
+              schema:
+                $ref: "#/components/schemas/Problem"
+        "503":
+          description: The shared event store (several replicas) cannot be reached; retry after `Retry-After` seconds.
+          headers:
+            Retry-After:
+              description: Seconds to wait before retrying.
+              required: true
+              schema:
+                type: integer
+                minimum: 1
           content:
             application/problem+json:
               schema:
@@ -357,7 +404,7 @@ paths:
               schema:
                 type: string
         "503":
-          description: Not ready (draining); body `draining`.
+          description: Not ready; body `draining`, or `event store unreachable` (several replicas, store down).
           content:
             text/plain:
               schema:

@@ -26,6 +26,8 @@ json_field() {
 
 echo "test.sh: installing dependencies"
 bash scripts/install-deps.sh
+# redis-server, for tests/replicas.rs (several replicas on a shared event store).
+bash scripts/store.sh install
 
 echo "test.sh: cargo test --release --workspace --all-targets"
 cargo test --release --workspace --all-targets

@@ -678,3 +678,175 @@ async fn sigterm_hands_a_running_solve_over_and_its_stream_goes_on() {
         + &std::fs::read_to_string(&c.log).unwrap_or_default();
     assert!(others.contains("solve taken over"));
 }
+
+/// What one solve of the load test saw.
+#[derive(Debug, Default)]
+struct Outcome {
+    status: u16,
+    first_advisory_ms: Option<f64>,
+    /// `done` as the client saw it, minus the deadline counted from before the POST.
+    overrun_ms: Option<f64>,
+    reason: String,
+    /// Advisories the live stream showed that the store's replay lacks or holds otherwise,
+    /// plus gaps in the replay's numbering.
+    lost: usize,
+    error_events: usize,
+}
+
+fn percentile(values: &[f64], p: f64) -> f64 {
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    let k = ((p / 100.0) * (v.len() - 1) as f64).round() as usize;
+    v[k.min(v.len() - 1)]
+}
+
+/// One solve: POST a stream to `to`, read it to `done`, then compare with the store's
+/// replay from `check`.
+async fn one_solve(client: reqwest::Client, to: String, check: String, body: Value) -> Outcome {
+    let deadline_ms = body["deadline_s"].as_f64().unwrap_or(3.0) * 1000.0;
+    let t0 = Instant::now();
+    let resp = client
+        .post(format!("{to}/v1/conflicts"))
+        .header("accept", "text/event-stream")
+        .json(&body)
+        .send()
+        .await
+        .expect("post");
+    let mut out = Outcome {
+        status: resp.status().as_u16(),
+        ..Outcome::default()
+    };
+    if out.status != 200 {
+        return out;
+    }
+    let location = resp.headers()["location"]
+        .to_str()
+        .expect("ascii")
+        .to_string();
+    let live = rest_of(&mut events_of(resp)).await;
+    let ms = |e: &Received| e.at.duration_since(t0).as_secs_f64() * 1000.0;
+    out.first_advisory_ms = live.iter().find(|e| e.event == "advisory").map(ms);
+    out.error_events = live.iter().filter(|e| e.event == "error").count();
+    if let Some(done) = live.last().filter(|e| e.event == "done") {
+        out.reason = done.data["reason"].as_str().unwrap_or("").to_string();
+        if out.reason == "deadline" {
+            out.overrun_ms = Some(ms(done) - deadline_ms);
+        }
+    }
+    let replayed = client
+        .get(format!("{check}{location}/events"))
+        .header("last-event-id", "0")
+        .send()
+        .await
+        .expect("replay");
+    let stored = rest_of(&mut events_of(replayed)).await;
+    let stored_adv = advisories(&stored);
+    let gaps = stored_adv
+        .iter()
+        .enumerate()
+        .filter(|(k, e)| seq(e) != *k as u64 + 1)
+        .count();
+    let missing = advisories(&live)
+        .iter()
+        .filter(|e| {
+            stored_adv
+                .get((seq(e) as usize).wrapping_sub(1))
+                .is_none_or(|s| s.data != e.data)
+        })
+        .count();
+    out.lost = gaps + missing;
+    out
+}
+
+/// The bounded load test through three replicas: `LUMBERJACK_STORE_LOAD_SOLVES` (100)
+/// solves of the built-in examples (3 s deadlines) started at an even pace over
+/// `LUMBERJACK_STORE_LOAD_SECONDS` (60), each POSTed to the next replica in turn and, once
+/// done, replayed from another replica and compared with what its client saw live. Only
+/// 127.0.0.1; ends by itself. Run by `scripts/store.sh load`; the figures are in
+/// docs/reliability.md.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "a minute of load: scripts/store.sh load"]
+async fn load_through_three_replicas() {
+    let _serial = SERIAL.lock().await;
+    let redis = need_redis!();
+    let client = reqwest::Client::new();
+    let replicas = three(&redis, &client).await;
+    let env = |k: &str, d: u64| {
+        std::env::var(k)
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(d)
+    };
+    let solves = env("LUMBERJACK_STORE_LOAD_SOLVES", 100) as usize;
+    let seconds = env("LUMBERJACK_STORE_LOAD_SECONDS", 60);
+    let pace = Duration::from_secs(seconds) / solves.max(1) as u32;
+    let names = ["crossing", "roundabout", "head-on", "overtake"];
+    let started = Instant::now();
+    let mut tasks = Vec::new();
+    for k in 0..solves {
+        tokio::time::sleep_until(tokio::time::Instant::from_std(started + pace * k as u32)).await;
+        let to = replicas[k % 3].base.clone();
+        let check = replicas[(k + 1) % 3].base.clone();
+        let body = example(names[k % names.len()], 3.0);
+        tasks.push(tokio::spawn(one_solve(client.clone(), to, check, body)));
+    }
+    let mut outcomes = Vec::new();
+    for t in tasks {
+        outcomes.push(
+            tokio::time::timeout(PATIENCE, t)
+                .await
+                .expect("in time")
+                .expect("no panic"),
+        );
+    }
+    let admitted: Vec<&Outcome> = outcomes.iter().filter(|o| o.status == 200).collect();
+    let refused = outcomes.iter().filter(|o| o.status == 503).count();
+    let first: Vec<f64> = admitted
+        .iter()
+        .filter_map(|o| o.first_advisory_ms)
+        .collect();
+    let overrun: Vec<f64> = admitted.iter().filter_map(|o| o.overrun_ms).collect();
+    let lost: usize = admitted.iter().map(|o| o.lost).sum();
+    let mut reasons = std::collections::BTreeMap::new();
+    for o in &admitted {
+        *reasons.entry(o.reason.as_str()).or_insert(0) += 1;
+    }
+    eprintln!(
+        "load through 3 replicas: {solves} solves over {seconds} s ({:.1} s): admitted {}, refused {refused}, reasons {reasons:?}",
+        started.elapsed().as_secs_f64(),
+        admitted.len()
+    );
+    eprintln!(
+        "first advisory (client, from before the POST): p50 {:.1} ms, p99 {:.1} ms, max {:.1} ms",
+        percentile(&first, 50.0),
+        percentile(&first, 99.0),
+        percentile(&first, 100.0)
+    );
+    eprintln!(
+        "deadline overrun (done seen by the client minus the deadline, {} deadline-bound): p50 {:.1} ms, p99 {:.1} ms, max {:.1} ms",
+        overrun.len(),
+        percentile(&overrun, 50.0),
+        percentile(&overrun, 99.0),
+        percentile(&overrun, 100.0)
+    );
+    eprintln!("events lost: {lost}");
+    assert!(
+        outcomes.iter().all(|o| [200, 503].contains(&o.status)),
+        "only streams and refusals"
+    );
+    assert_eq!(
+        lost, 0,
+        "every advisory a client saw is in the store, in order"
+    );
+    assert!(admitted
+        .iter()
+        .all(|o| !o.reason.is_empty() && o.error_events == 0));
+    assert_eq!(
+        first.len(),
+        admitted.len(),
+        "every admitted solve sent an advisory"
+    );
+}
