@@ -23,8 +23,9 @@ spec:
         app.kubernetes.io/name: lumberjack
     spec:
       # Longer than the 20 s solve deadline plus margin: on SIGTERM the service turns
-      # /readyz to 503, refuses new solves, lets running streams reach their deadline
-      # (done reason "shutdown" at worst) and exits. No preStop hook is needed.
+      # /readyz to 503, refuses new solves, hands its running solves over to the other
+      # replicas through the event store (their streams on this pod follow the store until
+      # done) and exits. No preStop hook is needed.
       terminationGracePeriodSeconds: 45
       automountServiceAccountToken: false
       securityContext:
@@ -60,6 +61,13 @@ spec:
               value: "2"
             - name: LUMBERJACK_MAX_CONCURRENT_SOLVES
               value: "4"
+            # The event store shared by the replicas (deploy/redis-statefulset.yaml, or a
+            # managed Redis): any pod serves any solve, and a solve survives its pod.
+            - name: LUMBERJACK_EVENT_STORE
+              valueFrom:
+                secretKeyRef:
+                  name: lumberjack-event-store
+                  key: url
             - name: TMPDIR
               value: "/tmp"
           livenessProbe:
@@ -70,7 +78,8 @@ spec:
             periodSeconds: 10
             timeoutSeconds: 3
             failureThreshold: 3
-          # Goes 503 as soon as the pod starts draining (SIGTERM);
+          # Goes 503 as soon as the pod starts draining (SIGTERM), and while the event
+          # store cannot be reached (new solves would be refused);
           # one failure takes the pod out of the Service endpoints within ~2 s.
           readinessProbe:
             httpGet:

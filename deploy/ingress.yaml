@@ -6,6 +6,8 @@
 #   proxy-read-timeout "60"   > the 20 s solve deadline and > the 15 s keep-alive comments
 #   proxy-send-timeout "60"   same, for the client side
 #   proxy-http-version "1.1"  chunked streaming upstream (never HTTP/1.0)
+# No client affinity (no nginx.ingress.kubernetes.io/affinity): the replicas share the
+# event store, so a reconnection with Last-Event-ID may land on any pod.
 # See deploy/README.md. Set a host (and TLS) for your cluster; without one the rule
 # matches every host handled by the nginx ingress class.
 apiVersion: networking.k8s.io/v1

@@ -6,6 +6,8 @@ metadata:
     app.kubernetes.io/name: lumberjack
 spec:
   type: ClusterIP
+  # No client affinity: with the event store any pod serves any solve and any stream.
+  sessionAffinity: None
   selector:
     app.kubernetes.io/name: lumberjack
   ports:

@@ -1,7 +1,9 @@
 //! `deploy/*.yaml` and the `Dockerfile` agree with the service: the probes point at paths the
 //! app really serves with 200, the container port is the one the image exposes and the
 //! service listens on, the environment is accepted by the service's own validation, and the
-//! grace period and proxy timeouts outlast the longest deadline.
+//! grace period and proxy timeouts outlast the longest deadline; the event store shared by
+//! the replicas is wired end to end (Secret -> pods and Redis, Service -> StatefulSet), and
+//! nothing pins a client to one pod.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod common;
@@ -29,16 +31,34 @@ fn container(deployment: &Value) -> &Value {
     &containers[0]
 }
 
+/// A key of a Secret of deploy/ (its `stringData`).
+fn secret_value(name: &str, key: &str) -> String {
+    let secret = manifest("event-store-secret");
+    assert_eq!(secret["kind"], "Secret");
+    assert_eq!(
+        secret["metadata"]["name"], name,
+        "the only Secret is {name}"
+    );
+    secret["stringData"][key]
+        .as_str()
+        .unwrap_or_else(|| panic!("Secret {name} has no {key}"))
+        .to_string()
+}
+
+/// The container's environment, with `secretKeyRef`s resolved from deploy/'s Secret.
 fn env_of(c: &Value) -> Vec<(String, String)> {
     c["env"]
         .as_array()
         .map(|e| {
             e.iter()
                 .map(|v| {
-                    (
-                        v["name"].as_str().unwrap().to_string(),
-                        v["value"].as_str().unwrap_or("").to_string(),
-                    )
+                    let name = v["name"].as_str().unwrap().to_string();
+                    let secret = &v["valueFrom"]["secretKeyRef"];
+                    let value = match secret["name"].as_str() {
+                        Some(s) => secret_value(s, secret["key"].as_str().unwrap()),
+                        None => v["value"].as_str().unwrap_or("").to_string(),
+                    };
+                    (name, value)
                 })
                 .collect()
         })
@@ -67,6 +87,114 @@ fn each_manifest_is_one_resource_of_its_kind() {
         let m = manifest(file);
         assert_eq!(m["kind"], kind, "{file}");
         assert_eq!(m["metadata"]["name"], "lumberjack", "{file}");
+    }
+    for (file, kind, name) in [
+        ("redis-statefulset", "StatefulSet", "lumberjack-redis"),
+        ("redis-service", "Service", "lumberjack-redis"),
+        ("event-store-secret", "Secret", "lumberjack-event-store"),
+    ] {
+        let m = manifest(file);
+        assert_eq!(m["kind"], kind, "{file}");
+        assert_eq!(m["metadata"]["name"], name, "{file}");
+    }
+}
+
+/// `redis://[:PASSWORD@]HOST:PORT[/DB]` into its password, host and port.
+fn redis_url_parts(url: &str) -> (Option<String>, String, u64) {
+    let rest = url.strip_prefix("redis://").expect("a redis:// URL");
+    let (auth, host_port) = match rest.rsplit_once('@') {
+        Some((a, h)) => (Some(a.trim_start_matches(':').to_string()), h),
+        None => (None, rest),
+    };
+    let host_port = host_port.split('/').next().unwrap();
+    let (host, port) = host_port.rsplit_once(':').expect("a port");
+    (auth, host.to_string(), port.parse().unwrap())
+}
+
+#[test]
+fn the_replicas_share_the_event_store_of_deploy() {
+    let d = manifest("deployment");
+    let c = container(&d);
+    let store = &c["env"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|v| v["name"] == "LUMBERJACK_EVENT_STORE")
+        .expect("the pods are given the event store")["valueFrom"]["secretKeyRef"];
+    assert_eq!(
+        store["name"], "lumberjack-event-store",
+        "the URL comes from the Secret"
+    );
+    let url = secret_value("lumberjack-event-store", store["key"].as_str().unwrap());
+    let (password, host, port) = redis_url_parts(&url);
+
+    let svc = manifest("redis-service");
+    assert_eq!(
+        host, svc["metadata"]["name"],
+        "the URL names the Redis Service"
+    );
+    let sp = &svc["spec"]["ports"][0];
+    assert_eq!(sp["port"].as_u64(), Some(port), "and its port");
+
+    let sts = manifest("redis-statefulset");
+    assert_eq!(sts["spec"]["serviceName"], svc["metadata"]["name"]);
+    let labels = &sts["spec"]["template"]["metadata"]["labels"];
+    for (k, v) in svc["spec"]["selector"].as_object().unwrap() {
+        assert_eq!(&labels[k], v, "the Service selects the Redis pod");
+    }
+    let redis = container(&sts);
+    let cport = redis["ports"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == sp["targetPort"])
+        .expect("the Service's target port");
+    assert_eq!(cport["containerPort"].as_u64(), Some(port));
+    let args: Vec<&str> = redis["args"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| a.as_str().unwrap())
+        .collect();
+    let arg = |flag: &str| {
+        args.iter()
+            .position(|a| *a == flag)
+            .and_then(|i| args.get(i + 1))
+            .copied()
+    };
+    // A store restart keeps what the replicas wrote.
+    assert_eq!(arg("--appendonly"), Some("yes"));
+    assert!(
+        sts["spec"]["volumeClaimTemplates"][0]["metadata"]["name"]
+            == redis["volumeMounts"][0]["name"]
+            && redis["volumeMounts"][0]["mountPath"] == "/data",
+        "the append-only file is on the claimed volume"
+    );
+    // Keys are never evicted behind a running solve's back (they expire on their own).
+    assert_eq!(arg("--maxmemory-policy"), Some("noeviction"));
+    // The password Redis requires is the one in the pods' URL.
+    assert_eq!(arg("--requirepass"), Some("$(REDIS_PASSWORD)"));
+    let redis_env = env_of(redis);
+    let required = &redis_env
+        .iter()
+        .find(|(k, _)| k == "REDIS_PASSWORD")
+        .expect("REDIS_PASSWORD")
+        .1;
+    assert_eq!(password.as_deref(), Some(required.as_str()));
+}
+
+#[test]
+fn nothing_pins_a_client_to_one_pod() {
+    let svc = manifest("service");
+    let affinity = svc["spec"]["sessionAffinity"].as_str().unwrap_or("None");
+    assert_eq!(affinity, "None", "Service sessionAffinity");
+    let ing = manifest("ingress");
+    let annotations = ing["metadata"]["annotations"].as_object().unwrap();
+    for key in annotations.keys() {
+        assert!(
+            !key.contains("affinity") && !key.contains("upstream-hash-by"),
+            "the Ingress pins clients: {key}"
+        );
     }
 }
 
