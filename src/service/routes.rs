@@ -420,7 +420,7 @@ struct ConflictState<'a> {
     elapsed_ms: u64,
     deadline_s: f64,
     advisories: u64,
-    best: Option<serde_json::Value>,
+    best: Option<Box<serde_json::value::RawValue>>,
     done: Option<&'a DoneDto>,
 }
 
@@ -437,7 +437,7 @@ async fn get_conflict(State(st): State<AppState>, Param(id): Param) -> Result<Re
             // The advisory as sent (opaque JSON: a mirrored one comes from the store).
             best: log
                 .visible_latest()
-                .and_then(|a| serde_json::from_str(&a.json).ok()),
+                .and_then(|a| serde_json::value::RawValue::from_string(a.json.clone()).ok()),
             done,
         })
     });

@@ -86,8 +86,9 @@ pub struct Store {
     retain: Duration,
     deadline_max_s: f64,
     max_aircraft: usize,
-    /// Solves run here, with the switch that hands each over.
-    owned: Mutex<HashMap<String, watch::Sender<bool>>>,
+    /// Solves run here, with the switch that hands each over (its journal holds it too, so
+    /// that the switch outlives any change to this map).
+    owned: Mutex<HashMap<String, Arc<watch::Sender<bool>>>>,
     mirrors: Mutex<HashMap<String, Mirror>>,
     draining: AtomicBool,
     /// When the store answered again after not answering.
@@ -185,12 +186,13 @@ impl Store {
     /// Starts the journal of a solve run here, whose first `durable` events the store holds.
     fn own(self: &Arc<Self>, solve: Arc<Solve>, durable: usize) {
         let (switch, handover) = watch::channel(false);
+        let switch = Arc::new(switch);
         let mut owned = lock(&self.owned);
         if self.draining.load(Ordering::Relaxed) {
             switch.send_replace(true);
         }
-        owned.insert(solve.id.clone(), switch);
-        tokio::spawn(Arc::clone(self).journal(solve, durable, handover));
+        owned.insert(solve.id.clone(), Arc::clone(&switch));
+        tokio::spawn(Arc::clone(self).journal(solve, durable, (switch, handover)));
     }
 
     /// Writes a solve's log to the store as it grows, renews its lease, hands it over when
@@ -199,7 +201,7 @@ impl Store {
         self: Arc<Self>,
         solve: Arc<Solve>,
         mut durable: usize,
-        mut handover: watch::Receiver<bool>,
+        (_switch, mut handover): (Arc<watch::Sender<bool>>, watch::Receiver<bool>),
     ) {
         let id = solve.id.clone();
         let mut rx = solve.subscribe();
