@@ -758,6 +758,11 @@ async fn one_solve(client: reqwest::Client, to: String, check: String, body: Val
         })
         .count();
     out.lost = gaps + missing;
+    if out.lost > 0 {
+        let live_seqs: Vec<u64> = advisories(&live).iter().map(|e| seq(e)).collect();
+        let stored_seqs: Vec<u64> = stored_adv.iter().map(|e| seq(e)).collect();
+        eprintln!("{location}: live {live_seqs:?}, replayed from {check} {stored_seqs:?}");
+    }
     out
 }
 
@@ -833,6 +838,17 @@ async fn load_through_three_replicas() {
         percentile(&overrun, 100.0)
     );
     eprintln!("events lost: {lost}");
+    if lost > 0 {
+        for r in &replicas {
+            let log = std::fs::read_to_string(&r.log).unwrap_or_default();
+            for line in log
+                .lines()
+                .filter(|l| l.contains("WARN") || l.contains("ERROR"))
+            {
+                eprintln!("{}: {line}", r.base);
+            }
+        }
+    }
     assert!(
         outcomes.iter().all(|o| [200, 503].contains(&o.status)),
         "only streams and refusals"

@@ -144,12 +144,14 @@ if count > 0 then redis.call('PUBLISH', 'lumberjack:events', ARGV[5]) end
 return {0, n, redis.call('EXISTS', KEYS[5])}
 ";
 
-/// KEYS: lease, meta, running. ARGV: owner, lease ms, id. 1 if the lease is ours now.
+/// KEYS: lease, meta, running. ARGV: owner, lease ms, id. 1 if the lease is ours now: only
+/// for a solve still running (its `done` leaves the set, with its lease, in one append).
 const CLAIM: &str = r"
 if redis.call('EXISTS', KEYS[2]) == 0 then
   redis.call('ZREM', KEYS[3], ARGV[3])
   return 0
 end
+if not redis.call('ZSCORE', KEYS[3], ARGV[3]) then return 0 end
 if redis.call('SET', KEYS[1], ARGV[1], 'NX', 'PX', ARGV[2]) then return 1 end
 return 0
 ";

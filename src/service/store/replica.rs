@@ -406,6 +406,7 @@ impl Store {
         for r in self.log.read_from(id, 0).await? {
             solve.apply(r);
         }
+        // Inserted whole, so that no reader ever starts on a half-loaded log.
         let (kept, inserted) = self.registry.insert_mirror(solve);
         if inserted && !kept.is_done() {
             self.follow(Arc::clone(&kept));
@@ -519,7 +520,11 @@ impl Store {
                 s
             }
             None => {
+                // Filled before it is inserted: a reader never starts on a half-loaded log.
                 let fresh = Arc::new(Self::solve_of(id, &meta));
+                for r in self.log.read_from(id, 0).await? {
+                    fresh.apply(r);
+                }
                 self.registry.insert_mirror(fresh).0
             }
         };
