@@ -186,6 +186,9 @@ paths:
                 $ref: "#/components/schemas/Problem"
         "503":
           description: The service is saturated (every solve slot taken, or not enough of `--memory-limit` left for another solve) or draining; retry after `Retry-After` seconds.
+          description: |
+            The service is saturated or draining, or (with several replicas) the
+            shared event store cannot be reached; retry after `Retry-After` seconds.
           headers:
             Retry-After:
               description: Seconds to wait before retrying (when saturated, until the first running solve reaches its deadline and gives back its slot and memory).
@@ -221,6 +224,19 @@ paths:
             application/problem+json:
               schema:
                 $ref: "#/components/schemas/Problem"
+        "503":
+          description: The shared event store (several replicas) cannot be reached; retry after `Retry-After` seconds.
+          headers:
+            Retry-After:
+              description: Seconds to wait before retrying.
+              required: true
+              schema:
+                type: integer
+                minimum: 1
+          content:
+            application/problem+json:
+              schema:
+                $ref: "#/components/schemas/Problem"
     delete:
       tags: [conflicts]
       operationId: cancelConflict
@@ -243,6 +259,19 @@ paths:
                 $ref: "#/components/schemas/Problem"
         "404":
           description: Unknown conflict.
+          content:
+            application/problem+json:
+              schema:
+                $ref: "#/components/schemas/Problem"
+        "503":
+          description: The shared event store (several replicas) cannot be reached; retry after `Retry-After` seconds.
+          headers:
+            Retry-After:
+              description: Seconds to wait before retrying.
+              required: true
+              schema:
+                type: integer
+                minimum: 1
           content:
             application/problem+json:
               schema:
@@ -296,6 +325,12 @@ paths:
 
         Closing a `POST` stream before its `done` cancels the solve; closing a
         `GET .../events` stream does not.
+
+        With several replicas on a shared event store (`--event-store`), any
+        replica serves any conflict, and an event is sent once the store holds
+        it: a client whose replica went away reconnects to any other with
+        `Last-Event-ID` and gets every advisory after it, numbered on from the
+        same sequence by whichever replica took the solve over.
       parameters:
         - name: Last-Event-ID
           in: header
@@ -319,6 +354,19 @@ paths:
                 $ref: "#/components/schemas/Problem"
         "404":
           description: Unknown conflict.
+          content:
+            application/problem+json:
+              schema:
+                $ref: "#/components/schemas/Problem"
+        "503":
+          description: The shared event store (several replicas) cannot be reached; retry after `Retry-After` seconds.
+          headers:
+            Retry-After:
+              description: Seconds to wait before retrying.
+              required: true
+              schema:
+                type: integer
+                minimum: 1
           content:
             application/problem+json:
               schema:
@@ -389,7 +437,7 @@ paths:
               schema:
                 type: string
         "503":
-          description: Not ready (draining); body `draining`.
+          description: Not ready; body `draining`, or `event store unreachable` (several replicas, store down).
           content:
             text/plain:
               schema:

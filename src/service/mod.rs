@@ -20,6 +20,13 @@
 //! Dependencies point one way: `server` -> `routes` -> `state` -> `pool` -> {`registry`,
 //! `verify`, `job`, `stage`, `metrics`, `config`} -> `memory`; `stage`, `verify`, `error`,
 //! `assets` and `memory` import nothing of the service.
+//! - [`store`]: the event store shared by replicas (`--event-store`): journal, mirrors,
+//!   leases and takeover, cancel across replicas. Absent by default (memory only).
+//! - [`server`]: the socket, timeouts and graceful shutdown. [`assets`]: the display.
+//!
+//! Dependencies point one way: `server` -> `routes` -> `state` -> `store` -> `pool` ->
+//! {`registry`, `verify`, `job`, `stage`, `metrics`, `config`}; `stage`, `verify`, `error` and
+//! `assets` import nothing of the service.
 //!
 //! **Architecture Invariant:** no search runs on a tokio thread; handlers and streams only
 //! read logs and flip flags. **Architecture Invariant:** an advisory reaches a client only
@@ -38,6 +45,7 @@ pub mod server;
 pub mod sse;
 pub mod stage;
 pub mod state;
+pub mod store;
 pub mod verify;
 
 use std::io::Write;

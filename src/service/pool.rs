@@ -192,6 +192,29 @@ impl Launcher {
     /// metrics); on `NoThread` the solve is registered and already `done` with reason
     /// `error`, and nothing is left running.
     pub fn submit(&self, job: Job) -> Result<Arc<Solve>, Refused> {
+        let admitted = self.admit()?;
+        let id = uuid::Uuid::new_v4().simple().to_string();
+        let solve = Arc::new(Solve::new(id, job.arrived, job.deadline_s));
+        self.registry.insert(Arc::clone(&solve));
+        self.start(job, &solve, admitted)?;
+        Ok(solve)
+    }
+
+    /// Runs `job` again for a solve already known here (taken over from the shared store:
+    /// its log holds what the store had, and the new advisories continue its numbering).
+    /// Refused like [`Launcher::submit`]; the solve is left untouched then.
+    pub fn resume(&self, job: Job, solve: &Arc<Solve>) -> Result<(), Refused> {
+        let admitted = self.admit()?;
+        self.start(job, solve, admitted)
+    }
+
+    /// Solve slots free now.
+    pub fn free_slots(&self) -> usize {
+        self.slots.capacity() - self.slots.in_use()
+    }
+
+    /// A slot and the memory reserve of one solve, or why not.
+    fn admit(&self) -> Result<(OwnedSemaphorePermit, Charge), Refused> {
         if *self.stage.borrow() != Stage::Serving {
             self.metrics.refused(RefusedCause::Draining);
             return Err(Refused::Draining);
@@ -211,16 +234,22 @@ impl Launcher {
                 retry_after_s: self.retry_after_s(),
             });
         };
-        let id = uuid::Uuid::new_v4().simple().to_string();
-        let solve = Arc::new(Solve::new(id, job.arrived, job.deadline_s));
-        self.registry.insert(Arc::clone(&solve));
+        Ok((permit, reserve))
+    }
+
+    fn start(
+        &self,
+        job: Job,
+        solve: &Arc<Solve>,
+        (permit, reserve): (OwnedSemaphorePermit, Charge),
+    ) -> Result<(), Refused> {
         let aircraft = job.request.aircraft.len();
         let sink = SolveSink {
-            solve: Arc::clone(&solve),
+            solve: Arc::clone(solve),
             spec: VerifySpec::from_request(&job.request),
             metrics: Arc::clone(&self.metrics),
         };
-        let input = self.input_of(&solve, job.request, job.conflict);
+        let input = self.input_of(solve, job.request, job.conflict);
         let thread = SolveThread {
             runner: Arc::clone(&self.runner.0),
             input,
@@ -231,7 +260,7 @@ impl Launcher {
         match thread.spawn(&job.request_id) {
             Ok(result) => {
                 let supervisor = Supervisor {
-                    solve: Arc::clone(&solve),
+                    solve: Arc::clone(solve),
                     result,
                     permit,
                     metrics: Arc::clone(&self.metrics),
@@ -252,7 +281,7 @@ impl Launcher {
             deadline_s = job.deadline_s,
             "solve admitted"
         );
-        Ok(solve)
+        Ok(())
     }
 
     fn input_of(&self, solve: &Solve, request: ConflictRequest, conflict: Conflict) -> SolveInput {
@@ -717,10 +746,7 @@ mod tests {
         );
         solve.read(|log| {
             assert!(log.advisories >= 1);
-            let fuel: Vec<f64> = log
-                .advisories_after(0)
-                .map(|a| a.dto.extra_fuel_kg)
-                .collect();
+            let fuel: Vec<f64> = log.advisories_after(0).map(|a| a.extra_fuel_kg).collect();
             assert!(fuel.windows(2).all(|w| w[1] <= w[0]), "{fuel:?}");
         });
         assert!(s
