@@ -38,7 +38,7 @@ use lumberjack_core::model::Limits;
 use tokio::sync::{watch, Notify};
 use tokio::task::JoinHandle;
 
-use super::redis_log::{Meta, RedisLog, StoreError, CANCEL_CHANNEL, EVENTS_CHANNEL};
+use super::redis_log::{Appended, Meta, RedisLog, StoreError, CANCEL_CHANNEL, EVENTS_CHANNEL};
 use crate::service::config::Config;
 use crate::service::metrics::{CancelCause, Metrics};
 use crate::service::pool::{Job, Launcher};
@@ -66,6 +66,19 @@ const MIRROR_GIVE_UP: Duration = Duration::from_secs(10);
 const HANDOVER_FLUSH: Duration = Duration::from_secs(2);
 /// `Retry-After` of a POST refused because the store cannot be reached.
 pub const STORE_RETRY_AFTER_S: u64 = 2;
+
+/// What the journal does after an append.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Next {
+    /// Wait for the log to grow (or the next renewal).
+    Wait,
+    /// Try the same append again after a pause.
+    Retry,
+    /// Append again at once, from the corrected position.
+    Again,
+    /// The journal is over.
+    Stop,
+}
 
 /// A mirror's wake-up and its task.
 #[derive(Debug)]
@@ -225,57 +238,14 @@ impl Store {
                         keep,
                     )
                     .await;
-                match result {
-                    Ok(a) => {
-                        renewed = Instant::now();
-                        let finished = done.is_some();
-                        durable = if finished {
-                            a.entries.saturating_sub(1)
-                        } else {
-                            a.entries
-                        };
-                        solve.mark_durable(durable, finished);
-                        if a.cancel_requested && solve.cancel(CancelCause::Delete) {
-                            self.metrics.cancelled(CancelCause::Delete);
-                            tracing::info!(conflict_id = %id, "solve cancelled through the store");
-                        }
-                        if finished {
-                            break;
-                        }
-                    }
-                    Err(StoreError::Unreachable(e)) => {
-                        if solve.read(|log| log.gate) != Gate::Open {
-                            tracing::warn!(conflict_id = %id, error = %e,
-                                "event store unreachable: serving this solve from memory");
-                        }
-                        solve.open_gate();
-                        if Instant::now() > solve.deadline + self.retain {
-                            // Forgotten by now anyway: nothing left to write for.
-                            break;
-                        }
+                match self.after_append(&solve, &mut durable, done.is_some(), result) {
+                    Next::Wait => renewed = Instant::now(),
+                    Next::Retry => {
                         tokio::time::sleep(RETRY_EVERY).await;
                         continue;
                     }
-                    Err(StoreError::Lost { held }) => {
-                        // The store restarted without its data: write it again from memory.
-                        tracing::warn!(conflict_id = %id, held, durable,
-                            "event store lost entries; writing them again");
-                        solve.open_gate();
-                        durable = held;
-                        continue;
-                    }
-                    Err(StoreError::LeaseLost) => {
-                        tracing::warn!(conflict_id = %id, "lease taken by another replica; following it");
-                        solve.hand_over();
-                        solve.truncate_to(durable);
-                        self.follow(Arc::clone(&solve));
-                        break;
-                    }
-                    Err(e) => {
-                        tracing::error!(conflict_id = %id, error = %e, "solve no longer journaled");
-                        solve.open_gate();
-                        break;
-                    }
+                    Next::Again => continue,
+                    Next::Stop => break,
                 }
             }
             tokio::select! {
@@ -285,6 +255,70 @@ impl Store {
             }
         }
         lock(&self.owned).remove(&id);
+    }
+
+    /// What an append's result means for the journal: the store's count, a cancel asked
+    /// for elsewhere, an outage (serve from memory and retry), a store that lost entries
+    /// (write them again), a lease lost (follow the new owner).
+    fn after_append(
+        self: &Arc<Self>,
+        solve: &Arc<Solve>,
+        durable: &mut usize,
+        sent_done: bool,
+        result: Result<Appended, StoreError>,
+    ) -> Next {
+        let id = &solve.id;
+        match result {
+            Ok(a) => {
+                *durable = if sent_done {
+                    a.entries.saturating_sub(1)
+                } else {
+                    a.entries
+                };
+                solve.mark_durable(*durable, sent_done);
+                if a.cancel_requested && solve.cancel(CancelCause::Delete) {
+                    self.metrics.cancelled(CancelCause::Delete);
+                    tracing::info!(conflict_id = %id, "solve cancelled through the store");
+                }
+                if sent_done {
+                    Next::Stop
+                } else {
+                    Next::Wait
+                }
+            }
+            Err(StoreError::Unreachable(e)) => {
+                if solve.read(|log| log.gate) != Gate::Open {
+                    tracing::warn!(conflict_id = %id, error = %e,
+                        "event store unreachable: serving this solve from memory");
+                }
+                solve.open_gate();
+                if Instant::now() > solve.deadline + self.retain {
+                    // Forgotten by now anyway: nothing left to write for.
+                    return Next::Stop;
+                }
+                Next::Retry
+            }
+            Err(StoreError::Lost { held }) => {
+                // The store restarted without its data: write it again from memory.
+                tracing::warn!(conflict_id = %id, held, durable = *durable,
+                    "event store lost entries; writing them again");
+                solve.open_gate();
+                *durable = held;
+                Next::Again
+            }
+            Err(StoreError::LeaseLost) => {
+                tracing::warn!(conflict_id = %id, "lease taken by another replica; following it");
+                solve.hand_over();
+                solve.truncate_to(*durable);
+                self.follow(Arc::clone(solve));
+                Next::Stop
+            }
+            Err(e) => {
+                tracing::error!(conflict_id = %id, error = %e, "solve no longer journaled");
+                solve.open_gate();
+                Next::Stop
+            }
+        }
     }
 
     /// Stops running `solve` here: the driver stops, the store gets what the log has, the
