@@ -53,11 +53,6 @@ fn env_of(c: &Value) -> Vec<(String, String)> {
         .as_array()
         .map(|e| {
             e.iter()
-                .filter_map(|v| {
-                    Some((
-                        v["name"].as_str().unwrap().to_string(),
-                        v["value"].as_str()?.to_string(),
-                    ))
                 .map(|v| {
                     let name = v["name"].as_str().unwrap().to_string();
                     let secret = &v["valueFrom"]["secretKeyRef"];
