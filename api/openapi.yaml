@@ -233,7 +233,7 @@ paths:
         | event      | `data` schema   | `id:`        | meaning |
         |------------|-----------------|--------------|---------|
         | `advisory` | `Advisory`      | its `seq`    | a new best advisory (strictly better than the previous one) |
-        | `progress` | `ProgressEvent` | none         | a discretisation of the search started, finished or was abandoned |
+        | `progress` | `ProgressEvent` | none         | a discretisation of the search started, got its lower bound (`bounded`), finished or was abandoned |
         | `done`     | `DoneEvent`     | none         | the search is over (`reason`); the stream ends after it |
         | `error`    | `ErrorEvent`    | none         | an internal error of the search (the stream may then end with `done`) |
 
@@ -590,7 +590,7 @@ components:
     ConflictState:
       type: object
       additionalProperties: false
-      required: [id, state, elapsed_ms, deadline_s, advisories, best, done]
+      required: [id, state, elapsed_ms, deadline_s, advisories, best, done, bound]
       properties:
         id:
           type: string
@@ -615,6 +615,11 @@ components:
           description: The `done` event once the search is over, null while running.
           anyOf:
             - $ref: "#/components/schemas/DoneEvent"
+            - type: "null"
+        bound:
+          description: The latest lower bound a `progress` event carried, its gap against `best`; null until one is known.
+          anyOf:
+            - $ref: "#/components/schemas/RungBound"
             - type: "null"
     Discretisation:
       type: object
@@ -647,7 +652,12 @@ components:
           description: Time since the request's arrival when the advisory was found.
         solver:
           type: string
-          enum: [greedy, exact, direct]
+          enum: [greedy, exact, direct, lns]
+          description: |
+            What found it: `greedy`, `exact` (the exact search of `discretisation`),
+            `direct` (the direct flights are already separated), `lns` (the
+            large-neighbourhood search that improves an answer of a discretisation the
+            exact search cannot close, from 10 aircraft).
         discretisation:
           $ref: "#/components/schemas/Discretisation"
         proven_optimal:
@@ -769,11 +779,14 @@ components:
       type: object
       description: Data of the `progress` SSE event.
       additionalProperties: false
-      required: [phase, discretisation, elapsed_ms, trajectories, nodes, compat_checks, improved, reason]
+      required: [phase, discretisation, elapsed_ms, trajectories, nodes, compat_checks, improved, reason, bound]
       properties:
         phase:
           type: string
-          enum: [started, finished, abandoned]
+          enum: [started, bounded, finished, abandoned]
+          description: |
+            `bounded`: the discretisation's lower bound is known (`bound`) and its search
+            goes on; `finished`: searched through (`bound` then holds its optimum).
         discretisation:
           $ref: "#/components/schemas/Discretisation"
         elapsed_ms:
@@ -805,6 +818,43 @@ components:
             or search heap would have exceeded the memory budget. `steps`: its step
             budget ran out; only the offline `lumberjack solve` and `bench` set a step
             budget, so the service never sends it.
+        bound:
+          description: On `bounded` and `finished`, how good the best answer is against this discretisation; null otherwise.
+          anyOf:
+            - $ref: "#/components/schemas/RungBound"
+            - type: "null"
+    RungBound:
+      type: object
+      description: |
+        A lower bound of one discretisation's optimum, against the best answer so far. The
+        bound is the exact search's at its root (each aircraft's cheapest trajectory that
+        could still beat the best, plus, over disjoint pairs of aircraft that can conflict,
+        what their cheapest compatible pair costs beyond that), or the discretisation's
+        optimum once searched through; it is capped at the best, so the gap is never
+        negative.
+      additionalProperties: false
+      required: [discretisation, lower_bound_g, floor_g, best_cost_g, gap_g, gap]
+      properties:
+        discretisation:
+          $ref: "#/components/schemas/Discretisation"
+        lower_bound_g:
+          type: integer
+          description: No answer within `discretisation` costs less (grams, as `cost_g`); at most `best_cost_g`.
+        floor_g:
+          type: integer
+          description: Every aircraft's cheapest trajectory in `discretisation`, summed (grams).
+        best_cost_g:
+          type: [integer, "null"]
+          description: The `cost_g` of the best answer the gap is measured against; null before any answer.
+        gap_g:
+          type: [integer, "null"]
+          minimum: 0
+          description: "`best_cost_g - lower_bound_g`: the most the best answer could still fall within `discretisation`."
+        gap:
+          type: [number, "null"]
+          minimum: 0
+          maximum: 1
+          description: "`gap_g` as a fraction of `best_cost_g - floor_g` (the best's cost above the floor); 0 is proven optimal within `discretisation`."
     DoneEvent:
       type: object
       description: Data of the `done` SSE event; also `done` of ConflictState.

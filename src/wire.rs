@@ -4,7 +4,7 @@
 //! [`ConflictSpec`], whose validation gives the semantic errors; core results are turned into
 //! event payloads here.
 
-use lumberjack_core::anytime::{DriverStop, Improvement, Phase, Progress};
+use lumberjack_core::anytime::{DriverStop, Improvement, Phase, Progress, RungBound};
 use lumberjack_core::geometry::{GeoPoint, PointNm};
 use lumberjack_core::model::{
     AircraftSpec, Conflict, ConflictSpec, Limits, ModelSource, Performance, PerformanceModel,
@@ -614,6 +614,8 @@ wire_names! {
     /// What happened to a discretisation: the `phase` of the `progress` event.
     pub enum ProgressPhase {
         Started => "started",
+        /// The discretisation's lower bound is known (`bound`); its search goes on.
+        Bounded => "bounded",
         Finished => "finished",
         /// Given up before it was searched through; `reason` says why.
         Abandoned => "abandoned",
@@ -686,12 +688,54 @@ pub struct ProgressDto {
     pub improved: bool,
     /// Set exactly when `phase` is `abandoned`.
     pub reason: Option<AbandonReason>,
+    /// On `bounded` and `finished`: how good the best answer is against this discretisation.
+    pub bound: Option<RungBoundDto>,
+}
+
+/// A lower bound of one discretisation's optimum against the best answer: the `bound` of a
+/// `progress` event and of `GET /v1/conflicts/{id}`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RungBoundDto {
+    pub discretisation: DiscretisationDto,
+    /// No answer within the discretisation costs less (grams, as `cost_g`); at most
+    /// `best_cost_g`.
+    pub lower_bound_g: i64,
+    /// Every aircraft's cheapest trajectory in the discretisation, summed.
+    pub floor_g: i64,
+    /// The best answer's `cost_g` the gap is measured against; null before any answer.
+    pub best_cost_g: Option<i64>,
+    /// `best_cost_g - lower_bound_g`, never negative.
+    pub gap_g: Option<i64>,
+    /// `gap_g` as a fraction of `best_cost_g - floor_g`, in [0, 1]: 0 is proven optimal
+    /// within the discretisation.
+    pub gap: Option<f64>,
+}
+
+impl RungBoundDto {
+    fn new(discretisation: DiscretisationDto, b: RungBound) -> Self {
+        RungBoundDto {
+            discretisation,
+            lower_bound_g: b.lower_bound_g,
+            floor_g: b.floor_g,
+            best_cost_g: b.best_cost_g,
+            gap_g: b.gap_g(),
+            gap: b.gap(),
+        }
+    }
+
+    /// The same bound against a newer best answer (`GET` shows the gap of the latest).
+    pub fn with_best(&self, best_cost_g: i64) -> Self {
+        let b = RungBound::new(self.lower_bound_g, self.floor_g, self.best_cost_g)
+            .with_best(best_cost_g);
+        Self::new(self.discretisation, b)
+    }
 }
 
 impl From<&Progress> for ProgressDto {
     fn from(p: &Progress) -> Self {
         let (phase, reason) = match p.phase {
             Phase::Started => (ProgressPhase::Started, None),
+            Phase::Bounded => (ProgressPhase::Bounded, None),
             Phase::Finished => (ProgressPhase::Finished, None),
             Phase::Abandoned(r) => (ProgressPhase::Abandoned, Some(r.into())),
         };
@@ -705,6 +749,9 @@ impl From<&Progress> for ProgressDto {
             compat_checks: p.stats.compat_checks,
             improved: p.improved,
             reason,
+            bound: p
+                .bound
+                .map(|b| RungBoundDto::new(p.discretisation.into(), b)),
         }
     }
 }

@@ -189,12 +189,22 @@ fn every_variant_of_every_wire_enum_is_documented() {
             "{schema}.{property}: api/openapi.yaml against the wire enum"
         );
     }
+    // What an advisory's `solver` can name: every producer of the anytime driver.
+    let producers: Vec<String> = lumberjack_core::anytime::Producer::ANYTIME
+        .iter()
+        .map(|p| p.name().to_string())
+        .collect();
+    assert_eq!(
+        documented_enum(&doc, "Advisory", "solver"),
+        producers,
+        "Advisory.solver: api/openapi.yaml against Producer::ANYTIME"
+    );
     // And each documented value validates, null only where the schema says so.
     let s = Schemas::new(&doc);
     let progress = |phase: &str, reason: Value| {
         json!({"phase": phase, "discretisation": {"segments": 1, "max_orders": 1,
                "granularity": 1}, "elapsed_ms": 0, "trajectories": [], "nodes": 0,
-               "compat_checks": 0, "improved": false, "reason": reason})
+               "compat_checks": 0, "improved": false, "reason": reason, "bound": null})
     };
     for r in AbandonReason::ALL {
         s.check("ProgressEvent", &progress("abandoned", json!(r.as_str())));
@@ -202,6 +212,14 @@ fn every_variant_of_every_wire_enum_is_documented() {
     for p in ProgressPhase::ALL {
         s.check("ProgressEvent", &progress(p.as_str(), Value::Null));
     }
+    // A bound validates, and a negative gap does not.
+    let mut bounded = progress("bounded", Value::Null);
+    bounded["bound"] = json!({"discretisation": {"segments": 1, "max_orders": 1,
+        "granularity": 1}, "lower_bound_g": 900, "floor_g": 800, "best_cost_g": 1000,
+        "gap_g": 100, "gap": 0.5});
+    s.check("ProgressEvent", &bounded);
+    bounded["bound"]["gap"] = json!(-0.1);
+    assert!(!s.errors("ProgressEvent", &bounded).is_empty());
     for r in DoneReason::ALL {
         let done = json!({"reason": r.as_str(), "elapsed_ms": 1, "advisories": 0});
         s.check("DoneEvent", &done);
@@ -348,11 +366,24 @@ async fn real_responses_validate_against_their_schemas() {
         events.iter().any(|e| e.event == "advisory")
             && events.iter().any(|e| e.event == "progress")
     );
+    // Finished discretisations carry their bound, never with a negative gap.
+    let bounds: Vec<&Value> = events
+        .iter()
+        .filter(|e| e.event == "progress" && !e.data["bound"].is_null())
+        .map(|e| &e.data["bound"])
+        .collect();
+    assert!(!bounds.is_empty(), "no progress event carried a bound");
+    for b in &bounds {
+        assert!(b["gap_g"].as_i64().unwrap() >= 0 && b["gap"].as_f64().unwrap() >= 0.0);
+        assert!(b["lower_bound_g"].as_i64() <= b["best_cost_g"].as_i64());
+    }
     let resp = app.client.get(&self_url).send().await.unwrap();
     seen.record("get", ONE, &resp);
     let state: Value = resp.json().await.unwrap();
     assert_eq!(state["state"], "done");
     s.check("ConflictState", &state);
+    assert!(state["bound"]["gap"].as_f64().unwrap() >= 0.0, "{state}");
+    assert_eq!(state["bound"]["best_cost_g"], state["best"]["cost_g"]);
     let resp = app.client.delete(&self_url).send().await.unwrap();
     seen.record("delete", ONE, &resp);
     assert_eq!(resp.status(), 204);

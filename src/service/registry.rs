@@ -19,7 +19,7 @@ use std::time::{Duration, Instant};
 use tokio::sync::{watch, Notify};
 
 use super::metrics::{CancelCause, Metrics};
-use crate::wire::{AdvisoryDto, DoneDto, DoneReason, ProgressDto};
+use crate::wire::{AdvisoryDto, DoneDto, DoneReason, ProgressDto, RungBoundDto};
 
 /// Most finished solves kept, whatever `--retain-s` says: bounds memory under a flood of
 /// quick solves.
@@ -57,9 +57,20 @@ pub struct Log {
     pub advisories: u64,
     pub first_extra_fuel_kg: Option<f64>,
     pub done: Option<Done>,
+    /// The latest discretisation bound a progress event carried.
+    pub bound: Option<RungBoundDto>,
 }
 
 impl Log {
+    /// The latest bound against the latest advisory: its gap as of now.
+    pub fn bound_now(&self) -> Option<RungBoundDto> {
+        let bound = self.bound.as_ref()?;
+        Some(match &self.latest {
+            Some(a) => bound.with_best(a.dto.cost_g),
+            None => bound.clone(),
+        })
+    }
+
     /// Advisories with `seq` above `after`, in order.
     pub fn advisories_after(&self, after: u64) -> impl Iterator<Item = &Arc<SentAdvisory>> {
         self.events.iter().filter_map(move |e| match e {
@@ -206,10 +217,19 @@ impl Solve {
     /// log is the one clock of the wire); false once the solve is over.
     pub fn push_progress(&self, mut dto: ProgressDto) -> bool {
         dto.elapsed_ms = self.elapsed_ms();
-        match serde_json::to_string(&dto) {
-            Ok(json) => self.push_event(Event::Progress(json.into())),
-            Err(_) => false,
-        }
+        let Ok(json) = serde_json::to_string(&dto) else {
+            return false;
+        };
+        self.log.send_if_modified(|log| {
+            if log.done.is_some() {
+                return false;
+            }
+            if dto.bound.is_some() {
+                log.bound = dto.bound;
+            }
+            log.events.push(Event::Progress(json.into()));
+            true
+        })
     }
 
     /// Appends a progress or error event; false once the solve is over.

@@ -392,6 +392,8 @@ struct ConflictState<'a> {
     advisories: u64,
     best: Option<&'a AdvisoryDto>,
     done: Option<&'a DoneDto>,
+    /// The latest discretisation bound, its gap against `best`.
+    bound: Option<crate::wire::RungBoundDto>,
 }
 
 async fn get_conflict(State(st): State<AppState>, Param(id): Param) -> Result<Response, ApiError> {
@@ -406,6 +408,7 @@ async fn get_conflict(State(st): State<AppState>, Param(id): Param) -> Result<Re
             advisories: log.advisories,
             best: log.latest.as_ref().map(|a| &a.dto),
             done,
+            bound: log.bound_now(),
         })
     });
     let body = body.map_err(|e| ApiError::Internal(format!("cannot serialise a state: {e}")))?;

@@ -10,6 +10,15 @@
 //!   so the best so far never gets worse.
 //! - Workers take rungs in ladder order. With a step budget instead of a clock, one worker
 //!   runs them in order, so the result is deterministic.
+//! - From [`LNS_MIN_AIRCRAFT`] aircraft, where the exact search cannot close the large rungs
+//!   in seconds, one worker first runs the greedy on the largest rung that fits in memory and
+//!   then the large-neighbourhood search ([`crate::search::lns`]) from it, until the budget
+//!   stops it or it proves that rung's optimum; its improvements go through the same offer
+//!   as every other (labelled [`Producer::Lns`]).
+//! - How good the answer is: each rung's exact search reports its root lower bound as soon
+//!   as it is known (a `Bounded` progress, [`RungBound`]), a finished rung its optimum, and
+//!   the search's rung its optimum when it proves it; the gap to the best so far is never
+//!   negative (the bound is capped at the best).
 //!
 //! This module may use threads (`std::thread::scope`) but no I/O and no async runtime.
 
@@ -19,9 +28,11 @@ use std::sync::Mutex;
 use crate::advisory::Advisory;
 use crate::instance::Instance;
 use crate::model::Conflict;
-use crate::search::exact::{exact_shared, SharedBound};
+use crate::search::exact::{exact_shared_bounded, SharedBound};
 use crate::search::greedy::greedy_best;
+use crate::search::lns::{lns, LnsConfig};
 use crate::search::{Budget, SearchStats, Solution, Solver, StopReason};
+use crate::separation::Separation;
 use crate::trajectory::Discretisation;
 
 /// What produced an advisory.
@@ -30,14 +41,25 @@ pub enum Producer {
     /// The direct flights are already separated: no search, no orders.
     Direct,
     Solver(Solver),
+    /// The large-neighbourhood search ([`crate::search::lns`]).
+    Lns,
 }
 
 impl Producer {
-    /// The name in results and on the wire: `direct`, or the solver's name.
+    /// Every producer of the anytime driver: the names an advisory's `solver` can carry.
+    pub const ANYTIME: [Producer; 4] = [
+        Producer::Solver(Solver::Greedy),
+        Producer::Solver(Solver::Exact),
+        Producer::Direct,
+        Producer::Lns,
+    ];
+
+    /// The name in results and on the wire: `direct`, `lns`, or the solver's name.
     pub fn name(self) -> &'static str {
         match self {
             Producer::Direct => "direct",
             Producer::Solver(s) => s.name(),
+            Producer::Lns => "lns",
         }
     }
 }
@@ -59,8 +81,59 @@ pub struct Improvement {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Phase {
     Started,
+    /// The rung's lower bound is known (the exact search's root, or the optimum the
+    /// large-neighbourhood search proved); its search goes on.
+    Bounded,
     Finished,
     Abandoned(StopReason),
+}
+
+/// How good the best answer is against one rung: a lower bound of that rung's optimum, and
+/// the best cost when it was reported. The bound is capped at the best (a lower value is
+/// still a lower bound), so the gap is never negative.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RungBound {
+    /// No solution of the rung costs less (grams, as `cost_g`).
+    pub lower_bound_g: i64,
+    /// Every aircraft's cheapest trajectory in the rung, summed: where the extra cost of the
+    /// gap is counted from.
+    pub floor_g: i64,
+    /// The best cost so far, `None` before any solution.
+    pub best_cost_g: Option<i64>,
+}
+
+impl RungBound {
+    /// The bound `lower_bound_g` against `best_cost_g`, capped at it.
+    pub fn new(lower_bound_g: i64, floor_g: i64, best_cost_g: Option<i64>) -> Self {
+        Self {
+            lower_bound_g: best_cost_g.map_or(lower_bound_g, |b| lower_bound_g.min(b)),
+            floor_g,
+            best_cost_g,
+        }
+    }
+
+    /// The same bound against a newer best (the best only falls).
+    pub fn with_best(self, best_cost_g: i64) -> Self {
+        Self::new(self.lower_bound_g, self.floor_g, Some(best_cost_g))
+    }
+
+    /// The most the best could still fall within the rung, grams; never negative.
+    pub fn gap_g(&self) -> Option<i64> {
+        self.best_cost_g.map(|b| (b - self.lower_bound_g).max(0))
+    }
+
+    /// [`Self::gap_g`] as a fraction of the best's cost above the floor, in `[0, 1]`: 0 when
+    /// the best is proven optimal within the rung, 1 when the bound says no more than the
+    /// floor.
+    pub fn gap(&self) -> Option<f64> {
+        let (gap_g, best) = (self.gap_g()?, self.best_cost_g?);
+        if gap_g == 0 {
+            return Some(0.0);
+        }
+        // At least `gap_g`, so the fraction stays within [0, 1] whatever the floor.
+        let base = (best - self.floor_g).max(gap_g);
+        Some(gap_g as f64 / base as f64)
+    }
 }
 
 /// A rung's progress report.
@@ -73,6 +146,8 @@ pub struct Progress {
     pub stats: SearchStats,
     /// True when this rung lowered the best cost.
     pub improved: bool,
+    /// On `Bounded` and `Finished`: the rung's lower bound against the best so far.
+    pub bound: Option<RungBound>,
 }
 
 impl Progress {
@@ -83,6 +158,7 @@ impl Progress {
             trajectories: Vec::new(),
             stats: SearchStats::default(),
             improved: false,
+            bound: None,
         }
     }
 }
@@ -151,6 +227,27 @@ pub fn default_ladder() -> Vec<Discretisation> {
     .into_iter()
     .map(|(p, m, g)| Discretisation::new(p, m, g))
     .collect()
+}
+
+/// When a worker runs the large-neighbourhood search.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LnsPolicy {
+    /// Never: the anytime method as before it (the benchmark's baseline).
+    Off,
+    /// From this many aircraft, on the second worker (so never with one worker, nor under a
+    /// step budget).
+    FromAircraft(usize),
+}
+
+/// From this many aircraft the second worker runs the large-neighbourhood search instead of
+/// the greedy sweep. Below it the exact search closes the rungs that matter within the
+/// deadline and a second ladder worker serves better (measured in docs/benchmarks.md).
+pub const LNS_MIN_AIRCRAFT: usize = 10;
+
+impl Default for LnsPolicy {
+    fn default() -> Self {
+        LnsPolicy::FromAircraft(LNS_MIN_AIRCRAFT)
+    }
 }
 
 impl Default for AnytimeConfig {
@@ -233,6 +330,34 @@ impl Driver<'_> {
         }
     }
 
+    /// Reports a lower bound of rung `disc`'s optimum against the best so far.
+    fn bounded(&self, disc: Discretisation, lower_bound_g: i64, sep: &Separation<'_>) {
+        let Ok(best) = self.best.lock() else {
+            return;
+        };
+        let best_g = best.improvement.as_ref().map(|b| b.cost_g);
+        self.sink.progress(&Progress {
+            discretisation: disc,
+            phase: Phase::Bounded,
+            trajectories: (0..sep.aircraft()).map(|i| sep.set(i).len()).collect(),
+            stats: SearchStats::default(),
+            improved: false,
+            bound: Some(RungBound::new(lower_bound_g, floor_g(sep), best_g)),
+        });
+    }
+
+    /// The bound of a rung whose search finished: its optimum below the bound when it found
+    /// one, else the bound itself (nothing cheaper in it); `None` when there was no bound.
+    fn finished_bound(&self, found: Option<i64>, sep: &Separation<'_>) -> Option<RungBound> {
+        let best_g = self
+            .best
+            .lock()
+            .ok()
+            .and_then(|b| b.improvement.as_ref().map(|i| i.cost_g));
+        let lb = found.or_else(|| Some(self.bound.get()).filter(|&b| b < i64::MAX))?;
+        Some(RungBound::new(lb, floor_g(sep), best_g))
+    }
+
     fn finish(self, stop: DriverStop) -> AnytimeResult {
         let best = self.best.into_inner().unwrap_or_default();
         let stop = if stop == DriverStop::Exhausted && best.improvement.is_none() {
@@ -248,10 +373,29 @@ impl Driver<'_> {
     }
 }
 
-/// Runs the anytime method until the ladder is done or the budget stops it.
+/// Every aircraft's cheapest trajectory, summed.
+fn floor_g(sep: &Separation<'_>) -> i64 {
+    (0..sep.aircraft())
+        .filter_map(|i| sep.set(i).cost_g.first())
+        .sum()
+}
+
+/// Runs the anytime method until the ladder is done or the budget stops it, with the
+/// large-neighbourhood search from [`LNS_MIN_AIRCRAFT`] aircraft.
 pub fn solve_anytime(
     conflict: &Conflict,
     cfg: &AnytimeConfig,
+    budget: &Budget,
+    sink: &dyn Sink,
+) -> AnytimeResult {
+    solve_anytime_with(conflict, cfg, LnsPolicy::default(), budget, sink)
+}
+
+/// [`solve_anytime`] with the large-neighbourhood search as `policy` says.
+pub fn solve_anytime_with(
+    conflict: &Conflict,
+    cfg: &AnytimeConfig,
+    policy: LnsPolicy,
     budget: &Budget,
     sink: &dyn Sink,
 ) -> AnytimeResult {
@@ -273,13 +417,17 @@ pub fn solve_anytime(
         cfg.workers.max(1)
     };
     let stopped: Mutex<Option<StopReason>> = Mutex::new(None);
-    let sweep = workers >= 2 && conflict.aircraft.len() >= GREEDY_SWEEP_MIN_AIRCRAFT;
+    let n = conflict.aircraft.len();
+    let sweep = workers >= 2 && n >= GREEDY_SWEEP_MIN_AIRCRAFT;
+    let improve = workers >= 2 && matches!(policy, LnsPolicy::FromAircraft(m) if n >= m);
     std::thread::scope(|scope| {
         for w in 0..workers {
             let (driver, stopped, next) = (&driver, &stopped, &next);
             scope.spawn(move || {
                 let run = || -> Result<(), StopReason> {
-                    if sweep && w == 1 {
+                    if improve && w == 1 {
+                        lns_worker(driver, budget, &cfg.ladder)?;
+                    } else if sweep && w == 1 {
                         greedy_sweep(driver, budget, &cfg.ladder)?;
                     }
                     loop {
@@ -360,6 +508,56 @@ fn greedy_sweep(
     Ok(())
 }
 
+/// The large-neighbourhood search's worker: the greedy on the largest rung that fits in
+/// memory and has a greedy solution, then the search from it until the
+/// budget stops it or it proves that rung's optimum (then the worker joins the ladder).
+///
+/// Why the largest rung: on many aircraft the exact search does not close rungs past the
+/// smallest within the deadline, and a good solution of a large rung beats the optimum of a
+/// small one (paper, Section 4.3); the search needs one instance to improve, and the largest
+/// holds the most trajectories to improve with.
+fn lns_worker(
+    driver: &Driver<'_>,
+    budget: &Budget,
+    ladder: &[Discretisation],
+) -> Result<(), StopReason> {
+    for (rung, &disc) in ladder.iter().enumerate().rev() {
+        let instance = match Instance::generate(driver.conflict, disc, budget) {
+            Ok(instance) => instance,
+            Err(StopReason::Memory) => continue,
+            Err(r) => return Err(r),
+        };
+        let sep = instance.separation();
+        let mut meter = budget.meter();
+        let Some(start) = greedy_best(&sep, &mut meter)? else {
+            continue;
+        };
+        let offer = |sol: &Solution, producer, proven_optimal| {
+            let from = Offer {
+                instance: &instance,
+                rung,
+                producer,
+                proven_optimal,
+            };
+            driver.offer(sol, from)
+        };
+        offer(&start, Producer::Solver(Solver::Greedy), false);
+        // No root bound here: on the 20-aircraft Roundabout's largest rung its pair scan
+        // takes longer than the deadline (the rungs the exact search takes report theirs).
+        let out = lns(&sep, start, &LnsConfig::default(), &mut meter, &mut |sol| {
+            offer(sol, Producer::Lns, false);
+        });
+        if let Some(r) = out.stopped {
+            return Err(r);
+        }
+        // Proven optimal in this rung: the best there, now known to be its optimum.
+        offer(&out.best, Producer::Lns, true);
+        driver.bounded(disc, out.best.cost_g, &sep);
+        return Ok(());
+    }
+    Ok(())
+}
+
 /// One rung: generate, greedy, then the exact search below the shared bound. `Err` only for
 /// reasons that stop the whole solve; a rung over its memory budget is abandoned and reported.
 fn run_rung(
@@ -376,6 +574,7 @@ fn run_rung(
             trajectories,
             stats,
             improved: false,
+            bound: None,
         });
     };
     let instance = match Instance::generate(driver.conflict, disc, budget) {
@@ -408,20 +607,28 @@ fn run_rung(
             return Err(r);
         }
     }
-    let outcome = exact_shared(&sep, &driver.bound, &mut meter, &mut |sol| {
-        improved |= offer(sol, exact, false);
-    });
+    let outcome = exact_shared_bounded(
+        &sep,
+        &driver.bound,
+        &mut meter,
+        &mut |lb| driver.bounded(disc, lb, &sep),
+        &mut |sol| {
+            improved |= offer(sol, exact, false);
+        },
+    );
     match outcome.stopped {
         None => {
             if let Some(sol) = &outcome.best {
                 offer(sol, exact, true);
             }
+            let bound = driver.finished_bound(outcome.best.as_ref().map(|s| s.cost_g), &sep);
             driver.progress(Progress {
                 discretisation: disc,
                 phase: Phase::Finished,
                 trajectories: counts,
                 stats: outcome.stats,
                 improved,
+                bound,
             });
             Ok(())
         }
@@ -561,6 +768,97 @@ mod tests {
         assert_eq!(r.stop, DriverStop::Cancelled);
         // Bounded, not timed: far below the ladder's full run.
         assert!(t0.elapsed() < Duration::from_secs(5));
+    }
+
+    /// From [`LNS_MIN_AIRCRAFT`] aircraft the second worker improves the largest rung with the
+    /// large-neighbourhood search: on a ladder of one small rung it proves that rung's
+    /// optimum, so the solve ends; what it pushed never raised the cost and was separated,
+    /// and the best is the exact search's optimum of the rung.
+    #[test]
+    fn the_lns_worker_improves_and_ends_on_a_small_ladder() {
+        let c = Conflict::new(
+            &scenario::roundabout(LNS_MIN_AIRCRAFT, 4, Noise::PAPER),
+            &Limits::default(),
+        )
+        .expect("valid");
+        let d = Discretisation::new(2, 1, 1);
+        let cfg = AnytimeConfig {
+            ladder: vec![d],
+            workers: 2,
+        };
+        let sink = Collect::default();
+        let r = solve_anytime(&c, &cfg, &Budget::unlimited(), &sink);
+        assert_eq!(r.stop, DriverStop::Exhausted);
+        let imps = sink.0.lock().expect("lock");
+        for w in imps.windows(2) {
+            assert!(w[1].cost_g < w[0].cost_g || (w[1].proven_optimal && !w[0].proven_optimal));
+        }
+        for imp in imps.iter() {
+            assert!(imp.advisory.min_separation_nm.expect("pairs") >= 5.0);
+        }
+        let instance = Instance::generate(&c, d, &Budget::unlimited()).expect("generates");
+        let sep = instance.separation();
+        let b = Budget::unlimited();
+        let optimum = crate::search::exact(&sep, None, &mut b.meter(), &mut |_| {});
+        assert_eq!(r.best.map(|b| b.cost_g), optimum.best.map(|s| s.cost_g));
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(256))]
+        /// Whatever the bound, the floor and the best, the gap is never negative and its
+        /// fraction stays within [0, 1].
+        #[test]
+        fn the_gap_is_never_negative(
+            lb in -1_000_000i64..1_000_000,
+            floor in -1_000_000i64..1_000_000,
+            best in proptest::option::of(-1_000_000i64..1_000_000),
+            newer in -1_000_000i64..1_000_000,
+        ) {
+            for b in [RungBound::new(lb, floor, best), RungBound::new(lb, floor, best).with_best(newer)] {
+                if let Some(best) = b.best_cost_g {
+                    proptest::prop_assert!(b.lower_bound_g <= best);
+                    proptest::prop_assert!(b.gap_g().expect("a best") >= 0);
+                    let gap = b.gap().expect("a best");
+                    proptest::prop_assert!((0.0..=1.0).contains(&gap), "{gap}");
+                } else {
+                    proptest::prop_assert!(b.gap().is_none() && b.gap_g().is_none());
+                }
+            }
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(16))]
+        /// Over seeds: every bound the driver reports is a true lower bound of its rung's
+        /// optimum (or at the best so far, which it is capped at), with a gap never negative.
+        #[test]
+        fn reported_bounds_are_lower_bounds_with_gaps_never_negative(
+            seed in 0u64..10_000,
+            n in 2usize..4,
+        ) {
+            let c = Conflict::new(&scenario::roundabout(n, seed, Noise::PAPER), &Limits::default())
+                .expect("valid");
+            let sink = Collect::default();
+            let ladder: Vec<Discretisation> = default_ladder().into_iter().take(3).collect();
+            let cfg = AnytimeConfig { ladder, workers: 1 };
+            solve_anytime(&c, &cfg, &Budget::unlimited().with_step_limit(2_000_000), &sink);
+            let progress = sink.1.lock().expect("lock");
+            proptest::prop_assert!(progress.iter().any(|p| p.bound.is_some()), "no bound");
+            for p in progress.iter().filter(|p| p.bound.is_some()) {
+                let b = p.bound.expect("filtered");
+                let best = b.best_cost_g.expect("a best before any bound here");
+                proptest::prop_assert!(b.lower_bound_g <= best);
+                proptest::prop_assert!(b.gap_g().expect("a best") >= 0);
+                proptest::prop_assert!(b.gap().expect("a best") >= 0.0);
+                let instance = Instance::generate(&c, p.discretisation, &Budget::unlimited())
+                    .expect("generates");
+                let sep = instance.separation();
+                let optimum = crate::search::tests::brute_force(&sep, None).map(|s| s.cost_g);
+                if let Some(opt) = optimum {
+                    proptest::prop_assert!(b.lower_bound_g <= opt, "{b:?} above the optimum {opt}");
+                }
+            }
+        }
     }
 
     /// The greedy sweep (from 6 aircraft, on a second worker) builds its rungs under the same

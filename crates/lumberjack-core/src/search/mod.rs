@@ -6,6 +6,8 @@
 //! - [`greedy`]: the paper's sequential method (Section 3.4), an upper bound in milliseconds.
 //! - [`sbf_classic`]: Algorithm 1 as published, the baseline.
 //! - [`exact`]: the default, a depth-first branch and bound with bitset forward checking.
+//! - [`lns`]: a large-neighbourhood search that improves a solution when the exact search
+//!   cannot close a discretisation, with the exact search over a few freed aircraft.
 //! - [`wcsp`]: ToulBar2's `.wcsp` text, and the parsing of its answers.
 //!
 //! Every search takes a [`Meter`] and returns when its budget says so. This module and its
@@ -14,6 +16,7 @@
 pub mod budget;
 pub mod exact;
 pub mod greedy;
+pub mod lns;
 pub mod sbf_classic;
 pub mod wcsp;
 

@@ -100,6 +100,15 @@ struct Branch {
 
 /// The search over one cluster.
 pub(super) struct Component<'s, 'a> {
+    /// Per aircraft, the trajectories its root domain may keep at most (the others being
+    /// incompatible with aircraft held outside the cluster); `None`: all.
+    root_masks: Option<Vec<Vec<u64>>>,
+    /// Whether the bound has its pair term (the restricted searches of a few aircraft go
+    /// without: its root scan over large domains costs more than their whole tree).
+    pair_term: bool,
+    /// The bound at the root once computed, `None` when the root cannot beat the limit: no
+    /// solution below the limit costs less.
+    root_lb: Option<i64>,
     dom: Domains<'s>,
     rows: RowMemo<'s, 'a>,
     bound: PairBound,
@@ -131,6 +140,9 @@ impl<'s, 'a> Component<'s, 'a> {
         let words: Vec<usize> = (0..k).map(|x| dom.words(x)).collect();
         let rows = RowMemo::new(sep, vars, &adjacent, &words, dom.bytes());
         Self {
+            root_masks: None,
+            pair_term: true,
+            root_lb: None,
             dom,
             rows,
             bound: PairBound::new(k),
@@ -151,6 +163,19 @@ impl<'s, 'a> Component<'s, 'a> {
         self
     }
 
+    /// Keeps in each aircraft's root domain only the trajectories set in its mask (words of
+    /// its cost-sorted set; past the mask, none).
+    pub(super) fn with_root_masks(mut self, masks: Vec<Vec<u64>>) -> Self {
+        self.root_masks = Some(masks);
+        self
+    }
+
+    /// Bounds with the unary term only.
+    pub(super) fn without_pair_term(mut self) -> Self {
+        self.pair_term = false;
+        self
+    }
+
     /// Searches the cluster's cheapest solution below the limit, calling `report` with each
     /// improvement (values in the order of `vars`, and the cluster's cost).
     pub(super) fn run(
@@ -159,12 +184,61 @@ impl<'s, 'a> Component<'s, 'a> {
         meter: &mut Meter<'_>,
         report: &mut dyn FnMut(&[usize], i64),
     ) -> ComponentResult {
-        if !self.root(limit, meter).map_err(|r| (r, None))? {
+        self.run_with_root(limit, meter, &mut |_| {}, report)
+    }
+
+    /// [`Self::run`], calling `on_root` with the root's lower bound (plus `limit.others`) as
+    /// soon as it is known, before the tree is searched.
+    pub(super) fn run_with_root(
+        &mut self,
+        limit: &Limit<'_>,
+        meter: &mut Meter<'_>,
+        on_root: &mut dyn FnMut(i64),
+        report: &mut dyn FnMut(&[usize], i64),
+    ) -> ComponentResult {
+        let lb = self.root_bound(limit, meter).map_err(|r| (r, None))?;
+        on_root(lb.saturating_add(limit.others));
+        if self.root_lb.is_none() {
+            // The root cannot beat the bound: nothing to search.
             return Ok(None);
         }
         self.dfs(0, 0, limit, meter, report)
             .map_err(|r| (r, self.best.clone()))?;
         Ok(self.best.take())
+    }
+
+    /// The lower bound at the root (the unary term and the pair term over disjoint pairs),
+    /// capped at the bound: every solution of the cluster below the limit costs at least
+    /// this. It leaves the root ready for the search; [`Self::root_lb`] stays `None` when
+    /// the root cannot beat the bound.
+    pub(super) fn root_bound(
+        &mut self,
+        limit: &Limit<'_>,
+        meter: &mut Meter<'_>,
+    ) -> Result<i64, StopReason> {
+        let ub = self.ub(limit);
+        if !self.root(limit, meter)? {
+            return Ok(ub);
+        }
+        // A stamp of its own, so that the search's first node computes its terms afresh.
+        self.nodes += 1;
+        let lb = match self.choose(0) {
+            None => None,
+            Some((_, rest_lb)) => {
+                self.bound.enter(0, self.nodes);
+                let term = self.bound.term(
+                    0,
+                    ub - rest_lb,
+                    &self.assigned,
+                    &self.dom,
+                    &mut self.rows,
+                    meter,
+                )?;
+                term.map(|bonus| rest_lb + bonus)
+            }
+        };
+        self.root_lb = lb.filter(|&lb| lb < ub);
+        Ok(self.root_lb.unwrap_or(ub))
     }
 
     /// What the search has counted so far.
@@ -191,9 +265,25 @@ impl<'s, 'a> Component<'s, 'a> {
             let costs = self.dom.costs(x);
             self.dom.set_root(x, below(costs, ub - (lb_all - costs[0])));
         }
-        self.bound
-            .root(&self.adjacent, ub, &self.dom, &mut self.rows, meter)?;
+        self.restrict_root();
+        if self.pair_term {
+            self.bound
+                .root(&self.adjacent, ub, &self.dom, &mut self.rows, meter)?;
+        }
         Ok(true)
+    }
+
+    /// ANDs the root masks into the root domains.
+    fn restrict_root(&mut self) {
+        let Some(masks) = &self.root_masks else {
+            return;
+        };
+        for (x, mask) in masks.iter().enumerate() {
+            let dom = self.dom.dom_mut(0, x);
+            for (w, d) in dom.iter_mut().enumerate() {
+                *d &= mask.get(w).copied().unwrap_or(0);
+            }
+        }
     }
 
     /// What a solution of this cluster must cost less than.

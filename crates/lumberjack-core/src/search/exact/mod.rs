@@ -19,6 +19,9 @@
 //! - `pairs`: the admissible bound: cost so far, every unassigned aircraft's cheapest value,
 //!   and over disjoint pairs of neighbours what their cheapest compatible pair costs more.
 //! - `parallel`: [`exact_parallel`], the root's values split between worker threads.
+//! - **For the anytime driver and the large-neighbourhood search**: [`exact_shared_bounded`]
+//!   reports the root's lower bound as soon as it is known, and [`exact_restricted`]
+//!   searches some aircraft with the others held at one trajectory each.
 //!
 //! Like all of `search`, this module may not do I/O; `parallel` spawns scoped threads only.
 
@@ -36,6 +39,7 @@ use crate::separation::Separation;
 use component::{Component, ComponentResult, Limit};
 
 pub use parallel::exact_parallel;
+
 #[cfg(test)]
 pub(crate) use parallel::{split_root, splits};
 
@@ -124,6 +128,20 @@ pub fn exact_shared(
     meter: &mut Meter<'_>,
     on_improve: &mut dyn FnMut(&Solution),
 ) -> Outcome {
+    exact_shared_bounded(sep, bound, meter, &mut |_| {}, on_improve)
+}
+
+/// [`exact_shared`], calling `on_root_bound` once with a lower bound of every solution
+/// cheaper than the shared bound (capped at that bound): the root bound of the last, largest
+/// cluster plus what the others were found to cost. It is known before the tree of that
+/// cluster is searched; a search that stops before it reports nothing.
+pub fn exact_shared_bounded(
+    sep: &Separation<'_>,
+    bound: &SharedBound,
+    meter: &mut Meter<'_>,
+    on_root_bound: &mut dyn FnMut(i64),
+    on_improve: &mut dyn FnMut(&Solution),
+) -> Outcome {
     let mut stats = SearchStats::default();
     let n = sep.aircraft();
     if n == 0 || (0..n).any(|i| sep.set(i).is_empty()) {
@@ -138,8 +156,8 @@ pub fn exact_shared(
     let mut solved = Solved::new(sep);
     for (ci, comp) in clusters.iter().enumerate() {
         // Only the last cluster completes a solution: the others are not all solved yet.
-        let stream: Option<&mut dyn FnMut(&Solution)> = if ci == last {
-            Some(&mut *on_improve)
+        let stream: Option<Stream<'_>> = if ci == last {
+            Some((&mut *on_root_bound, &mut *on_improve))
         } else {
             None
         };
@@ -170,15 +188,19 @@ pub fn exact_shared(
     }
 }
 
+/// Where the last cluster reports: its root bound (of the whole conflict), and each full
+/// solution.
+type Stream<'f> = (&'f mut dyn FnMut(i64), &'f mut dyn FnMut(&Solution));
+
 /// Searches the cluster `comp` below the shared bound, the other aircraft costing what
-/// `solved` says; with `stream`, reports each improvement as a full solution (the other
-/// aircraft at their `solved` values).
+/// `solved` says; with `stream`, reports the root bound and each improvement as a full
+/// solution (the other aircraft at their `solved` values).
 fn solve_cluster(
     sep: &Separation<'_>,
     comp: &[usize],
     bound: &SharedBound,
     solved: &Solved,
-    stream: Option<&mut dyn FnMut(&Solution)>,
+    stream: Option<Stream<'_>>,
     meter: &mut Meter<'_>,
 ) -> (ComponentResult, SearchStats) {
     let limit = Limit {
@@ -188,15 +210,201 @@ fn solve_cluster(
     };
     let mut search = Component::new(sep, comp.to_vec());
     let result = match stream {
-        Some(on_improve) => search.run(&limit, meter, &mut |local: &[usize], cost: i64| {
-            on_improve(&Solution {
-                choice: solved.with(comp, local),
-                cost_g: cost + limit.others,
-            });
-        }),
+        Some((on_root, on_improve)) => {
+            search.run_with_root(&limit, meter, on_root, &mut |local: &[usize], cost: i64| {
+                on_improve(&Solution {
+                    choice: solved.with(comp, local),
+                    cost_g: cost + limit.others,
+                });
+            })
+        }
         None => search.run(&limit, meter, &mut |_, _| {}),
     };
     (result, search.stats())
+}
+
+/// Compatibility rows against held aircraft, kept across restricted searches: for aircraft
+/// `f` at trajectory `v`, which trajectories of aircraft `x` keep the minimum with it. The
+/// large-neighbourhood search holds most aircraft at the same trajectories from one
+/// neighbourhood to the next, so a row is filled once per value, lazily (only the
+/// trajectories asked for), and forgotten when `f` moves.
+#[derive(Debug)]
+pub struct HeldRows {
+    n: usize,
+    /// `rows[f * n + x]`.
+    rows: Vec<HeldRow>,
+    /// Calls of the compatibility predicate.
+    pub compat_checks: u64,
+}
+
+#[derive(Debug, Clone, Default)]
+struct HeldRow {
+    value: usize,
+    known: Vec<u64>,
+    compat: Vec<u64>,
+}
+
+impl HeldRows {
+    /// No row known, for the `sep.aircraft()` aircraft of `sep`.
+    pub fn new(sep: &Separation<'_>) -> Self {
+        let n = sep.aircraft();
+        Self {
+            n,
+            rows: vec![HeldRow::default(); n * n],
+            compat_checks: 0,
+        }
+    }
+
+    /// Bytes held by the rows.
+    pub fn heap_bytes(&self) -> usize {
+        self.rows
+            .iter()
+            .map(|r| (r.known.capacity() + r.compat.capacity()) * 8)
+            .sum()
+    }
+
+    /// ANDs into `mask` (a prefix of `x`'s trajectories) the row of `f` at `v`, filling what
+    /// the mask asks and the row does not know yet.
+    fn and_into(
+        &mut self,
+        sep: &Separation<'_>,
+        (f, v): (usize, usize),
+        x: usize,
+        mask: &mut [u64],
+        meter: &mut Meter<'_>,
+    ) -> Result<(), StopReason> {
+        let row = &mut self.rows[f * self.n + x];
+        if row.value != v || row.known.is_empty() {
+            let words = sep.set(x).len().div_ceil(64);
+            row.value = v;
+            row.known = vec![0; words];
+            row.compat = vec![0; words];
+        }
+        let unknown: Vec<u64> = mask.iter().zip(&row.known).map(|(m, k)| m & !k).collect();
+        let todo: u64 = unknown.iter().map(|u| u64::from(u.count_ones())).sum();
+        if todo > 0 {
+            // One step per 64 pairs decided, as for the search's own rows.
+            for _ in 0..todo.div_ceil(64) {
+                meter.step()?;
+            }
+            self.compat_checks += sep.fill_row(f, v, x, &unknown, &mut row.compat[..unknown.len()]);
+            for (k, u) in row.known.iter_mut().zip(&unknown) {
+                *k |= u;
+            }
+        }
+        for (m, c) in mask.iter_mut().zip(&row.compat) {
+            *m &= c;
+        }
+        Ok(())
+    }
+}
+
+/// The exact search over the aircraft whose `fixed` entry is `None`, the others held at the
+/// trajectory their entry gives (the fixed values must be compatible with each other): the
+/// cheapest full solution strictly below `ub`, each improvement reported as found; when the
+/// budget stops it, the outcome holds the best found so far. `rows` keeps the rows against
+/// held aircraft from one call to the next. The bound is the unary term only: this is for a
+/// few aircraft, whose tree costs less than the pair term's root scan.
+pub fn exact_restricted(
+    sep: &Separation<'_>,
+    fixed: &[Option<usize>],
+    ub: i64,
+    rows: &mut HeldRows,
+    meter: &mut Meter<'_>,
+    on_improve: &mut dyn FnMut(&Solution),
+) -> Outcome {
+    let free: Vec<usize> = (0..sep.aircraft())
+        .filter(|&i| fixed[i].is_none())
+        .collect();
+    let held: Vec<(usize, usize)> = fixed
+        .iter()
+        .enumerate()
+        .filter_map(|(i, v)| v.map(|v| (i, v)))
+        .collect();
+    let held_cost: i64 = held.iter().map(|&(i, v)| sep.set(i).cost_g[v]).sum();
+    let full = |local: &[usize]| {
+        let mut choice: Vec<usize> = fixed.iter().map(|v| v.unwrap_or(0)).collect();
+        for (&i, &v) in free.iter().zip(local) {
+            choice[i] = v;
+        }
+        choice
+    };
+    if free.is_empty() || free.iter().any(|&i| sep.set(i).is_empty()) {
+        let best = (free.is_empty() && held_cost < ub).then(|| Solution {
+            choice: full(&[]),
+            cost_g: held_cost,
+        });
+        return Outcome {
+            best,
+            stopped: None,
+            stats: SearchStats::default(),
+        };
+    }
+    let masks = match held_masks(sep, &free, &held, ub - held_cost, rows, meter) {
+        Ok(masks) => masks,
+        Err(r) => return Outcome::stopped(r),
+    };
+    let bound = SharedBound::new(Some(ub));
+    let limit = Limit {
+        shared: &bound,
+        others: held_cost,
+        halt: None,
+    };
+    let mut search = Component::new(sep, free.clone())
+        .with_root_masks(masks)
+        .without_pair_term();
+    let result = search.run(&limit, meter, &mut |local, cost| {
+        on_improve(&Solution {
+            choice: full(local),
+            cost_g: cost + held_cost,
+        });
+    });
+    let (best, stopped) = match result {
+        Ok(found) => (found, None),
+        Err((reason, found)) => (found, Some(reason)),
+    };
+    Outcome {
+        best: best.map(|(local, cost)| Solution {
+            choice: full(&local),
+            cost_g: cost + held_cost,
+        }),
+        stopped,
+        stats: search.stats(),
+    }
+}
+
+/// Per free aircraft, its trajectories that could still beat `ub_free` (what the free
+/// aircraft must cost less than together) and are compatible with every held aircraft.
+fn held_masks(
+    sep: &Separation<'_>,
+    free: &[usize],
+    held: &[(usize, usize)],
+    ub_free: i64,
+    rows: &mut HeldRows,
+    meter: &mut Meter<'_>,
+) -> Result<Vec<Vec<u64>>, StopReason> {
+    let lb_all: i64 = free.iter().map(|&x| sep.set(x).cost_g[0]).sum();
+    let mut masks = Vec::with_capacity(free.len());
+    for &x in free {
+        let costs = &sep.set(x).cost_g;
+        let len = domains::below(costs, ub_free.saturating_sub(lb_all - costs[0]));
+        let mut mask = vec![u64::MAX; len.div_ceil(64)];
+        if let Some(last) = mask.last_mut() {
+            if !len.is_multiple_of(64) {
+                *last = (1u64 << (len % 64)) - 1;
+            }
+        }
+        for &(f, v) in held {
+            if mask.iter().all(|&w| w == 0) {
+                break;
+            }
+            if sep.interacts(f, x) {
+                rows.and_into(sep, (f, v), x, &mut mask, meter)?;
+            }
+        }
+        masks.push(mask);
+    }
+    Ok(masks)
 }
 
 /// The clusters solved so far: per aircraft, its value and the cost it contributes (its
