@@ -413,6 +413,45 @@ mod tests {
             .contains("lumberjack_solves_total{reason=\"exhausted\"} 1"));
     }
 
+    /// The latest bound is kept from the progress events, and `GET` measures its gap
+    /// against the latest advisory: capped at it, never negative.
+    #[test]
+    fn the_bound_is_measured_against_the_latest_advisory() {
+        use lumberjack_core::anytime::{Phase, Progress, RungBound};
+        use lumberjack_core::search::SearchStats;
+        use lumberjack_core::trajectory::Discretisation;
+        let m = Metrics::new();
+        let s = Solve::new("a".into(), Instant::now(), 1.0);
+        let progress = |phase, bound| Progress {
+            discretisation: Discretisation::new(2, 1, 1),
+            phase,
+            trajectories: Vec::new(),
+            stats: SearchStats::default(),
+            improved: false,
+            bound,
+        };
+        s.push_progress(ProgressDto::from(&progress(Phase::Started, None)));
+        s.read(|log| assert!(log.bound_now().is_none()));
+        let mut first = adv(10.0);
+        first.cost_g = 1_010_000;
+        s.push_advisory(first, &m);
+        let bound = RungBound::new(1_004_000, 1_000_000, Some(1_010_000));
+        s.push_progress(ProgressDto::from(&progress(Phase::Bounded, Some(bound))));
+        // A progress without a bound leaves the last one.
+        s.push_progress(ProgressDto::from(&progress(Phase::Started, None)));
+        let gap = |log: &Log| log.bound_now().and_then(|b| b.gap);
+        s.read(|log| assert_eq!(gap(log), Some(0.6)));
+        let mut better = adv(2.0);
+        better.cost_g = 1_002_000;
+        s.push_advisory(better, &m);
+        s.read(|log| {
+            let b = log.bound_now().expect("a bound");
+            assert_eq!(b.best_cost_g, Some(1_002_000));
+            assert_eq!(b.lower_bound_g, 1_002_000, "capped at the best");
+            assert_eq!((b.gap_g, b.gap), (Some(0), Some(0.0)));
+        });
+    }
+
     #[test]
     fn cancel_once_and_not_after_done() {
         let m = Metrics::new();
