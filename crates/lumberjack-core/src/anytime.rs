@@ -240,8 +240,9 @@ pub enum LnsPolicy {
 }
 
 /// From this many aircraft the second worker runs the large-neighbourhood search instead of
-/// the greedy sweep. Below it the exact search closes the rungs that matter within the
-/// deadline and a second ladder worker serves better (measured in docs/benchmarks.md).
+/// the greedy sweep: at 10 and 12 aircraft (10 s) and at 15, 20 and 30 (20 s) it ended
+/// cheaper than the sweep (docs/benchmarks.md). Below 10 it has not been measured, so the
+/// sweep stays there.
 pub const LNS_MIN_AIRCRAFT: usize = 10;
 
 impl Default for LnsPolicy {
