@@ -835,6 +835,13 @@ fn anytime_compare_one(
         .into_iter()
         .chain(tb.iter().filter_map(|r| r.cost_g))
         .min();
+    verdict(&on, reference, short_s, &kg);
+    println!();
+    Ok(())
+}
+
+/// (b) at the short deadline against the best reference, and (b)'s last bound.
+fn verdict(on: &Timeline, reference: Option<i64>, short_s: f64, kg: &dyn Fn(i64) -> f64) {
     if let (Some(r), Some((b, _))) = (reference, on.at(short_s)) {
         let excess_pct = 100.0 * (kg(b) - kg(r)) / kg(r).abs().max(1e-9);
         println!(
@@ -852,8 +859,6 @@ fn anytime_compare_one(
             100.0 * bound.gap().unwrap_or(f64::NAN)
         );
     }
-    println!();
-    Ok(())
 }
 
 /// One ToulBar2 run of the `anytime` benchmark.
