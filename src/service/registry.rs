@@ -27,7 +27,7 @@ use std::time::{Duration, Instant};
 use tokio::sync::{watch, Notify};
 
 use super::metrics::{CancelCause, Metrics};
-use crate::wire::{AdvisoryDto, DoneDto, DoneReason, ProgressDto, WarningDto};
+use crate::wire::{AdvisoryDto, DoneDto, DoneReason, ProgressDto, RungBoundDto, WarningDto};
 
 /// What a log shows its readers (streams, `GET`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -82,6 +82,8 @@ pub struct Log {
     pub first_extra_fuel_kg: Option<f64>,
     pub done: Option<Done>,
     pub gate: Gate,
+    /// The latest discretisation bound a progress event carried.
+    pub bound: Option<RungBoundDto>,
 }
 
 impl Default for Log {
@@ -93,11 +95,21 @@ impl Default for Log {
             first_extra_fuel_kg: None,
             done: None,
             gate: Gate::Open,
+            bound: None,
         }
     }
 }
 
 impl Log {
+    /// The latest bound against the latest advisory: its gap as of now.
+    pub fn bound_now(&self) -> Option<RungBoundDto> {
+        let bound = self.bound.as_ref()?;
+        Some(match &self.latest {
+            Some(a) => bound.with_best(a.cost_g),
+            None => bound.clone(),
+        })
+    }
+
     /// The events readers may see, in order.
     pub fn visible_events(&self) -> &[Event] {
         match self.gate {
@@ -299,10 +311,19 @@ impl Solve {
     /// log is the one clock of the wire); false once the solve is over.
     pub fn push_progress(&self, mut dto: ProgressDto) -> bool {
         dto.elapsed_ms = self.elapsed_ms();
-        match serde_json::to_string(&dto) {
-            Ok(json) => self.push_event(Event::Progress(json.into())),
-            Err(_) => false,
-        }
+        let Ok(json) = serde_json::to_string(&dto) else {
+            return false;
+        };
+        self.log.send_if_modified(|log| {
+            if log.done.is_some() {
+                return false;
+            }
+            if dto.bound.is_some() {
+                log.bound = dto.bound;
+            }
+            log.events.push(Event::Progress(json.into()));
+            true
+        })
     }
 
     /// Appends a progress or error event; false once the solve is over.
@@ -671,6 +692,45 @@ mod tests {
             .render()
             .expect("renders")
             .contains("lumberjack_solves_total{reason=\"exhausted\"} 1"));
+    }
+
+    /// The latest bound is kept from the progress events, and `GET` measures its gap
+    /// against the latest advisory: capped at it, never negative.
+    #[test]
+    fn the_bound_is_measured_against_the_latest_advisory() {
+        use lumberjack_core::anytime::{Phase, Progress, RungBound};
+        use lumberjack_core::search::SearchStats;
+        use lumberjack_core::trajectory::Discretisation;
+        let m = Metrics::new();
+        let s = Solve::new("a".into(), Instant::now(), 1.0);
+        let progress = |phase, bound| Progress {
+            discretisation: Discretisation::new(2, 1, 1),
+            phase,
+            trajectories: Vec::new(),
+            stats: SearchStats::default(),
+            improved: false,
+            bound,
+        };
+        s.push_progress(ProgressDto::from(&progress(Phase::Started, None)));
+        s.read(|log| assert!(log.bound_now().is_none()));
+        let mut first = adv(10.0);
+        first.cost_g = 1_010_000;
+        s.push_advisory(first, &m);
+        let bound = RungBound::new(1_004_000, 1_000_000, Some(1_010_000));
+        s.push_progress(ProgressDto::from(&progress(Phase::Bounded, Some(bound))));
+        // A progress without a bound leaves the last one.
+        s.push_progress(ProgressDto::from(&progress(Phase::Started, None)));
+        let gap = |log: &Log| log.bound_now().and_then(|b| b.gap);
+        s.read(|log| assert_eq!(gap(log), Some(0.6)));
+        let mut better = adv(2.0);
+        better.cost_g = 1_002_000;
+        s.push_advisory(better, &m);
+        s.read(|log| {
+            let b = log.bound_now().expect("a bound");
+            assert_eq!(b.best_cost_g, Some(1_002_000));
+            assert_eq!(b.lower_bound_g, 1_002_000, "capped at the best");
+            assert_eq!((b.gap_g, b.gap), (Some(0), Some(0.0)));
+        });
     }
 
     #[test]

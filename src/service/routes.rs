@@ -434,6 +434,8 @@ struct ConflictState<'a> {
     best: Option<Box<serde_json::value::RawValue>>,
     done: Option<&'a DoneDto>,
     warnings: &'a [WarningDto],
+    /// The latest discretisation bound, its gap against `best`.
+    bound: Option<crate::wire::RungBoundDto>,
 }
 
 async fn get_conflict(State(st): State<AppState>, Param(id): Param) -> Result<Response, ApiError> {
@@ -452,6 +454,7 @@ async fn get_conflict(State(st): State<AppState>, Param(id): Param) -> Result<Re
                 .and_then(|a| serde_json::value::RawValue::from_string(a.json.clone()).ok()),
             done,
             warnings: solve.warnings(),
+            bound: log.bound_now(),
         })
     });
     let body = body.map_err(|e| ApiError::Internal(format!("cannot serialise a state: {e}")))?;
