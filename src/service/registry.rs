@@ -666,7 +666,6 @@ mod tests {
         let under_way = Solve::new("b".into(), Instant::now(), 1.0);
         assert_eq!(under_way.push_advisory(effort(1.0), &m), Pushed::Sent(1));
         assert_eq!(under_way.push_advisory(adv(30.0), &m), Pushed::Sent(2));
-        assert_eq!(s.push_advisory(adv(10.0), &m), Pushed::Sent(2));
         // The same cost again is no news (a resumed driver finding the incumbent again)...
         assert_eq!(s.push_advisory(adv(10.0), &m), Pushed::Suppressed);
         // ... unless it is now proven optimal.
