@@ -361,9 +361,11 @@ fn solve(args: SolveArgs) -> Result<(), CliError> {
     };
     let json = serde_json::to_string_pretty(&report).map_err(|e| CliError::Other(e.to_string()))?;
     emit(&format!("{json}\n"))?;
+    // A best effort is printed, but it is no resolution: the exit code says so.
+    let separated = report.advisory.as_ref().is_none_or(|a| a.separated);
     match report.cost_g {
-        Some(_) => Ok(()),
-        None => Err(report.status.failure(report.error)),
+        Some(_) if separated => Ok(()),
+        _ => Err(report.status.failure(report.error)),
     }
 }
 
@@ -383,7 +385,10 @@ fn solve_anytime(conflict: &Conflict, deadline: Duration, workers: usize) -> Sol
         mode: "anytime",
         solver: best.as_ref().map_or("exact", |b| b.producer.name()),
         discretisation: best.as_ref().map(|b| b.discretisation.into()),
-        status: result.stop.into(),
+        status: match &best {
+            Some(b) if !b.advisory.separated => SolveStatus::NoSolution,
+            _ => result.stop.into(),
+        },
         cost_g: best.as_ref().map(|b| b.cost_g),
         trajectories: Vec::new(),
         generation_ms: 0.0,

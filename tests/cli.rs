@@ -220,7 +220,9 @@ fn the_anytime_ladder_exits_0_when_solved_and_3_when_nothing_is() {
     assert_eq!(code(&out), 3, "stderr: {}", stderr(&out));
     let v = report(&out);
     assert_eq!(v["mode"], "anytime", "{v}");
-    assert!(v["cost_g"].is_null(), "{v}");
+    // No separated set: the least bad one is printed, flagged, and the exit code says so.
+    assert_eq!(v["advisory"]["separated"], false, "{v}");
+    assert_eq!(v["solver"], "best_effort", "{v}");
     assert!(stderr(&out).contains("no solution"), "{}", stderr(&out));
 }
 

@@ -53,14 +53,15 @@ fn env_of(c: &Value) -> Vec<(String, String)> {
         .as_array()
         .map(|e| {
             e.iter()
-                .map(|v| {
+                .filter_map(|v| {
                     let name = v["name"].as_str().unwrap().to_string();
                     let secret = &v["valueFrom"]["secretKeyRef"];
+                    // Values from the pod itself (its memory limit) are not in the manifests.
                     let value = match secret["name"].as_str() {
                         Some(s) => secret_value(s, secret["key"].as_str().unwrap()),
-                        None => v["value"].as_str().unwrap_or("").to_string(),
+                        None => v["value"].as_str()?.to_string(),
                     };
-                    (name, value)
+                    Some((name, value))
                 })
                 .collect()
         })
