@@ -536,11 +536,20 @@ async fn a_delete_on_one_replica_cancels_the_solve_on_another() {
     assert_eq!(done["reason"], "cancelled", "{done}");
     assert!(done["elapsed_ms"].as_u64().expect("ms") < 15_000);
     eprintln!("cancel across replicas: done on B {latency:?} after the DELETE on C was sent");
-    let log = std::fs::read_to_string(&b.log).unwrap_or_default();
-    assert!(
-        log.contains("cancelled by a delete on another replica"),
-        "B stopped it"
-    );
+    // B writes its log line on its own time: poll for it (bounded), not once. The cancel
+    // reaches B by the store's message, or by its lease renewal when that comes first.
+    let mut stopped_by_b = false;
+    for _ in 0..100 {
+        let log = std::fs::read_to_string(&b.log).unwrap_or_default();
+        if log.contains("cancelled by a delete on another replica")
+            || log.contains("solve cancelled through the store")
+        {
+            stopped_by_b = true;
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    assert!(stopped_by_b, "B stopped it");
     // The state agrees on C, which never ran it.
     let state: Value = client
         .get(c.url(&format!("/v1/conflicts/{id}")))
