@@ -29,8 +29,9 @@ bash scripts/install-deps.sh
 # redis-server, for tests/replicas.rs (several replicas on a shared event store).
 bash scripts/store.sh install
 
-echo "test.sh: cargo test --release --workspace --all-targets"
-cargo test --release --workspace --all-targets
+echo "test.sh: cargo test --release --workspace --all-targets --no-fail-fast"
+# --no-fail-fast: one red binary must not hide the others in the log.
+cargo test --release --workspace --all-targets --no-fail-fast
 
 if [ -f tests/browser/package.json ]; then
     # `cargo test` above built the release binary for the integration tests, in cargo's target

@@ -218,7 +218,10 @@ mod tests {
         assert_eq!(status_kb(status, "VmHWM:"), Some(2_228_888));
         assert_eq!(status_kb("VmRSS: 12 MB", "VmRSS:"), None);
         assert!(resident_bytes().is_some_and(|b| b > 0));
-        assert!(peak_resident_bytes() >= resident_bytes());
+        // One snapshot: two reads of the live file race with the process's own growth.
+        let live = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+        let (rss_kb, hwm_kb) = (status_kb(&live, "VmRSS:"), status_kb(&live, "VmHWM:"));
+        assert!(rss_kb.is_some_and(|kb| kb > 0) && hwm_kb >= rss_kb);
     }
 
     #[test]
