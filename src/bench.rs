@@ -170,7 +170,7 @@ fn generation_rates(c: &Conflict, disc: &Discretisation) -> (f64, f64) {
     let (mut generated, mut enumerated, mut rounds) = (0usize, 0usize, 0);
     while t0.elapsed() < Duration::from_secs(2) || rounds == 0 {
         for a in &c.aircraft {
-            let g = generate(a, &c.zones, &c.wind, disc, &|| false);
+            let g = generate(a, &c.zones, &c.wind, &c.execution, disc, &|| false);
             generated += g.set.len();
             enumerated += g.set.enumerated;
         }
@@ -291,7 +291,7 @@ fn table1(args: &BenchArgs, _: &[Solver]) -> anyhow::Result<()> {
         for k in 0..runs {
             let c = conflict(&scenario::roundabout(3, args.seed + k as u64, Noise::PAPER))?;
             for a in &c.aircraft {
-                let s = generate(a, &c.zones, &c.wind, &d, &|| false).set;
+                let s = generate(a, &c.zones, &c.wind, &c.execution, &d, &|| false).set;
                 legal += s.len();
                 enumerated += s.enumerated;
                 count += 1;

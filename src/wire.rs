@@ -443,6 +443,7 @@ impl ConflictRequest {
                 .unwrap_or(ConflictSpec::DEFAULT_VERTICAL_SEPARATION_FT),
             forbidden_zones: zones,
             wind: self.wind.as_ref().map(WindSpecs::from),
+            execution: Default::default(),
         })
     }
 
@@ -532,6 +533,8 @@ impl AircraftRequest {
                 vertical_rate_fpm: self.vertical_rate_fpm,
                 cleared_level_ft: self.cleared_level_ft,
                 locked: !self.manoeuvrable,
+                // Set by the service from a superseded solve, never by the request itself.
+                planned: Vec::new(),
             },
         })
     }

@@ -61,7 +61,7 @@ fn toulbar2_optimum_equals_ours() {
         let sets: Vec<TrajectorySet> = c
             .aircraft
             .iter()
-            .map(|a| generate(a, &c.zones, &c.wind, disc, &|| false).set)
+            .map(|a| generate(a, &c.zones, &c.wind, &c.execution, disc, &|| false).set)
             .collect();
         let sep = Separation::new(&c, sets.iter().collect(), 5.0);
         let budget = Budget::unlimited();
@@ -107,7 +107,7 @@ fn toulbar2_reports_no_solution_below_the_optimum() {
     let sets: Vec<TrajectorySet> = c
         .aircraft
         .iter()
-        .map(|a| generate(a, &c.zones, &c.wind, &disc, &|| false).set)
+        .map(|a| generate(a, &c.zones, &c.wind, &c.execution, &disc, &|| false).set)
         .collect();
     let sep = Separation::new(&c, sets.iter().collect(), 5.0);
     let budget = Budget::unlimited();

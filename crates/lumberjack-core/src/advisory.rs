@@ -5,6 +5,7 @@
 //! separated, with its losses when it is not. Pure formatting: no search, no I/O.
 
 use crate::geometry::{self, GeoPoint, PointNm};
+use crate::model::isa::{Rounding, SpokenSpeed};
 use crate::model::{Conflict, PerformanceModel, Waypoint};
 use crate::separation;
 use crate::trajectory::{Order, OrderKind, TrajectorySet};
@@ -59,6 +60,9 @@ pub struct Advisory {
     /// Smallest horizontal distance between two aircraft while they are closer than the
     /// vertical minimum; `None` when no pair ever is.
     pub min_separation_nm: Option<f64>,
+    /// The separation guaranteed for any execution within the conflict's assumptions (late
+    /// orders, turns flown as arcs): the planned distance less both aircraft's buffers.
+    pub min_separation_flown_nm: Option<f64>,
     /// False for a best-effort advisory: some pair loses separation (see `losses`).
     pub separated: bool,
     /// The losses of separation of the trajectories chosen (empty when separated).
@@ -76,34 +80,54 @@ pub struct Loss {
     pub min_separation_nm: f64,
 }
 
-/// Phrases an order for `callsign`; `to` names the route points a direct order may go to
-/// (the aircraft's route, whose last point is the exit).
-pub fn phrase(callsign: &str, order: &Order, speed_before_kt: f64, to: &[Waypoint]) -> String {
+/// What phrasing an order needs to know of the aircraft and of the moment it is given.
+#[derive(Debug, Clone, Copy)]
+pub struct Voice<'a> {
+    pub callsign: &'a str,
+    /// The route points a direct order may go to (the last is the exit).
+    pub route: &'a [Waypoint],
+    /// The speed the aircraft was flying when the conflict was posted: "normal speed".
+    pub own_speed_kt: f64,
+    /// True airspeed just before the order.
+    pub speed_before_kt: f64,
+    /// Where the order is given: Mach at and above FL245, knots IAS below.
+    pub alt_ft: f64,
+}
+
+/// Phrases an order as a controller gives it: turns in degrees, speeds as a Mach number or
+/// knots IAS ([`SpokenSpeed`]), the direct order with its route point, and with the speed
+/// change it carries ("RESUME NORMAL SPEED" for the aircraft's own).
+pub fn phrase(v: &Voice<'_>, order: &Order) -> String {
+    let callsign = v.callsign;
     let turn = |deg: i16| {
         let side = if deg < 0 { "LEFT" } else { "RIGHT" };
         format!("TURN {side} {} DEGREES", deg.unsigned_abs())
     };
-    let speed = |pct: i16, kt: f64| {
-        let verb = if pct < 0 { "REDUCE" } else { "INCREASE" };
-        format!("{verb} SPEED TO {kt:.0} KNOTS")
+    let speed = |kt: f64| {
+        let verb = if kt < v.speed_before_kt {
+            "REDUCE"
+        } else {
+            "INCREASE"
+        };
+        let spoken = SpokenSpeed::of_tas(kt, v.alt_ft, Rounding::Nearest);
+        format!("{verb} SPEED TO {}", spoken.phrase())
     };
     match order.kind {
         OrderKind::Turn { turn_deg, .. } => format!("{callsign} {}", turn(turn_deg)),
-        OrderKind::Speed { pct, speed_kt } => format!("{callsign} {}", speed(pct, speed_kt)),
+        OrderKind::Speed { speed_kt, .. } => format!("{callsign} {}", speed(speed_kt)),
         OrderKind::TurnAndSpeed {
-            turn_deg,
-            pct,
-            speed_kt,
-            ..
-        } => format!("{callsign} {} AND {}", turn(turn_deg), speed(pct, speed_kt)),
+            turn_deg, speed_kt, ..
+        } => format!("{callsign} {} AND {}", turn(turn_deg), speed(speed_kt)),
         OrderKind::Direct {
             to: k, speed_kt, ..
         } => {
-            let name = waypoint_name(to, usize::from(k));
-            if (speed_kt - speed_before_kt).abs() < 0.5 {
+            let name = waypoint_name(v.route, usize::from(k));
+            if (speed_kt - v.speed_before_kt).abs() < 0.5 {
                 format!("{callsign} PROCEED DIRECT {name}")
+            } else if speed_kt == v.own_speed_kt {
+                format!("{callsign} PROCEED DIRECT {name}, RESUME NORMAL SPEED")
             } else {
-                format!("{callsign} PROCEED DIRECT {name}, SPEED {speed_kt:.0} KNOTS")
+                format!("{callsign} PROCEED DIRECT {name}, {}", speed(speed_kt))
             }
         }
     }
@@ -161,10 +185,14 @@ pub fn build(conflict: &Conflict, sets: &[&TrajectorySet], choice: &[usize]) -> 
                         _ => None,
                     },
                     text: phrase(
-                        &ac.callsign,
+                        &Voice {
+                            callsign: &ac.callsign,
+                            route: &ac.route,
+                            own_speed_kt: ac.speed_kt,
+                            speed_before_kt: t.leg_at(o.t_s - 1e-9).speed_at(o.t_s),
+                            alt_ft: t.leg_at(o.t_s).altitude_at(o.t_s),
+                        },
                         o,
-                        t.leg_at(o.t_s - 1e-9).speed_at(o.t_s),
-                        &ac.route,
                     ),
                 })
                 .collect()
@@ -181,26 +209,30 @@ pub fn build(conflict: &Conflict, sets: &[&TrajectorySet], choice: &[usize]) -> 
             exit_t_s: t.t_exit_s,
         });
     }
-    let (min_separation_nm, losses) = separation_of(conflict, sets, choice);
+    let (min_separation_nm, min_separation_flown_nm, losses) =
+        separation_of(conflict, sets, choice);
     Advisory {
         total_fuel_kg: aircraft.iter().map(|a| a.fuel_kg).sum(),
         extra_fuel_kg: aircraft.iter().map(|a| a.extra_fuel_kg).sum(),
         aircraft,
         min_separation_nm,
+        min_separation_flown_nm,
         separated: losses.is_empty(),
         losses,
     }
 }
 
-/// The smallest horizontal distance of a pair while vertically too close, and every loss of
-/// separation, at the conflict's own minima.
+/// The smallest horizontal distance of a pair while vertically too close, planned and as
+/// flown (less the buffers), and every loss of separation as flown, at the conflict's own
+/// minima.
 fn separation_of(
     conflict: &Conflict,
     sets: &[&TrajectorySet],
     choice: &[usize],
-) -> (Option<f64>, Vec<Loss>) {
+) -> (Option<f64>, Option<f64>, Vec<Loss>) {
     let minima = conflict.separation;
     let mut min_sep: Option<f64> = None;
+    let mut min_flown: Option<f64> = None;
     let mut losses = Vec::new();
     for i in 0..sets.len() {
         for j in (i + 1)..sets.len() {
@@ -212,7 +244,11 @@ fn separation_of(
             if d.is_finite() {
                 min_sep = Some(min_sep.map_or(d, |m: f64| m.min(d)));
             }
-            if d < minima.horizontal_nm {
+            let flown = separation::min_flown_distance_nm(a, b, minima.vertical_ft);
+            if flown.is_finite() {
+                min_flown = Some(min_flown.map_or(flown, |m: f64| m.min(flown)));
+            }
+            if flown < minima.horizontal_nm {
                 losses.extend(separation::losses(a, b, minima).into_iter().map(|w| Loss {
                     pair: [i, j],
                     from_s: w.from_s,
@@ -222,69 +258,78 @@ fn separation_of(
             }
         }
     }
-    (min_sep, losses)
+    (min_sep, min_flown, losses)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::model::tests::crossing_spec;
-    use crate::model::{Conflict, Limits, Wind};
+    use crate::model::{Conflict, Execution, Limits, Wind};
     use crate::trajectory::{generate, Discretisation};
 
     #[test]
     fn phrasing() {
         let o = |kind| Order { t_s: 60.0, kind };
+        let fl350 = Voice {
+            callsign: "AFR123",
+            route: &[],
+            own_speed_kt: 450.0,
+            speed_before_kt: 450.0,
+            alt_ft: 35_000.0,
+        };
+        let turn = o(OrderKind::Turn {
+            turn_deg: -20,
+            heading_deg: 70.0,
+        });
+        assert_eq!(phrase(&fl350, &turn), "AFR123 TURN LEFT 20 DEGREES");
+        let m76 = crate::model::isa::tas_of_mach_kt(0.76, 35_000.0);
+        let slower = o(OrderKind::Speed {
+            pct: -5,
+            speed_kt: m76,
+        });
+        assert_eq!(phrase(&fl350, &slower), "AFR123 REDUCE SPEED TO MACH .76");
+        let fl200 = Voice {
+            alt_ft: 20_000.0,
+            speed_before_kt: 400.0,
+            ..fl350
+        };
+        let ias = crate::model::isa::tas_of_cas_kt(280.0, 20_000.0);
+        let faster = o(OrderKind::Speed {
+            pct: 5,
+            speed_kt: ias,
+        });
+        assert_eq!(phrase(&fl200, &faster), "AFR123 REDUCE SPEED TO 280 KNOTS");
+        let direct = |speed_kt| {
+            o(OrderKind::Direct {
+                to: 0,
+                heading_deg: 90.0,
+                speed_kt,
+            })
+        };
+        assert_eq!(phrase(&fl350, &direct(450.0)), "AFR123 PROCEED DIRECT EXIT");
+        let after_slowing = Voice {
+            speed_before_kt: m76,
+            ..fl350
+        };
         assert_eq!(
-            phrase(
-                "AFR123",
-                &o(OrderKind::Turn {
-                    turn_deg: -20,
-                    heading_deg: 70.0
-                }),
-                450.0,
-                &[],
-            ),
-            "AFR123 TURN LEFT 20 DEGREES"
+            phrase(&after_slowing, &direct(450.0)),
+            "AFR123 PROCEED DIRECT EXIT, RESUME NORMAL SPEED"
         );
+        let m80 = crate::model::isa::tas_of_mach_kt(0.80, 35_000.0);
         assert_eq!(
-            phrase(
-                "AFR123",
-                &o(OrderKind::Speed {
-                    pct: -5,
-                    speed_kt: 430.0
-                }),
-                450.0,
-                &[],
-            ),
-            "AFR123 REDUCE SPEED TO 430 KNOTS"
+            phrase(&fl350, &direct(m80)),
+            "AFR123 PROCEED DIRECT EXIT, INCREASE SPEED TO MACH .80"
         );
+        let both = o(OrderKind::TurnAndSpeed {
+            turn_deg: 10,
+            heading_deg: 100.0,
+            pct: 2,
+            speed_kt: m80,
+        });
         assert_eq!(
-            phrase(
-                "AFR123",
-                &o(OrderKind::Direct {
-                    to: 0,
-                    heading_deg: 90.0,
-                    speed_kt: 450.0
-                }),
-                450.0,
-                &[],
-            ),
-            "AFR123 PROCEED DIRECT EXIT"
-        );
-        assert_eq!(
-            phrase(
-                "AFR123",
-                &o(OrderKind::TurnAndSpeed {
-                    turn_deg: 10,
-                    heading_deg: 100.0,
-                    pct: 10,
-                    speed_kt: 480.0
-                }),
-                450.0,
-                &[],
-            ),
-            "AFR123 TURN RIGHT 10 DEGREES AND INCREASE SPEED TO 480 KNOTS"
+            phrase(&fl350, &both),
+            "AFR123 TURN RIGHT 10 DEGREES AND INCREASE SPEED TO MACH .80"
         );
     }
 
@@ -297,6 +342,7 @@ mod tests {
             ac,
             &[],
             &Wind::calm(),
+            &Execution::default(),
             &Discretisation::new(3, 2, 2),
             &|| false,
         )

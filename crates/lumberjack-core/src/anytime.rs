@@ -46,16 +46,19 @@ pub enum Producer {
     BestEffort,
     /// The large-neighbourhood search ([`crate::search::lns`]).
     Lns,
+    /// The plan the aircraft already had (a superseded solve's), still legal and separated.
+    CarriedOver,
 }
 
 impl Producer {
     /// Every producer of the anytime driver: the names an advisory's `solver` can carry.
-    pub const ANYTIME: [Producer; 5] = [
+    pub const ANYTIME: [Producer; 6] = [
         Producer::Solver(Solver::Greedy),
         Producer::Solver(Solver::Exact),
         Producer::Direct,
         Producer::Lns,
         Producer::BestEffort,
+        Producer::CarriedOver,
     ];
 
     /// The name in results and on the wire: `direct`, `lns`, `best_effort`, or the solver's
@@ -66,6 +69,7 @@ impl Producer {
             Producer::Solver(s) => s.name(),
             Producer::BestEffort => "best_effort",
             Producer::Lns => "lns",
+            Producer::CarriedOver => "carried_over",
         }
     }
 }
@@ -470,6 +474,9 @@ pub fn solve_anytime_with(
         Ok(false) => {}
         Err(r) => return driver.finish(DriverStop::of(r)),
     }
+    if let Err(r) = carried_over(&driver, budget) {
+        return driver.finish(DriverStop::of(r));
+    }
     let next = AtomicUsize::new(0);
     let workers = if budget.has_step_limit() {
         1
@@ -534,6 +541,26 @@ fn direct_flights(driver: &Driver<'_>, budget: &Budget) -> Result<bool, StopReas
     };
     driver.offer(&sol, from);
     Ok(true)
+}
+
+/// The plan the aircraft already have, first, when it is still legal and separated: the
+/// stream then never starts worse than carrying on with it.
+fn carried_over(driver: &Driver<'_>, budget: &Budget) -> Result<(), StopReason> {
+    let Some(instance) = Instance::carried_over(driver.conflict, budget)? else {
+        return Ok(());
+    };
+    let sep = instance.separation();
+    let sol = Solution::from_choice(&sep, vec![0; sep.aircraft()]);
+    if sol.is_feasible(&sep) {
+        let from = Offer {
+            instance: &instance,
+            rung: usize::MAX,
+            producer: Producer::CarriedOver,
+            proven_optimal: false,
+        };
+        driver.offer(&sol, from);
+    }
+    Ok(())
 }
 
 /// From this many aircraft on, one worker first runs the greedy over the whole ladder, largest

@@ -18,7 +18,7 @@ use crate::search::greedy::greedy;
 use crate::search::wcsp::{self, Toulbar2Answer};
 use crate::search::{sbf_classic, Budget, SearchStats, Solution, Solver, StopReason};
 use crate::separation::{Separation, CHUNKS};
-use crate::trajectory::{generate, Discretisation, TrajectorySet};
+use crate::trajectory::{fly_planned, generate, Discretisation, TrajectorySet};
 
 /// Added to the requested horizontal separation inside the solver (about 6 ft), so that an
 /// emitted advisory keeps a margin over the minimum when the independent verify re-checks it
@@ -65,6 +65,7 @@ impl<'c> Instance<'c> {
                 aircraft,
                 &conflict.zones,
                 &conflict.wind,
+                &conflict.execution,
                 &discretisation,
                 &stop,
             );
@@ -81,6 +82,44 @@ impl<'c> Instance<'c> {
             sets,
             _charge: charge,
         })
+    }
+
+    /// The plan the aircraft already have (a superseded advisory's): each aircraft with
+    /// planned orders flies them, each other one its direct flight (trajectory 0 of its
+    /// set). `None` when no aircraft has a plan, or when a plan is no longer legal.
+    pub fn carried_over(
+        conflict: &'c Conflict,
+        budget: &Budget,
+    ) -> Result<Option<Self>, StopReason> {
+        if conflict.aircraft.iter().all(|a| a.planned.is_empty()) {
+            return Ok(None);
+        }
+        let discretisation = Discretisation::new(1, 0, 1);
+        let mut sets = Vec::with_capacity(conflict.aircraft.len());
+        let (mut charge, mut bytes) = (budget.no_charge(), 0);
+        let (zones, wind, exec) = (&conflict.zones, &conflict.wind, &conflict.execution);
+        for aircraft in &conflict.aircraft {
+            let set = if aircraft.planned.is_empty() {
+                generate(aircraft, zones, wind, exec, &discretisation, &|| false).set
+            } else {
+                match fly_planned(aircraft, zones, wind, exec) {
+                    Some(set) => set,
+                    None => return Ok(None),
+                }
+            };
+            if set.is_empty() {
+                return Ok(None);
+            }
+            bytes += set_bytes(&set);
+            budget.recharge(&mut charge, bytes)?;
+            sets.push(set);
+        }
+        Ok(Some(Self {
+            conflict,
+            discretisation,
+            sets,
+            _charge: charge,
+        }))
     }
 
     pub fn discretisation(&self) -> Discretisation {

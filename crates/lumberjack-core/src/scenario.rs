@@ -9,7 +9,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::geometry::{direction_of_heading, PointNm, VectorNm};
 use crate::model::performance::lookup;
-use crate::model::{AircraftSpec, ConflictSpec, MotionSpec, Position};
+use crate::model::{AircraftSpec, ConflictSpec, ExecutionSpec, MotionSpec, Position};
 
 /// Noise amplitudes (uniform, symmetric).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -92,6 +92,7 @@ fn spec(aircraft: Vec<AircraftSpec>) -> ConflictSpec {
         vertical_separation_ft: ConflictSpec::DEFAULT_VERTICAL_SEPARATION_FT,
         forbidden_zones: Vec::new(),
         wind: None,
+        execution: ExecutionSpec::default(),
     }
 }
 

@@ -37,6 +37,8 @@ struct Relative {
     d1: VectorNm,
     d2: VectorNm,
     len: f64,
+    /// The two legs' buffers (`Leg::buffer_nm`): the room kept on top of the minimum.
+    extra_nm: f64,
 }
 
 #[inline]
@@ -48,6 +50,7 @@ fn relative(a: &Leg, b: &Leg, t0: f64, t1: f64) -> Relative {
         d1: va - vb,
         d2: qa - qb,
         len: t1 - t0,
+        extra_nm: a.buffer_nm + b.buffer_nm,
     }
 }
 
@@ -91,6 +94,7 @@ impl Relative {
             d1: self.d1 + self.d2 * (2.0 * s),
             d2: self.d2,
             len: e - s,
+            extra_nm: self.extra_nm,
         }
     }
 
@@ -180,10 +184,11 @@ impl Relative {
 }
 
 impl Relative {
-    /// True when the distance stays at least `sqrt(sep2)` over `[0, len]`: the exact answer,
-    /// reached through cheap bounds first.
+    /// True when the distance stays at least `sep_nm` plus both buffers over `[0, len]`: the
+    /// exact answer, reached through cheap bounds first.
     #[inline]
-    fn separated(&self, sep2: f64) -> bool {
+    fn separated(&self, sep_nm: f64) -> bool {
+        let sep2 = (sep_nm + self.extra_nm).powi(2);
         if self.dist2(0.0) < sep2 || self.dist2(self.len) < sep2 {
             return false;
         }
@@ -273,12 +278,24 @@ pub fn min_distance_nm(a: TrajectoryRef<'_>, b: TrajectoryRef<'_>, vert_ft: f64)
     best.sqrt()
 }
 
-/// True when the two trajectories keep at least one of the two minima at every instant.
+/// The smallest separation guaranteed as flown: the horizontal distance less both buffers,
+/// while vertically closer than `vert_ft` (`INFINITY` when never).
+pub fn min_flown_distance_nm(a: TrajectoryRef<'_>, b: TrajectoryRef<'_>, vert_ft: f64) -> f64 {
+    let mut best = f64::INFINITY;
+    let t_to = a.t_exit_s.max(b.t_exit_s);
+    for_each_overlap(a.legs, b.legs, 0.0, t_to, vert_ft, |r| {
+        best = best.min(r.min_dist2().sqrt() - r.extra_nm);
+        true
+    });
+    best
+}
+
+/// True when the two trajectories keep at least one of the two minima (the horizontal one
+/// with both buffers on top) at every instant.
 pub fn separated(a: TrajectoryRef<'_>, b: TrajectoryRef<'_>, minima: SeparationMinima) -> bool {
-    let sep2 = minima.horizontal_nm * minima.horizontal_nm;
     let t_to = a.t_exit_s.max(b.t_exit_s);
     for_each_overlap(a.legs, b.legs, 0.0, t_to, minima.vertical_ft, |r| {
-        r.min_dist2() >= sep2
+        r.min_dist2() >= (minima.horizontal_nm + r.extra_nm).powi(2)
     })
 }
 
@@ -299,7 +316,6 @@ pub fn losses(
     b: TrajectoryRef<'_>,
     minima: SeparationMinima,
 ) -> Vec<LossWindow> {
-    let sep2 = minima.horizontal_nm * minima.horizontal_nm;
     let t_to = a.t_exit_s.max(b.t_exit_s);
     let mut out: Vec<LossWindow> = Vec::new();
     let mut t_piece = 0.0;
@@ -313,6 +329,7 @@ pub fn losses(
             let (la, lb) = (&a.legs[i], &b.legs[j]);
             if let Some((lo, hi)) = vertically_close(la, lb, t_piece, end, minima.vertical_ft) {
                 let r = relative(la, lb, lo, hi);
+                let sep2 = (minima.horizontal_nm + r.extra_nm).powi(2);
                 if r.min_dist2() < sep2 {
                     push_losses(&r, lo, sep2, &mut out);
                 }
@@ -346,7 +363,10 @@ fn push_losses(r: &Relative, t0: f64, sep2: f64, out: &mut Vec<LossWindow>) {
         }
         0.5 * (lo + hi)
     };
-    let mut close = |s: f64, e: f64| push_merged(out, t0 + s, t0 + e, r.window(s, e).min_dist2());
+    let mut close = |s: f64, e: f64| {
+        let min_nm = r.window(s, e).min_dist2().sqrt() - r.extra_nm;
+        push_merged(out, t0 + s, t0 + e, min_nm);
+    };
     let steps = (r.len.ceil() as usize).max(1);
     let at = |k: usize| (k as f64).min(r.len);
     let mut start = inside(0.0).then_some(0.0);
@@ -366,8 +386,7 @@ fn push_losses(r: &Relative, t0: f64, sep2: f64, out: &mut Vec<LossWindow>) {
     }
 }
 
-fn push_merged(out: &mut Vec<LossWindow>, from_s: f64, to_s: f64, min2: f64) {
-    let min_nm = min2.sqrt();
+fn push_merged(out: &mut Vec<LossWindow>, from_s: f64, to_s: f64, min_nm: f64) {
     match out.last_mut() {
         Some(l) if from_s - l.to_s < 1e-6 => {
             l.to_s = to_s;
@@ -447,9 +466,12 @@ fn boxes_of(set: &TrajectorySet, chunk_s: f64) -> Boxes {
                 if s1 < s0 {
                     continue;
                 }
+                // The room the leg keeps around it is part of its extent.
+                let b = l.buffer_nm;
                 for t in [s0, s1].into_iter().chain(turning_points(*l, s0, s1)) {
                     let p = l.position_at(t);
-                    add(p.x, p.y);
+                    add(p.x - b, p.y - b);
+                    add(p.x + b, p.y + b);
                 }
             }
             let u = &mut window_union[k];
@@ -517,7 +539,7 @@ fn box_gap2_f32(a: &[f32; 4], b: &[f32; 4]) -> f64 {
 /// A pair's lower horizontal minimum, until a time.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Relaxation {
-    sep2: f64,
+    sep_nm: f64,
     until_s: f64,
 }
 
@@ -611,7 +633,7 @@ impl<'a> Separation<'a> {
     pub fn relax(&mut self, pairs: &[(usize, usize)], sep_nm: f64, until_s: f64) {
         let n = self.sets.len();
         let r = Relaxation {
-            sep2: sep_nm.min(self.sep_nm).powi(2),
+            sep_nm: sep_nm.min(self.sep_nm),
             until_s,
         };
         for &(i, j) in pairs {
@@ -625,11 +647,11 @@ impl<'a> Separation<'a> {
     fn window_separated(&self, pair: usize, a: &[Leg], b: &[Leg], w0: f64, w1: f64) -> bool {
         let v = self.vert_ft;
         let Some(rx) = self.relaxed[pair] else {
-            return for_each_overlap(a, b, w0, w1, v, |r| r.separated(self.sep2));
+            return for_each_overlap(a, b, w0, w1, v, |r| r.separated(self.sep_nm));
         };
         let mid = rx.until_s.clamp(w0, w1);
-        (mid <= w0 || for_each_overlap(a, b, w0, mid, v, |r| r.separated(rx.sep2)))
-            && (mid >= w1 || for_each_overlap(a, b, mid, w1, v, |r| r.separated(self.sep2)))
+        (mid <= w0 || for_each_overlap(a, b, w0, mid, v, |r| r.separated(rx.sep_nm)))
+            && (mid >= w1 || for_each_overlap(a, b, mid, w1, v, |r| r.separated(self.sep_nm)))
     }
 
     pub fn aircraft(&self) -> usize {
@@ -788,6 +810,7 @@ mod tests {
             wind_kt: VectorNm::zeros(),
             alt_ft: 35_000.0,
             rate_fpm: 0.0,
+            buffer_nm: 0.0,
         }
     }
 
@@ -992,15 +1015,22 @@ mod tests {
             (1, scenario::roundabout(3, 1, Noise::PAPER)),
             (2, scenario::crossing_flows(4, 2, Noise::PAPER)),
             (3, scenario::overtake(3, Noise::PAPER)),
+            (4, flown(scenario::crossing_flows(4, 4, Noise::PAPER))),
+            (5, flown(scenario::roundabout(3, 5, Noise::PAPER))),
         ] {
             let c = Conflict::new(&spec, &Limits::default()).expect("valid");
             let sets: Vec<_> = c
                 .aircraft
                 .iter()
                 .map(|a| {
-                    generate(a, &c.zones, &c.wind, &Discretisation::new(3, 2, 1), &|| {
-                        false
-                    })
+                    generate(
+                        a,
+                        &c.zones,
+                        &c.wind,
+                        &c.execution,
+                        &Discretisation::new(3, 2, 1),
+                        &|| false,
+                    )
                     .set
                 })
                 .collect();
@@ -1021,8 +1051,12 @@ mod tests {
                         let mut out = vec![0u64; mask.len()];
                         sep.fill_row(i, a, j, &mask, &mut out);
                         for b in 0..len {
-                            let exact =
-                                min_distance_nm(sets[i].get(a), sets[j].get(b), 1000.0) >= 5.0;
+                            let (ta, tb) = (sets[i].get(a), sets[j].get(b));
+                            let flown = min_flown_distance_nm(ta, tb, 1000.0);
+                            let exact = flown >= 5.0;
+                            if b % 16 == 0 {
+                                assert!(flown <= sampled_flown_min(&ta, &tb) + 1e-9);
+                            }
                             let fast = sep.compatible(i, a, j, b);
                             let row = out[b / 64] >> (b % 64) & 1 == 1;
                             assert_eq!(fast, exact, "seed {seed} {i}/{a} {j}/{b}");
@@ -1032,6 +1066,30 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The conflict as flown by real pilots: orders from 30 s, up to 10 s late, 25-degree
+    /// turns.
+    fn flown(mut spec: crate::model::ConflictSpec) -> crate::model::ConflictSpec {
+        spec.execution = crate::model::ExecutionSpec {
+            earliest_order_s: 30.0,
+            execution_delay_s: 10.0,
+            bank_deg: Some(25.0),
+        };
+        spec
+    }
+
+    /// Distance less both buffers, sampled every second while vertically within 1000 ft.
+    fn sampled_flown_min(a: &TrajectoryRef<'_>, b: &TrajectoryRef<'_>) -> f64 {
+        let t_end = a.t_exit_s.max(b.t_exit_s);
+        (0..=t_end as usize)
+            .map(|t| t as f64)
+            .filter(|&t| (a.leg_at(t).altitude_at(t) - b.leg_at(t).altitude_at(t)).abs() < 1000.0)
+            .map(|t| {
+                let d = (a.position_at(t) - b.position_at(t)).norm();
+                d - a.leg_at(t).buffer_nm - b.leg_at(t).buffer_nm
+            })
+            .fold(f64::INFINITY, f64::min)
     }
 
     /// Minimum by dense sampling followed by local refinement (independent of the exact code).

@@ -49,7 +49,7 @@ fn roundabout(aircraft: usize) -> Conflict {
 fn sets_at(c: &Conflict, d: Discretisation) -> Vec<TrajectorySet> {
     c.aircraft
         .iter()
-        .map(|a| generate(a, &c.zones, &c.wind, &d, &|| false).set)
+        .map(|a| generate(a, &c.zones, &c.wind, &c.execution, &d, &|| false).set)
         .collect()
 }
 
@@ -280,7 +280,7 @@ fn a_rung_over_what_is_left_of_the_shared_account_is_abandoned() {
 #[test]
 fn the_search_memo_is_charged_to_the_shared_account() {
     let c = roundabout(4);
-    let d = Discretisation::new(4, 2, 2);
+    let d = Discretisation::new(4, 2, 3);
     let sets = sets_at(&c, d);
     let check_nm = c.separation.horizontal_nm + lumberjack_core::instance::SOLVER_MARGIN_NM;
     let sep = Separation::new(&c, sets.iter().collect(), check_nm);

@@ -4,11 +4,14 @@
 //! it into a JSON pointer. No I/O, no serde: the wire types live in the service.
 
 pub mod air;
+mod execution;
+pub mod isa;
 mod motion;
 pub mod performance;
 
 use crate::geometry::{self, GeoPoint, LocalProjection, PointNm};
 pub use air::{Vertical, Waypoint, Wind, WindLayer};
+pub use execution::{Execution, ExecutionSpec, PlannedKind, PlannedOrder};
 pub use performance::{ModelSource, Performance, PerformanceModel, MAX_TAS_KT};
 
 /// A position as given: in the local plane, or WGS84.
@@ -49,6 +52,8 @@ pub struct MotionSpec {
     pub cleared_level_ft: Option<f64>,
     /// `manoeuvrable: false` on the wire: the aircraft keeps its nominal trajectory.
     pub locked: bool,
+    /// Orders it is already planned to fly (a superseded advisory's); empty: none.
+    pub planned: Vec<PlannedOrder>,
 }
 
 /// A route point as requested.
@@ -82,6 +87,8 @@ pub struct ConflictSpec {
     pub forbidden_zones: Vec<ZoneSpec>,
     /// `None`: still air.
     pub wind: Option<WindSpecs>,
+    /// How the advice will be flown; the default is the paper's idealised world.
+    pub execution: ExecutionSpec,
 }
 
 /// The wind as requested: one uniform wind, or layers each applying from its base up.
@@ -203,6 +210,8 @@ pub struct Aircraft {
     pub vertical: Vertical,
     /// False for locked traffic: it keeps its nominal trajectory, the others avoid it.
     pub manoeuvrable: bool,
+    /// Orders it is already planned to fly, validated (see [`PlannedOrder`]); empty: none.
+    pub planned: Vec<PlannedOrder>,
     /// Time along the route to the exit at the current speed in the wind at the current level
     /// (an estimate: it sets the resolution period and the default due time).
     pub route_time_s: f64,
@@ -268,6 +277,7 @@ pub struct Conflict {
     pub separation: SeparationMinima,
     pub zones: Vec<ForbiddenZone>,
     pub wind: Wind,
+    pub execution: Execution,
     /// What was accepted but deserves a word (a ground speed that disagrees with the wind
     /// triangle, a route point being passed): the response carries them.
     pub warnings: Vec<ModelWarning>,
@@ -326,6 +336,7 @@ impl Conflict {
         top.aircraft_count(spec.aircraft.len(), limits)?;
         let separation = top.minima(spec)?;
         let wind = top.wind(spec.wind.as_ref())?;
+        let execution = spec.execution.validate(&top)?;
         let plane = ToPlane {
             projection: Self::projection(spec),
         };
@@ -346,6 +357,7 @@ impl Conflict {
             separation,
             zones,
             wind,
+            execution,
             warnings,
             projection: plane.projection,
         })
@@ -497,9 +509,6 @@ fn validate_aircraft(
         },
     };
     let callsign = c.callsign(&a.callsign, earlier)?;
-    let (table_perf, performance_model) = c.performance(a)?;
-    let start = plane.point(a.position, &c, "position")?;
-    let route = c.route(a, start, plane, warnings)?;
     let altitude_ft = c.range(
         "altitude_ft",
         a.altitude_ft,
@@ -507,6 +516,9 @@ fn validate_aircraft(
         MAX_ALTITUDE_FT,
         "ft",
     )?;
+    let (table_perf, performance_model) = c.performance(a, altitude_ft)?;
+    let start = plane.point(a.position, &c, "position")?;
+    let route = c.route(a, start, plane, warnings)?;
     let vertical = c.vertical(&a.motion, altitude_ft)?;
     let air = c.air_state(a, route[0].point - start, wind.at_kt(altitude_ft), warnings)?;
     let exit_speed_kt = c.airspeed("exit_speed_kt", a.exit_speed_kt.unwrap_or(air.speed_kt))?;
@@ -523,6 +535,7 @@ fn validate_aircraft(
         &perf,
         wind.at_kt(altitude_ft),
     );
+    let planned = execution::validate_planned(&c, &a.motion.planned, route.len())?;
     let mut ac = Aircraft {
         callsign: callsign.to_string(),
         type_code: a.type_code.to_ascii_uppercase(),
@@ -537,6 +550,7 @@ fn validate_aircraft(
         exit_speed_kt,
         vertical,
         manoeuvrable: !a.motion.locked,
+        planned,
         route_time_s,
         due_s: 0.0,
         due_requested: a.exit_by_s.is_some(),
@@ -567,8 +581,13 @@ impl Checker {
     }
 
     /// The performance given explicitly, or else the model the type resolves to (its row,
-    /// its family's or its wake category's: never an error).
-    fn performance(&self, a: &AircraftSpec) -> Result<(Performance, PerformanceModel), ModelError> {
+    /// its family's or its wake category's: never an error), with the speed envelope of the
+    /// aircraft's level.
+    fn performance(
+        &self,
+        a: &AircraftSpec,
+        altitude_ft: f64,
+    ) -> Result<(Performance, PerformanceModel), ModelError> {
         let type_code = a.type_code.trim().to_ascii_uppercase();
         if let Some(p) = &a.performance {
             if let Some((field, reason)) = p.invalid_field() {
@@ -585,7 +604,7 @@ impl Checker {
             source,
             model: rec.icao.to_string(),
         };
-        Ok((rec.performance(), model))
+        Ok((rec.performance_at(altitude_ft), model))
     }
 
     /// A true airspeed an aircraft can physically have: positive, subsonic.
@@ -749,6 +768,7 @@ pub(crate) mod tests {
             vertical_separation_ft: 1000.0,
             forbidden_zones: vec![],
             wind: None,
+            execution: ExecutionSpec::default(),
         }
     }
 

@@ -16,9 +16,21 @@
 //! simulations", Aerospace 2020) as quoted in the project's issue: A320 0.71 kg/s at 450 kt,
 //! B738 0.69 at 450, E190 0.53 at 444, A333 1.53 at 467, B789 1.92 at 490, B77W 3.04 at 484,
 //! A388 3.70 at 484, C550 0.20 at 386. The other types are scaled from those neighbours by
-//! published mass and engine data and are marked as estimates below. The speed envelope at
-//! cruise level is `[0.80 v_c, 1.07 v_c]` (buffet margin below, MMO above) for the jets;
-//! accelerations at altitude are 0.5 to 0.8 kt/s, slower for heavies.
+//! published mass and engine data and are marked as estimates below. Accelerations at altitude
+//! are 0.5 to 0.8 kt/s, slower for heavies.
+//!
+//! # Speed envelope at the aircraft's level
+//! The fastest speed ordered is the slower of a Mach and a CAS limit, converted to a true
+//! airspeed at the aircraft's level in the standard atmosphere ([`super::isa`]). Where OpenAP
+//! has the type, they are its WRAP cruise maxima (`cr_v_mach_max`, and the CAS maximum of its
+//! cruise envelope), the envelope BlueSky flies the type with: A320 0.80 / 317 kt, B738
+//! 0.80 / 313, B77W 0.86 / 330, A333 0.83 / 321, E190 0.79 / 309 (their families alike).
+//! Elsewhere they are the type certificate's MMO and VMO (EASA/FAA TCDS) less the margin that
+//! OpenAP's figures keep below them for those types (0.02 Mach, 20-30 kt): A350 and A380 0.89 /
+//! 340 kt, B747-400 0.92 / 365, B747-8 0.90 / 365, B777-200 0.87 / 330, B787 0.90 / 360, A220
+//! 0.82 / 330, CRJ900 0.85 / 335, Citation II 0.705 / 262, ATR 72 250 kt (no Mach limit of its
+//! own: 0.60 stands in, never the binding one). The slowest speed ordered stays `0.80 v_c`,
+//! the buffet margin at cruise level.
 //!
 //! # Any designator: type, family, fallback
 //! [`resolve`] never fails. A designator in [`TYPES`] uses its own row (`Type`); a variant in
@@ -149,15 +161,42 @@ pub struct TypeRecord {
     pub cruise_fuel_kg_per_s: f64,
     pub accel_kt_per_s: f64,
     pub decel_kt_per_s: f64,
+    /// The fastest Mach number ordered (see the module doc).
+    pub max_mach: f64,
+    /// The fastest calibrated airspeed ordered, kt.
+    pub max_cas_kt: f64,
     /// True when the fuel figure is OpenAP's, false when scaled from a neighbour.
     pub openap_calibrated: bool,
 }
 
+/// The level of the table's cruise figures.
+pub const REFERENCE_LEVEL_FT: f64 = 35_000.0;
+
+/// Margin kept below the certified MMO where OpenAP has no cruise maximum for the type.
+pub const MMO_MARGIN: f64 = 0.02;
+/// Margin kept below the certified VMO there, kt CAS.
+pub const VMO_MARGIN_KT: f64 = 25.0;
+
 impl TypeRecord {
+    /// The fastest true airspeed that may be ordered at `alt_ft`.
+    pub fn max_speed_at_kt(&self, alt_ft: f64) -> f64 {
+        let by_mach = super::isa::tas_of_mach_kt(self.max_mach, alt_ft);
+        let by_cas = super::isa::tas_of_cas_kt(self.max_cas_kt, alt_ft);
+        by_mach.min(by_cas).floor()
+    }
+
+    /// The model at the table's reference level (FL350, where the cruise figures are).
     pub fn performance(&self) -> Performance {
+        self.performance_at(REFERENCE_LEVEL_FT)
+    }
+
+    /// The model at `alt_ft`: the speed envelope of that level.
+    pub fn performance_at(&self, alt_ft: f64) -> Performance {
+        let min_speed_kt = (0.80 * self.cruise_speed_kt).round();
         Performance {
-            min_speed_kt: (0.80 * self.cruise_speed_kt).round(),
-            max_speed_kt: (1.07 * self.cruise_speed_kt).round(),
+            min_speed_kt,
+            // A level where the limits fall below the buffet margin leaves no speed order.
+            max_speed_kt: self.max_speed_at_kt(alt_ft).max(min_speed_kt),
             cruise_speed_kt: self.cruise_speed_kt,
             accel_kt_per_s: self.accel_kt_per_s,
             decel_kt_per_s: self.decel_kt_per_s,
@@ -166,48 +205,143 @@ impl TypeRecord {
     }
 }
 
-const fn rec(icao: &'static str, v: f64, ff: f64, acc: f64, dec: f64, openap: bool) -> TypeRecord {
+/// A row: designator, cruise TAS, fuel flow there, acceleration and deceleration, the speed
+/// limits `(max Mach, max CAS)`, and whether the fuel figure is OpenAP's. Limits given as
+/// `Certified(mmo, vmo)` keep [`MMO_MARGIN`] and [`VMO_MARGIN_KT`] below them.
+const fn rec(
+    icao: &'static str,
+    v: f64,
+    ff: f64,
+    (acc, dec): (f64, f64),
+    limits: Limits,
+    openap: bool,
+) -> TypeRecord {
+    let (max_mach, max_cas_kt) = match limits {
+        Limits::Wrap(m, cas) => (m, cas),
+        Limits::Certified(mmo, vmo) => (mmo - MMO_MARGIN, vmo - VMO_MARGIN_KT),
+    };
     TypeRecord {
         icao,
         cruise_speed_kt: v,
         cruise_fuel_kg_per_s: ff,
         accel_kt_per_s: acc,
         decel_kt_per_s: dec,
+        max_mach,
+        max_cas_kt,
         openap_calibrated: openap,
     }
 }
 
+/// Where a row's speed limits come from.
+enum Limits {
+    /// OpenAP WRAP's cruise maxima: Mach, CAS (kt).
+    Wrap(f64, f64),
+    /// The type certificate's MMO and VMO (kt CAS).
+    Certified(f64, f64),
+}
+use Limits::{Certified, Wrap};
+
 /// The type table, in ICAO designator order.
 pub const TYPES: &[TypeRecord] = &[
-    rec("A19N", 450.0, 0.56, 0.7, 0.9, false),
-    rec("A20N", 450.0, 0.60, 0.7, 0.9, false),
-    rec("A21N", 450.0, 0.70, 0.6, 0.8, false),
-    rec("A319", 447.0, 0.66, 0.7, 0.9, false),
-    rec("A320", 450.0, 0.71, 0.7, 0.9, true),
-    rec("A321", 450.0, 0.83, 0.6, 0.8, false),
-    rec("A332", 470.0, 1.45, 0.5, 0.7, false),
-    rec("A333", 467.0, 1.53, 0.5, 0.7, true),
-    rec("A359", 488.0, 1.58, 0.5, 0.7, false),
-    rec("A388", 484.0, 3.70, 0.4, 0.6, true),
+    rec("A19N", 450.0, 0.56, (0.7, 0.9), Wrap(0.8, 317.0), false),
+    rec("A20N", 450.0, 0.60, (0.7, 0.9), Wrap(0.8, 317.0), false),
+    rec("A21N", 450.0, 0.70, (0.6, 0.8), Wrap(0.8, 317.0), false),
+    rec("A319", 447.0, 0.66, (0.7, 0.9), Wrap(0.8, 317.0), false),
+    rec("A320", 450.0, 0.71, (0.7, 0.9), Wrap(0.8, 317.0), true),
+    rec("A321", 450.0, 0.83, (0.6, 0.8), Wrap(0.8, 317.0), false),
+    rec("A332", 470.0, 1.45, (0.5, 0.7), Wrap(0.83, 321.0), false),
+    rec("A333", 467.0, 1.53, (0.5, 0.7), Wrap(0.83, 321.0), true),
+    rec(
+        "A359",
+        488.0,
+        1.58,
+        (0.5, 0.7),
+        Certified(0.89, 340.0),
+        false,
+    ),
+    rec(
+        "A388",
+        484.0,
+        3.70,
+        (0.4, 0.6),
+        Certified(0.89, 340.0),
+        true,
+    ),
     // Estimate: ATR 72-600 at FL250, about 700 kg/h at 275 kt TAS.
-    rec("AT76", 275.0, 0.19, 0.6, 0.8, false),
-    rec("B737", 445.0, 0.64, 0.7, 0.9, false),
-    rec("B738", 450.0, 0.69, 0.7, 0.9, true),
-    rec("B739", 450.0, 0.74, 0.6, 0.8, false),
-    rec("B38M", 453.0, 0.59, 0.7, 0.9, false),
-    rec("B744", 493.0, 3.30, 0.4, 0.6, false),
-    rec("B748", 493.0, 3.20, 0.4, 0.6, false),
-    rec("B772", 480.0, 2.50, 0.5, 0.7, false),
-    rec("B77W", 484.0, 3.04, 0.5, 0.7, true),
-    rec("B788", 488.0, 1.55, 0.5, 0.7, false),
-    rec("B789", 490.0, 1.92, 0.5, 0.7, true),
+    rec(
+        "AT76",
+        275.0,
+        0.19,
+        (0.6, 0.8),
+        Certified(0.6, 250.0),
+        false,
+    ),
+    rec("B737", 445.0, 0.64, (0.7, 0.9), Wrap(0.8, 313.0), false),
+    rec("B738", 450.0, 0.69, (0.7, 0.9), Wrap(0.8, 313.0), true),
+    rec("B739", 450.0, 0.74, (0.6, 0.8), Wrap(0.8, 313.0), false),
+    rec("B38M", 453.0, 0.59, (0.7, 0.9), Wrap(0.8, 313.0), false),
+    rec(
+        "B744",
+        493.0,
+        3.30,
+        (0.4, 0.6),
+        Certified(0.92, 365.0),
+        false,
+    ),
+    rec(
+        "B748",
+        493.0,
+        3.20,
+        (0.4, 0.6),
+        Certified(0.9, 365.0),
+        false,
+    ),
+    rec(
+        "B772",
+        480.0,
+        2.50,
+        (0.5, 0.7),
+        Certified(0.87, 330.0),
+        false,
+    ),
+    rec("B77W", 484.0, 3.04, (0.5, 0.7), Wrap(0.86, 330.0), true),
+    rec(
+        "B788",
+        488.0,
+        1.55,
+        (0.5, 0.7),
+        Certified(0.9, 360.0),
+        false,
+    ),
+    rec("B789", 490.0, 1.92, (0.5, 0.7), Certified(0.9, 360.0), true),
     // Estimate: A220-300, between the E195 and the A20N.
-    rec("BCS3", 447.0, 0.58, 0.7, 0.9, false),
-    rec("C550", 386.0, 0.20, 0.8, 1.0, true),
-    rec("CRJ9", 447.0, 0.50, 0.7, 0.9, false),
-    rec("E170", 440.0, 0.47, 0.7, 0.9, false),
-    rec("E190", 444.0, 0.53, 0.7, 0.9, true),
-    rec("E195", 444.0, 0.57, 0.7, 0.9, false),
+    rec(
+        "BCS3",
+        447.0,
+        0.58,
+        (0.7, 0.9),
+        Certified(0.82, 330.0),
+        false,
+    ),
+    rec(
+        "C550",
+        386.0,
+        0.20,
+        (0.8, 1.0),
+        Certified(0.705, 262.0),
+        true,
+    ),
+    rec(
+        "CRJ9",
+        447.0,
+        0.50,
+        (0.7, 0.9),
+        Certified(0.85, 335.0),
+        false,
+    ),
+    rec("E170", 440.0, 0.47, (0.7, 0.9), Wrap(0.79, 309.0), false),
+    rec("E190", 444.0, 0.53, (0.7, 0.9), Wrap(0.79, 309.0), true),
+    rec("E195", 444.0, 0.57, (0.7, 0.9), Wrap(0.79, 309.0), false),
 ];
 
 /// Common variants flown as a row of [`TYPES`]: (variant, row). Same airframe family and
@@ -366,6 +500,26 @@ mod tests {
         }
         let a320 = lookup("a320").expect("case-insensitive").performance();
         assert!((a320.fuel_kg_per_nm(450.0) - 5.68).abs() < 0.01);
+    }
+
+    /// BlueSky flies these types with OpenAP's WRAP envelope; its fastest true airspeeds at
+    /// FL350 (clients/bluesky/README.md) are what may be ordered, within a knot.
+    #[test]
+    fn the_envelope_at_fl350_is_the_one_bluesky_flies() {
+        let bluesky = [
+            ("A320", 461.0),
+            ("B738", 461.0),
+            ("B77W", 496.0),
+            ("A333", 478.0),
+            ("E190", 455.0),
+        ];
+        for (icao, kt) in bluesky {
+            let got = lookup(icao).expect("type").max_speed_at_kt(35_000.0);
+            assert!((got - kt).abs() <= 1.0, "{icao}: {got} vs {kt}");
+        }
+        // Lower down the CAS limit binds: 317 kt CAS at FL250 is about 455 kt TAS.
+        let a320 = lookup("A320").expect("type");
+        assert!(a320.max_speed_at_kt(25_000.0) < a320.max_speed_at_kt(30_000.0) + 1.0);
     }
 
     #[test]

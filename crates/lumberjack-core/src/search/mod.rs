@@ -142,7 +142,17 @@ pub(crate) mod tests {
         conflict
             .aircraft
             .iter()
-            .map(|a| generate(a, &conflict.zones, &conflict.wind, &d, &|| false).set)
+            .map(|a| {
+                generate(
+                    a,
+                    &conflict.zones,
+                    &conflict.wind,
+                    &conflict.execution,
+                    &d,
+                    &|| false,
+                )
+                .set
+            })
             .collect()
     }
 

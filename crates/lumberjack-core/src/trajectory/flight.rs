@@ -231,6 +231,7 @@ impl<'a> Flight<'a> {
             wind_kt,
             alt_ft,
             rate_fpm,
+            buffer_nm: 0.0,
         };
         let last = self.legs.len().wrapping_sub(1);
         match self.legs.last() {
@@ -395,7 +396,7 @@ mod tests {
             let (dir, reach) = steer(p, target, v, a, wind, len_s);
             let leg = Leg {
                 t0_s: 0.0, start: p, dir, v0_kt: v, a_kt_per_s: a, wind_kt: wind,
-                alt_ft: 35_000.0, rate_fpm: 0.0,
+                alt_ft: 35_000.0, rate_fpm: 0.0, buffer_nm: 0.0,
             };
             if reach.is_finite() {
                 prop_assert!(reach <= len_s + 1e-9);

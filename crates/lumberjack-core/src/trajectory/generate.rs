@@ -19,9 +19,11 @@
 //! (wind, climbs, route points) is [`super::flight`]'s.
 
 use super::flight::{Clearance, Flight};
+use super::flown;
 use super::{Discretisation, Leg, Manoeuvre, Order, OrderKind, TrajectoryRef};
 use crate::geometry::{self, normalise_heading_deg, VectorNm};
-use crate::model::{Aircraft, ForbiddenZone, Wind};
+use crate::model::isa::{Rounding, SpokenSpeed};
+use crate::model::{Aircraft, Execution, ForbiddenZone, PlannedKind, PlannedOrder, Wind};
 
 /// All legal trajectories of one aircraft, sorted by cost (then by generation order), as
 /// plain arrays for the separation hot loop.
@@ -104,6 +106,7 @@ struct Mark {
 struct Builder<'a> {
     ac: &'a Aircraft,
     zones: &'a [ForbiddenZone],
+    exec: &'a Execution,
     manoeuvres: Vec<Manoeuvre>,
     slot_s: Vec<f64>,
     max_orders: u8,
@@ -126,24 +129,25 @@ struct Candidates {
     direct: Option<usize>,
 }
 
-/// Generates the legal trajectories of `ac` in `wind`. `stop` is polled every few hundred
-/// candidates; when it returns true the set so far is returned with `interrupted` set.
-/// A locked aircraft gets its nominal trajectory only, legal or not: it will fly it anyway.
+/// Generates the legal trajectories of `ac` in `wind`, flown under `exec` (no order before
+/// its freeze horizon; each leg's buffer for the way it will be flown). `stop` is polled
+/// every few hundred candidates; when it returns true the set so far is returned with
+/// `interrupted` set. A locked aircraft gets its nominal trajectory only, legal or not: it
+/// will fly it anyway; so does an aircraft that leaves before the freeze horizon.
 pub fn generate(
     ac: &Aircraft,
     zones: &[ForbiddenZone],
     wind: &Wind,
+    exec: &Execution,
     disc: &Discretisation,
     stop: &dyn Fn() -> bool,
 ) -> Generated {
-    let seg_s = (ac.resolution_period_s() / f64::from(disc.segments))
-        .round()
-        .max(1.0);
-    let slot_s = (0..=disc.segments).map(|k| f64::from(k) * seg_s).collect();
-    let (flight, state) = Flight::start(ac, wind);
+    let slot_s = slots_s(ac, exec, disc);
+    let (flight, mut state) = Flight::start(ac, wind);
     let mut b = Builder {
         ac,
         zones,
+        exec,
         manoeuvres: disc.manoeuvres(),
         slot_s,
         max_orders: disc.max_orders,
@@ -156,11 +160,15 @@ pub fn generate(
     };
     b.out.leg_offsets.push(0);
     b.out.order_offsets.push(0);
+    let start = state;
+    // Until the freeze horizon the aircraft flies as it does now.
+    let gone = b.flight.advance(&mut state, b.slot_s[0]).is_some();
     let direct_fuel_kg = b.direct_fuel_kg(state);
-    if ac.manoeuvrable {
+    if ac.manoeuvrable && !gone {
         b.visit(0, 0, state);
     } else {
-        b.nominal(state);
+        b.restore_to_start();
+        b.nominal(start);
     }
     let interrupted = b.interrupted;
     let enumerated = b.enumerated;
@@ -168,6 +176,57 @@ pub fn generate(
         set: b.out.into_sorted(direct_fuel_kg, enumerated),
         interrupted,
     }
+}
+
+/// The one trajectory of `ac` flying its planned orders ([`Aircraft::planned`]) under `exec`,
+/// when that is still legal: every order at or after the freeze horizon, speeds within the
+/// envelope, no zone entered, the exit reached by its due time. `None` otherwise, or when the
+/// aircraft has no plan.
+pub fn fly_planned(
+    ac: &Aircraft,
+    zones: &[ForbiddenZone],
+    wind: &Wind,
+    exec: &Execution,
+) -> Option<TrajectorySet> {
+    let first = ac.planned.first()?;
+    if first.t_s < exec.earliest_order_s.ceil() {
+        return None;
+    }
+    let (flight, state) = Flight::start(ac, wind);
+    let mut b = Builder {
+        ac,
+        zones,
+        exec,
+        manoeuvres: Vec::new(),
+        slot_s: vec![first.t_s],
+        max_orders: 0,
+        flight,
+        orders: Vec::with_capacity(ac.planned.len()),
+        out: Candidates::default(),
+        enumerated: 0,
+        stop: &|| false,
+        interrupted: false,
+    };
+    b.out.leg_offsets.push(0);
+    b.out.order_offsets.push(0);
+    let mut reference = state;
+    b.flight.advance(&mut reference, first.t_s);
+    let direct_fuel_kg = b.direct_fuel_kg(reference);
+    b.restore_to_start();
+    b.fly_plan(state, &ac.planned)?;
+    Some(b.out.into_sorted(direct_fuel_kg, 1))
+}
+
+/// The segment starts: `p + 1` instants from the freeze horizon `t0` to the end of the
+/// resolution period (at least a second per segment), in whole seconds.
+fn slots_s(ac: &Aircraft, exec: &Execution, disc: &Discretisation) -> Vec<f64> {
+    let t0 = exec.earliest_order_s.ceil();
+    let p = f64::from(disc.segments);
+    let end = ac.resolution_period_s().max(t0 + p);
+    let seg_s = ((end - t0) / p).round().max(1.0);
+    (0..=disc.segments)
+        .map(|k| t0 + f64::from(k) * seg_s)
+        .collect()
 }
 
 impl Candidates {
@@ -229,6 +288,12 @@ impl Builder<'_> {
         }
     }
 
+    /// Back to the aircraft's first leg, as [`Flight::start`] left it.
+    fn restore_to_start(&mut self) {
+        self.flight.legs.truncate(1);
+        self.orders.clear();
+    }
+
     fn restore(&mut self, mark: &Mark) {
         let legs = &mut self.flight.legs;
         legs.truncate(mark.legs);
@@ -269,7 +334,7 @@ impl Builder<'_> {
             };
             for to in state.next_point..=farthest {
                 let mut s = state;
-                self.straight_to_end(&mut s, t, to, used == 0 && k == 0);
+                self.straight_to_end(&mut s, t, to, used, k == 0);
                 self.restore(&mark);
             }
         }
@@ -322,15 +387,20 @@ impl Builder<'_> {
             Manoeuvre::TurnAndSpeed { turn_deg, pct } => (turn_deg, pct),
         };
         let heading = normalise_heading_deg(state.heading_deg + f64::from(turn));
+        // A speed is ordered as a controller gives it (Mach or IAS, see `SpokenSpeed`), and
+        // flown as the true airspeed that makes at the level.
+        let alt_ft = self.flight.last_leg().altitude_at(t_s);
         let target = if pct == 0 {
             state.target_kt
         } else {
-            (v_now * (1.0 + f64::from(pct) / 100.0)).round()
+            let asked = v_now * (1.0 + f64::from(pct) / 100.0);
+            SpokenSpeed::of_tas(asked, alt_ft, Rounding::Nearest).tas_kt(alt_ft)
         };
         let slowest = perf
             .min_speed_kt
             .max(self.flight.strongest_wind_kt + MIN_WIND_MARGIN_KT);
-        if pct != 0 && (target < slowest || target > perf.max_speed_kt) {
+        let out_of_envelope = target < slowest || target > perf.max_speed_kt;
+        if pct != 0 && (out_of_envelope || (target - v_now).abs() < 0.5) {
             return None;
         }
         let kind = match m {
@@ -352,14 +422,15 @@ impl Builder<'_> {
         Some((heading, target, kind))
     }
 
-    /// Fuel of the direct order at `t = 0` to the next route point, whatever its legality:
-    /// the reference of extra fuel.
+    /// Fuel of the direct order at the first slot to the next route point, whatever its
+    /// legality: the reference of extra fuel.
     fn direct_fuel_kg(&mut self, state: Clearance) -> f64 {
         let mark = self.mark();
         let mut s = state;
+        let t0 = self.slot_s[0];
         let (t_exit, _) =
             self.flight
-                .fly_direct(&mut s, 0.0, state.next_point, self.ac.exit_speed_kt);
+                .fly_direct(&mut s, t0, state.next_point, self.ac.exit_speed_kt);
         let fuel = if t_exit.is_finite() {
             self.fuel_until(t_exit)
         } else {
@@ -382,7 +453,15 @@ impl Builder<'_> {
             *state = before;
             b.flight.fly_direct(state, t_s, to, target_kt)
         };
-        let mut target = ac.exit_speed_kt;
+        // The aircraft's own speed is resumed as it is ("resume normal speed"); any other
+        // speed is spoken, so flown as spoken.
+        let alt_ft = self.flight.last_leg().altitude_at(t_s);
+        let spoken = |kt: f64, r: Rounding| SpokenSpeed::of_tas(kt, alt_ft, r).tas_kt(alt_ft);
+        let mut target = if ac.exit_speed_kt == ac.speed_kt {
+            ac.exit_speed_kt
+        } else {
+            spoken(ac.exit_speed_kt, Rounding::Nearest)
+        };
         let (mut t_exit, mut heading) = arrive(self, target);
         if t_exit > ac.due_s {
             if arrive(self, perf.max_speed_kt).0 > ac.due_s {
@@ -398,8 +477,15 @@ impl Builder<'_> {
                     hi = mid;
                 }
             }
-            target = hi.ceil().min(perf.max_speed_kt);
+            target = spoken(hi, Rounding::Up);
+            if target > perf.max_speed_kt {
+                target = spoken(perf.max_speed_kt, Rounding::Down);
+            }
             (t_exit, heading) = arrive(self, target);
+            if t_exit > ac.due_s {
+                self.restore(&mark);
+                return None;
+            }
         }
         self.orders.push(Order {
             t_s,
@@ -446,15 +532,34 @@ impl Builder<'_> {
         })
     }
 
-    fn straight_to_end(&mut self, state: &mut Clearance, t_s: f64, to: u8, is_direct: bool) {
+    /// Straight-to-end at slot `t_s` after `used` manoeuvres; `first_slot`: at the first slot.
+    fn straight_to_end(
+        &mut self,
+        state: &mut Clearance,
+        t_s: f64,
+        to: u8,
+        used: u8,
+        first_slot: bool,
+    ) {
         self.enumerated += 1;
         if self.enumerated.is_multiple_of(256) && (self.stop)() {
             self.interrupted = true;
             return;
         }
+        let heading_before = state.heading_deg;
         let Some(t_exit) = self.fly_direct(state, t_s, to) else {
             return;
         };
+        // No order turns an aircraft by more than 90 degrees; the rejoin of an aircraft that
+        // is on a heading already is the one way back to its route, whatever its turn.
+        let ordered_deg = match self.orders.last().map(|o| o.kind) {
+            Some(OrderKind::Direct { heading_deg, .. }) => heading_deg,
+            _ => heading_before,
+        };
+        if used > 0 && turn_deg(heading_before, ordered_deg) > MAX_ORDER_TURN_DEG {
+            return;
+        }
+        let is_direct = used == 0 && first_slot;
         if self.enters_zone(t_exit) {
             return;
         }
@@ -468,12 +573,79 @@ impl Builder<'_> {
         if is_direct {
             out.direct = Some(out.t_exit_s.len());
         }
+        let first = out.legs.len();
         out.legs.extend_from_slice(&self.flight.legs);
+        flown::set_buffers(&mut out.legs[first..], &self.orders, self.exec);
         out.leg_offsets.push(out.legs.len() as u32);
         out.orders.extend_from_slice(&self.orders);
         out.order_offsets.push(out.orders.len() as u32);
         out.t_exit_s.push(t_exit);
         out.fuel_kg.push(fuel);
+    }
+
+    /// Flies `plan` from `state` and keeps it when it is legal; `None` when it is not.
+    fn fly_plan(&mut self, mut state: Clearance, plan: &[PlannedOrder]) -> Option<()> {
+        let perf = self.ac.perf;
+        for o in plan {
+            if self.flight.advance(&mut state, o.t_s).is_some() {
+                return None;
+            }
+            let v_now = self.flight.speed_now(&state, o.t_s);
+            let in_envelope = |kt: f64| (perf.min_speed_kt..=perf.max_speed_kt).contains(&kt);
+            let pct = |kt: f64| ((kt / v_now - 1.0) * 100.0).round() as i16;
+            // Turns are spoken in whole degrees, so flown in whole degrees.
+            let turned = |deg: f64| normalise_heading_deg(state.heading_deg + deg.round());
+            let kind = match o.kind {
+                PlannedKind::Direct { to, speed_kt } => {
+                    if to < state.next_point {
+                        return None;
+                    }
+                    let (t_exit, heading_deg) =
+                        self.flight.fly_direct(&mut state, o.t_s, to, speed_kt);
+                    self.orders.push(Order {
+                        t_s: o.t_s,
+                        kind: OrderKind::Direct {
+                            to,
+                            heading_deg,
+                            speed_kt,
+                        },
+                    });
+                    let legal = t_exit <= self.ac.due_s && !self.enters_zone(t_exit);
+                    return legal.then(|| self.keep(t_exit, false));
+                }
+                PlannedKind::Turn { turn_deg } => OrderKind::Turn {
+                    turn_deg: turn_deg.round() as i16,
+                    heading_deg: turned(turn_deg),
+                },
+                PlannedKind::Speed { speed_kt } if in_envelope(speed_kt) => OrderKind::Speed {
+                    pct: pct(speed_kt),
+                    speed_kt,
+                },
+                PlannedKind::TurnAndSpeed { turn_deg, speed_kt } if in_envelope(speed_kt) => {
+                    OrderKind::TurnAndSpeed {
+                        turn_deg: turn_deg.round() as i16,
+                        heading_deg: turned(turn_deg),
+                        pct: pct(speed_kt),
+                        speed_kt,
+                    }
+                }
+                PlannedKind::Speed { .. } | PlannedKind::TurnAndSpeed { .. } => return None,
+            };
+            let (heading, target) = match kind {
+                OrderKind::Turn { heading_deg, .. } => (heading_deg, state.target_kt),
+                OrderKind::Speed { speed_kt, .. } => (state.heading_deg, speed_kt),
+                OrderKind::TurnAndSpeed {
+                    heading_deg,
+                    speed_kt,
+                    ..
+                } => (heading_deg, speed_kt),
+                OrderKind::Direct { .. } => return None,
+            };
+            self.flight.order(&mut state, o.t_s, heading, target);
+            self.orders.push(Order { t_s: o.t_s, kind });
+        }
+        // A validated plan ends with its direct order.
+        None
     }
 
     /// The one trajectory of a locked aircraft: its route to the exit, or its heading held
@@ -504,6 +676,15 @@ impl Builder<'_> {
     }
 }
 
+/// The largest heading change one order may ask for.
+pub const MAX_ORDER_TURN_DEG: f64 = 90.0;
+
+/// The smallest angle between two headings, degrees.
+fn turn_deg(from_deg: f64, to_deg: f64) -> f64 {
+    let d = (to_deg - from_deg).rem_euclid(360.0);
+    d.min(360.0 - d)
+}
+
 /// Bisection steps on the speed that arrives in time: 2^-20 of the speed range, well under
 /// the knot the target is rounded up to.
 const DUE_BISECTIONS: usize = 20;
@@ -530,6 +711,7 @@ mod tests {
             &c.aircraft[0],
             &[],
             &Wind::calm(),
+            &Execution::default(),
             &Discretisation::new(4, 2, 2),
             &|| false,
         );
@@ -551,6 +733,7 @@ mod tests {
             ac,
             &[],
             &Wind::calm(),
+            &Execution::default(),
             &Discretisation::new(3, 2, 2),
             &|| false,
         )
@@ -597,11 +780,20 @@ mod tests {
             ],
         };
         let d = Discretisation::new(3, 2, 2);
-        let free = generate(&c.aircraft[0], &[], &Wind::calm(), &d, &|| false).set;
+        let free = generate(
+            &c.aircraft[0],
+            &[],
+            &Wind::calm(),
+            &Execution::default(),
+            &d,
+            &|| false,
+        )
+        .set;
         let zoned = generate(
             &c.aircraft[0],
             std::slice::from_ref(&zone),
             &Wind::calm(),
+            &Execution::default(),
             &d,
             &|| false,
         )
@@ -654,7 +846,15 @@ mod tests {
     fn in_wind_along_a_route_every_trajectory_passes_its_points_and_reaches_the_exit() {
         let c = real_traffic();
         let ac = &c.aircraft[0];
-        let set = generate(ac, &[], &c.wind, &Discretisation::new(3, 2, 2), &|| false).set;
+        let set = generate(
+            ac,
+            &[],
+            &c.wind,
+            &c.execution,
+            &Discretisation::new(3, 2, 2),
+            &|| false,
+        )
+        .set;
         assert!(set.len() > 50, "{}", set.len());
         assert!(set.direct_index.is_some());
         for i in 0..set.len() {
@@ -706,6 +906,7 @@ mod tests {
                 &c.aircraft[0],
                 &[],
                 &c.wind,
+                &c.execution,
                 &Discretisation::new(2, 1, 1),
                 &|| false,
             )
@@ -730,6 +931,7 @@ mod tests {
             &c.aircraft[0],
             &[],
             &c.wind,
+            &c.execution,
             &Discretisation::new(4, 2, 2),
             &|| false,
         )
@@ -748,7 +950,7 @@ mod tests {
         let ac = &c.aircraft[0];
         assert!(ac.on_heading);
         let d = Discretisation::new(3, 1, 1);
-        let set = generate(ac, &[], &c.wind, &d, &|| false).set;
+        let set = generate(ac, &[], &c.wind, &c.execution, &d, &|| false).set;
         // Without a manoeuvre: a direct order at each of the p + 1 slots.
         let rejoins: Vec<f64> = (0..set.len())
             .filter(|&i| set.orders_of(i).len() == 1)
@@ -779,9 +981,108 @@ mod tests {
             &c.aircraft[0],
             &[],
             &Wind::calm(),
+            &Execution::default(),
             &Discretisation::new(6, 3, 3),
             &|| true,
         );
         assert!(g.interrupted);
+    }
+
+    /// The freeze horizon, the buffers and the 90-degree rule, on every trajectory of a rung.
+    #[test]
+    fn flown_assumptions_shape_every_trajectory() {
+        let c = crossing();
+        let ac = &c.aircraft[0];
+        let exec = Execution {
+            earliest_order_s: 31.4,
+            execution_delay_s: 10.0,
+            bank_deg: Some(25.0),
+        };
+        let d = Discretisation::new(4, 2, 2);
+        let set = generate(ac, &[], &Wind::calm(), &exec, &d, &|| false).set;
+        assert!(set.len() > 50, "{}", set.len());
+        let mut turned = 0;
+        for i in 0..set.len() {
+            let (legs, orders) = (set.legs_of(i), set.orders_of(i));
+            assert!(orders.iter().all(|o| o.t_s >= 32.0), "{orders:?}");
+            let first_manoeuvre = orders.iter().find(|o| o.is_manoeuvre()).map(|o| o.t_s);
+            for (k, l) in legs.iter().enumerate() {
+                let end = legs.get(k + 1).map_or(f64::INFINITY, |n| n.t0_s);
+                match first_manoeuvre {
+                    // Nothing is flown differently before the first order.
+                    Some(t) if end <= t => assert_eq!(l.buffer_nm, 0.0),
+                    Some(_) if k + 1 == legs.len() => assert!(l.buffer_nm > 0.0),
+                    _ => {}
+                }
+                assert!(k == 0 || l.buffer_nm >= legs[k - 1].buffer_nm);
+            }
+            for w in legs.windows(2) {
+                let cos = w[0].dir.dot(&w[1].dir).clamp(-1.0, 1.0);
+                assert!(cos.acos().to_degrees() <= 90.0 + 1e-9);
+                turned += usize::from(cos < 0.99);
+            }
+        }
+        assert!(turned > 0);
+        // The idealised world keeps no room at all.
+        let ideal = generate(ac, &[], &Wind::calm(), &Execution::default(), &d, &|| false).set;
+        assert!(ideal.legs.iter().all(|l| l.buffer_nm == 0.0));
+        assert_eq!(
+            ideal.orders.iter().map(|o| o.t_s).fold(f64::MAX, f64::min),
+            0.0
+        );
+    }
+
+    /// A generated trajectory's orders, given back as a plan, fly the same legs and fuel.
+    #[test]
+    fn a_plan_flies_as_generated() {
+        use crate::model::{PlannedKind, PlannedOrder};
+        let mut c = crossing();
+        let exec = Execution {
+            earliest_order_s: 20.0,
+            execution_delay_s: 10.0,
+            bank_deg: Some(25.0),
+        };
+        let d = Discretisation::new(3, 2, 2);
+        let set = generate(&c.aircraft[0], &[], &Wind::calm(), &exec, &d, &|| false).set;
+        let mut flown = 0;
+        for i in (0..set.len()).step_by(7) {
+            let plan: Vec<PlannedOrder> = set
+                .orders_of(i)
+                .iter()
+                .map(|o| PlannedOrder {
+                    t_s: o.t_s,
+                    kind: match o.kind {
+                        OrderKind::Turn { turn_deg, .. } => PlannedKind::Turn {
+                            turn_deg: f64::from(turn_deg),
+                        },
+                        OrderKind::Speed { speed_kt, .. } => PlannedKind::Speed { speed_kt },
+                        OrderKind::TurnAndSpeed {
+                            turn_deg, speed_kt, ..
+                        } => PlannedKind::TurnAndSpeed {
+                            turn_deg: f64::from(turn_deg),
+                            speed_kt,
+                        },
+                        OrderKind::Direct { to, speed_kt, .. } => {
+                            PlannedKind::Direct { to, speed_kt }
+                        }
+                    },
+                })
+                .collect();
+            c.aircraft[0].planned = plan;
+            let Some(one) = fly_planned(&c.aircraft[0], &[], &Wind::calm(), &exec) else {
+                panic!("trajectory {i} was legal");
+            };
+            assert_eq!(one.len(), 1);
+            assert_eq!(one.legs_of(0), set.legs_of(i), "trajectory {i}");
+            assert_eq!(one.cost_g[0], set.cost_g[i]);
+            flown += 1;
+        }
+        assert!(flown > 5);
+        // Before the freeze horizon a plan is not a plan any more.
+        let late = Execution {
+            earliest_order_s: 1000.0,
+            ..exec
+        };
+        assert!(fly_planned(&c.aircraft[0], &[], &Wind::calm(), &late).is_none());
     }
 }

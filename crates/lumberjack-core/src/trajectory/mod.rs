@@ -9,12 +9,13 @@
 //! HTTP or files.
 
 mod flight;
+pub mod flown;
 pub mod generate;
 
 use crate::geometry::{Direction, PointNm, VectorNm};
 use crate::kinematics;
 
-pub use generate::{generate, Generated, TrajectorySet};
+pub use generate::{fly_planned, generate, Generated, TrajectorySet};
 
 /// How finely the manoeuvre space is cut (paper, Section 2 and Table 1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -191,6 +192,9 @@ pub struct Leg {
     /// Altitude at `t0_s`.
     pub alt_ft: f64,
     pub rate_fpm: f64,
+    /// How far the aircraft as flown may be from this leg (arcs for point turns, late orders),
+    /// NM: separation keeps both buffers on top of the minimum ([`flown`]).
+    pub buffer_nm: f64,
 }
 
 impl Leg {

@@ -1,0 +1,126 @@
+//! How the advice will be flown (issue 12): when the first order may come at the earliest,
+//! how late a pilot may execute an order, and the bank angle turns are flown at. The plan keeps
+//! point turns and orders on time (the API's motion rule); these assumptions set how much
+//! room the plan must leave around each aircraft so that the separation it promises holds for
+//! any execution within them (`trajectory::flown`). Data and its checks only.
+
+use super::{Checker, ModelError};
+
+/// The assumptions as requested. The default is the paper's idealised world: orders from
+/// t = 0, executed on time, point turns.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ExecutionSpec {
+    /// No order before this, seconds from the state time: the freeze horizon (the shell sets
+    /// it from the state's age, the deadline and the controller's reaction time).
+    pub earliest_order_s: f64,
+    /// Every order may be executed up to this late (pilot response), seconds.
+    pub execution_delay_s: f64,
+    /// Turns are flown as arcs at this bank angle; `None`: point turns.
+    pub bank_deg: Option<f64>,
+}
+
+/// The validated assumptions.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Execution {
+    pub earliest_order_s: f64,
+    pub execution_delay_s: f64,
+    pub bank_deg: Option<f64>,
+}
+
+/// The latest freeze horizon accepted: an hour, beyond any look-ahead.
+pub const MAX_EARLIEST_ORDER_S: f64 = 3600.0;
+/// The longest execution delay accepted: two minutes, far beyond a pilot's 5-15 s.
+pub const MAX_EXECUTION_DELAY_S: f64 = 120.0;
+/// Bank angles accepted: airliners fly 15-30 degrees en route.
+pub const BANK_RANGE_DEG: (f64, f64) = (5.0, 45.0);
+
+impl ExecutionSpec {
+    pub(super) fn validate(&self, c: &Checker) -> Result<Execution, ModelError> {
+        let (lo, hi) = BANK_RANGE_DEG;
+        Ok(Execution {
+            earliest_order_s: c.range(
+                "earliest_order_s",
+                self.earliest_order_s,
+                0.0,
+                MAX_EARLIEST_ORDER_S,
+                "s",
+            )?,
+            execution_delay_s: c.range(
+                "execution_delay_s",
+                self.execution_delay_s,
+                0.0,
+                MAX_EXECUTION_DELAY_S,
+                "s",
+            )?,
+            bank_deg: match self.bank_deg {
+                Some(b) => Some(c.range("bank_deg", b, lo, hi, "degrees")?),
+                None => None,
+            },
+        })
+    }
+}
+
+/// An order an aircraft is already planned to fly, seconds from the state time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlannedOrder {
+    pub t_s: f64,
+    pub kind: PlannedKind,
+}
+
+/// What a planned order asks: the same orders as the solver's (`trajectory::OrderKind`),
+/// given by their effect. Turns are signed (right positive), speeds are true airspeeds, and a
+/// direct order names its route point by index (the last is the exit).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PlannedKind {
+    Turn { turn_deg: f64 },
+    Speed { speed_kt: f64 },
+    TurnAndSpeed { turn_deg: f64, speed_kt: f64 },
+    Direct { to: u8, speed_kt: f64 },
+}
+
+/// The largest turn a planned order may give, as for the solver's own orders.
+pub const MAX_PLANNED_TURN_DEG: f64 = 90.0;
+
+/// Checks a plan: times ascending from 0, turns of at most 90 degrees, speeds positive and
+/// subsonic, route points that exist, and a direct order last (the way back to the route).
+pub(super) fn validate_planned(
+    c: &Checker,
+    planned: &[PlannedOrder],
+    route_points: usize,
+) -> Result<Vec<PlannedOrder>, ModelError> {
+    let mut last_t = 0.0;
+    for (k, o) in planned.iter().enumerate() {
+        let at = |field: &str| format!("planned/{k}/{field}");
+        c.range(&at("t_s"), o.t_s, last_t, MAX_EARLIEST_ORDER_S, "s")?;
+        last_t = o.t_s;
+        let (turn, speed) = match o.kind {
+            PlannedKind::Turn { turn_deg } => (Some(turn_deg), None),
+            PlannedKind::Speed { speed_kt } => (None, Some(speed_kt)),
+            PlannedKind::TurnAndSpeed { turn_deg, speed_kt } => (Some(turn_deg), Some(speed_kt)),
+            PlannedKind::Direct { to, speed_kt } => {
+                if usize::from(to) >= route_points {
+                    return Err(c.err(at("to"), "is not a route point of this aircraft"));
+                }
+                (None, Some(speed_kt))
+            }
+        };
+        if let Some(t) = turn {
+            let m = MAX_PLANNED_TURN_DEG;
+            c.range(&at("turn_deg"), t, -m, m, "degrees")?;
+        }
+        if let Some(v) = speed {
+            c.range(&at("speed_kt"), v, 1.0, super::MAX_TAS_KT, "kt")?;
+        }
+    }
+    match planned.last() {
+        None
+        | Some(PlannedOrder {
+            kind: PlannedKind::Direct { .. },
+            ..
+        }) => Ok(planned.to_vec()),
+        Some(_) => Err(c.err(
+            format!("planned/{}", planned.len() - 1),
+            "the last planned order must be a direct order back to the route",
+        )),
+    }
+}
