@@ -12,6 +12,9 @@
 //! - `anytime`: extra fuel at 2, 5, 10 and 20 s on the 15-, 20- and 30-aircraft Roundabouts,
 //!   side by side: the anytime method without and with the large-neighbourhood search, the
 //!   best the same build finds in a long run, and ToulBar2 on the largest rung it can load.
+//! - `sector`: a synthetic sector (200 aircraft on crossing airways over five levels) split
+//!   into clusters and solved as the service does: conflicts, clusters, time until every
+//!   cluster is resolved, extra fuel, orders per aircraft.
 //!
 //! Every method runs on the same seeded noisy instances in one process; times include
 //! generation. A method that times out twice in a row on a row is not run again on that row
@@ -28,6 +31,7 @@ use lumberjack_core::model::{Conflict, ConflictSpec, Limits};
 use lumberjack_core::scenario::{self, Noise};
 use lumberjack_core::search::greedy::greedy_best;
 use lumberjack_core::search::{Budget, Solver};
+use lumberjack_core::sector;
 use lumberjack_core::separation::Separation;
 use lumberjack_core::trajectory::{generate, Discretisation};
 use rand::{Rng, SeedableRng};
@@ -36,7 +40,7 @@ use crate::toulbar2::Toulbar2;
 
 #[derive(Debug, clap::Args)]
 pub struct BenchArgs {
-    /// Which experiment: separation, table1, table2, graph1, graph2, anytime, or all.
+    /// Which experiment: separation, table1, table2, graph1, graph2, section43, anytime, sector, or all.
     #[arg(default_value = "all")]
     pub experiment: String,
     /// Noisy instances per row (the paper uses 100).
@@ -65,6 +69,15 @@ pub struct BenchArgs {
     /// `anytime`: the Roundabout sizes, comma-separated.
     #[arg(long, default_value = "15,20,30")]
     pub aircraft: String,
+    /// `sector`: aircraft in the sector.
+    #[arg(long, default_value_t = 200)]
+    pub sector_aircraft: usize,
+    /// `sector`: the solve's deadline, seconds.
+    #[arg(long, default_value_t = 20.0)]
+    pub sector_deadline_s: f64,
+    /// `sector`: the seeds of the sectors, comma-separated.
+    #[arg(long, default_value = "1,2,3")]
+    pub sector_seeds: String,
 }
 
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {
@@ -88,6 +101,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         ("graph2", graph2),
         ("section43", anytime_20),
         ("anytime", anytime_compare),
+        ("sector", sector_bench),
     ] {
         if all || args.experiment == name {
             known = true;
@@ -993,4 +1007,124 @@ fn run_toulbar2(
         Toulbar2Answer::TimeLimit => (None, "time limit, nothing below the greedy bound".into()),
         Toulbar2Answer::Unknown(_) => (None, "unreadable".into()),
     })
+}
+
+// ---- `bench sector` -------------------------------------------------------------------
+
+/// Whole-sector advisories of one run, timed from its start: (s, separated, extra fuel kg).
+struct SectorTrace {
+    t0: Instant,
+    points: std::sync::Mutex<Vec<(f64, bool, f64)>>,
+}
+
+impl Sink for SectorTrace {
+    fn improvement(&self, i: &Improvement) {
+        if let Ok(mut p) = self.points.lock() {
+            let t = self.t0.elapsed().as_secs_f64();
+            p.push((t, i.advisory.separated, i.advisory.extra_fuel_kg));
+        }
+    }
+}
+
+fn sector_bench(args: &BenchArgs, _: &[Solver]) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        args.sector_deadline_s > 0.0,
+        "--sector-deadline-s must be positive"
+    );
+    let seeds: Vec<u64> = args
+        .sector_seeds
+        .split(',')
+        .map(|s| s.trim().parse::<u64>())
+        .collect::<Result<_, _>>()
+        .context("--sector-seeds")?;
+    let n = args.sector_aircraft;
+    println!(
+        "## A whole sector: {n} aircraft, {:.0} s deadline, {} threads\n",
+        args.sector_deadline_s,
+        threads(args)
+    );
+    println!(
+        "| seed | conflicts (pairs) | aircraft in conflict | clusters | largest (moving + locked) | \
+         resolved | first advisory (s) | all resolved (s) | extra fuel (kg) | aircraft ordered | \
+         orders per ordered aircraft | orders to unconflicted |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for seed in seeds {
+        sector_run(n, seed, args)?;
+    }
+    println!(
+        "\nThe time to resolve all is the first whole-sector advisory in which every cluster is \
+         separated; each advisory is the whole sector (the nominal trajectory for every aircraft \
+         in no conflict).\n"
+    );
+    Ok(())
+}
+
+fn sector_run(n: usize, seed: u64, args: &BenchArgs) -> anyhow::Result<()> {
+    let limits = Limits {
+        max_aircraft: n.max(1),
+    };
+    let c = Conflict::new(&scenario::sector(n, seed, Noise::PAPER), &limits)
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let cfg = AnytimeConfig {
+        workers: threads(args),
+        ..AnytimeConfig::default()
+    };
+    let trace = SectorTrace {
+        t0: Instant::now(),
+        points: std::sync::Mutex::new(Vec::new()),
+    };
+    let budget =
+        Budget::unlimited().with_timeout(Duration::from_secs_f64(args.sector_deadline_s));
+    let out = sector::solve_sector_detailed(&c, &cfg, &budget, &trace);
+    let points = trace.points.into_inner().unwrap_or_default();
+    let in_conflict: std::collections::BTreeSet<usize> = out
+        .partition
+        .iter()
+        .flat_map(|p| p.conflicts.iter().flatten().copied())
+        .collect();
+    let conflicts = out.partition.as_ref().map_or(0, |p| p.conflicts.len());
+    let largest = out
+        .clusters
+        .iter()
+        .max_by_key(|o| o.cluster.members.len())
+        .map_or("-".into(), |o| {
+            format!("{} + {}", o.cluster.members.len(), o.cluster.neighbours.len())
+        });
+    let resolved = out.clusters.iter().filter(|o| o.separated).count();
+    let first = points.first().map_or("-".into(), |p| format!("{:.2}", p.0));
+    let all = points
+        .iter()
+        .find(|p| p.1)
+        .map_or("not within the deadline".into(), |p| format!("{:.2}", p.0));
+    let best = out.result.best.as_ref();
+    let extra = best.map_or("-".into(), |b| format!("{:.1}", b.advisory.extra_fuel_kg));
+    let orders: Vec<(usize, usize)> = best.map_or(Vec::new(), |b| {
+        b.advisory
+            .aircraft
+            .iter()
+            .enumerate()
+            .filter(|(_, a)| !a.orders.is_empty())
+            .map(|(i, a)| (i, a.orders.len()))
+            .collect()
+    });
+    let ordered = orders.len();
+    let per = if ordered == 0 {
+        "-".into()
+    } else {
+        let total: usize = orders.iter().map(|o| o.1).sum();
+        format!("{:.2}", total as f64 / ordered as f64)
+    };
+    let stray = orders
+        .iter()
+        .filter(|o| !in_conflict.contains(&o.0))
+        .count();
+    println!(
+        "| {seed} | {conflicts} | {} | {} | {largest} | {resolved}/{} | {first} | {all} | {extra} | \
+         {ordered} | {per} | {stray} |",
+        in_conflict.len(),
+        out.clusters.len(),
+        out.clusters.len(),
+    );
+    Ok(())
 }

@@ -17,5 +17,6 @@ pub mod kinematics;
 pub mod model;
 pub mod scenario;
 pub mod search;
+pub mod sector;
 pub mod separation;
 pub mod trajectory;

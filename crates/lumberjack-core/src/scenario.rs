@@ -9,7 +9,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::geometry::{direction_of_heading, PointNm, VectorNm};
 use crate::model::performance::lookup;
-use crate::model::{AircraftSpec, ConflictSpec, MotionSpec, Position};
+use crate::model::{AircraftSpec, ConflictSpec, MotionSpec, Position, WindSpec, WindSpecs};
 
 /// Noise amplitudes (uniform, symmetric).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -186,6 +186,122 @@ pub fn overtake(seed: u64, noise: Noise) -> ConflictSpec {
     spec(vec![slow, fast])
 }
 
+/// Radius of the synthetic sector: its airways are chords of this circle.
+pub const SECTOR_RADIUS_NM: f64 = 300.0;
+
+/// The sector's airways: bearing of the centre line (degrees) and its offset from the
+/// centre (NM, to the right of the bearing). Flown both ways.
+const AIRWAYS: [(f64, f64); 12] = [
+    (0.0, -200.0),
+    (0.0, 120.0),
+    (30.0, -60.0),
+    (60.0, 180.0),
+    (60.0, -150.0),
+    (90.0, 40.0),
+    (90.0, -240.0),
+    (120.0, 100.0),
+    (120.0, -120.0),
+    (150.0, -20.0),
+    (150.0, 220.0),
+    (170.0, 160.0),
+];
+
+/// Levels by the semicircular rule: eastbound tracks (000-179) on the odd ones, westbound on
+/// the even ones, 2000 ft apart within each direction.
+const EASTBOUND_FT: [f64; 3] = [31_000.0, 35_000.0, 39_000.0];
+const WESTBOUND_FT: [f64; 2] = [33_000.0, 37_000.0];
+
+/// No aircraft starts closer than this to another at its level (none starts in loss).
+const SECTOR_MIN_START_SPACING_NM: f64 = 12.0;
+
+/// How far ahead along its airway an aircraft's exit is (its sector boundary), NM.
+const SECTOR_MIN_AHEAD_NM: f64 = 40.0;
+const SECTOR_MAX_AHEAD_NM: f64 = 100.0;
+
+/// One aircraft in this many climbs or descends to the next level of its direction.
+const SECTOR_CHANGING_LEVEL_ONE_IN: usize = 10;
+
+/// A sector's traffic: `n` aircraft on twelve crossing airways over five levels, each on its
+/// airway to its exit 40 to 100 NM ahead (where it leaves its sector, or the 600 NM wide
+/// region); one in ten climbing
+/// or descending 4000 ft at 1500 ft/min; a 40 kt westerly. Starts are drawn uniformly along
+/// the airways, at least 12 NM from any other aircraft at the same level. With 200
+/// aircraft it holds an hour of a busy sector's traffic at once.
+pub fn sector(n: usize, seed: u64, noise: Noise) -> ConflictSpec {
+    let mut d = Draw {
+        rng: ChaCha8Rng::seed_from_u64(seed),
+        noise,
+    };
+    let mut aircraft: Vec<AircraftSpec> = Vec::with_capacity(n);
+    for k in 0..n {
+        // Redraw a start too close to another one at its level (a bounded number of times:
+        // the last draw is kept, the sector is never that full).
+        let mut a = sector_aircraft(&mut d, k);
+        for _ in 0..64 {
+            let crowded = aircraft.iter().any(|b| {
+                (b.altitude_ft - a.altitude_ft).abs() < 1.0
+                    && plane_distance_nm(b.position, a.position) < SECTOR_MIN_START_SPACING_NM
+            });
+            if !crowded {
+                break;
+            }
+            a = sector_aircraft(&mut d, k);
+        }
+        aircraft.push(a);
+    }
+    let mut spec = spec(aircraft);
+    spec.wind = Some(WindSpecs::Uniform(WindSpec {
+        base_ft: None,
+        from_deg: 270.0,
+        speed_kt: 40.0,
+    }));
+    spec
+}
+
+fn plane_distance_nm(a: Position, b: Position) -> f64 {
+    match (a, b) {
+        (Position::Plane(p), Position::Plane(q)) => (p - q).norm(),
+        _ => f64::INFINITY,
+    }
+}
+
+/// One aircraft of [`sector`]: an airway, a direction, a level, a start along it.
+fn sector_aircraft(d: &mut Draw, k: usize) -> AircraftSpec {
+    let (bearing, offset) = AIRWAYS[d.rng.random_range(0..AIRWAYS.len())];
+    let backwards = d.rng.random_bool(0.5);
+    let heading = if backwards { bearing + 180.0 } else { bearing };
+    let u = direction_of_heading(heading).into_inner();
+    let right = direction_of_heading(bearing + 90.0).into_inner() * offset;
+    let half = (SECTOR_RADIUS_NM * SECTOR_RADIUS_NM - offset * offset).sqrt();
+    let along = d.rng.random_range(-half..(half - SECTOR_MIN_AHEAD_NM));
+    let ahead = d
+        .rng
+        .random_range(SECTOR_MIN_AHEAD_NM..SECTOR_MAX_AHEAD_NM)
+        .min(half - along);
+    let start = PointNm::from(right + u * along);
+    let exit = PointNm::from(right + u * (along + ahead));
+    let mut a = d.aircraft(format!("SEC{k:03}"), start, exit, 1.0);
+    let eastbound = heading.rem_euclid(360.0) < 180.0;
+    let levels: &[f64] = if eastbound {
+        &EASTBOUND_FT
+    } else {
+        &WESTBOUND_FT
+    };
+    let level = d.rng.random_range(0..levels.len());
+    a.altitude_ft = levels[level];
+    if d.rng.random_range(0..SECTOR_CHANGING_LEVEL_ONE_IN) == 0 {
+        let to = if level + 1 < levels.len() {
+            level + 1
+        } else {
+            level - 1
+        };
+        let up = levels[to] > levels[level];
+        a.motion.cleared_level_ft = Some(levels[to]);
+        a.motion.vertical_rate_fpm = Some(if up { 1500.0 } else { -1500.0 });
+    }
+    a
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -201,6 +317,11 @@ mod tests {
             }
         }
         Conflict::new(&overtake(1, Noise::PAPER), &Limits::default()).expect("overtake");
+        let limits = Limits { max_aircraft: 200 };
+        for seed in 0..3 {
+            Conflict::new(&sector(200, seed, Noise::PAPER), &limits).expect("sector");
+        }
+        assert_eq!(sector(50, 3, Noise::PAPER), sector(50, 3, Noise::PAPER));
         assert_eq!(
             roundabout(4, 7, Noise::PAPER),
             roundabout(4, 7, Noise::PAPER)

@@ -131,6 +131,11 @@ impl Budget {
         self.step_limit.is_some()
     }
 
+    /// The step budget, when there is one.
+    pub fn step_limit(&self) -> Option<u64> {
+        self.step_limit
+    }
+
     pub fn steps_used(&self) -> u64 {
         self.steps.load(Ordering::Relaxed)
     }
