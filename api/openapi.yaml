@@ -535,7 +535,7 @@ components:
         aircraft:
           type: array
           minItems: 1
-          description: At most `--max-aircraft` (default 24).
+          description: At most `--max-aircraft` (default 200).
           items:
             $ref: "#/components/schemas/Aircraft"
         forbidden_zones:

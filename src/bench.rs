@@ -1074,8 +1074,7 @@ fn sector_run(n: usize, seed: u64, args: &BenchArgs) -> anyhow::Result<()> {
         t0: Instant::now(),
         points: std::sync::Mutex::new(Vec::new()),
     };
-    let budget =
-        Budget::unlimited().with_timeout(Duration::from_secs_f64(args.sector_deadline_s));
+    let budget = Budget::unlimited().with_timeout(Duration::from_secs_f64(args.sector_deadline_s));
     let out = sector::solve_sector_detailed(&c, &cfg, &budget, &trace);
     let points = trace.points.into_inner().unwrap_or_default();
     let in_conflict: std::collections::BTreeSet<usize> = out
@@ -1089,7 +1088,11 @@ fn sector_run(n: usize, seed: u64, args: &BenchArgs) -> anyhow::Result<()> {
         .iter()
         .max_by_key(|o| o.cluster.members.len())
         .map_or("-".into(), |o| {
-            format!("{} + {}", o.cluster.members.len(), o.cluster.neighbours.len())
+            format!(
+                "{} + {}",
+                o.cluster.members.len(),
+                o.cluster.neighbours.len()
+            )
         });
     let resolved = out.clusters.iter().filter(|o| o.separated).count();
     let first = points.first().map_or("-".into(), |p| format!("{:.2}", p.0));

@@ -15,11 +15,12 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use clap::{Args, Parser, Subcommand};
-use lumberjack_core::anytime::{self, AnytimeConfig, DriverStop, Improvement, Producer, Sink};
+use lumberjack_core::anytime::{AnytimeConfig, DriverStop, Improvement, Producer, Sink};
 use lumberjack_core::instance::{FixedStatus, Instance, RunnerError};
 use lumberjack_core::model::{Conflict, Limits};
 use lumberjack_core::search::greedy::greedy;
 use lumberjack_core::search::{wcsp, Budget, Solver, StopReason};
+use lumberjack_core::sector;
 use lumberjack_core::trajectory::Discretisation;
 use serde::Serialize;
 
@@ -112,7 +113,7 @@ struct SolveArgs {
     #[arg(long)]
     workers: Option<usize>,
     /// Most aircraft accepted.
-    #[arg(long, default_value_t = Limits::default().max_aircraft)]
+    #[arg(long, default_value_t = sector::SECTOR_MAX_AIRCRAFT)]
     max_aircraft: usize,
 }
 
@@ -369,7 +370,7 @@ fn solve(args: SolveArgs) -> Result<(), CliError> {
     }
 }
 
-/// The anytime ladder, as the service runs it, until `deadline`.
+/// The anytime ladder on each cluster, as the service runs it, until `deadline`.
 fn solve_anytime(conflict: &Conflict, deadline: Duration, workers: usize) -> SolveReport {
     let cfg = AnytimeConfig {
         workers,
@@ -378,7 +379,7 @@ fn solve_anytime(conflict: &Conflict, deadline: Duration, workers: usize) -> Sol
     let budget = Budget::unlimited().with_timeout(deadline);
     let sink = Latest(Mutex::new(None));
     let t0 = Instant::now();
-    let result = anytime::solve_anytime(conflict, &cfg, &budget, &sink);
+    let result = sector::solve_sector(conflict, &cfg, &budget, &sink);
     let elapsed = t0.elapsed();
     let best = result.best;
     SolveReport {

@@ -7,6 +7,7 @@ use std::net::SocketAddr;
 use std::time::Duration;
 
 use axum::http::HeaderValue;
+use lumberjack_core::sector::SECTOR_MAX_AIRCRAFT;
 
 use super::job::{anytime_runner, Runner};
 use super::memory::{self, LimitSource, MemoryLimit, MIN_MEMORY_LIMIT_BYTES};
@@ -27,7 +28,7 @@ pub struct ServeArgs {
     #[arg(long, env = "LUMBERJACK_DEADLINE_MAX_S", default_value_t = 20.0)]
     pub deadline_max_s: f64,
     /// Most aircraft in one conflict.
-    #[arg(long, env = "LUMBERJACK_MAX_AIRCRAFT", default_value_t = 24)]
+    #[arg(long, env = "LUMBERJACK_MAX_AIRCRAFT", default_value_t = SECTOR_MAX_AIRCRAFT)]
     pub max_aircraft: usize,
     /// Largest request body, bytes.
     #[arg(long, env = "LUMBERJACK_BODY_LIMIT_BYTES", default_value_t = 1 << 20)]
@@ -135,7 +136,7 @@ impl Default for Config {
             workers: available_cores(),
             max_concurrent_solves: 4,
             deadline_max_s: 20.0,
-            max_aircraft: 24,
+            max_aircraft: SECTOR_MAX_AIRCRAFT,
             body_limit_bytes: 1 << 20,
             log_format: LogFormat::Text,
             retain: Duration::from_secs(300),

@@ -1,15 +1,16 @@
 //! What a solve thread runs: the inputs of one admitted solve ([`SolveInput`]) and the
 //! [`Runner`] that turns them into a result. Production runs [`run_anytime`], the core's
-//! anytime driver; the runner is a seam of the service's `Config` (`runner`) so that tests
+//! anytime driver (through its sector split: one cluster is solved as before); the runner is a seam of the service's `Config` (`runner`) so that tests
 //! can inject faults (a panicking solve, a thread slow to return) through the real server,
 //! with no test hook in the production path. This module knows nothing of HTTP, threads or
 //! the event log.
 
 use std::sync::Arc;
 
-use lumberjack_core::anytime::{solve_anytime, AnytimeConfig, AnytimeResult, Sink};
+use lumberjack_core::anytime::{AnytimeConfig, AnytimeResult, Sink};
 use lumberjack_core::model::Conflict;
 use lumberjack_core::search::Budget;
+use lumberjack_core::sector::solve_sector;
 
 use crate::wire::ConflictRequest;
 
@@ -28,9 +29,9 @@ pub struct SolveInput {
 /// panic in it is caught there.
 pub type Runner = Arc<dyn Fn(&SolveInput, &dyn Sink) -> AnytimeResult + Send + Sync>;
 
-/// The production runner: the anytime driver.
+/// The production runner: the anytime driver, on each independent cluster of the request.
 pub fn run_anytime(input: &SolveInput, sink: &dyn Sink) -> AnytimeResult {
-    solve_anytime(&input.conflict, &input.anytime, &input.budget, sink)
+    solve_sector(&input.conflict, &input.anytime, &input.budget, sink)
 }
 
 /// [`run_anytime`] as a [`Runner`].

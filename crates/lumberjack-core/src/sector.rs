@@ -315,11 +315,7 @@ pub struct Reach {
 impl Reach {
     /// The reach of `ac` in winds no stronger than `strongest_wind_kt`.
     pub fn of(ac: &Aircraft, strongest_wind_kt: f64) -> Self {
-        let tas_kt = ac
-            .perf
-            .max_speed_kt
-            .max(ac.speed_kt)
-            .max(ac.exit_speed_kt);
+        let tas_kt = ac.perf.max_speed_kt.max(ac.speed_kt).max(ac.exit_speed_kt);
         let speed_nm_per_s = (tas_kt + strongest_wind_kt) / 3600.0;
         Self {
             start: ac.start,
@@ -430,12 +426,15 @@ impl<'c> ReachGrid<'c> {
         let threshold = self.threshold_nm(a, b);
         let r = &self.reach[a];
         let samples = self.samples_until(r.due_s.max(self.nominal_exit_s[b]));
-        self.nominal[b][..samples].iter().enumerate().any(|(k, &p)| {
-            let t = k as f64 * REACH_STEP_S;
-            r.discs(t)
-                .iter()
-                .all(|&(c, radius)| (p - c).norm() - radius < threshold)
-        })
+        self.nominal[b][..samples]
+            .iter()
+            .enumerate()
+            .any(|(k, &p)| {
+                let t = k as f64 * REACH_STEP_S;
+                r.discs(t)
+                    .iter()
+                    .all(|&(c, radius)| (p - c).norm() - radius < threshold)
+            })
     }
 
     /// False when no trajectory of `a` can come within the minimum of any of `c` (both
@@ -584,11 +583,7 @@ impl<'a> Sector<'a> {
                 member_of[i] = Some(k);
             }
         }
-        let weights: Vec<usize> = partition
-            .clusters
-            .iter()
-            .map(|c| c.members.len())
-            .collect();
+        let weights: Vec<usize> = partition.clusters.iter().map(|c| c.members.len()).collect();
         let plans = partition
             .clusters
             .iter()
@@ -877,14 +872,18 @@ impl<'a> Sector<'a> {
         let stop = if st.best.is_none() && stops.contains(&DriverStop::NoSolution) {
             DriverStop::NoSolution
         } else {
-            [DriverStop::Cancelled, DriverStop::Deadline, DriverStop::Steps]
-                .into_iter()
-                .find(|s| stops.contains(s))
-                .unwrap_or(if st.best.is_some() {
-                    DriverStop::Exhausted
-                } else {
-                    DriverStop::NoSolution
-                })
+            [
+                DriverStop::Cancelled,
+                DriverStop::Deadline,
+                DriverStop::Steps,
+            ]
+            .into_iter()
+            .find(|s| stops.contains(s))
+            .unwrap_or(if st.best.is_some() {
+                DriverStop::Exhausted
+            } else {
+                DriverStop::NoSolution
+            })
         };
         SectorResult {
             result: AnytimeResult {
@@ -967,7 +966,9 @@ fn still_min_nm(
 ) -> Option<f64> {
     let sets = nominal.sets();
     let vertical_ft = conflict.separation.vertical_ft;
-    let still: Vec<usize> = (0..sets.len()).filter(|&i| member_of[i].is_none()).collect();
+    let still: Vec<usize> = (0..sets.len())
+        .filter(|&i| member_of[i].is_none())
+        .collect();
     let mut min_nm: Option<f64> = None;
     for (k, &i) in still.iter().enumerate() {
         for &j in &still[k + 1..] {
@@ -987,12 +988,278 @@ fn still_min_nm(
 mod tests {
     use super::*;
     use crate::anytime::default_ladder;
-    use crate::model::Limits;
+    use crate::geometry::VectorNm;
+    use crate::model::{ConflictSpec, Limits, Position};
     use crate::scenario::{self, Noise};
+    use crate::trajectory::generate;
+
+    #[derive(Default)]
+    struct Collect(Mutex<Vec<Improvement>>);
+
+    impl Sink for Collect {
+        fn improvement(&self, i: &Improvement) {
+            self.0.lock().expect("lock").push(i.clone());
+        }
+    }
+
+    fn limits() -> Limits {
+        Limits {
+            max_aircraft: SECTOR_MAX_AIRCRAFT,
+        }
+    }
 
     fn sector_conflict(n: usize, seed: u64) -> Conflict {
-        let limits = Limits { max_aircraft: 200 };
-        Conflict::new(&scenario::sector(n, seed, Noise::PAPER), &limits).expect("valid")
+        Conflict::new(&scenario::sector(n, seed, Noise::PAPER), &limits()).expect("valid")
+    }
+
+    fn small(rungs: usize, workers: usize) -> AnytimeConfig {
+        AnytimeConfig {
+            ladder: default_ladder().into_iter().take(rungs).collect(),
+            workers,
+        }
+    }
+
+    /// The aircraft of `spec` moved by `(dx, dy)` NM and renamed with `prefix`.
+    fn shifted(spec: &ConflictSpec, dx: f64, dy: f64, prefix: &str) -> ConflictSpec {
+        let mut out = spec.clone();
+        let by = |p: Position| match p {
+            Position::Plane(q) => Position::Plane(q + VectorNm::new(dx, dy)),
+            geo => geo,
+        };
+        for a in &mut out.aircraft {
+            a.callsign = format!("{prefix}{}", a.callsign);
+            a.position = by(a.position);
+            a.exit = by(a.exit);
+        }
+        out
+    }
+
+    /// The independent oracle: positions by the wire's motion rule from the breakpoints alone,
+    /// every second; true when `a` and `b` are at least 5 NM or 1000 ft apart at each sample.
+    fn sampled_separated(a: &AircraftAdvisory, b: &AircraftAdvisory) -> bool {
+        let state = |points: &[Breakpoint], t: f64| {
+            let k = points.partition_point(|p| p.t_s <= t).saturating_sub(1);
+            let p = &points[k];
+            let dt = t - p.t_s;
+            let acc = points
+                .get(k + 1)
+                .map_or(0.0, |n| (n.speed_kt - p.speed_kt) / (n.t_s - p.t_s));
+            let along_nm = (p.speed_kt * dt + 0.5 * acc * dt * dt) / 3600.0;
+            let (h, tr) = (p.heading_deg.to_radians(), p.track_deg.to_radians());
+            let wind = (
+                tr.sin() * p.ground_speed_kt - h.sin() * p.speed_kt,
+                tr.cos() * p.ground_speed_kt - h.cos() * p.speed_kt,
+            );
+            let x = p.position.x + h.sin() * along_nm + wind.0 * dt / 3600.0;
+            let y = p.position.y + h.cos() * along_nm + wind.1 * dt / 3600.0;
+            (x, y, p.alt_ft + p.vertical_rate_fpm * dt / 60.0)
+        };
+        let end = a.exit_t_s.max(b.exit_t_s);
+        (0..=end.ceil() as usize).all(|t| {
+            let t = (t as f64).min(end);
+            let (pa, pb) = (state(&a.trajectory, t), state(&b.trajectory, t));
+            let d = ((pa.0 - pb.0).powi(2) + (pa.1 - pb.1).powi(2)).sqrt();
+            d >= 5.0 - 1e-6 || (pa.2 - pb.2).abs() >= 1000.0 - 1e-6
+        })
+    }
+
+    fn all_sampled_separated(adv: &Advisory) -> bool {
+        let n = adv.aircraft.len();
+        (0..n).all(|i| ((i + 1)..n).all(|j| sampled_separated(&adv.aircraft[i], &adv.aircraft[j])))
+    }
+
+    /// The reach bound holds for every trajectory the generator makes, on rungs with one to
+    /// three orders and the largest granularity, in wind, climbing or not: sampled every 10 s
+    /// to twice the due time, each position is inside both discs.
+    #[test]
+    fn every_generated_trajectory_stays_within_its_reach() {
+        let c = sector_conflict(40, 2);
+        let wind_kt = strongest_wind_kt(&c);
+        let climbing = c.aircraft.iter().position(|a| !a.vertical.is_level());
+        let picks = [Some(0), Some(1), climbing];
+        let rungs = [(2, 1, 1), (3, 2, 2), (4, 3, 2), (2, 2, 3)];
+        let mut checked = 0;
+        for i in picks.into_iter().flatten() {
+            let ac = &c.aircraft[i];
+            let r = Reach::of(ac, wind_kt);
+            for (p, m, g) in rungs {
+                let d = Discretisation::new(p, m, g);
+                let set = generate(ac, &c.zones, &c.wind, &d, &|| false).set;
+                for k in 0..set.len() {
+                    let t = set.get(k);
+                    for step in 0..=((2.0 * ac.due_s / 10.0) as usize) {
+                        let t_s = step as f64 * 10.0;
+                        let q = t.position_at(t_s);
+                        assert!((q - r.start).norm() <= r.from_start_nm(t_s) + 1e-6);
+                        assert!((q - r.exit).norm() <= r.from_exit_nm(t_s) + 1e-6);
+                        checked += 1;
+                    }
+                }
+            }
+        }
+        assert!(checked > 10_000, "{checked}");
+    }
+
+    /// Two crossings 500 NM apart and a lone aircraft: two clusters, each solved as it is
+    /// alone (the same optimum), the lone aircraft on its nominal trajectory with no orders.
+    #[test]
+    fn far_apart_conflicts_are_split_and_solved_as_alone() {
+        let pair = scenario::crossing_flows(2, 1, Noise::NONE);
+        let mut spec = shifted(&pair, 0.0, 0.0, "A");
+        spec.aircraft
+            .extend(shifted(&pair, 0.0, 500.0, "B").aircraft);
+        let mut lone = shifted(&pair, 250.0, 250.0, "L").aircraft.remove(0);
+        lone.callsign = "LONE".into();
+        spec.aircraft.push(lone);
+        let c = Conflict::new(&spec, &limits()).expect("valid");
+        let p = partition(&c, &Budget::unlimited())
+            .expect("runs")
+            .expect("nominal");
+        assert_eq!(p.conflicts, vec![[0, 1], [2, 3]]);
+        let members: Vec<&[usize]> = p.clusters.iter().map(|c| &c.members[..]).collect();
+        assert_eq!(members, vec![&[0, 1][..], &[2, 3][..]]);
+        assert!(p.clusters.iter().all(|c| c.neighbours.is_empty()));
+
+        let cfg = small(4, 2);
+        let sink = Collect::default();
+        let out = solve_sector_detailed(&c, &cfg, &Budget::unlimited(), &sink);
+        assert_eq!(out.result.stop, DriverStop::Exhausted);
+        let best = out.result.best.expect("a solution");
+        assert!(best.advisory.separated, "{:?}", out.clusters);
+        assert!(best.advisory.aircraft[4].orders.is_empty());
+
+        let alone = |spec: &ConflictSpec| {
+            let c = Conflict::new(spec, &limits()).expect("valid");
+            let r = solve_anytime(&c, &cfg, &Budget::unlimited(), &Collect::default());
+            r.best.expect("solved").cost_g
+        };
+        let lone_g = {
+            let locked = locked_copy(&c);
+            let i = Instance::generate(&locked, NOMINAL, &Budget::unlimited()).expect("ok");
+            i.sets()[4].cost_g[0]
+        };
+        let a = alone(&shifted(&pair, 0.0, 0.0, "A"));
+        let b = alone(&shifted(&pair, 0.0, 500.0, "B"));
+        assert_eq!(best.cost_g, a + b + lone_g);
+        let costs: Vec<i64> = out
+            .clusters
+            .iter()
+            .filter_map(|o| o.members_cost_g)
+            .collect();
+        assert_eq!(costs, vec![a, b]);
+    }
+
+    /// An aircraft in no conflict but within reach of a cluster is locked in its instance:
+    /// never ordered, on its nominal trajectory, and the cluster's solution keeps clear of it
+    /// (the sampled oracle over every pair).
+    #[test]
+    fn a_cluster_keeps_clear_of_its_locked_neighbour() {
+        let pair = scenario::crossing_flows(2, 1, Noise::NONE);
+        let mut spec = pair.clone();
+        // Level with the crossing, beside the eastbound one 12 NM south of its track: clear
+        // of both on the direct flights (6.4 NM from the northbound one), in the way of a
+        // turn to the right.
+        let mut side = shifted(&pair, 0.0, -12.0, "S").aircraft.remove(0);
+        side.callsign = "SIDE".into();
+        spec.aircraft.push(side);
+        let c = Conflict::new(&spec, &limits()).expect("valid");
+        let p = partition(&c, &Budget::unlimited())
+            .expect("runs")
+            .expect("nominal");
+        assert_eq!(p.conflicts, vec![[0, 1]]);
+        assert_eq!(p.clusters[0].neighbours, vec![2]);
+        // Three aircraft and one cluster: solved as before; the sector path is checked on
+        // the same traffic beside a far-away copy (two clusters).
+        spec.aircraft
+            .extend(shifted(&pair, 0.0, 600.0, "F").aircraft);
+        let c = Conflict::new(&spec, &limits()).expect("valid");
+        let sink = Collect::default();
+        let out = solve_sector_detailed(&c, &small(5, 2), &Budget::unlimited(), &sink);
+        assert_eq!(out.clusters.len(), 2);
+        let imps = sink.0.lock().expect("lock");
+        assert!(!imps.is_empty());
+        let nominal = {
+            let locked = locked_copy(&c);
+            let i = Instance::generate(&locked, NOMINAL, &Budget::unlimited()).expect("ok");
+            i.advisory(&[0; 5])
+        };
+        for imp in imps.iter() {
+            assert!(imp.advisory.separated);
+            assert_eq!(imp.advisory.aircraft[2], nominal.aircraft[2]);
+            assert!(
+                all_sampled_separated(&imp.advisory),
+                "{:?}",
+                imp.discretisation
+            );
+            assert!(imp.advisory.min_separation_nm.expect("close pairs") >= 5.0);
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(6))]
+        /// Over seeded sectors: aircraft in no conflict are never ordered and fly their
+        /// nominal trajectories, the separated costs never rise, and every separated advisory
+        /// passes the sampled oracle over every pair.
+        #[test]
+        fn sectors_move_only_conflicting_aircraft(seed in 0u64..1000) {
+            let c = sector_conflict(100, seed);
+            let budget = Budget::unlimited().with_step_limit(300_000);
+            let sink = Collect::default();
+            let out = solve_sector_detailed(&c, &small(3, 2), &budget, &sink);
+            let in_conflict: Vec<usize> = out
+                .partition
+                .iter()
+                .flat_map(|p| p.clusters.iter().flat_map(|c| c.members.iter().copied()))
+                .collect();
+            let imps = sink.0.lock().expect("lock");
+            let locked = locked_copy(&c);
+            let nominal = Instance::generate(&locked, NOMINAL, &Budget::unlimited())
+                .expect("ok")
+                .advisory(&vec![0; c.aircraft.len()]);
+            for imp in imps.iter() {
+                for (i, a) in imp.advisory.aircraft.iter().enumerate() {
+                    if !in_conflict.contains(&i) {
+                        proptest::prop_assert!(a.orders.is_empty());
+                        proptest::prop_assert_eq!(a, &nominal.aircraft[i]);
+                    }
+                }
+                if imp.advisory.separated {
+                    proptest::prop_assert!(all_sampled_separated(&imp.advisory));
+                }
+            }
+            let separated: Vec<i64> =
+                imps.iter().filter(|i| i.advisory.separated).map(|i| i.cost_g).collect();
+            for w in separated.windows(2) {
+                proptest::prop_assert!(w[1] <= w[0]);
+            }
+        }
+    }
+
+    /// Up to 24 aircraft in one cluster, the sector solve is the anytime driver's, unchanged.
+    #[test]
+    fn one_cluster_is_solved_as_before() {
+        let c = Conflict::new(&scenario::roundabout(5, 9, Noise::PAPER), &limits()).expect("valid");
+        let run = |sector: bool| {
+            let sink = Collect::default();
+            let b = Budget::unlimited().with_step_limit(300_000);
+            let cfg = AnytimeConfig::default();
+            let r = if sector {
+                solve_sector(&c, &cfg, &b, &sink)
+            } else {
+                solve_anytime(&c, &cfg, &b, &sink)
+            };
+            let imps = sink.0.into_inner().expect("lock");
+            (r, imps)
+        };
+        assert_eq!(run(true), run(false));
+    }
+
+    #[test]
+    fn workers_are_shared_out() {
+        assert_eq!(split_workers(2, &[3, 9, 2]), vec![1, 1, 1]);
+        assert_eq!(split_workers(8, &[3, 9, 2]), vec![3, 3, 2]);
+        assert_eq!(split_workers(4, &[5]), vec![4]);
+        assert!(split_workers(4, &[]).is_empty());
     }
 
     /// Prints the partition of the benchmark's sectors (a tool, not a test).
@@ -1001,14 +1268,18 @@ mod tests {
     fn explore_partition() {
         for seed in 1..4 {
             let c = sector_conflict(200, seed);
-            let p = partition(&c, &Budget::unlimited()).expect("runs").expect("nominal");
+            let p = partition(&c, &Budget::unlimited())
+                .expect("runs")
+                .expect("nominal");
             let sizes: Vec<(usize, usize)> = p
                 .clusters
                 .iter()
                 .map(|c| (c.members.len(), c.neighbours.len()))
                 .collect();
-            println!("seed {seed}: {} conflicts, clusters {sizes:?}", p.conflicts.len());
+            println!(
+                "seed {seed}: {} conflicts, clusters {sizes:?}",
+                p.conflicts.len()
+            );
         }
-        let _ = default_ladder();
     }
 }
