@@ -1049,15 +1049,32 @@ fn sector_bench(args: &BenchArgs, _: &[Solver]) -> anyhow::Result<()> {
          orders per ordered aircraft | orders to unconflicted |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
-    for seed in seeds {
+    for &seed in &seeds {
         sector_run(n, seed, args)?;
+    }
+    println!(
+        "\nThe same sectors as one instance (the anytime driver on the whole request, every \
+         aircraft free to move, as before the split):\n"
+    );
+    println!("| seed | first separated advisory (s) | extra fuel (kg) | aircraft ordered | orders to unconflicted |");
+    println!("|---|---|---|---|---|");
+    for &seed in &seeds {
+        sector_whole_run(n, seed, args)?;
     }
     println!(
         "\nThe time to resolve all is the first whole-sector advisory in which every cluster is \
          separated; each advisory is the whole sector (the nominal trajectory for every aircraft \
-         in no conflict).\n"
+         in no conflict). Peak resident memory of the process: {}.\n",
+        peak_rss().map_or("unknown".into(), |kib| format!("{} MiB", kib >> 10))
     );
     Ok(())
+}
+
+/// The process's peak resident set (`VmHWM` of `/proc/self/status`), KiB.
+fn peak_rss() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
 }
 
 fn sector_run(n: usize, seed: u64, args: &BenchArgs) -> anyhow::Result<()> {
@@ -1128,6 +1145,53 @@ fn sector_run(n: usize, seed: u64, args: &BenchArgs) -> anyhow::Result<()> {
         in_conflict.len(),
         out.clusters.len(),
         out.clusters.len(),
+    );
+    Ok(())
+}
+
+/// One sector as a single instance (no split), for comparison.
+fn sector_whole_run(n: usize, seed: u64, args: &BenchArgs) -> anyhow::Result<()> {
+    let limits = Limits {
+        max_aircraft: n.max(1),
+    };
+    let c = Conflict::new(&scenario::sector(n, seed, Noise::PAPER), &limits)
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let in_conflict: std::collections::BTreeSet<usize> =
+        sector::partition(&c, &Budget::unlimited())
+            .map_err(|r| anyhow::anyhow!("partition stopped: {r:?}"))?
+            .iter()
+            .flat_map(|p| p.conflicts.iter().flatten().copied())
+            .collect();
+    let cfg = AnytimeConfig {
+        workers: threads(args),
+        ..AnytimeConfig::default()
+    };
+    let trace = SectorTrace {
+        t0: Instant::now(),
+        points: std::sync::Mutex::new(Vec::new()),
+    };
+    let budget = Budget::unlimited().with_timeout(Duration::from_secs_f64(args.sector_deadline_s));
+    let result = anytime::solve_anytime(&c, &cfg, &budget, &trace);
+    let points = trace.points.into_inner().unwrap_or_default();
+    let first = points
+        .iter()
+        .find(|p| p.1)
+        .map_or("not within the deadline".into(), |p| format!("{:.2}", p.0));
+    let best = result.best.as_ref().filter(|b| b.advisory.separated);
+    let extra = best.map_or("-".into(), |b| format!("{:.1}", b.advisory.extra_fuel_kg));
+    let ordered: Vec<usize> = best.map_or(Vec::new(), |b| {
+        b.advisory
+            .aircraft
+            .iter()
+            .enumerate()
+            .filter(|(_, a)| !a.orders.is_empty())
+            .map(|(i, _)| i)
+            .collect()
+    });
+    let stray = ordered.iter().filter(|i| !in_conflict.contains(i)).count();
+    println!(
+        "| {seed} | {first} | {extra} | {} | {stray} |",
+        ordered.len()
     );
     Ok(())
 }
