@@ -66,8 +66,8 @@ fn assert_separated_each_second(request: &Value, advisory: &Value) {
     for i in 0..tracks.len() {
         for j in (i + 1)..tracks.len() {
             let until = exit(i).max(exit(j)).floor() as usize;
-            for t in 0..=until {
-                let (p, q) = (tracks[i][t], tracks[j][t]);
+            let pairs = tracks[i].iter().zip(&tracks[j]).take(until + 1);
+            for (t, (p, q)) in pairs.enumerate() {
                 let d = (p.0 - q.0).hypot(p.1 - q.1);
                 assert!(
                     d >= 5.0 || (p.2 - q.2).abs() >= 1000.0,
