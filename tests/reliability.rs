@@ -756,10 +756,10 @@ async fn hostile_documents_are_refused_naming_the_field() {
             "/aircraft",
         ),
         (
-            "30 aircraft",
+            "201 aircraft",
             with(&|d| {
                 let one = d["aircraft"][0].clone();
-                d["aircraft"] = (0..30)
+                d["aircraft"] = (0..201)
                     .map(|k| {
                         let mut a = one.clone();
                         a["callsign"] = json!(format!("A{k}"));

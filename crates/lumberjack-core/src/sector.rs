@@ -169,11 +169,16 @@ pub fn solve_sector_detailed(
     sector.finish(partition, stops)
 }
 
-/// The result of a solve stopped before it could start.
+/// The result of a solve stopped before it could start (with no solution: a memory stop is
+/// the end of what can be done).
 fn stopped(reason: StopReason) -> SectorResult {
+    let stop = match driver_stop(reason) {
+        DriverStop::Exhausted => DriverStop::NoSolution,
+        other => other,
+    };
     SectorResult {
         result: AnytimeResult {
-            stop: driver_stop(reason),
+            stop,
             best: None,
             improvements: 0,
         },
@@ -1252,6 +1257,31 @@ mod tests {
             (r, imps)
         };
         assert_eq!(run(true), run(false));
+    }
+
+    /// All clusters draw on the caller's memory account: under a small one the large rungs
+    /// are abandoned (refused charges), the account never goes over its limit, and every
+    /// cluster is still resolved on the rungs that fit.
+    #[test]
+    fn clusters_share_the_memory_account() {
+        let c = sector_conflict(100, 3);
+        let limit_bytes = 6 << 20;
+        let account = Arc::new(MemoryAccount::new(limit_bytes));
+        let budget = Budget::unlimited()
+            .with_step_limit(300_000)
+            .with_memory_account(Arc::clone(&account));
+        let sink = Collect::default();
+        let out = solve_sector_detailed(&c, &AnytimeConfig::default(), &budget, &sink);
+        assert!(out.clusters.len() >= 2, "{:?}", out.partition);
+        assert!(account.refusals() > 0);
+        assert!(account.peak_bytes() <= limit_bytes);
+        assert_eq!(account.used_bytes(), 0);
+        assert!(
+            out.clusters.iter().all(|o| o.separated),
+            "{:?}",
+            out.clusters
+        );
+        assert!(out.result.best.expect("a solution").advisory.separated);
     }
 
     #[test]
