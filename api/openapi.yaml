@@ -524,6 +524,32 @@ components:
           type: number
           default: 1000
           description: Required vertical separation, ft. Aircraft vertically separated by at least this never conflict.
+        reaction_s:
+          type: number
+          minimum: 0
+          maximum: 120
+          description: |
+            The controller's reaction time, s: no order of any advisory of the
+            stream is timed earlier than that advisory's emission plus this. The
+            service holds every order until `deadline_s` + `reaction_s` + 1 s after
+            the request's arrival (the freeze horizon), so improvements never move
+            an order into the past. Left out: orders may start at T+0.
+        execution_delay_s:
+          type: number
+          minimum: 0
+          maximum: 120
+          description: |
+            Each order may be executed up to this late (pilot response), s. The
+            plan keeps, around each aircraft, the room such a delay can take
+            (`buffer_nm` of its trajectory points). Left out: 0.
+        bank_deg:
+          type: number
+          minimum: 5
+          maximum: 45
+          description: |
+            Turns are flown as arcs at this bank angle (orders from their time,
+            route points as fly-bys); the plan keeps the room the arcs take
+            (`buffer_nm`). Left out: point turns.
         deadline_s:
           type: number
           default: 20
@@ -535,7 +561,7 @@ components:
         aircraft:
           type: array
           minItems: 1
-          description: At most `--max-aircraft` (default 24).
+          description: At most `--max-aircraft` (default 200).
           items:
             $ref: "#/components/schemas/Aircraft"
         forbidden_zones:
@@ -868,7 +894,7 @@ components:
       type: object
       description: Data of the `advisory` SSE event (whose `id:` is `seq`), and `best` of ConflictState.
       additionalProperties: false
-      required: [seq, elapsed_ms, solver, discretisation, proven_optimal, cost_g, total_fuel_kg, extra_fuel_kg, min_separation_nm, separated, losses, aircraft]
+      required: [seq, elapsed_ms, solver, discretisation, proven_optimal, cost_g, total_fuel_kg, extra_fuel_kg, min_separation_nm, min_separation_flown_nm, separated, losses, aircraft]
       properties:
         seq:
           type: integer
@@ -905,6 +931,14 @@ components:
         min_separation_nm:
           type: [number, "null"]
           description: Smallest horizontal distance between two aircraft while they are vertically closer than `vertical_separation_ft` (3-D); null when no pair ever is.
+        min_separation_flown_nm:
+          type: [number, "null"]
+          description: |
+            The separation guaranteed for any execution within the request's
+            assumptions (`execution_delay_s`, `bank_deg`): the smallest planned
+            distance less both aircraft's `buffer_nm`, while vertically too close;
+            null when no pair ever is. Equal to `min_separation_nm` when the request
+            gives neither assumption.
         separated:
           type: boolean
           description: |
@@ -1039,7 +1073,7 @@ components:
         rule's (see the top of this document). `lat_deg`/`lon_deg` are present
         only when the request used lat/lon.
       additionalProperties: false
-      required: [t_s, x_nm, y_nm, speed_kt, heading_deg, alt_ft, vertical_rate_fpm, ground_speed_kt, track_deg]
+      required: [t_s, x_nm, y_nm, speed_kt, heading_deg, alt_ft, vertical_rate_fpm, ground_speed_kt, track_deg, buffer_nm]
       properties:
         t_s:
           type: number
@@ -1064,6 +1098,14 @@ components:
         track_deg:
           type: number
           description: Ground track from this point on (the heading in still air).
+        buffer_nm:
+          type: number
+          minimum: 0
+          description: |
+            Room kept around the aircraft from this point on for the way the plan
+            will be flown: late orders (`execution_delay_s`) and turns flown as arcs
+            (`bank_deg`), NM. Separation keeps both aircraft's buffers on top of the
+            minimum; 0 when the request gives neither.
         lat_deg:
           type: number
         lon_deg:

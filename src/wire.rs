@@ -8,8 +8,9 @@ use lumberjack_core::advisory::{AircraftAdvisory, SpokenOrder};
 use lumberjack_core::anytime::{DriverStop, Improvement, Phase, Progress, RungBound};
 use lumberjack_core::geometry::{GeoPoint, PointNm};
 use lumberjack_core::model::{
-    AircraftSpec, Conflict, ConflictSpec, Limits, ModelSource, ModelWarning, MotionSpec,
-    Performance, PerformanceModel, Position, WaypointSpec, WindSpec, WindSpecs, ZoneSpec,
+    AircraftSpec, Conflict, ConflictSpec, ExecutionSpec, Limits, ModelSource, ModelWarning,
+    MotionSpec, Performance, PerformanceModel, Position, WaypointSpec, WindSpec, WindSpecs,
+    ZoneSpec,
 };
 use lumberjack_core::search::StopReason;
 use lumberjack_core::trajectory::{Discretisation, OrderKind};
@@ -294,7 +295,20 @@ pub struct ConflictRequest {
     /// `None`: still air.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub wind: Option<WindRequest>,
+    /// How the advice will be flown (issue 12). `reaction_s`: no order of any advisory of the
+    /// stream comes earlier than its emission plus this; `execution_delay_s`: each order may
+    /// be executed up to this late; `bank_deg`: turns are flown as arcs at this bank. Left
+    /// out: orders from T+0, on time, point turns (the paper's idealised world).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reaction_s: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub execution_delay_s: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bank_deg: Option<f64>,
 }
+
+/// The longest reaction time accepted, s.
+pub const MAX_REACTION_S: f64 = 120.0;
 
 /// Default and largest deadline of a solve.
 pub const DEFAULT_DEADLINE_S: f64 = 20.0;
@@ -415,6 +429,31 @@ impl ConflictRequest {
         Ok(d)
     }
 
+    /// The freeze horizon that keeps every order of the stream `reaction_s` after the
+    /// advisory carrying it: advisories are streamed until the deadline (the last one at
+    /// most the supervisor's second later), so no order may come before the deadline plus
+    /// the reaction time plus that second.
+    fn execution(&self) -> Result<ExecutionSpec, RequestError> {
+        let earliest_order_s = match self.reaction_s {
+            None => 0.0,
+            Some(r) if r.is_finite() && (0.0..=MAX_REACTION_S).contains(&r) => {
+                let deadline_s = self.deadline_s.unwrap_or(DEFAULT_DEADLINE_S);
+                (deadline_s + r + 1.0).ceil()
+            }
+            Some(_) => {
+                return Err(RequestError::Semantic(FieldError {
+                    pointer: "/reaction_s".into(),
+                    reason: format!("must be in [0, {MAX_REACTION_S}] s"),
+                }))
+            }
+        };
+        Ok(ExecutionSpec {
+            earliest_order_s,
+            execution_delay_s: self.execution_delay_s.unwrap_or(0.0),
+            bank_deg: self.bank_deg,
+        })
+    }
+
     pub fn to_spec(&self) -> Result<ConflictSpec, RequestError> {
         let mut aircraft = Vec::with_capacity(self.aircraft.len());
         for (i, a) in self.aircraft.iter().enumerate() {
@@ -443,7 +482,7 @@ impl ConflictRequest {
                 .unwrap_or(ConflictSpec::DEFAULT_VERTICAL_SEPARATION_FT),
             forbidden_zones: zones,
             wind: self.wind.as_ref().map(WindSpecs::from),
-            execution: Default::default(),
+            execution: self.execution()?,
         })
     }
 
@@ -479,6 +518,12 @@ impl ConflictRequest {
                 })
                 .collect(),
             wind: spec.wind.as_ref().map(WindRequest::from),
+            // The freeze horizon is derived from a reaction time and a deadline: a spec's
+            // own is not a request's field (benchmarks and examples have none).
+            reaction_s: None,
+            execution_delay_s: (spec.execution.execution_delay_s > 0.0)
+                .then_some(spec.execution.execution_delay_s),
+            bank_deg: spec.execution.bank_deg,
         }
     }
 }
@@ -633,6 +678,9 @@ pub struct TrajectoryPointDto {
     /// Over the ground, from this point on.
     pub ground_speed_kt: f64,
     pub track_deg: f64,
+    /// The room kept around the aircraft from this point on for the way the plan will be
+    /// flown (late orders, arc turns), NM: 0 in the idealised world.
+    pub buffer_nm: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lat_deg: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -692,6 +740,10 @@ pub struct AdvisoryDto {
     pub total_fuel_kg: f64,
     pub extra_fuel_kg: f64,
     pub min_separation_nm: Option<f64>,
+    /// The separation guaranteed for any execution within the request's assumptions
+    /// (`reaction_s`, `execution_delay_s`, `bank_deg`): the planned distance less both
+    /// aircraft's buffers.
+    pub min_separation_flown_nm: Option<f64>,
     /// False for a best-effort advisory: the pairs of `losses` lose separation.
     pub separated: bool,
     pub losses: Vec<LossDto>,
@@ -771,6 +823,7 @@ impl AdvisoryDto {
             total_fuel_kg: a.total_fuel_kg,
             extra_fuel_kg: a.extra_fuel_kg,
             min_separation_nm: a.min_separation_nm,
+            min_separation_flown_nm: a.min_separation_flown_nm,
             separated: a.separated,
             losses: a
                 .losses
@@ -805,6 +858,7 @@ impl AdvisoryDto {
                             vertical_rate_fpm: b.vertical_rate_fpm,
                             ground_speed_kt: b.ground_speed_kt,
                             track_deg: b.track_deg,
+                            buffer_nm: b.buffer_nm,
                             lat_deg: b.geo.map(|g| g.lat_deg),
                             lon_deg: b.geo.map(|g| g.lon_deg),
                         })

@@ -645,6 +645,7 @@ mod tests {
             total_fuel_kg: 1000.0 + extra_fuel_kg,
             extra_fuel_kg,
             min_separation_nm: Some(5.1),
+            min_separation_flown_nm: Some(5.1),
             separated: true,
             losses: Vec::new(),
             aircraft: Vec::new(),

@@ -258,6 +258,9 @@ struct Segment {
     wy: f64,
     z0: f64,
     climb: f64,
+    /// The room the plan keeps around the aircraft on this segment (its point's `buffer_nm`,
+    /// checked finite and non-negative): the pair must keep the minimum plus both.
+    room_nm: f64,
 }
 
 /// Position and velocity at a time.
@@ -328,9 +331,13 @@ impl Reader<'_> {
                 p.vertical_rate_fpm,
                 p.ground_speed_kt,
                 p.track_deg,
+                p.buffer_nm,
             ];
             if !values.iter().all(|v| v.is_finite()) {
                 return Err(self.bad(format!("point {k} has a value that is not a finite number")));
+            }
+            if p.buffer_nm < 0.0 {
+                return Err(self.bad(format!("point {k} keeps a negative room around it")));
             }
             if p.speed_kt <= 0.0 || p.speed_kt >= 3000.0 {
                 return Err(self.bad(format!("point {k} has speed {} kt", p.speed_kt)));
@@ -438,6 +445,7 @@ impl Reader<'_> {
             wy: wy + (b.y_nm - ey) / dur,
             z0: a.alt_ft,
             climb: (b.alt_ft - a.alt_ft) / dur,
+            room_nm: a.buffer_nm,
         })
     }
 
@@ -508,6 +516,7 @@ impl Reader<'_> {
             wy,
             z0: last.alt_ft,
             climb: 0.0,
+            room_nm: last.buffer_nm,
         });
         Ok(Track {
             segments,
@@ -780,7 +789,9 @@ fn check_pair(
         let Some((lo, hi)) = piece.vertically_close(t0, t1, minima.vertical_ft) else {
             continue;
         };
-        let min = march(&piece, lo, hi, minima.horizontal_nm, samples)?;
+        // As flown: the minimum holds beyond both aircraft's room.
+        let room = piece.a.room_nm + piece.b.room_nm;
+        let min = march(&piece, lo, hi, minima.horizontal_nm + room, samples)? - room;
         min_seen = Some(min_seen.map_or(min, |m| m.min(min)));
     }
     Ok(min_seen)
@@ -959,6 +970,7 @@ mod tests {
             vertical_rate_fpm: rate_fpm,
             ground_speed_kt: gx.hypot(gy),
             track_deg: gx.atan2(gy).to_degrees().rem_euclid(360.0),
+            buffer_nm: 0.0,
             lat_deg: None,
             lon_deg: None,
         }
@@ -1002,6 +1014,7 @@ mod tests {
             total_fuel_kg: 0.0,
             extra_fuel_kg: 0.0,
             min_separation_nm: None,
+            min_separation_flown_nm: None,
             separated: true,
             losses: Vec::new(),
             aircraft: tracks

@@ -27,6 +27,9 @@ pub struct Breakpoint {
     /// Over the ground, from this point on (equal to the speed and heading in still air).
     pub ground_speed_kt: f64,
     pub track_deg: f64,
+    /// The room kept around the aircraft from this point on for the way the plan will be
+    /// flown (late orders, arc turns: [`crate::trajectory::flown`]), NM.
+    pub buffer_nm: f64,
 }
 
 /// An order with its phrasing.
@@ -169,6 +172,7 @@ pub fn build(conflict: &Conflict, sets: &[&TrajectorySet], choice: &[usize]) -> 
                 vertical_rate_fpm: leg.rate_fpm,
                 ground_speed_kt: ground.norm(),
                 track_deg: geometry::heading_deg_of(&ground),
+                buffer_nm: leg.buffer_nm,
             });
         }
         // An aircraft on a heading must be told to rejoin its route, even with no manoeuvre.

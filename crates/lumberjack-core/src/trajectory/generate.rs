@@ -116,6 +116,8 @@ struct Builder<'a> {
     enumerated: usize,
     stop: &'a dyn Fn() -> bool,
     interrupted: bool,
+    /// The legs of the candidate being kept, with their buffers (reused).
+    scratch: Vec<Leg>,
 }
 
 #[derive(Default)]
@@ -157,6 +159,7 @@ pub fn generate(
         enumerated: 0,
         stop,
         interrupted: false,
+        scratch: Vec::new(),
     };
     b.out.leg_offsets.push(0);
     b.out.order_offsets.push(0);
@@ -206,6 +209,7 @@ pub fn fly_planned(
         enumerated: 0,
         stop: &|| false,
         interrupted: false,
+        scratch: Vec::new(),
     };
     b.out.leg_offsets.push(0);
     b.out.order_offsets.push(0);
@@ -568,14 +572,24 @@ impl Builder<'_> {
 
     /// Keeps the trajectory built as a candidate.
     fn keep(&mut self, t_exit: f64, is_direct: bool) {
+        let mut legs = std::mem::take(&mut self.scratch);
+        legs.clear();
+        legs.extend_from_slice(&self.flight.legs);
+        flown::set_buffers(&mut legs, &self.orders, self.exec);
+        let room_nm = legs.last().map_or(0.0, |l| l.buffer_nm);
+        // Buffers only grow along a trajectory: the last leg's is the largest.
+        let nominal = is_direct || !self.ac.manoeuvrable;
+        if !nominal && room_nm > MAX_PLAN_BUFFER_NM {
+            self.scratch = legs;
+            return;
+        }
         let fuel = self.fuel_until(t_exit);
         let out = &mut self.out;
         if is_direct {
             out.direct = Some(out.t_exit_s.len());
         }
-        let first = out.legs.len();
-        out.legs.extend_from_slice(&self.flight.legs);
-        flown::set_buffers(&mut out.legs[first..], &self.orders, self.exec);
+        out.legs.extend_from_slice(&legs);
+        self.scratch = legs;
         out.leg_offsets.push(out.legs.len() as u32);
         out.orders.extend_from_slice(&self.orders);
         out.order_offsets.push(out.orders.len() as u32);
@@ -675,6 +689,12 @@ impl Builder<'_> {
         }
     }
 }
+
+/// The most room a plan may need around an aircraft for the way it will be flown (its
+/// largest `Leg::buffer_nm`): a plan that needs more (a 40-degree turn and a 90-degree turn
+/// back, fast, with late pilots) is not offered; the aircraft's nominal trajectory is kept
+/// whatever it needs. The sector split counts on this cap.
+pub const MAX_PLAN_BUFFER_NM: f64 = 6.0;
 
 /// The largest heading change one order may ask for.
 pub const MAX_ORDER_TURN_DEG: f64 = 90.0;
