@@ -1,0 +1,320 @@
+#!/usr/bin/env python3
+"""Flies a BlueSky scenario headless, with lumberjack, BlueSky's MVP or no resolution, and
+measures it from BlueSky's own states; writes the closed-loop table.
+
+  closed_loop.py run SCENARIO.scn --url http://127.0.0.1:8080 --out-dir DIR \\
+      [--runs lumberjack:0,lumberjack:10,mvp,none] [--deadline-s 2] [--api auto|v1|v2]
+  closed_loop.py table RESULT.json... --out docs/closed-loop.md [--strict auto|on|off]
+
+`run` starts BlueSky once and flies the scenario once per run (`IC` between them), writing
+DIR/SCENARIO-METHOD-lateL.json. It steps the simulation itself (`bs.sim.step()`, BlueSky's detached mode: as fast as the
+machine goes, no real-time pacing) with BlueSky's defaults: OpenAP performance (its envelope
+limits every commanded speed, climb and altitude), a 0.05 s time step, state-based conflict
+detection with a 300 s look-ahead on a 5 NM / 1,000 ft zone (`ASAS ON`), and only one change:
+`prefer_compiled = False` (see settings_file). `mvp` adds `RESO MVP`; `lumberjack` switches on
+lumberjack_plugin.py (loaded with `PLUGIN LOAD LUMBERJACK`). Every step it records,
+over every pair of aircraft alive: the horizontal distance (equirectangular at the pair's mean
+latitude) while they are vertically closer than 1,000 ft, a loss of separation when that
+distance is under 5 NM, and each aircraft's fuel (BlueSky's OpenAP fuel flow times the step)
+until it comes within 2 NM of its exit, where it is deleted.
+
+`table` exits 1 when a lumberjack run lost separation or received an order in the past
+(`--strict on`; `auto`, the default, enforces it only for runs against API v2, the first
+that promises orders in the future).
+"""
+
+import argparse
+import json
+import math
+import os
+import pathlib
+import re
+import shutil
+import sys
+import time
+
+HERE = pathlib.Path(__file__).resolve().parent
+SEP_NM = 5.0
+VSEP_FT = 1000.0
+EXIT_NM = 2.0
+
+
+def count_aircraft(scn):
+    return len(re.findall(r">\s*CRE\s", scn.read_text()))
+
+
+def last_creation_s(scn):
+    last = 0.0
+    for line in scn.read_text().splitlines():
+        m = re.match(r"(\d+):(\d+):([\d.]+)>\s*CRE\s", line)
+        if m:
+            last = max(last, int(m[1]) * 3600 + int(m[2]) * 60 + float(m[3]))
+    return last
+
+
+class Metrics:
+    """Separation, losses, fuel, exits and MVP manoeuvres from BlueSky's arrays, per step."""
+
+    def __init__(self, bs):
+        self.bs = bs
+        self.min_sep_nm = math.inf
+        self.min_sep_at = None
+        self.in_loss = set()
+        self.losses = []  # one entry per loss episode: pair, start, min distance
+        self.fuel_kg = {}
+        self.exited = {}
+        self.deleted = set()
+        self.mvp_active = {}
+        self.mvp_manoeuvres = {}
+        self.types = {}
+
+    def step(self):
+        import numpy as np
+
+        bs = self.bs
+        traf = bs.traf
+        n = traf.ntraf
+        if n == 0:
+            return
+        dt = bs.sim.simdt
+        ids = list(traf.id)
+        lat, lon, alt_ft = traf.lat, traf.lon, traf.alt / 0.3048
+        ff = traf.perf.fuelflow
+        active = getattr(traf.cr, "active", np.zeros(n, dtype=bool))
+        for i, acid in enumerate(ids):
+            if acid in self.deleted:
+                continue
+            self.types.setdefault(acid, traf.type[i])
+            self.fuel_kg[acid] = self.fuel_kg.get(acid, 0.0) + float(ff[i]) * dt
+            was = self.mvp_active.get(acid, False)
+            if active[i] and not was:
+                self.mvp_manoeuvres[acid] = self.mvp_manoeuvres.get(acid, 0) + 1
+            self.mvp_active[acid] = bool(active[i])
+            route = traf.ap.route[i]
+            if route.nwp > 0:
+                dlat = (lat[i] - route.wplat[-1]) * 60.0
+                dlon = (lon[i] - route.wplon[-1]) * 60.0 * math.cos(math.radians(lat[i]))
+                if math.hypot(dlat, dlon) < EXIT_NM:
+                    self.exited[acid] = bs.sim.simt
+                    self.deleted.add(acid)
+                    bs.stack.stack(f"DEL {acid}")
+        if n < 2:
+            return
+        mlat = np.radians((lat[:, None] + lat[None, :]) / 2.0)
+        dx = (lon[:, None] - lon[None, :]) * 60.0 * np.cos(mlat)
+        dy = (lat[:, None] - lat[None, :]) * 60.0
+        d = np.hypot(dx, dy)
+        close_v = np.abs(alt_ft[:, None] - alt_ft[None, :]) < VSEP_FT - 0.5
+        iu, ju = np.triu_indices(n, 1)
+        dv = d[iu, ju]
+        cv = close_v[iu, ju]
+        if cv.any():
+            k = int(np.argmin(np.where(cv, dv, np.inf)))
+            if dv[k] < self.min_sep_nm:
+                self.min_sep_nm = float(dv[k])
+                self.min_sep_at = {"pair": [ids[iu[k]], ids[ju[k]]], "t_s": round(bs.sim.simt, 1)}
+        now_loss = set()
+        for k in np.nonzero(cv & (dv < SEP_NM))[0]:
+            pair = (ids[iu[k]], ids[ju[k]])
+            now_loss.add(pair)
+            if pair not in self.in_loss:
+                self.losses.append({"pair": list(pair), "from_s": round(bs.sim.simt, 1), "min_nm": float(dv[k])})
+            else:
+                for loss in reversed(self.losses):
+                    if tuple(loss["pair"]) == pair:
+                        loss["min_nm"] = min(loss["min_nm"], float(dv[k]))
+                        break
+        self.in_loss = now_loss
+
+
+def settings_file(workdir):
+    """BlueSky's own default.cfg with `prefer_compiled = False`: the compiled geo module of
+    bluesky-simulator 1.1.1 returns the same bearing from i to j as from j to i
+    (`kwikqdrdist_matrix`), so the state-based detection sees a conflict from one side only
+    and MVP manoeuvres one aircraft of each pair; the Python functions are right."""
+    import bluesky
+
+    text = (pathlib.Path(bluesky.__file__).parent / "resources" / "default.cfg").read_text()
+    text = re.sub(r"(?m)^prefer_compiled\s*=.*$", "prefer_compiled = False", text)
+    cfg = workdir / "settings.cfg"
+    cfg.write_text(text)
+    return cfg
+
+
+def start_bluesky(workdir):
+    (workdir / "plugins").mkdir(parents=True, exist_ok=True)
+    for sub in ("scenario", "output", "cache"):
+        (workdir / sub).mkdir(exist_ok=True)
+    shutil.copy(HERE / "lumberjack_plugin.py", workdir / "plugins" / "lumberjack_plugin.py")
+    import bluesky as bs
+
+    bs.init(mode="sim", detached=True, workdir=str(workdir), configfile=str(settings_file(workdir)))
+    bs.stack.stack("PLUGIN LOAD LUMBERJACK")
+    bs.sim.step()
+    return bs, sys.modules["bluesky.plugins.lumberjack_plugin"].client
+
+
+def fly(bs, plugin, scn, method, late_s, args):
+    """One run of one scenario, in a BlueSky already started (IC resets the simulation)."""
+    plugin.service = None
+    bs.stack.stack(f"IC {scn}")
+    bs.sim.step()
+    plugin.reset_state()
+    bs.stack.stack("ASAS ON")
+    bs.stack.stack("RESO MVP" if method == "mvp" else "RESO OFF")
+    bs.sim.step()
+    api = None
+    if method == "lumberjack":
+        api = plugin.configure(args.url, args.api, args.deadline_s, late_s, args.verbose)
+    metrics = Metrics(bs)
+    expected = count_aircraft(scn)
+    t_end = last_creation_s(scn) + args.max_after_s
+    wall0 = time.time()
+    while bs.sim.simt < t_end:
+        bs.sim.step()
+        metrics.step()
+        if len(metrics.exited) >= expected:
+            break
+    wall_s = time.time() - wall0
+    orders = {}
+    stats = plugin.stats
+    if method == "lumberjack":
+        for o in stats["orders"]:
+            orders[o["acid"]] = orders.get(o["acid"], 0) + 1
+    elif method == "mvp":
+        orders = dict(metrics.mvp_manoeuvres)
+    result = {
+        "scenario": scn.stem,
+        "method": method,
+        "late_s": late_s if method == "lumberjack" else 0.0,
+        "api": api,
+        "deadline_s": args.deadline_s if method == "lumberjack" else None,
+        "aircraft": expected,
+        "exited": len(metrics.exited),
+        "sim_s": round(bs.sim.simt, 1),
+        "wall_s": round(wall_s, 1),
+        "losses": metrics.losses,
+        "min_separation_nm": None if math.isinf(metrics.min_sep_nm) else round(metrics.min_sep_nm, 3),
+        "min_separation_at": metrics.min_sep_at,
+        "fuel_kg": {k: round(v, 2) for k, v in sorted(metrics.fuel_kg.items())},
+        "not_exited": sorted(set(metrics.fuel_kg) - set(metrics.exited)),
+        "orders": orders,
+        "types": metrics.types,
+    }
+    if method == "lumberjack":
+        result["lumberjack"] = {k: stats[k] for k in ("orders_in_past", "orders_checked", "advisories",
+                                                       "best_effort", "errors", "requests", "orders")}
+    plugin.service = None
+    return result
+
+
+def run(args):
+    scn = pathlib.Path(args.scenario).resolve()
+    workdir = pathlib.Path(args.workdir).resolve()
+    out_dir = pathlib.Path(args.out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    real_stdout = sys.stdout
+    sys.stdout = open(os.devnull, "w")  # BlueSky prints its start-up and every echo
+    try:
+        bs, plugin = start_bluesky(workdir)
+        for spec in args.runs.split(","):
+            method, _, late = spec.partition(":")
+            late_s = float(late or 0.0)
+            if args.verbose:
+                sys.stdout = real_stdout
+            result = fly(bs, plugin, scn, method, late_s, args)
+            name = f"{scn.stem}-{method}-late{late_s:g}.json"
+            (out_dir / name).write_text(json.dumps(result, indent=1))
+            lj = result.get("lumberjack")
+            extra = f", {lj['orders_in_past']} orders in the past, {len(lj['requests'])} requests" if lj else ""
+            label = f"{method}{' ' + format(late_s, 'g') + ' s late' if lj else ''}"
+            print(f"closed-loop: {scn.stem} {label}: {len(result['losses'])} losses, min "
+                  f"{result['min_separation_nm']} NM{extra}, {result['wall_s']:.0f} s wall", file=real_stdout, flush=True)
+    finally:
+        sys.stdout = real_stdout
+
+
+def row_label(r):
+    if r["method"] == "lumberjack":
+        return "lumberjack, on time" if r["late_s"] == 0 else f"lumberjack, {r['late_s']:g} s late"
+    return {"mvp": "BlueSky MVP", "none": "no resolution"}[r["method"]]
+
+
+def fails(r):
+    lj = r.get("lumberjack", {})
+    return len(r["losses"]) > 0 or lj.get("orders_in_past", 0) > 0 or r["not_exited"]
+
+
+def table(args):
+    results = [json.loads(pathlib.Path(p).read_text()) for p in args.results]
+    order = {"lumberjack": 0, "mvp": 1, "none": 2}
+    results.sort(key=lambda r: (r["scenario"], order[r["method"]], r["late_s"]))
+    base = {r["scenario"]: sum(r["fuel_kg"].values()) for r in results if r["method"] == "none"}
+    lines = ["| scenario | method | losses of separation | min separation (NM) | extra fuel (kg) | "
+             "orders per aircraft (mean / max) | orders in the past | requests / advisories |",
+             "|---|---|---|---|---|---|---|---|"]
+    strict_failures, report_failures = [], []
+    for r in results:
+        fuel = sum(r["fuel_kg"].values())
+        extra = f"{fuel - base[r['scenario']]:+.1f}" if r["scenario"] in base else "n/a"
+        per = [r["orders"].get(a, 0) for a in r["fuel_kg"]]
+        mean = sum(per) / max(len(per), 1)
+        lj = r.get("lumberjack")
+        past = f"{lj['orders_in_past']} of {lj['orders_checked']}" if lj else "-"
+        reqs = f"{len(lj['requests'])} / {lj['advisories']}" if lj else "-"
+        mins = "-" if r["min_separation_nm"] is None else f"{r['min_separation_nm']:.2f}"
+        losses = len(r["losses"])
+        loss_txt = str(losses) if not losses else f"**{losses}** (min {min(x['min_nm'] for x in r['losses']):.2f} NM)"
+        if r["not_exited"]:
+            loss_txt += f", {len(r['not_exited'])} never reached the exit"
+        unit = " manoeuvres" if r["method"] == "mvp" else ""
+        lines.append(f"| {r['scenario']} ({r['aircraft']}) | {row_label(r)} | {loss_txt} | {mins} | {extra} | "
+                     f"{mean:.1f} / {max(per, default=0)}{unit} | {past} | {reqs} |")
+        if r["method"] == "lumberjack" and fails(r):
+            strict = args.strict == "on" or (args.strict == "auto" and r["api"] == "v2")
+            (strict_failures if strict else report_failures).append(f"{r['scenario']} {row_label(r)}")
+    apis = sorted({r["api"] for r in results if r["api"]})
+    text = "\n".join(lines) + "\n"
+    if args.out:
+        doc = pathlib.Path(args.out)
+        head = doc.read_text().split("<!-- table -->")[0] if doc.exists() else "# Closed loop\n\n"
+        tail = doc.read_text().split("<!-- /table -->")[-1] if doc.exists() and "<!-- /table -->" in doc.read_text() else "\n"
+        stamp = (f"API {', '.join(apis)}; deadline_s {', '.join(sorted({str(r['deadline_s']) for r in results if r['deadline_s']}))}; "
+                 f"written {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} by `scripts/closed-loop.sh{args.command_suffix}`.")
+        doc.write_text(head + "<!-- table -->\n" + stamp + "\n\n" + text + "<!-- /table -->" + tail)
+    print(text)
+    for name in report_failures:
+        print(f"closed-loop: {name}: losses or orders in the past (API v1: reported, not enforced)")
+    for name in strict_failures:
+        print(f"closed-loop: FAIL {name}: losses of separation or orders in the past")
+    return 1 if strict_failures else 0
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("run")
+    r.add_argument("scenario")
+    r.add_argument("--runs", default="lumberjack:0,lumberjack:10,mvp,none",
+                   help="comma-separated METHOD[:LATE_S], METHOD one of lumberjack, mvp, none")
+    r.add_argument("--url", default="http://127.0.0.1:8080")
+    r.add_argument("--api", choices=["auto", "v1", "v2"], default="auto")
+    r.add_argument("--deadline-s", type=float, default=2.0)
+    r.add_argument("--max-after-s", type=float, default=1800.0, help="simulated time after the last creation")
+    r.add_argument("--workdir", default=str(HERE.parent.parent / "target" / "closed-loop" / "work"))
+    r.add_argument("--out-dir", required=True)
+    r.add_argument("--verbose", action="store_true")
+    t = sub.add_parser("table")
+    t.add_argument("results", nargs="+")
+    t.add_argument("--out")
+    t.add_argument("--strict", choices=["auto", "on", "off"], default="auto")
+    t.add_argument("--command-suffix", default="")
+    args = p.parse_args()
+    if args.cmd == "run":
+        run(args)
+        return 0
+    return table(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

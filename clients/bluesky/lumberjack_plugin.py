@@ -1,0 +1,561 @@
+"""BlueSky plugin: lumberjack resolves the conflicts BlueSky's own detection sees.
+
+In BlueSky:
+
+    PLUGIN LOAD LUMBERJACK
+    ASAS ON                                   # BlueSky's conflict detection (RESO stays OFF)
+    LUMBERJACK http://127.0.0.1:8080 2 0      # service, deadline_s, pilots' late execution (s)
+
+Every `check_s` of simulated time the plugin reads BlueSky's conflict pairs (its state-based
+look-ahead, `ASAS`'s `DTLOOK`, 300 s by default). A pair that no running plan covers becomes a
+cluster (the pair, the aircraft near it, the members of the plans it touches), whose state is
+POSTed to lumberjack: lat/lon, true airspeed, ground speed and track, altitude, vertical rate
+and cleared level, type, the route's next waypoints and the exit, the wind. The plugin then
+follows the event stream to its `done`, holding the simulation meanwhile, and plays the
+stream back on the simulation's clock (see "Two clocks" below): each advisory becomes the
+current plan at the moment it was received, and the orders of the current plan are issued at
+their times as BlueSky commands (HDG, SPD as Mach or CAS converted from the ordered true
+airspeed at the aircraft's altitude, ALT, DIRECT). When the picture changes (a conflict pair
+outside the plan, a planned aircraft more than `replan_nm` off its planned track while in a
+conflict pair) it re-plans, superseding its own request (`"supersedes": "<id>"`, API v2).
+
+Two clocks. BlueSky runs faster than real time; lumberjack runs on the wall clock. At a
+request the plugin notes the simulation time `t0` and the wall time `w0` (sent as
+`state_time` with API v2). The simulation does not step while the solve runs, so the state
+the service solves is the state it is shown. An event received at wall time `w` was emitted
+`w - w0` seconds after `state_time`; on resuming, the plugin makes it current at simulation
+time `t0 + (w - w0)`, exactly when a real-time client would have had it. An order timed
+`t_s` after `state_time` (`at` = `state_time` + `t_s`; with API v1 `t_s` counts from the
+request's arrival, a few ms after `w0`) is issued at simulation time `t0 + t_s`, plus the
+pilots' `late_s` in the delayed runs. An order whose time is earlier than its advisory's
+emission plus `reaction_s` arrived in the past: it is counted (`orders_in_past`), and if it
+belongs to the current plan it is issued as soon as it is known.
+
+Only the standard library, numpy and BlueSky are used. `closed_loop.py` beside this file
+drives it headless and measures; README.md says how.
+"""
+
+import datetime
+import http.client
+import json
+import math
+import time
+import urllib.parse
+
+import numpy as np
+
+import bluesky as bs
+from bluesky import core, stack
+from bluesky.tools import aero
+
+NM_M = 1852.0
+FT_M = 0.3048
+KT_MS = 1852.0 / 3600.0
+FPM_MS = 0.3048 / 60.0
+LEVEL_FPM = 300.0  # below this the service counts a rate as level (ADS-B noise)
+MACH_FROM_FT = 28000.0  # speed orders as Mach from this altitude up, as CAS below
+NEW_FIELDS = ("state_time", "reaction_s", "execution_delay_s", "bank_deg", "min_improvement_kg")
+
+
+def init_plugin():
+    """BlueSky's plugin entry point."""
+    global client
+    client = LumberjackClient()
+    return {"plugin_name": "LUMBERJACK", "plugin_type": "sim"}
+
+
+def utc_rfc3339(wall_s):
+    """A wall time (s since the epoch) as RFC 3339 UTC with milliseconds."""
+    t = datetime.datetime.fromtimestamp(wall_s, tz=datetime.timezone.utc)
+    return t.isoformat(timespec="milliseconds").replace("+00:00", "Z")
+
+
+def parse_rfc3339(text):
+    return datetime.datetime.fromisoformat(text.replace("Z", "+00:00")).timestamp()
+
+
+class Service:
+    """The HTTP side: one lumberjack at `url`, its API version, its event streams."""
+
+    def __init__(self, url, api="auto", timeout_s=60.0):
+        parts = urllib.parse.urlsplit(url)
+        self.host, self.port = parts.hostname, parts.port or 80
+        self.timeout_s = timeout_s
+        self.api = self.detect() if api == "auto" else api
+
+    def connect(self):
+        return http.client.HTTPConnection(self.host, self.port, timeout=self.timeout_s)
+
+    def detect(self):
+        """v2 when the service serves an OpenAPI document naming `state_time`, or when a
+        request that cannot start a solve (no aircraft) is refused for its aircraft only,
+        not for the new fields; else v1 (today's API)."""
+        conn = self.connect()
+        try:
+            conn.request("GET", "/openapi.yaml")
+            resp = conn.getresponse()
+            body = resp.read().decode("utf-8", "replace")
+            if resp.status == 200 and "state_time" in body:
+                return "v2"
+            probe = {"state_time": utc_rfc3339(time.time()), "reaction_s": 10, "execution_delay_s": 10,
+                     "bank_deg": 25, "min_improvement_kg": 1, "aircraft": []}
+            conn.request("POST", "/v1/conflicts", json.dumps(probe), {"Content-Type": "application/json"})
+            resp = conn.getresponse()
+            body = resp.read().decode("utf-8", "replace")
+            try:
+                pointers = [e.get("pointer", "") for e in json.loads(body).get("errors", [])]
+            except ValueError:
+                pointers = []
+            unknown = any(p.lstrip("/") in NEW_FIELDS for p in pointers)
+            return "v1" if unknown or resp.status != 422 else "v2"
+        finally:
+            conn.close()
+
+    def stream(self, request):
+        """POSTs a request and reads its event stream to the end. Returns (status, id,
+        events, body) with events as (wall time received, event name, data)."""
+        for _attempt in range(10):
+            conn = self.connect()
+            conn.request("POST", "/v1/conflicts", json.dumps(request),
+                         {"Content-Type": "application/json", "Accept": "text/event-stream"})
+            resp = conn.getresponse()
+            if resp.status == 503:
+                wait_s = float(resp.getheader("Retry-After", "1"))
+                resp.read()
+                conn.close()
+                time.sleep(min(wait_s, 5.0))
+                continue
+            if resp.status != 200:
+                body = resp.read().decode("utf-8", "replace")
+                conn.close()
+                return resp.status, None, [], body
+            conflict_id = (resp.getheader("Location") or "").rsplit("/", 1)[-1]
+            events, name, data = [], None, []
+            while True:
+                raw = resp.readline()
+                if not raw:
+                    break
+                line = raw.decode("utf-8").rstrip("\r\n")
+                if line.startswith(":"):
+                    continue
+                if line == "":
+                    if name is not None:
+                        events.append((time.time(), name, json.loads("\n".join(data))))
+                        if name == "done":
+                            break
+                    name, data = None, []
+                elif line.startswith("event:"):
+                    name = line[6:].strip()
+                elif line.startswith("data:"):
+                    data.append(line[5:].lstrip())
+            conn.close()
+            return 200, conflict_id, events, ""
+        return 503, None, [], "every solve slot stayed busy"
+
+
+class Plan:
+    """One request's stream, replayed on the simulation clock."""
+
+    def __init__(self, conflict_id, t0, w0, request, members, names, nominal_spd, advisories, cover_until):
+        self.id = conflict_id
+        self.t0 = t0  # simulation time of state_time
+        self.w0 = w0  # wall time of state_time
+        self.request = request
+        self.members = set(members)
+        self.names = names  # acid -> {lumberjack waypoint name: BlueSky waypoint name}
+        self.nominal_spd = nominal_spd  # acid -> true airspeed (kt) at the request
+        self.advisories = advisories  # [(emit_s, advisory)], in order of arrival
+        self.current = None  # seq of the current advisory
+        self.issued = {a: [] for a in members}  # acid -> orders issued, as (t_s, text)
+        self.cover_until = cover_until
+        self.alive = True
+
+    def final(self):
+        return self.advisories[-1][1] if self.advisories else None
+
+
+class LumberjackClient(core.Entity):
+    """The plugin's state: settings, running plans, the order queue, the statistics."""
+
+    def __init__(self):
+        super().__init__()
+        self.service = None
+        self.deadline_s = 2.0
+        self.late_s = 0.0  # pilots' execution delay in the simulation (0 or execution_delay_s)
+        self.reaction_s = 10.0
+        self.execution_delay_s = 10.0
+        self.bank_deg = 25.0  # BlueSky's default bank (autopilot bankdef)
+        self.check_s = 1.0
+        self.context_nm = 12.0  # an aircraft whose straight-line CPA with the cluster is this close joins it
+        self.context_look_s = 600.0
+        self.max_cluster = 12
+        self.replan_nm = 1.5
+        self.verbose = False
+        self.reset_state()
+
+    def reset_state(self):
+        self.plans = {}
+        self.queue = []  # [due sim time, counter, callable]
+        self.counter = 0
+        self.next_check = 0.0
+        self.cooldown = {}  # frozenset(cluster) -> sim time before which it is not re-requested
+        self.stats = {"requests": [], "orders": [], "orders_in_past": 0, "orders_checked": 0,
+                      "advisories": 0, "best_effort": 0, "errors": []}
+
+    def reset(self):
+        super().reset()
+        self.reset_state()
+
+    def configure(self, url, api="auto", deadline_s=2.0, late_s=0.0, verbose=False):
+        self.service = Service(url, api, timeout_s=deadline_s + 30.0)
+        self.deadline_s = float(deadline_s)
+        self.late_s = float(late_s)
+        self.verbose = verbose
+        return self.service.api
+
+    @stack.command(name="LUMBERJACK")
+    def lumberjack(self, url: "txt" = "", deadline_s: float = 2.0, late_s: float = 0.0, api: "txt" = "auto"):
+        """LUMBERJACK url [deadline_s] [late_s] [api]: resolve BlueSky's conflicts with
+        lumberjack at url (ASAS ON for the detection, RESO OFF); late_s delays every order."""
+        if not url:
+            state = f"on, {self.service.host}:{self.service.port}, API {self.service.api}" if self.service else "off"
+            return True, f"LUMBERJACK is {state}"
+        if url.upper() == "OFF":
+            self.service = None
+            return True, "LUMBERJACK off"
+        api = self.configure(url, api.lower(), deadline_s, late_s)
+        return True, f"LUMBERJACK on: {url}, API {api}, deadline {deadline_s} s, orders {late_s} s late"
+
+    # ------------------------------------------------------------------------- the loop
+    @core.timed_function(name="LUMBERJACK", dt=0.0)
+    def update(self):
+        now = bs.sim.simt
+        while self.queue and self.queue[0][0] <= now + 1e-9:
+            _, _, action = self.queue.pop(0)
+            action()
+        if self.service is None or now < self.next_check:
+            return
+        self.next_check = now + self.check_s
+        for pid in [p for p, plan in self.plans.items() if plan.cover_until <= now]:
+            del self.plans[pid]
+        cluster, pairs = self.uncovered_cluster(now)
+        if cluster:
+            self.request(cluster, pairs, now)
+
+    def schedule(self, due, action):
+        self.counter += 1
+        self.queue.append([due, self.counter, action])
+        self.queue.sort(key=lambda item: (item[0], item[1]))
+
+    # ------------------------------------------------------------------- what to solve
+    def plan_of(self, acid):
+        for plan in self.plans.values():
+            if acid in plan.members:
+                return plan
+        return None
+
+    def off_plan(self, acid, now):
+        """How far (NM) an aircraft is from where its plan's current advisory has it now."""
+        plan = self.plan_of(acid)
+        adv = None
+        if plan is not None and plan.current is not None:
+            adv = next((a for _, a in plan.advisories if a["seq"] == plan.current), None)
+        if adv is None:
+            return 0.0
+        mine = next((a for a in adv["aircraft"] if a["callsign"] == acid), None)
+        idx = bs.traf.id2idx(acid)
+        if mine is None or idx < 0 or "lat_deg" not in mine["trajectory"][0]:
+            return 0.0
+        t = now - plan.t0
+        pts = mine["trajectory"]
+        k = max(i for i, p in enumerate(pts) if p["t_s"] <= t) if t >= pts[0]["t_s"] else 0
+        p0 = pts[k]
+        if k + 1 < len(pts):
+            p1 = pts[k + 1]
+            f = (t - p0["t_s"]) / max(p1["t_s"] - p0["t_s"], 1e-9)
+            lat = p0["lat_deg"] + f * (p1["lat_deg"] - p0["lat_deg"])
+            lon = p0["lon_deg"] + f * (p1["lon_deg"] - p0["lon_deg"])
+        else:
+            d_nm = p0["ground_speed_kt"] * (t - p0["t_s"]) / 3600.0
+            lat = p0["lat_deg"] + d_nm * math.cos(math.radians(p0["track_deg"])) / 60.0
+            lon = p0["lon_deg"] + d_nm * math.sin(math.radians(p0["track_deg"])) / (60.0 * math.cos(math.radians(lat)))
+        dy = (bs.traf.lat[idx] - lat) * 60.0
+        dx = (bs.traf.lon[idx] - lon) * 60.0 * math.cos(math.radians(lat))
+        return math.hypot(dx, dy)
+
+    def uncovered_cluster(self, now):
+        pairs = [(a, b) for a, b in bs.traf.cd.confpairs if a < b]
+        trigger = []
+        for a, b in pairs:
+            pa, pb = self.plan_of(a), self.plan_of(b)
+            if pa is None or pa is not pb:
+                trigger.append((a, b))
+            elif max(self.off_plan(a, now), self.off_plan(b, now)) > self.replan_nm:
+                trigger.append((a, b))
+        if not trigger:
+            return [], []
+        seed = set(trigger[0])
+        for a, b in trigger[1:]:
+            seed |= {a, b}
+        cluster = self.grow(seed)
+        key = frozenset(cluster)
+        if self.cooldown.get(key, -1.0) > now:
+            return [], []
+        return sorted(cluster), trigger
+
+    def grow(self, seed):
+        """The seed, plus the members of the plans it touches, plus aircraft whose
+        straight-line closest approach with a member is within context_nm (vertically
+        within 1,000 ft now or closing), nearest first, up to max_cluster."""
+        ids = list(bs.traf.id)
+        cluster = set(seed)
+        for acid in list(cluster):
+            plan = self.plan_of(acid)
+            if plan is not None:
+                cluster |= {m for m in plan.members if m in ids}
+        lat0 = float(np.mean(bs.traf.lat))
+        x = bs.traf.lon * 60.0 * math.cos(math.radians(lat0))
+        y = bs.traf.lat * 60.0
+        vx = bs.traf.gseast / KT_MS / 3600.0
+        vy = bs.traf.gsnorth / KT_MS / 3600.0
+        alt_ft = bs.traf.alt / FT_M
+        vs_fpm = bs.traf.vs / FPM_MS
+        frontier = list(cluster)
+        while frontier and len(cluster) < self.max_cluster:
+            i = ids.index(frontier.pop())
+            near = []
+            for j, other in enumerate(ids):
+                if other in cluster:
+                    continue
+                dx, dy = x[j] - x[i], y[j] - y[i]
+                dvx, dvy = vx[j] - vx[i], vy[j] - vy[i]
+                v2 = dvx * dvx + dvy * dvy
+                t = 0.0 if v2 < 1e-12 else min(max(-(dx * dvx + dy * dvy) / v2, 0.0), self.context_look_s)
+                d = math.hypot(dx + dvx * t, dy + dvy * t)
+                dz = abs(alt_ft[j] - alt_ft[i])
+                closing = (alt_ft[j] - alt_ft[i]) * (vs_fpm[j] - vs_fpm[i]) < 0
+                if d < self.context_nm and (dz < 1000.0 or closing):
+                    near.append((d, other))
+            for _, other in sorted(near):
+                if len(cluster) >= self.max_cluster:
+                    break
+                cluster.add(other)
+                frontier.append(other)
+        return cluster
+
+    # ------------------------------------------------------------------------ requests
+    def aircraft_state(self, acid):
+        i = bs.traf.id2idx(acid)
+        route = bs.traf.ap.route[i]
+        iact = max(route.iactwp, 0)
+        wps = list(zip(route.wpname[iact:], route.wplat[iact:], route.wplon[iact:]))
+        names = {}
+        points = []
+        for name, lat, lon in wps:
+            names[name.upper()] = name
+            points.append({"name": name.upper(), "lat_deg": round(float(lat), 6), "lon_deg": round(float(lon), 6)})
+        state = {
+            "callsign": acid,
+            "type": bs.traf.type[i],
+            "position": {"lat_deg": round(float(bs.traf.lat[i]), 6), "lon_deg": round(float(bs.traf.lon[i]), 6)},
+            "altitude_ft": round(float(bs.traf.alt[i] / FT_M), 1),
+            "speed_kt": round(float(bs.traf.tas[i] / KT_MS), 2),
+            "ground_speed_kt": round(float(bs.traf.gs[i] / KT_MS), 2),
+            "track_deg": round(float(bs.traf.trk[i]) % 360.0, 2),
+            "route": points[:-1],
+            "exit": points[-1],
+        }
+        vs_fpm = float(bs.traf.vs[i] / FPM_MS)
+        cleared_ft = float(bs.traf.selalt[i] / FT_M)
+        if abs(vs_fpm) >= LEVEL_FPM and (cleared_ft - state["altitude_ft"]) * vs_fpm > 0:
+            state["vertical_rate_fpm"] = round(vs_fpm, 1)
+            state["cleared_level_ft"] = round(cleared_ft, 1)
+        return state, names, state["speed_kt"]
+
+    def wind(self, idx):
+        if bs.traf.wind.winddim == 0:
+            return None
+        vn, ve = bs.traf.wind.getdata(bs.traf.lat[idx], bs.traf.lon[idx], bs.traf.alt[idx])
+        vn, ve = float(np.mean(vn)) / KT_MS, float(np.mean(ve)) / KT_MS
+        speed = math.hypot(vn, ve)
+        if speed < 0.5:
+            return None
+        return {"from_deg": round(math.degrees(math.atan2(-ve, -vn)) % 360.0, 1), "speed_kt": round(speed, 1)}
+
+    def request(self, cluster, pairs, now):
+        idx = [bs.traf.id2idx(a) for a in cluster]
+        states, names, nominal = [], {}, {}
+        for acid in cluster:
+            s, n, nom = self.aircraft_state(acid)
+            states.append(s)
+            names[acid], nominal[acid] = n, nom
+        body = {"separation_nm": 5.0, "vertical_separation_ft": 1000.0, "deadline_s": self.deadline_s,
+                "aircraft": states}
+        wind = self.wind(idx)
+        if wind:
+            body["wind"] = wind
+        touched = [p for p in self.plans.values() if p.members & set(cluster)]
+        old = max(touched, key=lambda p: len(p.members & set(cluster)), default=None)
+        w0 = time.time()
+        if self.service.api == "v2":
+            body.update({"state_time": utc_rfc3339(w0), "reaction_s": self.reaction_s,
+                         "execution_delay_s": self.execution_delay_s, "bank_deg": self.bank_deg})
+            if old is not None:
+                body["supersedes"] = old.id
+            w0 = parse_rfc3339(body["state_time"])
+        status, cid, events, err = self.service.stream(body)
+        if status == 422 and "supersedes" in body and "supersedes" in err:
+            del body["supersedes"]
+            status, cid, events, err = self.service.stream(body)
+        record = {"t_sim": now, "aircraft": cluster, "pairs": pairs, "status": status, "id": cid,
+                  "supersedes": body.get("supersedes"), "api": self.service.api,
+                  "solve_wall_s": round(time.time() - w0, 3)}
+        self.stats["requests"].append(record)
+        if status != 200:
+            self.stats["errors"].append(f"t={now:.0f}s {status}: {err[:300]}")
+            self.cooldown[frozenset(cluster)] = now + 30.0
+            return
+        advisories = [(w - w0, data) for w, name, data in events if name == "advisory"]
+        done = next((data for _, name, data in events if name == "done"), None)
+        record.update({"advisories": len(advisories), "done": done and done.get("reason")})
+        self.stats["advisories"] += len(advisories)
+        for emit_s, adv in advisories:
+            self.check_times(adv, emit_s, body.get("state_time"), w0)
+        if not advisories:
+            self.stats["errors"].append(f"t={now:.0f}s {cid}: no advisory ({done})")
+            self.cooldown[frozenset(cluster)] = now + 30.0
+            return
+        final = advisories[-1][1]
+        record.update({"extra_fuel_kg": final.get("extra_fuel_kg"), "separated": final.get("separated"),
+                       "min_separation_nm": final.get("min_separation_nm"),
+                       "min_separation_flown_nm": final.get("min_separation_flown_nm"),
+                       "solver": final.get("solver"), "assumptions": final.get("assumptions")})
+        if not final.get("separated", True):
+            self.stats["best_effort"] += 1
+        for plan in touched:
+            plan.alive = False
+            self.plans.pop(plan.id, None)
+        last_t = max([o["t_s"] for _, adv in advisories for a in adv["aircraft"] for o in a["orders"]] or [0.0])
+        tcpa = max([0.0] + [float(t) for t in getattr(bs.traf.cd, "tcpa", [])[:len(bs.traf.cd.confpairs)]])
+        cover = now + max(last_t + self.late_s, min(tcpa, 600.0)) + 60.0
+        plan = Plan(cid, now, w0, body, cluster, names, nominal, advisories, cover)
+        self.plans[cid] = plan
+        for emit_s, adv in advisories:
+            self.schedule(now + emit_s, lambda p=plan, a=adv, e=emit_s: self.activate(p, a, e))
+        self.say(f"t={now:.1f}s {cid}: {', '.join(cluster)}; {len(advisories)} advisories in "
+                 f"{record['solve_wall_s']} s, extra {final.get('extra_fuel_kg', 0):.1f} kg, "
+                 f"min {final.get('min_separation_nm')} NM, done {done and done.get('reason')}")
+
+    def check_times(self, adv, emit_s, state_time, w0):
+        """Counts the orders of one advisory event timed before its emission + reaction_s;
+        with API v2 also checks that `at` is `state_time` + `t_s`."""
+        for a in adv["aircraft"]:
+            for o in a["orders"]:
+                self.stats["orders_checked"] += 1
+                t_s = o["t_s"]
+                if "at" in o and state_time:
+                    at_s = parse_rfc3339(o["at"]) - w0
+                    if abs(at_s - t_s) > 0.002:
+                        self.stats["errors"].append(f"{a['callsign']} order at {o['at']} is not state_time + {t_s} s")
+                    t_s = at_s
+                if t_s < emit_s + self.reaction_s - 1e-6:
+                    self.stats["orders_in_past"] += 1
+
+    # ------------------------------------------------------------------ orders as flown
+    def activate(self, plan, adv, emit_s):
+        """The advisory becomes the plan: orders already due are issued now, the others at
+        their times; an aircraft whose orders so far differ from the new plan's is put back
+        on the new plan's state (or on its route) at once."""
+        if not plan.alive:
+            return
+        plan.current = adv["seq"]
+        now = bs.sim.simt
+        for a in adv["aircraft"]:
+            acid = a["callsign"]
+            if acid not in plan.members or bs.traf.id2idx(acid) < 0:
+                continue
+            orders = sorted(a["orders"], key=lambda o: o["t_s"])
+            due = [o for o in orders if plan.t0 + o["t_s"] + self.late_s <= now]
+            issued = plan.issued[acid]
+            if [(o["t_s"], o["text"]) for o in due] != issued:
+                if not due:
+                    if issued:
+                        self.restore(plan, acid)
+                else:
+                    for o in due:
+                        self.issue(plan, acid, o, late=True)
+                plan.issued[acid] = [(o["t_s"], o["text"]) for o in due]
+            for o in orders[len(due):]:
+                self.schedule(plan.t0 + o["t_s"] + self.late_s,
+                              lambda p=plan, s=adv["seq"], ac=acid, order=o: self.issue_if_current(p, s, ac, order))
+
+    def issue_if_current(self, plan, seq, acid, order):
+        if plan.alive and plan.current == seq and bs.traf.id2idx(acid) >= 0:
+            self.issue(plan, acid, order, late=False)
+            plan.issued[acid].append((order["t_s"], order["text"]))
+
+    def restore(self, plan, acid):
+        names = list(plan.names[acid].values())
+        i = bs.traf.id2idx(acid)
+        cmds = [f"DIRECT {acid} {names[0]}", f"SPD {acid} {self.speed_arg(i, {'speed_kt': plan.nominal_spd[acid]})}"]
+        self.send(acid, cmds, {"text": "restore route and speed", "t_s": None}, plan, late=True)
+
+    def issue(self, plan, acid, order, late):
+        cmds = self.commands(plan, acid, order)
+        self.send(acid, cmds, order, plan, late)
+
+    def send(self, acid, cmds, order, plan, late):
+        for cmd in cmds:
+            stack.stack(cmd)
+        self.stats["orders"].append({"t_sim": bs.sim.simt, "acid": acid, "commands": cmds, "text": order["text"],
+                                     "t_s": order["t_s"], "plan": plan.id, "late": late})
+        t_txt = "" if order["t_s"] is None else f" (T+{order['t_s']:.0f}s)"
+        self.say(f"t={bs.sim.simt:.1f}s {order['text']}{t_txt}{' LATE' if late else ''} -> {'; '.join(cmds)}")
+
+    def say(self, text):
+        stack.echo(f"LUMBERJACK {text}")
+        if self.verbose:
+            print(f"lumberjack-plugin: {text}", flush=True)
+
+    def commands(self, plan, acid, order):
+        i = bs.traf.id2idx(acid)
+        kind = order["kind"]
+        cmds = []
+        if kind in ("turn", "turn_and_speed") and order.get("heading_deg") is not None:
+            cmds.append(f"HDG {acid} {order['heading_deg'] % 360.0:.1f}")
+        # A `direct` may carry the speed to resume ("PROCEED DIRECT TOP, SPEED 450 KNOTS").
+        if kind in ("speed", "turn_and_speed", "direct") and order.get("speed_kt") is not None:
+            cmds.append(f"SPD {acid} {self.speed_arg(i, order)}")
+        if kind == "direct" and order.get("waypoint"):
+            cmds.append(f"DIRECT {acid} {self.waypoint(plan, acid, order['waypoint'])}")
+        level_ft = order.get("level_ft", order.get("altitude_ft"))
+        if level_ft is not None:
+            cmds.append(f"ALT {acid} {float(level_ft):.0f}")
+        return cmds
+
+    @staticmethod
+    def speed_arg(i, order):
+        """The SPD argument: the order's Mach or IAS when it gives one (API v2), else its
+        true airspeed converted at the aircraft's altitude (ISA, BlueSky's atmosphere)."""
+        alt_m = float(bs.traf.alt[i])
+        if order.get("mach") is not None:
+            return f"M{float(order['mach']):.3f}".replace("M0.", "M.")
+        for key in ("ias_kt", "cas_kt"):
+            if order.get(key) is not None:
+                return f"{float(order[key]):.1f}"
+        tas_ms = float(order["speed_kt"]) * KT_MS
+        if alt_m >= MACH_FROM_FT * FT_M:
+            return f"M{float(aero.vtas2mach(tas_ms, alt_m)):.4f}".replace("M0.", "M.")
+        return f"{float(aero.vtas2cas(tas_ms, alt_m)) / KT_MS:.1f}"
+
+    @staticmethod
+    def waypoint(plan, acid, name):
+        names = plan.names[acid]
+        if name.upper() in names:
+            return names[name.upper()]
+        ordered = list(names.values())
+        if name.upper() == "EXIT":
+            return ordered[-1]
+        if name.upper().startswith("WP") and name[2:].isdigit():
+            return ordered[min(int(name[2:]) - 1, len(ordered) - 1)]
+        return name

@@ -1,0 +1,119 @@
+#!/usr/bin/env bash
+# lumberjack in closed loop with BlueSky (issue 12): BlueSky flies, detects, and lumberjack
+# resolves; every figure comes from BlueSky's own states (clients/bluesky/README.md).
+#
+#   scripts/closed-loop.sh                 # the CI part: five scenarios, about 5 minutes on 2 cores
+#   scripts/closed-loop.sh --full          # also the seeded 30-aircraft sector hour (about 20 more minutes)
+#   scripts/closed-loop.sh --demo          # the crossing alone, with lumberjack, every order printed
+#   scripts/closed-loop.sh crossing head-on   # some scenarios (clients/bluesky/scenarios/NAME.scn)
+#
+# Installs BlueSky and OpenAP (pinned) in target/closed-loop-venv, builds the release binary if
+# it is missing, starts it on a free port of 127.0.0.1, and flies each scenario headless four
+# ways in the same run: lumberjack with its orders executed on time, lumberjack with every
+# order executed LUMBERJACK_CLOSED_LOOP_LATE_S (10) late, BlueSky's MVP (ASAS ON, RESO MVP),
+# and no resolution; BlueSky's OpenAP performance envelope is on throughout. Writes the table
+# into docs/closed-loop.md (between its markers) and the per-run JSON into
+# target/closed-loop/results/.
+#
+# Exits 1 when a lumberjack run loses separation (closer than 5 NM while within 1,000 ft) or
+# receives an order timed before its advisory's emission + reaction_s. That is enforced once
+# the service speaks API v2 (state_time, reaction_s: detected from the server, or
+# LUMBERJACK_CLOSED_LOOP_API=v2); against API v1, which promises neither, the figures are
+# written and reported but do not fail (LUMBERJACK_CLOSED_LOOP_STRICT=on to enforce anyway).
+#
+# Environment: LUMBERJACK_CLOSED_LOOP_DEADLINE_S (2), LUMBERJACK_CLOSED_LOOP_LATE_S (10),
+# LUMBERJACK_CLOSED_LOOP_API (auto|v1|v2), LUMBERJACK_CLOSED_LOOP_STRICT (auto|on|off),
+# LUMBERJACK_BIN (target/release/lumberjack).
+set -euo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$ROOT"
+export CARGO_BUILD_JOBS="${CARGO_BUILD_JOBS:-2}"
+
+VENV="$ROOT/target/closed-loop-venv"
+OUT="$ROOT/target/closed-loop"
+CLIENT="$ROOT/clients/bluesky"
+BIN="${LUMBERJACK_BIN:-$ROOT/target/release/lumberjack}"
+DEADLINE_S="${LUMBERJACK_CLOSED_LOOP_DEADLINE_S:-2}"
+LATE_S="${LUMBERJACK_CLOSED_LOOP_LATE_S:-10}"
+API="${LUMBERJACK_CLOSED_LOOP_API:-auto}"
+STRICT="${LUMBERJACK_CLOSED_LOOP_STRICT:-auto}"
+CI_SCENARIOS=(crossing head-on four-way roundabout-8 climb-crossing)
+
+log() { printf 'closed-loop: %s\n' "$*"; }
+
+mode=ci
+scenarios=()
+for arg in "$@"; do
+    case "$arg" in
+        --full) mode=full ;;
+        --demo) mode=demo ;;
+        -h | --help) sed -n '2,/^set -euo/p' "$0" | sed '$d; s/^# \{0,1\}//'; exit 0 ;;
+        -*) echo "closed-loop.sh: unknown flag $arg" >&2; exit 2 ;;
+        *) scenarios+=("$arg") ;;
+    esac
+done
+if [ "${#scenarios[@]}" -eq 0 ]; then
+    case "$mode" in
+        ci) scenarios=("${CI_SCENARIOS[@]}") ;;
+        full) scenarios=("${CI_SCENARIOS[@]}" sector-hour) ;;
+        demo) scenarios=(crossing) ;;
+    esac
+fi
+for s in "${scenarios[@]}"; do
+    [ -f "$CLIENT/scenarios/$s.scn" ] || { echo "closed-loop.sh: no scenario $CLIENT/scenarios/$s.scn" >&2; exit 2; }
+done
+
+# --- BlueSky and OpenAP, in a virtual environment of their own ------------------------------
+if ! "$VENV/bin/python" -c 'import bluesky, openap' >/dev/null 2>&1; then
+    command -v python3 >/dev/null 2>&1 || { log "python3 is needed"; exit 1; }
+    if ! python3 -m venv --help >/dev/null 2>&1 || ! python3 -c 'import ensurepip' >/dev/null 2>&1; then
+        log "apt-get install -y python3-venv"
+        if [ "$(id -u)" -eq 0 ]; then apt_get=(apt-get); else apt_get=(sudo apt-get); fi
+        "${apt_get[@]}" update && env DEBIAN_FRONTEND=noninteractive "${apt_get[@]}" install -y --no-install-recommends python3-venv
+    fi
+    log "python3 -m venv $VENV; pip install bluesky-simulator==1.1.1 openap==2.6.2"
+    python3 -m venv "$VENV"
+    "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check bluesky-simulator==1.1.1 openap==2.6.2
+fi
+
+# --- the service -------------------------------------------------------------------------------
+if [ ! -x "$BIN" ]; then
+    log "cargo build --release --bin lumberjack"
+    cargo build --release --bin lumberjack
+fi
+mkdir -p "$OUT/results" "$OUT/work"
+SERVER_LOG="$OUT/server.log"
+"$BIN" serve --listen 127.0.0.1:0 >"$SERVER_LOG" 2>&1 &
+SERVER_PID=$!
+trap 'kill "$SERVER_PID" 2>/dev/null || true; wait "$SERVER_PID" 2>/dev/null || true' EXIT
+URL=""
+for _ in $(seq 1 100); do
+    URL="$(sed -n 's/^listening on \(http:\/\/127\.0\.0\.1:[0-9]*\).*/\1/p' "$SERVER_LOG" | head -n 1)"
+    [ -n "$URL" ] && break
+    kill -0 "$SERVER_PID" 2>/dev/null || { cat "$SERVER_LOG"; log "the service did not start"; exit 1; }
+    sleep 0.1
+done
+[ -n "$URL" ] || { log "the service printed no address"; exit 1; }
+log "lumberjack at $URL (log: $SERVER_LOG)"
+
+# --- the runs: one BlueSky per scenario, four runs in it ---------------------------------------
+PY="$VENV/bin/python"
+RESULTS="$OUT/results"
+rm -f "$RESULTS"/*.json
+runs="lumberjack:0,lumberjack:$LATE_S,mvp,none"
+verbose=()
+if [ "$mode" = demo ]; then
+    runs="lumberjack:0"
+    verbose=(--verbose)
+fi
+for s in "${scenarios[@]}"; do
+    "$PY" "$CLIENT/closed_loop.py" run "$CLIENT/scenarios/$s.scn" --runs "$runs" --url "$URL" --api "$API" \
+        --deadline-s "$DEADLINE_S" --workdir "$OUT/work" --out-dir "$RESULTS" "${verbose[@]}"
+done
+
+suffix=""
+[ "$mode" = full ] && suffix=" --full"
+doc=(--out "$ROOT/docs/closed-loop.md")
+[ "$mode" = demo ] && doc=()
+"$PY" "$CLIENT/closed_loop.py" table "$RESULTS"/*.json "${doc[@]}" --strict "$STRICT" --command-suffix "$suffix"
