@@ -37,6 +37,7 @@ HERE = pathlib.Path(__file__).resolve().parent
 SEP_NM = 5.0
 VSEP_FT = 1000.0
 EXIT_NM = 2.0
+FUEL_DT_S = 1.0
 
 
 def count_aircraft(scn):
@@ -67,6 +68,38 @@ class Metrics:
         self.mvp_active = {}
         self.mvp_manoeuvres = {}
         self.types = {}
+        self.openap_kg = {}
+        self.openap_models = {}
+        self.openap_last_t = None
+
+    def openap_fuel(self):
+        """OpenAP's own fuel flow (openap.FuelFlow.enroute: drag polar, thrust, engine fuel
+        model) at BlueSky's state (its mass, TAS, altitude, vertical rate, acceleration),
+        sampled every FUEL_DT_S of simulated time."""
+        import numpy as np
+        from openap import FuelFlow
+
+        bs, traf = self.bs, self.bs.traf
+        now = bs.sim.simt
+        if self.openap_last_t is not None and now - self.openap_last_t < FUEL_DT_S - 1e-9:
+            return
+        dt = 0.0 if self.openap_last_t is None else now - self.openap_last_t
+        self.openap_last_t = now
+        ids = list(traf.id)
+        types = np.array([t.upper() for t in traf.type])
+        for actype in set(types):
+            if actype not in self.openap_models:
+                try:
+                    self.openap_models[actype] = FuelFlow(actype, use_synonym=True)
+                except Exception:  # a type OpenAP lacks: flown by BlueSky as its fallback, B744
+                    self.openap_models[actype] = FuelFlow("B744")
+            idx = np.nonzero(types == actype)[0]
+            ff = self.openap_models[actype].enroute(
+                mass=traf.perf.mass[idx], tas=traf.tas[idx] / 0.514444, alt=traf.alt[idx] / 0.3048,
+                vs=traf.vs[idx] / 0.00508, acc=traf.ax[idx])
+            for k, i in enumerate(idx):
+                if ids[i] not in self.deleted:
+                    self.openap_kg[ids[i]] = self.openap_kg.get(ids[i], 0.0) + float(np.atleast_1d(ff)[k]) * dt
 
     def step(self):
         import numpy as np
@@ -77,6 +110,7 @@ class Metrics:
         if n == 0:
             return
         dt = bs.sim.simdt
+        self.openap_fuel()
         ids = list(traf.id)
         lat, lon, alt_ft = traf.lat, traf.lon, traf.alt / 0.3048
         ff = traf.perf.fuelflow
@@ -196,7 +230,8 @@ def fly(bs, plugin, scn, method, late_s, args):
         "losses": metrics.losses,
         "min_separation_nm": None if math.isinf(metrics.min_sep_nm) else round(metrics.min_sep_nm, 3),
         "min_separation_at": metrics.min_sep_at,
-        "fuel_kg": {k: round(v, 2) for k, v in sorted(metrics.fuel_kg.items())},
+        "fuel_kg": {k: round(v, 2) for k, v in sorted(metrics.openap_kg.items())},
+        "fuel_bluesky_kg": {k: round(v, 2) for k, v in sorted(metrics.fuel_kg.items())},
         "not_exited": sorted(set(metrics.fuel_kg) - set(metrics.exited)),
         "orders": orders,
         "types": metrics.types,
@@ -204,6 +239,9 @@ def fly(bs, plugin, scn, method, late_s, args):
     if method == "lumberjack":
         result["lumberjack"] = {k: stats[k] for k in ("orders_in_past", "orders_checked", "advisories",
                                                        "best_effort", "errors", "requests", "orders")}
+        lead = stats["min_lead_s"]
+        result["lumberjack"]["min_lead_s"] = None if math.isinf(lead) else round(lead, 3)
+        result["lumberjack"]["failed_requests"] = sum(1 for q in stats["requests"] if q["status"] != 200)
     plugin.service = None
     return result
 
@@ -242,33 +280,45 @@ def row_label(r):
 
 def fails(r):
     lj = r.get("lumberjack", {})
-    return len(r["losses"]) > 0 or lj.get("orders_in_past", 0) > 0 or r["not_exited"]
+    return (len(r["losses"]) > 0 or lj.get("orders_in_past", 0) > 0 or lj.get("failed_requests", 0) > 0
+            or r["not_exited"])
 
 
 def table(args):
     results = [json.loads(pathlib.Path(p).read_text()) for p in args.results]
     order = {"lumberjack": 0, "mvp": 1, "none": 2}
     results.sort(key=lambda r: (r["scenario"], order[r["method"]], r["late_s"]))
-    base = {r["scenario"]: sum(r["fuel_kg"].values()) for r in results if r["method"] == "none"}
-    lines = ["| scenario | method | losses of separation | min separation (NM) | extra fuel (kg) | "
-             "orders per aircraft (mean / max) | orders in the past | requests / advisories |",
-             "|---|---|---|---|---|---|---|---|"]
+    base = {r["scenario"]: r for r in results if r["method"] == "none"}
+
+    def extra(r, key):
+        if r["scenario"] not in base or key not in r:
+            return "n/a"
+        return f"{sum(r[key].values()) - sum(base[r['scenario']][key].values()):+.1f}"
+
+    lines = ["| scenario (aircraft) | method | losses of separation | min separation (NM) | extra fuel, OpenAP (kg) | "
+             "extra fuel, BlueSky's model (kg) | orders per aircraft (mean / max) | orders in the past | "
+             "requests / advisories |",
+             "|---|---|---|---|---|---|---|---|---|"]
     strict_failures, report_failures = [], []
     for r in results:
-        fuel = sum(r["fuel_kg"].values())
-        extra = f"{fuel - base[r['scenario']]:+.1f}" if r["scenario"] in base else "n/a"
         per = [r["orders"].get(a, 0) for a in r["fuel_kg"]]
         mean = sum(per) / max(len(per), 1)
         lj = r.get("lumberjack")
-        past = f"{lj['orders_in_past']} of {lj['orders_checked']}" if lj else "-"
-        reqs = f"{len(lj['requests'])} / {lj['advisories']}" if lj else "-"
+        past = "-"
+        reqs = "-"
+        if lj:
+            past = f"{lj['orders_in_past']} of {lj['orders_checked']}"
+            if lj.get("min_lead_s") is not None:
+                past += f" (earliest {lj['min_lead_s']:+.1f} s)"
+            failed = lj.get("failed_requests", 0)
+            reqs = f"{len(lj['requests'])}{f' ({failed} failed)' if failed else ''} / {lj['advisories']}"
         mins = "-" if r["min_separation_nm"] is None else f"{r['min_separation_nm']:.2f}"
         losses = len(r["losses"])
         loss_txt = str(losses) if not losses else f"**{losses}** (min {min(x['min_nm'] for x in r['losses']):.2f} NM)"
         if r["not_exited"]:
             loss_txt += f", {len(r['not_exited'])} never reached the exit"
         unit = " manoeuvres" if r["method"] == "mvp" else ""
-        lines.append(f"| {r['scenario']} ({r['aircraft']}) | {row_label(r)} | {loss_txt} | {mins} | {extra} | "
+        lines.append(f"| {r['scenario']} ({r['aircraft']}) | {row_label(r)} | {loss_txt} | {mins} | {extra(r, 'fuel_kg')} | {extra(r, 'fuel_bluesky_kg')} | "
                      f"{mean:.1f} / {max(per, default=0)}{unit} | {past} | {reqs} |")
         if r["method"] == "lumberjack" and fails(r):
             strict = args.strict == "on" or (args.strict == "auto" and r["api"] == "v2")

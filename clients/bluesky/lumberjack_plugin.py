@@ -28,8 +28,9 @@ time `t0 + (w - w0)`, exactly when a real-time client would have had it. An orde
 `t_s` after `state_time` (`at` = `state_time` + `t_s`; with API v1 `t_s` counts from the
 request's arrival, a few ms after `w0`) is issued at simulation time `t0 + t_s`, plus the
 pilots' `late_s` in the delayed runs. An order whose time is earlier than its advisory's
-emission plus `reaction_s` arrived in the past: it is counted (`orders_in_past`), and if it
-belongs to the current plan it is issued as soon as it is known.
+emission plus `reaction_s` (less DELIVERY_S, as the emission is the client's receipt) arrived
+in the past: it is counted (`orders_in_past`), and if it belongs to the current plan it is
+issued as soon as it is known.
 
 Only the standard library, numpy and BlueSky are used. `closed_loop.py` beside this file
 drives it headless and measures; README.md says how.
@@ -54,6 +55,9 @@ KT_MS = 1852.0 / 3600.0
 FPM_MS = 0.3048 / 60.0
 LEVEL_FPM = 300.0  # below this the service counts a rate as level (ADS-B noise)
 MACH_FROM_FT = 28000.0  # speed orders as Mach from this altitude up, as CAS below
+# The emission time of an event is taken when the client receives it, so a loopback delivery
+# delay is allowed before an order counts as arrived in the past.
+DELIVERY_S = 0.25
 NEW_FIELDS = ("state_time", "reaction_s", "execution_delay_s", "bank_deg", "min_improvement_kg")
 
 
@@ -200,7 +204,7 @@ class LumberjackClient(core.Entity):
         self.next_check = 0.0
         self.cooldown = {}  # frozenset(cluster) -> sim time before which it is not re-requested
         self.stats = {"requests": [], "orders": [], "orders_in_past": 0, "orders_checked": 0,
-                      "advisories": 0, "best_effort": 0, "errors": []}
+                      "advisories": 0, "best_effort": 0, "errors": [], "min_lead_s": math.inf}
 
     def reset(self):
         super().reset()
@@ -404,7 +408,7 @@ class LumberjackClient(core.Entity):
                 body["supersedes"] = old.id
             w0 = parse_rfc3339(body["state_time"])
         status, cid, events, err = self.service.stream(body)
-        if status == 422 and "supersedes" in body and "supersedes" in err:
+        if status in (404, 409, 422) and "supersedes" in body and "supersedes" in err:
             del body["supersedes"]
             status, cid, events, err = self.service.stream(body)
         record = {"t_sim": now, "aircraft": cluster, "pairs": pairs, "status": status, "id": cid,
@@ -458,7 +462,9 @@ class LumberjackClient(core.Entity):
                     if abs(at_s - t_s) > 0.002:
                         self.stats["errors"].append(f"{a['callsign']} order at {o['at']} is not state_time + {t_s} s")
                     t_s = at_s
-                if t_s < emit_s + self.reaction_s - 1e-6:
+                lead_s = t_s - emit_s - self.reaction_s
+                self.stats["min_lead_s"] = min(self.stats["min_lead_s"], lead_s)
+                if lead_s < -DELIVERY_S:
                     self.stats["orders_in_past"] += 1
 
     # ------------------------------------------------------------------ orders as flown
@@ -538,9 +544,10 @@ class LumberjackClient(core.Entity):
         """The SPD argument: the order's Mach or IAS when it gives one (API v2), else its
         true airspeed converted at the aircraft's altitude (ISA, BlueSky's atmosphere)."""
         alt_m = float(bs.traf.alt[i])
-        if order.get("mach") is not None:
-            return f"M{float(order['mach']):.3f}".replace("M0.", "M.")
-        for key in ("ias_kt", "cas_kt"):
+        for key in ("mach", "speed_mach"):
+            if order.get(key) is not None:
+                return f"M{float(order[key]):.3f}".replace("M0.", "M.")
+        for key in ("ias_kt", "cas_kt", "speed_ias_kt"):
             if order.get(key) is not None:
                 return f"{float(order[key]):.1f}"
         tas_ms = float(order["speed_kt"]) * KT_MS
