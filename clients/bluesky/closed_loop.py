@@ -15,8 +15,9 @@ detection with a 300 s look-ahead on a 5 NM / 1,000 ft zone (`ASAS ON`), and onl
 lumberjack_plugin.py (loaded with `PLUGIN LOAD LUMBERJACK`). Every step it records,
 over every pair of aircraft alive: the horizontal distance (equirectangular at the pair's mean
 latitude) while they are vertically closer than 1,000 ft, a loss of separation when that
-distance is under 5 NM, and each aircraft's fuel (BlueSky's OpenAP fuel flow times the step)
-until it comes within 2 NM of its exit, where it is deleted.
+distance is under 5 NM, and each aircraft's fuel (OpenAP's fuel flow every simulated second,
+BlueSky's every step) until it comes within 2 NM of its exit, or passes it within 10 NM,
+where it is deleted.
 
 `table` exits 1 when a lumberjack run lost separation or received an order in the past
 (`--strict on`; `auto`, the default, enforces it only for runs against API v2, the first
@@ -37,6 +38,7 @@ HERE = pathlib.Path(__file__).resolve().parent
 SEP_NM = 5.0
 VSEP_FT = 1000.0
 EXIT_NM = 2.0
+EXIT_ABEAM_NM = 10.0
 FUEL_DT_S = 1.0
 
 
@@ -126,9 +128,12 @@ class Metrics:
             self.mvp_active[acid] = bool(active[i])
             route = traf.ap.route[i]
             if route.nwp > 0:
-                dlat = (lat[i] - route.wplat[-1]) * 60.0
-                dlon = (lon[i] - route.wplon[-1]) * 60.0 * math.cos(math.radians(lat[i]))
-                if math.hypot(dlat, dlon) < EXIT_NM:
+                dlat = (route.wplat[-1] - lat[i]) * 60.0
+                dlon = (route.wplon[-1] - lon[i]) * 60.0 * math.cos(math.radians(lat[i]))
+                dist = math.hypot(dlat, dlon)
+                off_deg = abs((math.degrees(math.atan2(dlon, dlat)) - traf.trk[i] + 180.0) % 360.0 - 180.0)
+                # At the exit, or abeam it and leaving (flown past it on a heading).
+                if dist < EXIT_NM or (dist < EXIT_ABEAM_NM and off_deg > 90.0):
                     self.exited[acid] = bs.sim.simt
                     self.deleted.add(acid)
                     bs.stack.stack(f"DEL {acid}")
@@ -233,6 +238,7 @@ def fly(bs, plugin, scn, method, late_s, args):
         "fuel_kg": {k: round(v, 2) for k, v in sorted(metrics.openap_kg.items())},
         "fuel_bluesky_kg": {k: round(v, 2) for k, v in sorted(metrics.fuel_kg.items())},
         "not_exited": sorted(set(metrics.fuel_kg) - set(metrics.exited)),
+        "exit_s": {k: round(v, 1) for k, v in sorted(metrics.exited.items())},
         "orders": orders,
         "types": metrics.types,
     }
@@ -287,7 +293,9 @@ def fails(r):
 def table(args):
     results = [json.loads(pathlib.Path(p).read_text()) for p in args.results]
     order = {"lumberjack": 0, "mvp": 1, "none": 2}
-    results.sort(key=lambda r: (r["scenario"], order[r["method"]], r["late_s"]))
+    scenarios = ["crossing", "head-on", "four-way", "roundabout-8", "climb-crossing", "sector-hour"]
+    rank = {name: k for k, name in enumerate(scenarios)}
+    results.sort(key=lambda r: (rank.get(r["scenario"], len(rank)), r["scenario"], order[r["method"]], r["late_s"]))
     base = {r["scenario"]: r for r in results if r["method"] == "none"}
 
     def extra(r, key):

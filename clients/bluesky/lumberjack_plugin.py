@@ -54,7 +54,9 @@ FT_M = 0.3048
 KT_MS = 1852.0 / 3600.0
 FPM_MS = 0.3048 / 60.0
 LEVEL_FPM = 300.0  # below this the service counts a rate as level (ADS-B noise)
-MACH_FROM_FT = 28000.0  # speed orders as Mach from this altitude up, as CAS below
+MACH_FROM_FT = 28000.0
+EXIT_AHEAD_NM = 60.0
+MAX_REQUEST_AIRCRAFT = 24  # the service's default --max-aircraft  # exit given to an aircraft already past its last waypoint  # speed orders as Mach from this altitude up, as CAS below
 # The emission time of an event is taken when the client receives it, so a loopback delivery
 # delay is allowed before an order counts as arrived in the past.
 DELIVERY_S = 0.25
@@ -288,7 +290,7 @@ class LumberjackClient(core.Entity):
         return math.hypot(dx, dy)
 
     def uncovered_cluster(self, now):
-        pairs = [(a, b) for a, b in bs.traf.cd.confpairs if a < b]
+        pairs = sorted({tuple(sorted(pair)) for pair in bs.traf.cd.confpairs})
         trigger = []
         for a, b in pairs:
             pa, pb = self.plan_of(a), self.plan_of(b)
@@ -298,10 +300,19 @@ class LumberjackClient(core.Entity):
                 trigger.append((a, b))
         if not trigger:
             return [], []
+        # The pairs connected to the first one; any other conflict is taken at the next check.
         seed = set(trigger[0])
-        for a, b in trigger[1:]:
-            seed |= {a, b}
+        grown = True
+        while grown:
+            grown = False
+            for a, b in trigger:
+                if (a in seed) != (b in seed):
+                    seed |= {a, b}
+                    grown = True
+        trigger = [(a, b) for a, b in trigger if a in seed]
         cluster = self.grow(seed)
+        if len(cluster) > MAX_REQUEST_AIRCRAFT:  # two large plans merged: keep the seed first
+            cluster = set(sorted(cluster, key=lambda acid: (acid not in seed, acid))[:MAX_REQUEST_AIRCRAFT])
         key = frozenset(cluster)
         if self.cooldown.get(key, -1.0) > now:
             return [], []
@@ -353,6 +364,12 @@ class LumberjackClient(core.Entity):
         route = bs.traf.ap.route[i]
         iact = max(route.iactwp, 0)
         wps = list(zip(route.wpname[iact:], route.wplat[iact:], route.wplon[iact:]))
+        if not wps or not bs.traf.swlnav[i] and iact >= route.nwp - 1 and self.passed(i, wps[-1]):
+            # Past its last waypoint: it flies on, so its exit is ahead on its track.
+            d = EXIT_AHEAD_NM / 60.0
+            lat = float(bs.traf.lat[i]) + d * math.cos(math.radians(bs.traf.trk[i]))
+            lon = float(bs.traf.lon[i]) + d * math.sin(math.radians(bs.traf.trk[i])) / math.cos(math.radians(lat))
+            wps = [(f"{acid}X", lat, lon)]
         names = {}
         points = []
         for name, lat, lon in wps:
@@ -375,6 +392,13 @@ class LumberjackClient(core.Entity):
             state["vertical_rate_fpm"] = round(vs_fpm, 1)
             state["cleared_level_ft"] = round(cleared_ft, 1)
         return state, names, state["speed_kt"]
+
+    @staticmethod
+    def passed(i, wp):
+        """Whether the waypoint is behind the aircraft (more than 90 degrees off its track)."""
+        _, lat, lon = wp
+        brg = math.degrees(math.atan2((lon - bs.traf.lon[i]) * math.cos(math.radians(lat)), lat - bs.traf.lat[i]))
+        return abs((brg - bs.traf.trk[i] + 180.0) % 360.0 - 180.0) > 90.0
 
     def wind(self, idx):
         if bs.traf.wind.winddim == 0:
@@ -533,7 +557,11 @@ class LumberjackClient(core.Entity):
         if kind in ("speed", "turn_and_speed", "direct") and order.get("speed_kt") is not None:
             cmds.append(f"SPD {acid} {self.speed_arg(i, order)}")
         if kind == "direct" and order.get("waypoint"):
-            cmds.append(f"DIRECT {acid} {self.waypoint(plan, acid, order['waypoint'])}")
+            wp = self.waypoint(plan, acid, order["waypoint"])
+            if wp in bs.traf.ap.route[i].wpname:
+                cmds.append(f"DIRECT {acid} {wp}")
+            elif order.get("heading_deg") is not None:  # an exit ahead that BlueSky's route lacks
+                cmds.append(f"HDG {acid} {order['heading_deg'] % 360.0:.1f}")
         level_ft = order.get("level_ft", order.get("altitude_ft"))
         if level_ft is not None:
             cmds.append(f"ALT {acid} {float(level_ft):.0f}")
