@@ -23,6 +23,8 @@
 #
 # Environment: LUMBERJACK_CLOSED_LOOP_DEADLINE_S (2), LUMBERJACK_CLOSED_LOOP_LATE_S (10),
 # LUMBERJACK_CLOSED_LOOP_API (auto|v1|v2), LUMBERJACK_CLOSED_LOOP_STRICT (auto|on|off),
+# LUMBERJACK_CLOSED_LOOP_TURNS (relative: a turn order flown as spoken, from the current
+# heading; absolute: its heading_deg),
 # LUMBERJACK_BIN (target/release/lumberjack).
 set -euo pipefail
 
@@ -38,6 +40,7 @@ DEADLINE_S="${LUMBERJACK_CLOSED_LOOP_DEADLINE_S:-2}"
 LATE_S="${LUMBERJACK_CLOSED_LOOP_LATE_S:-10}"
 API="${LUMBERJACK_CLOSED_LOOP_API:-auto}"
 STRICT="${LUMBERJACK_CLOSED_LOOP_STRICT:-auto}"
+TURNS="${LUMBERJACK_CLOSED_LOOP_TURNS:-relative}"
 CI_SCENARIOS=(crossing head-on four-way roundabout-8 climb-crossing)
 
 log() { printf 'closed-loop: %s\n' "$*"; }
@@ -109,7 +112,7 @@ if [ "$mode" = demo ]; then
 fi
 for s in "${scenarios[@]}"; do
     "$PY" "$CLIENT/closed_loop.py" run "$CLIENT/scenarios/$s.scn" --runs "$runs" --url "$URL" --api "$API" \
-        --deadline-s "$DEADLINE_S" --workdir "$OUT/work" --out-dir "$RESULTS" "${verbose[@]}"
+        --deadline-s "$DEADLINE_S" --turns "$TURNS" --workdir "$OUT/work" --out-dir "$RESULTS" "${verbose[@]}"
 done
 
 suffix=""

@@ -204,7 +204,7 @@ def fly(bs, plugin, scn, method, late_s, args):
     bs.sim.step()
     api = None
     if method == "lumberjack":
-        api = plugin.configure(args.url, args.api, args.deadline_s, late_s, args.verbose)
+        api = plugin.configure(args.url, args.api, args.deadline_s, late_s, args.verbose, args.turns)
     metrics = Metrics(bs)
     expected = count_aircraft(scn)
     t_end = last_creation_s(scn) + args.max_after_s
@@ -228,6 +228,7 @@ def fly(bs, plugin, scn, method, late_s, args):
         "late_s": late_s if method == "lumberjack" else 0.0,
         "api": api,
         "deadline_s": args.deadline_s if method == "lumberjack" else None,
+        "turns": args.turns if method == "lumberjack" else None,
         "aircraft": expected,
         "exited": len(metrics.exited),
         "sim_s": round(bs.sim.simt, 1),
@@ -358,6 +359,8 @@ def main():
     r.add_argument("--url", default="http://127.0.0.1:8080")
     r.add_argument("--api", choices=["auto", "v1", "v2"], default="auto")
     r.add_argument("--deadline-s", type=float, default=2.0)
+    r.add_argument("--turns", choices=["relative", "absolute"], default="relative",
+                   help="a turn order as spoken (from the current heading) or its heading_deg")
     r.add_argument("--max-after-s", type=float, default=1800.0, help="simulated time after the last creation")
     r.add_argument("--workdir", default=str(HERE.parent.parent / "target" / "closed-loop" / "work"))
     r.add_argument("--out-dir", required=True)

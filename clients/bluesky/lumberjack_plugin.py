@@ -191,6 +191,7 @@ class LumberjackClient(core.Entity):
         self.reaction_s = 10.0
         self.execution_delay_s = 10.0
         self.bank_deg = 25.0  # BlueSky's default bank (autopilot bankdef)
+        self.turns = "relative"  # or "absolute": how a turn order becomes an HDG (see heading())
         self.check_s = 1.0
         self.context_nm = 12.0  # an aircraft whose straight-line CPA with the cluster is this close joins it
         self.context_look_s = 600.0
@@ -212,8 +213,9 @@ class LumberjackClient(core.Entity):
         super().reset()
         self.reset_state()
 
-    def configure(self, url, api="auto", deadline_s=2.0, late_s=0.0, verbose=False):
+    def configure(self, url, api="auto", deadline_s=2.0, late_s=0.0, verbose=False, turns="relative"):
         self.service = Service(url, api, timeout_s=deadline_s + 30.0)
+        self.turns = turns
         self.deadline_s = float(deadline_s)
         self.late_s = float(late_s)
         self.verbose = verbose
@@ -551,8 +553,10 @@ class LumberjackClient(core.Entity):
         i = bs.traf.id2idx(acid)
         kind = order["kind"]
         cmds = []
-        if kind in ("turn", "turn_and_speed") and order.get("heading_deg") is not None:
-            cmds.append(f"HDG {acid} {order['heading_deg'] % 360.0:.1f}")
+        if kind in ("turn", "turn_and_speed"):
+            heading = self.heading(i, order)
+            if heading is not None:
+                cmds.append(f"HDG {acid} {heading % 360.0:.1f}")
         # A `direct` may carry the speed to resume ("PROCEED DIRECT TOP, SPEED 450 KNOTS").
         if kind in ("speed", "turn_and_speed", "direct") and order.get("speed_kt") is not None:
             cmds.append(f"SPD {acid} {self.speed_arg(i, order)}")
@@ -566,6 +570,17 @@ class LumberjackClient(core.Entity):
         if level_ft is not None:
             cmds.append(f"ALT {acid} {float(level_ft):.0f}")
         return cmds
+
+    def heading(self, i, order):
+        """The heading a pilot flies for a turn order. `relative` (the default): the turn as
+        spoken ("TURN LEFT 5 DEGREES") from the heading the aircraft is flying or was last
+        given; `absolute`: the order's `heading_deg`."""
+        turn = order.get("turn_deg")
+        side = order.get("turn_direction")
+        if self.turns == "relative" and turn is not None and side in ("left", "right"):
+            base = float(bs.traf.aporasas.hdg[i])
+            return base + (turn if side == "right" else -turn)
+        return order.get("heading_deg")
 
     @staticmethod
     def speed_arg(i, order):
