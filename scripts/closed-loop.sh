@@ -23,8 +23,8 @@
 #
 # Environment: LUMBERJACK_CLOSED_LOOP_DEADLINE_S (2), LUMBERJACK_CLOSED_LOOP_LATE_S (10),
 # LUMBERJACK_CLOSED_LOOP_API (auto|v1|v2), LUMBERJACK_CLOSED_LOOP_STRICT (auto|on|off),
-# LUMBERJACK_CLOSED_LOOP_TURNS (relative: a turn order flown as spoken, from the current
-# heading; absolute: its heading_deg),
+# LUMBERJACK_CLOSED_LOOP_TURNS (true: a turn's heading_deg made true with the plan's own
+# breakpoints; absolute: heading_deg as it is),
 # LUMBERJACK_BIN (target/release/lumberjack).
 set -euo pipefail
 
@@ -40,7 +40,7 @@ DEADLINE_S="${LUMBERJACK_CLOSED_LOOP_DEADLINE_S:-2}"
 LATE_S="${LUMBERJACK_CLOSED_LOOP_LATE_S:-10}"
 API="${LUMBERJACK_CLOSED_LOOP_API:-auto}"
 STRICT="${LUMBERJACK_CLOSED_LOOP_STRICT:-auto}"
-TURNS="${LUMBERJACK_CLOSED_LOOP_TURNS:-relative}"
+TURNS="${LUMBERJACK_CLOSED_LOOP_TURNS:-true}"
 CI_SCENARIOS=(crossing head-on four-way roundabout-8 climb-crossing)
 
 log() { printf 'closed-loop: %s\n' "$*"; }

@@ -338,7 +338,9 @@ def table(args):
         doc = pathlib.Path(args.out)
         head = doc.read_text().split("<!-- table -->")[0] if doc.exists() else "# Closed loop\n\n"
         tail = doc.read_text().split("<!-- /table -->")[-1] if doc.exists() and "<!-- /table -->" in doc.read_text() else "\n"
+        turns = sorted({r.get("turns") or "absolute" for r in results if r["method"] == "lumberjack"})
         stamp = (f"API {', '.join(apis)}; deadline_s {', '.join(sorted({str(r['deadline_s']) for r in results if r['deadline_s']}))}; "
+                 f"turns {', '.join(turns)}; "
                  f"written {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} by `scripts/closed-loop.sh{args.command_suffix}`.")
         doc.write_text(head + "<!-- table -->\n" + stamp + "\n\n" + text + "<!-- /table -->" + tail)
     print(text)
@@ -359,8 +361,8 @@ def main():
     r.add_argument("--url", default="http://127.0.0.1:8080")
     r.add_argument("--api", choices=["auto", "v1", "v2"], default="auto")
     r.add_argument("--deadline-s", type=float, default=2.0)
-    r.add_argument("--turns", choices=["relative", "absolute"], default="relative",
-                   help="a turn order as spoken (from the current heading) or its heading_deg")
+    r.add_argument("--turns", choices=["true", "absolute"], default="true",
+                   help="a turn's heading_deg converted to true with the plan's breakpoints, or as it is")
     r.add_argument("--max-after-s", type=float, default=1800.0, help="simulated time after the last creation")
     r.add_argument("--workdir", default=str(HERE.parent.parent / "target" / "closed-loop" / "work"))
     r.add_argument("--out-dir", required=True)

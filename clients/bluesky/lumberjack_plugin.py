@@ -191,7 +191,7 @@ class LumberjackClient(core.Entity):
         self.reaction_s = 10.0
         self.execution_delay_s = 10.0
         self.bank_deg = 25.0  # BlueSky's default bank (autopilot bankdef)
-        self.turns = "relative"  # or "absolute": how a turn order becomes an HDG (see heading())
+        self.turns = "true"  # or "absolute": how a turn order's heading becomes an HDG (heading())
         self.check_s = 1.0
         self.context_nm = 12.0  # an aircraft whose straight-line CPA with the cluster is this close joins it
         self.context_look_s = 600.0
@@ -213,7 +213,7 @@ class LumberjackClient(core.Entity):
         super().reset()
         self.reset_state()
 
-    def configure(self, url, api="auto", deadline_s=2.0, late_s=0.0, verbose=False, turns="relative"):
+    def configure(self, url, api="auto", deadline_s=2.0, late_s=0.0, verbose=False, turns="true"):
         self.service = Service(url, api, timeout_s=deadline_s + 30.0)
         self.turns = turns
         self.deadline_s = float(deadline_s)
@@ -554,7 +554,7 @@ class LumberjackClient(core.Entity):
         kind = order["kind"]
         cmds = []
         if kind in ("turn", "turn_and_speed"):
-            heading = self.heading(i, order)
+            heading = self.heading(plan, acid, order)
             if heading is not None:
                 cmds.append(f"HDG {acid} {heading % 360.0:.1f}")
         # A `direct` may carry the speed to resume ("PROCEED DIRECT TOP, SPEED 450 KNOTS").
@@ -571,16 +571,29 @@ class LumberjackClient(core.Entity):
             cmds.append(f"ALT {acid} {float(level_ft):.0f}")
         return cmds
 
-    def heading(self, i, order):
-        """The heading a pilot flies for a turn order. `relative` (the default): the turn as
-        spoken ("TURN LEFT 5 DEGREES") from the heading the aircraft is flying or was last
-        given; `absolute`: the order's `heading_deg`."""
-        turn = order.get("turn_deg")
-        side = order.get("turn_direction")
-        if self.turns == "relative" and turn is not None and side in ("left", "right"):
-            base = float(bs.traf.aporasas.hdg[i])
-            return base + (turn if side == "right" else -turn)
-        return order.get("heading_deg")
+    def heading(self, plan, acid, order):
+        """The true heading to fly for a turn order. `true` (the default): the order's
+        `heading_deg` turned by the difference between the true bearing of the planned segment
+        that starts with the order (its breakpoints' lat/lon) and that segment's `track_deg`;
+        the service's headings are those of its local plane, whose north is not true north
+        away from its centre (README.md). `absolute`: `heading_deg` as it is."""
+        heading = order.get("heading_deg")
+        if heading is None or self.turns != "true":
+            return heading
+        adv = next((a for _, a in plan.advisories if a["seq"] == plan.current), None)
+        mine = adv and next((a for a in adv["aircraft"] if a["callsign"] == acid), None)
+        pts = mine["trajectory"] if mine else []
+        after = [k for k, p in enumerate(pts) if p["t_s"] >= order["t_s"] - 0.5]
+        k = after[0] if after else len(pts) - 1
+        if k + 1 >= len(pts) or "lat_deg" not in pts[k]:
+            return heading
+        p0, p1 = pts[k], pts[k + 1]
+        lat0, lat1 = math.radians(p0["lat_deg"]), math.radians(p1["lat_deg"])
+        dlon = math.radians(p1["lon_deg"] - p0["lon_deg"])
+        bearing = math.degrees(math.atan2(math.sin(dlon) * math.cos(lat1),
+                                          math.cos(lat0) * math.sin(lat1) - math.sin(lat0) * math.cos(lat1) * math.cos(dlon)))
+        offset = (bearing - p0["track_deg"] + 180.0) % 360.0 - 180.0
+        return heading + offset if abs(offset) < 5.0 else heading
 
     @staticmethod
     def speed_arg(i, order):
