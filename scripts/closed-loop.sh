@@ -2,8 +2,8 @@
 # lumberjack in closed loop with BlueSky (issue 12): BlueSky flies, detects, and lumberjack
 # resolves; every figure comes from BlueSky's own states (clients/bluesky/README.md).
 #
-#   scripts/closed-loop.sh                 # the CI part: five scenarios, about 8 minutes on 2 busy cores
-#   scripts/closed-loop.sh --full          # also the seeded 30-aircraft sector hour (about 20 more minutes)
+#   scripts/closed-loop.sh                 # the CI part: five scenarios, 8 to 15 minutes on 2 busy cores
+#   scripts/closed-loop.sh --full          # also the seeded 30-aircraft sector hour (about 15 more minutes)
 #   scripts/closed-loop.sh --demo          # the crossing alone, with lumberjack, every order printed
 #   scripts/closed-loop.sh crossing head-on   # some scenarios (clients/bluesky/scenarios/NAME.scn)
 #
