@@ -542,6 +542,16 @@ components:
           type: array
           items:
             $ref: "#/components/schemas/ForbiddenZone"
+        solver:
+          type: string
+          enum: [exact, sbf]
+          default: exact
+          description: |
+            The search each discretisation of the anytime ladder runs after its
+            greedy: `exact` (the fastest exact search, the default) or `sbf` (the
+            paper's smart brute force, Algorithm 1: the "anytime iterative SBF" of
+            its Section 5, slower from about 4 aircraft; its advisories carry
+            `solver: sbf-classic`). Any other value is a 422 pointing at `/solver`.
         wind:
           description: |
             The wind over the conflict; absent: still air. One object is a uniform
@@ -880,9 +890,11 @@ components:
           description: Time since the request's arrival when the advisory was found.
         solver:
           type: string
-          enum: [greedy, exact, direct, lns, best_effort]
+          enum: [greedy, exact, sbf-classic, direct, lns, best_effort]
           description: |
             What found it: `greedy`, `exact` (the exact search of `discretisation`),
+            `sbf-classic` (the paper's SBF on `discretisation`, when the request asked
+            for `solver: sbf`),
             `direct` (the direct flights are already separated), `lns` (the
             large-neighbourhood search that improves an answer of a discretisation the
             exact search cannot close, from 10 aircraft), `best_effort` (no separated set

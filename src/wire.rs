@@ -5,7 +5,7 @@
 //! event payloads here.
 
 use lumberjack_core::advisory::{AircraftAdvisory, SpokenOrder};
-use lumberjack_core::anytime::{DriverStop, Improvement, Phase, Progress, RungBound};
+use lumberjack_core::anytime::{DriverStop, Improvement, Phase, Progress, RungBound, RungSolver};
 use lumberjack_core::geometry::{GeoPoint, PointNm};
 use lumberjack_core::model::{
     AircraftSpec, Conflict, ConflictSpec, Limits, ModelSource, ModelWarning, MotionSpec,
@@ -294,6 +294,50 @@ pub struct ConflictRequest {
     /// `None`: still air.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub wind: Option<WindRequest>,
+    /// `None`: the fastest exact search.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub solver: Option<SolverName>,
+}
+
+/// The search a request asks each rung of the anytime ladder to run (`solver`).
+/// Read from a string first, so that anything else is a shape error of the field (a 422),
+/// whatever its JSON type.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case", try_from = "String")]
+pub enum SolverName {
+    /// The fastest exact search (the default).
+    Exact,
+    /// The paper's SBF (Algorithm 1): the design's "anytime iterative SBF".
+    Sbf,
+}
+
+impl TryFrom<String> for SolverName {
+    type Error = String;
+    fn try_from(s: String) -> Result<Self, String> {
+        SolverName::ALL
+            .iter()
+            .copied()
+            .find(|n| n.name() == s)
+            .ok_or_else(|| format!("unknown solver '{s}': expected `exact` or `sbf`"))
+    }
+}
+
+impl SolverName {
+    pub const ALL: &'static [SolverName] = &[SolverName::Exact, SolverName::Sbf];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            SolverName::Exact => "exact",
+            SolverName::Sbf => "sbf",
+        }
+    }
+
+    pub fn rung_solver(self) -> RungSolver {
+        match self {
+            SolverName::Exact => RungSolver::Exact,
+            SolverName::Sbf => RungSolver::SbfClassic,
+        }
+    }
 }
 
 /// Default and largest deadline of a solve.
@@ -403,6 +447,12 @@ fn position(p: &PositionRequest, pointer: String) -> Result<Position, RequestErr
 }
 
 impl ConflictRequest {
+    /// The search each rung runs: the request's `solver`, else the exact search.
+    pub fn rung_solver(&self) -> RungSolver {
+        self.solver
+            .map_or(RungSolver::Exact, SolverName::rung_solver)
+    }
+
     /// The deadline this request asks for, checked against the configured maximum.
     pub fn deadline_s(&self, max_s: f64) -> Result<f64, RequestError> {
         let d = self.deadline_s.unwrap_or(DEFAULT_DEADLINE_S.min(max_s));
@@ -478,6 +528,7 @@ impl ConflictRequest {
                 })
                 .collect(),
             wind: spec.wind.as_ref().map(WindRequest::from),
+            solver: None,
         }
     }
 }
@@ -1070,6 +1121,29 @@ mod tests {
         let c = req.to_conflict(&Limits::default()).expect("valid");
         assert_eq!(c.aircraft.len(), 2);
         assert_eq!(req.deadline_s(20.0), Ok(20.0));
+    }
+
+    #[test]
+    fn solver_is_exact_unless_sbf_is_asked_for() {
+        let with = |solver: &str| CROSSING.replacen('{', &format!("{{\"solver\": {solver}, "), 1);
+        let default = parse_conflict(CROSSING.as_bytes()).expect("parses");
+        assert_eq!(default.solver, None);
+        assert_eq!(default.rung_solver(), RungSolver::Exact);
+        let exact = parse_conflict(with("\"exact\"").as_bytes()).expect("parses");
+        assert_eq!(exact.rung_solver(), RungSolver::Exact);
+        let sbf = parse_conflict(with("\"sbf\"").as_bytes()).expect("parses");
+        assert_eq!(sbf.solver, Some(SolverName::Sbf));
+        assert_eq!(sbf.rung_solver(), RungSolver::SbfClassic);
+        // The field goes back out as it came in (the shared event store keeps requests).
+        let text = serde_json::to_string(&sbf).expect("serialises");
+        assert!(text.contains("\"solver\":\"sbf\""), "{text}");
+        for bad in ["\"toulbar2\"", "\"SBF\"", "[\"sbf\"]", "1"] {
+            let e = parse_conflict(with(bad).as_bytes()).expect_err(bad);
+            assert!(matches!(e, RequestError::Shape(_)), "{bad}: {e:?}");
+            assert_eq!(e.field().pointer, "/solver", "{bad}");
+        }
+        let e = parse_conflict(with("\"greedy\"").as_bytes()).expect_err("greedy");
+        assert!(e.field().reason.contains("`exact` or `sbf`"), "{e:?}");
     }
 
     #[test]

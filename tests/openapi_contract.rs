@@ -172,7 +172,7 @@ fn serde_names<T: serde::Serialize>(all: &[T]) -> Vec<String> {
 #[test]
 fn every_variant_of_every_wire_enum_is_documented() {
     use lumberjack::wire::{
-        AbandonReason, DoneReason, ModelSourceName, OrderKindName, ProgressPhase,
+        AbandonReason, DoneReason, ModelSourceName, OrderKindName, ProgressPhase, SolverName,
     };
     let doc = document();
     for (schema, property, names) in [
@@ -185,6 +185,7 @@ fn every_variant_of_every_wire_enum_is_documented() {
             serde_names(ModelSourceName::ALL),
         ),
         ("Order", "kind", serde_names(OrderKindName::ALL)),
+        ("ConflictRequest", "solver", serde_names(SolverName::ALL)),
     ] {
         assert_eq!(
             documented_enum(&doc, schema, property),

@@ -291,12 +291,13 @@ impl Launcher {
             .unwrap_or(solve.arrived)
             .max(solve.arrived);
         SolveInput {
-            request,
-            conflict,
             anytime: AnytimeConfig {
                 workers: self.workers,
+                rung_solver: request.rung_solver(),
                 ..AnytimeConfig::default()
             },
+            request,
+            conflict,
             budget: Budget::unlimited()
                 .with_deadline(stop_at)
                 .with_cancel(solve.cancel_flag())

@@ -5,9 +5,10 @@
 //!
 //! - If the direct flights are already separated, that is the only advisory (no orders).
 //! - Each rung: generate the trajectory sets, run the greedy (a bound in milliseconds), then
-//!   the exact search below the shared bound. Finer rungs are not supersets of coarser ones
-//!   (paper, remark on Table 1), so every rung is searched; the shared bound only ever falls,
-//!   so the best so far never gets worse.
+//!   the exact search below the shared bound (or, when asked, the paper's SBF:
+//!   [`RungSolver`]). Finer rungs are not supersets of coarser ones (paper, remark on
+//!   Table 1), so every rung is searched; the shared bound only ever falls, so the best so
+//!   far never gets worse.
 //! - Workers take rungs in ladder order. With a step budget instead of a clock, one worker
 //!   runs them in order, so the result is deterministic.
 //! - From [`LNS_MIN_AIRCRAFT`] aircraft, where the exact search cannot close the large rungs
@@ -32,6 +33,7 @@ use crate::model::Conflict;
 use crate::search::exact::{exact_shared_bounded, SharedBound};
 use crate::search::greedy::greedy_best;
 use crate::search::lns::{lns, LnsConfig};
+use crate::search::sbf_classic::sbf_classic;
 use crate::search::{Budget, SearchStats, Solution, Solver, StopReason};
 use crate::separation::Separation;
 use crate::trajectory::Discretisation;
@@ -50,9 +52,10 @@ pub enum Producer {
 
 impl Producer {
     /// Every producer of the anytime driver: the names an advisory's `solver` can carry.
-    pub const ANYTIME: [Producer; 5] = [
+    pub const ANYTIME: [Producer; 6] = [
         Producer::Solver(Solver::Greedy),
         Producer::Solver(Solver::Exact),
+        Producer::Solver(Solver::SbfClassic),
         Producer::Direct,
         Producer::Lns,
         Producer::BestEffort,
@@ -207,6 +210,19 @@ impl DriverStop {
 pub struct AnytimeConfig {
     pub ladder: Vec<Discretisation>,
     pub workers: usize,
+    /// The search each rung runs after its greedy, below the shared bound.
+    pub rung_solver: RungSolver,
+}
+
+/// The search of a rung: the fastest exact search (the default), or the paper's SBF
+/// (Algorithm 1), which makes the driver the paper's "anytime iterative SBF" (Section 5).
+/// Both prove the rung's optimum below the bound; SBF reports it only when it finishes,
+/// and no root bound.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum RungSolver {
+    #[default]
+    Exact,
+    SbfClassic,
 }
 
 /// Rungs of growing size: the first answers in milliseconds, the last are the paper's
@@ -262,6 +278,7 @@ impl Default for AnytimeConfig {
         Self {
             ladder: default_ladder(),
             workers: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            rung_solver: RungSolver::default(),
         }
     }
 }
@@ -496,7 +513,7 @@ pub fn solve_anytime_with(
                         let Some(&disc) = cfg.ladder.get(rung) else {
                             return Ok(());
                         };
-                        run_rung(driver, budget, rung, disc)?;
+                        run_rung(driver, budget, rung, disc, cfg.rung_solver)?;
                     }
                 };
                 if let Err(r) = run() {
@@ -625,6 +642,7 @@ fn run_rung(
     budget: &Budget,
     rung: usize,
     disc: Discretisation,
+    solver: RungSolver,
 ) -> Result<(), StopReason> {
     driver.progress(Progress::started(disc));
     let abandon = |reason, trajectories, stats| {
@@ -656,7 +674,10 @@ fn run_rung(
         };
         driver.offer(sol, from)
     };
-    let exact = Producer::Solver(Solver::Exact);
+    let searcher = Producer::Solver(match solver {
+        RungSolver::Exact => Solver::Exact,
+        RungSolver::SbfClassic => Solver::SbfClassic,
+    });
     let mut improved = false;
     let mut meter = budget.meter();
     match greedy_best(&sep, &mut meter) {
@@ -667,19 +688,26 @@ fn run_rung(
             return Err(r);
         }
     }
-    let outcome = exact_shared_bounded(
-        &sep,
-        &driver.bound,
-        &mut meter,
-        &mut |lb| driver.bounded(disc, lb, &sep),
-        &mut |sol| {
-            improved |= offer(sol, exact, false);
-        },
-    );
+    let outcome = match solver {
+        RungSolver::Exact => exact_shared_bounded(
+            &sep,
+            &driver.bound,
+            &mut meter,
+            &mut |lb| driver.bounded(disc, lb, &sep),
+            &mut |sol| {
+                improved |= offer(sol, searcher, false);
+            },
+        ),
+        // Below the bound as it stands when the rung starts: SBF takes a fixed one.
+        RungSolver::SbfClassic => {
+            let ub = Some(driver.bound.get()).filter(|&b| b < i64::MAX);
+            sbf_classic(&sep, ub, &mut meter)
+        }
+    };
     match outcome.stopped {
         None => {
             if let Some(sol) = &outcome.best {
-                offer(sol, exact, true);
+                offer(sol, searcher, true);
             } else if driver.lacks_separated() {
                 // Proven: no separated set in this rung. Say the least bad one instead.
                 match best_effort(&instance, budget) {
@@ -737,6 +765,7 @@ mod tests {
         AnytimeConfig {
             ladder: default_ladder().into_iter().take(5).collect(),
             workers: 2,
+            ..AnytimeConfig::default()
         }
     }
 
@@ -856,6 +885,7 @@ mod tests {
         let cfg = AnytimeConfig {
             ladder: vec![d],
             workers: 2,
+            ..AnytimeConfig::default()
         };
         let sink = Collect::default();
         let r = solve_anytime(&c, &cfg, &Budget::unlimited(), &sink);
@@ -911,7 +941,11 @@ mod tests {
                 .expect("valid");
             let sink = Collect::default();
             let ladder: Vec<Discretisation> = default_ladder().into_iter().take(3).collect();
-            let cfg = AnytimeConfig { ladder, workers: 1 };
+            let cfg = AnytimeConfig {
+                ladder,
+                workers: 1,
+                ..AnytimeConfig::default()
+            };
             solve_anytime(&c, &cfg, &Budget::unlimited().with_step_limit(2_000_000), &sink);
             let progress = sink.1.lock().expect("lock");
             proptest::prop_assert!(progress.iter().any(|p| p.bound.is_some()), "no bound");
@@ -952,6 +986,7 @@ mod tests {
         let cfg = AnytimeConfig {
             ladder: vec![small, big],
             workers: 2,
+            ..AnytimeConfig::default()
         };
         let budget = Budget::unlimited().with_memory_limit(2 * small_bytes);
         let sink = Collect::default();

@@ -186,6 +186,7 @@ mod tests {
         let cfg = AnytimeConfig {
             ladder: default_ladder().into_iter().take(3).collect(),
             workers: 1,
+            ..AnytimeConfig::default()
         };
         let sink = Collect::default();
         solve_anytime(c, &cfg, &Budget::unlimited(), &sink);

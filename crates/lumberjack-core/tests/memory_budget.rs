@@ -76,6 +76,7 @@ fn one_worker(ladder: &[Discretisation]) -> AnytimeConfig {
     AnytimeConfig {
         ladder: ladder.to_vec(),
         workers: 1,
+        ..AnytimeConfig::default()
     }
 }
 
@@ -246,6 +247,7 @@ fn a_rung_over_what_is_left_of_the_shared_account_is_abandoned() {
     let cfg = AnytimeConfig {
         ladder: ladder.to_vec(),
         workers: 2,
+        ..AnytimeConfig::default()
     };
     let r = solve_anytime(&c, &cfg, &budget, &sink);
 
