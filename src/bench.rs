@@ -25,7 +25,7 @@ use lumberjack_core::anytime::{
 };
 use lumberjack_core::instance::{FixedStatus, Instance, RunnerError};
 use lumberjack_core::model::{Conflict, ConflictSpec, Limits};
-use lumberjack_core::scenario::{self, Noise};
+use lumberjack_core::scenario::{self, Noise, Profile};
 use lumberjack_core::search::greedy::greedy_best;
 use lumberjack_core::search::{Budget, Solver};
 use lumberjack_core::separation::Separation;
@@ -65,6 +65,10 @@ pub struct BenchArgs {
     /// `anytime`: the Roundabout sizes, comma-separated.
     #[arg(long, default_value = "15,20,30")]
     pub aircraft: String,
+    /// Which instances: `realistic` (the service's envelope and due times, the Crossing Flows'
+    /// streams 3 NM apart) or `paper` (the paper's geometry and trajectory counts).
+    #[arg(long, default_value = "realistic")]
+    pub profile: Profile,
 }
 
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {
@@ -112,12 +116,12 @@ fn separation(args: &BenchArgs, _: &[Solver]) -> anyhow::Result<()> {
     println!("## Separation and generation\n");
     separation_on(
         "Crossing Flows",
-        &scenario::crossing_flows(4, args.seed, Noise::PAPER),
+        &scenario::crossing_flows_in(args.profile, 4, args.seed, Noise::PAPER),
         args,
     )?;
     separation_on(
         "Roundabout",
-        &scenario::roundabout(4, args.seed, Noise::PAPER),
+        &scenario::roundabout_in(args.profile, 4, args.seed, Noise::PAPER),
         args,
     )
 }
@@ -281,15 +285,23 @@ const TABLE1: [(u8, u8, u8, usize, f64); 9] = [
 ];
 
 fn table1(args: &BenchArgs, _: &[Solver]) -> anyhow::Result<()> {
-    println!("## Table 1: trajectories per aircraft, 3-aircraft Roundabout\n");
-    println!("| p | m | g | n (paper) | n (ours) | legal trajectories (paper) | legal (ours, mean) | enumerated (ours, mean) |");
-    println!("|---|---|---|---|---|---|---|---|");
+    println!(
+        "## Table 1: trajectories per aircraft, 3-aircraft Roundabout (profile {})\n",
+        args.profile.name()
+    );
+    println!("| p | m | g | n (paper) | n (ours) | legal trajectories (paper) | legal (ours, mean) | ours / paper | enumerated (ours, mean) |");
+    println!("|---|---|---|---|---|---|---|---|---|");
     let runs = args.runs.min(20);
     for (p, m, g, n_paper, t_paper) in TABLE1 {
         let d = Discretisation::new(p, m, g);
         let (mut legal, mut enumerated, mut count) = (0usize, 0usize, 0usize);
         for k in 0..runs {
-            let c = conflict(&scenario::roundabout(3, args.seed + k as u64, Noise::PAPER))?;
+            let c = conflict(&scenario::roundabout_in(
+                args.profile,
+                3,
+                args.seed + k as u64,
+                Noise::PAPER,
+            ))?;
             for a in &c.aircraft {
                 let s = generate(a, &c.zones, &c.wind, &d, &|| false).set;
                 legal += s.len();
@@ -297,10 +309,11 @@ fn table1(args: &BenchArgs, _: &[Solver]) -> anyhow::Result<()> {
                 count += 1;
             }
         }
+        let mean = legal as f64 / count as f64;
         println!(
-            "| {p} | {m} | {g} | {n_paper} | {} | {t_paper:.0} | {:.0} | {:.0} |",
+            "| {p} | {m} | {g} | {n_paper} | {} | {t_paper:.0} | {mean:.0} | {:+.1} % | {:.0} |",
             d.choices_per_segment(),
-            legal as f64 / count as f64,
+            100.0 * (mean / t_paper - 1.0),
             enumerated as f64 / count as f64
         );
     }
@@ -554,20 +567,101 @@ fn footer(args: &BenchArgs) {
     );
 }
 
-fn table2(args: &BenchArgs, methods: &[Solver]) -> anyhow::Result<()> {
-    println!("## Table 2: Crossing Flows\n");
-    header("aircraft", methods, args);
-    for n in [2usize, 4, 6, 8] {
+/// One discretisation of Table 2, with the paper's figures.
+struct Table2Row {
+    disc: (u8, u8, u8),
+    /// Legal trajectories per aircraft.
+    trajectories: f64,
+    /// The optimum's fuel (kg) for 2, 4, 6 and 8 aircraft; `None`: no method finished.
+    optimum_kg: [Option<f64>; 4],
+}
+
+const TABLE2: [Table2Row; 4] = [
+    Table2Row {
+        disc: (2, 2, 3),
+        trajectories: 929.0,
+        optimum_kg: [Some(19.68), Some(42.15), Some(67.57), Some(93.22)],
+    },
+    Table2Row {
+        disc: (4, 2, 2),
+        trajectories: 1924.0,
+        optimum_kg: [Some(17.46), Some(36.85), Some(62.30), Some(87.69)],
+    },
+    Table2Row {
+        disc: (5, 2, 2),
+        trajectories: 3694.0,
+        optimum_kg: [Some(18.32), Some(39.75), None, None],
+    },
+    Table2Row {
+        disc: (7, 2, 2),
+        trajectories: 9809.0,
+        optimum_kg: [Some(17.28), None, None, None],
+    },
+];
+
+/// Table 2's aircraft counts.
+const TABLE2_AIRCRAFT: [usize; 4] = [2, 4, 6, 8];
+
+/// Table 2's trajectory counts beside the paper's (generation only, so every row).
+fn table2_counts(args: &BenchArgs) -> anyhow::Result<()> {
+    println!("| aircraft | p | m | g | legal trajectories (paper) | legal (ours, mean) | ours / paper | optimum, paper (kg) |");
+    println!("|---|---|---|---|---|---|---|---|");
+    let runs = args.runs.min(20);
+    for (k, n) in TABLE2_AIRCRAFT.into_iter().enumerate() {
         if n > args.max_aircraft {
             continue;
         }
-        for (p, m, g) in [(2, 2, 3), (4, 2, 2), (5, 2, 2), (7, 2, 2)] {
+        for row in &TABLE2 {
+            let (p, m, g) = row.disc;
+            let (t_paper, optima) = (row.trajectories, row.optimum_kg);
+            let d = Discretisation::new(p, m, g);
+            let (mut legal, mut count) = (0usize, 0usize);
+            for run in 0..runs {
+                let seed = args.seed + run as u64;
+                let c = conflict(&scenario::crossing_flows_in(
+                    args.profile,
+                    n,
+                    seed,
+                    Noise::PAPER,
+                ))?;
+                for a in &c.aircraft {
+                    legal += generate(a, &c.zones, &c.wind, &d, &|| false).set.len();
+                    count += 1;
+                }
+            }
+            let mean = legal as f64 / count as f64;
+            println!(
+                "| {n} | {p} | {m} | {g} | {t_paper:.0} | {mean:.0} | {:+.1} % | {} |",
+                100.0 * (mean / t_paper - 1.0),
+                optima[k].map_or("-".into(), |o| format!("{o:.2}"))
+            );
+        }
+    }
+    println!("\n(mean over {runs} noisy instances)\n");
+    Ok(())
+}
+
+fn table2(args: &BenchArgs, methods: &[Solver]) -> anyhow::Result<()> {
+    println!(
+        "## Table 2: Crossing Flows (profile {})\n",
+        args.profile.name()
+    );
+    table2_counts(args)?;
+    header("aircraft", methods, args);
+    for n in TABLE2_AIRCRAFT {
+        if n > args.max_aircraft {
+            continue;
+        }
+        for &Table2Row {
+            disc: (p, m, g), ..
+        } in &TABLE2
+        {
             row(
                 &n.to_string(),
                 args,
                 methods,
                 Discretisation::new(p, m, g),
-                &|seed| scenario::crossing_flows(n, seed, Noise::PAPER),
+                &|seed| scenario::crossing_flows_in(args.profile, n, seed, Noise::PAPER),
             )?;
         }
     }
@@ -580,7 +674,7 @@ fn graph1(args: &BenchArgs, methods: &[Solver]) -> anyhow::Result<()> {
     header("aircraft", methods, args);
     for (p, m, g, _, _) in TABLE1 {
         row("3", args, methods, Discretisation::new(p, m, g), &|seed| {
-            scenario::roundabout(3, seed, Noise::PAPER)
+            scenario::roundabout_in(args.profile, 3, seed, Noise::PAPER)
         })?;
     }
     footer(args);
@@ -601,7 +695,7 @@ fn graph2(args: &BenchArgs, methods: &[Solver]) -> anyhow::Result<()> {
             args,
             methods,
             Discretisation::new(4, 2, 2),
-            &|seed| scenario::roundabout(n, seed, Noise::PAPER),
+            &|seed| scenario::roundabout_in(args.profile, n, seed, Noise::PAPER),
         )?;
     }
     footer(args);
@@ -627,7 +721,12 @@ impl Sink for Trace {
 
 fn anytime_20(args: &BenchArgs, _: &[Solver]) -> anyhow::Result<()> {
     println!("## Section 4.3: 20-aircraft Roundabout\n");
-    let c = conflict(&scenario::roundabout(20, args.seed, Noise::PAPER))?;
+    let c = conflict(&scenario::roundabout_in(
+        args.profile,
+        20,
+        args.seed,
+        Noise::PAPER,
+    ))?;
     let direct = Instance::generate(&c, Discretisation::new(1, 0, 1), &Budget::unlimited())
         .map_err(|r| anyhow::anyhow!("generation stopped: {r:?}"))?
         .direct_fuel_kg();
@@ -779,7 +878,12 @@ fn anytime_compare_one(
     short_s: f64,
     checkpoints: &[f64],
 ) -> anyhow::Result<()> {
-    let c = conflict(&scenario::roundabout(n, args.seed, Noise::PAPER))?;
+    let c = conflict(&scenario::roundabout_in(
+        args.profile,
+        n,
+        args.seed,
+        Noise::PAPER,
+    ))?;
     let direct = Instance::generate(&c, Discretisation::new(1, 0, 1), &Budget::unlimited())
         .map_err(|r| anyhow::anyhow!("generation stopped: {r:?}"))?
         .direct_fuel_kg();

@@ -64,6 +64,9 @@ struct ScenarioArgs {
     /// Leave the paper's noise out.
     #[arg(long)]
     no_noise: bool,
+    /// `realistic` or `paper` (the paper's geometry and trajectory counts; see `bench`).
+    #[arg(long, default_value = "realistic")]
+    profile: lumberjack_core::scenario::Profile,
 }
 
 /// One fixed discretisation: all three flags, or none (then the anytime ladder runs).
@@ -349,7 +352,12 @@ fn solve(args: SolveArgs) -> Result<(), CliError> {
             let deadline_s = req
                 .deadline_s(f64::MAX)
                 .map_err(|e| CliError::Usage(e.to_string()))?;
-            solve_anytime(&conflict, Duration::from_secs_f64(deadline_s), workers)
+            let cfg = AnytimeConfig {
+                workers,
+                rung_solver: req.rung_solver(),
+                ..AnytimeConfig::default()
+            };
+            solve_anytime(&conflict, Duration::from_secs_f64(deadline_s), &cfg)
         }
         Some(d) => solve_fixed(
             &conflict,
@@ -370,15 +378,11 @@ fn solve(args: SolveArgs) -> Result<(), CliError> {
 }
 
 /// The anytime ladder, as the service runs it, until `deadline`.
-fn solve_anytime(conflict: &Conflict, deadline: Duration, workers: usize) -> SolveReport {
-    let cfg = AnytimeConfig {
-        workers,
-        ..AnytimeConfig::default()
-    };
+fn solve_anytime(conflict: &Conflict, deadline: Duration, cfg: &AnytimeConfig) -> SolveReport {
     let budget = Budget::unlimited().with_timeout(deadline);
     let sink = Latest(Mutex::new(None));
     let t0 = Instant::now();
-    let result = anytime::solve_anytime(conflict, &cfg, &budget, &sink);
+    let result = anytime::solve_anytime(conflict, cfg, &budget, &sink);
     let elapsed = t0.elapsed();
     let best = result.best;
     SolveReport {
@@ -500,8 +504,8 @@ fn scenario(args: ScenarioArgs) -> Result<(), CliError> {
         return Err(CliError::Usage("--aircraft must be in 1..=64".into()));
     }
     let spec = match args.kind.as_str() {
-        "roundabout" => scenario::roundabout(args.aircraft, args.seed, noise),
-        "crossing" => scenario::crossing_flows(args.aircraft, args.seed, noise),
+        "roundabout" => scenario::roundabout_in(args.profile, args.aircraft, args.seed, noise),
+        "crossing" => scenario::crossing_flows_in(args.profile, args.aircraft, args.seed, noise),
         "overtake" => scenario::overtake(args.seed, noise),
         other => {
             return Err(CliError::Usage(format!(

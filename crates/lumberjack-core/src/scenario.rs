@@ -121,12 +121,129 @@ pub fn roundabout(n: usize, seed: u64, noise: Noise) -> ConflictSpec {
     spec(aircraft)
 }
 
+/// Which version of a benchmark to generate (`lumberjack bench --profile`).
+///
+/// `Realistic` (the default) is the service's: the type table's speed envelope at FL350
+/// (0.80 to 1.07 of cruise speed, so that most speed orders are illegal), the model's due
+/// time (25 % slack), and the Crossing Flows' second stream [`CROSSING_OFFSET_NM`] further
+/// back. `Paper` reproduces the paper's instances (Section 4.1, Tables 1 and 2) as closely
+/// as this generator can: the two streams timed to meet at the crossing, and every
+/// aircraft's performance given explicitly (the request's own figures, the type table left
+/// alone) with the envelope and due time of [`PaperShape::ROUNDABOUT`] or
+/// [`PaperShape::CROSSING_FLOWS`], which give the paper's counts of legal trajectories.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Profile {
+    #[default]
+    Realistic,
+    Paper,
+}
+
+impl Profile {
+    pub const ALL: [Profile; 2] = [Profile::Realistic, Profile::Paper];
+
+    /// The name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Profile::Realistic => "realistic",
+            Profile::Paper => "paper",
+        }
+    }
+}
+
+impl std::str::FromStr for Profile {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Profile::ALL
+            .into_iter()
+            .find(|p| p.name() == s)
+            .ok_or_else(|| format!("unknown profile '{s}': expected realistic or paper"))
+    }
+}
+
+/// How the paper profile shapes an aircraft: its speed envelope as fractions of its cruise
+/// speed, and its due time at the exit as a multiple of its direct flight time.
+///
+/// The paper does not give its envelope or its due time; these were fitted to its counts
+/// (`lumberjack bench table1 --profile paper`, docs/benchmarks.md). Its Crossing Flows keep
+/// about 80 % of the orders at every step (Table 2), its Roundabout about 55 % (Table 1)
+/// with the same manoeuvres: a wide envelope alone gives the first, and only a due time
+/// that binds (with the room to catch up by speeding up) cuts the Roundabout's down.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PaperShape {
+    pub min_speed_frac: f64,
+    pub max_speed_frac: f64,
+    /// `None`: the model's default due time.
+    pub due_factor: Option<f64>,
+}
+
+impl PaperShape {
+    /// Table 1's Roundabout: within 22 % of every row, 15 % of five of the nine (our counts
+    /// grow more slowly with `p` than the paper's, whatever the envelope and due time).
+    pub const ROUNDABOUT: PaperShape = PaperShape {
+        min_speed_frac: 0.5,
+        max_speed_frac: 1.125,
+        due_factor: Some(1.02),
+    };
+    /// Table 2's Crossing Flows: within 10 % of every row.
+    pub const CROSSING_FLOWS: PaperShape = PaperShape {
+        min_speed_frac: 0.6,
+        max_speed_frac: 1.25,
+        due_factor: None,
+    };
+
+    /// Gives `a` this envelope (around its type's cruise speed) and due time.
+    fn apply(&self, a: &mut AircraftSpec) {
+        if let Some(p) = a.performance.as_mut() {
+            p.min_speed_kt = (self.min_speed_frac * p.cruise_speed_kt).round();
+            p.max_speed_kt = (self.max_speed_frac * p.cruise_speed_kt).round();
+        }
+        if let (Some(f), Some(v_kt), Position::Plane(s), Position::Plane(e)) =
+            (self.due_factor, a.speed_kt, a.position, a.exit)
+        {
+            a.exit_by_s = Some((f * (e - s).norm() * 3600.0 / v_kt).round());
+        }
+    }
+}
+
+/// The Roundabout of `profile`.
+pub fn roundabout_in(profile: Profile, n: usize, seed: u64, noise: Noise) -> ConflictSpec {
+    let mut c = roundabout(n, seed, noise);
+    if profile == Profile::Paper {
+        c.aircraft
+            .iter_mut()
+            .for_each(|a| PaperShape::ROUNDABOUT.apply(a));
+    }
+    c
+}
+
+/// The Crossing Flows of `profile`.
+pub fn crossing_flows_in(profile: Profile, n: usize, seed: u64, noise: Noise) -> ConflictSpec {
+    match profile {
+        Profile::Realistic => crossing_flows(n, seed, noise),
+        Profile::Paper => {
+            let mut c = crossing_flows_offset(n, seed, noise, 0.0);
+            c.aircraft
+                .iter_mut()
+                .for_each(|a| PaperShape::CROSSING_FLOWS.apply(a));
+            c
+        }
+    }
+}
+
+/// The realistic Crossing Flows' second stream starts this much further back, so that the
+/// flows do not meet head to head at the crossing (the paper's do).
+pub const CROSSING_OFFSET_NM: f64 = 3.0;
+
 /// In-trail spacing within a Crossing Flows stream.
 pub const CROSSING_SPACING_NM: f64 = 15.0;
 
 /// Two streams at right angles, `n / 2` aircraft each (the first stream takes the odd one),
 /// timed to reach the crossing together.
 pub fn crossing_flows(n: usize, seed: u64, noise: Noise) -> ConflictSpec {
+    crossing_flows_offset(n, seed, noise, CROSSING_OFFSET_NM)
+}
+
+fn crossing_flows_offset(n: usize, seed: u64, noise: Noise, offset_nm: f64) -> ConflictSpec {
     let mut d = Draw {
         rng: ChaCha8Rng::seed_from_u64(seed),
         noise,
@@ -135,8 +252,9 @@ pub fn crossing_flows(n: usize, seed: u64, noise: Noise) -> ConflictSpec {
     let aircraft = (0..n)
         .map(|k| {
             let (stream, rank) = if k < east { (0, k) } else { (1, k - east) };
-            let back =
-                50.0 + CROSSING_SPACING_NM * rank as f64 + if stream == 1 { 3.0 } else { 0.0 };
+            let back = 50.0
+                + CROSSING_SPACING_NM * rank as f64
+                + if stream == 1 { offset_nm } else { 0.0 };
             let (start, exit) = if stream == 0 {
                 (PointNm::new(-back, 0.0), PointNm::new(60.0, 0.0))
             } else {
@@ -190,6 +308,89 @@ pub fn overtake(seed: u64, noise: Noise) -> ConflictSpec {
 mod tests {
     use super::*;
     use crate::model::{Conflict, Limits};
+
+    /// Mean legal trajectories per aircraft of `spec`s at `d`.
+    fn mean_legal(
+        specs: impl Iterator<Item = ConflictSpec>,
+        d: crate::trajectory::Discretisation,
+    ) -> f64 {
+        let (mut legal, mut count) = (0usize, 0usize);
+        for spec in specs {
+            let c = Conflict::new(&spec, &Limits { max_aircraft: 32 }).expect("valid");
+            for a in &c.aircraft {
+                legal += crate::trajectory::generate(a, &c.zones, &c.wind, &d, &|| false)
+                    .set
+                    .len();
+                count += 1;
+            }
+        }
+        legal as f64 / count as f64
+    }
+
+    #[test]
+    fn the_paper_profile_gives_the_papers_counts() {
+        use crate::trajectory::Discretisation;
+        // Table 2 (Crossing Flows, 4 aircraft) and Table 1 (Roundabout, 3 aircraft), the
+        // cheap rows; the bench reports all of them.
+        let crossing = |d| {
+            mean_legal(
+                (1..=3).map(|s| crossing_flows_in(Profile::Paper, 4, s, Noise::PAPER)),
+                d,
+            )
+        };
+        let roundabout = |d| {
+            mean_legal(
+                (1..=3).map(|s| roundabout_in(Profile::Paper, 3, s, Noise::PAPER)),
+                d,
+            )
+        };
+        for (got, paper) in [
+            (crossing(Discretisation::new(2, 2, 3)), 929.0),
+            (crossing(Discretisation::new(4, 2, 2)), 1924.0),
+            (roundabout(Discretisation::new(4, 2, 2)), 785.47),
+            (roundabout(Discretisation::new(4, 3, 2)), 2836.8),
+        ] {
+            assert!(
+                (got / paper - 1.0).abs() < 0.15,
+                "{got:.0} against the paper's {paper:.0}"
+            );
+        }
+        // The realistic envelope removes most speed orders: about half the paper's.
+        let realistic = mean_legal(
+            (1..=3).map(|s| crossing_flows(4, s, Noise::PAPER)),
+            Discretisation::new(4, 2, 2),
+        );
+        assert!(realistic < 0.6 * 1924.0, "{realistic:.0}");
+    }
+
+    #[test]
+    fn the_papers_streams_meet_at_the_crossing() {
+        let start = |c: &ConflictSpec, k: usize| match c.aircraft[k].position {
+            Position::Plane(p) => p,
+            Position::Geo(_) => unreachable!("the scenarios are in the plane"),
+        };
+        // Without noise the first aircraft of each stream is as far from the crossing as the
+        // other (the east stream's first is aircraft 0, the north stream's aircraft 2 of 4).
+        let paper = crossing_flows_in(Profile::Paper, 4, 1, Noise::NONE);
+        assert_eq!(start(&paper, 0).x, -50.0);
+        assert_eq!(start(&paper, 2).y, -50.0);
+        let realistic = crossing_flows_in(Profile::Realistic, 4, 1, Noise::NONE);
+        assert_eq!(start(&realistic, 2).y, -50.0 - CROSSING_OFFSET_NM);
+        assert_eq!(realistic, crossing_flows(4, 1, Noise::NONE));
+        // The paper's aircraft carry their own envelope and a due time; the realistic ones
+        // the type table's and the model's default.
+        let a = &paper.aircraft[0];
+        let p = a.performance.expect("figures");
+        assert_eq!(p.max_speed_kt, (1.25 * p.cruise_speed_kt).round());
+        let r = roundabout_in(Profile::Paper, 3, 1, Noise::NONE);
+        assert!(r.aircraft.iter().all(|a| a.exit_by_s.is_some()));
+        assert!(roundabout_in(Profile::Realistic, 3, 1, Noise::NONE)
+            .aircraft
+            .iter()
+            .all(|a| a.exit_by_s.is_none()));
+        assert_eq!("paper".parse(), Ok(Profile::Paper));
+        assert!("papers".parse::<Profile>().is_err());
+    }
 
     #[test]
     fn generators_are_valid_and_seeded() {
