@@ -63,7 +63,7 @@ use std::sync::{Arc, Mutex};
 use crate::advisory::{Advisory, AircraftAdvisory, Breakpoint, Loss};
 use crate::anytime::{
     solve_anytime, AnytimeConfig, AnytimeResult, DriverStop, Improvement, Phase, Producer,
-    Progress, Sink,
+    Progress, RungSolver, Sink,
 };
 use crate::geometry::{direction_of_heading, PointNm};
 use crate::instance::Instance;
@@ -576,6 +576,8 @@ struct NominalSide<'i> {
 struct Sector<'a> {
     conflict: &'a Conflict,
     ladder: Vec<Discretisation>,
+    /// The search each cluster's rungs run (the request's `solver`).
+    rung_solver: RungSolver,
     nominal: NominalSide<'a>,
     plans: Vec<Plan>,
     /// `member_of[i]`: the cluster aircraft `i` is a member of.
@@ -629,6 +631,7 @@ impl<'a> Sector<'a> {
         Self {
             conflict,
             ladder: cfg.ladder.clone(),
+            rung_solver: cfg.rung_solver,
             nominal: NominalSide {
                 instance: nominal,
                 advisory,
@@ -665,6 +668,7 @@ impl<'a> Sector<'a> {
             let cfg = AnytimeConfig {
                 ladder: self.ladder.clone(),
                 workers: plan.workers,
+                rung_solver: self.rung_solver,
             };
             let sink = ClusterSink { sector: self, k };
             let b = cluster_budget(budget, &account);
