@@ -542,6 +542,24 @@ components:
           type: array
           items:
             $ref: "#/components/schemas/ForbiddenZone"
+        min_improvement_kg:
+          type: number
+          minimum: 0
+          default: 1
+          description: |
+            Stability: a new advisory replaces the last one streamed only when it
+            saves at least this much fuel, is proven optimal, or is the first
+            separated one after best efforts; smaller improvements are held, and the
+            best found is always streamed just before `done`. Negative: 422.
+        supersedes:
+          type: string
+          description: |
+            Re-planning: the id of a conflict this request replaces (known to this
+            replica; unknown: 422 on `/supersedes`). That solve ends with `done`
+            reason `superseded` naming the new id, and the new solve starts from
+            its last advisory streamed, re-timed to this request (orders already
+            due dropped as given), offered first as `carried_over` when still
+            legal and separated.
         wind:
           description: |
             The wind over the conflict; absent: still air. One object is a uniform
@@ -849,6 +867,9 @@ components:
           anyOf:
             - $ref: "#/components/schemas/RungBound"
             - type: "null"
+        superseded_by:
+          type: string
+          description: The id of the conflict that superseded this one, once one has (absent otherwise).
     Discretisation:
       type: object
       description: The discretisation of the manoeuvre space being searched.
@@ -880,9 +901,10 @@ components:
           description: Time since the request's arrival when the advisory was found.
         solver:
           type: string
-          enum: [greedy, exact, direct, lns, best_effort]
+          enum: [greedy, exact, direct, lns, best_effort, carried_over]
           description: |
-            What found it: `greedy`, `exact` (the exact search of `discretisation`),
+            What found it: `carried_over` (the plan of the solve this request
+            `supersedes`, re-timed, offered first when still legal and separated), `greedy`, `exact` (the exact search of `discretisation`),
             `direct` (the direct flights are already separated), `lns` (the
             large-neighbourhood search that improves an answer of a discretisation the
             exact search cannot close, from 10 aircraft), `best_effort` (no separated set
@@ -1157,9 +1179,10 @@ components:
       properties:
         reason:
           type: string
-          enum: [deadline, exhausted, cancelled, no_solution, shutdown, error]
+          enum: [deadline, exhausted, cancelled, no_solution, shutdown, error, superseded]
           description: |
-            `deadline`: the deadline was reached; `exhausted`: every discretisation
+            `superseded`: a request with `supersedes` naming this conflict replaced
+            it (`superseded_by` names it); `deadline`: the deadline was reached; `exhausted`: every discretisation
             was searched (or the conflict needed no orders); `cancelled`: DELETE, or
             the client of a POST stream went away; `no_solution`: no discretisation
             has a solution (a conflict already under way gets a best-effort advisory,
@@ -1172,6 +1195,9 @@ components:
         advisories:
           type: integer
           minimum: 0
+        superseded_by:
+          type: string
+          description: The id of the conflict that superseded this one (reason `superseded` only).
     ErrorEvent:
       type: object
       description: Data of the `error` SSE event.

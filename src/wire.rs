@@ -294,6 +294,13 @@ pub struct ConflictRequest {
     /// `None`: still air.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub wind: Option<WindRequest>,
+    // Stability and re-planning (issue 12).
+    /// Smallest saving for which a new advisory replaces the last one streamed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_improvement_kg: Option<f64>,
+    /// The conflict id this request replaces.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub supersedes: Option<String>,
 }
 
 /// Default and largest deadline of a solve.
@@ -354,6 +361,7 @@ pub fn parse_request(
         other => other,
     })?;
     let deadline_s = req.deadline_s(max_deadline_s)?;
+    req.min_improvement_kg()?;
     let conflict = req.to_conflict(limits)?;
     Ok((req, deadline_s, conflict))
 }
@@ -413,6 +421,23 @@ impl ConflictRequest {
             }));
         }
         Ok(d)
+    }
+
+    /// Default of `min_improvement_kg`.
+    pub const DEFAULT_MIN_IMPROVEMENT_KG: f64 = 1.0;
+
+    /// The smallest saving for which an advisory replaces the last one streamed, checked.
+    pub fn min_improvement_kg(&self) -> Result<f64, RequestError> {
+        let kg = self
+            .min_improvement_kg
+            .unwrap_or(Self::DEFAULT_MIN_IMPROVEMENT_KG);
+        if !kg.is_finite() || kg < 0.0 {
+            return Err(RequestError::Semantic(FieldError {
+                pointer: "/min_improvement_kg".into(),
+                reason: "must be a finite number of kg, at least 0".into(),
+            }));
+        }
+        Ok(kg)
     }
 
     pub fn to_spec(&self) -> Result<ConflictSpec, RequestError> {
@@ -479,6 +504,8 @@ impl ConflictRequest {
                 })
                 .collect(),
             wind: spec.wind.as_ref().map(WindRequest::from),
+            min_improvement_kg: None,
+            supersedes: None,
         }
     }
 }
@@ -880,6 +907,8 @@ wire_names! {
         Shutdown => "shutdown",
         /// The search failed (panicked); an `error` event came first.
         Error => "error",
+        /// A new request superseded this one (`superseded_by` names it).
+        Superseded => "superseded",
     }
 }
 
@@ -1049,6 +1078,9 @@ pub struct DoneDto {
     pub reason: DoneReason,
     pub elapsed_ms: u64,
     pub advisories: u64,
+    /// The superseding conflict's id (reason `superseded`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub superseded_by: Option<String>,
 }
 
 #[cfg(test)]

@@ -36,16 +36,17 @@ use std::time::{Duration, Instant};
 use lumberjack_core::anytime::{
     AnytimeConfig, AnytimeResult, DriverStop, Improvement, Progress, Sink,
 };
-use lumberjack_core::model::Conflict;
+use lumberjack_core::model::{Conflict, PlannedKind, PlannedOrder};
 use lumberjack_core::search::budget::{Charge, MemoryAccount};
 use lumberjack_core::search::Budget;
+use lumberjack_core::trajectory::OrderKind;
 use tokio::sync::{oneshot, watch, OwnedSemaphorePermit, Semaphore};
 
 use super::config::Config;
 use super::job::{Runner, SolveInput};
 use super::memory::{account_bytes, SOLVE_RESERVE_BYTES};
 use super::metrics::{CancelCause, Metrics, RefusedCause};
-use super::registry::{Event, Pushed, Registry, Solve};
+use super::registry::{AircraftPlan, Event, Plan, Pushed, Registry, Solve};
 use super::stage::Stage;
 use super::verify::{verify, VerifySpec};
 use crate::wire::{AdvisoryDto, ConflictRequest, DoneReason, ProgressDto};
@@ -244,10 +245,16 @@ impl Launcher {
         (permit, reserve): (OwnedSemaphorePermit, Charge),
     ) -> Result<(), Refused> {
         let aircraft = job.request.aircraft.len();
+        solve.set_min_improvement_kg(
+            job.request
+                .min_improvement_kg()
+                .unwrap_or(ConflictRequest::DEFAULT_MIN_IMPROVEMENT_KG),
+        );
         let sink = SolveSink {
             solve: Arc::clone(solve),
             spec: VerifySpec::from_request(&job.request),
             metrics: Arc::clone(&self.metrics),
+            route_lens: job.request.aircraft.iter().map(|a| a.route.len()).collect(),
         };
         let input = self.input_of(solve, job.request, job.conflict);
         let thread = SolveThread {
@@ -320,6 +327,43 @@ pub struct SolveSink {
     pub solve: Arc<Solve>,
     pub spec: VerifySpec,
     pub metrics: Arc<Metrics>,
+    /// Route length of each aircraft of the request, in order (for the plans kept).
+    pub route_lens: Vec<usize>,
+}
+
+/// The orders of an improvement as core data, for a superseding solve to carry over.
+fn plan_of(imp: &Improvement, route_lens: &[usize]) -> Plan {
+    imp.advisory
+        .aircraft
+        .iter()
+        .enumerate()
+        .map(|(i, ac)| AircraftPlan {
+            callsign: ac.callsign.clone(),
+            route_len: route_lens.get(i).copied().unwrap_or(0),
+            orders: ac
+                .orders
+                .iter()
+                .map(|o| PlannedOrder {
+                    t_s: o.order.t_s,
+                    kind: match o.order.kind {
+                        OrderKind::Turn { turn_deg, .. } => PlannedKind::Turn {
+                            turn_deg: f64::from(turn_deg),
+                        },
+                        OrderKind::Speed { speed_kt, .. } => PlannedKind::Speed { speed_kt },
+                        OrderKind::TurnAndSpeed {
+                            turn_deg, speed_kt, ..
+                        } => PlannedKind::TurnAndSpeed {
+                            turn_deg: f64::from(turn_deg),
+                            speed_kt,
+                        },
+                        OrderKind::Direct { to, speed_kt, .. } => {
+                            PlannedKind::Direct { to, speed_kt }
+                        }
+                    },
+                })
+                .collect(),
+        })
+        .collect()
 }
 
 impl Sink for SolveSink {
@@ -336,7 +380,8 @@ impl Sink for SolveSink {
             );
             return;
         }
-        match self.solve.push_advisory(dto, &self.metrics) {
+        let plan = Arc::new(plan_of(imp, &self.route_lens));
+        match self.solve.push_planned(dto, Some(plan), &self.metrics) {
             Pushed::Sent(seq) => tracing::debug!(
                 conflict_id = %self.solve.id,
                 seq,
@@ -351,6 +396,11 @@ impl Sink for SolveSink {
                     "advisory not sent: its extra fuel is above the previous one's"
                 );
             }
+            Pushed::Held => tracing::debug!(
+                conflict_id = %self.solve.id,
+                cost_g = imp.cost_g,
+                "advisory held: it saves less than min_improvement_kg"
+            ),
             Pushed::Closed => {}
         }
     }

@@ -15,6 +15,11 @@
 //! over* ([`Solve::hand_over`]): from then on its own thread can add nothing, and only the
 //! store's records reach the log.
 //!
+//! Stability: an advisory that replaces the last one streamed by less than the request's
+//! `min_improvement_kg` (and is not proven optimal, nor the first separated one) is *held*,
+//! not sent; the latest held one is sent just before `done`, whatever ends the solve, so that
+//! the best found is always the last advisory a client reads.
+//!
 //! Finished solves are kept for `--retain-s` and at most [`MAX_FINISHED`] of them, then
 //! forgotten by [`Registry::sweep`]. This module does not start threads or tasks, does not
 //! verify advisories (the sink does, before pushing) and does not talk to the store.
@@ -28,6 +33,7 @@ use tokio::sync::{watch, Notify};
 
 use super::metrics::{CancelCause, Metrics};
 use crate::wire::{AdvisoryDto, DoneDto, DoneReason, ProgressDto, RungBoundDto, WarningDto};
+use lumberjack_core::model::PlannedOrder;
 
 /// What a log shows its readers (streams, `GET`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -54,6 +60,27 @@ pub struct SentAdvisory {
     pub cost_g: i64,
     pub proven_optimal: bool,
     pub json: String,
+}
+
+/// An advisory's orders as core data, per aircraft, for a superseding solve to carry over.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AircraftPlan {
+    pub callsign: String,
+    /// Length of the aircraft's route (points before the exit) in the request it was solved
+    /// for: `Direct` orders index it.
+    pub route_len: usize,
+    /// Seconds from the request's arrival, as solved.
+    pub orders: Vec<PlannedOrder>,
+}
+
+/// The plan of an advisory: every aircraft's orders.
+pub type Plan = Vec<AircraftPlan>;
+
+/// An advisory not sent yet (too small an improvement): sent before `done` unless a better
+/// one is sent first.
+#[derive(Debug)]
+struct Held {
+    dto: AdvisoryDto,
 }
 
 /// One event of a solve's log.
@@ -84,6 +111,13 @@ pub struct Log {
     pub gate: Gate,
     /// The latest discretisation bound a progress event carried.
     pub bound: Option<RungBoundDto>,
+    /// Smallest saving (kg) for which a new advisory replaces the last one sent.
+    min_improvement_kg: f64,
+    /// The best advisory found but not sent yet.
+    held: Option<Held>,
+    /// The plan of the last advisory sent (what a controller may be giving), when this
+    /// replica solved it.
+    best_plan: Option<Arc<Plan>>,
 }
 
 impl Default for Log {
@@ -96,6 +130,9 @@ impl Default for Log {
             done: None,
             gate: Gate::Open,
             bound: None,
+            min_improvement_kg: 0.0,
+            held: None,
+            best_plan: None,
         }
     }
 }
@@ -160,6 +197,9 @@ pub enum Pushed {
     Sent(u64),
     /// Not sent: its extra fuel is above the previous advisory's.
     Suppressed,
+    /// Not sent yet: it saves less than `min_improvement_kg`; sent before `done` unless a
+    /// better one is sent first.
+    Held,
     /// Not sent: the solve is over.
     Closed,
 }
@@ -181,6 +221,8 @@ pub struct Solve {
     log: watch::Sender<Log>,
     /// What validation accepted with a word (set once, when the request is answered).
     warnings: OnceLock<Vec<WarningDto>>,
+    /// The solve that superseded this one (set once).
+    superseded_by: OnceLock<String>,
 }
 
 impl Solve {
@@ -196,7 +238,33 @@ impl Solve {
             handed_over: AtomicBool::new(false),
             log: watch::Sender::new(Log::default()),
             warnings: OnceLock::new(),
+            superseded_by: OnceLock::new(),
         }
+    }
+
+    /// Smallest saving (kg) for which a new advisory replaces the last one sent (0 until
+    /// set: every improvement is sent).
+    pub fn set_min_improvement_kg(&self, kg: f64) {
+        self.log.send_modify(|log| log.min_improvement_kg = kg);
+    }
+
+    /// The solve that superseded this one, if one did.
+    pub fn superseded_by(&self) -> Option<&str> {
+        self.superseded_by.get().map(String::as_str)
+    }
+
+    /// The plan of the last advisory sent, when this replica solved it.
+    pub fn best_plan(&self) -> Option<Arc<Plan>> {
+        self.read(|log| log.best_plan.clone())
+    }
+
+    /// Ends the solve because `new_id` supersedes it: the driver is told to stop, the best
+    /// held advisory is sent and `done` (reason `superseded`, naming `new_id`) follows. A
+    /// solve already over only records `superseded_by`. Returns the `done` if this ended it.
+    pub fn supersede(&self, new_id: &str, metrics: &Metrics) -> Option<DoneDto> {
+        let _first = self.superseded_by.set(new_id.to_string());
+        self.stop_driver();
+        self.finish(DoneReason::Superseded, metrics)
     }
 
     /// Records the request's warnings; only the first call counts.
@@ -265,46 +333,84 @@ impl Solve {
 
     /// Sends a verified advisory: numbers it, stamps it with the time since the request's
     /// arrival (the only `seq` and `elapsed_ms` an advisory gets: the core numbers nothing and
-    /// reads no clock), renders it.
-    pub fn push_advisory(&self, mut dto: AdvisoryDto, metrics: &Metrics) -> Pushed {
+    /// reads no clock), renders it. An advisory that saves too little is held instead.
+    pub fn push_advisory(&self, dto: AdvisoryDto, metrics: &Metrics) -> Pushed {
+        self.push_planned(dto, None, metrics)
+    }
+
+    /// [`Solve::push_advisory`], keeping the advisory's plan for a superseding solve.
+    pub fn push_planned(
+        &self,
+        dto: AdvisoryDto,
+        plan: Option<Arc<Plan>>,
+        metrics: &Metrics,
+    ) -> Pushed {
         let mut result = Pushed::Closed;
         self.log.send_if_modified(|log| {
             if log.done.is_some() || self.is_handed_over() {
                 return false;
             }
-            if let Some(prev) = &log.latest {
-                if !replaces(prev, &dto) {
-                    result = Pushed::Suppressed;
-                    return false;
-                }
-            }
-            log.advisories += 1;
-            dto.seq = log.advisories;
-            dto.elapsed_ms = self.elapsed_ms();
-            let Ok(json) = serde_json::to_string(&dto) else {
-                log.advisories -= 1;
+            let new = Rank::of_dto(&dto);
+            let beats_held = log
+                .held
+                .as_ref()
+                .is_none_or(|h| replaces(Rank::of_dto(&h.dto), new));
+            let beats_sent = log
+                .latest
+                .as_ref()
+                .is_none_or(|p| replaces(Rank::of_sent(p), new));
+            if !beats_held || !beats_sent {
+                result = Pushed::Suppressed;
                 return false;
-            };
-            if log.advisories == 1 {
-                log.first_extra_fuel_kg = Some(dto.extra_fuel_kg);
-                metrics
-                    .first_advisory_seconds
-                    .observe(self.arrived.elapsed().as_secs_f64());
             }
-            let sent = Arc::new(SentAdvisory {
-                seq: dto.seq,
-                separated: dto.separated,
-                extra_fuel_kg: dto.extra_fuel_kg,
-                cost_g: dto.cost_g,
-                proven_optimal: dto.proven_optimal,
-                json,
-            });
-            log.latest = Some(Arc::clone(&sent));
-            log.events.push(Event::Advisory(sent));
-            result = Pushed::Sent(log.advisories);
-            true
+            let min_kg = log.min_improvement_kg;
+            if log
+                .latest
+                .as_ref()
+                .is_some_and(|p| !worth_sending(Rank::of_sent(p), new, min_kg))
+            {
+                log.held = Some(Held { dto });
+                result = Pushed::Held;
+                return false;
+            }
+            log.held = None;
+            match self.send(log, dto, metrics) {
+                Some(seq) => {
+                    // The plan shown: the one a controller may be giving.
+                    log.best_plan = plan;
+                    result = Pushed::Sent(seq);
+                    true
+                }
+                None => false,
+            }
         });
         result
+    }
+
+    /// Numbers, stamps, renders and appends `dto`; its seq, or `None` if it cannot be
+    /// rendered.
+    fn send(&self, log: &mut Log, mut dto: AdvisoryDto, metrics: &Metrics) -> Option<u64> {
+        dto.seq = log.advisories + 1;
+        dto.elapsed_ms = self.elapsed_ms();
+        let json = serde_json::to_string(&dto).ok()?;
+        log.advisories += 1;
+        if log.advisories == 1 {
+            log.first_extra_fuel_kg = Some(dto.extra_fuel_kg);
+            metrics
+                .first_advisory_seconds
+                .observe(self.arrived.elapsed().as_secs_f64());
+        }
+        let sent = Arc::new(SentAdvisory {
+            seq: dto.seq,
+            separated: dto.separated,
+            extra_fuel_kg: dto.extra_fuel_kg,
+            cost_g: dto.cost_g,
+            proven_optimal: dto.proven_optimal,
+            json,
+        });
+        log.latest = Some(Arc::clone(&sent));
+        log.events.push(Event::Advisory(sent));
+        Some(log.advisories)
     }
 
     /// Appends a progress event, stamped with the time since the request's arrival (this
@@ -345,10 +451,15 @@ impl Solve {
             if log.done.is_some() || self.is_handed_over() {
                 return false;
             }
+            // The best found is always the last advisory before `done`.
+            if let Some(held) = log.held.take() {
+                let _sent = self.send(log, held.dto, metrics);
+            }
             let dto = DoneDto {
                 reason,
                 elapsed_ms: self.elapsed_ms(),
                 advisories: log.advisories,
+                superseded_by: self.superseded_by.get().cloned(),
             };
             metrics.solve_done(reason);
             metrics.advisories_per_solve.observe(log.advisories as f64);
@@ -487,6 +598,7 @@ impl Solve {
             reason,
             elapsed_ms: self.elapsed_ms(),
             advisories: log.advisories,
+            superseded_by: self.superseded_by.get().cloned(),
         });
         let was_open = !self.is_done();
         self.apply(Record::Done(dto.clone()));
@@ -602,6 +714,35 @@ impl Registry {
     }
 }
 
+/// The numbers that rank advisories in the stream.
+#[derive(Debug, Clone, Copy)]
+struct Rank {
+    separated: bool,
+    extra_fuel_kg: f64,
+    cost_g: i64,
+    proven_optimal: bool,
+}
+
+impl Rank {
+    fn of_sent(a: &SentAdvisory) -> Self {
+        Self {
+            separated: a.separated,
+            extra_fuel_kg: a.extra_fuel_kg,
+            cost_g: a.cost_g,
+            proven_optimal: a.proven_optimal,
+        }
+    }
+
+    fn of_dto(a: &AdvisoryDto) -> Self {
+        Self {
+            separated: a.separated,
+            extra_fuel_kg: a.extra_fuel_kg,
+            cost_g: a.cost_g,
+            proven_optimal: a.proven_optimal,
+        }
+    }
+}
+
 /// Whether `new` may replace `prev` in the stream. A separated advisory always replaces a
 /// best effort, never the other way round; best efforts follow each other in the driver's
 /// order (a larger separation kept first, then less fuel). Among separated advisories: the
@@ -609,7 +750,7 @@ impl Registry {
 /// so the promise is held on the number the client sees; and after a takeover the driver
 /// starts again from the top of its ladder with the best stored advisory as incumbent, so
 /// only a strictly cheaper one (or the same cost newly proven optimal) is news.
-fn replaces(prev: &SentAdvisory, new: &AdvisoryDto) -> bool {
+fn replaces(prev: Rank, new: Rank) -> bool {
     match (prev.separated, new.separated) {
         (true, true) => {
             let not_better = new.cost_g > prev.cost_g
@@ -619,6 +760,13 @@ fn replaces(prev: &SentAdvisory, new: &AdvisoryDto) -> bool {
         (true, false) => false,
         (false, _) => true,
     }
+}
+
+/// Whether `new`, which [`replaces`] `prev` (the last sent), is worth a controller re-reading
+/// the plan now: it saves at least `min_kg`, or is proven optimal, or follows a best effort
+/// (the first separated advisory, or a best effort that loses less: safety, not fuel).
+fn worth_sending(prev: Rank, new: Rank, min_kg: f64) -> bool {
+    !prev.separated || new.proven_optimal || prev.extra_fuel_kg - new.extra_fuel_kg >= min_kg
 }
 
 #[cfg(test)]
@@ -691,6 +839,63 @@ mod tests {
             .render()
             .expect("renders")
             .contains("lumberjack_solves_total{reason=\"exhausted\"} 1"));
+    }
+
+    /// Small improvements are held, not streamed; a large one, a proven optimum or the
+    /// first separated one after best efforts is streamed; the latest held one (the best) is
+    /// streamed just before `done`, whatever ends the solve.
+    #[test]
+    fn small_improvements_are_held_and_the_best_is_sent_before_done() {
+        let m = Metrics::new();
+        let sent_kg = |s: &Solve| -> Vec<f64> {
+            s.read(|log| log.advisories_after(0).map(|a| a.extra_fuel_kg).collect())
+        };
+        for reason in [
+            DoneReason::Deadline,
+            DoneReason::Cancelled,
+            DoneReason::Superseded,
+        ] {
+            let s = Solve::new("s".into(), Instant::now(), 1.0);
+            s.set_min_improvement_kg(1.0);
+            let effort = AdvisoryDto {
+                separated: false,
+                ..adv(3.0)
+            };
+            assert_eq!(s.push_advisory(effort, &m), Pushed::Sent(1));
+            assert_eq!(
+                s.push_advisory(adv(20.0), &m),
+                Pushed::Sent(2),
+                "first separated"
+            );
+            assert_eq!(s.push_advisory(adv(19.5), &m), Pushed::Held);
+            // Worse than the held one: not even held.
+            assert_eq!(s.push_advisory(adv(19.8), &m), Pushed::Suppressed);
+            assert_eq!(
+                s.push_advisory(adv(18.0), &m),
+                Pushed::Sent(3),
+                "2 kg saved"
+            );
+            assert_eq!(s.push_advisory(adv(17.6), &m), Pushed::Held);
+            assert_eq!(s.push_advisory(adv(17.2), &m), Pushed::Held);
+            assert_eq!(sent_kg(&s), vec![3.0, 20.0, 18.0]);
+            let done = s.finish(reason, &m).expect("ends");
+            assert_eq!(
+                sent_kg(&s),
+                vec![3.0, 20.0, 18.0, 17.2],
+                "the best before done"
+            );
+            assert_eq!(done.advisories, 4);
+        }
+        // A proven optimum is sent however little it saves; nothing is held after it.
+        let s = Solve::new("p".into(), Instant::now(), 1.0);
+        s.set_min_improvement_kg(1.0);
+        s.push_advisory(adv(5.0), &m);
+        assert_eq!(s.push_advisory(adv(4.9), &m), Pushed::Held);
+        assert_eq!(s.push_advisory(adv_proven(4.8, true), &m), Pushed::Sent(2));
+        assert_eq!(
+            s.finish(DoneReason::Exhausted, &m).map(|d| d.advisories),
+            Some(2)
+        );
     }
 
     /// The latest bound is kept from the progress events, and `GET` measures its gap

@@ -16,7 +16,7 @@ use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
 use axum::{Json, Router};
 use futures_util::StreamExt;
-use lumberjack_core::model::Limits;
+use lumberjack_core::model::{Conflict, Limits, PlannedKind, PlannedOrder};
 use serde::Serialize;
 use tower_http::classify::ServerErrorsFailureClass;
 use tower_http::cors::CorsLayer;
@@ -31,7 +31,7 @@ use super::sse::{self, Start};
 use super::state::AppState;
 use super::store::{StoreError, STORE_RETRY_AFTER_S};
 use crate::examples;
-use crate::wire::{self, DoneDto, WarningDto};
+use crate::wire::{self, ConflictRequest, DoneDto, FieldError, RequestError, WarningDto};
 
 /// Every route of the service, as `(method, path template)`: the list that
 /// `tests/openapi_contract.rs` holds against `api/openapi.yaml`. [`app`] routes exactly
@@ -331,6 +331,19 @@ async fn create_conflict(
         .and_then(|v| v.to_str().ok())
         .unwrap_or("-")
         .to_string();
+    let superseded = match &request.supersedes {
+        Some(old_id) => Some(st.registry.get(old_id).ok_or_else(|| {
+            ApiError::from(RequestError::Semantic(FieldError {
+                pointer: "/supersedes".into(),
+                reason: format!("no such conflict {old_id:?}"),
+            }))
+        })?),
+        None => None,
+    };
+    let conflict = match &superseded {
+        Some(old) => carry_over(&request, conflict, old, arrived, &limits),
+        None => conflict,
+    };
     let warnings = wire::warnings_of(&conflict);
     if st.store.as_ref().is_some_and(|s| !s.is_healthy()) {
         return Err(store_unreachable());
@@ -344,6 +357,16 @@ async fn create_conflict(
     };
     let solve = st.launcher.submit(job).map_err(refusal)?;
     solve.set_warnings(warnings);
+    if let Some(old) = superseded {
+        if let Some(done) = old.supersede(&solve.id, &st.metrics) {
+            tracing::info!(
+                conflict_id = %old.id,
+                superseded_by = %solve.id,
+                advisories = done.advisories,
+                "solve done: superseded"
+            );
+        }
+    }
     if let Some(store) = &st.store {
         // Recorded before it is answered, so that any replica can serve it and take it over.
         if let Err(e) = store.register(&solve, &bytes, &request_id).await {
@@ -371,6 +394,83 @@ async fn create_conflict(
         resp.headers_mut().insert(header::LOCATION, v);
     }
     Ok(resp)
+}
+
+/// `conflict` with the plan of the solve it supersedes (its last advisory sent: the one a
+/// controller may be giving): each aircraft matched by
+/// callsign is given the orders it is still to fly, re-timed to the new request (the core
+/// offers them first when they are still legal and separated). A plan that no longer fits
+/// (its route point passed, or refused by the model) is left out, with a log line: the new
+/// solve then starts from nothing, as without `supersedes`.
+fn carry_over(
+    request: &ConflictRequest,
+    conflict: Conflict,
+    old: &Solve,
+    arrived: Instant,
+    limits: &Limits,
+) -> Conflict {
+    let Some(plan) = old.best_plan() else {
+        return conflict;
+    };
+    let Ok(mut spec) = request.to_spec() else {
+        return conflict;
+    };
+    // Arrival times until requests carry a state time; then the two state times.
+    let shift_s = arrived.saturating_duration_since(old.arrived).as_secs_f64();
+    for ac in &mut spec.aircraft {
+        let Some(old_ac) = plan.iter().find(|p| p.callsign == ac.callsign) else {
+            continue;
+        };
+        // Routes list the points still ahead: passed ones leave from the front.
+        let Some(passed) = old_ac.route_len.checked_sub(ac.motion.route.len()) else {
+            continue;
+        };
+        ac.motion.planned = reindex(retime(&old_ac.orders, shift_s), passed);
+    }
+    match Conflict::new(&spec, limits) {
+        Ok(carried) => carried,
+        Err(e) => {
+            tracing::warn!(
+                conflict_id = %old.id,
+                error = %e.reason,
+                pointer = %e.pointer(),
+                "the superseded plan does not fit the new request; not carried over"
+            );
+            conflict
+        }
+    }
+}
+
+/// The orders of an old plan as seen `shift_s` later: times moved back by it, and those
+/// already given (now in the past: the new state reflects them) dropped.
+fn retime(old_orders: &[PlannedOrder], shift_s: f64) -> Vec<PlannedOrder> {
+    old_orders
+        .iter()
+        .map(|o| PlannedOrder {
+            t_s: o.t_s - shift_s,
+            kind: o.kind,
+        })
+        .filter(|o| o.t_s >= 0.0)
+        .collect()
+}
+
+/// `orders` with their `Direct` route points re-indexed after `passed` points were passed;
+/// none when a direct order's point is among them.
+fn reindex(orders: Vec<PlannedOrder>, passed: usize) -> Vec<PlannedOrder> {
+    let mut out = Vec::with_capacity(orders.len());
+    for mut o in orders {
+        if let PlannedKind::Direct { to, speed_kt } = o.kind {
+            let Some(to) = usize::from(to)
+                .checked_sub(passed)
+                .and_then(|t| u8::try_from(t).ok())
+            else {
+                return Vec::new();
+            };
+            o.kind = PlannedKind::Direct { to, speed_kt };
+        }
+        out.push(o);
+    }
+    out
 }
 
 /// The answer to a job the solver did not start.
@@ -433,6 +533,9 @@ struct ConflictState<'a> {
     advisories: u64,
     best: Option<Box<serde_json::value::RawValue>>,
     done: Option<&'a DoneDto>,
+    /// The conflict that superseded this one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    superseded_by: Option<&'a str>,
     warnings: &'a [WarningDto],
     /// The latest discretisation bound, its gap against `best`.
     bound: Option<crate::wire::RungBoundDto>,
@@ -453,6 +556,7 @@ async fn get_conflict(State(st): State<AppState>, Param(id): Param) -> Result<Re
                 .visible_latest()
                 .and_then(|a| serde_json::value::RawValue::from_string(a.json.clone()).ok()),
             done,
+            superseded_by: solve.superseded_by(),
             warnings: solve.warnings(),
             bound: log.bound_now(),
         })
@@ -678,6 +782,27 @@ mod tests {
             .body(Body::empty())
             .expect("req");
         assert_eq!(call(&app, get).await.status(), StatusCode::OK);
+    }
+
+    /// Re-timing drops the orders already given and moves the rest back; a direct order
+    /// follows its route point as points are passed, and a plan whose point was passed goes.
+    #[test]
+    fn an_old_plan_is_retimed_and_reindexed() {
+        let order = |t_s, kind| PlannedOrder { t_s, kind };
+        let turn = PlannedKind::Turn { turn_deg: 10.0 };
+        let direct = |to| PlannedKind::Direct {
+            to,
+            speed_kt: 450.0,
+        };
+        let old = [order(0.0, turn), order(60.0, turn), order(120.0, direct(2))];
+        let shifted = retime(&old, 30.0);
+        assert_eq!(shifted, vec![order(30.0, turn), order(90.0, direct(2))]);
+        assert_eq!(
+            reindex(shifted.clone(), 1),
+            vec![order(30.0, turn), order(90.0, direct(1))]
+        );
+        assert!(reindex(shifted, 3).is_empty());
+        assert!(retime(&old, 121.0).is_empty());
     }
 
     #[test]

@@ -556,6 +556,7 @@ fn decode_fields(
                 .copied()
                 .find(|r| r.as_str() == c)
                 .ok_or_else(|| bad("reason"))?,
+            superseded_by: None,
         }),
         _ => return Err(bad("kind")),
     })
@@ -596,6 +597,7 @@ mod tests {
                 reason: *reason,
                 elapsed_ms: 1234,
                 advisories: 9,
+                superseded_by: None,
             };
             match roundtrip(encode_done(&d)) {
                 Record::Done(e) => assert_eq!(e, d),
