@@ -555,8 +555,9 @@ components:
           type: string
           description: |
             Re-planning: the id of a conflict this request replaces (known to this
-            replica; unknown: 422 on `/supersedes`). That solve ends with `done`
-            reason `superseded` naming the new id, and the new solve starts from
+            replica; unknown: 422 on `/supersedes`). That solve, if still running,
+            ends with `done` reason `superseded` naming the new id (its `GET` shows
+            `superseded_by` either way), and the new solve starts from
             its last advisory streamed, re-timed to this request (orders already
             due dropped as given), offered first as `carried_over` when still
             legal and separated.
