@@ -54,9 +54,11 @@ async fn the_roundabout_streams_a_handful_of_advisories_and_ends_on_the_best() {
     assert_eq!(last["extra_fuel_kg"].as_f64(), Some(best_kg));
     assert!(last["separated"] == true || advs.iter().all(|a| a["separated"] == false));
     let done = &events.last().unwrap().data;
-    assert_eq!(done["advisories"].as_u64(), Some(advs.len() as u64));
+    // A slow reader skips to the latest advisory: it may see fewer than were streamed.
+    assert!(done["advisories"].as_u64() >= Some(advs.len() as u64));
     eprintln!(
-        "20-aircraft Roundabout, 5 s: {} advisories streamed (done: {}), extra fuel {} -> {} kg",
+        "20-aircraft Roundabout, 5 s: {} advisories streamed, {} read (done: {}), extra fuel {} -> {} kg",
+        done["advisories"],
         advs.len(),
         done["reason"],
         advs[0]["extra_fuel_kg"],

@@ -451,9 +451,16 @@ impl Solve {
             if log.done.is_some() || self.is_handed_over() {
                 return false;
             }
-            // The best found is always the last advisory before `done`.
+            // The best found is always the last advisory before `done` (a held one is
+            // still checked: after a takeover the log may hold a better one from the store).
             if let Some(held) = log.held.take() {
-                let _sent = self.send(log, held.dto, metrics);
+                let still_better = log
+                    .latest
+                    .as_ref()
+                    .is_none_or(|p| replaces(Rank::of_sent(p), Rank::of_dto(&held.dto)));
+                if still_better {
+                    let _sent = self.send(log, held.dto, metrics);
+                }
             }
             let dto = DoneDto {
                 reason,
