@@ -578,6 +578,25 @@ components:
             paper's smart brute force, Algorithm 1: the "anytime iterative SBF" of
             its Section 5, slower from about 4 aircraft; its advisories carry
             `solver: sbf-classic`). Any other value is a 422 pointing at `/solver`.
+        min_improvement_kg:
+          type: number
+          minimum: 0
+          default: 1
+          description: |
+            Stability: a new advisory replaces the last one streamed only when it
+            saves at least this much fuel, is proven optimal, or is the first
+            separated one after best efforts; smaller improvements are held, and the
+            best found is always streamed just before `done`. Negative: 422.
+        supersedes:
+          type: string
+          description: |
+            Re-planning: the id of a conflict this request replaces (known to this
+            replica; unknown: 422 on `/supersedes`). That solve, if still running,
+            ends with `done` reason `superseded` naming the new id (its `GET` shows
+            `superseded_by` either way), and the new solve starts from
+            its last advisory streamed, re-timed to this request (orders already
+            due dropped as given), offered first as `carried_over` when still
+            legal and separated.
         wind:
           description: |
             The wind over the conflict; absent: still air. One object is a uniform
@@ -885,6 +904,9 @@ components:
           anyOf:
             - $ref: "#/components/schemas/RungBound"
             - type: "null"
+        superseded_by:
+          type: string
+          description: The id of the conflict that superseded this one, once one has (absent otherwise).
     Discretisation:
       type: object
       description: The discretisation of the manoeuvre space being searched.
@@ -916,9 +938,11 @@ components:
           description: Time since the request's arrival when the advisory was found.
         solver:
           type: string
-          enum: [greedy, exact, sbf-classic, direct, lns, best_effort]
+          enum: [greedy, exact, sbf-classic, direct, lns, best_effort, carried_over]
           description: |
-            What found it: `greedy`, `exact` (the exact search of `discretisation`),
+            What found it: `carried_over` (the plan of the solve this request
+            `supersedes`, re-timed, offered first when still legal and separated),
+            `greedy`, `exact` (the exact search of `discretisation`),
             `sbf-classic` (the paper's SBF on `discretisation`, when the request asked
             for `solver: sbf`),
             `direct` (the direct flights are already separated), `lns` (the
@@ -1211,9 +1235,10 @@ components:
       properties:
         reason:
           type: string
-          enum: [deadline, exhausted, cancelled, no_solution, shutdown, error]
+          enum: [deadline, exhausted, cancelled, no_solution, shutdown, error, superseded]
           description: |
-            `deadline`: the deadline was reached; `exhausted`: every discretisation
+            `superseded`: a request with `supersedes` naming this conflict replaced
+            it (`superseded_by` names it); `deadline`: the deadline was reached; `exhausted`: every discretisation
             was searched (or the conflict needed no orders); `cancelled`: DELETE, or
             the client of a POST stream went away; `no_solution`: no discretisation
             has a solution (a conflict already under way gets a best-effort advisory,
@@ -1226,6 +1251,9 @@ components:
         advisories:
           type: integer
           minimum: 0
+        superseded_by:
+          type: string
+          description: The id of the conflict that superseded this one (reason `superseded` only).
     ErrorEvent:
       type: object
       description: Data of the `error` SSE event.

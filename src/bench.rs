@@ -639,7 +639,9 @@ fn table2_counts(args: &BenchArgs) -> anyhow::Result<()> {
                     Noise::PAPER,
                 ))?;
                 for a in &c.aircraft {
-                    legal += generate(a, &c.zones, &c.wind, &c.execution, &d, &|| false).set.len();
+                    legal += generate(a, &c.zones, &c.wind, &c.execution, &d, &|| false)
+                        .set
+                        .len();
                     count += 1;
                 }
             }

@@ -308,6 +308,13 @@ pub struct ConflictRequest {
     /// `None`: the fastest exact search.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub solver: Option<SolverName>,
+    // Stability and re-planning (issue 12).
+    /// Smallest saving for which a new advisory replaces the last one streamed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_improvement_kg: Option<f64>,
+    /// The conflict id this request replaces.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub supersedes: Option<String>,
 }
 
 /// The search a request asks each rung of the anytime ladder to run (`solver`).
@@ -412,6 +419,7 @@ pub fn parse_request(
         other => other,
     })?;
     let deadline_s = req.deadline_s(max_deadline_s)?;
+    req.min_improvement_kg()?;
     let conflict = req.to_conflict(limits)?;
     Ok((req, deadline_s, conflict))
 }
@@ -504,6 +512,23 @@ impl ConflictRequest {
         })
     }
 
+    /// Default of `min_improvement_kg`.
+    pub const DEFAULT_MIN_IMPROVEMENT_KG: f64 = 1.0;
+
+    /// The smallest saving for which an advisory replaces the last one streamed, checked.
+    pub fn min_improvement_kg(&self) -> Result<f64, RequestError> {
+        let kg = self
+            .min_improvement_kg
+            .unwrap_or(Self::DEFAULT_MIN_IMPROVEMENT_KG);
+        if !kg.is_finite() || kg < 0.0 {
+            return Err(RequestError::Semantic(FieldError {
+                pointer: "/min_improvement_kg".into(),
+                reason: "must be a finite number of kg, at least 0".into(),
+            }));
+        }
+        Ok(kg)
+    }
+
     pub fn to_spec(&self) -> Result<ConflictSpec, RequestError> {
         let mut aircraft = Vec::with_capacity(self.aircraft.len());
         for (i, a) in self.aircraft.iter().enumerate() {
@@ -575,6 +600,8 @@ impl ConflictRequest {
                 .then_some(spec.execution.execution_delay_s),
             bank_deg: spec.execution.bank_deg,
             solver: None,
+            min_improvement_kg: None,
+            supersedes: None,
         }
     }
 }
@@ -985,6 +1012,8 @@ wire_names! {
         Shutdown => "shutdown",
         /// The search failed (panicked); an `error` event came first.
         Error => "error",
+        /// A new request superseded this one (`superseded_by` names it).
+        Superseded => "superseded",
     }
 }
 
@@ -1154,6 +1183,9 @@ pub struct DoneDto {
     pub reason: DoneReason,
     pub elapsed_ms: u64,
     pub advisories: u64,
+    /// The superseding conflict's id (reason `superseded`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub superseded_by: Option<String>,
 }
 
 #[cfg(test)]
