@@ -437,9 +437,10 @@ mod tests {
         for spec in specs {
             let c = Conflict::new(&spec, &Limits { max_aircraft: 32 }).expect("valid");
             for a in &c.aircraft {
-                legal += crate::trajectory::generate(a, &c.zones, &c.wind, &d, &|| false)
-                    .set
-                    .len();
+                legal +=
+                    crate::trajectory::generate(a, &c.zones, &c.wind, &c.execution, &d, &|| false)
+                        .set
+                        .len();
                 count += 1;
             }
         }

@@ -1058,6 +1058,7 @@ mod tests {
         AnytimeConfig {
             ladder: default_ladder().into_iter().take(rungs).collect(),
             workers,
+            ..AnytimeConfig::default()
         }
     }
 
