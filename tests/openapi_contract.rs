@@ -322,7 +322,7 @@ fn the_new_fields_are_in_the_schemas() {
     // A best-effort advisory and its losses.
     let point = json!({"t_s": 0, "x_nm": 0, "y_nm": 0, "speed_kt": 450, "heading_deg": 90,
                        "alt_ft": 35000, "vertical_rate_fpm": 0, "ground_speed_kt": 450,
-                       "track_deg": 90});
+                       "track_deg": 90, "buffer_nm": 0.0});
     let order = json!({"t_s": 60, "kind": "direct", "turn_direction": null, "turn_deg": null,
                        "heading_deg": 92, "speed_kt": 450, "speed_change_pct": null,
                        "waypoint": "TOP", "text": "AFR1 PROCEED DIRECT TOP"});
@@ -334,7 +334,7 @@ fn the_new_fields_are_in_the_schemas() {
     let mut adv = json!({"seq": 1, "elapsed_ms": 3, "solver": "exact",
         "discretisation": {"segments": 1, "max_orders": 1, "granularity": 1},
         "proven_optimal": false, "cost_g": 1000, "total_fuel_kg": 2, "extra_fuel_kg": 0,
-        "min_separation_nm": 3.0, "separated": false,
+        "min_separation_nm": 3.0, "min_separation_flown_nm": 3.0, "separated": false,
         "losses": [{"pair": ["AFR1", "AFR2"], "from_s": 0, "to_s": 95.5,
                     "min_separation_nm": 3.0}],
         "aircraft": [aircraft("AFR1"), aircraft("AFR2")]});
