@@ -584,9 +584,37 @@ components:
           default: 1
           description: |
             Stability: a new advisory replaces the last one streamed only when it
-            saves at least this much fuel, is proven optimal, or is the first
-            separated one after best efforts; smaller improvements are held, and the
-            best found is always streamed just before `done`. Negative: 422.
+            is the first separated one after best efforts or is proven optimal
+            (both streamed at once), or saves at least the threshold: the larger
+            of this and `min_improvement_pct` of the last streamed advisory's
+            extra fuel (and then no sooner than `min_interval_s` after it).
+            Smaller improvements are held, and the best found is always streamed
+            just before `done`; a candidate within the threshold of the plan shown
+            never replaces it while the solve runs. Negative: 422 on
+            `/min_improvement_kg`.
+        min_improvement_pct:
+          type: number
+          minimum: 0
+          maximum: 100
+          default: 5
+          description: |
+            Stability: the relative part of the threshold (see
+            `min_improvement_kg`), in percent of the last streamed advisory's
+            extra fuel. The default keeps the 20-aircraft Roundabout's 20 s stream
+            to a handful of advisories (about 1,000 kg of extra fuel: bursts of
+            improvements of a few kg each are not streamed one by one). Out of
+            0..=100: 422 on `/min_improvement_pct`.
+        min_interval_s:
+          type: number
+          minimum: 0
+          maximum: 60
+          default: 1
+          description: |
+            Stability: the shortest time between two streamed advisories. An
+            improvement worth streaming found sooner is held, and the best held is
+            streamed when the interval is over; a proven optimum and the first
+            separated advisory are not held. 0: no interval. Out of 0..=60: 422
+            on `/min_interval_s`.
         supersedes:
           type: string
           description: |

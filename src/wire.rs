@@ -312,6 +312,14 @@ pub struct ConflictRequest {
     /// Smallest saving for which a new advisory replaces the last one streamed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub min_improvement_kg: Option<f64>,
+    /// Smallest saving, in percent of the last streamed advisory's extra fuel, for which a
+    /// new advisory replaces it (on top of `min_improvement_kg`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_improvement_pct: Option<f64>,
+    /// Shortest time between two streamed advisories; an improvement found sooner is held
+    /// and the best of them streamed when the interval is over.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_interval_s: Option<f64>,
     /// The conflict id this request replaces.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub supersedes: Option<String>,
@@ -420,6 +428,8 @@ pub fn parse_request(
     })?;
     let deadline_s = req.deadline_s(max_deadline_s)?;
     req.min_improvement_kg()?;
+    req.min_improvement_pct()?;
+    req.min_interval_s()?;
     let conflict = req.to_conflict(limits)?;
     Ok((req, deadline_s, conflict))
 }
@@ -529,6 +539,46 @@ impl ConflictRequest {
         Ok(kg)
     }
 
+    /// Default of `min_improvement_pct`: see the registry's module doc for why.
+    pub const DEFAULT_MIN_IMPROVEMENT_PCT: f64 = 5.0;
+    /// Largest `min_improvement_pct`.
+    pub const MAX_MIN_IMPROVEMENT_PCT: f64 = 100.0;
+
+    /// The smallest relative saving for which an advisory replaces the last one streamed,
+    /// checked.
+    pub fn min_improvement_pct(&self) -> Result<f64, RequestError> {
+        let pct = self
+            .min_improvement_pct
+            .unwrap_or(Self::DEFAULT_MIN_IMPROVEMENT_PCT);
+        if !(0.0..=Self::MAX_MIN_IMPROVEMENT_PCT).contains(&pct) {
+            return Err(RequestError::Semantic(FieldError {
+                pointer: "/min_improvement_pct".into(),
+                reason: format!(
+                    "must be a percentage from 0 to {}",
+                    Self::MAX_MIN_IMPROVEMENT_PCT
+                ),
+            }));
+        }
+        Ok(pct)
+    }
+
+    /// Default of `min_interval_s`: see the registry's module doc for why.
+    pub const DEFAULT_MIN_INTERVAL_S: f64 = 1.0;
+    /// Largest `min_interval_s`.
+    pub const MAX_MIN_INTERVAL_S: f64 = 60.0;
+
+    /// The shortest time between two streamed advisories, checked.
+    pub fn min_interval_s(&self) -> Result<f64, RequestError> {
+        let s = self.min_interval_s.unwrap_or(Self::DEFAULT_MIN_INTERVAL_S);
+        if !(0.0..=Self::MAX_MIN_INTERVAL_S).contains(&s) {
+            return Err(RequestError::Semantic(FieldError {
+                pointer: "/min_interval_s".into(),
+                reason: format!("must be from 0 to {} s", Self::MAX_MIN_INTERVAL_S),
+            }));
+        }
+        Ok(s)
+    }
+
     pub fn to_spec(&self) -> Result<ConflictSpec, RequestError> {
         let mut aircraft = Vec::with_capacity(self.aircraft.len());
         for (i, a) in self.aircraft.iter().enumerate() {
@@ -601,6 +651,8 @@ impl ConflictRequest {
             bank_deg: spec.execution.bank_deg,
             solver: None,
             min_improvement_kg: None,
+            min_improvement_pct: None,
+            min_interval_s: None,
             supersedes: None,
         }
     }

@@ -46,7 +46,7 @@ use super::config::Config;
 use super::job::{Runner, SolveInput};
 use super::memory::{account_bytes, SOLVE_RESERVE_BYTES};
 use super::metrics::{CancelCause, Metrics, RefusedCause};
-use super::registry::{AircraftPlan, Event, Plan, Pushed, Registry, Solve};
+use super::registry::{AircraftPlan, Event, Plan, Pushed, Registry, Solve, StreamPolicy};
 use super::stage::Stage;
 use super::verify::{verify, VerifySpec};
 use crate::wire::{AdvisoryDto, ConflictRequest, DoneReason, ProgressDto};
@@ -245,11 +245,7 @@ impl Launcher {
         (permit, reserve): (OwnedSemaphorePermit, Charge),
     ) -> Result<(), Refused> {
         let aircraft = job.request.aircraft.len();
-        solve.set_min_improvement_kg(
-            job.request
-                .min_improvement_kg()
-                .unwrap_or(ConflictRequest::DEFAULT_MIN_IMPROVEMENT_KG),
-        );
+        solve.set_policy(stream_policy(&job.request));
         let sink = SolveSink {
             solve: Arc::clone(solve),
             spec: VerifySpec::from_request(&job.request),
@@ -274,6 +270,7 @@ impl Launcher {
                     stage: self.stage.clone(),
                 };
                 tokio::spawn(supervisor.run());
+                tokio::spawn(release_held(Arc::clone(solve), Arc::clone(&self.metrics)));
             }
             Err(e) => {
                 drop(permit);
@@ -319,6 +316,44 @@ impl Launcher {
             .soonest_deadline_in(Instant::now())
             .map_or(1, |d| d.as_secs_f64().ceil() as u64)
             .clamp(1, self.deadline_max_s.ceil() as u64)
+    }
+}
+
+/// The request's stability fields (checked at parsing; a default stands in otherwise).
+fn stream_policy(request: &ConflictRequest) -> StreamPolicy {
+    StreamPolicy {
+        min_improvement_kg: request
+            .min_improvement_kg()
+            .unwrap_or(ConflictRequest::DEFAULT_MIN_IMPROVEMENT_KG),
+        min_improvement_pct: request
+            .min_improvement_pct()
+            .unwrap_or(ConflictRequest::DEFAULT_MIN_IMPROVEMENT_PCT),
+        min_interval: Duration::from_secs_f64(
+            request
+                .min_interval_s()
+                .unwrap_or(ConflictRequest::DEFAULT_MIN_INTERVAL_S),
+        ),
+    }
+}
+
+/// The hold timer of one solve: sends the held advisory when its interval is over (see the
+/// registry's stream policy), until the solve is over. A solve taken back after a hand-over
+/// gets a second timer; both send the same held advisory at most once, under the log's lock.
+async fn release_held(solve: Arc<Solve>, metrics: Arc<Metrics>) {
+    while !solve.is_done() {
+        match solve.release_at() {
+            Some(at) => {
+                tokio::select! {
+                    () = tokio::time::sleep_until(tokio::time::Instant::from_std(at)) => {
+                        if let Some(seq) = solve.release_due(Instant::now(), &metrics) {
+                            tracing::debug!(conflict_id = %solve.id, seq, "held advisory sent");
+                        }
+                    }
+                    () = solve.hold_changed() => {}
+                }
+            }
+            None => solve.hold_changed().await,
+        }
     }
 }
 
@@ -400,7 +435,7 @@ impl Sink for SolveSink {
             Pushed::Held => tracing::debug!(
                 conflict_id = %self.solve.id,
                 cost_g = imp.cost_g,
-                "advisory held: it saves less than min_improvement_kg"
+                "advisory held: it saves too little, or comes too soon after the last one"
             ),
             Pushed::Closed => {}
         }

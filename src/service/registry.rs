@@ -15,10 +15,30 @@
 //! over* ([`Solve::hand_over`]): from then on its own thread can add nothing, and only the
 //! store's records reach the log.
 //!
-//! Stability: an advisory that replaces the last one streamed by less than the request's
-//! `min_improvement_kg` (and is not proven optimal, nor the first separated one) is *held*,
-//! not sent; the latest held one is sent just before `done`, whatever ends the solve, so that
-//! the best found is always the last advisory a client reads.
+//! Stability (the service's stream policy, [`StreamPolicy`]; the core pushes every
+//! improvement and knows nothing of it): a controller cannot re-read a plan every half
+//! second, so a new advisory replaces the last one streamed only when
+//! - it is the first, or follows a best effort (safety first: a controller facing a
+//!   conflict needs a separated plan now), or is proven optimal: streamed at once;
+//! - or else it saves at least the *threshold*, the larger of the request's
+//!   `min_improvement_kg` (default 1 kg) and `min_improvement_pct` (default 5 %) of the last
+//!   streamed advisory's extra fuel, and at least `min_interval_s` (default 1 s) has passed
+//!   since the last one streamed; found sooner, it is *held* and the best held is streamed
+//!   when the interval is over ([`Solve::release_due`], called by a timer of the pool).
+//!
+//! Any other improvement is held, not sent; the held one (the best found) is sent just
+//! before `done`, whatever ends the solve, so that the best found is always the last advisory
+//! a client reads. Ties go to the plan shown: a candidate that saves less than the
+//! threshold never replaces it while the solve runs (so an equal cost never does).
+//!
+//! Why these defaults: measured on the 20-aircraft Roundabout over a 20 s stream (one
+//! search thread, the stream replayed with its timings stretched 1 to 10 times for a loaded
+//! machine), 1 kg alone streams 35 to 44 advisories: most of them in bursts of dozens within
+//! half a second, each a few kg better out of about 1,000 kg. A 5 % threshold alone streams
+//! 9 to 11, an interval of 1 s alone 7 to 9; both together stream 5 to 7, and what a
+//! controller reading the stream at a random moment would see is on average 30 kg more than
+//! the best found by then (15 kg for 5 % alone, 0 for everything), the last advisory being
+//! the best found either way. A 2 s interval saves one more advisory for 45 kg.
 //!
 //! Finished solves are kept for `--retain-s` and at most [`MAX_FINISHED`] of them, then
 //! forgotten by [`Registry::sweep`]. This module does not start threads or tasks, does not
@@ -60,6 +80,8 @@ pub struct SentAdvisory {
     pub cost_g: i64,
     pub proven_optimal: bool,
     pub json: String,
+    /// Its orders, when this replica solved it (for a superseding solve and the store).
+    pub plan: Option<Arc<Plan>>,
 }
 
 /// An advisory's orders as core data, per aircraft, for a superseding solve to carry over.
@@ -76,11 +98,49 @@ pub struct AircraftPlan {
 /// The plan of an advisory: every aircraft's orders.
 pub type Plan = Vec<AircraftPlan>;
 
-/// An advisory not sent yet (too small an improvement): sent before `done` unless a better
-/// one is sent first.
+/// When a new advisory replaces the one streamed: the request's stability fields.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StreamPolicy {
+    /// Smallest saving, kg.
+    pub min_improvement_kg: f64,
+    /// Smallest saving, percent of the streamed advisory's extra fuel.
+    pub min_improvement_pct: f64,
+    /// Shortest time between two streamed advisories.
+    pub min_interval: Duration,
+}
+
+impl StreamPolicy {
+    /// Every improvement streamed at once (a log's policy until set).
+    pub const EVERY: Self = Self {
+        min_improvement_kg: 0.0,
+        min_improvement_pct: 0.0,
+        min_interval: Duration::ZERO,
+    };
+
+    /// Smallest saving over an advisory of `shown_kg` extra fuel worth streaming.
+    fn threshold_kg(&self, shown_kg: f64) -> f64 {
+        self.min_improvement_kg
+            .max(self.min_improvement_pct / 100.0 * shown_kg.max(0.0))
+    }
+}
+
+/// An advisory not sent yet: sent when `due` (if set) or before `done`, unless a better one
+/// is sent first.
 #[derive(Debug)]
 struct Held {
     dto: AdvisoryDto,
+    plan: Option<Arc<Plan>>,
+    /// When it is to be sent: it saves enough but came too soon after the last one sent.
+    /// `None`: it saves too little, and waits for `done` (or a better one).
+    due: Option<Instant>,
+}
+
+/// What to do with an advisory that may replace the last one sent.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Verdict {
+    Send,
+    HoldUntil(Instant),
+    HoldToEnd,
 }
 
 /// One event of a solve's log.
@@ -111,12 +171,14 @@ pub struct Log {
     pub gate: Gate,
     /// The latest discretisation bound a progress event carried.
     pub bound: Option<RungBoundDto>,
-    /// Smallest saving (kg) for which a new advisory replaces the last one sent.
-    min_improvement_kg: f64,
+    /// When a new advisory replaces the last one sent.
+    policy: StreamPolicy,
     /// The best advisory found but not sent yet.
     held: Option<Held>,
-    /// The plan of the last advisory sent (what a controller may be giving), when this
-    /// replica solved it.
+    /// When the last advisory was sent by this replica.
+    last_sent_at: Option<Instant>,
+    /// The plan of the last advisory sent (what a controller may be giving): this
+    /// replica's, or the store's for a mirror.
     best_plan: Option<Arc<Plan>>,
 }
 
@@ -130,8 +192,9 @@ impl Default for Log {
             done: None,
             gate: Gate::Open,
             bound: None,
-            min_improvement_kg: 0.0,
+            policy: StreamPolicy::EVERY,
             held: None,
+            last_sent_at: None,
             best_plan: None,
         }
     }
@@ -197,8 +260,9 @@ pub enum Pushed {
     Sent(u64),
     /// Not sent: its extra fuel is above the previous advisory's.
     Suppressed,
-    /// Not sent yet: it saves less than `min_improvement_kg`; sent before `done` unless a
-    /// better one is sent first.
+    /// Not sent yet: it saves less than the threshold (sent before `done`), or came too
+    /// soon after the last one sent (sent when the interval is over); unless a better one
+    /// is sent first.
     Held,
     /// Not sent: the solve is over.
     Closed,
@@ -223,6 +287,8 @@ pub struct Solve {
     warnings: OnceLock<Vec<WarningDto>>,
     /// The solve that superseded this one (set once).
     superseded_by: OnceLock<String>,
+    /// Woken when a held advisory gets a time to be sent, and at `done`.
+    hold_changed: Notify,
 }
 
 impl Solve {
@@ -239,13 +305,24 @@ impl Solve {
             log: watch::Sender::new(Log::default()),
             warnings: OnceLock::new(),
             superseded_by: OnceLock::new(),
+            hold_changed: Notify::new(),
         }
     }
 
-    /// Smallest saving (kg) for which a new advisory replaces the last one sent (0 until
-    /// set: every improvement is sent).
-    pub fn set_min_improvement_kg(&self, kg: f64) {
-        self.log.send_modify(|log| log.min_improvement_kg = kg);
+    /// When a new advisory replaces the last one sent ([`StreamPolicy::EVERY`] until set).
+    pub fn set_policy(&self, policy: StreamPolicy) {
+        self.log.send_modify(|log| log.policy = policy);
+    }
+
+    /// Records the solve that superseded this one without ending it here (a mirror: its
+    /// `done` comes from the store); only the first call counts.
+    pub fn set_superseded_by(&self, new_id: &str) {
+        let _first = self.superseded_by.set(new_id.to_string());
+    }
+
+    /// The plan of the last advisory sent, as the store holds it (a mirror).
+    pub fn set_best_plan(&self, plan: Option<Arc<Plan>>) {
+        self.log.send_modify(|log| log.best_plan = plan);
     }
 
     /// The solve that superseded this one, if one did.
@@ -363,33 +440,70 @@ impl Solve {
                 result = Pushed::Suppressed;
                 return false;
             }
-            let min_kg = log.min_improvement_kg;
-            if log
-                .latest
-                .as_ref()
-                .is_some_and(|p| !worth_sending(Rank::of_sent(p), new, min_kg))
-            {
-                log.held = Some(Held { dto });
-                result = Pushed::Held;
-                return false;
-            }
-            log.held = None;
-            match self.send(log, dto, metrics) {
-                Some(seq) => {
-                    // The plan shown: the one a controller may be giving.
-                    log.best_plan = plan;
-                    result = Pushed::Sent(seq);
-                    true
+            let what = log.latest.as_ref().map_or(Verdict::Send, |p| {
+                verdict(&log.policy, Rank::of_sent(p), new, log.last_sent_at)
+            });
+            let due = match what {
+                Verdict::Send => {
+                    log.held = None;
+                    return match self.send(log, dto, plan, metrics) {
+                        Some(seq) => {
+                            result = Pushed::Sent(seq);
+                            true
+                        }
+                        None => false,
+                    };
                 }
-                None => false,
+                Verdict::HoldUntil(at) => Some(at),
+                Verdict::HoldToEnd => None,
+            };
+            log.held = Some(Held { dto, plan, due });
+            if due.is_some() {
+                self.hold_changed.notify_one();
             }
+            result = Pushed::Held;
+            false
         });
         result
     }
 
+    /// When the held advisory is to be sent, if it has a time.
+    pub fn release_at(&self) -> Option<Instant> {
+        self.read(|log| log.held.as_ref().and_then(|h| h.due))
+    }
+
+    /// Sends the held advisory if its time has come (`now`); its seq if it did.
+    pub fn release_due(&self, now: Instant, metrics: &Metrics) -> Option<u64> {
+        let mut seq = None;
+        self.log.send_if_modified(|log| {
+            let due = log.held.as_ref().and_then(|h| h.due);
+            if log.done.is_some() || self.is_handed_over() || due.is_none_or(|at| at > now) {
+                return false;
+            }
+            let Some(held) = log.held.take() else {
+                return false;
+            };
+            seq = self.send(log, held.dto, held.plan, metrics);
+            seq.is_some()
+        });
+        seq
+    }
+
+    /// Resolves when a held advisory gets a time to be sent, or the solve is over (or was
+    /// since the last call).
+    pub async fn hold_changed(&self) {
+        self.hold_changed.notified().await;
+    }
+
     /// Numbers, stamps, renders and appends `dto`; its seq, or `None` if it cannot be
     /// rendered.
-    fn send(&self, log: &mut Log, mut dto: AdvisoryDto, metrics: &Metrics) -> Option<u64> {
+    fn send(
+        &self,
+        log: &mut Log,
+        mut dto: AdvisoryDto,
+        plan: Option<Arc<Plan>>,
+        metrics: &Metrics,
+    ) -> Option<u64> {
         dto.seq = log.advisories + 1;
         dto.elapsed_ms = self.elapsed_ms();
         let json = serde_json::to_string(&dto).ok()?;
@@ -407,7 +521,11 @@ impl Solve {
             cost_g: dto.cost_g,
             proven_optimal: dto.proven_optimal,
             json,
+            plan: plan.clone(),
         });
+        // The plan shown: the one a controller may be giving.
+        log.best_plan = plan;
+        log.last_sent_at = Some(Instant::now());
         log.latest = Some(Arc::clone(&sent));
         log.events.push(Event::Advisory(sent));
         Some(log.advisories)
@@ -459,7 +577,7 @@ impl Solve {
                     .as_ref()
                     .is_none_or(|p| replaces(Rank::of_sent(p), Rank::of_dto(&held.dto)));
                 if still_better {
-                    let _sent = self.send(log, held.dto, metrics);
+                    let _sent = self.send(log, held.dto, held.plan, metrics);
                 }
             }
             let dto = DoneDto {
@@ -482,6 +600,8 @@ impl Solve {
             out = Some(dto);
             true
         });
+        // The hold timer ends with the solve.
+        self.hold_changed.notify_one();
         out
     }
 
@@ -588,6 +708,9 @@ impl Solve {
                     log.events.push(event);
                 }
                 Record::Done(dto) => {
+                    if let Some(by) = &dto.superseded_by {
+                        let _first = self.superseded_by.set(by.clone());
+                    }
                     log.done = Some(Done {
                         dto,
                         at: Instant::now(),
@@ -596,6 +719,7 @@ impl Solve {
             }
             true
         });
+        self.hold_changed.notify_one();
     }
 
     /// Ends the solve here without metrics (a mirror whose store is gone for good, or a
@@ -769,17 +893,34 @@ fn replaces(prev: Rank, new: Rank) -> bool {
     }
 }
 
-/// Whether `new`, which [`replaces`] `prev` (the last sent), is worth a controller re-reading
-/// the plan now: it saves at least `min_kg`, or is proven optimal, or follows a best effort
-/// (the first separated advisory, or a best effort that loses less: safety, not fuel).
-fn worth_sending(prev: Rank, new: Rank, min_kg: f64) -> bool {
-    !prev.separated || new.proven_optimal || prev.extra_fuel_kg - new.extra_fuel_kg >= min_kg
+/// What to do with `new`, which [`replaces`] `prev` (the last sent, at `sent_at`): send it
+/// now if it follows a best effort (the first separated advisory, or a best effort that
+/// loses less: safety, not fuel) or is proven optimal; else, if it saves at least the
+/// policy's threshold, send it once the policy's interval since `prev` is over; else hold it
+/// to the end (a tie, or nearly: the plan shown stays).
+fn verdict(policy: &StreamPolicy, prev: Rank, new: Rank, sent_at: Option<Instant>) -> Verdict {
+    if !prev.separated || new.proven_optimal {
+        return Verdict::Send;
+    }
+    if prev.extra_fuel_kg - new.extra_fuel_kg < policy.threshold_kg(prev.extra_fuel_kg) {
+        return Verdict::HoldToEnd;
+    }
+    match sent_at.map(|at| at + policy.min_interval) {
+        Some(due) if due > Instant::now() => Verdict::HoldUntil(due),
+        _ => Verdict::Send,
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::wire::DiscretisationDto;
+
+    /// The absolute threshold alone (1 kg).
+    const KG_ONLY: StreamPolicy = StreamPolicy {
+        min_improvement_kg: 1.0,
+        ..StreamPolicy::EVERY
+    };
 
     fn adv(extra_fuel_kg: f64) -> AdvisoryDto {
         adv_proven(extra_fuel_kg, false)
@@ -864,7 +1005,7 @@ mod tests {
             DoneReason::Superseded,
         ] {
             let s = Solve::new("s".into(), Instant::now(), 1.0);
-            s.set_min_improvement_kg(1.0);
+            s.set_policy(KG_ONLY);
             let effort = AdvisoryDto {
                 separated: false,
                 ..adv(3.0)
@@ -896,7 +1037,7 @@ mod tests {
         }
         // A proven optimum is sent however little it saves; nothing is held after it.
         let s = Solve::new("p".into(), Instant::now(), 1.0);
-        s.set_min_improvement_kg(1.0);
+        s.set_policy(KG_ONLY);
         s.push_advisory(adv(5.0), &m);
         assert_eq!(s.push_advisory(adv(4.9), &m), Pushed::Held);
         assert_eq!(s.push_advisory(adv_proven(4.8, true), &m), Pushed::Sent(2));
@@ -904,6 +1045,80 @@ mod tests {
             s.finish(DoneReason::Exhausted, &m).map(|d| d.advisories),
             Some(2)
         );
+    }
+
+    /// The relative threshold: a saving under `min_improvement_pct` of the streamed extra
+    /// fuel is held to the end however many kg it is; the larger threshold wins.
+    #[test]
+    fn a_saving_below_the_percentage_is_held_to_the_end() {
+        let m = Metrics::new();
+        let s = Solve::new("r".into(), Instant::now(), 1.0);
+        s.set_policy(StreamPolicy {
+            min_improvement_kg: 1.0,
+            min_improvement_pct: 5.0,
+            min_interval: Duration::ZERO,
+        });
+        assert_eq!(s.push_advisory(adv(100.0), &m), Pushed::Sent(1));
+        assert_eq!(s.push_advisory(adv(95.5), &m), Pushed::Held, "4.5 kg < 5 %");
+        assert!(s.release_at().is_none(), "held to the end, not to a time");
+        assert_eq!(
+            s.push_advisory(adv(95.0), &m),
+            Pushed::Sent(2),
+            "5 kg = 5 %"
+        );
+        // Near zero the kilograms rule: 5 % of 10 kg is less than 1 kg.
+        assert_eq!(s.push_advisory(adv(10.0), &m), Pushed::Sent(3));
+        assert_eq!(s.push_advisory(adv(9.2), &m), Pushed::Held);
+        assert_eq!(s.push_advisory(adv(9.0), &m), Pushed::Sent(4));
+        s.finish(DoneReason::Deadline, &m);
+        assert_eq!(s.read(|log| log.advisories), 4, "nothing held at the end");
+    }
+
+    /// The interval: an improvement worth sending that comes too soon is held until the
+    /// interval since the last one sent is over, then the best held is sent (by the pool's
+    /// timer); a proven optimum goes out at once; the plan kept is the one sent.
+    #[test]
+    fn an_improvement_too_soon_is_sent_when_the_interval_is_over() {
+        let m = Metrics::new();
+        let s = Solve::new("i".into(), Instant::now(), 1.0);
+        s.set_policy(StreamPolicy {
+            min_interval: Duration::from_secs(60),
+            ..KG_ONLY
+        });
+        let plan = |callsign: &str| {
+            Some(Arc::new(vec![AircraftPlan {
+                callsign: callsign.into(),
+                route_len: 0,
+                orders: Vec::new(),
+            }]))
+        };
+        let push = |kg, p| s.push_planned(adv(kg), p, &m);
+        assert_eq!(push(50.0, plan("A")), Pushed::Sent(1), "the first at once");
+        assert_eq!(push(40.0, plan("B")), Pushed::Held);
+        let due = s.release_at().expect("a time to send it");
+        assert!(due > Instant::now() + Duration::from_secs(50));
+        assert_eq!(
+            push(39.5, plan("C")),
+            Pushed::Held,
+            "the best held, same time"
+        );
+        assert_eq!(s.release_at(), Some(due));
+        assert_eq!(s.release_due(Instant::now(), &m), None, "not yet");
+        assert_eq!(s.release_due(due, &m), Some(2));
+        assert_eq!(s.release_due(due, &m), None, "sent once");
+        assert_eq!(s.best_plan(), plan("C"), "the plan of the one sent");
+        assert_eq!(
+            s.read(|log| log.latest.as_ref().map(|a| a.extra_fuel_kg)),
+            Some(39.5)
+        );
+        // A new interval from there; a proven optimum does not wait for it.
+        assert_eq!(push(30.0, plan("D")), Pushed::Held);
+        assert_eq!(
+            s.push_planned(adv_proven(29.0, true), plan("E"), &m),
+            Pushed::Sent(3)
+        );
+        assert!(s.release_at().is_none(), "nothing held after it");
+        assert_eq!(s.best_plan(), plan("E"));
     }
 
     /// The latest bound is kept from the progress events, and `GET` measures its gap

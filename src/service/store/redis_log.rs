@@ -545,6 +545,7 @@ fn decode_fields(
             cost_g: c.parse().map_err(|_| bad("cost"))?,
             proven_optimal: o == "1",
             json,
+            plan: None,
         }))),
         "progress" => Record::Event(Event::Progress(json.into())),
         "error" => Record::Event(Event::Error(json.into())),
@@ -580,6 +581,7 @@ mod tests {
             cost_g: 12345,
             proven_optimal: true,
             json: r#"{"seq":7,"future_field":[1,2]}"#.into(),
+            plan: None,
         }));
         match roundtrip(encode_event(&a)) {
             Record::Event(Event::Advisory(b)) => {
