@@ -562,6 +562,102 @@ async fn a_delete_on_one_replica_cancels_the_solve_on_another() {
     assert_eq!(state["done"]["reason"], "cancelled");
 }
 
+/// `text` without its terminal colour codes (`ESC [ ... m`).
+fn without_colours(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut chars = text.chars();
+    while let Some(ch) = chars.next() {
+        if ch == '\u{1b}' {
+            chars.by_ref().find(|&c| c == 'm');
+        } else {
+            out.push(ch);
+        }
+    }
+    out
+}
+
+/// The id at the end of a `Location`.
+fn id_of(resp: &reqwest::Response) -> String {
+    let location = resp.headers()["location"].to_str().expect("location");
+    location.trim_start_matches("/v1/conflicts/").to_string()
+}
+
+/// Re-planning across replicas (issue 12): a request on B superseding a solve that A runs
+/// ends the old stream on A, and on C (a mirror), with `done` reason `superseded` naming the
+/// new id; `GET` on every replica shows `superseded_by`; B carried over the plan A streamed,
+/// read from the store.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_supersede_on_another_replica_ends_the_old_stream_and_carries_its_plan() {
+    let _serial = SERIAL.lock().await;
+    let redis = need_redis!();
+    let client = reqwest::Client::new();
+    let [a, b, c] = three(&redis, &client).await;
+    let old_deadline_s = 15.0;
+    let resp = post_stream(&client, &a, &example("crossing", old_deadline_s)).await;
+    let old_id = id_of(&resp);
+    let mut on_a = events_of(resp);
+    let mut seen_on_a = Vec::new();
+    // A client sees an advisory only once the store holds it (and its plan).
+    while !seen_on_a.iter().any(|e: &Received| e.event == "advisory") {
+        seen_on_a.push(next_event(&mut on_a).await.expect("streams"));
+    }
+    let mut on_c = events_from(&client, &c, &old_id, Some(0)).await;
+    let mut new_body = example("crossing", 2.0);
+    new_body["supersedes"] = old_id.clone().into();
+    let resp = post_stream(&client, &b, &new_body).await;
+    let new_id = id_of(&resp);
+    let new_events = rest_of(&mut events_of(resp)).await;
+    let (rest_a, rest_c) = tokio::join!(rest_of(&mut on_a), rest_of(&mut on_c));
+    seen_on_a.extend(rest_a);
+    for (replica, events) in [("A (owner)", &seen_on_a), ("C (mirror)", &rest_c)] {
+        let done = done_of(events);
+        assert_eq!(done["reason"], "superseded", "on {replica}: {done}");
+        assert_eq!(done["superseded_by"], new_id.as_str(), "on {replica}");
+        assert!(
+            done["elapsed_ms"].as_u64().expect("ms") < 15_000,
+            "before its deadline"
+        );
+    }
+    for r in [&a, &b, &c] {
+        let state: Value = client
+            .get(r.url(&format!("/v1/conflicts/{old_id}")))
+            .send()
+            .await
+            .expect("get")
+            .json()
+            .await
+            .expect("json");
+        assert_eq!(state["superseded_by"], new_id.as_str(), "on {}", r.base);
+        assert_eq!(state["done"]["reason"], "superseded", "on {}", r.base);
+    }
+    // B read the old plan (every aircraft's orders) from the store.
+    let log = without_colours(&std::fs::read_to_string(&b.log).unwrap_or_default());
+    let read = log
+        .lines()
+        .find(|l| l.contains("superseded plan read from the event store") && l.contains(&old_id));
+    assert!(
+        read.is_some_and(|l| l.contains("aircraft=2")),
+        "B's log {:?}: {read:?}",
+        b.log
+    );
+    let new_done = done_of(&new_events);
+    assert!(["deadline", "exhausted"].contains(&new_done["reason"].as_str().unwrap_or("")));
+    let first = advisories(&new_events)[0];
+    assert_separated(&new_body, &first.data);
+    let old_best = advisories(&seen_on_a).last().map(|e| fuel(e)).expect("one");
+    if first.data["solver"] == "carried_over" {
+        assert!(
+            fuel(first) <= old_best,
+            "carried over more than the old best"
+        );
+    }
+    eprintln!(
+        "supersede across replicas: the new solve starts with {} ({} kg; the old best {old_best} kg)",
+        first.data["solver"],
+        fuel(first)
+    );
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_store_outage_keeps_streams_going_and_refuses_new_solves_until_it_is_back() {
     let _serial = SERIAL.lock().await;

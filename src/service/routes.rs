@@ -332,7 +332,7 @@ async fn create_conflict(
         .unwrap_or("-")
         .to_string();
     let superseded = match &request.supersedes {
-        Some(old_id) => Some(st.registry.get(old_id).ok_or_else(|| {
+        Some(old_id) => Some(find_superseded(&st, old_id).await?.ok_or_else(|| {
             ApiError::from(RequestError::Semantic(FieldError {
                 pointer: "/supersedes".into(),
                 reason: format!("no such conflict {old_id:?}"),
@@ -358,7 +358,11 @@ async fn create_conflict(
     let solve = st.launcher.submit(job).map_err(refusal)?;
     solve.set_warnings(warnings);
     if let Some(old) = superseded {
-        if let Some(done) = old.supersede(&solve.id, &st.metrics) {
+        let done = match &st.store {
+            Some(store) => store.supersede(&old, &solve.id, &st.metrics).await,
+            None => old.supersede(&solve.id, &st.metrics),
+        };
+        if let Some(done) = done {
             tracing::info!(
                 conflict_id = %old.id,
                 superseded_by = %solve.id,
@@ -394,6 +398,17 @@ async fn create_conflict(
         resp.headers_mut().insert(header::LOCATION, v);
     }
     Ok(resp)
+}
+
+/// The solve a request supersedes: on this replica, or with a store on any (issue 12).
+async fn find_superseded(st: &AppState, id: &str) -> Result<Option<Arc<Solve>>, ApiError> {
+    match &st.store {
+        Some(store) => store.find_superseded(id).await.map_err(|e| match e {
+            StoreError::Unreachable(_) => store_unreachable(),
+            other => ApiError::Internal(other.to_string()),
+        }),
+        None => Ok(st.registry.get(id)),
+    }
 }
 
 /// `conflict` with the plan of the solve it supersedes (its last advisory sent: the one a

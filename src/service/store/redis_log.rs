@@ -5,6 +5,9 @@
 //! Keys of one solve (all expire `--retain-s` after its deadline):
 //! - `lumberjack:{ID}:meta`, a hash: the request body as received (opaque bytes, parsed again
 //!   by whoever takes the solve over), its arrival (Unix ms), its deadline (s), its request id;
+//!   the plan of the last advisory written (`plan`, JSON: what a superseding request carries
+//!   over, on whichever replica it arrives) and, once superseded, the new id
+//!   (`superseded_by`);
 //! - `lumberjack:{ID}:events`, a stream: entry `N-0` is event `N - 1` of the log, with the
 //!   fields `k` (kind), `s` (advisory seq), `f` (extra fuel, kg), `c` (cost, g), `o` (proven
 //!   optimal) and `d` (the event's JSON, opaque); the last entry of a finished solve is its
@@ -16,7 +19,9 @@
 //! which every replica scans for expired leases. Appends are fenced by the lease inside one
 //! script: a replica that lost its lease cannot write a single entry, and an append repeated
 //! after a lost answer writes nothing twice. Each append publishes the solve's id on
-//! `lumberjack:events`, each cancel on `lumberjack:cancel`.
+//! `lumberjack:events`, each cancel on `lumberjack:cancel`, each supersede `OLD NEW` on
+//! `lumberjack:supersede` (and an append answers whether its solve was superseded, should the
+//! message be lost).
 //!
 //! One Redis (a primary, with replicas or Sentinel if wanted), not Redis Cluster: the
 //! scripts touch `lumberjack:running` with the keys of a solve.
@@ -29,13 +34,18 @@ use redis::aio::{ConnectionManager, ConnectionManagerConfig, PubSub};
 use redis::streams::{StreamId, StreamRangeReply};
 use redis::Script;
 
-use crate::service::registry::{Event, Record, SentAdvisory};
+use lumberjack_core::model::{PlannedKind, PlannedOrder};
+use serde::{Deserialize, Serialize};
+
+use crate::service::registry::{AircraftPlan, Event, Plan, Record, SentAdvisory};
 use crate::wire::{DoneDto, DoneReason};
 
 /// Channel of "a solve's log grew" (payload: the id).
 pub const EVENTS_CHANNEL: &str = "lumberjack:events";
 /// Channel of "a solve was cancelled" (payload: the id).
 pub const CANCEL_CHANNEL: &str = "lumberjack:cancel";
+/// Channel of "a solve was superseded" (payload: `OLD NEW`, the two ids).
+pub const SUPERSEDE_CHANNEL: &str = "lumberjack:supersede";
 const RUNNING: &str = "lumberjack:running";
 
 /// Longest wait for one command: past it the store counts as unreachable.
@@ -66,12 +76,14 @@ impl From<redis::RedisError> for StoreError {
 }
 
 /// What an append left in the store.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Appended {
     /// Entries of the solve's stream.
     pub entries: usize,
     /// A `DELETE` asked for the solve to stop.
     pub cancel_requested: bool,
+    /// A request superseded the solve: its id.
+    pub superseded_by: Option<String>,
 }
 
 /// What the store keeps of a solve's request.
@@ -81,6 +93,8 @@ pub struct Meta {
     pub arrived_unix_ms: u64,
     pub deadline_s: f64,
     pub request_id: String,
+    /// The request that superseded the solve, if one did.
+    pub superseded_by: Option<String>,
 }
 
 /// Keys of one solve.
@@ -112,21 +126,24 @@ return 1
 ";
 
 /// KEYS: lease, events, meta, running, cancel. ARGV: owner, lease ms, index of the first
-/// event given, keep ms, id, 1 if the last event given is `done`, then 6 fields per event.
-/// Returns {code, entries, cancel}: code 0 ok, -1 lease lost, -2 entries lost, -3 gone.
+/// event given, keep ms, id, 1 if the last event given is `done`, the plan of the last
+/// advisory given (JSON, empty if none), then 6 fields per event.
+/// Returns {code, entries, cancel, superseded_by}: code 0 ok, -1 lease lost, -2 entries
+/// lost, -3 gone; superseded_by empty if not.
 const APPEND: &str = r"
 local lease = redis.call('GET', KEYS[1])
-if lease and lease ~= ARGV[1] then return {-1, 0, 0} end
-if redis.call('EXISTS', KEYS[3]) == 0 then return {-3, 0, 0} end
+if lease and lease ~= ARGV[1] then return {-1, 0, 0, ''} end
+if redis.call('EXISTS', KEYS[3]) == 0 then return {-3, 0, 0, ''} end
 local n = redis.call('XLEN', KEYS[2])
 local start = tonumber(ARGV[3])
-local count = (#ARGV - 6) / 6
-if n < start then return {-2, n, 0} end
-if n > start + count then return {-1, n, 0} end
+local count = (#ARGV - 7) / 6
+if n < start then return {-2, n, 0, ''} end
+if n > start + count then return {-1, n, 0, ''} end
+if ARGV[7] ~= '' then redis.call('HSET', KEYS[3], 'plan', ARGV[7]) end
 for i = 0, count - 1 do
   local idx = start + i
   if idx >= n then
-    local b = 7 + 6 * i
+    local b = 8 + 6 * i
     redis.call('XADD', KEYS[2], (idx + 1) .. '-0', 'k', ARGV[b], 's', ARGV[b + 1],
                'f', ARGV[b + 2], 'c', ARGV[b + 3], 'o', ARGV[b + 4], 'd', ARGV[b + 5])
     n = idx + 1
@@ -141,7 +158,8 @@ else
   redis.call('SET', KEYS[1], ARGV[1], 'PX', ARGV[2])
 end
 if count > 0 then redis.call('PUBLISH', 'lumberjack:events', ARGV[5]) end
-return {0, n, redis.call('EXISTS', KEYS[5])}
+local by = redis.call('HGET', KEYS[3], 'superseded_by') or ''
+return {0, n, redis.call('EXISTS', KEYS[5]), by}
 ";
 
 /// KEYS: lease, meta, running. ARGV: owner, lease ms, id. 1 if the lease is ours now: only
@@ -169,6 +187,14 @@ redis.call('PUBLISH', 'lumberjack:cancel', ARGV[1])
 return 1
 ";
 
+/// KEYS: meta. ARGV: old id, new id. 0 if the old solve is unknown.
+const SUPERSEDE: &str = r"
+if redis.call('EXISTS', KEYS[1]) == 0 then return 0 end
+redis.call('HSET', KEYS[1], 'superseded_by', ARGV[2])
+redis.call('PUBLISH', 'lumberjack:supersede', ARGV[1] .. ' ' .. ARGV[2])
+return 1
+";
+
 /// The connection to the store and its scripts. Cheap to share; reconnects by itself.
 pub struct RedisLog {
     /// None: the URL was refused (a hand-built config); the store is then never reachable.
@@ -180,6 +206,7 @@ pub struct RedisLog {
     claim: Script,
     release: Script,
     cancel: Script,
+    supersede: Script,
 }
 
 impl std::fmt::Debug for RedisLog {
@@ -203,6 +230,7 @@ impl RedisLog {
             claim: Script::new(CLAIM),
             release: Script::new(RELEASE),
             cancel: Script::new(CANCEL),
+            supersede: Script::new(SUPERSEDE),
         }
     }
 
@@ -270,12 +298,13 @@ impl RedisLog {
         .await
     }
 
-    /// A subscription to [`EVENTS_CHANNEL`] and [`CANCEL_CHANNEL`].
+    /// A subscription to [`EVENTS_CHANNEL`], [`CANCEL_CHANNEL`] and [`SUPERSEDE_CHANNEL`].
     pub async fn subscribe(&self) -> Result<PubSub, StoreError> {
         let mut ps = tokio::time::timeout(COMMAND_TIMEOUT, self.client()?.get_async_pubsub())
             .await
             .map_err(|_| StoreError::Unreachable("subscribing timed out".into()))??;
-        ps.subscribe(&[EVENTS_CHANNEL, CANCEL_CHANNEL]).await?;
+        ps.subscribe(&[EVENTS_CHANNEL, CANCEL_CHANNEL, SUPERSEDE_CHANNEL])
+            .await?;
         Ok(ps)
     }
 
@@ -308,7 +337,8 @@ impl RedisLog {
 
     /// Appends `events` (event `start` of the log first; `done` after them if given) under
     /// `owner`'s lease, renewing it (or dropping it, with `done`). With no events and no
-    /// `done`, only renews the lease.
+    /// `done`, only renews the lease. The plan of the last advisory among `events` (if it
+    /// has one) becomes the solve's plan in the store.
     #[allow(clippy::too_many_arguments)]
     pub async fn append(
         &self,
@@ -332,7 +362,8 @@ impl RedisLog {
             .arg(start)
             .arg(ms(keep))
             .arg(id)
-            .arg(if done.is_some() { "1" } else { "0" });
+            .arg(if done.is_some() { "1" } else { "0" })
+            .arg(latest_plan_json(events));
         for e in events {
             for field in encode_event(e) {
                 inv.arg(field);
@@ -343,15 +374,22 @@ impl RedisLog {
                 inv.arg(field);
             }
         }
-        let reply: Vec<i64> = self
+        // Integers come back as their decimal text, with the id beside them.
+        let reply: Vec<String> = self
             .run(|mut c| async move { inv.invoke_async(&mut c).await })
             .await?;
-        let field = |i: usize| reply.get(i).copied().unwrap_or(0);
+        let field = |i: usize| {
+            reply
+                .get(i)
+                .and_then(|f| f.parse::<i64>().ok())
+                .unwrap_or(0)
+        };
         let entries = usize::try_from(field(1)).unwrap_or(0);
         match field(0) {
             0 => Ok(Appended {
                 entries,
                 cancel_requested: field(2) == 1,
+                superseded_by: reply.get(3).filter(|by| !by.is_empty()).cloned(),
             }),
             -1 => Err(StoreError::LeaseLost),
             -2 => Err(StoreError::Lost { held: entries }),
@@ -394,6 +432,35 @@ impl RedisLog {
         Ok(known == 1)
     }
 
+    /// Records that `new_id` supersedes `old_id` and tells its owner; false if the store does
+    /// not know `old_id`.
+    pub async fn supersede(&self, old_id: &str, new_id: &str) -> Result<bool, StoreError> {
+        let k = Keys::of(old_id);
+        let mut inv = self.supersede.prepare_invoke();
+        inv.key(&k.meta);
+        inv.arg(old_id).arg(new_id);
+        let known: i64 = self
+            .run(|mut c| async move { inv.invoke_async(&mut c).await })
+            .await?;
+        Ok(known == 1)
+    }
+
+    /// The plan of the last advisory the store holds of `id` (none before the first, or
+    /// when unreadable: a superseding solve then starts from nothing).
+    pub async fn plan(&self, id: &str) -> Result<Option<Plan>, StoreError> {
+        let key = Keys::of(id).meta;
+        let json: Option<String> = self
+            .run(|mut c| async move {
+                redis::cmd("HGET")
+                    .arg(key)
+                    .arg("plan")
+                    .query_async(&mut c)
+                    .await
+            })
+            .await?;
+        Ok(json.and_then(|j| decode_plan(&j)))
+    }
+
     /// The solves not done yet, with their deadlines (Unix ms).
     pub async fn running(&self) -> Result<Vec<(String, f64)>, StoreError> {
         self.run(|mut c| async move {
@@ -411,8 +478,14 @@ impl RedisLog {
     /// What the store keeps of `id`'s request, if it knows `id`.
     pub async fn meta(&self, id: &str) -> Result<Option<Meta>, StoreError> {
         let key = Keys::of(id).meta;
-        type Fields = (Option<Vec<u8>>, Option<u64>, Option<f64>, Option<String>);
-        let (body, arrived, deadline_s, request_id): Fields = self
+        type Fields = (
+            Option<Vec<u8>>,
+            Option<u64>,
+            Option<f64>,
+            Option<String>,
+            Option<String>,
+        );
+        let (body, arrived, deadline_s, request_id, superseded_by): Fields = self
             .run(|mut c| async move {
                 redis::cmd("HMGET")
                     .arg(key)
@@ -420,6 +493,7 @@ impl RedisLog {
                     .arg("arrived_ms")
                     .arg("deadline_s")
                     .arg("request_id")
+                    .arg("superseded_by")
                     .query_async(&mut c)
                     .await
             })
@@ -430,6 +504,7 @@ impl RedisLog {
                 arrived_unix_ms,
                 deadline_s,
                 request_id: request_id.unwrap_or_else(|| "-".into()),
+                superseded_by,
             }),
             _ => None,
         })
@@ -454,6 +529,108 @@ impl RedisLog {
 
 fn ms(d: Duration) -> u64 {
     u64::try_from(d.as_millis()).unwrap_or(u64::MAX).max(1)
+}
+
+/// A plan as the store keeps it: the core's types carry no serde.
+#[derive(Debug, Serialize, Deserialize)]
+struct StoredAircraft {
+    callsign: String,
+    route_len: usize,
+    orders: Vec<StoredOrder>,
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+struct StoredOrder {
+    t_s: f64,
+    #[serde(flatten)]
+    kind: StoredKind,
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+enum StoredKind {
+    Turn { turn_deg: f64 },
+    Speed { speed_kt: f64 },
+    TurnAndSpeed { turn_deg: f64, speed_kt: f64 },
+    Direct { to: u8, speed_kt: f64 },
+}
+
+impl From<PlannedKind> for StoredKind {
+    fn from(k: PlannedKind) -> Self {
+        match k {
+            PlannedKind::Turn { turn_deg } => Self::Turn { turn_deg },
+            PlannedKind::Speed { speed_kt } => Self::Speed { speed_kt },
+            PlannedKind::TurnAndSpeed { turn_deg, speed_kt } => {
+                Self::TurnAndSpeed { turn_deg, speed_kt }
+            }
+            PlannedKind::Direct { to, speed_kt } => Self::Direct { to, speed_kt },
+        }
+    }
+}
+
+impl From<StoredKind> for PlannedKind {
+    fn from(k: StoredKind) -> Self {
+        match k {
+            StoredKind::Turn { turn_deg } => Self::Turn { turn_deg },
+            StoredKind::Speed { speed_kt } => Self::Speed { speed_kt },
+            StoredKind::TurnAndSpeed { turn_deg, speed_kt } => {
+                Self::TurnAndSpeed { turn_deg, speed_kt }
+            }
+            StoredKind::Direct { to, speed_kt } => Self::Direct { to, speed_kt },
+        }
+    }
+}
+
+fn encode_plan(plan: &Plan) -> String {
+    let stored: Vec<StoredAircraft> = plan
+        .iter()
+        .map(|a| StoredAircraft {
+            callsign: a.callsign.clone(),
+            route_len: a.route_len,
+            orders: a
+                .orders
+                .iter()
+                .map(|o| StoredOrder {
+                    t_s: o.t_s,
+                    kind: o.kind.into(),
+                })
+                .collect(),
+        })
+        .collect();
+    serde_json::to_string(&stored).unwrap_or_default()
+}
+
+fn decode_plan(json: &str) -> Option<Plan> {
+    let stored: Vec<StoredAircraft> = serde_json::from_str(json).ok()?;
+    Some(
+        stored
+            .into_iter()
+            .map(|a| AircraftPlan {
+                callsign: a.callsign,
+                route_len: a.route_len,
+                orders: a
+                    .orders
+                    .into_iter()
+                    .map(|o| PlannedOrder {
+                        t_s: o.t_s,
+                        kind: o.kind.into(),
+                    })
+                    .collect(),
+            })
+            .collect(),
+    )
+}
+
+/// The plan of the last advisory among `events`, as JSON; empty if it has none.
+fn latest_plan_json(events: &[Event]) -> String {
+    events
+        .iter()
+        .rev()
+        .find_map(|e| match e {
+            Event::Advisory(a) => Some(a.plan.as_deref().map(encode_plan).unwrap_or_default()),
+            _ => None,
+        })
+        .unwrap_or_default()
 }
 
 /// The six fields of an event's entry: kind, seq, extra fuel, cost, proven, JSON.
@@ -526,6 +703,15 @@ fn separated_of(json: &str) -> bool {
     serde_json::from_str::<Flag>(json).map_or(true, |f| f.separated)
 }
 
+/// The `superseded_by` of a stored `done`'s JSON.
+fn superseded_by_of(json: &str) -> Option<String> {
+    #[derive(serde::Deserialize)]
+    struct By {
+        superseded_by: Option<String>,
+    }
+    serde_json::from_str::<By>(json).ok()?.superseded_by
+}
+
 /// An entry's fields back to a record.
 fn decode_fields(
     id: &str,
@@ -557,7 +743,7 @@ fn decode_fields(
                 .copied()
                 .find(|r| r.as_str() == c)
                 .ok_or_else(|| bad("reason"))?,
-            superseded_by: None,
+            superseded_by: superseded_by_of(&json),
         }),
         _ => return Err(bad("kind")),
     })
@@ -599,13 +785,66 @@ mod tests {
                 reason: *reason,
                 elapsed_ms: 1234,
                 advisories: 9,
-                superseded_by: None,
+                superseded_by: (*reason == DoneReason::Superseded).then(|| "new".into()),
             };
             match roundtrip(encode_done(&d)) {
                 Record::Done(e) => assert_eq!(e, d),
                 other => panic!("{other:?}"),
             }
         }
+    }
+
+    /// A plan written with an advisory reads back as it was (a superseding request on
+    /// another replica carries it over).
+    #[test]
+    fn plans_survive_the_store() {
+        let order = |t_s, kind| PlannedOrder { t_s, kind };
+        let plan = vec![AircraftPlan {
+            callsign: "AFR123".into(),
+            route_len: 2,
+            orders: vec![
+                order(30.0, PlannedKind::Turn { turn_deg: -20.0 }),
+                order(40.0, PlannedKind::Speed { speed_kt: 440.0 }),
+                order(
+                    50.0,
+                    PlannedKind::TurnAndSpeed {
+                        turn_deg: 10.0,
+                        speed_kt: 450.0,
+                    },
+                ),
+                order(
+                    90.0,
+                    PlannedKind::Direct {
+                        to: 1,
+                        speed_kt: 460.0,
+                    },
+                ),
+            ],
+        }];
+        let advisory = |plan| {
+            Event::Advisory(Arc::new(SentAdvisory {
+                seq: 1,
+                separated: true,
+                extra_fuel_kg: 1.0,
+                cost_g: 1000,
+                proven_optimal: false,
+                json: "{}".into(),
+                plan,
+            }))
+        };
+        let events = [
+            advisory(None),
+            advisory(Some(Arc::new(plan.clone()))),
+            Event::Progress("{}".into()),
+        ];
+        assert_eq!(decode_plan(&latest_plan_json(&events)), Some(plan));
+        assert_eq!(
+            latest_plan_json(&events[..1]),
+            "",
+            "an advisory without a plan"
+        );
+        assert_eq!(latest_plan_json(&events[2..]), "", "no advisory");
+        assert_eq!(decode_plan("not json"), None);
     }
 
     #[test]

@@ -20,6 +20,12 @@
 //! - **Cancel.** A `DELETE` of a solve run elsewhere sets its cancel key and publishes on
 //!   `lumberjack:cancel`; the owner stops it at once (and, should the message be lost, at its
 //!   next renewal).
+//! - **Supersede.** A request superseding a solve, on any replica, reads the solve's plan from
+//!   the store (the journal writes the plan of each advisory with it), records the new id in
+//!   the store and publishes on `lumberjack:supersede`: the owner ends the solve with `done`
+//!   reason `superseded` (at once, or at its next renewal should the message be lost; a
+//!   replica taking an orphan over ends it so too), the `done` reaches every mirror through
+//!   the store, and a `GET` anywhere shows `superseded_by`.
 //! - **Hand-over.** On SIGTERM each owned solve stops its driver, writes what it has, gives
 //!   its lease up and becomes a mirror here: another replica takes it over within a scan, and
 //!   the streams of this replica's clients go on from the store until `done`.
@@ -38,12 +44,14 @@ use lumberjack_core::model::Limits;
 use tokio::sync::{watch, Notify};
 use tokio::task::JoinHandle;
 
-use super::redis_log::{Appended, Meta, RedisLog, StoreError, CANCEL_CHANNEL, EVENTS_CHANNEL};
+use super::redis_log::{
+    Appended, Meta, RedisLog, StoreError, CANCEL_CHANNEL, EVENTS_CHANNEL, SUPERSEDE_CHANNEL,
+};
 use crate::service::config::Config;
 use crate::service::metrics::{CancelCause, Metrics};
 use crate::service::pool::{Job, Launcher};
 use crate::service::registry::{Event, Gate, Record, Registry, Solve};
-use crate::wire::{self, DoneReason};
+use crate::wire::{self, DoneDto, DoneReason};
 
 /// A lease lives this long unless renewed: how long a dead replica's solves wait.
 pub const LEASE: Duration = Duration::from_millis(2000);
@@ -180,6 +188,7 @@ impl Store {
             arrived_unix_ms,
             deadline_s: solve.deadline_s,
             request_id: request_id.to_string(),
+            superseded_by: None,
         };
         let deadline_unix_ms = arrived_unix_ms + ms(solve.deadline - solve.arrived);
         self.log
@@ -276,6 +285,9 @@ impl Store {
                     a.entries
                 };
                 solve.mark_durable(*durable, sent_done);
+                if let Some(new_id) = &a.superseded_by {
+                    self.supersede_here(solve, new_id);
+                }
                 if a.cancel_requested && solve.cancel(CancelCause::Delete) {
                     self.metrics.cancelled(CancelCause::Delete);
                     tracing::info!(conflict_id = %id, "solve cancelled through the store");
@@ -437,6 +449,9 @@ impl Store {
             return Ok(None);
         };
         let solve = Arc::new(Self::solve_of(id, &meta));
+        if let Some(new_id) = &meta.superseded_by {
+            solve.set_superseded_by(new_id);
+        }
         for r in self.log.read_from(id, 0).await? {
             solve.apply(r);
         }
@@ -446,6 +461,52 @@ impl Store {
             self.follow(Arc::clone(&kept));
         }
         Ok(Some(kept))
+    }
+
+    /// The solve `id` for a request that supersedes it: [`Store::find`], with the plan of its
+    /// last advisory as the store holds it when another replica runs it (this replica's own
+    /// plan is the freshest when it runs it).
+    pub async fn find_superseded(
+        self: &Arc<Self>,
+        id: &str,
+    ) -> Result<Option<Arc<Solve>>, StoreError> {
+        let Some(solve) = self.find(id).await? else {
+            return Ok(None);
+        };
+        if !self.runs_here(id) && solve.best_plan().is_none() {
+            let plan = self.log.plan(id).await?;
+            tracing::info!(
+                conflict_id = %id,
+                aircraft = plan.as_ref().map_or(0, Vec::len),
+                "superseded plan read from the event store"
+            );
+            solve.set_best_plan(plan.map(Arc::new));
+        }
+        Ok(Some(solve))
+    }
+
+    /// Ends `old` because `new_id` supersedes it, wherever it runs: recorded in the store
+    /// (which tells its owner), and ended here if it runs here. A mirror only records the
+    /// new id: its `done` comes from the store. Returns the `done` if this call ended it.
+    pub async fn supersede(&self, old: &Solve, new_id: &str, metrics: &Metrics) -> Option<DoneDto> {
+        if let Err(e) = self.log.supersede(&old.id, new_id).await {
+            tracing::warn!(conflict_id = %old.id, superseded_by = %new_id, error = %e,
+                "supersede not recorded in the event store");
+        }
+        if self.runs_here(&old.id) {
+            old.supersede(new_id, metrics)
+        } else {
+            old.set_superseded_by(new_id);
+            None
+        }
+    }
+
+    /// Ends a solve run here because `new_id` superseded it (told through the store).
+    fn supersede_here(&self, solve: &Solve, new_id: &str) {
+        if let Some(done) = solve.supersede(new_id, &self.metrics) {
+            tracing::info!(conflict_id = %solve.id, superseded_by = %new_id,
+                advisories = done.advisories, "solve done: superseded through the store");
+        }
     }
 
     /// Asks whoever runs `id` to stop it; false when the store does not know `id`.
@@ -500,6 +561,16 @@ impl Store {
                             }
                         }
                         CANCEL_CHANNEL if self.runs_here(&id) => self.cancel_here(&id),
+                        SUPERSEDE_CHANNEL => {
+                            let Some((old_id, new_id)) = id.split_once(' ') else {
+                                continue;
+                            };
+                            if let Some(old) =
+                                self.registry.get(old_id).filter(|_| self.runs_here(old_id))
+                            {
+                                self.supersede_here(&old, new_id);
+                            }
+                        }
                         _ => {}
                     }
                 }
@@ -573,7 +644,9 @@ impl Store {
             self.own(solve, stored);
             return Ok(());
         }
-        if solve.cancel_cause().is_some() {
+        if let Some(new_id) = &meta.superseded_by {
+            self.supersede_here(&solve, new_id);
+        } else if solve.cancel_cause().is_some() {
             solve.finish(DoneReason::Cancelled, &self.metrics);
         } else if Instant::now() >= solve.deadline {
             solve.finish(DoneReason::Deadline, &self.metrics);
