@@ -625,6 +625,9 @@ components:
             its last advisory streamed, re-timed to this request (orders already
             due dropped as given), offered first as `carried_over` when still
             legal and separated.
+            With a shared event store (`--event-store`) the conflict may run on
+            any replica: the store keeps the plan of its last advisory and tells
+            the replica running it to end it.
         wind:
           description: |
             The wind over the conflict; absent: still air. One object is a uniform

@@ -32,13 +32,15 @@
 //! threshold never replaces it while the solve runs (so an equal cost never does).
 //!
 //! Why these defaults: measured on the 20-aircraft Roundabout over a 20 s stream (one
-//! search thread, the stream replayed with its timings stretched 1 to 10 times for a loaded
-//! machine), 1 kg alone streams 35 to 44 advisories: most of them in bursts of dozens within
-//! half a second, each a few kg better out of about 1,000 kg. A 5 % threshold alone streams
-//! 9 to 11, an interval of 1 s alone 7 to 9; both together stream 5 to 7, and what a
-//! controller reading the stream at a random moment would see is on average 30 kg more than
-//! the best found by then (15 kg for 5 % alone, 0 for everything), the last advisory being
-//! the best found either way. A 2 s interval saves one more advisory for 45 kg.
+//! search thread; the improvements the solve finds replayed against each policy, with their
+//! timings stretched 1 to 10 times for a loaded machine), 1 kg alone streams 35 to 44
+//! advisories, most of them in bursts of dozens within half a second, each a few kg better
+//! out of about 1,000 kg. A 5 % threshold alone streams 9 to 11, an interval of 1 s alone 7
+//! to 9, both together 5 to 7; what a controller reading the stream at a random moment sees
+//! is then on average 30 kg more than the best found by then (16 kg for 5 % alone, 19 kg
+//! for 1 s alone), and the last advisory is the best found whatever the policy. A 2 s
+//! interval saves one more advisory for 46 kg; 2 % streams up to 8. Measured on the service
+//! (`tests/stability.rs`): 35 advisories with 1 kg alone, 6 or 7 with the defaults.
 //!
 //! Finished solves are kept for `--retain-s` and at most [`MAX_FINISHED`] of them, then
 //! forgotten by [`Registry::sweep`]. This module does not start threads or tasks, does not
