@@ -26,6 +26,8 @@
 //!   cancellation set the flag the driver polls every 1024 steps), so the extra CPU is
 //!   bounded; `lumberjack_solves_running` counts threads, not permits, so it shows it, and a
 //!   thread still running 5 s after its `done` is logged as an error.
+//! - **The hold timer** (a tokio task per solve) sends a held advisory when the stream
+//!   policy's interval since the last one sent is over (the policy is the registry's).
 //!
 //! This module does not know HTTP.
 
