@@ -2,8 +2,8 @@
 # lumberjack in closed loop with BlueSky (issue 12): BlueSky flies, detects, and lumberjack
 # resolves; every figure comes from BlueSky's own states (clients/bluesky/README.md).
 #
-#   scripts/closed-loop.sh                 # the CI part: five scenarios, 8 to 15 minutes on 2 busy cores
-#   scripts/closed-loop.sh --full          # also the seeded 30-aircraft sector hour (about 15 more minutes)
+#   scripts/closed-loop.sh                 # the CI part: five scenarios, about 10 minutes on 2 busy cores
+#   scripts/closed-loop.sh --full          # also the seeded 30-aircraft sector hour with wind (about 40 more minutes)
 #   scripts/closed-loop.sh --demo          # the crossing alone, with lumberjack, every order printed
 #   scripts/closed-loop.sh crossing head-on   # some scenarios (clients/bluesky/scenarios/NAME.scn)
 #
@@ -15,14 +15,17 @@
 # into docs/closed-loop.md (between its markers) and the per-run JSON into
 # target/closed-loop/results/.
 #
-# Exits 1 when a lumberjack run loses separation (closer than 5 NM while within 1,000 ft) or
-# receives an order timed before its advisory's emission + reaction_s. That is enforced once
-# the service speaks API v2 (state_time, reaction_s: detected from the server, or
-# LUMBERJACK_CLOSED_LOOP_API=v2); against API v1, which promises neither, the figures are
-# written and reported but do not fail (LUMBERJACK_CLOSED_LOOP_STRICT=on to enforce anyway).
+# Exits 1 when a lumberjack run loses separation (closer than 5 NM while within 1,000 ft),
+# receives an order timed before its advisory's emission + reaction_s, has a request fail or
+# an aircraft never reach its exit. That is enforced against every service that promises
+# orders reaction_s ahead: API v2 (state_time, `at`, `assumptions`) or the v1 that takes
+# reaction_s, execution_delay_s and bank_deg (detected from the server, or
+# LUMBERJACK_CLOSED_LOOP_API=v2|v1+execution); against a plain v1 the figures are written and
+# reported but do not fail (LUMBERJACK_CLOSED_LOOP_STRICT=on to enforce anyway). The
+# requests assume reaction 10 s, execution delay 10 s, bank 25 degrees (BlueSky's own).
 #
 # Environment: LUMBERJACK_CLOSED_LOOP_DEADLINE_S (2), LUMBERJACK_CLOSED_LOOP_LATE_S (10),
-# LUMBERJACK_CLOSED_LOOP_API (auto|v1|v2), LUMBERJACK_CLOSED_LOOP_STRICT (auto|on|off),
+# LUMBERJACK_CLOSED_LOOP_API (auto|v1|v1+execution|v2), LUMBERJACK_CLOSED_LOOP_STRICT (auto|on|off),
 # LUMBERJACK_CLOSED_LOOP_TURNS (true: a turn's heading_deg made true with the plan's own
 # breakpoints; absolute: heading_deg as it is),
 # LUMBERJACK_BIN (target/release/lumberjack).

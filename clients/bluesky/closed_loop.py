@@ -20,8 +20,8 @@ BlueSky's every step) until it comes within 2 NM of its exit, or passes it withi
 where it is deleted.
 
 `table` exits 1 when a lumberjack run lost separation or received an order in the past
-(`--strict on`; `auto`, the default, enforces it only for runs against API v2, the first
-that promises orders in the future).
+(`--strict on`; `auto`, the default, enforces it for runs against a service that promises
+orders in the future: API v2, or v1 taking reaction_s).
 """
 
 import argparse
@@ -40,6 +40,9 @@ VSEP_FT = 1000.0
 EXIT_NM = 2.0
 EXIT_ABEAM_NM = 10.0
 FUEL_DT_S = 1.0
+# The APIs that promise every order reaction_s after its advisory: the runs against them fail
+# the table on a loss or an order in the past (v1 without the execution fields does not).
+PROMISING_APIS = ("v2", "v1+execution")
 
 
 def count_aircraft(scn):
@@ -245,7 +248,8 @@ def fly(bs, plugin, scn, method, late_s, args):
     }
     if method == "lumberjack":
         result["lumberjack"] = {k: stats[k] for k in ("orders_in_past", "orders_checked", "advisories",
-                                                       "best_effort", "errors", "requests", "orders")}
+                                                       "best_effort", "errors", "wire_errors", "requests",
+                                                       "orders")}
         lead = stats["min_lead_s"]
         result["lumberjack"]["min_lead_s"] = None if math.isinf(lead) else round(lead, 3)
         result["lumberjack"]["failed_requests"] = sum(1 for q in stats["requests"] if q["status"] != 200)
@@ -288,7 +292,7 @@ def row_label(r):
 def fails(r):
     lj = r.get("lumberjack", {})
     return (len(r["losses"]) > 0 or lj.get("orders_in_past", 0) > 0 or lj.get("failed_requests", 0) > 0
-            or r["not_exited"])
+            or lj.get("wire_errors", 0) > 0 or r["not_exited"])
 
 
 def table(args):
@@ -330,7 +334,7 @@ def table(args):
         lines.append(f"| {r['scenario']} ({r['aircraft']}) | {row_label(r)} | {loss_txt} | {mins} | {extra(r, 'fuel_kg')} | {extra(r, 'fuel_bluesky_kg')} | "
                      f"{mean:.1f} / {max(per, default=0)}{unit} | {past} | {reqs} |")
         if r["method"] == "lumberjack" and fails(r):
-            strict = args.strict == "on" or (args.strict == "auto" and r["api"] == "v2")
+            strict = args.strict == "on" or (args.strict == "auto" and r["api"] in PROMISING_APIS)
             (strict_failures if strict else report_failures).append(f"{r['scenario']} {row_label(r)}")
     apis = sorted({r["api"] for r in results if r["api"]})
     text = "\n".join(lines) + "\n"
@@ -359,7 +363,8 @@ def main():
     r.add_argument("--runs", default="lumberjack:0,lumberjack:10,mvp,none",
                    help="comma-separated METHOD[:LATE_S], METHOD one of lumberjack, mvp, none")
     r.add_argument("--url", default="http://127.0.0.1:8080")
-    r.add_argument("--api", choices=["auto", "v1", "v2"], default="auto")
+    r.add_argument("--api", choices=["auto", "v1", "v1+execution", "v2"], default="auto",
+                   help="auto: detected; v1+execution: v1 that takes reaction_s, execution_delay_s, bank_deg")
     r.add_argument("--deadline-s", type=float, default=2.0)
     r.add_argument("--turns", choices=["true", "absolute"], default="true",
                    help="a turn's heading_deg converted to true with the plan's breakpoints, or as it is")

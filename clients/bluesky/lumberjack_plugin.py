@@ -60,7 +60,6 @@ MAX_REQUEST_AIRCRAFT = 24  # the service's default --max-aircraft  # exit given 
 # The emission time of an event is taken when the client receives it, so a loopback delivery
 # delay is allowed before an order counts as arrived in the past.
 DELIVERY_S = 0.25
-NEW_FIELDS = ("state_time", "reaction_s", "execution_delay_s", "bank_deg", "min_improvement_kg")
 
 
 def init_plugin():
@@ -76,6 +75,14 @@ def utc_rfc3339(wall_s):
     return t.isoformat(timespec="milliseconds").replace("+00:00", "Z")
 
 
+def true_bearing_deg(p0, p1):
+    """The initial great-circle bearing from one breakpoint (lat_deg, lon_deg) to another."""
+    lat0, lat1 = math.radians(p0["lat_deg"]), math.radians(p1["lat_deg"])
+    dlon = math.radians(p1["lon_deg"] - p0["lon_deg"])
+    return math.degrees(math.atan2(math.sin(dlon) * math.cos(lat1),
+                                   math.cos(lat0) * math.sin(lat1) - math.sin(lat0) * math.cos(lat1) * math.cos(dlon)))
+
+
 def parse_rfc3339(text):
     return datetime.datetime.fromisoformat(text.replace("Z", "+00:00")).timestamp()
 
@@ -87,35 +94,48 @@ class Service:
         parts = urllib.parse.urlsplit(url)
         self.host, self.port = parts.hostname, parts.port or 80
         self.timeout_s = timeout_s
-        self.api = self.detect() if api == "auto" else api
+        if api == "auto":
+            self.api, self.execution = self.detect()
+        else:
+            self.api, self.execution = api.split("+")[0], api != "v1"
+
+    @property
+    def label(self):
+        """The API as the results name it: v2, v1+execution or v1."""
+        return "v1+execution" if self.api == "v1" and self.execution else self.api
 
     def connect(self):
         return http.client.HTTPConnection(self.host, self.port, timeout=self.timeout_s)
 
-    def detect(self):
-        """v2 when the service serves an OpenAPI document naming `state_time`, or when a
-        request that cannot start a solve (no aircraft) is refused for its aircraft only,
-        not for the new fields; else v1 (today's API)."""
+    def refused_only_for_aircraft(self, probe):
+        """Whether a request with no aircraft is refused (422) for its aircraft alone: the
+        service knows every other field of `probe`."""
         conn = self.connect()
         try:
-            conn.request("GET", "/openapi.yaml")
+            conn.request("POST", "/v1/conflicts", json.dumps(dict(probe, aircraft=[])),
+                         {"Content-Type": "application/json"})
             resp = conn.getresponse()
             body = resp.read().decode("utf-8", "replace")
-            if resp.status == 200 and "state_time" in body:
-                return "v2"
-            probe = {"state_time": utc_rfc3339(time.time()), "reaction_s": 10, "execution_delay_s": 10,
-                     "bank_deg": 25, "min_improvement_kg": 1, "aircraft": []}
-            conn.request("POST", "/v1/conflicts", json.dumps(probe), {"Content-Type": "application/json"})
-            resp = conn.getresponse()
-            body = resp.read().decode("utf-8", "replace")
-            try:
-                pointers = [e.get("pointer", "") for e in json.loads(body).get("errors", [])]
-            except ValueError:
-                pointers = []
-            unknown = any(p.lstrip("/") in NEW_FIELDS for p in pointers)
-            return "v1" if unknown or resp.status != 422 else "v2"
         finally:
             conn.close()
+        try:
+            pointers = [e.get("pointer", "") for e in json.loads(body).get("errors", [])]
+        except (ValueError, AttributeError):
+            return False
+        return resp.status == 422 and pointers == ["/aircraft"]
+
+    def detect(self):
+        """(api, execution). API v2 (issue 12's wire: `state_time` accepted, orders with `at`,
+        advisories with `assumptions`) when a request with no aircraft but every v2 field is
+        refused at `/aircraft` only. Else v1; `execution` says whether it takes the execution
+        fields all the same (`reaction_s`, `execution_delay_s`, `bank_deg`, and `supersedes`
+        with them: the v1 of issue 12's first steps, which already promises every order
+        `reaction_s` after its advisory, times counted from the request's arrival), tried the
+        same way without `state_time`."""
+        fields = {"reaction_s": 10, "execution_delay_s": 10, "bank_deg": 25}
+        if self.refused_only_for_aircraft(dict(fields, state_time=utc_rfc3339(time.time()))):
+            return "v2", True
+        return "v1", self.refused_only_for_aircraft(fields)
 
     def stream(self, request):
         """POSTs a request and reads its event stream to the end. Returns (status, id,
@@ -207,7 +227,7 @@ class LumberjackClient(core.Entity):
         self.next_check = 0.0
         self.cooldown = {}  # frozenset(cluster) -> sim time before which it is not re-requested
         self.stats = {"requests": [], "orders": [], "orders_in_past": 0, "orders_checked": 0,
-                      "advisories": 0, "best_effort": 0, "errors": [], "min_lead_s": math.inf}
+                      "advisories": 0, "best_effort": 0, "errors": [], "wire_errors": 0, "min_lead_s": math.inf}
 
     def reset(self):
         super().reset()
@@ -219,14 +239,14 @@ class LumberjackClient(core.Entity):
         self.deadline_s = float(deadline_s)
         self.late_s = float(late_s)
         self.verbose = verbose
-        return self.service.api
+        return self.service.label
 
     @stack.command(name="LUMBERJACK")
     def lumberjack(self, url: "txt" = "", deadline_s: float = 2.0, late_s: float = 0.0, api: "txt" = "auto"):
         """LUMBERJACK url [deadline_s] [late_s] [api]: resolve BlueSky's conflicts with
         lumberjack at url (ASAS ON for the detection, RESO OFF); late_s delays every order."""
         if not url:
-            state = f"on, {self.service.host}:{self.service.port}, API {self.service.api}" if self.service else "off"
+            state = f"on, {self.service.host}:{self.service.port}, API {self.service.label}" if self.service else "off"
             return True, f"LUMBERJACK is {state}"
         if url.upper() == "OFF":
             self.service = None
@@ -427,18 +447,20 @@ class LumberjackClient(core.Entity):
         touched = [p for p in self.plans.values() if p.members & set(cluster)]
         old = max(touched, key=lambda p: len(p.members & set(cluster)), default=None)
         w0 = time.time()
-        if self.service.api == "v2":
-            body.update({"state_time": utc_rfc3339(w0), "reaction_s": self.reaction_s,
-                         "execution_delay_s": self.execution_delay_s, "bank_deg": self.bank_deg})
+        if self.service.execution:
+            body.update({"reaction_s": self.reaction_s, "execution_delay_s": self.execution_delay_s,
+                         "bank_deg": self.bank_deg})
             if old is not None:
                 body["supersedes"] = old.id
+        if self.service.api == "v2":
+            body["state_time"] = utc_rfc3339(w0)
             w0 = parse_rfc3339(body["state_time"])
         status, cid, events, err = self.service.stream(body)
         if status in (404, 409, 422) and "supersedes" in body and "supersedes" in err:
             del body["supersedes"]
             status, cid, events, err = self.service.stream(body)
         record = {"t_sim": now, "aircraft": cluster, "pairs": pairs, "status": status, "id": cid,
-                  "supersedes": body.get("supersedes"), "api": self.service.api,
+                  "supersedes": body.get("supersedes"), "api": self.service.label,
                   "solve_wall_s": round(time.time() - w0, 3)}
         self.stats["requests"].append(record)
         if status != 200:
@@ -478,20 +500,29 @@ class LumberjackClient(core.Entity):
 
     def check_times(self, adv, emit_s, state_time, w0):
         """Counts the orders of one advisory event timed before its emission + reaction_s;
-        with API v2 also checks that `at` is `state_time` + `t_s`."""
+        with API v2 also checks its wire: `assumptions` on the advisory, `at` on every order,
+        `at` = `state_time` + `t_s`."""
+        if self.service.api == "v2" and "assumptions" not in adv:
+            self.wire_error(f"advisory {adv.get('seq')} has no assumptions (API v2)")
         for a in adv["aircraft"]:
             for o in a["orders"]:
                 self.stats["orders_checked"] += 1
                 t_s = o["t_s"]
+                if self.service.api == "v2" and "at" not in o:
+                    self.wire_error(f"{a['callsign']} order {o['text']!r} has no `at` (API v2)")
                 if "at" in o and state_time:
                     at_s = parse_rfc3339(o["at"]) - w0
                     if abs(at_s - t_s) > 0.002:
-                        self.stats["errors"].append(f"{a['callsign']} order at {o['at']} is not state_time + {t_s} s")
+                        self.wire_error(f"{a['callsign']} order at {o['at']} is not state_time + {t_s} s")
                     t_s = at_s
                 lead_s = t_s - emit_s - self.reaction_s
                 self.stats["min_lead_s"] = min(self.stats["min_lead_s"], lead_s)
                 if lead_s < -DELIVERY_S:
                     self.stats["orders_in_past"] += 1
+
+    def wire_error(self, text):
+        self.stats["wire_errors"] += 1
+        self.stats["errors"].append(text)
 
     # ------------------------------------------------------------------ orders as flown
     def activate(self, plan, adv, emit_s):
@@ -572,27 +603,24 @@ class LumberjackClient(core.Entity):
         return cmds
 
     def heading(self, plan, acid, order):
-        """The true heading to fly for a turn order. `true` (the default): the order's
-        `heading_deg` turned by the difference between the true bearing of the planned segment
-        that starts with the order (its breakpoints' lat/lon) and that segment's `track_deg`;
-        the service's headings are those of its local plane, whose north is not true north
-        away from its centre (README.md). `absolute`: `heading_deg` as it is."""
+        """The true heading to fly for a turn order. An advisory with `assumptions` (API v2)
+        gives true headings: `heading_deg` as it is. Without (v1), the service's headings are
+        those of its local plane, whose north is not true north away from its centre
+        (README.md): with `turns` `true` (the default) the order's `heading_deg` is turned by
+        the difference between the true bearing of the planned segment that starts with the
+        order (its breakpoints' lat/lon) and that segment's `track_deg`; `absolute` flies
+        `heading_deg` as it is."""
         heading = order.get("heading_deg")
-        if heading is None or self.turns != "true":
-            return heading
         adv = next((a for _, a in plan.advisories if a["seq"] == plan.current), None)
-        mine = adv and next((a for a in adv["aircraft"] if a["callsign"] == acid), None)
+        if heading is None or self.turns != "true" or adv is None or "assumptions" in adv:
+            return heading
+        mine = next((a for a in adv["aircraft"] if a["callsign"] == acid), None)
         pts = mine["trajectory"] if mine else []
         after = [k for k, p in enumerate(pts) if p["t_s"] >= order["t_s"] - 0.5]
         k = after[0] if after else len(pts) - 1
         if k + 1 >= len(pts) or "lat_deg" not in pts[k]:
             return heading
-        p0, p1 = pts[k], pts[k + 1]
-        lat0, lat1 = math.radians(p0["lat_deg"]), math.radians(p1["lat_deg"])
-        dlon = math.radians(p1["lon_deg"] - p0["lon_deg"])
-        bearing = math.degrees(math.atan2(math.sin(dlon) * math.cos(lat1),
-                                          math.cos(lat0) * math.sin(lat1) - math.sin(lat0) * math.cos(lat1) * math.cos(dlon)))
-        offset = (bearing - p0["track_deg"] + 180.0) % 360.0 - 180.0
+        offset = (true_bearing_deg(pts[k], pts[k + 1]) - pts[k]["track_deg"] + 180.0) % 360.0 - 180.0
         return heading + offset if abs(offset) < 5.0 else heading
 
     @staticmethod

@@ -119,8 +119,17 @@ def climb_crossing():
     return s
 
 
+# The sector hour's aircraft appear this far from the centre, 40 NM (about five minutes, BlueSky's
+# look-ahead) before they enter the 70 NM sector, as traffic handed over by the next sector is
+# known before it enters: created on the sector's edge, an aircraft could appear next to one
+# leaving there, a loss that no resolution can prevent.
+SECTOR_NM = 70.0
+APPEAR_NM = 110.0
+
+
 def sector_hour():
-    s = Scenario(f"A seeded sector hour (seed {SEED}): 30 aircraft through a 70 NM sector with wind 290/60 kt")
+    s = Scenario(f"A seeded sector hour (seed {SEED}): 30 aircraft through a 70 NM sector with wind 290/60 kt, "
+                 f"each appearing {APPEAR_NM - SECTOR_NM:.0f} NM before its entry")
     rng = random.Random(SEED)
     s.cmd(0, f"WIND {CENTRE[0]:.5f} {CENTRE[1]:.5f} 290 60")
     inner = {"ALPHA": (-15, 10), "BRAVO": (15, 10), "CHARL": (0, -15), "DELTA": (0, 0)}
@@ -130,8 +139,8 @@ def sector_hour():
     for k, t in enumerate(times):
         a_in = rng.uniform(0, 360)
         a_out = (a_in + 180 + rng.uniform(-60, 60)) % 360
-        start = (70 * math.sin(math.radians(a_in)), 70 * math.cos(math.radians(a_in)))
-        exit_ = (70 * math.sin(math.radians(a_out)), 70 * math.cos(math.radians(a_out)))
+        start = (APPEAR_NM * math.sin(math.radians(a_in)), APPEAR_NM * math.cos(math.radians(a_in)))
+        exit_ = (SECTOR_NM * math.sin(math.radians(a_out)), SECTOR_NM * math.cos(math.radians(a_out)))
         via = rng.choice(sorted(inner))
         route = [(via, *inner[via]), (f"SX{k + 1:02d}", *exit_)]
         s.aircraft(t, f"SEC{k + 1:02d}", rng.choice(types), start, route, rng.choice(levels),
