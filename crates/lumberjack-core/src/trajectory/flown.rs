@@ -418,6 +418,34 @@ mod tests {
         (worst, t_corner - first_off)
     }
 
+    /// A `DIRECT` flown as BlueSky flies it: from the order on, the heading turns at the
+    /// rate of `radius_nm` towards the bearing of the point (`dist_nm` ahead, `theta` off the
+    /// old heading), no anticipation; the plan flies the straight line to the point and on.
+    /// Returns the largest distance between the two at the same time, until the flight is
+    /// within 0.2 NM of the point.
+    fn worst_gap_homing(v_kt: f64, theta: f64, radius_nm: f64, dist_nm: f64) -> f64 {
+        let v = v_kt / 3600.0;
+        let dt = 0.05;
+        let (wx, wy) = (dist_nm * theta.cos(), dist_nm * theta.sin());
+        let (mut x, mut y, mut h) = (0.0f64, 0.0f64, 0.0f64);
+        let mut worst = 0.0f64;
+        for k in 1..200_000 {
+            if (wx - x).hypot(wy - y) < 0.2 {
+                break;
+            }
+            let off = ((wy - y).atan2(wx - x) - h + std::f64::consts::PI)
+                .rem_euclid(std::f64::consts::TAU)
+                - std::f64::consts::PI;
+            let step = v / radius_nm * dt;
+            h += off.clamp(-step, step);
+            x += v * dt * h.cos();
+            y += v * dt * h.sin();
+            let s = v * dt * f64::from(k);
+            worst = worst.max((s * theta.cos() - x).hypot(s * theta.sin() - y));
+        }
+        worst
+    }
+
     #[test]
     fn a_40_degree_turn_at_fl350_is_wide() {
         // 450 kt at 25 degrees of bank: a 6.3 NM radius, 35 s for 40 degrees.
@@ -469,6 +497,23 @@ mod tests {
             let bound = arc_deviation_nm(r, theta)
                 + delay_s / 3600.0 * 2.0 * v * (0.5 * theta).sin();
             prop_assert!(gap <= bound + 1e-6, "gap {gap} bound {bound}");
+        }
+
+        /// Against dense sampling: a `DIRECT` to a point beyond the turn (at least three
+        /// radii away), flown as a homing turn with no anticipation, stays within the
+        /// order's arc bound.
+        #[test]
+        fn directs_homing_on_their_point_stay_within_the_bound(
+            v in 250.0f64..520.0,
+            theta_deg in 1.0f64..90.0,
+            bank in 15.0f64..30.0,
+            radii in 3.0f64..10.0,
+        ) {
+            let theta = theta_deg.to_radians();
+            let r = turn_radius_nm(v, bank);
+            let gap = worst_gap_homing(v, theta, r, radii * r);
+            let bound = arc_deviation_nm(r, theta);
+            prop_assert!(gap <= bound + 1e-3, "gap {gap} bound {bound}");
         }
 
         /// Against dense sampling: a fly-by stays within its bound, and leaves the plan no
