@@ -283,7 +283,10 @@ class LumberjackClient(core.Entity):
         return None
 
     def off_plan(self, acid, now):
-        """How far (NM) an aircraft is from where its plan's current advisory has it now."""
+        """How far (NM) an aircraft is beyond the room its plan's current advisory keeps around
+        it now: its distance to where the breakpoints have it, less the segment's `buffer_nm`
+        (the arcs, fly-bys, late orders and speed changes the plan is separated for, which a
+        re-plan late in a conflict could only do worse than)."""
         plan = self.plan_of(acid)
         adv = None
         if plan is not None and plan.current is not None:
@@ -309,7 +312,7 @@ class LumberjackClient(core.Entity):
             lon = p0["lon_deg"] + d_nm * math.sin(math.radians(p0["track_deg"])) / (60.0 * math.cos(math.radians(lat)))
         dy = (bs.traf.lat[idx] - lat) * 60.0
         dx = (bs.traf.lon[idx] - lon) * 60.0 * math.cos(math.radians(lat))
-        return math.hypot(dx, dy)
+        return max(0.0, math.hypot(dx, dy) - float(p0.get("buffer_nm", 0.0)))
 
     def uncovered_cluster(self, now):
         pairs = sorted({tuple(sorted(pair)) for pair in bs.traf.cd.confpairs})
