@@ -142,6 +142,73 @@ impl LocalProjection {
     }
 }
 
+/// Directions at a point of the plane against true north there. The plane's `+y` is true
+/// north only at the projection's centre and along its meridian: elsewhere the meridians
+/// converge (0.8 degrees at 41 NM east of a centre at 47N), so a plane heading is not the
+/// true heading a controller gives. The projection is not conformal either (its scale across
+/// the radial lines is `c / sin c`, `c` the angular distance to the centre), so a direction
+/// is mapped through the projection's local frame rather than only rotated.
+impl LocalProjection {
+    /// The true heading, degrees in [0, 360), of the direction `plane_deg` (a heading of the
+    /// plane: 0 = `+y`, clockwise) at plane point `p`.
+    pub fn true_from_plane_deg(&self, p: PointNm, plane_deg: f64) -> f64 {
+        match self.local_frame(p) {
+            None => normalise_heading_deg(plane_deg),
+            Some(f) => {
+                let delta = (plane_deg - f.radial_plane_deg).to_radians();
+                let (across, along) = delta.sin_cos();
+                let turned = (across * f.across_scale).atan2(along).to_degrees();
+                normalise_heading_deg(f.radial_true_deg + turned)
+            }
+        }
+    }
+
+    /// The inverse of [`LocalProjection::true_from_plane_deg`]: the plane heading at `p` of
+    /// the true heading `true_deg`.
+    pub fn plane_from_true_deg(&self, p: PointNm, true_deg: f64) -> f64 {
+        match self.local_frame(p) {
+            None => normalise_heading_deg(true_deg),
+            Some(f) => {
+                let delta = (true_deg - f.radial_true_deg).to_radians();
+                let (across, along) = delta.sin_cos();
+                let turned = (across / f.across_scale).atan2(along).to_degrees();
+                normalise_heading_deg(f.radial_plane_deg + turned)
+            }
+        }
+    }
+
+    /// The radial line through `p` (the great circle from the centre, straight in the plane)
+    /// as a plane heading and as a true heading at `p`, and the ratio of ground distance to
+    /// plane distance across it; `None` at the centre, where the plane's axes are true.
+    fn local_frame(&self, p: PointNm) -> Option<LocalFrame> {
+        let rho = p.coords.norm();
+        let c = rho / EARTH_RADIUS_NM;
+        if c < 1e-9 {
+            return None;
+        }
+        let g = self.to_geo(p);
+        let lat = g.lat_deg.to_radians();
+        let dlon = (self.centre.lon_deg - g.lon_deg).to_radians();
+        let (sin_lat, cos_lat) = lat.sin_cos();
+        // The azimuth at `p` of the great circle back to the centre; outwards is opposite.
+        let back = (dlon.sin() * self.cos_lat0)
+            .atan2(cos_lat * self.sin_lat0 - sin_lat * self.cos_lat0 * dlon.cos());
+        Some(LocalFrame {
+            radial_plane_deg: heading_deg_of(&p.coords),
+            radial_true_deg: back.to_degrees() + 180.0,
+            across_scale: c.sin() / c,
+        })
+    }
+}
+
+/// See [`LocalProjection::local_frame`].
+#[derive(Debug, Clone, Copy)]
+struct LocalFrame {
+    radial_plane_deg: f64,
+    radial_true_deg: f64,
+    across_scale: f64,
+}
+
 /// True when the closed segments `a0-a1` and `b0-b1` share a point.
 pub fn segments_intersect(a0: PointNm, a1: PointNm, b0: PointNm, b1: PointNm) -> bool {
     // `perp` is the z component of the 3-D cross product: positive when the second vector
@@ -269,6 +336,79 @@ mod tests {
             PointNm::new(0.0, 10.0),
         ];
         assert!(polygon_self_intersects(&bow));
+    }
+
+    /// The true initial bearing from `a` to `b` on the sphere, degrees.
+    fn bearing_deg(a: GeoPoint, b: GeoPoint) -> f64 {
+        let (la, lb) = (a.lat_deg.to_radians(), b.lat_deg.to_radians());
+        let dlon = (b.lon_deg - a.lon_deg).to_radians();
+        let y = dlon.sin() * lb.cos();
+        let x = la.cos() * lb.sin() - la.sin() * lb.cos() * dlon.cos();
+        normalise_heading_deg(y.atan2(x).to_degrees())
+    }
+
+    fn angle_between_deg(a: f64, b: f64) -> f64 {
+        let d = (a - b).rem_euclid(360.0);
+        d.min(360.0 - d)
+    }
+
+    /// The oracle: two points 2 m apart along the plane direction, either side of the point,
+    /// projected back to WGS84, and the azimuth of the great circle between them at their
+    /// middle (a central difference: its error is second order in the step); over a dense
+    /// grid of centres, points and directions.
+    #[test]
+    fn plane_headings_convert_to_true_as_the_projection_says() {
+        let step_nm = 1e-3;
+        let mut worst_deg: f64 = 0.0;
+        let mut largest_convergence_deg: f64 = 0.0;
+        for lat0 in [-70.0, -47.0, -10.0, 0.0, 23.0, 47.0, 65.0] {
+            let proj = LocalProjection::new(GeoPoint {
+                lat_deg: lat0,
+                lon_deg: 7.5,
+            });
+            for x in (-6..=6).map(|k| f64::from(k) * 50.0) {
+                for y in (-6..=6).map(|k| f64::from(k) * 50.0) {
+                    let p = PointNm::new(x, y);
+                    for plane_deg in (0..36).map(|k| f64::from(k) * 10.0 + 3.0) {
+                        let d = direction_of_heading(plane_deg).into_inner() * (0.5 * step_nm);
+                        let (a, b) = (proj.to_geo(p - d), proj.to_geo(p + d));
+                        // The great circle's azimuth turns along it: its mean over the two
+                        // ends (forward at `a`, backward at `b`) is the one at the middle.
+                        let (fwd, bwd) = (bearing_deg(a, b), bearing_deg(b, a) + 180.0);
+                        let oracle = fwd + 0.5 * ((bwd - fwd + 540.0).rem_euclid(360.0) - 180.0);
+                        let got = proj.true_from_plane_deg(p, plane_deg);
+                        worst_deg = worst_deg.max(angle_between_deg(got, oracle));
+                        largest_convergence_deg =
+                            largest_convergence_deg.max(angle_between_deg(got, plane_deg));
+                        let back = proj.plane_from_true_deg(p, got);
+                        assert!(
+                            angle_between_deg(back, plane_deg) < 1e-9,
+                            "{lat0} {p:?} {plane_deg}: back {back}"
+                        );
+                    }
+                }
+            }
+        }
+        assert!(worst_deg < 1e-6, "worst {worst_deg} degrees off the oracle");
+        // The conversion matters: far from the centre, many degrees.
+        assert!(largest_convergence_deg > 5.0, "{largest_convergence_deg}");
+    }
+
+    /// The case of the issue: 41 NM east of a centre at 47N, the meridian through the point
+    /// leans west towards the pole, so the plane's north is true 0.7 degrees (the
+    /// convergence, `dlon * sin(lat)`); at the centre nothing changes.
+    #[test]
+    fn the_meridians_converge_away_from_the_centre() {
+        let proj = LocalProjection::new(GeoPoint {
+            lat_deg: 47.0,
+            lon_deg: 2.0,
+        });
+        let east = PointNm::new(41.0, 0.0);
+        let north_true = proj.true_from_plane_deg(east, 0.0);
+        assert!((0.7..0.8).contains(&north_true), "{north_true}");
+        let west = proj.true_from_plane_deg(PointNm::new(-41.0, 0.0), 0.0);
+        assert!((359.2..359.3).contains(&west), "{west}");
+        assert_eq!(proj.true_from_plane_deg(PointNm::origin(), 123.0), 123.0);
     }
 
     proptest! {
