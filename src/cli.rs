@@ -343,6 +343,11 @@ fn solve(args: SolveArgs) -> Result<(), CliError> {
         max_aircraft: args.max_aircraft,
     };
     let (req, conflict) = read_conflict(&args.file, &limits)?;
+    // Offline, the picture is taken as current: its state time (or now) is T+0.
+    let started = Started {
+        at: Instant::now(),
+        context: wire::AdvisoryContext::new(&req, &conflict, wire::WireTime::now()),
+    };
     let disc = args.disc.get().map_err(CliError::Usage)?;
     let workers = args
         .workers
@@ -358,9 +363,15 @@ fn solve(args: SolveArgs) -> Result<(), CliError> {
                 rung_solver: req.rung_solver(),
                 ..AnytimeConfig::default()
             };
-            solve_anytime(&conflict, Duration::from_secs_f64(deadline_s), &cfg)
+            solve_anytime(
+                &conflict,
+                Duration::from_secs_f64(deadline_s),
+                &cfg,
+                &started,
+            )
         }
         Some(d) => solve_fixed(
+            &started,
             &conflict,
             d,
             args.solver,
@@ -378,13 +389,23 @@ fn solve(args: SolveArgs) -> Result<(), CliError> {
     }
 }
 
+/// When an offline solve started, and the wire context of its advisory.
+struct Started {
+    at: Instant,
+    context: wire::AdvisoryContext,
+}
+
 /// The anytime ladder on each cluster, as the service runs it, until `deadline`.
-fn solve_anytime(conflict: &Conflict, deadline: Duration, cfg: &AnytimeConfig) -> SolveReport {
+fn solve_anytime(
+    conflict: &Conflict,
+    deadline: Duration,
+    cfg: &AnytimeConfig,
+    started: &Started,
+) -> SolveReport {
     let budget = Budget::unlimited().with_timeout(deadline);
     let sink = Latest(Mutex::new(None));
-    let t0 = Instant::now();
     let result = sector::solve_sector(conflict, cfg, &budget, &sink);
-    let elapsed = t0.elapsed();
+    let elapsed = started.at.elapsed();
     let best = result.best;
     SolveReport {
         mode: "anytime",
@@ -400,22 +421,24 @@ fn solve_anytime(conflict: &Conflict, deadline: Duration, cfg: &AnytimeConfig) -
         solve_ms: elapsed.as_secs_f64() * 1000.0,
         nodes: 0,
         compat_checks: 0,
-        advisory: best.as_ref().map(|b| stamped(b, elapsed)),
+        advisory: best.as_ref().map(|b| stamped(b, started)),
         error: None,
     }
 }
 
-/// The one advisory of an offline solve: seq 1, found `elapsed` after the start.
-fn stamped(imp: &Improvement, elapsed: Duration) -> AdvisoryDto {
+/// The one advisory of an offline solve: seq 1, stamped now.
+fn stamped(imp: &Improvement, started: &Started) -> AdvisoryDto {
     AdvisoryDto {
         seq: 1,
-        elapsed_ms: u64::try_from(elapsed.as_millis()).unwrap_or(u64::MAX),
-        ..AdvisoryDto::from_improvement(imp)
+        elapsed_ms: u64::try_from(started.at.elapsed().as_millis()).unwrap_or(u64::MAX),
+        emitted_at: wire::WireTime::now(),
+        ..AdvisoryDto::from_improvement(imp, &started.context)
     }
 }
 
 /// One solver on one discretisation, within `timeout` (generation included).
 fn solve_fixed(
+    started: &Started,
     conflict: &Conflict,
     disc: Discretisation,
     solver: Solver,
@@ -453,7 +476,7 @@ fn solve_fixed(
             cost_g: s.cost_g,
             advisory: instance.advisory(&s.choice),
         };
-        stamped(&imp, elapsed)
+        stamped(&imp, started)
     });
     SolveReport {
         trajectories: instance.trajectory_counts(),

@@ -3,10 +3,22 @@
 //! here (every error with the JSON pointer of its field) and converted into the core's
 //! [`ConflictSpec`], whose validation gives the semantic errors; core results are turned into
 //! event payloads here.
+//!
+//! Time and directions on the wire. The picture a request describes was taken at its
+//! `state_time` ([`WireTime`], RFC 3339; the arrival when left out), and every `t_s` counts
+//! from it; each order also carries `at`, its UTC instant. The core keeps `t_s` only and reads
+//! no clock: the instants are added here, from an [`AdvisoryContext`]. With a lat/lon request
+//! the headings and tracks that go out are true at their point, and a `track_deg` that comes
+//! in is taken as true at its aircraft: the core works in the plane of its projection, whose
+//! north is true only at the centre ([`LocalProjection::true_from_plane_deg`]). Winds are
+//! taken as true at the projection's centre, where plane and true directions agree: one wind
+//! for the whole conflict, as the core flies it.
 
-use lumberjack_core::advisory::{AircraftAdvisory, SpokenOrder};
+use lumberjack_core::advisory::{AircraftAdvisory, Breakpoint, SpokenOrder};
 use lumberjack_core::anytime::{DriverStop, Improvement, Phase, Progress, RungBound, RungSolver};
-use lumberjack_core::geometry::{GeoPoint, PointNm};
+use std::time::SystemTime;
+
+use lumberjack_core::geometry::{GeoPoint, LocalProjection, PointNm};
 use lumberjack_core::model::{
     AircraftSpec, Conflict, ConflictSpec, ExecutionSpec, Limits, ModelSource, ModelWarning,
     MotionSpec, Performance, PerformanceModel, Position, WaypointSpec, WindSpec, WindSpecs,
@@ -16,6 +28,87 @@ use lumberjack_core::search::StopReason;
 use lumberjack_core::trajectory::{Discretisation, OrderKind};
 use serde::de::value::{MapAccessDeserializer, SeqAccessDeserializer};
 use serde::{Deserialize, Deserializer, Serialize};
+use time::format_description::well_known::Rfc3339;
+use time::OffsetDateTime;
+
+/// An instant on the wire (`state_time`, an order's `at`, an advisory's `emitted_at`): read
+/// as RFC 3339 with any offset, written as RFC 3339 UTC to the millisecond, truncated
+/// (`2026-12-15T11:46:48.123Z`), so that a written instant is never later than the true one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Deserialize, Serialize)]
+#[serde(try_from = "String", into = "String")]
+pub struct WireTime(OffsetDateTime);
+
+impl WireTime {
+    pub fn from_system(t: SystemTime) -> Self {
+        Self(OffsetDateTime::from(t))
+    }
+
+    pub fn now() -> Self {
+        Self::from_system(SystemTime::now())
+    }
+
+    pub fn to_system(self) -> SystemTime {
+        SystemTime::from(self.0)
+    }
+
+    /// `s` seconds later (earlier when negative), saturating at the ends of the calendar.
+    pub fn plus_s(self, s: f64) -> Self {
+        Self(
+            self.0
+                .saturating_add(time::Duration::saturating_seconds_f64(s)),
+        )
+    }
+
+    /// Seconds from `earlier` to `self` (negative when `earlier` is later).
+    pub fn seconds_since(self, earlier: WireTime) -> f64 {
+        (self.0 - earlier.0).as_seconds_f64()
+    }
+
+    /// Parses RFC 3339 (`2026-12-15T11:46:48Z`, `...48.250+01:00`).
+    pub fn parse(text: &str) -> Result<Self, String> {
+        OffsetDateTime::parse(text, &Rfc3339)
+            .map(|t| Self(t.to_offset(time::UtcOffset::UTC)))
+            .map_err(|e| format!("{text:?} is not an RFC 3339 date-time ({e})"))
+    }
+}
+
+impl TryFrom<String> for WireTime {
+    type Error = String;
+    fn try_from(s: String) -> Result<Self, String> {
+        Self::parse(&s)
+    }
+}
+
+impl std::fmt::Display for WireTime {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let t = self.0;
+        write!(
+            f,
+            "{:04}-{:02}-{:02}T{:02}:{:02}:{:02}.{:03}Z",
+            t.year(),
+            u8::from(t.month()),
+            t.day(),
+            t.hour(),
+            t.minute(),
+            t.second(),
+            t.millisecond()
+        )
+    }
+}
+
+impl From<WireTime> for String {
+    fn from(t: WireTime) -> String {
+        t.to_string()
+    }
+}
+
+/// Reads a field that may be left out, given, or set to `null`, as three different things:
+/// `None` (left out: the default), `Some(None)` (null: switched off), `Some(Some(v))`.
+fn explicit<'de, D: Deserializer<'de>, T: Deserialize<'de>>(
+    d: D,
+) -> Result<Option<Option<T>>, D::Error> {
+    Option::<T>::deserialize(d).map(Some)
+}
 
 /// A request problem: where, and why.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
@@ -295,16 +388,34 @@ pub struct ConflictRequest {
     /// `None`: still air.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub wind: Option<WindRequest>,
-    /// How the advice will be flown (issue 12). `reaction_s`: no order of any advisory of the
-    /// stream comes earlier than its emission plus this; `execution_delay_s`: each order may
-    /// be executed up to this late; `bank_deg`: turns are flown as arcs at this bank. Left
-    /// out: orders from T+0, on time, point turns (the paper's idealised world).
+    /// When the picture (positions, speeds, levels) was taken: every `t_s` counts from it.
+    /// Left out: the request's arrival.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub reaction_s: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub execution_delay_s: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub bank_deg: Option<f64>,
+    pub state_time: Option<WireTime>,
+    /// How the advice will be flown (issue 12), each left out (`None`: the default, see
+    /// [`ConflictRequest::DEFAULT_REACTION_S`] and the others), or null (`Some(None)`: off).
+    /// `reaction_s`: no order of any advisory of the stream comes earlier than its emission
+    /// plus this (null: orders from T+0, the paper's idealised world); `execution_delay_s`:
+    /// each order may be executed up to this late (null: 0); `bank_deg`: turns are flown as
+    /// arcs at this bank (null or 0: point turns).
+    #[serde(
+        default,
+        deserialize_with = "explicit",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub reaction_s: Option<Option<f64>>,
+    #[serde(
+        default,
+        deserialize_with = "explicit",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub execution_delay_s: Option<Option<f64>>,
+    #[serde(
+        default,
+        deserialize_with = "explicit",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub bank_deg: Option<Option<f64>>,
     /// `None`: the fastest exact search.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub solver: Option<SolverName>,
@@ -361,6 +472,66 @@ impl SolverName {
 /// The longest reaction time accepted, s.
 pub const MAX_REACTION_S: f64 = 120.0;
 
+/// How far ahead of the service's clock a `state_time` may be (clocks a little apart), s.
+pub const MAX_STATE_LEAD_S: f64 = 1.0;
+
+/// The service's clock at a request's arrival, and how old the request's picture may be.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Arrival {
+    pub at: WireTime,
+    /// `None`: any `state_time` is taken, as if just taken (offline solves; a solve resumed
+    /// from the shared event store, whose picture was checked when it first arrived).
+    pub max_state_age_s: Option<f64>,
+}
+
+impl Arrival {
+    /// An arrival whose picture must be at most `max_state_age_s` old and at most
+    /// [`MAX_STATE_LEAD_S`] ahead.
+    pub fn checked(at: WireTime, max_state_age_s: f64) -> Self {
+        Self {
+            at,
+            max_state_age_s: Some(max_state_age_s),
+        }
+    }
+
+    pub fn unchecked(at: WireTime) -> Self {
+        Self {
+            at,
+            max_state_age_s: None,
+        }
+    }
+
+    /// How old the request's picture is at this arrival, s (negative: a little ahead), once
+    /// checked; 0 when the request gives no `state_time` or nothing is checked.
+    pub fn state_age_s(&self, req: &ConflictRequest) -> Result<f64, RequestError> {
+        let (Some(state), Some(max_s)) = (req.state_time, self.max_state_age_s) else {
+            return Ok(0.0);
+        };
+        let age_s = self.at.seconds_since(state);
+        let refuse = |reason: String| {
+            Err(RequestError::Semantic(FieldError {
+                pointer: "/state_time".into(),
+                reason,
+            }))
+        };
+        if age_s > max_s {
+            return refuse(format!(
+                "{state} is {age_s:.1} s before the request's arrival ({}): a picture older \
+                 than {max_s} s is refused (--max-state-age-s)",
+                self.at
+            ));
+        }
+        if age_s < -MAX_STATE_LEAD_S {
+            return refuse(format!(
+                "{state} is {:.1} s after the request's arrival ({}): at most \
+                 {MAX_STATE_LEAD_S} s ahead is accepted",
+                -age_s, self.at
+            ));
+        }
+        Ok(age_s)
+    }
+}
+
 /// Default and largest deadline of a solve.
 pub const DEFAULT_DEADLINE_S: f64 = 20.0;
 
@@ -409,19 +580,69 @@ pub fn parse_conflict(body: &[u8]) -> Result<ConflictRequest, RequestError> {
 /// field followed by garbage would otherwise be called JSON that is not a conflict (422).
 /// The second look skips values without building them, iteratively (serde_json's
 /// `IgnoredAny`), so deep nesting costs no stack.
+///
+/// Nothing is checked against the clock: the picture is taken as current (see
+/// [`parse_request_at`], which the service runs on a new request).
 pub fn parse_request(
     bytes: &[u8],
     max_deadline_s: f64,
     limits: &Limits,
 ) -> Result<(ConflictRequest, f64, Conflict), RequestError> {
-    let req = parse_conflict(bytes).map_err(|e| match e {
+    parse_request_at(
+        bytes,
+        max_deadline_s,
+        limits,
+        &Arrival::unchecked(WireTime::now()),
+    )
+}
+
+/// [`parse_request`] at `arrival`: the request's `state_time` is checked against it (stale
+/// or ahead: 422 on `/state_time`), its age moves the freeze horizon, and the document
+/// returned has its `state_time` made explicit (the arrival when it had none), so that it
+/// means the same whenever it is read again.
+pub fn parse_request_at(
+    bytes: &[u8],
+    max_deadline_s: f64,
+    limits: &Limits,
+    arrival: &Arrival,
+) -> Result<(ConflictRequest, f64, Conflict), RequestError> {
+    let mut req = parse_conflict(bytes).map_err(|e| match e {
         RequestError::Shape(_) => not_json(bytes).unwrap_or(e),
         other => other,
     })?;
     let deadline_s = req.deadline_s(max_deadline_s)?;
     req.min_improvement_kg()?;
-    let conflict = req.to_conflict(limits)?;
+    let age_s = arrival.state_age_s(&req)?;
+    let conflict = req.to_conflict_at(limits, age_s)?;
+    req.state_time.get_or_insert(arrival.at);
     Ok((req, deadline_s, conflict))
+}
+
+/// Validates a spec made from a request: the core's errors as the request's, and, for a
+/// lat/lon request, each aircraft's `track_deg` (true at the aircraft) turned into a heading
+/// of the core's plane first. The plane is the one the core picks for the spec's positions,
+/// so the spec is validated once to learn it, then again with the plane tracks.
+pub fn validate_spec(spec: &ConflictSpec, limits: &Limits) -> Result<Conflict, RequestError> {
+    let semantic = |e: lumberjack_core::model::ModelError| {
+        RequestError::Semantic(FieldError {
+            pointer: e.pointer(),
+            reason: e.reason.clone(),
+        })
+    };
+    let conflict = Conflict::new(spec, limits).map_err(semantic)?;
+    let Some(proj) = conflict.projection else {
+        return Ok(conflict);
+    };
+    if spec.aircraft.iter().all(|a| a.motion.track_deg.is_none()) {
+        return Ok(conflict);
+    }
+    let mut plane = spec.clone();
+    for a in &mut plane.aircraft {
+        if let (Some(track_deg), Position::Geo(g)) = (a.motion.track_deg, a.position) {
+            a.motion.track_deg = Some(proj.plane_from_true_deg(proj.to_plane(g), track_deg));
+        }
+    }
+    Conflict::new(&plane, limits).map_err(semantic)
 }
 
 /// The syntax error of a body that is not one JSON document, if it is not.
@@ -487,28 +708,48 @@ impl ConflictRequest {
         Ok(d)
     }
 
+    /// Default of `reaction_s`, s: a controller reads, decides and speaks.
+    pub const DEFAULT_REACTION_S: f64 = 10.0;
+    /// Default of `execution_delay_s`, s: a pilot answers 5-15 s after the instruction.
+    pub const DEFAULT_EXECUTION_DELAY_S: f64 = 10.0;
+    /// Default of `bank_deg`: the standard en-route bank angle.
+    pub const DEFAULT_BANK_DEG: f64 = 25.0;
+
+    /// The reaction time asked for, s; `None` for the idealised world (`"reaction_s": null`).
+    pub fn reaction_s(&self) -> Option<f64> {
+        self.reaction_s.unwrap_or(Some(Self::DEFAULT_REACTION_S))
+    }
+
     /// The freeze horizon that keeps every order of the stream `reaction_s` after the
-    /// advisory carrying it: advisories are streamed until the deadline (the last one at
-    /// most the supervisor's second later), so no order may come before the deadline plus
-    /// the reaction time plus that second.
-    fn execution(&self) -> Result<ExecutionSpec, RequestError> {
-        let earliest_order_s = match self.reaction_s {
+    /// advisory carrying it, counted from the state time, whose picture was `age_s` old when
+    /// the request arrived: advisories are streamed until the deadline (the last one at most
+    /// the supervisor's second later), so no order may come before the age plus the deadline
+    /// plus the reaction time plus that second.
+    fn execution(&self, age_s: f64) -> Result<ExecutionSpec, RequestError> {
+        let earliest_order_s = match self.reaction_s() {
             None => 0.0,
             Some(r) if r.is_finite() && (0.0..=MAX_REACTION_S).contains(&r) => {
                 let deadline_s = self.deadline_s.unwrap_or(DEFAULT_DEADLINE_S);
-                (deadline_s + r + 1.0).ceil()
+                (age_s + deadline_s + r + 1.0).ceil().max(0.0)
             }
             Some(_) => {
                 return Err(RequestError::Semantic(FieldError {
                     pointer: "/reaction_s".into(),
-                    reason: format!("must be in [0, {MAX_REACTION_S}] s"),
+                    reason: format!("must be in [0, {MAX_REACTION_S}] s, or null"),
                 }))
             }
         };
         Ok(ExecutionSpec {
             earliest_order_s,
-            execution_delay_s: self.execution_delay_s.unwrap_or(0.0),
-            bank_deg: self.bank_deg,
+            execution_delay_s: self
+                .execution_delay_s
+                .unwrap_or(Some(Self::DEFAULT_EXECUTION_DELAY_S))
+                .unwrap_or(0.0),
+            // A bank of 0 asks for point turns, as null does.
+            bank_deg: self
+                .bank_deg
+                .unwrap_or(Some(Self::DEFAULT_BANK_DEG))
+                .filter(|&b| b != 0.0),
         })
     }
 
@@ -529,7 +770,13 @@ impl ConflictRequest {
         Ok(kg)
     }
 
+    /// The core's spec, the picture taken as current (see [`ConflictRequest::to_spec_at`]).
     pub fn to_spec(&self) -> Result<ConflictSpec, RequestError> {
+        self.to_spec_at(0.0)
+    }
+
+    /// The core's spec of a request whose picture was `age_s` old when it arrived.
+    pub fn to_spec_at(&self, age_s: f64) -> Result<ConflictSpec, RequestError> {
         let mut aircraft = Vec::with_capacity(self.aircraft.len());
         for (i, a) in self.aircraft.iter().enumerate() {
             aircraft.push(a.to_spec(i)?);
@@ -557,19 +804,18 @@ impl ConflictRequest {
                 .unwrap_or(ConflictSpec::DEFAULT_VERTICAL_SEPARATION_FT),
             forbidden_zones: zones,
             wind: self.wind.as_ref().map(WindSpecs::from),
-            execution: self.execution()?,
+            execution: self.execution(age_s)?,
         })
     }
 
-    /// Converts and validates.
+    /// Converts and validates, the picture taken as current.
     pub fn to_conflict(&self, limits: &Limits) -> Result<Conflict, RequestError> {
-        let spec = self.to_spec()?;
-        Conflict::new(&spec, limits).map_err(|e| {
-            RequestError::Semantic(FieldError {
-                pointer: e.pointer(),
-                reason: e.reason.clone(),
-            })
-        })
+        self.to_conflict_at(limits, 0.0)
+    }
+
+    /// Converts and validates a request whose picture was `age_s` old when it arrived.
+    pub fn to_conflict_at(&self, limits: &Limits, age_s: f64) -> Result<Conflict, RequestError> {
+        validate_spec(&self.to_spec_at(age_s)?, limits)
     }
 
     /// The request document of a core conflict spec (for examples and benchmarks): every
@@ -594,11 +840,12 @@ impl ConflictRequest {
                 .collect(),
             wind: spec.wind.as_ref().map(WindRequest::from),
             // The freeze horizon is derived from a reaction time and a deadline: a spec's
-            // own is not a request's field (benchmarks and examples have none).
-            reaction_s: None,
-            execution_delay_s: (spec.execution.execution_delay_s > 0.0)
-                .then_some(spec.execution.execution_delay_s),
-            bank_deg: spec.execution.bank_deg,
+            // own is not a request's field. The benchmarks' have none: the idealised world,
+            // said explicitly, as the request's defaults are the real one.
+            state_time: None,
+            reaction_s: (spec.execution.earliest_order_s == 0.0).then_some(None),
+            execution_delay_s: Some(Some(spec.execution.execution_delay_s)),
+            bank_deg: Some(spec.execution.bank_deg),
             solver: None,
             min_improvement_kg: None,
             supersedes: None,
@@ -729,10 +976,14 @@ impl From<Discretisation> for DiscretisationDto {
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct OrderDto {
+    /// Seconds from the state time.
     pub t_s: f64,
+    /// The state time plus `t_s`, UTC.
+    pub at: WireTime,
     pub kind: OrderKindName,
     pub turn_direction: Option<&'static str>,
     pub turn_deg: Option<f64>,
+    /// True at the aircraft when the request was in lat/lon, else in the request's plane.
     pub heading_deg: Option<f64>,
     pub speed_kt: Option<f64>,
     pub speed_change_pct: Option<f64>,
@@ -748,7 +999,8 @@ pub struct TrajectoryPointDto {
     pub y_nm: f64,
     /// True airspeed.
     pub speed_kt: f64,
-    /// Heading flown from this point on, degrees true.
+    /// Heading flown from this point on: true at the point when the request was in lat/lon,
+    /// else in the request's plane (as `track_deg`).
     pub heading_deg: f64,
     pub alt_ft: f64,
     /// From this point on, ft/min (positive up).
@@ -805,11 +1057,65 @@ pub struct AircraftAdvisoryDto {
     pub trajectory: Vec<TrajectoryPointDto>,
 }
 
+/// What an advisory was planned for: how it will be flown, and from when.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct AssumptionsDto {
+    /// No order is earlier than the advisory's `emitted_at` plus this; null: the idealised
+    /// world, orders from T+0.
+    pub reaction_s: Option<f64>,
+    pub execution_delay_s: f64,
+    /// Null: point turns.
+    pub bank_deg: Option<f64>,
+    /// No order of the stream is earlier (from the state time), s.
+    pub earliest_order_s: f64,
+    /// T+0 of every `t_s`.
+    pub state_time: WireTime,
+}
+
+/// What the wire form of an advisory adds to the core's improvement: the instants of its
+/// orders and what it was planned for (the core keeps seconds only and reads no clock), and
+/// the projection that turns the core's plane headings into true ones.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AdvisoryContext {
+    pub assumptions: AssumptionsDto,
+    pub projection: Option<LocalProjection>,
+}
+
+impl AdvisoryContext {
+    /// The context of `conflict`, validated from `request`, whose state time is its own or
+    /// else `default_state_time` (the arrival).
+    pub fn new(
+        request: &ConflictRequest,
+        conflict: &Conflict,
+        default_state_time: WireTime,
+    ) -> Self {
+        let e = &conflict.execution;
+        Self {
+            assumptions: AssumptionsDto {
+                reaction_s: request.reaction_s(),
+                execution_delay_s: e.execution_delay_s,
+                bank_deg: e.bank_deg,
+                earliest_order_s: e.earliest_order_s,
+                state_time: request.state_time.unwrap_or(default_state_time),
+            },
+            projection: conflict.projection,
+        }
+    }
+
+    /// A heading of the core's plane at `p` as the wire gives it.
+    fn heading_deg(&self, p: PointNm, plane_deg: f64) -> f64 {
+        self.projection
+            .map_or(plane_deg, |proj| proj.true_from_plane_deg(p, plane_deg))
+    }
+}
+
 /// Data of the `advisory` event.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct AdvisoryDto {
     pub seq: u64,
     pub elapsed_ms: u64,
+    /// When the event log sent it, UTC.
+    pub emitted_at: WireTime,
     pub solver: &'static str,
     pub discretisation: DiscretisationDto,
     pub proven_optimal: bool,
@@ -826,12 +1132,34 @@ pub struct AdvisoryDto {
     pub separated: bool,
     pub losses: Vec<LossDto>,
     pub aircraft: Vec<AircraftAdvisoryDto>,
+    pub assumptions: AssumptionsDto,
 }
 
-fn order_dto(o: &SpokenOrder) -> OrderDto {
+/// Where a trajectory is at `t_s` (between its breakpoints, linearly: close enough to tell
+/// which way north is).
+fn position_at(trajectory: &[Breakpoint], t_s: f64) -> PointNm {
+    let k = trajectory.partition_point(|b| b.t_s <= t_s);
+    match (
+        k.checked_sub(1).and_then(|i| trajectory.get(i)),
+        trajectory.get(k),
+    ) {
+        (Some(a), Some(b)) if b.t_s > a.t_s => {
+            let f = (t_s - a.t_s) / (b.t_s - a.t_s);
+            a.position + (b.position - a.position) * f
+        }
+        (Some(a), _) => a.position,
+        (None, Some(b)) => b.position,
+        (None, None) => PointNm::origin(),
+    }
+}
+
+fn order_dto(o: &SpokenOrder, ctx: &AdvisoryContext, trajectory: &[Breakpoint]) -> OrderDto {
     let side = |d: i16| Some(if d < 0 { "left" } else { "right" });
+    let heading =
+        |plane_deg: f64| Some(ctx.heading_deg(position_at(trajectory, o.order.t_s), plane_deg));
     let base = OrderDto {
         t_s: o.order.t_s,
+        at: ctx.assumptions.state_time.plus_s(o.order.t_s),
         kind: OrderKindName::Direct,
         turn_direction: None,
         turn_deg: None,
@@ -849,7 +1177,7 @@ fn order_dto(o: &SpokenOrder) -> OrderDto {
             kind: OrderKindName::Turn,
             turn_direction: side(turn_deg),
             turn_deg: Some(f64::from(turn_deg.unsigned_abs())),
-            heading_deg: Some(heading_deg),
+            heading_deg: heading(heading_deg),
             ..base
         },
         OrderKind::Speed { pct, speed_kt } => OrderDto {
@@ -867,7 +1195,7 @@ fn order_dto(o: &SpokenOrder) -> OrderDto {
             kind: OrderKindName::TurnAndSpeed,
             turn_direction: side(turn_deg),
             turn_deg: Some(f64::from(turn_deg.unsigned_abs())),
-            heading_deg: Some(heading_deg),
+            heading_deg: heading(heading_deg),
             speed_kt: Some(speed_kt),
             speed_change_pct: Some(f64::from(pct)),
             ..base
@@ -878,7 +1206,7 @@ fn order_dto(o: &SpokenOrder) -> OrderDto {
             ..
         } => OrderDto {
             kind: OrderKindName::Direct,
-            heading_deg: Some(heading_deg),
+            heading_deg: heading(heading_deg),
             speed_kt: Some(speed_kt),
             waypoint: o.waypoint.clone(),
             ..base
@@ -887,13 +1215,15 @@ fn order_dto(o: &SpokenOrder) -> OrderDto {
 }
 
 impl AdvisoryDto {
-    /// The wire form of an improvement, not yet stamped: `seq` and `elapsed_ms` are 0 until
-    /// the event log sends it (the core stamps neither; the log is the one place that does).
-    pub fn from_improvement(imp: &Improvement) -> Self {
+    /// The wire form of an improvement, not yet stamped: `seq` and `elapsed_ms` are 0 and
+    /// `emitted_at` the state time until the event log sends it (the core stamps none of
+    /// them; the log is the one place that does).
+    pub fn from_improvement(imp: &Improvement, ctx: &AdvisoryContext) -> Self {
         let a = &imp.advisory;
         AdvisoryDto {
             seq: 0,
             elapsed_ms: 0,
+            emitted_at: ctx.assumptions.state_time,
             solver: imp.producer.name(),
             discretisation: imp.discretisation.into(),
             proven_optimal: imp.proven_optimal,
@@ -922,7 +1252,11 @@ impl AdvisoryDto {
                     fuel_kg: ac.fuel_kg,
                     extra_fuel_kg: ac.extra_fuel_kg,
                     exit_t_s: ac.exit_t_s,
-                    orders: ac.orders.iter().map(order_dto).collect(),
+                    orders: ac
+                        .orders
+                        .iter()
+                        .map(|o| order_dto(o, ctx, &ac.trajectory))
+                        .collect(),
                     trajectory: ac
                         .trajectory
                         .iter()
@@ -931,11 +1265,11 @@ impl AdvisoryDto {
                             x_nm: b.position.x,
                             y_nm: b.position.y,
                             speed_kt: b.speed_kt,
-                            heading_deg: b.heading_deg,
+                            heading_deg: ctx.heading_deg(b.position, b.heading_deg),
                             alt_ft: b.alt_ft,
                             vertical_rate_fpm: b.vertical_rate_fpm,
                             ground_speed_kt: b.ground_speed_kt,
-                            track_deg: b.track_deg,
+                            track_deg: ctx.heading_deg(b.position, b.track_deg),
                             buffer_nm: b.buffer_nm,
                             lat_deg: b.geo.map(|g| g.lat_deg),
                             lon_deg: b.geo.map(|g| g.lon_deg),
@@ -943,7 +1277,21 @@ impl AdvisoryDto {
                         .collect(),
                 })
                 .collect(),
+            assumptions: ctx.assumptions,
         }
+    }
+
+    /// True when an order would be given earlier than `reaction_s` after `now`: the advisory
+    /// may not be sent at `now` (never with the idealised world's `reaction_s: null`).
+    pub fn too_late_to_send_at(&self, now: WireTime) -> bool {
+        let Some(reaction_s) = self.assumptions.reaction_s else {
+            return false;
+        };
+        let due = now.plus_s(reaction_s);
+        self.aircraft
+            .iter()
+            .flat_map(|a| &a.orders)
+            .any(|o| o.at < due)
     }
 }
 
@@ -1463,6 +1811,149 @@ mod tests {
         assert_eq!(w.len(), 1, "{w:?}");
         assert_eq!(w[0].pointer, "/aircraft/1/ground_speed_kt");
         assert!(w[0].message.contains("speed_kt"), "{w:?}");
+    }
+
+    #[test]
+    fn wire_times_read_rfc_3339_and_write_utc_milliseconds() {
+        let t = WireTime::parse("2026-12-15T12:30:00.250+01:00").expect("an offset");
+        assert_eq!(t.to_string(), "2026-12-15T11:30:00.250Z");
+        assert_eq!(WireTime::parse("2026-12-15T11:30:00.25Z"), Ok(t));
+        // Truncated, never rounded up: a written instant is never later than the true one.
+        assert_eq!(t.plus_s(0.0009).to_string(), "2026-12-15T11:30:00.250Z");
+        assert_eq!(t.plus_s(31.5).seconds_since(t), 31.5);
+        for bad in ["2026-12-15T11:30:00", "2026-12-15", "yesterday", ""] {
+            assert!(WireTime::parse(bad).is_err(), "{bad}");
+        }
+        let json = serde_json::to_string(&t).expect("serialises");
+        assert_eq!(json, "\"2026-12-15T11:30:00.250Z\"");
+    }
+
+    #[test]
+    fn state_time_is_checked_against_the_arrival() {
+        let with = |extra: &str| CROSSING.replacen('{', &format!("{{{extra}, "), 1);
+        let now = WireTime::parse("2026-12-15T12:00:00Z").expect("a time");
+        let arrival = Arrival::checked(now, 30.0);
+        let parse =
+            |body: &str| parse_request_at(body.as_bytes(), 20.0, &Limits::default(), &arrival);
+        // Left out: the arrival, made explicit; the real world by default.
+        let (req, _, c) = parse(CROSSING).expect("valid");
+        assert_eq!(req.state_time, Some(now));
+        assert_eq!(c.execution.earliest_order_s, 31.0);
+        assert_eq!(c.execution.execution_delay_s, 10.0);
+        assert_eq!(c.execution.bank_deg, Some(25.0));
+        // 20 s old: the orders move 20 s later, as T+0 is 20 s earlier.
+        let (req, _, c) = parse(&with(r#""state_time": "2026-12-15T11:59:40Z""#)).expect("ok");
+        assert_eq!(req.state_time, Some(now.plus_s(-20.0)));
+        assert_eq!(c.execution.earliest_order_s, 51.0);
+        let (_, _, c) = parse(&with(r#""state_time": "2026-12-15T12:00:00.5Z""#)).expect("ok");
+        assert_eq!(c.execution.earliest_order_s, 31.0);
+        let refused = [
+            (r#""state_time": "2026-12-15T11:59:29Z""#, "older than 30 s"),
+            (r#""state_time": "2026-12-15T12:00:01.5Z""#, "ahead"),
+            (r#""state_time": "noon""#, "RFC 3339"),
+            (r#""state_time": 1765800000"#, "string"),
+        ];
+        for (field, why) in refused {
+            let e = parse(&with(field)).expect_err(field);
+            assert_eq!(e.field().pointer, "/state_time", "{field}");
+            assert!(e.field().reason.contains(why), "{field}: {e}");
+        }
+        // Offline nothing is checked, and the picture is taken as current.
+        let old = with(r#""state_time": "2020-01-01T00:00:00Z""#);
+        let (_, _, c) = parse_request(old.as_bytes(), 20.0, &Limits::default()).expect("ok");
+        assert_eq!(c.execution.earliest_order_s, 31.0);
+    }
+
+    #[test]
+    fn the_idealised_world_is_asked_for_with_nulls() {
+        let with = |extra: &str| CROSSING.replacen('{', &format!("{{{extra}, "), 1);
+        let c = |body: &str| {
+            parse_conflict(body.as_bytes())
+                .and_then(|r| r.to_conflict(&Limits::default()))
+                .map(|c| c.execution)
+        };
+        let idealised = c(&with(
+            r#""reaction_s": null, "execution_delay_s": 0, "bank_deg": null"#,
+        ))
+        .expect("valid");
+        assert_eq!(idealised, lumberjack_core::model::Execution::default());
+        let zero = c(&with(
+            r#""reaction_s": 0, "execution_delay_s": null, "bank_deg": 0"#,
+        ))
+        .expect("valid");
+        assert_eq!(
+            zero.earliest_order_s, 21.0,
+            "orders never before their emission"
+        );
+        assert_eq!((zero.execution_delay_s, zero.bank_deg), (0.0, None));
+        let e = c(&with(r#""reaction_s": 121"#)).expect_err("too long");
+        assert!(matches!(e, RequestError::Semantic(ref f) if f.pointer == "/reaction_s"));
+        let e = c(&with(r#""bank_deg": 60"#)).expect_err("too steep");
+        assert_eq!(e.field().pointer, "/bank_deg");
+        // A null goes back out as null (the event store keeps requests).
+        let req = parse_conflict(with(r#""bank_deg": null"#).as_bytes()).expect("parses");
+        let json = serde_json::to_string(&req).expect("serialises");
+        assert!(json.contains("\"bank_deg\":null"), "{json}");
+        assert!(!json.contains("reaction_s"), "{json}");
+    }
+
+    /// With a lat/lon request, headings go out true and tracks come in true: a track due east
+    /// at an aircraft well east of the centre is not the plane's east.
+    #[test]
+    fn lat_lon_requests_speak_true_headings() {
+        use lumberjack_core::anytime::{solve_anytime, AnytimeConfig, Sink};
+        use lumberjack_core::search::Budget;
+        use std::sync::Mutex;
+        let e = crate::examples::find("crossing-geo").expect("example");
+        let req = parse_conflict(e.json.as_bytes()).expect("parses");
+        let conflict = req.to_conflict(&Limits::default()).expect("valid");
+        let proj = conflict.projection.expect("lat/lon");
+        struct First(Mutex<Option<Improvement>>);
+        impl Sink for First {
+            fn improvement(&self, i: &Improvement) {
+                let mut first = self.0.lock().expect("lock");
+                first.get_or_insert_with(|| i.clone());
+            }
+        }
+        let sink = First(Mutex::new(None));
+        solve_anytime(
+            &conflict,
+            &AnytimeConfig::default(),
+            &Budget::unlimited().with_step_limit(100_000),
+            &sink,
+        );
+        let imp = sink.0.into_inner().expect("lock").expect("an advisory");
+        let ctx = AdvisoryContext::new(&req, &conflict, WireTime::now());
+        let dto = AdvisoryDto::from_improvement(&imp, &ctx);
+        let mut converted = 0;
+        for (a, core) in dto.aircraft.iter().zip(&imp.advisory.aircraft) {
+            for (p, b) in a.trajectory.iter().zip(&core.trajectory) {
+                let want = proj.true_from_plane_deg(b.position, b.heading_deg);
+                assert!((p.heading_deg - want).abs() < 1e-9);
+                converted += usize::from((p.heading_deg - b.heading_deg).abs() > 1e-3);
+            }
+            for o in &a.orders {
+                assert_eq!(o.at, ctx.assumptions.state_time.plus_s(o.t_s));
+            }
+        }
+        assert!(
+            converted > 0,
+            "no heading changed: is the example at the centre?"
+        );
+        // A track in: true at the aircraft, the plane's heading there in the core.
+        let mut spec = req.to_spec().expect("spec");
+        spec.aircraft[0].motion.track_deg = Some(90.0);
+        let c = validate_spec(&spec, &Limits::default()).expect("valid");
+        let Position::Geo(g) = spec.aircraft[0].position else {
+            panic!("lat/lon")
+        };
+        let plane_deg = proj.plane_from_true_deg(proj.to_plane(g), 90.0);
+        assert!((plane_deg - 90.0).abs() > 1e-3, "{plane_deg}");
+        let heading = c.aircraft[0].heading_deg;
+        assert!(
+            (heading - plane_deg).abs() < 1.0,
+            "{heading} vs {plane_deg}"
+        );
     }
 
     #[test]

@@ -27,6 +27,11 @@ pub struct ServeArgs {
     /// Largest deadline a request may ask for, seconds (also the default deadline).
     #[arg(long, env = "LUMBERJACK_DEADLINE_MAX_S", default_value_t = 20.0)]
     pub deadline_max_s: f64,
+    /// Oldest picture a request may describe: a `state_time` more than this many seconds
+    /// before its arrival is refused with 422 (the orders would be planned from where the
+    /// aircraft no longer are).
+    #[arg(long, env = "LUMBERJACK_MAX_STATE_AGE_S", default_value_t = 30.0)]
+    pub max_state_age_s: f64,
     /// Most aircraft in one conflict.
     #[arg(long, env = "LUMBERJACK_MAX_AIRCRAFT", default_value_t = SECTOR_MAX_AIRCRAFT)]
     pub max_aircraft: usize,
@@ -70,6 +75,8 @@ pub struct Config {
     pub workers: usize,
     pub max_concurrent_solves: usize,
     pub deadline_max_s: f64,
+    /// Oldest `state_time` accepted, seconds before the arrival.
+    pub max_state_age_s: f64,
     pub max_aircraft: usize,
     pub body_limit_bytes: usize,
     pub log_format: LogFormat,
@@ -100,6 +107,7 @@ impl std::fmt::Debug for Config {
             .field("workers", &self.workers)
             .field("max_concurrent_solves", &self.max_concurrent_solves)
             .field("deadline_max_s", &self.deadline_max_s)
+            .field("max_state_age_s", &self.max_state_age_s)
             .field("max_aircraft", &self.max_aircraft)
             .field("body_limit_bytes", &self.body_limit_bytes)
             .field("log_format", &self.log_format)
@@ -119,6 +127,7 @@ impl std::fmt::Debug for Config {
 const MAX_WORKERS: usize = 256;
 const MAX_CONCURRENT_SOLVES: usize = 1024;
 const MAX_DEADLINE_S: f64 = 3600.0;
+const MAX_STATE_AGE_S: f64 = 3600.0;
 const MAX_AIRCRAFT: usize = 200;
 const MIN_BODY_LIMIT_BYTES: usize = 1024;
 const MAX_BODY_LIMIT_BYTES: usize = 64 << 20;
@@ -136,6 +145,7 @@ impl Default for Config {
             workers: available_cores(),
             max_concurrent_solves: 4,
             deadline_max_s: 20.0,
+            max_state_age_s: 30.0,
             max_aircraft: SECTOR_MAX_AIRCRAFT,
             body_limit_bytes: 1 << 20,
             log_format: LogFormat::Text,
@@ -180,6 +190,7 @@ impl TryFrom<ServeArgs> for Config {
                 MAX_CONCURRENT_SOLVES,
             )?,
             deadline_max_s: parse_deadline_max_s(a.deadline_max_s)?,
+            max_state_age_s: parse_max_state_age_s(a.max_state_age_s)?,
             max_aircraft: in_range(
                 "max-aircraft",
                 "LUMBERJACK_MAX_AIRCRAFT",
@@ -237,6 +248,21 @@ fn parse_deadline_max_s(s: f64) -> anyhow::Result<f64> {
         s,
         0.001,
         MAX_DEADLINE_S,
+    )
+}
+
+fn parse_max_state_age_s(s: f64) -> anyhow::Result<f64> {
+    if !s.is_finite() {
+        anyhow::bail!(
+            "--max-state-age-s (LUMBERJACK_MAX_STATE_AGE_S) must be a number of seconds, got {s}"
+        );
+    }
+    in_range(
+        "max-state-age-s",
+        "LUMBERJACK_MAX_STATE_AGE_S",
+        s,
+        0.0,
+        MAX_STATE_AGE_S,
     )
 }
 
@@ -347,6 +373,13 @@ mod tests {
         let c = parse(&["--listen", "127.0.0.1:0"]).expect("valid");
         assert_eq!(c.max_concurrent_solves, 4);
         assert_eq!(c.deadline_max_s, 20.0);
+        assert_eq!(c.max_state_age_s, 30.0);
+        assert_eq!(
+            parse(&["--max-state-age-s", "5"])
+                .expect("valid")
+                .max_state_age_s,
+            5.0
+        );
         assert_eq!(c.body_limit_bytes, 1 << 20);
         assert_eq!(c.retain, Duration::from_secs(300));
         assert!(c.workers >= 1);
@@ -371,6 +404,8 @@ mod tests {
             (&["--deadline-max-s", "NaN"], "--deadline-max-s"),
             (&["--deadline-max-s=-1"], "--deadline-max-s"),
             (&["--max-aircraft", "0"], "--max-aircraft"),
+            (&["--max-state-age-s=-1"], "--max-state-age-s"),
+            (&["--max-state-age-s", "inf"], "--max-state-age-s"),
             (&["--body-limit-bytes", "10"], "--body-limit-bytes"),
             (&["--log-format", "xml"], "--log-format"),
             (&["--auth-token", "short"], "--auth-token"),

@@ -49,7 +49,9 @@ use super::metrics::{CancelCause, Metrics, RefusedCause};
 use super::registry::{AircraftPlan, Event, Plan, Pushed, Registry, Solve};
 use super::stage::Stage;
 use super::verify::{verify, VerifySpec};
-use crate::wire::{AdvisoryDto, ConflictRequest, DoneReason, ProgressDto};
+use crate::wire::{
+    AdvisoryContext, AdvisoryDto, ConflictRequest, DoneReason, ProgressDto, WireTime,
+};
 
 /// The driver's budget ends this long before the request's deadline, so that it returns in
 /// time and its own `done` (with its own reason) is the one sent.
@@ -250,9 +252,14 @@ impl Launcher {
                 .min_improvement_kg()
                 .unwrap_or(ConflictRequest::DEFAULT_MIN_IMPROVEMENT_KG),
         );
+        // A request parsed by the service has its state time; else it is the arrival.
+        let arrived_at = WireTime::now().plus_s(-solve.arrived.elapsed().as_secs_f64());
         let sink = SolveSink {
             solve: Arc::clone(solve),
-            spec: VerifySpec::from_request(&job.request),
+            context: AdvisoryContext::new(&job.request, &job.conflict, arrived_at),
+            spec: VerifySpec::from_request(&job.request)
+                .with_projection(job.conflict.projection)
+                .with_earliest_order_s(job.conflict.execution.earliest_order_s),
             metrics: Arc::clone(&self.metrics),
             route_lens: job.request.aircraft.iter().map(|a| a.route.len()).collect(),
         };
@@ -326,6 +333,8 @@ impl Launcher {
 #[derive(Debug)]
 pub struct SolveSink {
     pub solve: Arc<Solve>,
+    /// The instants and assumptions of the request, for the wire form.
+    pub context: AdvisoryContext,
     pub spec: VerifySpec,
     pub metrics: Arc<Metrics>,
     /// Route length of each aircraft of the request, in order (for the plans kept).
@@ -369,7 +378,7 @@ fn plan_of(imp: &Improvement, route_lens: &[usize]) -> Plan {
 
 impl Sink for SolveSink {
     fn improvement(&self, imp: &Improvement) {
-        let dto = AdvisoryDto::from_improvement(imp);
+        let dto = AdvisoryDto::from_improvement(imp, &self.context);
         if let Err(e) = verify(&self.spec, &dto) {
             self.metrics.verify_failures.inc();
             tracing::error!(

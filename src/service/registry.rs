@@ -32,7 +32,9 @@ use std::time::{Duration, Instant};
 use tokio::sync::{watch, Notify};
 
 use super::metrics::{CancelCause, Metrics};
-use crate::wire::{AdvisoryDto, DoneDto, DoneReason, ProgressDto, RungBoundDto, WarningDto};
+use crate::wire::{
+    AdvisoryDto, DoneDto, DoneReason, ProgressDto, RungBoundDto, WarningDto, WireTime,
+};
 use lumberjack_core::model::PlannedOrder;
 
 /// What a log shows its readers (streams, `GET`).
@@ -223,6 +225,8 @@ pub struct Solve {
     warnings: OnceLock<Vec<WarningDto>>,
     /// The solve that superseded this one (set once).
     superseded_by: OnceLock<String>,
+    /// T+0 of its orders (set once, when the request is answered).
+    state_time: OnceLock<WireTime>,
 }
 
 impl Solve {
@@ -239,7 +243,18 @@ impl Solve {
             log: watch::Sender::new(Log::default()),
             warnings: OnceLock::new(),
             superseded_by: OnceLock::new(),
+            state_time: OnceLock::new(),
         }
+    }
+
+    /// Records the request's state time; only the first call counts.
+    pub fn set_state_time(&self, t: WireTime) {
+        let _first = self.state_time.set(t);
+    }
+
+    /// T+0 of its orders, when known here.
+    pub fn state_time(&self) -> Option<WireTime> {
+        self.state_time.get().copied()
     }
 
     /// Smallest saving (kg) for which a new advisory replaces the last one sent (0 until
@@ -388,10 +403,23 @@ impl Solve {
     }
 
     /// Numbers, stamps, renders and appends `dto`; its seq, or `None` if it cannot be
-    /// rendered.
+    /// rendered, or if it is too late to send: an order would be due sooner than the
+    /// request's `reaction_s` after now (the freeze horizon makes that impossible unless the
+    /// machine is so loaded that the stream runs over a second past its deadline; the
+    /// promise holds all the same).
     fn send(&self, log: &mut Log, mut dto: AdvisoryDto, metrics: &Metrics) -> Option<u64> {
+        let now = WireTime::now();
+        if dto.too_late_to_send_at(now) {
+            tracing::warn!(
+                conflict_id = %self.id,
+                cost_g = dto.cost_g,
+                "advisory not sent: an order would be due within reaction_s of now"
+            );
+            return None;
+        }
         dto.seq = log.advisories + 1;
         dto.elapsed_ms = self.elapsed_ms();
+        dto.emitted_at = now;
         let json = serde_json::to_string(&dto).ok()?;
         log.advisories += 1;
         if log.advisories == 1 {
@@ -779,7 +807,71 @@ fn worth_sending(prev: Rank, new: Rank, min_kg: f64) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::wire::DiscretisationDto;
+    use crate::wire::{AircraftAdvisoryDto, AssumptionsDto, DiscretisationDto, OrderDto};
+
+    /// `adv` with one order `in_s` seconds from now.
+    fn ordered(extra_fuel_kg: f64, in_s: f64) -> AdvisoryDto {
+        let mut a = adv(extra_fuel_kg);
+        let order = OrderDto {
+            t_s: in_s,
+            at: WireTime::now().plus_s(in_s),
+            kind: crate::wire::OrderKindName::Speed,
+            turn_direction: None,
+            turn_deg: None,
+            heading_deg: None,
+            speed_kt: Some(440.0),
+            speed_change_pct: Some(-2.0),
+            waypoint: None,
+            text: "AFR123 REDUCE SPEED TO MACH .76".into(),
+        };
+        a.aircraft.push(AircraftAdvisoryDto {
+            callsign: "AFR123".into(),
+            performance_model: crate::wire::PerformanceModelDto {
+                source: crate::wire::ModelSourceName::Type,
+                model: "A320".into(),
+            },
+            fuel_kg: 1000.0,
+            extra_fuel_kg,
+            exit_t_s: 600.0,
+            orders: vec![order],
+            trajectory: Vec::new(),
+        });
+        a
+    }
+
+    /// An advisory is stamped with its emission, and one whose order would be due sooner
+    /// than `reaction_s` after it is not sent (nor when held and released by `done`).
+    #[test]
+    fn no_advisory_is_sent_with_an_order_due_within_the_reaction_time() {
+        let m = Metrics::new();
+        let s = Solve::new("r".into(), Instant::now(), 1.0);
+        let before = WireTime::now();
+        assert_eq!(s.push_advisory(ordered(10.0, 60.0), &m), Pushed::Sent(1));
+        let emitted = s.read(|log| {
+            let json = &log.latest.as_ref().expect("sent").json;
+            let v: serde_json::Value = serde_json::from_str(json).expect("json");
+            WireTime::parse(v["emitted_at"].as_str().expect("stamped")).expect("a time")
+        });
+        // Written to the millisecond, truncated.
+        assert!(
+            emitted >= before.plus_s(-0.001) && emitted <= WireTime::now(),
+            "{emitted}"
+        );
+        assert_ne!(s.push_advisory(ordered(5.0, 5.0), &m), Pushed::Sent(2));
+        s.set_min_improvement_kg(100.0);
+        assert_eq!(s.push_advisory(ordered(4.0, 60.0), &m), Pushed::Held);
+        let late = Solve::new("l".into(), Instant::now(), 1.0);
+        late.set_min_improvement_kg(100.0);
+        assert_eq!(late.push_advisory(ordered(10.0, 60.0), &m), Pushed::Sent(1));
+        assert_eq!(late.push_advisory(ordered(4.0, 9.0), &m), Pushed::Held);
+        let done = late.finish(DoneReason::Deadline, &m).expect("done");
+        assert_eq!(done.advisories, 1, "the held one is too late by now");
+        // Idealised requests (`reaction_s: null`) promise nothing of the kind.
+        let idealised = Solve::new("i".into(), Instant::now(), 1.0);
+        let mut now_due = ordered(10.0, 0.0);
+        now_due.assumptions.reaction_s = None;
+        assert_eq!(idealised.push_advisory(now_due, &m), Pushed::Sent(1));
+    }
 
     fn adv(extra_fuel_kg: f64) -> AdvisoryDto {
         adv_proven(extra_fuel_kg, false)
@@ -789,6 +881,14 @@ mod tests {
         AdvisoryDto {
             seq: 99,
             elapsed_ms: 0,
+            emitted_at: WireTime::now(),
+            assumptions: AssumptionsDto {
+                reaction_s: Some(10.0),
+                execution_delay_s: 10.0,
+                bank_deg: Some(25.0),
+                earliest_order_s: 31.0,
+                state_time: WireTime::now(),
+            },
             solver: "greedy",
             discretisation: DiscretisationDto {
                 segments: 2,

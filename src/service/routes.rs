@@ -31,7 +31,9 @@ use super::sse::{self, Start};
 use super::state::AppState;
 use super::store::{StoreError, STORE_RETRY_AFTER_S};
 use crate::examples;
-use crate::wire::{self, ConflictRequest, DoneDto, FieldError, RequestError, WarningDto};
+use crate::wire::{
+    self, Arrival, ConflictRequest, DoneDto, FieldError, RequestError, WarningDto, WireTime,
+};
 
 /// Every route of the service, as `(method, path template)`: the list that
 /// `tests/openapi_contract.rs` holds against `api/openapi.yaml`. [`app`] routes exactly
@@ -318,6 +320,7 @@ async fn create_conflict(
 ) -> Result<Response, ApiError> {
     // The deadline counts from here: headers are in, the body is not read yet.
     let arrived = Instant::now();
+    let arrival = Arrival::checked(WireTime::now(), st.config.max_state_age_s);
     authorize(&st, &headers)?;
     require_json(&headers)?;
     let bytes = read_body(&headers, body, &st).await?;
@@ -325,7 +328,12 @@ async fn create_conflict(
         max_aircraft: st.config.max_aircraft,
     };
     let (request, deadline_s, conflict) =
-        wire::parse_request(&bytes, st.config.deadline_max_s, &limits)?;
+        wire::parse_request_at(&bytes, st.config.deadline_max_s, &limits, &arrival)?;
+    // Recorded with its state time made explicit: a replica resuming it reads the same T+0.
+    let stored = match &st.store {
+        Some(_) => serde_json::to_vec(&request).unwrap_or(bytes),
+        None => bytes,
+    };
     let request_id = headers
         .get(REQUEST_ID)
         .and_then(|v| v.to_str().ok())
@@ -341,13 +349,14 @@ async fn create_conflict(
         None => None,
     };
     let conflict = match &superseded {
-        Some(old) => carry_over(&request, conflict, old, arrived, &limits),
+        Some(old) => carry_over(&request, conflict, old, &arrival, &limits),
         None => conflict,
     };
     let warnings = wire::warnings_of(&conflict);
     if st.store.as_ref().is_some_and(|s| !s.is_healthy()) {
         return Err(store_unreachable());
     }
+    let state_time = request.state_time.unwrap_or(arrival.at);
     let job = Job {
         request,
         conflict,
@@ -357,6 +366,7 @@ async fn create_conflict(
     };
     let solve = st.launcher.submit(job).map_err(refusal)?;
     solve.set_warnings(warnings);
+    solve.set_state_time(state_time);
     if let Some(old) = superseded {
         if let Some(done) = old.supersede(&solve.id, &st.metrics) {
             tracing::info!(
@@ -369,7 +379,7 @@ async fn create_conflict(
     }
     if let Some(store) = &st.store {
         // Recorded before it is answered, so that any replica can serve it and take it over.
-        if let Err(e) = store.register(&solve, &bytes, &request_id).await {
+        if let Err(e) = store.register(&solve, &stored, &request_id).await {
             tracing::warn!(conflict_id = %solve.id, error = %e, "solve refused: not recorded");
             solve.stop_driver();
             return Err(store_unreachable());
@@ -406,17 +416,23 @@ fn carry_over(
     request: &ConflictRequest,
     conflict: Conflict,
     old: &Solve,
-    arrived: Instant,
+    arrival: &Arrival,
     limits: &Limits,
 ) -> Conflict {
-    let Some(plan) = old.best_plan() else {
+    let (Some(plan), Some(old_state_time)) = (old.best_plan(), old.state_time()) else {
         return conflict;
     };
-    let Ok(mut spec) = request.to_spec() else {
+    let Ok(mut spec) = arrival
+        .state_age_s(request)
+        .and_then(|age_s| request.to_spec_at(age_s))
+    else {
         return conflict;
     };
-    // Arrival times until requests carry a state time; then the two state times.
-    let shift_s = arrived.saturating_duration_since(old.arrived).as_secs_f64();
+    // The old orders count from the old picture's time, the new ones from the new one's.
+    let shift_s = request
+        .state_time
+        .unwrap_or(arrival.at)
+        .seconds_since(old_state_time);
     for ac in &mut spec.aircraft {
         let Some(old_ac) = plan.iter().find(|p| p.callsign == ac.callsign) else {
             continue;
@@ -427,13 +443,13 @@ fn carry_over(
         };
         ac.motion.planned = reindex(retime(&old_ac.orders, shift_s), passed);
     }
-    match Conflict::new(&spec, limits) {
+    match wire::validate_spec(&spec, limits) {
         Ok(carried) => carried,
         Err(e) => {
             tracing::warn!(
                 conflict_id = %old.id,
-                error = %e.reason,
-                pointer = %e.pointer(),
+                error = %e.field().reason,
+                pointer = %e.field().pointer,
                 "the superseded plan does not fit the new request; not carried over"
             );
             conflict

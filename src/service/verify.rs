@@ -17,7 +17,10 @@
 //! Each breakpoint must be reachable from the previous one under that rule, its heading must
 //! point where the air carried it, and its `ground_speed_kt`/`track_deg` must be its heading
 //! and speed plus the wind; the first point must be at the request's level (and rate), and
-//! a locked aircraft (`manoeuvrable: false`) may be given no orders.
+//! a locked aircraft (`manoeuvrable: false`) may be given no orders, and no order may come
+//! before the request's freeze horizon (`earliest_order_s`). The motion is checked in the
+//! plane of the request: for a lat/lon request the wire's headings and tracks are true at
+//! their point, and are turned back into the plane's at the point's `x_nm`/`y_nm` first.
 //!
 //! The method. The time line of a pair is cut at every breakpoint of either aircraft. On each
 //! piece both altitudes are linear, so their difference is too, and the times at which the
@@ -38,6 +41,8 @@
 //! loss must be real (the march finds the pair within both minima inside the listed
 //! interval, or cannot prove it is not), and `separated` is false exactly when `losses` is
 //! not empty.
+
+use lumberjack_core::geometry::{LocalProjection, PointNm};
 
 use crate::wire::{AdvisoryDto, ConflictRequest, LossDto, TrajectoryPointDto, WindRequest};
 
@@ -146,10 +151,42 @@ pub struct VerifySpec {
     /// Each aircraft, in request order.
     pub aircraft: Vec<StartState>,
     pub wind: WindLayers,
+    /// The plane of a lat/lon request, whose headings on the wire are true.
+    pub projection: Option<LocalProjection>,
+    /// No order may be given before this, s from the state time (0: from T+0).
+    pub earliest_order_s: f64,
 }
 
 impl VerifySpec {
-    /// Defaults as documented in `api/openapi.yaml` (5 NM, 1000 ft, still air).
+    /// With the plane of a lat/lon request (the conflict's: it is how the request's
+    /// positions became the `x_nm`/`y_nm` the check works on).
+    pub fn with_projection(self, projection: Option<LocalProjection>) -> Self {
+        Self { projection, ..self }
+    }
+
+    /// With the freeze horizon the request asked for.
+    pub fn with_earliest_order_s(self, earliest_order_s: f64) -> Self {
+        Self {
+            earliest_order_s,
+            ..self
+        }
+    }
+
+    /// A point with its heading and track in the plane.
+    fn in_plane(&self, p: &TrajectoryPointDto) -> TrajectoryPointDto {
+        let Some(proj) = self.projection else {
+            return p.clone();
+        };
+        let at = PointNm::new(p.x_nm, p.y_nm);
+        TrajectoryPointDto {
+            heading_deg: proj.plane_from_true_deg(at, p.heading_deg),
+            track_deg: proj.plane_from_true_deg(at, p.track_deg),
+            ..p.clone()
+        }
+    }
+
+    /// Defaults as documented in `api/openapi.yaml` (5 NM, 1000 ft, still air, orders from
+    /// T+0: [`VerifySpec::with_earliest_order_s`] sets the request's horizon).
     pub fn from_request(req: &ConflictRequest) -> Self {
         Self {
             separation_nm: req.separation_nm.unwrap_or(5.0),
@@ -165,6 +202,8 @@ impl VerifySpec {
                 })
                 .collect(),
             wind: WindLayers::from_request(req.wind.as_ref()),
+            projection: None,
+            earliest_order_s: 0.0,
         }
     }
 
@@ -204,6 +243,12 @@ pub enum VerifyError {
         t_s: f64,
         dist_nm: f64,
         sep_nm: f64,
+    },
+    #[error("{callsign} is given an order at {t_s} s, before the freeze horizon {earliest_s} s")]
+    OrderTooEarly {
+        callsign: String,
+        t_s: f64,
+        earliest_s: f64,
     },
     #[error("{callsign} is locked (manoeuvrable: false) but is given {orders} orders")]
     LockedOrdered { callsign: String, orders: usize },
@@ -580,11 +625,24 @@ pub fn verify(spec: &VerifySpec, adv: &AdvisoryDto) -> Result<Verified, VerifyEr
                 orders: a.orders.len(),
             });
         }
+        if let Some(o) = a
+            .orders
+            .iter()
+            .find(|o| o.t_s.is_nan() || o.t_s < spec.earliest_order_s)
+        {
+            return Err(VerifyError::OrderTooEarly {
+                callsign: a.callsign.clone(),
+                t_s: o.t_s,
+                earliest_s: spec.earliest_order_s,
+            });
+        }
         let reader = Reader {
             callsign: &a.callsign,
             wind: &spec.wind,
         };
-        tracks.push(reader.track(&a.trajectory, start, a.exit_t_s)?);
+        let plane: Vec<TrajectoryPointDto> =
+            a.trajectory.iter().map(|p| spec.in_plane(p)).collect();
+        tracks.push(reader.track(&plane, start, a.exit_t_s)?);
     }
     let losses = loss_pairs(spec, adv)?;
     let minima = Minima {
@@ -856,8 +914,8 @@ fn probe_ahead(piece: &Piece, from: f64, to: f64, sep: f64, samples: &mut u64) -
 mod tests {
     use super::*;
     use crate::wire::{
-        AircraftAdvisoryDto, DiscretisationDto, ModelSourceName, PerformanceModelDto,
-        WindLayerRequest,
+        AdvisoryContext, AircraftAdvisoryDto, AssumptionsDto, DiscretisationDto, ModelSourceName,
+        PerformanceModelDto, WindLayerRequest, WireTime,
     };
     use proptest::prelude::*;
 
@@ -1000,9 +1058,18 @@ mod tests {
     }
 
     fn advisory(tracks: &[(&str, Vec<TrajectoryPointDto>)]) -> AdvisoryDto {
+        let state_time = WireTime::parse("2026-12-15T12:00:00Z").expect("a time");
         AdvisoryDto {
             seq: 1,
             elapsed_ms: 0,
+            emitted_at: state_time,
+            assumptions: AssumptionsDto {
+                reaction_s: None,
+                execution_delay_s: 0.0,
+                bank_deg: None,
+                earliest_order_s: 0.0,
+                state_time,
+            },
             solver: "exact",
             discretisation: DiscretisationDto {
                 segments: 1,
@@ -1062,6 +1129,8 @@ mod tests {
                 })
                 .collect(),
             wind: WindLayers::from_request(wind.as_ref()),
+            projection: None,
+            earliest_order_s: 0.0,
         }
     }
 
@@ -1299,6 +1368,7 @@ mod tests {
         assert!(verify(&locked, &ordered).is_ok());
         ordered.aircraft[1].orders.push(crate::wire::OrderDto {
             t_s: 10.0,
+            at: ordered.assumptions.state_time.plus_s(10.0),
             kind: crate::wire::OrderKindName::Direct,
             turn_direction: None,
             turn_deg: None,
@@ -1311,6 +1381,12 @@ mod tests {
         assert!(matches!(
             verify(&locked, &ordered),
             Err(VerifyError::LockedOrdered { .. })
+        ));
+        // An order before the request's freeze horizon is refused; at or after it, fine.
+        assert!(verify(&s.clone().with_earliest_order_s(10.0), &ordered).is_ok());
+        assert!(matches!(
+            verify(&s.clone().with_earliest_order_s(31.0), &ordered),
+            Err(VerifyError::OrderTooEarly { .. })
         ));
         assert!(matches!(
             verify(&s, &advisory(&[("AC0", b.clone())])),
@@ -1399,21 +1475,22 @@ mod tests {
         use lumberjack_core::search::Budget;
         use std::sync::Mutex;
 
-        struct Collect(Mutex<Vec<AdvisoryDto>>);
+        struct Collect(Mutex<Vec<AdvisoryDto>>, AdvisoryContext);
         impl Sink for Collect {
             fn improvement(&self, i: &Improvement) {
                 let mut got = self.0.lock().expect("lock");
                 let seq = got.len() as u64 + 1;
                 got.push(AdvisoryDto {
                     seq,
-                    ..AdvisoryDto::from_improvement(i)
+                    ..AdvisoryDto::from_improvement(i, &self.1)
                 });
             }
         }
         for e in crate::examples::EXAMPLES {
             let req = crate::wire::parse_conflict(e.json.as_bytes()).expect("example");
             let conflict = req.to_conflict(&Limits::default()).expect("valid");
-            let sink = Collect(Mutex::new(Vec::new()));
+            let context = AdvisoryContext::new(&req, &conflict, WireTime::now());
+            let sink = Collect(Mutex::new(Vec::new()), context);
             let cfg = AnytimeConfig {
                 ladder: lumberjack_core::anytime::default_ladder()
                     .into_iter()
@@ -1427,15 +1504,20 @@ mod tests {
                 &Budget::unlimited().with_step_limit(200_000),
                 &sink,
             );
-            let spec = VerifySpec::from_request(&req);
+            let spec = VerifySpec::from_request(&req)
+                .with_projection(conflict.projection)
+                .with_earliest_order_s(conflict.execution.earliest_order_s);
             let advisories = sink.0.into_inner().expect("lock");
             assert!(!advisories.is_empty(), "{}", e.name);
             for adv in &advisories {
                 let v = verify(&spec, adv)
                     .unwrap_or_else(|err| panic!("{} seq {}: {err}", e.name, adv.seq));
-                // Sampled distances are distances of the same motion: never below the
-                // solver's exact minimum (up to the rounding of the breakpoints).
-                if let (Some(sampled), Some(exact)) = (v.min_sampled_nm, adv.min_separation_nm) {
+                // Sampled distances (less both aircraft's room, as flown) are distances of
+                // the same motion: never below the solver's exact minimum as flown (up to
+                // the rounding of the breakpoints).
+                if let (Some(sampled), Some(exact)) =
+                    (v.min_sampled_nm, adv.min_separation_flown_nm)
+                {
                     assert!(sampled >= exact - 1e-6, "{}: {sampled} vs {exact}", e.name);
                 }
             }
