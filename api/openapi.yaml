@@ -14,9 +14,14 @@ info:
     kind only. Outputs (trajectory points) always carry `x_nm`/`y_nm`, and also
     `lat_deg`/`lon_deg` when the request used lat/lon.
 
-    Headings, tracks and wind directions are true, in degrees: 0 = north,
-    90 = east, clockwise. Times `t_s` are seconds since the request was
-    accepted (T+0). Speeds are knots; `speed_kt` is always the true airspeed
+    Headings, tracks and wind directions are in degrees: 0 = north, 90 = east,
+    clockwise. With lat/lon positions they are true: `track_deg` at its
+    aircraft, the headings and tracks of the outputs at their point, a wind at
+    the centre of the request's positions (one wind for the whole conflict).
+    With x/y positions they are the plane's, and nothing is converted. Times
+    `t_s` are seconds since the request's `state_time` (T+0: the instant its
+    picture was taken; the request's arrival when left out); every order also
+    carries `at`, its UTC instant (RFC 3339). Speeds are knots; `speed_kt` is always the true airspeed
     (TAS), `ground_speed_kt` the speed over the ground. Altitudes are pressure
     altitudes in feet, vertical rates ft/min (positive up).
 
@@ -28,7 +33,9 @@ info:
     (time `t1`), for `t0 <= t <= t1`, `dt = t - t0`:
 
     - the heading of `P0` is held: `h = (sin heading_deg, cos heading_deg)`
-      (east, north);
+      (east, north), with `plane_heading_deg` for `heading_deg` when the
+      request was in lat/lon (its `heading_deg` is then true at the point,
+      which the plane's north is not away from the centre);
     - the true airspeed changes linearly in time from `P0.speed_kt` (`v0`) to
       `P1.speed_kt`: `a = (P1.speed_kt - v0) / (t1 - t0)` kt/s;
     - the wind is added: `w = -(sin from_deg, cos from_deg) * speed_kt`, the
@@ -524,32 +531,49 @@ components:
           type: number
           default: 1000
           description: Required vertical separation, ft. Aircraft vertically separated by at least this never conflict.
+        state_time:
+          type: string
+          format: date-time
+          description: |
+            When the picture (positions, speeds, levels) was taken, RFC 3339 (any
+            offset; UTC is written back, e.g. `2026-12-15T11:46:48.123Z`). Every
+            `t_s` counts from it. Left out: the request's arrival. More than
+            `--max-state-age-s` (default 30) before the arrival, more than 1 s
+            after it, or unreadable: 422 on `/state_time`.
         reaction_s:
-          type: number
+          type: [number, "null"]
           minimum: 0
           maximum: 120
+          default: 10
           description: |
             The controller's reaction time, s: no order of any advisory of the
-            stream is timed earlier than that advisory's emission plus this. The
-            service holds every order until `deadline_s` + `reaction_s` + 1 s after
-            the request's arrival (the freeze horizon), so improvements never move
-            an order into the past. Left out: orders may start at T+0.
+            stream is timed earlier than that advisory's `emitted_at` plus this.
+            The service holds every order until `earliest_order_s` =
+            ceil(age of `state_time` at arrival + `deadline_s` + `reaction_s` + 1)
+            after the state time (the freeze horizon: advisories are streamed until
+            the deadline, the last at most a second later), so improvements never
+            move an order into the past; an advisory that would break the promise
+            (a machine so loaded that it streams late) is not sent. `null`: the
+            paper's idealised world, orders from T+0 (with `"execution_delay_s": 0`
+            and `"bank_deg": null` for the whole of it).
         execution_delay_s:
-          type: number
+          type: [number, "null"]
           minimum: 0
           maximum: 120
+          default: 10
           description: |
             Each order may be executed up to this late (pilot response), s. The
             plan keeps, around each aircraft, the room such a delay can take
-            (`buffer_nm` of its trajectory points). Left out: 0.
+            (`buffer_nm` of its trajectory points). `0` or `null`: on time.
         bank_deg:
-          type: number
-          minimum: 5
+          type: [number, "null"]
+          minimum: 0
           maximum: 45
+          default: 25
           description: |
             Turns are flown as arcs at this bank angle (orders from their time,
             route points as fly-bys); the plan keeps the room the arcs take
-            (`buffer_nm`). Left out: point turns.
+            (`buffer_nm`). At least 5 when given; `0` or `null`: point turns.
         deadline_s:
           type: number
           default: 20
@@ -926,7 +950,7 @@ components:
       type: object
       description: Data of the `advisory` SSE event (whose `id:` is `seq`), and `best` of ConflictState.
       additionalProperties: false
-      required: [seq, elapsed_ms, solver, discretisation, proven_optimal, cost_g, total_fuel_kg, extra_fuel_kg, min_separation_nm, min_separation_flown_nm, separated, losses, aircraft]
+      required: [seq, elapsed_ms, emitted_at, solver, discretisation, proven_optimal, cost_g, total_fuel_kg, extra_fuel_kg, min_separation_nm, min_separation_flown_nm, separated, losses, aircraft, assumptions]
       properties:
         seq:
           type: integer
@@ -936,6 +960,14 @@ components:
           type: integer
           minimum: 0
           description: Time since the request's arrival when the advisory was found.
+        emitted_at:
+          type: string
+          format: date-time
+          description: |
+            When the service sent it, UTC, to the millisecond (truncated). No order
+            of it is earlier than this plus `assumptions.reaction_s`.
+        assumptions:
+          $ref: "#/components/schemas/Assumptions"
         solver:
           type: string
           enum: [greedy, exact, sbf-classic, direct, lns, best_effort, carried_over]
@@ -993,6 +1025,28 @@ components:
           type: array
           items:
             $ref: "#/components/schemas/AircraftAdvisory"
+    Assumptions:
+      type: object
+      description: What an advisory was planned for, as the request gave it (or its defaults).
+      additionalProperties: false
+      required: [reaction_s, execution_delay_s, bank_deg, earliest_order_s, state_time]
+      properties:
+        reaction_s:
+          type: [number, "null"]
+          description: Null in the idealised world (orders from T+0).
+        execution_delay_s:
+          type: number
+        bank_deg:
+          type: [number, "null"]
+          description: Null for point turns.
+        earliest_order_s:
+          type: number
+          minimum: 0
+          description: The freeze horizon, s from `state_time`; no order of the stream is earlier.
+        state_time:
+          type: string
+          format: date-time
+          description: T+0 of every `t_s`, UTC.
     Loss:
       type: object
       description: A loss of separation of a best-effort advisory.
@@ -1067,11 +1121,15 @@ components:
       type: object
       description: One ATC instruction. Fields not relevant to `kind` are null but present.
       additionalProperties: false
-      required: [t_s, kind, turn_direction, turn_deg, heading_deg, speed_kt, speed_change_pct, waypoint, text]
+      required: [t_s, at, kind, turn_direction, turn_deg, heading_deg, speed_kt, speed_change_pct, waypoint, text]
       properties:
         t_s:
           type: number
-          description: When to issue it, seconds since T+0.
+          description: When to issue it, seconds since T+0 (the request's `state_time`).
+        at:
+          type: string
+          format: date-time
+          description: When to issue it, UTC (`state_time` + `t_s`, to the millisecond, truncated).
         kind:
           type: string
           enum: [turn, speed, turn_and_speed, direct]
@@ -1087,7 +1145,9 @@ components:
           description: Turn amount, degrees.
         heading_deg:
           type: [number, "null"]
-          description: Resulting true heading, degrees (0 = north, clockwise).
+          description: |
+            Resulting heading, degrees (0 = north, clockwise): true at the aircraft
+            when the request was in lat/lon, the plane's with x/y positions.
         speed_kt:
           type: [number, "null"]
           description: Resulting speed, kt.
@@ -1122,7 +1182,16 @@ components:
           description: True airspeed.
         heading_deg:
           type: number
-          description: Heading flown from this point on (in the air mass).
+          description: |
+            Heading flown from this point on (in the air mass): true at the point
+            when the request was in lat/lon (see `plane_heading_deg`), the plane's
+            with x/y positions.
+        plane_heading_deg:
+          type: number
+          description: |
+            Only when the request was in lat/lon: the same heading in the plane of
+            `x_nm`/`y_nm`, the one the motion rule holds (the plane's north is true
+            north only at the centre of the request's positions).
         alt_ft:
           type: number
         vertical_rate_fpm:

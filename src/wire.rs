@@ -1011,6 +1011,10 @@ pub struct TrajectoryPointDto {
     /// The room kept around the aircraft from this point on for the way the plan will be
     /// flown (late orders, arc turns), NM: 0 in the idealised world.
     pub buffer_nm: f64,
+    /// With a lat/lon request, the heading held in the plane of `x_nm`/`y_nm` (the motion
+    /// rule's), where `heading_deg` is the true one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub plane_heading_deg: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lat_deg: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -1271,6 +1275,7 @@ impl AdvisoryDto {
                             ground_speed_kt: b.ground_speed_kt,
                             track_deg: ctx.heading_deg(b.position, b.track_deg),
                             buffer_nm: b.buffer_nm,
+                            plane_heading_deg: ctx.projection.map(|_| b.heading_deg),
                             lat_deg: b.geo.map(|g| g.lat_deg),
                             lon_deg: b.geo.map(|g| g.lon_deg),
                         })

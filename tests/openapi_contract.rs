@@ -323,7 +323,7 @@ fn the_new_fields_are_in_the_schemas() {
     let point = json!({"t_s": 0, "x_nm": 0, "y_nm": 0, "speed_kt": 450, "heading_deg": 90,
                        "alt_ft": 35000, "vertical_rate_fpm": 0, "ground_speed_kt": 450,
                        "track_deg": 90, "buffer_nm": 0.0});
-    let order = json!({"t_s": 60, "kind": "direct", "turn_direction": null, "turn_deg": null,
+    let order = json!({"t_s": 60, "at": "2026-12-15T12:01:00.000Z", "kind": "direct", "turn_direction": null, "turn_deg": null,
                        "heading_deg": 92, "speed_kt": 450, "speed_change_pct": null,
                        "waypoint": "TOP", "text": "AFR1 PROCEED DIRECT TOP"});
     let aircraft = |cs: &str| {
@@ -331,7 +331,10 @@ fn the_new_fields_are_in_the_schemas() {
                "fuel_kg": 1, "extra_fuel_kg": 0, "exit_t_s": 600, "orders": [order],
                "trajectory": [point]})
     };
-    let mut adv = json!({"seq": 1, "elapsed_ms": 3, "solver": "exact",
+    let mut adv = json!({"seq": 1, "elapsed_ms": 3, "emitted_at": "2026-12-15T12:00:00.003Z",
+        "assumptions": {"reaction_s": 10, "execution_delay_s": 10, "bank_deg": 25,
+                        "earliest_order_s": 31, "state_time": "2026-12-15T12:00:00.000Z"},
+        "solver": "exact",
         "discretisation": {"segments": 1, "max_orders": 1, "granularity": 1},
         "proven_optimal": false, "cost_g": 1000, "total_fuel_kg": 2, "extra_fuel_kg": 0,
         "min_separation_nm": 3.0, "min_separation_flown_nm": 3.0, "separated": false,
@@ -339,6 +342,19 @@ fn the_new_fields_are_in_the_schemas() {
                     "min_separation_nm": 3.0}],
         "aircraft": [aircraft("AFR1"), aircraft("AFR2")]});
     s.check("Advisory", &adv);
+    // The idealised world's assumptions are nulls.
+    adv["assumptions"]["reaction_s"] = Value::Null;
+    adv["assumptions"]["bank_deg"] = Value::Null;
+    s.check("Advisory", &adv);
+    adv["aircraft"][0]["orders"][0]
+        .as_object_mut()
+        .unwrap()
+        .remove("at");
+    assert!(
+        !s.errors("Advisory", &adv).is_empty(),
+        "an order has its at"
+    );
+    adv["aircraft"][0]["orders"][0]["at"] = json!("2026-12-15T12:01:00.000Z");
     adv["losses"][0].as_object_mut().unwrap().remove("from_s");
     assert!(!s.errors("Advisory", &adv).is_empty());
     adv["losses"] = json!([]);

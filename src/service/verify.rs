@@ -172,17 +172,21 @@ impl VerifySpec {
         }
     }
 
-    /// A point with its heading and track in the plane.
-    fn in_plane(&self, p: &TrajectoryPointDto) -> TrajectoryPointDto {
+    /// A point with its heading and track in the plane; `None` when its `plane_heading_deg`
+    /// is not its true heading's there (or is missing, or given for a plane request).
+    fn in_plane(&self, p: &TrajectoryPointDto) -> Option<TrajectoryPointDto> {
         let Some(proj) = self.projection else {
-            return p.clone();
+            return p.plane_heading_deg.is_none().then(|| p.clone());
         };
         let at = PointNm::new(p.x_nm, p.y_nm);
-        TrajectoryPointDto {
-            heading_deg: proj.plane_from_true_deg(at, p.heading_deg),
+        let heading_deg = proj.plane_from_true_deg(at, p.heading_deg);
+        let stated = p.plane_heading_deg?;
+        let off = (stated - heading_deg).rem_euclid(360.0);
+        (off.min(360.0 - off) <= HEADING_TOLERANCE_DEG).then(|| TrajectoryPointDto {
+            heading_deg,
             track_deg: proj.plane_from_true_deg(at, p.track_deg),
             ..p.clone()
-        }
+        })
     }
 
     /// Defaults as documented in `api/openapi.yaml` (5 NM, 1000 ft, still air, orders from
@@ -640,8 +644,17 @@ pub fn verify(spec: &VerifySpec, adv: &AdvisoryDto) -> Result<Verified, VerifyEr
             callsign: &a.callsign,
             wind: &spec.wind,
         };
-        let plane: Vec<TrajectoryPointDto> =
-            a.trajectory.iter().map(|p| spec.in_plane(p)).collect();
+        let plane = a
+            .trajectory
+            .iter()
+            .enumerate()
+            .map(|(k, p)| {
+                spec.in_plane(p).ok_or_else(|| VerifyError::Malformed {
+                    callsign: a.callsign.clone(),
+                    reason: format!("point {k}'s plane_heading_deg is not its heading_deg's"),
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
         tracks.push(reader.track(&plane, start, a.exit_t_s)?);
     }
     let losses = loss_pairs(spec, adv)?;
@@ -1029,6 +1042,7 @@ mod tests {
             ground_speed_kt: gx.hypot(gy),
             track_deg: gx.atan2(gy).to_degrees().rem_euclid(360.0),
             buffer_nm: 0.0,
+            plane_heading_deg: None,
             lat_deg: None,
             lon_deg: None,
         }

@@ -223,7 +223,11 @@ pub fn state_at(request: &Value, traj: &[Value], t: f64) -> (f64, f64, f64) {
     let k = traj.iter().rposition(|p| f(p, "t_s") <= t).unwrap_or(0);
     let p = &traj[k];
     let dt = t - f(p, "t_s");
-    let h = f(p, "heading_deg").to_radians();
+    // With a lat/lon request `heading_deg` is true; the plane's is the motion rule's.
+    let h = p["plane_heading_deg"]
+        .as_f64()
+        .unwrap_or_else(|| f(p, "heading_deg"))
+        .to_radians();
     let v0 = f(p, "speed_kt");
     let (air_nm, alt_ft, wind) = match traj.get(k + 1) {
         Some(q) => {
