@@ -2,8 +2,9 @@
 //! the local projection to and from WGS84, and the segment/polygon tests used for forbidden
 //! zones.
 //!
-//! Conventions: `x` points east, `y` north, both in NM; headings are true, in degrees,
-//! 0 = north, clockwise. Headings stay in degrees rather than as `Rotation2`/`UnitComplex`:
+//! Conventions: `x` points east, `y` north, both in NM; headings are the plane's, in degrees,
+//! 0 = `+y`, clockwise: true north only at the projection's centre (the shell converts with
+//! [`LocalProjection::true_from_plane_deg`] for lat/lon requests). Headings stay in degrees rather than as `Rotation2`/`UnitComplex`:
 //! orders are spoken in whole degrees, turns are added to headings exactly in degrees, and a
 //! direction is derived from a heading once per leg, so a chain of rotations would only add
 //! rounding to the heading a controller reads out. The aliases below carry the unit that
