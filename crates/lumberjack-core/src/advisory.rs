@@ -121,6 +121,12 @@ pub fn phrase(v: &Voice<'_>, order: &Order) -> String {
         OrderKind::TurnAndSpeed {
             turn_deg, speed_kt, ..
         } => format!("{callsign} {} AND {}", turn(turn_deg), speed(speed_kt)),
+        OrderKind::Climb { level_ft, .. } => {
+            format!("{callsign} CLIMB TO {}", flight_level(level_ft))
+        }
+        OrderKind::Descend { level_ft, .. } => {
+            format!("{callsign} DESCEND TO {}", flight_level(level_ft))
+        }
         OrderKind::Direct {
             to: k, speed_kt, ..
         } => {
@@ -134,6 +140,11 @@ pub fn phrase(v: &Voice<'_>, order: &Order) -> String {
             }
         }
     }
+}
+
+/// A level as spoken: `FL340` (hundreds of feet, three digits).
+pub fn flight_level(level_ft: f64) -> String {
+    format!("FL{:03}", (level_ft / 100.0).round() as i64)
 }
 
 /// What a controller calls route point `k`: its name, `EXIT` for an unnamed exit, `WP<k+1>`
@@ -383,6 +394,8 @@ mod tests {
                                 heading = heading_deg;
                                 target = speed_kt;
                             }
+                            // Level: the crossing conflict has no vertical orders.
+                            OrderKind::Climb { .. } | OrderKind::Descend { .. } => {}
                         }
                         next += 1;
                     }

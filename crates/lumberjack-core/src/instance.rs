@@ -25,9 +25,13 @@ use crate::trajectory::{fly_planned, generate, Discretisation, TrajectorySet};
 /// from its rounded breakpoints.
 pub const SOLVER_MARGIN_NM: f64 = 0.001;
 
-/// The same margin vertically, ft: a pair exactly at the vertical minimum is separated, and
-/// the solver treats it as not, so that the verify's own rounding cannot disagree.
-pub const SOLVER_MARGIN_FT: f64 = 1.0;
+/// The vertical counterpart, ft: the solver counts a pair vertically too close while it is
+/// closer than the minimum less 5e-7 ft, the service's verify while closer than the minimum
+/// less 1e-6 ft. So the solver's test is the stricter one, and a pair exactly at the
+/// minimum (two adjacent RVSM levels, a level-off 1,000 ft from another aircraft, with the
+/// rounding of an altitude computed along a climb) is separated for both. A positive margin
+/// would forbid every level change to a level 1,000 ft from other traffic (issue 13).
+pub const SOLVER_MARGIN_FT: f64 = -5e-7;
 
 /// What [`Separation::new`] holds per trajectory: its window boxes, twice (window-major for
 /// rows, trajectory-major for single checks), `[f32; 4]` each. As much as the trajectory

@@ -95,6 +95,8 @@ fn spec(aircraft: Vec<AircraftSpec>) -> ConflictSpec {
         forbidden_zones: Vec::new(),
         wind: None,
         execution: ExecutionSpec::default(),
+        levels: None,
+        order_weights: Default::default(),
     }
 }
 

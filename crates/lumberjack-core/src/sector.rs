@@ -513,6 +513,8 @@ fn cluster_conflict(conflict: &Conflict, cluster: &Cluster) -> (Conflict, Vec<us
         zones: conflict.zones.clone(),
         wind: conflict.wind.clone(),
         execution: conflict.execution,
+        levels: conflict.levels,
+        order_weights: conflict.order_weights,
         warnings: Vec::new(),
         projection: conflict.projection,
     };

@@ -1079,6 +1079,85 @@ mod tests {
         spec
     }
 
+    /// With vertical orders (issue 13) the trajectories of one aircraft fly different
+    /// vertical profiles: the prefiltered predicate still agrees with the exact distance,
+    /// and the exact distance with dense sampling, on every sampled pair of a head-on at one
+    /// level and a crossing over three levels with a climber.
+    #[test]
+    fn vertical_profiles_stay_exact() {
+        use crate::model::{Conflict, LevelsSpec, Limits, MotionSpec};
+        use crate::trajectory::{generate, Discretisation};
+        let mut head_on = crate::model::tests::crossing_spec();
+        head_on.aircraft[1].position = crate::model::tests::plane(40.0, 0.5);
+        head_on.aircraft[1].exit = crate::model::tests::plane(-40.0, 0.5);
+        let mut layered = crate::model::tests::crossing_spec();
+        layered.aircraft[1].altitude_ft = 33_000.0;
+        layered.aircraft[1].motion = MotionSpec {
+            vertical_rate_fpm: Some(1_500.0),
+            cleared_level_ft: Some(37_000.0),
+            ..MotionSpec::default()
+        };
+        let mut checked = 0;
+        for mut spec in [head_on, layered] {
+            spec.levels = Some(LevelsSpec::default());
+            let c = Conflict::new(&spec, &Limits::default()).expect("valid");
+            let sets: Vec<_> = c
+                .aircraft
+                .iter()
+                .map(|a| {
+                    let d = Discretisation::new(3, 2, 1);
+                    generate(a, &c.zones, &c.wind, &c.execution, &d, &|| false).set
+                })
+                .collect();
+            assert!(sets[0].orders.iter().any(|o| o.is_vertical()));
+            // The solver's vertical test (`instance::SOLVER_MARGIN_FT`): adjacent levels
+            // 1,000 ft apart are separated whatever the rounding along a climb.
+            let vert_ft = 1000.0 + crate::instance::SOLVER_MARGIN_FT;
+            let minima = SeparationMinima {
+                horizontal_nm: 5.0,
+                vertical_ft: vert_ft,
+            };
+            let sep = Separation::with_minima(&c, sets.iter().collect(), minima);
+            let (n0, n1) = (sets[0].len(), sets[1].len());
+            for a in (0..n0).step_by(1 + n0 / 20) {
+                for b in (0..n1).step_by(1 + n1 / 20) {
+                    let (ta, tb) = (sets[0].get(a), sets[1].get(b));
+                    let exact = min_distance_nm(ta, tb, vert_ft);
+                    assert_eq!(sep.compatible(0, a, 1, b), exact >= 5.0, "{a}/{b}");
+                    let t_end = ta.t_exit_s.max(tb.t_exit_s);
+                    let steps = 20_000;
+                    let mut sampled = f64::INFINITY;
+                    for k in 0..=steps {
+                        let t = t_end * k as f64 / steps as f64;
+                        let dz = ta.leg_at(t).altitude_at(t) - tb.leg_at(t).altitude_at(t);
+                        if dz.abs() < vert_ft {
+                            sampled = sampled.min((ta.position_at(t) - tb.position_at(t)).norm());
+                        }
+                    }
+                    assert!(exact <= sampled + 1e-9, "{a}/{b}: {exact} > {sampled}");
+                    let step_nm = t_end / steps as f64 * 1000.0 / 3600.0;
+                    let edge = vertical_edge(
+                        &TrajectoryRef {
+                            t_exit_s: t_end,
+                            ..ta
+                        },
+                        &TrajectoryRef {
+                            t_exit_s: t_end,
+                            ..tb
+                        },
+                        1000.0,
+                    );
+                    assert!(
+                        !sampled.is_finite() || sampled - exact <= step_nm + 1e-6 || edge,
+                        "{a}/{b}: exact {exact} vs sampled {sampled}"
+                    );
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 300, "{checked}");
+    }
+
     /// Distance less both buffers, sampled every second while vertically within 1000 ft.
     fn sampled_flown_min(a: &TrajectoryRef<'_>, b: &TrajectoryRef<'_>) -> f64 {
         let t_end = a.t_exit_s.max(b.t_exit_s);

@@ -109,9 +109,12 @@ pub const LEVEL_RATE_FPM: f64 = 300.0;
 
 /// The rate an aircraft cleared to another level uses when the request gives none, ft/min:
 /// the usual en-route figures (a jet's climb near its cruise levels, a standard descent).
-/// The vertical manoeuvres will take them per type from the performance data.
+/// Vertical orders take their rates per type from the performance data instead.
 pub const STANDARD_CLIMB_FPM: f64 = 1500.0;
 pub const STANDARD_DESCENT_FPM: f64 = 2000.0;
+
+/// Breaks of a vertical profile closer than this are one, seconds.
+pub const BREAK_EPS_S: f64 = 1e-9;
 
 /// The vertical profile: from `altitude_ft` at `t = 0`, at `rate_fpm` until `cleared_ft`, then
 /// level. A level aircraft has a zero rate and its own level as cleared level.
@@ -144,8 +147,10 @@ impl Vertical {
         }
     }
 
+    /// Altitude at `t_s`: level from within [`BREAK_EPS_S`] of the level-off on, as
+    /// [`Vertical::next_break_after_s`] has it.
     pub fn altitude_at_ft(&self, t_s: f64) -> f64 {
-        if t_s >= self.level_off_s() {
+        if t_s + BREAK_EPS_S >= self.level_off_s() {
             self.cleared_ft
         } else {
             self.altitude_ft + self.rate_fpm * t_s / 60.0
@@ -154,7 +159,7 @@ impl Vertical {
 
     /// Rate at `t_s`, ft/min (0 once level).
     pub fn rate_at_fpm(&self, t_s: f64) -> f64 {
-        if t_s >= self.level_off_s() {
+        if t_s + BREAK_EPS_S >= self.level_off_s() {
             0.0
         } else {
             self.rate_fpm
@@ -167,6 +172,27 @@ impl Vertical {
             self.altitude_ft.min(self.cleared_ft),
             self.altitude_ft.max(self.cleared_ft),
         )
+    }
+
+    /// The first time after `t_s` at which the motion changes vertically or changes wind
+    /// (a layer base crossed, the level-off); `INFINITY` when none: the next of
+    /// [`Vertical::breaks_s`], without building them. A break within [`BREAK_EPS_S`] of
+    /// `t_s` is the one at `t_s`: a profile started at a later time reads its breaks back
+    /// through a subtraction that may round below them.
+    pub fn next_break_after_s(&self, wind: &Wind, t_s: f64) -> f64 {
+        if self.is_level() {
+            return f64::INFINITY;
+        }
+        let after = t_s + BREAK_EPS_S;
+        let off = self.level_off_s();
+        let mut next = if off > after { off } else { f64::INFINITY };
+        for b in wind.bases_between(self.altitude_ft, self.cleared_ft) {
+            let t = (b - self.altitude_ft) / self.rate_fpm * 60.0;
+            if t > 0.0 && t > after && t < next {
+                next = t;
+            }
+        }
+        next
     }
 
     /// The times at which the motion changes vertically or changes wind: the layer bases

@@ -72,10 +72,24 @@ pub struct PlannedOrder {
 /// direct order names its route point by index (the last is the exit).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum PlannedKind {
-    Turn { turn_deg: f64 },
-    Speed { speed_kt: f64 },
-    TurnAndSpeed { turn_deg: f64, speed_kt: f64 },
-    Direct { to: u8, speed_kt: f64 },
+    Turn {
+        turn_deg: f64,
+    },
+    Speed {
+        speed_kt: f64,
+    },
+    TurnAndSpeed {
+        turn_deg: f64,
+        speed_kt: f64,
+    },
+    Direct {
+        to: u8,
+        speed_kt: f64,
+    },
+    /// Climb or descend to `level_ft` (issue 13).
+    Level {
+        level_ft: f64,
+    },
 }
 
 /// The largest turn a planned order may give, as for the solver's own orders.
@@ -97,6 +111,16 @@ pub(super) fn validate_planned(
             PlannedKind::Turn { turn_deg } => (Some(turn_deg), None),
             PlannedKind::Speed { speed_kt } => (None, Some(speed_kt)),
             PlannedKind::TurnAndSpeed { turn_deg, speed_kt } => (Some(turn_deg), Some(speed_kt)),
+            PlannedKind::Level { level_ft } => {
+                c.range(
+                    &at("level_ft"),
+                    level_ft,
+                    super::MIN_ALTITUDE_FT,
+                    super::MAX_ALTITUDE_FT,
+                    "ft",
+                )?;
+                (None, None)
+            }
             PlannedKind::Direct { to, speed_kt } => {
                 if usize::from(to) >= route_points {
                     return Err(c.err(at("to"), "is not a route point of this aircraft"));

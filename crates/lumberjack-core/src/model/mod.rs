@@ -6,12 +6,14 @@
 pub mod air;
 mod execution;
 pub mod isa;
+pub mod levels;
 mod motion;
 pub mod performance;
 
 use crate::geometry::{self, GeoPoint, LocalProjection, PointNm};
 pub use air::{Vertical, Waypoint, Wind, WindLayer};
 pub use execution::{Execution, ExecutionSpec, PlannedKind, PlannedOrder};
+pub use levels::{LevelChoice, LevelsSpec, OrderWeights};
 pub use performance::{ModelSource, Performance, PerformanceModel, MAX_TAS_KT};
 
 /// A position as given: in the local plane, or WGS84.
@@ -76,6 +78,9 @@ pub struct WindSpec {
 pub struct ZoneSpec {
     pub name: String,
     pub polygon: Vec<Position>,
+    /// The zone's vertical extent; `None`: from the ground, or without top.
+    pub floor_ft: Option<f64>,
+    pub ceiling_ft: Option<f64>,
 }
 
 /// A conflict as requested, before validation.
@@ -89,6 +94,11 @@ pub struct ConflictSpec {
     pub wind: Option<WindSpecs>,
     /// How the advice will be flown; the default is the paper's idealised world.
     pub execution: ExecutionSpec,
+    /// The levels `climb`/`descend` orders may go to; `None`: no vertical orders (the
+    /// paper's method, horizontal only).
+    pub levels: Option<LevelsSpec>,
+    /// What each kind of order costs on top of its fuel (default: nothing, fuel alone).
+    pub order_weights: OrderWeights,
 }
 
 /// The wind as requested: one uniform wind, or layers each applying from its base up.
@@ -208,6 +218,15 @@ pub struct Aircraft {
     pub exit: PointNm,
     pub exit_speed_kt: f64,
     pub vertical: Vertical,
+    /// The level the aircraft asks for (its cleared level): `resume` orders go back to it.
+    pub requested_level_ft: f64,
+    /// The levels `climb`/`descend` orders may clear it to (empty: none), nearest first on
+    /// each side ([`LevelsSpec::choices`]).
+    pub levels: Vec<LevelChoice>,
+    /// Ceiling, climb and descent rates, fuel away from FL350.
+    pub vertical_perf: performance::VerticalPerformance,
+    /// What each kind of order costs on top of its fuel (the conflict's).
+    pub order_weights: OrderWeights,
     /// False for locked traffic: it keeps its nominal trajectory, the others avoid it.
     pub manoeuvrable: bool,
     /// Orders it is already planned to fly, validated (see [`PlannedOrder`]); empty: none.
@@ -261,6 +280,19 @@ impl Aircraft {
     pub fn resolution_period_s(&self) -> f64 {
         RESOLUTION_FRACTION * self.route_time_s
     }
+
+    /// The lowest and highest levels any of its trajectories may fly: its own profile's and,
+    /// when it may manoeuvre, the levels it may be cleared to.
+    pub fn reachable_band_ft(&self) -> (f64, f64) {
+        let (mut lo, mut hi) = self.vertical.band_ft();
+        if self.manoeuvrable {
+            for c in &self.levels {
+                lo = lo.min(c.level_ft);
+                hi = hi.max(c.level_ft);
+            }
+        }
+        (lo, hi)
+    }
 }
 
 /// A forbidden zone in the local plane.
@@ -268,6 +300,9 @@ impl Aircraft {
 pub struct ForbiddenZone {
     pub name: String,
     pub polygon: Vec<PointNm>,
+    /// Its vertical extent, ft (`-INFINITY`, `INFINITY` when not given).
+    pub floor_ft: f64,
+    pub ceiling_ft: f64,
 }
 
 /// A validated conflict.
@@ -278,6 +313,9 @@ pub struct Conflict {
     pub zones: Vec<ForbiddenZone>,
     pub wind: Wind,
     pub execution: Execution,
+    /// The levels vertical orders may go to (`None`: horizontal orders only).
+    pub levels: Option<LevelsSpec>,
+    pub order_weights: OrderWeights,
     /// What was accepted but deserves a word (a ground speed that disagrees with the wind
     /// triangle, a route point being passed): the response carries them.
     pub warnings: Vec<ModelWarning>,
@@ -337,13 +375,24 @@ impl Conflict {
         let separation = top.minima(spec)?;
         let wind = top.wind(spec.wind.as_ref())?;
         let execution = spec.execution.validate(&top)?;
+        let levels = spec.levels.map(|l| l.validate(&top)).transpose()?;
+        let order_weights = spec.order_weights.validate(&top)?;
         let plane = ToPlane {
             projection: Self::projection(spec),
         };
         let mut aircraft: Vec<Aircraft> = Vec::with_capacity(spec.aircraft.len());
         let mut warnings = Vec::new();
         for (index, a) in spec.aircraft.iter().enumerate() {
-            let ac = validate_aircraft(index, a, &aircraft, &plane, &wind, &mut warnings)?;
+            let mut ac = validate_aircraft(index, a, &aircraft, &plane, &wind, &mut warnings)?;
+            ac.order_weights = order_weights;
+            if let Some(band) = &levels {
+                let course_deg = geometry::heading_deg_of(&(ac.exit - ac.start));
+                ac.levels = band.choices(
+                    ac.requested_level_ft,
+                    course_deg,
+                    ac.vertical_perf.highest_level_ft(),
+                );
+            }
             aircraft.push(ac);
         }
         let zones = spec
@@ -358,6 +407,8 @@ impl Conflict {
             zones,
             wind,
             execution,
+            levels,
+            order_weights,
             warnings,
             projection: plane.projection,
         })
@@ -384,18 +435,18 @@ impl Conflict {
         LocalProjection::around(&points)
     }
 
-    /// Aircraft whose level bands (current to cleared level) stay the vertical minimum apart
-    /// never conflict.
+    /// Aircraft whose level bands (current to cleared level, and the levels they may be
+    /// cleared to) stay the vertical minimum apart never conflict.
     pub fn vertically_separated(&self, i: usize, j: usize) -> bool {
         self.vertical_gap_ft(i, j) >= self.separation.vertical_ft
             && self.separation.vertical_ft > 0.0
     }
 
-    /// The vertical distance between the level bands (current to cleared level) of two
-    /// aircraft; negative when the bands overlap.
+    /// The vertical distance between the level bands ([`Aircraft::reachable_band_ft`]) of
+    /// two aircraft; negative when the bands overlap.
     pub fn vertical_gap_ft(&self, i: usize, j: usize) -> f64 {
-        let (lo_i, hi_i) = self.aircraft[i].vertical.band_ft();
-        let (lo_j, hi_j) = self.aircraft[j].vertical.band_ft();
+        let (lo_i, hi_i) = self.aircraft[i].reachable_band_ft();
+        let (lo_j, hi_j) = self.aircraft[j].reachable_band_ft();
         (lo_j - hi_i).max(lo_i - hi_j)
     }
 }
@@ -536,6 +587,9 @@ fn validate_aircraft(
         wind.at_kt(altitude_ft),
     );
     let planned = execution::validate_planned(&c, &a.motion.planned, route.len())?;
+    // The type's row (or its family's, its wake category's), whatever figures are given.
+    let (_, row) = performance::resolve(&a.type_code.trim().to_ascii_uppercase());
+    let vertical_perf = performance::vertical_of(row.icao);
     let mut ac = Aircraft {
         callsign: callsign.to_string(),
         type_code: a.type_code.to_ascii_uppercase(),
@@ -549,6 +603,10 @@ fn validate_aircraft(
         exit,
         exit_speed_kt,
         vertical,
+        requested_level_ft: vertical.cleared_ft,
+        levels: Vec::new(),
+        vertical_perf,
+        order_weights: OrderWeights::default(),
         manoeuvrable: !a.motion.locked,
         planned,
         route_time_s,
@@ -685,9 +743,22 @@ fn validate_zone(
         .collect::<Result<Vec<_>, _>>()?;
     c.polygon_shape(&polygon)?;
     c.clear_of_aircraft(&polygon, aircraft)?;
+    let floor_ft = match z.floor_ft {
+        Some(f) => c.range("floor_ft", f, MIN_ALTITUDE_FT, MAX_ALTITUDE_FT, "ft")?,
+        None => f64::NEG_INFINITY,
+    };
+    let ceiling_ft = match z.ceiling_ft {
+        Some(f) => c.range("ceiling_ft", f, MIN_ALTITUDE_FT, MAX_ALTITUDE_FT, "ft")?,
+        None => f64::INFINITY,
+    };
+    if floor_ft >= ceiling_ft {
+        return Err(c.err("ceiling_ft", "must be above floor_ft"));
+    }
     Ok(ForbiddenZone {
         name: z.name.trim().to_string(),
         polygon,
+        floor_ft,
+        ceiling_ft,
     })
 }
 
@@ -769,6 +840,8 @@ pub(crate) mod tests {
             forbidden_zones: vec![],
             wind: None,
             execution: ExecutionSpec::default(),
+            levels: None,
+            order_weights: OrderWeights::default(),
         }
     }
 
@@ -832,6 +905,8 @@ pub(crate) mod tests {
                 plane(5.0, 0.0),
                 plane(0.0, 5.0),
             ],
+            floor_ft: None,
+            ceiling_ft: None,
         });
         assert_eq!(pointer_of(&s), "/forbidden_zones/0/polygon");
     }

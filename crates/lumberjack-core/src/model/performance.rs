@@ -49,6 +49,38 @@
 //! stays legal, speed reductions from it are offered, and no speed-up is ever ordered above
 //! `max(current, table max)`.
 //!
+//! # Vertical performance (issue 13)
+//! [`VerticalPerformance`] holds, per type, the ceiling, the climb and descent rates at the
+//! cruise levels and how the fuel flow changes with the level and the vertical rate. All from
+//! OpenAP 2.6.2 (`pip install openap==2.6.2`; `scripts/openap_vertical.py` prints the figures),
+//! at mid mass (OEW plus half of MTOW less OEW) and the type's cruise TAS:
+//! - the ceiling: OpenAP's `ceiling` (`prop.aircraft`), rounded to the foot;
+//! - the rates: WRAP's constant-Mach climb and descent (`climb_vs_conmach`,
+//!   `descent_vs_conmach`, their default), the phase flown above the crossover altitude
+//!   (about FL290), so at the levels orders are given. The climb rate is taken at FL350 and
+//!   falls linearly to zero at the ceiling (a ceiling is the level of a residual climb rate),
+//!   never below [`MIN_CLIMB_FPM`]; the descent rate is the same at every level (idle thrust);
+//! - the fuel flow of level flight relative to FL350, `g(h) = 1 + a x + b x^2` with
+//!   `x = (h - 35,000) / 1,000`: `a` and `b` fit OpenAP's `FuelFlow.enroute` at FL310, FL350
+//!   and FL390 (exactly at the three, within 0.2 % at FL330 and FL370). A lower level costs
+//!   more per NM (an A320 burns 6.2 % more at FL310 than at FL350);
+//! - the fuel flow of a climb, `1 + c r / 1,000` times level flight at climb rate `r` ft/min
+//!   (OpenAP at 1,500 ft/min); of a descent, `1 - c |r| / 1,000`, never below OpenAP's idle
+//!   descent at 2,000 ft/min. So the fuel a climb costs over level flight, `c ff dh / 1,000`
+//!   per minute-of-feet, does not depend on its rate, and a descent gives back what the climb
+//!   cost (energy), no more: OpenAP's idle figure alone would make a descent and a climb back
+//!   save fuel.
+//!
+//! Two corrections keep level changes honest. OpenAP's mid-mass flows keep falling up to
+//! FL390, so any climb would pay for itself within minutes, which no crew's choice of level
+//! shows: the requested level is taken as the optimum for the aircraft's actual mass, and the
+//! curve is mirrored above it (FL370 costs per NM what FL330 costs for an aircraft asking for
+//! FL350). And an aircraft leaving at another level than its own profile's is charged (or
+//! credited) the fuel of the way back to it ([`VerticalPerformance::return_fuel_kg`]): a
+//! descent would otherwise save in this sector what the climb back costs in the next. The
+//! types OpenAP does not have fly as the calibrated type of their
+//! size in [`VERTICAL_NEIGHBOURS`] (the ATR 72 has its own estimate, a turboprop's).
+//!
 //! This module is data and arithmetic only.
 
 /// The fastest true airspeed accepted, as a state or as a model's top speed. The fastest
@@ -477,6 +509,240 @@ pub fn resolve(icao: &str) -> (ModelSource, &'static TypeRecord) {
 /// Index of the A320 row in [`TYPES`].
 const A320_INDEX: usize = 4;
 
+/// The slowest climb rate taken near a ceiling, ft/min: what ATC expects as a minimum.
+pub const MIN_CLIMB_FPM: f64 = 500.0;
+
+/// The descent rate of OpenAP's idle descent figure, ft/min.
+pub const IDLE_DESCENT_FPM: f64 = 2_000.0;
+
+/// How a type climbs, descends and burns fuel away from FL350 (see the module doc).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VerticalPerformance {
+    pub ceiling_ft: f64,
+    /// Climb rate at FL350, ft/min.
+    pub climb_fpm: f64,
+    /// Descent rate, ft/min (positive).
+    pub descent_fpm: f64,
+    /// `a`: relative change of the level fuel flow per 1,000 ft above FL350.
+    pub fuel_per_kft: f64,
+    /// `b`: its curvature, per (1,000 ft)^2.
+    pub fuel_per_kft2: f64,
+    /// `c`: relative extra fuel flow per 1,000 ft/min of climb.
+    pub climb_fuel_per_kfpm: f64,
+    /// Fuel flow of a descent at [`IDLE_DESCENT_FPM`] over level flight's.
+    pub idle_descent_ratio: f64,
+}
+
+const fn vrec(
+    icao: &'static str,
+    ceiling_ft: f64,
+    (climb_fpm, descent_fpm): (f64, f64),
+    (fuel_per_kft, fuel_per_kft2): (f64, f64),
+    (climb_fuel_per_kfpm, idle_descent_ratio): (f64, f64),
+) -> (&'static str, VerticalPerformance) {
+    (
+        icao,
+        VerticalPerformance {
+            ceiling_ft,
+            climb_fpm,
+            descent_fpm,
+            fuel_per_kft,
+            fuel_per_kft2,
+            climb_fuel_per_kfpm,
+            idle_descent_ratio,
+        },
+    )
+}
+
+/// OpenAP 2.6.2's figures (module doc): ceiling, (climb, descent) ft/min, the level fuel
+/// flow's (a, b), the climb's c and the idle descent's ratio.
+pub const VERTICAL_TYPES: &[(&str, VerticalPerformance)] = &[
+    vrec(
+        "A320",
+        41_010.0,
+        (1039.0, 1134.0),
+        (-0.01351, 0.0005),
+        (0.3508, 0.3215),
+    ),
+    vrec(
+        "B738",
+        41_010.0,
+        (1220.0, 1142.0),
+        (-0.01486, 0.00057),
+        (0.3802, 0.312),
+    ),
+    vrec(
+        "E190",
+        41_010.0,
+        (949.0, 1033.0),
+        (-0.015, 0.00038),
+        (0.2882, 0.3706),
+    ),
+    vrec(
+        "A333",
+        41_010.0,
+        (898.0, 1215.0),
+        (-0.01846, 0.00063),
+        (0.418, 0.3046),
+    ),
+    vrec(
+        "B789",
+        42_979.0,
+        (1191.0, 1409.0),
+        (-0.01484, 0.0005),
+        (0.3182, 0.3518),
+    ),
+    vrec(
+        "B77W",
+        42_979.0,
+        (1134.0, 1386.0),
+        (-0.01013, 0.00062),
+        (0.3176, 0.3647),
+    ),
+    vrec(
+        "A388",
+        42_979.0,
+        (1094.0, 1193.0),
+        (-0.00629, 0.0007),
+        (0.3597, 0.2811),
+    ),
+    // OpenAP has no WRAP kinematics for the C550: the rates are the E190's (its synonym).
+    vrec(
+        "C550",
+        42_979.0,
+        (949.0, 1033.0),
+        (-0.02928, -0.00031),
+        (0.1376, 0.6593),
+    ),
+    // Estimate, not OpenAP's: ATR 72-600, ceiling 25,000 ft, climbing 1,000 ft/min near its
+    // cruise level, a turboprop's flatter fuel flow with level.
+    vrec("AT76", 25_000.0, (1000.0, 1200.0), (-0.01, 0.0), (0.3, 0.4)),
+];
+
+/// Rows of [`TYPES`] without vertical figures of their own, and the calibrated type whose
+/// figures they use (same size and engine generation).
+pub const VERTICAL_NEIGHBOURS: &[(&str, &str)] = &[
+    ("A19N", "A320"),
+    ("A20N", "A320"),
+    ("A21N", "A320"),
+    ("A319", "A320"),
+    ("A321", "A320"),
+    ("A332", "A333"),
+    ("A359", "B789"),
+    ("B737", "B738"),
+    ("B739", "B738"),
+    ("B38M", "B738"),
+    ("B744", "B77W"),
+    ("B748", "B77W"),
+    ("B772", "B77W"),
+    ("B788", "B789"),
+    ("BCS3", "E190"),
+    ("CRJ9", "E190"),
+    ("E170", "E190"),
+    ("E195", "E190"),
+];
+
+/// The vertical figures of a row of [`TYPES`] (by its designator); the A320's for a row
+/// with neither figures nor neighbour (none: `every_row_has_vertical_figures`).
+pub fn vertical_of(row_icao: &str) -> VerticalPerformance {
+    let own = |icao: &str| {
+        VERTICAL_TYPES
+            .iter()
+            .find(|(t, _)| t.eq_ignore_ascii_case(icao))
+            .map(|&(_, v)| v)
+    };
+    own(row_icao)
+        .or_else(|| {
+            VERTICAL_NEIGHBOURS
+                .iter()
+                .find(|(t, _)| t.eq_ignore_ascii_case(row_icao))
+                .and_then(|&(_, n)| own(n))
+        })
+        .unwrap_or(VERTICAL_TYPES[0].1)
+}
+
+impl VerticalPerformance {
+    /// The highest whole thousand of feet at or below the ceiling.
+    pub fn highest_level_ft(&self) -> f64 {
+        (self.ceiling_ft / 1000.0).floor() * 1000.0
+    }
+
+    /// Climb rate at `alt_ft`, ft/min.
+    pub fn climb_fpm_at(&self, alt_ft: f64) -> f64 {
+        let span = (self.ceiling_ft - REFERENCE_LEVEL_FT).max(1000.0);
+        (self.climb_fpm * (self.ceiling_ft - alt_ft) / span)
+            .clamp(MIN_CLIMB_FPM, 2.0 * self.climb_fpm)
+    }
+
+    /// Level fuel flow at `alt_ft` over FL350's, for an aircraft requesting `requested_ft`
+    /// (its optimum: the curve mirrored above it, module doc).
+    pub fn level_factor(&self, alt_ft: f64, requested_ft: f64) -> f64 {
+        let mirrored = requested_ft - (alt_ft - requested_ft).abs();
+        let x = (mirrored - REFERENCE_LEVEL_FT) / 1000.0;
+        (1.0 + self.fuel_per_kft * x + self.fuel_per_kft2 * x * x).max(0.5)
+    }
+
+    /// Fuel flow at vertical rate `rate_fpm` over level flight's.
+    pub fn rate_factor(&self, rate_fpm: f64) -> f64 {
+        let k = self.climb_fuel_per_kfpm * rate_fpm / 1000.0;
+        (1.0 + k).max(self.idle_descent_ratio)
+    }
+
+    /// The fuel of the way back from `alt_ft` to `own_ft` (the level its own profile has
+    /// then) at a true airspeed of `speed_kt`, over level flight: positive from below (a climb
+    /// costs `c ff dh` per 1,000 ft/min), negative from above (the descent gives it back).
+    pub fn return_fuel_kg(
+        &self,
+        perf: &Performance,
+        speed_kt: f64,
+        alt_ft: f64,
+        own_ft: f64,
+    ) -> f64 {
+        let dh_ft = own_ft - alt_ft;
+        // At rate r the extra flow c r / 1,000 lasts 60 dh / r seconds: c ff dh 60 / 1,000.
+        perf.fuel_flow_kg_per_s(speed_kt) * self.climb_fuel_per_kfpm * dh_ft * 60.0 / 1000.0
+    }
+
+    /// Fuel burned over `duration_s` while the speed goes linearly from `v0_kt` to `v1_kt`
+    /// and the altitude from `alt0_ft` at `rate_fpm`, for an aircraft requesting
+    /// `requested_ft`. Level flight at FL350 is exactly [`Performance::fuel_kg_linear`].
+    #[allow(clippy::too_many_arguments)]
+    pub fn fuel_kg(
+        &self,
+        perf: &Performance,
+        (v0_kt, v1_kt): (f64, f64),
+        alt0_ft: f64,
+        rate_fpm: f64,
+        duration_s: f64,
+        requested_ft: f64,
+    ) -> f64 {
+        let vertical = self.rate_factor(rate_fpm);
+        if rate_fpm == 0.0 {
+            let level = self.level_factor(alt0_ft, requested_ft);
+            return perf.fuel_kg_linear(v0_kt, v1_kt, duration_s) * level * vertical;
+        }
+        // The flow is a product of a cubic (speed) and a quadratic (level) in time, except
+        // across the requested level: three-point Gauss-Legendre is exact to degree five.
+        const NODES: [(f64, f64); 3] = [
+            (-0.774_596_669_241_483_4, 5.0 / 9.0),
+            (0.0, 8.0 / 9.0),
+            (0.774_596_669_241_483_4, 5.0 / 9.0),
+        ];
+        let half = 0.5 * duration_s;
+        NODES
+            .iter()
+            .map(|&(x, w)| {
+                let t = half * (1.0 + x);
+                let v = v0_kt + (v1_kt - v0_kt) * t / duration_s.max(f64::MIN_POSITIVE);
+                let alt = alt0_ft + rate_fpm * t / 60.0;
+                w * perf.fuel_flow_kg_per_s(v) * self.level_factor(alt, requested_ft)
+            })
+            .sum::<f64>()
+            * half
+            * vertical
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -520,6 +786,108 @@ mod tests {
         // Lower down the CAS limit binds: 317 kt CAS at FL250 is about 455 kt TAS.
         let a320 = lookup("A320").expect("type");
         assert!(a320.max_speed_at_kt(25_000.0) < a320.max_speed_at_kt(30_000.0) + 1.0);
+    }
+
+    /// OpenAP 2.6.2 at mid mass (`scripts/openap_vertical.py`): the level fuel flow at FL350,
+    /// FL310 and FL390, the flow climbing at 1,500 ft/min and descending at 2,000 ft/min at FL350
+    /// (kg/s, at 450 kt, the C550 at 386), the constant-Mach climb and descent rates (ft/min)
+    /// and the ceiling (ft). The model matches them within 2 %.
+    #[test]
+    fn vertical_figures_match_openap() {
+        #[rustfmt::skip]
+        let openap = [
+            ("A320", 0.711, [0.755, 0.678, 1.085, 0.229], 1039.0, 1134.0, 41_010.0),
+            ("B738", 0.687, [0.734, 0.652, 1.078, 0.214], 1220.0, 1142.0, 41_010.0),
+            ("E190", 0.535, [0.570, 0.506, 0.766, 0.198], 949.0, 1033.0, 41_010.0),
+            ("A333", 1.472, [1.595, 1.378, 2.395, 0.448], 898.0, 1215.0, 41_010.0),
+            ("B789", 1.782, [1.902, 1.691, 2.633, 0.627], 1191.0, 1409.0, 42_979.0),
+            ("B77W", 2.901, [3.048, 2.813, 4.284, 1.058], 1134.0, 1386.0, 42_979.0),
+            ("A388", 3.573, [3.703, 3.524, 5.501, 1.004], 1094.0, 1193.0, 42_979.0),
+            ("C550", 0.202, [0.225, 0.177, 0.244, 0.133], 949.0, 1033.0, 42_979.0),
+        ];
+        let close = |got: f64, want: f64, what: &str| {
+            assert!((got - want).abs() / want < 0.02, "{what}: {got} vs {want}");
+        };
+        for (icao, ff350, [ff310, ff390, climb, descent], climb_fpm, descent_fpm, ceiling) in openap
+        {
+            let vp = vertical_of(icao);
+            // The table's own FL350 flow is `calibrated_flows_match_openap`'s; the shape with
+            // level and rate is compared on OpenAP's FL350 figure.
+            // The requested level is the optimum: FL390 is compared as requested there.
+            close(
+                ff350 * vp.level_factor(31_000.0, 35_000.0),
+                ff310,
+                &format!("{icao} FL310"),
+            );
+            close(
+                ff350 * vp.level_factor(39_000.0, 39_000.0),
+                ff390,
+                &format!("{icao} FL390"),
+            );
+            close(
+                ff350 * vp.rate_factor(1_500.0),
+                climb,
+                &format!("{icao} climb"),
+            );
+            // Idle is OpenAP's descent at 2,000 ft/min; above idle a descent gives back what
+            // a climb at the same rate costs.
+            close(
+                ff350 * vp.idle_descent_ratio,
+                descent,
+                &format!("{icao} idle"),
+            );
+            assert!(vp.rate_factor(-2_000.0) >= vp.idle_descent_ratio);
+            let r = 500.0;
+            if vp.rate_factor(-r) > vp.idle_descent_ratio {
+                assert!((vp.rate_factor(-r) + vp.rate_factor(r) - 2.0).abs() < 1e-12);
+            }
+            close(
+                vp.climb_fpm_at(35_000.0),
+                climb_fpm,
+                &format!("{icao} climb rate"),
+            );
+            close(vp.descent_fpm, descent_fpm, &format!("{icao} descent rate"));
+            close(vp.ceiling_ft, ceiling, &format!("{icao} ceiling"));
+            // The requested level is the optimum: the curve mirrored above it.
+            assert_eq!(
+                vp.level_factor(37_000.0, 35_000.0),
+                vp.level_factor(33_000.0, 35_000.0)
+            );
+            assert!(vp.level_factor(33_000.0, 35_000.0) > 1.0);
+        }
+        for t in TYPES {
+            let vp = vertical_of(t.icao);
+            assert!(
+                VERTICAL_TYPES.iter().any(|(i, _)| *i == t.icao)
+                    || VERTICAL_NEIGHBOURS.iter().any(|(i, _)| *i == t.icao),
+                "{} has no vertical figures",
+                t.icao
+            );
+            assert!(vp.climb_fpm_at(vp.ceiling_ft) >= MIN_CLIMB_FPM);
+        }
+    }
+
+    /// The fuel of a climbing or descending leg integrates the flow exactly where it is a
+    /// polynomial (below the requested level), and is the level formula when level.
+    #[test]
+    fn vertical_fuel_matches_fine_quadrature() {
+        let p = lookup("A320").expect("type").performance();
+        let vp = vertical_of("A320");
+        let (v0, v1, d, alt0, rate) = (450.0, 420.0, 90.0, 35_000.0, -1_134.0);
+        let n = 100_000;
+        let fine: f64 = (0..n)
+            .map(|i| {
+                let t = (i as f64 + 0.5) / n as f64 * d;
+                let v = v0 + (v1 - v0) * t / d;
+                let alt = alt0 + rate * t / 60.0;
+                p.fuel_flow_kg_per_s(v) * vp.level_factor(alt, 35_000.0) * vp.rate_factor(rate) * d
+                    / n as f64
+            })
+            .sum();
+        let got = vp.fuel_kg(&p, (v0, v1), alt0, rate, d, 35_000.0);
+        assert!((got - fine).abs() < 1e-6, "{got} vs {fine}");
+        let level = vp.fuel_kg(&p, (v0, v1), 35_000.0, 0.0, d, 35_000.0);
+        assert_eq!(level, p.fuel_kg_linear(v0, v1, d));
     }
 
     #[test]

@@ -4,8 +4,10 @@
 //! flies them. Pure arithmetic: it may not know about separation, search or I/O.
 //!
 //! What breaks a leg: an order; the end of a speed change; a route point reached; a level-off
-//! or a wind layer's base crossed (both known in advance: the vertical profile does not
-//! depend on the orders). A navigated leg is steered, at its start, so that it reaches its
+//! or a wind layer's base crossed. The vertical profile belongs to the trajectory: it starts
+//! as the aircraft's own (level, or climbing to its cleared level) and a `climb`/`descend`
+//! order replaces it from the order's time on (at the type's rate, to the new level), so its
+//! breaks are computed from the clearance being flown. A navigated leg is steered, at its start, so that it reaches its
 //! route point within the leg when it can, or else ends on the straight line to it: an FMS
 //! keeps the aircraft on its course, and re-steering at every break keeps the ground track
 //! on it to within the curvature of one leg.
@@ -39,56 +41,63 @@ pub(super) struct Clearance {
     pub next_point: u8,
     /// When the current leg reaches its route point (`INFINITY` when it does not).
     reach_s: f64,
+    /// The vertical clearance flown: `vertical` started at `vertical_t0_s`.
+    pub vertical: Vertical,
+    pub vertical_t0_s: f64,
 }
 
-/// The part of the motion that is the same for every trajectory of an aircraft: the vertical
-/// profile and the wind it meets.
-struct Air<'a> {
-    vertical: Vertical,
-    wind: &'a Wind,
-    /// Level-off and layer crossings, sorted.
-    breaks_s: Vec<f64>,
-}
+impl Clearance {
+    pub fn altitude_at_ft(&self, t_s: f64) -> f64 {
+        self.vertical.altitude_at_ft(t_s - self.vertical_t0_s)
+    }
 
-impl Air<'_> {
-    fn next_break_after(&self, t_s: f64) -> f64 {
-        let k = self.breaks_s.partition_point(|&b| b <= t_s);
-        self.breaks_s.get(k).copied().unwrap_or(f64::INFINITY)
+    /// The level the aircraft is cleared to.
+    pub fn cleared_ft(&self) -> f64 {
+        self.vertical.cleared_ft
+    }
+
+    /// The next level-off or layer base crossed after `t_s` (`INFINITY`: none).
+    fn next_break_after(&self, wind: &Wind, t_s: f64) -> f64 {
+        self.vertical_t0_s
+            + self
+                .vertical
+                .next_break_after_s(wind, t_s - self.vertical_t0_s)
     }
 
     /// Altitude and rate at `t_s`, and the wind of the vertical piece holding it (the layer of
-    /// its mid-point, as the API's motion rule says).
-    fn at(&self, t_s: f64) -> (f64, f64, VectorNm) {
-        let k = self.breaks_s.partition_point(|&b| b <= t_s);
-        let from = if k == 0 { 0.0 } else { self.breaks_s[k - 1] };
-        let mid = self
-            .breaks_s
-            .get(k)
-            .map_or(from.max(t_s) + 60.0, |&to| 0.5 * (from + to));
-        let wind = self.wind.at_kt(self.vertical.altitude_at_ft(mid));
+    /// its mid-point, as the API's motion rule says: between two breaks the aircraft stays in
+    /// one layer, so the mid-point of what is left of the piece is in the same one).
+    fn air_at(&self, wind: &Wind, t_s: f64) -> (f64, f64, VectorNm) {
+        let next = self.next_break_after(wind, t_s);
+        let mid = if next.is_finite() {
+            0.5 * (t_s + next)
+        } else {
+            t_s + 60.0
+        };
+        let dt = t_s - self.vertical_t0_s;
         (
-            self.vertical.altitude_at_ft(t_s),
-            self.vertical.rate_at_fpm(t_s),
-            wind,
+            self.vertical.altitude_at_ft(dt),
+            self.vertical.rate_at_fpm(dt),
+            wind.at_kt(self.altitude_at_ft(mid)),
         )
     }
+}
 
-    /// The strongest wind the aircraft meets.
-    fn strongest_kt(&self) -> f64 {
-        let mut w = self.at(0.0).2.norm();
-        for &b in &self.breaks_s {
-            w = w.max(self.at(b).2.norm());
-        }
-        w
-    }
+/// The strongest wind between two altitudes, kt.
+fn strongest_between_kt(wind: &Wind, lo_ft: f64, hi_ft: f64) -> f64 {
+    wind.bases_between(lo_ft, hi_ft)
+        .chain([lo_ft, hi_ft])
+        .map(|h| wind.at_kt(h).norm())
+        .fold(0.0, f64::max)
 }
 
 /// The legs of one trajectory being built.
 pub(super) struct Flight<'a> {
     ac: &'a Aircraft,
-    air: Air<'a>,
+    wind: &'a Wind,
     pub legs: Vec<Leg>,
-    /// The strongest wind met, kt: ordered speeds must stay above it.
+    /// The strongest wind met at any level the aircraft may fly, kt: ordered speeds must stay
+    /// above it.
     pub strongest_wind_kt: f64,
 }
 
@@ -99,15 +108,11 @@ const MAX_LEGS: usize = 4096;
 impl<'a> Flight<'a> {
     /// The aircraft at `t = 0`: on its route or on its heading, at its speed.
     pub fn start(ac: &'a Aircraft, wind: &'a Wind) -> (Self, Clearance) {
-        let air = Air {
-            vertical: ac.vertical,
-            wind,
-            breaks_s: ac.vertical.breaks_s(wind),
-        };
-        let strongest_wind_kt = air.strongest_kt();
+        let (lo_ft, hi_ft) = ac.reachable_band_ft();
+        let strongest_wind_kt = strongest_between_kt(wind, lo_ft, hi_ft);
         let mut f = Self {
             ac,
-            air,
+            wind,
             legs: Vec::with_capacity(16),
             strongest_wind_kt,
         };
@@ -122,6 +127,8 @@ impl<'a> Flight<'a> {
             },
             next_point: 0,
             reach_s: f64::INFINITY,
+            vertical: ac.vertical,
+            vertical_t0_s: 0.0,
         };
         f.start_leg(&mut state, 0.0, ac.start, ac.speed_kt);
         (f, state)
@@ -151,14 +158,16 @@ impl<'a> Flight<'a> {
             f64::INFINITY
         };
         speed
-            .min(self.air.next_break_after(leg.t0_s))
+            .min(state.next_break_after(self.wind, leg.t0_s))
             .min(state.reach_s)
     }
 
     /// Flies on until `t_s`, adding a leg at every change of the motion up to it. Returns the
     /// time of arrival at the exit when it comes on the way.
     pub fn advance(&mut self, state: &mut Clearance, t_s: f64) -> Option<f64> {
-        loop {
+        // A guard on steps as well as on legs: a step that rewrites the last leg in place
+        // adds none.
+        for _ in 0..4 * MAX_LEGS {
             let t = self.next_event(state);
             if t == f64::INFINITY || t > t_s || self.legs.len() > MAX_LEGS {
                 return None;
@@ -167,6 +176,7 @@ impl<'a> Flight<'a> {
                 return Some(t);
             }
         }
+        None
     }
 
     /// Starts the leg that follows an event at `t_s`; true when the event is the arrival at
@@ -205,7 +215,7 @@ impl<'a> Flight<'a> {
                 perf.decel_kt_per_s,
             )
         };
-        let (alt_ft, rate_fpm, wind_kt) = self.air.at(t_s);
+        let (alt_ft, rate_fpm, wind_kt) = state.air_at(self.wind, t_s);
         let dir = match state.nav {
             Nav::Heading => direction_of_heading(state.heading_deg),
             Nav::Route { to } => {
@@ -214,7 +224,7 @@ impl<'a> Flight<'a> {
                 } else {
                     f64::INFINITY
                 }
-                .min(self.air.next_break_after(t_s));
+                .min(state.next_break_after(self.wind, t_s));
                 let x = self.ac.route[usize::from(to)].point;
                 let (dir, reach_s) = steer(p, x, v_kt, a, wind_kt, piece_end - t_s);
                 state.reach_s = t_s + reach_s;
@@ -249,6 +259,20 @@ impl<'a> Flight<'a> {
         state.reach_s = f64::INFINITY;
         state.heading_deg = heading_deg;
         self.set_target(state, t_s, v, target_kt);
+        self.start_leg(state, t_s, p, v);
+    }
+
+    /// A level change at `t_s`: from the altitude there to `level_ft` at `rate_fpm` (signed),
+    /// heading and speed as they were (a navigated aircraft goes on flying its route).
+    pub fn level_order(&mut self, state: &mut Clearance, t_s: f64, level_ft: f64, rate_fpm: f64) {
+        let p = self.last_leg().position_at(t_s);
+        let v = self.speed_now(state, t_s);
+        state.vertical = Vertical {
+            altitude_ft: state.altitude_at_ft(t_s),
+            rate_fpm,
+            cleared_ft: level_ft,
+        };
+        state.vertical_t0_s = t_s;
         self.start_leg(state, t_s, p, v);
     }
 

@@ -51,7 +51,7 @@ pub fn fly_by_deviation(radius_nm: f64, theta_rad: f64, v_kt: f64) -> (f64, f64)
 /// The speed an order commands, when it commands one.
 fn commanded_kt(kind: &OrderKind) -> Option<f64> {
     match *kind {
-        OrderKind::Turn { .. } => None,
+        OrderKind::Turn { .. } | OrderKind::Climb { .. } | OrderKind::Descend { .. } => None,
         OrderKind::Speed { speed_kt, .. }
         | OrderKind::TurnAndSpeed { speed_kt, .. }
         | OrderKind::Direct { speed_kt, .. } => Some(speed_kt),

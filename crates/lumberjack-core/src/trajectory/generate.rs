@@ -12,13 +12,21 @@
 //! on the route before rejoining it is the same path), except for an aircraft on a heading,
 //! which may be told to rejoin at any `t_k`; its nominal trajectory rejoins at `t_p`.
 //!
+//! Vertical orders (issue 13) join the manoeuvres when the aircraft may be cleared to other
+//! levels ([`Aircraft::levels`]): at a segment start, `climb`/`descend` to one of the levels
+//! [`Discretisation::vertical_manoeuvres`] reaches, or, after such a change, back to the
+//! requested level; each counts as one of the `m` manoeuvres. The aircraft keeps flying its
+//! route or its heading meanwhile, so a one-order vertical trajectory exists on every rung
+//! with `m >= 1`, the first of the ladder included.
+//!
 //! Legality: every commanded speed within the envelope (and above the wind), no leg entering
-//! a forbidden zone, exit reached by its due time. Straight-to-end aims for the exit speed,
+//! a forbidden zone (within its vertical extent), exit reached by its due time; levels within
+//! the type's ceiling and the request's band (they are [`Aircraft::levels`]). Straight-to-end aims for the exit speed,
 //! and goes faster (up to the envelope) only when that is needed to arrive in time. A locked
 //! aircraft has one trajectory, its nominal one, whatever its legality. How the legs are flown
 //! (wind, climbs, route points) is [`super::flight`]'s.
 
-use super::flight::{Clearance, Flight};
+use super::flight::{Clearance, Flight, Nav};
 use super::flown;
 use super::{Discretisation, Leg, Manoeuvre, Order, OrderKind, TrajectoryRef};
 use crate::geometry::{self, normalise_heading_deg, VectorNm};
@@ -108,6 +116,8 @@ struct Builder<'a> {
     zones: &'a [ForbiddenZone],
     exec: &'a Execution,
     manoeuvres: Vec<Manoeuvre>,
+    /// Level changes offered (empty when the aircraft has no other level).
+    vertical: Vec<Manoeuvre>,
     slot_s: Vec<f64>,
     max_orders: u8,
     flight: Flight<'a>,
@@ -128,6 +138,8 @@ struct Candidates {
     order_offsets: Vec<u32>,
     t_exit_s: Vec<f64>,
     fuel_kg: Vec<f64>,
+    /// The orders' weights, g ([`crate::model::OrderWeights`]).
+    weight_g: Vec<i64>,
     direct: Option<usize>,
 }
 
@@ -151,6 +163,11 @@ pub fn generate(
         zones,
         exec,
         manoeuvres: disc.manoeuvres(),
+        vertical: if ac.levels.is_empty() {
+            Vec::new()
+        } else {
+            disc.vertical_manoeuvres()
+        },
         slot_s,
         max_orders: disc.max_orders,
         flight,
@@ -201,6 +218,7 @@ pub fn fly_planned(
         zones,
         exec,
         manoeuvres: Vec::new(),
+        vertical: Vec::new(),
         slot_s: vec![first.t_s],
         max_orders: 0,
         flight,
@@ -239,7 +257,8 @@ impl Candidates {
         let cost_g: Vec<i64> = self
             .fuel_kg
             .iter()
-            .map(|f| (f * 1000.0).round() as i64)
+            .zip(&self.weight_g)
+            .map(|(f, w)| (f * 1000.0).round() as i64 + w)
             .collect();
         let mut order: Vec<usize> = (0..n).collect();
         // Stable sort: equal costs keep generation order, so results are deterministic.
@@ -336,7 +355,18 @@ impl Builder<'_> {
             } else {
                 last_point
             };
+            // A vertical order leaves the navigation flying the route: a direct order to the
+            // point it flies to is then its own path, the same at every slot until the next
+            // order, so it is given at the first slot after the order only.
+            let waited = k > 0
+                && self
+                    .orders
+                    .last()
+                    .is_some_and(|o| o.t_s < self.slot_s[k - 1]);
             for to in state.next_point..=farthest {
+                if waited && state.nav == (Nav::Route { to }) {
+                    continue;
+                }
                 let mut s = state;
                 self.straight_to_end(&mut s, t, to, used, k == 0);
                 self.restore(&mark);
@@ -373,6 +403,68 @@ impl Builder<'_> {
                 return;
             }
         }
+        for vi in 0..self.vertical.len() {
+            let Some(kind) = self.level_order(self.vertical[vi], &state, t) else {
+                continue;
+            };
+            let mut s = state;
+            self.fly_level(&mut s, t, kind);
+            self.flight.advance(&mut s, t_next);
+            self.visit(k + 1, used + 1, s);
+            self.restore(&mark);
+            if self.interrupted {
+                return;
+            }
+        }
+    }
+
+    /// The climb or descent order of level manoeuvre `m` at `t_s`: to a level of
+    /// [`Aircraft::levels`] other than the one cleared, or back to the requested level after a
+    /// change; at the type's rate at the level it starts from. `None` when `m` has no level
+    /// here.
+    fn level_order(&self, m: Manoeuvre, state: &Clearance, t_s: f64) -> Option<OrderKind> {
+        let ac = self.ac;
+        let level_ft = match m {
+            Manoeuvre::Level { steps } => ac.levels.iter().find(|c| c.steps == steps)?.level_ft,
+            Manoeuvre::Resume => ac.requested_level_ft,
+            _ => return None,
+        };
+        if (level_ft - state.cleared_ft()).abs() < 1.0 {
+            return None;
+        }
+        // Only one change away from the requested level: a second order may only resume it.
+        let changed = (state.cleared_ft() - ac.requested_level_ft).abs() >= 1.0;
+        if changed != matches!(m, Manoeuvre::Resume) {
+            return None;
+        }
+        Some(self.vertical_kind(level_ft, state.altitude_at_ft(t_s)))
+    }
+
+    /// A climb or a descent from `alt_ft` to `level_ft`, at the type's rate there.
+    fn vertical_kind(&self, level_ft: f64, alt_ft: f64) -> OrderKind {
+        let vp = &self.ac.vertical_perf;
+        if level_ft > alt_ft {
+            OrderKind::Climb {
+                level_ft,
+                rate_fpm: vp.climb_fpm_at(alt_ft).round(),
+            }
+        } else {
+            OrderKind::Descend {
+                level_ft,
+                rate_fpm: vp.descent_fpm.round(),
+            }
+        }
+    }
+
+    /// Flies a vertical order of `kind` at `t_s` and adds it to the orders.
+    fn fly_level(&mut self, state: &mut Clearance, t_s: f64, kind: OrderKind) {
+        let (level_ft, signed_fpm) = match kind {
+            OrderKind::Climb { level_ft, rate_fpm } => (level_ft, rate_fpm),
+            OrderKind::Descend { level_ft, rate_fpm } => (level_ft, -rate_fpm),
+            _ => return,
+        };
+        self.flight.level_order(state, t_s, level_ft, signed_fpm);
+        self.orders.push(Order { t_s, kind });
     }
 
     /// The heading, the speed target and the order of manoeuvre `m` given at `t_s`; `None`
@@ -389,6 +481,7 @@ impl Builder<'_> {
             Manoeuvre::Turn { turn_deg } => (turn_deg, 0),
             Manoeuvre::Speed { pct } => (0, pct),
             Manoeuvre::TurnAndSpeed { turn_deg, pct } => (turn_deg, pct),
+            Manoeuvre::Level { .. } | Manoeuvre::Resume => return None,
         };
         let heading = normalise_heading_deg(state.heading_deg + f64::from(turn));
         // A speed is ordered as a controller gives it (Mach or IAS, see `SpokenSpeed`), and
@@ -422,6 +515,7 @@ impl Builder<'_> {
                 pct,
                 speed_kt: target,
             },
+            Manoeuvre::Level { .. } | Manoeuvre::Resume => return None,
         };
         Some((heading, target, kind))
     }
@@ -502,17 +596,53 @@ impl Builder<'_> {
         Some(t_exit)
     }
 
+    /// Fuel until `t_exit`: each leg's, at its speeds, levels and vertical rate; and, for a
+    /// trajectory leaving at another altitude than the aircraft's own profile, the fuel of the
+    /// way back to it (zero without vertical orders).
     fn fuel_until(&self, t_exit: f64) -> f64 {
-        let perf = &self.ac.perf;
+        let (perf, vp) = (&self.ac.perf, &self.ac.vertical_perf);
+        let requested_ft = self.ac.requested_level_ft;
         let legs = &self.flight.legs;
         let mut fuel = 0.0;
         for (k, l) in legs.iter().enumerate() {
             let t1 = legs.get(k + 1).map_or(t_exit, |n| n.t0_s).min(t_exit);
             if t1 > l.t0_s {
-                fuel += perf.fuel_kg_linear(l.v0_kt, l.speed_at(t1), t1 - l.t0_s);
+                let speeds = (l.v0_kt, l.speed_at(t1));
+                fuel += vp.fuel_kg(
+                    perf,
+                    speeds,
+                    l.alt_ft,
+                    l.rate_fpm,
+                    t1 - l.t0_s,
+                    requested_ft,
+                );
             }
         }
+        let exit_leg = legs[legs.partition_point(|l| l.t0_s <= t_exit).saturating_sub(1)];
+        let alt_ft = exit_leg.altitude_at(t_exit);
+        let own_ft = self.ac.vertical.altitude_at_ft(t_exit);
+        if (alt_ft - own_ft).abs() > 1e-6 {
+            fuel += vp.return_fuel_kg(perf, exit_leg.speed_at(t_exit), alt_ft, own_ft);
+        }
         fuel
+    }
+
+    /// What the orders given cost on top of their fuel ([`crate::model::OrderWeights`]), g.
+    fn weights_g(&self) -> i64 {
+        let w = &self.ac.order_weights;
+        let kg: f64 = self
+            .orders
+            .iter()
+            .map(|o| match o.kind {
+                OrderKind::Turn { .. } => w.turn_kg,
+                OrderKind::Speed { .. } => w.speed_kg,
+                OrderKind::TurnAndSpeed { .. } => w.turn_and_speed_kg,
+                OrderKind::Climb { .. } => w.climb_kg,
+                OrderKind::Descend { .. } => w.descend_kg,
+                OrderKind::Direct { .. } => 0.0,
+            })
+            .sum();
+        (kg * 1000.0).round() as i64
     }
 
     /// True when a leg before `t_exit` enters a zone. A speed change in a crosswind bends the
@@ -526,12 +656,18 @@ impl Builder<'_> {
             let (l, t1) = (w[0], w[1].t0_s);
             let bends = l.a_kt_per_s != 0.0 && l.wind_kt != VectorNm::zeros();
             let cuts = if bends { 4 } else { 1 };
+            let (h0, h1) = (l.altitude_at(l.t0_s), l.altitude_at(t1));
+            let (lo, hi) = (h0.min(h1), h0.max(h1));
             (0..cuts).any(|c| {
                 let at = |k: usize| l.t0_s + (t1 - l.t0_s) * k as f64 / cuts as f64;
                 let (a, b) = (l.position_at(at(c)), l.position_at(at(c + 1)));
-                self.zones
-                    .iter()
-                    .any(|z| geometry::segment_enters_polygon(a, b, &z.polygon))
+                // A zone with a vertical extent is entered only by a leg that flies within it
+                // (conservatively: anywhere the leg's levels overlap it).
+                self.zones.iter().any(|z| {
+                    hi >= z.floor_ft
+                        && lo <= z.ceiling_ft
+                        && geometry::segment_enters_polygon(a, b, &z.polygon)
+                })
             })
         })
     }
@@ -595,6 +731,8 @@ impl Builder<'_> {
         out.order_offsets.push(out.orders.len() as u32);
         out.t_exit_s.push(t_exit);
         out.fuel_kg.push(fuel);
+        let weight_g = self.weights_g();
+        self.out.weight_g.push(weight_g);
     }
 
     /// Flies `plan` from `state` and keeps it when it is legal; `None` when it is not.
@@ -609,6 +747,17 @@ impl Builder<'_> {
             let pct = |kt: f64| ((kt / v_now - 1.0) * 100.0).round() as i16;
             // Turns are spoken in whole degrees, so flown in whole degrees.
             let turned = |deg: f64| normalise_heading_deg(state.heading_deg + deg.round());
+            if let PlannedKind::Level { level_ft } = o.kind {
+                // Still one of its levels (or its own): the band or the ceiling may differ now.
+                let known = self.ac.levels.iter().any(|c| c.level_ft == level_ft)
+                    || (level_ft - self.ac.requested_level_ft).abs() < 1.0;
+                if !known {
+                    return None;
+                }
+                let kind = self.vertical_kind(level_ft, state.altitude_at_ft(o.t_s));
+                self.fly_level(&mut state, o.t_s, kind);
+                continue;
+            }
             let kind = match o.kind {
                 PlannedKind::Direct { to, speed_kt } => {
                     if to < state.next_point {
@@ -643,7 +792,9 @@ impl Builder<'_> {
                         speed_kt,
                     }
                 }
-                PlannedKind::Speed { .. } | PlannedKind::TurnAndSpeed { .. } => return None,
+                PlannedKind::Speed { .. }
+                | PlannedKind::TurnAndSpeed { .. }
+                | PlannedKind::Level { .. } => return None,
             };
             let (heading, target) = match kind {
                 OrderKind::Turn { heading_deg, .. } => (heading_deg, state.target_kt),
@@ -653,7 +804,9 @@ impl Builder<'_> {
                     speed_kt,
                     ..
                 } => (heading_deg, speed_kt),
-                OrderKind::Direct { .. } => return None,
+                OrderKind::Climb { .. } | OrderKind::Descend { .. } | OrderKind::Direct { .. } => {
+                    return None
+                }
             };
             self.flight.order(&mut state, o.t_s, heading, target);
             self.orders.push(Order { t_s: o.t_s, kind });
@@ -798,6 +951,8 @@ mod tests {
                 PointNm::new(5.0, 2.0),
                 PointNm::new(-5.0, 2.0),
             ],
+            floor_ft: f64::NEG_INFINITY,
+            ceiling_ft: f64::INFINITY,
         };
         let d = Discretisation::new(3, 2, 2);
         let free = generate(
@@ -1052,6 +1207,200 @@ mod tests {
         );
     }
 
+    /// The crossing with vertical orders allowed (the default band, semicircular).
+    fn with_levels() -> Conflict {
+        let mut spec = crossing_spec();
+        spec.levels = Some(crate::model::LevelsSpec::default());
+        Conflict::new(&spec, &Limits::default()).expect("valid")
+    }
+
+    /// Climbs and descents to the aircraft's levels, one manoeuvre each, the resumption only
+    /// after a change; every trajectory continuous in altitude and level at the end.
+    #[test]
+    fn vertical_orders_go_to_the_aircrafts_levels() {
+        let c = with_levels();
+        let ac = &c.aircraft[0];
+        // Eastbound A320 at FL350: FL370, FL390 above, FL330, FL310 below.
+        let levels: Vec<f64> = ac.levels.iter().map(|l| l.level_ft).collect();
+        assert_eq!(levels, [37_000.0, 39_000.0, 33_000.0, 31_000.0]);
+        let one = generate(
+            ac,
+            &[],
+            &c.wind,
+            &c.execution,
+            &Discretisation::new(2, 1, 1),
+            &|| false,
+        )
+        .set;
+        let vertical_only: Vec<usize> = (0..one.len())
+            .filter(|&i| {
+                let o = one.orders_of(i);
+                o.len() == 2 && o[0].is_vertical()
+            })
+            .collect();
+        // At t_0 and t_1, one level up and one down (g = 1), each with its direct order.
+        assert_eq!(vertical_only.len(), 4, "{vertical_only:?}");
+        let g2 = generate(
+            ac,
+            &[],
+            &c.wind,
+            &c.execution,
+            &Discretisation::new(3, 2, 2),
+            &|| false,
+        )
+        .set;
+        let mut resumed = 0;
+        for i in 0..g2.len() {
+            let t = g2.get(i);
+            assert_continuous(t.legs);
+            let last = t.legs[t.legs.len() - 1];
+            assert_eq!(last.rate_fpm, 0.0, "{i}: {:?}", t.orders);
+            let levels_ordered: Vec<f64> = t
+                .orders
+                .iter()
+                .filter_map(|o| match o.kind {
+                    OrderKind::Climb { level_ft, .. } | OrderKind::Descend { level_ft, .. } => {
+                        Some(level_ft)
+                    }
+                    _ => None,
+                })
+                .collect();
+            let want_last = levels_ordered.last().copied().unwrap_or(35_000.0);
+            assert!(
+                (last.alt_ft - want_last).abs() < 1e-6,
+                "{i}: {:?}",
+                t.orders
+            );
+            for (k, &l) in levels_ordered.iter().enumerate() {
+                if k == 0 {
+                    assert!(levels.contains(&l), "{l}");
+                } else {
+                    assert_eq!(l, 35_000.0, "only a resumption follows a change");
+                    resumed += 1;
+                }
+            }
+            assert!(t.orders.iter().filter(|o| o.is_manoeuvre()).count() <= 2);
+        }
+        assert!(resumed > 0);
+        // Without levels, no vertical order at all (the paper's method).
+        let flat = crossing();
+        let set = generate(
+            &flat.aircraft[0],
+            &[],
+            &flat.wind,
+            &flat.execution,
+            &Discretisation::new(3, 2, 2),
+            &|| false,
+        )
+        .set;
+        assert!(set.orders.iter().all(|o| !o.is_vertical()));
+        assert!(set.len() < g2.len());
+    }
+
+    /// A lower level costs more per NM, a higher one no less than the requested one, and a
+    /// climb costs its fuel; the climb runs at the type's rate.
+    #[test]
+    fn levels_cost_fuel() {
+        let c = with_levels();
+        let ac = &c.aircraft[0];
+        let set = generate(
+            ac,
+            &[],
+            &c.wind,
+            &c.execution,
+            &Discretisation::new(2, 1, 1),
+            &|| false,
+        )
+        .set;
+        let direct = set.direct_index.expect("direct");
+        let at_t0 = |want: fn(&OrderKind) -> bool| {
+            (0..set.len())
+                .find(|&i| {
+                    let o = set.orders_of(i);
+                    o.len() == 2 && o[0].t_s == 0.0 && want(&o[0].kind)
+                })
+                .expect("a one-order level change at t0")
+        };
+        let up = at_t0(|k| matches!(k, OrderKind::Climb { .. }));
+        let down = at_t0(|k| matches!(k, OrderKind::Descend { .. }));
+        assert!(set.fuel_kg[up] > set.fuel_kg[direct]);
+        assert!(set.fuel_kg[down] > set.fuel_kg[direct]);
+        let OrderKind::Climb { rate_fpm, .. } = set.orders_of(up)[0].kind else {
+            panic!("a climb");
+        };
+        assert_eq!(rate_fpm, ac.vertical_perf.climb_fpm_at(35_000.0).round());
+        assert_eq!(set.legs_of(up)[0].rate_fpm, rate_fpm);
+    }
+
+    /// Order weights add to the cost, not to the fuel.
+    #[test]
+    fn order_weights_add_to_the_cost() {
+        let mut spec = crossing_spec();
+        spec.levels = Some(crate::model::LevelsSpec::default());
+        spec.order_weights.climb_kg = 100.0;
+        let c = Conflict::new(&spec, &Limits::default()).expect("valid");
+        let set = generate(
+            &c.aircraft[0],
+            &[],
+            &c.wind,
+            &c.execution,
+            &Discretisation::new(2, 1, 1),
+            &|| false,
+        )
+        .set;
+        for i in 0..set.len() {
+            let climbs = set
+                .orders_of(i)
+                .iter()
+                .filter(|o| matches!(o.kind, OrderKind::Climb { .. }))
+                .count() as i64;
+            let fuel_g = (set.fuel_kg[i] * 1000.0).round() as i64;
+            assert_eq!(set.cost_g[i], fuel_g + 100_000 * climbs);
+        }
+    }
+
+    /// A zone with a vertical extent stops only the trajectories that fly within it.
+    #[test]
+    fn a_zone_above_is_flown_under() {
+        let c = with_levels();
+        let zone = ForbiddenZone {
+            name: "R2".into(),
+            polygon: vec![
+                PointNm::new(-5.0, -2.0),
+                PointNm::new(5.0, -2.0),
+                PointNm::new(5.0, 2.0),
+                PointNm::new(-5.0, 2.0),
+            ],
+            floor_ft: 34_000.0,
+            ceiling_ft: 40_000.0,
+        };
+        let d = Discretisation::new(2, 1, 1);
+        let set = generate(
+            &c.aircraft[0],
+            std::slice::from_ref(&zone),
+            &c.wind,
+            &c.execution,
+            &d,
+            &|| false,
+        )
+        .set;
+        assert!(set.direct_index.is_none());
+        // Descending to FL330 at t0 passes under the zone along the route.
+        assert!((0..set.len()).any(|i| {
+            let o = set.orders_of(i);
+            o.len() == 2 && matches!(o[0].kind, OrderKind::Descend { .. })
+        }));
+        assert!((0..set.len()).all(|i| {
+            !set.orders_of(i)
+                .iter()
+                .any(|o| matches!(o.kind, OrderKind::Climb { .. }))
+                || set
+                    .legs_of(i)
+                    .iter()
+                    .all(|l| l.start.y.abs() > 2.0 || l.alt_ft < 34_000.0)
+        }));
+    }
+
     /// A generated trajectory's orders, given back as a plan, fly the same legs and fuel.
     #[test]
     fn a_plan_flies_as_generated() {
@@ -1084,6 +1433,9 @@ mod tests {
                         },
                         OrderKind::Direct { to, speed_kt, .. } => {
                             PlannedKind::Direct { to, speed_kt }
+                        }
+                        OrderKind::Climb { level_ft, .. } | OrderKind::Descend { level_ft, .. } => {
+                            PlannedKind::Level { level_ft }
                         }
                     },
                 })

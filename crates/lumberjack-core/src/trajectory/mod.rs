@@ -23,7 +23,7 @@ pub struct Discretisation {
     /// `p`: the resolution period is split into this many equal segments; an order may start
     /// at the start of each, and the final direct-to-exit at the end of the last one.
     pub segments: u8,
-    /// `m`: at most this many manoeuvre orders (turn, speed, turn-and-speed).
+    /// `m`: at most this many manoeuvre orders (turn, speed, turn-and-speed, climb, descend).
     pub max_orders: u8,
     /// `g` in 1..=4: steps of 20/10/5/2 degrees and 20/10/5/2 %.
     pub granularity: u8,
@@ -111,7 +111,26 @@ impl Discretisation {
         out
     }
 
-    /// The paper's `n`: manoeuvres plus Do-Nothing (Table 1 gives 17 for granularity 2).
+    /// The level changes available at the start of a segment to an aircraft that may be
+    /// cleared to other levels: `granularity` levels of its rule up and down (at most
+    /// [`crate::model::levels::MAX_LEVEL_STEPS`]: one level on the coarsest rung, then two),
+    /// and the resumption of its requested level after a change.
+    pub fn vertical_manoeuvres(&self) -> Vec<Manoeuvre> {
+        let most = (self.granularity as i8).min(crate::model::levels::MAX_LEVEL_STEPS);
+        let mut out: Vec<Manoeuvre> = (1..=most)
+            .flat_map(|k| {
+                [
+                    Manoeuvre::Level { steps: k },
+                    Manoeuvre::Level { steps: -k },
+                ]
+            })
+            .collect();
+        out.push(Manoeuvre::Resume);
+        out
+    }
+
+    /// The paper's `n`: manoeuvres plus Do-Nothing (Table 1 gives 17 for granularity 2),
+    /// horizontal only (the paper's).
     pub fn choices_per_segment(&self) -> usize {
         self.manoeuvres().len() + 1
     }
@@ -130,9 +149,23 @@ impl std::fmt::Display for Discretisation {
 /// A manoeuvre order before it is placed in time. Turns are signed: positive is right.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Manoeuvre {
-    Turn { turn_deg: i16 },
-    Speed { pct: i16 },
-    TurnAndSpeed { turn_deg: i16, pct: i16 },
+    Turn {
+        turn_deg: i16,
+    },
+    Speed {
+        pct: i16,
+    },
+    TurnAndSpeed {
+        turn_deg: i16,
+        pct: i16,
+    },
+    /// To the level `steps` levels of the aircraft's rule above (positive) or below its
+    /// requested one.
+    Level {
+        steps: i8,
+    },
+    /// Back to the requested level, after a level change.
+    Resume,
 }
 
 /// What an order tells the pilot.
@@ -148,6 +181,10 @@ pub enum OrderKind {
         pct: i16,
         speed_kt: f64,
     },
+    /// Climb to `level_ft` at `rate_fpm` (the type's at the level it starts from).
+    Climb { level_ft: f64, rate_fpm: f64 },
+    /// Descend to `level_ft` at `rate_fpm` (positive).
+    Descend { level_ft: f64, rate_fpm: f64 },
     /// Proceed direct to route point `to` (an index into the aircraft's `route`, whose last
     /// point is the exit) on `heading_deg`, at `speed_kt`; the navigation then flies the rest
     /// of the route. The final order of every trajectory.
@@ -168,6 +205,14 @@ pub struct Order {
 impl Order {
     pub fn is_manoeuvre(&self) -> bool {
         !matches!(self.kind, OrderKind::Direct { .. })
+    }
+
+    /// True for a climb or a descent.
+    pub fn is_vertical(&self) -> bool {
+        matches!(
+            self.kind,
+            OrderKind::Climb { .. } | OrderKind::Descend { .. }
+        )
     }
 }
 
