@@ -597,6 +597,56 @@ components:
             its last advisory streamed, re-timed to this request (orders already
             due dropped as given), offered first as `carried_over` when still
             legal and separated.
+        vertical_orders:
+          type: boolean
+          default: true
+          description: |
+            Vertical resolution (issue 13): `climb`/`descend` orders to the levels of
+            `levels` are offered beside turns and speed changes, each one manoeuvre
+            (and a later one back to the aircraft's requested level, its
+            `cleared_level_ft` or its level). `false`: horizontal orders only (the
+            paper's method).
+        levels:
+          type: object
+          additionalProperties: false
+          description: |
+            The levels vertical orders may go to: whole thousands of feet within
+            [`min_ft`, `max_ft`] and at most the type's ceiling; with `semicircular`,
+            only the levels of the semicircular rule for the aircraft's direction
+            (its course to its exit: 000-179 odd thousands up to FL410, then FL450,
+            FL490; 180-359 even thousands up to FL400, then FL430, FL470, FL510), so
+            2,000 ft steps in RVSM. At most two levels up and two down are offered.
+            Errors point at `/levels/min_ft` or `/levels/max_ft`.
+          properties:
+            min_ft:
+              type: number
+              default: 29000
+              minimum: -2000
+              maximum: 60000
+            max_ft:
+              type: number
+              default: 41000
+              minimum: -2000
+              maximum: 60000
+            semicircular:
+              type: boolean
+              default: true
+        order_weights:
+          type: object
+          additionalProperties: false
+          description: |
+            What each order of a kind costs on top of its fuel, kg of fuel (a
+            controller's or an ANSP's preference, e.g. avoiding level changes near a
+            sector boundary). Each left out is 0: the cost is fuel alone, so optima
+            compare with ToulBar2 on the exported `.wcsp`. Each in [0, 10000]; a value
+            outside is a 422 pointing at `/order_weights/<kind>`. `extra_fuel_kg` of
+            advisories stays fuel.
+          properties:
+            turn: {type: number, minimum: 0, maximum: 10000}
+            speed: {type: number, minimum: 0, maximum: 10000}
+            turn_and_speed: {type: number, minimum: 0, maximum: 10000}
+            climb: {type: number, minimum: 0, maximum: 10000}
+            descend: {type: number, minimum: 0, maximum: 10000}
         wind:
           description: |
             The wind over the conflict; absent: still air. One object is a uniform
@@ -827,6 +877,16 @@ components:
           minItems: 3
           items:
             $ref: "#/components/schemas/Position"
+        floor_ft:
+          type: number
+          minimum: -2000
+          maximum: 60000
+          description: Lowest altitude of the zone, ft; left out, from the ground. Below `ceiling_ft`.
+        ceiling_ft:
+          type: number
+          minimum: -2000
+          maximum: 60000
+          description: Highest altitude of the zone, ft; left out, no top. A trajectory may fly over or under it.
     # --------------------------------------------------------------- responses
     Warning:
       type: object
@@ -1067,18 +1127,20 @@ components:
       type: object
       description: One ATC instruction. Fields not relevant to `kind` are null but present.
       additionalProperties: false
-      required: [t_s, kind, turn_direction, turn_deg, heading_deg, speed_kt, speed_change_pct, waypoint, text]
+      required: [t_s, kind, turn_direction, turn_deg, heading_deg, speed_kt, speed_change_pct, waypoint, level_ft, vertical_rate_fpm, text]
       properties:
         t_s:
           type: number
           description: When to issue it, seconds since T+0.
         kind:
           type: string
-          enum: [turn, speed, turn_and_speed, direct]
+          enum: [turn, speed, turn_and_speed, direct, climb, descend]
           description: |
             `direct`: proceed direct to the route point `waypoint` (the next one or
             a later one; the exit last), then fly the route on: the final order of
-            every trajectory with manoeuvres.
+            every trajectory with manoeuvres. `climb`/`descend`: to `level_ft` at
+            `vertical_rate_fpm`, heading and speed unchanged (the navigation keeps
+            flying the route).
         turn_direction:
           type: [string, "null"]
           enum: [left, right, null]
@@ -1099,9 +1161,17 @@ components:
           description: |
             The point of a `direct` order: its fix name, `EXIT` for an unnamed
             exit, `WP<k>` for the k-th unnamed route point.
+        level_ft:
+          type: [number, "null"]
+          description: The level a `climb`/`descend` order clears the aircraft to, ft.
+        vertical_rate_fpm:
+          type: [number, "null"]
+          description: |
+            The rate of a `climb`/`descend` order, ft/min, positive (the type's, from
+            OpenAP: at the level it starts from for a climb).
         text:
           type: string
-          description: The order in ATC phrasing, e.g. "AFR123 TURN LEFT 20 DEGREES", "AFR123 PROCEED DIRECT TOP".
+          description: The order in ATC phrasing, e.g. "AFR123 TURN LEFT 20 DEGREES", "AFR123 PROCEED DIRECT TOP", "AFR123 DESCEND TO FL340".
     TrajectoryPoint:
       type: object
       description: |

@@ -12,6 +12,7 @@ use lumberjack_core::model::{
     MotionSpec, Performance, PerformanceModel, Position, WaypointSpec, WindSpec, WindSpecs,
     ZoneSpec,
 };
+use lumberjack_core::model::{LevelsSpec, OrderWeights};
 use lumberjack_core::search::StopReason;
 use lumberjack_core::trajectory::{Discretisation, OrderKind};
 use serde::de::value::{MapAccessDeserializer, SeqAccessDeserializer};
@@ -251,6 +252,77 @@ pub struct ZoneRequest {
     #[serde(default)]
     pub name: Option<String>,
     pub polygon: Vec<PositionRequest>,
+    /// The zone's vertical extent (issue 13); left out: from the ground, or without top.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub floor_ft: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ceiling_ft: Option<f64>,
+}
+
+/// `levels` (issue 13): the band and rule of the levels `climb`/`descend` orders may go to.
+/// Each field left out takes the default (FL290 to FL410, the semicircular rule).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LevelsRequest {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_ft: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_ft: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub semicircular: Option<bool>,
+}
+
+impl From<LevelsRequest> for LevelsSpec {
+    fn from(l: LevelsRequest) -> Self {
+        let d = LevelsSpec::default();
+        LevelsSpec {
+            min_ft: l.min_ft.unwrap_or(d.min_ft),
+            max_ft: l.max_ft.unwrap_or(d.max_ft),
+            semicircular: l.semicircular.unwrap_or(d.semicircular),
+        }
+    }
+}
+
+/// `order_weights` (issue 13): kg of fuel each kind of order costs on top of its fuel; each
+/// left out is 0 (fuel alone).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct OrderWeightsRequest {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub turn: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub turn_and_speed: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub climb: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub descend: Option<f64>,
+}
+
+impl From<OrderWeightsRequest> for OrderWeights {
+    fn from(w: OrderWeightsRequest) -> Self {
+        OrderWeights {
+            turn_kg: w.turn.unwrap_or(0.0),
+            speed_kg: w.speed.unwrap_or(0.0),
+            turn_and_speed_kg: w.turn_and_speed.unwrap_or(0.0),
+            climb_kg: w.climb.unwrap_or(0.0),
+            descend_kg: w.descend.unwrap_or(0.0),
+        }
+    }
+}
+
+impl OrderWeightsRequest {
+    fn from_weights(w: &OrderWeights) -> Option<Self> {
+        let some = |kg: f64| (kg != 0.0).then_some(kg);
+        (*w != OrderWeights::default()).then(|| OrderWeightsRequest {
+            turn: some(w.turn_kg),
+            speed: some(w.speed_kg),
+            turn_and_speed: some(w.turn_and_speed_kg),
+            climb: some(w.climb_kg),
+            descend: some(w.descend_kg),
+        })
+    }
 }
 
 impl From<PerformanceRequest> for Performance {
@@ -315,6 +387,15 @@ pub struct ConflictRequest {
     /// The conflict id this request replaces.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub supersedes: Option<String>,
+    // Vertical resolution (issue 13).
+    /// `false`: horizontal orders only (the paper's method). Left out: `climb`/`descend`
+    /// orders are offered, to the levels of `levels`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vertical_orders: Option<bool>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub levels: Option<LevelsRequest>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub order_weights: Option<OrderWeightsRequest>,
 }
 
 /// The search a request asks each rung of the anytime ladder to run (`solver`).
@@ -545,6 +626,8 @@ impl ConflictRequest {
             zones.push(ZoneSpec {
                 name: zone.name.clone().unwrap_or_else(|| format!("zone {z}")),
                 polygon,
+                floor_ft: zone.floor_ft,
+                ceiling_ft: zone.ceiling_ft,
             });
         }
         Ok(ConflictSpec {
@@ -558,6 +641,12 @@ impl ConflictRequest {
             forbidden_zones: zones,
             wind: self.wind.as_ref().map(WindSpecs::from),
             execution: self.execution()?,
+            levels: (self.vertical_orders != Some(false))
+                .then(|| LevelsSpec::from(self.levels.unwrap_or_default())),
+            order_weights: self
+                .order_weights
+                .map(OrderWeights::from)
+                .unwrap_or_default(),
         })
     }
 
@@ -590,6 +679,8 @@ impl ConflictRequest {
                 .map(|z| ZoneRequest {
                     name: Some(z.name.clone()),
                     polygon: z.polygon.iter().map(|p| position_request(*p)).collect(),
+                    floor_ft: z.floor_ft,
+                    ceiling_ft: z.ceiling_ft,
                 })
                 .collect(),
             wind: spec.wind.as_ref().map(WindRequest::from),
@@ -602,6 +693,13 @@ impl ConflictRequest {
             solver: None,
             min_improvement_kg: None,
             supersedes: None,
+            vertical_orders: spec.levels.is_none().then_some(false),
+            levels: spec.levels.map(|l| LevelsRequest {
+                min_ft: Some(l.min_ft),
+                max_ft: Some(l.max_ft),
+                semicircular: Some(l.semicircular),
+            }),
+            order_weights: OrderWeightsRequest::from_weights(&spec.order_weights),
         }
     }
 }
@@ -738,6 +836,10 @@ pub struct OrderDto {
     pub speed_change_pct: Option<f64>,
     /// The route point of a `direct` order, by name.
     pub waypoint: Option<String>,
+    /// The level a `climb`/`descend` order clears the aircraft to, and its rate (ft/min,
+    /// positive) (issue 13).
+    pub level_ft: Option<f64>,
+    pub vertical_rate_fpm: Option<f64>,
     pub text: String,
 }
 
@@ -839,6 +941,8 @@ fn order_dto(o: &SpokenOrder) -> OrderDto {
         speed_kt: None,
         speed_change_pct: None,
         waypoint: None,
+        level_ft: None,
+        vertical_rate_fpm: None,
         text: o.text.clone(),
     };
     match o.order.kind {
@@ -870,6 +974,18 @@ fn order_dto(o: &SpokenOrder) -> OrderDto {
             heading_deg: Some(heading_deg),
             speed_kt: Some(speed_kt),
             speed_change_pct: Some(f64::from(pct)),
+            ..base
+        },
+        OrderKind::Climb { level_ft, rate_fpm } => OrderDto {
+            kind: OrderKindName::Climb,
+            level_ft: Some(level_ft),
+            vertical_rate_fpm: Some(rate_fpm),
+            ..base
+        },
+        OrderKind::Descend { level_ft, rate_fpm } => OrderDto {
+            kind: OrderKindName::Descend,
+            level_ft: Some(level_ft),
+            vertical_rate_fpm: Some(rate_fpm),
             ..base
         },
         OrderKind::Direct {
@@ -993,6 +1109,10 @@ wire_names! {
         TurnAndSpeed => "turn_and_speed",
         /// Proceed direct to a point of the route (`waypoint`), then fly the route on.
         Direct => "direct",
+        /// Climb to `level_ft` (issue 13).
+        Climb => "climb",
+        /// Descend to `level_ft` (issue 13).
+        Descend => "descend",
     }
 }
 

@@ -325,7 +325,30 @@ fn the_new_fields_are_in_the_schemas() {
                        "track_deg": 90, "buffer_nm": 0.0});
     let order = json!({"t_s": 60, "kind": "direct", "turn_direction": null, "turn_deg": null,
                        "heading_deg": 92, "speed_kt": 450, "speed_change_pct": null,
-                       "waypoint": "TOP", "text": "AFR1 PROCEED DIRECT TOP"});
+                       "waypoint": "TOP", "level_ft": null, "vertical_rate_fpm": null,
+                       "text": "AFR1 PROCEED DIRECT TOP"});
+    // Vertical resolution (issue 13): a climb order, and the request's new fields.
+    let climb = json!({"t_s": 0, "kind": "climb", "turn_direction": null, "turn_deg": null,
+                       "heading_deg": null, "speed_kt": null, "speed_change_pct": null,
+                       "waypoint": null, "level_ft": 37000, "vertical_rate_fpm": 1039,
+                       "text": "AFR1 CLIMB TO FL370"});
+    assert!(
+        s.errors("Order", &climb).is_empty(),
+        "{:?}",
+        s.errors("Order", &climb)
+    );
+    let mut vertical = example("head-on", 2.0);
+    vertical["levels"] = json!({"min_ft": 31000, "max_ft": 39000, "semicircular": false});
+    vertical["order_weights"] = json!({"climb": 10, "descend": 10, "turn": 0});
+    vertical["vertical_orders"] = json!(true);
+    vertical["forbidden_zones"] = json!([{"name": "R1", "floor_ft": 20000, "ceiling_ft": 36000,
+        "polygon": [{"x_nm": -5, "y_nm": 10}, {"x_nm": 5, "y_nm": 10}, {"x_nm": 0, "y_nm": 20}]}]);
+    assert!(
+        s.errors("ConflictRequest", &vertical).is_empty(),
+        "{:?}",
+        s.errors("ConflictRequest", &vertical)
+    );
+    assert!(lumberjack::wire::parse_conflict(vertical.to_string().as_bytes()).is_ok());
     let aircraft = |cs: &str| {
         json!({"callsign": cs, "performance_model": {"source": "type", "model": "A320"},
                "fuel_kg": 1, "extra_fuel_kg": 0, "exit_t_s": 600, "orders": [order],

@@ -360,6 +360,9 @@ fn plan_of(imp: &Improvement, route_lens: &[usize]) -> Plan {
                         OrderKind::Direct { to, speed_kt, .. } => {
                             PlannedKind::Direct { to, speed_kt }
                         }
+                        OrderKind::Climb { level_ft, .. } | OrderKind::Descend { level_ft, .. } => {
+                            PlannedKind::Level { level_ft }
+                        }
                     },
                 })
                 .collect(),

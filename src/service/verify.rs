@@ -17,7 +17,10 @@
 //! Each breakpoint must be reachable from the previous one under that rule, its heading must
 //! point where the air carried it, and its `ground_speed_kt`/`track_deg` must be its heading
 //! and speed plus the wind; the first point must be at the request's level (and rate), and
-//! a locked aircraft (`manoeuvrable: false`) may be given no orders.
+//! a locked aircraft (`manoeuvrable: false`) may be given no orders. A `climb`/`descend`
+//! order (issue 13) must be allowed by the request (`vertical_orders`), go to a level within
+//! its `levels` band, and be flown: after the last one the trajectory ends level at its
+//! `level_ft`.
 //!
 //! The method. The time line of a pair is cut at every breakpoint of either aircraft. On each
 //! piece both altitudes are linear, so their difference is too, and the times at which the
@@ -146,6 +149,8 @@ pub struct VerifySpec {
     /// Each aircraft, in request order.
     pub aircraft: Vec<StartState>,
     pub wind: WindLayers,
+    /// The band `climb`/`descend` orders may go to, ft; `None`: no vertical order allowed.
+    pub levels_ft: Option<(f64, f64)>,
 }
 
 impl VerifySpec {
@@ -165,6 +170,11 @@ impl VerifySpec {
                 })
                 .collect(),
             wind: WindLayers::from_request(req.wind.as_ref()),
+            // The request's documented defaults (`api/openapi.yaml`): FL290 to FL410.
+            levels_ft: (req.vertical_orders != Some(false)).then(|| {
+                let l = req.levels.unwrap_or_default();
+                (l.min_ft.unwrap_or(29_000.0), l.max_ft.unwrap_or(41_000.0))
+            }),
         }
     }
 
@@ -207,6 +217,12 @@ pub enum VerifyError {
     },
     #[error("{callsign} is locked (manoeuvrable: false) but is given {orders} orders")]
     LockedOrdered { callsign: String, orders: usize },
+    #[error("{callsign} is given a level order to {level_ft} ft: {reason}")]
+    LevelOrder {
+        callsign: String,
+        level_ft: f64,
+        reason: &'static str,
+    },
     #[error("separated is {separated} but the advisory lists {losses} losses of separation")]
     Flag { separated: bool, losses: usize },
     #[error("loss {index} is malformed: {reason}")]
@@ -557,6 +573,45 @@ struct Minima {
     vertical_ft: f64,
 }
 
+/// The `climb`/`descend` orders of one aircraft: allowed, within the band, and the last one
+/// flown to its level (the trajectory's last point, level by the motion rule, at it).
+fn level_orders_flown(
+    spec: &VerifySpec,
+    a: &crate::wire::AircraftAdvisoryDto,
+) -> Result<(), VerifyError> {
+    use crate::wire::OrderKindName;
+    let mut last_level = None;
+    for o in &a.orders {
+        if !matches!(o.kind, OrderKindName::Climb | OrderKindName::Descend) {
+            continue;
+        }
+        let level_ft = o.level_ft.unwrap_or(f64::NAN);
+        let refuse = |reason| VerifyError::LevelOrder {
+            callsign: a.callsign.clone(),
+            level_ft,
+            reason,
+        };
+        let Some((lo, hi)) = spec.levels_ft else {
+            return Err(refuse("the request allows no vertical order"));
+        };
+        if !(lo..=hi).contains(&level_ft) {
+            return Err(refuse("outside the request's levels"));
+        }
+        last_level = Some(level_ft);
+    }
+    let (Some(level_ft), Some(end)) = (last_level, a.trajectory.last()) else {
+        return Ok(());
+    };
+    if (end.alt_ft - level_ft).abs() > ALTITUDE_TOLERANCE_FT {
+        return Err(VerifyError::LevelOrder {
+            callsign: a.callsign.clone(),
+            level_ft,
+            reason: "the trajectory does not end at it",
+        });
+    }
+    Ok(())
+}
+
 /// Checks an advisory against the request it answers.
 pub fn verify(spec: &VerifySpec, adv: &AdvisoryDto) -> Result<Verified, VerifyError> {
     if adv.aircraft.len() != spec.aircraft.len() {
@@ -580,6 +635,7 @@ pub fn verify(spec: &VerifySpec, adv: &AdvisoryDto) -> Result<Verified, VerifyEr
                 orders: a.orders.len(),
             });
         }
+        level_orders_flown(spec, a)?;
         let reader = Reader {
             callsign: &a.callsign,
             wind: &spec.wind,
@@ -1062,6 +1118,7 @@ mod tests {
                 })
                 .collect(),
             wind: WindLayers::from_request(wind.as_ref()),
+            levels_ft: None,
         }
     }
 

@@ -296,7 +296,9 @@ pub fn assert_separated(request: &Value, advisory: &Value) -> Option<f64> {
                 let at_s = t;
                 t += 0.05;
                 let (p, q) = (state_at(request, ti, at_s), state_at(request, tj, at_s));
-                if vsep > 0.0 && (p.2 - q.2).abs() >= vsep {
+                // The verify's rounding (1e-6 ft): a level-off exactly at the minimum from
+                // the other aircraft is separated.
+                if vsep > 0.0 && (p.2 - q.2).abs() >= vsep - 1e-6 {
                     continue;
                 }
                 let d = (p.0 - q.0).hypot(p.1 - q.1);

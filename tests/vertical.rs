@@ -1,0 +1,146 @@
+//! Vertical resolution (issue 13) against a real server on 127.0.0.1 port 0 and a real SSE
+//! client: a head-on at one level is resolved by a level change when that is cheapest (vertical
+//! orders are on by default), by turns when the request's weights make level changes dear
+//! or turn them off; every advisory passes the independent verify (the service's) and the
+//! test's own 3-D check; `levels` and `order_weights` errors point at their fields.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use std::time::Duration;
+
+use common::*;
+use serde_json::{json, Value};
+
+/// A head-on at FL370: the example's two aircraft, east- and westbound.
+fn head_on() -> Value {
+    let mut req = example("head-on", 20.0);
+    // Two aircraft close the whole ladder within seconds: the optimum, not the deadline,
+    // ends the solve.
+    req["deadline_s"] = json!(20.0);
+    req
+}
+
+/// Streams one solve to its end; its last advisory (the best) and `done`.
+async fn best(app: &TestApp, request: &Value) -> (Value, Value) {
+    let resp = app.post_stream(request).await;
+    assert_eq!(resp.status(), 200);
+    let events = read_events(resp, Duration::from_secs(40)).await;
+    let done = events.last().expect("events").data.clone();
+    let advs = advisories(&events);
+    for adv in &advs {
+        assert_separated(request, adv);
+    }
+    let last = (*advs.last().expect("an advisory")).clone();
+    (last, done)
+}
+
+/// The kinds of the manoeuvre orders (not the final `direct`) of every aircraft.
+fn manoeuvres(adv: &Value) -> Vec<Vec<String>> {
+    adv["aircraft"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| {
+            a["orders"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|o| o["kind"].as_str().unwrap().to_string())
+                .filter(|k| k != "direct")
+                .collect()
+        })
+        .collect()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_head_on_is_resolved_vertically_when_cheapest_and_by_turns_when_weighted() {
+    let _solves = SOLVES.lock().await;
+    let app = spawn_app(test_config()).await;
+
+    let (vertical, done) = best(&app, &head_on()).await;
+    assert_eq!(done["reason"], "exhausted", "{done}");
+    let mut flat_req = head_on();
+    flat_req["vertical_orders"] = json!(false);
+    let (flat, _) = best(&app, &flat_req).await;
+    let cost = |a: &Value| a["cost_g"].as_i64().unwrap();
+    // Here a level change is cheaper than the two 5-degree turns of the horizontal optimum
+    // (a descent and the climb back cost their cruise 1,000 ft lower: under a kg).
+    assert!(cost(&vertical) < cost(&flat), "{vertical}\n{flat}");
+    assert!(manoeuvres(&flat)
+        .iter()
+        .flatten()
+        .all(|k| k == "turn" || k.starts_with("speed") || k == "turn_and_speed"));
+    {
+        // One aircraft moved vertically (a level change, and at most the resumption of its
+        // level), the other untouched, no turn at all.
+        let m = manoeuvres(&vertical);
+        let moved: Vec<&Vec<String>> = m.iter().filter(|k| !k.is_empty()).collect();
+        assert_eq!(moved.len(), 1, "{m:?}");
+        assert!(
+            moved[0].iter().all(|k| k == "climb" || k == "descend") && moved[0].len() <= 2,
+            "{m:?}"
+        );
+        let orders = vertical["aircraft"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .flat_map(|a| a["orders"].as_array().unwrap().clone())
+            .collect::<Vec<_>>();
+        let level = orders
+            .iter()
+            .find(|o| o["kind"] == "climb" || o["kind"] == "descend")
+            .expect("a level change");
+        let fl = level["level_ft"].as_f64().unwrap() / 100.0;
+        let text = level["text"].as_str().unwrap();
+        assert!(
+            text.ends_with(&format!("TO FL{fl:03.0}"))
+                && level["vertical_rate_fpm"].as_f64().unwrap() > 0.0,
+            "{level}"
+        );
+    }
+
+    // Level changes weighted out of the way: turns again, the horizontal optimum.
+    let mut weighted = head_on();
+    weighted["order_weights"] = json!({"climb": 50.0, "descend": 50.0});
+    let (turned, _) = best(&app, &weighted).await;
+    let kinds: Vec<String> = manoeuvres(&turned).into_iter().flatten().collect();
+    assert!(!kinds.is_empty(), "{turned}");
+    assert!(
+        kinds.iter().all(|k| k != "climb" && k != "descend"),
+        "{kinds:?}"
+    );
+    assert_eq!(
+        cost(&turned),
+        cost(&flat),
+        "the same optimum as without vertical orders"
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn levels_and_weights_errors_point_at_their_fields() {
+    let app = spawn_app(test_config()).await;
+    for (field, value, pointer) in [
+        (
+            "levels",
+            json!({"min_ft": 41000, "max_ft": 29000}),
+            "/levels/min_ft",
+        ),
+        ("levels", json!({"max_ft": 90000}), "/levels/max_ft"),
+        (
+            "order_weights",
+            json!({"climb": -1}),
+            "/order_weights/climb",
+        ),
+    ] {
+        let mut bad = head_on();
+        bad[field] = value;
+        let resp = app.post(&bad).await;
+        assert_eq!(resp.status(), 422, "{field}");
+        let v: Value = resp.json().await.expect("problem json");
+        assert_eq!(v["errors"][0]["pointer"], pointer, "{v}");
+    }
+    let mut unknown = head_on();
+    unknown["levels"] = json!({"step_ft": 1000});
+    assert_eq!(app.post(&unknown).await.status(), 422);
+}
