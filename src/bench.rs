@@ -137,6 +137,24 @@ fn separation(args: &BenchArgs, _: &[Solver]) -> anyhow::Result<()> {
         "Roundabout",
         &scenario::roundabout_in(args.profile, 4, args.seed, Noise::PAPER),
         args,
+    )?;
+    // Issue 13: the same instances over three levels, one aircraft climbing, with level
+    // changes: every trajectory its own vertical profile.
+    separation_on(
+        "Crossing Flows, vertical (3 levels, climb/descend orders)",
+        &scenario::vertical(
+            scenario::crossing_flows_in(args.profile, 4, args.seed, Noise::PAPER),
+            3,
+        ),
+        args,
+    )?;
+    separation_on(
+        "Roundabout, vertical (3 levels, climb/descend orders)",
+        &scenario::vertical(
+            scenario::roundabout_in(args.profile, 4, args.seed, Noise::PAPER),
+            3,
+        ),
+        args,
     )
 }
 

@@ -55,6 +55,15 @@ fn toulbar2_optimum_equals_ours() {
             scenario::overtake(4, Noise::PAPER),
             Discretisation::new(3, 2, 2),
         ),
+        // Vertical orders (issue 13): the same optimum on instances with level changes.
+        (
+            scenario::vertical(scenario::crossing_flows(4, 5, Noise::PAPER), 3),
+            Discretisation::new(2, 2, 1),
+        ),
+        (
+            scenario::vertical(scenario::roundabout(4, 6, Noise::PAPER), 4),
+            Discretisation::new(2, 1, 2),
+        ),
     ];
     for (k, (spec, disc)) in cases.iter().enumerate() {
         let c = Conflict::new(spec, &Limits::default()).unwrap();
@@ -63,6 +72,11 @@ fn toulbar2_optimum_equals_ours() {
             .iter()
             .map(|a| generate(a, &c.zones, &c.wind, &c.execution, disc, &|| false).set)
             .collect();
+        if c.levels.is_some() {
+            assert!(sets
+                .iter()
+                .any(|s| s.orders.iter().any(|o| o.is_vertical())));
+        }
         let sep = Separation::new(&c, sets.iter().collect(), 5.0);
         let budget = Budget::unlimited();
         let ours = exact(&sep, None, &mut budget.meter(), &mut |_| {});

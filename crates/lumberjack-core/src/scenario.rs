@@ -309,6 +309,28 @@ pub fn overtake(seed: u64, noise: Noise) -> ConflictSpec {
     spec(vec![slow, fast])
 }
 
+/// The vertical variant of a benchmark (issue 13): its aircraft spread over `levels`
+/// adjacent levels 1,000 ft apart around FL350 (aircraft `k` on level `k mod levels`), one in
+/// three of them from the second on climbing at 1,500 ft/min to the next level up, and
+/// vertical orders allowed (the default band, any 1,000 ft level: the benchmarks' tracks
+/// ignore the semicircular rule). Same spec, same seed: the same conflict.
+pub fn vertical(mut spec: ConflictSpec, levels: usize) -> ConflictSpec {
+    let levels = levels.max(1);
+    let base_ft = 35_000.0 - 1000.0 * ((levels - 1) / 2) as f64;
+    for (k, a) in spec.aircraft.iter_mut().enumerate() {
+        a.altitude_ft = base_ft + 1000.0 * (k % levels) as f64;
+        if k % 3 == 1 {
+            a.motion.vertical_rate_fpm = Some(1_500.0);
+            a.motion.cleared_level_ft = Some(a.altitude_ft + 1000.0);
+        }
+    }
+    spec.levels = Some(crate::model::LevelsSpec {
+        semicircular: false,
+        ..crate::model::LevelsSpec::default()
+    });
+    spec
+}
+
 /// Radius of the synthetic sector: its airways are chords of this circle.
 pub const SECTOR_RADIUS_NM: f64 = 300.0;
 
