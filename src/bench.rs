@@ -16,6 +16,10 @@
 //!   into clusters and solved as the service does: conflicts, clusters, time until every
 //!   cluster is resolved, extra fuel, orders per aircraft.
 //!
+//! - `vertical`: the vertical variants of Crossing Flows and the Roundabout (issue 13: three
+//!   levels, climbers), the anytime method with and without level changes side by side: first
+//!   advisory latency, time to the best, extra fuel, orders.
+//!
 //! Every method runs on the same seeded noisy instances in one process; times include
 //! generation. A method that times out twice in a row on a row is not run again on that row
 //! (its remaining runs count as time-outs and are marked). Results print as Markdown tables.
@@ -40,7 +44,7 @@ use crate::toulbar2::Toulbar2;
 
 #[derive(Debug, clap::Args)]
 pub struct BenchArgs {
-    /// Which experiment: separation, table1, table2, graph1, graph2, section43, anytime, sector, or all.
+    /// Which experiment: separation, table1, table2, graph1, graph2, section43, anytime, sector, vertical, or all.
     #[arg(default_value = "all")]
     pub experiment: String,
     /// Noisy instances per row (the paper uses 100).
@@ -106,6 +110,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         ("section43", anytime_20),
         ("anytime", anytime_compare),
         ("sector", sector_bench),
+        ("vertical", vertical_bench),
     ] {
         if all || args.experiment == name {
             known = true;
@@ -1317,5 +1322,99 @@ fn sector_whole_run(n: usize, seed: u64, args: &BenchArgs) -> anyhow::Result<()>
         "| {seed} | {first} | {extra} | {} | {stray} |",
         ordered.len()
     );
+    Ok(())
+}
+
+/// What one anytime run of the `vertical` experiment streamed: (time s, extra fuel kg,
+/// manoeuvre orders, of which vertical), in order.
+struct Stream {
+    t0: Instant,
+    points: std::sync::Mutex<Vec<(f64, f64, usize, usize)>>,
+}
+
+impl Sink for Stream {
+    fn improvement(&self, i: &Improvement) {
+        let orders = i.advisory.aircraft.iter().flat_map(|a| &a.orders);
+        let (all, vertical) = orders.fold((0, 0), |(n, v), o| {
+            (
+                n + usize::from(o.order.is_manoeuvre()),
+                v + usize::from(o.order.is_vertical()),
+            )
+        });
+        if let Ok(mut p) = self.points.lock() {
+            let t = self.t0.elapsed().as_secs_f64();
+            p.push((t, i.advisory.extra_fuel_kg, all, vertical));
+        }
+    }
+
+    fn progress(&self, _: &Progress) {}
+}
+
+/// The `vertical` experiment: each instance solved by the anytime method with level changes
+/// and without (the same aircraft and levels), deadline `min(--timeout-s, 5)`.
+fn vertical_bench(args: &BenchArgs, _: &[Solver]) -> anyhow::Result<()> {
+    let deadline_s = args.timeout_s.min(5.0);
+    let runs = args.runs.min(20);
+    println!("## Vertical resolution (issue 13)\n");
+    println!(
+        "{runs} runs per row, deadline {deadline_s} s, {} workers; aircraft over 3 levels, one in three climbing.\n",
+        threads(args)
+    );
+    println!("| instance | orders | first advisory p50 (ms) | time to best p50 (s) | extra fuel mean (kg) | orders mean | vertical orders mean |");
+    println!("|---|---|---|---|---|---|---|");
+    type Make = fn(Profile, usize, u64, Noise) -> ConflictSpec;
+    let rows: [(&str, Make, usize); 2] = [
+        ("Crossing Flows", scenario::crossing_flows_in, 6),
+        ("Roundabout", scenario::roundabout_in, 6),
+    ];
+    for (label, make, n) in rows {
+        for vertical in [true, false] {
+            let (mut first, mut best_t) = (Vec::new(), Vec::new());
+            let (mut fuel, mut orders, mut vorders) = (0.0, 0.0, 0.0);
+            for k in 0..runs {
+                let mut spec = scenario::vertical(
+                    make(args.profile, n, args.seed + k as u64, Noise::PAPER),
+                    3,
+                );
+                if !vertical {
+                    spec.levels = None;
+                }
+                let c = conflict(&spec)?;
+                let stream = Stream {
+                    t0: Instant::now(),
+                    points: std::sync::Mutex::new(Vec::new()),
+                };
+                let cfg = AnytimeConfig {
+                    workers: threads(args),
+                    ..AnytimeConfig::default()
+                };
+                let budget = Budget::unlimited().with_timeout(Duration::from_secs_f64(deadline_s));
+                anytime::solve_anytime_with(&c, &cfg, LnsPolicy::default(), &budget, &stream);
+                let points = stream
+                    .points
+                    .lock()
+                    .map_err(|_| anyhow::anyhow!("poisoned"))?;
+                let (Some(f), Some(b)) = (points.first(), points.last()) else {
+                    continue;
+                };
+                first.push(f.0 * 1000.0);
+                best_t.push(b.0);
+                fuel += b.1 / runs as f64;
+                orders += b.2 as f64 / runs as f64;
+                vorders += b.3 as f64 / runs as f64;
+            }
+            let p50 = |v: &mut Vec<f64>| {
+                v.sort_by(f64::total_cmp);
+                v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+            };
+            println!(
+                "| {label} {n}, vertical | {} | {:.1} | {:.2} | {fuel:.1} | {orders:.1} | {vorders:.1} |",
+                if vertical { "with level changes" } else { "horizontal only" },
+                p50(&mut first),
+                p50(&mut best_t),
+            );
+        }
+    }
+    println!();
     Ok(())
 }

@@ -1363,6 +1363,8 @@ mod tests {
             speed_kt: Some(400.0),
             speed_change_pct: None,
             waypoint: Some("EXIT".into()),
+            level_ft: None,
+            vertical_rate_fpm: None,
             text: "AC1 PROCEED DIRECT EXIT".into(),
         });
         assert!(matches!(
@@ -1377,6 +1379,55 @@ mod tests {
             verify(&s, &advisory(&[("AC1", b.clone()), ("AC0", b)])),
             Err(VerifyError::Callsign { .. })
         ));
+    }
+
+    /// A climb order (issue 13) is checked against the request's levels and its trajectory.
+    #[test]
+    fn level_orders_are_allowed_within_the_band_and_flown() {
+        let none = Vec::new();
+        // AC0 climbs 2,000 ft at 1,200 ft/min for 100 s, then flies level at 37,000 ft.
+        let legs = [
+            leg(90.0, 400.0, 100.0, 1200.0),
+            leg(90.0, 400.0, 100.0, 0.0),
+        ];
+        let a = breakpoints((0.0, 0.0, 35_000.0), &legs, &none);
+        let b = breakpoints((0.0, 50.0, 35_000.0), &straight(90.0, 400.0, 200.0), &none);
+        let climb = |level_ft: f64| crate::wire::OrderDto {
+            t_s: 0.0,
+            kind: crate::wire::OrderKindName::Climb,
+            turn_direction: None,
+            turn_deg: None,
+            heading_deg: None,
+            speed_kt: None,
+            speed_change_pct: None,
+            waypoint: None,
+            level_ft: Some(level_ft),
+            vertical_rate_fpm: Some(1200.0),
+            text: format!("AC0 CLIMB TO FL{:03.0}", level_ft / 100.0),
+        };
+        let with = |level_ft: f64| {
+            let mut adv = advisory(&[("AC0", a.clone()), ("AC1", b.clone())]);
+            adv.aircraft[0].orders.push(climb(level_ft));
+            adv
+        };
+        let mut s = spec(5.0, &[35_000.0, 35_000.0]);
+        let reason = |s: &VerifySpec, level_ft: f64| match verify(s, &with(level_ft)) {
+            Err(VerifyError::LevelOrder { reason, .. }) => Some(reason),
+            Ok(_) => None,
+            Err(e) => panic!("{e}"),
+        };
+        assert_eq!(
+            reason(&s, 37_000.0),
+            Some("the request allows no vertical order")
+        );
+        s.levels_ft = Some((29_000.0, 41_000.0));
+        assert_eq!(reason(&s, 37_000.0), None);
+        assert_eq!(
+            reason(&s, 39_000.0),
+            Some("the trajectory does not end at it")
+        );
+        s.levels_ft = Some((29_000.0, 36_000.0));
+        assert_eq!(reason(&s, 37_000.0), Some("outside the request's levels"));
     }
 
     fn loss(a: &str, b: &str, from_s: f64, to_s: f64, min_nm: f64) -> LossDto {
