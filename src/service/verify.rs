@@ -18,9 +18,12 @@
 //! point where the air carried it, and its `ground_speed_kt`/`track_deg` must be its heading
 //! and speed plus the wind; the first point must be at the request's level (and rate), and
 //! a locked aircraft (`manoeuvrable: false`) may be given no orders, and no order may come
-//! before the request's freeze horizon (`earliest_order_s`). The motion is checked in the
-//! plane of the request: for a lat/lon request the wire's headings and tracks are true at
-//! their point, and are turned back into the plane's at the point's `x_nm`/`y_nm` first.
+//! before the request's freeze horizon (`earliest_order_s`). A `climb`/`descend` order
+//! (issue 13) must be allowed by the request (`vertical_orders`), go to a level within its
+//! `levels` band, and be flown: after the last one the trajectory ends level at its
+//! `level_ft`. The motion is checked in the plane of the request: for a lat/lon request the
+//! wire's headings and tracks are true at their point, and are turned back into the plane's
+//! at the point's `x_nm`/`y_nm` first.
 //!
 //! The method. The time line of a pair is cut at every breakpoint of either aircraft. On each
 //! piece both altitudes are linear, so their difference is too, and the times at which the
@@ -155,6 +158,8 @@ pub struct VerifySpec {
     pub projection: Option<LocalProjection>,
     /// No order may be given before this, s from the state time (0: from T+0).
     pub earliest_order_s: f64,
+    /// The band `climb`/`descend` orders may go to, ft; `None`: no vertical order allowed.
+    pub levels_ft: Option<(f64, f64)>,
 }
 
 impl VerifySpec {
@@ -208,6 +213,11 @@ impl VerifySpec {
             wind: WindLayers::from_request(req.wind.as_ref()),
             projection: None,
             earliest_order_s: 0.0,
+            // The request's documented defaults (`api/openapi.yaml`): FL290 to FL410.
+            levels_ft: (req.vertical_orders == Some(true)).then(|| {
+                let l = req.levels.unwrap_or_default();
+                (l.min_ft.unwrap_or(29_000.0), l.max_ft.unwrap_or(41_000.0))
+            }),
         }
     }
 
@@ -256,6 +266,12 @@ pub enum VerifyError {
     },
     #[error("{callsign} is locked (manoeuvrable: false) but is given {orders} orders")]
     LockedOrdered { callsign: String, orders: usize },
+    #[error("{callsign} is given a level order to {level_ft} ft: {reason}")]
+    LevelOrder {
+        callsign: String,
+        level_ft: f64,
+        reason: &'static str,
+    },
     #[error("separated is {separated} but the advisory lists {losses} losses of separation")]
     Flag { separated: bool, losses: usize },
     #[error("loss {index} is malformed: {reason}")]
@@ -606,6 +622,45 @@ struct Minima {
     vertical_ft: f64,
 }
 
+/// The `climb`/`descend` orders of one aircraft: allowed, within the band, and the last one
+/// flown to its level (the trajectory's last point, level by the motion rule, at it).
+fn level_orders_flown(
+    spec: &VerifySpec,
+    a: &crate::wire::AircraftAdvisoryDto,
+) -> Result<(), VerifyError> {
+    use crate::wire::OrderKindName;
+    let mut last_level = None;
+    for o in &a.orders {
+        if !matches!(o.kind, OrderKindName::Climb | OrderKindName::Descend) {
+            continue;
+        }
+        let level_ft = o.level_ft.unwrap_or(f64::NAN);
+        let refuse = |reason| VerifyError::LevelOrder {
+            callsign: a.callsign.clone(),
+            level_ft,
+            reason,
+        };
+        let Some((lo, hi)) = spec.levels_ft else {
+            return Err(refuse("the request allows no vertical order"));
+        };
+        if !(lo..=hi).contains(&level_ft) {
+            return Err(refuse("outside the request's levels"));
+        }
+        last_level = Some(level_ft);
+    }
+    let (Some(level_ft), Some(end)) = (last_level, a.trajectory.last()) else {
+        return Ok(());
+    };
+    if (end.alt_ft - level_ft).abs() > ALTITUDE_TOLERANCE_FT {
+        return Err(VerifyError::LevelOrder {
+            callsign: a.callsign.clone(),
+            level_ft,
+            reason: "the trajectory does not end at it",
+        });
+    }
+    Ok(())
+}
+
 /// Checks an advisory against the request it answers.
 pub fn verify(spec: &VerifySpec, adv: &AdvisoryDto) -> Result<Verified, VerifyError> {
     if adv.aircraft.len() != spec.aircraft.len() {
@@ -640,6 +695,7 @@ pub fn verify(spec: &VerifySpec, adv: &AdvisoryDto) -> Result<Verified, VerifyEr
                 earliest_s: spec.earliest_order_s,
             });
         }
+        level_orders_flown(spec, a)?;
         let reader = Reader {
             callsign: &a.callsign,
             wind: &spec.wind,
@@ -1145,6 +1201,7 @@ mod tests {
             wind: WindLayers::from_request(wind.as_ref()),
             projection: None,
             earliest_order_s: 0.0,
+            levels_ft: None,
         }
     }
 
@@ -1390,6 +1447,8 @@ mod tests {
             speed_kt: Some(400.0),
             speed_change_pct: None,
             waypoint: Some("EXIT".into()),
+            level_ft: None,
+            vertical_rate_fpm: None,
             text: "AC1 PROCEED DIRECT EXIT".into(),
         });
         assert!(matches!(
@@ -1410,6 +1469,55 @@ mod tests {
             verify(&s, &advisory(&[("AC1", b.clone()), ("AC0", b)])),
             Err(VerifyError::Callsign { .. })
         ));
+    }
+
+    /// A climb order (issue 13) is checked against the request's levels and its trajectory.
+    #[test]
+    fn level_orders_are_allowed_within_the_band_and_flown() {
+        let none = Vec::new();
+        // AC0 climbs 2,000 ft at 1,200 ft/min for 100 s, then flies level at 37,000 ft.
+        let legs = [
+            leg(90.0, 400.0, 100.0, 1200.0),
+            leg(90.0, 400.0, 100.0, 0.0),
+        ];
+        let a = breakpoints((0.0, 0.0, 35_000.0), &legs, &none);
+        let b = breakpoints((0.0, 50.0, 35_000.0), &straight(90.0, 400.0, 200.0), &none);
+        let climb = |level_ft: f64| crate::wire::OrderDto {
+            t_s: 0.0,
+            kind: crate::wire::OrderKindName::Climb,
+            turn_direction: None,
+            turn_deg: None,
+            heading_deg: None,
+            speed_kt: None,
+            speed_change_pct: None,
+            waypoint: None,
+            level_ft: Some(level_ft),
+            vertical_rate_fpm: Some(1200.0),
+            text: format!("AC0 CLIMB TO FL{:03.0}", level_ft / 100.0),
+        };
+        let with = |level_ft: f64| {
+            let mut adv = advisory(&[("AC0", a.clone()), ("AC1", b.clone())]);
+            adv.aircraft[0].orders.push(climb(level_ft));
+            adv
+        };
+        let mut s = spec(5.0, &[35_000.0, 35_000.0]);
+        let reason = |s: &VerifySpec, level_ft: f64| match verify(s, &with(level_ft)) {
+            Err(VerifyError::LevelOrder { reason, .. }) => Some(reason),
+            Ok(_) => None,
+            Err(e) => panic!("{e}"),
+        };
+        assert_eq!(
+            reason(&s, 37_000.0),
+            Some("the request allows no vertical order")
+        );
+        s.levels_ft = Some((29_000.0, 41_000.0));
+        assert_eq!(reason(&s, 37_000.0), None);
+        assert_eq!(
+            reason(&s, 39_000.0),
+            Some("the trajectory does not end at it")
+        );
+        s.levels_ft = Some((29_000.0, 36_000.0));
+        assert_eq!(reason(&s, 37_000.0), Some("outside the request's levels"));
     }
 
     fn loss(a: &str, b: &str, from_s: f64, to_s: f64, min_nm: f64) -> LossDto {

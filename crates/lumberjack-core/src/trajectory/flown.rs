@@ -153,7 +153,7 @@ impl SpeedGroup {
 /// The speed an order commands, when it commands one.
 fn commanded_kt(kind: &OrderKind) -> Option<f64> {
     match *kind {
-        OrderKind::Turn { .. } => None,
+        OrderKind::Turn { .. } | OrderKind::Climb { .. } | OrderKind::Descend { .. } => None,
         OrderKind::Speed { speed_kt, .. }
         | OrderKind::TurnAndSpeed { speed_kt, .. }
         | OrderKind::Direct { speed_kt, .. } => Some(speed_kt),
