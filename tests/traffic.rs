@@ -468,7 +468,9 @@ async fn wind_tracks_a_climb_and_locked_traffic_are_resolved_in_3d() {
         let locked = &adv["aircraft"][2];
         assert_eq!(locked["callsign"], "DLH9Y");
         assert_eq!(locked["orders"], json!([]), "{locked}");
-        assert_eq!(locked["extra_fuel_kg"].as_f64(), Some(0.0));
+        // Zero up to rounding: its fuel and the reference's are two sums of the same legs.
+        let extra_kg = locked["extra_fuel_kg"].as_f64().unwrap();
+        assert!(extra_kg.abs() < 1e-9, "{locked}");
         assert_eq!(locked["trajectory"], nominal, "{locked}");
     }
     let best = advs.last().unwrap();
