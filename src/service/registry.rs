@@ -959,6 +959,8 @@ mod tests {
             speed_kt: Some(440.0),
             speed_change_pct: Some(-2.0),
             waypoint: None,
+            level_ft: None,
+            vertical_rate_fpm: None,
             text: "AFR123 REDUCE SPEED TO MACH .76".into(),
         };
         a.aircraft.push(AircraftAdvisoryDto {

@@ -1484,6 +1484,7 @@ mod tests {
         let b = breakpoints((0.0, 50.0, 35_000.0), &straight(90.0, 400.0, 200.0), &none);
         let climb = |level_ft: f64| crate::wire::OrderDto {
             t_s: 0.0,
+            at: crate::wire::WireTime::now(),
             kind: crate::wire::OrderKindName::Climb,
             turn_direction: None,
             turn_deg: None,

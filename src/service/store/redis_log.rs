@@ -553,6 +553,7 @@ enum StoredKind {
     Speed { speed_kt: f64 },
     TurnAndSpeed { turn_deg: f64, speed_kt: f64 },
     Direct { to: u8, speed_kt: f64 },
+    Level { level_ft: f64 },
 }
 
 impl From<PlannedKind> for StoredKind {
@@ -564,6 +565,7 @@ impl From<PlannedKind> for StoredKind {
                 Self::TurnAndSpeed { turn_deg, speed_kt }
             }
             PlannedKind::Direct { to, speed_kt } => Self::Direct { to, speed_kt },
+            PlannedKind::Level { level_ft } => Self::Level { level_ft },
         }
     }
 }
@@ -577,6 +579,7 @@ impl From<StoredKind> for PlannedKind {
                 Self::TurnAndSpeed { turn_deg, speed_kt }
             }
             StoredKind::Direct { to, speed_kt } => Self::Direct { to, speed_kt },
+            StoredKind::Level { level_ft } => Self::Level { level_ft },
         }
     }
 }
