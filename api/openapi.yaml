@@ -47,7 +47,17 @@ info:
     - the ground position, NM in the local plane (x east, y north), is
       `p(t) = P0 + h * (v0 * dt + a * dt^2 / 2) / 3600 + w * dt / 3600`;
     - the altitude is linear from `P0.alt_ft` to `P1.alt_ft` (at
-      `P0.vertical_rate_fpm`).
+      `P0.vertical_rate_fpm`), except during a level change as flown: from a
+      `climb`/`descend` order at `t` (altitude `z` there, to `level_ft` `L` at
+      `vertical_rate_fpm` `r`) until `t + |L - z| / r + execution_delay_s`
+      (the advisory's `assumptions`), the aircraft may be at any altitude
+      between `z` and `L` (it may start late, or climb faster than planned),
+      and separation counts every one of them (points carry this as
+      `vertical_band`). A second level order while the first's band is held
+      widens it to cover both, until the later of the first's end and
+      `t2 + width / r2 + execution_delay_s`. This is how a controller
+      separates a level change: the aircraft holds every level it crosses until
+      it is level. The pilot is expected to climb or descend at least at `r`.
 
     After the last point the aircraft goes on straight: same heading, speed and
     wind (the layer of its altitude), level. Separation is checked in 3-D, in
@@ -654,15 +664,15 @@ components:
             the replica running it to end it.
         vertical_orders:
           type: boolean
-          default: false
+          default: true
           description: |
-            Vertical resolution (issue 13), `true` to ask for it: `climb`/`descend`
-            orders to the levels of `levels` are offered beside turns and speed
-            changes, each one manoeuvre (and a later one back to the aircraft's
-            requested level, its `cleared_level_ft` or its level). Left out or
-            `false`: horizontal orders only (the paper's method). Off by default for
-            now: `min_separation_flown_nm` does not yet cover a level change
-            executed up to `execution_delay_s` late.
+            Vertical resolution: `climb`/`descend` orders to the levels of `levels`
+            are offered beside turns and speed changes, each one manoeuvre (and a
+            later one back to the aircraft's requested level, its
+            `cleared_level_ft` or its level). A level change holds every level it
+            crosses until its planned level-off plus `execution_delay_s` (the
+            motion rule, `vertical_band`). `false`: horizontal orders only (the
+            paper's method); `levels` is then refused (422 on `/levels`).
         levels:
           type: object
           additionalProperties: false
@@ -1272,7 +1282,7 @@ components:
         rule's (see the top of this document). `lat_deg`/`lon_deg` are present
         only when the request used lat/lon.
       additionalProperties: false
-      required: [t_s, x_nm, y_nm, speed_kt, heading_deg, alt_ft, vertical_rate_fpm, ground_speed_kt, track_deg, buffer_nm]
+      required: [t_s, x_nm, y_nm, speed_kt, heading_deg, alt_ft, vertical_rate_fpm, ground_speed_kt, track_deg, buffer_nm, vertical_band]
       properties:
         t_s:
           type: number
@@ -1314,6 +1324,17 @@ components:
             will be flown: late orders (`execution_delay_s`) and turns flown as arcs
             (`bank_deg`), NM. Separation keeps both aircraft's buffers on top of the
             minimum; 0 when the request gives neither.
+        vertical_band:
+          type: [object, "null"]
+          additionalProperties: false
+          required: [min_ft, max_ft]
+          description: |
+            While a level change may be under way as flown (the motion rule): every
+            altitude the aircraft may be at from this point on, whatever `alt_ft`
+            says; separation counts all of them. `null`: at the planned altitude.
+          properties:
+            min_ft: {type: number}
+            max_ft: {type: number}
         lat_deg:
           type: number
         lon_deg:

@@ -507,9 +507,8 @@ pub struct ConflictRequest {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub supersedes: Option<String>,
     // Vertical resolution (issue 13).
-    /// `true`: `climb`/`descend` orders are offered, to the levels of `levels`. Left out or
-    /// `false`: horizontal orders only (the paper's method), because the flown bound does not
-    /// yet cover a level change executed late (`execution_delay_s`).
+    /// `true` (the default): `climb`/`descend` orders are offered, to the levels of `levels`.
+    /// `false`: horizontal orders only (the paper's method).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub vertical_orders: Option<bool>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -817,6 +816,27 @@ impl ConflictRequest {
     /// the request arrived: advisories are streamed until the deadline (the last one at most
     /// the supervisor's second later), so no order may come before the age plus the deadline
     /// plus the reaction time plus that second.
+    /// Whether `climb`/`descend` orders are offered: `vertical_orders`, or its default.
+    pub fn vertical_orders_on(&self) -> bool {
+        self.vertical_orders
+            .unwrap_or(Self::DEFAULT_VERTICAL_ORDERS)
+    }
+
+    /// The levels vertical orders may go to; `None` without vertical orders. A `levels`
+    /// given with vertical orders off is refused: nothing would use it, and the client
+    /// believes otherwise.
+    fn levels_spec(&self) -> Result<Option<LevelsSpec>, RequestError> {
+        match (self.vertical_orders_on(), self.levels) {
+            (true, levels) => Ok(Some(LevelsSpec::from(levels.unwrap_or_default()))),
+            (false, None) => Ok(None),
+            (false, Some(_)) => Err(RequestError::Semantic(FieldError {
+                pointer: "/levels".into(),
+                reason: "is given but vertical_orders is false: no order would go to a level"
+                    .into(),
+            })),
+        }
+    }
+
     fn execution(&self, age_s: f64) -> Result<ExecutionSpec, RequestError> {
         let earliest_order_s = match self.reaction_s() {
             None => 0.0,
@@ -844,6 +864,9 @@ impl ConflictRequest {
                 .filter(|&b| b != 0.0),
         })
     }
+
+    /// Default of `vertical_orders`.
+    pub const DEFAULT_VERTICAL_ORDERS: bool = true;
 
     /// Default of `min_improvement_kg`.
     pub const DEFAULT_MIN_IMPROVEMENT_KG: f64 = 1.0;
@@ -939,8 +962,7 @@ impl ConflictRequest {
             forbidden_zones: zones,
             wind: self.wind.as_ref().map(WindSpecs::from),
             execution: self.execution(age_s)?,
-            levels: (self.vertical_orders == Some(true))
-                .then(|| LevelsSpec::from(self.levels.unwrap_or_default())),
+            levels: self.levels_spec()?,
             order_weights: self
                 .order_weights
                 .map(OrderWeights::from)
@@ -993,7 +1015,7 @@ impl ConflictRequest {
             min_improvement_pct: None,
             min_interval_s: None,
             supersedes: None,
-            vertical_orders: spec.levels.is_some().then_some(true),
+            vertical_orders: Some(spec.levels.is_some()),
             levels: spec.levels.map(|l| LevelsRequest {
                 min_ft: Some(l.min_ft),
                 max_ft: Some(l.max_ft),
@@ -1166,6 +1188,9 @@ pub struct TrajectoryPointDto {
     /// The room kept around the aircraft from this point on for the way the plan will be
     /// flown (late orders, arc turns), NM: 0 in the idealised world.
     pub buffer_nm: f64,
+    /// While a level change may be under way as flown: every altitude the aircraft may be
+    /// at from this point on; `None`: at the planned altitude.
+    pub vertical_band: Option<VerticalBandDto>,
     /// With a lat/lon request, the heading held in the plane of `x_nm`/`y_nm` (the motion
     /// rule's), where `heading_deg` is the true one.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -1174,6 +1199,13 @@ pub struct TrajectoryPointDto {
     pub lat_deg: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lon_deg: Option<f64>,
+}
+
+/// The altitudes held during a level change, ft.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct VerticalBandDto {
+    pub min_ft: f64,
+    pub max_ft: f64,
 }
 
 /// A loss of separation of a best-effort advisory: a pair closer than both minima at once.
@@ -1444,6 +1476,9 @@ impl AdvisoryDto {
                             ground_speed_kt: b.ground_speed_kt,
                             track_deg: ctx.heading_deg(b.position, b.track_deg),
                             buffer_nm: b.buffer_nm,
+                            vertical_band: b
+                                .vertical_band_ft
+                                .map(|(min_ft, max_ft)| VerticalBandDto { min_ft, max_ft }),
                             plane_heading_deg: ctx.projection.map(|_| b.heading_deg),
                             lat_deg: b.geo.map(|g| g.lat_deg),
                             lon_deg: b.geo.map(|g| g.lon_deg),

@@ -54,6 +54,50 @@ fn manoeuvres(adv: &Value) -> Vec<Vec<String>> {
         .collect()
 }
 
+/// Every aircraft given a level order holds its band (`vertical_band`) from the order until
+/// the planned level-off plus the advisory's execution delay, from the level it leaves to the
+/// one it is cleared to, and not after (the motion rule in `api/openapi.yaml`).
+fn assert_band_held(adv: &Value) {
+    let delay_s = adv["assumptions"]["execution_delay_s"].as_f64().unwrap();
+    assert!(delay_s > 0.0, "the defaults fly orders late: {adv}");
+    let mut seen = 0;
+    for a in adv["aircraft"].as_array().unwrap() {
+        let points = a["trajectory"].as_array().unwrap();
+        let at = |p: &Value, k: &str| p[k].as_f64().unwrap();
+        for o in a["orders"].as_array().unwrap() {
+            if o["kind"] != "climb" && o["kind"] != "descend" {
+                continue;
+            }
+            let (t, level) = (at(o, "t_s"), at(o, "level_ft"));
+            let from = points
+                .iter()
+                .find(|p| (at(p, "t_s") - t).abs() < 1e-6)
+                .expect("a point at the order");
+            let z = at(from, "alt_ft");
+            let until = t + (level - z).abs() / at(o, "vertical_rate_fpm") * 60.0 + delay_s;
+            for p in points {
+                let pt = at(p, "t_s");
+                let band = &p["vertical_band"];
+                if pt >= t - 1e-6 && pt < until - 1e-3 {
+                    let (lo, hi) = (at(band, "min_ft"), at(band, "max_ft"));
+                    assert!(
+                        lo <= z.min(level) + 1e-3 && hi >= z.max(level) - 1e-3,
+                        "{p} for {o}"
+                    );
+                    seen += 1;
+                } else if pt > until + 1e-3 {
+                    assert!(band.is_null(), "{p} after {until} s for {o}");
+                }
+            }
+            assert!(
+                points.iter().any(|p| (at(p, "t_s") - until).abs() < 1e-3),
+                "the band's end is a point: {until} s"
+            );
+        }
+    }
+    assert!(seen > 0, "{adv}");
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_head_on_is_resolved_vertically_when_cheapest_and_by_turns_when_weighted() {
     let _solves = SOLVES.lock().await;
@@ -99,6 +143,7 @@ async fn a_head_on_is_resolved_vertically_when_cheapest_and_by_turns_when_weight
                 && level["vertical_rate_fpm"].as_f64().unwrap() > 0.0,
             "{level}"
         );
+        assert_band_held(&vertical);
     }
 
     // Level changes weighted out of the way: turns again, the horizontal optimum.
@@ -144,4 +189,12 @@ async fn levels_and_weights_errors_point_at_their_fields() {
     let mut unknown = head_on();
     unknown["levels"] = json!({"step_ft": 1000});
     assert_eq!(app.post(&unknown).await.status(), 422);
+    // Levels for no vertical order: refused, not ignored.
+    let mut unused = head_on();
+    unused["vertical_orders"] = json!(false);
+    unused["levels"] = json!({"min_ft": 33000});
+    let resp = app.post(&unused).await;
+    assert_eq!(resp.status(), 422);
+    let v: Value = resp.json().await.expect("problem json");
+    assert_eq!(v["errors"][0]["pointer"], "/levels", "{v}");
 }

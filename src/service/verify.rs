@@ -21,7 +21,12 @@
 //! before the request's freeze horizon (`earliest_order_s`). A `climb`/`descend` order
 //! (issue 13) must be allowed by the request (`vertical_orders`), go to a level within its
 //! `levels` band, and be flown: after the last one the trajectory ends level at its
-//! `level_ft`. The motion is checked in the plane of the request: for a lat/lon request the
+//! `level_ft`. A level change is checked as controllers separate one, whatever the plan's
+//! profile: from its order at `t` (altitude `z` there, cleared to `L` at `vertical_rate_fpm`
+//! `r`) the aircraft may be at any altitude between `z` and `L` until
+//! `t + |L - z| / r + execution_delay_s` (the advisory's `assumptions`); a second order while
+//! the first's band is held widens the band to cover both and lasts until the later of the
+//! first's end and `t2 + width / r2 + delay`. The motion is checked in the plane of the request: for a lat/lon request the
 //! wire's headings and tracks are true at their point, and are turned back into the plane's
 //! at the point's `x_nm`/`y_nm` first.
 //!
@@ -80,6 +85,9 @@ const ROUNDING_NM: f64 = 1e-9;
 /// Two levels this close to the vertical minimum apart count as separated: the rounding of
 /// an altitude computed along a climb (a level-off 1000 ft from the other aircraft).
 const ROUNDING_FT: f64 = 1e-6;
+/// A level change's band is taken to end this much before its computed end: the rounding of
+/// the same sum in the plan (s).
+const BAND_ROUNDING_S: f64 = 1e-6;
 
 /// Where each aircraft starts, as requested.
 #[derive(Debug, Clone, PartialEq)]
@@ -214,7 +222,7 @@ impl VerifySpec {
             projection: None,
             earliest_order_s: 0.0,
             // The request's documented defaults (`api/openapi.yaml`): FL290 to FL410.
-            levels_ft: (req.vertical_orders == Some(true)).then(|| {
+            levels_ft: req.vertical_orders_on().then(|| {
                 let l = req.levels.unwrap_or_default();
                 (l.min_ft.unwrap_or(29_000.0), l.max_ft.unwrap_or(41_000.0))
             }),
@@ -367,6 +375,17 @@ struct Track {
     segments: Vec<Segment>,
     /// The later of the last point and the stated exit time.
     end_s: f64,
+    /// Its level changes' bands, in time order, not overlapping (module docs).
+    bands: Vec<Band>,
+}
+
+/// From `from_s` to `until_s` the aircraft may be at any altitude in `[lo_ft, hi_ft]`.
+#[derive(Debug, Clone, Copy)]
+struct Band {
+    from_s: f64,
+    until_s: f64,
+    lo_ft: f64,
+    hi_ft: f64,
 }
 
 /// The checks of a trajectory's points, one aircraft at a time.
@@ -586,6 +605,7 @@ impl Reader<'_> {
         Ok(Track {
             segments,
             end_s: last.t_s.max(exit_t_s),
+            bands: Vec::new(),
         })
     }
 }
@@ -605,6 +625,61 @@ fn off_deg(x: f64, y: f64, ux: f64, uy: f64) -> f64 {
 }
 
 impl Track {
+    /// The band held at times just after `t`, when one is.
+    fn band_after(&self, t: f64) -> Option<(f64, f64)> {
+        self.bands
+            .iter()
+            .find(|b| b.from_s <= t && t < b.until_s)
+            .map(|b| (b.lo_ft, b.hi_ft))
+    }
+
+    /// Sets the bands of the aircraft's `climb`/`descend` orders (module docs), flown after
+    /// up to `delay_s`.
+    fn set_bands(
+        &mut self,
+        a: &crate::wire::AircraftAdvisoryDto,
+        delay_s: f64,
+    ) -> Result<(), VerifyError> {
+        use crate::wire::OrderKindName;
+        let mut bands: Vec<Band> = Vec::new();
+        for o in &a.orders {
+            if !matches!(o.kind, OrderKindName::Climb | OrderKindName::Descend) {
+                continue;
+            }
+            let (Some(level_ft), Some(rate_fpm)) = (o.level_ft, o.vertical_rate_fpm) else {
+                return Err(VerifyError::Malformed {
+                    callsign: a.callsign.clone(),
+                    reason: "a climb or descend order lacks its level_ft or vertical_rate_fpm"
+                        .into(),
+                });
+            };
+            if !(rate_fpm.is_finite() && rate_fpm > 0.0 && level_ft.is_finite()) {
+                return Err(VerifyError::Malformed {
+                    callsign: a.callsign.clone(),
+                    reason: format!("a level order at {rate_fpm} ft/min to {level_ft} ft"),
+                });
+            }
+            let t = o.t_s;
+            let z = self.segment_after(t).alt(t);
+            let (mut lo_ft, mut hi_ft, mut until_s) = (z.min(level_ft), z.max(level_ft), t);
+            if let Some(held) = bands.last_mut().filter(|b| b.until_s > t) {
+                lo_ft = lo_ft.min(held.lo_ft);
+                hi_ft = hi_ft.max(held.hi_ft);
+                until_s = held.until_s;
+                held.until_s = t;
+            }
+            let end_s = t + (hi_ft - lo_ft) / rate_fpm * 60.0 + delay_s - BAND_ROUNDING_S;
+            bands.push(Band {
+                from_s: t,
+                until_s: until_s.max(end_s),
+                lo_ft,
+                hi_ft,
+            });
+        }
+        self.bands = bands;
+        Ok(())
+    }
+
     /// The segment flown at times just after `t`.
     fn segment_after(&self, t: f64) -> &Segment {
         let k = self
@@ -711,7 +786,9 @@ pub fn verify(spec: &VerifySpec, adv: &AdvisoryDto) -> Result<Verified, VerifyEr
                 })
             })
             .collect::<Result<Vec<_>, _>>()?;
-        tracks.push(reader.track(&plane, start, a.exit_t_s)?);
+        let mut track = reader.track(&plane, start, a.exit_t_s)?;
+        track.set_bands(a, adv.assumptions.execution_delay_s)?;
+        tracks.push(track);
     }
     let losses = loss_pairs(spec, adv)?;
     let minima = Minima {
@@ -840,10 +917,33 @@ enum Failure {
     TooCostly,
 }
 
-/// One piece of a pair's time line: both aircraft on one segment each.
+/// One piece of a pair's time line: both aircraft on one segment each, and in the band of
+/// a level change or not.
 struct Piece<'a> {
     a: &'a Segment,
     b: &'a Segment,
+    band_a: Option<(f64, f64)>,
+    band_b: Option<(f64, f64)>,
+}
+
+/// The closed part of `[t0, t1]` where `f`, linear from `f0` at `t0` to `f1` at `t1`, is
+/// below `limit`.
+fn below(f0: f64, f1: f64, t0: f64, t1: f64, limit: f64) -> Option<(f64, f64)> {
+    if f0 < limit && f1 < limit {
+        return Some((t0, t1));
+    }
+    let slope = (f1 - f0) / (t1 - t0);
+    if slope == 0.0 || !slope.is_finite() {
+        // Constant (or a single instant): below throughout or never.
+        return (f0 < limit).then_some((t0, t1));
+    }
+    let cross = t0 + (limit - f0) / slope;
+    let (lo, hi) = if slope > 0.0 {
+        (t0, cross.min(t1))
+    } else {
+        (cross.max(t0), t1)
+    };
+    (lo <= hi).then_some((lo, hi))
 }
 
 impl Piece<'_> {
@@ -857,27 +957,31 @@ impl Piece<'_> {
         (sa.vx - sb.vx).hypot(sa.vy - sb.vy)
     }
 
+    /// The lowest and highest altitudes of one aircraft at `t`: its segment's, or its band.
+    fn extent(seg: &Segment, band: Option<(f64, f64)>, t: f64) -> (f64, f64) {
+        band.unwrap_or_else(|| {
+            let z = seg.alt(t);
+            (z, z)
+        })
+    }
+
     /// The times of `[t0, t1]` at which the pair is vertically closer than `vertical_ft`
     /// (all of them for a zero minimum, which separates nobody), as a closed interval; `None`
-    /// when there are none. Exact: the difference of two linear altitudes is linear.
+    /// when there are none. Exact: with `[lo, hi]` each aircraft's altitudes (one, or its
+    /// band), the pair is close while `lo_a - hi_b` and `lo_b - hi_a` are both below the
+    /// minimum, and both are linear in time.
     fn vertically_close(&self, t0: f64, t1: f64, vertical_ft: f64) -> Option<(f64, f64)> {
         if vertical_ft <= 0.0 {
             return Some((t0, t1));
         }
         let limit = vertical_ft - ROUNDING_FT;
-        let dz0 = self.a.alt(t0) - self.b.alt(t0);
-        let dz1 = self.a.alt(t1) - self.b.alt(t1);
-        if dz0.abs() < limit && dz1.abs() < limit {
-            return Some((t0, t1));
-        }
-        let slope = (dz1 - dz0) / (t1 - t0);
-        if slope == 0.0 || !slope.is_finite() {
-            // Constant (or a single instant): close throughout or never.
-            return (dz0.abs() < limit).then_some((t0, t1));
-        }
-        let at = |dz: f64| t0 + (dz - dz0) / slope;
-        let (u, v) = (at(-limit), at(limit));
-        let (lo, hi) = (u.min(v).max(t0), u.max(v).min(t1));
+        let (lo_a0, hi_a0) = Self::extent(self.a, self.band_a, t0);
+        let (lo_b0, hi_b0) = Self::extent(self.b, self.band_b, t0);
+        let (lo_a1, hi_a1) = Self::extent(self.a, self.band_a, t1);
+        let (lo_b1, hi_b1) = Self::extent(self.b, self.band_b, t1);
+        let (u0, u1) = below(lo_a0 - hi_b0, lo_a1 - hi_b1, t0, t1, limit)?;
+        let (v0, v1) = below(lo_b0 - hi_a0, lo_b1 - hi_a1, t0, t1, limit)?;
+        let (lo, hi) = (u0.max(v0), u1.min(v1));
         (lo <= hi).then_some((lo, hi))
     }
 }
@@ -897,6 +1001,12 @@ fn check_pair(
         .into_iter()
         .chain(a.segments.iter().map(|s| s.t0))
         .chain(b.segments.iter().map(|s| s.t0))
+        .chain(
+            [a, b]
+                .iter()
+                .flat_map(|t| t.bands.iter())
+                .flat_map(|b| [b.from_s, b.until_s]),
+        )
         .filter(|t| (from..=to).contains(t))
         .collect();
     cuts.sort_by(f64::total_cmp);
@@ -912,6 +1022,8 @@ fn check_pair(
         let piece = Piece {
             a: a.segment_after(mid),
             b: b.segment_after(mid),
+            band_a: a.band_after(mid),
+            band_b: b.band_after(mid),
         };
         let Some((lo, hi)) = piece.vertically_close(t0, t1, minima.vertical_ft) else {
             continue;
@@ -1098,6 +1210,7 @@ mod tests {
             ground_speed_kt: gx.hypot(gy),
             track_deg: gx.atan2(gy).to_degrees().rem_euclid(360.0),
             buffer_nm: 0.0,
+            vertical_band: None,
             plane_heading_deg: None,
             lat_deg: None,
             lon_deg: None,
@@ -1519,6 +1632,57 @@ mod tests {
         );
         s.levels_ft = Some((29_000.0, 36_000.0));
         assert_eq!(reason(&s, 37_000.0), Some("outside the request's levels"));
+    }
+
+    /// A climb through another aircraft's level: the plan is level 1,000 ft above it when
+    /// the two pass 4.9 NM apart (t = 102.5-111.5 s), but flown 10 s late the climb may still
+    /// be under way then, and the band held until the level-off plus the delay (110 s) says
+    /// so. On time, the band ends at the level-off (100 s): separated.
+    #[test]
+    fn a_level_change_holds_every_level_it_crosses_until_level_plus_the_delay() {
+        let none = Vec::new();
+        let legs = [
+            leg(90.0, 400.0, 100.0, 1200.0),
+            leg(90.0, 400.0, 150.0, 0.0),
+        ];
+        let a = breakpoints((0.0, 0.0, 35_000.0), &legs, &none);
+        let x_meet = 400.0 * 107.0 / 3600.0;
+        let b = breakpoints(
+            (2.0 * x_meet, 4.9, 36_000.0),
+            &straight(270.0, 400.0, 250.0),
+            &none,
+        );
+        let mut adv = advisory(&[("AC0", a), ("AC1", b)]);
+        adv.aircraft[0].orders.push(crate::wire::OrderDto {
+            t_s: 0.0,
+            at: adv.assumptions.state_time,
+            kind: crate::wire::OrderKindName::Climb,
+            turn_direction: None,
+            turn_deg: None,
+            heading_deg: None,
+            speed_kt: None,
+            speed_change_pct: None,
+            waypoint: None,
+            level_ft: Some(37_000.0),
+            vertical_rate_fpm: Some(1200.0),
+            text: "AC0 CLIMB TO FL370".into(),
+        });
+        let mut s = spec(5.0, &[35_000.0, 36_000.0]);
+        s.levels_ft = Some((29_000.0, 41_000.0));
+        assert!(verify(&s, &adv).is_ok(), "{:?}", verify(&s, &adv));
+        adv.assumptions.execution_delay_s = 10.0;
+        match verify(&s, &adv) {
+            Err(VerifyError::TooClose { t_s, .. }) => {
+                assert!((102.0..110.0).contains(&t_s), "{t_s}")
+            }
+            other => panic!("{other:?}"),
+        }
+        // A level order must say how fast: without a rate there is no band.
+        adv.aircraft[0].orders[0].vertical_rate_fpm = None;
+        assert!(matches!(
+            verify(&s, &adv),
+            Err(VerifyError::Malformed { .. })
+        ));
     }
 
     fn loss(a: &str, b: &str, from_s: f64, to_s: f64, min_nm: f64) -> LossDto {

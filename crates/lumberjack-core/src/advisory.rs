@@ -30,6 +30,10 @@ pub struct Breakpoint {
     /// The room kept around the aircraft from this point on for the way the plan will be
     /// flown (late orders, arc turns: [`crate::trajectory::flown`]), NM.
     pub buffer_nm: f64,
+    /// The lowest and highest altitudes the aircraft may be at from this point on while a
+    /// level change may be under way as flown ([`crate::trajectory::VerticalBand`]), ft;
+    /// `None`: at the planned altitude.
+    pub vertical_band_ft: Option<(f64, f64)>,
 }
 
 /// An order with its phrasing.
@@ -184,6 +188,7 @@ pub fn build(conflict: &Conflict, sets: &[&TrajectorySet], choice: &[usize]) -> 
                 ground_speed_kt: ground.norm(),
                 track_deg: geometry::heading_deg_of(&ground),
                 buffer_nm: leg.buffer_nm,
+                vertical_band_ft: leg.band.range_ft(),
             });
         }
         // An aircraft on a heading must be told to rejoin its route, even with no manoeuvre.

@@ -72,7 +72,7 @@ use crate::search::budget::MemoryAccount;
 use crate::search::{Budget, StopReason};
 use crate::separation::{self, Separation};
 use crate::trajectory::generate::MAX_PLAN_BUFFER_NM;
-use crate::trajectory::{Discretisation, Leg, TrajectoryRef};
+use crate::trajectory::{Discretisation, Leg, TrajectoryRef, VerticalBand};
 
 /// The most aircraft a request may hold by default: a sector's traffic.
 pub const SECTOR_MAX_AIRCRAFT: usize = 200;
@@ -987,6 +987,9 @@ fn legs_of(points: &[Breakpoint]) -> Vec<Leg> {
                 alt_ft: p.alt_ft,
                 rate_fpm: p.vertical_rate_fpm,
                 buffer_nm: p.buffer_nm,
+                band: p
+                    .vertical_band_ft
+                    .map_or(VerticalBand::NONE, |(lo, hi)| VerticalBand::between(lo, hi)),
             }
         })
         .collect()

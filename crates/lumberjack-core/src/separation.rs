@@ -68,20 +68,38 @@ fn leg_poly(l: &Leg, t0: f64) -> (PointNm, VectorNm, VectorNm) {
     )
 }
 
+/// The altitudes a leg may be at, at `t0`: the lowest, the highest, and their common rate
+/// (ft/s). The plan's altitude when the leg holds no band; the band, constant, when it does.
+#[inline]
+fn extent_at(l: &Leg, t0: f64) -> (f64, f64, f64) {
+    match l.band.range_ft() {
+        None => {
+            let z = l.altitude_at(t0);
+            (z, z, l.rate_fpm / 60.0)
+        }
+        Some((lo, hi)) => (lo, hi, 0.0),
+    }
+}
+
 /// The part of `[t0, t1]` during which two legs are closer than `vert_ft` vertically (the
 /// whole of it when the minimum is zero: it then separates nobody); `None` when they never
-/// are. The altitude difference is linear in time, so this is one interval.
+/// are. Each leg is at one altitude, or anywhere in its band ([`extent_at`]); the pair is
+/// close when `lo_a - hi_b < vert` and `lo_b - hi_a < vert`. Both sides are linear in time
+/// with opposite slopes, and their sum is at most 0 (the bands' widths), so this is one
+/// interval. Without bands it is `|z_a - z_b| < vert`, computed as before.
 #[inline]
 fn vertically_close(a: &Leg, b: &Leg, t0: f64, t1: f64, vert_ft: f64) -> Option<(f64, f64)> {
     if vert_ft <= 0.0 {
         return Some((t0, t1));
     }
-    let dz0 = a.altitude_at(t0) - b.altitude_at(t0);
-    let k = (a.rate_fpm - b.rate_fpm) / 60.0;
+    let (lo_a, hi_a, ka) = extent_at(a, t0);
+    let (lo_b, hi_b, kb) = extent_at(b, t0);
+    let (above, below) = (lo_a - hi_b, lo_b - hi_a);
+    let k = ka - kb;
     if k == 0.0 {
-        return (dz0.abs() < vert_ft).then_some((t0, t1));
+        return (above < vert_ft && below < vert_ft).then_some((t0, t1));
     }
-    let (ta, tb) = (t0 + (vert_ft - dz0) / k, t0 + (-vert_ft - dz0) / k);
+    let (ta, tb) = (t0 + (vert_ft - above) / k, t0 + (below - vert_ft) / k);
     let (lo, hi) = (ta.min(tb).max(t0), ta.max(tb).min(t1));
     (lo < hi).then_some((lo, hi))
 }
@@ -811,6 +829,7 @@ mod tests {
             alt_ft: 35_000.0,
             rate_fpm: 0.0,
             buffer_nm: 0.0,
+            band: crate::trajectory::VerticalBand::NONE,
         }
     }
 
@@ -853,22 +872,46 @@ mod tests {
             .fold(f64::INFINITY, f64::min)
     }
 
-    /// Legs with a wind and vertical rates: `pieces` are (duration, heading, accel, rate).
+    /// True when two legs are vertically closer than `vert_ft` at `t`, by the definition:
+    /// each at its altitude, or anywhere in its band.
+    fn close_at(a: &Leg, b: &Leg, t: f64, vert_ft: f64) -> bool {
+        let extent = |l: &Leg| {
+            l.band.range_ft().unwrap_or_else(|| {
+                let z = l.altitude_at(t);
+                (z, z)
+            })
+        };
+        let ((lo_a, hi_a), (lo_b, hi_b)) = (extent(a), extent(b));
+        (lo_a - hi_b).max(lo_b - hi_a) < vert_ft
+    }
+
+    /// A band for a random leg: `(low, width)`.
+    fn any_band() -> impl Strategy<Value = Option<(f64, f64)>> {
+        prop::option::weighted(0.3, (33_000.0..37_000.0f64, 0.0..3_000.0f64))
+    }
+
+    /// (duration, heading, accel, rate, band) of a random leg.
+    type Piece3d = (f64, f64, f64, f64, Option<(f64, f64)>);
+
+    /// Legs with a wind and vertical rates.
     fn random_legs_3d(
         start: (f64, f64, f64),
-        pieces: Vec<(f64, f64, f64, f64)>,
+        pieces: Vec<Piece3d>,
         v0: f64,
         wind_kt: VectorNm,
     ) -> (Vec<Leg>, f64) {
         let mut legs = Vec::new();
         let (mut t, mut v) = (0.0, v0);
         let (mut p, mut alt) = (PointNm::new(start.0, start.1), start.2);
-        for (dur, heading, a, rate) in pieces {
+        for (dur, heading, a, rate, band) in pieces {
             let a = if v + a * dur < 150.0 { 0.0 } else { a };
             let l = Leg {
                 wind_kt,
                 alt_ft: alt,
                 rate_fpm: rate,
+                band: band.map_or(crate::trajectory::VerticalBand::NONE, |(lo, w)| {
+                    crate::trajectory::VerticalBand::between(lo, lo + w)
+                }),
                 ..leg(t, p.x, p.y, heading, v, a)
             };
             p = l.position_at(t + dur);
@@ -881,16 +924,19 @@ mod tests {
     }
 
     proptest! {
-        /// In 3-D with wind, the exact minimum (horizontal distance while vertically closer
-        /// than the minimum) matches dense sampling of the same definition.
+        /// In 3-D with wind and level changes' bands, the exact minimum (horizontal distance
+        /// while vertically closer than the minimum) matches dense sampling of the same
+        /// definition.
         #[test]
         fn exact_3d_min_matches_dense_sampling(
             a0 in (-30.0..30.0f64, -30.0..30.0f64, 33_000.0..37_000.0f64),
             b0 in (-30.0..30.0f64, -30.0..30.0f64, 33_000.0..37_000.0f64),
             pa in prop::collection::vec(
-                (20.0..200.0f64, 0.0..360.0f64, -1.0..1.0f64, -2_000.0..2_000.0f64), 1..4),
+                (20.0..200.0f64, 0.0..360.0f64, -1.0..1.0f64, -2_000.0..2_000.0f64, any_band()),
+                1..4),
             pb in prop::collection::vec(
-                (20.0..200.0f64, 0.0..360.0f64, -1.0..1.0f64, -2_000.0..2_000.0f64), 1..4),
+                (20.0..200.0f64, 0.0..360.0f64, -1.0..1.0f64, -2_000.0..2_000.0f64, any_band()),
+                1..4),
             wind in (-120.0..120.0f64, -120.0..120.0f64),
         ) {
             let w = VectorNm::new(wind.0, wind.1);
@@ -904,8 +950,7 @@ mod tests {
             let mut sampled = f64::INFINITY;
             for k in 0..=steps {
                 let t = t_end * k as f64 / steps as f64;
-                let dz = ta.leg_at(t).altitude_at(t) - tb.leg_at(t).altitude_at(t);
-                if dz.abs() < 1000.0 {
+                if close_at(ta.leg_at(t), tb.leg_at(t), t, 1000.0) {
                     sampled = sampled.min((ta.position_at(t) - tb.position_at(t)).norm());
                 }
             }
@@ -928,8 +973,7 @@ mod tests {
     fn vertical_edge(a: &TrajectoryRef<'_>, b: &TrajectoryRef<'_>, vert_ft: f64) -> bool {
         let n = 2_000;
         let t_end = a.t_exit_s;
-        let close =
-            |t: f64| (a.leg_at(t).altitude_at(t) - b.leg_at(t).altitude_at(t)).abs() < vert_ft;
+        let close = |t: f64| close_at(a.leg_at(t), b.leg_at(t), t, vert_ft);
         (1..=n)
             .any(|k| close(t_end * (k - 1) as f64 / n as f64) != close(t_end * k as f64 / n as f64))
     }
@@ -1129,8 +1173,7 @@ mod tests {
                     let mut sampled = f64::INFINITY;
                     for k in 0..=steps {
                         let t = t_end * k as f64 / steps as f64;
-                        let dz = ta.leg_at(t).altitude_at(t) - tb.leg_at(t).altitude_at(t);
-                        if dz.abs() < vert_ft {
+                        if close_at(ta.leg_at(t), tb.leg_at(t), t, vert_ft) {
                             sampled = sampled.min((ta.position_at(t) - tb.position_at(t)).norm());
                         }
                     }
@@ -1163,7 +1206,7 @@ mod tests {
         let t_end = a.t_exit_s.max(b.t_exit_s);
         (0..=t_end as usize)
             .map(|t| t as f64)
-            .filter(|&t| (a.leg_at(t).altitude_at(t) - b.leg_at(t).altitude_at(t)).abs() < 1000.0)
+            .filter(|&t| close_at(a.leg_at(t), b.leg_at(t), t, 1000.0))
             .map(|t| {
                 let d = (a.position_at(t) - b.position_at(t)).norm();
                 d - a.leg_at(t).buffer_nm - b.leg_at(t).buffer_nm

@@ -742,7 +742,6 @@ fn validate_zone(
         .map(|(k, p)| plane.point(*p, &c, &format!("polygon/{k}")))
         .collect::<Result<Vec<_>, _>>()?;
     c.polygon_shape(&polygon)?;
-    c.clear_of_aircraft(&polygon, aircraft)?;
     let floor_ft = match z.floor_ft {
         Some(f) => c.range("floor_ft", f, MIN_ALTITUDE_FT, MAX_ALTITUDE_FT, "ft")?,
         None => f64::NEG_INFINITY,
@@ -754,6 +753,7 @@ fn validate_zone(
     if floor_ft >= ceiling_ft {
         return Err(c.err("ceiling_ft", "must be above floor_ft"));
     }
+    c.clear_of_aircraft(&polygon, (floor_ft, ceiling_ft), aircraft)?;
     Ok(ForbiddenZone {
         name: z.name.trim().to_string(),
         polygon,
@@ -783,15 +783,23 @@ impl Checker {
         Ok(())
     }
 
-    /// No aircraft may start or end inside a zone: no trajectory could be legal.
+    /// No aircraft may start inside a zone, or end inside it at every level it may fly: no
+    /// trajectory could be legal. A zone with a vertical extent (`floor_ft`..`ceiling_ft`)
+    /// holds only the aircraft within it.
     fn clear_of_aircraft(
         &self,
         polygon: &[PointNm],
+        (floor_ft, ceiling_ft): (f64, f64),
         aircraft: &[Aircraft],
     ) -> Result<(), ModelError> {
+        let inside = |(lo, hi): (f64, f64)| lo >= floor_ft && hi <= ceiling_ft;
         for (ai, a) in aircraft.iter().enumerate() {
-            for (what, p) in [("start", a.start), ("exit", a.exit)] {
-                if geometry::point_in_polygon(p, polygon) {
+            let start_ft = a.vertical.altitude_ft;
+            for (what, p, band) in [
+                ("start", a.start, (start_ft, start_ft)),
+                ("exit", a.exit, a.reachable_band_ft()),
+            ] {
+                if inside(band) && geometry::point_in_polygon(p, polygon) {
                     return Err(self.err(
                         "polygon",
                         format!("contains the {what} of aircraft {ai} ({})", a.callsign),
@@ -909,6 +917,40 @@ pub(crate) mod tests {
             ceiling_ft: None,
         });
         assert_eq!(pointer_of(&s), "/forbidden_zones/0/polygon");
+    }
+
+    /// A zone over an aircraft's start is refused only when the aircraft is within its
+    /// vertical extent: an airway above or below a restricted area is flown every day.
+    #[test]
+    fn a_zone_holds_only_the_aircraft_within_its_levels() {
+        let with_zone = |floor_ft: Option<f64>, ceiling_ft: Option<f64>| {
+            let mut s = crossing_spec();
+            let Position::Plane(start) = s.aircraft[0].position else {
+                panic!("a plane position");
+            };
+            s.forbidden_zones.push(ZoneSpec {
+                name: "R1".into(),
+                polygon: [(-2.0, -2.0), (2.0, -2.0), (2.0, 2.0), (-2.0, 2.0)]
+                    .map(|(dx, dy)| plane(start.x + dx, start.y + dy))
+                    .to_vec(),
+                floor_ft,
+                ceiling_ft,
+            });
+            s
+        };
+        // The crossing's aircraft 0 starts at FL350.
+        assert_eq!(
+            pointer_of(&with_zone(None, None)),
+            "/forbidden_zones/0/polygon"
+        );
+        assert_eq!(
+            pointer_of(&with_zone(Some(30_000.0), Some(36_000.0))),
+            "/forbidden_zones/0/polygon"
+        );
+        for (floor, ceiling) in [(None, Some(30_000.0)), (Some(36_000.0), None)] {
+            let c = Conflict::new(&with_zone(floor, ceiling), &Limits::default());
+            assert!(c.is_ok(), "{floor:?}..{ceiling:?}: {c:?}");
+        }
     }
 
     /// The crossing with aircraft 0 an A320 at `a320_kt` and aircraft 1 an E190 at `e190_kt`.

@@ -7,12 +7,14 @@
 //! or a wind layer's base crossed. The vertical profile belongs to the trajectory: it starts
 //! as the aircraft's own (level, or climbing to its cleared level) and a `climb`/`descend`
 //! order replaces it from the order's time on (at the type's rate, to the new level), so its
-//! breaks are computed from the clearance being flown. A navigated leg is steered, at its start, so that it reaches its
-//! route point within the leg when it can, or else ends on the straight line to it: an FMS
-//! keeps the aircraft on its course, and re-steering at every break keeps the ground track
-//! on it to within the curvature of one leg.
+//! breaks are computed from the clearance being flown. A level change also holds a
+//! [`VerticalBand`] from its order until its planned level-off plus the execution delay: the
+//! end of the band breaks a leg too. A navigated leg is steered, at its start, so that it
+//! reaches its route point within the leg when it can, or else ends on the straight line to
+//! it: an FMS keeps the aircraft on its course, and re-steering at every break keeps the
+//! ground track on it to within the curvature of one leg.
 
-use super::Leg;
+use super::{Leg, VerticalBand};
 use crate::geometry::{self, direction_of_heading, Direction, PointNm, VectorNm};
 use crate::kinematics;
 use crate::model::{Aircraft, Vertical, Wind};
@@ -44,6 +46,16 @@ pub(super) struct Clearance {
     /// The vertical clearance flown: `vertical` started at `vertical_t0_s`.
     pub vertical: Vertical,
     pub vertical_t0_s: f64,
+    /// The level change that may still be under way as flown, when there is one.
+    band: Option<Band>,
+}
+
+/// A [`VerticalBand`] being held: from the lowest to the highest altitude, until a time.
+#[derive(Debug, Clone, Copy)]
+struct Band {
+    lo_ft: f64,
+    hi_ft: f64,
+    until_s: f64,
 }
 
 impl Clearance {
@@ -54,6 +66,22 @@ impl Clearance {
     /// The level the aircraft is cleared to.
     pub fn cleared_ft(&self) -> f64 {
         self.vertical.cleared_ft
+    }
+
+    /// The band held on a leg starting at `t_s`.
+    fn band_at(&self, t_s: f64) -> VerticalBand {
+        match self.band {
+            Some(b) if b.until_s > t_s => VerticalBand::between(b.lo_ft, b.hi_ft),
+            _ => VerticalBand::NONE,
+        }
+    }
+
+    /// When the band held after `t_s` ends (`INFINITY`: none is held).
+    fn band_end_after(&self, t_s: f64) -> f64 {
+        match self.band {
+            Some(b) if b.until_s > t_s => b.until_s,
+            _ => f64::INFINITY,
+        }
     }
 
     /// The next level-off or layer base crossed after `t_s` (`INFINITY`: none).
@@ -95,6 +123,9 @@ fn strongest_between_kt(wind: &Wind, lo_ft: f64, hi_ft: f64) -> f64 {
 pub(super) struct Flight<'a> {
     ac: &'a Aircraft,
     wind: &'a Wind,
+    /// How late an order may be executed, s: how long a level change's band outlasts its
+    /// planned level-off.
+    delay_s: f64,
     pub legs: Vec<Leg>,
     /// The strongest wind met at any level the aircraft may fly, kt: ordered speeds must stay
     /// above it.
@@ -106,13 +137,15 @@ pub(super) struct Flight<'a> {
 const MAX_LEGS: usize = 4096;
 
 impl<'a> Flight<'a> {
-    /// The aircraft at `t = 0`: on its route or on its heading, at its speed.
-    pub fn start(ac: &'a Aircraft, wind: &'a Wind) -> (Self, Clearance) {
+    /// The aircraft at `t = 0`: on its route or on its heading, at its speed; orders will be
+    /// executed up to `delay_s` late.
+    pub fn start(ac: &'a Aircraft, wind: &'a Wind, delay_s: f64) -> (Self, Clearance) {
         let (lo_ft, hi_ft) = ac.reachable_band_ft();
         let strongest_wind_kt = strongest_between_kt(wind, lo_ft, hi_ft);
         let mut f = Self {
             ac,
             wind,
+            delay_s,
             legs: Vec::with_capacity(16),
             strongest_wind_kt,
         };
@@ -129,9 +162,14 @@ impl<'a> Flight<'a> {
             reach_s: f64::INFINITY,
             vertical: ac.vertical,
             vertical_t0_s: 0.0,
+            band: None,
         };
         f.start_leg(&mut state, 0.0, ac.start, ac.speed_kt);
         (f, state)
+    }
+
+    pub fn wind(&self) -> &'a Wind {
+        self.wind
     }
 
     pub fn last_leg(&self) -> Leg {
@@ -159,6 +197,7 @@ impl<'a> Flight<'a> {
         };
         speed
             .min(state.next_break_after(self.wind, leg.t0_s))
+            .min(state.band_end_after(leg.t0_s))
             .min(state.reach_s)
     }
 
@@ -224,7 +263,8 @@ impl<'a> Flight<'a> {
                 } else {
                     f64::INFINITY
                 }
-                .min(state.next_break_after(self.wind, t_s));
+                .min(state.next_break_after(self.wind, t_s))
+                .min(state.band_end_after(t_s));
                 let x = self.ac.route[usize::from(to)].point;
                 let (dir, reach_s) = steer(p, x, v_kt, a, wind_kt, piece_end - t_s);
                 state.reach_s = t_s + reach_s;
@@ -242,6 +282,7 @@ impl<'a> Flight<'a> {
             alt_ft,
             rate_fpm,
             buffer_nm: 0.0,
+            band: state.band_at(t_s),
         };
         let last = self.legs.len().wrapping_sub(1);
         match self.legs.last() {
@@ -264,11 +305,30 @@ impl<'a> Flight<'a> {
 
     /// A level change at `t_s`: from the altitude there to `level_ft` at `rate_fpm` (signed),
     /// heading and speed as they were (a navigated aircraft goes on flying its route).
+    ///
+    /// It holds a band ([`VerticalBand`]) from the altitude there to `level_ft`. When the band
+    /// of an earlier change is still held, the aircraft as flown may be anywhere in it: the
+    /// new band covers both, and lasts as long as crossing all of it at `rate_fpm` takes,
+    /// plus the delay.
     pub fn level_order(&mut self, state: &mut Clearance, t_s: f64, level_ft: f64, rate_fpm: f64) {
         let p = self.last_leg().position_at(t_s);
         let v = self.speed_now(state, t_s);
+        let alt_ft = state.altitude_at_ft(t_s);
+        let (mut lo_ft, mut hi_ft) = (alt_ft.min(level_ft), alt_ft.max(level_ft));
+        let mut until_s = t_s;
+        if let Some(b) = state.band.filter(|b| b.until_s > t_s) {
+            lo_ft = lo_ft.min(b.lo_ft);
+            hi_ft = hi_ft.max(b.hi_ft);
+            until_s = b.until_s;
+        }
+        let crossing_s = (hi_ft - lo_ft) / rate_fpm.abs() * 60.0;
+        state.band = Some(Band {
+            lo_ft,
+            hi_ft,
+            until_s: until_s.max(t_s + crossing_s + self.delay_s),
+        });
         state.vertical = Vertical {
-            altitude_ft: state.altitude_at_ft(t_s),
+            altitude_ft: alt_ft,
             rate_fpm,
             cleared_ft: level_ft,
         };
@@ -420,7 +480,7 @@ mod tests {
             let (dir, reach) = steer(p, target, v, a, wind, len_s);
             let leg = Leg {
                 t0_s: 0.0, start: p, dir, v0_kt: v, a_kt_per_s: a, wind_kt: wind,
-                alt_ft: 35_000.0, rate_fpm: 0.0, buffer_nm: 0.0,
+                alt_ft: 35_000.0, rate_fpm: 0.0, buffer_nm: 0.0, band: VerticalBand::NONE,
             };
             if reach.is_finite() {
                 prop_assert!(reach <= len_s + 1e-9);

@@ -20,6 +20,11 @@
 //!   from the turn's anticipation on (`R tan(theta / 2)` before the point); no delay.
 //! - speed orders (below): the along-track distance between the flown and the planned speed
 //!   profiles.
+//! - a level change (`climb`/`descend`): vertically, the aircraft holds its band
+//!   ([`super::VerticalBand`]) until the planned level-off plus `delay`; horizontally, at an
+//!   altitude other than the plan's it meets another wind: at most the largest difference
+//!   `w_spread` between two winds of the band, for as long as the band lasts (`T`), so
+//!   `w_spread * T` off.
 //! - the deviation is kept until the end (conservatively: a later direct order converges).
 //!
 //! # Speed changes
@@ -54,7 +59,8 @@
 //! and CAS limits at its level), so an aircraft can fly every commanded speed.
 
 use super::{Leg, Order, OrderKind};
-use crate::model::Execution;
+use crate::geometry::VectorNm;
+use crate::model::{Execution, Wind};
 
 const G_MPS2: f64 = 9.80665;
 const MPS_PER_KT: f64 = 1852.0 / 3600.0;
@@ -160,9 +166,44 @@ fn commanded_kt(kind: &OrderKind) -> Option<f64> {
     }
 }
 
-/// Sets `buffer_nm` on every leg of one trajectory: the deviations of every change that has
-/// started before the leg ends.
-pub fn set_buffers(legs: &mut [Leg], orders: &[Order], exec: &Execution) {
+/// The largest difference between two winds met between `lo_ft` and `hi_ft`, kt: the layers
+/// are constant, so those at both ends and above each base between.
+pub fn wind_spread_kt(wind: &Wind, lo_ft: f64, hi_ft: f64) -> f64 {
+    let winds: Vec<VectorNm> = wind
+        .bases_between(lo_ft, hi_ft)
+        .chain([lo_ft, hi_ft])
+        .map(|h| wind.at_kt(h))
+        .collect();
+    let mut spread: f64 = 0.0;
+    for (k, a) in winds.iter().enumerate() {
+        for b in &winds[k + 1..] {
+            spread = spread.max((a - b).norm());
+        }
+    }
+    spread
+}
+
+/// How far (NM) a level change ordered at leg `k` may carry the aircraft off its planned
+/// track through other winds: the wind spread of its band for as long as it is held.
+fn level_change_deviation_nm(legs: &[Leg], k: usize, wind: &Wind) -> f64 {
+    let band = legs[k].band;
+    let Some((lo_ft, hi_ft)) = band.range_ft() else {
+        return 0.0;
+    };
+    let until_s = legs[k + 1..]
+        .iter()
+        .find(|l| l.band != band)
+        .map_or(f64::INFINITY, |l| l.t0_s);
+    let spread_kt = wind_spread_kt(wind, lo_ft, hi_ft);
+    if spread_kt == 0.0 {
+        return 0.0;
+    }
+    spread_kt * (until_s - legs[k].t0_s) / 3600.0
+}
+
+/// Sets `buffer_nm` on every leg of one trajectory, flown in `wind`: the deviations of every
+/// change that has started before the leg ends.
+pub fn set_buffers(legs: &mut [Leg], orders: &[Order], exec: &Execution, wind: &Wind) {
     let delay_s = exec.execution_delay_s;
     if delay_s == 0.0 && exec.bank_deg.is_none() {
         return;
@@ -193,7 +234,15 @@ pub fn set_buffers(legs: &mut [Leg], orders: &[Order], exec: &Execution) {
                     speed_nm = group.add(t, dv, after.a_kt_per_s.abs(), delay_s);
                 }
                 commanded = target;
-                changes.push((t, arc_deviation_nm(radius, theta) + late + speed_nm));
+                let level_nm = if o.is_vertical() {
+                    level_change_deviation_nm(legs, k, wind)
+                } else {
+                    0.0
+                };
+                changes.push((
+                    t,
+                    arc_deviation_nm(radius, theta) + late + speed_nm + level_nm,
+                ));
             }
             None if theta > 0.0 && exec.bank_deg.is_some() => {
                 let v_hi = v.max(commanded);
@@ -237,6 +286,7 @@ mod tests {
             alt_ft: 35_000.0,
             rate_fpm: 0.0,
             buffer_nm: 0.0,
+            band: crate::trajectory::VerticalBand::NONE,
         };
         let mut legs = vec![leg(0.0, 0.0, v0_kt, 0.0)];
         let mut ramp_end = f64::INFINITY;
@@ -324,7 +374,7 @@ mod tests {
         // of the plan once it is at the new speed, three times the 10 s delay's 0.125 NM.
         let steps = [(60.0, 495.0)];
         let (mut legs, orders) = speed_plan(450.0, &steps, 0.7, 0.9);
-        set_buffers(&mut legs, &orders, &with_delay(10.0));
+        set_buffers(&mut legs, &orders, &with_delay(10.0), &Wind::calm());
         let last = legs.last().map_or(0.0, |l| l.buffer_nm);
         let expected = 45.0 * 45.0 / (2.0 * 0.7) / 3600.0;
         assert!((last - expected).abs() < 1e-9, "{last} vs {expected}");
@@ -477,7 +527,7 @@ mod tests {
             }
             let down = up + 0.2;
             let (mut legs, orders) = speed_plan(v0, &steps, up, down);
-            set_buffers(&mut legs, &orders, &with_delay(delay_s));
+            set_buffers(&mut legs, &orders, &with_delay(delay_s), &Wind::calm());
             let excess = worst_speed_excess(&legs, &steps, &delays, down * faster);
             prop_assert!(excess <= 1e-6, "flown {excess} NM beyond the buffer");
         }

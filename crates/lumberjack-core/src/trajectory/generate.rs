@@ -157,7 +157,7 @@ pub fn generate(
     stop: &dyn Fn() -> bool,
 ) -> Generated {
     let slot_s = slots_s(ac, exec, disc);
-    let (flight, mut state) = Flight::start(ac, wind);
+    let (flight, mut state) = Flight::start(ac, wind, exec.execution_delay_s);
     let mut b = Builder {
         ac,
         zones,
@@ -212,7 +212,7 @@ pub fn fly_planned(
     if first.t_s < exec.earliest_order_s.ceil() {
         return None;
     }
-    let (flight, state) = Flight::start(ac, wind);
+    let (flight, state) = Flight::start(ac, wind, exec.execution_delay_s);
     let mut b = Builder {
         ac,
         zones,
@@ -657,7 +657,9 @@ impl Builder<'_> {
             let bends = l.a_kt_per_s != 0.0 && l.wind_kt != VectorNm::zeros();
             let cuts = if bends { 4 } else { 1 };
             let (h0, h1) = (l.altitude_at(l.t0_s), l.altitude_at(t1));
-            let (lo, hi) = (h0.min(h1), h0.max(h1));
+            // A level change may be anywhere in its band as flown.
+            let (b0, b1) = l.band.range_ft().unwrap_or((h0, h0));
+            let (lo, hi) = (h0.min(h1).min(b0), h0.max(h1).max(b1));
             (0..cuts).any(|c| {
                 let at = |k: usize| l.t0_s + (t1 - l.t0_s) * k as f64 / cuts as f64;
                 let (a, b) = (l.position_at(at(c)), l.position_at(at(c + 1)));
@@ -711,7 +713,7 @@ impl Builder<'_> {
         let mut legs = std::mem::take(&mut self.scratch);
         legs.clear();
         legs.extend_from_slice(&self.flight.legs);
-        flown::set_buffers(&mut legs, &self.orders, self.exec);
+        flown::set_buffers(&mut legs, &self.orders, self.exec, self.flight.wind());
         let room_nm = legs.last().map_or(0.0, |l| l.buffer_nm);
         // Buffers only grow along a trajectory: the last leg's is the largest.
         let nominal = is_direct || !self.ac.manoeuvrable;
@@ -1295,6 +1297,96 @@ mod tests {
         .set;
         assert!(set.orders.iter().all(|o| !o.is_vertical()));
         assert!(set.len() < g2.len());
+    }
+
+    /// The altitude at `t_s`, as flown, of an aircraft level at `z0_ft` given level orders
+    /// `(t_s, level_ft, rate_fpm)`: each one executed `delay_s` late, at `factor` times its
+    /// rate.
+    fn flown_altitude_ft(
+        z0_ft: f64,
+        orders: &[(f64, f64, f64)],
+        delay_s: f64,
+        factor: f64,
+        t_s: f64,
+    ) -> f64 {
+        let towards = |z: f64, target: f64, step_ft: f64| z + (target - z).clamp(-step_ft, step_ft);
+        let (mut z, mut from_s, mut target, mut fpm) = (z0_ft, 0.0, z0_ft, 0.0);
+        for &(t, level_ft, rate_fpm) in orders {
+            let start_s = t + delay_s;
+            if start_s > t_s {
+                break;
+            }
+            z = towards(z, target, fpm * (start_s - from_s) / 60.0);
+            (from_s, target, fpm) = (start_s, level_ft, rate_fpm * factor);
+        }
+        towards(z, target, fpm * (t_s - from_s) / 60.0)
+    }
+
+    /// A level change as flown: started up to the delay late and at the planned rate or
+    /// faster, the aircraft never leaves what separation counts it at (its band while it is
+    /// held, the planned altitude after), on every trajectory with a level order, resumption
+    /// included; and the band is released once the level-off plus the delay has passed.
+    #[test]
+    fn a_level_change_flown_late_or_fast_stays_in_its_band() {
+        let mut spec = crossing_spec();
+        spec.levels = Some(crate::model::LevelsSpec::default());
+        spec.execution = crate::model::ExecutionSpec {
+            earliest_order_s: 0.0,
+            execution_delay_s: 10.0,
+            bank_deg: None,
+        };
+        let c = Conflict::new(&spec, &Limits::default()).expect("valid");
+        let ac = &c.aircraft[0];
+        let set = generate(
+            ac,
+            &[],
+            &c.wind,
+            &c.execution,
+            &Discretisation::new(3, 2, 2),
+            &|| false,
+        )
+        .set;
+        let mut checked = 0;
+        for i in 0..set.len() {
+            let t = set.get(i);
+            let level_orders: Vec<(f64, f64, f64)> = t
+                .orders
+                .iter()
+                .filter_map(|o| match o.kind {
+                    OrderKind::Climb { level_ft, rate_fpm } => Some((o.t_s, level_ft, rate_fpm)),
+                    OrderKind::Descend { level_ft, rate_fpm } => Some((o.t_s, level_ft, rate_fpm)),
+                    _ => None,
+                })
+                .collect();
+            if level_orders.is_empty() {
+                assert!(t.legs.iter().all(|l| l.band.range_ft().is_none()));
+                continue;
+            }
+            let end_s = t.legs[t.legs.len() - 1].t0_s + 60.0;
+            for delay_s in [0.0, 4.5, 10.0] {
+                for factor in [1.0, 1.4, 50.0] {
+                    for n in 0..=(end_s as usize * 4) {
+                        let at = n as f64 / 4.0;
+                        let z = flown_altitude_ft(35_000.0, &level_orders, delay_s, factor, at);
+                        let leg = t.leg_at(at);
+                        let (lo, hi) = leg.band.range_ft().unwrap_or_else(|| {
+                            let p = leg.altitude_at(at);
+                            (p, p)
+                        });
+                        assert!(
+                            z >= lo - 1e-6 && z <= hi + 1e-6,
+                            "{i} {:?}: delay {delay_s} x{factor} at {at}: {z} outside {lo}..{hi}",
+                            t.orders
+                        );
+                    }
+                }
+            }
+            // Released: the last leg is level, at the last level ordered, with no band.
+            let last = t.legs[t.legs.len() - 1];
+            assert!(last.band.range_ft().is_none(), "{i}: {:?}", t.orders);
+            checked += 1;
+        }
+        assert!(checked > 20, "{checked}");
     }
 
     /// A lower level costs more per NM, a higher one no less than the requested one, and a

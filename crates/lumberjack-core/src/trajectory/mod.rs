@@ -240,6 +240,48 @@ pub struct Leg {
     /// How far the aircraft as flown may be from this leg (arcs for point turns, late orders),
     /// NM: separation keeps both buffers on top of the minimum ([`flown`]).
     pub buffer_nm: f64,
+    /// While a level change may still be under way as flown: every altitude the aircraft may
+    /// be at on this leg, whatever the plan's ([`VerticalBand`]).
+    pub band: VerticalBand,
+}
+
+/// The altitudes an aircraft may occupy during a level change as flown: from a
+/// `climb`/`descend` order until its planned level-off plus the execution delay, anywhere
+/// between the level it leaves and the level it is cleared to (it may start late, climb
+/// faster than planned, and is not level before its planned level-off plus the delay if it
+/// climbs at least at the planned rate). This is how controllers separate a level change:
+/// the aircraft holds every level it crosses until it reports level. Kept in `f32` (legs stay
+/// small), rounded outwards; [`VerticalBand::NONE`] on legs flown as planned.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VerticalBand {
+    lo_ft: f32,
+    hi_ft: f32,
+}
+
+impl VerticalBand {
+    /// No band: the leg's altitude is the plan's.
+    pub const NONE: Self = Self {
+        lo_ft: f32::INFINITY,
+        hi_ft: f32::NEG_INFINITY,
+    };
+
+    /// Every altitude from `lo_ft` to `hi_ft` (in any order), rounded outwards.
+    pub fn between(a_ft: f64, b_ft: f64) -> Self {
+        let (lo, hi) = (a_ft.min(b_ft), a_ft.max(b_ft));
+        let (mut lo_ft, mut hi_ft) = (lo as f32, hi as f32);
+        if f64::from(lo_ft) > lo {
+            lo_ft = lo_ft.next_down();
+        }
+        if f64::from(hi_ft) < hi {
+            hi_ft = hi_ft.next_up();
+        }
+        Self { lo_ft, hi_ft }
+    }
+
+    /// The lowest and highest altitudes, ft; `None` for [`VerticalBand::NONE`].
+    pub fn range_ft(&self) -> Option<(f64, f64)> {
+        (self.lo_ft <= self.hi_ft).then(|| (f64::from(self.lo_ft), f64::from(self.hi_ft)))
+    }
 }
 
 impl Leg {
