@@ -322,13 +322,13 @@ fn the_new_fields_are_in_the_schemas() {
     // A best-effort advisory and its losses.
     let point = json!({"t_s": 0, "x_nm": 0, "y_nm": 0, "speed_kt": 450, "heading_deg": 90,
                        "alt_ft": 35000, "vertical_rate_fpm": 0, "ground_speed_kt": 450,
-                       "track_deg": 90, "buffer_nm": 0.0});
+                       "track_deg": 90, "buffer_nm": 0.0, "vertical_band": null});
     let order = json!({"t_s": 60, "at": "2026-12-15T12:01:00.000Z", "kind": "direct", "turn_direction": null, "turn_deg": null,
                        "heading_deg": 92, "speed_kt": 450, "speed_change_pct": null,
                        "waypoint": "TOP", "level_ft": null, "vertical_rate_fpm": null,
                        "text": "AFR1 PROCEED DIRECT TOP"});
     // Vertical resolution (issue 13): a climb order, and the request's new fields.
-    let climb = json!({"t_s": 0, "kind": "climb", "turn_direction": null, "turn_deg": null,
+    let climb = json!({"t_s": 0, "at": "2026-12-15T12:00:00.000Z", "kind": "climb", "turn_direction": null, "turn_deg": null,
                        "heading_deg": null, "speed_kt": null, "speed_change_pct": null,
                        "waypoint": null, "level_ft": 37000, "vertical_rate_fpm": 1039,
                        "text": "AFR1 CLIMB TO FL370"});

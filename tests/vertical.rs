@@ -64,11 +64,18 @@ fn assert_band_held(adv: &Value) {
     for a in adv["aircraft"].as_array().unwrap() {
         let points = a["trajectory"].as_array().unwrap();
         let at = |p: &Value, k: &str| p[k].as_f64().unwrap();
-        for o in a["orders"].as_array().unwrap() {
-            if o["kind"] != "climb" && o["kind"] != "descend" {
-                continue;
-            }
+        let level_orders: Vec<&Value> = a["orders"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|o| o["kind"] == "climb" || o["kind"] == "descend")
+            .collect();
+        for (k, o) in level_orders.iter().enumerate() {
             let (t, level) = (at(o, "t_s"), at(o, "level_ft"));
+            // The next level order holds a band of its own.
+            let next_s = level_orders
+                .get(k + 1)
+                .map_or(f64::INFINITY, |n| at(n, "t_s"));
             let from = points
                 .iter()
                 .find(|p| (at(p, "t_s") - t).abs() < 1e-6)
@@ -85,7 +92,7 @@ fn assert_band_held(adv: &Value) {
                         "{p} for {o}"
                     );
                     seen += 1;
-                } else if pt > until + 1e-3 {
+                } else if pt > until + 1e-3 && pt < next_s {
                     assert!(band.is_null(), "{p} after {until} s for {o}");
                 }
             }

@@ -38,10 +38,9 @@ use std::time::{Duration, Instant};
 use lumberjack_core::anytime::{
     AnytimeConfig, AnytimeResult, DriverStop, Improvement, Progress, Sink,
 };
-use lumberjack_core::model::{Conflict, PlannedKind, PlannedOrder};
+use lumberjack_core::model::{Conflict, PlannedOrder};
 use lumberjack_core::search::budget::{Charge, MemoryAccount};
 use lumberjack_core::search::Budget;
-use lumberjack_core::trajectory::OrderKind;
 use tokio::sync::{oneshot, watch, OwnedSemaphorePermit, Semaphore};
 
 use super::config::Config;
@@ -390,27 +389,7 @@ fn plan_of(imp: &Improvement, route_lens: &[usize]) -> Plan {
             orders: ac
                 .orders
                 .iter()
-                .map(|o| PlannedOrder {
-                    t_s: o.order.t_s,
-                    kind: match o.order.kind {
-                        OrderKind::Turn { turn_deg, .. } => PlannedKind::Turn {
-                            turn_deg: f64::from(turn_deg),
-                        },
-                        OrderKind::Speed { speed_kt, .. } => PlannedKind::Speed { speed_kt },
-                        OrderKind::TurnAndSpeed {
-                            turn_deg, speed_kt, ..
-                        } => PlannedKind::TurnAndSpeed {
-                            turn_deg: f64::from(turn_deg),
-                            speed_kt,
-                        },
-                        OrderKind::Direct { to, speed_kt, .. } => {
-                            PlannedKind::Direct { to, speed_kt }
-                        }
-                        OrderKind::Climb { level_ft, .. } | OrderKind::Descend { level_ft, .. } => {
-                            PlannedKind::Level { level_ft }
-                        }
-                    },
-                })
+                .map(|o| PlannedOrder::from(&o.order))
                 .collect(),
         })
         .collect()

@@ -68,6 +68,11 @@ impl Clearance {
         self.vertical.cleared_ft
     }
 
+    /// True when the aircraft flies level at `t_s` (on the plan).
+    pub fn is_level_at(&self, t_s: f64) -> bool {
+        self.vertical.rate_at_fpm(t_s - self.vertical_t0_s) == 0.0
+    }
+
     /// The band held on a leg starting at `t_s`.
     fn band_at(&self, t_s: f64) -> VerticalBand {
         match self.band {

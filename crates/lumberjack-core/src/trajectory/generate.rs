@@ -419,8 +419,8 @@ impl Builder<'_> {
     }
 
     /// The climb or descent order of level manoeuvre `m` at `t_s`: to a level of
-    /// [`Aircraft::levels`] other than the one cleared, or back to the requested level after a
-    /// change; at the type's rate at the level it starts from. `None` when `m` has no level
+    /// [`Aircraft::levels`] other than the one cleared, or back to the requested level once
+    /// level after a change; at the type's rate at the level it starts from. `None` when `m` has no level
     /// here.
     fn level_order(&self, m: Manoeuvre, state: &Clearance, t_s: f64) -> Option<OrderKind> {
         let ac = self.ac;
@@ -432,9 +432,12 @@ impl Builder<'_> {
         if (level_ft - state.cleared_ft()).abs() < 1.0 {
             return None;
         }
-        // Only one change away from the requested level: a second order may only resume it.
+        // Only one change away from the requested level: a second order may only resume it,
+        // and only once level at the first one's (turning a descent back half-way is not an
+        // order a controller gives: the level cleared would never be flown).
         let changed = (state.cleared_ft() - ac.requested_level_ft).abs() >= 1.0;
-        if changed != matches!(m, Manoeuvre::Resume) {
+        let resume = matches!(m, Manoeuvre::Resume);
+        if changed != resume || (resume && !state.is_level_at(t_s)) {
             return None;
         }
         Some(self.vertical_kind(level_ft, state.altitude_at_ft(t_s)))
@@ -1496,7 +1499,7 @@ mod tests {
     /// A generated trajectory's orders, given back as a plan, fly the same legs and fuel.
     #[test]
     fn a_plan_flies_as_generated() {
-        use crate::model::{PlannedKind, PlannedOrder};
+        use crate::model::PlannedOrder;
         let mut c = crossing();
         let exec = Execution {
             earliest_order_s: 20.0,
@@ -1507,31 +1510,7 @@ mod tests {
         let set = generate(&c.aircraft[0], &[], &Wind::calm(), &exec, &d, &|| false).set;
         let mut flown = 0;
         for i in (0..set.len()).step_by(7) {
-            let plan: Vec<PlannedOrder> = set
-                .orders_of(i)
-                .iter()
-                .map(|o| PlannedOrder {
-                    t_s: o.t_s,
-                    kind: match o.kind {
-                        OrderKind::Turn { turn_deg, .. } => PlannedKind::Turn {
-                            turn_deg: f64::from(turn_deg),
-                        },
-                        OrderKind::Speed { speed_kt, .. } => PlannedKind::Speed { speed_kt },
-                        OrderKind::TurnAndSpeed {
-                            turn_deg, speed_kt, ..
-                        } => PlannedKind::TurnAndSpeed {
-                            turn_deg: f64::from(turn_deg),
-                            speed_kt,
-                        },
-                        OrderKind::Direct { to, speed_kt, .. } => {
-                            PlannedKind::Direct { to, speed_kt }
-                        }
-                        OrderKind::Climb { level_ft, .. } | OrderKind::Descend { level_ft, .. } => {
-                            PlannedKind::Level { level_ft }
-                        }
-                    },
-                })
-                .collect();
+            let plan: Vec<PlannedOrder> = set.orders_of(i).iter().map(PlannedOrder::from).collect();
             c.aircraft[0].planned = plan;
             let Some(one) = fly_planned(&c.aircraft[0], &[], &Wind::calm(), &exec) else {
                 panic!("trajectory {i} was legal");

@@ -216,6 +216,30 @@ impl Order {
     }
 }
 
+/// An order as a plan to carry over ([`crate::model::PlannedOrder`]: by its effect).
+impl From<&Order> for crate::model::PlannedOrder {
+    fn from(o: &Order) -> Self {
+        use crate::model::PlannedKind;
+        let kind = match o.kind {
+            OrderKind::Turn { turn_deg, .. } => PlannedKind::Turn {
+                turn_deg: f64::from(turn_deg),
+            },
+            OrderKind::Speed { speed_kt, .. } => PlannedKind::Speed { speed_kt },
+            OrderKind::TurnAndSpeed {
+                turn_deg, speed_kt, ..
+            } => PlannedKind::TurnAndSpeed {
+                turn_deg: f64::from(turn_deg),
+                speed_kt,
+            },
+            OrderKind::Direct { to, speed_kt, .. } => PlannedKind::Direct { to, speed_kt },
+            OrderKind::Climb { level_ft, .. } | OrderKind::Descend { level_ft, .. } => {
+                PlannedKind::Level { level_ft }
+            }
+        };
+        Self { t_s: o.t_s, kind }
+    }
+}
+
 /// A leg flown from `t0_s` until the next leg starts: a held heading, the true airspeed
 /// changing at a constant rate, a constant wind added, and a constant vertical rate. Over the
 /// ground it is a straight line when the speed is constant (a parabola's arc when it changes
