@@ -298,6 +298,21 @@
     return tr.filter((p) => isNum(p.alt)).map((p) => ({ t: p.t, alt: p.alt }));
   }
 
+  // The climb/descend orders of an advisory's aircraft (issue 13), by time: the profile
+  // strip marks them, the order list gives their level and rate.
+  const isLevelOrder = (o) => !!o && (o.kind === 'climb' || o.kind === 'descend') && isNum(o.t_s) && isNum(o.level_ft);
+  const levelOrders = (adv) => arr(adv && adv.orders).filter(isLevelOrder).sort((u, w) => u.t_s - w.t_s);
+
+  // How a profile leaves its first altitude: 'climb' or 'descent' the first way it moves
+  // by a foot or more (a descent and the climb back to the level is a 'descent'), else 'level'.
+  function verticalOf(prof) {
+    if (!prof.length) return 'level';
+    const alt0 = prof[0].alt;
+    const moved = prof.find((p) => Math.abs(p.alt - alt0) >= 1);
+    if (!moved) return 'level';
+    return moved.alt > alt0 ? 'climb' : 'descent';
+  }
+
   // Altitude at time t: linear between profile points, level beyond them.
   function altAt(prof, t) {
     if (!prof || !prof.length) return null;
@@ -354,8 +369,10 @@
 
   // Closest pair of aircraft and its time of closest approach, in 3-D: the smallest
   // horizontal distance while the pair is vertically closer than the minimum (altitudes
-  // from the profiles), sampled every second over the time both are flying, then refined.
-  // When no pair is ever vertically that close, the horizontally closest pair, flagged.
+  // from the profiles), sampled every second over the time both are flying, then refined
+  // (the refinement also closes in on the moment a level change takes one of them out of,
+  // or into, the other's band of levels). When no pair is ever vertically that close, the
+  // horizontally closest pair, flagged.
   function closestApproach(list, vsep) {
     const close3d = closestOf(list, vsep, true);
     if (close3d) return close3d;
@@ -409,8 +426,12 @@
     const tr = (lo + hi) / 2;
     const dr = dist(tr);
     if (dr < bd) { bd = dr; bt = tr; }
-    return { t: bt, d: bd, pa: posAt(A.tr, bt), pb: posAt(B.tr, bt) };
+    const dAlt = Math.abs(altAt(A.prof, bt) - altAt(B.prof, bt));
+    return { t: bt, d: bd, dAlt: isNum(dAlt) ? dAlt : null, pa: posAt(A.tr, bt), pb: posAt(B.tr, bt) };
   }
+
+  // ", 1000 ft apart" when the pair is not at the same level at its closest approach.
+  const dAltText = (c) => (isNum(c.dAlt) && c.dAlt >= 50 ? `, ${Math.round(c.dAlt)} ft apart` : '');
 
   // ---------------------------------------------------------------- state
 
@@ -437,17 +458,20 @@
   function computeTracks() {
     const w = st.world;
     if (!w) { st.tracks = null; st.cpa = null; return; }
+    // `nom`: the requested (nominal) altitude profile, drawn dashed beside an advised level change.
     const list = w.aircraft.map((a) => {
       let tr = a.nominal;
       let prof = a.profile;
+      let levels = [];
       if (st.advisory) {
         const adv = (st.advisory.aircraft || []).find((x) => x.callsign === a.cs);
         if (adv) {
           tr = trackFromAdvisory(adv, w.proj, a.alt);
           prof = profileOf(tr);
+          levels = levelOrders(adv);
         }
       }
-      return { cs: a.cs, alt: a.alt, color: a.color, locked: a.locked, tr, prof };
+      return { cs: a.cs, alt: a.alt, color: a.color, locked: a.locked, tr, prof, nom: a.profile, levels };
     });
     // aircraft that are in the advisory but not in the request (should not happen)
     if (st.advisory) {
@@ -455,7 +479,7 @@
         if (!w.color.has(adv.callsign)) {
           w.color.set(adv.callsign, COLORS[w.color.size % COLORS.length]);
           const tr = trackFromAdvisory(adv, w.proj, null);
-          list.push({ cs: adv.callsign, alt: null, color: w.color.get(adv.callsign), locked: false, tr, prof: profileOf(tr) });
+          list.push({ cs: adv.callsign, alt: null, color: w.color.get(adv.callsign), locked: false, tr, prof: profileOf(tr), nom: [], levels: levelOrders(adv) });
         }
       }
     }
@@ -595,7 +619,7 @@
       const mx = (X(c.pa.x) + X(c.pb.x)) / 2;
       const my = Math.min(Y(c.pa.y), Y(c.pb.y)) - r - 6;
       cpaG.append(sv('text', { class: lost ? 'cpa-label lost' : 'cpa-label', x: mx, y: Math.max(14, my), 'text-anchor': 'middle' },
-        `${c.a.cs}/${c.b.cs} ${c.d.toFixed(2)} NM at ${fmtT(c.t)}${c.vertSep ? ' (vertically separated)' : lost ? ' — LOSS OF SEPARATION' : ''}`));
+        `${c.a.cs}/${c.b.cs} ${c.d.toFixed(2)} NM at ${fmtT(c.t)}${dAltText(c)}${c.vertSep ? ' (vertically separated)' : lost ? ' — LOSS OF SEPARATION' : ''}`));
     }
     svg.append(cpaG);
 
@@ -751,7 +775,9 @@
 
   // Altitude against time for each aircraft under the map: from the breakpoints' alt_ft
   // once there is an advisory, else the nominal climb or descent; the losses of a
-  // best-effort advisory shaded; a cursor at the slider time.
+  // best-effort advisory shaded; a cursor at the slider time. An aircraft the advisory
+  // moves vertically also shows its requested profile dashed, and each climb/descend order
+  // as a marker where it starts, labelled with its level, drawn dashed until the next one.
   function renderProfile() {
     const svg = ui.profile;
     const W = Math.max(200, ui.profileWrap.clientWidth);
@@ -763,16 +789,49 @@
     st.profileView = null;
     const list = (st.tracks || []).filter((a) => a.prof && a.prof.length);
     if (!list.length) return;
+    const v = profileScale(list, W, H);
+    st.profileView = v;
+    profileFrame(svg, v, W);
+    const requested = sv('g', { class: 'profile-requested-layer' });
+    const lines = sv('g', { class: 'profile-lines' });
+    const marks = sv('g', { class: 'level-orders' });
+    const labels = [];
+    for (const a of list) {
+      if (a.levels.length && a.nom.length) requested.append(profileRequested(a, v));
+      lines.append(profileLine(a, v));
+      a.levels.forEach((o, k) => marks.append(levelOrderMark(a, o, a.levels[k + 1], v)));
+      const end = a.prof[a.prof.length - 1].alt;
+      labels.push({ a, alt: end, y: v.Y(end) + 4 });
+    }
+    svg.append(requested, lines, marks);
+    profileEndLabels(svg, labels, W - v.m.r + 4);
+    svg.append(sv('g', { id: 'profile-now' }));
+    renderProfileNow(+ui.time.value);
+  }
+
+  // The strip's time and altitude scales: every profile drawn, requested or advised, and
+  // every level an order clears to, with a thousand feet to spare.
+  function profileScale(list, W, H) {
     const m = { l: 52, r: 90, t: 10, b: 20 };
     const tMax = Math.max(60, +ui.time.max);
     let lo = Infinity;
     let hi = -Infinity;
-    for (const a of list) for (const p of a.prof) { lo = Math.min(lo, p.alt); hi = Math.max(hi, p.alt); }
+    const add = (alt) => { lo = Math.min(lo, alt); hi = Math.max(hi, alt); };
+    for (const a of list) {
+      for (const p of a.prof) add(p.alt);
+      if (a.levels.length) for (const p of a.nom) add(p.alt);
+      for (const o of a.levels) add(o.level_ft);
+    }
     lo = Math.floor((lo - 1000) / 1000) * 1000;
     hi = Math.ceil((hi + 1000) / 1000) * 1000;
     const X = (t) => m.l + (Math.min(t, tMax) / tMax) * (W - m.l - m.r);
     const Y = (alt) => H - m.b - ((alt - lo) / (hi - lo)) * (H - m.t - m.b);
-    st.profileView = { X, Y, H, m, tMax };
+    return { X, Y, H, m, tMax, lo, hi };
+  }
+
+  // Frame, loss bands of a best-effort advisory, flight-level grid and time labels.
+  function profileFrame(svg, v, W) {
+    const { X, Y, H, m, tMax, lo, hi } = v;
     svg.append(sv('rect', { class: 'chart-bg', x: m.l, y: m.t, width: W - m.l - m.r, height: H - m.t - m.b }));
     for (const loss of arr(st.advisory && st.advisory.losses)) {
       if (!isNum(loss.from_s) || !isNum(loss.to_s)) continue;
@@ -780,37 +839,74 @@
         sv('title', null, `${arr(loss.pair).join('/')} not separated ${fmtT(loss.from_s)}–${fmtT(loss.to_s)}`)));
     }
     const yStep = niceStep((hi - lo) / 4);
-    for (let v = Math.ceil(lo / yStep) * yStep; v <= hi; v += yStep) {
-      svg.append(sv('line', { class: 'chart-grid', x1: m.l, x2: W - m.r, y1: Y(v), y2: Y(v) }));
-      svg.append(sv('text', { class: 'chart-label', x: m.l - 4, y: Y(v) + 4, 'text-anchor': 'end' }, flText(v)));
+    for (let alt = Math.ceil(lo / yStep) * yStep; alt <= hi; alt += yStep) {
+      svg.append(sv('line', { class: 'chart-grid', x1: m.l, x2: W - m.r, y1: Y(alt), y2: Y(alt) }));
+      svg.append(sv('text', { class: 'chart-label', x: m.l - 4, y: Y(alt) + 4, 'text-anchor': 'end' }, flText(alt)));
     }
     const tStep = niceStep(tMax / 60 / 8) * 60;
     for (let t = 0; t <= tMax; t += tStep) {
       svg.append(sv('text', { class: 'chart-label', x: X(t), y: H - 5, 'text-anchor': 'middle' }, fmtT(t)));
     }
-    const labels = [];
-    for (const a of list) {
-      const pts = [...a.prof];
-      if (pts[pts.length - 1].t < tMax) pts.push({ t: tMax, alt: pts[pts.length - 1].alt });
-      const d = pts.map((p, k) => `${k ? 'L' : 'M'}${X(p.t).toFixed(1)},${Y(p.alt).toFixed(1)}`).join(' ');
-      const changes = Math.abs(pts[pts.length - 1].alt - pts[0].alt) >= 1;
-      svg.append(sv('path', {
-        class: `profile-line${a.locked ? ' locked' : ''}`, 'data-callsign': a.cs,
-        'data-vertical': changes ? (pts[pts.length - 1].alt > pts[0].alt ? 'climb' : 'descent') : 'level',
-        d, stroke: a.color,
-      }, sv('title', null, `${a.cs}: ${flText(pts[0].alt)} to ${flText(pts[pts.length - 1].alt)}`)));
-      labels.push({ a, alt: pts[pts.length - 1].alt, y: Y(pts[pts.length - 1].alt) + 4 });
-    }
-    // End labels top to bottom, pushed apart where aircraft end at the same level.
+  }
+
+  // A profile as an SVG path, held level from its last point to the strip's end.
+  function profilePath(prof, v) {
+    const pts = [...prof];
+    if (pts[pts.length - 1].t < v.tMax) pts.push({ t: v.tMax, alt: pts[pts.length - 1].alt });
+    return pts.map((p, k) => `${k ? 'L' : 'M'}${v.X(p.t).toFixed(1)},${v.Y(p.alt).toFixed(1)}`).join(' ');
+  }
+
+  // The advised (or, before any advisory, nominal) profile; `data-vertical` says how it
+  // leaves its level (see verticalOf), `data-level-orders` how many level orders shape it.
+  function profileLine(a, v) {
+    const first = a.prof[0].alt;
+    const last = a.prof[a.prof.length - 1].alt;
+    const vertical = verticalOf(a.prof);
+    const via = a.levels.length ? ` via ${a.levels.map((o) => flText(o.level_ft)).join(', ')}` : '';
+    return sv('path', {
+      class: `profile-line${a.locked ? ' locked' : ''}${a.levels.length ? ' level-change' : ''}`, 'data-callsign': a.cs,
+      'data-vertical': vertical, 'data-level-orders': a.levels.length, d: profilePath(a.prof, v), stroke: a.color,
+    }, sv('title', null, `${a.cs}: ${flText(first)} to ${flText(last)}${via}`));
+  }
+
+  // The requested profile of an aircraft the advisory moves vertically, faint and dashed.
+  function profileRequested(a, v) {
+    return sv('path', { class: 'profile-requested', 'data-callsign': a.cs, d: profilePath(a.nom, v), stroke: a.color },
+      sv('title', null, `${a.cs} requested: ${flText(a.nom[0].alt)} to ${flText(a.nom[a.nom.length - 1].alt)}`));
+  }
+
+  // A climb/descend order: its level dashed from the order to the next level order (or
+  // the end), a triangle, pointing the way it goes, where the aircraft starts it, and
+  // the level as a label.
+  function levelOrderMark(a, o, next, v) {
+    const t = o.t_s;
+    const x = v.X(t);
+    const y = v.Y(altAt(a.prof, t));
+    const up = o.kind === 'climb';
+    const fl = flText(o.level_ft);
+    const rate = isNum(o.vertical_rate_fpm) ? ` at ${Math.round(o.vertical_rate_fpm)} ft/min` : '';
+    const g = sv('g', { class: 'level-order', 'data-callsign': a.cs, 'data-kind': o.kind, 'data-level-ft': o.level_ft, 'data-t-s': t });
+    g.append(sv('line', { class: 'level-target', x1: x, x2: v.X(next ? next.t_s : v.tMax), y1: v.Y(o.level_ft), y2: v.Y(o.level_ft), stroke: a.color }));
+    g.append(sv('path', {
+      class: 'level-mark', fill: a.color,
+      d: up ? 'M-5,3 L5,3 L0,-5 Z' : 'M-5,-3 L5,-3 L0,5 Z',
+      transform: `translate(${x.toFixed(1)},${y.toFixed(1)})`,
+    }));
+    // Before the marker, on the side away from the change: the line on from it stays clear.
+    g.append(sv('text', { class: 'level-label', x: x - 6, y: up ? y + 13 : y - 6, 'text-anchor': 'end', fill: a.color }, fl));
+    g.append(sv('title', null, `${fmtT(t)} ${o.text || `${a.cs} ${up ? 'CLIMB' : 'DESCEND'} TO ${fl}`}${rate}`));
+    return g;
+  }
+
+  // End labels top to bottom, pushed apart where aircraft end at the same level.
+  function profileEndLabels(svg, labels, x) {
     labels.sort((u, w) => u.y - w.y);
     let prevY = -Infinity;
     for (const l of labels) {
       const y = Math.max(l.y, prevY + 11);
       prevY = y;
-      svg.append(sv('text', { class: 'profile-label', x: W - m.r + 4, y, fill: l.a.color }, `${l.a.cs} ${flText(l.alt)}`));
+      svg.append(sv('text', { class: 'profile-label', x, y, fill: l.a.color }, `${l.a.cs} ${flText(l.alt)}`));
     }
-    svg.append(sv('g', { id: 'profile-now' }));
-    renderProfileNow(+ui.time.value);
   }
 
   function renderProfileNow(t) {
@@ -850,8 +946,9 @@
     }
     renderLosses();
     if (st.cpa) {
+      const c = st.cpa;
       dl.append(el('dt', null, 'Closest pair'),
-        el('dd', null, `${st.cpa.a.cs}/${st.cpa.b.cs} ${st.cpa.d.toFixed(2)} NM at ${fmtT(st.cpa.t)}${st.advisory ? '' : ' (direct)'}`));
+        el('dd', { id: 'closest-pair' }, `${c.a.cs}/${c.b.cs} ${c.d.toFixed(2)} NM at ${fmtT(c.t)}${dAltText(c)}${st.advisory ? '' : ' (direct)'}`));
     }
   }
 
@@ -920,15 +1017,27 @@
       } else if (!orders.length) {
         sec.append(el('p', { class: 'muted' }, req && req.route.length ? 'No orders: continues on its route.' : 'No orders: continue direct to exit.'));
       } else {
-        const ol = el('ol', { class: 'order-list' });
-        for (const o of orders) {
-          ol.append(el('li', { 'data-kind': o.kind, 'data-waypoint': typeof o.waypoint === 'string' ? o.waypoint : null },
-            el('time', null, fmtT(o.t_s)), ' ', el('span', { class: 'order-text' }, o.text)));
-        }
-        sec.append(ol);
+        sec.append(el('ol', { class: 'order-list' }, ...orders.map(orderItem)));
       }
       root.append(sec);
     }
+  }
+
+  // One order: its time (T+, the UTC time `at` as a tooltip), its phrase, and for a
+  // climb/descend its level and rate.
+  function orderItem(o) {
+    const level = isLevelOrder(o);
+    const at = typeof o.at === 'string' ? o.at : null;
+    const body = el('span', { class: 'order-body' }, el('span', { class: 'order-text' }, o.text));
+    if (level) {
+      const rate = isNum(o.vertical_rate_fpm) ? ` at ${Math.round(o.vertical_rate_fpm)} ft/min` : '';
+      body.append(' ', el('span', { class: 'order-level' }, `${o.kind === 'climb' ? '↑' : '↓'} ${flText(o.level_ft)}${rate}`));
+    }
+    return el('li', {
+      'data-kind': o.kind,
+      'data-waypoint': typeof o.waypoint === 'string' ? o.waypoint : null,
+      'data-level-ft': level ? o.level_ft : null,
+    }, el('time', { datetime: at, title: at }, fmtT(o.t_s)), ' ', body);
   }
 
   function renderFuel() {

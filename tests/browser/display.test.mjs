@@ -3,7 +3,10 @@
 // Covers: a real stream drawn on the map, the orders and the vertical profile; a request
 // with wind, routes, a climbing and a locked aircraft drawn before it is resolved; a
 // best-effort advisory (`separated: false`) in the warning colour, fed to the page as a
-// recorded event stream; and, once the examples of issue 11 are served, their real streams.
+// recorded event stream; a head-on resolved by a level change (issue 13: the order list,
+// the profile strip's markers and requested level) and by turns, from real streams, and
+// the closest approach of a recorded level change; and, once the examples of issue 11 are
+// served, their real streams.
 //
 //   cargo build --release && (cd tests/browser && npm ci && npm test)
 //
@@ -323,6 +326,204 @@ test('shows a best-effort advisory in the warning colour with its losses (record
     assert.match(await page.textContent('#map .aircraft-now[data-callsign="EZY12K"] .now-label'), /FL345$/);
     await fs.mkdir(path.dirname(screenshotPath), { recursive: true });
     await page.screenshot({ path: path.join(path.dirname(screenshotPath), 'display-best-effort.png'), fullPage: true });
+    assert.deepEqual(pageErrors.map(String), []);
+  } finally {
+    await context.close();
+  }
+});
+
+// ------------------------------------------------------------- issue 13: level changes
+
+const flOf = (ft) => `FL${String(Math.round(ft / 100)).padStart(3, '0')}`;
+
+// The smallest distance, px, from (x, y) to the polyline through pts.
+function distToPolyline(pts, x, y) {
+  let best = Infinity;
+  for (let k = 1; k < pts.length; k++) {
+    const [ax, ay] = pts[k - 1];
+    const [bx, by] = pts[k];
+    const len2 = (bx - ax) ** 2 + (by - ay) ** 2;
+    const f = len2 > 0 ? Math.min(1, Math.max(0, ((x - ax) * (bx - ax) + (y - ay) * (by - ay)) / len2)) : 0;
+    best = Math.min(best, Math.hypot(ax + f * (bx - ax) - x, ay + f * (by - ay) - y));
+  }
+  return best;
+}
+
+const translateOf = (t) => t.match(/translate\(([-\d.]+),([-\d.]+)\)/).slice(1).map(Number);
+
+// The head-on example: two aircraft at FL370 nose to nose. With `vertical_orders` and the
+// default weights (fuel alone) its optimum is one aircraft's level change and the climb or
+// descent back (tests/vertical.rs); which aircraft and level vary between runs, so the
+// tests read them from the page. Without, it is resolved by turns.
+async function resolveHeadOn(page, vertical) {
+  const req = JSON.parse(await fs.readFile(path.join(EXAMPLES_DIR, 'head-on.json'), 'utf8'));
+  // The optimum, not the deadline, ends the solve: about a second on an idle machine.
+  req.deadline_s = 20;
+  if (vertical) req.vertical_orders = true;
+  await page.goto(`${baseUrl}/`);
+  await fillRequest(page, req);
+  await page.click('#resolve');
+  await page.waitForSelector('#status[data-state="done"]', { timeout: 60_000 });
+  assert.equal(await page.isVisible('#error'), false, `unexpected error: ${await page.textContent('#error')}`);
+  return req;
+}
+
+// The climb/descend entries of the order list.
+const levelEntries = (page) => page.$$eval('#orders li[data-kind="climb"], #orders li[data-kind="descend"]', (els) => els.map((e) => ({
+  cs: e.closest('.ac-orders').dataset.callsign,
+  kind: e.dataset.kind,
+  levelFt: +e.dataset.levelFt,
+  time: e.querySelector('time').textContent,
+  text: e.querySelector('.order-text').textContent,
+  detail: e.querySelector('.order-level') ? e.querySelector('.order-level').textContent : null,
+})));
+
+const profileLines = (page) => page.$$eval('#profile path.profile-line', (els) => els.map((e) => ({
+  cs: e.dataset.callsign, vertical: e.dataset.vertical, orders: +e.dataset.levelOrders, d: e.getAttribute('d'),
+})));
+
+const levelMarks = (page) => page.$$eval('#profile .level-order', (els) => els.map((e) => ({
+  cs: e.dataset.callsign,
+  kind: e.dataset.kind,
+  levelFt: +e.dataset.levelFt,
+  label: e.querySelector('.level-label').textContent,
+  at: e.querySelector('.level-mark').getAttribute('transform'),
+  targetY: +e.querySelector('.level-target').getAttribute('y1'),
+})));
+
+test('lists and draws the level change of a head-on resolved vertically (real stream)', { timeout: 90_000 }, async () => {
+  const { context, page, pageErrors } = await newPage();
+  try {
+    const req = await resolveHeadOn(page, true);
+    const status = (await page.textContent('#status')).trim();
+
+    // The order list: the level orders, phrased, with their level and rate.
+    const entries = await levelEntries(page);
+    assert.ok(entries.length >= 1, `the best advisory holds a climb or descend order (${status})`);
+    for (const o of entries) {
+      const fl = flOf(o.levelFt);
+      assert.equal(o.text, `${o.cs} ${o.kind === 'climb' ? 'CLIMB' : 'DESCEND'} TO ${fl}`);
+      assert.match(o.time, /^T\+\d{2,}:\d{2}$/);
+      assert.match(o.detail, new RegExp(`^${o.kind === 'climb' ? '↑' : '↓'} ${fl} at \\d+ ft/min$`));
+    }
+
+    // The profile strip: one marker per level order, labelled with its level, on the
+    // aircraft's advised profile; the level above the marker for a climb, below for a
+    // descent; the line marked as leaving its level, the requested one level beside it.
+    const marks = await levelMarks(page);
+    const byKey = (u, w) => String(u).localeCompare(String(w));
+    assert.deepEqual(marks.map((m) => [m.cs, m.kind, m.levelFt, m.label]).sort(byKey),
+      entries.map((o) => [o.cs, o.kind, o.levelFt, flOf(o.levelFt)]).sort(byKey));
+    const lines = await profileLines(page);
+    assert.deepEqual(lines.map((l) => l.cs).sort(), req.aircraft.map((a) => a.callsign).sort());
+    const moved = [...new Set(entries.map((o) => o.cs))];
+    for (const cs of moved) {
+      const own = entries.filter((o) => o.cs === cs);
+      const line = lines.find((l) => l.cs === cs);
+      assert.equal(line.vertical, own[0].kind === 'climb' ? 'climb' : 'descent', `${cs} leaves its level`);
+      assert.equal(line.orders, own.length);
+      const pts = pathPoints(line.d);
+      assert.ok(pts.some(([, y]) => Math.abs(y - pts[0][1]) > 10), `the profile leaves its level on screen: ${line.d}`);
+      for (const m of marks.filter((x) => x.cs === cs)) {
+        const [x, y] = translateOf(m.at);
+        assert.ok(distToPolyline(pts, x, y) < 1.5, `${m.label} marker at ${x},${y} on ${line.d}`);
+        assert.ok(m.kind === 'climb' ? m.targetY < y - 5 : m.targetY > y + 5, `${m.label} drawn ${m.kind === 'climb' ? 'above' : 'below'} the marker`);
+      }
+      const requested = pathPoints(await page.getAttribute(`#profile path.profile-requested[data-callsign="${cs}"]`, 'd'));
+      assert.ok(requested.every(([, y]) => Math.abs(y - pts[0][1]) < 0.5), `${cs}'s requested profile level at its start level`);
+    }
+    assert.equal(await page.$$eval('#profile path.profile-requested', (els) => els.length), moved.length);
+    for (const l of lines.filter((x) => !moved.includes(x.cs))) {
+      assert.deepEqual([l.vertical, l.orders], ['level', 0], `${l.cs} keeps its level`);
+    }
+
+    // The closest approach in 3-D from the advised profiles: the service's figure (none
+    // when no pair is ever vertically closer than the minimum).
+    const minSep = (await page.$$eval('#summary dt', (els) => els.find((e) => e.textContent === 'Min separation').nextElementSibling.textContent)).match(/^([\d.]+) NM/);
+    await page.waitForSelector('#closest-pair', { timeout: 10_000 });
+    const closest = (await page.textContent('#closest-pair')).trim();
+    if (minSep) {
+      const closestNm = +closest.match(/ ([\d.]+) NM at /)[1];
+      assert.ok(Math.abs(closestNm - +minSep[1]) <= 0.011, `closest pair "${closest}" against min separation ${minSep[1]} NM`);
+    } else {
+      assert.match(await page.textContent('#map .cpa-label'), /\(vertically separated\)$/);
+    }
+    assert.equal((await page.textContent('#separated')).trim(), 'yes');
+
+    await fs.mkdir(path.dirname(screenshotPath), { recursive: true });
+    await page.screenshot({ path: path.join(path.dirname(screenshotPath), 'display-level-change.png'), fullPage: true });
+    assert.deepEqual(pageErrors.map(String), []);
+  } finally {
+    await context.close();
+  }
+});
+
+test('shows no level change for a head-on resolved horizontally (real stream)', { timeout: 90_000 }, async () => {
+  const { context, page, pageErrors } = await newPage();
+  try {
+    const req = await resolveHeadOn(page, false);
+    assert.ok(await page.$$eval('#orders li[data-kind="turn"]', (els) => els.length) >= 1, 'resolved by turns');
+    assert.deepEqual(await levelEntries(page), []);
+    assert.deepEqual(await levelMarks(page), []);
+    assert.equal(await page.$$eval('#profile path.profile-requested', (els) => els.length), 0);
+    const lines = await profileLines(page);
+    assert.deepEqual(lines.map((l) => [l.cs, l.vertical, l.orders]).sort(), req.aircraft.map((a) => [a.callsign, 'level', 0]).sort());
+    assert.deepEqual(pageErrors.map(String), []);
+  } finally {
+    await context.close();
+  }
+});
+
+// A head-on where BAW456 descends from FL370 to FL350 at 1,000 ft/min from T+300.4 s, fed
+// to the page as a recorded stream: it leaves AFR123's band of levels 60 s later, at
+// T+360.4 s, 9.9 NM along and 1 NM across from it (900 kt closing, nose to nose at
+// T+400 s). That is the closest approach in 3-D: 9.95 NM, 1,000 ft apart; not the 1 NM
+// of the crossing, 2,000 ft apart, that the requested (level) profiles would make a loss.
+function levelChangeStream() {
+  const bp = (t_s, x_nm, y_nm, heading_deg, alt_ft, vertical_rate_fpm = 0) =>
+    ({ t_s, x_nm, y_nm, speed_kt: 450, heading_deg, alt_ft, vertical_rate_fpm, ground_speed_kt: 450, track_deg: heading_deg, buffer_nm: 0 });
+  const ac = (callsign, trajectory, orders = []) => ({
+    callsign, fuel_kg: 600, extra_fuel_kg: 0.4, orders, trajectory,
+    performance_model: { source: 'type', model: 'A320' },
+  });
+  const order = (t_s, kind, level_ft, vertical_rate_fpm, text) => ({
+    t_s, at: '2026-12-15T15:00:00.000Z', kind, turn_direction: null, turn_deg: null, heading_deg: null,
+    speed_kt: null, speed_change_pct: null, waypoint: null, level_ft, vertical_rate_fpm, text,
+  });
+  const advisory = {
+    seq: 1, elapsed_ms: 30, solver: 'exact', proven_optimal: true,
+    discretisation: { segments: 4, max_orders: 2, granularity: 2 },
+    total_fuel_kg: 1200, extra_fuel_kg: 0.4, min_separation_nm: 9.9504, separated: true, losses: [],
+    aircraft: [
+      ac('AFR123', [bp(0, -50, 0, 90, 37000), bp(800, 50, 0, 90, 37000)]),
+      ac('BAW456', [bp(0, 50, 1, 270, 37000), bp(300.4, 12.45, 1, 270, 37000, -1000), bp(420.4, -2.55, 1, 270, 35000), bp(800, -50, 1, 270, 35000)],
+        [order(300.4, 'descend', 35000, 1000, 'BAW456 DESCEND TO FL350')]),
+    ],
+  };
+  const done = { reason: 'exhausted', advisories: 1, elapsed_ms: 40 };
+  return `event: advisory\nid: 1\ndata: ${JSON.stringify(advisory)}\n\nevent: done\ndata: ${JSON.stringify(done)}\n\n`;
+}
+
+test('finds the closest approach where a level change leaves the other level (recorded stream)', { timeout: 30_000 }, async () => {
+  const { context, page, pageErrors } = await newPage();
+  try {
+    await page.route('**/v1/conflicts', (route) => route.fulfill({
+      status: 200, headers: { 'Content-Type': 'text/event-stream' }, body: levelChangeStream(),
+    }));
+    await page.goto(`${baseUrl}/`);
+    const ac = (callsign, x_nm, y_nm, exit_x_nm) => ({
+      callsign, type: 'A320', position: { x_nm, y_nm }, altitude_ft: 37000, speed_kt: 450, exit: { x_nm: exit_x_nm, y_nm },
+    });
+    await fillRequest(page, { aircraft: [ac('AFR123', -50, 0, 50), ac('BAW456', 50, 1, -50)], vertical_orders: true });
+    await page.click('#resolve');
+    await page.waitForSelector('#status[data-state="done"]', { timeout: 10_000 });
+
+    assert.equal((await page.textContent('#map .cpa-label')).trim(), 'AFR123/BAW456 9.95 NM at T+06:00, 1000 ft apart');
+    await page.waitForSelector('#closest-pair', { timeout: 10_000 });
+    assert.equal((await page.textContent('#closest-pair')).trim(), 'AFR123/BAW456 9.95 NM at T+06:00, 1000 ft apart');
+    assert.equal(await page.$$eval('#map .protected.lost', (els) => els.length), 0);
+    assert.deepEqual((await levelMarks(page)).map((m) => [m.cs, m.kind, m.levelFt, m.label]), [['BAW456', 'descend', 35000, 'FL350']]);
+    assert.equal((await levelEntries(page))[0].detail, '↓ FL350 at 1000 ft/min');
     assert.deepEqual(pageErrors.map(String), []);
   } finally {
     await context.close();
