@@ -351,15 +351,15 @@ function distToPolyline(pts, x, y) {
 
 const translateOf = (t) => t.match(/translate\(([-\d.]+),([-\d.]+)\)/).slice(1).map(Number);
 
-// The head-on example: two aircraft at FL370 nose to nose. With `vertical_orders` and the
-// default weights (fuel alone) its optimum is one aircraft's level change and the climb or
+// The head-on example: two aircraft at FL370 nose to nose. With `vertical_orders` (the
+// default) and the default weights (fuel alone) its optimum is one aircraft's level change and the climb or
 // descent back (tests/vertical.rs); which aircraft and level vary between runs, so the
-// tests read them from the page. Without, it is resolved by turns.
+// tests read them from the page. With `vertical_orders: false`, it is resolved by turns.
 async function resolveHeadOn(page, vertical) {
   const req = JSON.parse(await fs.readFile(path.join(EXAMPLES_DIR, 'head-on.json'), 'utf8'));
   // The optimum, not the deadline, ends the solve: about a second on an idle machine.
   req.deadline_s = 20;
-  if (vertical) req.vertical_orders = true;
+  req.vertical_orders = vertical;
   await page.goto(`${baseUrl}/`);
   await fillRequest(page, req);
   await page.click('#resolve');
