@@ -49,13 +49,15 @@ info:
     - the altitude is linear from `P0.alt_ft` to `P1.alt_ft` (at
       `P0.vertical_rate_fpm`), except during a level change as flown: from a
       `climb`/`descend` order at `t` (altitude `z` there, to `level_ft` `L` at
-      `vertical_rate_fpm` `r`) until `t + |L - z| / r + execution_delay_s`
-      (the advisory's `assumptions`), the aircraft may be at any altitude
-      between `z` and `L` (it may start late, or climb faster than planned),
-      and separation counts every one of them (points carry this as
-      `vertical_band`). A second level order while the first's band is held
-      widens it to cover both, until the later of the first's end and
-      `t2 + width / r2 + execution_delay_s`. This is how a controller
+      `vertical_rate_fpm` `r`) until `t + |L - z| / r + r / 300 +
+      execution_delay_s` (seconds, `r` in ft/min; `r / 300`: reaching the rate
+      and levelling off at 300 ft/min per second; the delay is the advisory's
+      `assumptions`'), the aircraft may be at any altitude between `z` and `L`
+      (it may start late, or climb faster than planned), and separation counts
+      every one of them (points carry this as `vertical_band`). A second level
+      order while the first's band is held widens it to cover both, until the
+      later of the first's end and `t2 + width / r2 + r2 / 300 +
+      execution_delay_s`. This is how a controller
       separates a level change: the aircraft holds every level it crosses until
       it is level. The pilot is expected to climb or descend at least at `r`.
 

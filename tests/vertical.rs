@@ -81,7 +81,9 @@ fn assert_band_held(adv: &Value) {
                 .find(|p| (at(p, "t_s") - t).abs() < 1e-6)
                 .expect("a point at the order");
             let z = at(from, "alt_ft");
-            let until = t + (level - z).abs() / at(o, "vertical_rate_fpm") * 60.0 + delay_s;
+            let rate = at(o, "vertical_rate_fpm");
+            // The motion rule: crossing, reaching the rate and levelling off, the delay.
+            let until = t + (level - z).abs() / rate * 60.0 + rate / 300.0 + delay_s;
             for p in points {
                 let pt = at(p, "t_s");
                 let band = &p["vertical_band"];

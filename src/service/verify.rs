@@ -24,9 +24,10 @@
 //! `level_ft`. A level change is checked as controllers separate one, whatever the plan's
 //! profile: from its order at `t` (altitude `z` there, cleared to `L` at `vertical_rate_fpm`
 //! `r`) the aircraft may be at any altitude between `z` and `L` until
-//! `t + |L - z| / r + execution_delay_s` (the advisory's `assumptions`); a second order while
-//! the first's band is held widens the band to cover both and lasts until the later of the
-//! first's end and `t2 + width / r2 + delay`. The motion is checked in the plane of the request: for a lat/lon request the
+//! `t + |L - z| / r + r / 300 + execution_delay_s` (`r / 300` s: reaching the rate and
+//! levelling off at 300 ft/min per second; the delay is the advisory's `assumptions`'); a
+//! second order while the first's band is held widens the band to cover both and lasts until
+//! the later of the first's end and `t2 + width / r2 + r2 / 300 + delay`. The motion is checked in the plane of the request: for a lat/lon request the
 //! wire's headings and tracks are true at their point, and are turned back into the plane's
 //! at the point's `x_nm`/`y_nm` first.
 //!
@@ -88,6 +89,9 @@ const ROUNDING_FT: f64 = 1e-6;
 /// A level change's band is taken to end this much before its computed end: the rounding of
 /// the same sum in the plan (s).
 const BAND_ROUNDING_S: f64 = 1e-6;
+/// How fast the motion rule has an aircraft change its vertical rate, ft/min per second
+/// (`api/openapi.yaml`; the core's own constant is not read, on purpose).
+const RAMP_FPM_PER_S: f64 = 300.0;
 
 /// Where each aircraft starts, as requested.
 #[derive(Debug, Clone, PartialEq)]
@@ -668,7 +672,8 @@ impl Track {
                 until_s = held.until_s;
                 held.until_s = t;
             }
-            let end_s = t + (hi_ft - lo_ft) / rate_fpm * 60.0 + delay_s - BAND_ROUNDING_S;
+            let ramp_s = rate_fpm / RAMP_FPM_PER_S;
+            let end_s = t + (hi_ft - lo_ft) / rate_fpm * 60.0 + ramp_s + delay_s - BAND_ROUNDING_S;
             bands.push(Band {
                 from_s: t,
                 until_s: until_s.max(end_s),

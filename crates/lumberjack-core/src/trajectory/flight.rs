@@ -50,6 +50,11 @@ pub(super) struct Clearance {
     band: Option<Band>,
 }
 
+/// How fast an aircraft changes its vertical rate, ft/min per second: BlueSky's 300, a gentle
+/// pitch change (under 0.02 g). Reaching the rate and levelling off at it cost a level change
+/// at most `rate / this` seconds against the plan's instant rate, which its band adds.
+pub const LEVEL_CHANGE_RAMP_FPM_PER_S: f64 = 300.0;
+
 /// A [`VerticalBand`] being held: from the lowest to the highest altitude, until a time.
 #[derive(Debug, Clone, Copy)]
 struct Band {
@@ -311,10 +316,11 @@ impl<'a> Flight<'a> {
     /// A level change at `t_s`: from the altitude there to `level_ft` at `rate_fpm` (signed),
     /// heading and speed as they were (a navigated aircraft goes on flying its route).
     ///
-    /// It holds a band ([`VerticalBand`]) from the altitude there to `level_ft`. When the band
-    /// of an earlier change is still held, the aircraft as flown may be anywhere in it: the
-    /// new band covers both, and lasts as long as crossing all of it at `rate_fpm` takes,
-    /// plus the delay.
+    /// It holds a band ([`VerticalBand`]) from the altitude there to `level_ft`, for as long as
+    /// crossing it at `rate_fpm` takes, plus the delay, plus the time to reach the rate and
+    /// level off ([`LEVEL_CHANGE_RAMP_FPM_PER_S`]). When the band of an earlier change is still
+    /// held, the aircraft as flown may be anywhere in it: the new band covers both, and its
+    /// crossing time is that of all of it.
     pub fn level_order(&mut self, state: &mut Clearance, t_s: f64, level_ft: f64, rate_fpm: f64) {
         let p = self.last_leg().position_at(t_s);
         let v = self.speed_now(state, t_s);
@@ -327,10 +333,11 @@ impl<'a> Flight<'a> {
             until_s = b.until_s;
         }
         let crossing_s = (hi_ft - lo_ft) / rate_fpm.abs() * 60.0;
+        let ramp_s = rate_fpm.abs() / LEVEL_CHANGE_RAMP_FPM_PER_S;
         state.band = Some(Band {
             lo_ft,
             hi_ft,
-            until_s: until_s.max(t_s + crossing_s + self.delay_s),
+            until_s: until_s.max(t_s + crossing_s + ramp_s + self.delay_s),
         });
         state.vertical = Vertical {
             altitude_ft: alt_ft,

@@ -1302,27 +1302,43 @@ mod tests {
         assert!(set.len() < g2.len());
     }
 
-    /// The altitude at `t_s`, as flown, of an aircraft level at `z0_ft` given level orders
-    /// `(t_s, level_ft, rate_fpm)`: each one executed `delay_s` late, at `factor` times its
-    /// rate.
-    fn flown_altitude_ft(
+    /// The altitudes, every `dt_s` from 0 to `end_s`, as flown, of an aircraft level at
+    /// `z0_ft` given level orders `(t_s, level_ft, rate_fpm)`: each one executed `delay_s`
+    /// late at `factor` times its rate, the rate reached and shed at 300 ft/min per second
+    /// (BlueSky's), levelling off without overshoot.
+    fn flown_altitudes_ft(
         z0_ft: f64,
         orders: &[(f64, f64, f64)],
         delay_s: f64,
         factor: f64,
-        t_s: f64,
-    ) -> f64 {
-        let towards = |z: f64, target: f64, step_ft: f64| z + (target - z).clamp(-step_ft, step_ft);
-        let (mut z, mut from_s, mut target, mut fpm) = (z0_ft, 0.0, z0_ft, 0.0);
-        for &(t, level_ft, rate_fpm) in orders {
-            let start_s = t + delay_s;
-            if start_s > t_s {
-                break;
+        end_s: f64,
+        dt_s: f64,
+    ) -> Vec<f64> {
+        let accel_fps2 = 300.0 / 60.0;
+        let (mut z, mut v_fps, mut target, mut rate_fps) = (z0_ft, 0.0f64, z0_ft, 0.0);
+        let mut next = 0;
+        let steps = (end_s / dt_s) as usize;
+        let mut out = Vec::with_capacity(steps + 1);
+        for n in 0..=steps {
+            let t = n as f64 * dt_s;
+            out.push(z);
+            while next < orders.len() && orders[next].0 + delay_s <= t {
+                (target, rate_fps) = (orders[next].1, orders[next].2 * factor / 60.0);
+                next += 1;
             }
-            z = towards(z, target, fpm * (start_s - from_s) / 60.0);
-            (from_s, target, fpm) = (start_s, level_ft, rate_fpm * factor);
+            // The fastest rate from which the aircraft can still level off at the target.
+            let left_ft = target - z;
+            let stop_fps = (2.0 * accel_fps2 * left_ft.abs()).sqrt();
+            let want = left_ft.signum() * rate_fps.min(stop_fps);
+            v_fps += (want - v_fps).clamp(-accel_fps2 * dt_s, accel_fps2 * dt_s);
+            let step = v_fps * dt_s;
+            z = if (target - z).abs() <= step.abs() {
+                target
+            } else {
+                z + step
+            };
         }
-        towards(z, target, fpm * (t_s - from_s) / 60.0)
+        out
     }
 
     /// A level change as flown: started up to the delay late and at the planned rate or
@@ -1366,18 +1382,22 @@ mod tests {
                 continue;
             }
             let end_s = t.legs[t.legs.len() - 1].t0_s + 60.0;
+            let dt_s = 0.02;
             for delay_s in [0.0, 4.5, 10.0] {
                 for factor in [1.0, 1.4, 50.0] {
-                    for n in 0..=(end_s as usize * 4) {
-                        let at = n as f64 / 4.0;
-                        let z = flown_altitude_ft(35_000.0, &level_orders, delay_s, factor, at);
+                    let flown =
+                        flown_altitudes_ft(35_000.0, &level_orders, delay_s, factor, end_s, dt_s);
+                    for (n, z) in flown.iter().enumerate() {
+                        let at = n as f64 * dt_s;
                         let leg = t.leg_at(at);
                         let (lo, hi) = leg.band.range_ft().unwrap_or_else(|| {
                             let p = leg.altitude_at(at);
                             (p, p)
                         });
+                        // Within the band, and level at the plan's altitude once released
+                        // (to the oracle's own step: a rate below 10 ft/s times 0.02 s).
                         assert!(
-                            z >= lo - 1e-6 && z <= hi + 1e-6,
+                            *z >= lo - 0.2 && *z <= hi + 0.2,
                             "{i} {:?}: delay {delay_s} x{factor} at {at}: {z} outside {lo}..{hi}",
                             t.orders
                         );

@@ -270,10 +270,11 @@ pub struct Leg {
 }
 
 /// The altitudes an aircraft may occupy during a level change as flown: from a
-/// `climb`/`descend` order until its planned level-off plus the execution delay, anywhere
-/// between the level it leaves and the level it is cleared to (it may start late, climb
-/// faster than planned, and is not level before its planned level-off plus the delay if it
-/// climbs at least at the planned rate). This is how controllers separate a level change:
+/// `climb`/`descend` order until its planned level-off plus the execution delay (and the
+/// time to reach the rate and level off, `flight::LEVEL_CHANGE_RAMP_FPM_PER_S`), anywhere
+/// between the level it leaves and the level it is cleared to: it may start late and climb
+/// faster than planned; climbing at least at the planned rate, it is level by then. This is
+/// how controllers separate a level change:
 /// the aircraft holds every level it crosses until it reports level. Kept in `f32` (legs stay
 /// small), rounded outwards; [`VerticalBand::NONE`] on legs flown as planned.
 #[derive(Debug, Clone, Copy, PartialEq)]
