@@ -4,6 +4,7 @@
 #
 #   scripts/closed-loop.sh                 # the CI part: five scenarios, about 10 minutes on 2 busy cores
 #   scripts/closed-loop.sh --full          # also the seeded 30-aircraft sector hour with wind (about 40 more minutes)
+#   scripts/closed-loop.sh --vertical      # also the level-change scenarios (issue 13: vertical_orders on)
 #   scripts/closed-loop.sh --demo          # the crossing alone, with lumberjack, every order printed
 #   scripts/closed-loop.sh crossing head-on   # some scenarios (clients/bluesky/scenarios/NAME.scn)
 #
@@ -17,7 +18,8 @@
 #
 # Exits 1 when a lumberjack run loses separation (closer than 5 NM while within 1,000 ft),
 # receives an order timed before its advisory's emission + reaction_s, has a request fail or
-# an aircraft never reach its exit. That is enforced against every service that promises
+# an aircraft never reach its exit, or flies no climb/descend order in a vertical scenario
+# (one whose .scn asks for `"vertical_orders": true`; their rows go to a table of their own). That is enforced against every service that promises
 # orders reaction_s ahead: API v2 (state_time, `at`, `assumptions`) or the v1 that takes
 # reaction_s, execution_delay_s and bank_deg (detected from the server, or
 # LUMBERJACK_CLOSED_LOOP_API=v2|v1+execution); against a plain v1 the figures are written and
@@ -45,14 +47,18 @@ API="${LUMBERJACK_CLOSED_LOOP_API:-auto}"
 STRICT="${LUMBERJACK_CLOSED_LOOP_STRICT:-auto}"
 TURNS="${LUMBERJACK_CLOSED_LOOP_TURNS:-true}"
 CI_SCENARIOS=(crossing head-on four-way roundabout-8 climb-crossing)
+VERTICAL_SCENARIOS=(vertical-head-on vertical-crossing)
 
 log() { printf 'closed-loop: %s\n' "$*"; }
 
+ARGS="$*"
 mode=ci
+vertical=()
 scenarios=()
 for arg in "$@"; do
     case "$arg" in
         --full) mode=full ;;
+        --vertical) vertical=("${VERTICAL_SCENARIOS[@]}") ;;
         --demo) mode=demo ;;
         -h | --help) sed -n '2,/^set -euo/p' "$0" | sed '$d; s/^# \{0,1\}//'; exit 0 ;;
         -*) echo "closed-loop.sh: unknown flag $arg" >&2; exit 2 ;;
@@ -61,8 +67,8 @@ for arg in "$@"; do
 done
 if [ "${#scenarios[@]}" -eq 0 ]; then
     case "$mode" in
-        ci) scenarios=("${CI_SCENARIOS[@]}") ;;
-        full) scenarios=("${CI_SCENARIOS[@]}" sector-hour) ;;
+        ci) scenarios=("${CI_SCENARIOS[@]}" "${vertical[@]}") ;;
+        full) scenarios=("${CI_SCENARIOS[@]}" "${vertical[@]}" sector-hour) ;;
         demo) scenarios=(crossing) ;;
     esac
 fi
@@ -118,8 +124,7 @@ for s in "${scenarios[@]}"; do
         --deadline-s "$DEADLINE_S" --turns "$TURNS" --workdir "$OUT/work" --out-dir "$RESULTS" "${verbose[@]}"
 done
 
-suffix=""
-[ "$mode" = full ] && suffix=" --full"
+suffix="${ARGS:+ $ARGS}"
 doc=(--out "$ROOT/docs/closed-loop.md")
 [ "$mode" = demo ] && doc=()
 "$PY" "$CLIENT/closed_loop.py" table "$RESULTS"/*.json "${doc[@]}" --strict "$STRICT" --command-suffix "$suffix"

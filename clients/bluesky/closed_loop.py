@@ -15,12 +15,18 @@ detection with a 300 s look-ahead on a 5 NM / 1,000 ft zone (`ASAS ON`), and onl
 lumberjack_plugin.py (loaded with `PLUGIN LOAD LUMBERJACK`). Every step it records,
 over every pair of aircraft alive: the horizontal distance (equirectangular at the pair's mean
 latitude) while they are vertically closer than 1,000 ft, a loss of separation when that
-distance is under 5 NM, and each aircraft's fuel (OpenAP's fuel flow every simulated second,
-BlueSky's every step) until it comes within 2 NM of its exit, or passes it within 10 NM,
-where it is deleted.
+distance is under 5 NM, the closest approach (the pair and moment where the larger of
+distance / 5 NM and height difference / 1,000 ft is smallest, below 1 a loss), and each
+aircraft's fuel (OpenAP's fuel flow every simulated second, BlueSky's every step) until it
+comes within 2 NM of its exit, or passes it within 10 NM, where it is deleted.
 
-`table` exits 1 when a lumberjack run lost separation or received an order in the past
-(`--strict on`; `auto`, the default, enforces it for runs against a service that promises
+A scenario's `# lumberjack request: {...}` comment lines hold fields every lumberjack request of
+it carries: a scenario with `"vertical_orders": true` is a vertical one (issue 13), whose
+lumberjack runs also count the `climb`/`descend` orders advised (in each request's last
+advisory) and flown (given to BlueSky as `ALT`), and go to the table of level changes.
+
+`table` exits 1 when a lumberjack run lost separation, received an order in the past, or
+flew no level change in a vertical scenario (`--strict on`; `auto`, the default, enforces it for runs against a service that promises
 orders in the future: API v2, or v1 taking reaction_s).
 """
 
@@ -49,6 +55,16 @@ def count_aircraft(scn):
     return len(re.findall(r">\s*CRE\s", scn.read_text()))
 
 
+def request_fields(scn):
+    """The fields of the scenario's `# lumberjack request: {json}` lines, merged."""
+    fields = {}
+    for line in scn.read_text().splitlines():
+        m = re.match(r"#\s*lumberjack request:\s*(\{.*\})\s*$", line)
+        if m:
+            fields.update(json.loads(m[1]))
+    return fields
+
+
 def last_creation_s(scn):
     last = 0.0
     for line in scn.read_text().splitlines():
@@ -65,6 +81,7 @@ class Metrics:
         self.bs = bs
         self.min_sep_nm = math.inf
         self.min_sep_at = None
+        self.closest = None  # (ratio, NM, {pair, t_s, nm, ft})
         self.in_loss = set()
         self.losses = []  # one entry per loss episode: pair, start, min distance
         self.fuel_kg = {}
@@ -146,15 +163,29 @@ class Metrics:
         dx = (lon[:, None] - lon[None, :]) * 60.0 * np.cos(mlat)
         dy = (lat[:, None] - lat[None, :]) * 60.0
         d = np.hypot(dx, dy)
-        close_v = np.abs(alt_ft[:, None] - alt_ft[None, :]) < VSEP_FT - 0.5
+        dz = np.abs(alt_ft[:, None] - alt_ft[None, :])
+        close_v = dz < VSEP_FT - 0.5
         iu, ju = np.triu_indices(n, 1)
+        alive = np.array([a not in self.deleted for a in ids])
+        pair_alive = alive[iu] & alive[ju]
         dv = d[iu, ju]
+        dzv = dz[iu, ju]
         cv = close_v[iu, ju]
         if cv.any():
             k = int(np.argmin(np.where(cv, dv, np.inf)))
             if dv[k] < self.min_sep_nm:
                 self.min_sep_nm = float(dv[k])
-                self.min_sep_at = {"pair": [ids[iu[k]], ids[ju[k]]], "t_s": round(bs.sim.simt, 1)}
+                self.min_sep_at = {"pair": [ids[iu[k]], ids[ju[k]]], "t_s": round(bs.sim.simt, 1),
+                                   "ft": round(float(dzv[k]))}
+        if pair_alive.any():
+            # Rounded so that level-separated pairs (1,000 ft up to the metre's rounding) tie,
+            # and the nearest of them horizontally is the closest.
+            ratio = np.where(pair_alive, np.round(np.maximum(dv / SEP_NM, dzv / VSEP_FT), 4), np.inf)
+            k = int(np.lexsort((dv, ratio))[0])
+            if self.closest is None or (ratio[k], dv[k]) < self.closest[:2]:
+                self.closest = (float(ratio[k]), float(dv[k]), {
+                    "pair": [ids[iu[k]], ids[ju[k]]], "t_s": round(bs.sim.simt, 1),
+                    "nm": round(float(dv[k]), 3), "ft": round(float(dzv[k]))})
         now_loss = set()
         for k in np.nonzero(cv & (dv < SEP_NM))[0]:
             pair = (ids[iu[k]], ids[ju[k]])
@@ -198,6 +229,7 @@ def start_bluesky(workdir):
 
 def fly(bs, plugin, scn, method, late_s, args):
     """One run of one scenario, in a BlueSky already started (IC resets the simulation)."""
+    extra = request_fields(scn)
     plugin.service = None
     bs.stack.stack(f"IC {scn}")
     bs.sim.step()
@@ -207,7 +239,7 @@ def fly(bs, plugin, scn, method, late_s, args):
     bs.sim.step()
     api = None
     if method == "lumberjack":
-        api = plugin.configure(args.url, args.api, args.deadline_s, late_s, args.verbose, args.turns)
+        api = plugin.configure(args.url, args.api, args.deadline_s, late_s, args.verbose, args.turns, extra)
     metrics = Metrics(bs)
     expected = count_aircraft(scn)
     t_end = last_creation_s(scn) + args.max_after_s
@@ -239,6 +271,9 @@ def fly(bs, plugin, scn, method, late_s, args):
         "losses": metrics.losses,
         "min_separation_nm": None if math.isinf(metrics.min_sep_nm) else round(metrics.min_sep_nm, 3),
         "min_separation_at": metrics.min_sep_at,
+        "closest_approach": metrics.closest[2] if metrics.closest else None,
+        "request_extra": extra,
+        "vertical": bool(extra.get("vertical_orders")),
         "fuel_kg": {k: round(v, 2) for k, v in sorted(metrics.openap_kg.items())},
         "fuel_bluesky_kg": {k: round(v, 2) for k, v in sorted(metrics.fuel_kg.items())},
         "not_exited": sorted(set(metrics.fuel_kg) - set(metrics.exited)),
@@ -253,6 +288,10 @@ def fly(bs, plugin, scn, method, late_s, args):
         lead = stats["min_lead_s"]
         result["lumberjack"]["min_lead_s"] = None if math.isinf(lead) else round(lead, 3)
         result["lumberjack"]["failed_requests"] = sum(1 for q in stats["requests"] if q["status"] != 200)
+        result["lumberjack"]["replans"] = stats["replans"]
+        result["vertical_orders"] = {
+            "advised": stats["vertical_advised"],
+            "flown": sum(1 for o in stats["orders"] if o.get("kind") in ("climb", "descend"))}
     plugin.service = None
     return result
 
@@ -276,6 +315,12 @@ def run(args):
             (out_dir / name).write_text(json.dumps(result, indent=1))
             lj = result.get("lumberjack")
             extra = f", {lj['orders_in_past']} orders in the past, {len(lj['requests'])} requests" if lj else ""
+            if lj and result["vertical"]:
+                v = result["vertical_orders"]
+                extra += f", {v['flown']} vertical orders flown ({v['advised']} advised)"
+            ca = result["closest_approach"]
+            if ca:
+                extra += f", closest {ca['nm']:.2f} NM / {ca['ft']} ft ({'-'.join(ca['pair'])})"
             label = f"{method}{' ' + format(late_s, 'g') + ' s late' if lj else ''}"
             print(f"closed-loop: {scn.stem} {label}: {len(result['losses'])} losses, min "
                   f"{result['min_separation_nm']} NM{extra}, {result['wall_s']:.0f} s wall", file=real_stdout, flush=True)
@@ -290,68 +335,114 @@ def row_label(r):
 
 
 def fails(r):
+    """Why a lumberjack run fails the test, or None."""
     lj = r.get("lumberjack", {})
-    return (len(r["losses"]) > 0 or lj.get("orders_in_past", 0) > 0 or lj.get("failed_requests", 0) > 0
-            or lj.get("wire_errors", 0) > 0 or r["not_exited"])
+    if (len(r["losses"]) > 0 or lj.get("orders_in_past", 0) > 0 or lj.get("failed_requests", 0) > 0
+            or lj.get("wire_errors", 0) > 0 or r["not_exited"]):
+        return "losses of separation, orders in the past, failed requests or aircraft short of their exit"
+    if r.get("vertical") and r.get("vertical_orders", {}).get("flown", 0) == 0:
+        return f"no level change flown in a vertical scenario ({r['vertical_orders']['advised']} advised)"
+    return None
+
+
+SCENARIOS = ["crossing", "head-on", "four-way", "roundabout-8", "climb-crossing", "sector-hour",
+             "vertical-head-on", "vertical-crossing"]
+MAIN_COLUMNS = ["scenario (aircraft)", "method", "losses of separation", "min separation (NM)",
+                "extra fuel, OpenAP (kg)", "extra fuel, BlueSky's model (kg)", "orders per aircraft (mean / max)",
+                "orders in the past", "requests / advisories"]
+# The level changes' table: the separation as the smallest distance within 1,000 ft (and the
+# height difference then) and as the closest approach, and the level orders.
+VERTICAL_COLUMNS = MAIN_COLUMNS[:3] + [
+    "min separation within 1,000 ft (NM, at ft)", "closest approach (NM / ft, pair)",
+    "level orders flown (advised)"] + MAIN_COLUMNS[4:]
+
+
+def row(r, base, vertical):
+    def extra(key):
+        if r["scenario"] not in base or key not in r:
+            return "n/a"
+        return f"{sum(r[key].values()) - sum(base[r['scenario']][key].values()):+.1f}"
+
+    per = [r["orders"].get(a, 0) for a in r["fuel_kg"]]
+    mean = sum(per) / max(len(per), 1)
+    lj = r.get("lumberjack")
+    past = "-"
+    reqs = "-"
+    if lj:
+        past = f"{lj['orders_in_past']} of {lj['orders_checked']}"
+        if lj.get("min_lead_s") is not None:
+            past += f" (earliest {lj['min_lead_s']:+.1f} s)"
+        failed = lj.get("failed_requests", 0)
+        reqs = f"{len(lj['requests'])}{f' ({failed} failed)' if failed else ''} / {lj['advisories']}"
+    mins = "-" if r["min_separation_nm"] is None else f"{r['min_separation_nm']:.2f}"
+    losses = len(r["losses"])
+    loss_txt = str(losses) if not losses else f"**{losses}** (min {min(x['min_nm'] for x in r['losses']):.2f} NM)"
+    if r["not_exited"]:
+        loss_txt += f", {len(r['not_exited'])} never reached the exit"
+    unit = " manoeuvres" if r["method"] == "mvp" else ""
+    cells = [f"{r['scenario']} ({r['aircraft']})", row_label(r), loss_txt, mins]
+    if vertical:
+        at = r.get("min_separation_at") or {}
+        if r["min_separation_nm"] is not None and "ft" in at:
+            cells[-1] += f" at {at['ft']} ft"
+        ca = r.get("closest_approach")
+        cells.append(f"{ca['nm']:.2f} / {ca['ft']} ({'-'.join(ca['pair'])})" if ca else "-")
+        v = r.get("vertical_orders")
+        cells.append(f"{v['flown']} ({v['advised']})" if v else "-")
+    cells += [extra("fuel_kg"), extra("fuel_bluesky_kg"), f"{mean:.1f} / {max(per, default=0)}{unit}", past, reqs]
+    return "| " + " | ".join(cells) + " |"
+
+
+def markdown(results, base, vertical):
+    columns = VERTICAL_COLUMNS if vertical else MAIN_COLUMNS
+    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    lines += [row(r, base, vertical) for r in results]
+    return "\n".join(lines) + "\n"
+
+
+def replace_between(text, marker, block):
+    """`text` with what lies between `<!-- marker -->` and `<!-- /marker -->` replaced by
+    `block` (the pair appended at the end if absent)."""
+    open_, close = f"<!-- {marker} -->", f"<!-- /{marker} -->"
+    if open_ not in text or close not in text:
+        return text.rstrip("\n") + f"\n\n{open_}\n{block}{close}\n"
+    head, rest = text.split(open_, 1)
+    return head + open_ + "\n" + block + close + rest.split(close, 1)[1]
 
 
 def table(args):
     results = [json.loads(pathlib.Path(p).read_text()) for p in args.results]
     order = {"lumberjack": 0, "mvp": 1, "none": 2}
-    scenarios = ["crossing", "head-on", "four-way", "roundabout-8", "climb-crossing", "sector-hour"]
-    rank = {name: k for k, name in enumerate(scenarios)}
+    rank = {name: k for k, name in enumerate(SCENARIOS)}
     results.sort(key=lambda r: (rank.get(r["scenario"], len(rank)), r["scenario"], order[r["method"]], r["late_s"]))
     base = {r["scenario"]: r for r in results if r["method"] == "none"}
-
-    def extra(r, key):
-        if r["scenario"] not in base or key not in r:
-            return "n/a"
-        return f"{sum(r[key].values()) - sum(base[r['scenario']][key].values()):+.1f}"
-
-    lines = ["| scenario (aircraft) | method | losses of separation | min separation (NM) | extra fuel, OpenAP (kg) | "
-             "extra fuel, BlueSky's model (kg) | orders per aircraft (mean / max) | orders in the past | "
-             "requests / advisories |",
-             "|---|---|---|---|---|---|---|---|---|"]
     strict_failures, report_failures = [], []
     for r in results:
-        per = [r["orders"].get(a, 0) for a in r["fuel_kg"]]
-        mean = sum(per) / max(len(per), 1)
-        lj = r.get("lumberjack")
-        past = "-"
-        reqs = "-"
-        if lj:
-            past = f"{lj['orders_in_past']} of {lj['orders_checked']}"
-            if lj.get("min_lead_s") is not None:
-                past += f" (earliest {lj['min_lead_s']:+.1f} s)"
-            failed = lj.get("failed_requests", 0)
-            reqs = f"{len(lj['requests'])}{f' ({failed} failed)' if failed else ''} / {lj['advisories']}"
-        mins = "-" if r["min_separation_nm"] is None else f"{r['min_separation_nm']:.2f}"
-        losses = len(r["losses"])
-        loss_txt = str(losses) if not losses else f"**{losses}** (min {min(x['min_nm'] for x in r['losses']):.2f} NM)"
-        if r["not_exited"]:
-            loss_txt += f", {len(r['not_exited'])} never reached the exit"
-        unit = " manoeuvres" if r["method"] == "mvp" else ""
-        lines.append(f"| {r['scenario']} ({r['aircraft']}) | {row_label(r)} | {loss_txt} | {mins} | {extra(r, 'fuel_kg')} | {extra(r, 'fuel_bluesky_kg')} | "
-                     f"{mean:.1f} / {max(per, default=0)}{unit} | {past} | {reqs} |")
-        if r["method"] == "lumberjack" and fails(r):
+        why = fails(r) if r["method"] == "lumberjack" else None
+        if why:
             strict = args.strict == "on" or (args.strict == "auto" and r["api"] in PROMISING_APIS)
-            (strict_failures if strict else report_failures).append(f"{r['scenario']} {row_label(r)}")
-    apis = sorted({r["api"] for r in results if r["api"]})
-    text = "\n".join(lines) + "\n"
+            (strict_failures if strict else report_failures).append(f"{r['scenario']} {row_label(r)}: {why}")
+    sections = [("table", [r for r in results if not r.get("vertical")], False),
+                ("vertical-table", [r for r in results if r.get("vertical")], True)]
+    text = "".join(markdown(rs, base, vertical) + "\n" for _, rs, vertical in sections if rs)
     if args.out:
         doc = pathlib.Path(args.out)
-        head = doc.read_text().split("<!-- table -->")[0] if doc.exists() else "# Closed loop\n\n"
-        tail = doc.read_text().split("<!-- /table -->")[-1] if doc.exists() and "<!-- /table -->" in doc.read_text() else "\n"
-        turns = sorted({r.get("turns") or "absolute" for r in results if r["method"] == "lumberjack"})
-        stamp = (f"API {', '.join(apis)}; deadline_s {', '.join(sorted({str(r['deadline_s']) for r in results if r['deadline_s']}))}; "
-                 f"turns {', '.join(turns)}; "
-                 f"written {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} by `scripts/closed-loop.sh{args.command_suffix}`.")
-        doc.write_text(head + "<!-- table -->\n" + stamp + "\n\n" + text + "<!-- /table -->" + tail)
+        content = doc.read_text() if doc.exists() else "# Closed loop\n"
+        for marker, rs, vertical in sections:
+            if not rs:  # a run of other scenarios leaves this table as it is
+                continue
+            apis = sorted({r["api"] for r in rs if r["api"]})
+            turns = sorted({r.get("turns") or "absolute" for r in rs if r["method"] == "lumberjack"})
+            stamp = (f"API {', '.join(apis)}; deadline_s {', '.join(sorted({str(r['deadline_s']) for r in rs if r['deadline_s']}))}; "
+                     f"turns {', '.join(turns)}; "
+                     f"written {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} by `scripts/closed-loop.sh{args.command_suffix}`.")
+            content = replace_between(content, marker, stamp + "\n\n" + markdown(rs, base, vertical))
+        doc.write_text(content)
     print(text)
     for name in report_failures:
-        print(f"closed-loop: {name}: losses or orders in the past (API v1: reported, not enforced)")
+        print(f"closed-loop: {name} (API v1: reported, not enforced)")
     for name in strict_failures:
-        print(f"closed-loop: FAIL {name}: losses of separation or orders in the past")
+        print(f"closed-loop: FAIL {name}")
     return 1 if strict_failures else 0
 
 

@@ -15,9 +15,14 @@ follows the event stream to its `done`, holding the simulation meanwhile, and pl
 stream back on the simulation's clock (see "Two clocks" below): each advisory becomes the
 current plan at the moment it was received, and the orders of the current plan are issued at
 their times as BlueSky commands (HDG, SPD as Mach or CAS converted from the ordered true
-airspeed at the aircraft's altitude, ALT, DIRECT). When the picture changes (a conflict pair
-outside the plan, a planned aircraft more than `replan_nm` off its planned track while in a
-conflict pair) it re-plans, superseding its own request (`"supersedes": "<id>"`, API v2).
+airspeed at the aircraft's altitude, DIRECT, and `ALT acid level vspd` for a `climb` or
+`descend`: the order's `level_ft` at its `vertical_rate_fpm`, negative down). When the picture
+changes (a conflict pair outside the plan, a planned aircraft in a conflict pair more than
+`replan_nm` off its planned track beyond the plan's `buffer_nm`, or more than `replan_ft` off
+its planned levels: see `off_plan_ft`) it re-plans, superseding its own request
+(`"supersedes": "<id>"`, API v2). The fields of `request_extra` (a scenario's
+`vertical_orders` and `levels`) go into every request; the `levels` band is capped at the
+highest whole thousand of feet every aircraft of the cluster can fly in BlueSky (its `hmax`).
 
 Two clocks. BlueSky runs faster than real time; lumberjack runs on the wall clock. At a
 request the plugin notes the simulation time `t0` and the wall time `w0` (sent as
@@ -57,6 +62,11 @@ LEVEL_FPM = 300.0  # below this the service counts a rate as level (ADS-B noise)
 MACH_FROM_FT = 28000.0
 EXIT_AHEAD_NM = 60.0
 MAX_REQUEST_AIRCRAFT = 24  # the service's default --max-aircraft  # exit given to an aircraft already past its last waypoint  # speed orders as Mach from this altitude up, as CAS below
+VERTICAL_KINDS = ("climb", "descend")
+# BlueSky's vertical acceleration (traffic.py, update_airspeed: 300 ft/min gained per second),
+# so that a level change flown on time is behind a plan that starts it at full rate by up to
+# rate / VS_ACCEL_FPM_PER_S seconds.
+VS_ACCEL_FPM_PER_S = 300.0
 # The emission time of an event is taken when the client receives it, so a loopback delivery
 # delay is allowed before an order counts as arrived in the past.
 DELIVERY_S = 0.25
@@ -81,6 +91,49 @@ def true_bearing_deg(p0, p1):
     dlon = math.radians(p1["lon_deg"] - p0["lon_deg"])
     return math.degrees(math.atan2(math.sin(dlon) * math.cos(lat1),
                                    math.cos(lat0) * math.sin(lat1) - math.sin(lat0) * math.cos(lat1) * math.cos(dlon)))
+
+
+def level_changes(pts):
+    """The level changes of a planned trajectory, from its breakpoints' `alt_ft`: a list of
+    (start t_s, planned level-off t_s, level left ft, level cleared to ft, rate ft/min), the
+    segments climbing (or descending) one after the other taken as one change."""
+    changes = []
+    for p0, p1 in zip(pts, pts[1:]):
+        dz_ft = p1["alt_ft"] - p0["alt_ft"]
+        if abs(dz_ft) < 1.0:
+            continue
+        rate = max(abs(dz_ft) / max(p1["t_s"] - p0["t_s"], 1e-9) * 60.0, abs(p0.get("vertical_rate_fpm", 0.0)))
+        last = changes[-1] if changes else None
+        if last and last[1] == p0["t_s"] and (last[3] - last[2]) * dz_ft > 0:
+            changes[-1] = (last[0], p1["t_s"], last[2], p1["alt_ft"], max(last[4], rate))
+        else:
+            changes.append((p0["t_s"], p1["t_s"], p0["alt_ft"], p1["alt_ft"], rate))
+    return changes
+
+
+def planned_alt_ft(pts, t_s):
+    """The plan's altitude at `t_s`: linear between breakpoints, at the last one's rate after it."""
+    if t_s <= pts[0]["t_s"]:
+        return pts[0]["alt_ft"]
+    for p0, p1 in zip(pts, pts[1:]):
+        if t_s <= p1["t_s"]:
+            f = (t_s - p0["t_s"]) / max(p1["t_s"] - p0["t_s"], 1e-9)
+            return p0["alt_ft"] + f * (p1["alt_ft"] - p0["alt_ft"])
+    last = pts[-1]
+    return last["alt_ft"] + last.get("vertical_rate_fpm", 0.0) * (t_s - last["t_s"]) / 60.0
+
+
+def planned_band_ft(pts, t_s, delay_s):
+    """(lowest, highest) altitude, ft, at which an aircraft is on its plan vertically at `t_s`:
+    the plan's altitude then, and, from the start of each planned level change until its
+    planned level-off plus `delay_s` (the order executed that late) plus BlueSky's time to
+    reach the rate, anywhere between the level it leaves and the level it is cleared to (it
+    may start up to `delay_s` late and level off as late)."""
+    lo = hi = planned_alt_ft(pts, t_s)
+    for start_s, end_s, from_ft, to_ft, rate_fpm in level_changes(pts):
+        if start_s <= t_s <= end_s + delay_s + rate_fpm / VS_ACCEL_FPM_PER_S:
+            lo, hi = min(lo, from_ft, to_ft), max(hi, from_ft, to_ft)
+    return lo, hi
 
 
 def parse_rfc3339(text):
@@ -217,6 +270,9 @@ class LumberjackClient(core.Entity):
         self.context_look_s = 600.0
         self.max_cluster = 12
         self.replan_nm = 1.5
+        # RVSM's large height deviation: 300 ft from the cleared level.
+        self.replan_ft = 300.0
+        self.request_extra = {}
         self.verbose = False
         self.reset_state()
 
@@ -227,14 +283,16 @@ class LumberjackClient(core.Entity):
         self.next_check = 0.0
         self.cooldown = {}  # frozenset(cluster) -> sim time before which it is not re-requested
         self.stats = {"requests": [], "orders": [], "orders_in_past": 0, "orders_checked": 0,
-                      "advisories": 0, "best_effort": 0, "errors": [], "wire_errors": 0, "min_lead_s": math.inf}
+                      "advisories": 0, "best_effort": 0, "errors": [], "wire_errors": 0, "min_lead_s": math.inf,
+                      "vertical_advised": 0, "replans": []}
 
     def reset(self):
         super().reset()
         self.reset_state()
 
-    def configure(self, url, api="auto", deadline_s=2.0, late_s=0.0, verbose=False, turns="true"):
+    def configure(self, url, api="auto", deadline_s=2.0, late_s=0.0, verbose=False, turns="true", request_extra=None):
         self.service = Service(url, api, timeout_s=deadline_s + 30.0)
+        self.request_extra = dict(request_extra or {})
         self.turns = turns
         self.deadline_s = float(deadline_s)
         self.late_s = float(late_s)
@@ -242,17 +300,21 @@ class LumberjackClient(core.Entity):
         return self.service.label
 
     @stack.command(name="LUMBERJACK")
-    def lumberjack(self, url: "txt" = "", deadline_s: float = 2.0, late_s: float = 0.0, api: "txt" = "auto"):
-        """LUMBERJACK url [deadline_s] [late_s] [api]: resolve BlueSky's conflicts with
-        lumberjack at url (ASAS ON for the detection, RESO OFF); late_s delays every order."""
+    def lumberjack(self, url: "txt" = "", deadline_s: float = 2.0, late_s: float = 0.0, api: "txt" = "auto",
+                   vertical: "txt" = ""):
+        """LUMBERJACK url [deadline_s] [late_s] [api] [VERTICAL]: resolve BlueSky's conflicts with
+        lumberjack at url (ASAS ON for the detection, RESO OFF); late_s delays every order;
+        VERTICAL asks for climb/descend orders too (`vertical_orders`)."""
         if not url:
             state = f"on, {self.service.host}:{self.service.port}, API {self.service.label}" if self.service else "off"
             return True, f"LUMBERJACK is {state}"
         if url.upper() == "OFF":
             self.service = None
             return True, "LUMBERJACK off"
-        api = self.configure(url, api.lower(), deadline_s, late_s)
-        return True, f"LUMBERJACK on: {url}, API {api}, deadline {deadline_s} s, orders {late_s} s late"
+        extra = {"vertical_orders": True} if vertical.upper() == "VERTICAL" else {}
+        api = self.configure(url, api.lower(), deadline_s, late_s, request_extra=extra)
+        levels = ", level changes on" if extra else ""
+        return True, f"LUMBERJACK on: {url}, API {api}, deadline {deadline_s} s, orders {late_s} s late{levels}"
 
     # ------------------------------------------------------------------------- the loop
     @core.timed_function(name="LUMBERJACK", dt=0.0)
@@ -282,23 +344,31 @@ class LumberjackClient(core.Entity):
                 return plan
         return None
 
-    def off_plan(self, acid, now):
-        """How far (NM) an aircraft is beyond the room its plan's current advisory keeps around
-        it now: its distance to where the breakpoints have it, less the segment's `buffer_nm`
-        (the arcs, fly-bys, late orders and speed changes the plan is separated for, which a
-        re-plan late in a conflict could only do worse than)."""
+    def planned(self, acid):
+        """(plan, advisory, breakpoints) of the advisory an aircraft's plan is flying now, or
+        None (no plan, none current yet, the aircraft gone, a request in x/y)."""
         plan = self.plan_of(acid)
         adv = None
         if plan is not None and plan.current is not None:
             adv = next((a for _, a in plan.advisories if a["seq"] == plan.current), None)
         if adv is None:
-            return 0.0
+            return None
         mine = next((a for a in adv["aircraft"] if a["callsign"] == acid), None)
-        idx = bs.traf.id2idx(acid)
-        if mine is None or idx < 0 or "lat_deg" not in mine["trajectory"][0]:
+        if mine is None or bs.traf.id2idx(acid) < 0 or "lat_deg" not in mine["trajectory"][0]:
+            return None
+        return plan, adv, mine["trajectory"]
+
+    def off_plan(self, acid, now):
+        """How far (NM) an aircraft is beyond the room its plan's current advisory keeps around
+        it now: its distance to where the breakpoints have it, less the segment's `buffer_nm`
+        (the arcs, fly-bys, late orders and speed changes the plan is separated for, which a
+        re-plan late in a conflict could only do worse than)."""
+        found = self.planned(acid)
+        if found is None:
             return 0.0
+        plan, _, pts = found
+        idx = bs.traf.id2idx(acid)
         t = now - plan.t0
-        pts = mine["trajectory"]
         k = max(i for i, p in enumerate(pts) if p["t_s"] <= t) if t >= pts[0]["t_s"] else 0
         p0 = pts[k]
         if k + 1 < len(pts):
@@ -314,6 +384,18 @@ class LumberjackClient(core.Entity):
         dx = (bs.traf.lon[idx] - lon) * 60.0 * math.cos(math.radians(lat))
         return max(0.0, math.hypot(dx, dy) - float(p0.get("buffer_nm", 0.0)))
 
+    def off_plan_ft(self, acid, now):
+        """How far (ft) an aircraft is outside the levels its plan's current advisory allows it
+        now (`planned_band_ft`)."""
+        found = self.planned(acid)
+        if found is None:
+            return 0.0
+        plan, adv, pts = found
+        delay_s = float((adv.get("assumptions") or {}).get("execution_delay_s", self.execution_delay_s) or 0.0)
+        lo, hi = planned_band_ft(pts, now - plan.t0, max(delay_s, self.late_s))
+        alt_ft = float(bs.traf.alt[bs.traf.id2idx(acid)] / FT_M)
+        return max(0.0, lo - alt_ft, alt_ft - hi)
+
     def uncovered_cluster(self, now):
         pairs = sorted({tuple(sorted(pair)) for pair in bs.traf.cd.confpairs})
         trigger = []
@@ -321,8 +403,12 @@ class LumberjackClient(core.Entity):
             pa, pb = self.plan_of(a), self.plan_of(b)
             if pa is None or pa is not pb:
                 trigger.append((a, b))
-            elif max(self.off_plan(a, now), self.off_plan(b, now)) > self.replan_nm:
-                trigger.append((a, b))
+            else:
+                off = {acid: (self.off_plan(acid, now), self.off_plan_ft(acid, now)) for acid in (a, b)}
+                if any(nm > self.replan_nm or ft > self.replan_ft for nm, ft in off.values()):
+                    trigger.append((a, b))
+                    self.stats["replans"].append({"t_sim": round(now, 1), "pair": [a, b],
+                                                  "off": {k: [round(nm, 2), round(ft)] for k, (nm, ft) in off.items()}})
         if not trigger:
             return [], []
         # The pairs connected to the first one; any other conflict is taken at the next check.
@@ -435,6 +521,18 @@ class LumberjackClient(core.Entity):
             return None
         return {"from_deg": round(math.degrees(math.atan2(-ve, -vn)) % 360.0, 1), "speed_kt": round(speed, 1)}
 
+    def vertical_fields(self, idx):
+        """`request_extra`, with its `levels` band (if it asks for level changes) no higher
+        than the highest whole thousand of feet every aircraft of the cluster can fly in
+        BlueSky (`perf.hmax`, below the service's ceilings for the A320, B77W and E190)."""
+        extra = json.loads(json.dumps(self.request_extra))
+        hmax_m = getattr(bs.traf.perf, "hmax", None)
+        if extra.get("vertical_orders") and hmax_m is not None:
+            top_ft = math.floor(min(float(hmax_m[i]) for i in idx) / FT_M / 1000.0) * 1000.0
+            levels = extra.setdefault("levels", {})
+            levels["max_ft"] = min(float(levels.get("max_ft", top_ft)), top_ft)
+        return extra
+
     def request(self, cluster, pairs, now):
         idx = [bs.traf.id2idx(a) for a in cluster]
         states, names, nominal = [], {}, {}
@@ -444,6 +542,7 @@ class LumberjackClient(core.Entity):
             names[acid], nominal[acid] = n, nom
         body = {"separation_nm": 5.0, "vertical_separation_ft": 1000.0, "deadline_s": self.deadline_s,
                 "aircraft": states}
+        body.update(self.vertical_fields(idx))
         wind = self.wind(idx)
         if wind:
             body["wind"] = wind
@@ -481,7 +580,10 @@ class LumberjackClient(core.Entity):
             self.cooldown[frozenset(cluster)] = now + 30.0
             return
         final = advisories[-1][1]
+        vertical = sum(1 for a in final["aircraft"] for o in a["orders"] if o["kind"] in VERTICAL_KINDS)
+        self.stats["vertical_advised"] += vertical
         record.update({"extra_fuel_kg": final.get("extra_fuel_kg"), "separated": final.get("separated"),
+                       "vertical_orders": vertical,
                        "min_separation_nm": final.get("min_separation_nm"),
                        "min_separation_flown_nm": final.get("min_separation_flown_nm"),
                        "solver": final.get("solver"), "assumptions": final.get("assumptions")})
@@ -564,6 +666,12 @@ class LumberjackClient(core.Entity):
         names = list(plan.names[acid].values())
         i = bs.traf.id2idx(acid)
         cmds = [f"DIRECT {acid} {names[0]}", f"SPD {acid} {self.speed_arg(i, {'speed_kt': plan.nominal_spd[acid]})}"]
+        # Back to the level it had (or was cleared to) at the request, if a level order moved it.
+        state = next(a for a in plan.request["aircraft"] if a["callsign"] == acid)
+        level_ft = state.get("cleared_level_ft", state["altitude_ft"])
+        if abs(float(bs.traf.selalt[i] / FT_M) - level_ft) > 1.0:
+            rate = state.get("vertical_rate_fpm")
+            cmds.append(f"ALT {acid} {level_ft:.0f}" + (f" {rate:.0f}" if rate else ""))
         self.send(acid, cmds, {"text": "restore route and speed", "t_s": None}, plan, late=True)
 
     def issue(self, plan, acid, order, late):
@@ -574,7 +682,7 @@ class LumberjackClient(core.Entity):
         for cmd in cmds:
             stack.stack(cmd)
         self.stats["orders"].append({"t_sim": bs.sim.simt, "acid": acid, "commands": cmds, "text": order["text"],
-                                     "t_s": order["t_s"], "plan": plan.id, "late": late})
+                                     "kind": order.get("kind"), "t_s": order["t_s"], "plan": plan.id, "late": late})
         t_txt = "" if order["t_s"] is None else f" (T+{order['t_s']:.0f}s)"
         self.say(f"t={bs.sim.simt:.1f}s {order['text']}{t_txt}{' LATE' if late else ''} -> {'; '.join(cmds)}")
 
@@ -601,7 +709,12 @@ class LumberjackClient(core.Entity):
             elif order.get("heading_deg") is not None:  # an exit ahead that BlueSky's route lacks
                 cmds.append(f"HDG {acid} {order['heading_deg'] % 360.0:.1f}")
         level_ft = order.get("level_ft", order.get("altitude_ft"))
-        if level_ft is not None:
+        if kind in VERTICAL_KINDS and level_ft is not None and order.get("vertical_rate_fpm"):
+            # BlueSky's ALT takes the altitude in ft and the vertical speed in ft/min, signed
+            # (its autopilot drops a rate of the wrong sign for its own default).
+            rate = abs(float(order["vertical_rate_fpm"])) * (1.0 if kind == "climb" else -1.0)
+            cmds.append(f"ALT {acid} {float(level_ft):.0f} {rate:.0f}")
+        elif level_ft is not None:
             cmds.append(f"ALT {acid} {float(level_ft):.0f}")
         return cmds
 

@@ -13,6 +13,7 @@ E190 below FL370 (their ceilings, clients/bluesky/README.md), which would change
 Only the standard library is used; the sector hour is seeded (random.Random(SEED)).
 """
 
+import json
 import math
 import pathlib
 import random
@@ -43,6 +44,11 @@ class Scenario:
         self.lines = [f"# {title}", "# written by clients/bluesky/scenarios/make.py; do not edit by hand"]
         self.wpts = {}
         self.defs = []
+
+    def request(self, **fields):
+        """Fields every lumberjack request of this scenario carries (closed_loop.py reads this
+        comment line; BlueSky skips it): the vertical scenarios' `vertical_orders` and `levels`."""
+        self.lines.append(f"# lumberjack request: {json.dumps(fields, sort_keys=True)}")
 
     def cmd(self, t_s, text):
         self.lines.append(f"{hms(t_s)}>{text}")
@@ -119,6 +125,40 @@ def climb_crossing():
     return s
 
 
+# The vertical scenarios' levels (issue 13): any 1,000 ft level from FL300 to FL360, as the
+# bench's vertical variants (`scenario::vertical`: the tracks ignore the semicircular rule), and
+# no higher than FL360, where BlueSky's A320, B77W and E190 stop (their `hmax`, README.md).
+VERTICAL_LEVELS = {"min_ft": 30000, "max_ft": 36000, "semicircular": False}
+
+
+def vertical_head_on():
+    s = Scenario("Head-on at FL350 with level changes allowed: A320 eastbound, A333 westbound on the same airway, "
+                 "0.5 NM offset")
+    s.request(vertical_orders=True, levels=VERTICAL_LEVELS)
+    s.aircraft(0, "AFR123", "A320", (-50, 0), [("VHOE1", 50, 0)], 350, 0.78)
+    s.aircraft(0, "KLM789", "A333", (50, 0.5), [("VHOW1", -50, 0.5)], 350, 0.80)
+    return s
+
+
+def vertical_crossing():
+    """Two crossing flows over three adjacent levels, as the bench's vertical Crossing Flows
+    (aircraft k on FL340 + 1,000 ft x (k mod 3), one of them climbing to the next level): pairs
+    of an eastbound and a northbound aircraft meet at the crossing point on FL340, FL350 and
+    FL360 a minute apart, and a B738 climbing FL310 to FL350 at 800 ft/min (through FL340 as
+    the first pair is detected) crosses it on the diagonal just before the FL350 pair."""
+    s = Scenario("Crossing flows over FL340, FL350, FL360 with a climber: three eastbound, three northbound "
+                 "and a B738 climbing FL310 to FL350 across both")
+    s.request(vertical_orders=True, levels=VERTICAL_LEVELS)
+    flows = [("AFR11", "A320", "BAW21", "B738", 340), ("DLH12", "A333", "KLM22", "E190", 350),
+             ("UAE13", "B77W", "EZY23", "A320", 360)]
+    for k, (east, east_type, north, north_type, fl) in enumerate(flows):
+        behind = 7.5 * k  # a minute apart at about 450 kt
+        s.aircraft(0, east, east_type, (-50 - behind, 0), [(f"VCE{k + 1}", 45, 0)], fl, 0.78)
+        s.aircraft(0, north, north_type, (1, -50 - behind), [(f"VCN{k + 1}", 1, 45)], fl, 0.78)
+    s.aircraft(0, "RYR31", "B738", (40, -40), [("VCSW1", -35, 35)], 310, 0.78, climb_to_fl=350, vs_fpm=800)
+    return s
+
+
 # The sector hour's aircraft appear this far from the centre, 40 NM (about five minutes, BlueSky's
 # look-ahead) before they enter the 70 NM sector, as traffic handed over by the next sector is
 # known before it enters: created on the sector's edge, an aircraft could appear next to one
@@ -155,6 +195,8 @@ SCENARIOS = {
     "roundabout-8": roundabout,
     "climb-crossing": climb_crossing,
     "sector-hour": sector_hour,
+    "vertical-head-on": vertical_head_on,
+    "vertical-crossing": vertical_crossing,
 }
 
 if __name__ == "__main__":
