@@ -47,7 +47,7 @@ API="${LUMBERJACK_CLOSED_LOOP_API:-auto}"
 STRICT="${LUMBERJACK_CLOSED_LOOP_STRICT:-auto}"
 TURNS="${LUMBERJACK_CLOSED_LOOP_TURNS:-true}"
 CI_SCENARIOS=(crossing head-on four-way roundabout-8 climb-crossing)
-VERTICAL_SCENARIOS=(vertical-head-on vertical-crossing)
+VERTICAL_SCENARIOS=(vertical-head-on vertical-crossing vertical-crossing-pair)
 
 log() { printf 'closed-loop: %s\n' "$*"; }
 

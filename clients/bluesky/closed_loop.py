@@ -346,7 +346,7 @@ def fails(r):
 
 
 SCENARIOS = ["crossing", "head-on", "four-way", "roundabout-8", "climb-crossing", "sector-hour",
-             "vertical-head-on", "vertical-crossing"]
+             "vertical-head-on", "vertical-crossing", "vertical-crossing-pair"]
 MAIN_COLUMNS = ["scenario (aircraft)", "method", "losses of separation", "min separation (NM)",
                 "extra fuel, OpenAP (kg)", "extra fuel, BlueSky's model (kg)", "orders per aircraft (mean / max)",
                 "orders in the past", "requests / advisories"]

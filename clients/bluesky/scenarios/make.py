@@ -140,6 +140,19 @@ def vertical_head_on():
     return s
 
 
+def vertical_crossing_pair():
+    """The crossing above with level changes allowed: lumberjack moves one aircraft a level
+    away and back, planned to level off about 5.4 NM from the other at 636 kt of closing speed,
+    the case where a level change executed late loses separation if the separation check
+    does not model it."""
+    s = Scenario("90-degree crossing at FL350 with level changes allowed: A320 eastbound, B738 northbound, "
+                 "1 NM apart at the crossing")
+    s.request(vertical_orders=True, levels=VERTICAL_LEVELS)
+    s.aircraft(0, "AFR123", "A320", (-50, 0), [("VCRE1", 45, 0)], 350, 0.78)
+    s.aircraft(0, "BAW456", "B738", (-1, -50), [("VCRN1", -1, 45)], 350, 0.78)
+    return s
+
+
 def vertical_crossing():
     """Two crossing flows over three adjacent levels, as the bench's vertical Crossing Flows
     (aircraft k on FL340 + 1,000 ft x (k mod 3), one of them climbing to the next level): pairs
@@ -197,6 +210,7 @@ SCENARIOS = {
     "sector-hour": sector_hour,
     "vertical-head-on": vertical_head_on,
     "vertical-crossing": vertical_crossing,
+    "vertical-crossing-pair": vertical_crossing_pair,
 }
 
 if __name__ == "__main__":
