@@ -337,12 +337,13 @@ def row_label(r):
 def fails(r):
     """Why a lumberjack run fails the test, or None."""
     lj = r.get("lumberjack", {})
-    if (len(r["losses"]) > 0 or lj.get("orders_in_past", 0) > 0 or lj.get("failed_requests", 0) > 0
-            or lj.get("wire_errors", 0) > 0 or r["not_exited"]):
-        return "losses of separation, orders in the past, failed requests or aircraft short of their exit"
+    why = [f"{n} {what}" for n, what in [
+        (len(r["losses"]), "losses of separation"), (lj.get("orders_in_past", 0), "orders in the past"),
+        (lj.get("failed_requests", 0), "failed requests"), (lj.get("wire_errors", 0), "wire errors"),
+        (len(r["not_exited"]), "aircraft short of their exit")] if n]
     if r.get("vertical") and r.get("vertical_orders", {}).get("flown", 0) == 0:
-        return f"no level change flown in a vertical scenario ({r['vertical_orders']['advised']} advised)"
-    return None
+        why.append(f"no level change flown in a vertical scenario ({r['vertical_orders']['advised']} advised)")
+    return ", ".join(why) or None
 
 
 SCENARIOS = ["crossing", "head-on", "four-way", "roundabout-8", "climb-crossing", "sector-hour",
