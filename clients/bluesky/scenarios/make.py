@@ -141,10 +141,10 @@ def vertical_head_on():
 
 
 def vertical_crossing_pair():
-    """The crossing above with level changes allowed: lumberjack moves one aircraft a level
-    away and back, planned to level off about 5.4 NM from the other at 636 kt of closing speed,
-    the case where a level change executed late loses separation if the separation check
-    does not model it."""
+    """The crossing above with level changes allowed. lumberjack moves one aircraft a level
+    away and back (in the build of docs/closed-loop.md: planned to level off 5.39 NM from the
+    other, closing at 636 kt), the case where a level change executed late loses separation
+    if the separation check does not model the delay."""
     s = Scenario("90-degree crossing at FL350 with level changes allowed: A320 eastbound, B738 northbound, "
                  "1 NM apart at the crossing")
     s.request(vertical_orders=True, levels=VERTICAL_LEVELS)
