@@ -16,9 +16,11 @@
 //!   into clusters and solved as the service does: conflicts, clusters, time until every
 //!   cluster is resolved, extra fuel, orders per aircraft.
 //!
-//! - `vertical`: the vertical variants of Crossing Flows and the Roundabout (issue 13: three
-//!   levels, climbers), the anytime method with and without level changes side by side: first
-//!   advisory latency, time to the best, extra fuel, orders.
+//! - `vertical`: the vertical variants of Crossing Flows and the Roundabout (issue 13: the
+//!   aircraft over 3 and 5 levels, one in three climbing): every method (`--methods`) on the
+//!   instances with level changes and the exact search without them, on one discretisation
+//!   (time to the proven optimum, extra fuel, orders); then the anytime ladder with and
+//!   without level changes (first advisory latency, time to the best, extra fuel, orders).
 //!
 //! Every method runs on the same seeded noisy instances in one process; times include
 //! generation. A method that times out twice in a row on a row is not run again on that row
@@ -27,6 +29,7 @@
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
+use lumberjack_core::advisory::Advisory;
 use lumberjack_core::anytime::{
     self, AnytimeConfig, Improvement, LnsPolicy, Phase, Progress, Sink,
 };
@@ -82,6 +85,13 @@ pub struct BenchArgs {
     /// `sector`: the seeds of the sectors, comma-separated.
     #[arg(long, default_value = "1,2,3")]
     pub sector_seeds: String,
+    /// `vertical`: the instances' sizes, comma-separated `AIRCRAFTxLEVELS` (the aircraft
+    /// spread over that many adjacent levels), each for Crossing Flows and the Roundabout.
+    #[arg(long, default_value = "6x3,6x5")]
+    pub vertical_sizes: String,
+    /// `vertical`: a discretisation every method solves, `p,m,g`; repeat the flag for more.
+    #[arg(long, default_values = ["2,2,2", "4,2,2"])]
+    pub vertical_disc: Vec<String>,
     /// Which instances: `realistic` (the service's envelope and due times, the Crossing Flows'
     /// streams 3 NM apart) or `paper` (the paper's geometry and trajectory counts).
     #[arg(long, default_value = "realistic")]
@@ -182,7 +192,7 @@ fn separation_on(label: &str, spec: &ConflictSpec, args: &BenchArgs) -> anyhow::
         instance.trajectory_counts(),
         args.seed
     );
-    println!("| measure | value |\n|---|---|");
+    table_head(&["measure", "value"]);
     println!(
         "| compatibility check, mean over random pairs | {:.1} ns/call |",
         random.ns
@@ -326,8 +336,17 @@ fn table1(args: &BenchArgs, _: &[Solver]) -> anyhow::Result<()> {
         "## Table 1: trajectories per aircraft, 3-aircraft Roundabout (profile {})\n",
         args.profile.name()
     );
-    println!("| p | m | g | n (paper) | n (ours) | legal trajectories (paper) | legal (ours, mean) | ours / paper | enumerated (ours, mean) |");
-    println!("|---|---|---|---|---|---|---|---|---|");
+    table_head(&[
+        "p",
+        "m",
+        "g",
+        "n (paper)",
+        "n (ours)",
+        "legal trajectories (paper)",
+        "legal (ours, mean)",
+        "ours / paper",
+        "enumerated (ours, mean)",
+    ]);
     let runs = args.runs.min(20);
     for (p, m, g, n_paper, t_paper) in TABLE1 {
         let d = Discretisation::new(p, m, g);
@@ -370,6 +389,8 @@ struct Cell {
     costs: Vec<Option<i64>>,
     /// Generation plus solve of each run, `None` when it did not finish.
     times: Vec<Option<f64>>,
+    /// The orders of each run's solution, `None` when it did not finish.
+    orders: Vec<Option<OrderCount>>,
     consecutive_timeouts: usize,
 }
 
@@ -398,6 +419,7 @@ impl Cell {
     fn not_run(&mut self) {
         self.costs.push(None);
         self.times.push(None);
+        self.orders.push(None);
     }
 
     /// Records one run; an error when the method cannot be run at all.
@@ -426,6 +448,7 @@ impl Cell {
         self.costs.push(run.cost_g);
         self.times
             .push(Some((run.generation + run.solve).as_secs_f64()));
+        self.orders.push(run.orders);
         Ok(())
     }
 }
@@ -434,9 +457,29 @@ impl Cell {
 struct Run {
     status: FixedStatus,
     cost_g: Option<i64>,
+    /// The solution's orders, when there is one.
+    orders: Option<OrderCount>,
     generation: Duration,
     solve: Duration,
     direct_fuel_kg: f64,
+}
+
+/// An advisory's manoeuvre orders (a direct to a route point is not one), and how many of
+/// them are level changes.
+#[derive(Debug, Clone, Copy, Default)]
+struct OrderCount {
+    manoeuvres: usize,
+    vertical: usize,
+}
+
+impl OrderCount {
+    fn of(advisory: &Advisory) -> Self {
+        let orders = advisory.aircraft.iter().flat_map(|a| &a.orders);
+        orders.fold(Self::default(), |n, o| Self {
+            manoeuvres: n.manoeuvres + usize::from(o.order.is_manoeuvre()),
+            vertical: n.vertical + usize::from(o.order.is_vertical()),
+        })
+    }
 }
 
 /// Generates once and runs every method on the same sets, each within `timeout` including
@@ -458,6 +501,7 @@ fn run_methods(
             let stopped = || Run {
                 status: FixedStatus::Stopped(reason),
                 cost_g: None,
+                orders: None,
                 generation,
                 solve: Duration::ZERO,
                 direct_fuel_kg: 0.0,
@@ -478,11 +522,15 @@ fn run_methods(
             let budget = Budget::unlimited().with_timeout(timeout.saturating_sub(generation));
             let t1 = Instant::now();
             let out = instance.solve(m, &budget, threads, &Toulbar2);
+            let solve = t1.elapsed();
             Some(Run {
                 status: out.status,
-                cost_g: out.solution.map(|s| s.cost_g),
+                cost_g: out.solution.as_ref().map(|s| s.cost_g),
+                orders: out
+                    .solution
+                    .map(|s| OrderCount::of(&instance.advisory(&s.choice))),
                 generation,
-                solve: t1.elapsed(),
+                solve,
                 direct_fuel_kg,
             })
         })
@@ -498,29 +546,8 @@ fn row(
     disc: Discretisation,
     make: &dyn Fn(u64) -> ConflictSpec,
 ) -> anyhow::Result<()> {
-    let timeout = Duration::from_secs_f64(args.timeout_s);
-    let mut cells: Vec<Cell> = methods.iter().map(|_| Cell::default()).collect();
-    let mut trajectories = 0.0;
-    for k in 0..args.runs {
-        let c = conflict(&make(args.seed + k as u64))?;
-        // A method that timed out twice in a row on this row is not run again.
-        let skip: Vec<bool> = cells.iter().map(|c| c.consecutive_timeouts >= 2).collect();
-        let (runs, mean) = run_methods(&c, disc, methods, &skip, timeout, threads(args));
-        trajectories += mean;
-        for ((cell, &m), run) in cells.iter_mut().zip(methods).zip(runs) {
-            match run {
-                Some(run) => cell.record(m, &run)?,
-                None => {
-                    cell.skipped += 1;
-                    cell.not_run();
-                }
-            }
-        }
-    }
-    let mut line = format!(
-        "| {label} | {disc} | {:.0} |",
-        trajectories / args.runs as f64
-    );
+    let (cells, trajectories) = run_row(args, methods, disc, make)?;
+    let mut line = format!("| {label} | {disc} | {trajectories:.0} |");
     for cell in &cells {
         line.push_str(&format!(" {} |", cell.show()));
     }
@@ -540,6 +567,36 @@ fn row(
     }
     println!("{line}");
     Ok(())
+}
+
+/// Every method on the `--runs` instances of one row (seeds `--seed` on): one cell per
+/// method, and the mean trajectories per aircraft.
+fn run_row(
+    args: &BenchArgs,
+    methods: &[Solver],
+    disc: Discretisation,
+    make: &dyn Fn(u64) -> ConflictSpec,
+) -> anyhow::Result<(Vec<Cell>, f64)> {
+    let timeout = Duration::from_secs_f64(args.timeout_s);
+    let mut cells: Vec<Cell> = methods.iter().map(|_| Cell::default()).collect();
+    let mut trajectories = 0.0;
+    for k in 0..args.runs {
+        let c = conflict(&make(args.seed + k as u64))?;
+        // A method that timed out twice in a row on this row is not run again.
+        let skip: Vec<bool> = cells.iter().map(|c| c.consecutive_timeouts >= 2).collect();
+        let (runs, mean) = run_methods(&c, disc, methods, &skip, timeout, threads(args));
+        trajectories += mean;
+        for ((cell, &m), run) in cells.iter_mut().zip(methods).zip(runs) {
+            match run {
+                Some(run) => cell.record(m, &run)?,
+                None => {
+                    cell.skipped += 1;
+                    cell.not_run();
+                }
+            }
+        }
+    }
+    Ok((cells, trajectories / args.runs as f64))
 }
 
 /// Runs where two exact methods (all but the greedy) both finished with different optima.
@@ -577,24 +634,45 @@ fn ratio(cells: &[Cell], base: Option<usize>, mi: usize, runs: usize) -> String 
 }
 
 fn header(first: &str, methods: &[Solver], args: &BenchArgs) {
-    let mut h = format!("| {first} | discretisation | trajectories/aircraft |");
-    let mut sep = String::from("|---|---|---|");
-    for m in methods {
-        let label = if *m == Solver::Exact {
-            format!("exact ({} threads)", threads(args))
-        } else {
-            m.name().to_string()
-        };
-        h.push_str(&format!(" {label} gen + solve |"));
-        sep.push_str("---|");
+    let mut columns = vec![
+        first.to_string(),
+        "discretisation".into(),
+        "trajectories/aircraft".into(),
+    ];
+    columns.extend(
+        methods
+            .iter()
+            .map(|&m| format!("{} gen + solve", method_label(m, args))),
+    );
+    columns.push("mean optimum, extra fuel (kg)".into());
+    columns.extend(
+        methods
+            .iter()
+            .filter(|&&m| m != Solver::Exact)
+            .map(|m| format!("{} / exact", m.name())),
+    );
+    table_head(&columns);
+}
+
+/// A method's name in a table head; the exact search's with its threads.
+fn method_label(m: Solver, args: &BenchArgs) -> String {
+    if m == Solver::Exact {
+        format!("exact ({} threads)", threads(args))
+    } else {
+        m.name().to_string()
     }
-    h.push_str(" mean optimum, extra fuel (kg) |");
-    sep.push_str("---|");
-    for m in methods.iter().filter(|&&m| m != Solver::Exact) {
-        h.push_str(&format!(" {} / exact |", m.name()));
-        sep.push_str("---|");
-    }
-    println!("{h}\n{sep}");
+}
+
+/// Prints a Markdown table's head: the column names, then the line under them.
+fn table_head<S: AsRef<str>>(columns: &[S]) {
+    table_row(columns);
+    println!("|{}", "---|".repeat(columns.len()));
+}
+
+/// Prints one Markdown table line.
+fn table_row<S: AsRef<str>>(cells: &[S]) {
+    let cells: Vec<&str> = cells.iter().map(AsRef::as_ref).collect();
+    println!("| {} |", cells.join(" | "));
 }
 
 fn footer(args: &BenchArgs) {
@@ -641,8 +719,16 @@ const TABLE2_AIRCRAFT: [usize; 4] = [2, 4, 6, 8];
 
 /// Table 2's trajectory counts beside the paper's (generation only, so every row).
 fn table2_counts(args: &BenchArgs) -> anyhow::Result<()> {
-    println!("| aircraft | p | m | g | legal trajectories (paper) | legal (ours, mean) | ours / paper | optimum, paper (kg) |");
-    println!("|---|---|---|---|---|---|---|---|");
+    table_head(&[
+        "aircraft",
+        "p",
+        "m",
+        "g",
+        "legal trajectories (paper)",
+        "legal (ours, mean)",
+        "ours / paper",
+        "optimum, paper (kg)",
+    ]);
     let runs = args.runs.min(20);
     for (k, n) in TABLE2_AIRCRAFT.into_iter().enumerate() {
         if n > args.max_aircraft {
@@ -778,12 +864,18 @@ fn anytime_20(args: &BenchArgs, _: &[Solver]) -> anyhow::Result<()> {
     let budget = Budget::unlimited().with_timeout(Duration::from_secs(6));
     let result = anytime::solve_anytime(&c, &AnytimeConfig::default(), &budget, &trace);
     let points = trace.points.into_inner().unwrap_or_default();
-    println!("| t (s) | extra fuel (kg) | from |\n|---|---|---|");
+    table_head(&["t (s)", "extra fuel (kg)", "from"]);
     for (t, cost, from) in &points {
         println!("| {:.3} | {} | {from} |", t.as_secs_f64(), extra(*cost));
     }
     println!("\nanytime stop: {:?}\n", result.stop);
-    println!("| method | discretisation | trajectories/aircraft | time (s) | extra fuel (kg) |\n|---|---|---|---|---|");
+    table_head(&[
+        "method",
+        "discretisation",
+        "trajectories/aircraft",
+        "time (s)",
+        "extra fuel (kg)",
+    ]);
     println!(
         "| anytime (6 s) | ladder | - | 6.0 | {} |",
         result.best.as_ref().map_or("-".into(), |b| extra(b.cost_g))
@@ -875,13 +967,25 @@ impl Sink for Timeline {
 /// One anytime run of `deadline_s` with `policy`.
 fn timeline(c: &Conflict, policy: LnsPolicy, deadline_s: f64, workers: usize) -> Timeline {
     let t = Timeline::new();
+    anytime_run(c, policy, deadline_s, workers, &t);
+    t
+}
+
+/// One anytime run on `c`: `workers` threads, stopped after `deadline_s`, improvements to
+/// `sink`.
+fn anytime_run(
+    c: &Conflict,
+    policy: LnsPolicy,
+    deadline_s: f64,
+    workers: usize,
+    sink: &dyn Sink,
+) -> anytime::AnytimeResult {
     let cfg = AnytimeConfig {
         workers,
         ..AnytimeConfig::default()
     };
     let budget = Budget::unlimited().with_timeout(Duration::from_secs_f64(deadline_s));
-    anytime::solve_anytime_with(c, &cfg, policy, &budget, &t);
-    t
+    anytime::solve_anytime_with(c, &cfg, policy, &budget, sink)
 }
 
 /// The checkpoints of the `anytime` table, seconds.
@@ -894,11 +998,7 @@ const TOULBAR2_MAX_PAIRS: u64 = 30_000_000;
 
 fn anytime_compare(args: &BenchArgs, _: &[Solver]) -> anyhow::Result<()> {
     anyhow::ensure!(args.long_s > 0.0, "--long-s must be positive");
-    let sizes: Vec<usize> = args
-        .aircraft
-        .split(',')
-        .map(|n| n.trim().parse::<usize>().context("--aircraft"))
-        .collect::<anyhow::Result<_>>()?;
+    let sizes = list::<usize>(&args.aircraft, "--aircraft")?;
     let short_s = args.timeout_s;
     let checkpoints: Vec<f64> = CHECKPOINTS_S
         .into_iter()
@@ -936,9 +1036,10 @@ fn anytime_compare_one(
         "### {n}-aircraft Roundabout (seed {}), extra fuel (kg)\n",
         args.seed
     );
-    let heads: Vec<String> = checkpoints.iter().map(|t| format!("{t:.0} s")).collect();
-    println!("| method | {} | best from |", heads.join(" | "));
-    println!("|---|{}---|", "---|".repeat(checkpoints.len()));
+    let mut heads = vec!["method".to_string()];
+    heads.extend(checkpoints.iter().map(|t| format!("{t:.0} s")));
+    heads.push("best from".into());
+    table_head(&heads);
     for (label, t) in [
         ("(a) anytime, LNS off", &off),
         ("(b) anytime with LNS", &on),
@@ -954,7 +1055,8 @@ fn anytime_compare_one(
         println!("| {label} | {} | {from} |", cells.join(" | "));
     }
     let long_best = long.best();
-    println!("\n| reference | extra fuel (kg) | found at (s) | from |\n|---|---|---|---|");
+    println!();
+    table_head(&["reference", "extra fuel (kg)", "found at (s)", "from"]);
     if let Some((t_s, cost, from)) = &long_best {
         println!(
             "| (c) anytime with LNS, {:.0} s | {:.1} | {t_s:.1} | {from} |",
@@ -1160,24 +1262,27 @@ fn sector_bench(args: &BenchArgs, _: &[Solver]) -> anyhow::Result<()> {
         args.sector_deadline_s > 0.0,
         "--sector-deadline-s must be positive"
     );
-    let seeds: Vec<u64> = args
-        .sector_seeds
-        .split(',')
-        .map(|s| s.trim().parse::<u64>())
-        .collect::<Result<_, _>>()
-        .context("--sector-seeds")?;
+    let seeds = list::<u64>(&args.sector_seeds, "--sector-seeds")?;
     let n = args.sector_aircraft;
     println!(
         "## A whole sector: {n} aircraft, {:.0} s deadline, {} threads\n",
         args.sector_deadline_s,
         threads(args)
     );
-    println!(
-        "| seed | conflicts (pairs) | aircraft in conflict | clusters | largest (moving + locked) | \
-         resolved | first advisory (s) | all resolved (s) | extra fuel (kg) | aircraft ordered | \
-         orders per ordered aircraft | orders to unconflicted |"
-    );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    table_head(&[
+        "seed",
+        "conflicts (pairs)",
+        "aircraft in conflict",
+        "clusters",
+        "largest (moving + locked)",
+        "resolved",
+        "first advisory (s)",
+        "all resolved (s)",
+        "extra fuel (kg)",
+        "aircraft ordered",
+        "orders per ordered aircraft",
+        "orders to unconflicted",
+    ]);
     for &seed in &seeds {
         sector_run(n, seed, args)?;
     }
@@ -1185,8 +1290,13 @@ fn sector_bench(args: &BenchArgs, _: &[Solver]) -> anyhow::Result<()> {
         "\nThe same sectors as one instance (the anytime driver on the whole request, every \
          aircraft free to move, as before the split):\n"
     );
-    println!("| seed | first separated advisory (s) | extra fuel (kg) | aircraft ordered | orders to unconflicted |");
-    println!("|---|---|---|---|---|");
+    table_head(&[
+        "seed",
+        "first separated advisory (s)",
+        "extra fuel (kg)",
+        "aircraft ordered",
+        "orders to unconflicted",
+    ]);
     for &seed in &seeds {
         sector_whole_run(n, seed, args)?;
     }
@@ -1291,16 +1401,17 @@ fn sector_whole_run(n: usize, seed: u64, args: &BenchArgs) -> anyhow::Result<()>
             .iter()
             .flat_map(|p| p.conflicts.iter().flatten().copied())
             .collect();
-    let cfg = AnytimeConfig {
-        workers: threads(args),
-        ..AnytimeConfig::default()
-    };
     let trace = SectorTrace {
         t0: Instant::now(),
         points: std::sync::Mutex::new(Vec::new()),
     };
-    let budget = Budget::unlimited().with_timeout(Duration::from_secs_f64(args.sector_deadline_s));
-    let result = anytime::solve_anytime(&c, &cfg, &budget, &trace);
+    let result = anytime_run(
+        &c,
+        LnsPolicy::default(),
+        args.sector_deadline_s,
+        threads(args),
+        &trace,
+    );
     let points = trace.points.into_inner().unwrap_or_default();
     let first = points
         .iter()
@@ -1325,96 +1436,328 @@ fn sector_whole_run(n: usize, seed: u64, args: &BenchArgs) -> anyhow::Result<()>
     Ok(())
 }
 
+// ---- `bench vertical` -----------------------------------------------------------------
+
 /// What one anytime run of the `vertical` experiment streamed: (time s, extra fuel kg,
-/// manoeuvre orders, of which vertical), in order.
+/// orders), in order.
 struct Stream {
     t0: Instant,
-    points: std::sync::Mutex<Vec<(f64, f64, usize, usize)>>,
+    points: std::sync::Mutex<Vec<(f64, f64, OrderCount)>>,
 }
 
 impl Sink for Stream {
     fn improvement(&self, i: &Improvement) {
-        let orders = i.advisory.aircraft.iter().flat_map(|a| &a.orders);
-        let (all, vertical) = orders.fold((0, 0), |(n, v), o| {
-            (
-                n + usize::from(o.order.is_manoeuvre()),
-                v + usize::from(o.order.is_vertical()),
-            )
-        });
+        let orders = OrderCount::of(&i.advisory);
         if let Ok(mut p) = self.points.lock() {
             let t = self.t0.elapsed().as_secs_f64();
-            p.push((t, i.advisory.extra_fuel_kg, all, vertical));
+            p.push((t, i.advisory.extra_fuel_kg, orders));
         }
     }
 
     fn progress(&self, _: &Progress) {}
 }
 
-/// The `vertical` experiment: each instance solved by the anytime method with level changes
-/// and without (the same aircraft and levels), deadline `min(--timeout-s, 5)`.
-fn vertical_bench(args: &BenchArgs, _: &[Solver]) -> anyhow::Result<()> {
+/// The benchmarks the `vertical` experiment spreads over levels: (name, generator).
+const VERTICAL_BENCHMARKS: [(&str, fn(Profile, usize, u64, Noise) -> ConflictSpec); 2] = [
+    ("Crossing Flows", scenario::crossing_flows_in),
+    ("Roundabout", scenario::roundabout_in),
+];
+
+/// One instance of the `vertical` experiment: a benchmark with `aircraft` aircraft over
+/// `levels` adjacent levels ([`scenario::vertical`]).
+struct VerticalRow {
+    benchmark: &'static str,
+    make: fn(Profile, usize, u64, Noise) -> ConflictSpec,
+    aircraft: usize,
+    levels: usize,
+}
+
+impl VerticalRow {
+    fn name(&self) -> String {
+        format!(
+            "{} {}, {} levels",
+            self.benchmark, self.aircraft, self.levels
+        )
+    }
+
+    /// The instance of `seed`, with level changes allowed or not (then the same aircraft at
+    /// the same levels, climbing alike, without vertical orders).
+    fn spec(&self, profile: Profile, seed: u64, level_changes: bool) -> ConflictSpec {
+        let base = (self.make)(profile, self.aircraft, seed, Noise::PAPER);
+        let mut spec = scenario::vertical(base, self.levels);
+        if !level_changes {
+            spec.levels = None;
+        }
+        spec
+    }
+}
+
+/// The `vertical` experiment (issue 13): the vertical variants of Crossing Flows and the
+/// Roundabout, every method on one discretisation, then the anytime ladder.
+fn vertical_bench(args: &BenchArgs, methods: &[Solver]) -> anyhow::Result<()> {
+    let discs = args
+        .vertical_disc
+        .iter()
+        .map(|d| match list::<u8>(d, "--vertical-disc")?[..] {
+            [p, m, g] => {
+                let disc = Discretisation::new(p, m, g);
+                disc.validate().context("--vertical-disc")?;
+                Ok(disc)
+            }
+            _ => anyhow::bail!("--vertical-disc takes p,m,g, not '{d}'"),
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let sizes = list::<String>(&args.vertical_sizes, "--vertical-sizes")?
+        .iter()
+        .map(
+            |s| match s.split_once('x').map(|(n, l)| (n.parse(), l.parse())) {
+                Some((Ok(n), Ok(l))) => Ok((n, l)),
+                _ => anyhow::bail!("--vertical-sizes takes AIRCRAFTxLEVELS, not '{s}'"),
+            },
+        )
+        .collect::<anyhow::Result<Vec<(usize, usize)>>>()?;
+    let rows: Vec<VerticalRow> = VERTICAL_BENCHMARKS
+        .into_iter()
+        .flat_map(|(benchmark, make)| {
+            sizes.iter().map(move |&(aircraft, levels)| VerticalRow {
+                benchmark,
+                make,
+                aircraft,
+                levels,
+            })
+        })
+        .collect();
+    println!(
+        "## Vertical resolution (issue 13, profile {})\n",
+        args.profile.name()
+    );
+    for disc in discs {
+        vertical_fixed(args, methods, disc, &rows)?;
+    }
+    vertical_anytime(args, &rows)
+}
+
+/// Every method on the vertical instances at `disc`, and the exact search on the same
+/// instances without level changes: time to the proven optimum, its extra fuel and orders.
+fn vertical_fixed(
+    args: &BenchArgs,
+    methods: &[Solver],
+    disc: Discretisation,
+    rows: &[VerticalRow],
+) -> anyhow::Result<()> {
+    println!("### Every method on one discretisation ({disc})\n");
+    table_head(&[
+        "instance",
+        "method",
+        "trajectories/aircraft",
+        "proved optimum",
+        "gen + solve, mean",
+        "extra fuel mean (kg)",
+        "manoeuvre orders mean",
+        "of them level changes",
+    ]);
+    let mut verdicts = Vec::new();
+    for r in rows {
+        let (vertical, vertical_n) = run_row(args, methods, disc, &|seed| {
+            r.spec(args.profile, seed, true)
+        })?;
+        let (horizontal, horizontal_n) = run_row(args, &[Solver::Exact], disc, &|seed| {
+            r.spec(args.profile, seed, false)
+        })?;
+        for (&m, cell) in methods.iter().zip(&vertical) {
+            let method = format!("{}, level changes", method_label(m, args));
+            vertical_fixed_line(&r.name(), &method, vertical_n, cell, args.runs);
+        }
+        let method = format!("{}, horizontal only", method_label(Solver::Exact, args));
+        vertical_fixed_line(&r.name(), &method, horizontal_n, &horizontal[0], args.runs);
+        let disagree = disagreements(&vertical, methods, args.runs);
+        if disagree > 0 {
+            verdicts.push(format!(
+                "- {}: **{disagree} runs DISAGREE** between methods",
+                r.name()
+            ));
+        }
+        if let Some(b) = methods.iter().position(|&m| m == Solver::Exact) {
+            verdicts.push(format!(
+                "- {}: {}",
+                r.name(),
+                level_changes_verdict(&vertical[b], &horizontal[0], args.runs)
+            ));
+        }
+    }
+    println!(
+        "\n{} runs per instance, time-out {} s per run (generation included); 'proved optimum': \
+         the runs in which the method proved its optimum within the time-out (a method that \
+         timed out twice in a row on an instance is not run again); means over those runs.\n",
+        args.runs, args.timeout_s
+    );
+    if !verdicts.is_empty() {
+        println!("Level changes against horizontal only, the exact optima paired by run:\n");
+        println!("{}\n", verdicts.join("\n"));
+    }
+    Ok(())
+}
+
+/// One line of the methods' table.
+fn vertical_fixed_line(instance: &str, method: &str, trajectories: f64, cell: &Cell, runs: usize) {
+    let done: Vec<OrderCount> = cell.orders.iter().flatten().copied().collect();
+    let mean = |f: fn(&OrderCount) -> usize| {
+        if done.is_empty() {
+            "-".to_string()
+        } else {
+            format!(
+                "{:.1}",
+                done.iter().map(f).sum::<usize>() as f64 / done.len() as f64
+            )
+        }
+    };
+    let fuel = if cell.ok == 0 {
+        "-".to_string()
+    } else {
+        kg_2(cell.cost_kg / cell.ok as f64)
+    };
+    table_row(&[
+        instance.to_string(),
+        method.to_string(),
+        format!("{trajectories:.0}"),
+        format!("{}/{runs}", cell.ok),
+        cell.show(),
+        fuel,
+        mean(|o| o.manoeuvres),
+        mean(|o| o.vertical),
+    ]);
+}
+
+/// Whether allowing level changes lowered the optimum's fuel and its orders, over the runs
+/// both exact searches proved.
+fn level_changes_verdict(vertical: &Cell, horizontal: &Cell, runs: usize) -> String {
+    let paired: Vec<(i64, i64, OrderCount, OrderCount)> = (0..runs)
+        .filter_map(|k| {
+            Some((
+                vertical.costs[k]?,
+                horizontal.costs[k]?,
+                vertical.orders[k]?,
+                horizontal.orders[k]?,
+            ))
+        })
+        .collect();
+    if paired.is_empty() {
+        return "no run in which both exact searches proved their optimum".into();
+    }
+    let count = |f: &dyn Fn(&(i64, i64, OrderCount, OrderCount)) -> bool| {
+        paired.iter().filter(|p| f(p)).count()
+    };
+    let saved_kg =
+        paired.iter().map(|p| (p.1 - p.0) as f64).sum::<f64>() / 1000.0 / paired.len() as f64;
+    format!(
+        "of {} runs, extra fuel lower in {} (mean saving {saved_kg:.2} kg), equal in {}, higher \
+         in {}; orders fewer in {}, as many in {}, more in {}",
+        paired.len(),
+        count(&|p| p.0 < p.1),
+        count(&|p| p.0 == p.1),
+        count(&|p| p.0 > p.1),
+        count(&|p| p.2.manoeuvres < p.3.manoeuvres),
+        count(&|p| p.2.manoeuvres == p.3.manoeuvres),
+        count(&|p| p.2.manoeuvres > p.3.manoeuvres),
+    )
+}
+
+/// The anytime ladder on the same instances with and without level changes, deadline
+/// `min(--timeout-s, 5)`: first advisory, time to the best, its extra fuel and orders.
+fn vertical_anytime(args: &BenchArgs, rows: &[VerticalRow]) -> anyhow::Result<()> {
     let deadline_s = args.timeout_s.min(5.0);
     let runs = args.runs.min(20);
-    println!("## Vertical resolution (issue 13)\n");
     println!(
-        "{runs} runs per row, deadline {deadline_s} s, {} workers; aircraft over 3 levels, one in three climbing.\n",
+        "### The anytime ladder, {runs} runs per row, deadline {deadline_s} s, {} workers\n",
         threads(args)
     );
-    println!("| instance | orders | first advisory p50 (ms) | time to best p50 (s) | extra fuel mean (kg) | orders mean | vertical orders mean |");
-    println!("|---|---|---|---|---|---|---|");
-    type Make = fn(Profile, usize, u64, Noise) -> ConflictSpec;
-    let rows: [(&str, Make, usize); 2] = [
-        ("Crossing Flows", scenario::crossing_flows_in, 6),
-        ("Roundabout", scenario::roundabout_in, 6),
-    ];
-    for (label, make, n) in rows {
-        for vertical in [true, false] {
-            let (mut first, mut best_t) = (Vec::new(), Vec::new());
-            let (mut fuel, mut orders, mut vorders) = (0.0, 0.0, 0.0);
+    table_head(&[
+        "instance",
+        "orders",
+        "first advisory p50 (ms)",
+        "time to best p50 (s)",
+        "extra fuel mean (kg)",
+        "manoeuvre orders mean",
+        "of them level changes",
+    ]);
+    let mut all_first_ms = Vec::new();
+    for r in rows {
+        for level_changes in [true, false] {
+            let (mut first_ms, mut best_s) = (Vec::new(), Vec::new());
+            let (mut fuel_kg, mut orders) = (Vec::new(), Vec::new());
             for k in 0..runs {
-                let mut spec = scenario::vertical(
-                    make(args.profile, n, args.seed + k as u64, Noise::PAPER),
-                    3,
-                );
-                if !vertical {
-                    spec.levels = None;
-                }
-                let c = conflict(&spec)?;
+                let c = conflict(&r.spec(args.profile, args.seed + k as u64, level_changes))?;
                 let stream = Stream {
                     t0: Instant::now(),
                     points: std::sync::Mutex::new(Vec::new()),
                 };
-                let cfg = AnytimeConfig {
-                    workers: threads(args),
-                    ..AnytimeConfig::default()
-                };
-                let budget = Budget::unlimited().with_timeout(Duration::from_secs_f64(deadline_s));
-                anytime::solve_anytime_with(&c, &cfg, LnsPolicy::default(), &budget, &stream);
-                let points = stream
-                    .points
-                    .lock()
-                    .map_err(|_| anyhow::anyhow!("poisoned"))?;
+                anytime_run(&c, LnsPolicy::default(), deadline_s, threads(args), &stream);
+                let points = stream.points.into_inner().unwrap_or_default();
                 let (Some(f), Some(b)) = (points.first(), points.last()) else {
                     continue;
                 };
-                first.push(f.0 * 1000.0);
-                best_t.push(b.0);
-                fuel += b.1 / runs as f64;
-                orders += b.2 as f64 / runs as f64;
-                vorders += b.3 as f64 / runs as f64;
+                first_ms.push(f.0 * 1000.0);
+                best_s.push(b.0);
+                fuel_kg.push(b.1);
+                orders.push(b.2);
             }
-            let p50 = |v: &mut Vec<f64>| {
-                v.sort_by(f64::total_cmp);
-                v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
-            };
-            println!(
-                "| {label} {n}, vertical | {} | {:.1} | {:.2} | {fuel:.1} | {orders:.1} | {vorders:.1} |",
-                if vertical { "with level changes" } else { "horizontal only" },
-                p50(&mut first),
-                p50(&mut best_t),
-            );
+            if level_changes {
+                all_first_ms.extend(&first_ms);
+            }
+            let n = orders.len().max(1) as f64;
+            table_row(&[
+                r.name(),
+                if level_changes {
+                    "with level changes".into()
+                } else {
+                    "horizontal only".into()
+                },
+                format!("{:.1}", p50(&mut first_ms)),
+                format!("{:.2}", p50(&mut best_s)),
+                kg_2(fuel_kg.iter().sum::<f64>() / n),
+                format!(
+                    "{:.1}",
+                    orders.iter().map(|o| o.manoeuvres).sum::<usize>() as f64 / n
+                ),
+                format!(
+                    "{:.1}",
+                    orders.iter().map(|o| o.vertical).sum::<usize>() as f64 / n
+                ),
+            ]);
         }
     }
-    println!();
+    println!(
+        "\nFirst advisory with level changes, p50 over all {} runs: {:.1} ms (issue 13's \
+         target: at most 10 ms).\n",
+        all_first_ms.len(),
+        p50(&mut all_first_ms)
+    );
     Ok(())
+}
+
+/// Kilograms to two decimals; an optimum equal to the direct flights up to rounding is 0.00,
+/// not -0.00.
+fn kg_2(kg: f64) -> String {
+    let s = format!("{kg:.2}");
+    if s == "-0.00" {
+        "0.00".into()
+    } else {
+        s
+    }
+}
+
+/// The median (the upper one of an even count), NaN for none.
+fn p50(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+}
+
+/// A comma-separated flag's values.
+fn list<T: std::str::FromStr>(s: &str, flag: &str) -> anyhow::Result<Vec<T>>
+where
+    T::Err: std::error::Error + Send + Sync + 'static,
+{
+    s.split(',')
+        .map(|v| v.trim().parse::<T>().with_context(|| flag.to_string()))
+        .collect()
 }

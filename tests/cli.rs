@@ -3,6 +3,8 @@
 //! anything else. Each runs the real release binary on a file or on standard input and checks
 //! the code and what the binary says (the JSON report on stdout, the message on stderr).
 //!
+//! `bench vertical` is run once on a tiny instance, for the shape of its tables.
+//!
 //! The report's `status` strings are being retyped; these tests check that a `status` field
 //! and `cost_g` are there, and the value of `status` only where the outcome fixes it.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -261,4 +263,75 @@ fn exit_1_when_toulbar2_cannot_be_run() {
     );
     assert_eq!(code(&out), 1, "stderr: {}", stderr(&out));
     assert!(stderr(&out).contains("toulbar2"), "{}", stderr(&out));
+}
+
+/// True when ToulBar2 can be run; a local run without it skips (with a message), while under
+/// `CI=true` its absence fails, since CI installs it: the same rule as tests/toulbar2.rs.
+#[allow(clippy::print_stderr)]
+fn toulbar2_or_skip(test: &str) -> bool {
+    if lumberjack::toulbar2::binary().is_some() {
+        return true;
+    }
+    let ci = std::env::var("CI").is_ok_and(|v| v.eq_ignore_ascii_case("true") || v == "1");
+    assert!(
+        !ci,
+        "{test}: toulbar2 is missing and CI is set (scripts/install-deps.sh)"
+    );
+    eprintln!("SKIPPED {test}: toulbar2 is not installed (apt-get install toulbar2)");
+    false
+}
+
+/// `bench vertical` (issue 13) on three aircraft over two levels (two of them in conflict): a line for every method on
+/// the instance with level changes (exact, sbf-classic, ToulBar2) and for the exact search
+/// without them, the per-instance verdict, and the anytime table. Only the shape is checked:
+/// the figures are timings, and a method that runs out of time still has its line.
+#[test]
+fn bench_vertical_reports_every_method_side_by_side() {
+    if !toulbar2_or_skip("bench_vertical_reports_every_method_side_by_side") {
+        return;
+    }
+    let args = [
+        "bench",
+        "vertical",
+        "--runs",
+        "1",
+        "--timeout-s",
+        "2",
+        "--threads",
+        "1",
+        "--vertical-sizes",
+        "3x2",
+        "--vertical-disc",
+        "2,1,1",
+    ];
+    let out = lumberjack(&args, None, &[]);
+    assert_eq!(code(&out), 0, "stderr: {}", stderr(&out));
+    let text = String::from_utf8_lossy(&out.stdout);
+    let line = |start: String| {
+        text.lines()
+            .find(|l| l.starts_with(&start))
+            .unwrap_or_else(|| panic!("no line '{start}' in:\n{text}"))
+    };
+    assert!(
+        line("| instance | method |".into()).contains("| proved optimum |"),
+        "{text}"
+    );
+    for instance in ["Crossing Flows 3, 2 levels", "Roundabout 3, 2 levels"] {
+        for method in [
+            "exact (1 threads), level changes",
+            "sbf-classic, level changes",
+            "toulbar2, level changes",
+            "exact (1 threads), horizontal only",
+        ] {
+            let l = line(format!("| {instance} | {method} | "));
+            assert_eq!(l.matches(" | ").count(), 7, "8 columns: {l}");
+            assert!(l.contains("/1 |"), "runs proved out of 1: {l}");
+        }
+        line(format!("- {instance}: "));
+        for orders in ["with level changes", "horizontal only"] {
+            line(format!("| {instance} | {orders} | "));
+        }
+    }
+    assert!(!text.contains("DISAGREE"), "{text}");
+    assert!(text.contains("p50 over all 2 runs"), "{text}");
 }
