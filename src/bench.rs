@@ -1457,8 +1457,11 @@ impl Sink for Stream {
     fn progress(&self, _: &Progress) {}
 }
 
+/// A benchmark's generator: (profile, aircraft, seed, noise) to a request.
+type Make = fn(Profile, usize, u64, Noise) -> ConflictSpec;
+
 /// The benchmarks the `vertical` experiment spreads over levels: (name, generator).
-const VERTICAL_BENCHMARKS: [(&str, fn(Profile, usize, u64, Noise) -> ConflictSpec); 2] = [
+const VERTICAL_BENCHMARKS: [(&str, Make); 2] = [
     ("Crossing Flows", scenario::crossing_flows_in),
     ("Roundabout", scenario::roundabout_in),
 ];
@@ -1467,7 +1470,7 @@ const VERTICAL_BENCHMARKS: [(&str, fn(Profile, usize, u64, Noise) -> ConflictSpe
 /// `levels` adjacent levels ([`scenario::vertical`]).
 struct VerticalRow {
     benchmark: &'static str,
-    make: fn(Profile, usize, u64, Noise) -> ConflictSpec,
+    make: Make,
     aircraft: usize,
     levels: usize,
 }
@@ -1631,7 +1634,9 @@ fn vertical_fixed_line(instance: &str, method: &str, trajectories: f64, cell: &C
 /// Whether allowing level changes lowered the optimum's fuel and its orders, over the runs
 /// both exact searches proved.
 fn level_changes_verdict(vertical: &Cell, horizontal: &Cell, runs: usize) -> String {
-    let paired: Vec<(i64, i64, OrderCount, OrderCount)> = (0..runs)
+    // (vertical cost, horizontal cost, vertical orders, horizontal orders) of one run.
+    type Paired = (i64, i64, OrderCount, OrderCount);
+    let paired: Vec<Paired> = (0..runs)
         .filter_map(|k| {
             Some((
                 vertical.costs[k]?,
@@ -1644,14 +1649,12 @@ fn level_changes_verdict(vertical: &Cell, horizontal: &Cell, runs: usize) -> Str
     if paired.is_empty() {
         return "no run in which both exact searches proved their optimum".into();
     }
-    let count = |f: &dyn Fn(&(i64, i64, OrderCount, OrderCount)) -> bool| {
-        paired.iter().filter(|p| f(p)).count()
-    };
+    let count = |f: &dyn Fn(&Paired) -> bool| paired.iter().filter(|p| f(p)).count();
     let saved_kg =
         paired.iter().map(|p| (p.1 - p.0) as f64).sum::<f64>() / 1000.0 / paired.len() as f64;
     format!(
-        "of {} runs, extra fuel lower in {} (mean saving {saved_kg:.2} kg), equal in {}, higher \
-         in {}; orders fewer in {}, as many in {}, more in {}",
+        "of {} runs, extra fuel lower in {} (saving {saved_kg:.2} kg on average over all), \
+         equal in {}, higher in {}; orders fewer in {}, as many in {}, more in {}",
         paired.len(),
         count(&|p| p.0 < p.1),
         count(&|p| p.0 == p.1),
