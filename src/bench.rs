@@ -827,21 +827,43 @@ fn graph2(args: &BenchArgs, methods: &[Solver]) -> anyhow::Result<()> {
     Ok(())
 }
 
-struct Trace {
+/// The improvements of one run, timed from its start (s): what `point` keeps of each, in
+/// the order they came. Every experiment's sink.
+struct Recorder<P> {
     t0: Instant,
-    points: std::sync::Mutex<Vec<(Duration, i64, String)>>,
+    point: fn(&Improvement) -> P,
+    points: std::sync::Mutex<Vec<(f64, P)>>,
 }
 
-impl Sink for Trace {
-    fn improvement(&self, i: &Improvement) {
-        if let Ok(mut p) = self.points.lock() {
-            p.push((
-                self.t0.elapsed(),
-                i.cost_g,
-                format!("{} {}", i.producer.name(), i.discretisation),
-            ));
+impl<P> Recorder<P> {
+    fn new(point: fn(&Improvement) -> P) -> Self {
+        Self {
+            t0: Instant::now(),
+            point,
+            points: std::sync::Mutex::new(Vec::new()),
         }
     }
+
+    fn into_points(self) -> Vec<(f64, P)> {
+        self.points.into_inner().unwrap_or_default()
+    }
+}
+
+impl<P: Send> Sink for Recorder<P> {
+    fn improvement(&self, i: &Improvement) {
+        let point = (self.point)(i);
+        if let Ok(mut p) = self.points.lock() {
+            p.push((self.t0.elapsed().as_secs_f64(), point));
+        }
+    }
+}
+
+/// An improvement's cost and what found it ("exact p=4 m=2 g=2").
+fn cost_and_producer(i: &Improvement) -> (i64, String) {
+    (
+        i.cost_g,
+        format!("{} {}", i.producer.name(), i.discretisation),
+    )
 }
 
 fn anytime_20(args: &BenchArgs, _: &[Solver]) -> anyhow::Result<()> {
@@ -857,16 +879,12 @@ fn anytime_20(args: &BenchArgs, _: &[Solver]) -> anyhow::Result<()> {
         .direct_fuel_kg();
     let extra = |cost_g: i64| format!("{:.1}", cost_g as f64 / 1000.0 - direct);
     // The driver for 6 s.
-    let trace = Trace {
-        t0: Instant::now(),
-        points: std::sync::Mutex::new(Vec::new()),
-    };
+    let trace = Recorder::new(cost_and_producer);
     let budget = Budget::unlimited().with_timeout(Duration::from_secs(6));
     let result = anytime::solve_anytime(&c, &AnytimeConfig::default(), &budget, &trace);
-    let points = trace.points.into_inner().unwrap_or_default();
     table_head(&["t (s)", "extra fuel (kg)", "from"]);
-    for (t, cost, from) in &points {
-        println!("| {:.3} | {} | {from} |", t.as_secs_f64(), extra(*cost));
+    for (t, (cost, from)) in &trace.into_points() {
+        println!("| {t:.3} | {} | {from} |", extra(*cost));
     }
     println!("\nanytime stop: {:?}\n", result.stop);
     table_head(&[
@@ -916,49 +934,46 @@ fn anytime_20(args: &BenchArgs, _: &[Solver]) -> anyhow::Result<()> {
 
 /// Improvements and the latest bound of one anytime run, timed from its start.
 struct Timeline {
-    t0: Instant,
-    points: std::sync::Mutex<Vec<(f64, i64, String)>>,
+    improvements: Recorder<(i64, String)>,
     bound: std::sync::Mutex<Option<(f64, anytime::RungBound, Discretisation)>>,
 }
 
 impl Timeline {
     fn new() -> Self {
         Self {
-            t0: Instant::now(),
-            points: std::sync::Mutex::new(Vec::new()),
+            improvements: Recorder::new(cost_and_producer),
             bound: std::sync::Mutex::new(None),
         }
     }
 
     /// The best cost found by `t_s`, and what found it.
     fn at(&self, t_s: f64) -> Option<(i64, String)> {
-        let points = self.points.lock().ok()?;
+        let points = self.improvements.points.lock().ok()?;
         points
             .iter()
             .filter(|p| p.0 <= t_s)
-            .min_by_key(|p| p.1)
-            .map(|p| (p.1, p.2.clone()))
+            .min_by_key(|p| p.1 .0)
+            .map(|p| p.1.clone())
     }
 
     /// The best cost, when it was found and what found it.
     fn best(&self) -> Option<(f64, i64, String)> {
-        let points = self.points.lock().ok()?;
-        points.iter().min_by_key(|p| p.1).cloned()
+        let points = self.improvements.points.lock().ok()?;
+        let (t_s, (cost, from)) = points.iter().min_by_key(|p| p.1 .0)?;
+        Some((*t_s, *cost, from.clone()))
     }
 }
 
 impl Sink for Timeline {
     fn improvement(&self, i: &Improvement) {
-        if let Ok(mut p) = self.points.lock() {
-            let from = format!("{} {}", i.producer.name(), i.discretisation);
-            p.push((self.t0.elapsed().as_secs_f64(), i.cost_g, from));
-        }
+        self.improvements.improvement(i);
     }
 
     fn progress(&self, p: &Progress) {
         if let (Phase::Bounded | Phase::Finished, Some(b)) = (p.phase, p.bound) {
             if let Ok(mut bound) = self.bound.lock() {
-                *bound = Some((self.t0.elapsed().as_secs_f64(), b, p.discretisation));
+                let t_s = self.improvements.t0.elapsed().as_secs_f64();
+                *bound = Some((t_s, b, p.discretisation));
             }
         }
     }
@@ -1242,19 +1257,9 @@ fn run_toulbar2(
 
 // ---- `bench sector` -------------------------------------------------------------------
 
-/// Whole-sector advisories of one run, timed from its start: (s, separated, extra fuel kg).
-struct SectorTrace {
-    t0: Instant,
-    points: std::sync::Mutex<Vec<(f64, bool, f64)>>,
-}
-
-impl Sink for SectorTrace {
-    fn improvement(&self, i: &Improvement) {
-        if let Ok(mut p) = self.points.lock() {
-            let t = self.t0.elapsed().as_secs_f64();
-            p.push((t, i.advisory.separated, i.advisory.extra_fuel_kg));
-        }
-    }
+/// Whether a whole-sector advisory is separated.
+fn separated(i: &Improvement) -> bool {
+    i.advisory.separated
 }
 
 fn sector_bench(args: &BenchArgs, _: &[Solver]) -> anyhow::Result<()> {
@@ -1326,13 +1331,10 @@ fn sector_run(n: usize, seed: u64, args: &BenchArgs) -> anyhow::Result<()> {
         workers: threads(args),
         ..AnytimeConfig::default()
     };
-    let trace = SectorTrace {
-        t0: Instant::now(),
-        points: std::sync::Mutex::new(Vec::new()),
-    };
+    let trace = Recorder::new(separated);
     let budget = Budget::unlimited().with_timeout(Duration::from_secs_f64(args.sector_deadline_s));
     let out = sector::solve_sector_detailed(&c, &cfg, &budget, &trace);
-    let points = trace.points.into_inner().unwrap_or_default();
+    let points = trace.into_points();
     let in_conflict: std::collections::BTreeSet<usize> = out
         .partition
         .iter()
@@ -1401,10 +1403,7 @@ fn sector_whole_run(n: usize, seed: u64, args: &BenchArgs) -> anyhow::Result<()>
             .iter()
             .flat_map(|p| p.conflicts.iter().flatten().copied())
             .collect();
-    let trace = SectorTrace {
-        t0: Instant::now(),
-        points: std::sync::Mutex::new(Vec::new()),
-    };
+    let trace = Recorder::new(separated);
     let result = anytime_run(
         &c,
         LnsPolicy::default(),
@@ -1412,7 +1411,7 @@ fn sector_whole_run(n: usize, seed: u64, args: &BenchArgs) -> anyhow::Result<()>
         threads(args),
         &trace,
     );
-    let points = trace.points.into_inner().unwrap_or_default();
+    let points = trace.into_points();
     let first = points
         .iter()
         .find(|p| p.1)
@@ -1438,23 +1437,9 @@ fn sector_whole_run(n: usize, seed: u64, args: &BenchArgs) -> anyhow::Result<()>
 
 // ---- `bench vertical` -----------------------------------------------------------------
 
-/// What one anytime run of the `vertical` experiment streamed: (time s, extra fuel kg,
-/// orders), in order.
-struct Stream {
-    t0: Instant,
-    points: std::sync::Mutex<Vec<(f64, f64, OrderCount)>>,
-}
-
-impl Sink for Stream {
-    fn improvement(&self, i: &Improvement) {
-        let orders = OrderCount::of(&i.advisory);
-        if let Ok(mut p) = self.points.lock() {
-            let t = self.t0.elapsed().as_secs_f64();
-            p.push((t, i.advisory.extra_fuel_kg, orders));
-        }
-    }
-
-    fn progress(&self, _: &Progress) {}
+/// What the `vertical` experiment keeps of an advisory: its extra fuel (kg) and orders.
+fn fuel_and_orders(i: &Improvement) -> (f64, OrderCount) {
+    (i.advisory.extra_fuel_kg, OrderCount::of(&i.advisory))
 }
 
 /// A benchmark's generator: (profile, aircraft, seed, noise) to a request.
@@ -1690,19 +1675,16 @@ fn vertical_anytime(args: &BenchArgs, rows: &[VerticalRow]) -> anyhow::Result<()
             let (mut fuel_kg, mut orders) = (Vec::new(), Vec::new());
             for k in 0..runs {
                 let c = conflict(&r.spec(args.profile, args.seed + k as u64, level_changes))?;
-                let stream = Stream {
-                    t0: Instant::now(),
-                    points: std::sync::Mutex::new(Vec::new()),
-                };
+                let stream = Recorder::new(fuel_and_orders);
                 anytime_run(&c, LnsPolicy::default(), deadline_s, threads(args), &stream);
-                let points = stream.points.into_inner().unwrap_or_default();
+                let points = stream.into_points();
                 let (Some(f), Some(b)) = (points.first(), points.last()) else {
                     continue;
                 };
                 first_ms.push(f.0 * 1000.0);
                 best_s.push(b.0);
-                fuel_kg.push(b.1);
-                orders.push(b.2);
+                fuel_kg.push(b.1 .0);
+                orders.push(b.1 .1);
             }
             if level_changes {
                 all_first_ms.extend(&first_ms);
