@@ -522,10 +522,14 @@ class LumberjackClient(core.Entity):
         return {"from_deg": round(math.degrees(math.atan2(-ve, -vn)) % 360.0, 1), "speed_kt": round(speed, 1)}
 
     def vertical_fields(self, idx):
-        """`request_extra`, with its `levels` band (if it asks for level changes) no higher
+        """`request_extra` (`vertical_orders` false unless it asks for level changes), with its
+        `levels` band (if it does) no higher
         than the highest whole thousand of feet every aircraft of the cluster can fly in
         BlueSky (`perf.hmax`, below the service's ceilings for the A320, B77W and E190)."""
         extra = json.loads(json.dumps(self.request_extra))
+        # The service offers level changes by default; a scenario that does not ask for them
+        # is a horizontal one, flown as it always was.
+        extra.setdefault("vertical_orders", False)
         hmax_m = getattr(bs.traf.perf, "hmax", None)
         if extra.get("vertical_orders") and hmax_m is not None:
             top_ft = math.floor(min(float(hmax_m[i]) for i in idx) / FT_M / 1000.0) * 1000.0
