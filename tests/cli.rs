@@ -87,7 +87,8 @@ const CORRIDOR: &str = r#"{
                                    {"x_nm": 45, "y_nm": 60}, {"x_nm": -45, "y_nm": 60}] },
     { "name": "SOUTH", "polygon": [{"x_nm": -45, "y_nm": -2}, {"x_nm": 45, "y_nm": -2},
                                    {"x_nm": 45, "y_nm": -60}, {"x_nm": -45, "y_nm": -60}] }
-  ]
+  ],
+  "vertical_orders": false
 }"#;
 
 const SMALL: [&str; 6] = ["--segments", "2", "--max-orders", "1", "--granularity", "1"];
@@ -214,9 +215,12 @@ fn the_anytime_ladder_exits_0_when_solved_and_3_when_nothing_is() {
     assert_eq!(v["mode"], "anytime", "{v}");
     assert!(v["cost_g"].as_i64().is_some(), "{v}");
 
-    // A deadline far beyond the ladder's few seconds, so that only "no solution" can end it.
+    // A deadline far beyond the ladder's few seconds, so that only "no solution" can end it;
+    // orders from T+0 (the freeze horizon counts the deadline: 611 s would leave the ladder
+    // nothing to try, and it would wait for the deadline).
     let mut corridor: Value = serde_json::from_str(CORRIDOR).expect("corridor");
     corridor["deadline_s"] = 600.into();
+    corridor["reaction_s"] = Value::Null;
     let body = serde_json::to_vec(&corridor).expect("json");
     let out = lumberjack(&["solve", "-", "--workers", "1"], Some(&body), &[]);
     assert_eq!(code(&out), 3, "stderr: {}", stderr(&out));
@@ -226,6 +230,35 @@ fn the_anytime_ladder_exits_0_when_solved_and_3_when_nothing_is() {
     assert_eq!(v["advisory"]["separated"], false, "{v}");
     assert_eq!(v["solver"], "best_effort", "{v}");
     assert!(stderr(&out).contains("no solution"), "{}", stderr(&out));
+}
+
+/// The corridor has no horizontal way out, but a level change is one: with vertical orders
+/// (the default) it is solved, by a climb or a descent.
+#[test]
+fn the_corridor_is_solved_by_a_level_change() {
+    let mut corridor: Value = serde_json::from_str(CORRIDOR).expect("corridor");
+    corridor
+        .as_object_mut()
+        .expect("an object")
+        .remove("vertical_orders");
+    let body = serde_json::to_vec(&corridor).expect("json");
+    let mut args = vec!["solve", "-"];
+    args.extend(SMALL);
+    let out = lumberjack(&args, Some(&body), &[]);
+    assert_eq!(code(&out), 0, "stderr: {}", stderr(&out));
+    let v = report(&out);
+    assert_eq!(v["advisory"]["separated"], true, "{v}");
+    let kinds: Vec<&str> = v["advisory"]["aircraft"]
+        .as_array()
+        .expect("aircraft")
+        .iter()
+        .flat_map(|a| a["orders"].as_array().expect("orders"))
+        .filter_map(|o| o["kind"].as_str())
+        .collect();
+    assert!(
+        kinds.iter().any(|k| *k == "climb" || *k == "descend"),
+        "{kinds:?}"
+    );
 }
 
 #[test]

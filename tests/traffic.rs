@@ -474,13 +474,24 @@ async fn wind_tracks_a_climb_and_locked_traffic_are_resolved_in_3d() {
         assert_eq!(locked["trajectory"], nominal, "{locked}");
     }
     let best = advs.last().unwrap();
-    // The climber climbs, at its rate, from its level.
+    // The climber climbs, at its rate, from its level, to its cleared level or to the last
+    // level it is told (vertical orders are on).
     let climber = best["aircraft"][1]["trajectory"].as_array().unwrap();
     assert_eq!(climber[0]["alt_ft"].as_f64(), Some(33000.0));
     assert_eq!(climber[0]["vertical_rate_fpm"].as_f64(), Some(800.0));
-    assert!(climber
+    let cleared_ft = best["aircraft"][1]["orders"]
+        .as_array()
+        .unwrap()
         .iter()
-        .any(|p| p["alt_ft"].as_f64() == Some(38000.0)));
+        .filter_map(|o| o["level_ft"].as_f64())
+        .next_back()
+        .unwrap_or(38000.0);
+    assert!(
+        climber
+            .iter()
+            .any(|p| p["alt_ft"].as_f64() == Some(cleared_ft)),
+        "{climber:?}"
+    );
     // A direct order goes to a named point.
     for a in best["aircraft"].as_array().unwrap() {
         for o in a["orders"].as_array().unwrap() {

@@ -1640,9 +1640,9 @@ mod tests {
     }
 
     /// A climb through another aircraft's level: the plan is level 1,000 ft above it when
-    /// the two pass 4.9 NM apart (t = 102.5-111.5 s), but flown 10 s late the climb may still
-    /// be under way then, and the band held until the level-off plus the delay (110 s) says
-    /// so. On time, the band ends at the level-off (100 s): separated.
+    /// the two pass 4.9 NM apart (t = 105.5-114.5 s), but flown 10 s late the climb may still
+    /// be under way then, and the band held until the level-off plus the ramp (4 s) and the
+    /// delay (114 s) says so. On time, the band ends at 104 s: separated.
     #[test]
     fn a_level_change_holds_every_level_it_crosses_until_level_plus_the_delay() {
         let none = Vec::new();
@@ -1651,7 +1651,7 @@ mod tests {
             leg(90.0, 400.0, 150.0, 0.0),
         ];
         let a = breakpoints((0.0, 0.0, 35_000.0), &legs, &none);
-        let x_meet = 400.0 * 107.0 / 3600.0;
+        let x_meet = 400.0 * 110.0 / 3600.0;
         let b = breakpoints(
             (2.0 * x_meet, 4.9, 36_000.0),
             &straight(270.0, 400.0, 250.0),
@@ -1678,7 +1678,7 @@ mod tests {
         adv.assumptions.execution_delay_s = 10.0;
         match verify(&s, &adv) {
             Err(VerifyError::TooClose { t_s, .. }) => {
-                assert!((102.0..110.0).contains(&t_s), "{t_s}")
+                assert!((105.0..114.0).contains(&t_s), "{t_s}")
             }
             other => panic!("{other:?}"),
         }

@@ -382,7 +382,8 @@ fn push_losses(r: &Relative, t0: f64, sep2: f64, out: &mut Vec<LossWindow>) {
         0.5 * (lo + hi)
     };
     let mut close = |s: f64, e: f64| {
-        let min_nm = r.window(s, e).min_dist2().sqrt() - r.extra_nm;
+        // The smallest distance as flown: a distance, 0 when the buffers may cover all of it.
+        let min_nm = (r.window(s, e).min_dist2().sqrt() - r.extra_nm).max(0.0);
         push_merged(out, t0 + s, t0 + e, min_nm);
     };
     let steps = (r.len.ceil() as usize).max(1);
