@@ -47,7 +47,19 @@ info:
     - the ground position, NM in the local plane (x east, y north), is
       `p(t) = P0 + h * (v0 * dt + a * dt^2 / 2) / 3600 + w * dt / 3600`;
     - the altitude is linear from `P0.alt_ft` to `P1.alt_ft` (at
-      `P0.vertical_rate_fpm`).
+      `P0.vertical_rate_fpm`), except during a level change as flown: from a
+      `climb`/`descend` order at `t` (altitude `z` there, to `level_ft` `L` at
+      `vertical_rate_fpm` `r`) until `t + |L - z| / r + r / 300 +
+      execution_delay_s` (seconds, `r` in ft/min; `r / 300`: reaching the rate
+      and levelling off at 300 ft/min per second; the delay is the advisory's
+      `assumptions`'), the aircraft may be at any altitude between `z` and `L`
+      (it may start late, or climb faster than planned), and separation counts
+      every one of them (points carry this as `vertical_band`). A second level
+      order while the first's band is held widens it to cover both, until the
+      later of the first's end and `t2 + width / r2 + r2 / 300 +
+      execution_delay_s`. This is how a controller
+      separates a level change: the aircraft holds every level it crosses until
+      it is level. The pilot is expected to climb or descend at least at `r`.
 
     After the last point the aircraft goes on straight: same heading, speed and
     wind (the layer of its altitude), level. Separation is checked in 3-D, in
@@ -652,6 +664,58 @@ components:
             With a shared event store (`--event-store`) the conflict may run on
             any replica: the store keeps the plan of its last advisory and tells
             the replica running it to end it.
+        vertical_orders:
+          type: boolean
+          default: true
+          description: |
+            Vertical resolution: `climb`/`descend` orders to the levels of `levels`
+            are offered beside turns and speed changes, each one manoeuvre (and a
+            later one back to the aircraft's requested level, its
+            `cleared_level_ft` or its level). A level change holds every level it
+            crosses until its planned level-off plus `execution_delay_s` (the
+            motion rule, `vertical_band`). `false`: horizontal orders only (the
+            paper's method); `levels` is then refused (422 on `/levels`).
+        levels:
+          type: object
+          additionalProperties: false
+          description: |
+            The levels vertical orders may go to: whole thousands of feet within
+            [`min_ft`, `max_ft`] and at most the type's ceiling; with `semicircular`,
+            only the levels of the semicircular rule for the aircraft's direction
+            (its course to its exit: 000-179 odd thousands up to FL410, then FL450,
+            FL490; 180-359 even thousands up to FL400, then FL430, FL470, FL510), so
+            2,000 ft steps in RVSM. At most two levels up and two down are offered.
+            Errors point at `/levels/min_ft` or `/levels/max_ft`.
+          properties:
+            min_ft:
+              type: number
+              default: 29000
+              minimum: -2000
+              maximum: 60000
+            max_ft:
+              type: number
+              default: 41000
+              minimum: -2000
+              maximum: 60000
+            semicircular:
+              type: boolean
+              default: true
+        order_weights:
+          type: object
+          additionalProperties: false
+          description: |
+            What each order of a kind costs on top of its fuel, kg of fuel (a
+            controller's or an ANSP's preference, e.g. avoiding level changes near a
+            sector boundary). Each left out is 0: the cost is fuel alone, so optima
+            compare with ToulBar2 on the exported `.wcsp`. Each in [0, 10000]; a value
+            outside is a 422 pointing at `/order_weights/<kind>`. `extra_fuel_kg` of
+            advisories stays fuel.
+          properties:
+            turn: {type: number, minimum: 0, maximum: 10000}
+            speed: {type: number, minimum: 0, maximum: 10000}
+            turn_and_speed: {type: number, minimum: 0, maximum: 10000}
+            climb: {type: number, minimum: 0, maximum: 10000}
+            descend: {type: number, minimum: 0, maximum: 10000}
         wind:
           description: |
             The wind over the conflict; absent: still air. One object is a uniform
@@ -882,6 +946,16 @@ components:
           minItems: 3
           items:
             $ref: "#/components/schemas/Position"
+        floor_ft:
+          type: number
+          minimum: -2000
+          maximum: 60000
+          description: Lowest altitude of the zone, ft; left out, from the ground. Below `ceiling_ft`.
+        ceiling_ft:
+          type: number
+          minimum: -2000
+          maximum: 60000
+          description: Highest altitude of the zone, ft; left out, no top. A trajectory may fly over or under it.
     # --------------------------------------------------------------- responses
     Warning:
       type: object
@@ -1152,7 +1226,7 @@ components:
       type: object
       description: One ATC instruction. Fields not relevant to `kind` are null but present.
       additionalProperties: false
-      required: [t_s, at, kind, turn_direction, turn_deg, heading_deg, speed_kt, speed_change_pct, waypoint, text]
+      required: [t_s, at, kind, turn_direction, turn_deg, heading_deg, speed_kt, speed_change_pct, waypoint, level_ft, vertical_rate_fpm, text]
       properties:
         t_s:
           type: number
@@ -1163,11 +1237,13 @@ components:
           description: When to issue it, UTC (`state_time` + `t_s`, to the millisecond, truncated).
         kind:
           type: string
-          enum: [turn, speed, turn_and_speed, direct]
+          enum: [turn, speed, turn_and_speed, direct, climb, descend]
           description: |
             `direct`: proceed direct to the route point `waypoint` (the next one or
             a later one; the exit last), then fly the route on: the final order of
-            every trajectory with manoeuvres.
+            every trajectory with manoeuvres. `climb`/`descend`: to `level_ft` at
+            `vertical_rate_fpm`, heading and speed unchanged (the navigation keeps
+            flying the route).
         turn_direction:
           type: [string, "null"]
           enum: [left, right, null]
@@ -1190,9 +1266,17 @@ components:
           description: |
             The point of a `direct` order: its fix name, `EXIT` for an unnamed
             exit, `WP<k>` for the k-th unnamed route point.
+        level_ft:
+          type: [number, "null"]
+          description: The level a `climb`/`descend` order clears the aircraft to, ft.
+        vertical_rate_fpm:
+          type: [number, "null"]
+          description: |
+            The rate of a `climb`/`descend` order, ft/min, positive (the type's, from
+            OpenAP: at the level it starts from for a climb).
         text:
           type: string
-          description: The order in ATC phrasing, e.g. "AFR123 TURN LEFT 20 DEGREES", "AFR123 PROCEED DIRECT TOP".
+          description: The order in ATC phrasing, e.g. "AFR123 TURN LEFT 20 DEGREES", "AFR123 PROCEED DIRECT TOP", "AFR123 DESCEND TO FL340".
     TrajectoryPoint:
       type: object
       description: |
@@ -1200,7 +1284,7 @@ components:
         rule's (see the top of this document). `lat_deg`/`lon_deg` are present
         only when the request used lat/lon.
       additionalProperties: false
-      required: [t_s, x_nm, y_nm, speed_kt, heading_deg, alt_ft, vertical_rate_fpm, ground_speed_kt, track_deg, buffer_nm]
+      required: [t_s, x_nm, y_nm, speed_kt, heading_deg, alt_ft, vertical_rate_fpm, ground_speed_kt, track_deg, buffer_nm, vertical_band]
       properties:
         t_s:
           type: number
@@ -1242,6 +1326,17 @@ components:
             will be flown: late orders (`execution_delay_s`) and turns flown as arcs
             (`bank_deg`), NM. Separation keeps both aircraft's buffers on top of the
             minimum; 0 when the request gives neither.
+        vertical_band:
+          type: [object, "null"]
+          additionalProperties: false
+          required: [min_ft, max_ft]
+          description: |
+            While a level change may be under way as flown (the motion rule): every
+            altitude the aircraft may be at from this point on, whatever `alt_ft`
+            says; separation counts all of them. `null`: at the planned altitude.
+          properties:
+            min_ft: {type: number}
+            max_ft: {type: number}
         lat_deg:
           type: number
         lon_deg:

@@ -24,6 +24,7 @@ use lumberjack_core::model::{
     MotionSpec, Performance, PerformanceModel, Position, WaypointSpec, WindSpec, WindSpecs,
     ZoneSpec,
 };
+use lumberjack_core::model::{LevelsSpec, OrderWeights};
 use lumberjack_core::search::StopReason;
 use lumberjack_core::trajectory::{Discretisation, OrderKind};
 use serde::de::value::{MapAccessDeserializer, SeqAccessDeserializer};
@@ -344,6 +345,77 @@ pub struct ZoneRequest {
     #[serde(default)]
     pub name: Option<String>,
     pub polygon: Vec<PositionRequest>,
+    /// The zone's vertical extent (issue 13); left out: from the ground, or without top.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub floor_ft: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ceiling_ft: Option<f64>,
+}
+
+/// `levels` (issue 13): the band and rule of the levels `climb`/`descend` orders may go to.
+/// Each field left out takes the default (FL290 to FL410, the semicircular rule).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LevelsRequest {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_ft: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_ft: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub semicircular: Option<bool>,
+}
+
+impl From<LevelsRequest> for LevelsSpec {
+    fn from(l: LevelsRequest) -> Self {
+        let d = LevelsSpec::default();
+        LevelsSpec {
+            min_ft: l.min_ft.unwrap_or(d.min_ft),
+            max_ft: l.max_ft.unwrap_or(d.max_ft),
+            semicircular: l.semicircular.unwrap_or(d.semicircular),
+        }
+    }
+}
+
+/// `order_weights` (issue 13): kg of fuel each kind of order costs on top of its fuel; each
+/// left out is 0 (fuel alone).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct OrderWeightsRequest {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub turn: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub turn_and_speed: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub climb: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub descend: Option<f64>,
+}
+
+impl From<OrderWeightsRequest> for OrderWeights {
+    fn from(w: OrderWeightsRequest) -> Self {
+        OrderWeights {
+            turn_kg: w.turn.unwrap_or(0.0),
+            speed_kg: w.speed.unwrap_or(0.0),
+            turn_and_speed_kg: w.turn_and_speed.unwrap_or(0.0),
+            climb_kg: w.climb.unwrap_or(0.0),
+            descend_kg: w.descend.unwrap_or(0.0),
+        }
+    }
+}
+
+impl OrderWeightsRequest {
+    fn from_weights(w: &OrderWeights) -> Option<Self> {
+        let some = |kg: f64| (kg != 0.0).then_some(kg);
+        (*w != OrderWeights::default()).then(|| OrderWeightsRequest {
+            turn: some(w.turn_kg),
+            speed: some(w.speed_kg),
+            turn_and_speed: some(w.turn_and_speed_kg),
+            climb: some(w.climb_kg),
+            descend: some(w.descend_kg),
+        })
+    }
 }
 
 impl From<PerformanceRequest> for Performance {
@@ -434,6 +506,15 @@ pub struct ConflictRequest {
     /// The conflict id this request replaces.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub supersedes: Option<String>,
+    // Vertical resolution (issue 13).
+    /// `true` (the default): `climb`/`descend` orders are offered, to the levels of `levels`.
+    /// `false`: horizontal orders only (the paper's method).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vertical_orders: Option<bool>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub levels: Option<LevelsRequest>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub order_weights: Option<OrderWeightsRequest>,
 }
 
 /// The search a request asks each rung of the anytime ladder to run (`solver`).
@@ -735,6 +816,27 @@ impl ConflictRequest {
     /// the request arrived: advisories are streamed until the deadline (the last one at most
     /// the supervisor's second later), so no order may come before the age plus the deadline
     /// plus the reaction time plus that second.
+    /// Whether `climb`/`descend` orders are offered: `vertical_orders`, or its default.
+    pub fn vertical_orders_on(&self) -> bool {
+        self.vertical_orders
+            .unwrap_or(Self::DEFAULT_VERTICAL_ORDERS)
+    }
+
+    /// The levels vertical orders may go to; `None` without vertical orders. A `levels`
+    /// given with vertical orders off is refused: nothing would use it, and the client
+    /// believes otherwise.
+    fn levels_spec(&self) -> Result<Option<LevelsSpec>, RequestError> {
+        match (self.vertical_orders_on(), self.levels) {
+            (true, levels) => Ok(Some(LevelsSpec::from(levels.unwrap_or_default()))),
+            (false, None) => Ok(None),
+            (false, Some(_)) => Err(RequestError::Semantic(FieldError {
+                pointer: "/levels".into(),
+                reason: "is given but vertical_orders is false: no order would go to a level"
+                    .into(),
+            })),
+        }
+    }
+
     fn execution(&self, age_s: f64) -> Result<ExecutionSpec, RequestError> {
         let earliest_order_s = match self.reaction_s() {
             None => 0.0,
@@ -762,6 +864,9 @@ impl ConflictRequest {
                 .filter(|&b| b != 0.0),
         })
     }
+
+    /// Default of `vertical_orders`.
+    pub const DEFAULT_VERTICAL_ORDERS: bool = true;
 
     /// Default of `min_improvement_kg`.
     pub const DEFAULT_MIN_IMPROVEMENT_KG: f64 = 1.0;
@@ -842,6 +947,8 @@ impl ConflictRequest {
             zones.push(ZoneSpec {
                 name: zone.name.clone().unwrap_or_else(|| format!("zone {z}")),
                 polygon,
+                floor_ft: zone.floor_ft,
+                ceiling_ft: zone.ceiling_ft,
             });
         }
         Ok(ConflictSpec {
@@ -855,6 +962,11 @@ impl ConflictRequest {
             forbidden_zones: zones,
             wind: self.wind.as_ref().map(WindSpecs::from),
             execution: self.execution(age_s)?,
+            levels: self.levels_spec()?,
+            order_weights: self
+                .order_weights
+                .map(OrderWeights::from)
+                .unwrap_or_default(),
         })
     }
 
@@ -886,6 +998,8 @@ impl ConflictRequest {
                 .map(|z| ZoneRequest {
                     name: Some(z.name.clone()),
                     polygon: z.polygon.iter().map(|p| position_request(*p)).collect(),
+                    floor_ft: z.floor_ft,
+                    ceiling_ft: z.ceiling_ft,
                 })
                 .collect(),
             wind: spec.wind.as_ref().map(WindRequest::from),
@@ -901,6 +1015,13 @@ impl ConflictRequest {
             min_improvement_pct: None,
             min_interval_s: None,
             supersedes: None,
+            vertical_orders: Some(spec.levels.is_some()),
+            levels: spec.levels.map(|l| LevelsRequest {
+                min_ft: Some(l.min_ft),
+                max_ft: Some(l.max_ft),
+                semicircular: Some(l.semicircular),
+            }),
+            order_weights: OrderWeightsRequest::from_weights(&spec.order_weights),
         }
     }
 }
@@ -1041,6 +1162,10 @@ pub struct OrderDto {
     pub speed_change_pct: Option<f64>,
     /// The route point of a `direct` order, by name.
     pub waypoint: Option<String>,
+    /// The level a `climb`/`descend` order clears the aircraft to, and its rate (ft/min,
+    /// positive) (issue 13).
+    pub level_ft: Option<f64>,
+    pub vertical_rate_fpm: Option<f64>,
     pub text: String,
 }
 
@@ -1063,6 +1188,9 @@ pub struct TrajectoryPointDto {
     /// The room kept around the aircraft from this point on for the way the plan will be
     /// flown (late orders, arc turns), NM: 0 in the idealised world.
     pub buffer_nm: f64,
+    /// While a level change may be under way as flown: every altitude the aircraft may be
+    /// at from this point on; `None`: at the planned altitude.
+    pub vertical_band: Option<VerticalBandDto>,
     /// With a lat/lon request, the heading held in the plane of `x_nm`/`y_nm` (the motion
     /// rule's), where `heading_deg` is the true one.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -1071,6 +1199,13 @@ pub struct TrajectoryPointDto {
     pub lat_deg: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lon_deg: Option<f64>,
+}
+
+/// The altitudes held during a level change, ft.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct VerticalBandDto {
+    pub min_ft: f64,
+    pub max_ft: f64,
 }
 
 /// A loss of separation of a best-effort advisory: a pair closer than both minima at once.
@@ -1223,6 +1358,8 @@ fn order_dto(o: &SpokenOrder, ctx: &AdvisoryContext, trajectory: &[Breakpoint]) 
         speed_kt: None,
         speed_change_pct: None,
         waypoint: None,
+        level_ft: None,
+        vertical_rate_fpm: None,
         text: o.text.clone(),
     };
     match o.order.kind {
@@ -1254,6 +1391,18 @@ fn order_dto(o: &SpokenOrder, ctx: &AdvisoryContext, trajectory: &[Breakpoint]) 
             heading_deg: heading(heading_deg),
             speed_kt: Some(speed_kt),
             speed_change_pct: Some(f64::from(pct)),
+            ..base
+        },
+        OrderKind::Climb { level_ft, rate_fpm } => OrderDto {
+            kind: OrderKindName::Climb,
+            level_ft: Some(level_ft),
+            vertical_rate_fpm: Some(rate_fpm),
+            ..base
+        },
+        OrderKind::Descend { level_ft, rate_fpm } => OrderDto {
+            kind: OrderKindName::Descend,
+            level_ft: Some(level_ft),
+            vertical_rate_fpm: Some(rate_fpm),
             ..base
         },
         OrderKind::Direct {
@@ -1327,6 +1476,9 @@ impl AdvisoryDto {
                             ground_speed_kt: b.ground_speed_kt,
                             track_deg: ctx.heading_deg(b.position, b.track_deg),
                             buffer_nm: b.buffer_nm,
+                            vertical_band: b
+                                .vertical_band_ft
+                                .map(|(min_ft, max_ft)| VerticalBandDto { min_ft, max_ft }),
                             plane_heading_deg: ctx.projection.map(|_| b.heading_deg),
                             lat_deg: b.geo.map(|g| g.lat_deg),
                             lon_deg: b.geo.map(|g| g.lon_deg),
@@ -1398,6 +1550,10 @@ wire_names! {
         TurnAndSpeed => "turn_and_speed",
         /// Proceed direct to a point of the route (`waypoint`), then fly the route on.
         Direct => "direct",
+        /// Climb to `level_ft` (issue 13).
+        Climb => "climb",
+        /// Descend to `level_ft` (issue 13).
+        Descend => "descend",
     }
 }
 

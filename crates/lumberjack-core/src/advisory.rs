@@ -30,6 +30,10 @@ pub struct Breakpoint {
     /// The room kept around the aircraft from this point on for the way the plan will be
     /// flown (late orders, arc turns: [`crate::trajectory::flown`]), NM.
     pub buffer_nm: f64,
+    /// The lowest and highest altitudes the aircraft may be at from this point on while a
+    /// level change may be under way as flown ([`crate::trajectory::VerticalBand`]), ft;
+    /// `None`: at the planned altitude.
+    pub vertical_band_ft: Option<(f64, f64)>,
 }
 
 /// An order with its phrasing.
@@ -121,6 +125,12 @@ pub fn phrase(v: &Voice<'_>, order: &Order) -> String {
         OrderKind::TurnAndSpeed {
             turn_deg, speed_kt, ..
         } => format!("{callsign} {} AND {}", turn(turn_deg), speed(speed_kt)),
+        OrderKind::Climb { level_ft, .. } => {
+            format!("{callsign} CLIMB TO {}", flight_level(level_ft))
+        }
+        OrderKind::Descend { level_ft, .. } => {
+            format!("{callsign} DESCEND TO {}", flight_level(level_ft))
+        }
         OrderKind::Direct {
             to: k, speed_kt, ..
         } => {
@@ -134,6 +144,11 @@ pub fn phrase(v: &Voice<'_>, order: &Order) -> String {
             }
         }
     }
+}
+
+/// A level as spoken: `FL340` (hundreds of feet, three digits).
+pub fn flight_level(level_ft: f64) -> String {
+    format!("FL{:03}", (level_ft / 100.0).round() as i64)
 }
 
 /// What a controller calls route point `k`: its name, `EXIT` for an unnamed exit, `WP<k+1>`
@@ -173,6 +188,7 @@ pub fn build(conflict: &Conflict, sets: &[&TrajectorySet], choice: &[usize]) -> 
                 ground_speed_kt: ground.norm(),
                 track_deg: geometry::heading_deg_of(&ground),
                 buffer_nm: leg.buffer_nm,
+                vertical_band_ft: leg.band.range_ft(),
             });
         }
         // An aircraft on a heading must be told to rejoin its route, even with no manoeuvre.
@@ -383,6 +399,8 @@ mod tests {
                                 heading = heading_deg;
                                 target = speed_kt;
                             }
+                            // Level: the crossing conflict has no vertical orders.
+                            OrderKind::Climb { .. } | OrderKind::Descend { .. } => {}
                         }
                         next += 1;
                     }

@@ -68,20 +68,38 @@ fn leg_poly(l: &Leg, t0: f64) -> (PointNm, VectorNm, VectorNm) {
     )
 }
 
+/// The altitudes a leg may be at, at `t0`: the lowest, the highest, and their common rate
+/// (ft/s). The plan's altitude when the leg holds no band; the band, constant, when it does.
+#[inline]
+fn extent_at(l: &Leg, t0: f64) -> (f64, f64, f64) {
+    match l.band.range_ft() {
+        None => {
+            let z = l.altitude_at(t0);
+            (z, z, l.rate_fpm / 60.0)
+        }
+        Some((lo, hi)) => (lo, hi, 0.0),
+    }
+}
+
 /// The part of `[t0, t1]` during which two legs are closer than `vert_ft` vertically (the
 /// whole of it when the minimum is zero: it then separates nobody); `None` when they never
-/// are. The altitude difference is linear in time, so this is one interval.
+/// are. Each leg is at one altitude, or anywhere in its band ([`extent_at`]); the pair is
+/// close when `lo_a - hi_b < vert` and `lo_b - hi_a < vert`. Both sides are linear in time
+/// with opposite slopes, and their sum is at most 0 (the bands' widths), so this is one
+/// interval. Without bands it is `|z_a - z_b| < vert`, computed as before.
 #[inline]
 fn vertically_close(a: &Leg, b: &Leg, t0: f64, t1: f64, vert_ft: f64) -> Option<(f64, f64)> {
     if vert_ft <= 0.0 {
         return Some((t0, t1));
     }
-    let dz0 = a.altitude_at(t0) - b.altitude_at(t0);
-    let k = (a.rate_fpm - b.rate_fpm) / 60.0;
+    let (lo_a, hi_a, ka) = extent_at(a, t0);
+    let (lo_b, hi_b, kb) = extent_at(b, t0);
+    let (above, below) = (lo_a - hi_b, lo_b - hi_a);
+    let k = ka - kb;
     if k == 0.0 {
-        return (dz0.abs() < vert_ft).then_some((t0, t1));
+        return (above < vert_ft && below < vert_ft).then_some((t0, t1));
     }
-    let (ta, tb) = (t0 + (vert_ft - dz0) / k, t0 + (-vert_ft - dz0) / k);
+    let (ta, tb) = (t0 + (vert_ft - above) / k, t0 + (below - vert_ft) / k);
     let (lo, hi) = (ta.min(tb).max(t0), ta.max(tb).min(t1));
     (lo < hi).then_some((lo, hi))
 }
@@ -364,7 +382,8 @@ fn push_losses(r: &Relative, t0: f64, sep2: f64, out: &mut Vec<LossWindow>) {
         0.5 * (lo + hi)
     };
     let mut close = |s: f64, e: f64| {
-        let min_nm = r.window(s, e).min_dist2().sqrt() - r.extra_nm;
+        // The smallest distance as flown: a distance, 0 when the buffers may cover all of it.
+        let min_nm = (r.window(s, e).min_dist2().sqrt() - r.extra_nm).max(0.0);
         push_merged(out, t0 + s, t0 + e, min_nm);
     };
     let steps = (r.len.ceil() as usize).max(1);
@@ -811,6 +830,7 @@ mod tests {
             alt_ft: 35_000.0,
             rate_fpm: 0.0,
             buffer_nm: 0.0,
+            band: crate::trajectory::VerticalBand::NONE,
         }
     }
 
@@ -853,22 +873,46 @@ mod tests {
             .fold(f64::INFINITY, f64::min)
     }
 
-    /// Legs with a wind and vertical rates: `pieces` are (duration, heading, accel, rate).
+    /// True when two legs are vertically closer than `vert_ft` at `t`, by the definition:
+    /// each at its altitude, or anywhere in its band.
+    fn close_at(a: &Leg, b: &Leg, t: f64, vert_ft: f64) -> bool {
+        let extent = |l: &Leg| {
+            l.band.range_ft().unwrap_or_else(|| {
+                let z = l.altitude_at(t);
+                (z, z)
+            })
+        };
+        let ((lo_a, hi_a), (lo_b, hi_b)) = (extent(a), extent(b));
+        (lo_a - hi_b).max(lo_b - hi_a) < vert_ft
+    }
+
+    /// A band for a random leg: `(low, width)`.
+    fn any_band() -> impl Strategy<Value = Option<(f64, f64)>> {
+        prop::option::weighted(0.3, (33_000.0..37_000.0f64, 0.0..3_000.0f64))
+    }
+
+    /// (duration, heading, accel, rate, band) of a random leg.
+    type Piece3d = (f64, f64, f64, f64, Option<(f64, f64)>);
+
+    /// Legs with a wind and vertical rates.
     fn random_legs_3d(
         start: (f64, f64, f64),
-        pieces: Vec<(f64, f64, f64, f64)>,
+        pieces: Vec<Piece3d>,
         v0: f64,
         wind_kt: VectorNm,
     ) -> (Vec<Leg>, f64) {
         let mut legs = Vec::new();
         let (mut t, mut v) = (0.0, v0);
         let (mut p, mut alt) = (PointNm::new(start.0, start.1), start.2);
-        for (dur, heading, a, rate) in pieces {
+        for (dur, heading, a, rate, band) in pieces {
             let a = if v + a * dur < 150.0 { 0.0 } else { a };
             let l = Leg {
                 wind_kt,
                 alt_ft: alt,
                 rate_fpm: rate,
+                band: band.map_or(crate::trajectory::VerticalBand::NONE, |(lo, w)| {
+                    crate::trajectory::VerticalBand::between(lo, lo + w)
+                }),
                 ..leg(t, p.x, p.y, heading, v, a)
             };
             p = l.position_at(t + dur);
@@ -881,16 +925,19 @@ mod tests {
     }
 
     proptest! {
-        /// In 3-D with wind, the exact minimum (horizontal distance while vertically closer
-        /// than the minimum) matches dense sampling of the same definition.
+        /// In 3-D with wind and level changes' bands, the exact minimum (horizontal distance
+        /// while vertically closer than the minimum) matches dense sampling of the same
+        /// definition.
         #[test]
         fn exact_3d_min_matches_dense_sampling(
             a0 in (-30.0..30.0f64, -30.0..30.0f64, 33_000.0..37_000.0f64),
             b0 in (-30.0..30.0f64, -30.0..30.0f64, 33_000.0..37_000.0f64),
             pa in prop::collection::vec(
-                (20.0..200.0f64, 0.0..360.0f64, -1.0..1.0f64, -2_000.0..2_000.0f64), 1..4),
+                (20.0..200.0f64, 0.0..360.0f64, -1.0..1.0f64, -2_000.0..2_000.0f64, any_band()),
+                1..4),
             pb in prop::collection::vec(
-                (20.0..200.0f64, 0.0..360.0f64, -1.0..1.0f64, -2_000.0..2_000.0f64), 1..4),
+                (20.0..200.0f64, 0.0..360.0f64, -1.0..1.0f64, -2_000.0..2_000.0f64, any_band()),
+                1..4),
             wind in (-120.0..120.0f64, -120.0..120.0f64),
         ) {
             let w = VectorNm::new(wind.0, wind.1);
@@ -904,8 +951,7 @@ mod tests {
             let mut sampled = f64::INFINITY;
             for k in 0..=steps {
                 let t = t_end * k as f64 / steps as f64;
-                let dz = ta.leg_at(t).altitude_at(t) - tb.leg_at(t).altitude_at(t);
-                if dz.abs() < 1000.0 {
+                if close_at(ta.leg_at(t), tb.leg_at(t), t, 1000.0) {
                     sampled = sampled.min((ta.position_at(t) - tb.position_at(t)).norm());
                 }
             }
@@ -928,8 +974,7 @@ mod tests {
     fn vertical_edge(a: &TrajectoryRef<'_>, b: &TrajectoryRef<'_>, vert_ft: f64) -> bool {
         let n = 2_000;
         let t_end = a.t_exit_s;
-        let close =
-            |t: f64| (a.leg_at(t).altitude_at(t) - b.leg_at(t).altitude_at(t)).abs() < vert_ft;
+        let close = |t: f64| close_at(a.leg_at(t), b.leg_at(t), t, vert_ft);
         (1..=n)
             .any(|k| close(t_end * (k - 1) as f64 / n as f64) != close(t_end * k as f64 / n as f64))
     }
@@ -1079,12 +1124,90 @@ mod tests {
         spec
     }
 
+    /// With vertical orders (issue 13) the trajectories of one aircraft fly different
+    /// vertical profiles: the prefiltered predicate still agrees with the exact distance,
+    /// and the exact distance with dense sampling, on every sampled pair of a head-on at one
+    /// level and a crossing over three levels with a climber.
+    #[test]
+    fn vertical_profiles_stay_exact() {
+        use crate::model::{Conflict, LevelsSpec, Limits, MotionSpec};
+        use crate::trajectory::{generate, Discretisation};
+        let mut head_on = crate::model::tests::crossing_spec();
+        head_on.aircraft[1].position = crate::model::tests::plane(40.0, 0.5);
+        head_on.aircraft[1].exit = crate::model::tests::plane(-40.0, 0.5);
+        let mut layered = crate::model::tests::crossing_spec();
+        layered.aircraft[1].altitude_ft = 33_000.0;
+        layered.aircraft[1].motion = MotionSpec {
+            vertical_rate_fpm: Some(1_500.0),
+            cleared_level_ft: Some(37_000.0),
+            ..MotionSpec::default()
+        };
+        let mut checked = 0;
+        for mut spec in [head_on, layered] {
+            spec.levels = Some(LevelsSpec::default());
+            let c = Conflict::new(&spec, &Limits::default()).expect("valid");
+            let sets: Vec<_> = c
+                .aircraft
+                .iter()
+                .map(|a| {
+                    let d = Discretisation::new(3, 2, 1);
+                    generate(a, &c.zones, &c.wind, &c.execution, &d, &|| false).set
+                })
+                .collect();
+            assert!(sets[0].orders.iter().any(|o| o.is_vertical()));
+            // The solver's vertical test (`instance::SOLVER_MARGIN_FT`): adjacent levels
+            // 1,000 ft apart are separated whatever the rounding along a climb.
+            let vert_ft = 1000.0 + crate::instance::SOLVER_MARGIN_FT;
+            let minima = SeparationMinima {
+                horizontal_nm: 5.0,
+                vertical_ft: vert_ft,
+            };
+            let sep = Separation::with_minima(&c, sets.iter().collect(), minima);
+            let (n0, n1) = (sets[0].len(), sets[1].len());
+            for a in (0..n0).step_by(1 + n0 / 20) {
+                for b in (0..n1).step_by(1 + n1 / 20) {
+                    let (ta, tb) = (sets[0].get(a), sets[1].get(b));
+                    let exact = min_distance_nm(ta, tb, vert_ft);
+                    assert_eq!(sep.compatible(0, a, 1, b), exact >= 5.0, "{a}/{b}");
+                    let t_end = ta.t_exit_s.max(tb.t_exit_s);
+                    let steps = 20_000;
+                    let mut sampled = f64::INFINITY;
+                    for k in 0..=steps {
+                        let t = t_end * k as f64 / steps as f64;
+                        if close_at(ta.leg_at(t), tb.leg_at(t), t, vert_ft) {
+                            sampled = sampled.min((ta.position_at(t) - tb.position_at(t)).norm());
+                        }
+                    }
+                    assert!(exact <= sampled + 1e-9, "{a}/{b}: {exact} > {sampled}");
+                    let step_nm = t_end / steps as f64 * 1000.0 / 3600.0;
+                    let edge = vertical_edge(
+                        &TrajectoryRef {
+                            t_exit_s: t_end,
+                            ..ta
+                        },
+                        &TrajectoryRef {
+                            t_exit_s: t_end,
+                            ..tb
+                        },
+                        1000.0,
+                    );
+                    assert!(
+                        !sampled.is_finite() || sampled - exact <= step_nm + 1e-6 || edge,
+                        "{a}/{b}: exact {exact} vs sampled {sampled}"
+                    );
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 300, "{checked}");
+    }
+
     /// Distance less both buffers, sampled every second while vertically within 1000 ft.
     fn sampled_flown_min(a: &TrajectoryRef<'_>, b: &TrajectoryRef<'_>) -> f64 {
         let t_end = a.t_exit_s.max(b.t_exit_s);
         (0..=t_end as usize)
             .map(|t| t as f64)
-            .filter(|&t| (a.leg_at(t).altitude_at(t) - b.leg_at(t).altitude_at(t)).abs() < 1000.0)
+            .filter(|&t| close_at(a.leg_at(t), b.leg_at(t), t, 1000.0))
             .map(|t| {
                 let d = (a.position_at(t) - b.position_at(t)).norm();
                 d - a.leg_at(t).buffer_nm - b.leg_at(t).buffer_nm

@@ -4,13 +4,17 @@
 //! flies them. Pure arithmetic: it may not know about separation, search or I/O.
 //!
 //! What breaks a leg: an order; the end of a speed change; a route point reached; a level-off
-//! or a wind layer's base crossed (both known in advance: the vertical profile does not
-//! depend on the orders). A navigated leg is steered, at its start, so that it reaches its
-//! route point within the leg when it can, or else ends on the straight line to it: an FMS
-//! keeps the aircraft on its course, and re-steering at every break keeps the ground track
-//! on it to within the curvature of one leg.
+//! or a wind layer's base crossed. The vertical profile belongs to the trajectory: it starts
+//! as the aircraft's own (level, or climbing to its cleared level) and a `climb`/`descend`
+//! order replaces it from the order's time on (at the type's rate, to the new level), so its
+//! breaks are computed from the clearance being flown. A level change also holds a
+//! [`VerticalBand`] from its order until its planned level-off plus the execution delay: the
+//! end of the band breaks a leg too. A navigated leg is steered, at its start, so that it
+//! reaches its route point within the leg when it can, or else ends on the straight line to
+//! it: an FMS keeps the aircraft on its course, and re-steering at every break keeps the
+//! ground track on it to within the curvature of one leg.
 
-use super::Leg;
+use super::{Leg, VerticalBand};
 use crate::geometry::{self, direction_of_heading, Direction, PointNm, VectorNm};
 use crate::kinematics;
 use crate::model::{Aircraft, Vertical, Wind};
@@ -39,56 +43,102 @@ pub(super) struct Clearance {
     pub next_point: u8,
     /// When the current leg reaches its route point (`INFINITY` when it does not).
     reach_s: f64,
+    /// The vertical clearance flown: `vertical` started at `vertical_t0_s`.
+    pub vertical: Vertical,
+    pub vertical_t0_s: f64,
+    /// The level change that may still be under way as flown, when there is one.
+    band: Option<Band>,
 }
 
-/// The part of the motion that is the same for every trajectory of an aircraft: the vertical
-/// profile and the wind it meets.
-struct Air<'a> {
-    vertical: Vertical,
-    wind: &'a Wind,
-    /// Level-off and layer crossings, sorted.
-    breaks_s: Vec<f64>,
+/// How fast an aircraft changes its vertical rate, ft/min per second: BlueSky's 300, a gentle
+/// pitch change (under 0.02 g). Reaching the rate and levelling off at it cost a level change
+/// at most `rate / this` seconds against the plan's instant rate, which its band adds.
+pub const LEVEL_CHANGE_RAMP_FPM_PER_S: f64 = 300.0;
+
+/// A [`VerticalBand`] being held: from the lowest to the highest altitude, until a time.
+#[derive(Debug, Clone, Copy)]
+struct Band {
+    lo_ft: f64,
+    hi_ft: f64,
+    until_s: f64,
 }
 
-impl Air<'_> {
-    fn next_break_after(&self, t_s: f64) -> f64 {
-        let k = self.breaks_s.partition_point(|&b| b <= t_s);
-        self.breaks_s.get(k).copied().unwrap_or(f64::INFINITY)
+impl Clearance {
+    pub fn altitude_at_ft(&self, t_s: f64) -> f64 {
+        self.vertical.altitude_at_ft(t_s - self.vertical_t0_s)
+    }
+
+    /// The level the aircraft is cleared to.
+    pub fn cleared_ft(&self) -> f64 {
+        self.vertical.cleared_ft
+    }
+
+    /// True when the aircraft flies level at `t_s` (on the plan).
+    pub fn is_level_at(&self, t_s: f64) -> bool {
+        self.vertical.rate_at_fpm(t_s - self.vertical_t0_s) == 0.0
+    }
+
+    /// The band held on a leg starting at `t_s`.
+    fn band_at(&self, t_s: f64) -> VerticalBand {
+        match self.band {
+            Some(b) if b.until_s > t_s => VerticalBand::between(b.lo_ft, b.hi_ft),
+            _ => VerticalBand::NONE,
+        }
+    }
+
+    /// When the band held after `t_s` ends (`INFINITY`: none is held).
+    fn band_end_after(&self, t_s: f64) -> f64 {
+        match self.band {
+            Some(b) if b.until_s > t_s => b.until_s,
+            _ => f64::INFINITY,
+        }
+    }
+
+    /// The next level-off or layer base crossed after `t_s` (`INFINITY`: none).
+    fn next_break_after(&self, wind: &Wind, t_s: f64) -> f64 {
+        self.vertical_t0_s
+            + self
+                .vertical
+                .next_break_after_s(wind, t_s - self.vertical_t0_s)
     }
 
     /// Altitude and rate at `t_s`, and the wind of the vertical piece holding it (the layer of
-    /// its mid-point, as the API's motion rule says).
-    fn at(&self, t_s: f64) -> (f64, f64, VectorNm) {
-        let k = self.breaks_s.partition_point(|&b| b <= t_s);
-        let from = if k == 0 { 0.0 } else { self.breaks_s[k - 1] };
-        let mid = self
-            .breaks_s
-            .get(k)
-            .map_or(from.max(t_s) + 60.0, |&to| 0.5 * (from + to));
-        let wind = self.wind.at_kt(self.vertical.altitude_at_ft(mid));
+    /// its mid-point, as the API's motion rule says: between two breaks the aircraft stays in
+    /// one layer, so the mid-point of what is left of the piece is in the same one).
+    fn air_at(&self, wind: &Wind, t_s: f64) -> (f64, f64, VectorNm) {
+        let next = self.next_break_after(wind, t_s);
+        let mid = if next.is_finite() {
+            0.5 * (t_s + next)
+        } else {
+            t_s + 60.0
+        };
+        let dt = t_s - self.vertical_t0_s;
         (
-            self.vertical.altitude_at_ft(t_s),
-            self.vertical.rate_at_fpm(t_s),
-            wind,
+            self.vertical.altitude_at_ft(dt),
+            self.vertical.rate_at_fpm(dt),
+            wind.at_kt(self.altitude_at_ft(mid)),
         )
     }
+}
 
-    /// The strongest wind the aircraft meets.
-    fn strongest_kt(&self) -> f64 {
-        let mut w = self.at(0.0).2.norm();
-        for &b in &self.breaks_s {
-            w = w.max(self.at(b).2.norm());
-        }
-        w
-    }
+/// The strongest wind between two altitudes, kt.
+fn strongest_between_kt(wind: &Wind, lo_ft: f64, hi_ft: f64) -> f64 {
+    wind.bases_between(lo_ft, hi_ft)
+        .chain([lo_ft, hi_ft])
+        .map(|h| wind.at_kt(h).norm())
+        .fold(0.0, f64::max)
 }
 
 /// The legs of one trajectory being built.
 pub(super) struct Flight<'a> {
     ac: &'a Aircraft,
-    air: Air<'a>,
+    wind: &'a Wind,
+    /// How late an order may be executed, s: how long a level change's band outlasts its
+    /// planned level-off.
+    delay_s: f64,
     pub legs: Vec<Leg>,
-    /// The strongest wind met, kt: ordered speeds must stay above it.
+    /// The strongest wind met at any level the aircraft may fly, kt: ordered speeds must stay
+    /// above it.
     pub strongest_wind_kt: f64,
 }
 
@@ -97,17 +147,15 @@ pub(super) struct Flight<'a> {
 const MAX_LEGS: usize = 4096;
 
 impl<'a> Flight<'a> {
-    /// The aircraft at `t = 0`: on its route or on its heading, at its speed.
-    pub fn start(ac: &'a Aircraft, wind: &'a Wind) -> (Self, Clearance) {
-        let air = Air {
-            vertical: ac.vertical,
-            wind,
-            breaks_s: ac.vertical.breaks_s(wind),
-        };
-        let strongest_wind_kt = air.strongest_kt();
+    /// The aircraft at `t = 0`: on its route or on its heading, at its speed; orders will be
+    /// executed up to `delay_s` late.
+    pub fn start(ac: &'a Aircraft, wind: &'a Wind, delay_s: f64) -> (Self, Clearance) {
+        let (lo_ft, hi_ft) = ac.reachable_band_ft();
+        let strongest_wind_kt = strongest_between_kt(wind, lo_ft, hi_ft);
         let mut f = Self {
             ac,
-            air,
+            wind,
+            delay_s,
             legs: Vec::with_capacity(16),
             strongest_wind_kt,
         };
@@ -122,9 +170,16 @@ impl<'a> Flight<'a> {
             },
             next_point: 0,
             reach_s: f64::INFINITY,
+            vertical: ac.vertical,
+            vertical_t0_s: 0.0,
+            band: None,
         };
         f.start_leg(&mut state, 0.0, ac.start, ac.speed_kt);
         (f, state)
+    }
+
+    pub fn wind(&self) -> &'a Wind {
+        self.wind
     }
 
     pub fn last_leg(&self) -> Leg {
@@ -151,14 +206,17 @@ impl<'a> Flight<'a> {
             f64::INFINITY
         };
         speed
-            .min(self.air.next_break_after(leg.t0_s))
+            .min(state.next_break_after(self.wind, leg.t0_s))
+            .min(state.band_end_after(leg.t0_s))
             .min(state.reach_s)
     }
 
     /// Flies on until `t_s`, adding a leg at every change of the motion up to it. Returns the
     /// time of arrival at the exit when it comes on the way.
     pub fn advance(&mut self, state: &mut Clearance, t_s: f64) -> Option<f64> {
-        loop {
+        // A guard on steps as well as on legs: a step that rewrites the last leg in place
+        // adds none.
+        for _ in 0..4 * MAX_LEGS {
             let t = self.next_event(state);
             if t == f64::INFINITY || t > t_s || self.legs.len() > MAX_LEGS {
                 return None;
@@ -167,6 +225,7 @@ impl<'a> Flight<'a> {
                 return Some(t);
             }
         }
+        None
     }
 
     /// Starts the leg that follows an event at `t_s`; true when the event is the arrival at
@@ -205,7 +264,7 @@ impl<'a> Flight<'a> {
                 perf.decel_kt_per_s,
             )
         };
-        let (alt_ft, rate_fpm, wind_kt) = self.air.at(t_s);
+        let (alt_ft, rate_fpm, wind_kt) = state.air_at(self.wind, t_s);
         let dir = match state.nav {
             Nav::Heading => direction_of_heading(state.heading_deg),
             Nav::Route { to } => {
@@ -214,7 +273,8 @@ impl<'a> Flight<'a> {
                 } else {
                     f64::INFINITY
                 }
-                .min(self.air.next_break_after(t_s));
+                .min(state.next_break_after(self.wind, t_s))
+                .min(state.band_end_after(t_s));
                 let x = self.ac.route[usize::from(to)].point;
                 let (dir, reach_s) = steer(p, x, v_kt, a, wind_kt, piece_end - t_s);
                 state.reach_s = t_s + reach_s;
@@ -232,6 +292,7 @@ impl<'a> Flight<'a> {
             alt_ft,
             rate_fpm,
             buffer_nm: 0.0,
+            band: state.band_at(t_s),
         };
         let last = self.legs.len().wrapping_sub(1);
         match self.legs.last() {
@@ -249,6 +310,41 @@ impl<'a> Flight<'a> {
         state.reach_s = f64::INFINITY;
         state.heading_deg = heading_deg;
         self.set_target(state, t_s, v, target_kt);
+        self.start_leg(state, t_s, p, v);
+    }
+
+    /// A level change at `t_s`: from the altitude there to `level_ft` at `rate_fpm` (signed),
+    /// heading and speed as they were (a navigated aircraft goes on flying its route).
+    ///
+    /// It holds a band ([`VerticalBand`]) from the altitude there to `level_ft`, for as long as
+    /// crossing it at `rate_fpm` takes, plus the delay, plus the time to reach the rate and
+    /// level off ([`LEVEL_CHANGE_RAMP_FPM_PER_S`]). When the band of an earlier change is still
+    /// held, the aircraft as flown may be anywhere in it: the new band covers both, and its
+    /// crossing time is that of all of it.
+    pub fn level_order(&mut self, state: &mut Clearance, t_s: f64, level_ft: f64, rate_fpm: f64) {
+        let p = self.last_leg().position_at(t_s);
+        let v = self.speed_now(state, t_s);
+        let alt_ft = state.altitude_at_ft(t_s);
+        let (mut lo_ft, mut hi_ft) = (alt_ft.min(level_ft), alt_ft.max(level_ft));
+        let mut until_s = t_s;
+        if let Some(b) = state.band.filter(|b| b.until_s > t_s) {
+            lo_ft = lo_ft.min(b.lo_ft);
+            hi_ft = hi_ft.max(b.hi_ft);
+            until_s = b.until_s;
+        }
+        let crossing_s = (hi_ft - lo_ft) / rate_fpm.abs() * 60.0;
+        let ramp_s = rate_fpm.abs() / LEVEL_CHANGE_RAMP_FPM_PER_S;
+        state.band = Some(Band {
+            lo_ft,
+            hi_ft,
+            until_s: until_s.max(t_s + crossing_s + ramp_s + self.delay_s),
+        });
+        state.vertical = Vertical {
+            altitude_ft: alt_ft,
+            rate_fpm,
+            cleared_ft: level_ft,
+        };
+        state.vertical_t0_s = t_s;
         self.start_leg(state, t_s, p, v);
     }
 
@@ -396,7 +492,7 @@ mod tests {
             let (dir, reach) = steer(p, target, v, a, wind, len_s);
             let leg = Leg {
                 t0_s: 0.0, start: p, dir, v0_kt: v, a_kt_per_s: a, wind_kt: wind,
-                alt_ft: 35_000.0, rate_fpm: 0.0, buffer_nm: 0.0,
+                alt_ft: 35_000.0, rate_fpm: 0.0, buffer_nm: 0.0, band: VerticalBand::NONE,
             };
             if reach.is_finite() {
                 prop_assert!(reach <= len_s + 1e-9);

@@ -23,7 +23,7 @@ pub struct Discretisation {
     /// `p`: the resolution period is split into this many equal segments; an order may start
     /// at the start of each, and the final direct-to-exit at the end of the last one.
     pub segments: u8,
-    /// `m`: at most this many manoeuvre orders (turn, speed, turn-and-speed).
+    /// `m`: at most this many manoeuvre orders (turn, speed, turn-and-speed, climb, descend).
     pub max_orders: u8,
     /// `g` in 1..=4: steps of 20/10/5/2 degrees and 20/10/5/2 %.
     pub granularity: u8,
@@ -111,7 +111,26 @@ impl Discretisation {
         out
     }
 
-    /// The paper's `n`: manoeuvres plus Do-Nothing (Table 1 gives 17 for granularity 2).
+    /// The level changes available at the start of a segment to an aircraft that may be
+    /// cleared to other levels: `granularity` levels of its rule up and down (at most
+    /// [`crate::model::levels::MAX_LEVEL_STEPS`]: one level on the coarsest rung, then two),
+    /// and the resumption of its requested level after a change.
+    pub fn vertical_manoeuvres(&self) -> Vec<Manoeuvre> {
+        let most = (self.granularity as i8).min(crate::model::levels::MAX_LEVEL_STEPS);
+        let mut out: Vec<Manoeuvre> = (1..=most)
+            .flat_map(|k| {
+                [
+                    Manoeuvre::Level { steps: k },
+                    Manoeuvre::Level { steps: -k },
+                ]
+            })
+            .collect();
+        out.push(Manoeuvre::Resume);
+        out
+    }
+
+    /// The paper's `n`: manoeuvres plus Do-Nothing (Table 1 gives 17 for granularity 2),
+    /// horizontal only (the paper's).
     pub fn choices_per_segment(&self) -> usize {
         self.manoeuvres().len() + 1
     }
@@ -130,9 +149,23 @@ impl std::fmt::Display for Discretisation {
 /// A manoeuvre order before it is placed in time. Turns are signed: positive is right.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Manoeuvre {
-    Turn { turn_deg: i16 },
-    Speed { pct: i16 },
-    TurnAndSpeed { turn_deg: i16, pct: i16 },
+    Turn {
+        turn_deg: i16,
+    },
+    Speed {
+        pct: i16,
+    },
+    TurnAndSpeed {
+        turn_deg: i16,
+        pct: i16,
+    },
+    /// To the level `steps` levels of the aircraft's rule above (positive) or below its
+    /// requested one.
+    Level {
+        steps: i8,
+    },
+    /// Back to the requested level, after a level change.
+    Resume,
 }
 
 /// What an order tells the pilot.
@@ -148,6 +181,10 @@ pub enum OrderKind {
         pct: i16,
         speed_kt: f64,
     },
+    /// Climb to `level_ft` at `rate_fpm` (the type's at the level it starts from).
+    Climb { level_ft: f64, rate_fpm: f64 },
+    /// Descend to `level_ft` at `rate_fpm` (positive).
+    Descend { level_ft: f64, rate_fpm: f64 },
     /// Proceed direct to route point `to` (an index into the aircraft's `route`, whose last
     /// point is the exit) on `heading_deg`, at `speed_kt`; the navigation then flies the rest
     /// of the route. The final order of every trajectory.
@@ -168,6 +205,38 @@ pub struct Order {
 impl Order {
     pub fn is_manoeuvre(&self) -> bool {
         !matches!(self.kind, OrderKind::Direct { .. })
+    }
+
+    /// True for a climb or a descent.
+    pub fn is_vertical(&self) -> bool {
+        matches!(
+            self.kind,
+            OrderKind::Climb { .. } | OrderKind::Descend { .. }
+        )
+    }
+}
+
+/// An order as a plan to carry over ([`crate::model::PlannedOrder`]: by its effect).
+impl From<&Order> for crate::model::PlannedOrder {
+    fn from(o: &Order) -> Self {
+        use crate::model::PlannedKind;
+        let kind = match o.kind {
+            OrderKind::Turn { turn_deg, .. } => PlannedKind::Turn {
+                turn_deg: f64::from(turn_deg),
+            },
+            OrderKind::Speed { speed_kt, .. } => PlannedKind::Speed { speed_kt },
+            OrderKind::TurnAndSpeed {
+                turn_deg, speed_kt, ..
+            } => PlannedKind::TurnAndSpeed {
+                turn_deg: f64::from(turn_deg),
+                speed_kt,
+            },
+            OrderKind::Direct { to, speed_kt, .. } => PlannedKind::Direct { to, speed_kt },
+            OrderKind::Climb { level_ft, .. } | OrderKind::Descend { level_ft, .. } => {
+                PlannedKind::Level { level_ft }
+            }
+        };
+        Self { t_s: o.t_s, kind }
     }
 }
 
@@ -195,6 +264,49 @@ pub struct Leg {
     /// How far the aircraft as flown may be from this leg (arcs for point turns, late orders),
     /// NM: separation keeps both buffers on top of the minimum ([`flown`]).
     pub buffer_nm: f64,
+    /// While a level change may still be under way as flown: every altitude the aircraft may
+    /// be at on this leg, whatever the plan's ([`VerticalBand`]).
+    pub band: VerticalBand,
+}
+
+/// The altitudes an aircraft may occupy during a level change as flown: from a
+/// `climb`/`descend` order until its planned level-off plus the execution delay (and the
+/// time to reach the rate and level off, `flight::LEVEL_CHANGE_RAMP_FPM_PER_S`), anywhere
+/// between the level it leaves and the level it is cleared to: it may start late and climb
+/// faster than planned; climbing at least at the planned rate, it is level by then. This is
+/// how controllers separate a level change:
+/// the aircraft holds every level it crosses until it reports level. Kept in `f32` (legs stay
+/// small), rounded outwards; [`VerticalBand::NONE`] on legs flown as planned.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VerticalBand {
+    lo_ft: f32,
+    hi_ft: f32,
+}
+
+impl VerticalBand {
+    /// No band: the leg's altitude is the plan's.
+    pub const NONE: Self = Self {
+        lo_ft: f32::INFINITY,
+        hi_ft: f32::NEG_INFINITY,
+    };
+
+    /// Every altitude from `lo_ft` to `hi_ft` (in any order), rounded outwards.
+    pub fn between(a_ft: f64, b_ft: f64) -> Self {
+        let (lo, hi) = (a_ft.min(b_ft), a_ft.max(b_ft));
+        let (mut lo_ft, mut hi_ft) = (lo as f32, hi as f32);
+        if f64::from(lo_ft) > lo {
+            lo_ft = lo_ft.next_down();
+        }
+        if f64::from(hi_ft) < hi {
+            hi_ft = hi_ft.next_up();
+        }
+        Self { lo_ft, hi_ft }
+    }
+
+    /// The lowest and highest altitudes, ft; `None` for [`VerticalBand::NONE`].
+    pub fn range_ft(&self) -> Option<(f64, f64)> {
+        (self.lo_ft <= self.hi_ft).then(|| (f64::from(self.lo_ft), f64::from(self.hi_ft)))
+    }
 }
 
 impl Leg {
