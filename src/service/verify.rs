@@ -1589,6 +1589,24 @@ mod tests {
         ));
     }
 
+    /// AC0's order at T+0 to climb to `level_ft` at 1,200 ft/min.
+    fn climb_at_t0(level_ft: f64, at: WireTime) -> crate::wire::OrderDto {
+        crate::wire::OrderDto {
+            t_s: 0.0,
+            at,
+            kind: crate::wire::OrderKindName::Climb,
+            turn_direction: None,
+            turn_deg: None,
+            heading_deg: None,
+            speed_kt: None,
+            speed_change_pct: None,
+            waypoint: None,
+            level_ft: Some(level_ft),
+            vertical_rate_fpm: Some(1200.0),
+            text: format!("AC0 CLIMB TO FL{:03.0}", level_ft / 100.0),
+        }
+    }
+
     /// A climb order (issue 13) is checked against the request's levels and its trajectory.
     #[test]
     fn level_orders_are_allowed_within_the_band_and_flown() {
@@ -1600,23 +1618,10 @@ mod tests {
         ];
         let a = breakpoints((0.0, 0.0, 35_000.0), &legs, &none);
         let b = breakpoints((0.0, 50.0, 35_000.0), &straight(90.0, 400.0, 200.0), &none);
-        let climb = |level_ft: f64| crate::wire::OrderDto {
-            t_s: 0.0,
-            at: crate::wire::WireTime::now(),
-            kind: crate::wire::OrderKindName::Climb,
-            turn_direction: None,
-            turn_deg: None,
-            heading_deg: None,
-            speed_kt: None,
-            speed_change_pct: None,
-            waypoint: None,
-            level_ft: Some(level_ft),
-            vertical_rate_fpm: Some(1200.0),
-            text: format!("AC0 CLIMB TO FL{:03.0}", level_ft / 100.0),
-        };
         let with = |level_ft: f64| {
             let mut adv = advisory(&[("AC0", a.clone()), ("AC1", b.clone())]);
-            adv.aircraft[0].orders.push(climb(level_ft));
+            let at = adv.assumptions.state_time;
+            adv.aircraft[0].orders.push(climb_at_t0(level_ft, at));
             adv
         };
         let mut s = spec(5.0, &[35_000.0, 35_000.0]);
@@ -1658,20 +1663,8 @@ mod tests {
             &none,
         );
         let mut adv = advisory(&[("AC0", a), ("AC1", b)]);
-        adv.aircraft[0].orders.push(crate::wire::OrderDto {
-            t_s: 0.0,
-            at: adv.assumptions.state_time,
-            kind: crate::wire::OrderKindName::Climb,
-            turn_direction: None,
-            turn_deg: None,
-            heading_deg: None,
-            speed_kt: None,
-            speed_change_pct: None,
-            waypoint: None,
-            level_ft: Some(37_000.0),
-            vertical_rate_fpm: Some(1200.0),
-            text: "AC0 CLIMB TO FL370".into(),
-        });
+        let at = adv.assumptions.state_time;
+        adv.aircraft[0].orders.push(climb_at_t0(37_000.0, at));
         let mut s = spec(5.0, &[35_000.0, 36_000.0]);
         s.levels_ft = Some((29_000.0, 41_000.0));
         assert!(verify(&s, &adv).is_ok(), "{:?}", verify(&s, &adv));
