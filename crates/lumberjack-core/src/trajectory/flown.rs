@@ -169,6 +169,11 @@ fn commanded_kt(kind: &OrderKind) -> Option<f64> {
 /// The largest difference between two winds met between `lo_ft` and `hi_ft`, kt: the layers
 /// are constant, so those at both ends and above each base between.
 pub fn wind_spread_kt(wind: &Wind, lo_ft: f64, hi_ft: f64) -> f64 {
+    // One wind everywhere (or none): nothing to differ, and no allocation on this path, which
+    // runs for every trajectory kept with a level change.
+    if wind.layers().len() <= 1 {
+        return 0.0;
+    }
     let winds: Vec<VectorNm> = wind
         .bases_between(lo_ft, hi_ft)
         .chain([lo_ft, hi_ft])
