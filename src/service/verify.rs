@@ -1287,6 +1287,7 @@ mod tests {
                     trajectory: traj.clone(),
                 })
                 .collect(),
+            sector: None,
         }
     }
 

@@ -58,16 +58,19 @@
 //! is solved exactly as before, by [`solve_anytime`] on the whole request.
 
 use std::cmp::Reverse;
-use std::sync::{Arc, Mutex};
+use std::collections::VecDeque;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Condvar, Mutex};
+use std::time::Duration;
 
 use crate::advisory::{Advisory, AircraftAdvisory, Breakpoint, Loss};
 use crate::anytime::{
-    solve_anytime, AnytimeConfig, AnytimeResult, DriverStop, Improvement, Phase, Producer,
-    Progress, RungSolver, Sink,
+    solve_anytime, AnytimeConfig, AnytimeResult, ClusterState, ClusterView, DriverStop,
+    Improvement, Phase, Producer, Progress, RungSolver, Sink,
 };
 use crate::geometry::{direction_of_heading, PointNm};
 use crate::instance::Instance;
-use crate::model::{Aircraft, Conflict};
+use crate::model::{Aircraft, Conflict, Corridor, SeparationMinima};
 use crate::search::budget::MemoryAccount;
 use crate::search::{Budget, StopReason};
 use crate::separation::{self, Separation};
@@ -89,23 +92,44 @@ pub const REACH_STEP_S: f64 = 5.0;
 const NOMINAL: Discretisation = Discretisation::new(1, 0, 1);
 
 /// Aircraft that are solved together.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Cluster {
     /// Aircraft in conflict (sector indices, ascending); the manoeuvrable ones may move.
     pub members: Vec<usize>,
     /// Aircraft in no conflict of the cluster, within reach of a manoeuvrable member:
     /// locked on their nominal trajectories in the cluster's instance.
     pub neighbours: Vec<usize>,
+    /// When the first of its conflicts begins on the nominal trajectories (the earliest
+    /// predicted loss of separation), seconds: its urgency.
+    pub first_loss_s: f64,
 }
 
 /// The conflicts of a sector's nominal trajectories and the clusters they form.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Partition {
     /// Pairs in loss of separation on their nominal trajectories, lower index first.
     pub conflicts: Vec<[usize; 2]>,
-    /// Ordered by their first member.
+    /// In order of urgency: the earliest first loss first (ties: the lower first member).
     pub clusters: Vec<Cluster>,
+    /// Per aircraft, the width of the corridor its cluster's instance holds it to
+    /// ([`Corridor`]); `None`: no other cluster's region is in reach, its reach alone bounds
+    /// it.
+    pub corridor_nm: Vec<Option<f64>>,
+    /// The horizon every pair is checked to (the latest due time or nominal exit), seconds.
+    pub horizon_s: f64,
 }
+
+/// The narrowest corridor a manoeuvrable aircraft is given, NM: two clusters whose members
+/// would need narrower ones to stay apart are merged instead.
+pub const CORRIDOR_MIN_NM: f64 = 5.0;
+
+/// The widest corridor a bounded aircraft is given, NM: room for the usual resolutions (a
+/// 20 to 30 degree turn for a few minutes, a speed change) with the buffer kept around it.
+pub const CORRIDOR_MAX_NM: f64 = 15.0;
+
+/// How many levels of its rule a bounded aircraft may be cleared up or down (its vertical
+/// corridor).
+pub const CORRIDOR_LEVEL_STEPS: i8 = 1;
 
 /// How one cluster ended.
 #[derive(Debug, Clone, PartialEq)]
@@ -119,6 +143,8 @@ pub struct ClusterOutcome {
     /// Its best is separated (a best effort is not).
     pub separated: bool,
     pub proven_optimal: bool,
+    /// Where it stands at the end (its `state`: pending when it never had a plan).
+    pub view: ClusterView,
 }
 
 /// The result of [`solve_sector_detailed`].
@@ -164,11 +190,12 @@ pub fn solve_sector_detailed(
     if nominal.sets().iter().any(|s| s.len() != 1) {
         return whole();
     }
-    let partition = partition_of(conflict, &nominal.separation());
+    let bounded = bounded_levels(conflict);
+    let partition = partition_of(&bounded, &nominal.separation());
     if conflict.aircraft.len() <= SINGLE_CLUSTER_MAX_AIRCRAFT && partition.clusters.len() <= 1 {
         return whole();
     }
-    let sector = Sector::new(conflict, &nominal, &partition, cfg, sink);
+    let sector = Sector::new(&bounded, &nominal, &partition, cfg, sink);
     let stops = sector.run(budget);
     sector.finish(partition, stops)
 }
@@ -217,16 +244,40 @@ pub fn partition(conflict: &Conflict, budget: &Budget) -> Result<Option<Partitio
     if nominal.sets().iter().any(|s| s.len() != 1) {
         return Ok(None);
     }
-    Ok(Some(partition_of(conflict, &nominal.separation())))
+    Ok(Some(partition_of(
+        &bounded_levels(conflict),
+        &nominal.separation(),
+    )))
+}
+
+/// The conflict with every aircraft's level choices held to [`CORRIDOR_LEVEL_STEPS`] of
+/// its rule either way (the vertical corridor of a sector solved cluster by cluster).
+fn bounded_levels(conflict: &Conflict) -> Conflict {
+    let mut bounded = conflict.clone();
+    for a in &mut bounded.aircraft {
+        a.levels.retain(|c| c.steps.abs() <= CORRIDOR_LEVEL_STEPS);
+    }
+    bounded
 }
 
 fn partition_of(conflict: &Conflict, nominal: &Separation<'_>) -> Partition {
     let n = conflict.aircraft.len();
+    let minima = SeparationMinima {
+        horizontal_nm: nominal.separation_nm(),
+        vertical_ft: nominal.vertical_ft(),
+    };
     let mut conflicts = Vec::new();
+    let mut first_loss_s = vec![f64::INFINITY; n];
     for i in 0..n {
         for j in (i + 1)..n {
             if nominal.interacts(i, j) && !nominal.compatible(i, 0, j, 0) {
                 conflicts.push([i, j]);
+                let (a, b) = (nominal.set(i).get(0), nominal.set(j).get(0));
+                let t_s = separation::losses(a, b, minima)
+                    .first()
+                    .map_or(0.0, |w| w.from_s);
+                first_loss_s[i] = first_loss_s[i].min(t_s);
+                first_loss_s[j] = first_loss_s[j].min(t_s);
             }
         }
     }
@@ -241,11 +292,31 @@ fn partition_of(conflict: &Conflict, nominal: &Separation<'_>) -> Partition {
     let movers: Vec<usize> = (0..n)
         .filter(|&i| in_conflict[i] && conflict.aircraft[i].manoeuvrable)
         .collect();
+    // Two movers of different clusters whose regions can meet: the room their two corridors
+    // may share. With too little room, their clusters are merged instead.
+    let mut apart: Vec<(usize, usize, f64)> = Vec::new();
     for (k, &a) in movers.iter().enumerate() {
         for &c in &movers[k + 1..] {
-            if sets.find(a) != sets.find(c) && reach.regions_meet(a, c) {
-                sets.union(a, c);
+            if sets.find(a) == sets.find(c) {
+                continue;
             }
+            if let Some(room_nm) = reach.corridor_room_nm(a, c) {
+                if room_nm < 2.0 * CORRIDOR_MIN_NM {
+                    sets.union(a, c);
+                } else {
+                    apart.push((a, c, room_nm));
+                }
+            }
+        }
+    }
+    let mut corridor_nm: Vec<Option<f64>> = vec![None; n];
+    for (a, c, room_nm) in apart {
+        if sets.find(a) == sets.find(c) {
+            continue;
+        }
+        let half_nm = (room_nm / 2.0).min(CORRIDOR_MAX_NM);
+        for i in [a, c] {
+            corridor_nm[i] = Some(corridor_nm[i].map_or(half_nm, |w: f64| w.min(half_nm)));
         }
     }
     let mut clusters: Vec<Cluster> = Vec::new();
@@ -257,9 +328,12 @@ fn partition_of(conflict: &Conflict, nominal: &Separation<'_>) -> Partition {
             clusters.push(Cluster {
                 members: Vec::new(),
                 neighbours: Vec::new(),
+                first_loss_s: f64::INFINITY,
             });
         }
-        clusters[cluster_of_root[root]].members.push(i);
+        let cluster = &mut clusters[cluster_of_root[root]];
+        cluster.members.push(i);
+        cluster.first_loss_s = cluster.first_loss_s.min(first_loss_s[i]);
     }
     let is_mover = |b: usize| in_conflict[b] && conflict.aircraft[b].manoeuvrable;
     for cluster in &mut clusters {
@@ -271,12 +345,23 @@ fn partition_of(conflict: &Conflict, nominal: &Separation<'_>) -> Partition {
             .collect();
         cluster.neighbours = (0..n)
             .filter(|&b| !is_mover(b) && !cluster.members.contains(&b))
-            .filter(|&b| own_movers.iter().any(|&a| reach.reaches_nominal(a, b)))
+            .filter(|&b| {
+                own_movers
+                    .iter()
+                    .any(|&a| reach.reaches_nominal(a, b, corridor_nm[a]))
+            })
             .collect();
     }
+    clusters.sort_by(|x, y| {
+        x.first_loss_s
+            .total_cmp(&y.first_loss_s)
+            .then(x.members[0].cmp(&y.members[0]))
+    });
     Partition {
         conflicts,
         clusters,
+        corridor_nm,
+        horizon_s: reach.horizon_s,
     }
 }
 
@@ -373,11 +458,15 @@ struct ReachGrid<'c> {
     nominal: Vec<Vec<PointNm>>,
     /// Exit time of each nominal trajectory.
     nominal_exit_s: Vec<f64>,
+    /// The latest due time or nominal exit.
+    horizon_s: f64,
     sep_nm: f64,
     vertical_ft: f64,
     /// `room_nm[i]`: the largest buffer a trajectory of `i` may keep (its nominal
     /// trajectory's, or [`MAX_PLAN_BUFFER_NM`] for any other): separation adds both.
     room_nm: Vec<f64>,
+    /// `nominal_room_nm[i]`: the largest buffer of its nominal trajectory.
+    nominal_room_nm: Vec<f64>,
 }
 
 impl<'c> ReachGrid<'c> {
@@ -401,21 +490,25 @@ impl<'c> ReachGrid<'c> {
                     .collect()
             })
             .collect();
+        let nominal_room_nm: Vec<f64> = (0..n)
+            .map(|i| {
+                let legs = nominal.set(i).legs_of(0);
+                legs.iter().map(|l| l.buffer_nm).fold(0.0, f64::max)
+            })
+            .collect();
         Self {
             conflict,
             reach,
             nominal: positions,
             nominal_exit_s: (0..n).map(|i| nominal.set(i).t_exit_s[0]).collect(),
+            horizon_s,
             sep_nm: nominal.separation_nm(),
             vertical_ft: nominal.vertical_ft(),
-            room_nm: (0..n)
-                .map(|i| {
-                    let legs = nominal.set(i).legs_of(0);
-                    legs.iter()
-                        .map(|l| l.buffer_nm)
-                        .fold(MAX_PLAN_BUFFER_NM, f64::max)
-                })
+            room_nm: nominal_room_nm
+                .iter()
+                .map(|&r| r.max(MAX_PLAN_BUFFER_NM))
                 .collect(),
+            nominal_room_nm,
         }
     }
 
@@ -431,48 +524,65 @@ impl<'c> ReachGrid<'c> {
         self.vertical_ft > 0.0 && self.conflict.vertical_gap_ft(a, b) >= self.vertical_ft
     }
 
-    /// What a gap must be at a grid time so that it stays above the minimum until the next.
-    fn threshold_nm(&self, a: usize, b: usize) -> f64 {
+    /// How much two aircraft may close in on each other between two grid times, plus the
+    /// minimum: what a gap at a grid time must exceed.
+    fn closing_nm(&self, a: usize, b: usize) -> f64 {
         let v = self.reach[a].speed_nm_per_s + self.reach[b].speed_nm_per_s;
-        self.sep_nm + v * REACH_STEP_S + self.room_nm[a] + self.room_nm[b]
+        self.sep_nm + v * REACH_STEP_S
+    }
+
+    /// What a gap between the discs must be at a grid time so that it stays above the
+    /// minimum until the next (both aircraft's largest buffers added).
+    fn threshold_nm(&self, a: usize, b: usize) -> f64 {
+        self.closing_nm(a, b) + self.room_nm[a] + self.room_nm[b]
     }
 
     /// False when no trajectory of the manoeuvrable `a` can come within the minimum of the
-    /// nominal trajectory of `b`.
-    fn reaches_nominal(&self, a: usize, b: usize) -> bool {
+    /// nominal trajectory of `b`: at every grid time, `b` is clear of `a`'s discs or, when
+    /// `a` is held to a corridor of `corridor_nm` (which holds its buffer), of the corridor.
+    fn reaches_nominal(&self, a: usize, b: usize, corridor_nm: Option<f64>) -> bool {
         if self.levels_apart(a, b) {
             return false;
         }
         let threshold = self.threshold_nm(a, b);
+        let corridor_threshold = self.closing_nm(a, b) + self.nominal_room_nm[b];
         let r = &self.reach[a];
         let samples = self.samples_until(r.due_s.max(self.nominal_exit_s[b]));
-        self.nominal[b][..samples]
-            .iter()
-            .enumerate()
-            .any(|(k, &p)| {
-                let t = k as f64 * REACH_STEP_S;
-                r.discs(t)
-                    .iter()
-                    .all(|&(c, radius)| (p - c).norm() - radius < threshold)
-            })
+        (0..samples).any(|k| {
+            let p = self.nominal[b][k];
+            let t = k as f64 * REACH_STEP_S;
+            let in_discs = r
+                .discs(t)
+                .iter()
+                .all(|&(c, radius)| (p - c).norm() - radius < threshold);
+            in_discs
+                && corridor_nm
+                    .is_none_or(|w| (p - self.nominal[a][k]).norm() - w < corridor_threshold)
+        })
     }
 
-    /// False when no trajectory of `a` can come within the minimum of any of `c` (both
-    /// manoeuvrable).
-    fn regions_meet(&self, a: usize, c: usize) -> bool {
+    /// `None` when no trajectory of `a` can come within the minimum of any of `c` (both
+    /// manoeuvrable); else the most two corridors around them may add up to so that they
+    /// cannot: the smallest gap between their nominal positions, less what it must exceed,
+    /// over the grid times at which their discs can meet.
+    fn corridor_room_nm(&self, a: usize, c: usize) -> Option<f64> {
         if self.levels_apart(a, c) {
-            return false;
+            return None;
         }
         let threshold = self.threshold_nm(a, c);
+        let closing = self.closing_nm(a, c);
         let (ra, rc) = (&self.reach[a], &self.reach[c]);
-        (0..self.samples_until(ra.due_s.max(rc.due_s))).any(|k| {
-            let t = k as f64 * REACH_STEP_S;
-            let (da, dc) = (ra.discs(t), rc.discs(t));
-            da.iter().all(|&(ca, r_a)| {
-                dc.iter()
-                    .all(|&(cc, r_c)| (ca - cc).norm() - r_a - r_c < threshold)
+        (0..self.samples_until(ra.due_s.max(rc.due_s)))
+            .filter(|&k| {
+                let t = k as f64 * REACH_STEP_S;
+                let (da, dc) = (ra.discs(t), rc.discs(t));
+                da.iter().all(|&(ca, r_a)| {
+                    dc.iter()
+                        .all(|&(cc, r_c)| (ca - cc).norm() - r_a - r_c < threshold)
+                })
             })
-        })
+            .map(|k| (self.nominal[a][k] - self.nominal[c][k]).norm() - closing)
+            .reduce(f64::min)
     }
 }
 
@@ -484,12 +594,20 @@ struct Plan {
     map: Vec<usize>,
     /// Nominal fuel of its neighbours, grams: counted in its costs, not its members'.
     neighbours_g: i64,
+    /// Nominal fuel of its members, grams: what they cost while it has no plan.
+    members_nominal_g: i64,
     workers: usize,
+    /// Members that may manoeuvre.
+    moving: usize,
 }
 
-/// The conflict of one cluster: its members as requested, its neighbours locked, in sector
-/// order.
-fn cluster_conflict(conflict: &Conflict, cluster: &Cluster) -> (Conflict, Vec<usize>) {
+/// The conflict of one cluster: its members as requested (each held to its corridor, when
+/// it has one), its neighbours locked, in sector order.
+fn cluster_conflict(
+    conflict: &Conflict,
+    cluster: &Cluster,
+    partition: &Partition,
+) -> (Conflict, Vec<usize>) {
     let mut map: Vec<usize> = cluster
         .members
         .iter()
@@ -497,6 +615,7 @@ fn cluster_conflict(conflict: &Conflict, cluster: &Cluster) -> (Conflict, Vec<us
         .copied()
         .collect();
     map.sort_unstable();
+    let wind_kt = strongest_wind_kt(conflict);
     let aircraft = map
         .iter()
         .map(|&i| {
@@ -504,6 +623,13 @@ fn cluster_conflict(conflict: &Conflict, cluster: &Cluster) -> (Conflict, Vec<us
             if cluster.neighbours.contains(&i) {
                 a.manoeuvrable = false;
             }
+            a.corridor = partition.corridor_nm[i]
+                .filter(|_| a.manoeuvrable)
+                .map(|width_nm| Corridor {
+                    width_nm,
+                    horizon_s: partition.horizon_s,
+                    speed_nm_per_s: Reach::of(&a, wind_kt).speed_nm_per_s,
+                });
             a
         })
         .collect();
@@ -537,12 +663,46 @@ fn split_workers(total: usize, weights: &[usize]) -> Vec<usize> {
     workers
 }
 
+/// A cluster's first run (with more clusters than threads) ends at its first separated
+/// plan or after this long, whichever comes first; it runs again, to the end, once every
+/// cluster has had its first run (the unresolved ones first).
+pub const FIRST_PLAN_SLICE: Duration = Duration::from_millis(500);
+
 /// What a whole-sector push was, to decide whether the next one is news.
 #[derive(Debug, Clone, Copy)]
 struct Pushed {
     cost_g: i64,
     separated: bool,
     proven_optimal: bool,
+    /// Every cluster has a plan (separated or a best effort).
+    complete: bool,
+    /// Clusters with a separated plan.
+    resolved: usize,
+}
+
+impl Pushed {
+    /// Whether `self` is news after `last`: while partial, one more cluster resolved or a
+    /// lower cost; the first complete one; then as a single solve's stream (a lower cost, or
+    /// the same now proven optimal; anything while some cluster has only a best effort).
+    fn is_news_after(&self, last: Option<Pushed>) -> bool {
+        let Some(last) = last else {
+            return true;
+        };
+        match (last.complete, self.complete) {
+            (_, false) => self.resolved > last.resolved || self.cost_g < last.cost_g,
+            (false, true) => true,
+            (true, true) => match (last.separated, self.separated) {
+                (true, true) => {
+                    self.cost_g < last.cost_g
+                        || (self.cost_g == last.cost_g
+                            && self.proven_optimal
+                            && !last.proven_optimal)
+                }
+                (true, false) => false,
+                (false, _) => true,
+            },
+        }
+    }
 }
 
 /// The clusters' bests and what was pushed.
@@ -560,7 +720,7 @@ struct State {
 
 /// A whole-sector advisory to push.
 struct Snapshot {
-    bests: Vec<Arc<Improvement>>,
+    bests: Vec<Option<Arc<Improvement>>>,
     trigger: usize,
     pushed: Pushed,
 }
@@ -580,7 +740,10 @@ struct Sector<'a> {
     ladder: Vec<Discretisation>,
     /// The search each cluster's rungs run (the request's `solver`).
     rung_solver: RungSolver,
+    /// Search threads in all.
+    threads: usize,
     nominal: NominalSide<'a>,
+    /// In order of urgency.
     plans: Vec<Plan>,
     /// `member_of[i]`: the cluster aircraft `i` is a member of.
     member_of: Vec<Option<usize>>,
@@ -590,6 +753,15 @@ struct Sector<'a> {
     state: Mutex<State>,
     /// Held while pushing to the sink: one call at a time.
     push: Mutex<()>,
+}
+
+/// The clusters still to run, with more clusters than threads: first runs in order of
+/// urgency, then second runs.
+struct Queue {
+    first: VecDeque<usize>,
+    again: Vec<usize>,
+    /// First runs under way (each may add a second run).
+    running_first: usize,
 }
 
 impl<'a> Sector<'a> {
@@ -608,19 +780,31 @@ impl<'a> Sector<'a> {
                 member_of[i] = Some(k);
             }
         }
+        let threads = cfg.workers.max(1);
         let weights: Vec<usize> = partition.clusters.iter().map(|c| c.members.len()).collect();
+        let workers = if weights.len() <= threads {
+            split_workers(threads, &weights)
+        } else {
+            vec![1; weights.len()]
+        };
         let plans = partition
             .clusters
             .iter()
-            .zip(split_workers(cfg.workers.max(1), &weights))
+            .zip(workers)
             .map(|(c, workers)| {
-                let (sub, map) = cluster_conflict(conflict, c);
+                let (sub, map) = cluster_conflict(conflict, c, partition);
                 Plan {
                     cluster: c.clone(),
                     conflict: sub,
                     map,
                     neighbours_g: c.neighbours.iter().map(|&j| cost_g[j]).sum(),
+                    members_nominal_g: c.members.iter().map(|&j| cost_g[j]).sum(),
                     workers,
+                    moving: c
+                        .members
+                        .iter()
+                        .filter(|&&i| conflict.aircraft[i].manoeuvrable)
+                        .count(),
                 }
             })
             .collect::<Vec<_>>();
@@ -634,6 +818,7 @@ impl<'a> Sector<'a> {
             conflict,
             ladder: cfg.ladder.clone(),
             rung_solver: cfg.rung_solver,
+            threads,
             nominal: NominalSide {
                 instance: nominal,
                 advisory,
@@ -652,10 +837,13 @@ impl<'a> Sector<'a> {
         }
     }
 
-    /// Solves every cluster: concurrently, each on its own budget drawing on one memory
-    /// account, under the caller's deadline and cancel flag. Under a step budget the
-    /// clusters run one after the other (each with the whole step budget), so that the
-    /// stream is deterministic.
+    /// Solves every cluster, each on its own budget drawing on one memory account, under
+    /// the caller's deadline and cancel flag. With no more clusters than threads, they run
+    /// at once, the threads shared out. With more, the threads take them in order of
+    /// urgency: each first until its first separated plan (or [`FIRST_PLAN_SLICE`]), then,
+    /// once none is left for a first run, again to the end (those without a plan first).
+    /// Under a step budget the clusters run one after the other in order of urgency (each
+    /// with the whole step budget), so that the stream is deterministic.
     fn run(&self, budget: &Budget) -> Vec<DriverStop> {
         if self.plans.is_empty() {
             self.push_direct();
@@ -665,29 +853,130 @@ impl<'a> Sector<'a> {
             .memory_account()
             .cloned()
             .unwrap_or_else(|| Arc::new(MemoryAccount::new(budget.memory_limit_bytes)));
-        let solve = |k: usize| {
-            let plan = &self.plans[k];
-            let cfg = AnytimeConfig {
-                ladder: self.ladder.clone(),
-                workers: plan.workers,
-                rung_solver: self.rung_solver,
-            };
-            let sink = ClusterSink { sector: self, k };
-            let b = cluster_budget(budget, &account);
-            solve_anytime(&plan.conflict, &cfg, &b, &sink).stop
-        };
+        let k_all = self.plans.len();
         if budget.has_step_limit() {
-            return (0..self.plans.len()).map(solve).collect();
-        }
-        std::thread::scope(|scope| {
-            let handles: Vec<_> = (0..self.plans.len())
-                .map(|k| scope.spawn(move || solve(k)))
+            return (0..k_all)
+                .map(|k| self.solve_cluster(k, false, budget, &account))
                 .collect();
-            handles
-                .into_iter()
-                .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
-                .collect()
-        })
+        }
+        if k_all <= self.threads {
+            return std::thread::scope(|scope| {
+                let handles: Vec<_> = (0..k_all)
+                    .map(|k| {
+                        let account = &account;
+                        scope.spawn(move || self.solve_cluster(k, false, budget, account))
+                    })
+                    .collect();
+                handles
+                    .into_iter()
+                    .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
+                    .collect()
+            });
+        }
+        let queue = Mutex::new(Queue {
+            first: (0..k_all).collect(),
+            again: Vec::new(),
+            running_first: 0,
+        });
+        let wake = Condvar::new();
+        let stops: Mutex<Vec<Option<DriverStop>>> = Mutex::new(vec![None; k_all]);
+        let work = || {
+            while let Some((k, first)) = self.next_job(&queue, &wake) {
+                let stop = self.solve_cluster(k, first, budget, &account);
+                // A first run stopped by its own flag or slice, with the caller's budget
+                // left, runs again.
+                let again = first
+                    && matches!(stop, DriverStop::Cancelled | DriverStop::Deadline)
+                    && budget.check().is_ok();
+                if let Ok(mut q) = queue.lock() {
+                    if first {
+                        q.running_first -= 1;
+                    }
+                    if again {
+                        q.again.push(k);
+                    }
+                }
+                wake.notify_all();
+                if !again {
+                    if let Ok(mut s) = stops.lock() {
+                        s[k] = Some(stop);
+                    }
+                }
+            }
+        };
+        std::thread::scope(|scope| {
+            let handles: Vec<_> = (0..self.threads.min(k_all))
+                .map(|_| scope.spawn(work))
+                .collect();
+            for h in handles {
+                h.join().unwrap_or_else(|p| std::panic::resume_unwind(p));
+            }
+        });
+        let fallback = budget
+            .check()
+            .err()
+            .map_or(DriverStop::Deadline, driver_stop);
+        stops
+            .into_inner()
+            .unwrap_or_default()
+            .into_iter()
+            .map(|s| s.unwrap_or(fallback))
+            .collect()
+    }
+
+    /// The next cluster to run and whether it is its first run; `None` when none is left.
+    /// A second run goes to the most urgent cluster without a separated plan, else the
+    /// most urgent one.
+    fn next_job(&self, queue: &Mutex<Queue>, wake: &Condvar) -> Option<(usize, bool)> {
+        let mut q = queue.lock().ok()?;
+        loop {
+            if let Some(k) = q.first.pop_front() {
+                q.running_first += 1;
+                return Some((k, true));
+            }
+            if !q.again.is_empty() {
+                let resolved = |k: usize| {
+                    self.state
+                        .lock()
+                        .is_ok_and(|st| st.bests[k].as_ref().is_some_and(|b| b.advisory.separated))
+                };
+                let pick =
+                    (0..q.again.len()).min_by_key(|&i| (resolved(q.again[i]), q.again[i]))?;
+                return Some((q.again.swap_remove(pick), false));
+            }
+            if q.running_first == 0 {
+                return None;
+            }
+            q = wake.wait(q).ok()?;
+        }
+    }
+
+    /// Runs the anytime driver on cluster `k`: a first run stops at its first separated
+    /// plan or after [`FIRST_PLAN_SLICE`].
+    fn solve_cluster(
+        &self,
+        k: usize,
+        first: bool,
+        budget: &Budget,
+        account: &Arc<MemoryAccount>,
+    ) -> DriverStop {
+        let plan = &self.plans[k];
+        let cfg = AnytimeConfig {
+            ladder: self.ladder.clone(),
+            workers: plan.workers,
+            rung_solver: self.rung_solver,
+        };
+        let mut b = cluster_budget(budget, account);
+        let halt = first.then(|| Arc::new(AtomicBool::new(false)));
+        if let Some(flag) = &halt {
+            b = b.with_halt(Arc::clone(flag)).with_slice(FIRST_PLAN_SLICE);
+        }
+        let sink = ClusterSink {
+            sector: self,
+            k,
+            halt,
+        };
+        solve_anytime(&plan.conflict, &cfg, &b, &sink).stop
     }
 
     /// No cluster: the nominal trajectories are the one advisory, with no orders.
@@ -699,6 +988,7 @@ impl<'a> Sector<'a> {
             proven_optimal: true,
             cost_g,
             advisory: self.nominal.advisory.clone(),
+            clusters: Vec::new(),
         };
         if let Ok(_pushing) = self.push.lock() {
             self.sink.improvement(&imp);
@@ -709,9 +999,17 @@ impl<'a> Sector<'a> {
         }
     }
 
-    /// A cluster's new best: recorded, and pushed as a whole-sector advisory when it is news.
+    /// A cluster's improvement: kept when it is better than the cluster's best (a later run
+    /// starts its ladder again), and pushed as a whole-sector advisory when it is news.
     fn improved(&self, k: usize, imp: &Improvement) {
         if let Ok(mut st) = self.state.lock() {
+            let better = match &st.bests[k] {
+                None => true,
+                Some(b) => is_better(b, imp),
+            };
+            if !better {
+                return;
+            }
             st.bests[k] = Some(Arc::new(imp.clone()));
             st.trigger = k;
             st.dirty = true;
@@ -736,69 +1034,102 @@ impl<'a> Sector<'a> {
         }
     }
 
-    /// The next whole-sector advisory to push, if the clusters' bests make news.
+    /// The next whole-sector advisory to push, if the clusters' bests make news: from the
+    /// first separated plan of any cluster on.
     fn take(&self) -> Option<Snapshot> {
         let mut st = self.state.lock().ok()?;
         if !st.dirty {
             return None;
         }
         st.dirty = false;
-        let bests: Vec<Arc<Improvement>> = st.bests.iter().cloned().collect::<Option<_>>()?;
-        let members_g: i64 = bests
-            .iter()
-            .zip(&self.plans)
-            .map(|(b, p)| b.cost_g - p.neighbours_g)
-            .sum();
-        let now = Pushed {
-            cost_g: members_g + self.still_g,
-            separated: bests.iter().all(|b| b.advisory.separated),
-            proven_optimal: bests.iter().all(|b| b.proven_optimal),
-        };
-        let news = match st.last {
-            None => true,
-            Some(last) => match (last.separated, now.separated) {
-                (true, true) => {
-                    now.cost_g < last.cost_g
-                        || (now.cost_g == last.cost_g && now.proven_optimal && !last.proven_optimal)
-                }
-                (true, false) => false,
-                (false, _) => true,
-            },
-        };
-        if !news {
+        let complete = st.bests.iter().all(Option::is_some);
+        let separated_of =
+            |b: &Option<Arc<Improvement>>| b.as_ref().filter(|b| b.advisory.separated).is_some();
+        let resolved = st.bests.iter().filter(|b| separated_of(b)).count();
+        if !complete && resolved == 0 {
             return None;
         }
-        st.last = Some(now);
+        let members_g: i64 = st
+            .bests
+            .iter()
+            .zip(&self.plans)
+            .map(|(b, p)| match b {
+                Some(b) if complete || b.advisory.separated => b.cost_g - p.neighbours_g,
+                _ => p.members_nominal_g,
+            })
+            .sum();
+        let all = |f: fn(&Improvement) -> bool| complete && st.bests.iter().flatten().all(|b| f(b));
+        let now = Pushed {
+            cost_g: members_g + self.still_g,
+            separated: all(|b| b.advisory.separated),
+            proven_optimal: all(|b| b.proven_optimal),
+            complete,
+            resolved,
+        };
+        if !now.is_news_after(st.last) {
+            return None;
+        }
         Some(Snapshot {
-            bests,
+            bests: st.bests.clone(),
             trigger: st.trigger,
             pushed: now,
         })
     }
 
-    /// Builds and pushes one whole-sector advisory (the caller holds `push`).
+    /// Builds and pushes one whole-sector advisory (the caller holds `push`). A partial one
+    /// that would read as separated (its pending clusters in loss only at the solver's
+    /// margin) is not pushed: it could cost less than the complete one to come.
     fn emit(&self, snapshot: &Snapshot) {
-        let by = &snapshot.bests[snapshot.trigger];
+        let advisory = self.compose(&snapshot.bests, snapshot.pushed.complete);
+        if !snapshot.pushed.complete && advisory.separated {
+            return;
+        }
+        let by = snapshot.bests[snapshot.trigger].as_ref();
         let imp = Improvement {
-            producer: by.producer,
-            discretisation: by.discretisation,
+            producer: by.map_or(Producer::Direct, |b| b.producer),
+            discretisation: by.map_or(NOMINAL, |b| b.discretisation),
             proven_optimal: snapshot.pushed.proven_optimal,
             cost_g: snapshot.pushed.cost_g,
-            advisory: self.compose(&snapshot.bests),
+            advisory,
+            clusters: (0..self.plans.len())
+                .map(|k| self.view(k, snapshot.bests[k].as_deref()))
+                .collect(),
         };
         self.sink.improvement(&imp);
         if let Ok(mut st) = self.state.lock() {
+            st.last = Some(snapshot.pushed);
             st.pushed += 1;
             st.best = Some(imp);
         }
     }
 
-    /// The whole-sector advisory: each member as its cluster's best flies it, everybody
-    /// else on the nominal trajectory; the separation figures over every pair.
-    fn compose(&self, bests: &[Arc<Improvement>]) -> Advisory {
+    /// What cluster `k` stands at with `best`.
+    fn view(&self, k: usize, best: Option<&Improvement>) -> ClusterView {
+        let plan = &self.plans[k];
+        ClusterView {
+            id: k,
+            members: plan.cluster.members.clone(),
+            moving: plan.moving,
+            locked: plan.map.len() - plan.moving,
+            state: match best {
+                None => ClusterState::Pending,
+                Some(b) if b.advisory.separated => ClusterState::Resolved,
+                Some(_) => ClusterState::BestEffort,
+            },
+            first_loss_s: plan.cluster.first_loss_s,
+        }
+    }
+
+    /// The whole-sector advisory: each member as its cluster's best flies it (in a partial
+    /// advisory only the resolved clusters' members), everybody else on the nominal
+    /// trajectory; the separation figures over every pair.
+    fn compose(&self, bests: &[Option<Arc<Improvement>>], complete: bool) -> Advisory {
         let mut aircraft: Vec<AircraftAdvisory> = self.nominal.advisory.aircraft.clone();
         let mut moved: Vec<Option<Vec<Leg>>> = vec![None; aircraft.len()];
         for (k, (plan, best)) in self.plans.iter().zip(bests).enumerate() {
+            let Some(best) = best.as_ref().filter(|b| complete || b.advisory.separated) else {
+                continue;
+            };
             for (pos, &i) in plan.map.iter().enumerate() {
                 if self.member_of[i] == Some(k) {
                     let a = &best.advisory.aircraft[pos];
@@ -873,14 +1204,18 @@ impl<'a> Sector<'a> {
         ((min_nm, flown_nm), losses)
     }
 
-    fn progress(&self, p: &Progress) {
+    /// A rung of cluster `k`, named by the cluster.
+    fn progress(&self, k: usize, p: &Progress) {
         // A rung's bound is a cluster's, not the sector's: it is left out.
         if p.phase == Phase::Bounded {
             return;
         }
+        let best = self.state.lock().ok().and_then(|st| st.bests[k].clone());
+        let cluster = Some(self.view(k, best.as_deref()));
         if let Ok(_pushing) = self.push.lock() {
             self.sink.progress(&Progress {
                 bound: None,
+                cluster,
                 ..p.clone()
             });
         }
@@ -888,13 +1223,24 @@ impl<'a> Sector<'a> {
 
     /// The driver's result from the clusters' ends.
     fn finish(self, partition: Partition, stops: Vec<DriverStop>) -> SectorResult {
+        let views: Vec<ClusterView> = self
+            .state
+            .lock()
+            .map(|st| {
+                (0..self.plans.len())
+                    .map(|k| self.view(k, st.bests[k].as_deref()))
+                    .collect()
+            })
+            .unwrap_or_default();
         let st = self.state.into_inner().unwrap_or_default();
         let clusters: Vec<ClusterOutcome> = self
             .plans
             .iter()
             .zip(&stops)
             .zip(&st.bests)
-            .map(|((plan, &stop), best)| ClusterOutcome {
+            .zip(views)
+            .map(|(((plan, &stop), best), view)| ClusterOutcome {
+                view,
                 cluster: plan.cluster.clone(),
                 workers: plan.workers,
                 stop,
@@ -947,19 +1293,46 @@ fn cluster_budget(budget: &Budget, account: &Arc<MemoryAccount>) -> Budget {
     b
 }
 
-/// A cluster's sink: its improvements go to the sector's stream.
+/// Whether `new` is a better best for a cluster than `old`: separated beats a best effort;
+/// among separated plans, a lower cost or the same one proven optimal; among best efforts,
+/// a larger separation kept as flown, then a lower cost.
+fn is_better(old: &Improvement, new: &Improvement) -> bool {
+    match (old.advisory.separated, new.advisory.separated) {
+        (false, true) => true,
+        (true, false) => false,
+        (true, true) => {
+            new.cost_g < old.cost_g
+                || (new.cost_g == old.cost_g && new.proven_optimal && !old.proven_optimal)
+        }
+        (false, false) => {
+            let kept = |i: &Improvement| i.advisory.min_separation_flown_nm.unwrap_or(f64::MIN);
+            kept(new) > kept(old) || (kept(new) == kept(old) && new.cost_g < old.cost_g)
+        }
+    }
+}
+
+/// A cluster's sink: its improvements go to the sector's stream; on a first run, the first
+/// separated one also stops the run (`halt`).
 struct ClusterSink<'s, 'a> {
     sector: &'s Sector<'a>,
     k: usize,
+    halt: Option<Arc<AtomicBool>>,
 }
 
 impl Sink for ClusterSink<'_, '_> {
     fn improvement(&self, improvement: &Improvement) {
         self.sector.improved(self.k, improvement);
+        if let Some(halt) = self
+            .halt
+            .as_ref()
+            .filter(|_| improvement.advisory.separated)
+        {
+            halt.store(true, Ordering::Relaxed);
+        }
     }
 
     fn progress(&self, progress: &Progress) {
-        self.sector.progress(progress);
+        self.sector.progress(self.k, progress);
     }
 }
 

@@ -238,6 +238,22 @@ pub struct Aircraft {
     /// nominal flight time.
     pub due_s: f64,
     pub due_requested: bool,
+    /// How far a resolution may take it from where its nominal trajectory is at the same
+    /// time ([`Corridor`]); `None` in a request: only a sector's clusters set one.
+    pub corridor: Option<Corridor>,
+}
+
+/// A bound on any trajectory of a manoeuvrable aircraft (a corridor, as controllers keep
+/// one): at every time until `horizon_s`, its planned position plus the room it keeps for the
+/// way the plan is flown ([`crate::trajectory::Leg::buffer_nm`]) stays within `width_nm` of
+/// where its nominal trajectory is at that time. The generator drops the trajectories that
+/// leave it; [`crate::sector`] sets it so that clusters solved apart cannot meet.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Corridor {
+    pub width_nm: f64,
+    pub horizon_s: f64,
+    /// The fastest the aircraft moves over the ground, NM per second (the grid's margin).
+    pub speed_nm_per_s: f64,
 }
 
 /// Without a requested exit time, an aircraft may take this much longer than its direct
@@ -612,6 +628,7 @@ fn validate_aircraft(
         route_time_s,
         due_s: 0.0,
         due_requested: a.exit_by_s.is_some(),
+        corridor: None,
     };
     let nominal_s = motion::nominal_time_s(&ac, wind.at_kt(altitude_ft));
     ac.due_s = c.due_s(a.exit_by_s, route_time_s, nominal_s)?;

@@ -29,9 +29,10 @@
 use super::flight::{Clearance, Flight, Nav};
 use super::flown;
 use super::{Discretisation, Leg, Manoeuvre, Order, OrderKind, TrajectoryRef};
+use crate::geometry::PointNm;
 use crate::geometry::{self, normalise_heading_deg, VectorNm};
 use crate::model::isa::{Rounding, SpokenSpeed};
-use crate::model::{Aircraft, Execution, ForbiddenZone, PlannedKind, PlannedOrder, Wind};
+use crate::model::{Aircraft, Corridor, Execution, ForbiddenZone, PlannedKind, PlannedOrder, Wind};
 
 /// All legal trajectories of one aircraft, sorted by cost (then by generation order), as
 /// plain arrays for the separation hot loop.
@@ -128,6 +129,86 @@ struct Builder<'a> {
     interrupted: bool,
     /// The legs of the candidate being kept, with their buffers (reused).
     scratch: Vec<Leg>,
+    /// The aircraft's corridor, when it has one ([`Aircraft::corridor`]).
+    corridor: Option<CorridorCheck>,
+}
+
+/// The grid of the corridor test, seconds.
+pub const CORRIDOR_STEP_S: f64 = 5.0;
+
+/// The test of [`Corridor`]: the nominal positions on a grid of [`CORRIDOR_STEP_S`] to the
+/// horizon. Between two grid times neither trajectory moves more than `v * step / 2` from the
+/// nearer one (both fly no faster than `v`), so a planned distance of at most
+/// `width - room - v * step` at every grid time keeps the corridor at every time.
+#[derive(Debug, Clone)]
+struct CorridorCheck {
+    nominal: Vec<PointNm>,
+    /// `width - v * step`: what the distance plus the room may be at a grid time.
+    limit_nm: f64,
+}
+
+impl CorridorCheck {
+    /// `None` when the aircraft's nominal trajectory cannot be flown (then nothing is split
+    /// on it and no corridor is needed).
+    fn new(
+        ac: &Aircraft,
+        corridor: Corridor,
+        zones: &[ForbiddenZone],
+        wind: &Wind,
+        exec: &Execution,
+    ) -> Option<Self> {
+        let mut locked = ac.clone();
+        locked.manoeuvrable = false;
+        locked.corridor = None;
+        let set = generate(
+            &locked,
+            zones,
+            wind,
+            exec,
+            &Discretisation::new(1, 0, 1),
+            &|| false,
+        )
+        .set;
+        if set.len() != 1 {
+            return None;
+        }
+        let steps = (corridor.horizon_s / CORRIDOR_STEP_S).ceil() as usize;
+        let legs = set.legs_of(0);
+        Some(Self {
+            nominal: positions(legs, steps),
+            limit_nm: corridor.width_nm - corridor.speed_nm_per_s * CORRIDOR_STEP_S,
+        })
+    }
+
+    /// True when `legs` (whose largest buffer is `room_nm`) stay within the corridor.
+    fn holds(&self, legs: &[Leg], room_nm: f64) -> bool {
+        let limit = self.limit_nm - room_nm;
+        if limit < 0.0 {
+            return false;
+        }
+        let mut k = 0;
+        self.nominal.iter().enumerate().all(|(step, &p)| {
+            let t_s = step as f64 * CORRIDOR_STEP_S;
+            while k + 1 < legs.len() && legs[k + 1].t0_s <= t_s {
+                k += 1;
+            }
+            (legs[k].position_at(t_s) - p).norm() <= limit
+        })
+    }
+}
+
+/// Positions along `legs` at `0, step, .., steps * step` (the last leg goes on straight).
+fn positions(legs: &[Leg], steps: usize) -> Vec<PointNm> {
+    let mut k = 0;
+    (0..=steps)
+        .map(|step| {
+            let t_s = step as f64 * CORRIDOR_STEP_S;
+            while k + 1 < legs.len() && legs[k + 1].t0_s <= t_s {
+                k += 1;
+            }
+            legs[k].position_at(t_s)
+        })
+        .collect()
 }
 
 #[derive(Default)]
@@ -177,6 +258,10 @@ pub fn generate(
         stop,
         interrupted: false,
         scratch: Vec::new(),
+        corridor: ac
+            .corridor
+            .filter(|_| ac.manoeuvrable)
+            .and_then(|c| CorridorCheck::new(ac, c, zones, wind, exec)),
     };
     b.out.leg_offsets.push(0);
     b.out.order_offsets.push(0);
@@ -228,6 +313,10 @@ pub fn fly_planned(
         stop: &|| false,
         interrupted: false,
         scratch: Vec::new(),
+        corridor: ac
+            .corridor
+            .filter(|_| ac.manoeuvrable)
+            .and_then(|c| CorridorCheck::new(ac, c, zones, wind, exec)),
     };
     b.out.leg_offsets.push(0);
     b.out.order_offsets.push(0);
@@ -720,7 +809,10 @@ impl Builder<'_> {
         let room_nm = legs.last().map_or(0.0, |l| l.buffer_nm);
         // Buffers only grow along a trajectory: the last leg's is the largest.
         let nominal = is_direct || !self.ac.manoeuvrable;
-        if !nominal && room_nm > MAX_PLAN_BUFFER_NM {
+        let outside = |c: &CorridorCheck| !c.holds(&legs, room_nm);
+        if self.ac.manoeuvrable && self.corridor.as_ref().is_some_and(outside)
+            || !nominal && room_nm > MAX_PLAN_BUFFER_NM
+        {
             self.scratch = legs;
             return;
         }
