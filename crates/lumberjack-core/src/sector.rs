@@ -111,17 +111,17 @@ pub struct Partition {
     pub conflicts: Vec<[usize; 2]>,
     /// In order of urgency: the earliest first loss first (ties: the lower first member).
     pub clusters: Vec<Cluster>,
-    /// Per aircraft, the width of the corridor its cluster's instance holds it to
-    /// ([`Corridor`]); `None`: no other cluster's region is in reach, its reach alone bounds
-    /// it.
-    pub corridor_nm: Vec<Option<f64>>,
+    /// Per aircraft, the widths of the corridor its cluster's instance holds it to, on the
+    /// grid of [`REACH_STEP_S`] ([`Corridor`]); `None`: no other cluster's region is in
+    /// reach, its reach alone bounds it.
+    pub corridor_nm: Vec<Option<Vec<f64>>>,
     /// The horizon every pair is checked to (the latest due time or nominal exit), seconds.
     pub horizon_s: f64,
 }
 
 /// The narrowest corridor a manoeuvrable aircraft is given, NM: two clusters whose members
 /// would need narrower ones to stay apart are merged instead.
-pub const CORRIDOR_MIN_NM: f64 = 5.0;
+pub const CORRIDOR_MIN_NM: f64 = 3.0;
 
 /// The widest corridor a bounded aircraft is given, NM: room for the usual resolutions (a
 /// 20 to 30 degree turn for a few minutes, a speed change) with the buffer kept around it.
@@ -190,8 +190,7 @@ pub fn solve_sector_detailed(
     if nominal.sets().iter().any(|s| s.len() != 1) {
         return whole();
     }
-    let bounded = bounded_levels(conflict);
-    let partition = partition_of(&bounded, &nominal.separation());
+    let (bounded, partition) = partition_of(conflict, &nominal.separation());
     if conflict.aircraft.len() <= SINGLE_CLUSTER_MAX_AIRCRAFT && partition.clusters.len() <= 1 {
         return whole();
     }
@@ -244,10 +243,7 @@ pub fn partition(conflict: &Conflict, budget: &Budget) -> Result<Option<Partitio
     if nominal.sets().iter().any(|s| s.len() != 1) {
         return Ok(None);
     }
-    Ok(Some(partition_of(
-        &bounded_levels(conflict),
-        &nominal.separation(),
-    )))
+    Ok(Some(partition_of(conflict, &nominal.separation()).1))
 }
 
 /// The conflict with every aircraft's level choices held to [`CORRIDOR_LEVEL_STEPS`] of
@@ -260,8 +256,13 @@ fn bounded_levels(conflict: &Conflict) -> Conflict {
     bounded
 }
 
-fn partition_of(conflict: &Conflict, nominal: &Separation<'_>) -> Partition {
-    let n = conflict.aircraft.len();
+/// The partition, and the conflict its clusters are solved in: level choices held to the
+/// vertical corridor ([`CORRIDOR_LEVEL_STEPS`]), and none for a manoeuvrable aircraft whose
+/// level changes alone would bring it within reach of another cluster's that its corridor
+/// cannot keep apart.
+fn partition_of(requested: &Conflict, nominal: &Separation<'_>) -> (Conflict, Partition) {
+    let mut held = bounded_levels(requested);
+    let n = held.aircraft.len();
     let minima = SeparationMinima {
         horizontal_nm: nominal.separation_nm(),
         vertical_ft: nominal.vertical_ft(),
@@ -288,35 +289,67 @@ fn partition_of(conflict: &Conflict, nominal: &Separation<'_>) -> Partition {
         in_conflict[i] = true;
         in_conflict[j] = true;
     }
-    let reach = ReachGrid::new(conflict, nominal);
     let movers: Vec<usize> = (0..n)
-        .filter(|&i| in_conflict[i] && conflict.aircraft[i].manoeuvrable)
+        .filter(|&i| in_conflict[i] && held.aircraft[i].manoeuvrable)
         .collect();
+    let mut level_held = vec![false; n];
+    {
+        let reach = ReachGrid::new(&held, nominal);
+        for (k, &a) in movers.iter().enumerate() {
+            for &c in &movers[k + 1..] {
+                let joined_by_levels = sets.find(a) != sets.find(c)
+                    && !reach.levels_apart(a, c)
+                    && reach.profiles_apart(a, c);
+                if joined_by_levels
+                    && reach
+                        .horizontal_room_nm(a, c)
+                        .iter()
+                        .any(|&(_, room_nm)| room_nm < 2.0 * CORRIDOR_MIN_NM)
+                {
+                    level_held[a] = true;
+                    level_held[c] = true;
+                }
+            }
+        }
+    }
+    for (a, held_here) in held.aircraft.iter_mut().zip(&level_held) {
+        if *held_here {
+            a.levels.clear();
+        }
+    }
+    let conflict = &held;
+    let reach = ReachGrid::new(conflict, nominal);
     // Two movers of different clusters whose regions can meet: the room their two corridors
-    // may share. With too little room, their clusters are merged instead.
-    let mut apart: Vec<(usize, usize, f64)> = Vec::new();
+    // may share at each grid time. With too little room at some time, their clusters are
+    // merged instead.
+    let mut apart: Vec<(usize, usize, Vec<(usize, f64)>)> = Vec::new();
     for (k, &a) in movers.iter().enumerate() {
         for &c in &movers[k + 1..] {
             if sets.find(a) == sets.find(c) {
                 continue;
             }
-            if let Some(room_nm) = reach.corridor_room_nm(a, c) {
-                if room_nm < 2.0 * CORRIDOR_MIN_NM {
-                    sets.union(a, c);
-                } else {
-                    apart.push((a, c, room_nm));
-                }
+            let room = reach.corridor_room_nm(a, c);
+            if room
+                .iter()
+                .any(|&(_, room_nm)| room_nm < 2.0 * CORRIDOR_MIN_NM)
+            {
+                sets.union(a, c);
+            } else if !room.is_empty() {
+                apart.push((a, c, room));
             }
         }
     }
-    let mut corridor_nm: Vec<Option<f64>> = vec![None; n];
-    for (a, c, room_nm) in apart {
+    let mut corridor_nm: Vec<Option<Vec<f64>>> = vec![None; n];
+    for (a, c, room) in apart {
         if sets.find(a) == sets.find(c) {
             continue;
         }
-        let half_nm = (room_nm / 2.0).min(CORRIDOR_MAX_NM);
         for i in [a, c] {
-            corridor_nm[i] = Some(corridor_nm[i].map_or(half_nm, |w: f64| w.min(half_nm)));
+            let widths =
+                corridor_nm[i].get_or_insert_with(|| vec![CORRIDOR_MAX_NM; reach.grid_len()]);
+            for &(k, room_nm) in &room {
+                widths[k] = widths[k].min(room_nm / 2.0);
+            }
         }
     }
     let mut clusters: Vec<Cluster> = Vec::new();
@@ -348,7 +381,7 @@ fn partition_of(conflict: &Conflict, nominal: &Separation<'_>) -> Partition {
             .filter(|&b| {
                 own_movers
                     .iter()
-                    .any(|&a| reach.reaches_nominal(a, b, corridor_nm[a]))
+                    .any(|&a| reach.reaches_nominal(a, b, corridor_nm[a].as_deref()))
             })
             .collect();
     }
@@ -357,12 +390,13 @@ fn partition_of(conflict: &Conflict, nominal: &Separation<'_>) -> Partition {
             .total_cmp(&y.first_loss_s)
             .then(x.members[0].cmp(&y.members[0]))
     });
-    Partition {
+    let partition = Partition {
         conflicts,
         clusters,
         corridor_nm,
         horizon_s: reach.horizon_s,
-    }
+    };
+    (held, partition)
 }
 
 /// Disjoint sets of aircraft.
@@ -537,10 +571,16 @@ impl<'c> ReachGrid<'c> {
         self.closing_nm(a, b) + self.room_nm[a] + self.room_nm[b]
     }
 
+    /// Grid times over the horizon.
+    fn grid_len(&self) -> usize {
+        self.nominal.first().map_or(0, Vec::len)
+    }
+
     /// False when no trajectory of the manoeuvrable `a` can come within the minimum of the
     /// nominal trajectory of `b`: at every grid time, `b` is clear of `a`'s discs or, when
-    /// `a` is held to a corridor of `corridor_nm` (which holds its buffer), of the corridor.
-    fn reaches_nominal(&self, a: usize, b: usize, corridor_nm: Option<f64>) -> bool {
+    /// `a` is held to a corridor of widths `corridor_nm` (which hold its buffer), of the
+    /// corridor.
+    fn reaches_nominal(&self, a: usize, b: usize, corridor_nm: Option<&[f64]>) -> bool {
         if self.levels_apart(a, b) {
             return false;
         }
@@ -555,20 +595,33 @@ impl<'c> ReachGrid<'c> {
                 .discs(t)
                 .iter()
                 .all(|&(c, radius)| (p - c).norm() - radius < threshold);
+            let width_nm = corridor_nm.and_then(|w| w.get(k).copied());
             in_discs
-                && corridor_nm
-                    .is_none_or(|w| (p - self.nominal[a][k]).norm() - w < corridor_threshold)
+                && width_nm.is_none_or(|w| (p - self.nominal[a][k]).norm() - w < corridor_threshold)
         })
     }
 
-    /// `None` when no trajectory of `a` can come within the minimum of any of `c` (both
-    /// manoeuvrable); else the most two corridors around them may add up to so that they
-    /// cannot: the smallest gap between their nominal positions, less what it must exceed,
-    /// over the grid times at which their discs can meet.
-    fn corridor_room_nm(&self, a: usize, c: usize) -> Option<f64> {
+    /// True when the level bands of `a` and `b` as they fly now (with no level change
+    /// ordered) keep the vertical minimum at all times.
+    fn profiles_apart(&self, a: usize, b: usize) -> bool {
+        let (lo_a, hi_a) = self.conflict.aircraft[a].vertical.band_ft();
+        let (lo_b, hi_b) = self.conflict.aircraft[b].vertical.band_ft();
+        self.vertical_ft > 0.0 && (lo_b - hi_a).max(lo_a - hi_b) >= self.vertical_ft
+    }
+
+    /// The grid times at which a trajectory of `a` can come within the minimum of one of `c`
+    /// (both manoeuvrable; none when never), each with the most two corridors around them
+    /// may add up to then so that they cannot: the gap between their nominal positions, less
+    /// what it must exceed.
+    fn corridor_room_nm(&self, a: usize, c: usize) -> Vec<(usize, f64)> {
         if self.levels_apart(a, c) {
-            return None;
+            return Vec::new();
         }
+        self.horizontal_room_nm(a, c)
+    }
+
+    /// [`ReachGrid::corridor_room_nm`] in the plane alone, whatever the levels.
+    fn horizontal_room_nm(&self, a: usize, c: usize) -> Vec<(usize, f64)> {
         let threshold = self.threshold_nm(a, c);
         let closing = self.closing_nm(a, c);
         let (ra, rc) = (&self.reach[a], &self.reach[c]);
@@ -581,8 +634,13 @@ impl<'c> ReachGrid<'c> {
                         .all(|&(cc, r_c)| (ca - cc).norm() - r_a - r_c < threshold)
                 })
             })
-            .map(|k| (self.nominal[a][k] - self.nominal[c][k]).norm() - closing)
-            .reduce(f64::min)
+            .map(|k| {
+                (
+                    k,
+                    (self.nominal[a][k] - self.nominal[c][k]).norm() - closing,
+                )
+            })
+            .collect()
     }
 }
 
@@ -615,7 +673,6 @@ fn cluster_conflict(
         .copied()
         .collect();
     map.sort_unstable();
-    let wind_kt = strongest_wind_kt(conflict);
     let aircraft = map
         .iter()
         .map(|&i| {
@@ -624,11 +681,11 @@ fn cluster_conflict(
                 a.manoeuvrable = false;
             }
             a.corridor = partition.corridor_nm[i]
+                .as_ref()
                 .filter(|_| a.manoeuvrable)
                 .map(|width_nm| Corridor {
-                    width_nm,
-                    horizon_s: partition.horizon_s,
-                    speed_nm_per_s: Reach::of(&a, wind_kt).speed_nm_per_s,
+                    step_s: REACH_STEP_S,
+                    width_nm: width_nm.clone(),
                 });
             a
         })
@@ -1176,9 +1233,10 @@ impl<'a> Sector<'a> {
         let n = aircraft.len();
         for i in 0..n {
             for j in (i + 1)..n {
-                if (moved[i].is_none() && moved[j].is_none())
-                    || self.conflict.vertically_separated(i, j)
-                {
+                // Pairs of aircraft in no cluster are the nominal side's; a pending
+                // cluster's members fly their nominal trajectories and are checked here.
+                let still = |k: usize| moved[k].is_none() && self.member_of[k].is_none();
+                if (still(i) && still(j)) || self.conflict.vertically_separated(i, j) {
                     continue;
                 }
                 let (a, b) = (trajectory(i), trajectory(j));
@@ -1604,9 +1662,15 @@ mod tests {
             let i = Instance::generate(&locked, NOMINAL, &Budget::unlimited()).expect("ok");
             i.advisory(&[0; 5])
         };
+        // The advisories before both clusters are resolved are partial: not separated.
+        let complete =
+            |i: &Improvement| i.clusters.iter().all(|c| c.state == ClusterState::Resolved);
+        assert!(imps.iter().any(complete));
         for imp in imps.iter() {
-            assert!(imp.advisory.separated);
+            assert_eq!(imp.advisory.separated, complete(imp));
             assert_eq!(imp.advisory.aircraft[2], nominal.aircraft[2]);
+        }
+        for imp in imps.iter().filter(|i| complete(i)) {
             assert!(
                 all_sampled_separated(&imp.advisory),
                 "{:?}",
@@ -1654,6 +1718,165 @@ mod tests {
                 proptest::prop_assert!(w[1] <= w[0]);
             }
         }
+    }
+
+    /// The dense grid of issue 20: 200 aircraft over five levels.
+    fn dense_grid() -> Conflict {
+        let mut spec = scenario::airway_grid(200, 180.0, 1, Noise::PAPER);
+        spec.levels = Some(crate::model::LevelsSpec::default());
+        Conflict::new(&spec, &limits()).expect("valid")
+    }
+
+    /// A dense grid (which merging by reach turns into one cluster of most of its aircraft)
+    /// stays many small clusters; the corridors of two clusters' movers never leave less than
+    /// the minimum between them at any grid time their reach regions can meet; and every
+    /// separated whole-sector advisory passes the sampled oracle over every pair.
+    #[test]
+    fn a_dense_grid_stays_split() {
+        let c = dense_grid();
+        let locked = locked_copy(&c);
+        let nominal = Instance::generate(&locked, NOMINAL, &Budget::unlimited()).expect("ok");
+        let sep = nominal.separation();
+        let (held, p) = partition_of(&c, &sep);
+        assert!(p.conflicts.len() >= 50, "{}", p.conflicts.len());
+        let largest = p
+            .clusters
+            .iter()
+            .map(|c| c.members.len())
+            .max()
+            .unwrap_or(0);
+        assert!(p.clusters.len() >= 15, "{} clusters", p.clusters.len());
+        assert!(largest <= 16, "largest cluster {largest}");
+        let reach = ReachGrid::new(&held, &sep);
+        let cluster_of = |i: usize| p.clusters.iter().position(|c| c.members.contains(&i));
+        let movers: Vec<usize> = (0..c.aircraft.len())
+            .filter(|&i| cluster_of(i).is_some() && c.aircraft[i].manoeuvrable)
+            .collect();
+        for (k, &a) in movers.iter().enumerate() {
+            for &b in &movers[k + 1..] {
+                if cluster_of(a) == cluster_of(b) {
+                    continue;
+                }
+                let (wa, wb) = (&p.corridor_nm[a], &p.corridor_nm[b]);
+                for (t, room_nm) in reach.corridor_room_nm(a, b) {
+                    let w = |w: &Option<Vec<f64>>| w.as_ref().map_or(f64::INFINITY, |w| w[t]);
+                    assert!(w(wa) + w(wb) <= room_nm + 1e-9, "{a} {b} at {t}");
+                }
+            }
+        }
+        let sink = Collect::default();
+        let budget = Budget::unlimited().with_step_limit(100_000);
+        let out = solve_sector_detailed(&c, &small(2, 1), &budget, &sink);
+        assert_eq!(out.clusters.len(), p.clusters.len());
+        let imps = sink.0.lock().expect("lock");
+        assert!(imps
+            .iter()
+            .any(|i| i.advisory.separated || !i.clusters.is_empty()));
+        for imp in imps.iter().filter(|i| i.advisory.separated) {
+            assert!(all_sampled_separated(&imp.advisory));
+        }
+    }
+
+    /// The clusters are ordered by their first loss of separation, and (one after the other
+    /// under a step budget) resolved in that order: each advisory resolves one more, the
+    /// next most urgent, and carries its orders while the rest fly their nominal
+    /// trajectories.
+    #[test]
+    fn clusters_are_resolved_in_order_of_urgency() {
+        // Three crossings far apart, the second one timed to lose separation first.
+        let pair = scenario::crossing_flows(2, 1, Noise::NONE);
+        let mut spec = shifted(&pair, 0.0, 0.0, "A");
+        let mut early = shifted(&pair, 0.0, 500.0, "B");
+        for a in &mut early.aircraft {
+            // Closer to the crossing: the loss comes earlier.
+            if let Position::Plane(p) = &mut a.position {
+                let to_exit = match a.exit {
+                    Position::Plane(e) => e - *p,
+                    Position::Geo(_) => VectorNm::zeros(),
+                };
+                *p += to_exit * 0.3;
+            }
+        }
+        spec.aircraft.extend(early.aircraft);
+        spec.aircraft
+            .extend(shifted(&pair, 500.0, 0.0, "C").aircraft);
+        let c = Conflict::new(&spec, &limits()).expect("valid");
+        let p = partition(&c, &Budget::unlimited())
+            .expect("runs")
+            .expect("nominal");
+        let firsts: Vec<f64> = p.clusters.iter().map(|c| c.first_loss_s).collect();
+        assert!(firsts.windows(2).all(|w| w[0] <= w[1]), "{firsts:?}");
+        assert_eq!(p.clusters[0].members, vec![2, 3], "{:?}", p.clusters);
+        let sink = Collect::default();
+        let budget = Budget::unlimited().with_step_limit(200_000);
+        solve_sector_detailed(&c, &small(3, 2), &budget, &sink);
+        let imps = sink.0.lock().expect("lock");
+        let resolved = |i: &Improvement| -> Vec<usize> {
+            i.clusters
+                .iter()
+                .filter(|c| c.state == ClusterState::Resolved)
+                .map(|c| c.id)
+                .collect()
+        };
+        assert_eq!(resolved(&imps[0]), vec![0]);
+        let partial = &imps[0];
+        assert!(!partial.advisory.separated);
+        assert!(partial.advisory.losses.iter().all(|l| !l.pair.contains(&2)));
+        assert!(partial.advisory.aircraft[0].orders.is_empty());
+        let mut seen = Vec::new();
+        for imp in imps.iter() {
+            for id in resolved(imp) {
+                if !seen.contains(&id) {
+                    seen.push(id);
+                }
+            }
+        }
+        assert_eq!(seen, vec![0, 1, 2]);
+        assert!(imps.last().expect("some").advisory.separated);
+    }
+
+    /// While a hard cluster (a 24-aircraft Roundabout, seconds to its first separated plan)
+    /// is still searching, the easy one's plan streams: a partial advisory with its orders,
+    /// the hard cluster pending and flying its nominal trajectories (its losses listed).
+    #[test]
+    fn slow_a_partial_advisory_streams_while_a_hard_cluster_searches() {
+        let hard = scenario::roundabout(24, 1, Noise::PAPER);
+        let pair = scenario::crossing_flows(2, 1, Noise::NONE);
+        let mut spec = shifted(&hard, 0.0, 0.0, "H");
+        spec.aircraft
+            .extend(shifted(&pair, 0.0, 600.0, "E").aircraft);
+        let c = Conflict::new(&spec, &limits()).expect("valid");
+        let sink = Collect::default();
+        let budget = Budget::unlimited().with_timeout(std::time::Duration::from_secs(4));
+        let out = solve_sector_detailed(
+            &c,
+            &AnytimeConfig {
+                workers: 2,
+                ..AnytimeConfig::default()
+            },
+            &budget,
+            &sink,
+        );
+        assert_eq!(out.clusters.len(), 2);
+        let imps = sink.0.lock().expect("lock");
+        let first = imps.first().expect("an advisory");
+        let state = |i: &Improvement, members: usize| {
+            i.clusters
+                .iter()
+                .find(|c| c.members.len() == members)
+                .map(|c| c.state)
+        };
+        assert_eq!(state(first, 2), Some(ClusterState::Resolved));
+        assert_eq!(state(first, 24), Some(ClusterState::Pending));
+        assert!(!first.advisory.separated);
+        assert!(first.advisory.aircraft[..24]
+            .iter()
+            .all(|a| a.orders.is_empty()));
+        assert!(first.advisory.losses.iter().all(|l| l.pair[1] < 24));
+        assert!(!first.advisory.losses.is_empty());
+        assert!(first.advisory.aircraft[24..]
+            .iter()
+            .any(|a| !a.orders.is_empty()));
     }
 
     /// Up to 24 aircraft in one cluster, the sector solve is the anytime driver's, unchanged.
@@ -1706,6 +1929,97 @@ mod tests {
         assert_eq!(split_workers(8, &[3, 9, 2]), vec![3, 3, 2]);
         assert_eq!(split_workers(4, &[5]), vec![4]);
         assert!(split_workers(4, &[]).is_empty());
+    }
+
+    /// Prints the partition of dense airway grids (a tool, not a test).
+    #[test]
+    #[ignore]
+    fn explore_dense_partition() {
+        for side in [140.0, 160.0, 180.0, 200.0] {
+            for seed in 1..3 {
+                let mut spec = scenario::airway_grid(200, side, seed, Noise::PAPER);
+                spec.levels = Some(crate::model::LevelsSpec::default());
+                let c = Conflict::new(&spec, &limits()).expect("valid");
+                let t0 = std::time::Instant::now();
+                let p = partition(&c, &Budget::unlimited())
+                    .expect("runs")
+                    .expect("nominal");
+                let mut sizes: Vec<usize> = p.clusters.iter().map(|c| c.members.len()).collect();
+                sizes.sort_unstable_by(|a, b| b.cmp(a));
+                let widths: Vec<f64> = p
+                    .corridor_nm
+                    .iter()
+                    .flatten()
+                    .map(|w| w.iter().copied().fold(f64::INFINITY, f64::min))
+                    .collect();
+                let min_w = widths.iter().copied().fold(f64::INFINITY, f64::min);
+                let nb: usize = p
+                    .clusters
+                    .iter()
+                    .map(|c| c.neighbours.len())
+                    .max()
+                    .unwrap_or(0);
+                let mut uf = UnionFind::new(c.aircraft.len());
+                for &[i, j] in &p.conflicts {
+                    uf.union(i, j);
+                }
+                let mut comp = std::collections::BTreeMap::<usize, usize>::new();
+                for &[i, _] in &p.conflicts {
+                    comp.entry(uf.find(i)).or_default();
+                }
+                let mut csz: Vec<usize> = comp
+                    .keys()
+                    .map(|&r| (0..c.aircraft.len()).filter(|&i| uf.find(i) == r).count())
+                    .collect();
+                csz.sort_unstable_by(|a, b| b.cmp(a));
+                println!("  components {csz:?}");
+                println!(
+                    "side {side} seed {seed}: {} conflicts, {} clusters {sizes:?}, {} bounded (min {min_w:.1} NM), max neighbours {nb}, {:?}",
+                    p.conflicts.len(),
+                    p.clusters.len(),
+                    widths.len(),
+                    t0.elapsed()
+                );
+            }
+        }
+    }
+
+    /// Solves each cluster of a dense grid with and without its corridors (a tool).
+    #[test]
+    #[ignore]
+    fn explore_corridor_cost() {
+        let side = 180.0;
+        let mut spec = scenario::airway_grid(200, side, 1, Noise::PAPER);
+        spec.levels = Some(crate::model::LevelsSpec::default());
+        let c = Conflict::new(&spec, &limits()).expect("valid");
+        let locked = locked_copy(&c);
+        let nominal = Instance::generate(&locked, NOMINAL, &Budget::unlimited()).expect("ok");
+        let (held, p) = partition_of(&c, &nominal.separation());
+        for (k, cl) in p.clusters.iter().enumerate() {
+            let (sub, _) = cluster_conflict(&held, cl, &p);
+            let mut free = sub.clone();
+            for a in &mut free.aircraft {
+                a.corridor = None;
+            }
+            let run = |conf: &Conflict| {
+                let b = Budget::unlimited().with_timeout(std::time::Duration::from_secs(3));
+                let r = solve_anytime(conf, &small(6, 1), &b, &Collect::default());
+                r.best
+                    .map(|b| (b.advisory.separated, b.advisory.extra_fuel_kg.round()))
+            };
+            let widths: Vec<f64> = cl
+                .members
+                .iter()
+                .filter_map(|&i| p.corridor_nm[i].as_ref())
+                .map(|w| w.iter().copied().fold(f64::INFINITY, f64::min))
+                .collect();
+            println!(
+                "cluster {k}: {} members, widths {widths:.1?}: corridor {:?} free {:?}",
+                cl.members.len(),
+                run(&sub),
+                run(&free)
+            );
+        }
     }
 
     /// Prints the partition of the benchmark's sectors (a tool, not a test).

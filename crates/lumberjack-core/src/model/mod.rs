@@ -244,16 +244,15 @@ pub struct Aircraft {
 }
 
 /// A bound on any trajectory of a manoeuvrable aircraft (a corridor, as controllers keep
-/// one): at every time until `horizon_s`, its planned position plus the room it keeps for the
-/// way the plan is flown ([`crate::trajectory::Leg::buffer_nm`]) stays within `width_nm` of
-/// where its nominal trajectory is at that time. The generator drops the trajectories that
-/// leave it; [`crate::sector`] sets it so that clusters solved apart cannot meet.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// one): at every time `k * step_s` of its grid, its planned position plus the largest room
+/// the trajectory keeps for the way it is flown ([`crate::trajectory::Leg::buffer_nm`]) is
+/// within `width_nm[k]` of where its nominal trajectory is then; after the grid, no bound.
+/// The generator drops the trajectories that leave it; [`crate::sector`] sets it so that
+/// clusters solved apart cannot meet.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Corridor {
-    pub width_nm: f64,
-    pub horizon_s: f64,
-    /// The fastest the aircraft moves over the ground, NM per second (the grid's margin).
-    pub speed_nm_per_s: f64,
+    pub step_s: f64,
+    pub width_nm: Vec<f64>,
 }
 
 /// Without a requested exit time, an aircraft may take this much longer than its direct

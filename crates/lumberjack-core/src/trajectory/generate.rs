@@ -133,18 +133,12 @@ struct Builder<'a> {
     corridor: Option<CorridorCheck>,
 }
 
-/// The grid of the corridor test, seconds.
-pub const CORRIDOR_STEP_S: f64 = 5.0;
-
-/// The test of [`Corridor`]: the nominal positions on a grid of [`CORRIDOR_STEP_S`] to the
-/// horizon. Between two grid times neither trajectory moves more than `v * step / 2` from the
-/// nearer one (both fly no faster than `v`), so a planned distance of at most
-/// `width - room - v * step` at every grid time keeps the corridor at every time.
+/// The test of [`Corridor`]: the nominal positions on the corridor's grid.
 #[derive(Debug, Clone)]
 struct CorridorCheck {
     nominal: Vec<PointNm>,
-    /// `width - v * step`: what the distance plus the room may be at a grid time.
-    limit_nm: f64,
+    step_s: f64,
+    width_nm: Vec<f64>,
 }
 
 impl CorridorCheck {
@@ -152,7 +146,7 @@ impl CorridorCheck {
     /// on it and no corridor is needed).
     fn new(
         ac: &Aircraft,
-        corridor: Corridor,
+        corridor: &Corridor,
         zones: &[ForbiddenZone],
         wind: &Wind,
         exec: &Execution,
@@ -172,37 +166,45 @@ impl CorridorCheck {
         if set.len() != 1 {
             return None;
         }
-        let steps = (corridor.horizon_s / CORRIDOR_STEP_S).ceil() as usize;
-        let legs = set.legs_of(0);
         Some(Self {
-            nominal: positions(legs, steps),
-            limit_nm: corridor.width_nm - corridor.speed_nm_per_s * CORRIDOR_STEP_S,
+            nominal: positions(set.legs_of(0), corridor.step_s, corridor.width_nm.len()),
+            step_s: corridor.step_s,
+            width_nm: corridor.width_nm.clone(),
         })
     }
 
-    /// True when `legs` (whose largest buffer is `room_nm`) stay within the corridor.
-    fn holds(&self, legs: &[Leg], room_nm: f64) -> bool {
-        let limit = self.limit_nm - room_nm;
-        if limit < 0.0 {
-            return false;
-        }
+    /// True when `legs` stay within the corridor at every time `t_k` of its grid, with the
+    /// buffer they keep until `t_(k+1)` (buffers only grow along a trajectory: the buffer of
+    /// the leg flown at `t_(k+1)` is the largest until then).
+    fn holds(&self, legs: &[Leg]) -> bool {
         let mut k = 0;
-        self.nominal.iter().enumerate().all(|(step, &p)| {
-            let t_s = step as f64 * CORRIDOR_STEP_S;
-            while k + 1 < legs.len() && legs[k + 1].t0_s <= t_s {
-                k += 1;
-            }
-            (legs[k].position_at(t_s) - p).norm() <= limit
-        })
+        let mut next = 0;
+        self.nominal
+            .iter()
+            .zip(&self.width_nm)
+            .enumerate()
+            .all(|(step, (&p, &width_nm))| {
+                let t_s = step as f64 * self.step_s;
+                while k + 1 < legs.len() && legs[k + 1].t0_s <= t_s {
+                    k += 1;
+                }
+                let t_next_s = t_s + self.step_s;
+                next = next.max(k);
+                while next + 1 < legs.len() && legs[next + 1].t0_s <= t_next_s {
+                    next += 1;
+                }
+                (legs[k].position_at(t_s) - p).norm() + legs[next].buffer_nm <= width_nm
+            })
     }
 }
 
-/// Positions along `legs` at `0, step, .., steps * step` (the last leg goes on straight).
-fn positions(legs: &[Leg], steps: usize) -> Vec<PointNm> {
+/// Positions along `legs` at `0, step, ..` (`count` of them; the last leg goes on
+/// straight).
+fn positions(legs: &[Leg], step_s: f64, count: usize) -> Vec<PointNm> {
     let mut k = 0;
-    (0..=steps)
+    (0..count)
         .map(|step| {
-            let t_s = step as f64 * CORRIDOR_STEP_S;
+            let t_s = step as f64 * step_s;
             while k + 1 < legs.len() && legs[k + 1].t0_s <= t_s {
                 k += 1;
             }
@@ -260,6 +262,7 @@ pub fn generate(
         scratch: Vec::new(),
         corridor: ac
             .corridor
+            .as_ref()
             .filter(|_| ac.manoeuvrable)
             .and_then(|c| CorridorCheck::new(ac, c, zones, wind, exec)),
     };
@@ -315,6 +318,7 @@ pub fn fly_planned(
         scratch: Vec::new(),
         corridor: ac
             .corridor
+            .as_ref()
             .filter(|_| ac.manoeuvrable)
             .and_then(|c| CorridorCheck::new(ac, c, zones, wind, exec)),
     };
@@ -809,7 +813,7 @@ impl Builder<'_> {
         let room_nm = legs.last().map_or(0.0, |l| l.buffer_nm);
         // Buffers only grow along a trajectory: the last leg's is the largest.
         let nominal = is_direct || !self.ac.manoeuvrable;
-        let outside = |c: &CorridorCheck| !c.holds(&legs, room_nm);
+        let outside = |c: &CorridorCheck| !c.holds(&legs);
         if self.ac.manoeuvrable && self.corridor.as_ref().is_some_and(outside)
             || !nominal && room_nm > MAX_PLAN_BUFFER_NM
         {
