@@ -1,6 +1,7 @@
 //! A whole sector in one request: split the traffic into independent clusters, solve them
-//! concurrently under the one budget with the anytime driver ([`crate::anytime`]), and stream
-//! whole-sector advisories through the caller's [`Sink`].
+//! with the anytime driver ([`crate::anytime`]) in order of urgency under the one budget, and
+//! stream whole-sector advisories through the caller's [`Sink`] from the first resolved
+//! cluster on.
 //!
 //! **What it may not touch.** An aircraft in no conflict is never moved: it flies its
 //! nominal trajectory (the one it flies as locked traffic: its route at its exit speed, or
@@ -10,15 +11,17 @@
 //!
 //! **How the split stays safe.** The conflicts are the pairs whose nominal trajectories the
 //! exact 3-D check ([`Separation`], at the solver's minima) finds in loss; conflicting
-//! aircraft are joined into clusters. A cluster's manoeuvrable aircraft must stay separated
-//! from everybody, and three arguments cover everybody:
+//! aircraft are joined into clusters. A cluster's manoeuvrable aircraft (its *movers*) must
+//! stay separated from everybody, and three arguments cover everybody:
 //! - *inside its instance*: the cluster is solved as one conflict holding its members and,
 //!   locked on their nominal trajectories, its *neighbours*: every other aircraft (not
 //!   manoeuvring in another cluster) whose nominal trajectory can come within the minimum of
-//!   where a member can be. The search separates the members from them exactly.
-//! - *aircraft out of reach*: separated by the reach bound below, whatever the member flies.
-//! - *other clusters' manoeuvring aircraft*: two clusters whose reach regions can meet are
-//!   merged into one, so the clusters solved apart can never come within the minimum.
+//!   where a member can be (its reach and its corridor). The search separates the members
+//!   from them exactly.
+//! - *aircraft out of reach*: separated by the reach bound or the corridor below, whatever
+//!   the member flies.
+//! - *other clusters' movers*: separated by their corridors (below); two clusters whose
+//!   movers' corridors would have to be narrower than [`CORRIDOR_MIN_NM`] are merged into one.
 //!
 //! **The reach bound** ([`Reach`]). Every trajectory the generator keeps for a manoeuvrable
 //! aircraft, at any discretisation (so on every rung of any ladder), starts at its position
@@ -42,17 +45,53 @@
 //! until the next one; separation also keeps both aircraft's buffers (`Leg::buffer_nm`, the
 //! room for late orders and arc turns), which the generator caps at [`MAX_PLAN_BUFFER_NM`]
 //! for every trajectory but the nominal one, so the gap adds the two aircraft's caps (or their
-//! nominal trajectories' own buffers, when larger). Vertically, the profile depends on time only (no vertical orders), so
-//! two aircraft whose level bands stay the minimum apart never interact, whatever they fly.
+//! nominal trajectories' own buffers, when larger). Vertically, every trajectory stays in its
+//! aircraft's reachable band (its profile and the levels it may be cleared to), so two
+//! aircraft whose bands stay the minimum apart never interact, whatever they fly.
 //!
-//! **The stream.** Each cluster runs [`solve_anytime`] on its own instance; the cluster's
-//! sink records its best, and once every cluster has one, the whole-sector advisory (every
-//! cluster's best, the nominal trajectory of everybody else; its separation figures over
-//! every pair) is pushed when it is news: a lower total cost, the same one now proven
-//! optimal by every cluster, or any change while some cluster only has a best effort. The
-//! total is the sum of the clusters' bests, each of which never rises, so it never rises.
-//! Pushes are coalesced: while one is being pushed, later improvements wait for the next,
-//! so a slow sink never holds up the searches but the pushing thread.
+//! **Corridors** ([`Corridor`], issue 20). Merging every two clusters whose reach regions
+//! can meet snowballs in dense traffic: on a 200-aircraft airway grid over five levels the
+//! reach regions touch everywhere, and the sector became one instance of 78 aircraft. So a
+//! mover is instead held to a corridor, as controllers keep one: at each time `t_k = k *
+//! REACH_STEP_S` of the grid, its planned position plus the buffer it keeps until
+//! `t_(k+1)` (buffers only grow along a trajectory) is within `w_k` of where its nominal
+//! trajectory is at `t_k`; the generator drops every trajectory that leaves it, checking
+//! the grid times exactly. For two movers `a`, `c` of different clusters, at every grid time
+//! at which their discs can meet, `w_a,k + w_c,k <= |N_a(t_k) - N_c(t_k)| - sep - (v_a + v_c)
+//! * step`: then at `t_k` their planned positions are at least `sep + (v_a + v_c) * step`
+//! plus both buffers apart, and until `t_(k+1)` neither moves more than its `v * step` nor
+//! keeps more buffer than was counted, so they keep `sep` (at grid times at which the discs
+//! cannot meet, the reach bound separates them). A pair is checked until the later of its
+//! two exits, never after the latest due time, which the grid covers. The room is shared
+//! equally (at most [`CORRIDOR_MAX_NM`] each); where it is below `2 * CORRIDOR_MIN_NM` at
+//! some time, the two clusters are merged instead. A mover with no other cluster in reach has
+//! no corridor. A locked aircraft is a neighbour of a mover only when both its discs and its
+//! corridor can come within the minimum of it. Vertically, level choices are held to
+//! [`CORRIDOR_LEVEL_STEPS`] of the aircraft's rule either way, and a mover whose level
+//! changes alone would bring it within reach of another cluster's mover closer than their
+//! corridors can keep apart gets none. The price: a cluster's optimum is the best plan inside
+//! its corridors, and a cluster they leave with no separated plan ends as a best effort
+//! (`docs/benchmarks.md` counts them). Every whole-sector advisory is checked here over every
+//! pair with a moved aircraft or a member of an unresolved cluster, exactly, and again by the
+//! service's independent verify.
+//!
+//! **The stream.** The clusters are taken in order of urgency: the time their first loss of
+//! separation begins on the nominal trajectories. With no more clusters than threads they
+//! all run at once (the threads shared out); with more, the threads take them in that order,
+//! each first until its first separated plan (or [`FIRST_PLAN_SLICE`]) and, once every
+//! cluster has had that first run, again until the deadline (those with no separated plan
+//! first). A cluster's best is replaced only by a better one (a later run starts its ladder
+//! again). From the first cluster with a separated plan on, whole-sector advisories are
+//! pushed, each naming every cluster's state ([`Improvement::clusters`]): while some cluster
+//! has no plan, a *partial* advisory carries the resolved clusters' orders, the others fly
+//! their nominal trajectories and their losses are listed, so it is never flagged separated;
+//! each partial one resolves one more cluster or costs less. Once every cluster has a plan
+//! the advisory is *complete*, and is pushed when it is news: a lower total cost, the same
+//! one now proven optimal by every cluster, or any change while some cluster only has a best
+//! effort. The total is the sum of the clusters' bests, each of which never rises, so among
+//! complete advisories it never rises. Pushes are coalesced: while one is being pushed,
+//! later improvements wait for the next, so a slow sink never holds up the searches but the
+//! pushing thread.
 //!
 //! A conflict of at most [`SINGLE_CLUSTER_MAX_AIRCRAFT`] aircraft with at most one cluster
 //! is solved exactly as before, by [`solve_anytime`] on the whole request.
@@ -274,9 +313,16 @@ fn partition_of(requested: &Conflict, nominal: &Separation<'_>) -> (Conflict, Pa
             if nominal.interacts(i, j) && !nominal.compatible(i, 0, j, 0) {
                 conflicts.push([i, j]);
                 let (a, b) = (nominal.set(i).get(0), nominal.set(j).get(0));
-                let t_s = separation::losses(a, b, minima)
-                    .first()
-                    .map_or(0.0, |w| w.from_s);
+                // The report's scan may miss a loss shorter than its step: then the
+                // stretch within a little more than the minimum says when it begins.
+                let wider = SeparationMinima {
+                    horizontal_nm: minima.horizontal_nm + 0.5,
+                    ..minima
+                };
+                let t_s = [minima, wider]
+                    .into_iter()
+                    .find_map(|m| separation::losses(a, b, m).first().map(|w| w.from_s))
+                    .unwrap_or(0.0);
                 first_loss_s[i] = first_loss_s[i].min(t_s);
                 first_loss_s[j] = first_loss_s[j].min(t_s);
             }
