@@ -30,17 +30,17 @@
 # LUMBERJACK_CLOSED_LOOP_API (auto|v1|v1+execution|v2), LUMBERJACK_CLOSED_LOOP_STRICT (auto|on|off),
 # LUMBERJACK_CLOSED_LOOP_TURNS (true: a turn's heading_deg made true with the plan's own
 # breakpoints; absolute: heading_deg as it is),
-# LUMBERJACK_BIN (target/release/lumberjack).
+# LUMBERJACK_BIN (target/test-release/lumberjack, the test suites' build).
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
-export CARGO_BUILD_JOBS="${CARGO_BUILD_JOBS:-2}"
 
 VENV="$ROOT/target/closed-loop-venv"
 OUT="$ROOT/target/closed-loop"
 CLIENT="$ROOT/clients/bluesky"
-BIN="${LUMBERJACK_BIN:-$ROOT/target/release/lumberjack}"
+source scripts/lib.sh
+BIN="${LUMBERJACK_BIN:-$TEST_BIN}"
 DEADLINE_S="${LUMBERJACK_CLOSED_LOOP_DEADLINE_S:-2}"
 LATE_S="${LUMBERJACK_CLOSED_LOOP_LATE_S:-10}"
 API="${LUMBERJACK_CLOSED_LOOP_API:-auto}"
@@ -90,9 +90,8 @@ if ! "$VENV/bin/python" -c 'import bluesky, openap' >/dev/null 2>&1; then
 fi
 
 # --- the service -------------------------------------------------------------------------------
-if [ ! -x "$BIN" ]; then
-    log "cargo build --release --bin lumberjack"
-    cargo build --release --bin lumberjack
+if [ -z "${LUMBERJACK_BIN:-}" ]; then
+    ensure_test_bin
 fi
 mkdir -p "$OUT/results" "$OUT/work"
 SERVER_LOG="$OUT/server.log"

@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
 # Schemathesis (property-based API testing, from PyPI) against api/openapi.yaml and the
-# release binary, started here on 127.0.0.1 with a free port and stopped at the end.
+# test suites' binary (target/test-release/lumberjack), started here on 127.0.0.1 with a free
+# port and stopped at the end.
 #
 #   scripts/schemathesis.sh            # bounded: 100 examples per operation, 300 s at most
 #
 # Knobs (environment): SCHEMATHESIS_MAX_EXAMPLES (100), SCHEMATHESIS_TIMEOUT_S (300: a hard
 # bound on the whole run; the examples bound it well before that),
-# SCHEMATHESIS_SEED (1), LUMBERJACK_BIN (release/lumberjack in cargo's target directory, built
+# SCHEMATHESIS_SEED (1), LUMBERJACK_BIN (test-release/lumberjack in cargo's target directory, built
 # when missing).
 # Installs schemathesis through scripts/install-deps.sh when it is not there.
 #
@@ -15,7 +16,7 @@
 # status_code_conformance, content_type_conformance and response_schema_conformance. The
 # event streams (text/event-stream) have no JSON body to hold against a schema; schemathesis
 # checks their status and content type only (their events are checked against the schemas
-# by tests/openapi_contract.rs). See docs/reliability.md.
+# by tests/it/openapi_contract.rs). See docs/reliability.md.
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -24,19 +25,16 @@ cd "$ROOT"
 MAX_EXAMPLES="${SCHEMATHESIS_MAX_EXAMPLES:-100}"
 TIMEOUT_S="${SCHEMATHESIS_TIMEOUT_S:-300}"
 SEED="${SCHEMATHESIS_SEED:-1}"
-# Cargo's target directory: `target/` unless CARGO_TARGET_DIR or the cargo config moves it.
-TARGET_DIR="$(cargo metadata --format-version 1 --no-deps \
-    | python3 -c 'import json, sys; print(json.load(sys.stdin)["target_directory"])')"
-BIN="${LUMBERJACK_BIN:-$TARGET_DIR/release/lumberjack}"
+source scripts/lib.sh
+BIN="${LUMBERJACK_BIN:-$TEST_BIN}"
 
 log() { printf 'schemathesis.sh: %s\n' "$*"; }
 
 if ! python3 -c 'import schemathesis' >/dev/null 2>&1; then
     LUMBERJACK_INSTALL_SCHEMATHESIS=1 bash scripts/install-deps.sh
 fi
-if [ ! -x "$BIN" ]; then
-    log "cargo build --release --bin lumberjack"
-    cargo build --release --bin lumberjack
+if [ -z "${LUMBERJACK_BIN:-}" ]; then
+    ensure_test_bin
 fi
 
 work="$(mktemp -d)"

@@ -2,8 +2,11 @@
 # The shared event store's part of the tests (issue 15): redis-server from Debian's package.
 #
 #   scripts/store.sh install   # apt-get install redis-server if it is missing (as root, or sudo)
-#   scripts/store.sh test      # tests/replicas.rs: three replicas on a redis-server of its own
+#   scripts/store.sh test      # tests/it/replicas.rs: three replicas on a redis-server of its own
 #   scripts/store.sh load      # the bounded load test through three replicas (about 60 s)
+#
+# `test` runs every replica test, both tiers; `load` the load test alone (it is in the slow
+# tier, scripts/test-slow.sh).
 #
 # The tests start each redis-server themselves on a free port of 127.0.0.1, with a data
 # directory of their own, and stop it and remove the directory afterwards: nothing here
@@ -12,7 +15,7 @@ set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
-export CARGO_BUILD_JOBS="${CARGO_BUILD_JOBS:-2}"
+source scripts/lib.sh
 
 log() { printf 'store.sh: %s\n' "$*"; }
 
@@ -47,11 +50,12 @@ case "${1:-}" in
     install) install ;;
     test)
         install
-        exec cargo test --release --test replicas
+        nextest default -E 'test(/^replicas::/)'
+        nextest slow -E 'test(/^replicas::/) - test(/load/)'
         ;;
     load)
         install
-        exec cargo test --release --test replicas -- --ignored --nocapture
+        nextest slow -E 'test(/^replicas::slow_.*load/)' --no-capture
         ;;
     *)
         echo "usage: scripts/store.sh install|test|load" >&2

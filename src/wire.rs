@@ -1515,7 +1515,7 @@ fn callsign_of(aircraft: &[AircraftAdvisory], i: usize) -> String {
 
 /// A closed set of names on the wire: the enum, its [`ALL`](DoneReason::ALL) list and the
 /// name of each variant (its serde name and its `as_str`) are written once, here, so that
-/// they cannot drift apart; `tests/openapi_contract.rs` holds each `ALL` against the `enum:`
+/// they cannot drift apart; `tests/it/openapi_contract.rs` holds each `ALL` against the `enum:`
 /// of `api/openapi.yaml`.
 macro_rules! wire_names {
     (

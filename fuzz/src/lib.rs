@@ -1,6 +1,6 @@
 //! The property every fuzz input must keep, shared by the libFuzzer target
 //! (`fuzz_targets/parse_conflict.rs`), the libFuzzer-free `replay` harness and the
-//! integration test `tests/reliability.rs` (which includes this file as a module).
+//! integration test `tests/it/reliability.rs` (which includes this file as a module).
 //!
 //! Given any bytes as a request body, [`check`] runs the edge's whole path from bytes to a
 //! validated conflict, `wire::parse_request` (that is `wire::parse_conflict`,

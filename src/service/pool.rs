@@ -716,11 +716,14 @@ mod tests {
 
     #[tokio::test]
     async fn the_deadline_holds_when_the_thread_does_not_return() {
-        let s = setup(lingering(Duration::from_millis(300)), 1);
+        // The thread lingers three slacks past its cancel: a `done` that waited for it would
+        // be late by more than the slack.
+        let slack = crate::test_slack();
+        let s = setup(lingering(3 * slack), 1);
         let solve = s.launcher.submit(job(0.2)).expect("admitted");
         assert_eq!(wait_done(&solve).await, DoneReason::Deadline);
         let late = Instant::now().saturating_duration_since(solve.deadline);
-        assert!(late < Duration::from_millis(100), "{late:?}");
+        assert!(late < slack, "{late:?}");
     }
 
     /// A workstation that POSTs its next conflict as soon as it reads `done` must find the

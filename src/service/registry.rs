@@ -40,7 +40,7 @@
 //! is then on average 30 kg more than the best found by then (16 kg for 5 % alone, 19 kg
 //! for 1 s alone), and the last advisory is the best found whatever the policy. A 2 s
 //! interval saves one more advisory for 46 kg; 2 % streams up to 8. Measured on the service
-//! (`tests/stability.rs`): 35 advisories with 1 kg alone, 6 or 7 with the defaults.
+//! (`tests/it/stability.rs`): 35 advisories with 1 kg alone, 6 or 7 with the defaults.
 //!
 //! Finished solves are kept for `--retain-s` and at most [`MAX_FINISHED`] of them, then
 //! forgotten by [`Registry::sweep`]. This module does not start threads or tasks, does not

@@ -36,7 +36,7 @@ use crate::wire::{
 };
 
 /// Every route of the service, as `(method, path template)`: the list that
-/// `tests/openapi_contract.rs` holds against `api/openapi.yaml`. [`app`] routes exactly
+/// `tests/it/openapi_contract.rs` holds against `api/openapi.yaml`. [`app`] routes exactly
 /// these.
 pub const ROUTES: &[(&str, &str)] = &[
     ("POST", "/v1/conflicts"),

@@ -353,7 +353,7 @@ const translateOf = (t) => t.match(/translate\(([-\d.]+),([-\d.]+)\)/).slice(1).
 
 // The head-on example: two aircraft at FL370 nose to nose. With `vertical_orders` (the
 // default) and the default weights (fuel alone) its optimum is one aircraft's level change and the climb or
-// descent back (tests/vertical.rs); which aircraft and level vary between runs, so the
+// descent back (tests/it/vertical.rs); which aircraft and level vary between runs, so the
 // tests read them from the page. With `vertical_orders: false`, it is resolved by turns.
 async function resolveHeadOn(page, vertical) {
   const req = JSON.parse(await fs.readFile(path.join(EXAMPLES_DIR, 'head-on.json'), 'utf8'));

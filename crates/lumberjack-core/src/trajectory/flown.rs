@@ -525,10 +525,16 @@ mod tests {
             let delay_s = 10.0;
             let mut t = 20.0;
             let (mut steps, mut delays) = (Vec::new(), Vec::new());
+            // A pilot flies the orders in the order given: one is never flown before the one
+            // given earlier, however late that one is (still at most `delay_s` late, since
+            // the earlier order was given earlier).
+            let mut flown_at = f64::NEG_INFINITY;
             for &(gap_s, pct, late) in &raw {
                 t += f64::from(gap_s);
                 steps.push((t, (v0 * (1.0 + pct)).round()));
-                delays.push((late * delay_s / DT_S).round() * DT_S);
+                let delay = ((late * delay_s / DT_S).round() * DT_S).max(flown_at - t);
+                flown_at = t + delay;
+                delays.push(delay);
             }
             let down = up + 0.2;
             let (mut legs, orders) = speed_plan(v0, &steps, up, down);

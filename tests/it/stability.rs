@@ -4,13 +4,10 @@
 //! (the larger of `min_improvement_kg` and `min_improvement_pct` of the one before) unless it
 //! is proven optimal or is the best released just before `done`; and the last one is the best
 //! the solve found. Assertions are on counts and costs (and the deadline), never on timings.
-#![allow(clippy::unwrap_used, clippy::expect_used, clippy::print_stderr)]
-
-mod common;
 
 use std::time::Duration;
 
-use common::*;
+use crate::common::*;
 use lumberjack::wire::ConflictRequest;
 use lumberjack_core::scenario::{self, Noise};
 use serde_json::Value;
@@ -19,10 +16,10 @@ use serde_json::Value;
 /// 1 kg threshold alone; 6 measured with the defaults, 5 to 7 on a replay of the stream
 /// stretched up to 10 times for a loaded machine). Best efforts included.
 const MAX_ADVISORIES: u64 = 8;
+/// Why 20 s (the slow tier): "a handful, not dozens" is a claim about a stream of the
+/// service's default deadline, the one a workstation gets; a shorter stream holds only a
+/// prefix of its advisories, so it could pass without the threshold.
 const DEADLINE_S: f64 = 20.0;
-/// How late `done` may be read on a saturated machine (the supervisor's timer fires at the
-/// deadline).
-const DEADLINE_SLACK_MS: u64 = 2000;
 
 fn kg(a: &Value) -> f64 {
     a["extra_fuel_kg"].as_f64().unwrap()
@@ -35,8 +32,8 @@ fn threshold_kg(shown_kg: f64) -> f64 {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn the_roundabout_streams_a_handful_of_advisories_and_ends_on_the_best() {
-    let _solves = SOLVES.lock().await;
+async fn slow_the_roundabout_streams_a_handful_of_advisories_and_ends_on_the_best() {
+    let _solves = solves().await;
     let app = spawn_app(test_config()).await;
     let spec = scenario::roundabout(20, 1, Noise::PAPER);
     let mut request = serde_json::to_value(ConflictRequest::from_spec(&spec)).unwrap();
@@ -48,7 +45,8 @@ async fn the_roundabout_streams_a_handful_of_advisories_and_ends_on_the_best() {
     let done = &events.last().expect("events").data;
     assert_eq!(events.last().map(|e| e.event.as_str()), Some("done"));
     assert!(
-        done["elapsed_ms"].as_u64().unwrap() <= (DEADLINE_S * 1000.0) as u64 + DEADLINE_SLACK_MS
+        Duration::from_millis(done["elapsed_ms"].as_u64().unwrap())
+            <= Duration::from_secs_f64(DEADLINE_S) + slack()
     );
     // A slow reader skips to the latest advisory: replay every one from the log.
     let replay = app

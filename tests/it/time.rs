@@ -3,13 +3,10 @@
 //! the event's emission (`emitted_at`, stamped by the event log) and its `at` is the state
 //! time plus its `t_s`; a picture 20 s old still gets orders in the future; a stale, future
 //! or unreadable `state_time` is a 422 on its pointer.
-#![allow(clippy::unwrap_used, clippy::expect_used, clippy::print_stderr)]
-
-mod common;
 
 use std::time::{Duration, SystemTime};
 
-use common::*;
+use crate::common::*;
 use lumberjack::wire::{ConflictRequest, WireTime};
 use lumberjack_core::scenario::{self, Noise};
 use serde_json::Value;
@@ -83,9 +80,12 @@ async fn stream(app: &TestApp, request: &Value) -> Vec<Received> {
     read_events(resp, Duration::from_secs(60)).await
 }
 
+/// Why 20 s (the slow tier): an advisory emitted late in the stream has less of the picture's
+/// future left before its first order, the case a short stream never reaches; 20 s is the
+/// service's default deadline, the stream a workstation gets.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn no_order_of_a_20_s_stream_is_due_within_the_reaction_time_of_its_event() {
-    let _solves = SOLVES.lock().await;
+async fn slow_no_order_of_a_20_s_stream_is_due_within_the_reaction_time_of_its_event() {
+    let _solves = solves().await;
     let app = spawn_app(test_config()).await;
     let mut roundabout = roundabout_20();
     roundabout["deadline_s"] = 20.0.into();
@@ -115,7 +115,7 @@ async fn no_order_of_a_20_s_stream_is_due_within_the_reaction_time_of_its_event(
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_picture_20_s_old_still_gets_orders_in_the_future() {
-    let _solves = SOLVES.lock().await;
+    let _solves = solves().await;
     let app = spawn_app(test_config()).await;
     let mut request = example("head-on", 2.0);
     let state_time = WireTime::now().plus_s(-20.0);

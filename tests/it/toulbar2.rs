@@ -2,10 +2,10 @@
 //! search's. A local run without the `toulbar2` binary skips, with a message; under `CI=true`
 //! a missing binary fails the tests, since CI installs it (`scripts/install-deps.sh`) and a
 //! skip there would pass without testing anything.
-#![allow(clippy::unwrap_used, clippy::expect_used, clippy::print_stderr)]
 
 use std::time::Duration;
 
+use crate::common::toulbar2_installed;
 use lumberjack::toulbar2;
 use lumberjack_core::model::{Conflict, Limits};
 use lumberjack_core::scenario::{self, Noise};
@@ -14,28 +14,9 @@ use lumberjack_core::search::{exact, greedy, Budget, Solution};
 use lumberjack_core::separation::Separation;
 use lumberjack_core::trajectory::{generate, Discretisation, TrajectorySet};
 
-/// True when toulbar2 can be run; false (a local skip) when it is missing outside CI.
-///
-/// # Panics
-/// When it is missing and the environment says CI (`CI=true` or `CI=1`).
-fn toulbar2_present() -> bool {
-    if toulbar2::binary().is_some() {
-        return true;
-    }
-    let ci = std::env::var("CI").is_ok_and(|v| v.eq_ignore_ascii_case("true") || v == "1");
-    let looked_for =
-        std::env::var("LUMBERJACK_TOULBAR2").unwrap_or_else(|_| "toulbar2 on the PATH".into());
-    assert!(
-        !ci,
-        "toulbar2 is not installed ({looked_for}) and CI is set: scripts/install-deps.sh installs it"
-    );
-    eprintln!("SKIPPED: toulbar2 is not installed ({looked_for}; apt-get install toulbar2)");
-    false
-}
-
 #[test]
 fn toulbar2_optimum_equals_ours() {
-    if !toulbar2_present() {
+    if !toulbar2_installed() {
         return;
     }
     let cases = [
@@ -109,7 +90,7 @@ fn toulbar2_optimum_equals_ours() {
 
 #[test]
 fn toulbar2_reports_no_solution_below_the_optimum() {
-    if !toulbar2_present() {
+    if !toulbar2_installed() {
         return;
     }
     let c = Conflict::new(

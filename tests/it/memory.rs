@@ -7,14 +7,10 @@
 //! each), so that what is refused follows from sizes, not from timing: the 4-aircraft
 //! Roundabout's upper rungs need more than 16 MiB each, and a third solve can never get a
 //! reserve while two hold theirs.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
 
-mod common;
-
-use std::io::BufRead;
 use std::time::Duration;
 
-use common::{example, read_events, spawn_app, test_config, TestApp, SOLVES};
+use crate::common::{bin, example, read_events, serve, solves, spawn_app, test_config, TestApp};
 use lumberjack::service::memory::{LimitSource, MemoryLimit, SOLVE_RESERVE_BYTES};
 use lumberjack::service::Config;
 
@@ -45,7 +41,7 @@ async fn wait_all_given_back(app: &TestApp) {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_rung_over_the_memory_left_is_abandoned_and_reported_and_the_solve_goes_on() {
-    let _solves = SOLVES.lock().await;
+    let _solves = solves().await;
     let app = spawn_app(tight_config()).await;
     let resp = app.post_stream(&example("roundabout", 20.0)).await;
     assert_eq!(resp.status(), 200);
@@ -75,7 +71,7 @@ async fn a_rung_over_the_memory_left_is_abandoned_and_reported_and_the_solve_goe
     );
 
     let text = app.metrics().await;
-    let metric = |s| common::metric_value(&text, s);
+    let metric = |s| crate::common::metric_value(&text, s);
     assert!(metric("lumberjack_memory_refusals_total") >= memory.len() as f64);
     assert!(
         metric("lumberjack_memory_charged_peak_bytes") <= metric("lumberjack_memory_account_bytes")
@@ -87,7 +83,7 @@ async fn a_rung_over_the_memory_left_is_abandoned_and_reported_and_the_solve_goe
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 #[ignore = "races since the 88-byte legs: under the tight limit every rung is abandoned at once, the solve ends and gives its reserve back before the next POST; needs a solve held open by the test runner"]
 async fn admission_refuses_a_solve_whose_reserve_is_not_left() {
-    let _solves = SOLVES.lock().await;
+    let _solves = solves().await;
     let app = spawn_app(tight_config()).await;
     let account_bytes = app.metric("lumberjack_memory_account_bytes").await as usize;
     assert!((SOLVE_RESERVE_BYTES..3 * SOLVE_RESERVE_BYTES).contains(&account_bytes));
@@ -135,35 +131,25 @@ async fn admission_refuses_a_solve_whose_reserve_is_not_left() {
 /// limit: a plain number of bytes) and reports it in `/metrics`.
 #[test]
 fn the_binary_takes_its_limit_from_the_environment() {
-    let mut server = std::process::Command::new(env!("CARGO_BIN_EXE_lumberjack"))
-        .args(["serve", "--listen", "127.0.0.1:0"])
-        .env("LUMBERJACK_MEMORY_LIMIT", "3221225472")
-        .env("RUST_LOG", "warn")
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .expect("spawns the server");
-    let mut stdout = std::io::BufReader::new(server.stdout.take().unwrap());
-    let mut line = String::new();
-    stdout.read_line(&mut line).unwrap();
-    let addr = line
-        .trim()
-        .strip_prefix("listening on http://")
-        .expect("the listening line")
-        .to_string();
+    let server = serve(
+        std::process::Command::new(bin())
+            .args(["serve", "--listen", "127.0.0.1:0"])
+            .env("LUMBERJACK_MEMORY_LIMIT", "3221225472")
+            .env("RUST_LOG", "warn")
+            .stderr(std::process::Stdio::null()),
+    );
     let text = tokio::runtime::Runtime::new().unwrap().block_on(async {
-        reqwest::get(format!("http://{addr}/metrics"))
+        reqwest::get(server.url("/metrics"))
             .await
             .unwrap()
             .text()
             .await
             .unwrap()
     });
-    let _ = server.kill();
-    let _ = server.wait();
+    drop(server);
     assert_eq!(
-        common::metric_value(&text, "lumberjack_memory_limit_bytes"),
+        crate::common::metric_value(&text, "lumberjack_memory_limit_bytes"),
         3221225472.0
     );
-    assert!(common::metric_value(&text, "process_resident_memory_bytes") > 0.0);
+    assert!(crate::common::metric_value(&text, "process_resident_memory_bytes") > 0.0);
 }

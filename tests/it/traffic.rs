@@ -5,13 +5,10 @@
 //! physically impossible is refused, with the pointer of its field, and what was accepted
 //! with a word carries a warning. A conflict already in loss of separation gets a flagged
 //! best-effort advisory naming the pair.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
-
-mod common;
 
 use std::time::Duration;
 
-use common::*;
+use crate::common::*;
 use serde_json::{json, Value};
 
 /// An en-route crossing at FL370 as surveillance reports it: an A320 at 491 kt and an E190
@@ -36,7 +33,7 @@ fn fast_encounter() -> Value {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn fast_real_traffic_of_any_type_is_resolved() {
-    let _solves = SOLVES.lock().await;
+    let _solves = solves().await;
     let app = spawn_app(test_config()).await;
     let mut request = fast_encounter();
     request["aircraft"][0]["exit"]["name"] = json!("lumar");
@@ -99,7 +96,7 @@ async fn fast_real_traffic_of_any_type_is_resolved() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_request_with_its_own_figures_says_so() {
-    let _solves = SOLVES.lock().await;
+    let _solves = solves().await;
     let app = spawn_app(test_config()).await;
     let mut request = fast_encounter();
     request["aircraft"][3]["performance"] = json!({
@@ -363,7 +360,7 @@ fn real_picture() -> Value {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn real_pictures_are_accepted_with_their_warnings() {
-    let _solves = SOLVES.lock().await;
+    let _solves = solves().await;
     let app = spawn_app(test_config()).await;
     for (request, warnings) in [
         (tailwind_encounter(), json!([])),
@@ -433,7 +430,7 @@ async fn resolved(app: &TestApp, request: &Value) -> Vec<Value> {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_500_kt_encounter_at_fl380_with_a_tailwind_is_resolved() {
-    let _solves = SOLVES.lock().await;
+    let _solves = solves().await;
     let app = spawn_app(test_config()).await;
     let request = tailwind_encounter();
     let advs = resolved(&app, &request).await;
@@ -454,7 +451,7 @@ async fn a_500_kt_encounter_at_fl380_with_a_tailwind_is_resolved() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn wind_tracks_a_climb_and_locked_traffic_are_resolved_in_3d() {
-    let _solves = SOLVES.lock().await;
+    let _solves = solves().await;
     let app = spawn_app(test_config()).await;
     let request = real_picture();
     let advs = resolved(&app, &request).await;
@@ -508,7 +505,7 @@ async fn wind_tracks_a_climb_and_locked_traffic_are_resolved_in_3d() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_conflict_already_in_loss_gets_a_flagged_best_effort_advisory() {
-    let _solves = SOLVES.lock().await;
+    let _solves = solves().await;
     let app = spawn_app(test_config()).await;
     // Side by side, 3 NM apart at the same level, same way, same speed: in loss at T+0.
     let request = json!({

@@ -3,20 +3,17 @@
 //! the new solve starts from the old best plan (producer `carried_over`), never worse than it,
 //! when the new picture is the old one moved on in time.
 //! A real server on 127.0.0.1 and a real SSE client.
-#![allow(clippy::unwrap_used, clippy::expect_used, clippy::print_stderr)]
-
-mod common;
 
 use std::time::Duration;
 
-use common::*;
+use crate::common::*;
 use eventsource_stream::Eventsource;
 use lumberjack::wire::WireTime;
 use serde_json::{json, Value};
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_superseding_request_ends_the_old_stream_and_starts_from_its_plan() {
-    let _solves = SOLVES.lock().await;
+    let _solves = solves().await;
     let app = spawn_app(test_config()).await;
     let old_request = example("crossing", 10.0);
     let resp = app.post_stream(&old_request).await;
@@ -79,7 +76,7 @@ fn advanced(request: &Value, state_time: WireTime, dt_s: f64) -> Value {
 /// improvement streamed (`min_improvement_kg: 0`), so that the old best is the plan carried.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_old_plan_carried_over_starts_the_new_stream() {
-    let _solves = SOLVES.lock().await;
+    let _solves = solves().await;
     let app = spawn_app(test_config()).await;
     let state_time = WireTime::now();
     let mut old_request = example("crossing", 20.0);

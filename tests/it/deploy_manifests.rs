@@ -4,12 +4,9 @@
 //! grace period and proxy timeouts outlast the longest deadline; the event store shared by
 //! the replicas is wired end to end (Secret -> pods and Redis, Service -> StatefulSet), and
 //! nothing pins a client to one pod.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
 
-mod common;
-
+use crate::common::*;
 use clap::Parser;
-use common::*;
 use lumberjack::service::{Config, ServeArgs};
 use serde_json::Value;
 

@@ -2,13 +2,10 @@
 //! `"sbf"` runs the paper's SBF (Algorithm 1) on every rung of the anytime ladder, the
 //! default the exact search, and on a small conflict whose whole ladder both finish they
 //! reach the same optimum; an unknown solver is a 422 that names the field.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
-
-mod common;
 
 use std::time::Duration;
 
-use common::*;
+use crate::common::*;
 use serde_json::{json, Value};
 
 /// Streams one solve to its end; returns its advisories and `done`.
@@ -33,7 +30,7 @@ fn producers(advs: &[Value]) -> Vec<&str> {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn sbf_and_the_exact_search_reach_the_same_optimum() {
-    let _solves = SOLVES.lock().await;
+    let _solves = solves().await;
     // One search thread: the rungs run in ladder order, each from the same bound, whichever
     // search runs them. Two aircraft close the whole ladder in about a second, so the
     // deadline (the largest allowed) is never what ends the solves, even on a busy machine.

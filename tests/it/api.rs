@@ -1,20 +1,14 @@
 //! The service against a real HTTP client and SSE parser, on a real server on 127.0.0.1
 //! port 0: streams and their deadline, errors, admission, cancellation, replay, shutdown.
-//! Deadlines are 1-3 s to keep the suite fast; tests that run solves take [`SOLVES`] so that
+//! Deadlines are 1-3 s to keep the suite fast; tests that run solves take [`solves`](crate::common::solves) so that
 //! their timings do not depend on each other.
-#![allow(clippy::unwrap_used, clippy::expect_used, clippy::print_stderr)]
-
-mod common;
 
 use std::time::{Duration, Instant};
 
-use common::*;
+use crate::common::*;
 use eventsource_stream::Eventsource;
 use lumberjack::service::Config;
 use serde_json::{json, Value};
-
-/// The promise of the API: `done` at most this long after the deadline.
-const DONE_SLACK: Duration = Duration::from_millis(100);
 
 /// Checks a whole POST stream: advisories, then `done` last and in time; returns the events.
 async fn check_stream(app: &TestApp, request: &Value) -> Vec<Received> {
@@ -40,7 +34,7 @@ async fn check_stream(app: &TestApp, request: &Value) -> Vec<Received> {
     assert_eq!(last.event, "done", "the stream ends with done");
     assert_eq!(events.iter().filter(|e| e.event == "done").count(), 1);
     let late = last.at.saturating_duration_since(sent + deadline);
-    assert!(late <= DONE_SLACK, "done {late:?} after the deadline");
+    assert!(late <= slack(), "done {late:?} after the deadline");
 
     let advs = advisories(&events);
     assert!(!advs.is_empty(), "at least one advisory");
@@ -77,7 +71,7 @@ async fn check_stream(app: &TestApp, request: &Value) -> Vec<Received> {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn streams_give_safe_improving_advisories_and_end_in_time() {
-    let _solves = SOLVES.lock().await;
+    let _solves = solves().await;
     let app = spawn_app(test_config()).await;
     let events = check_stream(&app, &example("crossing", 2.0)).await;
     assert!(["deadline", "exhausted"]
@@ -99,7 +93,7 @@ async fn streams_give_safe_improving_advisories_and_end_in_time() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_conflict_free_request_gets_one_advisory_without_orders() {
-    let _solves = SOLVES.lock().await;
+    let _solves = solves().await;
     let app = spawn_app(test_config()).await;
     let request = conflict_free();
     let events = check_stream(&app, &request).await;
@@ -274,7 +268,7 @@ async fn bad_input_gets_a_precise_problem() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_full_pool_answers_503_with_retry_after() {
-    let _solves = SOLVES.lock().await;
+    let _solves = solves().await;
     let app = spawn_app(Config {
         max_concurrent_solves: 1,
         ..test_config()
@@ -304,16 +298,13 @@ async fn a_full_pool_answers_503_with_retry_after() {
     let events = read_events(first, Duration::from_secs(5)).await;
     assert_eq!(events.last().unwrap().event, "done");
     let probe = conflict_free();
-    let admitted = eventually(Duration::from_millis(500), || async {
-        app.post(&probe).await.status() == 201
-    })
-    .await;
+    let admitted = wait_for(slack(), || async { app.post(&probe).await.status() == 201 }).await;
     assert!(admitted.is_some(), "the slot was not freed");
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_client_that_goes_away_cancels_its_solve() {
-    let _solves = SOLVES.lock().await;
+    let _solves = solves().await;
     let app = spawn_app(Config {
         max_concurrent_solves: 1,
         ..test_config()
@@ -331,10 +322,11 @@ async fn a_client_that_goes_away_cancels_its_solve() {
     drop(stream);
     let gone = Instant::now();
 
-    // The permit comes back at once: a new solve is admitted.
+    // The permit comes back at once (within the slack, the solve had 10 s to run): a new
+    // solve is admitted.
     let refused = std::cell::Cell::new(0u32);
     let probe = conflict_free();
-    let admitted = eventually(Duration::from_secs(2), || async {
+    let admitted = wait_for(slack(), || async {
         let ok = app.post(&probe).await.status() == 201;
         refused.set(refused.get() + u32::from(!ok));
         ok
@@ -343,11 +335,8 @@ async fn a_client_that_goes_away_cancels_its_solve() {
     let took = gone.elapsed();
     assert!(
         admitted.is_some(),
-        "no new solve admitted after the disconnect"
-    );
-    assert!(
-        took < Duration::from_millis(100),
-        "admitted {took:?} after the disconnect"
+        "no new solve admitted within {:?} of the disconnect",
+        slack()
     );
     assert_eq!(
         app.metric(r#"lumberjack_cancellations_total{cause="disconnect"}"#)
@@ -366,7 +355,7 @@ async fn a_client_that_goes_away_cancels_its_solve() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn delete_cancels_and_frees_the_worker() {
-    let _solves = SOLVES.lock().await;
+    let _solves = solves().await;
     let app = spawn_app(Config {
         max_concurrent_solves: 1,
         ..test_config()
@@ -394,16 +383,12 @@ async fn delete_cancels_and_frees_the_worker() {
     assert_eq!(del.status(), 204);
     let rest = read_until(&mut events, "done", Duration::from_secs(1)).await;
     assert_eq!(rest.last().unwrap().data["reason"], "cancelled");
+    assert!(t0.elapsed() < slack(), "{:?}", t0.elapsed());
     assert!(
-        t0.elapsed() < Duration::from_millis(200),
-        "{:?}",
-        t0.elapsed()
+        wait_for(slack(), || async { app.state.launcher.in_use() == 0 })
+            .await
+            .is_some()
     );
-    assert!(eventually(Duration::from_millis(200), || async {
-        app.state.launcher.in_use() == 0
-    })
-    .await
-    .is_some());
     assert_eq!(app.post(&conflict_free()).await.status(), 201);
 
     // Again: still 204, counted once.
@@ -434,7 +419,7 @@ async fn delete_cancels_and_frees_the_worker() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn events_replay_after_last_event_id() {
-    let _solves = SOLVES.lock().await;
+    let _solves = solves().await;
     let app = spawn_app(test_config()).await;
     let resp = app.post(&example("crossing", 2.0)).await;
     let created: Value = resp.json().await.unwrap();
@@ -486,7 +471,7 @@ async fn events_replay_after_last_event_id() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_state_of_a_conflict_reads_back() {
-    let _solves = SOLVES.lock().await;
+    let _solves = solves().await;
     let app = spawn_app(test_config()).await;
     let request = example("roundabout", 1.0);
     let created: Value = app.post(&request).await.json().await.unwrap();
@@ -498,14 +483,17 @@ async fn the_state_of_a_conflict_reads_back() {
     assert!(running["done"].is_null());
     assert_eq!(running["deadline_s"], 1.0);
 
-    let done = eventually(Duration::from_millis(1200), || async {
+    let done = wait_for(Duration::from_secs(1) + slack(), || async {
         app.get_json(&path).await.1["state"] == "done"
     })
     .await;
     assert!(done.is_some());
     let (_, state) = app.get_json(&path).await;
     assert_eq!(state["done"]["reason"], "deadline");
-    assert!(state["elapsed_ms"].as_u64().unwrap() <= 1100);
+    assert!(
+        Duration::from_millis(state["elapsed_ms"].as_u64().unwrap())
+            <= Duration::from_secs(1) + slack()
+    );
     assert_eq!(state["advisories"], state["done"]["advisories"]);
     assert_eq!(state["best"]["seq"], state["advisories"]);
     assert_separated(&request, &state["best"]);
@@ -513,7 +501,7 @@ async fn the_state_of_a_conflict_reads_back() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn finished_solves_are_forgotten_after_retention() {
-    let _solves = SOLVES.lock().await;
+    let _solves = solves().await;
     let app = spawn_app(Config {
         retain: Duration::ZERO,
         ..test_config()
@@ -521,7 +509,7 @@ async fn finished_solves_are_forgotten_after_retention() {
     .await;
     let created: Value = app.post(&conflict_free()).await.json().await.unwrap();
     let path = created["links"]["self"].as_str().unwrap().to_string();
-    let gone = eventually(Duration::from_secs(2), || async {
+    let gone = wait_for(Duration::from_secs(2), || async {
         app.get_json(&path).await.0 == 404
     })
     .await;
@@ -634,7 +622,7 @@ async fn health_display_and_metrics() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn shutdown_drains_then_exits() {
-    let _solves = SOLVES.lock().await;
+    let _solves = solves().await;
     let app = spawn_app(test_config()).await;
     let sent = Instant::now();
     let stream = app.post_stream(&example("crossing", 2.0)).await;
@@ -661,7 +649,7 @@ async fn shutdown_drains_then_exits() {
     assert!(
         done.at
             .saturating_duration_since(sent + Duration::from_secs(2))
-            <= DONE_SLACK
+            <= slack()
     );
     let exited = tokio::time::timeout(Duration::from_secs(3), app.server).await;
     assert!(matches!(exited, Ok(Ok(Ok(())))), "{exited:?}");
@@ -669,7 +657,7 @@ async fn shutdown_drains_then_exits() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_second_signal_cuts_running_solves_short() {
-    let _solves = SOLVES.lock().await;
+    let _solves = solves().await;
     let app = spawn_app(test_config()).await;
     let stream = app.post_stream(&example("roundabout", 10.0)).await;
     let mut events = stream.bytes_stream().eventsource();
@@ -679,14 +667,14 @@ async fn a_second_signal_cuts_running_solves_short() {
     let t0 = Instant::now();
     let rest = read_until(&mut events, "done", Duration::from_secs(1)).await;
     assert_eq!(rest.last().unwrap().data["reason"], "shutdown");
-    assert!(t0.elapsed() < Duration::from_millis(200));
+    assert!(t0.elapsed() < slack(), "{:?}", t0.elapsed());
     drop(events);
     let exited = tokio::time::timeout(Duration::from_secs(5), app.server).await;
     assert!(matches!(exited, Ok(Ok(Ok(())))), "{exited:?}");
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn slow_clients_are_cut_off() {
+async fn stalled_clients_are_cut_off() {
     let app = spawn_app(Config {
         header_read_timeout: Duration::from_millis(300),
         body_read_timeout: Duration::from_millis(300),
@@ -724,7 +712,7 @@ async fn slow_clients_are_cut_off() {
     .await
     .unwrap();
     assert!(
-        (Duration::from_millis(250)..Duration::from_secs(2)).contains(&closed_after),
+        (Duration::from_millis(250)..Duration::from_millis(300) + slack()).contains(&closed_after),
         "stalled headers closed after {closed_after:?}"
     );
     assert!(answer.starts_with("HTTP/1.1 408"), "{answer}");

@@ -3,14 +3,11 @@
 //! re-checked by the service) is the whole sector; the aircraft in no conflict get no
 //! orders in any of them; every separated one keeps the minima at every second by the
 //! test's own sampling, and its extra fuel never rises.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
-
-mod common;
 
 use std::collections::BTreeSet;
 use std::time::Duration;
 
-use common::*;
+use crate::common::*;
 use lumberjack::wire::ConflictRequest;
 use lumberjack_core::model::{Conflict, Limits};
 use lumberjack_core::scenario::{self, Noise};
@@ -83,7 +80,7 @@ fn assert_separated_each_second(request: &Value, advisory: &Value) {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_whole_sector_is_resolved_without_moving_unconflicted_aircraft() {
-    let _solves = SOLVES.lock().await;
+    let _solves = solves().await;
     let app = spawn_app(test_config()).await;
     let (request, in_conflict) = sector_request(1);
     let resp = app.post_stream(&request).await;

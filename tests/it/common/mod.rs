@@ -1,8 +1,9 @@
 //! Helpers shared by the integration tests: a real server on 127.0.0.1 port 0 in this
-//! process ([`spawn_app`]), request documents from the shipped examples, an SSE reader, and a
-//! separation check of the test's own (dense sampling of the emitted breakpoints), so that
-//! the tests do not take the service's word for what it sends.
-#![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
+//! process ([`spawn_app`]) or as a real process ([`process`]), request documents from the
+//! shipped examples, an SSE reader, a separation check of the test's own (dense sampling of
+//! the emitted breakpoints), so that the tests do not take the service's word for what it
+//! sends; the timing slack, `wait_for` and the solve lock ([`timing`]); the skip rule for
+//! installed tools ([`skip`]).
 
 use std::time::{Duration, Instant};
 
@@ -11,9 +12,13 @@ use futures_util::StreamExt;
 use lumberjack::service::{AppState, Config, Server, ShutdownHandle};
 use serde_json::Value;
 
-/// Solves of different tests must not compete for the 2 cores while a test times a
-/// deadline: tests that run solves hold this.
-pub static SOLVES: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
+pub mod process;
+pub mod skip;
+pub mod timing;
+
+pub use process::{bin, send_signal, serve, Served};
+pub use skip::{require, toulbar2_installed};
+pub use timing::{slack, solves, wait_for};
 
 pub struct TestApp {
     pub base: String,
@@ -319,20 +324,4 @@ pub fn assert_separated(request: &Value, advisory: &Value) -> Option<f64> {
         }
     }
     min
-}
-
-/// Polls `f` every 5 ms until it is true or `limit` passes; returns the time it took.
-pub async fn eventually<F, Fut>(limit: Duration, mut f: F) -> Option<Duration>
-where
-    F: FnMut() -> Fut,
-    Fut: std::future::Future<Output = bool>,
-{
-    let t0 = Instant::now();
-    while t0.elapsed() < limit {
-        if f().await {
-            return Some(t0.elapsed());
-        }
-        tokio::time::sleep(Duration::from_millis(5)).await;
-    }
-    None
 }

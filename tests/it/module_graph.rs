@@ -2,7 +2,7 @@
 //! the modules under one parent (the crate's top-level modules; `service::*`; `search::*`;
 //! ...) must form a directed acyclic graph, so that every layer uses only those below it.
 //!
-//!     cargo test --release --test module_graph -- --nocapture
+//!     cargo nextest run --cargo-profile test-release -E 'test(/^module_graph::/)' --no-capture
 //!
 //! prints every layer's edges and fails on a cycle, naming each edge's file and line.
 //!
@@ -16,7 +16,6 @@
 //!
 //! Self-contained on purpose (no `cargo modules` to install in CI): a small tokenizer, enough
 //! for this code base's Rust (no `#[path]` modules, no inline non-test modules).
-#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write as _;

@@ -3,14 +3,11 @@
 //! validate against them (every event payload by its event's schema), every status and
 //! content type the server answered is documented for its operation, and the document's
 //! paths are exactly the router's.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
-
-mod common;
 
 use std::collections::{BTreeSet, HashMap};
 use std::time::Duration;
 
-use common::*;
+use crate::common::*;
 use eventsource_stream::Eventsource;
 use lumberjack::service::routes::ROUTES;
 use lumberjack::service::Config;
@@ -468,7 +465,7 @@ async fn check_events(s: &Schemas, resp: reqwest::Response) -> Vec<Received> {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn real_responses_validate_against_their_schemas() {
-    let _solves = SOLVES.lock().await;
+    let _solves = solves().await;
     let doc = document();
     let s = Schemas::new(&doc);
     let mut seen = Seen::default();
@@ -678,7 +675,7 @@ async fn real_responses_validate_against_their_schemas() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_post_stream_is_documented_with_its_location() {
-    let _solves = SOLVES.lock().await;
+    let _solves = solves().await;
     let doc = document();
     let app = spawn_app(test_config()).await;
     let resp = app.post_stream(&conflict_free()).await;

@@ -1,6 +1,5 @@
-//! The bounded load test of issue 7, run on its own by `scripts/load.sh`
-//! (`cargo test --release --test load -- --ignored --nocapture`); `#[ignore]`d so that the
-//! ordinary suite does not spend a minute on it.
+//! The bounded load test of issue 7: in the slow tier (`scripts/test-slow.sh`), and alone
+//! by `scripts/load.sh`; a minute of load is no part of the fast tier.
 //!
 //! It starts the release binary on 127.0.0.1 (port 0) with `--max-concurrent-solves 4
 //! --workers 1` and, for `LUMBERJACK_LOAD_SECONDS` (60) seconds, keeps 4 times as many
@@ -13,23 +12,18 @@
 //! refusal is a 503 with `Retry-After`; no other 5xx; the server's resident memory (VmRSS in
 //! /proc) stays bounded and does not grow with the number of solves served. It prints p50 and
 //! p99 of the time to the first advisory and of the deadline overrun, and the memory.
-#![allow(clippy::unwrap_used, clippy::expect_used, clippy::print_stderr)]
 
-mod common;
-
-use std::io::BufRead;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use common::example;
+use crate::common::{bin, example, send_signal, serve, slack};
 use eventsource_stream::Eventsource;
 use futures_util::StreamExt;
 
 const SLOTS: usize = 4;
 const CLIENTS: usize = 4 * SLOTS;
 const DEADLINE: Duration = Duration::from_secs(3);
-const DONE_SLACK: Duration = Duration::from_millis(100);
 /// A refused client tries again after this long (plus a jitter), not after `Retry-After`:
 /// the point is to keep the pressure on.
 const RETRY_PAUSE: Duration = Duration::from_millis(100);
@@ -122,7 +116,7 @@ async fn follow(resp: reqwest::Response, sent: Instant, stats: &Mutex<Stats>) {
                 if reason == "deadline" {
                     s.overrun_ms.push(vs * 1e3);
                 }
-                if at > sent + DEADLINE + DONE_SLACK {
+                if at > sent + DEADLINE + slack() {
                     s.late.push(format!(
                         "done {:.1} ms after the deadline ({reason})",
                         vs * 1e3
@@ -204,39 +198,21 @@ async fn client(
 }
 
 #[test]
-#[ignore = "a minute of load; run by scripts/load.sh"]
-fn bounded_load_keeps_every_deadline() {
+fn slow_bounded_load_keeps_every_deadline() {
     let seconds: u64 = std::env::var("LUMBERJACK_LOAD_SECONDS")
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(60);
-    let mut server = std::process::Command::new(env!("CARGO_BIN_EXE_lumberjack"))
-        .args([
-            "serve",
-            "--listen",
-            "127.0.0.1:0",
-            "--max-concurrent-solves",
-            &SLOTS.to_string(),
-            "--workers",
-            "1",
-            "--retain-s",
-            "30",
-        ])
-        .env("RUST_LOG", "warn")
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::inherit())
-        .spawn()
-        .expect("spawns the server");
-    let pid = server.id();
-    let mut stdout = std::io::BufReader::new(server.stdout.take().unwrap());
-    let mut line = String::new();
-    stdout.read_line(&mut line).unwrap();
-    let addr = line
-        .trim()
-        .strip_prefix("listening on http://")
-        .expect("the listening line")
-        .to_string();
-    let base = format!("http://{addr}");
+    let mut server = serve(
+        std::process::Command::new(bin())
+            .args(["serve", "--listen", "127.0.0.1:0"])
+            .args(["--max-concurrent-solves", &SLOTS.to_string()])
+            .args(["--workers", "1", "--retain-s", "30"])
+            .env("RUST_LOG", "warn")
+            .stderr(std::process::Stdio::inherit()),
+    );
+    let pid = server.pid();
+    let base = server.base.clone();
 
     // Resident memory, sampled every 200 ms.
     let sampling = Arc::new(AtomicBool::new(true));
@@ -292,16 +268,12 @@ fn bounded_load_keeps_every_deadline() {
     let elapsed = t0.elapsed();
     sampling.store(false, Ordering::Relaxed);
     sampler.join().unwrap();
-    let _ = std::process::Command::new("kill")
-        .args(["-TERM", &pid.to_string()])
-        .status();
+    send_signal(pid, "-TERM");
+    // Given five seconds to drain; dropping `server` kills it if it has not exited.
     let exited = (0..100).find_map(|_| {
         std::thread::sleep(Duration::from_millis(50));
-        server.try_wait().unwrap()
+        server.child.try_wait().unwrap()
     });
-    if exited.is_none() {
-        let _ = server.kill();
-    }
 
     let s = stats.lock().unwrap();
     let samples = samples.lock().unwrap();

@@ -3,57 +3,37 @@
 //! removed afterwards) and three `lumberjack serve --event-store redis://127.0.0.1:PORT`
 //! processes on port 0. Nothing leaves 127.0.0.1.
 //!
-//!     cargo test --release --test replicas                         # the behaviour
-//!     cargo test --release --test replicas -- --ignored --nocapture  # the load test (scripts/store.sh load)
+//!     scripts/store.sh test   # the behaviour (both tiers)
+//!     scripts/store.sh load   # the load test alone (slow tier)
 //!
 //! `redis-server` comes from Debian's package (`scripts/store.sh install`, run by `.ci/run`
 //! and `scripts/test.sh`); without it the tests say so and pass locally, and fail under
 //! `CI=true`. The tests run one at a time (each spends the 2 cores on 20-aircraft solves),
 //! wait with generous limits and assert outcomes: what each stream holds, in what order,
 //! and how it ended. Each replica's log is in the temporary directory, named in failures.
-#![allow(clippy::unwrap_used, clippy::expect_used, clippy::print_stderr)]
 
-mod common;
-
-use std::io::{BufRead, BufReader, Read, Write};
+use std::io::{Read, Write};
 use std::net::{TcpListener, TcpStream};
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use common::{assert_separated, eventually, example, Received};
+use crate::common::{
+    assert_separated, bin, example, require, send_signal, serve, slack, solves, wait_for, Received,
+    Served,
+};
 use eventsource_stream::Eventsource;
 use futures_util::{Stream, StreamExt};
 use serde_json::Value;
 
-/// One test at a time: they time deadlines and share two cores.
-static SERIAL: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
-
 /// How long any wait may take before the test fails: generous, for a busy machine.
 const PATIENCE: Duration = Duration::from_secs(60);
-/// Slack on "done by the original deadline": the supervisor's timer fires at the deadline;
-/// on a saturated machine the event may take a little while to be written and read.
-const DEADLINE_SLACK_MS: u64 = 2000;
-
-fn bin() -> &'static str {
-    env!("CARGO_BIN_EXE_lumberjack")
-}
-
 fn free_port() -> u16 {
     TcpListener::bind("127.0.0.1:0")
         .expect("a free port")
         .local_addr()
         .expect("addr")
         .port()
-}
-
-fn send_signal(pid: u32, signal: &str) {
-    let ok = Command::new("kill")
-        .args([signal, &pid.to_string()])
-        .status()
-        .expect("kill runs")
-        .success();
-    assert!(ok, "kill {signal} {pid}");
 }
 
 /// A redis-server of the test's own, with append-only persistence in its own directory so
@@ -67,16 +47,11 @@ struct Redis {
 impl Redis {
     /// None (with a message) when redis-server is not installed, outside CI.
     fn start() -> Option<Self> {
-        if Command::new("redis-server")
+        let installed = Command::new("redis-server")
             .arg("--version")
             .output()
-            .is_err()
-        {
-            assert!(
-                std::env::var("CI").is_err(),
-                "redis-server is not installed (scripts/store.sh install)"
-            );
-            eprintln!("skipped: redis-server is not installed (scripts/store.sh install)");
+            .is_ok();
+        if !require(installed, "redis-server", "scripts/store.sh install") {
             return None;
         }
         let port = free_port();
@@ -154,9 +129,9 @@ impl Drop for Redis {
     }
 }
 
-/// One `lumberjack serve` process.
+/// One `lumberjack serve` process, its log in a file of its own.
 struct Replica {
-    child: Child,
+    served: Served,
     base: String,
     log: PathBuf,
 }
@@ -168,33 +143,24 @@ impl Replica {
             std::process::id(),
             free_port()
         ));
-        let mut child = Command::new(bin())
-            .args(["serve", "--listen", "127.0.0.1:0", "--workers", "1"])
-            .args(["--max-concurrent-solves", "4", "--retain-s", "120"])
-            .env("LUMBERJACK_EVENT_STORE", store_url)
-            .env("RUST_LOG", "info")
-            .stdout(Stdio::piped())
-            .stderr(std::fs::File::create(&log).expect("log file"))
-            .spawn()
-            .expect("the server starts");
-        let mut line = String::new();
-        BufReader::new(child.stdout.take().expect("stdout"))
-            .read_line(&mut line)
-            .expect("reads the first line");
-        let base = line
-            .trim()
-            .strip_prefix("listening on ")
-            .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
-            .to_string();
-        Self { child, base, log }
+        let served = serve(
+            Command::new(bin())
+                .args(["serve", "--listen", "127.0.0.1:0", "--workers", "1"])
+                .args(["--max-concurrent-solves", "4", "--retain-s", "120"])
+                .env("LUMBERJACK_EVENT_STORE", store_url)
+                .env("RUST_LOG", "info")
+                .stderr(std::fs::File::create(&log).expect("log file")),
+        );
+        let base = served.base.clone();
+        Self { served, base, log }
     }
 
     fn url(&self, path: &str) -> String {
-        format!("{}{path}", self.base)
+        self.served.url(path)
     }
 
     fn pid(&self) -> u32 {
-        self.child.id()
+        self.served.pid()
     }
 
     async fn ready(&self, client: &reqwest::Client) -> bool {
@@ -208,8 +174,6 @@ impl Replica {
 
 impl Drop for Replica {
     fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
         let _ = std::fs::remove_file(&self.log);
     }
 }
@@ -218,7 +182,7 @@ impl Drop for Replica {
 async fn three(redis: &Redis, client: &reqwest::Client) -> [Replica; 3] {
     let rs = ["a", "b", "c"].map(|n| Replica::start(&redis.url(), n));
     for r in &rs {
-        let ready = eventually(PATIENCE, || r.ready(client)).await;
+        let ready = wait_for(PATIENCE, || r.ready(client)).await;
         assert!(ready.is_some(), "{} never ready (log {:?})", r.base, r.log);
     }
     rs
@@ -355,7 +319,7 @@ macro_rules! need_redis {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_solve_posted_to_one_replica_is_read_from_the_others() {
-    let _serial = SERIAL.lock().await;
+    let _solves = solves().await;
     let redis = need_redis!();
     let client = reqwest::Client::new();
     let [a, b, c] = three(&redis, &client).await;
@@ -422,7 +386,7 @@ async fn a_solve_posted_to_one_replica_is_read_from_the_others() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_solve_survives_the_sigkill_of_its_replica() {
-    let _serial = SERIAL.lock().await;
+    let _solves = solves().await;
     let redis = need_redis!();
     let client = reqwest::Client::new();
     let [mut a, b, c] = three(&redis, &client).await;
@@ -441,8 +405,8 @@ async fn a_solve_survives_the_sigkill_of_its_replica() {
         seen.push(next_event(&mut on_a).await.expect("A streams"));
     }
     // Mid-solve: 2 advisories out of the dozens of this 12 s solve.
-    a.child.kill().expect("SIGKILL");
-    a.child.wait().expect("A is gone");
+    a.served.child.kill().expect("SIGKILL");
+    a.served.child.wait().expect("A is gone");
     drop(on_a);
     let from_a = advisories(&seen)
         .iter()
@@ -483,13 +447,10 @@ async fn a_solve_survives_the_sigkill_of_its_replica() {
         ["deadline", "exhausted"].contains(&done["reason"].as_str().unwrap_or("")),
         "{done}"
     );
-    let deadline_ms = (deadline_s * 1000.0) as u64;
-    let elapsed_ms = done["elapsed_ms"].as_u64().expect("ms");
-    assert!(
-        elapsed_ms <= deadline_ms + DEADLINE_SLACK_MS,
-        "done at {elapsed_ms} ms"
-    );
-    assert!(t0.elapsed() <= Duration::from_millis(deadline_ms + DEADLINE_SLACK_MS));
+    let deadline = Duration::from_secs_f64(deadline_s);
+    let elapsed = Duration::from_millis(done["elapsed_ms"].as_u64().expect("ms"));
+    assert!(elapsed <= deadline + slack(), "done at {elapsed:?}");
+    assert!(t0.elapsed() <= deadline + slack());
     for e in &after {
         assert_separated(&body, &e.data);
     }
@@ -511,7 +472,7 @@ async fn a_solve_survives_the_sigkill_of_its_replica() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_delete_on_one_replica_cancels_the_solve_on_another() {
-    let _serial = SERIAL.lock().await;
+    let _solves = solves().await;
     let redis = need_redis!();
     let client = reqwest::Client::new();
     let [_a, b, c] = three(&redis, &client).await;
@@ -538,18 +499,13 @@ async fn a_delete_on_one_replica_cancels_the_solve_on_another() {
     eprintln!("cancel across replicas: done on B {latency:?} after the DELETE on C was sent");
     // B writes its log line on its own time: poll for it (bounded), not once. The cancel
     // reaches B by the store's message, or by its lease renewal when that comes first.
-    let mut stopped_by_b = false;
-    for _ in 0..100 {
+    let stopped_by_b = wait_for(PATIENCE, || async {
         let log = std::fs::read_to_string(&b.log).unwrap_or_default();
-        if log.contains("cancelled by a delete on another replica")
+        log.contains("cancelled by a delete on another replica")
             || log.contains("solve cancelled through the store")
-        {
-            stopped_by_b = true;
-            break;
-        }
-        tokio::time::sleep(Duration::from_millis(100)).await;
-    }
-    assert!(stopped_by_b, "B stopped it");
+    })
+    .await;
+    assert!(stopped_by_b.is_some(), "B stopped it");
     // The state agrees on C, which never ran it.
     let state: Value = client
         .get(c.url(&format!("/v1/conflicts/{id}")))
@@ -588,7 +544,7 @@ fn id_of(resp: &reqwest::Response) -> String {
 /// read from the store.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_supersede_on_another_replica_ends_the_old_stream_and_carries_its_plan() {
-    let _serial = SERIAL.lock().await;
+    let _solves = solves().await;
     let redis = need_redis!();
     let client = reqwest::Client::new();
     let [a, b, c] = three(&redis, &client).await;
@@ -660,7 +616,7 @@ async fn a_supersede_on_another_replica_ends_the_old_stream_and_carries_its_plan
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_store_outage_keeps_streams_going_and_refuses_new_solves_until_it_is_back() {
-    let _serial = SERIAL.lock().await;
+    let _solves = solves().await;
     let mut redis = need_redis!();
     let client = reqwest::Client::new();
     let [a, b, _c] = three(&redis, &client).await;
@@ -677,7 +633,7 @@ async fn a_store_outage_keeps_streams_going_and_refuses_new_solves_until_it_is_b
     }
     redis.stop();
     // Not ready, and new solves refused with Retry-After, while the store is away.
-    let unready = eventually(PATIENCE, || async {
+    let unready = wait_for(PATIENCE, || async {
         client
             .get(a.url("/readyz"))
             .send()
@@ -711,12 +667,12 @@ async fn a_store_outage_keeps_streams_going_and_refuses_new_solves_until_it_is_b
     );
 
     redis.restart();
-    let ready = eventually(PATIENCE, || a.ready(&client)).await;
+    let ready = wait_for(PATIENCE, || a.ready(&client)).await;
     assert!(ready.is_some(), "A is ready again");
-    assert!(eventually(PATIENCE, || b.ready(&client)).await.is_some());
+    assert!(wait_for(PATIENCE, || b.ready(&client)).await.is_some());
     // Nothing A sent was lost: once back, the store has all of it, and B serves it.
     let id = location.rsplit('/').next().expect("id");
-    let stored = eventually(PATIENCE, || async {
+    let stored = wait_for(PATIENCE, || async {
         let Ok(r) = client.get(b.url(&location)).send().await else {
             return false;
         };
@@ -746,7 +702,7 @@ async fn a_store_outage_keeps_streams_going_and_refuses_new_solves_until_it_is_b
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn sigterm_hands_a_running_solve_over_and_its_stream_goes_on() {
-    let _serial = SERIAL.lock().await;
+    let _solves = solves().await;
     let redis = need_redis!();
     let client = reqwest::Client::new();
     let [mut a, b, c] = three(&redis, &client).await;
@@ -771,8 +727,8 @@ async fn sigterm_hands_a_running_solve_over_and_its_stream_goes_on() {
         adv.iter().any(|e| fuel(e) < best_before),
         "improved after the hand-over"
     );
-    let exited = eventually(PATIENCE, || {
-        let gone = a.child.try_wait().is_ok_and(|s| s.is_some());
+    let exited = wait_for(PATIENCE, || {
+        let gone = a.served.child.try_wait().is_ok_and(|s| s.is_some());
         async move { gone }
     })
     .await;
@@ -878,9 +834,8 @@ async fn one_solve(client: reqwest::Client, to: String, check: String, body: Val
 /// 127.0.0.1; ends by itself. Run by `scripts/store.sh load`; the figures are in
 /// docs/reliability.md.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-#[ignore = "a minute of load: scripts/store.sh load"]
-async fn load_through_three_replicas() {
-    let _serial = SERIAL.lock().await;
+async fn slow_load_through_three_replicas() {
+    let _solves = solves().await;
     let redis = need_redis!();
     let client = reqwest::Client::new();
     let replicas = three(&redis, &client).await;

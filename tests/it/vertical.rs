@@ -3,13 +3,10 @@
 //! orders are on by default), by turns when the request's weights make level changes dear
 //! or turn them off; every advisory passes the independent verify (the service's) and the
 //! test's own 3-D check; `levels` and `order_weights` errors point at their fields.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
-
-mod common;
 
 use std::time::Duration;
 
-use common::*;
+use crate::common::*;
 use serde_json::{json, Value};
 
 /// A head-on at FL370: the example's two aircraft, east- and westbound.
@@ -109,7 +106,7 @@ fn assert_band_held(adv: &Value) {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_head_on_is_resolved_vertically_when_cheapest_and_by_turns_when_weighted() {
-    let _solves = SOLVES.lock().await;
+    let _solves = solves().await;
     let app = spawn_app(test_config()).await;
 
     let (vertical, done) = best(&app, &head_on()).await;

@@ -7,12 +7,12 @@
 //!
 //! The report's `status` strings are being retyped; these tests check that a `status` field
 //! and `cost_g` are there, and the value of `status` only where the outcome fixes it.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::{Command, Output, Stdio};
 
+use crate::common::toulbar2_installed;
 use serde_json::Value;
 
 fn root() -> PathBuf {
@@ -298,29 +298,13 @@ fn exit_1_when_toulbar2_cannot_be_run() {
     assert!(stderr(&out).contains("toulbar2"), "{}", stderr(&out));
 }
 
-/// True when ToulBar2 can be run; a local run without it skips (with a message), while under
-/// `CI=true` its absence fails, since CI installs it: the same rule as tests/toulbar2.rs.
-#[allow(clippy::print_stderr)]
-fn toulbar2_or_skip(test: &str) -> bool {
-    if lumberjack::toulbar2::binary().is_some() {
-        return true;
-    }
-    let ci = std::env::var("CI").is_ok_and(|v| v.eq_ignore_ascii_case("true") || v == "1");
-    assert!(
-        !ci,
-        "{test}: toulbar2 is missing and CI is set (scripts/install-deps.sh)"
-    );
-    eprintln!("SKIPPED {test}: toulbar2 is not installed (apt-get install toulbar2)");
-    false
-}
-
 /// `bench vertical` (issue 13) on three aircraft over two levels (two of them in conflict): a line for every method on
 /// the instance with level changes (exact, sbf-classic, ToulBar2) and for the exact search
 /// without them, the per-instance verdict, and the anytime table. Only the shape is checked:
 /// the figures are timings, and a method that runs out of time still has its line.
 #[test]
 fn bench_vertical_reports_every_method_side_by_side() {
-    if !toulbar2_or_skip("bench_vertical_reports_every_method_side_by_side") {
+    if !toulbar2_installed() {
         return;
     }
     let args = [

@@ -4,30 +4,25 @@
 //! SIGTERM. `docs/reliability.md` lists every test with its command and figures.
 //!
 //! Already covered elsewhere and not repeated here: a client that disconnects mid-stream
-//! (`tests/api.rs`, `a_client_that_goes_away_cancels_its_solve`), body limits
+//! (`tests/it/api.rs`, `a_client_that_goes_away_cancels_its_solve`), body limits
 //! (`bad_input_gets_a_precise_problem`, `a_chunked_body_over_the_limit_is_413`), stalled
-//! headers and bodies (`slow_clients_are_cut_off`), CORS
+//! headers and bodies (`stalled_clients_are_cut_off`), CORS
 //! (`cors_answers_the_configured_origin_only`), in-process shutdown
 //! (`shutdown_drains_then_exits`, `a_second_signal_cuts_running_solves_short`).
-#![allow(clippy::unwrap_used, clippy::expect_used, clippy::print_stderr)]
 
-mod common;
-#[path = "../fuzz/src/lib.rs"]
-mod fuzz_check;
-
-use std::io::{BufRead, Read, Write};
+use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use crate::common::*;
+use crate::fuzz_check::{self, pointer_parent_exists, well_formed_pointer, Verdict};
 use axum::body::Body;
 use axum::http::{header, Request, StatusCode};
 use axum::Router;
-use common::*;
 use eventsource_stream::Eventsource;
 use futures_util::StreamExt;
-use fuzz_check::{pointer_parent_exists, well_formed_pointer, Verdict};
 use lumberjack::service::job::{run_anytime, Runner, SolveInput};
 use lumberjack::service::{app, AppState, Config};
 use lumberjack_core::anytime::{AnytimeResult, DriverStop, Improvement, Progress, Sink};
@@ -35,9 +30,6 @@ use proptest::prelude::*;
 use proptest::test_runner::{Config as ProptestConfig, RngAlgorithm, TestRng, TestRunner};
 use serde_json::{json, Value};
 use tower::ServiceExt;
-
-/// The promise of the API: `done` at most this long after the deadline.
-const DONE_SLACK: Duration = Duration::from_millis(100);
 
 // ------------------------------------------------------------------------------ the edge
 
@@ -74,7 +66,7 @@ impl Edge {
     /// Waits for every admitted solve to end, then checks that none panicked, none failed
     /// the re-check, and no request got a 500.
     async fn assert_clean(&self) {
-        let settled = eventually(Duration::from_secs(5), || async {
+        let settled = wait_for(Duration::from_secs(5), || async {
             self.state.registry.running().is_empty() && self.state.launcher.in_use() == 0
         })
         .await;
@@ -429,7 +421,7 @@ fn runtime() -> tokio::runtime::Runtime {
 #[test]
 fn arbitrary_documents_get_4xx_problems_never_5xx() {
     let rt = runtime();
-    let _solves = rt.block_on(SOLVES.lock());
+    let _solves = rt.block_on(solves());
     let edge = rt.block_on(async { Edge::new(edge_config()) });
     let t0 = Instant::now();
     let tally = std::cell::Cell::new(Tally::default());
@@ -440,7 +432,7 @@ fn arbitrary_documents_get_4xx_problems_never_5xx() {
             // Both slots taken: wait for one and try again, so that valid documents are
             // solved too, not only refused.
             rt.block_on(async {
-                eventually(Duration::from_secs(2), || async {
+                wait_for(Duration::from_secs(2), || async {
                     edge.state.launcher.in_use() < edge.state.config.max_concurrent_solves
                 })
                 .await;
@@ -520,7 +512,7 @@ fn crosses_itself(pts: &[(f64, f64)]) -> bool {
 #[test]
 fn self_intersecting_zones_are_always_refused() {
     let rt = runtime();
-    let _solves = rt.block_on(SOLVES.lock());
+    let _solves = rt.block_on(solves());
     let edge = rt.block_on(async { Edge::new(edge_config()) });
     let crossing_seen = std::cell::Cell::new(0u32);
     let strategy = prop::collection::vec((-60.0..60.0f64, -60.0..60.0f64), 4..9);
@@ -548,7 +540,7 @@ fn self_intersecting_zones_are_always_refused() {
 }
 
 /// The fuzz corpus (fuzz/corpus/parse_conflict) through the fuzz target's check, then through
-/// the service: the same properties as `cargo fuzz run`, on every `cargo test`.
+/// the service: the same properties as `cargo fuzz run`, on every run of the fast tier.
 #[test]
 fn the_fuzz_corpus_keeps_its_properties() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/corpus/parse_conflict");
@@ -559,7 +551,7 @@ fn the_fuzz_corpus_keeps_its_properties() {
     files.sort();
     assert!(files.len() >= 5, "{files:?}");
     let rt = runtime();
-    let _solves = rt.block_on(SOLVES.lock());
+    let _solves = rt.block_on(solves());
     let edge = rt.block_on(async { Edge::new(edge_config()) });
     let mut rng = fuzz_check::Rng::new(7);
     for f in &files {
@@ -875,10 +867,7 @@ async fn hostile_documents_are_refused_naming_the_field() {
         if let Ok(doc) = serde_json::from_slice::<Value>(&body) {
             assert!(pointer_parent_exists(&doc, p), "{name}: {p:?}");
         }
-        assert!(
-            took < Duration::from_secs(1),
-            "{name}: answered in {took:?}"
-        );
+        assert!(took < slack(), "{name}: answered in {took:?}");
     }
     assert_eq!(app.state.registry.len(), 0, "nothing was admitted");
     assert_eq!(app.metric("lumberjack_solve_panics_total").await, 0.0);
@@ -888,7 +877,7 @@ async fn hostile_documents_are_refused_naming_the_field() {
 /// `done` by its deadline, no `error` event, every advisory separated.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn extreme_but_valid_documents_are_solved_in_time() {
-    let _solves = SOLVES.lock().await;
+    let _solves = solves().await;
     let app = spawn_app(test_config()).await;
     let deadline_s = 1.0;
     let base = example("crossing", deadline_s);
@@ -970,7 +959,7 @@ async fn extreme_but_valid_documents_are_solved_in_time() {
         let late = done
             .at
             .saturating_duration_since(sent + Duration::from_secs_f64(deadline_s));
-        assert!(late <= DONE_SLACK, "{name}: done {late:?} late");
+        assert!(late <= slack(), "{name}: done {late:?} late");
         for adv in advisories(&events) {
             assert_separated(&request, adv);
         }
@@ -989,7 +978,7 @@ async fn extreme_but_valid_documents_are_solved_in_time() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_million_aircraft_are_refused_after_at_most_the_limit() {
     // CPU-heavy parsing: not while another test times a deadline.
-    let _solves = SOLVES.lock().await;
+    let _solves = solves().await;
     let edge = Edge::new(edge_config());
     let limit = edge.state.config.body_limit_bytes;
     let aircraft = br#"{"callsign":"A1","type":"A320","position":{"x_nm":-40,"y_nm":0},"altitude_ft":35000,"speed_kt":450,"exit":{"x_nm":40,"y_nm":0}},"#;
@@ -1043,7 +1032,7 @@ async fn a_million_aircraft_are_refused_after_at_most_the_limit() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_biggest_allowed_body_is_refused_in_bounded_time() {
     // CPU-heavy parsing: not while another test times a deadline.
-    let _solves = SOLVES.lock().await;
+    let _solves = solves().await;
     let edge = Edge::new(Config {
         body_limit_bytes: 32 << 20,
         ..edge_config()
@@ -1082,7 +1071,7 @@ async fn the_biggest_allowed_body_is_refused_in_bounded_time() {
 /// at the deadline; on a loaded machine the next POST then got 503.)
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_next_post_right_after_done_is_never_refused() {
-    let _solves = SOLVES.lock().await;
+    let _solves = solves().await;
     let app = spawn_app(Config {
         max_concurrent_solves: 1,
         ..test_config()
@@ -1113,7 +1102,7 @@ async fn the_next_post_right_after_done_is_never_refused() {
 /// admitted each time.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_thread_slow_to_return_does_not_hold_the_slot_past_done() {
-    let _solves = SOLVES.lock().await;
+    let _solves = solves().await;
     let lingering: Runner = Arc::new(|input: &SolveInput, _sink: &dyn Sink| {
         let flag = input.budget.cancel_flag();
         while !flag.load(Ordering::Relaxed) {
@@ -1184,7 +1173,7 @@ fn panics_for(callsign: &'static str) -> Runner {
 /// and the next solve is served normally.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_solve_that_panics_ends_with_an_error_event_and_the_server_keeps_serving() {
-    let _solves = SOLVES.lock().await;
+    let _solves = solves().await;
     let app = spawn_app(Config {
         max_concurrent_solves: 1,
         runner: panics_for("FAULT1"),
@@ -1224,11 +1213,11 @@ async fn a_solve_that_panics_ends_with_an_error_event_and_the_server_keeps_servi
     );
 
     // The slot is free and the next solve is normal.
-    assert!(eventually(Duration::from_millis(200), || async {
-        app.state.launcher.in_use() == 0
-    })
-    .await
-    .is_some());
+    assert!(
+        wait_for(slack(), || async { app.state.launcher.in_use() == 0 })
+            .await
+            .is_some()
+    );
     let next = app.post_stream(&example("crossing", 1.0)).await;
     assert_eq!(next.status(), 200);
     let events = read_events(next, Duration::from_secs(3)).await;
@@ -1237,36 +1226,19 @@ async fn a_solve_that_panics_ends_with_an_error_event_and_the_server_keeps_servi
     assert_eq!(app.metric("lumberjack_solve_panics_total").await, 1.0);
 }
 
-/// Reads the `listening on http://ADDR` line of a spawned server.
-fn listening_addr(
-    child: &mut std::process::Child,
-) -> (String, std::io::BufReader<std::process::ChildStdout>) {
-    let mut out = std::io::BufReader::new(child.stdout.take().expect("stdout"));
-    let mut line = String::new();
-    out.read_line(&mut line).expect("a line");
-    let addr = line
-        .trim()
-        .strip_prefix("listening on http://")
-        .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
-        .to_string();
-    (addr, out)
-}
-
 /// SIGTERM to the release binary with two streams running: readiness 503 at once, a new
 /// POST 503 with `Retry-After`, both streams end with their own `done` by their deadline, and
 /// the process exits 0.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn sigterm_drains_the_real_process() {
-    let _solves = SOLVES.lock().await;
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_lumberjack"))
-        .args(["serve", "--listen", "127.0.0.1:0", "--workers", "1"])
-        .env("RUST_LOG", "warn")
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::inherit())
-        .spawn()
-        .expect("spawns the binary");
-    let (addr, _stdout) = listening_addr(&mut child);
-    let base = format!("http://{addr}");
+    let _solves = solves().await;
+    let mut served = serve(
+        std::process::Command::new(bin())
+            .args(["serve", "--listen", "127.0.0.1:0", "--workers", "1"])
+            .env("RUST_LOG", "warn")
+            .stderr(std::process::Stdio::inherit()),
+    );
+    let base = served.base.clone();
     let client = reqwest::Client::new();
     let post = |deadline_s: f64, name: &str| {
         client
@@ -1286,12 +1258,8 @@ async fn sigterm_drains_the_real_process() {
     let mut b_events = read_until(&mut b, "advisory", Duration::from_secs(2)).await;
 
     let killed = Instant::now();
-    let kill = std::process::Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(kill.success());
-    let not_ready = eventually(Duration::from_secs(1), || async {
+    send_signal(served.pid(), "-TERM");
+    let not_ready = wait_for(Duration::from_secs(1), || async {
         client
             .get(format!("{base}/readyz"))
             .send()
@@ -1315,15 +1283,14 @@ async fn sigterm_drains_the_real_process() {
         let reason = done.data["reason"].as_str().unwrap();
         assert!(["deadline", "exhausted"].contains(&reason), "{reason}");
         let late = done.at.saturating_duration_since(sent + deadline);
-        assert!(late <= DONE_SLACK, "done {late:?} after the deadline");
+        assert!(late <= slack(), "done {late:?} after the deadline");
     }
     drop((a, b));
     let exited = loop {
-        if let Some(status) = child.try_wait().unwrap() {
+        if let Some(status) = served.child.try_wait().unwrap() {
             break Some(status);
         }
         if killed.elapsed() > Duration::from_secs(10) {
-            let _ = child.kill();
             break None;
         }
         tokio::time::sleep(Duration::from_millis(20)).await;
@@ -1353,7 +1320,7 @@ fn raw_exchange(addr: &str, request: &[u8]) -> String {
 /// once the response is written the connection is closed after the idle timeout.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_reader_that_never_reads_holds_no_worker_past_its_deadline() {
-    let _solves = SOLVES.lock().await;
+    let _solves = solves().await;
     let app = spawn_app(Config {
         max_concurrent_solves: 1,
         header_read_timeout: Duration::from_millis(500),
@@ -1384,7 +1351,7 @@ async fn a_reader_that_never_reads_holds_no_worker_past_its_deadline() {
     .await
     .unwrap();
     assert!(
-        eventually(Duration::from_secs(1), || async {
+        wait_for(Duration::from_secs(1), || async {
             app.state.launcher.in_use() == 1
         })
         .await
@@ -1399,20 +1366,17 @@ async fn a_reader_that_never_reads_holds_no_worker_past_its_deadline() {
         503,
         "the slot is taken"
     );
-    // By the deadline (plus the supervisor's slack) the slot is free again.
+    // By the deadline (plus the slack) the slot is free again.
     let deadline = sent + Duration::from_secs(2);
-    tokio::time::sleep_until((deadline + DONE_SLACK).into()).await;
-    let admitted = eventually(Duration::from_millis(100), || async {
-        app.state.launcher.in_use() == 0
-    })
-    .await;
+    tokio::time::sleep_until(deadline.into()).await;
+    let admitted = wait_for(slack(), || async { app.state.launcher.in_use() == 0 }).await;
     assert!(
         admitted.is_some(),
         "the slot is still held after the deadline"
     );
     assert_eq!(app.post(&conflict_free()).await.status(), 201);
     // The slot is freed at `done`; the thread, told to stop then, returns soon after.
-    let returned = eventually(Duration::from_secs(1), || async {
+    let returned = wait_for(Duration::from_secs(1), || async {
         app.metric("lumberjack_solves_running").await == 0.0
     })
     .await;
@@ -1493,16 +1457,16 @@ async fn slowloris_and_idle_connections_are_cut_at_the_header_timeout() {
     .unwrap();
     let trickled = trickled.expect("the trickling client was never cut off");
     assert!(
-        (Duration::from_millis(350)..Duration::from_millis(1500)).contains(&trickled),
+        (Duration::from_millis(350)..Duration::from_millis(400) + slack()).contains(&trickled),
         "trickled headers cut after {trickled:?}"
     );
     assert!(
-        (Duration::from_millis(350)..Duration::from_millis(1500)).contains(&idle),
+        (Duration::from_millis(350)..Duration::from_millis(400) + slack()).contains(&idle),
         "idle connection closed after {idle:?}"
     );
     assert!(kept_alive.1.starts_with("HTTP/1.1 200"), "{}", kept_alive.1);
     assert!(
-        kept_alive.0 < Duration::from_millis(1500),
+        kept_alive.0 < Duration::from_millis(400) + slack(),
         "idle keep-alive closed after {:?}",
         kept_alive.0
     );
@@ -1547,7 +1511,7 @@ async fn oversized_header_blocks_are_refused() {
 /// reads stay open; a wrong token, another scheme or none is a 401 problem.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_bearer_token_guards_writes_over_the_wire() {
-    let _solves = SOLVES.lock().await;
+    let _solves = solves().await;
     let token = "s3cret-token-42";
     let app = spawn_app(Config {
         auth_token: Some(token.into()),

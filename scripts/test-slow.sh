@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# The slow tier (README): what needs long real-time streams, load, or several processes under
+# load, each bounded in time and on 127.0.0.1 only. .ci/run runs it after the fast tier.
+#
+#   1. the Rust tests named slow_ (.config/nextest.toml, profile slow: one at a time): full
+#      20 s streams, the minute of load on one server and through three replicas on Redis
+#   2. schemathesis: the API against api/openapi.yaml
+#   3. BlueSky in closed loop (scripts/closed-loop.sh --vertical)
+set -euo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$ROOT"
+source scripts/lib.sh
+
+echo "test-slow.sh: installing dependencies"
+LUMBERJACK_INSTALL_SCHEMATHESIS=1 bash scripts/install-deps.sh
+bash scripts/store.sh install
+
+step() {
+    local t0=$SECONDS
+    echo "test-slow.sh: $*"
+    "$@"
+    echo "test-slow.sh: $1 took $((SECONDS - t0)) s"
+}
+
+step nextest slow
+ensure_test_bin
+export LUMBERJACK_BIN="${LUMBERJACK_BIN:-$TEST_BIN}"
+step scripts/schemathesis.sh
+step scripts/closed-loop.sh --vertical
+
+echo "test-slow.sh: the slow tier passed in ${SECONDS} s"
