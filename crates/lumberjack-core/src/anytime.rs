@@ -182,6 +182,41 @@ pub trait Sink: Sync {
     fn progress(&self, _progress: &Progress) {}
 }
 
+/// A [`Sink`] that keeps everything it is given, in order: for callers that read the reports
+/// after the solve (tests, offline tools) rather than as they come.
+#[derive(Debug, Default)]
+pub struct Collect {
+    improvements: Mutex<Vec<Improvement>>,
+    progress: Mutex<Vec<Progress>>,
+}
+
+impl Collect {
+    /// The improvements so far, in the order they were pushed.
+    pub fn improvements(&self) -> Vec<Improvement> {
+        lock_or_recover(&self.improvements).clone()
+    }
+
+    /// The progress reports so far, in the order they were pushed.
+    pub fn progress(&self) -> Vec<Progress> {
+        lock_or_recover(&self.progress).clone()
+    }
+}
+
+impl Sink for Collect {
+    fn improvement(&self, improvement: &Improvement) {
+        lock_or_recover(&self.improvements).push(improvement.clone());
+    }
+    fn progress(&self, progress: &Progress) {
+        lock_or_recover(&self.progress).push(progress.clone());
+    }
+}
+
+/// A record stays readable after a worker panicked while pushing to it (the panic itself is
+/// re-raised to the caller: see the panic invariant in ARCHITECTURE.md).
+fn lock_or_recover<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
 /// Why the driver returned.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DriverStop {
@@ -776,18 +811,6 @@ mod tests {
     use crate::scenario::{self, Noise};
     use std::time::{Duration, Instant};
 
-    #[derive(Default)]
-    struct Collect(Mutex<Vec<Improvement>>, Mutex<Vec<Progress>>);
-
-    impl Sink for Collect {
-        fn improvement(&self, i: &Improvement) {
-            self.0.lock().expect("lock").push(i.clone());
-        }
-        fn progress(&self, p: &Progress) {
-            self.1.lock().expect("lock").push(p.clone());
-        }
-    }
-
     fn small_ladder() -> AnytimeConfig {
         AnytimeConfig {
             ladder: default_ladder().into_iter().take(5).collect(),
@@ -806,7 +829,7 @@ mod tests {
         let sink = Collect::default();
         let r = solve_anytime(&c, &small_ladder(), &Budget::unlimited(), &sink);
         assert_eq!(r.stop, DriverStop::Exhausted);
-        let imps = sink.0.lock().expect("lock");
+        let imps = sink.improvements();
         assert!(!imps.is_empty());
         for w in imps.windows(2) {
             assert!(w[1].cost_g <= w[0].cost_g);
@@ -820,7 +843,7 @@ mod tests {
             imps.last().map(|b| b.cost_g)
         );
         assert_eq!(r.improvements, imps.len() as u64);
-        let progress = sink.1.lock().expect("lock");
+        let progress = sink.progress();
         assert_eq!(
             progress
                 .iter()
@@ -838,7 +861,7 @@ mod tests {
         let sink = Collect::default();
         let r = solve_anytime(&c, &small_ladder(), &Budget::unlimited(), &sink);
         assert_eq!(r.stop, DriverStop::Exhausted);
-        let imps = sink.0.lock().expect("lock");
+        let imps = sink.improvements();
         assert_eq!(imps.len(), 1);
         assert_eq!(imps[0].producer, Producer::Direct);
         assert_eq!(r.improvements, 1);
@@ -860,13 +883,7 @@ mod tests {
             let sink = Collect::default();
             let b = Budget::unlimited().with_step_limit(300_000);
             let r = solve_anytime(&c, &AnytimeConfig::default(), &b, &sink);
-            let costs: Vec<i64> = sink
-                .0
-                .lock()
-                .expect("lock")
-                .iter()
-                .map(|i| i.cost_g)
-                .collect();
+            let costs: Vec<i64> = sink.improvements().iter().map(|i| i.cost_g).collect();
             (r.stop, costs)
         };
         let (a, b) = (run(), run());
@@ -917,7 +934,7 @@ mod tests {
         let sink = Collect::default();
         let r = solve_anytime(&c, &cfg, &Budget::unlimited(), &sink);
         assert_eq!(r.stop, DriverStop::Exhausted);
-        let imps = sink.0.lock().expect("lock");
+        let imps = sink.improvements();
         for w in imps.windows(2) {
             assert!(w[1].cost_g < w[0].cost_g || (w[1].proven_optimal && !w[0].proven_optimal));
         }
@@ -974,7 +991,7 @@ mod tests {
                 ..AnytimeConfig::default()
             };
             solve_anytime(&c, &cfg, &Budget::unlimited().with_step_limit(2_000_000), &sink);
-            let progress = sink.1.lock().expect("lock");
+            let progress = sink.progress();
             proptest::prop_assert!(progress.iter().any(|p| p.bound.is_some()), "no bound");
             for p in progress.iter().filter(|p| p.bound.is_some()) {
                 let b = p.bound.expect("filtered");
@@ -1018,13 +1035,13 @@ mod tests {
         let budget = Budget::unlimited().with_memory_limit(2 * small_bytes);
         let sink = Collect::default();
         solve_anytime(&c, &cfg, &budget, &sink);
-        let imps = sink.0.lock().expect("lock");
+        let imps = sink.improvements();
         assert!(
             imps.iter().all(|i| i.discretisation == small),
             "{:?}",
             imps.iter().map(|i| i.discretisation).collect::<Vec<_>>()
         );
-        let progress = sink.1.lock().expect("lock");
+        let progress = sink.progress();
         assert!(progress
             .iter()
             .any(|p| p.discretisation == big && p.phase == Phase::Abandoned(StopReason::Memory)));

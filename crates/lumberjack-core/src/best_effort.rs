@@ -165,22 +165,12 @@ fn widest(
 
 #[cfg(test)]
 mod tests {
-    use crate::anytime::{default_ladder, solve_anytime, AnytimeConfig, Improvement, Producer};
-    use crate::anytime::{Progress, Sink};
+    use crate::anytime::{
+        default_ladder, solve_anytime, AnytimeConfig, Collect, Improvement, Producer,
+    };
     use crate::model::tests::{crossing_spec, spec_aircraft};
     use crate::model::{Conflict, Limits};
     use crate::search::Budget;
-    use std::sync::Mutex;
-
-    #[derive(Default)]
-    struct Collect(Mutex<Vec<Improvement>>);
-
-    impl Sink for Collect {
-        fn improvement(&self, i: &Improvement) {
-            self.0.lock().expect("lock").push(i.clone());
-        }
-        fn progress(&self, _: &Progress) {}
-    }
 
     fn solve(c: &Conflict) -> Vec<Improvement> {
         let cfg = AnytimeConfig {
@@ -190,7 +180,7 @@ mod tests {
         };
         let sink = Collect::default();
         solve_anytime(c, &cfg, &Budget::unlimited(), &sink);
-        sink.0.into_inner().expect("lock")
+        sink.improvements()
     }
 
     #[test]

@@ -10,10 +10,10 @@
 //! without testing anything.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 use lumberjack_core::anytime::{
-    solve_anytime, AnytimeConfig, DriverStop, Improvement, Phase, Progress, Sink,
+    solve_anytime, AnytimeConfig, Collect, DriverStop, Phase, Progress,
 };
 use lumberjack_core::instance::{Instance, SEPARATION_BYTES_PER_TRAJECTORY};
 use lumberjack_core::model::{Conflict, Limits};
@@ -22,21 +22,6 @@ use lumberjack_core::search::budget::{MemoryAccount, CHARGE_GRANULE_BYTES};
 use lumberjack_core::search::{exact, Budget, StopReason};
 use lumberjack_core::separation::Separation;
 use lumberjack_core::trajectory::{generate, Discretisation, TrajectorySet};
-
-#[derive(Default)]
-struct Collect {
-    improvements: Mutex<Vec<Improvement>>,
-    progress: Mutex<Vec<Progress>>,
-}
-
-impl Sink for Collect {
-    fn improvement(&self, i: &Improvement) {
-        self.improvements.lock().unwrap().push(i.clone());
-    }
-    fn progress(&self, p: &Progress) {
-        self.progress.lock().unwrap().push(p.clone());
-    }
-}
 
 fn roundabout(aircraft: usize) -> Conflict {
     Conflict::new(
@@ -82,7 +67,7 @@ fn one_worker(ladder: &[Discretisation]) -> AnytimeConfig {
 
 /// The last phase the sink saw for each rung, in ladder order.
 fn last_phases(sink: &Collect, ladder: &[Discretisation]) -> Vec<Option<Progress>> {
-    let progress = sink.progress.lock().unwrap();
+    let progress = sink.progress();
     ladder
         .iter()
         .map(|d| {
@@ -134,7 +119,7 @@ fn a_rung_over_the_memory_budget_is_abandoned_and_the_solve_goes_on() {
 
     let best = r.best.expect("the small rungs give an advisory");
     assert_ne!(best.discretisation, big);
-    let improvements = sink.improvements.lock().unwrap();
+    let improvements = sink.improvements();
     assert!(!improvements.is_empty());
     assert!(improvements.iter().all(|i| i.discretisation != big));
     assert_eq!(improvements.last().map(|i| i.cost_g), Some(best.cost_g));
@@ -258,7 +243,7 @@ fn a_rung_over_what_is_left_of_the_shared_account_is_abandoned() {
     };
     assert_eq!(first.phase, Phase::Finished);
     assert_eq!(abandoned.phase, Phase::Abandoned(StopReason::Memory));
-    let improvements = sink.improvements.lock().unwrap();
+    let improvements = sink.improvements();
     assert!(!improvements.is_empty());
     assert!(improvements.iter().all(|i| i.discretisation == small));
     assert!(account.peak_bytes() <= account.limit_bytes());
