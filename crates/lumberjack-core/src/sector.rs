@@ -102,19 +102,19 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Condvar, Mutex};
 use std::time::Duration;
 
-use crate::advisory::{Advisory, AircraftAdvisory, Breakpoint, Loss};
+use crate::advisory::{self, Advisory, AircraftAdvisory, MinNm};
 use crate::anytime::{
     solve_anytime, AnytimeConfig, AnytimeResult, ClusterState, ClusterView, DriverStop,
     Improvement, Phase, Producer, Progress, RungSolver, Sink,
 };
-use crate::geometry::{direction_of_heading, PointNm};
+use crate::geometry::PointNm;
 use crate::instance::Instance;
 use crate::model::{Aircraft, Conflict, Corridor, SeparationMinima};
 use crate::search::budget::MemoryAccount;
 use crate::search::{Budget, StopReason};
 use crate::separation::{self, Separation};
 use crate::trajectory::generate::MAX_PLAN_BUFFER_NM;
-use crate::trajectory::{Discretisation, Leg, TrajectoryRef, VerticalBand};
+use crate::trajectory::Discretisation;
 
 /// The most aircraft a request may hold by default: a sector's traffic.
 pub const SECTOR_MAX_AIRCRAFT: usize = 200;
@@ -829,8 +829,7 @@ struct Snapshot {
 }
 
 /// The nominal side of the sector: everybody's nominal trajectory and advisory.
-struct NominalSide<'i> {
-    instance: &'i Instance<'i>,
+struct NominalSide {
     advisory: Advisory,
     cost_g: Vec<i64>,
     /// The smallest distance over pairs of aircraft in no cluster (they never move).
@@ -845,7 +844,7 @@ struct Sector<'a> {
     rung_solver: RungSolver,
     /// Search threads in all.
     threads: usize,
-    nominal: NominalSide<'a>,
+    nominal: NominalSide,
     /// In order of urgency.
     plans: Vec<Plan>,
     /// `member_of[i]`: the cluster aircraft `i` is a member of.
@@ -923,7 +922,6 @@ impl<'a> Sector<'a> {
             rung_solver: cfg.rung_solver,
             threads,
             nominal: NominalSide {
-                instance: nominal,
                 advisory,
                 cost_g,
                 still_min_nm,
@@ -1225,87 +1223,28 @@ impl<'a> Sector<'a> {
 
     /// The whole-sector advisory: each member as its cluster's best flies it (in a partial
     /// advisory only the resolved clusters' members), everybody else on the nominal
-    /// trajectory; the separation figures over every pair.
+    /// trajectory; the separation figures over every pair ([`advisory::assemble`], on the
+    /// legs the clusters chose): the pairs of aircraft in no cluster from the nominal side.
     fn compose(&self, bests: &[Option<Arc<Improvement>>], complete: bool) -> Advisory {
         let mut aircraft: Vec<AircraftAdvisory> = self.nominal.advisory.aircraft.clone();
-        let mut moved: Vec<Option<Vec<Leg>>> = vec![None; aircraft.len()];
         for (k, (plan, best)) in self.plans.iter().zip(bests).enumerate() {
             let Some(best) = best.as_ref().filter(|b| complete || b.advisory.separated) else {
                 continue;
             };
             for (pos, &i) in plan.map.iter().enumerate() {
                 if self.member_of[i] == Some(k) {
-                    let a = &best.advisory.aircraft[pos];
-                    moved[i] = Some(legs_of(&a.trajectory));
-                    aircraft[i] = a.clone();
+                    aircraft[i] = best.advisory.aircraft[pos].clone();
                 }
             }
         }
-        let ((min_separation_nm, min_separation_flown_nm), losses) =
-            self.separation_of(&aircraft, &moved);
-        Advisory {
-            total_fuel_kg: aircraft.iter().map(|a| a.fuel_kg).sum(),
-            extra_fuel_kg: aircraft.iter().map(|a| a.extra_fuel_kg).sum(),
+        // A pending cluster's members fly their nominal trajectories and are checked too.
+        let still = |i: usize| self.member_of[i].is_none();
+        advisory::assemble(
+            self.conflict,
             aircraft,
-            min_separation_nm,
-            min_separation_flown_nm,
-            separated: losses.is_empty(),
-            losses,
-        }
-    }
-
-    /// The smallest distance (planned, and as flown: less the buffers) and the losses at the
-    /// conflict's own minima, over every pair (as [`crate::advisory`] reports them): pairs of
-    /// unmoved aircraft from the nominal side, the others on the members' trajectories, read
-    /// back from their breakpoints.
-    fn separation_of(
-        &self,
-        aircraft: &[AircraftAdvisory],
-        moved: &[Option<Vec<Leg>>],
-    ) -> (MinNm, Vec<Loss>) {
-        let minima = self.conflict.separation;
-        let sets = self.nominal.instance.sets();
-        let trajectory = |i: usize| match &moved[i] {
-            Some(legs) => TrajectoryRef {
-                legs,
-                orders: &[],
-                t_exit_s: aircraft[i].exit_t_s,
-                fuel_kg: aircraft[i].fuel_kg,
-            },
-            None => sets[i].get(0),
-        };
-        let (mut min_nm, mut flown_nm) = self.nominal.still_min_nm;
-        let mut losses = Vec::new();
-        let n = aircraft.len();
-        for i in 0..n {
-            for j in (i + 1)..n {
-                // Pairs of aircraft in no cluster are the nominal side's; a pending
-                // cluster's members fly their nominal trajectories and are checked here.
-                let still = |k: usize| moved[k].is_none() && self.member_of[k].is_none();
-                if (still(i) && still(j)) || self.conflict.vertically_separated(i, j) {
-                    continue;
-                }
-                let (a, b) = (trajectory(i), trajectory(j));
-                let d = separation::min_distance_nm(a, b, minima.vertical_ft);
-                if d.is_finite() {
-                    min_nm = Some(min_nm.map_or(d, |m| m.min(d)));
-                }
-                let flown = separation::min_flown_distance_nm(a, b, minima.vertical_ft);
-                if flown.is_finite() {
-                    flown_nm = Some(flown_nm.map_or(flown, |m| m.min(flown)));
-                }
-                if flown < minima.horizontal_nm {
-                    let pair = [i, j];
-                    losses.extend(separation::losses(a, b, minima).into_iter().map(|w| Loss {
-                        pair,
-                        from_s: w.from_s,
-                        to_s: w.to_s,
-                        min_separation_nm: w.min_nm,
-                    }));
-                }
-            }
-        }
-        ((min_nm, flown_nm), losses)
+            &|i, j| !(still(i) && still(j)),
+            self.nominal.still_min_nm,
+        )
     }
 
     /// A rung of cluster `k`, named by the cluster.
@@ -1440,42 +1379,6 @@ impl Sink for ClusterSink<'_, '_> {
     }
 }
 
-/// The legs an advisory's breakpoints describe (the wire's motion rule: heading held, true
-/// airspeed linear to the next point, the wind of the leg added, altitude linear): the
-/// solver's own legs, up to rounding.
-fn legs_of(points: &[Breakpoint]) -> Vec<Leg> {
-    points
-        .iter()
-        .enumerate()
-        .map(|(k, p)| {
-            let a_kt_per_s = match points.get(k + 1) {
-                Some(next) if next.t_s > p.t_s => (next.speed_kt - p.speed_kt) / (next.t_s - p.t_s),
-                _ => 0.0,
-            };
-            let dir = direction_of_heading(p.heading_deg);
-            let ground = direction_of_heading(p.track_deg).into_inner() * p.ground_speed_kt;
-            Leg {
-                t0_s: p.t_s,
-                start: p.position,
-                dir,
-                v0_kt: p.speed_kt,
-                a_kt_per_s,
-                wind_kt: ground - dir.into_inner() * p.speed_kt,
-                alt_ft: p.alt_ft,
-                rate_fpm: p.vertical_rate_fpm,
-                buffer_nm: p.buffer_nm,
-                band: p
-                    .vertical_band_ft
-                    .map_or(VerticalBand::NONE, |(lo, hi)| VerticalBand::between(lo, hi)),
-            }
-        })
-        .collect()
-}
-
-/// The smallest distances, planned and as flown; `None` when no pair is ever vertically
-/// close.
-type MinNm = (Option<f64>, Option<f64>);
-
 /// The smallest distance between two aircraft that no cluster moves, on their nominal
 /// trajectories, at the conflict's minima, planned and as flown.
 fn still_min_nm(conflict: &Conflict, nominal: &Instance<'_>, member_of: &[Option<usize>]) -> MinNm {
@@ -1511,6 +1414,7 @@ fn still_min_nm(conflict: &Conflict, nominal: &Instance<'_>, member_of: &[Option
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::advisory::Breakpoint;
     use crate::anytime::default_ladder;
     use crate::geometry::VectorNm;
     use crate::model::{ConflictSpec, Limits, Position};
