@@ -467,8 +467,9 @@ pub fn airway_grid(n: usize, side_nm: f64, seed: u64, noise: Noise) -> ConflictS
     };
     let mut aircraft: Vec<AircraftSpec> = Vec::with_capacity(n);
     for k in 0..n {
+        // A dense square needs more draws than the sector to find room (none starts in loss).
         let mut a = grid_aircraft(&mut d, k, side_nm);
-        for _ in 0..64 {
+        for _ in 0..4096 {
             let crowded = aircraft.iter().any(|b| {
                 (b.altitude_ft - a.altitude_ft).abs() < 1.0
                     && plane_distance_nm(b.position, a.position) < SECTOR_MIN_START_SPACING_NM

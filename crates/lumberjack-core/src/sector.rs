@@ -1922,7 +1922,13 @@ mod tests {
                     .map(|&r| (0..c.aircraft.len()).filter(|&i| uf.find(i) == r).count())
                     .collect();
                 csz.sort_unstable_by(|a, b| b.cmp(a));
-                println!("  components {csz:?}");
+                let firsts: Vec<f64> = p
+                    .clusters
+                    .iter()
+                    .map(|c| c.first_loss_s.round())
+                    .take(4)
+                    .collect();
+                println!("  components {csz:?} first losses {firsts:?}");
                 println!(
                     "side {side} seed {seed}: {} conflicts, {} clusters {sizes:?}, {} bounded (min {min_w:.1} NM), max neighbours {nb}, {:?}",
                     p.conflicts.len(),
