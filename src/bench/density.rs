@@ -171,23 +171,29 @@ fn run(
     let trace = Recorder::new(point);
     let out = sector::solve_sector_detailed(&c, &cfg, &budget, &trace);
     let points = trace.into_points();
-    if std::env::var_os("LJ_DEBUG").is_some() {
-        for o in &out.clusters {
-            eprintln!(
-                "{name}: cluster {} {} members {} locked {:?} {:?} first loss {:.0}",
-                o.view.id,
-                o.cluster.members.len(),
-                o.view.locked,
-                o.view.state,
-                o.stop,
-                o.cluster.first_loss_s
-            );
-        }
+    let unresolved: Vec<String> = out
+        .clusters
+        .iter()
+        .filter(|o| o.view.state != ClusterState::Resolved)
+        .map(|o| format!("{} ({:?})", o.cluster.members.len(), o.view.state))
+        .collect();
+    if !unresolved.is_empty() {
+        println!(
+            "{name}: {} of {} clusters unresolved at the deadline, of sizes {}",
+            unresolved.len(),
+            out.clusters.len(),
+            unresolved.join(", ")
+        );
     }
     let when = |f: fn(&Point) -> bool| points.iter().find(|p| f(&p.1)).map(|p| p.0);
-    let (conflicts, clusters, largest) = match &out.partition {
+    // A conflict solved as one instance has no partition of its own: its split is counted.
+    let counted = match &out.partition {
+        Some(_) => out.partition.clone(),
+        None => sector::partition(&c, &Budget::unlimited()).unwrap_or(None),
+    };
+    let conflicts = counted.as_ref().map_or(0, |p| p.conflicts.len());
+    let (clusters, largest) = match &out.partition {
         Some(p) => (
-            p.conflicts.len(),
             p.clusters.len(),
             p.clusters
                 .iter()
@@ -195,10 +201,7 @@ fn run(
                 .max()
                 .unwrap_or(0),
         ),
-        None => {
-            let n = c.aircraft.len();
-            (0, 1, n)
-        }
+        None => (1, c.aircraft.len()),
     };
     let best = out.result.best.as_ref().filter(|b| b.advisory.separated);
     let orders: Vec<usize> = best.map_or(Vec::new(), |b| {

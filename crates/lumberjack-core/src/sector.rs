@@ -57,8 +57,9 @@
 //! `t_(k+1)` (buffers only grow along a trajectory) is within `w_k` of where its nominal
 //! trajectory is at `t_k`; the generator drops every trajectory that leaves it, checking
 //! the grid times exactly. For two movers `a`, `c` of different clusters, at every grid time
-//! at which their discs can meet, `w_a,k + w_c,k <= |N_a(t_k) - N_c(t_k)| - sep - (v_a + v_c)
-//! * step`: then at `t_k` their planned positions are at least `sep + (v_a + v_c) * step`
+//! at which their discs can meet,
+//! `w_a,k + w_c,k <= |N_a(t_k) - N_c(t_k)| - sep - (v_a + v_c) * step`: then at `t_k` their
+//! planned positions are at least `sep + (v_a + v_c) * step`
 //! plus both buffers apart, and until `t_(k+1)` neither moves more than its `v * step` nor
 //! keeps more buffer than was counted, so they keep `sep` (at grid times at which the discs
 //! cannot meet, the reach bound separates them). A pair is checked until the later of its
@@ -157,6 +158,10 @@ pub struct Partition {
     /// The horizon every pair is checked to (the latest due time or nominal exit), seconds.
     pub horizon_s: f64,
 }
+
+/// Grid times (indices) at which two movers' reach can meet, each with the room their
+/// corridors may share then, NM.
+type Room = Vec<(usize, f64)>;
 
 /// The narrowest corridor a manoeuvrable aircraft is given, NM: two clusters whose members
 /// would need narrower ones to stay apart are merged instead.
@@ -368,7 +373,7 @@ fn partition_of(requested: &Conflict, nominal: &Separation<'_>) -> (Conflict, Pa
     // Two movers of different clusters whose regions can meet: the room their two corridors
     // may share at each grid time. With too little room at some time, their clusters are
     // merged instead.
-    let mut apart: Vec<(usize, usize, Vec<(usize, f64)>)> = Vec::new();
+    let mut apart: Vec<(usize, usize, Room)> = Vec::new();
     for (k, &a) in movers.iter().enumerate() {
         for &c in &movers[k + 1..] {
             if sets.find(a) == sets.find(c) {
@@ -659,7 +664,7 @@ impl<'c> ReachGrid<'c> {
     /// (both manoeuvrable; none when never), each with the most two corridors around them
     /// may add up to then so that they cannot: the gap between their nominal positions, less
     /// what it must exceed.
-    fn corridor_room_nm(&self, a: usize, c: usize) -> Vec<(usize, f64)> {
+    fn corridor_room_nm(&self, a: usize, c: usize) -> Room {
         if self.levels_apart(a, c) {
             return Vec::new();
         }
@@ -667,7 +672,7 @@ impl<'c> ReachGrid<'c> {
     }
 
     /// [`ReachGrid::corridor_room_nm`] in the plane alone, whatever the levels.
-    fn horizontal_room_nm(&self, a: usize, c: usize) -> Vec<(usize, f64)> {
+    fn horizontal_room_nm(&self, a: usize, c: usize) -> Room {
         let threshold = self.threshold_nm(a, c);
         let closing = self.closing_nm(a, c);
         let (ra, rc) = (&self.reach[a], &self.reach[c]);
