@@ -1945,6 +1945,48 @@ mod tests {
         }
     }
 
+    /// The dense grids' clusters as merging by reach (before corridors) made them: two
+    /// clusters joined whenever their movers' reach regions can meet (a tool).
+    #[test]
+    #[ignore]
+    fn explore_merging_by_reach() {
+        for side in [240.0, 180.0, 140.0] {
+            let mut spec = scenario::airway_grid(200, side, 1, Noise::PAPER);
+            spec.levels = Some(crate::model::LevelsSpec::default());
+            let c = Conflict::new(&spec, &limits()).expect("valid");
+            let locked = locked_copy(&c);
+            let nominal = Instance::generate(&locked, NOMINAL, &Budget::unlimited()).expect("ok");
+            let sep = nominal.separation();
+            let (_, p) = partition_of(&c, &sep);
+            let reach = ReachGrid::new(&c, &sep);
+            let mut uf = UnionFind::new(c.aircraft.len());
+            for &[i, j] in &p.conflicts {
+                uf.union(i, j);
+            }
+            let movers: Vec<usize> = p.clusters.iter().flat_map(|c| c.members.clone()).collect();
+            for (k, &a) in movers.iter().enumerate() {
+                for &b in &movers[k + 1..] {
+                    if !reach.corridor_room_nm(a, b).is_empty() {
+                        uf.union(a, b);
+                    }
+                }
+            }
+            let mut sizes = std::collections::BTreeMap::<usize, usize>::new();
+            for &a in &movers {
+                *sizes.entry(uf.find(a)).or_default() += 1;
+            }
+            let mut sizes: Vec<usize> = sizes.into_values().collect();
+            sizes.sort_unstable_by(|a, b| b.cmp(a));
+            println!(
+                "side {side}: merging by reach: {sizes:?}; with corridors: {:?}",
+                p.clusters
+                    .iter()
+                    .map(|c| c.members.len())
+                    .collect::<Vec<_>>()
+            );
+        }
+    }
+
     /// Solves each cluster of a dense grid with and without its corridors (a tool).
     #[test]
     #[ignore]
