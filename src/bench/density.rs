@@ -47,14 +47,21 @@ fn point(i: &Improvement) -> Point {
         };
     }
     let resolved = |c: &lumberjack_core::anytime::ClusterView| c.state == ClusterState::Resolved;
+    let mut small = i
+        .clusters
+        .iter()
+        .filter(|c| c.members.len() <= SMALL_CLUSTER)
+        .peekable();
+    // With no small cluster, the small ones are resolved when all are.
+    let small_resolved = if small.peek().is_some() {
+        small.all(resolved)
+    } else {
+        i.advisory.separated
+    };
     Point {
         separated: i.advisory.separated,
         any_resolved: i.clusters.iter().any(resolved),
-        small_resolved: i
-            .clusters
-            .iter()
-            .filter(|c| c.members.len() <= SMALL_CLUSTER)
-            .all(resolved),
+        small_resolved,
     }
 }
 
