@@ -134,6 +134,10 @@ test('resolves the crossing example and draws the advisory', { timeout: 60_000 }
 
     const req = JSON.parse(await page.inputValue('#request'));
     req.deadline_s = 3;
+    // Horizontal orders only: which plan is best after 3 s depends on how far the ladder got
+    // on a busy machine (a descent in one run, turns in another), and this test checks the
+    // drawing of a level profile; level changes are drawn in the vertical test below.
+    req.vertical_orders = false;
     await page.fill('#request', JSON.stringify(req, null, 2));
 
     // Before resolving: start/exit markers and nominal paths are drawn.

@@ -7,7 +7,7 @@
 //! retry after a short pause, so that the slots stay full and the refusals keep coming. Every
 //! request goes to 127.0.0.1, and the run ends by itself.
 //!
-//! It asserts: every admitted stream ends with `done` at most 100 ms after its deadline (as
+//! It asserts: every admitted stream ends with `done` at most the slack after its deadline (as
 //! the client sees it, from before its request was sent), with no `error` event; every
 //! refusal is a 503 with `Retry-After`; no other 5xx; the server's resident memory (VmRSS in
 //! /proc) stays bounded and does not grow with the number of solves served. It prints p50 and
