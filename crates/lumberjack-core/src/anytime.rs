@@ -543,6 +543,7 @@ pub fn solve_anytime_with(
         for w in 0..workers {
             let (driver, stopped, next) = (&driver, &stopped, &next);
             scope.spawn(move || {
+                let _halt = CancelOnPanic(budget);
                 let run = || -> Result<(), StopReason> {
                     if improve && w == 1 {
                         lns_worker(driver, budget, &cfg.ladder)?;
@@ -571,6 +572,21 @@ pub fn solve_anytime_with(
         None => DriverStop::Exhausted,
     };
     driver.finish(stop)
+}
+
+/// Cancels the solve's budget when dropped by a panicking worker, so that its peers stop at
+/// their next poll instead of searching on to the deadline behind a poisoned best (which
+/// would take no more offers): the scope then re-raises the panic to the caller at once, and
+/// the service ends the solve with `error`. The solve is over either way: nothing reads the
+/// flag as a client's cancel.
+struct CancelOnPanic<'b>(&'b Budget);
+
+impl Drop for CancelOnPanic<'_> {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            self.0.cancel();
+        }
+    }
 }
 
 /// If the direct flights are already separated, that is the only advisory (no orders); true
@@ -912,6 +928,44 @@ mod tests {
         assert_eq!(r.stop, DriverStop::Cancelled);
         // Bounded, not timed: far below the ladder's full run.
         assert!(t0.elapsed() < Duration::from_secs(5));
+    }
+
+    /// A sink that panics at the first improvement, as a broken sink would.
+    struct PanicAtFirst;
+
+    impl Sink for PanicAtFirst {
+        fn improvement(&self, _: &Improvement) {
+            panic!("sink fault");
+        }
+    }
+
+    /// A panic in one worker (here inside the sink, holding the best's lock, which it
+    /// poisons) stops the others: the budget is cancelled, and the panic reaches the caller
+    /// long before the ladder of 12 aircraft, which takes its peers the whole 60 s deadline,
+    /// would end.
+    #[test]
+    fn a_panicking_worker_stops_its_peers() {
+        let c = Conflict::new(
+            &scenario::roundabout(12, 2, Noise::PAPER),
+            &Limits::default(),
+        )
+        .expect("valid");
+        let budget = Budget::unlimited().with_timeout(Duration::from_secs(60));
+        let cfg = AnytimeConfig {
+            workers: 2,
+            ..AnytimeConfig::default()
+        };
+        let t0 = Instant::now();
+        let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            solve_anytime(&c, &cfg, &budget, &PanicAtFirst)
+        }));
+        assert!(r.is_err(), "the worker's panic reaches the caller");
+        assert!(
+            budget.cancel_flag().load(Ordering::Relaxed),
+            "the peers were told to stop"
+        );
+        // Bounded, not timed: a sixth of the deadline the peers would otherwise search to.
+        assert!(t0.elapsed() < Duration::from_secs(10), "{:?}", t0.elapsed());
     }
 
     /// From [`LNS_MIN_AIRCRAFT`] aircraft the second worker improves the largest rung with the
