@@ -10,7 +10,7 @@
 #   npm deps   `npm ci` (or `npm install` without a lockfile) in tests/browser/
 #   schemathesis  only when LUMBERJACK_INSTALL_SCHEMATHESIS=1 (off by default; .ci/run sets it)
 #   cargo-deny    only when LUMBERJACK_INSTALL_CARGO_DENY=1 (off by default; .ci/run sets it),
-#                 and only when missing: it compiles for a few minutes, once
+#                 and only when missing: it compiles once (a few minutes without LTO)
 #   cargo-fuzz    only when LUMBERJACK_INSTALL_CARGO_FUZZ=1 (scripts/fuzz.sh sets it)
 set -euo pipefail
 
@@ -105,8 +105,13 @@ cargo_tool() {
     if cargo "$1" --version >/dev/null 2>&1; then
         log "cargo $1 already installed ($(cargo "$1" --version 2>/dev/null | head -n 1))"
     else
-        log "cargo install --locked $2"
-        cargo install --locked "$2"
+        # The tools' own release profiles ask for fat LTO and one codegen unit (cargo-deny:
+        # most of a CI run's first quarter hour on 2 busy cores); a linter or fuzzer driver
+        # needs none of that speed, so the build takes the quick way (these override the
+        # manifest's profile).
+        log "cargo install --locked $2 (no LTO, 16 codegen units)"
+        CARGO_PROFILE_RELEASE_LTO=false CARGO_PROFILE_RELEASE_CODEGEN_UNITS=16 \
+            CARGO_PROFILE_RELEASE_DEBUG=false cargo install --locked "$2"
     fi
 }
 if [ "${LUMBERJACK_INSTALL_CARGO_DENY:-0}" = "1" ]; then
