@@ -1420,20 +1420,11 @@ fn still_min_nm(conflict: &Conflict, nominal: &Instance<'_>, member_of: &[Option
 mod tests {
     use super::*;
     use crate::advisory::Breakpoint;
-    use crate::anytime::default_ladder;
+    use crate::anytime::{default_ladder, Collect};
     use crate::geometry::VectorNm;
     use crate::model::{ConflictSpec, Limits, Position};
     use crate::scenario::{self, Noise};
     use crate::trajectory::generate;
-
-    #[derive(Default)]
-    struct Collect(Mutex<Vec<Improvement>>);
-
-    impl Sink for Collect {
-        fn improvement(&self, i: &Improvement) {
-            self.0.lock().expect("lock").push(i.clone());
-        }
-    }
 
     fn limits() -> Limits {
         Limits {
@@ -1610,7 +1601,7 @@ mod tests {
         let sink = Collect::default();
         let out = solve_sector_detailed(&c, &small(5, 2), &Budget::unlimited(), &sink);
         assert_eq!(out.clusters.len(), 2);
-        let imps = sink.0.lock().expect("lock");
+        let imps = sink.improvements();
         assert!(!imps.is_empty());
         let nominal = {
             let locked = locked_copy(&c);
@@ -1651,7 +1642,7 @@ mod tests {
                 .iter()
                 .flat_map(|p| p.clusters.iter().flat_map(|c| c.members.iter().copied()))
                 .collect();
-            let imps = sink.0.lock().expect("lock");
+            let imps = sink.improvements();
             let locked = locked_copy(&c);
             let nominal = Instance::generate(&locked, NOMINAL, &Budget::unlimited())
                 .expect("ok")
@@ -1723,7 +1714,7 @@ mod tests {
         let budget = Budget::unlimited().with_step_limit(100_000);
         let out = solve_sector_detailed(&c, &small(2, 1), &budget, &sink);
         assert_eq!(out.clusters.len(), p.clusters.len());
-        let imps = sink.0.lock().expect("lock");
+        let imps = sink.improvements();
         assert!(imps
             .iter()
             .any(|i| i.advisory.separated || !i.clusters.is_empty()));
@@ -1765,7 +1756,7 @@ mod tests {
         let sink = Collect::default();
         let budget = Budget::unlimited().with_step_limit(200_000);
         solve_sector_detailed(&c, &small(3, 2), &budget, &sink);
-        let imps = sink.0.lock().expect("lock");
+        let imps = sink.improvements();
         let resolved = |i: &Improvement| -> Vec<usize> {
             i.clusters
                 .iter()
@@ -1813,7 +1804,7 @@ mod tests {
             &sink,
         );
         assert_eq!(out.clusters.len(), 2);
-        let imps = sink.0.lock().expect("lock");
+        let imps = sink.improvements();
         let first = imps.first().expect("an advisory");
         let state = |i: &Improvement, members: usize| {
             i.clusters
@@ -1847,7 +1838,7 @@ mod tests {
             } else {
                 solve_anytime(&c, &cfg, &b, &sink)
             };
-            let imps = sink.0.into_inner().expect("lock");
+            let imps = sink.improvements();
             (r, imps)
         };
         assert_eq!(run(true), run(false));
