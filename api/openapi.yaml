@@ -767,11 +767,18 @@ components:
       properties:
         callsign:
           type: string
-          description: Unique within the request.
+          pattern: "^\\s*[A-Za-z0-9]{1,10}\\s*$"
+          maxLength: 64
+          description: |
+            1 to 10 letters or digits, unique within the request. Blanks around it are
+            trimmed once, on arrival: every advisory, loss and error names the trimmed one.
+            (The raw string, blanks included, is at most 64 characters.)
         type:
           type: string
+          pattern: "^[A-Z0-9]{2,4}$"
           description: |
-            ICAO aircraft type designator (e.g. A320). Any designator is accepted: one in the
+            ICAO Doc 8643 aircraft type designator: 2 to 4 capital letters or digits (A320,
+            B738; ZZZZ for a type without one); anything else is a 422 at `type`. Any designator is accepted: one in the
             performance table flies as its own row (`type`), a common variant as its family's
             row (`family`: B39M as B739, E75L as E170), anything else (ZZZZ included) as the
             row of its wake category (`fallback`: light C550, medium A320, heavy A333, super
@@ -869,14 +876,14 @@ components:
             - $ref: "#/components/schemas/Performance"
             - type: "null"
     NamedPosition:
-      description: A route point or an exit, with an optional fix name (1 to 12 letters or digits; upper-cased).
+      description: A route point or an exit, with an optional fix name (1 to 12 letters or digits, blanks around them trimmed; upper-cased).
       oneOf:
         - type: object
           required: [x_nm, y_nm]
           additionalProperties: false
           properties:
             name:
-              type: string
+              $ref: "#/components/schemas/FixName"
             x_nm:
               type: number
             y_nm:
@@ -886,11 +893,16 @@ components:
           additionalProperties: false
           properties:
             name:
-              type: string
+              $ref: "#/components/schemas/FixName"
             lat_deg:
               type: number
             lon_deg:
               type: number
+    FixName:
+      type: string
+      pattern: "^\\s*[A-Za-z0-9]{1,12}\\s*$"
+      maxLength: 64
+      description: A fix name, 1 to 12 letters or digits (blanks around them trimmed; at most 64 characters with them).
     Position:
       description: A position, in the local plane or WGS84 (one kind per request).
       oneOf:
@@ -941,6 +953,10 @@ components:
       properties:
         name:
           type: [string, "null"]
+          minLength: 1
+          maxLength: 32
+          pattern: "\\S"
+          description: At most 32 characters, not all blank (`LF-R 45 A`); left out or null, `zone N`.
         polygon:
           type: array
           minItems: 3

@@ -24,7 +24,7 @@ use lumberjack_core::model::{
     MotionSpec, Performance, PerformanceModel, Position, WaypointSpec, WindSpec, WindSpecs,
     ZoneSpec,
 };
-use lumberjack_core::model::{LevelsSpec, OrderWeights};
+use lumberjack_core::model::{LevelsSpec, OrderWeights, MAX_RAW_NAME_CHARS};
 use lumberjack_core::search::StopReason;
 use lumberjack_core::trajectory::{Discretisation, OrderKind};
 use serde::de::value::{MapAccessDeserializer, SeqAccessDeserializer};
@@ -625,7 +625,7 @@ impl Arrival {
 pub const DEFAULT_DEADLINE_S: f64 = 20.0;
 
 /// Parses a request body. Syntax errors point at the line and column; shape errors at the
-/// field.
+/// field. Callsigns come out trimmed.
 pub fn parse_conflict(body: &[u8]) -> Result<ConflictRequest, RequestError> {
     let text = std::str::from_utf8(body).map_err(|e| {
         RequestError::Syntax(FieldError {
@@ -639,7 +639,7 @@ pub fn parse_conflict(body: &[u8]) -> Result<ConflictRequest, RequestError> {
     let mut de = serde_json::Deserializer::from_str(text);
     // Deep nesting is refused by serde_json's recursion limit (128) as a syntax error.
     let parsed: Result<ConflictRequest, _> = serde_path_to_error::deserialize(&mut de);
-    let req = parsed.map_err(|e| {
+    let mut req = parsed.map_err(|e| {
         let pointer = pointer_of(e.path());
         let inner = e.into_inner();
         let field = FieldError {
@@ -658,6 +658,21 @@ pub fn parse_conflict(body: &[u8]) -> Result<ConflictRequest, RequestError> {
             reason: e.to_string(),
         })
     })?;
+    // Trimmed once, here: the document kept, the solve, its advisories and their check
+    // all name an aircraft the same way (issue 22). The core refuses a blank in one.
+    for (i, a) in req.aircraft.iter_mut().enumerate() {
+        let chars = a.callsign.chars().count();
+        if chars > MAX_RAW_NAME_CHARS {
+            return Err(RequestError::Semantic(FieldError {
+                pointer: format!("/aircraft/{i}/callsign"),
+                reason: format!(
+                    "is {chars} characters long: at most 10 letters or digits, and \
+                     {MAX_RAW_NAME_CHARS} characters with the blanks around them"
+                ),
+            }));
+        }
+        a.callsign = a.callsign.trim().to_string();
+    }
     Ok(req)
 }
 
@@ -806,6 +821,13 @@ impl ConflictRequest {
     /// Default of `bank_deg`: the standard en-route bank angle.
     pub const DEFAULT_BANK_DEG: f64 = 25.0;
 
+    /// The execution delay asked for, s (`"execution_delay_s": null`: 0).
+    pub fn execution_delay_s(&self) -> f64 {
+        self.execution_delay_s
+            .unwrap_or(Some(Self::DEFAULT_EXECUTION_DELAY_S))
+            .unwrap_or(0.0)
+    }
+
     /// The reaction time asked for, s; `None` for the idealised world (`"reaction_s": null`).
     pub fn reaction_s(&self) -> Option<f64> {
         self.reaction_s.unwrap_or(Some(Self::DEFAULT_REACTION_S))
@@ -853,10 +875,7 @@ impl ConflictRequest {
         };
         Ok(ExecutionSpec {
             earliest_order_s,
-            execution_delay_s: self
-                .execution_delay_s
-                .unwrap_or(Some(Self::DEFAULT_EXECUTION_DELAY_S))
-                .unwrap_or(0.0),
+            execution_delay_s: self.execution_delay_s(),
             // A bank of 0 asks for point turns, as null does.
             bank_deg: self
                 .bank_deg

@@ -254,9 +254,7 @@ impl Launcher {
         let sink = SolveSink {
             solve: Arc::clone(solve),
             context: AdvisoryContext::new(&job.request, &job.conflict, arrived_at),
-            spec: VerifySpec::from_request(&job.request)
-                .with_projection(job.conflict.projection)
-                .with_earliest_order_s(job.conflict.execution.earliest_order_s),
+            spec: VerifySpec::new(&job.request, &job.conflict),
             metrics: Arc::clone(&self.metrics),
             route_lens: job.request.aircraft.iter().map(|a| a.route.len()).collect(),
         };

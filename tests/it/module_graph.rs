@@ -14,6 +14,11 @@
 //! anything under `#[cfg(test)]`. Paths into other crates cannot form a cycle (cargo refuses
 //! those) and are left out.
 //!
+//! The independent check (`service::verify`) has a rule of its own: it names nothing of the
+//! core but its geometry and model, nothing of this crate but itself and the wire's types, so
+//! that the search, the separation and the trajectory generator cannot share a bug with it
+//! (`cargo nextest run --cargo-profile test-release -E 'test(/^module_graph::the_verify/)'`).
+//!
 //! Self-contained on purpose (no `cargo modules` to install in CI): a small tokenizer, enough
 //! for this code base's Rust (no `#[path]` modules, no inline non-test modules).
 
@@ -40,6 +45,96 @@ fn no_import_cycle_between_modules() {
     assert!(
         report.is_empty(),
         "import cycles between modules:\n{report}"
+    );
+}
+
+/// What the independent check may name: of the core, these modules; of this crate, itself
+/// and these (the wire's types).
+const VERIFY_MAY_USE_CORE: [&str; 2] = ["geometry", "model"];
+const VERIFY_MAY_USE_CRATE: [&[&str]; 2] = [&["service", "verify"], &["wire"]];
+
+/// Each path of the verify's files (`(path under src/service/verify, text)`, tests left out)
+/// that names something it may not, with its file and line.
+fn verify_trespasses(files: &[(PathBuf, String)]) -> Vec<String> {
+    let modules: BTreeSet<ModPath> = files
+        .iter()
+        .filter_map(|(rel, _)| {
+            let mut m: ModPath = vec!["service".into()];
+            m.extend(module_of(&Path::new("verify").join(rel))?);
+            Some(m)
+        })
+        .collect();
+    let mut out = Vec::new();
+    for (rel, text) in files {
+        let mut module: ModPath = vec!["service".into()];
+        let Some(m) = module_of(&Path::new("verify").join(rel)) else {
+            continue;
+        };
+        module.extend(m);
+        let parsed = parse_file(rel.display().to_string(), module.clone(), text);
+        for (path, line) in &parsed.refs {
+            let ok = match path.first().map(String::as_str) {
+                Some("lumberjack_core") => path
+                    .get(1)
+                    .is_some_and(|m| VERIFY_MAY_USE_CORE.contains(&m.as_str())),
+                _ => match absolute(&modules, &module, path) {
+                    // Another crate (std, thiserror), or a name of the file's own scope.
+                    None => !matches!(path[0].as_str(), "crate" | "super" | "$crate"),
+                    Some(abs) => VERIFY_MAY_USE_CRATE.iter().any(|p| {
+                        abs.len() >= p.len() && abs.iter().zip(p.iter()).all(|(a, b)| a == b)
+                    }),
+                },
+            };
+            if !ok {
+                out.push(format!("{}:{line}: {}", parsed.file, path.join("::")));
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn the_verify_imports_nothing_from_the_search_or_the_trajectory_generator() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("src/service/verify");
+    let mut files = Vec::new();
+    collect_rs(&dir, &dir, &mut files);
+    assert!(files.len() >= 2, "no sources under {}", dir.display());
+    let trespasses = verify_trespasses(&files);
+    assert!(
+        trespasses.is_empty(),
+        "the independent check names what it may not:\n{}",
+        trespasses.join("\n")
+    );
+}
+
+#[test]
+fn the_verify_rule_sees_uses_paths_and_climbs() {
+    let files = [
+        (
+            "mod.rs",
+            "mod request;\nuse lumberjack_core::geometry::PointNm;\nuse crate::wire::AdvisoryDto;\n\
+             use lumberjack_core::{model::Conflict, search::Budget};\n\
+             fn f() { lumberjack_core::trajectory::generate(); super::pool::go(); }\n\
+             #[cfg(test)]\nmod tests { use lumberjack_core::anytime::solve_anytime; }",
+        ),
+        (
+            "request.rs",
+            "use super::Track;\nuse crate::service::registry::Log;\nfn g() { crate::wire::f(); }",
+        ),
+    ];
+    let files: Vec<(PathBuf, String)> = files
+        .iter()
+        .map(|(p, t)| (PathBuf::from(p), (*t).to_owned()))
+        .collect();
+    let got = verify_trespasses(&files);
+    assert_eq!(
+        got,
+        [
+            "mod.rs:4: lumberjack_core::search::Budget",
+            "mod.rs:5: lumberjack_core::trajectory::generate",
+            "mod.rs:5: super::pool::go",
+            "request.rs:2: crate::service::registry::Log",
+        ]
     );
 }
 
@@ -555,7 +650,7 @@ fn parse_file(file: String, module: ModPath, text: &str) -> Parsed {
                 }
                 parsed.refs.push((path, line));
             }
-        } else if matches!(t, "crate" | "super" | "$crate")
+        } else if matches!(t, "crate" | "super" | "$crate" | "lumberjack_core")
             && text_at(&toks, i + 1) == "::"
             && !matches!(text_at(&toks, i.wrapping_sub(1)), "::" | "in")
         {

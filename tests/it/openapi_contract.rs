@@ -276,6 +276,98 @@ fn the_request_schema_agrees_with_the_parser() {
     }
 }
 
+/// Every name's limit is written in the schema, and the schema and the service agree on it
+/// (issue 22): at the limit both accept, one past it both refuse, and the service names the
+/// field. Callsigns are trimmed once, on arrival, and the trimmed one is used everywhere.
+#[test]
+fn the_name_limits_are_the_schemas() {
+    let doc = document();
+    let s = Schemas::new(&doc);
+    let limits = lumberjack_core::model::Limits::default();
+    let parse = |v: &Value| {
+        lumberjack::wire::parse_request(v.to_string().as_bytes(), 20.0, &limits)
+            .map(|(req, _, conflict)| (req, conflict))
+    };
+    type Edit = fn(&mut Value, Value);
+    let zone = |v: &mut Value, name: Value| {
+        v["forbidden_zones"] = json!([{"name": name, "polygon": [
+            {"x_nm": 50, "y_nm": 50}, {"x_nm": 60, "y_nm": 50}, {"x_nm": 55, "y_nm": 60}]}]);
+    };
+    let cases: [(Edit, &[Value], &[Value], &str); 4] = [
+        (
+            |v, x| v["aircraft"][0]["callsign"] = x,
+            &[json!("AFR1234567"), json!(" AFR1 "), json!("\tAFR1")],
+            &[
+                json!("AFR12345678"),
+                json!("AF R1"),
+                json!(""),
+                json!(format!("{}A", " ".repeat(64))),
+            ],
+            "/aircraft/0/callsign",
+        ),
+        (
+            |v, x| v["aircraft"][0]["type"] = x,
+            &[json!("C172"), json!("ZZZZ"), json!("A3")],
+            &[
+                json!(""),
+                json!("A"),
+                json!("a320"),
+                json!("A3200"),
+                json!(" A320"),
+                json!("X".repeat(5000)),
+            ],
+            "/aircraft/0/type",
+        ),
+        (
+            |v, x| v["aircraft"][1]["exit"]["name"] = x,
+            &[json!("ABCDEFGHIJKL"), json!(" lumar ")],
+            &[
+                json!("ABCDEFGHIJKLM"),
+                json!(""),
+                json!("LU-MAR"),
+                json!(format!("{}A", " ".repeat(64))),
+            ],
+            "/aircraft/1/exit/name",
+        ),
+        (
+            zone,
+            &[json!("R".repeat(32)), json!("LF-R 45 A")],
+            &[json!("R".repeat(33)), json!(""), json!("   ")],
+            "/forbidden_zones/0/name",
+        ),
+    ];
+    for (edit, good, bad, pointer) in cases {
+        for x in good {
+            let mut v = example("crossing", 2.0);
+            edit(&mut v, x.clone());
+            assert!(
+                s.errors("ConflictRequest", &v).is_empty(),
+                "schema refuses {x}"
+            );
+            assert!(
+                parse(&v).is_ok(),
+                "service refuses {x}: {:?}",
+                parse(&v).err()
+            );
+        }
+        for x in bad {
+            let mut v = example("crossing", 2.0);
+            edit(&mut v, x.clone());
+            assert!(
+                !s.errors("ConflictRequest", &v).is_empty(),
+                "schema accepts {x}"
+            );
+            let e = parse(&v).expect_err("service accepts a bad name");
+            assert_eq!(e.field().pointer, pointer, "{x}: {e}");
+        }
+    }
+    let mut padded = example("crossing", 2.0);
+    padded["aircraft"][0]["callsign"] = json!("  AFR123 ");
+    let (req, conflict) = parse(&padded).expect("a padded callsign is taken");
+    assert_eq!(req.aircraft[0].callsign, "AFR123");
+    assert_eq!(conflict.aircraft[0].callsign, "AFR123");
+}
+
 /// A request with every field of real traffic: wind layers, ground speed and track, a
 /// route with a named point, a named exit, a climb, a locked aircraft.
 fn real_traffic() -> Value {

@@ -259,6 +259,18 @@ pub const MAX_WIND_KT: f64 = 250.0;
 /// The fastest climb or descent accepted, ft/min.
 pub const MAX_VERTICAL_RATE_FPM: f64 = 8_000.0;
 
+/// The longest callsign (ICAO flight plan item 7: 7 characters; 10 leaves room for others).
+pub const MAX_CALLSIGN_LEN: usize = 10;
+
+/// The longest callsign or fix name accepted with the blanks around it (trimmed off).
+pub const MAX_RAW_NAME_CHARS: usize = 64;
+
+/// The longest fix name (route points, exits): ICAO's are 5 letters, navaids' 3.
+pub const MAX_FIX_NAME_LEN: usize = 12;
+
+/// The longest forbidden zone name, characters (an AIP's "LF-R 45 A" and the like).
+pub const MAX_ZONE_NAME_CHARS: usize = 32;
+
 /// Most points in a route, and most wind layers.
 pub const MAX_ROUTE_POINTS: usize = 20;
 pub const MAX_WIND_LAYERS: usize = 20;
@@ -560,6 +572,7 @@ fn validate_aircraft(
         },
     };
     let callsign = c.callsign(&a.callsign, earlier)?;
+    let type_code = c.type_designator(&a.type_code)?;
     let altitude_ft = c.range(
         "altitude_ft",
         a.altitude_ft,
@@ -588,11 +601,11 @@ fn validate_aircraft(
     );
     let planned = execution::validate_planned(&c, &a.motion.planned, route.len())?;
     // The type's row (or its family's, its wake category's), whatever figures are given.
-    let (_, row) = performance::resolve(&a.type_code.trim().to_ascii_uppercase());
+    let (_, row) = performance::resolve(type_code);
     let vertical_perf = performance::vertical_of(row.icao);
     let mut ac = Aircraft {
         callsign: callsign.to_string(),
-        type_code: a.type_code.to_ascii_uppercase(),
+        type_code: type_code.to_string(),
         perf,
         performance_model,
         start,
@@ -620,14 +633,19 @@ fn validate_aircraft(
 
 /// The aircraft-level checks.
 impl Checker {
-    /// The trimmed callsign, when it is well formed and not taken by an earlier aircraft.
-    fn callsign<'s>(&self, raw: &'s str, earlier: &[Aircraft]) -> Result<&'s str, ModelError> {
-        let callsign = raw.trim();
+    /// The callsign, when it is well formed and not taken by an earlier aircraft. The edge
+    /// trims it (once, so that every later use sees the same one): here a blank is an error.
+    fn callsign<'s>(&self, callsign: &'s str, earlier: &[Aircraft]) -> Result<&'s str, ModelError> {
         if callsign.is_empty() {
             return Err(self.err("callsign", "must not be empty"));
         }
-        if callsign.len() > 10 || !callsign.chars().all(|ch| ch.is_ascii_alphanumeric()) {
-            return Err(self.err("callsign", "must be 1 to 10 letters or digits"));
+        if callsign.len() > MAX_CALLSIGN_LEN
+            || !callsign.chars().all(|ch| ch.is_ascii_alphanumeric())
+        {
+            return Err(self.err(
+                "callsign",
+                format!("must be 1 to {MAX_CALLSIGN_LEN} letters or digits"),
+            ));
         }
         if let Some(other) = earlier.iter().position(|o| o.callsign == callsign) {
             return Err(self.err(
@@ -638,6 +656,23 @@ impl Checker {
         Ok(callsign)
     }
 
+    /// An ICAO Doc 8643 type designator: 2 to 4 capital letters or digits (`ZZZZ` for a
+    /// type that has none is one).
+    fn type_designator<'s>(&self, raw: &'s str) -> Result<&'s str, ModelError> {
+        let well_formed = (2..=4).contains(&raw.len())
+            && raw
+                .chars()
+                .all(|ch| ch.is_ascii_uppercase() || ch.is_ascii_digit());
+        if !well_formed {
+            return Err(self.err(
+                "type",
+                "must be an ICAO Doc 8643 type designator: 2 to 4 capital letters or digits \
+                 (A320, B738, ZZZZ for a type without one)",
+            ));
+        }
+        Ok(raw)
+    }
+
     /// The performance given explicitly, or else the model the type resolves to (its row,
     /// its family's or its wake category's: never an error), with the speed envelope of the
     /// aircraft's level.
@@ -646,7 +681,7 @@ impl Checker {
         a: &AircraftSpec,
         altitude_ft: f64,
     ) -> Result<(Performance, PerformanceModel), ModelError> {
-        let type_code = a.type_code.trim().to_ascii_uppercase();
+        let type_code = a.type_code.clone();
         if let Some(p) = &a.performance {
             if let Some((field, reason)) = p.invalid_field() {
                 return Err(self.err(format!("performance/{field}"), reason));
@@ -728,6 +763,12 @@ fn validate_zone(
     };
     if z.name.trim().is_empty() {
         return Err(c.err("name", "must not be empty"));
+    }
+    if z.name.chars().count() > MAX_ZONE_NAME_CHARS {
+        return Err(c.err(
+            "name",
+            format!("must be at most {MAX_ZONE_NAME_CHARS} characters"),
+        ));
     }
     if z.polygon.len() < 3 {
         return Err(c.err("polygon", "needs at least 3 vertices"));
@@ -1134,6 +1175,63 @@ pub(crate) mod tests {
         assert!(e.reason.contains("positive"), "{e}");
     }
 
+    /// Names and designators at their limits pass, one past them is refused at the field
+    /// (issue 22): nothing is trimmed or cut here, the edge trims callsigns once.
+    #[test]
+    fn names_and_designators_have_limits() {
+        type Edit<'a> = &'a dyn Fn(&mut ConflictSpec, &str);
+        let cases: [(Edit, &str, &str, &str); 4] = [
+            (
+                &|s, v| s.aircraft[0].callsign = v.into(),
+                "AFR1234567",
+                "AFR12345678",
+                "/aircraft/0/callsign",
+            ),
+            (
+                &|s, v| s.aircraft[0].type_code = v.into(),
+                "C172",
+                "A3200",
+                "/aircraft/0/type",
+            ),
+            (
+                &|s, v| s.aircraft[1].motion.exit_name = Some(v.into()),
+                "ABCDEFGHIJKL",
+                "ABCDEFGHIJKLM",
+                "/aircraft/1/exit/name",
+            ),
+            (
+                &|s, v| {
+                    s.forbidden_zones = vec![ZoneSpec {
+                        name: v.into(),
+                        polygon: vec![plane(50.0, 50.0), plane(60.0, 50.0), plane(55.0, 60.0)],
+                        floor_ft: None,
+                        ceiling_ft: None,
+                    }]
+                },
+                &"R".repeat(MAX_ZONE_NAME_CHARS),
+                &"R".repeat(MAX_ZONE_NAME_CHARS + 1),
+                "/forbidden_zones/0/name",
+            ),
+        ];
+        for (edit, good, bad, pointer) in cases {
+            let mut s = crossing_spec();
+            edit(&mut s, good);
+            assert!(Conflict::new(&s, &Limits::default()).is_ok(), "{good}");
+            edit(&mut s, bad);
+            assert_eq!(pointer_of(&s), pointer, "{bad}");
+        }
+        for bad in ["", "A", "a320", " A320", "A32-", "ÀB"] {
+            let mut s = crossing_spec();
+            s.aircraft[0].type_code = bad.into();
+            assert_eq!(pointer_of(&s), "/aircraft/0/type", "{bad:?}");
+        }
+        for bad in [" AFR1", "AFR1 ", "AF R1", ""] {
+            let mut s = crossing_spec();
+            s.aircraft[0].callsign = bad.into();
+            assert_eq!(pointer_of(&s), "/aircraft/0/callsign", "{bad:?}");
+        }
+    }
+
     #[test]
     fn every_type_gets_a_model_and_says_which() {
         let mut s = crossing_spec();
@@ -1141,7 +1239,7 @@ pub(crate) mod tests {
             .push(spec_aircraft("C3", (-40.0, 10.0), (40.0, 10.0)));
         s.aircraft
             .push(spec_aircraft("C4", (-40.0, 20.0), (40.0, 20.0)));
-        s.aircraft[1].type_code = "e75l".into();
+        s.aircraft[1].type_code = "E75L".into();
         s.aircraft[2].type_code = "XXXX".into();
         s.aircraft[3].performance = performance::lookup("A320").map(|r| r.performance());
         let c = Conflict::new(&s, &Limits::default()).expect("valid");

@@ -6,9 +6,9 @@
 use super::air::{self, Vertical, Waypoint, Wind, WindLayer};
 use super::{
     Aircraft, AircraftSpec, Checker, ModelError, ModelWarning, MotionSpec, Performance, ToPlane,
-    WindSpec, WindSpecs, GROUND_SPEED_TOLERANCE_KT, MAX_ALTITUDE_FT, MAX_ROUTE_POINTS, MAX_TAS_KT,
-    MAX_VERTICAL_RATE_FPM, MAX_WIND_KT, MAX_WIND_LAYERS, MIN_ALTITUDE_FT, ON_ROUTE_TOLERANCE_DEG,
-    PASSING_NM, RESOLUTION_FRACTION,
+    WindSpec, WindSpecs, GROUND_SPEED_TOLERANCE_KT, MAX_ALTITUDE_FT, MAX_FIX_NAME_LEN,
+    MAX_RAW_NAME_CHARS, MAX_ROUTE_POINTS, MAX_TAS_KT, MAX_VERTICAL_RATE_FPM, MAX_WIND_KT,
+    MAX_WIND_LAYERS, MIN_ALTITUDE_FT, ON_ROUTE_TOLERANCE_DEG, PASSING_NM, RESOLUTION_FRACTION,
 };
 use crate::geometry::{self, direction_of_heading, Direction, PointNm, VectorNm};
 use crate::kinematics;
@@ -83,13 +83,20 @@ impl Checker {
         Ok(out)
     }
 
-    /// A fix name: 1 to 12 letters or digits, upper-cased; `None` stays unnamed.
+    /// A fix name: 1 to [`MAX_FIX_NAME_LEN`] letters or digits, upper-cased; `None` stays
+    /// unnamed.
     fn fix_name(&self, field: &str, raw: Option<&str>) -> Result<Option<String>, ModelError> {
         let Some(raw) = raw else { return Ok(None) };
         let name = raw.trim();
-        if name.is_empty() || name.len() > 12 || !name.chars().all(|ch| ch.is_ascii_alphanumeric())
+        if raw.chars().count() > MAX_RAW_NAME_CHARS
+            || name.is_empty()
+            || name.len() > MAX_FIX_NAME_LEN
+            || !name.chars().all(|ch| ch.is_ascii_alphanumeric())
         {
-            return Err(self.err(field, "must be 1 to 12 letters or digits"));
+            return Err(self.err(
+                field,
+                format!("must be 1 to {MAX_FIX_NAME_LEN} letters or digits"),
+            ));
         }
         Ok(Some(name.to_ascii_uppercase()))
     }

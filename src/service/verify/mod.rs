@@ -1,13 +1,17 @@
 //! The independent re-check of every advisory before it leaves the process.
 //!
 //! It reads only what is about to be sent, the [`AdvisoryDto`]'s breakpoints, and the request
-//! it answers (callsigns, starting levels and rates, separation minima, wind layers), and
-//! proves that every pair of aircraft keeps the minima from `t = 0` until the later of the two
-//! exits: at every instant the pair is at least `separation_nm` apart horizontally or at
-//! least `vertical_separation_ft` apart vertically. It shares no code with
-//! `lumberjack_core::separation` on purpose: the solver finds minima of a quartic exactly;
-//! this module bounds the distance by sampling, a different method, so that one bug cannot
-//! hide in both. It may not call into the core's search, separation or trajectory modules.
+//! it answers ([`VerifySpec::new`]: the document, and of its validation only what
+//! [`request`]'s doc lists), checks each aircraft against the request (its start state, its
+//! exit by its due time, its envelope, the forbidden zones, the 90-degree turn limit, the
+//! freeze horizon: [`request`]) and proves that every pair of aircraft keeps the minima from
+//! `t = 0` until the later of the two exits: at every instant the pair is at least
+//! `separation_nm` apart horizontally or at least `vertical_separation_ft` apart vertically.
+//! It shares no code with `lumberjack_core::separation` on purpose: the solver finds minima
+//! of a quartic exactly; this module bounds the distance by sampling, a different method, so
+//! that one bug cannot hide in both. It may not call into the core's search, separation or
+//! trajectory modules (of the core it names only `geometry` and `model`;
+//! `tests/it/module_graph.rs` holds it to that).
 //!
 //! The motion it checks is the one the wire promises (`api/openapi.yaml`, "the motion
 //! rule"): between two consecutive points the heading of the first is held, the true
@@ -25,7 +29,8 @@
 //! profile: from its order at `t` (altitude `z` there, cleared to `L` at `vertical_rate_fpm`
 //! `r`) the aircraft may be at any altitude between `z` and `L` until
 //! `t + |L - z| / r + r / 300 + execution_delay_s` (`r / 300` s: reaching the rate and
-//! levelling off at 300 ft/min per second; the delay is the advisory's `assumptions`'); a
+//! levelling off at 300 ft/min per second; the delay is the request's, and the advisory's
+//! `assumptions` must say the same); a
 //! second order while the first's band is held widens the band to cover both and lasts until
 //! the later of the first's end and `t2 + width / r2 + r2 / 300 + delay`. The motion is checked in the plane of the request: for a lat/lon request the
 //! wire's headings and tracks are true at their point, and are turned back into the plane's
@@ -51,9 +56,14 @@
 //! interval, or cannot prove it is not), and `separated` is false exactly when `losses` is
 //! not empty.
 
+mod request;
+
 use lumberjack_core::geometry::{LocalProjection, PointNm};
+use lumberjack_core::model::Conflict;
 
 use crate::wire::{AdvisoryDto, ConflictRequest, LossDto, TrajectoryPointDto, WindRequest};
+use request::Against;
+pub use request::{Place, Requested, RequestedSpeed, ZoneVolume, MAX_ORDER_TURN_DEG};
 
 /// The smallest step of the march, seconds. At a closing speed of 1800 kt (0.5 NM/s) it
 /// refuses pairs whose minimum is within 1e-4 NM of the limit.
@@ -101,6 +111,8 @@ pub struct StartState {
     pub vertical_rate_fpm: Option<f64>,
     /// False for locked traffic, which may be given no orders.
     pub manoeuvrable: bool,
+    /// Its position, track and speed, its exit, due time and envelope.
+    pub requested: Requested,
 }
 
 /// The request's wind: layers `(base_ft, east, north)` in NM/s, sorted by base. A layer
@@ -172,22 +184,15 @@ pub struct VerifySpec {
     pub earliest_order_s: f64,
     /// The band `climb`/`descend` orders may go to, ft; `None`: no vertical order allowed.
     pub levels_ft: Option<(f64, f64)>,
+    /// How late each order may be flown, s, and the reaction time (`None`: the idealised
+    /// world), as the request asks: the advisory's `assumptions` must say the same.
+    pub execution_delay_s: f64,
+    pub reaction_s: Option<f64>,
+    pub zones: Vec<ZoneVolume>,
 }
 
 impl VerifySpec {
-    /// With the plane of a lat/lon request (the conflict's: it is how the request's
-    /// positions became the `x_nm`/`y_nm` the check works on).
-    pub fn with_projection(self, projection: Option<LocalProjection>) -> Self {
-        Self { projection, ..self }
-    }
-
-    /// With the freeze horizon the request asked for.
-    pub fn with_earliest_order_s(self, earliest_order_s: f64) -> Self {
-        Self {
-            earliest_order_s,
-            ..self
-        }
-    }
+    /// A point with its heading and track in the plane; `None` when its `plane_heading_deg`
 
     /// A point with its heading and track in the plane; `None` when its `plane_heading_deg`
     /// is not its true heading's there (or is missing, or given for a plane request).
@@ -206,30 +211,37 @@ impl VerifySpec {
         })
     }
 
-    /// Defaults as documented in `api/openapi.yaml` (5 NM, 1000 ft, still air, orders from
-    /// T+0: [`VerifySpec::with_earliest_order_s`] sets the request's horizon).
-    pub fn from_request(req: &ConflictRequest) -> Self {
+    /// The spec of a validated request: `conflict` is its validation, from which only the
+    /// plane of a lat/lon request, the freeze horizon (the reaction time at the picture's
+    /// age), the default due times and the speed envelopes are read ([`request`]'s module
+    /// doc); everything else is the document's, with the defaults `api/openapi.yaml` writes
+    /// (5 NM, 1000 ft, still air, FL290 to FL410, 10 s of execution delay).
+    pub fn new(req: &ConflictRequest, conflict: &Conflict) -> Self {
         Self {
             separation_nm: req.separation_nm.unwrap_or(5.0),
             vertical_separation_ft: req.vertical_separation_ft.unwrap_or(1000.0),
             aircraft: req
                 .aircraft
                 .iter()
-                .map(|a| StartState {
+                .enumerate()
+                .map(|(i, a)| StartState {
                     callsign: a.callsign.clone(),
                     altitude_ft: a.altitude_ft,
                     vertical_rate_fpm: a.vertical_rate_fpm,
                     manoeuvrable: a.manoeuvrable,
+                    requested: Requested::of(a, i, conflict),
                 })
                 .collect(),
             wind: WindLayers::from_request(req.wind.as_ref()),
-            projection: None,
-            earliest_order_s: 0.0,
-            // The request's documented defaults (`api/openapi.yaml`): FL290 to FL410.
+            projection: conflict.projection,
+            earliest_order_s: conflict.execution.earliest_order_s,
             levels_ft: req.vertical_orders_on().then(|| {
                 let l = req.levels.unwrap_or_default();
                 (l.min_ft.unwrap_or(29_000.0), l.max_ft.unwrap_or(41_000.0))
             }),
+            execution_delay_s: req.execution_delay_s(),
+            reaction_s: req.reaction_s(),
+            zones: ZoneVolume::of_request(req, conflict),
         }
     }
 
@@ -298,6 +310,35 @@ pub enum VerifyError {
     },
     #[error("the check needed more than {MAX_SAMPLES} samples")]
     TooCostly,
+    #[error("{callsign} does not start as requested: {reason}")]
+    Start { callsign: String, reason: String },
+    #[error("{callsign} does not fly to its exit as requested: {reason}")]
+    Exit { callsign: String, reason: String },
+    #[error(
+        "{callsign} flies {speed_kt} kt at point {point}, outside its envelope \
+         [{min_kt}, {max_kt}] kt"
+    )]
+    Envelope {
+        callsign: String,
+        point: usize,
+        speed_kt: f64,
+        min_kt: f64,
+        max_kt: f64,
+    },
+    #[error("{callsign} enters the forbidden zone {zone:?} at about t = {t_s:.1} s")]
+    Zone {
+        callsign: String,
+        zone: String,
+        t_s: f64,
+    },
+    #[error("{callsign} is given an order at {t_s} s that turns it {turn_deg:.1} degrees")]
+    TurnTooLarge {
+        callsign: String,
+        t_s: f64,
+        turn_deg: f64,
+    },
+    #[error("the advisory's assumptions are not the request's: {0}")]
+    Assumptions(String),
 }
 
 /// What a successful check saw.
@@ -741,8 +782,42 @@ fn level_orders_flown(
     Ok(())
 }
 
+/// The advisory says it was planned for the request's execution delay, reaction time and
+/// freeze horizon.
+fn assumptions(spec: &VerifySpec, adv: &AdvisoryDto) -> Result<(), VerifyError> {
+    let a = &adv.assumptions;
+    let refuse = |what: &str, got: String, want: String| {
+        Err(VerifyError::Assumptions(format!(
+            "{what} is {got}, the request's {want}"
+        )))
+    };
+    if a.execution_delay_s != spec.execution_delay_s {
+        return refuse(
+            "execution_delay_s",
+            a.execution_delay_s.to_string(),
+            spec.execution_delay_s.to_string(),
+        );
+    }
+    if a.reaction_s != spec.reaction_s {
+        return refuse(
+            "reaction_s",
+            format!("{:?}", a.reaction_s),
+            format!("{:?}", spec.reaction_s),
+        );
+    }
+    if a.earliest_order_s != spec.earliest_order_s {
+        return refuse(
+            "earliest_order_s",
+            a.earliest_order_s.to_string(),
+            spec.earliest_order_s.to_string(),
+        );
+    }
+    Ok(())
+}
+
 /// Checks an advisory against the request it answers.
 pub fn verify(spec: &VerifySpec, adv: &AdvisoryDto) -> Result<Verified, VerifyError> {
+    assumptions(spec, adv)?;
     if adv.aircraft.len() != spec.aircraft.len() {
         return Err(VerifyError::AircraftCount {
             got: adv.aircraft.len(),
@@ -792,7 +867,19 @@ pub fn verify(spec: &VerifySpec, adv: &AdvisoryDto) -> Result<Verified, VerifyEr
             })
             .collect::<Result<Vec<_>, _>>()?;
         let mut track = reader.track(&plane, start, a.exit_t_s)?;
-        track.set_bands(a, adv.assumptions.execution_delay_s)?;
+        track.set_bands(a, spec.execution_delay_s)?;
+        let against = Against {
+            callsign: &a.callsign,
+            requested: &start.requested,
+            manoeuvrable: start.manoeuvrable,
+        };
+        if let (Some(wire), Some(first)) = (a.trajectory.first(), plane.first()) {
+            against.start(a, wire, first)?;
+        }
+        against.exit(a)?;
+        against.envelope(&a.trajectory)?;
+        against.turns(a)?;
+        against.zones(&track, &spec.zones)?;
         tracks.push(track);
     }
     let losses = loss_pairs(spec, adv)?;
@@ -1290,6 +1377,53 @@ mod tests {
         }
     }
 
+    /// What the hand-built tests leave to the advisory: each aircraft starts where, how and
+    /// as fast as its first point, exits at its last point whenever, at any speed (the
+    /// request-side checks have tests of their own).
+    fn unknown() -> Requested {
+        let nowhere = Place {
+            plane: PointNm::new(f64::NAN, f64::NAN),
+            geo: None,
+        };
+        Requested {
+            position: nowhere,
+            track_deg: None,
+            ahead: nowhere.plane,
+            speed: RequestedSpeed::True(f64::NAN),
+            exit: nowhere,
+            due_s: f64::INFINITY,
+            envelope_kt: (0.0, f64::INFINITY),
+        }
+    }
+
+    /// `spec` with every aircraft's request as its trajectory in `adv` flies it.
+    fn as_flown(spec: &VerifySpec, adv: &AdvisoryDto) -> VerifySpec {
+        let mut out = spec.clone();
+        for (s, a) in out.aircraft.iter_mut().zip(&adv.aircraft) {
+            let (Some(first), Some(last)) = (a.trajectory.first(), a.trajectory.last()) else {
+                continue;
+            };
+            let at = |p: &TrajectoryPointDto| Place {
+                plane: PointNm::new(p.x_nm, p.y_nm),
+                geo: None,
+            };
+            s.requested = Requested {
+                position: at(first),
+                track_deg: Some(first.track_deg),
+                speed: RequestedSpeed::True(first.speed_kt),
+                exit: at(last),
+                ahead: at(last).plane,
+                ..s.requested.clone()
+            };
+        }
+        out
+    }
+
+    /// [`verify`] of a hand-built advisory against a request it meets (see [`as_flown`]).
+    fn check(spec: &VerifySpec, adv: &AdvisoryDto) -> Result<Verified, VerifyError> {
+        verify(&as_flown(spec, adv), adv)
+    }
+
     fn spec_in(sep: f64, alts: &[f64], layers: &Layers) -> VerifySpec {
         let wind = (!layers.is_empty()).then(|| {
             WindRequest::Layers(
@@ -1314,12 +1448,16 @@ mod tests {
                     altitude_ft: a,
                     vertical_rate_fpm: None,
                     manoeuvrable: true,
+                    requested: unknown(),
                 })
                 .collect(),
             wind: WindLayers::from_request(wind.as_ref()),
             projection: None,
             earliest_order_s: 0.0,
             levels_ft: None,
+            execution_delay_s: 0.0,
+            reaction_s: None,
+            zones: Vec::new(),
         }
     }
 
@@ -1379,7 +1517,7 @@ mod tests {
         // Both reach (0, 0) at t = 320 s.
         let a = level((-40.0, 0.0), &straight(90.0, 450.0, 640.0));
         let b = level((0.0, -40.0), &straight(0.0, 450.0, 640.0));
-        let e = verify(
+        let e = check(
             &spec(5.0, &[35000.0, 35000.0]),
             &advisory(&[("AC0", a.clone()), ("AC1", b.clone())]),
         )
@@ -1397,7 +1535,7 @@ mod tests {
             &straight(0.0, 450.0, 640.0),
             &vec![],
         );
-        let ok = verify(
+        let ok = check(
             &spec(5.0, &[35000.0, 36000.0]),
             &advisory(&[("AC0", a), ("AC1", b_high)]),
         )
@@ -1410,7 +1548,7 @@ mod tests {
         // Head-on at 1000 kt closure, passing 4.99 NM abeam: below 5 NM for well under 1 s.
         let a = level((-50.0, 0.0), &straight(90.0, 500.0, 720.0));
         let b = level((50.0, 4.99), &straight(270.0, 500.0, 720.0));
-        let e = verify(
+        let e = check(
             &spec(5.0, &[35000.0, 35000.0]),
             &advisory(&[("AC0", a), ("AC1", b)]),
         );
@@ -1422,7 +1560,7 @@ mod tests {
         // AC0 exits at t = 100 s and goes on straight; AC1 crosses its extension at t = 300 s.
         let a = level((0.0, 0.0), &straight(90.0, 360.0, 100.0));
         let b = level((30.0, -30.0), &straight(0.0, 360.0, 600.0));
-        let e = verify(
+        let e = check(
             &spec(5.0, &[35000.0, 35000.0]),
             &advisory(&[("AC0", a), ("AC1", b)]),
         );
@@ -1446,13 +1584,13 @@ mod tests {
         };
         let s = spec(5.0, &[35_000.0, 32_000.0]);
         // At 600 ft/min AC1 is at 35,200 ft at t = 320 s: a loss.
-        let slow = verify(&s, &advisory(&[("AC0", a.clone()), ("AC1", climb(600.0))]));
+        let slow = check(&s, &advisory(&[("AC0", a.clone()), ("AC1", climb(600.0))]));
         assert!(
             matches!(slow, Err(VerifyError::TooClose { .. })),
             "{slow:?}"
         );
         // At 4000 ft/min it passes FL360 at t = 60 s, long before the crossing.
-        let fast = verify(&s, &advisory(&[("AC0", a), ("AC1", climb(4000.0))])).expect("through");
+        let fast = check(&s, &advisory(&[("AC0", a), ("AC1", climb(4000.0))])).expect("through");
         assert_eq!(fast.pairs, 1);
         assert!(fast.min_sampled_nm.is_some_and(|d| d > 5.0));
     }
@@ -1473,10 +1611,10 @@ mod tests {
         );
         let s = spec_in(5.0, &[35_000.0, 35_000.0], &layers);
         // Both drift alike, so they pass 7.1 NM apart as in still air.
-        let ok = verify(&s, &advisory(&[("AC0", a.clone()), ("AC1", b.clone())]));
+        let ok = check(&s, &advisory(&[("AC0", a.clone()), ("AC1", b.clone())]));
         assert!(ok.is_ok(), "{ok:?}");
         // The same points read in still air do not follow the rule.
-        let still = verify(
+        let still = check(
             &spec(5.0, &[35_000.0, 35_000.0]),
             &advisory(&[("AC0", a), ("AC1", b)]),
         );
@@ -1502,7 +1640,7 @@ mod tests {
         );
         let s = spec_in(5.0, &[35000.0, 35000.0], &layers);
         let refused = |a: &[TrajectoryPointDto], what: &str| {
-            let r = verify(&s, &advisory(&[("AC0", a.to_vec()), ("AC1", b.clone())]));
+            let r = check(&s, &advisory(&[("AC0", a.to_vec()), ("AC1", b.clone())]));
             assert!(
                 matches!(r, Err(VerifyError::Malformed { .. })),
                 "{what}: {r:?}"
@@ -1510,7 +1648,7 @@ mod tests {
         };
         // The climb crosses the base at 36,000 ft at t = 50 s: the oracle put a point there.
         assert_eq!(a.len(), 4);
-        assert!(verify(&s, &advisory(&[("AC0", a.clone()), ("AC1", b.clone())])).is_ok());
+        assert!(check(&s, &advisory(&[("AC0", a.clone()), ("AC1", b.clone())])).is_ok());
         let mut no_base = a.clone();
         no_base.remove(1);
         refused(&no_base, "a segment across a layer base");
@@ -1540,10 +1678,10 @@ mod tests {
             p.alt_ft -= 2000.0;
         }
         refused(&low, "not at the request's level");
-        assert!(verify(&s, &advisory(&[("AC0", a.clone()), ("AC1", b.clone())])).is_ok());
+        assert!(check(&s, &advisory(&[("AC0", a.clone()), ("AC1", b.clone())])).is_ok());
         let mut climbing = s.clone();
         climbing.aircraft[0].vertical_rate_fpm = Some(2500.0);
-        let r = verify(
+        let r = check(
             &climbing,
             &advisory(&[("AC0", a.clone()), ("AC1", b.clone())]),
         );
@@ -1554,7 +1692,7 @@ mod tests {
         let mut locked = s.clone();
         locked.aircraft[1].manoeuvrable = false;
         let mut ordered = advisory(&[("AC0", a), ("AC1", b.clone())]);
-        assert!(verify(&locked, &ordered).is_ok());
+        assert!(check(&locked, &ordered).is_ok());
         ordered.aircraft[1].orders.push(crate::wire::OrderDto {
             t_s: 10.0,
             at: ordered.assumptions.state_time.plus_s(10.0),
@@ -1570,21 +1708,30 @@ mod tests {
             text: "AC1 PROCEED DIRECT EXIT".into(),
         });
         assert!(matches!(
-            verify(&locked, &ordered),
+            check(&locked, &ordered),
             Err(VerifyError::LockedOrdered { .. })
         ));
         // An order before the request's freeze horizon is refused; at or after it, fine.
-        assert!(verify(&s.clone().with_earliest_order_s(10.0), &ordered).is_ok());
+        let at_horizon = |earliest_order_s: f64| {
+            let mut adv = ordered.clone();
+            adv.assumptions.earliest_order_s = earliest_order_s;
+            let spec = VerifySpec {
+                earliest_order_s,
+                ..s.clone()
+            };
+            check(&spec, &adv)
+        };
+        assert!(at_horizon(10.0).is_ok());
         assert!(matches!(
-            verify(&s.clone().with_earliest_order_s(31.0), &ordered),
+            at_horizon(31.0),
             Err(VerifyError::OrderTooEarly { .. })
         ));
         assert!(matches!(
-            verify(&s, &advisory(&[("AC0", b.clone())])),
+            check(&s, &advisory(&[("AC0", b.clone())])),
             Err(VerifyError::AircraftCount { .. })
         ));
         assert!(matches!(
-            verify(&s, &advisory(&[("AC1", b.clone()), ("AC0", b)])),
+            check(&s, &advisory(&[("AC1", b.clone()), ("AC0", b)])),
             Err(VerifyError::Callsign { .. })
         ));
     }
@@ -1625,7 +1772,7 @@ mod tests {
             adv
         };
         let mut s = spec(5.0, &[35_000.0, 35_000.0]);
-        let reason = |s: &VerifySpec, level_ft: f64| match verify(s, &with(level_ft)) {
+        let reason = |s: &VerifySpec, level_ft: f64| match check(s, &with(level_ft)) {
             Err(VerifyError::LevelOrder { reason, .. }) => Some(reason),
             Ok(_) => None,
             Err(e) => panic!("{e}"),
@@ -1667,9 +1814,10 @@ mod tests {
         adv.aircraft[0].orders.push(climb_at_t0(37_000.0, at));
         let mut s = spec(5.0, &[35_000.0, 36_000.0]);
         s.levels_ft = Some((29_000.0, 41_000.0));
-        assert!(verify(&s, &adv).is_ok(), "{:?}", verify(&s, &adv));
+        assert!(check(&s, &adv).is_ok(), "{:?}", check(&s, &adv));
         adv.assumptions.execution_delay_s = 10.0;
-        match verify(&s, &adv) {
+        s.execution_delay_s = 10.0;
+        match check(&s, &adv) {
             Err(VerifyError::TooClose { t_s, .. }) => {
                 assert!((105.0..114.0).contains(&t_s), "{t_s}")
             }
@@ -1678,7 +1826,7 @@ mod tests {
         // A level order must say how fast: without a rate there is no band.
         adv.aircraft[0].orders[0].vertical_rate_fpm = None;
         assert!(matches!(
-            verify(&s, &adv),
+            check(&s, &adv),
             Err(VerifyError::Malformed { .. })
         ));
     }
@@ -1702,28 +1850,28 @@ mod tests {
         let s = spec(5.0, &[35_000.0; 3]);
         let tracks = [("AC0", a), ("AC1", b), ("AC2", c.clone())];
         let mut adv = advisory(&tracks);
-        let r = verify(&s, &adv);
+        let r = check(&s, &adv);
         assert!(
             matches!(r, Err(VerifyError::TooClose { .. })),
             "presented as separated: {r:?}"
         );
         adv.separated = false;
-        assert!(matches!(verify(&s, &adv), Err(VerifyError::Flag { .. })));
+        assert!(matches!(check(&s, &adv), Err(VerifyError::Flag { .. })));
         adv.losses = vec![loss("AC0", "AC1", 0.0, 600.0, 3.0)];
-        let ok = verify(&s, &adv).expect("the loss is listed");
+        let ok = check(&s, &adv).expect("the loss is listed");
         assert_eq!(ok.losses, 1);
         adv.separated = true;
-        assert!(matches!(verify(&s, &adv), Err(VerifyError::Flag { .. })));
+        assert!(matches!(check(&s, &adv), Err(VerifyError::Flag { .. })));
         adv.separated = false;
         // A listed loss that is no loss.
         adv.losses.push(loss("AC2", "AC0", 0.0, 600.0, 4.0));
         assert!(
             matches!(
-                verify(&s, &adv),
+                check(&s, &adv),
                 Err(VerifyError::LossNotReal { index: 1, .. })
             ),
             "{:?}",
-            verify(&s, &adv)
+            check(&s, &adv)
         );
         // Malformed losses.
         for bad in [
@@ -1735,7 +1883,7 @@ mod tests {
         ] {
             adv.losses = vec![bad.clone()];
             assert!(
-                matches!(verify(&s, &adv), Err(VerifyError::MalformedLoss { .. })),
+                matches!(check(&s, &adv), Err(VerifyError::MalformedLoss { .. })),
                 "{bad:?}"
             );
         }
@@ -1744,21 +1892,46 @@ mod tests {
         let mut adv = advisory(&[tracks[0].clone(), tracks[1].clone(), ("AC2", c_bad)]);
         adv.separated = false;
         adv.losses = vec![loss("AC1", "AC0", 0.0, 600.0, 3.0)];
-        let r = verify(&s, &adv);
+        let r = check(&s, &adv);
         assert!(
             matches!(r, Err(VerifyError::TooClose { ref a, .. }) if a == "AC0"),
             "{r:?}"
         );
     }
 
-    /// Every advisory the real driver emits on the shipped examples passes, with the
-    /// solver's margin to spare.
-    #[test]
-    fn real_advisories_of_every_example_pass() {
+    /// The shipped examples, and two more: the crossing with a forbidden zone beside the
+    /// eastbound aircraft's way, and with a callsign padded by blanks (issue 22: trimmed at
+    /// the edge, its advisories pass).
+    fn requests() -> Vec<(String, String)> {
+        let mut out: Vec<(String, String)> = crate::examples::EXAMPLES
+            .iter()
+            .map(|e| (e.name.to_string(), e.json.to_string()))
+            .collect();
+        let crossing = crate::examples::EXAMPLES
+            .iter()
+            .find(|e| e.name == "crossing")
+            .map_or(String::new(), |e| e.json.to_string());
+        let zone = r#""forbidden_zones": [{"name": "LF-R 45 A", "floor_ft": 30000,
+            "polygon": [{"x_nm": 2, "y_nm": 3}, {"x_nm": 16, "y_nm": 3}, {"x_nm": 9, "y_nm": 9}]}],
+            "aircraft""#;
+        out.push((
+            "crossing with a zone".into(),
+            crossing.replacen("\"aircraft\"", zone, 1),
+        ));
+        out.push((
+            "crossing with a padded callsign".into(),
+            crossing.replace("\"AFR123\"", "\" AFR123 \""),
+        ));
+        out
+    }
+
+    /// Every advisory the real driver emits on [`requests`], each with its request's spec,
+    /// solved once for the tests that read them.
+    fn real_advisories() -> &'static [(String, VerifySpec, AdvisoryDto)] {
         use lumberjack_core::anytime::{solve_anytime, AnytimeConfig, Improvement, Sink};
         use lumberjack_core::model::Limits;
         use lumberjack_core::search::Budget;
-        use std::sync::Mutex;
+        use std::sync::{Mutex, OnceLock};
 
         struct Collect(Mutex<Vec<AdvisoryDto>>, AdvisoryContext);
         impl Sink for Collect {
@@ -1771,42 +1944,318 @@ mod tests {
                 });
             }
         }
-        for e in crate::examples::EXAMPLES {
-            let req = crate::wire::parse_conflict(e.json.as_bytes()).expect("example");
-            let conflict = req.to_conflict(&Limits::default()).expect("valid");
-            let context = AdvisoryContext::new(&req, &conflict, WireTime::now());
-            let sink = Collect(Mutex::new(Vec::new()), context);
-            let cfg = AnytimeConfig {
-                ladder: lumberjack_core::anytime::default_ladder()
-                    .into_iter()
-                    .take(6)
-                    .collect(),
-                ..AnytimeConfig::default()
-            };
-            solve_anytime(
-                &conflict,
-                &cfg,
-                &Budget::unlimited().with_step_limit(200_000),
-                &sink,
-            );
-            let spec = VerifySpec::from_request(&req)
-                .with_projection(conflict.projection)
-                .with_earliest_order_s(conflict.execution.earliest_order_s);
-            let advisories = sink.0.into_inner().expect("lock");
-            assert!(!advisories.is_empty(), "{}", e.name);
-            for adv in &advisories {
-                let v = verify(&spec, adv)
-                    .unwrap_or_else(|err| panic!("{} seq {}: {err}", e.name, adv.seq));
-                // Sampled distances (less both aircraft's room, as flown) are distances of
-                // the same motion: never below the solver's exact minimum as flown (up to
-                // the rounding of the breakpoints).
-                if let (Some(sampled), Some(exact)) =
-                    (v.min_sampled_nm, adv.min_separation_flown_nm)
-                {
-                    assert!(sampled >= exact - 1e-6, "{}: {sampled} vs {exact}", e.name);
-                }
+        static ALL: OnceLock<Vec<(String, VerifySpec, AdvisoryDto)>> = OnceLock::new();
+        ALL.get_or_init(|| {
+            let mut all = Vec::new();
+            for (name, json) in requests() {
+                let req = crate::wire::parse_conflict(json.as_bytes()).expect("request");
+                let conflict = req.to_conflict(&Limits::default()).expect("valid");
+                let context = AdvisoryContext::new(&req, &conflict, WireTime::now());
+                let sink = Collect(Mutex::new(Vec::new()), context);
+                let cfg = AnytimeConfig {
+                    ladder: lumberjack_core::anytime::default_ladder()
+                        .into_iter()
+                        .take(6)
+                        .collect(),
+                    ..AnytimeConfig::default()
+                };
+                solve_anytime(
+                    &conflict,
+                    &cfg,
+                    &Budget::unlimited().with_step_limit(200_000),
+                    &sink,
+                );
+                let spec = VerifySpec::new(&req, &conflict);
+                let advisories = sink.0.into_inner().expect("lock");
+                assert!(!advisories.is_empty(), "{name}");
+                all.extend(
+                    advisories
+                        .into_iter()
+                        .map(|a| (name.clone(), spec.clone(), a)),
+                );
+            }
+            all
+        })
+    }
+
+    /// Every advisory the real driver emits passes, with the solver's margin to spare.
+    #[test]
+    fn real_advisories_of_every_example_pass() {
+        let all = real_advisories();
+        for (name, spec, adv) in all {
+            let v = verify(spec, adv).unwrap_or_else(|err| panic!("{name} seq {}: {err}", adv.seq));
+            // Sampled distances (less both aircraft's room, as flown) are distances of the
+            // same motion: never below the solver's exact minimum as flown (up to the
+            // rounding of the breakpoints).
+            if let (Some(sampled), Some(exact)) = (v.min_sampled_nm, adv.min_separation_flown_nm) {
+                assert!(sampled >= exact - 1e-6, "{name}: {sampled} vs {exact}");
             }
         }
+        // Every mutation of `every_mutation_of_a_good_advisory_is_refused` has advisories to
+        // spoil: turn orders, orders at all, separated pairs that come close.
+        let orders = || {
+            all.iter()
+                .flat_map(|(_, _, a)| &a.aircraft)
+                .flat_map(|a| &a.orders)
+        };
+        assert!(orders().any(|o| o.turn_deg.is_some()));
+        assert!(orders().any(|o| matches!(o.kind, crate::wire::OrderKindName::Direct)));
+        assert!(all.iter().any(|(_, spec, adv)| adv.separated
+            && verify(spec, adv).is_ok_and(|v| v.min_sampled_nm.is_some())));
+        // The padded callsign is the trimmed one everywhere.
+        assert!(all
+            .iter()
+            .filter(|(name, ..)| name == "crossing with a padded callsign")
+            .all(|(_, spec, adv)| spec.aircraft[0].callsign == "AFR123"
+                && adv.aircraft[0].callsign == "AFR123"));
+        // The zone is met by the check: the crossing's eastbound aircraft turns away from it.
+        assert!(all
+            .iter()
+            .any(|(name, spec, _)| name == "crossing with a zone"
+                && spec.zones.len() == 1
+                && spec.zones[0].floor_ft == 30_000.0));
+    }
+
+    /// One way of spoiling a good advisory (or of asking more of it than it gives), one per
+    /// promise of the check (issue 22).
+    #[derive(Debug, Clone)]
+    enum Mutation {
+        /// Every point of one aircraft moved: it starts elsewhere.
+        Shift {
+            dx_nm: f64,
+            dy_nm: f64,
+        },
+        /// One aircraft's trajectory turned about its first point: another track.
+        Rotate {
+            deg: f64,
+        },
+        /// Every true airspeed of one aircraft scaled.
+        Speed {
+            factor: f64,
+        },
+        /// Every altitude of one aircraft moved.
+        Altitude {
+            ft: f64,
+        },
+        /// The last points dropped: the trajectory stops short of its exit.
+        Truncate {
+            drop: usize,
+        },
+        /// The exit due this much before the advisory reaches it.
+        Late {
+            by_s: f64,
+        },
+        /// The points after one shifted in time: a gap in the motion.
+        Gap {
+            after: usize,
+            by_s: f64,
+        },
+        /// The advisory claims another execution delay, or reaction time, than the request's.
+        Delay {
+            by_s: f64,
+        },
+        Reaction {
+            by_s: f64,
+        },
+        /// The minimum raised just above the closest approach.
+        Closer,
+        /// A forbidden zone on the way, at this fraction of the time to the exit.
+        Zone {
+            at: f64,
+        },
+        /// The envelope cut below the fastest speed flown (or above the slowest).
+        Envelope {
+            lower: bool,
+        },
+        /// An order said to turn this much.
+        Turn {
+            deg: f64,
+        },
+        /// An order moved before the freeze horizon.
+        Early {
+            by_s: f64,
+        },
+    }
+
+    /// The refusal each mutation must meet: the check that holds that promise (a spoilt
+    /// motion may be met first by the consistency of its points).
+    fn refused_as_expected(m: &Mutation, r: &Result<Verified, VerifyError>) -> bool {
+        use VerifyError as E;
+        let Err(e) = r else { return false };
+        match m {
+            Mutation::Shift { .. } => matches!(e, E::Start { .. } | E::Malformed { .. }),
+            Mutation::Altitude { .. } => matches!(e, E::Malformed { .. } | E::LevelOrder { .. }),
+            // Cut short of a level-off, the level order is not flown either.
+            Mutation::Truncate { .. } => matches!(e, E::Exit { .. } | E::LevelOrder { .. }),
+            Mutation::Late { .. } => matches!(e, E::Exit { .. }),
+            Mutation::Delay { .. } | Mutation::Reaction { .. } => {
+                matches!(e, E::Assumptions(_))
+            }
+            Mutation::Closer => matches!(e, E::TooClose { .. } | E::Unproven { .. }),
+            Mutation::Zone { .. } => matches!(e, E::Zone { .. }),
+            Mutation::Envelope { .. } => matches!(e, E::Envelope { .. }),
+            Mutation::Turn { .. } => matches!(e, E::TurnTooLarge { .. }),
+            Mutation::Early { .. } => matches!(e, E::OrderTooEarly { .. }),
+            Mutation::Rotate { .. } | Mutation::Speed { .. } | Mutation::Gap { .. } => true,
+        }
+    }
+
+    fn any_mutation() -> impl Strategy<Value = Mutation> {
+        let sign = prop_oneof![Just(-1.0), Just(1.0)];
+        prop_oneof![
+            (0.002..5.0f64, 0.0..360.0f64).prop_map(|(d, a): (f64, f64)| Mutation::Shift {
+                dx_nm: d * a.to_radians().sin(),
+                dy_nm: d * a.to_radians().cos(),
+            }),
+            (1.0..60.0f64, sign.clone()).prop_map(|(d, s)| Mutation::Rotate { deg: d * s }),
+            (0.005..0.2f64, sign.clone()).prop_map(|(f, s)| Mutation::Speed {
+                factor: 1.0 + f * s
+            }),
+            (2.0..3000.0f64, sign.clone()).prop_map(|(ft, s)| Mutation::Altitude { ft: ft * s }),
+            (1usize..4).prop_map(|drop| Mutation::Truncate { drop }),
+            (0.01..300.0f64).prop_map(|by_s| Mutation::Late { by_s }),
+            (0usize..8, 1.0..60.0f64).prop_map(|(after, by_s)| Mutation::Gap { after, by_s }),
+            (0.5..20.0f64, sign.clone()).prop_map(|(d, s)| Mutation::Delay { by_s: d * s }),
+            (0.5..20.0f64, sign).prop_map(|(d, s)| Mutation::Reaction { by_s: d * s }),
+            Just(Mutation::Closer),
+            (0.05..0.95f64).prop_map(|at| Mutation::Zone { at }),
+            any::<bool>().prop_map(|lower| Mutation::Envelope { lower }),
+            (90.5..180.0f64).prop_map(|deg| Mutation::Turn { deg }),
+            (0.01..30.0f64).prop_map(|by_s| Mutation::Early { by_s }),
+        ]
+    }
+
+    /// Where aircraft `a` is at `t_s`, between its points (linearly: within a hair of the
+    /// motion, far inside the 1 NM zone put there).
+    fn position_at(a: &AircraftAdvisoryDto, t_s: f64) -> (f64, f64, f64) {
+        let k = a.trajectory.partition_point(|p| p.t_s <= t_s).max(1);
+        let (p, q) = (
+            &a.trajectory[k - 1],
+            &a.trajectory[k.min(a.trajectory.len() - 1)],
+        );
+        let f = if q.t_s > p.t_s {
+            (t_s - p.t_s) / (q.t_s - p.t_s)
+        } else {
+            0.0
+        };
+        (
+            p.x_nm + (q.x_nm - p.x_nm) * f,
+            p.y_nm + (q.y_nm - p.y_nm) * f,
+            p.alt_ft + (q.alt_ft - p.alt_ft) * f,
+        )
+    }
+
+    /// The mutated request and advisory, with aircraft `i` the one spoiled; `None` when the
+    /// mutation does not apply to it (no orders to turn, no pair to bring closer).
+    fn mutate(
+        spec: &VerifySpec,
+        adv: &AdvisoryDto,
+        i: usize,
+        m: &Mutation,
+    ) -> Option<(VerifySpec, AdvisoryDto)> {
+        let (mut spec, mut adv) = (spec.clone(), adv.clone());
+        let a = &mut adv.aircraft[i];
+        let n = a.trajectory.len();
+        match *m {
+            Mutation::Shift { dx_nm, dy_nm } => {
+                for p in &mut a.trajectory {
+                    p.x_nm += dx_nm;
+                    p.y_nm += dy_nm;
+                }
+            }
+            Mutation::Rotate { deg } => {
+                let (x0, y0) = (a.trajectory[0].x_nm, a.trajectory[0].y_nm);
+                let (sin, cos) = deg.to_radians().sin_cos();
+                for p in &mut a.trajectory {
+                    let (dx, dy) = (p.x_nm - x0, p.y_nm - y0);
+                    // Clockwise by `deg`, as headings turn.
+                    p.x_nm = x0 + dx * cos + dy * sin;
+                    p.y_nm = y0 - dx * sin + dy * cos;
+                    p.heading_deg = (p.heading_deg + deg).rem_euclid(360.0);
+                    p.track_deg = (p.track_deg + deg).rem_euclid(360.0);
+                    p.plane_heading_deg = p.plane_heading_deg.map(|h| (h + deg).rem_euclid(360.0));
+                }
+            }
+            Mutation::Speed { factor } => a.trajectory.iter_mut().for_each(|p| {
+                p.speed_kt *= factor;
+                p.ground_speed_kt *= factor;
+            }),
+            Mutation::Altitude { ft } => a.trajectory.iter_mut().for_each(|p| p.alt_ft += ft),
+            Mutation::Truncate { drop } => {
+                if n < 2 {
+                    return None;
+                }
+                a.trajectory.truncate(n.saturating_sub(drop).max(1));
+                a.exit_t_s = a.trajectory.last().map_or(0.0, |p| p.t_s);
+            }
+            Mutation::Late { by_s } => {
+                if !spec.aircraft[i].manoeuvrable {
+                    return None;
+                }
+                spec.aircraft[i].requested.due_s = a.exit_t_s - by_s;
+            }
+            Mutation::Gap { after, by_s } => {
+                if n < 2 {
+                    return None;
+                }
+                let from = after % (n - 1) + 1;
+                for p in &mut a.trajectory[from..] {
+                    p.t_s += by_s;
+                }
+                a.exit_t_s += by_s;
+            }
+            Mutation::Delay { by_s } => {
+                adv.assumptions.execution_delay_s =
+                    (adv.assumptions.execution_delay_s + by_s).max(0.0);
+                if adv.assumptions.execution_delay_s == spec.execution_delay_s {
+                    adv.assumptions.execution_delay_s += 1.0;
+                }
+            }
+            Mutation::Reaction { by_s } => {
+                adv.assumptions.reaction_s = Some(adv.assumptions.reaction_s.unwrap_or(0.0) + by_s);
+            }
+            Mutation::Closer => {
+                if !adv.separated {
+                    return None;
+                }
+                let v = verify(&spec, &adv).ok()?;
+                spec.separation_nm = v.min_sampled_nm? + 0.01;
+            }
+            Mutation::Zone { at } => {
+                if !spec.aircraft[i].manoeuvrable {
+                    return None;
+                }
+                let (x, y, alt_ft) = position_at(a, at * a.exit_t_s);
+                spec.zones.push(ZoneVolume {
+                    name: "mutation".into(),
+                    polygon: vec![
+                        PointNm::new(x - 1.0, y - 1.0),
+                        PointNm::new(x + 1.0, y - 1.0),
+                        PointNm::new(x, y + 1.0),
+                    ],
+                    floor_ft: alt_ft - 500.0,
+                    ceiling_ft: alt_ft + 500.0,
+                });
+            }
+            Mutation::Envelope { lower } => {
+                let speeds = a.trajectory.iter().map(|p| p.speed_kt);
+                let env = &mut spec.aircraft[i].requested.envelope_kt;
+                if lower {
+                    env.1 = speeds.fold(f64::NEG_INFINITY, f64::max) - 1.0;
+                } else {
+                    env.0 = speeds.fold(f64::INFINITY, f64::min) + 1.0;
+                }
+            }
+            Mutation::Turn { deg } => {
+                let o = a.orders.iter_mut().find(|o| o.turn_deg.is_some())?;
+                o.turn_deg = Some(deg);
+            }
+            Mutation::Early { by_s } => {
+                let o = a.orders.first_mut()?;
+                o.t_s = spec.earliest_order_s - by_s;
+            }
+        }
+        Some((spec, adv))
     }
 
     fn any_leg() -> impl Strategy<Value = Leg> {
@@ -1867,8 +2316,8 @@ mod tests {
             prop_assume!(min > 0.01);
             let adv = advisory(&[("AC0", a), ("AC1", b)]);
             let alts = [35000.0, 35000.0];
-            prop_assert!(verify(&spec_in(min - 0.001, &alts, &layers), &adv).is_ok());
-            prop_assert!(verify(&spec_in(min + 1e-6, &alts, &layers), &adv).is_err());
+            prop_assert!(check(&spec_in(min - 0.001, &alts, &layers), &adv).is_ok());
+            prop_assert!(check(&spec_in(min + 1e-6, &alts, &layers), &adv).is_err());
         }
 
         /// Turning, accelerating, climbing pairs in layered winds against a dense sampling of
@@ -1901,7 +2350,7 @@ mod tests {
                 ("AC0", breakpoints(pa, &la, &layers)),
                 ("AC1", breakpoints(pb, &lb, &layers)),
             ]);
-            let r = verify(&spec_in(sep, &[pa.2, pb.2], &layers), &adv);
+            let r = check(&spec_in(sep, &[pa.2, pb.2], &layers), &adv);
             if r.is_ok() {
                 prop_assert!(oracle_min >= sep - 1e-9, "accepted {sep}, sampled {oracle_min}");
             }
@@ -1910,6 +2359,39 @@ mod tests {
             if oracle_min - 0.003 >= sep + 0.01 {
                 prop_assert!(r.is_ok(), "{r:?}");
             }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(400))]
+
+        /// Every way of spoiling a real advisory is refused (issue 22): wrong start (position,
+        /// track, speed, level), short of the exit, late at it, a gap, assumptions that are
+        /// not the request's, closer than the minimum, into a forbidden zone, outside the
+        /// envelope, an order turning more than 90 degrees or before the freeze horizon.
+        #[test]
+        fn every_mutation_of_a_good_advisory_is_refused(
+            pick in any::<prop::sample::Index>(),
+            who in any::<prop::sample::Index>(),
+            m in any_mutation(),
+        ) {
+            let all = real_advisories();
+            let start = pick.index(all.len());
+            // From the advisory and aircraft picked on, the first the mutation applies to.
+            let found = (0..all.len()).find_map(|k| {
+                let (name, spec, adv) = &all[(start + k) % all.len()];
+                let n = adv.aircraft.len();
+                let first = who.index(n);
+                (0..n).find_map(|j| {
+                    let i = (first + j) % n;
+                    mutate(spec, adv, i, &m).map(|x| (name, i, x))
+                })
+            });
+            let Some((name, i, (bad_spec, bad))) = found else {
+                return Err(TestCaseError::reject("no advisory the mutation applies to"));
+            };
+            let r = verify(&bad_spec, &bad);
+            prop_assert!(refused_as_expected(&m, &r), "{name}: {m:?} of aircraft {i}: {r:?}");
         }
     }
 }
