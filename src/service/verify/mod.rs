@@ -193,8 +193,6 @@ pub struct VerifySpec {
 
 impl VerifySpec {
     /// A point with its heading and track in the plane; `None` when its `plane_heading_deg`
-
-    /// A point with its heading and track in the plane; `None` when its `plane_heading_deg`
     /// is not its true heading's there (or is missing, or given for a plane request).
     fn in_plane(&self, p: &TrajectoryPointDto) -> Option<TrajectoryPointDto> {
         let Some(proj) = self.projection else {

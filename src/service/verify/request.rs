@@ -199,6 +199,15 @@ impl ZoneVolume {
     }
 }
 
+/// `v <= limit`, false when either is NaN (a value the request or the advisory lacks):
+/// every check below passes only what it can compare.
+fn at_most(v: f64, limit: f64) -> bool {
+    matches!(
+        v.partial_cmp(&limit),
+        Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
+    )
+}
+
 /// The difference of two directions, degrees in `[0, 180]`.
 fn angle_deg(a: f64, b: f64) -> f64 {
     let d = (a - b).rem_euclid(360.0);
@@ -238,7 +247,7 @@ impl Against<'_> {
     ) -> Result<(), VerifyError> {
         let r = self.requested;
         let miss = r.position.miss_nm(wire);
-        if !(miss <= POSITION_TOLERANCE_NM) {
+        if !at_most(miss, POSITION_TOLERANCE_NM) {
             return Err(self.start_err(format!(
                 "its first point is {miss:.4} NM from the requested position"
             )));
@@ -258,7 +267,7 @@ impl Against<'_> {
                 TRACK_ROUNDING_DEG,
             ),
         };
-        if !(off <= limit) {
+        if !at_most(off, limit) {
             return Err(self.start_err(format!(
                 "its first track is {off:.2} degrees off the requested one"
             )));
@@ -267,7 +276,7 @@ impl Against<'_> {
             RequestedSpeed::True(v) => (v, wire.speed_kt),
             RequestedSpeed::Ground(g) => (g, wire.ground_speed_kt),
         };
-        if !((said - flown).abs() <= START_SPEED_TOLERANCE_KT) {
+        if !at_most((said - flown).abs(), START_SPEED_TOLERANCE_KT) {
             return Err(self.start_err(format!(
                 "it starts at {flown} kt, the request says {said} kt"
             )));
@@ -290,19 +299,19 @@ impl Against<'_> {
             return Err(self.exit_err("it has no points".into()));
         };
         let miss = r.exit.miss_nm(last);
-        if !(miss <= POSITION_TOLERANCE_NM) {
+        if !at_most(miss, POSITION_TOLERANCE_NM) {
             return Err(self.exit_err(format!(
                 "its last point, at {:.1} s, is {miss:.4} NM from its exit",
                 last.t_s
             )));
         }
-        if !((a.exit_t_s - last.t_s).abs() <= TIME_ROUNDING_S) {
+        if !at_most((a.exit_t_s - last.t_s).abs(), TIME_ROUNDING_S) {
             return Err(self.exit_err(format!(
                 "exit_t_s is {} s but its last point is at {} s",
                 a.exit_t_s, last.t_s
             )));
         }
-        if self.manoeuvrable && !(last.t_s <= r.due_s + TIME_ROUNDING_S) {
+        if self.manoeuvrable && !at_most(last.t_s, r.due_s + TIME_ROUNDING_S) {
             return Err(self.exit_err(format!(
                 "it reaches its exit at {:.1} s, after its due time {:.1} s",
                 last.t_s, r.due_s
@@ -342,7 +351,7 @@ impl Against<'_> {
                 turn_deg,
             };
             if let Some(turn_deg) = o.turn_deg {
-                if !(turn_deg.abs() <= MAX_ORDER_TURN_DEG) {
+                if !at_most(turn_deg.abs(), MAX_ORDER_TURN_DEG) {
                     return Err(refuse(turn_deg));
                 }
             }
@@ -358,7 +367,7 @@ impl Against<'_> {
                 .last()
                 .map_or(f64::NAN, |p| p.heading_deg);
             let turn_deg = angle_deg(before, to_deg);
-            if !(turn_deg <= MAX_ORDER_TURN_DEG + TURN_ROUNDING_DEG) {
+            if !at_most(turn_deg, MAX_ORDER_TURN_DEG + TURN_ROUNDING_DEG) {
                 return Err(refuse(turn_deg));
             }
         }
