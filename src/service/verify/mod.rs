@@ -1917,6 +1917,14 @@ mod tests {
             crossing.replacen("\"aircraft\"", zone, 1),
         ));
         out.push((
+            "crossing in the idealised world".into(),
+            crossing.replacen(
+                "\"aircraft\"",
+                "\"reaction_s\": null, \"execution_delay_s\": 0, \"bank_deg\": null, \"aircraft\"",
+                1,
+            ),
+        ));
+        out.push((
             "crossing with a padded callsign".into(),
             crossing.replace("\"AFR123\"", "\" AFR123 \""),
         ));
@@ -1998,6 +2006,8 @@ mod tests {
         };
         assert!(orders().any(|o| o.turn_deg.is_some()));
         assert!(orders().any(|o| matches!(o.kind, crate::wire::OrderKindName::Direct)));
+        // The idealised world turns at T+0, where no point flies the heading before.
+        assert!(orders().any(|o| o.t_s == 0.0 && o.turn_deg.is_some()));
         assert!(all.iter().any(|(_, spec, adv)| adv.separated
             && verify(spec, adv).is_ok_and(|v| v.min_sampled_nm.is_some())));
         // The padded callsign is the trimmed one everywhere.

@@ -359,14 +359,13 @@ impl Against<'_> {
             let (Some(to_deg), false) = (o.heading_deg, rejoin) else {
                 continue;
             };
-            // The heading flown just before the order: that of the last point before it.
-            let before = a
-                .trajectory
-                .iter()
-                .take_while(|p| p.t_s < o.t_s)
-                .last()
-                .map_or(f64::NAN, |p| p.heading_deg);
-            let turn_deg = angle_deg(before, to_deg);
+            // The heading flown just before the order: that of the last point before it. An
+            // order at T+0 has none on the wire (the first point flies the order's heading):
+            // its `turn_deg` is what says how far it turns.
+            let Some(before) = a.trajectory.iter().take_while(|p| p.t_s < o.t_s).last() else {
+                continue;
+            };
+            let turn_deg = angle_deg(before.heading_deg, to_deg);
             if !at_most(turn_deg, MAX_ORDER_TURN_DEG + TURN_ROUNDING_DEG) {
                 return Err(refuse(turn_deg));
             }
