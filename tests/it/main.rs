@@ -15,7 +15,6 @@ mod fuzz_check;
 
 mod api;
 mod cli;
-mod dense;
 mod deploy_manifests;
 mod load;
 mod memory;

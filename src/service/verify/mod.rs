@@ -1372,7 +1372,6 @@ mod tests {
                     trajectory: traj.clone(),
                 })
                 .collect(),
-            sector: None,
         }
     }
 
