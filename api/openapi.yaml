@@ -1111,12 +1111,12 @@ components:
           description: Optimal within `discretisation` (not over every possible manoeuvre).
         cost_g:
           type: integer
-          description: The search's cost, total fuel in integer grams; never rises along a stream.
+          description: The search's cost, total fuel in integer grams; never rises among the separated advisories of a stream (best efforts and partial sector advisories come before them, see `sector`).
         total_fuel_kg:
           type: number
         extra_fuel_kg:
           type: number
-          description: Total fuel minus the fuel of every aircraft flying direct to its exit; never rises along a stream.
+          description: Total fuel minus the fuel of every aircraft flying direct to its exit; never rises among the separated advisories of a stream (a partial sector advisory counts only its resolved clusters' orders, see `sector`).
         min_separation_nm:
           type: [number, "null"]
           description: Smallest horizontal distance between two aircraft while they are vertically closer than `vertical_separation_ft` (3-D); null when no pair ever is.
@@ -1146,6 +1146,81 @@ components:
           type: array
           items:
             $ref: "#/components/schemas/AircraftAdvisory"
+        sector:
+          $ref: "#/components/schemas/SectorState"
+    SectorState:
+      type: object
+      description: |
+        Present when the request was solved cluster by cluster (a sector: more than 24
+        aircraft, or more than one cluster of conflicts), absent when it was solved as one
+        instance. The clusters are taken in order of urgency (the earliest predicted loss
+        of separation first) and advisories stream from the first resolved cluster on.
+        **Partial or complete.** `complete: false` is a *partial* advisory: some cluster
+        has no plan yet (`pending`). Only the `resolved` clusters' aircraft carry orders;
+        every other aircraft flies its nominal trajectory, the pending clusters' conflicts
+        are listed in `losses`, and the advisory is never `separated`: act on the resolved
+        clusters' orders only. `complete: true`: every cluster has a plan (its orders are in
+        the advisory, a `best_effort` cluster's flagged by `separated: false` and its
+        `losses`). `extra_fuel_kg` and `cost_g` never rise among complete separated
+        advisories; partial ones come first, each resolving one more cluster or costing
+        less, and any separated advisory replaces them. The best advisory is still the last
+        one before `done`.
+      additionalProperties: false
+      required: [complete, resolved, clusters]
+      properties:
+        complete:
+          type: boolean
+          description: Every cluster has a plan (resolved, or a best effort).
+        resolved:
+          type: integer
+          minimum: 0
+          description: How many clusters have a separated plan.
+        clusters:
+          type: array
+          description: In order of urgency.
+          items:
+            allOf:
+              - $ref: "#/components/schemas/Cluster"
+            type: object
+            required: [callsigns]
+            properties:
+              callsigns:
+                type: array
+                description: Its aircraft in conflict.
+                items:
+                  type: string
+    Cluster:
+      type: object
+      description: A cluster of a sector solved cluster by cluster, in an advisory's `sector` and in `progress` events.
+      required: [id, aircraft, moving, locked, state, first_loss_s]
+      properties:
+        id:
+          type: integer
+          minimum: 0
+          description: Its place in the order of urgency (0 is the most urgent).
+        aircraft:
+          type: integer
+          minimum: 1
+          description: Its aircraft in conflict.
+        moving:
+          type: integer
+          minimum: 0
+          description: How many of them may manoeuvre.
+        locked:
+          type: integer
+          minimum: 0
+          description: Aircraft its instance holds on their nominal trajectories (locked members, and traffic in reach in no conflict).
+        state:
+          type: string
+          enum: [pending, best_effort, resolved]
+          description: |
+            `pending`: no plan yet, its aircraft fly their nominal trajectories;
+            `best_effort`: no separated plan exists within its search space (flagged; in a
+            partial advisory its aircraft fly their nominal trajectories); `resolved`: a
+            separated plan, whose orders are in the advisory.
+        first_loss_s:
+          type: number
+          description: When its first loss of separation begins on the nominal trajectories, seconds after T+0 (its urgency).
     Assumptions:
       type: object
       description: What an advisory was planned for, as the request gave it (or its defaults).
@@ -1406,6 +1481,10 @@ components:
           anyOf:
             - $ref: "#/components/schemas/RungBound"
             - type: "null"
+        cluster:
+          description: In a sector solved cluster by cluster, the cluster the discretisation belongs to (with its state); absent otherwise.
+          allOf:
+            - $ref: "#/components/schemas/Cluster"
     RungBound:
       type: object
       description: |

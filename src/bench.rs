@@ -16,6 +16,8 @@
 //!   into clusters and solved as the service does: conflicts, clusters, time until every
 //!   cluster is resolved, extra fuel, orders per aircraft.
 //!
+//! - `density`: airway-grid sectors at three densities and circles of 8 to 40 aircraft
+//!   (issue 20, [`density`]).
 //! - `vertical`: the vertical variants of Crossing Flows and the Roundabout (issue 13: the
 //!   aircraft over 3 and 5 levels, one in three climbing): every method (`--methods`) on the
 //!   instances with level changes and the exact search without them, on one discretisation
@@ -45,9 +47,11 @@ use rand::{Rng, SeedableRng};
 
 use crate::toulbar2::Toulbar2;
 
+mod density;
+
 #[derive(Debug, clap::Args)]
 pub struct BenchArgs {
-    /// Which experiment: separation, table1, table2, graph1, graph2, section43, anytime, sector, vertical, or all.
+    /// Which experiment: separation, table1, table2, graph1, graph2, section43, anytime, sector, density, vertical, or all.
     #[arg(default_value = "all")]
     pub experiment: String,
     /// Noisy instances per row (the paper uses 100).
@@ -85,6 +89,16 @@ pub struct BenchArgs {
     /// `sector`: the seeds of the sectors, comma-separated.
     #[arg(long, default_value = "1,2,3")]
     pub sector_seeds: String,
+    /// `density`: the sides of the airway-grid squares, NM, comma-separated (the sector's
+    /// aircraft on each: three densities).
+    #[arg(long, default_value = "240,180,140")]
+    pub density_sides: String,
+    /// `density`: the circles' sizes, comma-separated.
+    #[arg(long, default_value = "8,16,24,32,40")]
+    pub density_circles: String,
+    /// `density`: where the rows are written as CSV (for `scripts/plot_density.py`).
+    #[arg(long, default_value = "target/density.csv")]
+    pub density_csv: String,
     /// `vertical`: the instances' sizes, comma-separated `AIRCRAFTxLEVELS` (the aircraft
     /// spread over that many adjacent levels), each for Crossing Flows and the Roundabout.
     #[arg(long, default_value = "6x3,6x5")]
@@ -120,6 +134,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         ("section43", anytime_20),
         ("anytime", anytime_compare),
         ("sector", sector_bench),
+        ("density", density::density_bench),
         ("vertical", vertical_bench),
     ] {
         if all || args.experiment == name {

@@ -20,7 +20,7 @@ use lumberjack_core::instance::{FixedStatus, Instance, RunnerError};
 use lumberjack_core::model::{Conflict, Limits};
 use lumberjack_core::search::greedy::greedy;
 use lumberjack_core::search::{wcsp, Budget, Solver, StopReason};
-use lumberjack_core::sector;
+use lumberjack_core::sector::{self, ClusterOutcome};
 use lumberjack_core::trajectory::Discretisation;
 use serde::Serialize;
 
@@ -321,6 +321,61 @@ struct SolveReport {
     /// Why an external solver failed, when it did.
     #[serde(skip_serializing_if = "Option::is_none")]
     error: Option<String>,
+    /// A sector solved cluster by cluster: how each cluster ended, in order of urgency.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    clusters: Vec<ClusterReport>,
+}
+
+/// How one cluster of a sector ended.
+#[derive(Debug, Serialize)]
+struct ClusterReport {
+    #[serde(flatten)]
+    cluster: wire::ClusterDto,
+    callsigns: Vec<String>,
+    /// Aircraft its instance held on their nominal trajectories but not in conflict.
+    neighbours: usize,
+    status: SolveStatus,
+    /// Fuel of its members on its best plan, grams.
+    cost_g: Option<i64>,
+}
+
+impl ClusterReport {
+    fn of(o: &ClusterOutcome, conflict: &Conflict) -> Self {
+        let callsign = |i: usize| {
+            conflict
+                .aircraft
+                .get(i)
+                .map(|a| a.callsign.clone())
+                .unwrap_or_default()
+        };
+        ClusterReport {
+            cluster: (&o.view).into(),
+            callsigns: o.cluster.members.iter().map(|&i| callsign(i)).collect(),
+            neighbours: o.cluster.neighbours.len(),
+            status: o.stop.into(),
+            cost_g: o.members_cost_g,
+        }
+    }
+
+    /// One line for a person: `cluster 3: 5 aircraft (4 moving, 7 locked), pending, first
+    /// loss at 312 s, deadline: AFR1 BAW2 ...`.
+    fn line(&self) -> String {
+        let c = &self.cluster;
+        format!(
+            "cluster {}: {} aircraft ({} moving, {} locked), {}, first loss at {:.0} s, {}: {}",
+            c.id,
+            c.aircraft,
+            c.moving,
+            c.locked,
+            c.state.as_str(),
+            c.first_loss_s,
+            serde_json::to_value(self.status)
+                .ok()
+                .and_then(|v| v.as_str().map(str::to_string))
+                .unwrap_or_default(),
+            self.callsigns.join(" "),
+        )
+    }
 }
 
 struct Latest(Mutex<Option<Improvement>>);
@@ -385,7 +440,13 @@ fn solve(args: SolveArgs) -> Result<(), CliError> {
     let separated = report.advisory.as_ref().is_none_or(|a| a.separated);
     match report.cost_g {
         Some(_) if separated => Ok(()),
-        _ => Err(report.status.failure(report.error)),
+        _ => {
+            // Say why: which clusters held the plan up.
+            for c in &report.clusters {
+                eprintln!("lumberjack: {}", c.line());
+            }
+            Err(report.status.failure(report.error))
+        }
     }
 }
 
@@ -404,15 +465,22 @@ fn solve_anytime(
 ) -> SolveReport {
     let budget = Budget::unlimited().with_timeout(deadline);
     let sink = Latest(Mutex::new(None));
-    let result = sector::solve_sector(conflict, cfg, &budget, &sink);
+    let detailed = sector::solve_sector_detailed(conflict, cfg, &budget, &sink);
+    let result = detailed.result;
     let elapsed = started.at.elapsed();
     let best = result.best;
+    // A partial sector advisory at the end is no plan for the sector: it ended on its stop.
+    let partial = best.as_ref().is_some_and(|b| {
+        b.clusters
+            .iter()
+            .any(|c| c.state == lumberjack_core::anytime::ClusterState::Pending)
+    });
     SolveReport {
         mode: "anytime",
         solver: best.as_ref().map_or("exact", |b| b.producer.name()),
         discretisation: best.as_ref().map(|b| b.discretisation.into()),
         status: match &best {
-            Some(b) if !b.advisory.separated => SolveStatus::NoSolution,
+            Some(b) if !b.advisory.separated && !partial => SolveStatus::NoSolution,
             _ => result.stop.into(),
         },
         cost_g: best.as_ref().map(|b| b.cost_g),
@@ -423,6 +491,11 @@ fn solve_anytime(
         compat_checks: 0,
         advisory: best.as_ref().map(|b| stamped(b, started)),
         error: None,
+        clusters: detailed
+            .clusters
+            .iter()
+            .map(|o| ClusterReport::of(o, conflict))
+            .collect(),
     }
 }
 
@@ -460,6 +533,7 @@ fn solve_fixed(
         compat_checks: 0,
         advisory: None,
         error: None,
+        clusters: Vec::new(),
     };
     let instance = match Instance::generate(conflict, disc, &budget) {
         Ok(instance) => instance,
@@ -475,6 +549,7 @@ fn solve_fixed(
             proven_optimal: out.status == FixedStatus::Optimal,
             cost_g: s.cost_g,
             advisory: instance.advisory(&s.choice),
+            clusters: Vec::new(),
         };
         stamped(&imp, started)
     });

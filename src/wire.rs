@@ -15,7 +15,9 @@
 //! for the whole conflict, as the core flies it.
 
 use lumberjack_core::advisory::{AircraftAdvisory, Breakpoint, SpokenOrder};
-use lumberjack_core::anytime::{DriverStop, Improvement, Phase, Progress, RungBound, RungSolver};
+use lumberjack_core::anytime::{
+    ClusterState, ClusterView, DriverStop, Improvement, Phase, Progress, RungBound, RungSolver,
+};
 use std::time::SystemTime;
 
 use lumberjack_core::geometry::{GeoPoint, LocalProjection, PointNm};
@@ -1343,6 +1345,95 @@ pub struct AdvisoryDto {
     pub losses: Vec<LossDto>,
     pub aircraft: Vec<AircraftAdvisoryDto>,
     pub assumptions: AssumptionsDto,
+    /// A sector solved cluster by cluster: where each cluster stands; absent for a conflict
+    /// solved as one instance.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sector: Option<SectorDto>,
+}
+
+/// The `sector` of an advisory: a partial one (`complete: false`) carries the orders of the
+/// `resolved` clusters only; the others fly their nominal trajectories in it, and their
+/// conflicts are its `losses`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SectorDto {
+    /// Every cluster has a plan (resolved, or a flagged best effort).
+    pub complete: bool,
+    /// How many clusters are resolved.
+    pub resolved: usize,
+    /// In order of urgency.
+    pub clusters: Vec<SectorClusterDto>,
+}
+
+/// One cluster of an advisory's `sector`: the cluster and its aircraft.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SectorClusterDto {
+    #[serde(flatten)]
+    pub cluster: ClusterDto,
+    /// Its aircraft in conflict.
+    pub callsigns: Vec<String>,
+}
+
+/// A cluster of a sector, as advisories and progress events name it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ClusterDto {
+    /// Its place in the order of urgency (0: the earliest loss of separation).
+    pub id: usize,
+    /// Its aircraft in conflict.
+    pub aircraft: usize,
+    /// How many of them may manoeuvre.
+    pub moving: usize,
+    /// Aircraft its instance holds on their nominal trajectories.
+    pub locked: usize,
+    pub state: ClusterStateName,
+    /// When its first loss of separation begins on the nominal trajectories, s after T+0.
+    pub first_loss_s: f64,
+}
+
+impl From<&ClusterView> for ClusterDto {
+    fn from(v: &ClusterView) -> Self {
+        ClusterDto {
+            id: v.id,
+            aircraft: v.members.len(),
+            moving: v.moving,
+            locked: v.locked,
+            state: v.state.into(),
+            first_loss_s: v.first_loss_s,
+        }
+    }
+}
+
+impl SectorDto {
+    /// `None` for an improvement of a conflict solved as one instance.
+    fn of(imp: &Improvement) -> Option<Self> {
+        if imp.clusters.is_empty() {
+            return None;
+        }
+        let aircraft = &imp.advisory.aircraft;
+        let resolved = imp
+            .clusters
+            .iter()
+            .filter(|c| c.state == ClusterState::Resolved)
+            .count();
+        Some(SectorDto {
+            complete: imp
+                .clusters
+                .iter()
+                .all(|c| c.state != ClusterState::Pending),
+            resolved,
+            clusters: imp
+                .clusters
+                .iter()
+                .map(|c| SectorClusterDto {
+                    cluster: c.into(),
+                    callsigns: c
+                        .members
+                        .iter()
+                        .map(|&i| callsign_of(aircraft, i))
+                        .collect(),
+                })
+                .collect(),
+        })
+    }
 }
 
 /// Where a trajectory is at `t_s` (between its breakpoints, linearly: close enough to tell
@@ -1506,6 +1597,7 @@ impl AdvisoryDto {
                 })
                 .collect(),
             assumptions: ctx.assumptions,
+            sector: SectorDto::of(imp),
         }
     }
 
@@ -1636,6 +1728,30 @@ wire_names! {
     }
 }
 
+wire_names! {
+    /// Where a cluster of a sector stands: the `state` of a cluster.
+    pub enum ClusterStateName {
+        /// No plan yet: its aircraft fly their nominal trajectories.
+        Pending => "pending",
+        /// Only a best effort (flagged); in a partial advisory its aircraft fly their
+        /// nominal trajectories.
+        BestEffort => "best_effort",
+        /// A separated plan: its orders are in the advisory.
+        Resolved => "resolved",
+    }
+}
+
+/// The one mapping from the core's cluster states.
+impl From<ClusterState> for ClusterStateName {
+    fn from(s: ClusterState) -> Self {
+        match s {
+            ClusterState::Pending => ClusterStateName::Pending,
+            ClusterState::BestEffort => ClusterStateName::BestEffort,
+            ClusterState::Resolved => ClusterStateName::Resolved,
+        }
+    }
+}
+
 /// The one mapping from the search's stop.
 impl From<StopReason> for AbandonReason {
     fn from(stop: StopReason) -> Self {
@@ -1691,6 +1807,9 @@ pub struct ProgressDto {
     pub reason: Option<AbandonReason>,
     /// On `bounded` and `finished`: how good the best answer is against this discretisation.
     pub bound: Option<RungBoundDto>,
+    /// The cluster the discretisation belongs to, in a sector solved cluster by cluster.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cluster: Option<ClusterDto>,
 }
 
 /// A lower bound of one discretisation's optimum against the best answer: the `bound` of a
@@ -1753,6 +1872,7 @@ impl From<&Progress> for ProgressDto {
             bound: p
                 .bound
                 .map(|b| RungBoundDto::new(p.discretisation.into(), b)),
+            cluster: p.cluster.as_ref().map(ClusterDto::from),
         }
     }
 }

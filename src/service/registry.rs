@@ -1055,6 +1055,7 @@ mod tests {
             separated: true,
             losses: Vec::new(),
             aircraft: Vec::new(),
+            sector: None,
         }
     }
 
@@ -1247,6 +1248,7 @@ mod tests {
             stats: SearchStats::default(),
             improved: false,
             bound,
+            cluster: None,
         };
         s.push_progress(ProgressDto::from(&progress(Phase::Started, None)));
         s.read(|log| assert!(log.bound_now().is_none()));

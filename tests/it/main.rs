@@ -15,6 +15,7 @@ mod fuzz_check;
 
 mod api;
 mod cli;
+mod dense;
 mod deploy_manifests;
 mod load;
 mod memory;

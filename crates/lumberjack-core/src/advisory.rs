@@ -8,7 +8,7 @@ use crate::geometry::{self, GeoPoint, PointNm};
 use crate::model::isa::{Rounding, SpokenSpeed};
 use crate::model::{Conflict, PerformanceModel, Waypoint};
 use crate::separation;
-use crate::trajectory::{Order, OrderKind, TrajectorySet};
+use crate::trajectory::{Leg, Order, OrderKind, TrajectoryRef, TrajectorySet};
 
 /// One point of an emitted trajectory.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -56,6 +56,21 @@ pub struct AircraftAdvisory {
     pub orders: Vec<SpokenOrder>,
     pub trajectory: Vec<Breakpoint>,
     pub exit_t_s: f64,
+    /// The legs the breakpoints describe, as the solver flew them (kept, so that a sector's
+    /// advisory is checked on the very legs its clusters chose).
+    pub legs: Vec<Leg>,
+}
+
+impl AircraftAdvisory {
+    /// Its trajectory, for the separation checks.
+    pub fn trajectory_ref(&self) -> TrajectoryRef<'_> {
+        TrajectoryRef {
+            legs: &self.legs,
+            orders: &[],
+            t_exit_s: self.exit_t_s,
+            fuel_kg: self.fuel_kg,
+        }
+    }
 }
 
 /// A full resolution: one trajectory per aircraft.
@@ -227,10 +242,27 @@ pub fn build(conflict: &Conflict, sets: &[&TrajectorySet], choice: &[usize]) -> 
             orders,
             trajectory,
             exit_t_s: t.t_exit_s,
+            legs: t.legs.to_vec(),
         });
     }
-    let (min_separation_nm, min_separation_flown_nm, losses) =
-        separation_of(conflict, sets, choice);
+    assemble(conflict, aircraft, &|_, _| true, (None, None))
+}
+
+/// The smallest distances, planned and as flown; `None` when no pair is ever vertically
+/// close.
+pub type MinNm = (Option<f64>, Option<f64>);
+
+/// The advisory of `aircraft` (one per aircraft of `conflict`, in order): its totals and
+/// its separation figures over the pairs `check` selects (a sector leaves out the pairs
+/// that never move, whose smallest distances it gives as `known`).
+pub fn assemble(
+    conflict: &Conflict,
+    aircraft: Vec<AircraftAdvisory>,
+    check: &dyn Fn(usize, usize) -> bool,
+    known: MinNm,
+) -> Advisory {
+    let ((min_separation_nm, min_separation_flown_nm), losses) =
+        separation_of(conflict, &aircraft, check, known);
     Advisory {
         total_fuel_kg: aircraft.iter().map(|a| a.fuel_kg).sum(),
         extra_fuel_kg: aircraft.iter().map(|a| a.extra_fuel_kg).sum(),
@@ -244,22 +276,21 @@ pub fn build(conflict: &Conflict, sets: &[&TrajectorySet], choice: &[usize]) -> 
 
 /// The smallest horizontal distance of a pair while vertically too close, planned and as
 /// flown (less the buffers), and every loss of separation as flown, at the conflict's own
-/// minima.
+/// minima, over the pairs `check` selects.
 fn separation_of(
     conflict: &Conflict,
-    sets: &[&TrajectorySet],
-    choice: &[usize],
-) -> (Option<f64>, Option<f64>, Vec<Loss>) {
+    aircraft: &[AircraftAdvisory],
+    check: &dyn Fn(usize, usize) -> bool,
+    (mut min_sep, mut min_flown): MinNm,
+) -> (MinNm, Vec<Loss>) {
     let minima = conflict.separation;
-    let mut min_sep: Option<f64> = None;
-    let mut min_flown: Option<f64> = None;
     let mut losses = Vec::new();
-    for i in 0..sets.len() {
-        for j in (i + 1)..sets.len() {
-            if conflict.vertically_separated(i, j) {
+    for i in 0..aircraft.len() {
+        for j in (i + 1)..aircraft.len() {
+            if !check(i, j) || conflict.vertically_separated(i, j) {
                 continue;
             }
-            let (a, b) = (sets[i].get(choice[i]), sets[j].get(choice[j]));
+            let (a, b) = (aircraft[i].trajectory_ref(), aircraft[j].trajectory_ref());
             let d = separation::min_distance_nm(a, b, minima.vertical_ft);
             if d.is_finite() {
                 min_sep = Some(min_sep.map_or(d, |m: f64| m.min(d)));
@@ -278,7 +309,7 @@ fn separation_of(
             }
         }
     }
-    (min_sep, min_flown, losses)
+    ((min_sep, min_flown), losses)
 }
 
 #[cfg(test)]

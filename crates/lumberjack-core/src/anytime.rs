@@ -88,6 +88,46 @@ pub struct Improvement {
     pub proven_optimal: bool,
     pub cost_g: i64,
     pub advisory: Advisory,
+    /// A sector solved cluster by cluster ([`crate::sector`]): what each cluster stands at in
+    /// this advisory, in order of urgency. Empty for a conflict solved as one instance.
+    pub clusters: Vec<ClusterView>,
+}
+
+/// What a cluster of a sector stands at, as its advisories and progress name it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClusterView {
+    /// Its place in the order of urgency (0: the earliest loss of separation).
+    pub id: usize,
+    /// Its aircraft in conflict (sector indices, ascending).
+    pub members: Vec<usize>,
+    /// How many of them may manoeuvre.
+    pub moving: usize,
+    /// How many aircraft its instance holds on their nominal trajectories (locked members
+    /// and neighbours).
+    pub locked: usize,
+    pub state: ClusterState,
+    /// When its first loss of separation begins on the nominal trajectories, seconds.
+    pub first_loss_s: f64,
+}
+
+/// Where a cluster stands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ClusterState {
+    /// No plan yet: its aircraft fly their nominal trajectories in the advisory.
+    Pending,
+    /// Only a best effort (flagged, with its losses); in a partial advisory its aircraft fly
+    /// their nominal trajectories.
+    BestEffort,
+    /// A separated plan: its orders are in the advisory.
+    Resolved,
+}
+
+impl ClusterState {
+    pub const ALL: [ClusterState; 3] = [
+        ClusterState::Pending,
+        ClusterState::BestEffort,
+        ClusterState::Resolved,
+    ];
 }
 
 /// What happened to a rung.
@@ -161,6 +201,8 @@ pub struct Progress {
     pub improved: bool,
     /// On `Bounded` and `Finished`: the rung's lower bound against the best so far.
     pub bound: Option<RungBound>,
+    /// The cluster the rung belongs to, in a sector solved cluster by cluster.
+    pub cluster: Option<ClusterView>,
 }
 
 impl Progress {
@@ -172,6 +214,7 @@ impl Progress {
             stats: SearchStats::default(),
             improved: false,
             bound: None,
+            cluster: None,
         }
     }
 }
@@ -392,6 +435,7 @@ impl Driver<'_> {
             proven_optimal: from.proven_optimal,
             cost_g: sol.cost_g,
             advisory: from.instance.advisory(&sol.choice),
+            clusters: Vec::new(),
         };
         self.sink.improvement(&imp);
         best.pushed += 1;
@@ -424,6 +468,7 @@ impl Driver<'_> {
             proven_optimal: false,
             cost_g: effort.solution.cost_g,
             advisory: instance.advisory(&effort.solution.choice),
+            clusters: Vec::new(),
         };
         self.sink.improvement(&imp);
         best.pushed += 1;
@@ -459,6 +504,7 @@ impl Driver<'_> {
             stats: SearchStats::default(),
             improved: false,
             bound: Some(RungBound::new(lower_bound_g, floor_g(sep), best_g)),
+            cluster: None,
         });
     }
 
@@ -731,6 +777,7 @@ fn run_rung(
             stats,
             improved: false,
             bound: None,
+            cluster: None,
         });
     };
     let instance = match Instance::generate(driver.conflict, disc, budget) {
@@ -806,6 +853,7 @@ fn run_rung(
                 stats: outcome.stats,
                 improved,
                 bound,
+                cluster: None,
             });
             Ok(())
         }

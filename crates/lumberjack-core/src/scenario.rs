@@ -447,6 +447,78 @@ fn sector_aircraft(d: &mut Draw, k: usize) -> AircraftSpec {
     a
 }
 
+/// Distance between two parallel airways of [`airway_grid`], NM.
+pub const GRID_SPACING_NM: f64 = 30.0;
+
+/// The five adjacent levels of [`airway_grid`], ft: northbound and eastbound traffic on the
+/// odd ones, southbound and westbound on the even ones (the semicircular rule).
+const GRID_LEVELS_FT: [f64; 5] = [33_000.0, 34_000.0, 35_000.0, 36_000.0, 37_000.0];
+
+/// Dense traffic: `n` aircraft on a square of side `side_nm` (centred on the origin) crossed
+/// by north-south and east-west airways [`GRID_SPACING_NM`] apart, flown both ways, over
+/// five adjacent levels by the semicircular rule; each on its airway to its exit 40 to 100 NM
+/// ahead (or the square's edge); a 40 kt westerly. Starts are drawn uniformly along the
+/// airways, at least 12 NM from any other aircraft at the same level. Its density is
+/// `n / side_nm^2` aircraft per NM^2.
+pub fn airway_grid(n: usize, side_nm: f64, seed: u64, noise: Noise) -> ConflictSpec {
+    let mut d = Draw {
+        rng: ChaCha8Rng::seed_from_u64(seed),
+        noise,
+    };
+    let mut aircraft: Vec<AircraftSpec> = Vec::with_capacity(n);
+    for k in 0..n {
+        // A dense square needs more draws than the sector to find room (none starts in loss).
+        let mut a = grid_aircraft(&mut d, k, side_nm);
+        for _ in 0..4096 {
+            let crowded = aircraft.iter().any(|b| {
+                (b.altitude_ft - a.altitude_ft).abs() < 1.0
+                    && plane_distance_nm(b.position, a.position) < SECTOR_MIN_START_SPACING_NM
+            });
+            if !crowded {
+                break;
+            }
+            a = grid_aircraft(&mut d, k, side_nm);
+        }
+        aircraft.push(a);
+    }
+    let mut spec = spec(aircraft);
+    spec.wind = Some(WindSpecs::Uniform(WindSpec {
+        base_ft: None,
+        from_deg: 270.0,
+        speed_kt: 40.0,
+    }));
+    spec
+}
+
+/// One aircraft of [`airway_grid`]: an airway, a direction, a level, a start along it.
+fn grid_aircraft(d: &mut Draw, k: usize, side_nm: f64) -> AircraftSpec {
+    let half = side_nm / 2.0;
+    let airways = ((side_nm / GRID_SPACING_NM).floor() as usize).max(1);
+    let offset = -half + GRID_SPACING_NM * (d.rng.random_range(0..airways) as f64 + 0.5);
+    let bearing = if d.rng.random_bool(0.5) { 0.0 } else { 90.0 };
+    let backwards = d.rng.random_bool(0.5);
+    let heading: f64 = if backwards { bearing + 180.0 } else { bearing };
+    let u = direction_of_heading(heading).into_inner();
+    let across = direction_of_heading(bearing + 90.0).into_inner() * offset;
+    let room = (side_nm - SECTOR_MIN_AHEAD_NM).max(1.0);
+    let along = -half + d.rng.random_range(0.0..room);
+    let ahead = d
+        .rng
+        .random_range(SECTOR_MIN_AHEAD_NM..SECTOR_MAX_AHEAD_NM)
+        .min(half - along);
+    let start = PointNm::from(across + u * along);
+    let exit = PointNm::from(across + u * (along + ahead));
+    let mut a = d.aircraft(format!("GRD{k:03}"), start, exit, 1.0);
+    let eastbound = heading.rem_euclid(360.0) < 180.0;
+    let levels: Vec<f64> = GRID_LEVELS_FT
+        .iter()
+        .copied()
+        .filter(|ft| (((ft / 1000.0).round() as i64) % 2 == 1) == eastbound)
+        .collect();
+    a.altitude_ft = levels[d.rng.random_range(0..levels.len())];
+    a
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

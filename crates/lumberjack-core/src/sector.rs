@@ -1,6 +1,7 @@
 //! A whole sector in one request: split the traffic into independent clusters, solve them
-//! concurrently under the one budget with the anytime driver ([`crate::anytime`]), and stream
-//! whole-sector advisories through the caller's [`Sink`].
+//! with the anytime driver ([`crate::anytime`]) in order of urgency under the one budget, and
+//! stream whole-sector advisories through the caller's [`Sink`] from the first resolved
+//! cluster on.
 //!
 //! **What it may not touch.** An aircraft in no conflict is never moved: it flies its
 //! nominal trajectory (the one it flies as locked traffic: its route at its exit speed, or
@@ -10,15 +11,17 @@
 //!
 //! **How the split stays safe.** The conflicts are the pairs whose nominal trajectories the
 //! exact 3-D check ([`Separation`], at the solver's minima) finds in loss; conflicting
-//! aircraft are joined into clusters. A cluster's manoeuvrable aircraft must stay separated
-//! from everybody, and three arguments cover everybody:
+//! aircraft are joined into clusters. A cluster's manoeuvrable aircraft (its *movers*) must
+//! stay separated from everybody, and three arguments cover everybody:
 //! - *inside its instance*: the cluster is solved as one conflict holding its members and,
 //!   locked on their nominal trajectories, its *neighbours*: every other aircraft (not
 //!   manoeuvring in another cluster) whose nominal trajectory can come within the minimum of
-//!   where a member can be. The search separates the members from them exactly.
-//! - *aircraft out of reach*: separated by the reach bound below, whatever the member flies.
-//! - *other clusters' manoeuvring aircraft*: two clusters whose reach regions can meet are
-//!   merged into one, so the clusters solved apart can never come within the minimum.
+//!   where a member can be (its reach and its corridor). The search separates the members
+//!   from them exactly.
+//! - *aircraft out of reach*: separated by the reach bound or the corridor below, whatever
+//!   the member flies.
+//! - *other clusters' movers*: separated by their corridors (below); two clusters whose
+//!   movers' corridors would have to be narrower than [`CORRIDOR_MIN_NM`] are merged into one.
 //!
 //! **The reach bound** ([`Reach`]). Every trajectory the generator keeps for a manoeuvrable
 //! aircraft, at any discretisation (so on every rung of any ladder), starts at its position
@@ -42,37 +45,77 @@
 //! until the next one; separation also keeps both aircraft's buffers (`Leg::buffer_nm`, the
 //! room for late orders and arc turns), which the generator caps at [`MAX_PLAN_BUFFER_NM`]
 //! for every trajectory but the nominal one, so the gap adds the two aircraft's caps (or their
-//! nominal trajectories' own buffers, when larger). Vertically, the profile depends on time only (no vertical orders), so
-//! two aircraft whose level bands stay the minimum apart never interact, whatever they fly.
+//! nominal trajectories' own buffers, when larger). Vertically, every trajectory stays in its
+//! aircraft's reachable band (its profile and the levels it may be cleared to), so two
+//! aircraft whose bands stay the minimum apart never interact, whatever they fly.
 //!
-//! **The stream.** Each cluster runs [`solve_anytime`] on its own instance; the cluster's
-//! sink records its best, and once every cluster has one, the whole-sector advisory (every
-//! cluster's best, the nominal trajectory of everybody else; its separation figures over
-//! every pair) is pushed when it is news: a lower total cost, the same one now proven
-//! optimal by every cluster, or any change while some cluster only has a best effort. The
-//! total is the sum of the clusters' bests, each of which never rises, so it never rises.
-//! Pushes are coalesced: while one is being pushed, later improvements wait for the next,
-//! so a slow sink never holds up the searches but the pushing thread.
+//! **Corridors** ([`Corridor`], issue 20). Merging every two clusters whose reach regions
+//! can meet snowballs in dense traffic: on a 200-aircraft airway grid over five levels the
+//! reach regions touch everywhere, and the sector became one instance of 78 aircraft. So a
+//! mover is instead held to a corridor, as controllers keep one: at each time `t_k = k *
+//! REACH_STEP_S` of the grid, its planned position plus the buffer it keeps until
+//! `t_(k+1)` (buffers only grow along a trajectory) is within `w_k` of where its nominal
+//! trajectory is at `t_k`; the generator drops every trajectory that leaves it, checking
+//! the grid times exactly. For two movers `a`, `c` of different clusters, at every grid time
+//! at which their discs can meet,
+//! `w_a,k + w_c,k <= |N_a(t_k) - N_c(t_k)| - sep - (v_a + v_c) * step`: then at `t_k` their
+//! planned positions are at least `sep + (v_a + v_c) * step`
+//! plus both buffers apart, and until `t_(k+1)` neither moves more than its `v * step` nor
+//! keeps more buffer than was counted, so they keep `sep` (at grid times at which the discs
+//! cannot meet, the reach bound separates them). A pair is checked until the later of its
+//! two exits, never after the latest due time, which the grid covers. The room is shared
+//! equally (at most [`CORRIDOR_MAX_NM`] each); where it is below `2 * CORRIDOR_MIN_NM` at
+//! some time, the two clusters are merged instead. A mover with no other cluster in reach has
+//! no corridor. A locked aircraft is a neighbour of a mover only when both its discs and its
+//! corridor can come within the minimum of it. Vertically, level choices are held to
+//! [`CORRIDOR_LEVEL_STEPS`] of the aircraft's rule either way, and a mover whose level
+//! changes alone would bring it within reach of another cluster's mover closer than their
+//! corridors can keep apart gets none. The price: a cluster's optimum is the best plan inside
+//! its corridors, and a cluster they leave with no separated plan ends as a best effort
+//! (`docs/benchmarks.md` counts them). Every whole-sector advisory is checked here over every
+//! pair with a moved aircraft or a member of an unresolved cluster, exactly, and again by the
+//! service's independent verify.
+//!
+//! **The stream.** The clusters are taken in order of urgency: the time their first loss of
+//! separation begins on the nominal trajectories. With no more clusters than threads they
+//! all run at once (the threads shared out); with more, the threads take them in that order,
+//! each first until its first separated plan (or [`FIRST_PLAN_SLICE`]) and, once every
+//! cluster has had that first run, again until the deadline (those with no separated plan
+//! first). A cluster's best is replaced only by a better one (a later run starts its ladder
+//! again). From the first cluster with a separated plan on, whole-sector advisories are
+//! pushed, each naming every cluster's state ([`Improvement::clusters`]): while some cluster
+//! has no plan, a *partial* advisory carries the resolved clusters' orders, the others fly
+//! their nominal trajectories and their losses are listed, so it is never flagged separated;
+//! each partial one resolves one more cluster or costs less. Once every cluster has a plan
+//! the advisory is *complete*, and is pushed when it is news: a lower total cost, the same
+//! one now proven optimal by every cluster, or any change while some cluster only has a best
+//! effort. The total is the sum of the clusters' bests, each of which never rises, so among
+//! complete advisories it never rises. Pushes are coalesced: while one is being pushed,
+//! later improvements wait for the next, so a slow sink never holds up the searches but the
+//! pushing thread.
 //!
 //! A conflict of at most [`SINGLE_CLUSTER_MAX_AIRCRAFT`] aircraft with at most one cluster
 //! is solved exactly as before, by [`solve_anytime`] on the whole request.
 
 use std::cmp::Reverse;
-use std::sync::{Arc, Mutex};
+use std::collections::VecDeque;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Condvar, Mutex};
+use std::time::Duration;
 
-use crate::advisory::{Advisory, AircraftAdvisory, Breakpoint, Loss};
+use crate::advisory::{self, Advisory, AircraftAdvisory, MinNm};
 use crate::anytime::{
-    solve_anytime, AnytimeConfig, AnytimeResult, DriverStop, Improvement, Phase, Producer,
-    Progress, RungSolver, Sink,
+    solve_anytime, AnytimeConfig, AnytimeResult, ClusterState, ClusterView, DriverStop,
+    Improvement, Phase, Producer, Progress, RungSolver, Sink,
 };
-use crate::geometry::{direction_of_heading, PointNm};
+use crate::geometry::PointNm;
 use crate::instance::Instance;
-use crate::model::{Aircraft, Conflict};
+use crate::model::{Aircraft, Conflict, Corridor, SeparationMinima};
 use crate::search::budget::MemoryAccount;
 use crate::search::{Budget, StopReason};
 use crate::separation::{self, Separation};
 use crate::trajectory::generate::MAX_PLAN_BUFFER_NM;
-use crate::trajectory::{Discretisation, Leg, TrajectoryRef, VerticalBand};
+use crate::trajectory::Discretisation;
 
 /// The most aircraft a request may hold by default: a sector's traffic.
 pub const SECTOR_MAX_AIRCRAFT: usize = 200;
@@ -89,23 +132,48 @@ pub const REACH_STEP_S: f64 = 5.0;
 const NOMINAL: Discretisation = Discretisation::new(1, 0, 1);
 
 /// Aircraft that are solved together.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Cluster {
     /// Aircraft in conflict (sector indices, ascending); the manoeuvrable ones may move.
     pub members: Vec<usize>,
     /// Aircraft in no conflict of the cluster, within reach of a manoeuvrable member:
     /// locked on their nominal trajectories in the cluster's instance.
     pub neighbours: Vec<usize>,
+    /// When the first of its conflicts begins on the nominal trajectories (the earliest
+    /// predicted loss of separation), seconds: its urgency.
+    pub first_loss_s: f64,
 }
 
 /// The conflicts of a sector's nominal trajectories and the clusters they form.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Partition {
     /// Pairs in loss of separation on their nominal trajectories, lower index first.
     pub conflicts: Vec<[usize; 2]>,
-    /// Ordered by their first member.
+    /// In order of urgency: the earliest first loss first (ties: the lower first member).
     pub clusters: Vec<Cluster>,
+    /// Per aircraft, the widths of the corridor its cluster's instance holds it to, on the
+    /// grid of [`REACH_STEP_S`] ([`Corridor`]); `None`: no other cluster's region is in
+    /// reach, its reach alone bounds it.
+    pub corridor_nm: Vec<Option<Vec<f64>>>,
+    /// The horizon every pair is checked to (the latest due time or nominal exit), seconds.
+    pub horizon_s: f64,
 }
+
+/// Grid times (indices) at which two movers' reach can meet, each with the room their
+/// corridors may share then, NM.
+type Room = Vec<(usize, f64)>;
+
+/// The narrowest corridor a manoeuvrable aircraft is given, NM: two clusters whose members
+/// would need narrower ones to stay apart are merged instead.
+pub const CORRIDOR_MIN_NM: f64 = 3.0;
+
+/// The widest corridor a bounded aircraft is given, NM: room for the usual resolutions (a
+/// 20 to 30 degree turn for a few minutes, a speed change) with the buffer kept around it.
+pub const CORRIDOR_MAX_NM: f64 = 15.0;
+
+/// How many levels of its rule a bounded aircraft may be cleared up or down (its vertical
+/// corridor).
+pub const CORRIDOR_LEVEL_STEPS: i8 = 1;
 
 /// How one cluster ended.
 #[derive(Debug, Clone, PartialEq)]
@@ -119,6 +187,8 @@ pub struct ClusterOutcome {
     /// Its best is separated (a best effort is not).
     pub separated: bool,
     pub proven_optimal: bool,
+    /// Where it stands at the end (its `state`: pending when it never had a plan).
+    pub view: ClusterView,
 }
 
 /// The result of [`solve_sector_detailed`].
@@ -164,11 +234,11 @@ pub fn solve_sector_detailed(
     if nominal.sets().iter().any(|s| s.len() != 1) {
         return whole();
     }
-    let partition = partition_of(conflict, &nominal.separation());
+    let (bounded, partition) = partition_of(conflict, &nominal.separation());
     if conflict.aircraft.len() <= SINGLE_CLUSTER_MAX_AIRCRAFT && partition.clusters.len() <= 1 {
         return whole();
     }
-    let sector = Sector::new(conflict, &nominal, &partition, cfg, sink);
+    let sector = Sector::new(&bounded, &nominal, &partition, cfg, sink);
     let stops = sector.run(budget);
     sector.finish(partition, stops)
 }
@@ -217,16 +287,49 @@ pub fn partition(conflict: &Conflict, budget: &Budget) -> Result<Option<Partitio
     if nominal.sets().iter().any(|s| s.len() != 1) {
         return Ok(None);
     }
-    Ok(Some(partition_of(conflict, &nominal.separation())))
+    Ok(Some(partition_of(conflict, &nominal.separation()).1))
 }
 
-fn partition_of(conflict: &Conflict, nominal: &Separation<'_>) -> Partition {
-    let n = conflict.aircraft.len();
+/// The conflict with every aircraft's level choices held to [`CORRIDOR_LEVEL_STEPS`] of
+/// its rule either way (the vertical corridor of a sector solved cluster by cluster).
+fn bounded_levels(conflict: &Conflict) -> Conflict {
+    let mut bounded = conflict.clone();
+    for a in &mut bounded.aircraft {
+        a.levels.retain(|c| c.steps.abs() <= CORRIDOR_LEVEL_STEPS);
+    }
+    bounded
+}
+
+/// The partition, and the conflict its clusters are solved in: level choices held to the
+/// vertical corridor ([`CORRIDOR_LEVEL_STEPS`]), and none for a manoeuvrable aircraft whose
+/// level changes alone would bring it within reach of another cluster's that its corridor
+/// cannot keep apart.
+fn partition_of(requested: &Conflict, nominal: &Separation<'_>) -> (Conflict, Partition) {
+    let mut held = bounded_levels(requested);
+    let n = held.aircraft.len();
+    let minima = SeparationMinima {
+        horizontal_nm: nominal.separation_nm(),
+        vertical_ft: nominal.vertical_ft(),
+    };
     let mut conflicts = Vec::new();
+    let mut first_loss_s = vec![f64::INFINITY; n];
     for i in 0..n {
         for j in (i + 1)..n {
             if nominal.interacts(i, j) && !nominal.compatible(i, 0, j, 0) {
                 conflicts.push([i, j]);
+                let (a, b) = (nominal.set(i).get(0), nominal.set(j).get(0));
+                // The report's scan may miss a loss shorter than its step: then the
+                // stretch within a little more than the minimum says when it begins.
+                let wider = SeparationMinima {
+                    horizontal_nm: minima.horizontal_nm + 0.5,
+                    ..minima
+                };
+                let t_s = [minima, wider]
+                    .into_iter()
+                    .find_map(|m| separation::losses(a, b, m).first().map(|w| w.from_s))
+                    .unwrap_or(0.0);
+                first_loss_s[i] = first_loss_s[i].min(t_s);
+                first_loss_s[j] = first_loss_s[j].min(t_s);
             }
         }
     }
@@ -237,14 +340,66 @@ fn partition_of(conflict: &Conflict, nominal: &Separation<'_>) -> Partition {
         in_conflict[i] = true;
         in_conflict[j] = true;
     }
-    let reach = ReachGrid::new(conflict, nominal);
     let movers: Vec<usize> = (0..n)
-        .filter(|&i| in_conflict[i] && conflict.aircraft[i].manoeuvrable)
+        .filter(|&i| in_conflict[i] && held.aircraft[i].manoeuvrable)
         .collect();
+    let mut level_held = vec![false; n];
+    {
+        let reach = ReachGrid::new(&held, nominal);
+        for (k, &a) in movers.iter().enumerate() {
+            for &c in &movers[k + 1..] {
+                let joined_by_levels = sets.find(a) != sets.find(c)
+                    && !reach.levels_apart(a, c)
+                    && reach.profiles_apart(a, c);
+                if joined_by_levels
+                    && reach
+                        .horizontal_room_nm(a, c)
+                        .iter()
+                        .any(|&(_, room_nm)| room_nm < 2.0 * CORRIDOR_MIN_NM)
+                {
+                    level_held[a] = true;
+                    level_held[c] = true;
+                }
+            }
+        }
+    }
+    for (a, held_here) in held.aircraft.iter_mut().zip(&level_held) {
+        if *held_here {
+            a.levels.clear();
+        }
+    }
+    let conflict = &held;
+    let reach = ReachGrid::new(conflict, nominal);
+    // Two movers of different clusters whose regions can meet: the room their two corridors
+    // may share at each grid time. With too little room at some time, their clusters are
+    // merged instead.
+    let mut apart: Vec<(usize, usize, Room)> = Vec::new();
     for (k, &a) in movers.iter().enumerate() {
         for &c in &movers[k + 1..] {
-            if sets.find(a) != sets.find(c) && reach.regions_meet(a, c) {
+            if sets.find(a) == sets.find(c) {
+                continue;
+            }
+            let room = reach.corridor_room_nm(a, c);
+            if room
+                .iter()
+                .any(|&(_, room_nm)| room_nm < 2.0 * CORRIDOR_MIN_NM)
+            {
                 sets.union(a, c);
+            } else if !room.is_empty() {
+                apart.push((a, c, room));
+            }
+        }
+    }
+    let mut corridor_nm: Vec<Option<Vec<f64>>> = vec![None; n];
+    for (a, c, room) in apart {
+        if sets.find(a) == sets.find(c) {
+            continue;
+        }
+        for i in [a, c] {
+            let widths =
+                corridor_nm[i].get_or_insert_with(|| vec![CORRIDOR_MAX_NM; reach.grid_len()]);
+            for &(k, room_nm) in &room {
+                widths[k] = widths[k].min(room_nm / 2.0);
             }
         }
     }
@@ -257,9 +412,12 @@ fn partition_of(conflict: &Conflict, nominal: &Separation<'_>) -> Partition {
             clusters.push(Cluster {
                 members: Vec::new(),
                 neighbours: Vec::new(),
+                first_loss_s: f64::INFINITY,
             });
         }
-        clusters[cluster_of_root[root]].members.push(i);
+        let cluster = &mut clusters[cluster_of_root[root]];
+        cluster.members.push(i);
+        cluster.first_loss_s = cluster.first_loss_s.min(first_loss_s[i]);
     }
     let is_mover = |b: usize| in_conflict[b] && conflict.aircraft[b].manoeuvrable;
     for cluster in &mut clusters {
@@ -271,13 +429,25 @@ fn partition_of(conflict: &Conflict, nominal: &Separation<'_>) -> Partition {
             .collect();
         cluster.neighbours = (0..n)
             .filter(|&b| !is_mover(b) && !cluster.members.contains(&b))
-            .filter(|&b| own_movers.iter().any(|&a| reach.reaches_nominal(a, b)))
+            .filter(|&b| {
+                own_movers
+                    .iter()
+                    .any(|&a| reach.reaches_nominal(a, b, corridor_nm[a].as_deref()))
+            })
             .collect();
     }
-    Partition {
+    clusters.sort_by(|x, y| {
+        x.first_loss_s
+            .total_cmp(&y.first_loss_s)
+            .then(x.members[0].cmp(&y.members[0]))
+    });
+    let partition = Partition {
         conflicts,
         clusters,
-    }
+        corridor_nm,
+        horizon_s: reach.horizon_s,
+    };
+    (held, partition)
 }
 
 /// Disjoint sets of aircraft.
@@ -373,11 +543,15 @@ struct ReachGrid<'c> {
     nominal: Vec<Vec<PointNm>>,
     /// Exit time of each nominal trajectory.
     nominal_exit_s: Vec<f64>,
+    /// The latest due time or nominal exit.
+    horizon_s: f64,
     sep_nm: f64,
     vertical_ft: f64,
     /// `room_nm[i]`: the largest buffer a trajectory of `i` may keep (its nominal
     /// trajectory's, or [`MAX_PLAN_BUFFER_NM`] for any other): separation adds both.
     room_nm: Vec<f64>,
+    /// `nominal_room_nm[i]`: the largest buffer of its nominal trajectory.
+    nominal_room_nm: Vec<f64>,
 }
 
 impl<'c> ReachGrid<'c> {
@@ -401,21 +575,25 @@ impl<'c> ReachGrid<'c> {
                     .collect()
             })
             .collect();
+        let nominal_room_nm: Vec<f64> = (0..n)
+            .map(|i| {
+                let legs = nominal.set(i).legs_of(0);
+                legs.iter().map(|l| l.buffer_nm).fold(0.0, f64::max)
+            })
+            .collect();
         Self {
             conflict,
             reach,
             nominal: positions,
             nominal_exit_s: (0..n).map(|i| nominal.set(i).t_exit_s[0]).collect(),
+            horizon_s,
             sep_nm: nominal.separation_nm(),
             vertical_ft: nominal.vertical_ft(),
-            room_nm: (0..n)
-                .map(|i| {
-                    let legs = nominal.set(i).legs_of(0);
-                    legs.iter()
-                        .map(|l| l.buffer_nm)
-                        .fold(MAX_PLAN_BUFFER_NM, f64::max)
-                })
+            room_nm: nominal_room_nm
+                .iter()
+                .map(|&r| r.max(MAX_PLAN_BUFFER_NM))
                 .collect(),
+            nominal_room_nm,
         }
     }
 
@@ -431,48 +609,89 @@ impl<'c> ReachGrid<'c> {
         self.vertical_ft > 0.0 && self.conflict.vertical_gap_ft(a, b) >= self.vertical_ft
     }
 
-    /// What a gap must be at a grid time so that it stays above the minimum until the next.
-    fn threshold_nm(&self, a: usize, b: usize) -> f64 {
+    /// How much two aircraft may close in on each other between two grid times, plus the
+    /// minimum: what a gap at a grid time must exceed.
+    fn closing_nm(&self, a: usize, b: usize) -> f64 {
         let v = self.reach[a].speed_nm_per_s + self.reach[b].speed_nm_per_s;
-        self.sep_nm + v * REACH_STEP_S + self.room_nm[a] + self.room_nm[b]
+        self.sep_nm + v * REACH_STEP_S
+    }
+
+    /// What a gap between the discs must be at a grid time so that it stays above the
+    /// minimum until the next (both aircraft's largest buffers added).
+    fn threshold_nm(&self, a: usize, b: usize) -> f64 {
+        self.closing_nm(a, b) + self.room_nm[a] + self.room_nm[b]
+    }
+
+    /// Grid times over the horizon.
+    fn grid_len(&self) -> usize {
+        self.nominal.first().map_or(0, Vec::len)
     }
 
     /// False when no trajectory of the manoeuvrable `a` can come within the minimum of the
-    /// nominal trajectory of `b`.
-    fn reaches_nominal(&self, a: usize, b: usize) -> bool {
+    /// nominal trajectory of `b`: at every grid time, `b` is clear of `a`'s discs or, when
+    /// `a` is held to a corridor of widths `corridor_nm` (which hold its buffer), of the
+    /// corridor.
+    fn reaches_nominal(&self, a: usize, b: usize, corridor_nm: Option<&[f64]>) -> bool {
         if self.levels_apart(a, b) {
             return false;
         }
         let threshold = self.threshold_nm(a, b);
+        let corridor_threshold = self.closing_nm(a, b) + self.nominal_room_nm[b];
         let r = &self.reach[a];
         let samples = self.samples_until(r.due_s.max(self.nominal_exit_s[b]));
-        self.nominal[b][..samples]
-            .iter()
-            .enumerate()
-            .any(|(k, &p)| {
-                let t = k as f64 * REACH_STEP_S;
-                r.discs(t)
-                    .iter()
-                    .all(|&(c, radius)| (p - c).norm() - radius < threshold)
-            })
+        (0..samples).any(|k| {
+            let p = self.nominal[b][k];
+            let t = k as f64 * REACH_STEP_S;
+            let in_discs = r
+                .discs(t)
+                .iter()
+                .all(|&(c, radius)| (p - c).norm() - radius < threshold);
+            let width_nm = corridor_nm.and_then(|w| w.get(k).copied());
+            in_discs
+                && width_nm.is_none_or(|w| (p - self.nominal[a][k]).norm() - w < corridor_threshold)
+        })
     }
 
-    /// False when no trajectory of `a` can come within the minimum of any of `c` (both
-    /// manoeuvrable).
-    fn regions_meet(&self, a: usize, c: usize) -> bool {
+    /// True when the level bands of `a` and `b` as they fly now (with no level change
+    /// ordered) keep the vertical minimum at all times.
+    fn profiles_apart(&self, a: usize, b: usize) -> bool {
+        let (lo_a, hi_a) = self.conflict.aircraft[a].vertical.band_ft();
+        let (lo_b, hi_b) = self.conflict.aircraft[b].vertical.band_ft();
+        self.vertical_ft > 0.0 && (lo_b - hi_a).max(lo_a - hi_b) >= self.vertical_ft
+    }
+
+    /// The grid times at which a trajectory of `a` can come within the minimum of one of `c`
+    /// (both manoeuvrable; none when never), each with the most two corridors around them
+    /// may add up to then so that they cannot: the gap between their nominal positions, less
+    /// what it must exceed.
+    fn corridor_room_nm(&self, a: usize, c: usize) -> Room {
         if self.levels_apart(a, c) {
-            return false;
+            return Vec::new();
         }
+        self.horizontal_room_nm(a, c)
+    }
+
+    /// [`ReachGrid::corridor_room_nm`] in the plane alone, whatever the levels.
+    fn horizontal_room_nm(&self, a: usize, c: usize) -> Room {
         let threshold = self.threshold_nm(a, c);
+        let closing = self.closing_nm(a, c);
         let (ra, rc) = (&self.reach[a], &self.reach[c]);
-        (0..self.samples_until(ra.due_s.max(rc.due_s))).any(|k| {
-            let t = k as f64 * REACH_STEP_S;
-            let (da, dc) = (ra.discs(t), rc.discs(t));
-            da.iter().all(|&(ca, r_a)| {
-                dc.iter()
-                    .all(|&(cc, r_c)| (ca - cc).norm() - r_a - r_c < threshold)
+        (0..self.samples_until(ra.due_s.max(rc.due_s)))
+            .filter(|&k| {
+                let t = k as f64 * REACH_STEP_S;
+                let (da, dc) = (ra.discs(t), rc.discs(t));
+                da.iter().all(|&(ca, r_a)| {
+                    dc.iter()
+                        .all(|&(cc, r_c)| (ca - cc).norm() - r_a - r_c < threshold)
+                })
             })
-        })
+            .map(|k| {
+                (
+                    k,
+                    (self.nominal[a][k] - self.nominal[c][k]).norm() - closing,
+                )
+            })
+            .collect()
     }
 }
 
@@ -484,12 +703,20 @@ struct Plan {
     map: Vec<usize>,
     /// Nominal fuel of its neighbours, grams: counted in its costs, not its members'.
     neighbours_g: i64,
+    /// Nominal fuel of its members, grams: what they cost while it has no plan.
+    members_nominal_g: i64,
     workers: usize,
+    /// Members that may manoeuvre.
+    moving: usize,
 }
 
-/// The conflict of one cluster: its members as requested, its neighbours locked, in sector
-/// order.
-fn cluster_conflict(conflict: &Conflict, cluster: &Cluster) -> (Conflict, Vec<usize>) {
+/// The conflict of one cluster: its members as requested (each held to its corridor, when
+/// it has one), its neighbours locked, in sector order.
+fn cluster_conflict(
+    conflict: &Conflict,
+    cluster: &Cluster,
+    partition: &Partition,
+) -> (Conflict, Vec<usize>) {
     let mut map: Vec<usize> = cluster
         .members
         .iter()
@@ -504,6 +731,13 @@ fn cluster_conflict(conflict: &Conflict, cluster: &Cluster) -> (Conflict, Vec<us
             if cluster.neighbours.contains(&i) {
                 a.manoeuvrable = false;
             }
+            a.corridor = partition.corridor_nm[i]
+                .as_ref()
+                .filter(|_| a.manoeuvrable)
+                .map(|width_nm| Corridor {
+                    step_s: REACH_STEP_S,
+                    width_nm: width_nm.clone(),
+                });
             a
         })
         .collect();
@@ -537,12 +771,46 @@ fn split_workers(total: usize, weights: &[usize]) -> Vec<usize> {
     workers
 }
 
+/// A cluster's first run (with more clusters than threads) ends at its first separated
+/// plan or after this long, whichever comes first; it runs again, to the end, once every
+/// cluster has had its first run (the unresolved ones first).
+pub const FIRST_PLAN_SLICE: Duration = Duration::from_millis(500);
+
 /// What a whole-sector push was, to decide whether the next one is news.
 #[derive(Debug, Clone, Copy)]
 struct Pushed {
     cost_g: i64,
     separated: bool,
     proven_optimal: bool,
+    /// Every cluster has a plan (separated or a best effort).
+    complete: bool,
+    /// Clusters with a separated plan.
+    resolved: usize,
+}
+
+impl Pushed {
+    /// Whether `self` is news after `last`: while partial, one more cluster resolved or a
+    /// lower cost; the first complete one; then as a single solve's stream (a lower cost, or
+    /// the same now proven optimal; anything while some cluster has only a best effort).
+    fn is_news_after(&self, last: Option<Pushed>) -> bool {
+        let Some(last) = last else {
+            return true;
+        };
+        match (last.complete, self.complete) {
+            (_, false) => self.resolved > last.resolved || self.cost_g < last.cost_g,
+            (false, true) => true,
+            (true, true) => match (last.separated, self.separated) {
+                (true, true) => {
+                    self.cost_g < last.cost_g
+                        || (self.cost_g == last.cost_g
+                            && self.proven_optimal
+                            && !last.proven_optimal)
+                }
+                (true, false) => false,
+                (false, _) => true,
+            },
+        }
+    }
 }
 
 /// The clusters' bests and what was pushed.
@@ -560,14 +828,13 @@ struct State {
 
 /// A whole-sector advisory to push.
 struct Snapshot {
-    bests: Vec<Arc<Improvement>>,
+    bests: Vec<Option<Arc<Improvement>>>,
     trigger: usize,
     pushed: Pushed,
 }
 
 /// The nominal side of the sector: everybody's nominal trajectory and advisory.
-struct NominalSide<'i> {
-    instance: &'i Instance<'i>,
+struct NominalSide {
     advisory: Advisory,
     cost_g: Vec<i64>,
     /// The smallest distance over pairs of aircraft in no cluster (they never move).
@@ -580,7 +847,10 @@ struct Sector<'a> {
     ladder: Vec<Discretisation>,
     /// The search each cluster's rungs run (the request's `solver`).
     rung_solver: RungSolver,
-    nominal: NominalSide<'a>,
+    /// Search threads in all.
+    threads: usize,
+    nominal: NominalSide,
+    /// In order of urgency.
     plans: Vec<Plan>,
     /// `member_of[i]`: the cluster aircraft `i` is a member of.
     member_of: Vec<Option<usize>>,
@@ -590,6 +860,15 @@ struct Sector<'a> {
     state: Mutex<State>,
     /// Held while pushing to the sink: one call at a time.
     push: Mutex<()>,
+}
+
+/// The clusters still to run, with more clusters than threads: first runs in order of
+/// urgency, then second runs.
+struct Queue {
+    first: VecDeque<usize>,
+    again: Vec<usize>,
+    /// First runs under way (each may add a second run).
+    running_first: usize,
 }
 
 impl<'a> Sector<'a> {
@@ -608,19 +887,31 @@ impl<'a> Sector<'a> {
                 member_of[i] = Some(k);
             }
         }
+        let threads = cfg.workers.max(1);
         let weights: Vec<usize> = partition.clusters.iter().map(|c| c.members.len()).collect();
+        let workers = if weights.len() <= threads {
+            split_workers(threads, &weights)
+        } else {
+            vec![1; weights.len()]
+        };
         let plans = partition
             .clusters
             .iter()
-            .zip(split_workers(cfg.workers.max(1), &weights))
+            .zip(workers)
             .map(|(c, workers)| {
-                let (sub, map) = cluster_conflict(conflict, c);
+                let (sub, map) = cluster_conflict(conflict, c, partition);
                 Plan {
                     cluster: c.clone(),
                     conflict: sub,
                     map,
                     neighbours_g: c.neighbours.iter().map(|&j| cost_g[j]).sum(),
+                    members_nominal_g: c.members.iter().map(|&j| cost_g[j]).sum(),
                     workers,
+                    moving: c
+                        .members
+                        .iter()
+                        .filter(|&&i| conflict.aircraft[i].manoeuvrable)
+                        .count(),
                 }
             })
             .collect::<Vec<_>>();
@@ -634,8 +925,8 @@ impl<'a> Sector<'a> {
             conflict,
             ladder: cfg.ladder.clone(),
             rung_solver: cfg.rung_solver,
+            threads,
             nominal: NominalSide {
-                instance: nominal,
                 advisory,
                 cost_g,
                 still_min_nm,
@@ -652,10 +943,13 @@ impl<'a> Sector<'a> {
         }
     }
 
-    /// Solves every cluster: concurrently, each on its own budget drawing on one memory
-    /// account, under the caller's deadline and cancel flag. Under a step budget the
-    /// clusters run one after the other (each with the whole step budget), so that the
-    /// stream is deterministic.
+    /// Solves every cluster, each on its own budget drawing on one memory account, under
+    /// the caller's deadline and cancel flag. With no more clusters than threads, they run
+    /// at once, the threads shared out. With more, the threads take them in order of
+    /// urgency: each first until its first separated plan (or [`FIRST_PLAN_SLICE`]), then,
+    /// once none is left for a first run, again to the end (those without a plan first).
+    /// Under a step budget the clusters run one after the other in order of urgency (each
+    /// with the whole step budget), so that the stream is deterministic.
     fn run(&self, budget: &Budget) -> Vec<DriverStop> {
         if self.plans.is_empty() {
             self.push_direct();
@@ -665,29 +959,130 @@ impl<'a> Sector<'a> {
             .memory_account()
             .cloned()
             .unwrap_or_else(|| Arc::new(MemoryAccount::new(budget.memory_limit_bytes)));
-        let solve = |k: usize| {
-            let plan = &self.plans[k];
-            let cfg = AnytimeConfig {
-                ladder: self.ladder.clone(),
-                workers: plan.workers,
-                rung_solver: self.rung_solver,
-            };
-            let sink = ClusterSink { sector: self, k };
-            let b = cluster_budget(budget, &account);
-            solve_anytime(&plan.conflict, &cfg, &b, &sink).stop
-        };
+        let k_all = self.plans.len();
         if budget.has_step_limit() {
-            return (0..self.plans.len()).map(solve).collect();
-        }
-        std::thread::scope(|scope| {
-            let handles: Vec<_> = (0..self.plans.len())
-                .map(|k| scope.spawn(move || solve(k)))
+            return (0..k_all)
+                .map(|k| self.solve_cluster(k, false, budget, &account))
                 .collect();
-            handles
-                .into_iter()
-                .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
-                .collect()
-        })
+        }
+        if k_all <= self.threads {
+            return std::thread::scope(|scope| {
+                let handles: Vec<_> = (0..k_all)
+                    .map(|k| {
+                        let account = &account;
+                        scope.spawn(move || self.solve_cluster(k, false, budget, account))
+                    })
+                    .collect();
+                handles
+                    .into_iter()
+                    .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
+                    .collect()
+            });
+        }
+        let queue = Mutex::new(Queue {
+            first: (0..k_all).collect(),
+            again: Vec::new(),
+            running_first: 0,
+        });
+        let wake = Condvar::new();
+        let stops: Mutex<Vec<Option<DriverStop>>> = Mutex::new(vec![None; k_all]);
+        let work = || {
+            while let Some((k, first)) = self.next_job(&queue, &wake) {
+                let stop = self.solve_cluster(k, first, budget, &account);
+                // A first run stopped by its own flag or slice, with the caller's budget
+                // left, runs again.
+                let again = first
+                    && matches!(stop, DriverStop::Cancelled | DriverStop::Deadline)
+                    && budget.check().is_ok();
+                if let Ok(mut q) = queue.lock() {
+                    if first {
+                        q.running_first -= 1;
+                    }
+                    if again {
+                        q.again.push(k);
+                    }
+                }
+                wake.notify_all();
+                if !again {
+                    if let Ok(mut s) = stops.lock() {
+                        s[k] = Some(stop);
+                    }
+                }
+            }
+        };
+        std::thread::scope(|scope| {
+            let handles: Vec<_> = (0..self.threads.min(k_all))
+                .map(|_| scope.spawn(work))
+                .collect();
+            for h in handles {
+                h.join().unwrap_or_else(|p| std::panic::resume_unwind(p));
+            }
+        });
+        let fallback = budget
+            .check()
+            .err()
+            .map_or(DriverStop::Deadline, driver_stop);
+        stops
+            .into_inner()
+            .unwrap_or_default()
+            .into_iter()
+            .map(|s| s.unwrap_or(fallback))
+            .collect()
+    }
+
+    /// The next cluster to run and whether it is its first run; `None` when none is left.
+    /// A second run goes to the most urgent cluster without a separated plan, else the
+    /// most urgent one.
+    fn next_job(&self, queue: &Mutex<Queue>, wake: &Condvar) -> Option<(usize, bool)> {
+        let mut q = queue.lock().ok()?;
+        loop {
+            if let Some(k) = q.first.pop_front() {
+                q.running_first += 1;
+                return Some((k, true));
+            }
+            if !q.again.is_empty() {
+                let resolved = |k: usize| {
+                    self.state
+                        .lock()
+                        .is_ok_and(|st| st.bests[k].as_ref().is_some_and(|b| b.advisory.separated))
+                };
+                let pick =
+                    (0..q.again.len()).min_by_key(|&i| (resolved(q.again[i]), q.again[i]))?;
+                return Some((q.again.swap_remove(pick), false));
+            }
+            if q.running_first == 0 {
+                return None;
+            }
+            q = wake.wait(q).ok()?;
+        }
+    }
+
+    /// Runs the anytime driver on cluster `k`: a first run stops at its first separated
+    /// plan or after [`FIRST_PLAN_SLICE`].
+    fn solve_cluster(
+        &self,
+        k: usize,
+        first: bool,
+        budget: &Budget,
+        account: &Arc<MemoryAccount>,
+    ) -> DriverStop {
+        let plan = &self.plans[k];
+        let cfg = AnytimeConfig {
+            ladder: self.ladder.clone(),
+            workers: plan.workers,
+            rung_solver: self.rung_solver,
+        };
+        let mut b = cluster_budget(budget, account);
+        let halt = first.then(|| Arc::new(AtomicBool::new(false)));
+        if let Some(flag) = &halt {
+            b = b.with_halt(Arc::clone(flag)).with_slice(FIRST_PLAN_SLICE);
+        }
+        let sink = ClusterSink {
+            sector: self,
+            k,
+            halt,
+        };
+        solve_anytime(&plan.conflict, &cfg, &b, &sink).stop
     }
 
     /// No cluster: the nominal trajectories are the one advisory, with no orders.
@@ -699,6 +1094,7 @@ impl<'a> Sector<'a> {
             proven_optimal: true,
             cost_g,
             advisory: self.nominal.advisory.clone(),
+            clusters: Vec::new(),
         };
         if let Ok(_pushing) = self.push.lock() {
             self.sink.improvement(&imp);
@@ -709,9 +1105,17 @@ impl<'a> Sector<'a> {
         }
     }
 
-    /// A cluster's new best: recorded, and pushed as a whole-sector advisory when it is news.
+    /// A cluster's improvement: kept when it is better than the cluster's best (a later run
+    /// starts its ladder again), and pushed as a whole-sector advisory when it is news.
     fn improved(&self, k: usize, imp: &Improvement) {
         if let Ok(mut st) = self.state.lock() {
+            let better = match &st.bests[k] {
+                None => true,
+                Some(b) => is_better(b, imp),
+            };
+            if !better {
+                return;
+            }
             st.bests[k] = Some(Arc::new(imp.clone()));
             st.trigger = k;
             st.dirty = true;
@@ -736,151 +1140,130 @@ impl<'a> Sector<'a> {
         }
     }
 
-    /// The next whole-sector advisory to push, if the clusters' bests make news.
+    /// The next whole-sector advisory to push, if the clusters' bests make news: from the
+    /// first separated plan of any cluster on.
     fn take(&self) -> Option<Snapshot> {
         let mut st = self.state.lock().ok()?;
         if !st.dirty {
             return None;
         }
         st.dirty = false;
-        let bests: Vec<Arc<Improvement>> = st.bests.iter().cloned().collect::<Option<_>>()?;
-        let members_g: i64 = bests
-            .iter()
-            .zip(&self.plans)
-            .map(|(b, p)| b.cost_g - p.neighbours_g)
-            .sum();
-        let now = Pushed {
-            cost_g: members_g + self.still_g,
-            separated: bests.iter().all(|b| b.advisory.separated),
-            proven_optimal: bests.iter().all(|b| b.proven_optimal),
-        };
-        let news = match st.last {
-            None => true,
-            Some(last) => match (last.separated, now.separated) {
-                (true, true) => {
-                    now.cost_g < last.cost_g
-                        || (now.cost_g == last.cost_g && now.proven_optimal && !last.proven_optimal)
-                }
-                (true, false) => false,
-                (false, _) => true,
-            },
-        };
-        if !news {
+        let complete = st.bests.iter().all(Option::is_some);
+        let separated_of =
+            |b: &Option<Arc<Improvement>>| b.as_ref().filter(|b| b.advisory.separated).is_some();
+        let resolved = st.bests.iter().filter(|b| separated_of(b)).count();
+        if !complete && resolved == 0 {
             return None;
         }
-        st.last = Some(now);
+        let members_g: i64 = st
+            .bests
+            .iter()
+            .zip(&self.plans)
+            .map(|(b, p)| match b {
+                Some(b) if complete || b.advisory.separated => b.cost_g - p.neighbours_g,
+                _ => p.members_nominal_g,
+            })
+            .sum();
+        let all = |f: fn(&Improvement) -> bool| complete && st.bests.iter().flatten().all(|b| f(b));
+        let now = Pushed {
+            cost_g: members_g + self.still_g,
+            separated: all(|b| b.advisory.separated),
+            proven_optimal: all(|b| b.proven_optimal),
+            complete,
+            resolved,
+        };
+        if !now.is_news_after(st.last) {
+            return None;
+        }
         Some(Snapshot {
-            bests,
+            bests: st.bests.clone(),
             trigger: st.trigger,
             pushed: now,
         })
     }
 
-    /// Builds and pushes one whole-sector advisory (the caller holds `push`).
+    /// Builds and pushes one whole-sector advisory (the caller holds `push`). A partial one
+    /// that would read as separated (its pending clusters in loss only at the solver's
+    /// margin) is not pushed: it could cost less than the complete one to come.
     fn emit(&self, snapshot: &Snapshot) {
-        let by = &snapshot.bests[snapshot.trigger];
+        let advisory = self.compose(&snapshot.bests, snapshot.pushed.complete);
+        if !snapshot.pushed.complete && advisory.separated {
+            return;
+        }
+        let by = snapshot.bests[snapshot.trigger].as_ref();
         let imp = Improvement {
-            producer: by.producer,
-            discretisation: by.discretisation,
+            producer: by.map_or(Producer::Direct, |b| b.producer),
+            discretisation: by.map_or(NOMINAL, |b| b.discretisation),
             proven_optimal: snapshot.pushed.proven_optimal,
             cost_g: snapshot.pushed.cost_g,
-            advisory: self.compose(&snapshot.bests),
+            advisory,
+            clusters: (0..self.plans.len())
+                .map(|k| self.view(k, snapshot.bests[k].as_deref()))
+                .collect(),
         };
         self.sink.improvement(&imp);
         if let Ok(mut st) = self.state.lock() {
+            st.last = Some(snapshot.pushed);
             st.pushed += 1;
             st.best = Some(imp);
         }
     }
 
-    /// The whole-sector advisory: each member as its cluster's best flies it, everybody
-    /// else on the nominal trajectory; the separation figures over every pair.
-    fn compose(&self, bests: &[Arc<Improvement>]) -> Advisory {
+    /// What cluster `k` stands at with `best`.
+    fn view(&self, k: usize, best: Option<&Improvement>) -> ClusterView {
+        let plan = &self.plans[k];
+        ClusterView {
+            id: k,
+            members: plan.cluster.members.clone(),
+            moving: plan.moving,
+            locked: plan.map.len() - plan.moving,
+            state: match best {
+                None => ClusterState::Pending,
+                Some(b) if b.advisory.separated => ClusterState::Resolved,
+                Some(_) => ClusterState::BestEffort,
+            },
+            first_loss_s: plan.cluster.first_loss_s,
+        }
+    }
+
+    /// The whole-sector advisory: each member as its cluster's best flies it (in a partial
+    /// advisory only the resolved clusters' members), everybody else on the nominal
+    /// trajectory; the separation figures over every pair ([`advisory::assemble`], on the
+    /// legs the clusters chose): the pairs of aircraft in no cluster from the nominal side.
+    fn compose(&self, bests: &[Option<Arc<Improvement>>], complete: bool) -> Advisory {
         let mut aircraft: Vec<AircraftAdvisory> = self.nominal.advisory.aircraft.clone();
-        let mut moved: Vec<Option<Vec<Leg>>> = vec![None; aircraft.len()];
         for (k, (plan, best)) in self.plans.iter().zip(bests).enumerate() {
+            let Some(best) = best.as_ref().filter(|b| complete || b.advisory.separated) else {
+                continue;
+            };
             for (pos, &i) in plan.map.iter().enumerate() {
                 if self.member_of[i] == Some(k) {
-                    let a = &best.advisory.aircraft[pos];
-                    moved[i] = Some(legs_of(&a.trajectory));
-                    aircraft[i] = a.clone();
+                    aircraft[i] = best.advisory.aircraft[pos].clone();
                 }
             }
         }
-        let ((min_separation_nm, min_separation_flown_nm), losses) =
-            self.separation_of(&aircraft, &moved);
-        Advisory {
-            total_fuel_kg: aircraft.iter().map(|a| a.fuel_kg).sum(),
-            extra_fuel_kg: aircraft.iter().map(|a| a.extra_fuel_kg).sum(),
+        // A pending cluster's members fly their nominal trajectories and are checked too.
+        let still = |i: usize| self.member_of[i].is_none();
+        advisory::assemble(
+            self.conflict,
             aircraft,
-            min_separation_nm,
-            min_separation_flown_nm,
-            separated: losses.is_empty(),
-            losses,
-        }
+            &|i, j| !(still(i) && still(j)),
+            self.nominal.still_min_nm,
+        )
     }
 
-    /// The smallest distance (planned, and as flown: less the buffers) and the losses at the
-    /// conflict's own minima, over every pair (as [`crate::advisory`] reports them): pairs of
-    /// unmoved aircraft from the nominal side, the others on the members' trajectories, read
-    /// back from their breakpoints.
-    fn separation_of(
-        &self,
-        aircraft: &[AircraftAdvisory],
-        moved: &[Option<Vec<Leg>>],
-    ) -> (MinNm, Vec<Loss>) {
-        let minima = self.conflict.separation;
-        let sets = self.nominal.instance.sets();
-        let trajectory = |i: usize| match &moved[i] {
-            Some(legs) => TrajectoryRef {
-                legs,
-                orders: &[],
-                t_exit_s: aircraft[i].exit_t_s,
-                fuel_kg: aircraft[i].fuel_kg,
-            },
-            None => sets[i].get(0),
-        };
-        let (mut min_nm, mut flown_nm) = self.nominal.still_min_nm;
-        let mut losses = Vec::new();
-        let n = aircraft.len();
-        for i in 0..n {
-            for j in (i + 1)..n {
-                if (moved[i].is_none() && moved[j].is_none())
-                    || self.conflict.vertically_separated(i, j)
-                {
-                    continue;
-                }
-                let (a, b) = (trajectory(i), trajectory(j));
-                let d = separation::min_distance_nm(a, b, minima.vertical_ft);
-                if d.is_finite() {
-                    min_nm = Some(min_nm.map_or(d, |m| m.min(d)));
-                }
-                let flown = separation::min_flown_distance_nm(a, b, minima.vertical_ft);
-                if flown.is_finite() {
-                    flown_nm = Some(flown_nm.map_or(flown, |m| m.min(flown)));
-                }
-                if flown < minima.horizontal_nm {
-                    let pair = [i, j];
-                    losses.extend(separation::losses(a, b, minima).into_iter().map(|w| Loss {
-                        pair,
-                        from_s: w.from_s,
-                        to_s: w.to_s,
-                        min_separation_nm: w.min_nm,
-                    }));
-                }
-            }
-        }
-        ((min_nm, flown_nm), losses)
-    }
-
-    fn progress(&self, p: &Progress) {
+    /// A rung of cluster `k`, named by the cluster.
+    fn progress(&self, k: usize, p: &Progress) {
         // A rung's bound is a cluster's, not the sector's: it is left out.
         if p.phase == Phase::Bounded {
             return;
         }
+        let best = self.state.lock().ok().and_then(|st| st.bests[k].clone());
+        let cluster = Some(self.view(k, best.as_deref()));
         if let Ok(_pushing) = self.push.lock() {
             self.sink.progress(&Progress {
                 bound: None,
+                cluster,
                 ..p.clone()
             });
         }
@@ -888,13 +1271,24 @@ impl<'a> Sector<'a> {
 
     /// The driver's result from the clusters' ends.
     fn finish(self, partition: Partition, stops: Vec<DriverStop>) -> SectorResult {
+        let views: Vec<ClusterView> = self
+            .state
+            .lock()
+            .map(|st| {
+                (0..self.plans.len())
+                    .map(|k| self.view(k, st.bests[k].as_deref()))
+                    .collect()
+            })
+            .unwrap_or_default();
         let st = self.state.into_inner().unwrap_or_default();
         let clusters: Vec<ClusterOutcome> = self
             .plans
             .iter()
             .zip(&stops)
             .zip(&st.bests)
-            .map(|((plan, &stop), best)| ClusterOutcome {
+            .zip(views)
+            .map(|(((plan, &stop), best), view)| ClusterOutcome {
+                view,
                 cluster: plan.cluster.clone(),
                 workers: plan.workers,
                 stop,
@@ -947,57 +1341,48 @@ fn cluster_budget(budget: &Budget, account: &Arc<MemoryAccount>) -> Budget {
     b
 }
 
-/// A cluster's sink: its improvements go to the sector's stream.
+/// Whether `new` is a better best for a cluster than `old`: separated beats a best effort;
+/// among separated plans, a lower cost or the same one proven optimal; among best efforts,
+/// a larger separation kept as flown, then a lower cost.
+fn is_better(old: &Improvement, new: &Improvement) -> bool {
+    match (old.advisory.separated, new.advisory.separated) {
+        (false, true) => true,
+        (true, false) => false,
+        (true, true) => {
+            new.cost_g < old.cost_g
+                || (new.cost_g == old.cost_g && new.proven_optimal && !old.proven_optimal)
+        }
+        (false, false) => {
+            let kept = |i: &Improvement| i.advisory.min_separation_flown_nm.unwrap_or(f64::MIN);
+            kept(new) > kept(old) || (kept(new) == kept(old) && new.cost_g < old.cost_g)
+        }
+    }
+}
+
+/// A cluster's sink: its improvements go to the sector's stream; on a first run, the first
+/// separated one also stops the run (`halt`).
 struct ClusterSink<'s, 'a> {
     sector: &'s Sector<'a>,
     k: usize,
+    halt: Option<Arc<AtomicBool>>,
 }
 
 impl Sink for ClusterSink<'_, '_> {
     fn improvement(&self, improvement: &Improvement) {
         self.sector.improved(self.k, improvement);
+        if let Some(halt) = self
+            .halt
+            .as_ref()
+            .filter(|_| improvement.advisory.separated)
+        {
+            halt.store(true, Ordering::Relaxed);
+        }
     }
 
     fn progress(&self, progress: &Progress) {
-        self.sector.progress(progress);
+        self.sector.progress(self.k, progress);
     }
 }
-
-/// The legs an advisory's breakpoints describe (the wire's motion rule: heading held, true
-/// airspeed linear to the next point, the wind of the leg added, altitude linear): the
-/// solver's own legs, up to rounding.
-fn legs_of(points: &[Breakpoint]) -> Vec<Leg> {
-    points
-        .iter()
-        .enumerate()
-        .map(|(k, p)| {
-            let a_kt_per_s = match points.get(k + 1) {
-                Some(next) if next.t_s > p.t_s => (next.speed_kt - p.speed_kt) / (next.t_s - p.t_s),
-                _ => 0.0,
-            };
-            let dir = direction_of_heading(p.heading_deg);
-            let ground = direction_of_heading(p.track_deg).into_inner() * p.ground_speed_kt;
-            Leg {
-                t0_s: p.t_s,
-                start: p.position,
-                dir,
-                v0_kt: p.speed_kt,
-                a_kt_per_s,
-                wind_kt: ground - dir.into_inner() * p.speed_kt,
-                alt_ft: p.alt_ft,
-                rate_fpm: p.vertical_rate_fpm,
-                buffer_nm: p.buffer_nm,
-                band: p
-                    .vertical_band_ft
-                    .map_or(VerticalBand::NONE, |(lo, hi)| VerticalBand::between(lo, hi)),
-            }
-        })
-        .collect()
-}
-
-/// The smallest distances, planned and as flown; `None` when no pair is ever vertically
-/// close.
-type MinNm = (Option<f64>, Option<f64>);
 
 /// The smallest distance between two aircraft that no cluster moves, on their nominal
 /// trajectories, at the conflict's minima, planned and as flown.
@@ -1034,20 +1419,12 @@ fn still_min_nm(conflict: &Conflict, nominal: &Instance<'_>, member_of: &[Option
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::anytime::default_ladder;
+    use crate::advisory::Breakpoint;
+    use crate::anytime::{default_ladder, Collect};
     use crate::geometry::VectorNm;
     use crate::model::{ConflictSpec, Limits, Position};
     use crate::scenario::{self, Noise};
     use crate::trajectory::generate;
-
-    #[derive(Default)]
-    struct Collect(Mutex<Vec<Improvement>>);
-
-    impl Sink for Collect {
-        fn improvement(&self, i: &Improvement) {
-            self.0.lock().expect("lock").push(i.clone());
-        }
-    }
 
     fn limits() -> Limits {
         Limits {
@@ -1224,16 +1601,22 @@ mod tests {
         let sink = Collect::default();
         let out = solve_sector_detailed(&c, &small(5, 2), &Budget::unlimited(), &sink);
         assert_eq!(out.clusters.len(), 2);
-        let imps = sink.0.lock().expect("lock");
+        let imps = sink.improvements();
         assert!(!imps.is_empty());
         let nominal = {
             let locked = locked_copy(&c);
             let i = Instance::generate(&locked, NOMINAL, &Budget::unlimited()).expect("ok");
             i.advisory(&[0; 5])
         };
+        // The advisories before both clusters are resolved are partial: not separated.
+        let complete =
+            |i: &Improvement| i.clusters.iter().all(|c| c.state == ClusterState::Resolved);
+        assert!(imps.iter().any(complete));
         for imp in imps.iter() {
-            assert!(imp.advisory.separated);
+            assert_eq!(imp.advisory.separated, complete(imp));
             assert_eq!(imp.advisory.aircraft[2], nominal.aircraft[2]);
+        }
+        for imp in imps.iter().filter(|i| complete(i)) {
             assert!(
                 all_sampled_separated(&imp.advisory),
                 "{:?}",
@@ -1259,7 +1642,7 @@ mod tests {
                 .iter()
                 .flat_map(|p| p.clusters.iter().flat_map(|c| c.members.iter().copied()))
                 .collect();
-            let imps = sink.0.lock().expect("lock");
+            let imps = sink.improvements();
             let locked = locked_copy(&c);
             let nominal = Instance::generate(&locked, NOMINAL, &Budget::unlimited())
                 .expect("ok")
@@ -1283,6 +1666,165 @@ mod tests {
         }
     }
 
+    /// The dense grid of issue 20: 200 aircraft over five levels.
+    fn dense_grid() -> Conflict {
+        let mut spec = scenario::airway_grid(200, 180.0, 1, Noise::PAPER);
+        spec.levels = Some(crate::model::LevelsSpec::default());
+        Conflict::new(&spec, &limits()).expect("valid")
+    }
+
+    /// A dense grid (which merging by reach turns into one cluster of most of its aircraft)
+    /// stays many small clusters; the corridors of two clusters' movers never leave less than
+    /// the minimum between them at any grid time their reach regions can meet; and every
+    /// separated whole-sector advisory passes the sampled oracle over every pair.
+    #[test]
+    fn a_dense_grid_stays_split() {
+        let c = dense_grid();
+        let locked = locked_copy(&c);
+        let nominal = Instance::generate(&locked, NOMINAL, &Budget::unlimited()).expect("ok");
+        let sep = nominal.separation();
+        let (held, p) = partition_of(&c, &sep);
+        assert!(p.conflicts.len() >= 50, "{}", p.conflicts.len());
+        let largest = p
+            .clusters
+            .iter()
+            .map(|c| c.members.len())
+            .max()
+            .unwrap_or(0);
+        assert!(p.clusters.len() >= 15, "{} clusters", p.clusters.len());
+        assert!(largest <= 16, "largest cluster {largest}");
+        let reach = ReachGrid::new(&held, &sep);
+        let cluster_of = |i: usize| p.clusters.iter().position(|c| c.members.contains(&i));
+        let movers: Vec<usize> = (0..c.aircraft.len())
+            .filter(|&i| cluster_of(i).is_some() && c.aircraft[i].manoeuvrable)
+            .collect();
+        for (k, &a) in movers.iter().enumerate() {
+            for &b in &movers[k + 1..] {
+                if cluster_of(a) == cluster_of(b) {
+                    continue;
+                }
+                let (wa, wb) = (&p.corridor_nm[a], &p.corridor_nm[b]);
+                for (t, room_nm) in reach.corridor_room_nm(a, b) {
+                    let w = |w: &Option<Vec<f64>>| w.as_ref().map_or(f64::INFINITY, |w| w[t]);
+                    assert!(w(wa) + w(wb) <= room_nm + 1e-9, "{a} {b} at {t}");
+                }
+            }
+        }
+        let sink = Collect::default();
+        let budget = Budget::unlimited().with_step_limit(100_000);
+        let out = solve_sector_detailed(&c, &small(2, 1), &budget, &sink);
+        assert_eq!(out.clusters.len(), p.clusters.len());
+        let imps = sink.improvements();
+        assert!(imps
+            .iter()
+            .any(|i| i.advisory.separated || !i.clusters.is_empty()));
+        for imp in imps.iter().filter(|i| i.advisory.separated) {
+            assert!(all_sampled_separated(&imp.advisory));
+        }
+    }
+
+    /// The clusters are ordered by their first loss of separation, and (one after the other
+    /// under a step budget) resolved in that order: each advisory resolves one more, the
+    /// next most urgent, and carries its orders while the rest fly their nominal
+    /// trajectories.
+    #[test]
+    fn clusters_are_resolved_in_order_of_urgency() {
+        // Three crossings far apart, the second one timed to lose separation first.
+        let pair = scenario::crossing_flows(2, 1, Noise::NONE);
+        let mut spec = shifted(&pair, 0.0, 0.0, "A");
+        let mut early = shifted(&pair, 0.0, 500.0, "B");
+        for a in &mut early.aircraft {
+            // Closer to the crossing: the loss comes earlier.
+            if let Position::Plane(p) = &mut a.position {
+                let to_exit = match a.exit {
+                    Position::Plane(e) => e - *p,
+                    Position::Geo(_) => VectorNm::zeros(),
+                };
+                *p += to_exit * 0.3;
+            }
+        }
+        spec.aircraft.extend(early.aircraft);
+        spec.aircraft
+            .extend(shifted(&pair, 500.0, 0.0, "C").aircraft);
+        let c = Conflict::new(&spec, &limits()).expect("valid");
+        let p = partition(&c, &Budget::unlimited())
+            .expect("runs")
+            .expect("nominal");
+        let firsts: Vec<f64> = p.clusters.iter().map(|c| c.first_loss_s).collect();
+        assert!(firsts.windows(2).all(|w| w[0] <= w[1]), "{firsts:?}");
+        assert_eq!(p.clusters[0].members, vec![2, 3], "{:?}", p.clusters);
+        let sink = Collect::default();
+        let budget = Budget::unlimited().with_step_limit(200_000);
+        solve_sector_detailed(&c, &small(3, 2), &budget, &sink);
+        let imps = sink.improvements();
+        let resolved = |i: &Improvement| -> Vec<usize> {
+            i.clusters
+                .iter()
+                .filter(|c| c.state == ClusterState::Resolved)
+                .map(|c| c.id)
+                .collect()
+        };
+        assert_eq!(resolved(&imps[0]), vec![0]);
+        let partial = &imps[0];
+        assert!(!partial.advisory.separated);
+        assert!(partial.advisory.losses.iter().all(|l| !l.pair.contains(&2)));
+        assert!(partial.advisory.aircraft[0].orders.is_empty());
+        let mut seen = Vec::new();
+        for imp in imps.iter() {
+            for id in resolved(imp) {
+                if !seen.contains(&id) {
+                    seen.push(id);
+                }
+            }
+        }
+        assert_eq!(seen, vec![0, 1, 2]);
+        assert!(imps.last().expect("some").advisory.separated);
+    }
+
+    /// While a hard cluster (a 24-aircraft Roundabout, seconds to its first separated plan)
+    /// is still searching, the easy one's plan streams: a partial advisory with its orders,
+    /// the hard cluster pending and flying its nominal trajectories (its losses listed).
+    #[test]
+    fn slow_a_partial_advisory_streams_while_a_hard_cluster_searches() {
+        let hard = scenario::roundabout(24, 1, Noise::PAPER);
+        let pair = scenario::crossing_flows(2, 1, Noise::NONE);
+        let mut spec = shifted(&hard, 0.0, 0.0, "H");
+        spec.aircraft
+            .extend(shifted(&pair, 0.0, 600.0, "E").aircraft);
+        let c = Conflict::new(&spec, &limits()).expect("valid");
+        let sink = Collect::default();
+        let budget = Budget::unlimited().with_timeout(std::time::Duration::from_secs(4));
+        let out = solve_sector_detailed(
+            &c,
+            &AnytimeConfig {
+                workers: 2,
+                ..AnytimeConfig::default()
+            },
+            &budget,
+            &sink,
+        );
+        assert_eq!(out.clusters.len(), 2);
+        let imps = sink.improvements();
+        let first = imps.first().expect("an advisory");
+        let state = |i: &Improvement, members: usize| {
+            i.clusters
+                .iter()
+                .find(|c| c.members.len() == members)
+                .map(|c| c.state)
+        };
+        assert_eq!(state(first, 2), Some(ClusterState::Resolved));
+        assert_eq!(state(first, 24), Some(ClusterState::Pending));
+        assert!(!first.advisory.separated);
+        assert!(first.advisory.aircraft[..24]
+            .iter()
+            .all(|a| a.orders.is_empty()));
+        assert!(first.advisory.losses.iter().all(|l| l.pair[1] < 24));
+        assert!(!first.advisory.losses.is_empty());
+        assert!(first.advisory.aircraft[24..]
+            .iter()
+            .any(|a| !a.orders.is_empty()));
+    }
+
     /// Up to 24 aircraft in one cluster, the sector solve is the anytime driver's, unchanged.
     #[test]
     fn one_cluster_is_solved_as_before() {
@@ -1296,7 +1838,7 @@ mod tests {
             } else {
                 solve_anytime(&c, &cfg, &b, &sink)
             };
-            let imps = sink.0.into_inner().expect("lock");
+            let imps = sink.improvements();
             (r, imps)
         };
         assert_eq!(run(true), run(false));
@@ -1333,6 +1875,145 @@ mod tests {
         assert_eq!(split_workers(8, &[3, 9, 2]), vec![3, 3, 2]);
         assert_eq!(split_workers(4, &[5]), vec![4]);
         assert!(split_workers(4, &[]).is_empty());
+    }
+
+    /// Prints the partition of dense airway grids (a tool, not a test).
+    #[test]
+    #[ignore]
+    fn explore_dense_partition() {
+        for side in [140.0, 160.0, 180.0, 200.0] {
+            for seed in 1..3 {
+                let mut spec = scenario::airway_grid(200, side, seed, Noise::PAPER);
+                spec.levels = Some(crate::model::LevelsSpec::default());
+                let c = Conflict::new(&spec, &limits()).expect("valid");
+                let t0 = std::time::Instant::now();
+                let p = partition(&c, &Budget::unlimited())
+                    .expect("runs")
+                    .expect("nominal");
+                let mut sizes: Vec<usize> = p.clusters.iter().map(|c| c.members.len()).collect();
+                sizes.sort_unstable_by(|a, b| b.cmp(a));
+                let widths: Vec<f64> = p
+                    .corridor_nm
+                    .iter()
+                    .flatten()
+                    .map(|w| w.iter().copied().fold(f64::INFINITY, f64::min))
+                    .collect();
+                let min_w = widths.iter().copied().fold(f64::INFINITY, f64::min);
+                let nb: usize = p
+                    .clusters
+                    .iter()
+                    .map(|c| c.neighbours.len())
+                    .max()
+                    .unwrap_or(0);
+                let mut uf = UnionFind::new(c.aircraft.len());
+                for &[i, j] in &p.conflicts {
+                    uf.union(i, j);
+                }
+                let mut comp = std::collections::BTreeMap::<usize, usize>::new();
+                for &[i, _] in &p.conflicts {
+                    comp.entry(uf.find(i)).or_default();
+                }
+                let mut csz: Vec<usize> = comp
+                    .keys()
+                    .map(|&r| (0..c.aircraft.len()).filter(|&i| uf.find(i) == r).count())
+                    .collect();
+                csz.sort_unstable_by(|a, b| b.cmp(a));
+                let firsts: Vec<f64> = p
+                    .clusters
+                    .iter()
+                    .map(|c| c.first_loss_s.round())
+                    .take(4)
+                    .collect();
+                println!("  components {csz:?} first losses {firsts:?}");
+                println!(
+                    "side {side} seed {seed}: {} conflicts, {} clusters {sizes:?}, {} bounded (min {min_w:.1} NM), max neighbours {nb}, {:?}",
+                    p.conflicts.len(),
+                    p.clusters.len(),
+                    widths.len(),
+                    t0.elapsed()
+                );
+            }
+        }
+    }
+
+    /// The dense grids' clusters as merging by reach (before corridors) made them: two
+    /// clusters joined whenever their movers' reach regions can meet (a tool).
+    #[test]
+    #[ignore]
+    fn explore_merging_by_reach() {
+        for side in [240.0, 180.0, 140.0] {
+            let mut spec = scenario::airway_grid(200, side, 1, Noise::PAPER);
+            spec.levels = Some(crate::model::LevelsSpec::default());
+            let c = Conflict::new(&spec, &limits()).expect("valid");
+            let locked = locked_copy(&c);
+            let nominal = Instance::generate(&locked, NOMINAL, &Budget::unlimited()).expect("ok");
+            let sep = nominal.separation();
+            let (_, p) = partition_of(&c, &sep);
+            let reach = ReachGrid::new(&c, &sep);
+            let mut uf = UnionFind::new(c.aircraft.len());
+            for &[i, j] in &p.conflicts {
+                uf.union(i, j);
+            }
+            let movers: Vec<usize> = p.clusters.iter().flat_map(|c| c.members.clone()).collect();
+            for (k, &a) in movers.iter().enumerate() {
+                for &b in &movers[k + 1..] {
+                    if !reach.corridor_room_nm(a, b).is_empty() {
+                        uf.union(a, b);
+                    }
+                }
+            }
+            let mut sizes = std::collections::BTreeMap::<usize, usize>::new();
+            for &a in &movers {
+                *sizes.entry(uf.find(a)).or_default() += 1;
+            }
+            let mut sizes: Vec<usize> = sizes.into_values().collect();
+            sizes.sort_unstable_by(|a, b| b.cmp(a));
+            println!(
+                "side {side}: merging by reach: {sizes:?}; with corridors: {:?}",
+                p.clusters
+                    .iter()
+                    .map(|c| c.members.len())
+                    .collect::<Vec<_>>()
+            );
+        }
+    }
+
+    /// Solves each cluster of a dense grid with and without its corridors (a tool).
+    #[test]
+    #[ignore]
+    fn explore_corridor_cost() {
+        let side = 180.0;
+        let mut spec = scenario::airway_grid(200, side, 1, Noise::PAPER);
+        spec.levels = Some(crate::model::LevelsSpec::default());
+        let c = Conflict::new(&spec, &limits()).expect("valid");
+        let locked = locked_copy(&c);
+        let nominal = Instance::generate(&locked, NOMINAL, &Budget::unlimited()).expect("ok");
+        let (held, p) = partition_of(&c, &nominal.separation());
+        for (k, cl) in p.clusters.iter().enumerate() {
+            let (sub, _) = cluster_conflict(&held, cl, &p);
+            let mut free = sub.clone();
+            for a in &mut free.aircraft {
+                a.corridor = None;
+            }
+            let run = |conf: &Conflict| {
+                let b = Budget::unlimited().with_timeout(std::time::Duration::from_secs(3));
+                let r = solve_anytime(conf, &small(6, 1), &b, &Collect::default());
+                r.best
+                    .map(|b| (b.advisory.separated, b.advisory.extra_fuel_kg.round()))
+            };
+            let widths: Vec<f64> = cl
+                .members
+                .iter()
+                .filter_map(|&i| p.corridor_nm[i].as_ref())
+                .map(|w| w.iter().copied().fold(f64::INFINITY, f64::min))
+                .collect();
+            println!(
+                "cluster {k}: {} members, widths {widths:.1?}: corridor {:?} free {:?}",
+                cl.members.len(),
+                run(&sub),
+                run(&free)
+            );
+        }
     }
 
     /// Prints the partition of the benchmark's sectors (a tool, not a test).

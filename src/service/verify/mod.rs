@@ -1372,6 +1372,7 @@ mod tests {
                     trajectory: traj.clone(),
                 })
                 .collect(),
+            sector: None,
         }
     }
 

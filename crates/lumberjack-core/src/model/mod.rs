@@ -238,6 +238,21 @@ pub struct Aircraft {
     /// nominal flight time.
     pub due_s: f64,
     pub due_requested: bool,
+    /// How far a resolution may take it from where its nominal trajectory is at the same
+    /// time ([`Corridor`]); `None` in a request: only a sector's clusters set one.
+    pub corridor: Option<Corridor>,
+}
+
+/// A bound on any trajectory of a manoeuvrable aircraft (a corridor, as controllers keep
+/// one): at every time `k * step_s` of its grid, its planned position plus the largest room
+/// the trajectory keeps for the way it is flown ([`crate::trajectory::Leg::buffer_nm`]) is
+/// within `width_nm[k]` of where its nominal trajectory is then; after the grid, no bound.
+/// The generator drops the trajectories that leave it; [`crate::sector`] sets it so that
+/// clusters solved apart cannot meet.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Corridor {
+    pub step_s: f64,
+    pub width_nm: Vec<f64>,
 }
 
 /// Without a requested exit time, an aircraft may take this much longer than its direct
@@ -625,6 +640,7 @@ fn validate_aircraft(
         route_time_s,
         due_s: 0.0,
         due_requested: a.exit_by_s.is_some(),
+        corridor: None,
     };
     let nominal_s = motion::nominal_time_s(&ac, wind.at_kt(altitude_ft));
     ac.due_s = c.due_s(a.exit_by_s, route_time_s, nominal_s)?;

@@ -38,6 +38,9 @@ pub enum StopReason {
 pub struct Budget {
     deadline: Option<Instant>,
     cancel: Arc<AtomicBool>,
+    /// A second flag, the caller's own (a sector stops a cluster at its first plan with it):
+    /// reported as a cancel.
+    halt: Option<Arc<AtomicBool>>,
     step_limit: Option<u64>,
     steps: AtomicU64,
     /// Most bytes one search may hold in memoised rows and heap entries.
@@ -55,6 +58,7 @@ impl Budget {
         Self {
             deadline: None,
             cancel: Arc::new(AtomicBool::new(false)),
+            halt: None,
             step_limit: None,
             steps: AtomicU64::new(0),
             memory_limit_bytes: DEFAULT_MEMORY_LIMIT_BYTES,
@@ -71,8 +75,23 @@ impl Budget {
         self.with_deadline(Instant::now() + timeout)
     }
 
+    /// The earlier of its deadline and `slice` from now.
+    pub fn with_slice(self, slice: Duration) -> Self {
+        let end = Instant::now() + slice;
+        match self.deadline {
+            Some(d) if d <= end => self,
+            _ => self.with_deadline(end),
+        }
+    }
+
     pub fn with_cancel(mut self, cancel: Arc<AtomicBool>) -> Self {
         self.cancel = cancel;
+        self
+    }
+
+    /// Also stops (as cancelled) once `halt` is set.
+    pub fn with_halt(mut self, halt: Arc<AtomicBool>) -> Self {
+        self.halt = Some(halt);
         self
     }
 
@@ -119,6 +138,11 @@ impl Budget {
         Arc::clone(&self.cancel)
     }
 
+    /// The second stop flag ([`Budget::with_halt`]), for a budget derived from this one.
+    pub fn halt_flag(&self) -> Option<Arc<AtomicBool>> {
+        self.halt.clone()
+    }
+
     pub fn cancel(&self) {
         self.cancel.store(true, Ordering::Relaxed);
     }
@@ -142,7 +166,12 @@ impl Budget {
 
     /// Checks the flag, the clock and the step count now.
     pub fn check(&self) -> Result<(), StopReason> {
-        if self.cancel.load(Ordering::Relaxed) {
+        if self.cancel.load(Ordering::Relaxed)
+            || self
+                .halt
+                .as_ref()
+                .is_some_and(|h| h.load(Ordering::Relaxed))
+        {
             return Err(StopReason::Cancelled);
         }
         if let Some(limit) = self.step_limit {

@@ -264,6 +264,9 @@ impl<'s, 'a> Search<'s, 'a> {
         let mut own = Budget::unlimited()
             .with_cancel(parent.cancel_flag())
             .with_memory_limit(parent.memory_limit_bytes);
+        if let Some(halt) = parent.halt_flag() {
+            own = own.with_halt(halt);
+        }
         if let Some(deadline) = parent.deadline() {
             own = own.with_deadline(deadline);
         }

@@ -29,9 +29,10 @@
 use super::flight::{Clearance, Flight, Nav};
 use super::flown;
 use super::{Discretisation, Leg, Manoeuvre, Order, OrderKind, TrajectoryRef};
+use crate::geometry::PointNm;
 use crate::geometry::{self, normalise_heading_deg, VectorNm};
 use crate::model::isa::{Rounding, SpokenSpeed};
-use crate::model::{Aircraft, Execution, ForbiddenZone, PlannedKind, PlannedOrder, Wind};
+use crate::model::{Aircraft, Corridor, Execution, ForbiddenZone, PlannedKind, PlannedOrder, Wind};
 
 /// All legal trajectories of one aircraft, sorted by cost (then by generation order), as
 /// plain arrays for the separation hot loop.
@@ -128,6 +129,88 @@ struct Builder<'a> {
     interrupted: bool,
     /// The legs of the candidate being kept, with their buffers (reused).
     scratch: Vec<Leg>,
+    /// The aircraft's corridor, when it has one ([`Aircraft::corridor`]).
+    corridor: Option<CorridorCheck>,
+}
+
+/// The test of [`Corridor`]: the nominal positions on the corridor's grid.
+#[derive(Debug, Clone)]
+struct CorridorCheck {
+    nominal: Vec<PointNm>,
+    step_s: f64,
+    width_nm: Vec<f64>,
+}
+
+impl CorridorCheck {
+    /// `None` when the aircraft's nominal trajectory cannot be flown (then nothing is split
+    /// on it and no corridor is needed).
+    fn new(
+        ac: &Aircraft,
+        corridor: &Corridor,
+        zones: &[ForbiddenZone],
+        wind: &Wind,
+        exec: &Execution,
+    ) -> Option<Self> {
+        let mut locked = ac.clone();
+        locked.manoeuvrable = false;
+        locked.corridor = None;
+        let set = generate(
+            &locked,
+            zones,
+            wind,
+            exec,
+            &Discretisation::new(1, 0, 1),
+            &|| false,
+        )
+        .set;
+        if set.len() != 1 {
+            return None;
+        }
+        Some(Self {
+            nominal: positions(set.legs_of(0), corridor.step_s, corridor.width_nm.len()),
+            step_s: corridor.step_s,
+            width_nm: corridor.width_nm.clone(),
+        })
+    }
+
+    /// True when `legs` stay within the corridor at every time `t_k` of its grid, with the
+    /// buffer they keep until `t_(k+1)` (buffers only grow along a trajectory: the buffer of
+    /// the leg flown at `t_(k+1)` is the largest until then).
+    fn holds(&self, legs: &[Leg]) -> bool {
+        let mut k = 0;
+        let mut next = 0;
+        self.nominal
+            .iter()
+            .zip(&self.width_nm)
+            .enumerate()
+            .all(|(step, (&p, &width_nm))| {
+                let t_s = step as f64 * self.step_s;
+                while k + 1 < legs.len() && legs[k + 1].t0_s <= t_s {
+                    k += 1;
+                }
+                let t_next_s = t_s + self.step_s;
+                next = next.max(k);
+                while next + 1 < legs.len() && legs[next + 1].t0_s <= t_next_s {
+                    next += 1;
+                }
+                (legs[k].position_at(t_s) - p).norm() + legs[next].buffer_nm <= width_nm
+            })
+    }
+}
+
+/// Positions along `legs` at `0, step, ..` (`count` of them; the last leg goes on
+/// straight).
+fn positions(legs: &[Leg], step_s: f64, count: usize) -> Vec<PointNm> {
+    let mut k = 0;
+    (0..count)
+        .map(|step| {
+            let t_s = step as f64 * step_s;
+            while k + 1 < legs.len() && legs[k + 1].t0_s <= t_s {
+                k += 1;
+            }
+            legs[k].position_at(t_s)
+        })
+        .collect()
 }
 
 #[derive(Default)]
@@ -177,6 +260,11 @@ pub fn generate(
         stop,
         interrupted: false,
         scratch: Vec::new(),
+        corridor: ac
+            .corridor
+            .as_ref()
+            .filter(|_| ac.manoeuvrable)
+            .and_then(|c| CorridorCheck::new(ac, c, zones, wind, exec)),
     };
     b.out.leg_offsets.push(0);
     b.out.order_offsets.push(0);
@@ -228,6 +316,11 @@ pub fn fly_planned(
         stop: &|| false,
         interrupted: false,
         scratch: Vec::new(),
+        corridor: ac
+            .corridor
+            .as_ref()
+            .filter(|_| ac.manoeuvrable)
+            .and_then(|c| CorridorCheck::new(ac, c, zones, wind, exec)),
     };
     b.out.leg_offsets.push(0);
     b.out.order_offsets.push(0);
@@ -720,7 +813,10 @@ impl Builder<'_> {
         let room_nm = legs.last().map_or(0.0, |l| l.buffer_nm);
         // Buffers only grow along a trajectory: the last leg's is the largest.
         let nominal = is_direct || !self.ac.manoeuvrable;
-        if !nominal && room_nm > MAX_PLAN_BUFFER_NM {
+        let outside = |c: &CorridorCheck| !c.holds(&legs);
+        if self.ac.manoeuvrable && self.corridor.as_ref().is_some_and(outside)
+            || !nominal && room_nm > MAX_PLAN_BUFFER_NM
+        {
             self.scratch = legs;
             return;
         }
