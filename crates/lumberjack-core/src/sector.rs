@@ -68,9 +68,10 @@
 //! some time, the two clusters are merged instead. A mover with no other cluster in reach has
 //! no corridor. A locked aircraft is a neighbour of a mover only when both its discs and its
 //! corridor can come within the minimum of it. Vertically, level choices are held to
-//! [`CORRIDOR_LEVEL_STEPS`] of the aircraft's rule either way, and a mover whose level
+//! [`CORRIDOR_LEVEL_STEPS`] of the aircraft's rule either way; where a mover's level
 //! changes alone would bring it within reach of another cluster's mover closer than their
-//! corridors can keep apart gets none. The price: a cluster's optimum is the best plan inside
+//! corridors can keep apart, the two clusters are merged while the merged one holds at most
+//! [`LEVEL_MERGE_MAX_AIRCRAFT`] aircraft, and past that both movers get no level change. The price: a cluster's optimum is the best plan inside
 //! its corridors, and a cluster they leave with no separated plan ends as a best effort
 //! (`docs/benchmarks.md` counts them). Every whole-sector advisory is checked here over every
 //! pair with a moved aircraft or a member of an unresolved cluster, exactly, and again by the
@@ -174,6 +175,10 @@ pub const CORRIDOR_MAX_NM: f64 = 15.0;
 /// How many levels of its rule a bounded aircraft may be cleared up or down (its vertical
 /// corridor).
 pub const CORRIDOR_LEVEL_STEPS: i8 = 1;
+
+/// Two clusters that a level change could join are merged while the merged one holds at
+/// most this many aircraft; past it, those aircraft get no level choices instead.
+pub const LEVEL_MERGE_MAX_AIRCRAFT: usize = 12;
 
 /// How one cluster ended.
 #[derive(Debug, Clone, PartialEq)]
@@ -301,12 +306,42 @@ fn bounded_levels(conflict: &Conflict) -> Conflict {
 }
 
 /// The partition, and the conflict its clusters are solved in: level choices held to the
-/// vertical corridor ([`CORRIDOR_LEVEL_STEPS`]), and none for a manoeuvrable aircraft whose
-/// level changes alone would bring it within reach of another cluster's that its corridor
-/// cannot keep apart.
+/// vertical corridor ([`CORRIDOR_LEVEL_STEPS`]); two clusters a level change alone would
+/// join are merged while the merged one holds at most [`LEVEL_MERGE_MAX_AIRCRAFT`] aircraft,
+/// and past it those movers get no level choices. A merge can still snowball through the
+/// corridors (a mover with level choices reaches more of the others), so the movers that
+/// were merged by levels into a cluster past the bound lose their level choices and the
+/// partition is made again, until no cluster past the bound holds one: each round holds
+/// more aircraft, so it ends.
 fn partition_of(requested: &Conflict, nominal: &Separation<'_>) -> (Conflict, Partition) {
-    let mut held = bounded_levels(requested);
-    let n = held.aircraft.len();
+    let bounded = bounded_levels(requested);
+    let (conflicts, first_loss_s) = nominal_conflicts(nominal);
+    let mut level_held = vec![false; bounded.aircraft.len()];
+    loop {
+        let (held, partition, merged_by_levels) =
+            partition_holding(&bounded, nominal, &conflicts, &first_loss_s, &level_held);
+        let mut more = false;
+        for cluster in &partition.clusters {
+            if cluster.members.len() <= LEVEL_MERGE_MAX_AIRCRAFT {
+                continue;
+            }
+            for &a in &cluster.members {
+                if merged_by_levels[a] && !level_held[a] {
+                    level_held[a] = true;
+                    more = true;
+                }
+            }
+        }
+        if !more {
+            return (held, partition);
+        }
+    }
+}
+
+/// The pairs in loss of separation on their nominal trajectories (lower index first), and
+/// per aircraft when its first loss begins (infinite: none).
+fn nominal_conflicts(nominal: &Separation<'_>) -> (Vec<[usize; 2]>, Vec<f64>) {
+    let n = nominal.aircraft();
     let minima = SeparationMinima {
         horizontal_nm: nominal.separation_nm(),
         vertical_ft: nominal.vertical_ft(),
@@ -333,9 +368,29 @@ fn partition_of(requested: &Conflict, nominal: &Separation<'_>) -> (Conflict, Pa
             }
         }
     }
+    (conflicts, first_loss_s)
+}
+
+/// One round of [`partition_of`]: the aircraft of `level_held` (and those whose level
+/// changes would join two clusters past the bound) get no level choices. Also says which
+/// movers were merged by their level choices.
+fn partition_holding(
+    bounded: &Conflict,
+    nominal: &Separation<'_>,
+    conflicts: &[[usize; 2]],
+    first_loss_s: &[f64],
+    level_held: &[bool],
+) -> (Conflict, Partition, Vec<bool>) {
+    let mut held = bounded.clone();
+    for (a, &none) in held.aircraft.iter_mut().zip(level_held) {
+        if none {
+            a.levels.clear();
+        }
+    }
+    let n = held.aircraft.len();
     let mut sets = UnionFind::new(n);
     let mut in_conflict = vec![false; n];
-    for &[i, j] in &conflicts {
+    for &[i, j] in conflicts {
         sets.union(i, j);
         in_conflict[i] = true;
         in_conflict[j] = true;
@@ -343,36 +398,90 @@ fn partition_of(requested: &Conflict, nominal: &Separation<'_>) -> (Conflict, Pa
     let movers: Vec<usize> = (0..n)
         .filter(|&i| in_conflict[i] && held.aircraft[i].manoeuvrable)
         .collect();
-    let mut level_held = vec![false; n];
-    {
-        let reach = ReachGrid::new(&held, nominal);
-        for (k, &a) in movers.iter().enumerate() {
-            for &c in &movers[k + 1..] {
-                let joined_by_levels = sets.find(a) != sets.find(c)
-                    && !reach.levels_apart(a, c)
-                    && reach.profiles_apart(a, c);
-                if joined_by_levels
-                    && reach
-                        .horizontal_room_nm(a, c)
-                        .iter()
-                        .any(|&(_, room_nm)| room_nm < 2.0 * CORRIDOR_MIN_NM)
-                {
-                    level_held[a] = true;
-                    level_held[c] = true;
-                }
+    let merged_by_levels = merge_by_levels(&mut held, nominal, &mut sets, &movers);
+    let reach = ReachGrid::new(&held, nominal);
+    let corridor_nm = corridors(&reach, &mut sets, &movers);
+    let is_mover = |b: usize| in_conflict[b] && held.aircraft[b].manoeuvrable;
+    let mut clusters = clusters_of(&mut sets, &in_conflict, first_loss_s);
+    for cluster in &mut clusters {
+        let own_movers: Vec<usize> = cluster
+            .members
+            .iter()
+            .copied()
+            .filter(|&a| is_mover(a))
+            .collect();
+        cluster.neighbours = (0..n)
+            .filter(|&b| !is_mover(b) && !cluster.members.contains(&b))
+            .filter(|&b| {
+                own_movers
+                    .iter()
+                    .any(|&a| reach.reaches_nominal(a, b, corridor_nm[a].as_deref()))
+            })
+            .collect();
+    }
+    let partition = Partition {
+        conflicts: conflicts.to_vec(),
+        clusters,
+        corridor_nm,
+        horizon_s: reach.horizon_s,
+    };
+    (held, partition, merged_by_levels)
+}
+
+/// Two movers of different clusters that only their level choices bring within reach of
+/// each other closer than corridors can keep apart: their clusters are merged while the
+/// merged one holds at most [`LEVEL_MERGE_MAX_AIRCRAFT`] aircraft (a level change is often
+/// the cheapest resolution), and past it both lose their level choices. Returns which movers
+/// were merged so.
+fn merge_by_levels(
+    held: &mut Conflict,
+    nominal: &Separation<'_>,
+    sets: &mut UnionFind,
+    movers: &[usize],
+) -> Vec<bool> {
+    let n = held.aircraft.len();
+    let mut no_levels = vec![false; n];
+    let mut merged = vec![false; n];
+    let reach = ReachGrid::new(held, nominal);
+    for (k, &a) in movers.iter().enumerate() {
+        for &c in &movers[k + 1..] {
+            let joined_by_levels = sets.find(a) != sets.find(c)
+                && !reach.levels_apart(a, c)
+                && reach.profiles_apart(a, c);
+            if !joined_by_levels
+                || reach
+                    .horizontal_room_nm(a, c)
+                    .iter()
+                    .all(|&(_, room_nm)| room_nm >= 2.0 * CORRIDOR_MIN_NM)
+            {
+                continue;
+            }
+            if sets.size(a) + sets.size(c) <= LEVEL_MERGE_MAX_AIRCRAFT {
+                sets.union(a, c);
+                merged[a] = true;
+                merged[c] = true;
+            } else {
+                no_levels[a] = true;
+                no_levels[c] = true;
             }
         }
     }
-    for (a, held_here) in held.aircraft.iter_mut().zip(&level_held) {
-        if *held_here {
+    for (a, &none) in held.aircraft.iter_mut().zip(&no_levels) {
+        if none {
             a.levels.clear();
         }
     }
-    let conflict = &held;
-    let reach = ReachGrid::new(conflict, nominal);
-    // Two movers of different clusters whose regions can meet: the room their two corridors
-    // may share at each grid time. With too little room at some time, their clusters are
-    // merged instead.
+    merged
+}
+
+/// Per mover, the widths of its corridor on the reach grid (`None`: no other cluster's
+/// mover in reach). Two movers of different clusters whose regions can meet share the room
+/// at each grid time; with too little room at some time, their clusters are merged instead.
+fn corridors(
+    reach: &ReachGrid<'_>,
+    sets: &mut UnionFind,
+    movers: &[usize],
+) -> Vec<Option<Vec<f64>>> {
     let mut apart: Vec<(usize, usize, Room)> = Vec::new();
     for (k, &a) in movers.iter().enumerate() {
         for &c in &movers[k + 1..] {
@@ -390,7 +499,7 @@ fn partition_of(requested: &Conflict, nominal: &Separation<'_>) -> (Conflict, Pa
             }
         }
     }
-    let mut corridor_nm: Vec<Option<Vec<f64>>> = vec![None; n];
+    let mut corridor_nm: Vec<Option<Vec<f64>>> = vec![None; sets.parent.len()];
     for (a, c, room) in apart {
         if sets.find(a) == sets.find(c) {
             continue;
@@ -403,6 +512,13 @@ fn partition_of(requested: &Conflict, nominal: &Separation<'_>) -> (Conflict, Pa
             }
         }
     }
+    corridor_nm
+}
+
+/// The clusters of the aircraft in conflict (members ascending, no neighbours yet), in
+/// order of urgency: the earliest first loss first (ties: the lower first member).
+fn clusters_of(sets: &mut UnionFind, in_conflict: &[bool], first_loss_s: &[f64]) -> Vec<Cluster> {
+    let n = in_conflict.len();
     let mut clusters: Vec<Cluster> = Vec::new();
     let mut cluster_of_root = vec![usize::MAX; n];
     for i in (0..n).filter(|&i| in_conflict[i]) {
@@ -419,47 +535,33 @@ fn partition_of(requested: &Conflict, nominal: &Separation<'_>) -> (Conflict, Pa
         cluster.members.push(i);
         cluster.first_loss_s = cluster.first_loss_s.min(first_loss_s[i]);
     }
-    let is_mover = |b: usize| in_conflict[b] && conflict.aircraft[b].manoeuvrable;
-    for cluster in &mut clusters {
-        let own_movers: Vec<usize> = cluster
-            .members
-            .iter()
-            .copied()
-            .filter(|&a| is_mover(a))
-            .collect();
-        cluster.neighbours = (0..n)
-            .filter(|&b| !is_mover(b) && !cluster.members.contains(&b))
-            .filter(|&b| {
-                own_movers
-                    .iter()
-                    .any(|&a| reach.reaches_nominal(a, b, corridor_nm[a].as_deref()))
-            })
-            .collect();
-    }
     clusters.sort_by(|x, y| {
         x.first_loss_s
             .total_cmp(&y.first_loss_s)
             .then(x.members[0].cmp(&y.members[0]))
     });
-    let partition = Partition {
-        conflicts,
-        clusters,
-        corridor_nm,
-        horizon_s: reach.horizon_s,
-    };
-    (held, partition)
+    clusters
 }
 
 /// Disjoint sets of aircraft.
 struct UnionFind {
     parent: Vec<usize>,
+    /// Per root, how many aircraft its set holds.
+    len: Vec<usize>,
 }
 
 impl UnionFind {
     fn new(n: usize) -> Self {
         Self {
             parent: (0..n).collect(),
+            len: vec![1; n],
         }
+    }
+
+    /// How many aircraft the set of `i` holds.
+    fn size(&mut self, i: usize) -> usize {
+        let root = self.find(i);
+        self.len[root]
     }
 
     fn find(&mut self, mut i: usize) -> usize {
@@ -473,8 +575,12 @@ impl UnionFind {
     /// Joins the two sets under the smaller root, so that roots are deterministic.
     fn union(&mut self, i: usize, j: usize) {
         let (a, b) = (self.find(i), self.find(j));
+        if a == b {
+            return;
+        }
         let (lo, hi) = (a.min(b), a.max(b));
         self.parent[hi] = lo;
+        self.len[lo] += self.len[hi];
     }
 }
 
@@ -1823,6 +1929,44 @@ mod tests {
         assert!(first.advisory.aircraft[24..]
             .iter()
             .any(|a| !a.orders.is_empty()));
+    }
+
+    /// Three crossings stacked on adjacent levels (the closed loop's `vertical-crossing`):
+    /// only level changes could bring one pair into another's, and the three clusters are
+    /// small, so they are merged into one that keeps every aircraft's level choices, and the
+    /// request is solved whole (before, each kept its pair apart by holding every level).
+    #[test]
+    fn stacked_crossings_keep_their_level_choices() {
+        let mut spec = ConflictSpec {
+            aircraft: Vec::new(),
+            ..scenario::crossing_flows(2, 1, Noise::NONE)
+        };
+        for (k, prefix) in ["L", "M", "U"].into_iter().enumerate() {
+            let mut pair = shifted(
+                &scenario::crossing_flows(2, 1, Noise::NONE),
+                0.0,
+                0.0,
+                prefix,
+            );
+            for a in &mut pair.aircraft {
+                a.altitude_ft = 34_000.0 + 1_000.0 * k as f64;
+            }
+            spec.aircraft.extend(pair.aircraft);
+        }
+        spec.levels = Some(crate::model::LevelsSpec {
+            min_ft: 30_000.0,
+            max_ft: 38_000.0,
+            semicircular: false,
+        });
+        let c = Conflict::new(&spec, &limits()).expect("valid");
+        assert!(c.aircraft.iter().all(|a| !a.levels.is_empty()));
+        let locked = locked_copy(&c);
+        let nominal = Instance::generate(&locked, NOMINAL, &Budget::unlimited()).expect("ok");
+        let (held, p) = partition_of(&c, &nominal.separation());
+        assert_eq!(p.conflicts.len(), 3, "{:?}", p.conflicts);
+        assert_eq!(p.clusters.len(), 1, "{:?}", p.clusters);
+        assert_eq!(p.clusters[0].members, (0..6).collect::<Vec<_>>());
+        assert!(held.aircraft.iter().all(|a| !a.levels.is_empty()));
     }
 
     /// Up to 24 aircraft in one cluster, the sector solve is the anytime driver's, unchanged.
