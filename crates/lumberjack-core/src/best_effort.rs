@@ -11,7 +11,17 @@
 //! `s`, the earliest time `T` after which they keep the full minima again, by bisection on
 //! `T`. Fuel decides among what is left. When even no horizontal minimum for them leaves no
 //! solution (the impossibility involves three aircraft or more), every pair is relaxed.
+//!
+//! That second case is usually a search space too small for the traffic (24 aircraft
+//! through one point on the ladder's first rung), which the next rung resolves; its
+//! bisection, an exact search per step over every pair relaxed, took 4.6 s there and held
+//! back the first separated plan behind it. So it runs for at most [`EVERYONE_SLICE`] and
+//! answers with the widest minimum found by then. Pairs that cannot be separated on their
+//! own (a real loss the state imposes) get the whole budget.
+//!
 //! This module reads an [`Instance`] and runs the exact search; it may not touch I/O.
+
+use std::time::Duration;
 
 use crate::instance::{Instance, SOLVER_MARGIN_NM};
 use crate::search::{exact, Budget, Solution, StopReason};
@@ -22,6 +32,9 @@ const BISECTIONS: usize = 7;
 /// Steps of the bisection on the time the minima are restored: a 15-minute look-ahead / 2^8,
 /// about 4 s.
 const RESTORE_BISECTIONS: usize = 8;
+
+/// The longest the best effort with every pair relaxed may take (see the module doc).
+pub const EVERYONE_SLICE: Duration = Duration::from_millis(250);
 
 /// The best-effort solution of an instance with no separated one.
 #[derive(Debug, Clone, PartialEq)]
@@ -51,15 +64,18 @@ pub fn best_effort(
         .flat_map(|i| ((i + 1)..n).map(move |j| (i, j)))
         .filter(|&(i, j)| base.interacts(i, j))
         .collect();
-    for relaxed in [stuck, everyone] {
-        if relaxed.is_empty() {
-            continue;
-        }
-        if let Some(found) = widest(instance, &relaxed, budget)? {
+    if !stuck.is_empty() {
+        if let Some(found) = widest(instance, &stuck, budget, budget)? {
             return Ok(Some(found));
         }
     }
-    Ok(None)
+    if everyone.is_empty() {
+        return Ok(None);
+    }
+    match budget.sliced(EVERYONE_SLICE) {
+        Some(part) => widest(instance, &everyone, budget, &part),
+        None => widest(instance, &everyone, budget, budget),
+    }
 }
 
 /// The pairs of aircraft that no two of their trajectories keep separated.
@@ -100,11 +116,14 @@ fn inseparable_pairs(
 
 /// The cheapest solution keeping the largest relaxed minimum for `relaxed` and the full
 /// minima again as early as possible, the full minima elsewhere; `None` when even no
-/// horizontal minimum for them leaves no solution.
+/// horizontal minimum for them leaves no solution. Searches on `part` (the solve's
+/// `budget` or a slice of it): when the slice alone runs out, the bisections stop and the
+/// best found so far is the answer (`None` while it keeps no minimum at all).
 fn widest(
     instance: &Instance<'_>,
     relaxed: &[(usize, usize)],
     budget: &Budget,
+    part: &Budget,
 ) -> Result<Option<BestEffort>, StopReason> {
     let full_nm = instance.separation().separation_nm();
     let horizon_s = instance
@@ -121,39 +140,59 @@ fn widest(
             0.0
         };
         sep.relax(relaxed, check_nm, until_s);
-        let out = exact(&sep, None, &mut budget.meter(), &mut |_| {});
+        let out = exact(&sep, None, &mut part.meter(), &mut |_| {});
         match out.stopped {
             Some(r) => Err(r),
             None => Ok(out.best),
         }
     };
+    // Only the slice ran out: the solve goes on.
+    let sliced_out = |r: StopReason| r == StopReason::Deadline && budget.check().is_ok();
     let always = f64::INFINITY;
-    let Some(mut best) = solve_at(0.0, always)? else {
-        return Ok(None);
+    let mut best = match solve_at(0.0, always) {
+        Ok(Some(sol)) => sol,
+        Ok(None) => return Ok(None),
+        Err(r) if sliced_out(r) => return Ok(None),
+        Err(r) => return Err(r),
     };
     // The largest minimum they can keep...
     let (mut lo, mut hi) = (0.0, full_nm - SOLVER_MARGIN_NM);
+    let mut cut = false;
     for _ in 0..BISECTIONS {
         let mid = 0.5 * (lo + hi);
-        match solve_at(mid, always)? {
-            Some(sol) => {
+        match solve_at(mid, always) {
+            Ok(Some(sol)) => {
                 lo = mid;
                 best = sol;
             }
-            None => hi = mid,
+            Ok(None) => hi = mid,
+            Err(r) if sliced_out(r) => {
+                cut = true;
+                break;
+            }
+            Err(r) => return Err(r),
         }
     }
     // ...and the earliest time from which they keep the full one again.
     let (mut early, mut late) = (0.0, horizon_s);
     for _ in 0..RESTORE_BISECTIONS {
+        if cut {
+            break;
+        }
         let mid = 0.5 * (early + late);
-        match solve_at(lo, mid)? {
-            Some(sol) => {
+        match solve_at(lo, mid) {
+            Ok(Some(sol)) => {
                 late = mid;
                 best = sol;
             }
-            None => early = mid,
+            Ok(None) => early = mid,
+            Err(r) if sliced_out(r) => cut = true,
+            Err(r) => return Err(r),
         }
+    }
+    if cut && lo == 0.0 {
+        // Cut before any minimum was kept: nothing better than flying on is known yet.
+        return Ok(None);
     }
     Ok(Some(BestEffort {
         solution: best,
@@ -165,6 +204,11 @@ fn widest(
 
 #[cfg(test)]
 mod tests {
+    use super::{inseparable_pairs, widest};
+    use crate::instance::Instance;
+    use crate::search::StopReason;
+    use std::time::Duration;
+
     use crate::anytime::{
         default_ladder, solve_anytime, AnytimeConfig, Collect, Improvement, Producer,
     };
@@ -181,6 +225,43 @@ mod tests {
         let sink = Collect::default();
         solve_anytime(c, &cfg, &Budget::unlimited(), &sink);
         sink.improvements()
+    }
+
+    /// 24 aircraft through one point on the ladder's first rung: no separated set, yet no
+    /// pair inseparable on its own, so the best effort relaxes every pair. When its slice
+    /// runs out it gives way (`None`, the solve goes on to the next rung) instead of holding
+    /// the worker for the seconds its bisection takes; a stop of the solve itself is still
+    /// a stop.
+    #[test]
+    fn the_everyone_relaxed_best_effort_gives_way_when_its_slice_ends() {
+        let spec = crate::scenario::roundabout(24, 1, crate::scenario::Noise::PAPER);
+        let c = Conflict::new(&spec, &Limits::default()).expect("valid");
+        let disc = crate::trajectory::Discretisation::new(2, 1, 1);
+        let instance = Instance::generate(&c, disc, &Budget::unlimited()).expect("generated");
+        let sep = instance.separation();
+        let solve = |b: &Budget| crate::search::exact(&sep, None, &mut b.meter(), &mut |_| {});
+        assert!(
+            solve(&Budget::unlimited()).best.is_none(),
+            "no separated set"
+        );
+        assert!(inseparable_pairs(&sep, &Budget::unlimited())
+            .expect("ok")
+            .is_empty());
+        let everyone: Vec<(usize, usize)> = (0..24)
+            .flat_map(|i| ((i + 1)..24).map(move |j| (i, j)))
+            .filter(|&(i, j)| sep.interacts(i, j))
+            .collect();
+        let solve_budget = Budget::unlimited().with_timeout(Duration::from_secs(3600));
+        let spent = solve_budget.sliced(Duration::ZERO).expect("a slice");
+        assert_eq!(
+            widest(&instance, &everyone, &solve_budget, &spent),
+            Ok(None)
+        );
+        let over = Budget::unlimited().with_timeout(Duration::ZERO);
+        assert_eq!(
+            widest(&instance, &everyone, &over, &over),
+            Err(StopReason::Deadline)
+        );
     }
 
     #[test]

@@ -84,6 +84,22 @@ impl Budget {
         }
     }
 
+    /// A budget for a part of this one's work that may take at most `slice` from now: the
+    /// same flags, memory limit and account, the earlier deadline; `None` for a step-limited
+    /// budget, which stays deterministic (no clock) by running the part on itself.
+    pub fn sliced(&self, slice: Duration) -> Option<Budget> {
+        if self.has_step_limit() {
+            return None;
+        }
+        let mut part = Budget::unlimited()
+            .with_cancel(Arc::clone(&self.cancel))
+            .with_memory_limit(self.memory_limit_bytes);
+        part.halt = self.halt.clone();
+        part.account = self.account.clone();
+        part.deadline = self.deadline;
+        Some(part.with_slice(slice))
+    }
+
     pub fn with_cancel(mut self, cancel: Arc<AtomicBool>) -> Self {
         self.cancel = cancel;
         self
@@ -371,6 +387,34 @@ impl Drop for Charge {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A slice shares the solve's flags and account and ends at the earlier deadline; a
+    /// step-limited budget gives none (it must not read the clock).
+    #[test]
+    fn a_slice_shares_the_flags_and_ends_first() {
+        let account = Arc::new(MemoryAccount::new(1 << 20));
+        let far = Budget::unlimited()
+            .with_timeout(Duration::from_secs(3600))
+            .with_memory_account(Arc::clone(&account));
+        let part = far.sliced(Duration::from_millis(1)).expect("a slice");
+        assert!(part.deadline() < far.deadline());
+        assert!(part
+            .memory_account()
+            .is_some_and(|a| Arc::ptr_eq(a, &account)));
+        std::thread::sleep(Duration::from_millis(5));
+        assert_eq!(part.check(), Err(StopReason::Deadline));
+        assert_eq!(far.check(), Ok(()));
+        let near = Budget::unlimited().with_timeout(Duration::from_millis(1));
+        let part = near.sliced(Duration::from_secs(3600)).expect("a slice");
+        assert_eq!(part.deadline(), near.deadline());
+        far.cancel();
+        let part = far.sliced(Duration::from_secs(3600)).expect("a slice");
+        assert_eq!(part.check(), Err(StopReason::Cancelled));
+        assert!(Budget::unlimited()
+            .with_step_limit(10)
+            .sliced(Duration::from_secs(1))
+            .is_none());
+    }
 
     #[test]
     fn step_limit_stops() {
