@@ -27,7 +27,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
 use crate::advisory::Advisory;
-use crate::best_effort::{best_effort, BestEffort};
+use crate::best_effort::{best_effort, BestEffort, Effort, EVERYONE_SLICE};
 use crate::instance::Instance;
 use crate::model::Conflict;
 use crate::search::exact::{exact_shared_bounded, SharedBound};
@@ -381,6 +381,10 @@ struct Driver<'a> {
     sink: &'a dyn Sink,
     bound: SharedBound,
     best: Mutex<Best>,
+    /// How many best efforts with every pair relaxed gave way at the end of their slice:
+    /// each next one gets twice as long, so that traffic no rung can separate still gets
+    /// a best effort, while one the next rung resolves is not held up behind it.
+    efforts_cut: AtomicUsize,
 }
 
 /// The best improvement so far.
@@ -566,6 +570,7 @@ pub fn solve_anytime_with(
         sink,
         bound: SharedBound::new(None),
         best: Mutex::new(Best::default()),
+        efforts_cut: AtomicUsize::new(0),
     };
     match direct_flights(&driver, budget) {
         Ok(true) => return driver.finish(DriverStop::Exhausted),
@@ -835,9 +840,16 @@ fn run_rung(
                 offer(sol, searcher, true);
             } else if driver.lacks_separated() {
                 // Proven: no separated set in this rung. Say the least bad one instead.
-                match best_effort(&instance, budget) {
-                    Ok(Some(effort)) => improved |= driver.offer_effort(&effort, &instance, rung),
-                    Ok(None) => {}
+                let cut = driver.efforts_cut.load(Ordering::Relaxed).min(8);
+                let slice = EVERYONE_SLICE * (1 << cut);
+                match best_effort(&instance, budget, slice) {
+                    Ok(Effort::Found(effort)) => {
+                        improved |= driver.offer_effort(&effort, &instance, rung)
+                    }
+                    Ok(Effort::GaveWay) => {
+                        driver.efforts_cut.fetch_add(1, Ordering::Relaxed);
+                    }
+                    Ok(Effort::None) => {}
                     Err(StopReason::Memory) => {}
                     Err(r) => {
                         abandon(r, counts, outcome.stats);

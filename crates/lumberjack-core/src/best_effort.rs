@@ -15,8 +15,10 @@
 //! That second case is usually a search space too small for the traffic (24 aircraft
 //! through one point on the ladder's first rung), which the next rung resolves; its
 //! bisection, an exact search per step over every pair relaxed, took 4.6 s there and held
-//! back the first separated plan behind it. So it runs for at most [`EVERYONE_SLICE`] and
-//! answers with the widest minimum found by then. Pairs that cannot be separated on their
+//! back the first separated plan behind it. So it runs for at most a slice (the anytime
+//! driver starts at [`EVERYONE_SLICE`] and doubles it each time one gives way, so traffic
+//! no rung separates still gets its best effort) and answers with the widest minimum found
+//! by then. Pairs that cannot be separated on their
 //! own (a real loss the state imposes) get the whole budget.
 //!
 //! This module reads an [`Instance`] and runs the exact search; it may not touch I/O.
@@ -33,8 +35,20 @@ const BISECTIONS: usize = 7;
 /// about 4 s.
 const RESTORE_BISECTIONS: usize = 8;
 
-/// The longest the best effort with every pair relaxed may take (see the module doc).
+/// The first slice of the best effort with every pair relaxed (see the module doc); the
+/// anytime driver doubles it each time one gives way.
 pub const EVERYONE_SLICE: Duration = Duration::from_millis(250);
+
+/// What [`best_effort`] found.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Effort {
+    Found(BestEffort),
+    /// The slice with every pair relaxed ran out before any minimum was kept.
+    GaveWay,
+    /// No set of trajectories at all (an aircraft with no legal trajectory), or none even
+    /// with no horizontal minimum.
+    None,
+}
 
 /// The best-effort solution of an instance with no separated one.
 #[derive(Debug, Clone, PartialEq)]
@@ -48,16 +62,16 @@ pub struct BestEffort {
     pub relaxed: Vec<(usize, usize)>,
 }
 
-/// The best-effort solution, or `None` when there is no set of trajectories at all (an
-/// aircraft with no legal trajectory).
+/// The best-effort solution; the search with every pair relaxed runs for at most `slice`.
 pub fn best_effort(
     instance: &Instance<'_>,
     budget: &Budget,
-) -> Result<Option<BestEffort>, StopReason> {
+    slice: Duration,
+) -> Result<Effort, StopReason> {
     let base = instance.separation();
     let n = base.aircraft();
     if (0..n).any(|i| base.set(i).is_empty()) {
-        return Ok(None);
+        return Ok(Effort::None);
     }
     let stuck = inseparable_pairs(&base, budget)?;
     let everyone: Vec<(usize, usize)> = (0..n)
@@ -65,14 +79,14 @@ pub fn best_effort(
         .filter(|&(i, j)| base.interacts(i, j))
         .collect();
     if !stuck.is_empty() {
-        if let Some(found) = widest(instance, &stuck, budget, budget)? {
-            return Ok(Some(found));
+        if let found @ Effort::Found(_) = widest(instance, &stuck, budget, budget)? {
+            return Ok(found);
         }
     }
     if everyone.is_empty() {
-        return Ok(None);
+        return Ok(Effort::None);
     }
-    match budget.sliced(EVERYONE_SLICE) {
+    match budget.sliced(slice) {
         Some(part) => widest(instance, &everyone, budget, &part),
         None => widest(instance, &everyone, budget, budget),
     }
@@ -114,45 +128,54 @@ fn inseparable_pairs(
     Ok(out)
 }
 
+/// The exact search's optimum with the horizontal minimum of `relaxed` lowered to `kept_nm`
+/// until `until_s` (zero: no horizontal minimum at all, even a pair at one point passes).
+fn solve_relaxed(
+    instance: &Instance<'_>,
+    relaxed: &[(usize, usize)],
+    budget: &Budget,
+    kept_nm: f64,
+    until_s: f64,
+) -> Result<Option<Solution>, StopReason> {
+    let mut sep = instance.separation();
+    let check_nm = if kept_nm > 0.0 {
+        kept_nm + SOLVER_MARGIN_NM
+    } else {
+        0.0
+    };
+    sep.relax(relaxed, check_nm, until_s);
+    let out = exact(&sep, None, &mut budget.meter(), &mut |_| {});
+    match out.stopped {
+        Some(r) => Err(r),
+        None => Ok(out.best),
+    }
+}
+
 /// The cheapest solution keeping the largest relaxed minimum for `relaxed` and the full
 /// minima again as early as possible, the full minima elsewhere; `None` when even no
 /// horizontal minimum for them leaves no solution. Searches on `part` (the solve's
 /// `budget` or a slice of it): when the slice alone runs out, the bisections stop and the
-/// best found so far is the answer (`None` while it keeps no minimum at all).
+/// best found so far is the answer ([`Effort::GaveWay`] while it keeps no minimum at all).
 fn widest(
     instance: &Instance<'_>,
     relaxed: &[(usize, usize)],
     budget: &Budget,
     part: &Budget,
-) -> Result<Option<BestEffort>, StopReason> {
+) -> Result<Effort, StopReason> {
     let full_nm = instance.separation().separation_nm();
     let horizon_s = instance
         .sets()
         .iter()
         .flat_map(|s| s.t_exit_s.iter().copied())
         .fold(0.0, f64::max);
-    let solve_at = |kept_nm: f64, until_s: f64| -> Result<Option<Solution>, StopReason> {
-        let mut sep = instance.separation();
-        // Zero means no horizontal minimum at all: even a pair at one point passes.
-        let check_nm = if kept_nm > 0.0 {
-            kept_nm + SOLVER_MARGIN_NM
-        } else {
-            0.0
-        };
-        sep.relax(relaxed, check_nm, until_s);
-        let out = exact(&sep, None, &mut part.meter(), &mut |_| {});
-        match out.stopped {
-            Some(r) => Err(r),
-            None => Ok(out.best),
-        }
-    };
+    let solve_at = |kept_nm, until_s| solve_relaxed(instance, relaxed, part, kept_nm, until_s);
     // Only the slice ran out: the solve goes on.
     let sliced_out = |r: StopReason| r == StopReason::Deadline && budget.check().is_ok();
     let always = f64::INFINITY;
     let mut best = match solve_at(0.0, always) {
         Ok(Some(sol)) => sol,
-        Ok(None) => return Ok(None),
-        Err(r) if sliced_out(r) => return Ok(None),
+        Ok(None) => return Ok(Effort::None),
+        Err(r) if sliced_out(r) => return Ok(Effort::GaveWay),
         Err(r) => return Err(r),
     };
     // The largest minimum they can keep...
@@ -192,9 +215,9 @@ fn widest(
     }
     if cut && lo == 0.0 {
         // Cut before any minimum was kept: nothing better than flying on is known yet.
-        return Ok(None);
+        return Ok(Effort::GaveWay);
     }
-    Ok(Some(BestEffort {
+    Ok(Effort::Found(BestEffort {
         solution: best,
         kept_nm: lo,
         restored_s: late,
@@ -204,7 +227,7 @@ fn widest(
 
 #[cfg(test)]
 mod tests {
-    use super::{inseparable_pairs, widest};
+    use super::{inseparable_pairs, widest, Effort};
     use crate::instance::Instance;
     use crate::search::StopReason;
     use std::time::Duration;
@@ -255,7 +278,7 @@ mod tests {
         let spent = solve_budget.sliced(Duration::ZERO).expect("a slice");
         assert_eq!(
             widest(&instance, &everyone, &solve_budget, &spent),
-            Ok(None)
+            Ok(Effort::GaveWay)
         );
         let over = Budget::unlimited().with_timeout(Duration::ZERO);
         assert_eq!(
