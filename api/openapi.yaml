@@ -871,10 +871,22 @@ components:
           type: number
           description: Optional latest time to reach the exit, seconds.
         performance:
-          description: Performance override, used instead of the model of `type` (reported as source `request`).
+          description: |
+            Performance override, used instead of the model of `type` (reported as source
+            `request`): its envelope and accelerations. Its `cruise_fuel_kg_per_s` is used by
+            the paper's fuel model only (`--profile paper`); by default fuel comes from the
+            fuel table of the row `type` resolves to.
           anyOf:
             - $ref: "#/components/schemas/Performance"
             - type: "null"
+        mass_kg:
+          type: number
+          description: |
+            The aircraft's mass, kg: the fuel table is read at it. It must lie within the
+            table's empty (OEW) to maximum take-off mass (MTOW) of the row `type` resolves
+            to (OpenAP 2.6.2's, e.g. A320 42,600 to 78,000 kg); outside, the request is
+            refused with 422 naming `/aircraft/{i}/mass_kg`. Absent: the table's reference
+            mass, halfway from OEW to MTOW. Ignored by the paper's fuel model.
     NamedPosition:
       description: A route point or an exit, with an optional fix name (1 to 12 letters or digits, blanks around them trimmed; upper-cased).
       oneOf:
@@ -1227,17 +1239,42 @@ components:
       type: object
       description: The performance model the aircraft's trajectory was flown and costed with.
       additionalProperties: false
-      required: [source, model]
+      required: [source, model, fuel_model, fuel_source, mass_kg, mass_source]
       properties:
         source:
           type: string
           enum: [type, family, fallback, request]
           description: |
             `type`: the designator's own table row; `family`: the row of its family;
-            `fallback`: the row of its wake category; `request`: the request's `performance`.
+            `fallback`: the row of its engine class (jet, turboprop, piston; ICAO Doc 8643)
+            and wake category (a medium jet when unknown); `request`: the request's
+            `performance`.
         model:
           type: string
           description: The table row's designator (e.g. A320), or the requested type for `request`.
+        fuel_model:
+          type: string
+          enum: [tables, paper]
+          description: |
+            `tables` (the default): the fuel table of the row (`model`, or the row the
+            requested type resolves to), generated from OpenAP 2.6.2 by
+            `scripts/fuel-tables.py` (turboprops: published estimates), interpolated at the
+            mass, true airspeed, level and vertical rate; `paper`: the paper's parabola
+            around one cruise speed (`lumberjack serve --profile paper`).
+        fuel_source:
+          type: string
+          description: |
+            Where the fuel figures come from, e.g. `openap 2.6.2 FuelFlow('A320').enroute`,
+            an estimate's published figures, or the paper's model.
+        mass_kg:
+          type: [number, "null"]
+          description: The mass the table was read at, kg; null with the paper's model.
+        mass_source:
+          type: [string, "null"]
+          enum: [request, reference, null]
+          description: |
+            `request`: the request's `mass_kg`; `reference`: halfway from OEW to MTOW; null
+            with the paper's model.
     Order:
       type: object
       description: One ATC instruction. Fields not relevant to `kind` are null but present.

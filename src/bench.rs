@@ -34,7 +34,7 @@ use lumberjack_core::anytime::{
     self, AnytimeConfig, Improvement, LnsPolicy, Phase, Progress, Sink,
 };
 use lumberjack_core::instance::{FixedStatus, Instance, RunnerError};
-use lumberjack_core::model::{Conflict, ConflictSpec, Limits};
+use lumberjack_core::model::{Conflict, ConflictSpec, FuelModel, Limits};
 use lumberjack_core::scenario::{self, Noise, Profile};
 use lumberjack_core::search::greedy::greedy_best;
 use lumberjack_core::search::{Budget, Solver};
@@ -96,6 +96,25 @@ pub struct BenchArgs {
     /// streams 3 NM apart) or `paper` (the paper's geometry and trajectory counts).
     #[arg(long, default_value = "realistic")]
     pub profile: Profile,
+    /// How fuel is costed: `tables` (OpenAP's, the service's default) or `paper` [default:
+    /// the profile's, `paper` for `--profile paper`].
+    #[arg(long)]
+    pub fuel_model: Option<FuelModel>,
+}
+
+impl BenchArgs {
+    /// The fuel model the runs cost with.
+    pub fn fuel_model(&self) -> FuelModel {
+        self.fuel_model.unwrap_or(self.profile.fuel_model())
+    }
+
+    /// The configuration the instances are validated under.
+    fn limits(&self, max_aircraft: usize) -> Limits {
+        Limits {
+            max_aircraft,
+            fuel_model: self.fuel_model(),
+        }
+    }
 }
 
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {
@@ -137,8 +156,8 @@ fn threads(args: &BenchArgs) -> usize {
         .max(1)
 }
 
-fn conflict(spec: &ConflictSpec) -> anyhow::Result<Conflict> {
-    Conflict::new(spec, &Limits { max_aircraft: 64 }).map_err(|e| anyhow::anyhow!("{e}"))
+fn conflict(spec: &ConflictSpec, args: &BenchArgs) -> anyhow::Result<Conflict> {
+    Conflict::new(spec, &args.limits(64)).map_err(|e| anyhow::anyhow!("{e}"))
 }
 
 fn separation(args: &BenchArgs, _: &[Solver]) -> anyhow::Result<()> {
@@ -174,7 +193,7 @@ fn separation(args: &BenchArgs, _: &[Solver]) -> anyhow::Result<()> {
 }
 
 fn separation_on(label: &str, spec: &ConflictSpec, args: &BenchArgs) -> anyhow::Result<()> {
-    let c = conflict(spec)?;
+    let c = conflict(spec, args)?;
     let disc = Discretisation::new(5, 2, 2);
     let (generated_per_s, enumerated_per_s) = generation_rates(&c, &disc);
     let instance = Instance::generate(&c, disc, &Budget::unlimited())
@@ -352,12 +371,10 @@ fn table1(args: &BenchArgs, _: &[Solver]) -> anyhow::Result<()> {
         let d = Discretisation::new(p, m, g);
         let (mut legal, mut enumerated, mut count) = (0usize, 0usize, 0usize);
         for k in 0..runs {
-            let c = conflict(&scenario::roundabout_in(
-                args.profile,
-                3,
-                args.seed + k as u64,
-                Noise::PAPER,
-            ))?;
+            let c = conflict(
+                &scenario::roundabout_in(args.profile, 3, args.seed + k as u64, Noise::PAPER),
+                args,
+            )?;
             for a in &c.aircraft {
                 let s = generate(a, &c.zones, &c.wind, &c.execution, &d, &|| false).set;
                 legal += s.len();
@@ -581,7 +598,7 @@ fn run_row(
     let mut cells: Vec<Cell> = methods.iter().map(|_| Cell::default()).collect();
     let mut trajectories = 0.0;
     for k in 0..args.runs {
-        let c = conflict(&make(args.seed + k as u64))?;
+        let c = conflict(&make(args.seed + k as u64), args)?;
         // A method that timed out twice in a row on this row is not run again.
         let skip: Vec<bool> = cells.iter().map(|c| c.consecutive_timeouts >= 2).collect();
         let (runs, mean) = run_methods(&c, disc, methods, &skip, timeout, threads(args));
@@ -741,12 +758,10 @@ fn table2_counts(args: &BenchArgs) -> anyhow::Result<()> {
             let (mut legal, mut count) = (0usize, 0usize);
             for run in 0..runs {
                 let seed = args.seed + run as u64;
-                let c = conflict(&scenario::crossing_flows_in(
-                    args.profile,
-                    n,
-                    seed,
-                    Noise::PAPER,
-                ))?;
+                let c = conflict(
+                    &scenario::crossing_flows_in(args.profile, n, seed, Noise::PAPER),
+                    args,
+                )?;
                 for a in &c.aircraft {
                     legal += generate(a, &c.zones, &c.wind, &c.execution, &d, &|| false)
                         .set
@@ -868,12 +883,10 @@ fn cost_and_producer(i: &Improvement) -> (i64, String) {
 
 fn anytime_20(args: &BenchArgs, _: &[Solver]) -> anyhow::Result<()> {
     println!("## Section 4.3: 20-aircraft Roundabout\n");
-    let c = conflict(&scenario::roundabout_in(
-        args.profile,
-        20,
-        args.seed,
-        Noise::PAPER,
-    ))?;
+    let c = conflict(
+        &scenario::roundabout_in(args.profile, 20, args.seed, Noise::PAPER),
+        args,
+    )?;
     let direct = Instance::generate(&c, Discretisation::new(1, 0, 1), &Budget::unlimited())
         .map_err(|r| anyhow::anyhow!("generation stopped: {r:?}"))?
         .direct_fuel_kg();
@@ -1032,12 +1045,10 @@ fn anytime_compare_one(
     short_s: f64,
     checkpoints: &[f64],
 ) -> anyhow::Result<()> {
-    let c = conflict(&scenario::roundabout_in(
-        args.profile,
-        n,
-        args.seed,
-        Noise::PAPER,
-    ))?;
+    let c = conflict(
+        &scenario::roundabout_in(args.profile, n, args.seed, Noise::PAPER),
+        args,
+    )?;
     let direct = Instance::generate(&c, Discretisation::new(1, 0, 1), &Budget::unlimited())
         .map_err(|r| anyhow::anyhow!("generation stopped: {r:?}"))?
         .direct_fuel_kg();
@@ -1322,9 +1333,7 @@ fn peak_rss() -> Option<u64> {
 }
 
 fn sector_run(n: usize, seed: u64, args: &BenchArgs) -> anyhow::Result<()> {
-    let limits = Limits {
-        max_aircraft: n.max(1),
-    };
+    let limits = args.limits(n.max(1));
     let c = Conflict::new(&scenario::sector(n, seed, Noise::PAPER), &limits)
         .map_err(|e| anyhow::anyhow!("{e}"))?;
     let cfg = AnytimeConfig {
@@ -1392,9 +1401,7 @@ fn sector_run(n: usize, seed: u64, args: &BenchArgs) -> anyhow::Result<()> {
 
 /// One sector as a single instance (no split), for comparison.
 fn sector_whole_run(n: usize, seed: u64, args: &BenchArgs) -> anyhow::Result<()> {
-    let limits = Limits {
-        max_aircraft: n.max(1),
-    };
+    let limits = args.limits(n.max(1));
     let c = Conflict::new(&scenario::sector(n, seed, Noise::PAPER), &limits)
         .map_err(|e| anyhow::anyhow!("{e}"))?;
     let in_conflict: std::collections::BTreeSet<usize> =
@@ -1674,7 +1681,10 @@ fn vertical_anytime(args: &BenchArgs, rows: &[VerticalRow]) -> anyhow::Result<()
             let (mut first_ms, mut best_s) = (Vec::new(), Vec::new());
             let (mut fuel_kg, mut orders) = (Vec::new(), Vec::new());
             for k in 0..runs {
-                let c = conflict(&r.spec(args.profile, args.seed + k as u64, level_changes))?;
+                let c = conflict(
+                    &r.spec(args.profile, args.seed + k as u64, level_changes),
+                    args,
+                )?;
                 let stream = Recorder::new(fuel_and_orders);
                 anytime_run(&c, LnsPolicy::default(), deadline_s, threads(args), &stream);
                 let points = stream.into_points();

@@ -118,6 +118,9 @@ struct SolveArgs {
     /// Most aircraft accepted.
     #[arg(long, default_value_t = sector::SECTOR_MAX_AIRCRAFT)]
     max_aircraft: usize,
+    /// `realistic` (fuel from the per-type tables) or `paper` (the paper's fuel model).
+    #[arg(long, default_value = "realistic")]
+    profile: lumberjack_core::scenario::Profile,
 }
 
 #[derive(Debug, Args)]
@@ -341,6 +344,7 @@ fn solve(args: SolveArgs) -> Result<(), CliError> {
     }
     let limits = Limits {
         max_aircraft: args.max_aircraft,
+        fuel_model: args.profile.fuel_model(),
     };
     let (req, conflict) = read_conflict(&args.file, &limits)?;
     // Offline, the picture is taken as current: its state time (or now) is T+0.

@@ -20,9 +20,9 @@ use std::time::SystemTime;
 
 use lumberjack_core::geometry::{GeoPoint, LocalProjection, PointNm};
 use lumberjack_core::model::{
-    AircraftSpec, Conflict, ConflictSpec, ExecutionSpec, Limits, ModelSource, ModelWarning,
-    MotionSpec, Performance, PerformanceModel, Position, WaypointSpec, WindSpec, WindSpecs,
-    ZoneSpec,
+    AircraftSpec, Conflict, ConflictSpec, ExecutionSpec, FuelModel, Limits, ModelSource,
+    ModelWarning, MotionSpec, Performance, PerformanceModel, Position, WaypointSpec, WindSpec,
+    WindSpecs, ZoneSpec,
 };
 use lumberjack_core::model::{LevelsSpec, OrderWeights, MAX_RAW_NAME_CHARS};
 use lumberjack_core::search::StopReason;
@@ -250,6 +250,10 @@ pub struct AircraftRequest {
     pub manoeuvrable: bool,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub performance: Option<PerformanceRequest>,
+    /// Mass, kg, within the type's fuel table (its OEW to MTOW); absent: the table's
+    /// reference mass, halfway.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass_kg: Option<f64>,
 }
 
 /// One wind layer; `base_ft` may be left out when it is the only one.
@@ -1087,6 +1091,7 @@ impl AircraftRequest {
             exit_speed_kt: self.exit_speed_kt,
             exit_by_s: self.exit_by_s,
             performance: self.performance.map(Performance::from),
+            mass_kg: self.mass_kg,
             motion: MotionSpec {
                 ground_speed_kt: self.ground_speed_kt,
                 track_deg: self.track_deg,
@@ -1123,6 +1128,7 @@ impl AircraftRequest {
             cleared_level_ft: m.cleared_level_ft,
             manoeuvrable: !m.locked,
             performance: a.performance.map(PerformanceRequest::from),
+            mass_kg: a.mass_kg,
         }
     }
 }
@@ -1244,6 +1250,16 @@ pub struct PerformanceModelDto {
     pub source: ModelSourceName,
     /// The table row's designator, or the requested type when the request gave the figures.
     pub model: String,
+    /// How its fuel was costed: the row's fuel table, or the paper's model.
+    pub fuel_model: FuelModelName,
+    /// Where the fuel figures come from (OpenAP's version, function and type; an estimate's
+    /// published figures; or the paper's model).
+    pub fuel_source: String,
+    /// The mass the table was read at, kg; null with the paper's model, which has none.
+    pub mass_kg: Option<f64>,
+    /// `request` when the request gave `mass_kg`, else `reference` (halfway from OEW to
+    /// MTOW); null with the paper's model.
+    pub mass_source: Option<MassSourceName>,
 }
 
 impl From<&PerformanceModel> for PerformanceModelDto {
@@ -1251,6 +1267,16 @@ impl From<&PerformanceModel> for PerformanceModelDto {
         Self {
             source: m.source.into(),
             model: m.model.clone(),
+            fuel_model: m.fuel_model.into(),
+            fuel_source: m.fuel_source.clone(),
+            mass_kg: m.mass_kg,
+            mass_source: m.mass_kg.map(|_| {
+                if m.mass_given {
+                    MassSourceName::Request
+                } else {
+                    MassSourceName::Reference
+                }
+            }),
         }
     }
 }
@@ -1660,6 +1686,36 @@ wire_names! {
         Fallback => "fallback",
         /// The request gave the figures.
         Request => "request",
+    }
+}
+
+wire_names! {
+    /// How an aircraft's fuel was costed: the `fuel_model` of its `performance_model`.
+    pub enum FuelModelName {
+        /// The type's fuel table (OpenAP 2.6.2; turboprops: published estimates), at its mass.
+        Tables => "tables",
+        /// The paper's parabola around one cruise speed (`--profile paper`).
+        Paper => "paper",
+    }
+}
+
+impl From<FuelModel> for FuelModelName {
+    fn from(m: FuelModel) -> Self {
+        match m {
+            FuelModel::Tables => FuelModelName::Tables,
+            FuelModel::Paper => FuelModelName::Paper,
+        }
+    }
+}
+
+wire_names! {
+    /// Where the mass a fuel table was read at comes from: the `mass_source` of a
+    /// `performance_model`.
+    pub enum MassSourceName {
+        /// The request's `mass_kg`.
+        Request => "request",
+        /// The table's reference mass, halfway from OEW to MTOW.
+        Reference => "reference",
     }
 }
 

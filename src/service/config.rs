@@ -7,6 +7,8 @@ use std::net::SocketAddr;
 use std::time::Duration;
 
 use axum::http::HeaderValue;
+use lumberjack_core::model::FuelModel;
+use lumberjack_core::scenario::Profile;
 use lumberjack_core::sector::SECTOR_MAX_AIRCRAFT;
 
 use super::job::{anytime_runner, Runner};
@@ -59,6 +61,10 @@ pub struct ServeArgs {
     /// process alone, in memory).
     #[arg(long, env = "LUMBERJACK_EVENT_STORE", hide_env_values = true)]
     pub event_store: Option<String>,
+    /// `realistic` (fuel from the per-type tables, OpenAP 2.6.2) or `paper` (the paper's
+    /// fuel model, for the paper's comparisons).
+    #[arg(long, env = "LUMBERJACK_PROFILE", default_value = "realistic")]
+    pub profile: Profile,
 }
 
 /// How log lines are written.
@@ -92,6 +98,8 @@ pub struct Config {
     pub body_read_timeout: Duration,
     /// The shared event store's URL (it may hold a password: never logged).
     pub event_store: Option<String>,
+    /// How fuel is costed (`--profile`).
+    pub fuel_model: FuelModel,
     /// What a solve thread runs: always [`anytime_runner`] from flags
     /// ([`TryFrom<ServeArgs>`] has no way to set another). A seam for Rust code that builds
     /// a [`Config`] itself: the integration tests inject faults here (a solve that panics,
@@ -116,6 +124,7 @@ impl std::fmt::Debug for Config {
             .field("cors_origin", &self.cors_origin)
             .field("memory_limit", &self.memory_limit)
             .field("event_store", &self.event_store.as_ref().map(|_| "<set>"))
+            .field("fuel_model", &self.fuel_model)
             .field("header_read_timeout", &self.header_read_timeout)
             .field("body_read_timeout", &self.body_read_timeout)
             .field("runner", &"<fn>")
@@ -154,6 +163,7 @@ impl Default for Config {
             cors_origin: None,
             memory_limit: memory::detect_limit(),
             event_store: None,
+            fuel_model: FuelModel::default(),
             header_read_timeout: Duration::from_secs(10),
             body_read_timeout: Duration::from_secs(10),
             runner: anytime_runner(),
@@ -220,6 +230,7 @@ impl TryFrom<ServeArgs> for Config {
                 None => memory::detect_limit(),
             },
             event_store: a.event_store.map(parse_event_store).transpose()?,
+            fuel_model: a.profile.fuel_model(),
             // The timeouts have no flags; the runner is never set from the outside.
             ..Config::default()
         })

@@ -326,6 +326,7 @@ async fn create_conflict(
     let bytes = read_body(&headers, body, &st).await?;
     let limits = Limits {
         max_aircraft: st.config.max_aircraft,
+        fuel_model: st.config.fuel_model,
     };
     let (request, deadline_s, conflict) =
         wire::parse_request_at(&bytes, st.config.deadline_max_s, &limits, &arrival)?;

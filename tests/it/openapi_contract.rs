@@ -169,7 +169,8 @@ fn serde_names<T: serde::Serialize>(all: &[T]) -> Vec<String> {
 #[test]
 fn every_variant_of_every_wire_enum_is_documented() {
     use lumberjack::wire::{
-        AbandonReason, DoneReason, ModelSourceName, OrderKindName, ProgressPhase, SolverName,
+        AbandonReason, DoneReason, FuelModelName, ModelSourceName, OrderKindName, ProgressPhase,
+        SolverName,
     };
     let doc = document();
     for (schema, property, names) in [
@@ -180,6 +181,11 @@ fn every_variant_of_every_wire_enum_is_documented() {
             "PerformanceModel",
             "source",
             serde_names(ModelSourceName::ALL),
+        ),
+        (
+            "PerformanceModel",
+            "fuel_model",
+            serde_names(FuelModelName::ALL),
         ),
         ("Order", "kind", serde_names(OrderKindName::ALL)),
         ("ConflictRequest", "solver", serde_names(SolverName::ALL)),

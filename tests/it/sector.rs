@@ -22,6 +22,7 @@ fn sector_request(seed: u64) -> (Value, BTreeSet<String>) {
     let spec = scenario::sector(AIRCRAFT, seed, Noise::PAPER);
     let limits = Limits {
         max_aircraft: SECTOR_MAX_AIRCRAFT,
+        ..Limits::default()
     };
     let conflict = Conflict::new(&spec, &limits).expect("valid");
     let partition = sector::partition(&conflict, &Budget::unlimited())

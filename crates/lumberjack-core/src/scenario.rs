@@ -82,6 +82,7 @@ impl Draw {
             exit_speed_kt: None,
             exit_by_s: None,
             performance: perf,
+            mass_kg: None,
             motion: MotionSpec::default(),
         }
     }
@@ -151,6 +152,14 @@ impl Profile {
         match self {
             Profile::Realistic => "realistic",
             Profile::Paper => "paper",
+        }
+    }
+
+    /// The fuel model of the profile: the paper's for `paper`, the tables otherwise.
+    pub fn fuel_model(self) -> crate::model::FuelModel {
+        match self {
+            Profile::Realistic => crate::model::FuelModel::Tables,
+            Profile::Paper => crate::model::FuelModel::Paper,
         }
     }
 }
@@ -459,7 +468,14 @@ mod tests {
     ) -> f64 {
         let (mut legal, mut count) = (0usize, 0usize);
         for spec in specs {
-            let c = Conflict::new(&spec, &Limits { max_aircraft: 32 }).expect("valid");
+            let c = Conflict::new(
+                &spec,
+                &Limits {
+                    max_aircraft: 32,
+                    ..Limits::default()
+                },
+            )
+            .expect("valid");
             for a in &c.aircraft {
                 legal +=
                     crate::trajectory::generate(a, &c.zones, &c.wind, &c.execution, &d, &|| false)
@@ -540,13 +556,19 @@ mod tests {
     fn generators_are_valid_and_seeded() {
         for n in [2, 3, 4, 6, 8, 10, 20] {
             for seed in 0..5 {
-                let limits = Limits { max_aircraft: 32 };
+                let limits = Limits {
+                    max_aircraft: 32,
+                    ..Limits::default()
+                };
                 Conflict::new(&roundabout(n, seed, Noise::PAPER), &limits).expect("roundabout");
                 Conflict::new(&crossing_flows(n, seed, Noise::PAPER), &limits).expect("crossing");
             }
         }
         Conflict::new(&overtake(1, Noise::PAPER), &Limits::default()).expect("overtake");
-        let limits = Limits { max_aircraft: 200 };
+        let limits = Limits {
+            max_aircraft: 200,
+            ..Limits::default()
+        };
         for seed in 0..3 {
             Conflict::new(&sector(200, seed, Noise::PAPER), &limits).expect("sector");
         }

@@ -1052,6 +1052,7 @@ mod tests {
     fn limits() -> Limits {
         Limits {
             max_aircraft: SECTOR_MAX_AIRCRAFT,
+            ..Limits::default()
         }
     }
 

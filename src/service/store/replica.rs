@@ -107,6 +107,7 @@ pub struct Store {
     retain: Duration,
     deadline_max_s: f64,
     max_aircraft: usize,
+    fuel_model: lumberjack_core::model::FuelModel,
     /// Solves run here, with the switch that hands each over (its journal holds it too, so
     /// that the switch outlives any change to this map).
     owned: Mutex<HashMap<String, Arc<watch::Sender<bool>>>>,
@@ -152,6 +153,7 @@ impl Store {
             retain: config.retain,
             deadline_max_s: config.deadline_max_s,
             max_aircraft: config.max_aircraft,
+            fuel_model: config.fuel_model,
             owned: Mutex::new(HashMap::new()),
             mirrors: Mutex::new(HashMap::new()),
             draining: AtomicBool::new(false),
@@ -665,6 +667,7 @@ impl Store {
     fn resume(&self, solve: &Arc<Solve>, meta: &Meta) -> anyhow::Result<()> {
         let limits = Limits {
             max_aircraft: self.max_aircraft,
+            fuel_model: self.fuel_model,
         };
         let max_deadline_s = meta.deadline_s.max(self.deadline_max_s);
         let parsed = wire::parse_request(&meta.body, max_deadline_s, &limits);

@@ -1364,6 +1364,10 @@ mod tests {
                     performance_model: PerformanceModelDto {
                         source: ModelSourceName::Type,
                         model: "A320".into(),
+                        fuel_model: crate::wire::FuelModelName::Tables,
+                        fuel_source: "openap".into(),
+                        mass_kg: Some(60_300.0),
+                        mass_source: Some(crate::wire::MassSourceName::Reference),
                     },
                     fuel_kg: 0.0,
                     extra_fuel_kg: 0.0,

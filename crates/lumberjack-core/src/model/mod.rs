@@ -5,6 +5,7 @@
 
 pub mod air;
 mod execution;
+pub mod fuel;
 pub mod isa;
 pub mod levels;
 mod motion;
@@ -13,6 +14,7 @@ pub mod performance;
 use crate::geometry::{self, GeoPoint, LocalProjection, PointNm};
 pub use air::{Vertical, Waypoint, Wind, WindLayer};
 pub use execution::{Execution, ExecutionSpec, PlannedKind, PlannedOrder};
+pub use fuel::{AircraftFuel, FuelModel};
 pub use levels::{LevelChoice, LevelsSpec, OrderWeights};
 pub use performance::{ModelSource, Performance, PerformanceModel, MAX_TAS_KT};
 
@@ -36,6 +38,8 @@ pub struct AircraftSpec {
     pub exit_speed_kt: Option<f64>,
     pub exit_by_s: Option<f64>,
     pub performance: Option<Performance>,
+    /// Mass, kg, within the type's table (OEW to MTOW); `None`: the table's reference mass.
+    pub mass_kg: Option<f64>,
     pub motion: MotionSpec,
 }
 
@@ -113,15 +117,20 @@ impl ConflictSpec {
     pub const DEFAULT_VERTICAL_SEPARATION_FT: f64 = 1000.0;
 }
 
-/// Limits set by configuration, not by physics.
+/// Limits and choices set by configuration, not by physics or the request.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Limits {
     pub max_aircraft: usize,
+    /// How fuel is costed (`--profile paper`: the paper's model).
+    pub fuel_model: FuelModel,
 }
 
 impl Default for Limits {
     fn default() -> Self {
-        Self { max_aircraft: 24 }
+        Self {
+            max_aircraft: 24,
+            fuel_model: FuelModel::default(),
+        }
     }
 }
 
@@ -223,8 +232,10 @@ pub struct Aircraft {
     /// The levels `climb`/`descend` orders may clear it to (empty: none), nearest first on
     /// each side ([`LevelsSpec::choices`]).
     pub levels: Vec<LevelChoice>,
-    /// Ceiling, climb and descent rates, fuel away from FL350.
+    /// Ceiling, climb and descent rates, fuel away from FL350 (the paper's model).
     pub vertical_perf: performance::VerticalPerformance,
+    /// How its trajectories' fuel is costed (see `performance_model` for the why).
+    pub fuel: AircraftFuel,
     /// What each kind of order costs on top of its fuel (the conflict's).
     pub order_weights: OrderWeights,
     /// False for locked traffic: it keeps its nominal trajectory, the others avoid it.
@@ -396,6 +407,13 @@ impl Conflict {
         let mut warnings = Vec::new();
         for (index, a) in spec.aircraft.iter().enumerate() {
             let mut ac = validate_aircraft(index, a, &aircraft, &plane, &wind, &mut warnings)?;
+            ac.fuel = Checker {
+                location: Location::Aircraft {
+                    index,
+                    callsign: ac.callsign.clone(),
+                },
+            }
+            .fuel(a, limits.fuel_model, &mut ac.performance_model)?;
             ac.order_weights = order_weights;
             if let Some(band) = &levels {
                 let course_deg = geometry::heading_deg_of(&(ac.exit - ac.start));
@@ -619,6 +637,7 @@ fn validate_aircraft(
         requested_level_ft: vertical.cleared_ft,
         levels: Vec::new(),
         vertical_perf,
+        fuel: AircraftFuel::Paper,
         order_weights: OrderWeights::default(),
         manoeuvrable: !a.motion.locked,
         planned,
@@ -629,6 +648,18 @@ fn validate_aircraft(
     let nominal_s = motion::nominal_time_s(&ac, wind.at_kt(altitude_ft));
     ac.due_s = c.due_s(a.exit_by_s, route_time_s, nominal_s)?;
     Ok(ac)
+}
+
+/// The paper's fuel model, as reported (source and model are the caller's).
+fn paper_model() -> PerformanceModel {
+    PerformanceModel {
+        source: ModelSource::Type,
+        model: String::new(),
+        fuel_model: FuelModel::Paper,
+        fuel_source: performance::PAPER_FUEL_SOURCE.to_string(),
+        mass_kg: None,
+        mass_given: false,
+    }
 }
 
 /// The aircraft-level checks.
@@ -689,6 +720,7 @@ impl Checker {
             let model = PerformanceModel {
                 source: ModelSource::Request,
                 model: type_code,
+                ..paper_model()
             };
             return Ok((*p, model));
         }
@@ -696,8 +728,52 @@ impl Checker {
         let model = PerformanceModel {
             source,
             model: rec.icao.to_string(),
+            ..paper_model()
         };
         Ok((rec.performance_at(altitude_ft), model))
+    }
+
+    /// How the fuel is costed: the type's table at its mass (`mass_kg`, checked against the
+    /// table's OEW to MTOW, or the reference mass), unless the configuration asks for the
+    /// paper's model. Figures given in the request set the envelope and the accelerations
+    /// either way; their `cruise_fuel_kg_per_s` is the paper's model's only. Records the
+    /// choice in `model`.
+    fn fuel(
+        &self,
+        a: &AircraftSpec,
+        fuel_model: FuelModel,
+        model: &mut PerformanceModel,
+    ) -> Result<AircraftFuel, ModelError> {
+        let (_, row) = performance::resolve(&a.type_code);
+        let table = fuel::table(row.icao);
+        if let (Some(mass_kg), Some(t)) = (a.mass_kg, table) {
+            self.finite("mass_kg", mass_kg)?;
+            if mass_kg < t.oew_kg || mass_kg > t.mtow_kg {
+                return Err(self.err(
+                    "mass_kg",
+                    format!(
+                        "{mass_kg} kg is outside the {} table's empty to maximum take-off mass, \
+                         [{}, {}] kg",
+                        t.row, t.oew_kg, t.mtow_kg
+                    ),
+                ));
+            }
+        }
+        let table = table.filter(|_| fuel_model == FuelModel::Tables);
+        let Some(t) = table else {
+            *model = PerformanceModel {
+                source: model.source,
+                model: std::mem::take(&mut model.model),
+                ..paper_model()
+            };
+            return Ok(AircraftFuel::Paper);
+        };
+        let mass_kg = a.mass_kg.unwrap_or_else(|| t.reference_mass_kg());
+        model.fuel_model = FuelModel::Tables;
+        model.fuel_source = t.note.clone();
+        model.mass_kg = Some(mass_kg);
+        model.mass_given = a.mass_kg.is_some();
+        Ok(AircraftFuel::Table(std::sync::Arc::new(t.at_mass(mass_kg))))
     }
 
     /// A true airspeed an aircraft can physically have: positive, subsonic.
@@ -874,6 +950,7 @@ pub(crate) mod tests {
             exit_speed_kt: None,
             exit_by_s: None,
             performance: None,
+            mass_kg: None,
             motion: MotionSpec::default(),
         }
     }

@@ -249,7 +249,7 @@ const fn rec(
     openap: bool,
 ) -> TypeRecord {
     let (max_mach, max_cas_kt) = match limits {
-        Limits::Wrap(m, cas) => (m, cas),
+        Limits::Wrap(m, cas) | Limits::Cruise(m, cas) => (m, cas),
         Limits::Certified(mmo, vmo) => (mmo - MMO_MARGIN, vmo - VMO_MARGIN_KT),
     };
     TypeRecord {
@@ -270,8 +270,11 @@ enum Limits {
     Wrap(f64, f64),
     /// The type certificate's MMO and VMO (kt CAS).
     Certified(f64, f64),
+    /// A turboprop's published maximum cruise speed (power-limited, well below its VMO), as
+    /// a Mach number and a CAS (kt): the CAS binds at its usual cruise level, the Mach above.
+    Cruise(f64, f64),
 }
-use Limits::{Certified, Wrap};
+use Limits::{Certified, Cruise, Wrap};
 
 /// The type table, in ICAO designator order.
 pub const TYPES: &[TypeRecord] = &[
@@ -299,15 +302,11 @@ pub const TYPES: &[TypeRecord] = &[
         Certified(0.89, 340.0),
         true,
     ),
-    // Estimate: ATR 72-600 at FL250, about 700 kg/h at 275 kt TAS.
-    rec(
-        "AT76",
-        275.0,
-        0.19,
-        (0.6, 0.8),
-        Certified(0.6, 250.0),
-        false,
-    ),
+    // Estimate: ATR 42-600, about 600 kg/h at 280 kt TAS; maximum cruise 300 kt at FL170.
+    rec("AT45", 280.0, 0.166, (0.6, 0.8), Cruise(0.48, 232.0), false),
+    // Estimate: ATR 72-600 at FL250, about 700 kg/h at 275 kt TAS; maximum cruise 276 kt at
+    // FL170 (215 kt CAS), about Mach 0.45 above.
+    rec("AT76", 275.0, 0.19, (0.6, 0.8), Cruise(0.45, 215.0), false),
     rec("B737", 445.0, 0.64, (0.7, 0.9), Wrap(0.8, 313.0), false),
     rec("B738", 450.0, 0.69, (0.7, 0.9), Wrap(0.8, 313.0), true),
     rec("B739", 450.0, 0.74, (0.6, 0.8), Wrap(0.8, 313.0), false),
@@ -371,6 +370,9 @@ pub const TYPES: &[TypeRecord] = &[
         Certified(0.85, 335.0),
         false,
     ),
+    // Estimate: Dash 8-400 (Q400), about 800 kg/h at 310 kt TAS; maximum cruise 360 kt at
+    // FL250 (Mach 0.60; 261 kt CAS, its VMO 286 less the margin, binds lower down).
+    rec("DH8D", 310.0, 0.22, (0.6, 0.8), Cruise(0.6, 261.0), false),
     rec("E170", 440.0, 0.47, (0.7, 0.9), Wrap(0.79, 309.0), false),
     rec("E190", 444.0, 0.53, (0.7, 0.9), Wrap(0.79, 309.0), true),
     rec("E195", 444.0, 0.57, (0.7, 0.9), Wrap(0.79, 309.0), false),
@@ -401,11 +403,17 @@ pub const FAMILIES: &[(&str, &str)] = &[
     ("AT72", "AT76"),
     ("AT73", "AT76"),
     ("AT75", "AT76"),
+    ("AT43", "AT45"),
+    ("AT44", "AT45"),
+    ("AT46", "AT45"),
     ("C56X", "C550"),
     ("C560", "C550"),
 ];
 
-/// ICAO wake turbulence category: what a type without a model falls back on.
+pub use super::fuel::EngineClass;
+
+/// ICAO wake turbulence category: with the engine class, what a type without a model falls
+/// back on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum WakeCategory {
     Light,
@@ -414,43 +422,68 @@ pub enum WakeCategory {
     Super,
 }
 
-impl WakeCategory {
-    /// The calibrated row a type of this category flies as.
-    fn fallback_icao(self) -> &'static str {
-        match self {
-            WakeCategory::Light => "C550",
-            WakeCategory::Medium => "A320",
-            WakeCategory::Heavy => "A333",
-            WakeCategory::Super => "A388",
-        }
+/// The row a type without one of its own flies as: the closest row of its engine class
+/// and size (wake category). There is no piston row: a piston flies as the smallest
+/// turboprop, never as a jet.
+pub fn fallback_icao(wake: WakeCategory, class: EngineClass) -> &'static str {
+    match (class, wake) {
+        (EngineClass::Jet, WakeCategory::Light) => "C550",
+        (EngineClass::Jet, WakeCategory::Medium) => "A320",
+        (EngineClass::Jet, WakeCategory::Heavy) => "A333",
+        (EngineClass::Jet, WakeCategory::Super) => "A388",
+        (EngineClass::Turboprop, WakeCategory::Light) | (EngineClass::Piston, _) => "AT45",
+        (EngineClass::Turboprop, WakeCategory::Medium) => "AT76",
+        (EngineClass::Turboprop, _) => "DH8D",
     }
 }
 
-/// Wake categories of common designators that have no row or family here (ICAO Doc 8643).
-/// Any designator not listed is taken as medium.
-pub const WAKE_CATEGORIES: &[(&str, WakeCategory)] = &[
-    ("C172", WakeCategory::Light),
-    ("C208", WakeCategory::Light),
-    ("C25A", WakeCategory::Light),
-    ("C25B", WakeCategory::Light),
-    ("C510", WakeCategory::Light),
-    ("E55P", WakeCategory::Light),
-    ("PA28", WakeCategory::Light),
-    ("PC12", WakeCategory::Light),
-    ("SR22", WakeCategory::Light),
-    ("A306", WakeCategory::Heavy),
-    ("A310", WakeCategory::Heavy),
-    ("A342", WakeCategory::Heavy),
-    ("A343", WakeCategory::Heavy),
-    ("A346", WakeCategory::Heavy),
-    ("B762", WakeCategory::Heavy),
-    ("B763", WakeCategory::Heavy),
-    ("B764", WakeCategory::Heavy),
-    ("C17", WakeCategory::Heavy),
-    ("IL76", WakeCategory::Heavy),
-    ("MD11", WakeCategory::Heavy),
-    ("A124", WakeCategory::Super),
-    ("A225", WakeCategory::Super),
+use WakeCategory::{Heavy, Light, Medium, Super};
+
+/// Wake category and engine class of common designators that have no row or family here
+/// (ICAO Doc 8643). Any designator not listed is taken as a medium jet.
+pub const STAND_INS: &[(&str, WakeCategory, EngineClass)] = &[
+    ("C172", Light, EngineClass::Piston),
+    ("C182", Light, EngineClass::Piston),
+    ("DA40", Light, EngineClass::Piston),
+    ("DA42", Light, EngineClass::Piston),
+    ("P28A", Light, EngineClass::Piston),
+    ("PA28", Light, EngineClass::Piston),
+    ("PA34", Light, EngineClass::Piston),
+    ("SR22", Light, EngineClass::Piston),
+    ("B350", Light, EngineClass::Turboprop),
+    ("BE20", Light, EngineClass::Turboprop),
+    ("C208", Light, EngineClass::Turboprop),
+    ("P180", Light, EngineClass::Turboprop),
+    ("PC12", Light, EngineClass::Turboprop),
+    ("TBM9", Light, EngineClass::Turboprop),
+    ("D328", Medium, EngineClass::Turboprop),
+    ("DH8A", Medium, EngineClass::Turboprop),
+    ("DH8B", Medium, EngineClass::Turboprop),
+    ("DH8C", Medium, EngineClass::Turboprop),
+    ("E120", Medium, EngineClass::Turboprop),
+    ("F50", Medium, EngineClass::Turboprop),
+    ("JS41", Medium, EngineClass::Turboprop),
+    ("SF34", Medium, EngineClass::Turboprop),
+    ("SW4", Medium, EngineClass::Turboprop),
+    ("C130", Medium, EngineClass::Turboprop),
+    ("A400", Heavy, EngineClass::Turboprop),
+    ("C25A", Light, EngineClass::Jet),
+    ("C25B", Light, EngineClass::Jet),
+    ("C510", Light, EngineClass::Jet),
+    ("E55P", Light, EngineClass::Jet),
+    ("A306", Heavy, EngineClass::Jet),
+    ("A310", Heavy, EngineClass::Jet),
+    ("A342", Heavy, EngineClass::Jet),
+    ("A343", Heavy, EngineClass::Jet),
+    ("A346", Heavy, EngineClass::Jet),
+    ("B762", Heavy, EngineClass::Jet),
+    ("B763", Heavy, EngineClass::Jet),
+    ("B764", Heavy, EngineClass::Jet),
+    ("C17", Heavy, EngineClass::Jet),
+    ("IL76", Heavy, EngineClass::Jet),
+    ("MD11", Heavy, EngineClass::Jet),
+    ("A124", Super, EngineClass::Jet),
+    ("A225", Super, EngineClass::Jet),
 ];
 
 /// Where an aircraft's performance figures come from.
@@ -460,31 +493,46 @@ pub enum ModelSource {
     Type,
     /// The row of the designator's family ([`FAMILIES`]).
     Family,
-    /// The row of the designator's wake category.
+    /// The row of the designator's engine class and wake category.
     Fallback,
     /// Figures given in the request.
     Request,
 }
 
 /// The performance model an aircraft flies with, as reported in its advisory.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct PerformanceModel {
     pub source: ModelSource,
     /// The row's designator, or the requested type for [`ModelSource::Request`].
     pub model: String,
+    /// What its fuel is costed with: its row's table, or the paper's model (also whenever
+    /// the request gives the figures).
+    pub fuel_model: super::fuel::FuelModel,
+    /// Where the fuel figures come from: the table's note, or [`PAPER_FUEL_SOURCE`].
+    pub fuel_source: String,
+    /// The mass the table is read at (`None`: the paper's model, which has no mass).
+    pub mass_kg: Option<f64>,
+    /// True when the request gave the mass; else the table's reference mass.
+    pub mass_given: bool,
 }
+
+/// The paper's fuel model, as `fuel_source` names it.
+pub const PAPER_FUEL_SOURCE: &str = "the paper's model: fuel per NM a parabola around the \
+    cruise speed (curvature 2), calibrated to OpenAP at FL350, mid mass; level changes from \
+    OpenAP 2.6.2 rates (scripts/openap_vertical.py)";
 
 /// Looks a designator up in [`TYPES`] (case-insensitive).
 pub fn lookup(icao: &str) -> Option<&'static TypeRecord> {
     TYPES.iter().find(|t| t.icao.eq_ignore_ascii_case(icao))
 }
 
-/// The wake category of a designator without a row or family: listed, or else medium.
-pub fn wake_category(icao: &str) -> WakeCategory {
-    WAKE_CATEGORIES
+/// The wake category and engine class of a designator without a row or family: listed, or
+/// else a medium jet.
+pub fn stand_in_class(icao: &str) -> (WakeCategory, EngineClass) {
+    STAND_INS
         .iter()
-        .find(|(t, _)| t.eq_ignore_ascii_case(icao))
-        .map_or(WakeCategory::Medium, |&(_, w)| w)
+        .find(|(t, _, _)| t.eq_ignore_ascii_case(icao))
+        .map_or((Medium, EngineClass::Jet), |&(_, w, c)| (w, c))
 }
 
 /// The row any designator flies as, and why; never fails.
@@ -499,7 +547,8 @@ pub fn resolve(icao: &str) -> (ModelSource, &'static TypeRecord) {
     if let Some(rec) = family {
         return (ModelSource::Family, rec);
     }
-    let row = wake_category(icao).fallback_icao();
+    let (wake, class) = stand_in_class(icao);
+    let row = fallback_icao(wake, class);
     // Every category's row is in the table (`every_fallback_row_is_in_the_table`); the A320
     // row is the last resort should one go missing.
     let rec = lookup(row).unwrap_or(&TYPES[A320_INDEX]);
@@ -617,6 +666,10 @@ pub const VERTICAL_TYPES: &[(&str, VerticalPerformance)] = &[
     // Estimate, not OpenAP's: ATR 72-600, ceiling 25,000 ft, climbing 1,000 ft/min near its
     // cruise level, a turboprop's flatter fuel flow with level.
     vrec("AT76", 25_000.0, (1000.0, 1200.0), (-0.01, 0.0), (0.3, 0.4)),
+    // Estimates alike: ATR 42-600 (ceiling 25,000 ft) and Dash 8-400 (27,000 ft, about
+    // 1,000 ft/min near it), the ATR 72's fuel shape (the paper's model only).
+    vrec("AT45", 25_000.0, (1000.0, 1200.0), (-0.01, 0.0), (0.3, 0.4)),
+    vrec("DH8D", 27_000.0, (1000.0, 1500.0), (-0.01, 0.0), (0.3, 0.4)),
 ];
 
 /// Rows of [`TYPES`] without vertical figures of their own, and the calibrated type whose
@@ -892,8 +945,14 @@ mod tests {
 
     #[test]
     fn fuel_per_nm_is_lowest_at_cruise() {
+        // The paper's model; a turboprop at its own levels (FL350 is above its ceiling).
         for t in TYPES {
-            let p = t.performance();
+            let turboprop = vertical_of(t.icao).ceiling_ft < REFERENCE_LEVEL_FT;
+            let p = t.performance_at(if turboprop {
+                17_000.0
+            } else {
+                REFERENCE_LEVEL_FT
+            });
             let at = p.fuel_kg_per_nm(p.cruise_speed_kt);
             assert!(p.fuel_kg_per_nm(p.cruise_speed_kt * 0.9) > at, "{}", t.icao);
             assert!(
@@ -946,7 +1005,9 @@ mod tests {
             ("A35K", ModelSource::Family, "A359"),
             ("XXXX", ModelSource::Fallback, "A320"),
             ("ZZZZ", ModelSource::Fallback, "A320"),
-            ("SR22", ModelSource::Fallback, "C550"),
+            ("SR22", ModelSource::Fallback, "AT45"),
+            ("C25A", ModelSource::Fallback, "C550"),
+            ("DH8C", ModelSource::Fallback, "AT76"),
             ("B763", ModelSource::Fallback, "A333"),
             ("A124", ModelSource::Fallback, "A388"),
         ];
@@ -959,21 +1020,55 @@ mod tests {
     #[test]
     fn every_fallback_row_is_in_the_table() {
         assert_eq!(TYPES[A320_INDEX].icao, "A320");
-        for w in [
-            WakeCategory::Light,
-            WakeCategory::Medium,
-            WakeCategory::Heavy,
-            WakeCategory::Super,
-        ] {
-            assert!(lookup(w.fallback_icao()).is_some(), "{w:?}");
+        for w in [Light, Medium, Heavy, Super] {
+            for class in [
+                EngineClass::Jet,
+                EngineClass::Turboprop,
+                EngineClass::Piston,
+            ] {
+                let row = fallback_icao(w, class);
+                assert!(lookup(row).is_some(), "{w:?} {class:?}");
+                // Never a jet for a propeller aircraft, never a propeller for a jet.
+                let row_class = super::super::fuel::table(row).map(|t| t.engine_class);
+                let jet = class == EngineClass::Jet;
+                assert_eq!(row_class == Some(EngineClass::Jet), jet, "{w:?} {class:?}");
+            }
         }
         for (variant, row) in FAMILIES {
             assert!(lookup(variant).is_none(), "{variant} has its own row");
             assert!(lookup(row).is_some(), "{variant} -> {row}");
         }
-        for (icao, _) in WAKE_CATEGORIES {
+        for (icao, _, _) in STAND_INS {
             assert_eq!(resolve(icao).0, ModelSource::Fallback, "{icao}");
         }
+    }
+
+    /// Every row has a fuel table of its own engine class (issue 26).
+    #[test]
+    fn every_row_has_a_fuel_table() {
+        for t in TYPES {
+            let table = super::super::fuel::table(t.icao);
+            assert!(table.is_some(), "{} has no fuel table", t.icao);
+        }
+        for icao in ["AT45", "AT76", "DH8D"] {
+            let class = super::super::fuel::table(icao).map(|t| t.engine_class);
+            assert_eq!(class, Some(EngineClass::Turboprop), "{icao}");
+        }
+    }
+
+    /// The issue's DH8D at FL250 was ordered MACH .65 (391 kt): a turboprop flies its own
+    /// envelope now, at most its published maximum cruise speed (360 kt at FL250).
+    #[test]
+    fn turboprops_fly_a_turboprops_envelope() {
+        let (source, dh8d) = resolve("DH8D");
+        assert_eq!((source, dh8d.icao), (ModelSource::Type, "DH8D"));
+        let top = dh8d.max_speed_at_kt(25_000.0);
+        assert!((355.0..=365.0).contains(&top), "{top}");
+        let at76 = lookup("AT76").expect("AT76").max_speed_at_kt(17_000.0);
+        assert!((270.0..=280.0).contains(&at76), "{at76}");
+        assert_eq!(resolve("SF34").1.icao, "AT76");
+        assert_eq!(resolve("PC12").1.icao, "AT45");
+        assert_eq!(resolve("AT46").1.icao, "AT45");
     }
 
     #[test]

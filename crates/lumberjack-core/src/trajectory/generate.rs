@@ -31,7 +31,9 @@ use super::flown;
 use super::{Discretisation, Leg, Manoeuvre, Order, OrderKind, TrajectoryRef};
 use crate::geometry::{self, normalise_heading_deg, VectorNm};
 use crate::model::isa::{Rounding, SpokenSpeed};
-use crate::model::{Aircraft, Execution, ForbiddenZone, PlannedKind, PlannedOrder, Wind};
+use crate::model::{
+    Aircraft, AircraftFuel, Execution, ForbiddenZone, PlannedKind, PlannedOrder, Wind,
+};
 
 /// All legal trajectories of one aircraft, sorted by cost (then by generation order), as
 /// plain arrays for the separation hot loop.
@@ -601,7 +603,8 @@ impl Builder<'_> {
 
     /// Fuel until `t_exit`: each leg's, at its speeds, levels and vertical rate; and, for a
     /// trajectory leaving at another altitude than the aircraft's own profile, the fuel of the
-    /// way back to it (zero without vertical orders).
+    /// way back to it (zero without vertical orders): with the tables, the climb back from
+    /// below only (`model::fuel`'s module doc); with the paper's model, either way.
     fn fuel_until(&self, t_exit: f64) -> f64 {
         let (perf, vp) = (&self.ac.perf, &self.ac.vertical_perf);
         let requested_ft = self.ac.requested_level_ft;
@@ -611,21 +614,24 @@ impl Builder<'_> {
             let t1 = legs.get(k + 1).map_or(t_exit, |n| n.t0_s).min(t_exit);
             if t1 > l.t0_s {
                 let speeds = (l.v0_kt, l.speed_at(t1));
-                fuel += vp.fuel_kg(
-                    perf,
-                    speeds,
-                    l.alt_ft,
-                    l.rate_fpm,
-                    t1 - l.t0_s,
-                    requested_ft,
-                );
+                let (alt0, rate, d) = (l.alt_ft, l.rate_fpm, t1 - l.t0_s);
+                fuel += match &self.ac.fuel {
+                    AircraftFuel::Table(t) => t.fuel_kg(speeds, alt0, rate, d),
+                    AircraftFuel::Paper => vp.fuel_kg(perf, speeds, alt0, rate, d, requested_ft),
+                };
             }
         }
         let exit_leg = legs[legs.partition_point(|l| l.t0_s <= t_exit).saturating_sub(1)];
         let alt_ft = exit_leg.altitude_at(t_exit);
         let own_ft = self.ac.vertical.altitude_at_ft(t_exit);
         if (alt_ft - own_ft).abs() > 1e-6 {
-            fuel += vp.return_fuel_kg(perf, exit_leg.speed_at(t_exit), alt_ft, own_ft);
+            let speed_kt = exit_leg.speed_at(t_exit);
+            fuel += match &self.ac.fuel {
+                AircraftFuel::Table(t) => {
+                    t.climb_back_kg(speed_kt, alt_ft, own_ft, vp.climb_fpm_at(alt_ft))
+                }
+                AircraftFuel::Paper => vp.return_fuel_kg(perf, speed_kt, alt_ft, own_ft),
+            };
         }
         fuel
     }
@@ -898,9 +904,65 @@ mod tests {
         assert!(set.len() > 100, "{}", set.len());
         assert_eq!(set.direct_index, Some(0));
         assert!((set.fuel_kg[0] - set.direct_fuel_kg).abs() < 1e-9);
-        // 80 NM at 5.68 kg/NM.
-        assert!((set.direct_fuel_kg - 80.0 * 0.71 * 3600.0 / 450.0).abs() < 1e-6);
+        // 80 NM at 450 kt by the A320's table at FL350, reference mass (OpenAP: 0.711 kg/s).
+        let t = crate::model::fuel::table("A320").expect("A320");
+        let flow = t
+            .at_mass(t.reference_mass_kg())
+            .flow_kg_s(450.0, 35_000.0, 0.0);
+        assert!((flow - 0.711).abs() < 0.01, "{flow}");
+        assert!((set.direct_fuel_kg - 80.0 * flow * 3600.0 / 450.0).abs() < 1e-6);
         assert!(set.cost_g.windows(2).all(|w| w[0] <= w[1]));
+        // The paper's model: 80 NM at 5.68 kg/NM.
+        let paper = Limits {
+            fuel_model: crate::model::FuelModel::Paper,
+            ..Limits::default()
+        };
+        let c = Conflict::new(&crossing_spec(), &paper).expect("valid");
+        let g = generate(
+            &c.aircraft[0],
+            &[],
+            &Wind::calm(),
+            &Execution::default(),
+            &Discretisation::new(4, 2, 2),
+            &|| false,
+        );
+        assert!((g.set.direct_fuel_kg - 80.0 * 0.71 * 3600.0 / 450.0).abs() < 1e-6);
+    }
+
+    /// Issue 26: the sign of the cost is OpenAP's. A slow-down at cruise costs more fuel than
+    /// the nominal (slower costs more per NM, and it takes longer); a climb for the rest of
+    /// the route is priced positive, as OpenAP prices it (the climb's fuel is not paid back
+    /// within the sector). The paper's model had both cheaper.
+    #[test]
+    fn slowing_down_and_climbing_cost_fuel_as_openap_says() {
+        let c = with_levels();
+        let ac = &c.aircraft[0];
+        let set = generate(
+            ac,
+            &[],
+            &c.wind,
+            &c.execution,
+            &Discretisation::new(4, 2, 2),
+            &|| false,
+        )
+        .set;
+        let direct = set.direct_fuel_kg;
+        // Trajectories of one order and the final direct: its extra fuel.
+        let one = |want: &dyn Fn(&OrderKind) -> bool| {
+            (0..set.len())
+                .filter(|&i| {
+                    let o = set.orders_of(i);
+                    o.len() == 2 && want(&o[0].kind)
+                })
+                .map(|i| set.fuel_kg[i] - direct)
+                .collect::<Vec<f64>>()
+        };
+        let slower = one(&|k| matches!(k, OrderKind::Speed { pct, .. } if *pct < 0));
+        assert!(!slower.is_empty());
+        assert!(slower.iter().all(|&x| x > 0.0), "{slower:?}");
+        let climbs = one(&|k| matches!(k, OrderKind::Climb { .. }));
+        assert!(!climbs.is_empty());
+        assert!(climbs.iter().all(|&x| x > 0.0), "{climbs:?}");
     }
 
     #[test]

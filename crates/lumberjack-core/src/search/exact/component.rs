@@ -554,7 +554,14 @@ mod tests {
     #[test]
     fn pair_term_matches_disjoint_pairs_beyond_64_aircraft() {
         let spec = scenario::roundabout(70, 1, Noise::NONE);
-        let c = Conflict::new(&spec, &Limits { max_aircraft: 200 }).expect("valid");
+        let c = Conflict::new(
+            &spec,
+            &Limits {
+                max_aircraft: 200,
+                ..Limits::default()
+            },
+        )
+        .expect("valid");
         let sets = sets_for(&c, Discretisation::new(1, 1, 1));
         let sep = Separation::new(&c, sets.iter().collect(), 5.001);
         let k = sep.aircraft();
