@@ -1840,6 +1840,46 @@ mod tests {
             .expect_err("invalid")
     }
 
+    /// Issue 26: `mass_kg` is checked against the table's OEW..MTOW (422 naming the field),
+    /// and `performance_model` says which table, mass and source the fuel came from.
+    #[test]
+    fn mass_is_checked_against_the_table_and_reported() {
+        let with_mass = |kg: &str| {
+            CROSSING.replacen(
+                "\"speed_kt\": 450",
+                &format!("\"speed_kt\": 450, \"mass_kg\": {kg}"),
+                1,
+            )
+        };
+        for bad in ["30000", "90000", "-1"] {
+            let e = err(&with_mass(bad));
+            assert!(matches!(e, RequestError::Semantic(_)), "{bad}: {e:?}");
+            assert_eq!(e.field().pointer, "/aircraft/0/mass_kg", "{bad}");
+            assert!(e.field().reason.contains("42600"), "{}", e.field().reason);
+        }
+        let req = parse_conflict(with_mass("70000").as_bytes()).expect("parses");
+        let c = req.to_conflict(&Limits::default()).expect("valid");
+        let given: PerformanceModelDto = (&c.aircraft[0].performance_model).into();
+        assert_eq!(given.fuel_model, FuelModelName::Tables);
+        assert_eq!(given.mass_kg, Some(70_000.0));
+        assert_eq!(given.mass_source, Some(MassSourceName::Request));
+        assert!(
+            given.fuel_source.contains("openap 2.6.2"),
+            "{}",
+            given.fuel_source
+        );
+        let reference: PerformanceModelDto = (&c.aircraft[1].performance_model).into();
+        assert_eq!(reference.mass_kg, Some(0.5 * (41_400.0 + 79_000.0)));
+        assert_eq!(reference.mass_source, Some(MassSourceName::Reference));
+        let paper = Limits {
+            fuel_model: FuelModel::Paper,
+            ..Limits::default()
+        };
+        let c = req.to_conflict(&paper).expect("valid");
+        let old: PerformanceModelDto = (&c.aircraft[0].performance_model).into();
+        assert_eq!((old.fuel_model, old.mass_kg), (FuelModelName::Paper, None));
+    }
+
     #[test]
     fn parses_and_validates() {
         let req = parse_conflict(CROSSING.as_bytes()).expect("parses");

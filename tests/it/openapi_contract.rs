@@ -445,7 +445,9 @@ fn the_new_fields_are_in_the_schemas() {
     );
     assert!(lumberjack::wire::parse_conflict(vertical.to_string().as_bytes()).is_ok());
     let aircraft = |cs: &str| {
-        json!({"callsign": cs, "performance_model": {"source": "type", "model": "A320"},
+        json!({"callsign": cs, "performance_model": {"source": "type", "model": "A320",
+                   "fuel_model": "tables", "fuel_source": "openap 2.6.2 FuelFlow('A320').enroute",
+                   "mass_kg": 60300, "mass_source": "reference"},
                "fuel_kg": 1, "extra_fuel_kg": 0, "exit_t_s": 600, "orders": [order],
                "trajectory": [point]})
     };

@@ -6,6 +6,7 @@
 use std::time::Duration;
 
 use crate::common::*;
+use lumberjack::service::Config;
 use serde_json::{json, Value};
 
 /// Streams one solve to its end; returns its advisories and `done`.
@@ -34,7 +35,13 @@ async fn sbf_and_the_exact_search_reach_the_same_optimum() {
     // One search thread: the rungs run in ladder order, each from the same bound, whichever
     // search runs them. Two aircraft close the whole ladder in about a second, so the
     // deadline (the largest allowed) is never what ends the solves, even on a busy machine.
-    let app = spawn_app(test_config()).await;
+    // The paper's fuel model: with the fuel tables (issue 26) the greedy already finds this
+    // crossing's optimum on every rung, and neither search has anything cheaper to stream.
+    let app = spawn_app(Config {
+        fuel_model: lumberjack_core::model::FuelModel::Paper,
+        ..test_config()
+    })
+    .await;
     let exact_req = example("crossing", 20.0);
     let mut sbf_req = exact_req.clone();
     sbf_req["solver"] = json!("sbf");

@@ -107,9 +107,21 @@ async fn a_request_with_its_own_figures_says_so() {
     assert_eq!(resp.status(), 200);
     let events = read_events(resp, Duration::from_secs(3)).await;
     let best = advisories(&events).last().copied().expect("an advisory");
+    // The request's figures give the envelope; the fuel is the fallback row's table (issue 26).
+    let m = &best["aircraft"][3]["performance_model"];
     assert_eq!(
-        best["aircraft"][3]["performance_model"],
-        json!({"source": "request", "model": "XXXX"})
+        (
+            &m["source"],
+            &m["model"],
+            &m["fuel_model"],
+            &m["mass_source"]
+        ),
+        (
+            &json!("request"),
+            &json!("XXXX"),
+            &json!("tables"),
+            &json!("reference")
+        )
     );
 }
 

@@ -116,20 +116,24 @@ async fn a_head_on_is_resolved_vertically_when_cheapest_and_by_turns_when_weight
     let (flat, _) = best(&app, &flat_req).await;
     let cost = |a: &Value| a["cost_g"].as_i64().unwrap();
     // Here a level change is cheaper than the two 5-degree turns of the horizontal optimum
-    // (a descent and the climb back cost their cruise 1,000 ft lower: under a kg).
+    // (with the fuel tables a climb and the descent back even save a little, by OpenAP).
     assert!(cost(&vertical) < cost(&flat), "{vertical}\n{flat}");
     assert!(manoeuvres(&flat)
         .iter()
         .flatten()
         .all(|k| k == "turn" || k.starts_with("speed") || k == "turn_and_speed"));
     {
-        // One aircraft moved vertically (a level change, and at most the resumption of its
-        // level), the other untouched, no turn at all.
+        // Aircraft moved vertically only (a level change, and at most the resumption of its
+        // level), no turn at all. With the fuel tables (issue 26) both may move: by OpenAP a
+        // climb and the descent back cost less than the level flight below (the higher level
+        // burns less, the descent gives most of the climb back), so each saves a little.
         let m = manoeuvres(&vertical);
         let moved: Vec<&Vec<String>> = m.iter().filter(|k| !k.is_empty()).collect();
-        assert_eq!(moved.len(), 1, "{m:?}");
+        assert!(!moved.is_empty(), "{m:?}");
         assert!(
-            moved[0].iter().all(|k| k == "climb" || k == "descend") && moved[0].len() <= 2,
+            moved
+                .iter()
+                .all(|k| k.iter().all(|k| k == "climb" || k == "descend") && k.len() <= 2),
             "{m:?}"
         );
         let orders = vertical["aircraft"]

@@ -16,19 +16,21 @@ use lumberjack_core::anytime::{
     solve_anytime, AnytimeConfig, Collect, DriverStop, Phase, Progress,
 };
 use lumberjack_core::instance::{Instance, SEPARATION_BYTES_PER_TRAJECTORY};
-use lumberjack_core::model::{Conflict, Limits};
+use lumberjack_core::model::{Conflict, FuelModel, Limits};
 use lumberjack_core::scenario::{self, Noise};
 use lumberjack_core::search::budget::{MemoryAccount, CHARGE_GRANULE_BYTES};
 use lumberjack_core::search::{exact, Budget, StopReason};
 use lumberjack_core::separation::Separation;
 use lumberjack_core::trajectory::{generate, Discretisation, TrajectorySet};
 
+/// Costed with the paper's fuel model: the rungs' memory was calibrated on its costs (the
+/// cost order decides how much the root bound memoises before the first node).
 fn roundabout(aircraft: usize) -> Conflict {
-    Conflict::new(
-        &scenario::roundabout(aircraft, 2, Noise::PAPER),
-        &Limits::default(),
-    )
-    .expect("valid scenario")
+    let paper = Limits {
+        fuel_model: FuelModel::Paper,
+        ..Limits::default()
+    };
+    Conflict::new(&scenario::roundabout(aircraft, 2, Noise::PAPER), &paper).expect("valid scenario")
 }
 
 fn sets_at(c: &Conflict, d: Discretisation) -> Vec<TrajectorySet> {

@@ -1,7 +1,12 @@
-//! Aircraft performance: speed envelope, acceleration, and the fuel model that costs a
-//! trajectory.
+//! Aircraft performance: speed envelope, acceleration, vertical rates, and the paper's fuel
+//! model.
 //!
-//! # Fuel model
+//! The service costs fuel with the per-type tables of [`super::fuel`] (issue 26: OpenAP 2.6.2
+//! across speeds, levels and masses). The parabola below is the paper's model, kept for the
+//! paper's comparisons (`--profile paper`), and so are the level-change corrections of
+//! [`VerticalPerformance`]: the tables need neither.
+//!
+//! # Fuel model (the paper's)
 //! Fuel burned per nautical mile at true airspeed `v` is
 //! `f(v) = f_c * (1 + K * (v / v_c - 1)^2)`, where `v_c` is the type's normal cruise speed and
 //! `f_c = ff_c * 3600 / v_c` the fuel per NM there. The fuel flow is `ff(v) = f(v) * v / 3600`
@@ -35,11 +40,13 @@
 //! # Any designator: type, family, fallback
 //! [`resolve`] never fails. A designator in [`TYPES`] uses its own row (`Type`); a variant in
 //! [`FAMILIES`] uses its family's row (`Family`: a B39M flies as the B739, an E75L as the
-//! E170, a BCS1 as the BCS3); anything else falls back by wake
-//! category (`Fallback`): the category of the designators in [`WAKE_CATEGORIES`], else
-//! medium, the most common en-route category. Each category flies as one calibrated row:
-//! light as the C550, medium as the A320, heavy as the A333, super as the A388. `ZZZZ` ("type
-//! not designated") is such a fallback. The source is reported with every advisory, so that
+//! E170, a BCS1 as the BCS3, an AT46 as the AT45); anything else falls back by engine class
+//! and wake category (`Fallback`, [`fallback_icao`]): those of the designators in
+//! [`STAND_INS`] (ICAO Doc 8643), else a medium jet, the most common en route. Jets fly as
+//! the C550 (light), A320 (medium), A333 (heavy), A388 (super); turboprops as the AT45
+//! (light), AT76 (medium), DH8D (heavier), never as a jet. There is no piston row: a piston
+//! flies as the AT45, the smallest propeller row. `ZZZZ` ("type not designated") is a
+//! medium jet's fallback. The source is reported with every advisory, so that
 //! a guessed model is never silent.
 //!
 //! # The envelope limits the orders, never the state
