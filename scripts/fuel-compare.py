@@ -3,7 +3,7 @@
 
     target/openap-venv/bin/python scripts/fuel-compare.py [--bin target/test-release/lumberjack]
 
-For every conflict (the `examples/*.json` files and a few `lumberjack scenario` instances, the
+Both sums run over the same aircraft (see below). For every conflict (the `examples/*.json` files and a few `lumberjack scenario` instances, the
 benchmarks' generators), solves it offline twice on one fixed discretisation (exact search,
 `--segments 4 --max-orders 2 --granularity 2`, deterministic): with the fuel tables (the
 default, `--profile realistic`) and with the paper's model (`--profile paper`). For each plan
@@ -15,7 +15,9 @@ it prints the orders by kind and the extra fuel two ways:
   nominal trajectory (the aircraft solved alone and locked); plus, for an aircraft that
   leaves below its own level, OpenAP's price of the climb back to it (at WRAP's
   constant-Mach climb rate, 1,000 ft/min without one), as the service charges it.
-Aircraft OpenAP has no model of (turboprops) are left out of both sums, and counted.
+Aircraft OpenAP has no model of (turboprops), and aircraft whose nominal trajectory alone is not
+the service's reference of extra fuel (one on a heading: alone it holds the heading, the
+service's reference flies direct), are left out of both sums, and counted.
 
 Exits 1 when `--check` is given and a tables plan's extra fuel differs from OpenAP's by more
 than max(1 kg, 5 %).
@@ -133,14 +135,17 @@ def compare(binary, name, doc, profile_name):
     if adv is None:
         return None
     kinds = {}
-    total_oa, skipped = 0.0, 0
+    total_oa, total_service, skipped = 0.0, 0.0, 0
     for i, ac in enumerate(adv["aircraft"]):
         for o in ac["orders"]:
             kinds[o["kind"]] = kinds.get(o["kind"], 0) + 1
         model = openap_type(ac["performance_model"]["model"])
         ff = fuel_flow(model)
         nom = nominal(binary, doc, i, profile_name)
-        if ff is None or nom is None:
+        # The reference of `extra_fuel_kg` is the service's direct flight; alone and locked,
+        # an aircraft on a heading flies that heading instead: such an aircraft is left out.
+        reference_kg = ac["fuel_kg"] - ac["extra_fuel_kg"]
+        if ff is None or nom is None or abs(nom["aircraft"][0]["fuel_kg"] - reference_kg) > 0.5:
             skipped += 1
             continue
         mass = mass_of(ac)
@@ -150,8 +155,9 @@ def compare(binary, name, doc, profile_name):
         last, own_last = ac["trajectory"][-1], own["trajectory"][-1]
         back = climb_back_kg(ff, model, mass, last["speed_kt"], last["alt_ft"], own_last["alt_ft"])
         total_oa += plan + back - base
+        total_service += ac["extra_fuel_kg"]
     return {
-        "name": name, "profile": profile_name, "service_kg": adv["extra_fuel_kg"],
+        "name": name, "profile": profile_name, "service_kg": total_service,
         "openap_kg": total_oa, "orders": kinds, "skipped": skipped,
     }
 
@@ -183,11 +189,11 @@ def main():
                 continue
             rows.append(r)
             orders = ", ".join(f"{k} {v}" for k, v in sorted(r["orders"].items())) or "none"
-            skip = f" ({r['skipped']} not in OpenAP)" if r["skipped"] else ""
+            skip = f" ({r['skipped']} aircraft left out)" if r["skipped"] else ""
             model = "tables" if profile_name == "realistic" else "paper"
             print(f"| {name} | {model} | {orders} | {r['service_kg']:.1f} | "
                   f"{r['openap_kg']:.1f}{skip} |")
-            if profile_name == "realistic" and not r["skipped"]:
+            if profile_name == "realistic":
                 if abs(r["service_kg"] - r["openap_kg"]) > max(1.0, 0.05 * abs(r["openap_kg"])):
                     bad.append(r["name"])
     for model in ("realistic", "paper"):
@@ -198,7 +204,7 @@ def main():
                     tally[k] = tally.get(k, 0) + v
         label = "tables" if model == "realistic" else "paper"
         print(f"\n{label}: orders by kind over all plans: {dict(sorted(tally.items()))}")
-    agree = sum(1 for r in rows if r["profile"] == "realistic" and not r["skipped"]) - len(bad)
+    agree = sum(1 for r in rows if r["profile"] == "realistic") - len(bad)
     print(f"\ntables plans within max(1 kg, 5 %) of OpenAP: {agree}; not: {bad}")
     if args.check and bad:
         sys.exit(1)

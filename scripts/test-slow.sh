@@ -6,6 +6,7 @@
 #      20 s streams, the minute of load on one server and through three replicas on Redis
 #   2. schemathesis: the API against api/openapi.yaml
 #   3. BlueSky in closed loop (scripts/closed-loop.sh --vertical)
+#   4. the fuel tables against OpenAP on the examples' advisories (scripts/fuel-check.sh)
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -28,5 +29,6 @@ ensure_test_bin
 export LUMBERJACK_BIN="${LUMBERJACK_BIN:-$TEST_BIN}"
 step scripts/schemathesis.sh
 step scripts/closed-loop.sh --vertical
+step scripts/fuel-check.sh
 
 echo "test-slow.sh: the slow tier passed in ${SECONDS} s"

@@ -94,14 +94,18 @@ pub enum Curve {
     },
 }
 
-/// `ln(1 + e^x)` without overflow.
+/// `ln(1 + e^x)` without overflow; `x` itself from 36 up and 0 from -745 down, where that is
+/// exact to rounding.
 fn softplus(x: f64) -> f64 {
-    if x > 30.0 {
+    if x > 36.0 {
         x
     } else {
         x.exp().ln_1p()
     }
 }
+
+/// `softplus(50)`, the limiter's scale.
+const SOFTPLUS_50: f64 = 50.0;
 
 impl Curve {
     pub fn flow_kg_s(&self, ratio: f64) -> f64 {
@@ -113,10 +117,12 @@ impl Curve {
                 scale,
                 engines,
             } => {
+                // OpenAP's limiter (`FuelFlow.at_thrust`).
                 let x = (softplus(50.0 * (ratio - 0.03)) - softplus(45.0 * (ratio - 1.2)))
-                    / softplus(50.0)
+                    / SOFTPLUS_50
                     + 0.03;
-                engines * scale * (c1 - (-c2 * (x * (c3 * x).exp() - c1.ln() / c2)).exp())
+                // c1 - exp(-c2 (x e^(c3 x) - ln(c1) / c2)) = c1 (1 - exp(-c2 x e^(c3 x))).
+                engines * scale * c1 * (1.0 - (-c2 * x * (c3 * x).exp()).exp())
             }
             Curve::Power {
                 rated_flow_kg_s,
@@ -141,8 +147,11 @@ const MPS_PER_FPM: f64 = 0.00508;
 
 impl Climb {
     fn share(&self, mass_kg: f64, tas_kt: f64, vs_fpm: f64) -> f64 {
-        let v_mps = tas_kt * MPS_PER_KT;
-        let sin_gamma = (vs_fpm * MPS_PER_FPM).atan2(v_mps).sin();
+        if vs_fpm == 0.0 {
+            return 0.0;
+        }
+        let (v_mps, w_mps) = (tas_kt * MPS_PER_KT, vs_fpm * MPS_PER_FPM);
+        let sin_gamma = w_mps / v_mps.hypot(w_mps);
         match *self {
             Climb::Thrust(k) => k * mass_kg * sin_gamma,
             Climb::Power(k) => k * mass_kg * sin_gamma * v_mps,
@@ -295,6 +304,15 @@ fn check(t: &FuelTable) -> Result<(), String> {
             return Err(format!("{}: an axis is not increasing", t.row));
         }
     }
+    if ![&t.vs_fpm, &t.alt_ft, &t.tas_kt]
+        .iter()
+        .all(|a| is_uniform(a))
+    {
+        return Err(format!(
+            "{}: vs, alt and tas axes must be evenly spaced",
+            t.row
+        ));
+    }
     let n: usize = axes.iter().map(|a| a.len()).product();
     if t.ratio.len() != n || t.ratio.iter().any(|r| !r.is_finite()) {
         return Err(format!("{}: {} ratios, {n} expected", t.row, t.ratio.len()));
@@ -317,6 +335,38 @@ fn locate(axis: &[f64], x: f64) -> (usize, f64) {
     (i, (x - axis[i]) / (axis[i + 1] - axis[i]))
 }
 
+/// An evenly spaced axis, located by arithmetic (the generated vertical-rate, altitude and
+/// TAS axes are: `check` makes sure).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Uniform {
+    first: f64,
+    step: f64,
+    cells: usize,
+}
+
+impl Uniform {
+    fn of(axis: &[f64]) -> Self {
+        Self {
+            first: axis[0],
+            step: axis[1] - axis[0],
+            cells: axis.len() - 1,
+        }
+    }
+
+    fn locate(&self, x: f64) -> (usize, f64) {
+        let u = ((x - self.first) / self.step).clamp(0.0, self.cells as f64);
+        // `u` is within [0, cells] (NaN only from a NaN input): the cast cannot wrap.
+        let i = (u as usize).min(self.cells - 1);
+        (i, u - i as f64)
+    }
+}
+
+fn is_uniform(axis: &[f64]) -> bool {
+    let step = axis[1] - axis[0];
+    axis.windows(2)
+        .all(|w| ((w[1] - w[0]) - step).abs() <= 1e-9 * step.abs().max(1.0))
+}
+
 impl FuelTable {
     /// The documented reference mass: halfway from OEW to MTOW.
     pub fn reference_mass_kg(&self) -> f64 {
@@ -333,6 +383,11 @@ impl FuelTable {
         TableFuel {
             table: self,
             mass_kg,
+            axes: [
+                Uniform::of(&self.vs_fpm),
+                Uniform::of(&self.alt_ft),
+                Uniform::of(&self.tas_kt),
+            ],
             ratio: lo.iter().zip(hi).map(|(a, b)| a + w * (b - a)).collect(),
         }
     }
@@ -343,6 +398,8 @@ impl FuelTable {
 pub struct TableFuel {
     pub table: &'static FuelTable,
     pub mass_kg: f64,
+    /// The vertical-rate, altitude and TAS axes.
+    axes: [Uniform; 3],
     /// The drag's share at this mass, `[vs][alt][tas]`.
     ratio: Vec<f64>,
 }
@@ -354,6 +411,12 @@ const GAUSS3: [(f64, f64); 3] = [
     (0.774_596_669_241_483_4, 5.0 / 9.0),
 ];
 
+/// Two points (exact to degree three): enough on a piece no longer than a grid cell.
+const GAUSS2: [(f64, f64); 2] = [
+    (-0.577_350_269_189_625_8, 1.0),
+    (0.577_350_269_189_625_8, 1.0),
+];
+
 /// Most sub-intervals of one leg's integral.
 const MAX_PIECES: usize = 16;
 
@@ -361,10 +424,10 @@ impl TableFuel {
     /// Fuel flow, kg/s, at `tas_kt`, `alt_ft` and vertical rate `vs_fpm`.
     pub fn flow_kg_s(&self, tas_kt: f64, alt_ft: f64, vs_fpm: f64) -> f64 {
         let t = self.table;
-        let (vi, vw) = locate(&t.vs_fpm, vs_fpm);
-        let (ai, aw) = locate(&t.alt_ft, alt_ft);
-        let (ti, tw) = locate(&t.tas_kt, tas_kt);
-        let (na, nt) = (t.alt_ft.len(), t.tas_kt.len());
+        let (vi, vw) = self.axes[0].locate(vs_fpm);
+        let (ai, aw) = self.axes[1].locate(alt_ft);
+        let (ti, tw) = self.axes[2].locate(tas_kt);
+        let (na, nt) = (self.axes[1].cells + 1, self.axes[2].cells + 1);
         let mut drag = 0.0;
         for (dv, wv) in [(0, 1.0 - vw), (1, vw)] {
             for (da, wa) in [(0, 1.0 - aw), (1, aw)] {
@@ -379,8 +442,9 @@ impl TableFuel {
 
     /// Fuel burned over `duration_s` while the speed goes linearly from `v0_kt` to `v1_kt`
     /// and the altitude from `alt0_ft` at `rate_fpm`. A leg at one speed and level is one
-    /// flow times its duration; otherwise three-point Gauss-Legendre on pieces short enough
-    /// (10 kt, 1,000 ft) that the interpolated flow is smooth on nearly all of each.
+    /// flow times its duration; otherwise two-point Gauss-Legendre on pieces no longer than
+    /// the grid's cells (TAS and altitude), so that the interpolated flow is smooth on nearly
+    /// all of each.
     pub fn fuel_kg(
         &self,
         (v0_kt, v1_kt): (f64, f64),
@@ -395,12 +459,13 @@ impl TableFuel {
         if v0_kt == v1_kt && rate_fpm == 0.0 {
             return self.flow_kg_s(v0_kt, alt0_ft, 0.0) * duration_s;
         }
-        let pieces = ((v1_kt - v0_kt).abs() / 10.0 + dalt_ft.abs() / 1000.0).ceil() as usize;
-        let pieces = pieces.clamp(1, MAX_PIECES);
+        let cells = (v1_kt - v0_kt).abs() / self.axes[2].step + dalt_ft.abs() / self.axes[1].step;
+        // Finite and non-negative (the legs are): the cast cannot wrap.
+        let pieces = (cells.ceil() as usize).clamp(1, MAX_PIECES);
         let h = duration_s / pieces as f64;
         let mut fuel = 0.0;
         for k in 0..pieces {
-            for (x, w) in GAUSS3 {
+            for (x, w) in GAUSS2 {
                 let f = (k as f64 + 0.5 * (1.0 + x)) / pieces as f64;
                 let v = v0_kt + (v1_kt - v0_kt) * f;
                 fuel += 0.5 * h * w * self.flow_kg_s(v, alt0_ft + dalt_ft * f, rate_fpm);
