@@ -447,8 +447,12 @@ test('lists and draws the level change of a head-on resolved vertically (real st
     await page.waitForSelector('#closest-pair', { timeout: 10_000 });
     const closest = (await page.textContent('#closest-pair')).trim();
     if (minSep) {
+      // The display's pair is the closest on the planned profiles; the service's minimum
+      // counts the band of levels a level change may occupy as flown, which holds the
+      // planned profile, so it is never larger (with the fuel tables both aircraft of the
+      // head-on change level, and the bands meet where the planned profiles do not).
       const closestNm = +closest.match(/ ([\d.]+) NM at /)[1];
-      assert.ok(Math.abs(closestNm - +minSep[1]) <= 0.011, `closest pair "${closest}" against min separation ${minSep[1]} NM`);
+      assert.ok(closestNm >= +minSep[1] - 0.011, `closest pair "${closest}" against min separation ${minSep[1]} NM`);
     } else {
       assert.match(await page.textContent('#map .cpa-label'), /\(vertically separated\)$/);
     }
