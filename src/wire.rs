@@ -22,9 +22,9 @@ use std::time::SystemTime;
 
 use lumberjack_core::geometry::{GeoPoint, LocalProjection, PointNm};
 use lumberjack_core::model::{
-    AircraftSpec, Conflict, ConflictSpec, ExecutionSpec, Limits, ModelSource, ModelWarning,
-    MotionSpec, Performance, PerformanceModel, Position, WaypointSpec, WindSpec, WindSpecs,
-    ZoneSpec,
+    AircraftSpec, Conflict, ConflictSpec, ExecutionSpec, FuelModel, Limits, ModelSource,
+    ModelWarning, MotionSpec, Performance, PerformanceModel, Position, WaypointSpec, WindSpec,
+    WindSpecs, ZoneSpec,
 };
 use lumberjack_core::model::{LevelsSpec, OrderWeights, MAX_RAW_NAME_CHARS};
 use lumberjack_core::search::StopReason;
@@ -252,6 +252,10 @@ pub struct AircraftRequest {
     pub manoeuvrable: bool,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub performance: Option<PerformanceRequest>,
+    /// Mass, kg, within the type's fuel table (its OEW to MTOW); absent: the table's
+    /// reference mass, halfway.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass_kg: Option<f64>,
 }
 
 /// One wind layer; `base_ft` may be left out when it is the only one.
@@ -1089,6 +1093,7 @@ impl AircraftRequest {
             exit_speed_kt: self.exit_speed_kt,
             exit_by_s: self.exit_by_s,
             performance: self.performance.map(Performance::from),
+            mass_kg: self.mass_kg,
             motion: MotionSpec {
                 ground_speed_kt: self.ground_speed_kt,
                 track_deg: self.track_deg,
@@ -1125,6 +1130,7 @@ impl AircraftRequest {
             cleared_level_ft: m.cleared_level_ft,
             manoeuvrable: !m.locked,
             performance: a.performance.map(PerformanceRequest::from),
+            mass_kg: a.mass_kg,
         }
     }
 }
@@ -1246,6 +1252,16 @@ pub struct PerformanceModelDto {
     pub source: ModelSourceName,
     /// The table row's designator, or the requested type when the request gave the figures.
     pub model: String,
+    /// How its fuel was costed: the row's fuel table, or the paper's model.
+    pub fuel_model: FuelModelName,
+    /// Where the fuel figures come from (OpenAP's version, function and type; an estimate's
+    /// published figures; or the paper's model).
+    pub fuel_source: String,
+    /// The mass the table was read at, kg; null with the paper's model, which has none.
+    pub mass_kg: Option<f64>,
+    /// `request` when the request gave `mass_kg`, else `reference` (halfway from OEW to
+    /// MTOW); null with the paper's model.
+    pub mass_source: Option<MassSourceName>,
 }
 
 impl From<&PerformanceModel> for PerformanceModelDto {
@@ -1253,6 +1269,16 @@ impl From<&PerformanceModel> for PerformanceModelDto {
         Self {
             source: m.source.into(),
             model: m.model.clone(),
+            fuel_model: m.fuel_model.into(),
+            fuel_source: m.fuel_source.clone(),
+            mass_kg: m.mass_kg,
+            mass_source: m.mass_kg.map(|_| {
+                if m.mass_given {
+                    MassSourceName::Request
+                } else {
+                    MassSourceName::Reference
+                }
+            }),
         }
     }
 }
@@ -1779,6 +1805,36 @@ wire_names! {
     }
 }
 
+wire_names! {
+    /// How an aircraft's fuel was costed: the `fuel_model` of its `performance_model`.
+    pub enum FuelModelName {
+        /// The type's fuel table (OpenAP 2.6.2; turboprops: published estimates), at its mass.
+        Tables => "tables",
+        /// The paper's parabola around one cruise speed (`--profile paper`).
+        Paper => "paper",
+    }
+}
+
+impl From<FuelModel> for FuelModelName {
+    fn from(m: FuelModel) -> Self {
+        match m {
+            FuelModel::Tables => FuelModelName::Tables,
+            FuelModel::Paper => FuelModelName::Paper,
+        }
+    }
+}
+
+wire_names! {
+    /// Where the mass a fuel table was read at comes from: the `mass_source` of a
+    /// `performance_model`.
+    pub enum MassSourceName {
+        /// The request's `mass_kg`.
+        Request => "request",
+        /// The table's reference mass, halfway from OEW to MTOW.
+        Reference => "reference",
+    }
+}
+
 /// The one mapping from the core's model source.
 impl From<ModelSource> for ModelSourceName {
     fn from(source: ModelSource) -> Self {
@@ -1902,6 +1958,46 @@ mod tests {
         parse_conflict(body.as_bytes())
             .and_then(|r| r.to_conflict(&Limits::default()))
             .expect_err("invalid")
+    }
+
+    /// Issue 26: `mass_kg` is checked against the table's OEW..MTOW (422 naming the field),
+    /// and `performance_model` says which table, mass and source the fuel came from.
+    #[test]
+    fn mass_is_checked_against_the_table_and_reported() {
+        let with_mass = |kg: &str| {
+            CROSSING.replacen(
+                "\"speed_kt\": 450",
+                &format!("\"speed_kt\": 450, \"mass_kg\": {kg}"),
+                1,
+            )
+        };
+        for bad in ["30000", "90000", "-1"] {
+            let e = err(&with_mass(bad));
+            assert!(matches!(e, RequestError::Semantic(_)), "{bad}: {e:?}");
+            assert_eq!(e.field().pointer, "/aircraft/0/mass_kg", "{bad}");
+            assert!(e.field().reason.contains("42600"), "{}", e.field().reason);
+        }
+        let req = parse_conflict(with_mass("70000").as_bytes()).expect("parses");
+        let c = req.to_conflict(&Limits::default()).expect("valid");
+        let given: PerformanceModelDto = (&c.aircraft[0].performance_model).into();
+        assert_eq!(given.fuel_model, FuelModelName::Tables);
+        assert_eq!(given.mass_kg, Some(70_000.0));
+        assert_eq!(given.mass_source, Some(MassSourceName::Request));
+        assert!(
+            given.fuel_source.contains("openap 2.6.2"),
+            "{}",
+            given.fuel_source
+        );
+        let reference: PerformanceModelDto = (&c.aircraft[1].performance_model).into();
+        assert_eq!(reference.mass_kg, Some(0.5 * (41_400.0 + 79_000.0)));
+        assert_eq!(reference.mass_source, Some(MassSourceName::Reference));
+        let paper = Limits {
+            fuel_model: FuelModel::Paper,
+            ..Limits::default()
+        };
+        let c = req.to_conflict(&paper).expect("valid");
+        let old: PerformanceModelDto = (&c.aircraft[0].performance_model).into();
+        assert_eq!((old.fuel_model, old.mass_kg), (FuelModelName::Paper, None));
     }
 
     #[test]

@@ -163,9 +163,7 @@ fn run(
     density: Option<f64>,
     args: &BenchArgs,
 ) -> anyhow::Result<Row> {
-    let limits = Limits {
-        max_aircraft: spec.aircraft.len().max(1),
-    };
+    let limits = args.limits(spec.aircraft.len().max(1));
     let c = Conflict::new(spec, &limits).map_err(|e| anyhow::anyhow!("{e}"))?;
     let cfg = AnytimeConfig {
         workers: threads(args),
