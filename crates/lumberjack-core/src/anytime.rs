@@ -217,6 +217,21 @@ impl Progress {
             cluster: None,
         }
     }
+
+    /// A rung given up for `reason`, with what it had generated and searched.
+    fn abandoned(
+        discretisation: Discretisation,
+        reason: StopReason,
+        trajectories: Vec<usize>,
+        stats: SearchStats,
+    ) -> Self {
+        Self {
+            phase: Phase::Abandoned(reason),
+            trajectories,
+            stats,
+            ..Self::started(discretisation)
+        }
+    }
 }
 
 /// Receives results while the driver runs; called from worker threads, one call at a time.
@@ -305,6 +320,16 @@ pub enum RungSolver {
     #[default]
     Exact,
     SbfClassic,
+}
+
+impl RungSolver {
+    /// The search it names.
+    fn solver(self) -> Solver {
+        match self {
+            RungSolver::Exact => Solver::Exact,
+            RungSolver::SbfClassic => Solver::SbfClassic,
+        }
+    }
 }
 
 /// Rungs of growing size: the first answers in milliseconds, the last are the paper's
@@ -764,6 +789,30 @@ fn lns_worker(
     Ok(())
 }
 
+impl Driver<'_> {
+    /// A rung proved that no separated set exists in it: offer its best effort, the one
+    /// with every pair relaxed within a slice that doubles each time one gives way. True
+    /// when it was streamed; a best effort over its memory budget is skipped.
+    fn offer_best_effort(
+        &self,
+        instance: &Instance<'_>,
+        budget: &Budget,
+        rung: usize,
+    ) -> Result<bool, StopReason> {
+        let cut = self.efforts_cut.load(Ordering::Relaxed).min(8);
+        let slice = EVERYONE_SLICE * (1 << cut);
+        match best_effort(instance, budget, slice) {
+            Ok(Effort::Found(effort)) => Ok(self.offer_effort(&effort, instance, rung)),
+            Ok(Effort::GaveWay) => {
+                self.efforts_cut.fetch_add(1, Ordering::Relaxed);
+                Ok(false)
+            }
+            Ok(Effort::None) | Err(StopReason::Memory) => Ok(false),
+            Err(r) => Err(r),
+        }
+    }
+}
+
 /// One rung: generate, greedy, then the exact search below the shared bound. `Err` only for
 /// reasons that stop the whole solve; a rung over its memory budget is abandoned and reported.
 fn run_rung(
@@ -775,15 +824,7 @@ fn run_rung(
 ) -> Result<(), StopReason> {
     driver.progress(Progress::started(disc));
     let abandon = |reason, trajectories, stats| {
-        driver.progress(Progress {
-            discretisation: disc,
-            phase: Phase::Abandoned(reason),
-            trajectories,
-            stats,
-            improved: false,
-            bound: None,
-            cluster: None,
-        });
+        driver.progress(Progress::abandoned(disc, reason, trajectories, stats));
     };
     let instance = match Instance::generate(driver.conflict, disc, budget) {
         Ok(instance) => instance,
@@ -804,10 +845,7 @@ fn run_rung(
         };
         driver.offer(sol, from)
     };
-    let searcher = Producer::Solver(match solver {
-        RungSolver::Exact => Solver::Exact,
-        RungSolver::SbfClassic => Solver::SbfClassic,
-    });
+    let searcher = Producer::Solver(solver.solver());
     let mut improved = false;
     let mut meter = budget.meter();
     match greedy_best(&sep, &mut meter) {
@@ -840,17 +878,8 @@ fn run_rung(
                 offer(sol, searcher, true);
             } else if driver.lacks_separated() {
                 // Proven: no separated set in this rung. Say the least bad one instead.
-                let cut = driver.efforts_cut.load(Ordering::Relaxed).min(8);
-                let slice = EVERYONE_SLICE * (1 << cut);
-                match best_effort(&instance, budget, slice) {
-                    Ok(Effort::Found(effort)) => {
-                        improved |= driver.offer_effort(&effort, &instance, rung)
-                    }
-                    Ok(Effort::GaveWay) => {
-                        driver.efforts_cut.fetch_add(1, Ordering::Relaxed);
-                    }
-                    Ok(Effort::None) => {}
-                    Err(StopReason::Memory) => {}
+                match driver.offer_best_effort(&instance, budget, rung) {
+                    Ok(offered) => improved |= offered,
                     Err(r) => {
                         abandon(r, counts, outcome.stats);
                         return Err(r);
@@ -859,13 +888,12 @@ fn run_rung(
             }
             let bound = driver.finished_bound(outcome.best.as_ref().map(|s| s.cost_g), &sep);
             driver.progress(Progress {
-                discretisation: disc,
                 phase: Phase::Finished,
                 trajectories: counts,
                 stats: outcome.stats,
                 improved,
                 bound,
-                cluster: None,
+                ..Progress::started(disc)
             });
             Ok(())
         }
