@@ -647,15 +647,54 @@ impl Solve {
     }
 
     /// The store holds the first `events` events (and `done`, when `done`). A gate that is
-    /// open stays open.
+    /// open stays open, and a gate never hides what it showed (after an outage readers may
+    /// have seen more than the store holds: the journal writes it next).
     pub fn mark_durable(&self, events: usize, done: bool) {
         self.log.send_if_modified(|log| match log.gate {
             Gate::Open => false,
-            Gate::Durable { .. } => {
-                log.gate = Gate::Durable { events, done };
+            Gate::Durable {
+                events: shown,
+                done: done_shown,
+            } => {
+                log.gate = Gate::Durable {
+                    events: events.max(shown),
+                    done: done || done_shown,
+                };
                 true
             }
         });
+    }
+
+    /// Readers see nothing more than they may have seen already until the store confirms it
+    /// ([`Solve::mark_durable`]): an open gate closes on what the log holds now. True if it
+    /// was open (an owner whose lease may have run out stops streaming until it has heard
+    /// from the store again).
+    pub fn hold_what_is_shown(&self) -> bool {
+        self.log.send_if_modified(|log| {
+            if log.gate != Gate::Open {
+                return false;
+            }
+            log.gate = Gate::Durable {
+                events: log.events.len(),
+                done: log.done.is_some(),
+            };
+            true
+        })
+    }
+
+    /// Ends the solve here with an `error` event (`error_json`) after what readers were shown,
+    /// dropping what they were not (the store never confirmed it): a replica that can no
+    /// longer reach the store ends its readers' wait. None if `done` was shown already.
+    pub fn abandon(&self, error_json: String) -> Option<DoneDto> {
+        let (shown, done_shown) =
+            self.read(|log| (log.visible_events().len(), log.visible_done().is_some()));
+        if done_shown {
+            return None;
+        }
+        self.hand_over();
+        self.truncate_to(shown);
+        self.apply(Record::Event(Event::Error(error_json.into())));
+        self.close(DoneReason::Error)
     }
 
     /// Readers see everything in the log from now on (the store is out of reach).

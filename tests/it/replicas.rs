@@ -18,6 +18,10 @@ use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+use lumberjack::service::registry::Event;
+use lumberjack::service::store::redis_log::{Fence, Meta, RedisLog, StoreError, FIRST_EPOCH};
+use lumberjack::wire::{DoneDto, DoneReason};
+
 use crate::common::{
     assert_separated, bin, example, require, send_signal, serve, slack, solves, wait_for, Received,
     Served,
@@ -115,6 +119,19 @@ impl Redis {
 
     fn restart(&mut self) {
         self.stop();
+        self.run();
+    }
+
+    /// SIGKILL, its data removed, and after `away` a new, empty redis-server on the same port:
+    /// a store that restarted without persistence.
+    fn kill_and_start_empty(&mut self, away: Duration) {
+        if let Some(mut c) = self.child.take() {
+            c.kill().expect("SIGKILL");
+            c.wait().expect("redis-server is gone");
+        }
+        let _ = std::fs::remove_dir_all(&self.dir);
+        std::fs::create_dir_all(&self.dir).expect("data directory");
+        std::thread::sleep(away);
         self.run();
     }
 }
@@ -615,7 +632,7 @@ async fn a_supersede_on_another_replica_ends_the_old_stream_and_carries_its_plan
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn a_store_outage_keeps_streams_going_and_refuses_new_solves_until_it_is_back() {
+async fn a_store_outage_holds_streams_and_refuses_new_solves_until_it_is_back() {
     let _solves = solves().await;
     let mut redis = need_redis!();
     let client = reqwest::Client::new();
@@ -655,18 +672,20 @@ async fn a_store_outage_keeps_streams_going_and_refuses_new_solves_until_it_is_b
         .as_str()
         .unwrap_or("")
         .contains("event store"));
-    // The stream A owns goes on from memory to its end.
-    seen.extend(rest_of(&mut on_a).await);
+    // The stream A owns goes on from memory within its lease (nobody can have taken the
+    // solve over by then), then waits for the store (issue 22: past its lease an owner shows
+    // nothing the store has not confirmed); the store is back 3 s later, with its data.
+    let away = Instant::now();
+    let rest = read_all(on_a);
+    tokio::time::sleep(Duration::from_secs(3).saturating_sub(away.elapsed())).await;
+    redis.restart();
+    seen.extend(rest.await.expect("A's reader"));
     let done = done_of(&seen).clone();
     assert!(["deadline", "exhausted"].contains(&done["reason"].as_str().unwrap_or("")));
     let seqs: Vec<u64> = advisories(&seen).iter().map(|e| seq(e)).collect();
     assert!(seqs.windows(2).all(|w| w[0] < w[1]), "{seqs:?}");
-    assert!(
-        seqs.len() >= 2,
-        "advisories kept coming during the outage: {seqs:?}"
-    );
+    assert!(seqs.len() >= 2, "advisories kept coming: {seqs:?}");
 
-    redis.restart();
     let ready = wait_for(PATIENCE, || a.ready(&client)).await;
     assert!(ready.is_some(), "A is ready again");
     assert!(wait_for(PATIENCE, || b.ready(&client)).await.is_some());
@@ -924,5 +943,290 @@ async fn slow_load_through_three_replicas() {
         first.len(),
         admitted.len(),
         "every admitted solve sent an advisory"
+    );
+}
+
+/// Reads `stream` to its end in a task of its own (so that several replicas are read at once).
+fn read_all(mut stream: Events) -> tokio::task::JoinHandle<Vec<Received>> {
+    tokio::spawn(async move { rest_of(&mut stream).await })
+}
+
+/// What fencing promises every reader (issue 22): one history. On each stream: advisory ids
+/// strictly increasing, one event per id, extra fuel never rising among separated advisories,
+/// exactly one `done`, last; across streams and the store's replay: one advisory per seq.
+fn assert_one_history(streams: &[(&str, &[Received])], stored: &[Received]) {
+    let mut by_seq: std::collections::HashMap<u64, &Value> = advisories(stored)
+        .iter()
+        .map(|e| (seq(e), &e.data))
+        .collect();
+    for (name, events) in streams {
+        let dones = events.iter().filter(|e| e.event == "done").count();
+        assert_eq!(dones, 1, "one done on {name}: {events:?}");
+        done_of(events);
+        let adv = advisories(events);
+        let ids: Vec<u64> = adv
+            .iter()
+            .map(|e| e.id.parse().expect("numeric id"))
+            .collect();
+        assert!(
+            ids.windows(2).all(|w| w[0] < w[1]),
+            "ids on {name}: {ids:?}"
+        );
+        assert!(
+            adv.iter().all(|e| e.id == seq(e).to_string()),
+            "id is seq on {name}"
+        );
+        let fuels: Vec<f64> = adv
+            .iter()
+            .filter(|e| e.data["separated"] != false)
+            .map(|e| fuel(e))
+            .collect();
+        assert!(
+            fuels.windows(2).all(|w| w[1] <= w[0]),
+            "cost never rises on {name}: {fuels:?}"
+        );
+        for e in adv {
+            let one = by_seq.entry(seq(e)).or_insert(&e.data);
+            assert!(
+                *one == &e.data,
+                "advisory {} on {name} is the one of the other streams and the store",
+                seq(e)
+            );
+        }
+    }
+}
+
+/// The three readers of a solve run on A: A's POST stream, B's and C's `GET` streams from
+/// the first advisory, the first two advisories read on A before returning.
+async fn readers_on_every_replica(
+    client: &reqwest::Client,
+    [a, b, c]: [&Replica; 3],
+    body: &Value,
+) -> (String, Vec<Received>, Events, Events, Events) {
+    let resp = post_stream(client, a, body).await;
+    let id = id_of(&resp);
+    let mut on_a = events_of(resp);
+    let mut seen = Vec::new();
+    while advisories(&seen).len() < 2 {
+        seen.push(next_event(&mut on_a).await.expect("A streams"));
+    }
+    let (on_b, on_c) = tokio::join!(
+        events_from(client, b, &id, Some(0)),
+        events_from(client, c, &id, Some(0))
+    );
+    (id, seen, on_a, on_b, on_c)
+}
+
+/// Issue 22's reproduced outage: a store killed mid-solve and back empty 3 s later. Before,
+/// B's reader stalled for ever with no `done` and the store stayed empty (C then served
+/// nothing); now the owner writes its log back, and every replica serves one history to its
+/// end, as does a reader arriving afterwards.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_store_restarted_empty_mid_solve_gets_the_log_back_and_every_reader_its_done() {
+    let _solves = solves().await;
+    let mut redis = need_redis!();
+    let client = reqwest::Client::new();
+    let [a, b, c] = three(&redis, &client).await;
+    let deadline_s = 12.0;
+    let body = roundabout_20(deadline_s);
+    let t0 = Instant::now();
+    let (id, mut seen_a, on_a, on_b, on_c) =
+        readers_on_every_replica(&client, [&a, &b, &c], &body).await;
+    let (rest_a, on_b, on_c) = (read_all(on_a), read_all(on_b), read_all(on_c));
+    redis.kill_and_start_empty(Duration::from_secs(3));
+    seen_a.extend(rest_a.await.expect("A's reader"));
+    let on_b = on_b.await.expect("B's reader");
+    let on_c = on_c.await.expect("C's reader");
+    for events in [&seen_a, &on_b, &on_c] {
+        let done = done_of(events);
+        assert!(
+            ["deadline", "exhausted"].contains(&done["reason"].as_str().unwrap_or("")),
+            "{done}"
+        );
+        assert!(!events.iter().any(|e| e.event == "error"), "{events:?}");
+    }
+    let stored = replay(&client, &c, &id, 0).await;
+    assert_one_history(&[("A", &seen_a), ("B", &on_b), ("C", &on_c)], &stored);
+    assert_eq!(done_of(&stored), done_of(&seen_a), "C replays A's done");
+    let elapsed = t0.elapsed();
+    assert!(
+        elapsed <= Duration::from_secs_f64(deadline_s) + Duration::from_secs(3) + slack() * 3,
+        "every stream over in {elapsed:?}"
+    );
+    let logs = std::fs::read_to_string(&a.log).unwrap_or_default();
+    assert!(logs.contains("writing it back"), "A wrote its log back");
+    eprintln!(
+        "store restarted empty: {} advisories, every stream done {:.1} s after the POST",
+        advisories(&stored).len(),
+        elapsed.as_secs_f64()
+    );
+}
+
+/// An owner frozen (SIGSTOP) past its lease: another replica takes the solve over and ends
+/// it; thawed, the old owner finds the lease free (the solve is done), and the epoch its
+/// claim got refuses every append it tries: its reader gets the successor's history, not
+/// its own.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_owner_frozen_past_its_lease_writes_nothing_and_its_readers_follow_the_successor() {
+    let _solves = solves().await;
+    let redis = need_redis!();
+    let client = reqwest::Client::new();
+    let [a, b, c] = three(&redis, &client).await;
+    let deadline_s = 8.0;
+    let body = roundabout_20(deadline_s);
+    let (id, mut seen_a, on_a, on_b, on_c) =
+        readers_on_every_replica(&client, [&a, &b, &c], &body).await;
+    send_signal(a.pid(), "-STOP");
+    let rest_a = read_all(on_a);
+    let (on_b, on_c) = (read_all(on_b), read_all(on_c));
+    let on_b = on_b.await.expect("B's reader");
+    let on_c = on_c.await.expect("C's reader");
+    // The successor's done is in the store, its lease gone: thaw A now.
+    send_signal(a.pid(), "-CONT");
+    seen_a.extend(
+        tokio::time::timeout(PATIENCE, rest_a)
+            .await
+            .expect("A's reader ends")
+            .expect("A's reader"),
+    );
+    let stored = replay(&client, &b, &id, 0).await;
+    assert_one_history(&[("A", &seen_a), ("B", &on_b), ("C", &on_c)], &stored);
+    for events in [&seen_a, &on_b, &on_c] {
+        assert_eq!(done_of(events), done_of(&stored), "{events:?}");
+    }
+    let stored_after = replay(&client, &c, &id, 0).await;
+    assert_eq!(
+        advisories(&stored_after).len(),
+        advisories(&stored).len(),
+        "the thawed owner appended nothing"
+    );
+    let logs = std::fs::read_to_string(&a.log).unwrap_or_default();
+    assert!(
+        logs.contains("lease taken by another replica"),
+        "A was refused"
+    );
+    let others = std::fs::read_to_string(&b.log).unwrap_or_default()
+        + &std::fs::read_to_string(&c.log).unwrap_or_default();
+    assert!(others.contains("solve taken over"));
+}
+
+/// The fence itself, on the store's scripts: an owner frozen past its lease, whose successor
+/// has finished (so that the lease is free again), appends nothing under its old epoch; a
+/// write-back happens only when the store lost the solve.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_append_under_a_stale_epoch_is_refused_even_with_the_lease_free() {
+    let redis = need_redis!();
+    let log = RedisLog::new(&redis.url());
+    let now_ms = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .expect("after 1970")
+        .as_millis() as u64;
+    let meta = Meta {
+        body: b"{}".to_vec(),
+        arrived_unix_ms: now_ms,
+        deadline_s: 30.0,
+        request_id: "test".into(),
+        superseded_by: None,
+    };
+    let (lease, keep) = (Duration::from_millis(300), Duration::from_secs(60));
+    let a = Fence {
+        owner: "a",
+        epoch: FIRST_EPOCH,
+    };
+    let id = "fence";
+    let registered = log
+        .register(id, &a, &meta, now_ms + 30_000, lease, keep, false)
+        .await;
+    assert!(registered.expect("registered"));
+    let ev = || Event::Progress(r#"{"phase":"started"}"#.into());
+    let first = log.append(id, &a, 0, &[ev()], None, lease, keep).await;
+    assert_eq!(first.expect("appended").entries, 1);
+    // A freezes; its lease runs out; B claims (epoch 2) and ends the solve.
+    tokio::time::sleep(lease + Duration::from_millis(200)).await;
+    let epoch = log.claim(id, "b", lease).await.expect("store answers");
+    assert_eq!(epoch, Some(FIRST_EPOCH + 1), "the epoch grows at the claim");
+    let b = Fence {
+        owner: "b",
+        epoch: FIRST_EPOCH + 1,
+    };
+    let done = DoneDto {
+        reason: DoneReason::Deadline,
+        elapsed_ms: 1,
+        advisories: 0,
+        superseded_by: None,
+    };
+    let ended = log
+        .append(id, &b, 1, &[ev()], Some(&done), lease, keep)
+        .await;
+    assert_eq!(ended.expect("appended").entries, 3);
+    // A thaws: the lease is free, but its epoch is not the store's.
+    let stale = log
+        .append(id, &a, 1, &[ev(), ev(), ev()], None, lease, keep)
+        .await;
+    assert!(matches!(stale, Err(StoreError::LeaseLost)), "{stale:?}");
+    let renewal = log.append(id, &a, 3, &[], None, lease, keep).await;
+    assert!(matches!(renewal, Err(StoreError::LeaseLost)), "{renewal:?}");
+    assert_eq!(log.read_from(id, 0).await.expect("reads").len(), 3);
+    let again = log
+        .register(id, &a, &meta, now_ms + 30_000, lease, keep, true)
+        .await;
+    assert!(
+        !again.expect("answers"),
+        "no write-back over a stored solve"
+    );
+    assert_eq!(
+        log.claim(id, "c", lease).await.expect("answers"),
+        None,
+        "done"
+    );
+}
+
+/// No reader waits for ever: the owner SIGKILLed and the store restarted empty, nobody can
+/// write the solve back, and B's mirror ends its stream with an `error` saying why, then
+/// `done` (reason `error`), bounded: the deadline plus the mirror's 10 s.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_mirror_that_cannot_get_the_rest_ends_with_an_error_saying_why() {
+    let _solves = solves().await;
+    let mut redis = need_redis!();
+    let client = reqwest::Client::new();
+    let [mut a, b, c] = three(&redis, &client).await;
+    let deadline_s = 4.0;
+    let body = roundabout_20(deadline_s);
+    let t0 = Instant::now();
+    let (id, _seen_a, on_a, on_b, on_c) =
+        readers_on_every_replica(&client, [&a, &b, &c], &body).await;
+    a.served.child.kill().expect("SIGKILL");
+    a.served.child.wait().expect("A is gone");
+    drop(on_a);
+    redis.kill_and_start_empty(Duration::from_millis(500));
+    let (on_b, on_c) = (read_all(on_b), read_all(on_c));
+    let on_b = on_b.await.expect("B's reader");
+    let on_c = on_c.await.expect("C's reader");
+    let elapsed = t0.elapsed();
+    let mut message = String::new();
+    for (name, events) in [("B", &on_b), ("C", &on_c)] {
+        let done = done_of(events);
+        assert_eq!(done["reason"], "error", "{name}: {events:?}");
+        let error = events
+            .iter()
+            .find(|e| e.event == "error")
+            .expect("an error event before done");
+        message = error.data["message"].as_str().unwrap_or("").to_string();
+        assert!(message.contains("lost this solve"), "{name}: {message}");
+    }
+    let bound = Duration::from_secs_f64(deadline_s) + Duration::from_secs(10) + slack() * 2;
+    assert!(elapsed <= bound, "ended after {elapsed:?}, bound {bound:?}");
+    let state: Value = client
+        .get(c.url(&format!("/v1/conflicts/{id}")))
+        .send()
+        .await
+        .expect("get")
+        .json()
+        .await
+        .expect("json");
+    assert_eq!(state["state"], "done", "{state}");
+    eprintln!(
+        "mirror of a lost solve: error and done {:.1} s after the POST ({message})",
+        elapsed.as_secs_f64()
     );
 }

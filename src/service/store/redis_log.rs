@@ -13,12 +13,14 @@
 //!   optimal) and `d` (the event's JSON, opaque); the last entry of a finished solve is its
 //!   `done`;
 //! - `lumberjack:{ID}:lease`, the replica running it, with a time-to-live renewed while it
-//!   runs; `lumberjack:{ID}:cancel`, set by a `DELETE` anywhere.
+//!   runs, and the meta's `epoch`: 1 at registration, one more at every claim;
+//!   `lumberjack:{ID}:cancel`, set by a `DELETE` anywhere.
 //!
 //! and `lumberjack:running`, a sorted set of the solves not done yet by deadline (Unix ms),
-//! which every replica scans for expired leases. Appends are fenced by the lease inside one
-//! script: a replica that lost its lease cannot write a single entry, and an append repeated
-//! after a lost answer writes nothing twice. Each append publishes the solve's id on
+//! which every replica scans for expired leases. Appends are fenced by the lease and its epoch
+//! inside one script: a replica that lost its lease (even one that was frozen past it and
+//! finds it free again) cannot write a single entry, and an append repeated after a lost
+//! answer writes nothing twice. Each append publishes the solve's id on
 //! `lumberjack:events`, each cancel on `lumberjack:cancel`, each supersede `OLD NEW` on
 //! `lumberjack:supersede` (and an append answers whether its solve was superseded, should the
 //! message be lost).
@@ -97,6 +99,17 @@ pub struct Meta {
     pub superseded_by: Option<String>,
 }
 
+/// A lease as its holder writes under it: the replica's name and the epoch its claim got.
+/// An append under an epoch the store has gone past is refused.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Fence<'a> {
+    pub owner: &'a str,
+    pub epoch: u64,
+}
+
+/// The epoch of a solve's first lease (its registration); every claim adds one.
+pub const FIRST_EPOCH: u64 = 1;
+
 /// Keys of one solve.
 struct Keys {
     meta: String,
@@ -116,9 +129,13 @@ impl Keys {
     }
 }
 
+/// KEYS: lease, meta, running. ARGV: owner, lease ms, keep ms, id, deadline (Unix ms), body,
+/// arrival (Unix ms), deadline (s), request id, epoch, 1 to restore (only if the store does
+/// not hold the solve: a store that restarted empty). 1 if written.
 const REGISTER: &str = r"
+if ARGV[11] == '1' and redis.call('EXISTS', KEYS[2]) == 1 then return 0 end
 redis.call('HSET', KEYS[2], 'body', ARGV[6], 'arrived_ms', ARGV[7], 'deadline_s', ARGV[8],
-           'request_id', ARGV[9])
+           'request_id', ARGV[9], 'epoch', ARGV[10])
 redis.call('PEXPIRE', KEYS[2], ARGV[3])
 redis.call('SET', KEYS[1], ARGV[1], 'PX', ARGV[2])
 redis.call('ZADD', KEYS[3], ARGV[5], ARGV[4])
@@ -127,23 +144,26 @@ return 1
 
 /// KEYS: lease, events, meta, running, cancel. ARGV: owner, lease ms, index of the first
 /// event given, keep ms, id, 1 if the last event given is `done`, the plan of the last
-/// advisory given (JSON, empty if none), then 6 fields per event.
-/// Returns {code, entries, cancel, superseded_by}: code 0 ok, -1 lease lost, -2 entries
-/// lost, -3 gone; superseded_by empty if not.
+/// advisory given (JSON, empty if none), the epoch of the writer's lease, then 6 fields per
+/// event.
+/// Returns {code, entries, cancel, superseded_by}: code 0 ok, -1 lease lost (held by another
+/// replica, or claimed since: the epoch grew), -2 entries lost, -3 gone; superseded_by empty
+/// if not.
 const APPEND: &str = r"
+if redis.call('EXISTS', KEYS[3]) == 0 then return {-3, 0, 0, ''} end
 local lease = redis.call('GET', KEYS[1])
 if lease and lease ~= ARGV[1] then return {-1, 0, 0, ''} end
-if redis.call('EXISTS', KEYS[3]) == 0 then return {-3, 0, 0, ''} end
+if redis.call('HGET', KEYS[3], 'epoch') ~= ARGV[8] then return {-1, 0, 0, ''} end
 local n = redis.call('XLEN', KEYS[2])
 local start = tonumber(ARGV[3])
-local count = (#ARGV - 7) / 6
+local count = (#ARGV - 8) / 6
 if n < start then return {-2, n, 0, ''} end
 if n > start + count then return {-1, n, 0, ''} end
 if ARGV[7] ~= '' then redis.call('HSET', KEYS[3], 'plan', ARGV[7]) end
 for i = 0, count - 1 do
   local idx = start + i
   if idx >= n then
-    local b = 8 + 6 * i
+    local b = 9 + 6 * i
     redis.call('XADD', KEYS[2], (idx + 1) .. '-0', 'k', ARGV[b], 's', ARGV[b + 1],
                'f', ARGV[b + 2], 'c', ARGV[b + 3], 'o', ARGV[b + 4], 'd', ARGV[b + 5])
     n = idx + 1
@@ -162,15 +182,19 @@ local by = redis.call('HGET', KEYS[3], 'superseded_by') or ''
 return {0, n, redis.call('EXISTS', KEYS[5]), by}
 ";
 
-/// KEYS: lease, meta, running. ARGV: owner, lease ms, id. 1 if the lease is ours now: only
-/// for a solve still running (its `done` leaves the set, with its lease, in one append).
+/// KEYS: lease, meta, running. ARGV: owner, lease ms, id. The lease's new epoch if it is
+/// ours now (the epoch grows at every claim, so that the replica that held it before can
+/// append nothing more), 0 if not: only for a solve still running (its `done` leaves the
+/// set, with its lease, in one append).
 const CLAIM: &str = r"
 if redis.call('EXISTS', KEYS[2]) == 0 then
   redis.call('ZREM', KEYS[3], ARGV[3])
   return 0
 end
 if not redis.call('ZSCORE', KEYS[3], ARGV[3]) then return 0 end
-if redis.call('SET', KEYS[1], ARGV[1], 'NX', 'PX', ARGV[2]) then return 1 end
+if redis.call('SET', KEYS[1], ARGV[1], 'NX', 'PX', ARGV[2]) then
+  return redis.call('HINCRBY', KEYS[2], 'epoch', 1)
+end
 return 0
 ";
 
@@ -308,42 +332,48 @@ impl RedisLog {
         Ok(ps)
     }
 
-    /// Records a new solve with its lease held by `owner`.
+    /// Records a new solve with its lease held by `lease`, or (`restore`) writes back the
+    /// record of a solve this replica runs and the store lost (it restarted empty), unless the
+    /// store holds the solve again. True if written.
+    #[allow(clippy::too_many_arguments)]
     pub async fn register(
         &self,
         id: &str,
-        owner: &str,
+        lease: &Fence<'_>,
         meta: &Meta,
         deadline_unix_ms: u64,
-        lease: Duration,
+        lease_for: Duration,
         keep: Duration,
-    ) -> Result<(), StoreError> {
+        restore: bool,
+    ) -> Result<bool, StoreError> {
         let k = Keys::of(id);
         let mut inv = self.register.prepare_invoke();
         inv.key(&k.lease).key(&k.meta).key(RUNNING);
-        inv.arg(owner)
-            .arg(ms(lease))
+        inv.arg(lease.owner)
+            .arg(ms(lease_for))
             .arg(ms(keep))
             .arg(id)
             .arg(deadline_unix_ms)
             .arg(meta.body.as_slice())
             .arg(meta.arrived_unix_ms)
             .arg(meta.deadline_s)
-            .arg(&meta.request_id);
+            .arg(&meta.request_id)
+            .arg(lease.epoch)
+            .arg(if restore { "1" } else { "0" });
         self.run(|mut c| async move { inv.invoke_async::<i64>(&mut c).await })
             .await
-            .map(|_| ())
+            .map(|written| written == 1)
     }
 
     /// Appends `events` (event `start` of the log first; `done` after them if given) under
-    /// `owner`'s lease, renewing it (or dropping it, with `done`). With no events and no
-    /// `done`, only renews the lease. The plan of the last advisory among `events` (if it
-    /// has one) becomes the solve's plan in the store.
+    /// `lease` (its owner and epoch), renewing it (or dropping it, with `done`). With no
+    /// events and no `done`, only renews the lease. The plan of the last advisory among
+    /// `events` (if it has one) becomes the solve's plan in the store.
     #[allow(clippy::too_many_arguments)]
     pub async fn append(
         &self,
         id: &str,
-        owner: &str,
+        lease_of: &Fence<'_>,
         start: usize,
         events: &[Event],
         done: Option<&DoneDto>,
@@ -357,13 +387,14 @@ impl RedisLog {
             .key(&k.meta)
             .key(RUNNING)
             .key(&k.cancel);
-        inv.arg(owner)
+        inv.arg(lease_of.owner)
             .arg(ms(lease))
             .arg(start)
             .arg(ms(keep))
             .arg(id)
             .arg(if done.is_some() { "1" } else { "0" })
-            .arg(latest_plan_json(events));
+            .arg(latest_plan_json(events))
+            .arg(lease_of.epoch);
         for e in events {
             for field in encode_event(e) {
                 inv.arg(field);
@@ -397,8 +428,14 @@ impl RedisLog {
         }
     }
 
-    /// Takes the lease of `id` if nobody holds it; false if someone does or `id` is gone.
-    pub async fn claim(&self, id: &str, owner: &str, lease: Duration) -> Result<bool, StoreError> {
+    /// Takes the lease of `id` if nobody holds it: its new epoch; None if someone holds it or
+    /// `id` is gone.
+    pub async fn claim(
+        &self,
+        id: &str,
+        owner: &str,
+        lease: Duration,
+    ) -> Result<Option<u64>, StoreError> {
         let k = Keys::of(id);
         let mut inv = self.claim.prepare_invoke();
         inv.key(&k.lease).key(&k.meta).key(RUNNING);
@@ -406,7 +443,7 @@ impl RedisLog {
         let got: i64 = self
             .run(|mut c| async move { inv.invoke_async(&mut c).await })
             .await?;
-        Ok(got == 1)
+        Ok(u64::try_from(got).ok().filter(|&e| e > 0))
     }
 
     /// Gives the lease of `id` up, if `owner` holds it.

@@ -45,7 +45,8 @@ use tokio::sync::{watch, Notify};
 use tokio::task::JoinHandle;
 
 use super::redis_log::{
-    Appended, Meta, RedisLog, StoreError, CANCEL_CHANNEL, EVENTS_CHANNEL, SUPERSEDE_CHANNEL,
+    Appended, Fence, Meta, RedisLog, StoreError, CANCEL_CHANNEL, EVENTS_CHANNEL, FIRST_EPOCH,
+    SUPERSEDE_CHANNEL,
 };
 use crate::service::config::Config;
 use crate::service::metrics::{CancelCause, Metrics};
@@ -57,6 +58,11 @@ use crate::wire::{self, DoneDto, DoneReason};
 pub const LEASE: Duration = Duration::from_millis(2000);
 /// How often an owner renews its leases (four chances per lease).
 pub const RENEW_EVERY: Duration = Duration::from_millis(500);
+/// How long after sending its last confirmed append an owner may show its readers what the
+/// store does not hold yet (while the store cannot be reached): less than [`LEASE`], which
+/// the store counts from when it ran that append, so that nobody can have claimed the solve
+/// meanwhile. Past it the owner stops streaming until the store answers again.
+pub const LEASE_SAFE: Duration = Duration::from_millis(1500);
 /// How often a replica looks for solves to take over.
 pub const SCAN_EVERY: Duration = Duration::from_millis(250);
 /// How often a replica checks that the store answers (`/readyz`).
@@ -68,8 +74,10 @@ const MIRROR_POLL: Duration = Duration::from_secs(1);
 /// After the store comes back, leases are left this long to their owners (whose renewals
 /// failed too) before anyone takes a solve over.
 const RECOVERY_GRACE: Duration = Duration::from_millis(4000);
-/// A mirror that has heard nothing this long after its solve's deadline ends it here.
-const MIRROR_GIVE_UP: Duration = Duration::from_secs(10);
+/// A mirror still without `done` this long after its solve's deadline ends it here with an
+/// `error` event; an owner that cannot reach the store this long after its deadline ends
+/// its readers' wait so too.
+pub const MIRROR_GIVE_UP: Duration = Duration::from_secs(10);
 /// How long a hand-over tries to write what the solve has.
 const HANDOVER_FLUSH: Duration = Duration::from_secs(2);
 /// `Retry-After` of a POST refused because the store cannot be reached.
@@ -84,8 +92,46 @@ enum Next {
     Retry,
     /// Append again at once, from the corrected position.
     Again,
+    /// The store does not hold the solve (it restarted empty): write it back, then append.
+    Restore,
     /// The journal is over.
     Stop,
+}
+
+/// Why a mirror ended its stream without the store's `done`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Stall {
+    /// The store cannot be reached.
+    Unreachable,
+    /// The store no longer holds the solve, and no replica wrote it back.
+    Gone,
+    /// The store holds the solve, but no replica ended it.
+    Silent,
+}
+
+impl Stall {
+    fn message(self) -> &'static str {
+        match self {
+            Self::Unreachable => {
+                "the event store has been unreachable past the solve's deadline; the best advisory so far stands"
+            }
+            Self::Gone => {
+                "the event store lost this solve and the replica running it did not write it back; the best advisory so far stands"
+            }
+            Self::Silent => {
+                "no replica ended this solve in the event store by its deadline; the best advisory so far stands"
+            }
+        }
+    }
+}
+
+/// A solve run here, as its journal holds it: the lease's epoch, and what it takes to write
+/// the solve back should the store lose it.
+#[derive(Debug)]
+struct Tenure {
+    epoch: u64,
+    meta: Arc<Meta>,
+    deadline_unix_ms: u64,
 }
 
 /// A mirror's wake-up and its task.
@@ -191,22 +237,40 @@ impl Store {
             superseded_by: None,
         };
         let deadline_unix_ms = arrived_unix_ms + ms(solve.deadline - solve.arrived);
+        let fence = Fence {
+            owner: &self.owner,
+            epoch: FIRST_EPOCH,
+        };
+        let keep = self.keep(solve);
         self.log
             .register(
                 &solve.id,
-                &self.owner,
+                &fence,
                 &meta,
                 deadline_unix_ms,
                 LEASE,
-                self.keep(solve),
+                keep,
+                false,
             )
             .await?;
-        self.own(Arc::clone(solve), 0);
+        let tenure = Tenure {
+            epoch: FIRST_EPOCH,
+            meta: Arc::new(meta),
+            deadline_unix_ms,
+        };
+        self.own(Arc::clone(solve), 0, tenure);
         Ok(())
     }
 
+    fn fence<'a>(&'a self, tenure: &Tenure) -> Fence<'a> {
+        Fence {
+            owner: &self.owner,
+            epoch: tenure.epoch,
+        }
+    }
+
     /// Starts the journal of a solve run here, whose first `durable` events the store holds.
-    fn own(self: &Arc<Self>, solve: Arc<Solve>, durable: usize) {
+    fn own(self: &Arc<Self>, solve: Arc<Solve>, durable: usize, tenure: Tenure) {
         let (switch, handover) = watch::channel(false);
         let switch = Arc::new(switch);
         let mut owned = lock(&self.owned);
@@ -214,66 +278,121 @@ impl Store {
             switch.send_replace(true);
         }
         owned.insert(solve.id.clone(), Arc::clone(&switch));
-        tokio::spawn(Arc::clone(self).journal(solve, durable, (switch, handover)));
+        tokio::spawn(Arc::clone(self).journal(solve, durable, tenure, (switch, handover)));
     }
 
     /// Writes a solve's log to the store as it grows, renews its lease, hands it over when
-    /// told; ends with `done` written (or the solve lost to another replica).
+    /// told; ends with `done` written (or the solve lost to another replica). Readers see
+    /// what the store does not hold yet only within [`LEASE_SAFE`] of the last confirmed
+    /// append: past it, the solve's stream waits for the store.
     async fn journal(
         self: Arc<Self>,
         solve: Arc<Solve>,
         mut durable: usize,
+        tenure: Tenure,
         (_switch, mut handover): (Arc<watch::Sender<bool>>, watch::Receiver<bool>),
     ) {
         let id = solve.id.clone();
         let mut rx = solve.subscribe();
         let mut renewed = Instant::now();
+        // When the last append the store confirmed was sent (its lease runs from later).
+        let mut confirmed = Instant::now();
         loop {
-            if *handover.borrow_and_update() && self.hand_over(&solve, &mut durable).await {
+            if *handover.borrow_and_update() && self.hand_over(&solve, &mut durable, &tenure).await
+            {
                 break;
             }
             let (events, done) = solve.records_from(durable);
             if !events.is_empty() || done.is_some() || renewed.elapsed() >= RENEW_EVERY {
-                let keep = self.keep(&solve);
-                let result = self
-                    .log
-                    .append(
-                        &id,
-                        &self.owner,
-                        durable,
-                        &events,
-                        done.as_ref(),
-                        LEASE,
-                        keep,
-                    )
-                    .await;
-                match self.after_append(&solve, &mut durable, done.is_some(), result) {
+                let sent_at = Instant::now();
+                let fence = self.fence(&tenure);
+                let append = self.log.append(
+                    &id,
+                    &fence,
+                    durable,
+                    &events,
+                    done.as_ref(),
+                    LEASE,
+                    self.keep(&solve),
+                );
+                let result = fenced(&solve, append, confirmed + LEASE_SAFE).await;
+                if result.is_ok() {
+                    confirmed = sent_at;
+                }
+                let within_lease = confirmed.elapsed() < LEASE_SAFE;
+                match self.after_append(&solve, &mut durable, done.is_some(), within_lease, result)
+                {
                     Next::Wait => renewed = Instant::now(),
                     Next::Retry => {
                         tokio::time::sleep(RETRY_EVERY).await;
                         continue;
                     }
                     Next::Again => continue,
+                    Next::Restore => {
+                        if self.restore(&solve, &tenure, &mut durable).await {
+                            continue;
+                        }
+                        break;
+                    }
                     Next::Stop => break,
                 }
             }
+            let overdue = tokio::time::Instant::from_std(confirmed + LEASE_SAFE);
+            let open = solve.read(|log| log.gate) == Gate::Open;
             tokio::select! {
                 changed = rx.changed() => if changed.is_err() { break },
                 _ = handover.changed() => {}
                 () = tokio::time::sleep(RENEW_EVERY) => {}
+                () = tokio::time::sleep_until(overdue), if open => stop_showing(&solve),
             }
         }
         lock(&self.owned).remove(&id);
     }
 
+    /// Writes back a solve the store lost (it restarted empty) from this replica's copy: its
+    /// request and lease, then (the journal's next append) its whole log. False when the
+    /// journal is over (the solve's time in the store is over anyway).
+    async fn restore(&self, solve: &Arc<Solve>, tenure: &Tenure, durable: &mut usize) -> bool {
+        if Instant::now() > solve.deadline + self.retain {
+            return false;
+        }
+        let fence = self.fence(tenure);
+        let keep = self.keep(solve);
+        let written = self
+            .log
+            .register(
+                &solve.id,
+                &fence,
+                &tenure.meta,
+                tenure.deadline_unix_ms,
+                LEASE,
+                keep,
+                true,
+            )
+            .await;
+        match written {
+            Ok(true) => {
+                tracing::warn!(conflict_id = %solve.id, events = solve.len(),
+                    "the event store lost this solve; writing it back");
+                *durable = 0;
+            }
+            // Written back by someone else meanwhile: the next append says where it stands.
+            Ok(false) => {}
+            Err(_) => tokio::time::sleep(RETRY_EVERY).await,
+        }
+        true
+    }
+
     /// What an append's result means for the journal: the store's count, a cancel asked
-    /// for elsewhere, an outage (serve from memory and retry), a store that lost entries
-    /// (write them again), a lease lost (follow the new owner).
+    /// for elsewhere, an outage (serve from memory within the lease, and retry), a store
+    /// that lost entries or the whole solve (write them again), a lease lost (follow the new
+    /// owner).
     fn after_append(
         self: &Arc<Self>,
         solve: &Arc<Solve>,
         durable: &mut usize,
         sent_done: bool,
+        within_lease: bool,
         result: Result<Appended, StoreError>,
     ) -> Next {
         let id = &solve.id;
@@ -284,6 +403,8 @@ impl Store {
                 } else {
                     a.entries
                 };
+                // Heard from the store: readers see what it holds from now on.
+                solve.hold_what_is_shown();
                 solve.mark_durable(*durable, sent_done);
                 if let Some(new_id) = &a.superseded_by {
                     self.supersede_here(solve, new_id);
@@ -298,26 +419,15 @@ impl Store {
                     Next::Wait
                 }
             }
-            Err(StoreError::Unreachable(e)) => {
-                if solve.read(|log| log.gate) != Gate::Open {
-                    tracing::warn!(conflict_id = %id, error = %e,
-                        "event store unreachable: serving this solve from memory");
-                }
-                solve.open_gate();
-                if Instant::now() > solve.deadline + self.retain {
-                    // Forgotten by now anyway: nothing left to write for.
-                    return Next::Stop;
-                }
-                Next::Retry
-            }
+            Err(StoreError::Unreachable(e)) => self.unreachable(solve, within_lease, &e),
             Err(StoreError::Lost { held }) => {
-                // The store restarted without its data: write it again from memory.
+                // The store restarted without some of its data: write it again from memory.
                 tracing::warn!(conflict_id = %id, held, durable = *durable,
                     "event store lost entries; writing them again");
-                solve.open_gate();
                 *durable = held;
                 Next::Again
             }
+            Err(StoreError::Gone) => Next::Restore,
             Err(StoreError::LeaseLost) => {
                 tracing::warn!(conflict_id = %id, "lease taken by another replica; following it");
                 solve.hand_over();
@@ -327,16 +437,50 @@ impl Store {
             }
             Err(e) => {
                 tracing::error!(conflict_id = %id, error = %e, "solve no longer journaled");
-                solve.open_gate();
+                solve.abandon(error_json(&format!(
+                    "the event store refused this solve: {e}"
+                )));
                 Next::Stop
             }
         }
     }
 
+    /// The store did not answer an append: within the lease, readers are shown the log from
+    /// memory; past it they wait for the store, and past the deadline and
+    /// [`MIRROR_GIVE_UP`] their streams end with an `error` event.
+    fn unreachable(&self, solve: &Arc<Solve>, within_lease: bool, e: &str) -> Next {
+        let id = &solve.id;
+        if within_lease {
+            if solve.read(|log| log.gate) != Gate::Open {
+                tracing::warn!(conflict_id = %id, error = %e,
+                    "event store unreachable: serving this solve from memory within its lease");
+            }
+            solve.open_gate();
+        } else {
+            stop_showing(solve);
+        }
+        if Instant::now() > solve.deadline + MIRROR_GIVE_UP && !within_lease {
+            if solve
+                .abandon(error_json(Stall::Unreachable.message()))
+                .is_some()
+            {
+                tracing::error!(conflict_id = %id, error = %e,
+                    "event store unreachable past the deadline; streams ended with an error");
+            }
+            return Next::Stop;
+        }
+        Next::Retry
+    }
+
     /// Stops running `solve` here: the driver stops, the store gets what the log has, the
     /// lease is given up and the solve is mirrored from then on. False (nothing done) when
     /// the solve is over already: its `done` is then written as usual.
-    async fn hand_over(self: &Arc<Self>, solve: &Arc<Solve>, durable: &mut usize) -> bool {
+    async fn hand_over(
+        self: &Arc<Self>,
+        solve: &Arc<Solve>,
+        durable: &mut usize,
+        tenure: &Tenure,
+    ) -> bool {
         if solve.is_done() {
             return false;
         }
@@ -355,7 +499,15 @@ impl Store {
             let keep = self.keep(solve);
             match self
                 .log
-                .append(&solve.id, &self.owner, *durable, &events, None, LEASE, keep)
+                .append(
+                    &solve.id,
+                    &self.fence(tenure),
+                    *durable,
+                    &events,
+                    None,
+                    LEASE,
+                    keep,
+                )
                 .await
             {
                 Ok(a) => *durable = a.entries,
@@ -397,24 +549,36 @@ impl Store {
         );
     }
 
+    /// Applies the store's records of `solve` as they come, until its `done`; a solve still
+    /// without one [`MIRROR_GIVE_UP`] after its deadline is ended here with an `error` event
+    /// saying why, so that no reader waits forever.
     async fn mirror(self: Arc<Self>, solve: Arc<Solve>, wake: Arc<Notify>) {
         while !solve.is_done() {
-            match self.log.read_from(&solve.id, solve.len()).await {
-                Ok(records) => records.into_iter().for_each(|r| solve.apply(r)),
-                Err(e) => {
-                    if Instant::now() > solve.deadline + MIRROR_GIVE_UP {
-                        tracing::error!(conflict_id = %solve.id, error = %e,
-                            "no word from the event store past the deadline; stream ended");
-                        let json = serde_json::json!({
-                            "message": "the event store is unreachable; the best advisory so far stands"
-                        });
-                        solve.apply(Record::Event(Event::Error(json.to_string().into())));
-                        solve.close(DoneReason::Error);
-                        break;
-                    }
+            let stall = match self.log.read_from(&solve.id, solve.len()).await {
+                Ok(records) => {
+                    records.into_iter().for_each(|r| solve.apply(r));
+                    None
                 }
-            }
+                Err(_) => Some(Stall::Unreachable),
+            };
             if solve.is_done() {
+                break;
+            }
+            if Instant::now() > solve.deadline + MIRROR_GIVE_UP {
+                let stall = match stall {
+                    Some(s) => s,
+                    None => match self.log.meta(&solve.id).await {
+                        Ok(Some(_)) => Stall::Silent,
+                        Ok(None) => Stall::Gone,
+                        Err(_) => Stall::Unreachable,
+                    },
+                };
+                tracing::error!(conflict_id = %solve.id, ?stall,
+                    "no done from the event store past the deadline; stream ended");
+                solve.apply(Record::Event(Event::Error(
+                    error_json(stall.message()).into(),
+                )));
+                solve.close(DoneReason::Error);
                 break;
             }
             tokio::select! {
@@ -606,8 +770,8 @@ impl Store {
                 if self.runs_here(&id) || (!overdue && self.launcher.free_slots() == 0) {
                     continue;
                 }
-                if let Ok(true) = self.log.claim(&id, &self.owner, LEASE).await {
-                    if let Err(e) = self.take_over(&id).await {
+                if let Ok(Some(epoch)) = self.log.claim(&id, &self.owner, LEASE).await {
+                    if let Err(e) = self.take_over(&id, epoch).await {
                         tracing::warn!(conflict_id = %id, error = %e, "takeover failed");
                         let _ = self.log.release(&id, &self.owner).await;
                     }
@@ -616,9 +780,15 @@ impl Store {
         }
     }
 
-    /// Resumes `id`, whose lease this replica has just claimed.
-    async fn take_over(self: &Arc<Self>, id: &str) -> anyhow::Result<()> {
+    /// Resumes `id`, whose lease this replica has just claimed with `epoch`.
+    async fn take_over(self: &Arc<Self>, id: &str, epoch: u64) -> anyhow::Result<()> {
         let meta = self.log.meta(id).await?.ok_or(StoreError::Gone)?;
+        let tenure = Tenure {
+            epoch,
+            deadline_unix_ms: meta.arrived_unix_ms
+                + ms(Duration::try_from_secs_f64(meta.deadline_s).unwrap_or_default()),
+            meta: Arc::new(meta.clone()),
+        };
         let solve = match self.registry.get(id) {
             Some(s) => {
                 self.stop_mirror(id);
@@ -641,7 +811,7 @@ impl Store {
         solve.hold_until_durable();
         if solve.is_done() {
             // Over already: the journal only drops the lease and the running entry.
-            self.own(solve, stored);
+            self.own(solve, stored, tenure);
             return Ok(());
         }
         if let Some(new_id) = &meta.superseded_by {
@@ -656,8 +826,8 @@ impl Store {
             self.follow(Arc::clone(&solve));
             return Err(e);
         }
-        tracing::info!(conflict_id = %id, events = stored, "solve taken over");
-        self.own(solve, stored);
+        tracing::info!(conflict_id = %id, events = stored, epoch, "solve taken over");
+        self.own(solve, stored, tenure);
         Ok(())
     }
 
@@ -687,4 +857,32 @@ impl Store {
         };
         Ok(self.launcher.resume(job, solve)?)
     }
+}
+
+/// An `error` event's JSON.
+fn error_json(message: &str) -> String {
+    serde_json::json!({ "message": message }).to_string()
+}
+
+/// Stops showing readers what the store does not hold (the lease may have run out).
+fn stop_showing(solve: &Solve) {
+    if solve.hold_what_is_shown() {
+        tracing::warn!(conflict_id = %solve.id,
+            "lease overdue: streams wait for the event store");
+    }
+}
+
+/// `append`, and readers stopped from seeing what the store does not hold should it not
+/// answer by `overdue`.
+async fn fenced(
+    solve: &Solve,
+    append: impl std::future::Future<Output = Result<Appended, StoreError>>,
+    overdue: Instant,
+) -> Result<Appended, StoreError> {
+    tokio::pin!(append);
+    tokio::select! {
+        r = &mut append => return r,
+        () = tokio::time::sleep_until(tokio::time::Instant::from_std(overdue)) => stop_showing(solve),
+    }
+    append.await
 }
