@@ -315,7 +315,8 @@ paths:
         | `advisory` | `Advisory`      | its `seq`    | a new best advisory (strictly better than the previous one) |
         | `progress` | `ProgressEvent` | none         | a discretisation of the search started, got its lower bound (`bounded`), finished or was abandoned |
         | `done`     | `DoneEvent`     | none         | the search is over (`reason`); the stream ends after it |
-        | `error`    | `ErrorEvent`    | none         | an internal error of the search (the stream may then end with `done`) |
+        | `error`    | `ErrorEvent`    | none         | an internal error of the search (the stream may then end with `done`), or a replica that cannot get the rest of the stream from the event store (10 s past the deadline; `done` with reason `error` follows) |
+        | `warning`  | `WarningEvent`  | none         | an advisory the independent check refused, not sent: what it was and why, without its trajectories (from this replica's search, or read from the event store) |
 
         Example:
 
@@ -1013,13 +1014,17 @@ components:
     ConflictState:
       type: object
       additionalProperties: false
-      required: [id, state, elapsed_ms, deadline_s, advisories, best, done, warnings, bound]
+      required: [id, state, elapsed_ms, deadline_s, advisories, best, done, warnings, refused_advisories, bound]
       properties:
         warnings:
           type: array
           description: The request's warnings, as in the 201 response.
           items:
             $ref: "#/components/schemas/Warning"
+        refused_advisories:
+          type: integer
+          minimum: 0
+          description: Advisories the independent check refused so far, each a `warning` event of the stream (a `Last-Event-ID` replay sends advisories only, not these).
         id:
           type: string
         state:
@@ -1473,6 +1478,55 @@ components:
       properties:
         message:
           type: string
+    WarningEvent:
+      type: object
+      description: |
+        Data of the `warning` SSE event: an advisory the independent check
+        refused (it is not sent, and never becomes `best`). Every advisory is
+        checked against the request where it leaves: on the replica whose search
+        found it, and again on a replica that reads it from the event store (a
+        mirror, or a takeover before it resumes the solve).
+      additionalProperties: false
+      required: [source, seq, solver, cost_g, extra_fuel_kg, separated, check, message, elapsed_ms]
+      properties:
+        source:
+          type: string
+          enum: [search, store]
+          description: "`search`: found by this replica's search; `store`: read from the event store."
+        seq:
+          type: [integer, "null"]
+          minimum: 1
+          description: The `seq` it was stored with (`source` `store`); null for one of the search's own.
+        solver:
+          type: string
+        cost_g:
+          type: integer
+        extra_fuel_kg:
+          type: number
+        separated:
+          type: boolean
+        check:
+          type: string
+          enum: [aircraft, malformed, separation, orders, level, losses, start, exit, envelope, zone, turn, assumptions, unchecked]
+          description: |
+            The promise it broke: `aircraft` not the request's aircraft in its
+            order; `malformed` a trajectory that does not follow the motion rule
+            (or JSON that cannot be read); `separation` closer than the minima,
+            or too close to them to prove; `orders` an order before the freeze
+            horizon or for a locked aircraft; `level` a level order the request
+            does not allow; `losses` a best effort's losses not as flown; `start`
+            not the requested start state; `exit` not at its exit by its due
+            time; `envelope` a speed outside the envelope; `zone` into a
+            forbidden zone; `turn` an order turning more than 90 degrees;
+            `assumptions` planned for another delay, reaction time or freeze
+            horizon; `unchecked` the check could not be run (too costly, or the
+            stored request cannot be read by this replica's version).
+        message:
+          type: string
+          description: Why, in words (callsigns, times, distances).
+        elapsed_ms:
+          type: integer
+          minimum: 0
     ServerSentEvent:
       type: object
       description: |
@@ -1486,7 +1540,7 @@ components:
       properties:
         event:
           type: string
-          enum: [advisory, progress, done, error]
+          enum: [advisory, progress, done, error, warning]
         data:
           type: string
           contentMediaType: application/json
@@ -1514,6 +1568,10 @@ components:
             event: {const: error}
             data:
               contentSchema: {$ref: "#/components/schemas/ErrorEvent"}
+        - properties:
+            event: {const: warning}
+            data:
+              contentSchema: {$ref: "#/components/schemas/WarningEvent"}
     Problem:
       type: object
       description: RFC 9457 problem details.

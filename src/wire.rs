@@ -27,6 +27,8 @@ use lumberjack_core::model::{
 use lumberjack_core::model::{LevelsSpec, OrderWeights, MAX_RAW_NAME_CHARS};
 use lumberjack_core::search::StopReason;
 use lumberjack_core::trajectory::{Discretisation, OrderKind};
+use std::borrow::Cow;
+
 use serde::de::value::{MapAccessDeserializer, SeqAccessDeserializer};
 use serde::{Deserialize, Deserializer, Serialize};
 use time::format_description::well_known::Rfc3339;
@@ -724,6 +726,24 @@ pub fn parse_request_at(
     Ok((req, deadline_s, conflict))
 }
 
+/// [`parse_request`] of a request accepted before (the event store's copy, its `state_time`
+/// explicit) whose picture was `age_s` old when it first arrived: the same conflict as then,
+/// whenever it is read again (a takeover resuming it, a mirror checking its advisories).
+pub fn parse_stored_request(
+    bytes: &[u8],
+    max_deadline_s: f64,
+    limits: &Limits,
+    age_s: f64,
+) -> Result<(ConflictRequest, f64, Conflict), RequestError> {
+    let req = parse_conflict(bytes)?;
+    let deadline_s = req.deadline_s(max_deadline_s)?;
+    req.min_improvement_kg()?;
+    req.min_improvement_pct()?;
+    req.min_interval_s()?;
+    let conflict = req.to_conflict_at(limits, age_s)?;
+    Ok((req, deadline_s, conflict))
+}
+
 /// Validates a spec made from a request: the core's errors as the request's, and, for a
 /// lat/lon request, each aircraft's `track_deg` (true at the aircraft) turned into a heading
 /// of the core's plane first. The plane is the one the core picks for the spec's positions,
@@ -1149,7 +1169,7 @@ pub fn warnings_of(conflict: &Conflict) -> Vec<WarningDto> {
     conflict.warnings.iter().map(WarningDto::from).collect()
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct DiscretisationDto {
     pub segments: u8,
     pub max_orders: u8,
@@ -1166,14 +1186,14 @@ impl From<Discretisation> for DiscretisationDto {
     }
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct OrderDto {
     /// Seconds from the state time.
     pub t_s: f64,
     /// The state time plus `t_s`, UTC.
     pub at: WireTime,
     pub kind: OrderKindName,
-    pub turn_direction: Option<&'static str>,
+    pub turn_direction: Option<Cow<'static, str>>,
     pub turn_deg: Option<f64>,
     /// True at the aircraft when the request was in lat/lon, else in the request's plane.
     pub heading_deg: Option<f64>,
@@ -1188,7 +1208,7 @@ pub struct OrderDto {
     pub text: String,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrajectoryPointDto {
     pub t_s: f64,
     pub x_nm: f64,
@@ -1221,14 +1241,14 @@ pub struct TrajectoryPointDto {
 }
 
 /// The altitudes held during a level change, ft.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct VerticalBandDto {
     pub min_ft: f64,
     pub max_ft: f64,
 }
 
 /// A loss of separation of a best-effort advisory: a pair closer than both minima at once.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LossDto {
     /// The two callsigns, in request order.
     pub pair: [String; 2],
@@ -1239,7 +1259,7 @@ pub struct LossDto {
 }
 
 /// Which performance model an aircraft was flown with.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PerformanceModelDto {
     pub source: ModelSourceName,
     /// The table row's designator, or the requested type when the request gave the figures.
@@ -1255,7 +1275,7 @@ impl From<&PerformanceModel> for PerformanceModelDto {
     }
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AircraftAdvisoryDto {
     pub callsign: String,
     pub performance_model: PerformanceModelDto,
@@ -1268,7 +1288,7 @@ pub struct AircraftAdvisoryDto {
 }
 
 /// What an advisory was planned for: how it will be flown, and from when.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct AssumptionsDto {
     /// No order is earlier than the advisory's `emitted_at` plus this; null: the idealised
     /// world, orders from T+0.
@@ -1320,13 +1340,13 @@ impl AdvisoryContext {
 }
 
 /// Data of the `advisory` event.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AdvisoryDto {
     pub seq: u64,
     pub elapsed_ms: u64,
     /// When the event log sent it, UTC.
     pub emitted_at: WireTime,
-    pub solver: &'static str,
+    pub solver: Cow<'static, str>,
     pub discretisation: DiscretisationDto,
     pub proven_optimal: bool,
     /// Integer cost in grams, as used by every solver and the `.wcsp` export.
@@ -1364,7 +1384,7 @@ fn position_at(trajectory: &[Breakpoint], t_s: f64) -> PointNm {
 }
 
 fn order_dto(o: &SpokenOrder, ctx: &AdvisoryContext, trajectory: &[Breakpoint]) -> OrderDto {
-    let side = |d: i16| Some(if d < 0 { "left" } else { "right" });
+    let side = |d: i16| Some(Cow::Borrowed(if d < 0 { "left" } else { "right" }));
     let heading =
         |plane_deg: f64| Some(ctx.heading_deg(position_at(trajectory, o.order.t_s), plane_deg));
     let base = OrderDto {
@@ -1439,6 +1459,12 @@ fn order_dto(o: &SpokenOrder, ctx: &AdvisoryContext, trajectory: &[Breakpoint]) 
 }
 
 impl AdvisoryDto {
+    /// An advisory as sent, read back from its JSON (the event store's copy, checked again
+    /// before a mirror or a takeover sends it).
+    pub fn from_json(json: &str) -> Result<Self, String> {
+        serde_json::from_str(json).map_err(|e| e.to_string())
+    }
+
     /// The wire form of an improvement, not yet stamped: `seq` and `elapsed_ms` are 0 and
     /// `emitted_at` the state time until the event log sends it (the core stamps none of
     /// them; the log is the one place that does).
@@ -1448,7 +1474,7 @@ impl AdvisoryDto {
             seq: 0,
             elapsed_ms: 0,
             emitted_at: ctx.assumptions.state_time,
-            solver: imp.producer.name(),
+            solver: imp.producer.name().into(),
             discretisation: imp.discretisation.into(),
             proven_optimal: imp.proven_optimal,
             cost_g: imp.cost_g,
@@ -1542,7 +1568,7 @@ macro_rules! wire_names {
         pub enum $name:ident { $($(#[$vmeta:meta])* $variant:ident => $wire:literal,)+ }
     ) => {
         $(#[$meta])*
-        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
         pub enum $name {
             $($(#[$vmeta])* #[serde(rename = $wire)] $variant,)+
         }
@@ -1766,6 +1792,67 @@ pub struct DoneDto {
     /// The superseding conflict's id (reason `superseded`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub superseded_by: Option<String>,
+}
+
+/// Data of the `warning` event: an advisory the independent check refused, so not sent (what
+/// it was and why, without its trajectories).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RefusedDto {
+    /// Where the advisory came from: this replica's search, or the event store (a solve run
+    /// or begun on another replica).
+    pub source: RefusedSource,
+    /// The seq it was stored with (`source: store`); null for one of the search's own.
+    pub seq: Option<u64>,
+    pub solver: String,
+    pub cost_g: i64,
+    pub extra_fuel_kg: f64,
+    pub separated: bool,
+    /// Which promise it broke.
+    pub check: RefusedCheck,
+    /// Why, in words (callsigns, times, distances).
+    pub message: String,
+    /// Since the request's arrival.
+    pub elapsed_ms: u64,
+}
+
+wire_names! {
+    /// Where a refused advisory came from: the `source` of a `warning` event.
+    pub enum RefusedSource {
+        Search => "search",
+        Store => "store",
+    }
+}
+
+wire_names! {
+    /// The promise a refused advisory broke: the `check` of a `warning` event.
+    pub enum RefusedCheck {
+        /// Not the request's aircraft, in its order.
+        Aircraft => "aircraft",
+        /// A trajectory that does not follow the motion rule, or one unreadable.
+        Malformed => "malformed",
+        /// Two aircraft closer than the minima, or too close to them to prove.
+        Separation => "separation",
+        /// An order before the freeze horizon, or for a locked aircraft.
+        Orders => "orders",
+        /// A level order the request does not allow.
+        Level => "level",
+        /// A best effort's losses or `separated` flag not as flown.
+        Losses => "losses",
+        /// Not the requested start state.
+        Start => "start",
+        /// Not at its exit by its due time.
+        Exit => "exit",
+        /// A speed outside the aircraft's envelope.
+        Envelope => "envelope",
+        /// Into a forbidden zone.
+        Zone => "zone",
+        /// An order turning more than 90 degrees.
+        Turn => "turn",
+        /// Planned for other assumptions (delay, reaction time, freeze horizon).
+        Assumptions => "assumptions",
+        /// The check could not be run (too costly, or the request cannot be read here).
+        Unchecked => "unchecked",
+    }
 }
 
 #[cfg(test)]

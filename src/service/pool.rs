@@ -51,7 +51,8 @@ use super::registry::{AircraftPlan, Event, Plan, Pushed, Registry, Solve, Stream
 use super::stage::Stage;
 use super::verify::{verify, VerifySpec};
 use crate::wire::{
-    AdvisoryContext, AdvisoryDto, ConflictRequest, DoneReason, ProgressDto, WireTime,
+    AdvisoryContext, AdvisoryDto, ConflictRequest, DoneReason, ProgressDto, RefusedDto,
+    RefusedSource, WireTime,
 };
 
 /// The driver's budget ends this long before the request's deadline, so that it returns in
@@ -401,10 +402,25 @@ impl Sink for SolveSink {
             tracing::error!(
                 conflict_id = %self.solve.id,
                 cost_g = imp.cost_g,
-                solver = dto.solver,
+                solver = %dto.solver,
                 error = %e,
                 "advisory failed the independent re-check; not sent"
             );
+            // The client hears of it: what was refused and why, without its trajectories.
+            let refused = RefusedDto {
+                source: RefusedSource::Search,
+                seq: None,
+                solver: dto.solver.to_string(),
+                cost_g: dto.cost_g,
+                extra_fuel_kg: dto.extra_fuel_kg,
+                separated: dto.separated,
+                check: e.check(),
+                message: e.to_string(),
+                elapsed_ms: self.solve.elapsed_ms(),
+            };
+            if let Ok(json) = serde_json::to_string(&refused) {
+                self.solve.push_event(Event::Warning(json.into()));
+            }
             return;
         }
         let plan = Arc::new(plan_of(imp, &self.route_lens));
@@ -794,7 +810,7 @@ mod tests {
     }
 
     #[tokio::test]
-    async fn an_advisory_that_fails_the_recheck_is_never_sent() {
+    async fn an_advisory_that_fails_the_recheck_is_never_sent_but_a_warning_is() {
         let s = setup(anytime_runner(), 1);
         // The solver separates by 5 NM; the check asks for 60: every advisory fails it.
         let mut j = job(0.5);
@@ -805,6 +821,17 @@ mod tests {
             assert_eq!(log.advisories, 0);
             assert!(log.latest.is_none());
             assert_eq!(log.done.as_ref().map(|d| d.dto.advisories), Some(0));
+            // Each refusal is a `warning` of the stream: what and why, no trajectories.
+            assert!(log.visible_refused() >= 1);
+            for e in &log.events {
+                if let Event::Warning(json) = e {
+                    let w: RefusedDto = serde_json::from_str(json).expect("a RefusedDto");
+                    assert_eq!(w.source, RefusedSource::Search);
+                    assert_eq!(w.check, crate::wire::RefusedCheck::Separation, "{json}");
+                    assert!(w.message.contains("below 60 NM"), "{json}");
+                    assert!(!json.contains("trajectory"), "{json}");
+                }
+            }
         });
         let text = s.metrics.render().expect("renders");
         let failures: f64 = text

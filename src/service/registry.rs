@@ -155,6 +155,8 @@ pub enum Event {
     Progress(Arc<str>),
     /// `{"message": ...}` JSON.
     Error(Arc<str>),
+    /// `RefusedDto` JSON: an advisory the independent check refused, in its place.
+    Warning(Arc<str>),
 }
 
 /// The end of a solve.
@@ -239,6 +241,14 @@ impl Log {
             Event::Advisory(a) => Some(a),
             _ => None,
         })
+    }
+
+    /// Advisories the independent check refused that readers may see (`warning` events).
+    pub fn visible_refused(&self) -> usize {
+        self.visible_events()
+            .iter()
+            .filter(|e| matches!(e, Event::Warning(_)))
+            .count()
     }
 
     /// Visible advisories with `seq` above `after`, in order.
@@ -580,7 +590,7 @@ impl Solve {
         })
     }
 
-    /// Appends a progress or error event; false once the solve is over.
+    /// Appends a progress, error or warning event; false once the solve is over.
     pub fn push_event(&self, event: Event) -> bool {
         self.log.send_if_modified(|log| {
             if log.done.is_some() || self.is_handed_over() {
@@ -1079,7 +1089,7 @@ mod tests {
                 earliest_order_s: 31.0,
                 state_time: WireTime::now(),
             },
-            solver: "greedy",
+            solver: "greedy".into(),
             discretisation: DiscretisationDto {
                 segments: 2,
                 max_orders: 1,

@@ -329,6 +329,8 @@ async fn create_conflict(
     };
     let (request, deadline_s, conflict) =
         wire::parse_request_at(&bytes, st.config.deadline_max_s, &limits, &arrival)?;
+    // Checked by the parse: the same age moves the same freeze horizon wherever it is read.
+    let state_age_s = arrival.state_age_s(&request).unwrap_or(0.0);
     // Recorded with its state time made explicit: a replica resuming it reads the same T+0.
     let stored = match &st.store {
         Some(_) => serde_json::to_vec(&request).unwrap_or(bytes),
@@ -383,7 +385,10 @@ async fn create_conflict(
     }
     if let Some(store) = &st.store {
         // Recorded before it is answered, so that any replica can serve it and take it over.
-        if let Err(e) = store.register(&solve, &stored, &request_id).await {
+        if let Err(e) = store
+            .register(&solve, &stored, &request_id, state_age_s)
+            .await
+        {
             tracing::warn!(conflict_id = %solve.id, error = %e, "solve refused: not recorded");
             solve.stop_driver();
             return Err(store_unreachable());
@@ -568,6 +573,8 @@ struct ConflictState<'a> {
     #[serde(skip_serializing_if = "Option::is_none")]
     superseded_by: Option<&'a str>,
     warnings: &'a [WarningDto],
+    /// Advisories the independent check refused (each a `warning` event of the stream).
+    refused_advisories: usize,
     /// The latest discretisation bound, its gap against `best`.
     bound: Option<crate::wire::RungBoundDto>,
 }
@@ -589,6 +596,7 @@ async fn get_conflict(State(st): State<AppState>, Param(id): Param) -> Result<Re
             done,
             superseded_by: solve.superseded_by(),
             warnings: solve.warnings(),
+            refused_advisories: log.visible_refused(),
             bound: log.bound_now(),
         })
     });

@@ -1,5 +1,6 @@
 //! A solve's log as a server-sent event stream: `advisory` (with `id:` its `seq`),
-//! `progress`, `error`, and finally `done`, after which the stream ends. Keep-alive comments
+//! `progress`, `warning` (an advisory the independent check refused), `error`, and finally
+//! `done`, after which the stream ends. Keep-alive comments
 //! every 15 s; `Cache-Control: no-cache` and `X-Accel-Buffering: no` so that proxies pass
 //! each event on at once.
 //!
@@ -155,6 +156,7 @@ fn render(e: &Event) -> SseEvent {
             .data(a.json.as_str()),
         Event::Progress(json) => SseEvent::default().event("progress").data(json.as_ref()),
         Event::Error(json) => SseEvent::default().event("error").data(json.as_ref()),
+        Event::Warning(json) => SseEvent::default().event("warning").data(json.as_ref()),
     }
 }
 

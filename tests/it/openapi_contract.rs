@@ -169,7 +169,8 @@ fn serde_names<T: serde::Serialize>(all: &[T]) -> Vec<String> {
 #[test]
 fn every_variant_of_every_wire_enum_is_documented() {
     use lumberjack::wire::{
-        AbandonReason, DoneReason, ModelSourceName, OrderKindName, ProgressPhase, SolverName,
+        AbandonReason, DoneReason, ModelSourceName, OrderKindName, ProgressPhase, RefusedCheck,
+        RefusedDto, RefusedSource, SolverName,
     };
     let doc = document();
     for (schema, property, names) in [
@@ -183,6 +184,8 @@ fn every_variant_of_every_wire_enum_is_documented() {
         ),
         ("Order", "kind", serde_names(OrderKindName::ALL)),
         ("ConflictRequest", "solver", serde_names(SolverName::ALL)),
+        ("WarningEvent", "source", serde_names(RefusedSource::ALL)),
+        ("WarningEvent", "check", serde_names(RefusedCheck::ALL)),
     ] {
         assert_eq!(
             documented_enum(&doc, schema, property),
@@ -224,6 +227,30 @@ fn every_variant_of_every_wire_enum_is_documented() {
     for r in DoneReason::ALL {
         let done = json!({"reason": r.as_str(), "elapsed_ms": 1, "advisories": 0});
         s.check("DoneEvent", &done);
+    }
+    for (check, (source, seq)) in RefusedCheck::ALL.iter().zip(
+        [
+            (RefusedSource::Search, None),
+            (RefusedSource::Store, Some(3)),
+        ]
+        .into_iter()
+        .cycle(),
+    ) {
+        let warning = RefusedDto {
+            source,
+            seq,
+            solver: "exact".into(),
+            cost_g: 1000,
+            extra_fuel_kg: 1.0,
+            separated: true,
+            check: *check,
+            message: "why".into(),
+            elapsed_ms: 12,
+        };
+        s.check(
+            "WarningEvent",
+            &serde_json::to_value(&warning).expect("json"),
+        );
     }
 }
 
@@ -548,6 +575,7 @@ async fn check_events(s: &Schemas, resp: reqwest::Response) -> Vec<Received> {
             "progress" => "ProgressEvent",
             "done" => "DoneEvent",
             "error" => "ErrorEvent",
+            "warning" => "WarningEvent",
             other => panic!("undocumented event {other}"),
         };
         s.check(schema, &e.data);

@@ -18,7 +18,7 @@ use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use lumberjack::service::registry::Event;
+use lumberjack::service::registry::{Event, Record};
 use lumberjack::service::store::redis_log::{Fence, Meta, RedisLog, StoreError, FIRST_EPOCH};
 use lumberjack::wire::{DoneDto, DoneReason};
 
@@ -1127,6 +1127,7 @@ async fn an_append_under_a_stale_epoch_is_refused_even_with_the_lease_free() {
         deadline_s: 30.0,
         request_id: "test".into(),
         superseded_by: None,
+        state_age_s: 0.0,
     };
     let (lease, keep) = (Duration::from_millis(300), Duration::from_secs(60));
     let a = Fence {
@@ -1228,5 +1229,117 @@ async fn a_mirror_that_cannot_get_the_rest_ends_with_an_error_saying_why() {
     eprintln!(
         "mirror of a lost solve: error and done {:.1} s after the POST ({message})",
         elapsed.as_secs_f64()
+    );
+}
+
+/// Checked wherever advice leaves (issue 22): an advisory spoiled in the store (its first
+/// aircraft's first point moved 1 NM) is refused by the mirror's own check, and its
+/// live reader gets a `warning` event (what was refused and why, no trajectories) in its
+/// place; `GET` counts it, and the best shown is the last advisory that passed.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_advisory_spoiled_in_the_store_is_a_warning_on_the_mirror() {
+    let _solves = solves().await;
+    let redis = need_redis!();
+    let client = reqwest::Client::new();
+    let [a, b, _c] = three(&redis, &client).await;
+    let resp = post_stream(&client, &a, &example("crossing", 2.0)).await;
+    let id = id_of(&resp);
+    let on_a = rest_of(&mut events_of(resp)).await;
+    done_of(&on_a);
+    // A copy of A's solve under a new id, written to the store as an owner would.
+    let log = RedisLog::new(&redis.url());
+    let meta = log.meta(&id).await.expect("answers").expect("stored");
+    let mut events = Vec::new();
+    let mut done = None;
+    for r in log.read_from(&id, 0).await.expect("reads") {
+        match r {
+            Record::Event(e) => events.push(e),
+            Record::Done(d) => done = Some(d),
+        }
+    }
+    let done = done.expect("A's done");
+    let last = events
+        .iter()
+        .rposition(|e| matches!(e, Event::Advisory(_)))
+        .expect("an advisory");
+    let Event::Advisory(good) = &events[last] else {
+        unreachable!()
+    };
+    let spoiled_seq = good.seq;
+    let mut json: Value = serde_json::from_str(&good.json).expect("json");
+    let x = json["aircraft"][0]["trajectory"][0]["x_nm"]
+        .as_f64()
+        .expect("x");
+    json["aircraft"][0]["trajectory"][0]["x_nm"] = (x + 1.0).into();
+    let spoiled = lumberjack::service::registry::SentAdvisory {
+        seq: good.seq,
+        separated: good.separated,
+        extra_fuel_kg: good.extra_fuel_kg,
+        cost_g: good.cost_g,
+        proven_optimal: good.proven_optimal,
+        json: json.to_string(),
+        plan: None,
+    };
+    events[last] = Event::Advisory(std::sync::Arc::new(spoiled));
+    let copy = "0123456789abcdef0123456789abcdef";
+    let fence = Fence {
+        owner: "test",
+        epoch: FIRST_EPOCH,
+    };
+    let now_ms = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .expect("after 1970")
+        .as_millis() as u64;
+    let (lease, keep) = (Duration::from_secs(60), Duration::from_secs(120));
+    let fresh = Meta {
+        arrived_unix_ms: now_ms,
+        ..meta
+    };
+    let registered = log
+        .register(copy, &fence, &fresh, now_ms + 20_000, lease, keep, false)
+        .await;
+    assert!(registered.expect("registered"));
+    // B's reader is live before the log arrives.
+    let mut on_b = events_from(&client, &b, copy, None).await;
+    let appended = log
+        .append(copy, &fence, 0, &events, Some(&done), lease, keep)
+        .await;
+    appended.expect("appended");
+    let seen = rest_of(&mut on_b).await;
+    done_of(&seen);
+    let warning = seen
+        .iter()
+        .find(|e| e.event == "warning")
+        .unwrap_or_else(|| panic!("a warning on B: {seen:?}"));
+    assert_eq!(warning.data["source"], "store", "{}", warning.data);
+    assert_eq!(warning.data["seq"], spoiled_seq);
+    // The motion from its first point no longer reaches its second: caught first.
+    assert_eq!(warning.data["check"], "malformed", "{}", warning.data);
+    let why = warning.data["message"].as_str().unwrap_or("");
+    assert!(why.contains("AFR123"), "{why}");
+    assert!(warning.data.get("aircraft").is_none(), "no trajectories");
+    assert!(
+        !advisories(&seen).iter().any(|e| seq(e) == spoiled_seq),
+        "the spoiled advisory is not sent"
+    );
+    let state: Value = client
+        .get(b.url(&format!("/v1/conflicts/{copy}")))
+        .send()
+        .await
+        .expect("get")
+        .json()
+        .await
+        .expect("json");
+    assert_eq!(state["refused_advisories"], 1, "{state}");
+    let best_seq = state["best"]["seq"].as_u64().unwrap_or(0);
+    assert!(
+        best_seq < spoiled_seq,
+        "the best shown passed the check: {state}"
+    );
+    // Every advisory A sent passed B's check when B mirrored it (no false refusal).
+    let mirrored = replay(&client, &b, &id, 0).await;
+    assert_eq!(
+        advisories(&mirrored).len() as u64,
+        done_of(&on_a)["advisories"].as_u64().expect("count")
     );
 }

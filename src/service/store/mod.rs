@@ -13,11 +13,13 @@
 //! the tests, and the `redis` crate is well kept.
 //!
 //! - [`redis_log`]: the keys, the scripts and the encoding of records (no replica logic).
+//! - [`checked`]: the independent check of every advisory read from the store.
 //! - [`replica`]: what a replica does with them: journal its own solves, mirror the others',
 //!   take over the orphans, cancel across replicas, hand over on SIGTERM.
 //!
 //! This module runs no search itself and does not know HTTP; the routes call it.
 
+pub mod checked;
 pub mod redis_log;
 pub mod replica;
 

@@ -97,6 +97,9 @@ pub struct Meta {
     pub request_id: String,
     /// The request that superseded the solve, if one did.
     pub superseded_by: Option<String>,
+    /// How old the request's picture was when it arrived, s: its freeze horizon moves with
+    /// it, so that a replica reading the request again builds the same conflict.
+    pub state_age_s: f64,
 }
 
 /// A lease as its holder writes under it: the replica's name and the epoch its claim got.
@@ -131,11 +134,12 @@ impl Keys {
 
 /// KEYS: lease, meta, running. ARGV: owner, lease ms, keep ms, id, deadline (Unix ms), body,
 /// arrival (Unix ms), deadline (s), request id, epoch, 1 to restore (only if the store does
-/// not hold the solve: a store that restarted empty). 1 if written.
+/// not hold the solve: a store that restarted empty), the picture's age at arrival (s).
+/// 1 if written.
 const REGISTER: &str = r"
 if ARGV[11] == '1' and redis.call('EXISTS', KEYS[2]) == 1 then return 0 end
 redis.call('HSET', KEYS[2], 'body', ARGV[6], 'arrived_ms', ARGV[7], 'deadline_s', ARGV[8],
-           'request_id', ARGV[9], 'epoch', ARGV[10])
+           'request_id', ARGV[9], 'epoch', ARGV[10], 'age_s', ARGV[12])
 redis.call('PEXPIRE', KEYS[2], ARGV[3])
 redis.call('SET', KEYS[1], ARGV[1], 'PX', ARGV[2])
 redis.call('ZADD', KEYS[3], ARGV[5], ARGV[4])
@@ -359,7 +363,8 @@ impl RedisLog {
             .arg(meta.deadline_s)
             .arg(&meta.request_id)
             .arg(lease.epoch)
-            .arg(if restore { "1" } else { "0" });
+            .arg(if restore { "1" } else { "0" })
+            .arg(meta.state_age_s);
         self.run(|mut c| async move { inv.invoke_async::<i64>(&mut c).await })
             .await
             .map(|written| written == 1)
@@ -521,8 +526,9 @@ impl RedisLog {
             Option<f64>,
             Option<String>,
             Option<String>,
+            Option<f64>,
         );
-        let (body, arrived, deadline_s, request_id, superseded_by): Fields = self
+        let (body, arrived, deadline_s, request_id, superseded_by, age_s): Fields = self
             .run(|mut c| async move {
                 redis::cmd("HMGET")
                     .arg(key)
@@ -531,6 +537,7 @@ impl RedisLog {
                     .arg("deadline_s")
                     .arg("request_id")
                     .arg("superseded_by")
+                    .arg("age_s")
                     .query_async(&mut c)
                     .await
             })
@@ -542,6 +549,7 @@ impl RedisLog {
                 deadline_s,
                 request_id: request_id.unwrap_or_else(|| "-".into()),
                 superseded_by,
+                state_age_s: age_s.unwrap_or(0.0),
             }),
             _ => None,
         })
@@ -686,6 +694,7 @@ fn encode_event(e: &Event) -> [String; 6] {
         ],
         Event::Progress(json) => plain("progress", json),
         Event::Error(json) => plain("error", json),
+        Event::Warning(json) => plain("warning", json),
     }
 }
 
@@ -775,6 +784,7 @@ fn decode_fields(
         }))),
         "progress" => Record::Event(Event::Progress(json.into())),
         "error" => Record::Event(Event::Error(json.into())),
+        "warning" => Record::Event(Event::Warning(json.into())),
         "done" => Record::Done(DoneDto {
             advisories: s.parse().map_err(|_| bad("advisories"))?,
             elapsed_ms: f.parse().map_err(|_| bad("elapsed"))?,

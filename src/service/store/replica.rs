@@ -11,7 +11,8 @@
 //! - **Mirrors.** A `GET` here for a solve run elsewhere loads it from the store into the
 //!   local registry and keeps it up to date from the store (woken by `lumberjack:events`,
 //!   polled every [`MIRROR_POLL`] in case a message was missed), so that streams, `GET` and
-//!   `Last-Event-ID` work exactly as for a local solve.
+//!   `Last-Event-ID` work exactly as for a local solve. Every advisory read from the store is
+//!   checked again here ([`super::checked`]) before it is sent; one refused is a `warning`.
 //! - **Takeover.** Every [`SCAN_EVERY`] the replica looks for running solves without a lease
 //!   (their replica died or let go) and claims one when it has a free slot: it parses the
 //!   stored request again and resumes the solve on the same log, so that seq numbers go on
@@ -44,6 +45,7 @@ use lumberjack_core::model::Limits;
 use tokio::sync::{watch, Notify};
 use tokio::task::JoinHandle;
 
+use super::checked::{checked, StoredCheck};
 use super::redis_log::{
     Appended, Fence, Meta, RedisLog, StoreError, CANCEL_CHANNEL, EVENTS_CHANNEL, FIRST_EPOCH,
     SUPERSEDE_CHANNEL,
@@ -227,6 +229,7 @@ impl Store {
         solve: &Arc<Solve>,
         body: &[u8],
         request_id: &str,
+        state_age_s: f64,
     ) -> Result<(), StoreError> {
         let arrived_unix_ms = unix_ms_now().saturating_sub(ms(solve.arrived.elapsed()));
         let meta = Meta {
@@ -235,6 +238,7 @@ impl Store {
             deadline_s: solve.deadline_s,
             request_id: request_id.to_string(),
             superseded_by: None,
+            state_age_s,
         };
         let deadline_unix_ms = arrived_unix_ms + ms(solve.deadline - solve.arrived);
         let fence = Fence {
@@ -320,8 +324,8 @@ impl Store {
                     confirmed = sent_at;
                 }
                 let within_lease = confirmed.elapsed() < LEASE_SAFE;
-                match self.after_append(&solve, &mut durable, done.is_some(), within_lease, result)
-                {
+                let outcome = (done.is_some(), within_lease, result);
+                match self.after_append(&solve, &mut durable, &tenure, outcome) {
                     Next::Wait => renewed = Instant::now(),
                     Next::Retry => {
                         tokio::time::sleep(RETRY_EVERY).await;
@@ -391,9 +395,8 @@ impl Store {
         self: &Arc<Self>,
         solve: &Arc<Solve>,
         durable: &mut usize,
-        sent_done: bool,
-        within_lease: bool,
-        result: Result<Appended, StoreError>,
+        tenure: &Tenure,
+        (sent_done, within_lease, result): (bool, bool, Result<Appended, StoreError>),
     ) -> Next {
         let id = &solve.id;
         match result {
@@ -432,7 +435,7 @@ impl Store {
                 tracing::warn!(conflict_id = %id, "lease taken by another replica; following it");
                 solve.hand_over();
                 solve.truncate_to(*durable);
-                self.follow(Arc::clone(solve));
+                self.follow(Arc::clone(solve), self.check_of(&tenure.meta));
                 Next::Stop
             }
             Err(e) => {
@@ -522,7 +525,7 @@ impl Store {
         }
         solve.truncate_to(*durable);
         tracing::info!(conflict_id = %solve.id, events = *durable, "solve handed over");
-        self.follow(Arc::clone(solve));
+        self.follow(Arc::clone(solve), self.check_of(&tenure.meta));
         true
     }
 
@@ -534,12 +537,33 @@ impl Store {
         }
     }
 
-    /// Keeps `solve` up to date from the store until its `done`.
-    fn follow(self: &Arc<Self>, solve: Arc<Solve>) {
+    /// The independent check of what the store holds of the solve whose request is `meta`.
+    fn check_of(&self, meta: &Meta) -> Arc<StoredCheck> {
+        let limits = Limits {
+            max_aircraft: self.max_aircraft,
+        };
+        Arc::new(StoredCheck::of(meta, self.deadline_max_s, &limits))
+    }
+
+    /// `records` of `solve` read from the store, checked, applied to its log.
+    async fn apply_checked(&self, solve: &Solve, check: &Arc<StoredCheck>, records: Vec<Record>) {
+        let records = checked(
+            Arc::clone(check),
+            solve.id.clone(),
+            records,
+            solve.elapsed_ms(),
+            Arc::clone(&self.metrics),
+        )
+        .await;
+        records.into_iter().for_each(|r| solve.apply(r));
+    }
+
+    /// Keeps `solve` up to date from the store until its `done`, each advisory checked.
+    fn follow(self: &Arc<Self>, solve: Arc<Solve>, check: Arc<StoredCheck>) {
         let wake = Arc::new(Notify::new());
         let mut mirrors = lock(&self.mirrors);
         let id = solve.id.clone();
-        let task = tokio::spawn(Arc::clone(self).mirror(solve, Arc::clone(&wake)));
+        let task = tokio::spawn(Arc::clone(self).mirror(solve, Arc::clone(&wake), check));
         mirrors.insert(
             id,
             Mirror {
@@ -552,11 +576,16 @@ impl Store {
     /// Applies the store's records of `solve` as they come, until its `done`; a solve still
     /// without one [`MIRROR_GIVE_UP`] after its deadline is ended here with an `error` event
     /// saying why, so that no reader waits forever.
-    async fn mirror(self: Arc<Self>, solve: Arc<Solve>, wake: Arc<Notify>) {
+    async fn mirror(
+        self: Arc<Self>,
+        solve: Arc<Solve>,
+        wake: Arc<Notify>,
+        check: Arc<StoredCheck>,
+    ) {
         while !solve.is_done() {
             let stall = match self.log.read_from(&solve.id, solve.len()).await {
                 Ok(records) => {
-                    records.into_iter().for_each(|r| solve.apply(r));
+                    self.apply_checked(&solve, &check, records).await;
                     None
                 }
                 Err(_) => Some(Stall::Unreachable),
@@ -616,13 +645,13 @@ impl Store {
         if let Some(new_id) = &meta.superseded_by {
             solve.set_superseded_by(new_id);
         }
-        for r in self.log.read_from(id, 0).await? {
-            solve.apply(r);
-        }
+        let check = self.check_of(&meta);
+        let records = self.log.read_from(id, 0).await?;
+        self.apply_checked(&solve, &check, records).await;
         // Inserted whole, so that no reader ever starts on a half-loaded log.
         let (kept, inserted) = self.registry.insert_mirror(solve);
         if inserted && !kept.is_done() {
-            self.follow(Arc::clone(&kept));
+            self.follow(Arc::clone(&kept), check);
         }
         Ok(Some(kept))
     }
@@ -789,6 +818,7 @@ impl Store {
                 + ms(Duration::try_from_secs_f64(meta.deadline_s).unwrap_or_default()),
             meta: Arc::new(meta.clone()),
         };
+        let check = self.check_of(&meta);
         let solve = match self.registry.get(id) {
             Some(s) => {
                 self.stop_mirror(id);
@@ -797,15 +827,13 @@ impl Store {
             None => {
                 // Filled before it is inserted: a reader never starts on a half-loaded log.
                 let fresh = Arc::new(Self::solve_of(id, &meta));
-                for r in self.log.read_from(id, 0).await? {
-                    fresh.apply(r);
-                }
+                let records = self.log.read_from(id, 0).await?;
+                self.apply_checked(&fresh, &check, records).await;
                 self.registry.insert_mirror(fresh).0
             }
         };
-        for r in self.log.read_from(id, solve.len()).await? {
-            solve.apply(r);
-        }
+        let records = self.log.read_from(id, solve.len()).await?;
+        self.apply_checked(&solve, &check, records).await;
         let stored = solve.len();
         solve.take_back();
         solve.hold_until_durable();
@@ -823,7 +851,7 @@ impl Store {
         } else if let Err(e) = self.resume(&solve, &meta) {
             solve.hand_over();
             solve.open_gate();
-            self.follow(Arc::clone(&solve));
+            self.follow(Arc::clone(&solve), check);
             return Err(e);
         }
         tracing::info!(conflict_id = %id, events = stored, epoch, "solve taken over");
@@ -837,7 +865,8 @@ impl Store {
             max_aircraft: self.max_aircraft,
         };
         let max_deadline_s = meta.deadline_s.max(self.deadline_max_s);
-        let parsed = wire::parse_request(&meta.body, max_deadline_s, &limits);
+        let parsed =
+            wire::parse_stored_request(&meta.body, max_deadline_s, &limits, meta.state_age_s);
         let (request, _, conflict) = match parsed {
             Ok(p) => p,
             Err(e) => {

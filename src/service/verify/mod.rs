@@ -61,7 +61,9 @@ mod request;
 use lumberjack_core::geometry::{LocalProjection, PointNm};
 use lumberjack_core::model::Conflict;
 
-use crate::wire::{AdvisoryDto, ConflictRequest, LossDto, TrajectoryPointDto, WindRequest};
+use crate::wire::{
+    AdvisoryDto, ConflictRequest, LossDto, RefusedCheck, TrajectoryPointDto, WindRequest,
+};
 use request::Against;
 pub use request::{Place, Requested, RequestedSpeed, ZoneVolume, MAX_ORDER_TURN_DEG};
 
@@ -337,6 +339,29 @@ pub enum VerifyError {
     },
     #[error("the advisory's assumptions are not the request's: {0}")]
     Assumptions(String),
+}
+
+impl VerifyError {
+    /// The promise the advisory broke, as the `warning` event names it.
+    pub fn check(&self) -> RefusedCheck {
+        match self {
+            Self::AircraftCount { .. } | Self::Callsign { .. } => RefusedCheck::Aircraft,
+            Self::Malformed { .. } => RefusedCheck::Malformed,
+            Self::TooClose { .. } | Self::Unproven { .. } => RefusedCheck::Separation,
+            Self::OrderTooEarly { .. } | Self::LockedOrdered { .. } => RefusedCheck::Orders,
+            Self::LevelOrder { .. } => RefusedCheck::Level,
+            Self::Flag { .. } | Self::MalformedLoss { .. } | Self::LossNotReal { .. } => {
+                RefusedCheck::Losses
+            }
+            Self::TooCostly => RefusedCheck::Unchecked,
+            Self::Start { .. } => RefusedCheck::Start,
+            Self::Exit { .. } => RefusedCheck::Exit,
+            Self::Envelope { .. } => RefusedCheck::Envelope,
+            Self::Zone { .. } => RefusedCheck::Zone,
+            Self::TurnTooLarge { .. } => RefusedCheck::Turn,
+            Self::Assumptions(_) => RefusedCheck::Assumptions,
+        }
+    }
 }
 
 /// What a successful check saw.
@@ -1343,7 +1368,7 @@ mod tests {
                 earliest_order_s: 0.0,
                 state_time,
             },
-            solver: "exact",
+            solver: "exact".into(),
             discretisation: DiscretisationDto {
                 segments: 1,
                 max_orders: 0,

@@ -1,0 +1,122 @@
+//! The independent check of what a replica reads from the store: every advisory of a solve
+//! run (or begun) on another replica is verified ([`crate::service::verify`]) against the
+//! stored request, read again as it was first read (its picture's age kept), before this
+//! replica sends it, be it as a mirror or taking the solve over. An advisory refused becomes
+//! a `warning` event in its place, at the same index of the log, so that the log stays the
+//! store's copy and a takeover never starts from a refused incumbent.
+//!
+//! The check is CPU work: it runs on a blocking thread, never on the runtime's. This module
+//! does not talk to the store and does not write a log: it turns records into records.
+
+use std::sync::Arc;
+
+use lumberjack_core::model::Limits;
+
+use super::redis_log::Meta;
+use crate::service::metrics::Metrics;
+use crate::service::registry::{Event, Record, SentAdvisory};
+use crate::service::verify::{verify, VerifySpec};
+use crate::wire::{self, AdvisoryDto, RefusedCheck, RefusedDto, RefusedSource};
+
+/// The spec every stored advisory of one solve is checked against.
+#[derive(Debug)]
+pub struct StoredCheck {
+    /// Why there is none: the request cannot be read here (another version accepted it).
+    spec: Result<VerifySpec, String>,
+}
+
+impl StoredCheck {
+    /// The check of the solve whose request the store keeps as `meta`.
+    pub fn of(meta: &Meta, deadline_max_s: f64, limits: &Limits) -> Self {
+        let max_deadline_s = meta.deadline_s.max(deadline_max_s);
+        let spec = wire::parse_stored_request(&meta.body, max_deadline_s, limits, meta.state_age_s)
+            .map(|(request, _, conflict)| VerifySpec::new(&request, &conflict))
+            .map_err(|e| format!("the stored request cannot be read here: {e}"));
+        Self { spec }
+    }
+
+    /// Why `a` may not be sent, if it may not.
+    fn refusal(&self, a: &SentAdvisory) -> Option<(RefusedCheck, String)> {
+        let spec = match &self.spec {
+            Ok(spec) => spec,
+            Err(why) => return Some((RefusedCheck::Unchecked, why.clone())),
+        };
+        let dto = match AdvisoryDto::from_json(&a.json) {
+            Ok(dto) => dto,
+            Err(e) => return Some((RefusedCheck::Malformed, format!("unreadable: {e}"))),
+        };
+        if dto.seq != a.seq || dto.cost_g != a.cost_g {
+            let why = "its JSON is not the advisory the store indexes (seq or cost differ)";
+            return Some((RefusedCheck::Malformed, why.into()));
+        }
+        verify(spec, &dto).err().map(|e| (e.check(), e.to_string()))
+    }
+
+    /// `records` with every advisory the check refuses replaced by its `warning`.
+    pub fn records(
+        &self,
+        id: &str,
+        records: Vec<Record>,
+        elapsed_ms: u64,
+        metrics: &Metrics,
+    ) -> Vec<Record> {
+        records
+            .into_iter()
+            .map(|r| match r {
+                Record::Event(Event::Advisory(a)) => match self.refusal(&a) {
+                    None => Record::Event(Event::Advisory(a)),
+                    Some((check, message)) => {
+                        metrics.verify_failures.inc();
+                        tracing::error!(conflict_id = %id, seq = a.seq, ?check, error = %message,
+                            "advisory from the event store failed the independent re-check; not sent");
+                        Record::Event(Event::Warning(warning_json(&a, check, message, elapsed_ms)))
+                    }
+                },
+                other => other,
+            })
+            .collect()
+    }
+}
+
+/// [`StoredCheck::records`] on a blocking thread.
+pub async fn checked(
+    check: Arc<StoredCheck>,
+    id: String,
+    records: Vec<Record>,
+    elapsed_ms: u64,
+    metrics: Arc<Metrics>,
+) -> Vec<Record> {
+    if !records
+        .iter()
+        .any(|r| matches!(r, Record::Event(Event::Advisory(_))))
+    {
+        return records;
+    }
+    let job = move || check.records(&id, records, elapsed_ms, &metrics);
+    // A panic in the check is a refusal of everything: nothing unchecked goes out.
+    tokio::task::spawn_blocking(job).await.unwrap_or_default()
+}
+
+fn warning_json(
+    a: &SentAdvisory,
+    check: RefusedCheck,
+    message: String,
+    elapsed_ms: u64,
+) -> Arc<str> {
+    let solver = AdvisoryDto::from_json(&a.json)
+        .map_or_else(|_| "unknown".into(), |d| d.solver.into_owned());
+    let dto = RefusedDto {
+        source: RefusedSource::Store,
+        seq: Some(a.seq),
+        solver,
+        cost_g: a.cost_g,
+        extra_fuel_kg: a.extra_fuel_kg,
+        separated: a.separated,
+        check,
+        message,
+        elapsed_ms,
+    };
+    serde_json::to_string(&dto)
+        .unwrap_or_else(|_| "{}".into())
+        .into()
+}
