@@ -1,7 +1,10 @@
 # lumberjack: anytime air-traffic conflict resolution service.
 #
 #   docker build -t lumberjack:0.1.0 .
-#   docker run --rm -p 8080:8080 lumberjack:0.1.0
+#   docker run --rm -p 8080:8080 -e LUMBERJACK_AUTH_TOKENS="ops:admin:$(openssl rand -hex 24)" lumberjack:0.1.0
+#
+# (It listens on 0.0.0.0: without a token, or LUMBERJACK_INSECURE_NO_AUTH=true, it refuses to
+# start.)
 #
 # The whole context is copied (minus .dockerignore) so that files embedded at compile time
 # (API schema, examples, display assets) are always present.

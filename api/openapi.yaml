@@ -173,6 +173,12 @@ paths:
             application/problem+json:
               schema:
                 $ref: "#/components/schemas/Problem"
+        "403":
+          description: The token is known but may not do this (a `read` token creating or cancelling; a `write` token cancelling or superseding a solve another token created). `detail` says which.
+          content:
+            application/problem+json:
+              schema:
+                $ref: "#/components/schemas/Problem"
         "408":
           description: The request body did not arrive in time.
           content:
@@ -230,7 +236,18 @@ paths:
       tags: [conflicts]
       operationId: getConflict
       summary: Current state of a conflict and its best advisory so far.
+      security:
+        - {}
+        - bearer: []
+      parameters:
+        - $ref: "#/components/parameters/AccessToken"
       responses:
+        "401":
+          description: Tokens are configured and the request carries none of them (header or `access_token`).
+          content:
+            application/problem+json:
+              schema:
+                $ref: "#/components/schemas/Problem"
         "200":
           description: The conflict's state.
           content:
@@ -272,6 +289,12 @@ paths:
           description: Cancelled (or already finished).
         "401":
           description: A bearer token is configured and the request's is missing or wrong.
+          content:
+            application/problem+json:
+              schema:
+                $ref: "#/components/schemas/Problem"
+        "403":
+          description: The token is known but may not do this (a `read` token creating or cancelling; a `write` token cancelling or superseding a solve another token created). `detail` says which.
           content:
             application/problem+json:
               schema:
@@ -351,6 +374,9 @@ paths:
         it: a client whose replica went away reconnects to any other with
         `Last-Event-ID` and gets every advisory after it, numbered on from the
         same sequence by whichever replica took the solve over.
+      security:
+        - {}
+        - bearer: []
       parameters:
         - name: Last-Event-ID
           in: header
@@ -359,7 +385,14 @@ paths:
           schema:
             type: integer
             minimum: 0
+        - $ref: "#/components/parameters/AccessToken"
       responses:
+        "401":
+          description: Tokens are configured and the request carries none of them (header or `access_token`).
+          content:
+            application/problem+json:
+              schema:
+                $ref: "#/components/schemas/Problem"
         "200":
           description: The event stream.
           content:
@@ -523,11 +556,26 @@ paths:
               schema:
                 type: string
 components:
+  parameters:
+    AccessToken:
+      name: access_token
+      in: query
+      required: false
+      description: The bearer token, for a client that cannot set the `Authorization` header (a browser's EventSource). Prefer the header; a query string may be logged by proxies.
+      schema:
+        type: string
   securitySchemes:
     bearer:
       type: http
       scheme: bearer
-      description: Required on POST and DELETE only when the service is started with `--auth-token`.
+      description: |
+        Required when the service is started with tokens (`--auth-tokens`,
+        `NAME:SCOPE:TOKEN` entries, or `--auth-token`, an `admin` one): a `read`
+        token may GET a conflict and its events; a `write` token may also POST,
+        and DELETE or supersede the solves it created; an `admin` token may do
+        everything. Without tokens everything is open, which `serve` allows on a
+        loopback address only unless `--insecure-no-auth` is given. The
+        examples, the display, `/healthz`, `/readyz` and `/metrics` need no token.
   schemas:
     # ---------------------------------------------------------------- request
     ConflictRequest:

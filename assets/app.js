@@ -1229,12 +1229,42 @@
       case 'error':
         showError(el('strong', null, 'Solver error: '), String(d && d.message));
         break;
+      case 'warning':
+        // An advisory the independent check refused: not shown on the map, said why.
+        showError(el('strong', null, 'Advisory refused by the check: '),
+          `${String(d && d.check)}: ${String(d && d.message)}`);
+        break;
       default:
         break;
     }
   }
 
   // --------------------------------------------------------------- resolve
+
+  // The access token (issue 22): typed once, kept in sessionStorage (this tab only, gone
+  // when it closes), sent as a bearer header on every call that needs it.
+  const TOKEN_KEY = 'lumberjack.token';
+  function currentToken() {
+    const input = $('#token');
+    const typed = input ? input.value.trim() : '';
+    try {
+      if (typed) sessionStorage.setItem(TOKEN_KEY, typed);
+      return typed || sessionStorage.getItem(TOKEN_KEY) || '';
+    } catch (_) {
+      return typed;
+    }
+  }
+  function withToken(headers) {
+    const token = currentToken();
+    return token ? Object.assign({}, headers, { Authorization: `Bearer ${token}` }) : headers;
+  }
+  (function restoreToken() {
+    const input = $('#token');
+    try {
+      const kept = sessionStorage.getItem(TOKEN_KEY);
+      if (input && kept) input.value = kept;
+    } catch (_) { /* storage refused: the field alone */ }
+  })();
 
   function setRunning(on) {
     st.running = on;
@@ -1275,7 +1305,7 @@
     try {
       let resp = await fetch('/v1/conflicts', {
         method: 'POST',
-        headers: { 'Content-Type': 'application/json', Accept: 'text/event-stream' },
+        headers: withToken({ 'Content-Type': 'application/json', Accept: 'text/event-stream' }),
         body,
         signal: ctrl.signal,
       });
@@ -1292,7 +1322,7 @@
         showWarnings(created.warnings);
         st.conflictUrl = (created.links && created.links.self) || st.conflictUrl;
         const events = (created.links && created.links.events) || `/v1/conflicts/${encodeURIComponent(created.id)}/events`;
-        resp = await fetch(events, { headers: { Accept: 'text/event-stream' }, signal: ctrl.signal });
+        resp = await fetch(events, { headers: withToken({ Accept: 'text/event-stream' }), signal: ctrl.signal });
         if (!resp.ok) {
           await showHttpError(resp);
           setStatus('error', `Error: HTTP ${resp.status}`);
@@ -1326,7 +1356,7 @@
   function cancel() {
     if (!st.controller) return;
     if (st.conflictUrl) {
-      fetch(st.conflictUrl, { method: 'DELETE' }).catch(() => {});
+      fetch(st.conflictUrl, { method: 'DELETE', headers: withToken({}) }).catch(() => {});
     }
     st.controller.abort();
   }

@@ -77,6 +77,13 @@ spec:
                 secretKeyRef:
                   name: lumberjack-event-store
                   key: url
+            # Who may do what (deploy/auth-tokens-secret.yaml): without a token the service
+            # refuses to listen on 0.0.0.0.
+            - name: LUMBERJACK_AUTH_TOKENS
+              valueFrom:
+                secretKeyRef:
+                  name: lumberjack-auth-tokens
+                  key: tokens
             - name: TMPDIR
               value: "/tmp"
           livenessProbe:

@@ -9,6 +9,7 @@ use std::time::Duration;
 use axum::http::HeaderValue;
 use lumberjack_core::sector::SECTOR_MAX_AIRCRAFT;
 
+use super::auth::Tokens;
 use super::job::{anytime_runner, Runner};
 use super::memory::{self, LimitSource, MemoryLimit, MIN_MEMORY_LIMIT_BYTES};
 
@@ -44,9 +45,20 @@ pub struct ServeArgs {
     /// How long a finished solve stays readable, seconds.
     #[arg(long, env = "LUMBERJACK_RETAIN_S", default_value_t = 300)]
     pub retain_s: u64,
-    /// Bearer token required on POST and DELETE (unset: no authentication).
+    /// One bearer token with every right (an `admin` token named `default`; see
+    /// `--auth-tokens`).
     #[arg(long, env = "LUMBERJACK_AUTH_TOKEN", hide_env_values = true)]
     pub auth_token: Option<String>,
+    /// Bearer tokens with scopes, `NAME:SCOPE:TOKEN` separated by commas or newlines, SCOPE
+    /// `read` (GET a conflict and its stream), `write` (also POST, and DELETE or supersede
+    /// the token's own solves) or `admin` (everything). Unset, with no `--auth-token`:
+    /// everything is open, on a loopback address only.
+    #[arg(long, env = "LUMBERJACK_AUTH_TOKENS", hide_env_values = true)]
+    pub auth_tokens: Option<String>,
+    /// Listen on a non-loopback address without any token (anyone who reaches the port may
+    /// create, read, cancel and supersede any solve).
+    #[arg(long, env = "LUMBERJACK_INSECURE_NO_AUTH")]
+    pub insecure_no_auth: bool,
     /// Origin allowed by CORS, e.g. `https://display.example` (unset: no CORS headers).
     #[arg(long, env = "LUMBERJACK_CORS_ORIGIN")]
     pub cors_origin: Option<String>,
@@ -82,6 +94,8 @@ pub struct Config {
     pub log_format: LogFormat,
     pub retain: Duration,
     pub auth_token: Option<String>,
+    /// `--auth-tokens` (the service adds `auth_token` to them as an admin token).
+    pub tokens: Tokens,
     pub cors_origin: Option<HeaderValue>,
     /// The process's memory limit: the solves share it, less a reserve
     /// ([`memory::account_bytes`]).
@@ -113,6 +127,7 @@ impl std::fmt::Debug for Config {
             .field("log_format", &self.log_format)
             .field("retain", &self.retain)
             .field("auth_token", &self.auth_token.as_ref().map(|_| "<set>"))
+            .field("tokens", &self.tokens)
             .field("cors_origin", &self.cors_origin)
             .field("memory_limit", &self.memory_limit)
             .field("event_store", &self.event_store.as_ref().map(|_| "<set>"))
@@ -151,6 +166,7 @@ impl Default for Config {
             log_format: LogFormat::Text,
             retain: Duration::from_secs(300),
             auth_token: None,
+            tokens: Tokens::default(),
             cors_origin: None,
             memory_limit: memory::detect_limit(),
             event_store: None,
@@ -179,8 +195,26 @@ impl TryFrom<ServeArgs> for Config {
 
     fn try_from(a: ServeArgs) -> anyhow::Result<Self> {
         let workers = a.workers.unwrap_or_else(available_cores);
+        let listen = parse_listen(&a.listen)?;
+        let tokens = match &a.auth_tokens {
+            Some(text) => Tokens::parse(text)
+                .map_err(|e| anyhow::anyhow!("--auth-tokens (LUMBERJACK_AUTH_TOKENS): {e}"))?,
+            None => Tokens::default(),
+        };
+        if !listen.ip().is_loopback()
+            && tokens.is_empty()
+            && a.auth_token.is_none()
+            && !a.insecure_no_auth
+        {
+            anyhow::bail!(
+                "--listen {listen} is not a loopback address and no token is given: set \
+                 --auth-tokens (LUMBERJACK_AUTH_TOKENS) or --auth-token, or pass \
+                 --insecure-no-auth to let anyone who reaches the port do anything"
+            );
+        }
         Ok(Self {
-            listen: parse_listen(&a.listen)?,
+            listen,
+            tokens,
             workers: in_range("workers", "LUMBERJACK_WORKERS", workers, 1, MAX_WORKERS)?,
             max_concurrent_solves: in_range(
                 "max-concurrent-solves",
@@ -393,6 +427,28 @@ mod tests {
                 source: LimitSource::Flag
             }
         );
+    }
+
+    /// Open to anyone only on a loopback address, unless asked for by name.
+    #[test]
+    fn a_public_address_needs_tokens_or_insecure_no_auth() {
+        let e = parse(&["--listen", "0.0.0.0:8080"]).expect_err("refused");
+        assert!(e.to_string().contains("--insecure-no-auth"), "{e}");
+        assert!(parse(&["--listen", "[::]:8080"]).is_err());
+        parse(&["--listen", "0.0.0.0:8080", "--insecure-no-auth"]).expect("asked for");
+        parse(&["--listen", "0.0.0.0:8080", "--auth-token", "s3cret-token"]).expect("a token");
+        let c = parse(&[
+            "--listen",
+            "0.0.0.0:8080",
+            "--auth-tokens",
+            "ops:admin:admin-secret-1,acc:write:write-secret-1",
+        ])
+        .expect("tokens");
+        assert_eq!(c.tokens.len(), 2);
+        let e = parse(&["--auth-tokens", "ops:root:admin-secret-1"]).expect_err("bad scope");
+        assert!(e.to_string().contains("--auth-tokens"), "{e}");
+        assert!(!e.to_string().contains("admin-secret-1"), "{e}");
+        parse(&["--listen", "127.0.0.1:8080"]).expect("loopback stays open");
     }
 
     #[test]

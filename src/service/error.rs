@@ -26,6 +26,9 @@ pub enum ApiError {
     /// 401: POST and DELETE need the configured bearer token.
     #[error("missing or wrong bearer token")]
     Unauthorized,
+    /// 403: a known token that may not do this (its scope, or another token's solve).
+    #[error("{0}")]
+    Forbidden(String),
     /// 404: an unknown conflict or example.
     #[error("{0}")]
     NotFound(String),
@@ -73,6 +76,7 @@ impl ApiError {
         match self {
             ApiError::BadRequest { .. } => StatusCode::BAD_REQUEST,
             ApiError::Unauthorized => StatusCode::UNAUTHORIZED,
+            ApiError::Forbidden(_) => StatusCode::FORBIDDEN,
             ApiError::NotFound(_) | ApiError::NoRoute(_) => StatusCode::NOT_FOUND,
             ApiError::MethodNotAllowed { .. } => StatusCode::METHOD_NOT_ALLOWED,
             ApiError::BodyTimeout(_) => StatusCode::REQUEST_TIMEOUT,

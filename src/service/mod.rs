@@ -33,6 +33,7 @@
 //! after [`verify`] has accepted it, and `extra_fuel_kg` never rises along a log.
 
 pub mod assets;
+pub mod auth;
 pub mod config;
 pub mod error;
 pub mod job;

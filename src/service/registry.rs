@@ -301,6 +301,8 @@ pub struct Solve {
     warnings: OnceLock<Vec<WarningDto>>,
     /// The solve that superseded this one (set once).
     superseded_by: OnceLock<String>,
+    /// The name of the token that created it (set once; none while the service is open).
+    owner: OnceLock<String>,
     /// Woken when a held advisory gets a time to be sent, and at `done`.
     hold_changed: Notify,
     /// T+0 of its orders (set once, when the request is answered).
@@ -321,6 +323,7 @@ impl Solve {
             log: watch::Sender::new(Log::default()),
             warnings: OnceLock::new(),
             superseded_by: OnceLock::new(),
+            owner: OnceLock::new(),
             hold_changed: Notify::new(),
             state_time: OnceLock::new(),
         }
@@ -333,6 +336,18 @@ impl Solve {
 
     /// Records the solve that superseded this one without ending it here (a mirror: its
     /// `done` comes from the store); only the first call counts.
+    /// Records the name of the token that created the solve (once).
+    pub fn set_owner(&self, owner: Option<&str>) {
+        if let Some(o) = owner {
+            let _first = self.owner.set(o.to_string());
+        }
+    }
+
+    /// The name of the token that created the solve, if one did.
+    pub fn owner(&self) -> Option<&str> {
+        self.owner.get().map(String::as_str)
+    }
+
     pub fn set_superseded_by(&self, new_id: &str) {
         let _first = self.superseded_by.set(new_id.to_string());
     }

@@ -23,6 +23,7 @@ use tower_http::cors::CorsLayer;
 use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
 use tower_http::trace::{DefaultOnResponse, TraceLayer};
 
+use super::auth::{Caller, Denied, Scope};
 use super::error::ApiError;
 use super::metrics::{self, CancelCause, RequestLabels};
 use super::pool::{Job, Refused};
@@ -192,37 +193,53 @@ impl<S: Send + Sync> FromRequestParts<S> for Param {
     }
 }
 
-/// Bearer-token check of POST and DELETE, when a token is configured. By hand rather than
-/// with tower-http's `ValidateRequestHeaderLayer::bearer`, which compares with `==` (its
-/// time tells how much of a guess was right) and answers a bare 401, not a problem.
-fn authorize(st: &AppState, headers: &HeaderMap) -> Result<(), ApiError> {
-    let Some(expected) = &st.config.auth_token else {
-        return Ok(());
-    };
-    let given = headers
-        .get(header::AUTHORIZATION)
-        .and_then(|v| v.to_str().ok())
-        .and_then(|v| {
-            let (scheme, token) = v.trim().split_once(' ')?;
-            scheme.eq_ignore_ascii_case("bearer").then(|| token.trim())
-        })
-        .unwrap_or("");
-    if constant_time_eq(given.as_bytes(), expected.as_bytes()) {
-        Ok(())
-    } else {
-        Err(ApiError::Unauthorized)
+/// Who is calling, needing at least `need` ([`auth`]): 401 without a known token, 403 with
+/// one whose scope is too small. `query` is the request's query string: a GET may carry its
+/// token as `access_token` (a client that cannot set a header).
+fn caller(
+    st: &AppState,
+    headers: &HeaderMap,
+    query: Option<&str>,
+    need: Scope,
+) -> Result<Caller, ApiError> {
+    let from_query = query.and_then(access_token);
+    st.tokens
+        .caller(headers, from_query.as_deref(), need)
+        .map_err(denied)
+}
+
+fn denied(d: Denied) -> ApiError {
+    match d {
+        Denied::Unauthenticated => ApiError::Unauthorized,
+        Denied::Forbidden(why) => ApiError::Forbidden(why),
     }
 }
 
-/// Compares every byte of `expected` whatever `given` holds, so that the time taken tells
-/// nothing about how much of a guess was right. (A length mismatch is still refused; the
-/// length of the token is not the secret.)
-fn constant_time_eq(given: &[u8], expected: &[u8]) -> bool {
-    let mut diff = u8::from(given.len() != expected.len());
-    for (i, &e) in expected.iter().enumerate() {
-        diff |= given.get(i).copied().unwrap_or(0) ^ e;
+/// The `access_token` of a query string, percent-decoded.
+fn access_token(query: &str) -> Option<String> {
+    let raw = query
+        .split('&')
+        .find_map(|kv| kv.strip_prefix("access_token="))?;
+    let bytes = raw.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while let Some(&b) = bytes.get(i) {
+        let hex = bytes
+            .get(i + 1..i + 3)
+            .and_then(|h| std::str::from_utf8(h).ok())
+            .and_then(|h| u8::from_str_radix(h, 16).ok());
+        match (b, hex) {
+            (b'%', Some(v)) => {
+                out.push(v);
+                i += 3;
+            }
+            _ => {
+                out.push(b);
+                i += 1;
+            }
+        }
     }
-    std::hint::black_box(diff) == 0
+    String::from_utf8(out).ok()
 }
 
 fn require_json(headers: &HeaderMap) -> Result<(), ApiError> {
@@ -321,7 +338,7 @@ async fn create_conflict(
     // The deadline counts from here: headers are in, the body is not read yet.
     let arrived = Instant::now();
     let arrival = Arrival::checked(WireTime::now(), st.config.max_state_age_s);
-    authorize(&st, &headers)?;
+    let who = caller(&st, &headers, None, Scope::Write)?;
     require_json(&headers)?;
     let bytes = read_body(&headers, body, &st).await?;
     let limits = Limits {
@@ -350,6 +367,9 @@ async fn create_conflict(
         })?),
         None => None,
     };
+    if let Some(old) = &superseded {
+        who.may_act_on(old.owner()).map_err(denied)?;
+    }
     let conflict = match &superseded {
         Some(old) => carry_over(&request, conflict, old, &arrival, &limits),
         None => conflict,
@@ -367,6 +387,7 @@ async fn create_conflict(
         request_id: request_id.clone(),
     };
     let solve = st.launcher.submit(job).map_err(refusal)?;
+    solve.set_owner(who.owner());
     solve.set_warnings(warnings);
     solve.set_state_time(state_time);
     if let Some(old) = superseded {
@@ -579,7 +600,13 @@ struct ConflictState<'a> {
     bound: Option<crate::wire::RungBoundDto>,
 }
 
-async fn get_conflict(State(st): State<AppState>, Param(id): Param) -> Result<Response, ApiError> {
+async fn get_conflict(
+    State(st): State<AppState>,
+    Param(id): Param,
+    headers: HeaderMap,
+    uri: axum::http::Uri,
+) -> Result<Response, ApiError> {
+    caller(&st, &headers, uri.query(), Scope::Read)?;
     let solve = find(&st, &id).await?;
     let body = solve.read(|log| {
         let done = log.visible_done().map(|d| &d.dto);
@@ -609,7 +636,10 @@ async fn delete_conflict(
     Param(id): Param,
     headers: HeaderMap,
 ) -> Result<StatusCode, ApiError> {
-    authorize(&st, &headers)?;
+    let who = caller(&st, &headers, None, Scope::Write)?;
+    // Whose it is, wherever it runs (the store records the creator's name).
+    who.may_act_on(find(&st, &id).await?.owner())
+        .map_err(denied)?;
     if let Some(store) = st.store.as_ref().filter(|s| !s.runs_here(&id)) {
         // Run elsewhere (or nowhere any more): its replica stops it through the store.
         match store.cancel(&id).await {
@@ -633,7 +663,9 @@ async fn conflict_events(
     State(st): State<AppState>,
     Param(id): Param,
     headers: HeaderMap,
+    uri: axum::http::Uri,
 ) -> Result<Response, ApiError> {
+    caller(&st, &headers, uri.query(), Scope::Read)?;
     let solve = find(&st, &id).await?;
     let start = match headers.get("last-event-id") {
         None => Start::Latest,
@@ -711,6 +743,7 @@ async fn metrics_text(State(st): State<AppState>) -> Result<Response, ApiError> 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::service::auth::constant_time_eq;
     use crate::service::config::Config;
     use tower::ServiceExt;
 

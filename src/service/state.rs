@@ -6,6 +6,7 @@ use std::sync::Arc;
 
 use tokio::sync::watch;
 
+use super::auth::Tokens;
 use super::config::Config;
 use super::metrics::Metrics;
 use super::pool::Launcher;
@@ -21,6 +22,8 @@ pub struct ServiceState {
     pub launcher: Arc<Launcher>,
     pub metrics: Arc<Metrics>,
     pub stage: watch::Sender<Stage>,
+    /// Who may do what: `--auth-tokens`, and `--auth-token` as an admin one.
+    pub tokens: Tokens,
     /// The shared event store (`--event-store`); `None`: this process alone, in memory.
     pub store: Option<Arc<Store>>,
 }
@@ -60,7 +63,12 @@ impl AppState {
                 Arc::clone(&metrics),
             ))
         });
+        let tokens = match &config.auth_token {
+            Some(t) => config.tokens.clone().with_admin(t),
+            None => config.tokens.clone(),
+        };
         Self(Arc::new(ServiceState {
+            tokens,
             registry,
             launcher,
             metrics,

@@ -32,12 +32,14 @@ fn container(deployment: &Value) -> &Value {
 /// [`env_from_resources`]).
 /// A key of a Secret of deploy/ (its `stringData`).
 fn secret_value(name: &str, key: &str) -> String {
-    let secret = manifest("event-store-secret");
+    let file = match name {
+        "lumberjack-event-store" => "event-store-secret",
+        "lumberjack-auth-tokens" => "auth-tokens-secret",
+        other => panic!("no Secret {other} in deploy/"),
+    };
+    let secret = manifest(file);
     assert_eq!(secret["kind"], "Secret");
-    assert_eq!(
-        secret["metadata"]["name"], name,
-        "the only Secret is {name}"
-    );
+    assert_eq!(secret["metadata"]["name"], name, "{file}");
     secret["stringData"][key]
         .as_str()
         .unwrap_or_else(|| panic!("Secret {name} has no {key}"))
@@ -92,6 +94,7 @@ fn each_manifest_is_one_resource_of_its_kind() {
         ("redis-statefulset", "StatefulSet", "lumberjack-redis"),
         ("redis-service", "Service", "lumberjack-redis"),
         ("event-store-secret", "Secret", "lumberjack-event-store"),
+        ("auth-tokens-secret", "Secret", "lumberjack-auth-tokens"),
     ] {
         let m = manifest(file);
         assert_eq!(m["kind"], kind, "{file}");
@@ -277,6 +280,36 @@ fn the_deployments_environment_is_a_valid_configuration() {
     let cli = Cli::try_parse_from(&argv).unwrap_or_else(|e| panic!("{argv:?}: {e}"));
     let cfg = Config::try_from(cli.args).unwrap_or_else(|e| panic!("{argv:?}: {e}"));
     assert_eq!(cfg.listen.port(), 8080);
+}
+
+/// The pods listen on 0.0.0.0, so they must have tokens (issue 22): from a Secret, one of
+/// each scope, and the service refuses the same environment without them.
+#[test]
+fn the_pods_get_their_tokens_from_a_secret() {
+    let d = manifest("deployment");
+    let c = container(&d);
+    let tokens = c["env"]
+        .as_array()
+        .expect("env")
+        .iter()
+        .find(|v| v["name"] == "LUMBERJACK_AUTH_TOKENS")
+        .expect("the pods are given tokens");
+    assert_eq!(
+        tokens["valueFrom"]["secretKeyRef"]["name"], "lumberjack-auth-tokens",
+        "from the Secret, not a literal"
+    );
+    let text = secret_value("lumberjack-auth-tokens", "tokens");
+    let parsed = lumberjack::service::auth::Tokens::parse(&text).expect("valid tokens");
+    assert_eq!(parsed.len(), 3, "admin, write and read");
+    let mut argv = vec!["serve".to_string(), "--listen=0.0.0.0:8080".to_string()];
+    let without = Cli::try_parse_from(&argv).expect("flags");
+    assert!(
+        Config::try_from(without.args).is_err(),
+        "0.0.0.0 without tokens is refused"
+    );
+    argv.push(format!("--auth-tokens={text}"));
+    let with = Cli::try_parse_from(&argv).expect("flags");
+    Config::try_from(with.args).expect("0.0.0.0 with the Secret's tokens");
 }
 
 /// The variables the downward API fills from the container's resources, with the values

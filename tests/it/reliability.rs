@@ -1507,8 +1507,9 @@ async fn oversized_header_blocks_are_refused() {
     assert_eq!(r.status(), 200);
 }
 
-/// With `--auth-token`, POST and DELETE need `Authorization: Bearer <token>` over the wire;
-/// reads stay open; a wrong token, another scheme or none is a 401 problem.
+/// With `--auth-token` (an admin token), POST, DELETE and the reads of a conflict need
+/// `Authorization: Bearer <token>` over the wire (a GET may carry it as `access_token`); a
+/// wrong token, another scheme or none is a 401 problem.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_bearer_token_guards_writes_over_the_wire() {
     let _solves = solves().await;
@@ -1545,8 +1546,18 @@ async fn the_bearer_token_guards_writes_over_the_wire() {
     assert_eq!(ok.status(), 201);
     let created: Value = ok.json().await.unwrap();
     let path = created["links"]["self"].as_str().unwrap().to_string();
-    let (status, _) = app.get_json(&path).await;
-    assert_eq!(status, 200, "reads need no token");
+    let anonymous = app.client.get(app.url(&path)).send().await.unwrap();
+    assert_eq!(anonymous.status(), 401, "reads need a token too (issue 22)");
+    let read = app
+        .client
+        .get(app.url(&path))
+        .bearer_auth(token)
+        .send()
+        .await;
+    assert_eq!(read.unwrap().status(), 200);
+    let query = format!("{path}?access_token={token}");
+    let read = app.client.get(app.url(&query)).send().await.unwrap();
+    assert_eq!(read.status(), 200, "the token as a query parameter");
     let del = app.client.delete(app.url(&path)).send().await.unwrap();
     assert_eq!(del.status(), 401);
     let del = app
@@ -1562,4 +1573,90 @@ async fn the_bearer_token_guards_writes_over_the_wire() {
         1,
         "only the authorised POST was admitted"
     );
+}
+
+/// Who may do what (issue 22): `read`, `write` and `admin` tokens; a solve belongs to the
+/// token that created it, and only that token or an admin one may DELETE or supersede it
+/// (403 otherwise, naming why); a read token reads (with the header or `access_token`) and
+/// may not create.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn scoped_tokens_and_owned_solves() {
+    use lumberjack::service::auth::Tokens;
+    let _solves = solves().await;
+    let tokens = "ops:admin:admin-token-1, acc1:write:write-token-1, acc2:write:write-token-2, \
+                  view:read:read-token-1";
+    let app = spawn_app(Config {
+        tokens: Tokens::parse(tokens).expect("tokens"),
+        ..test_config()
+    })
+    .await;
+    let post = |token: &'static str, body: Value| {
+        app.client
+            .post(app.url("/v1/conflicts"))
+            .bearer_auth(token)
+            .json(&body)
+            .send()
+    };
+    let mut long = example("crossing", 10.0);
+    long["deadline_s"] = 10.0.into();
+    let refused = post("read-token-1", long.clone()).await.unwrap();
+    assert_eq!(refused.status(), 403, "a read token may not create");
+    let problem: Value = refused.json().await.unwrap();
+    assert!(
+        problem["detail"].as_str().unwrap_or("").contains("view"),
+        "{problem}"
+    );
+    let created = post("write-token-1", long.clone()).await.unwrap();
+    assert_eq!(created.status(), 201);
+    let v: Value = created.json().await.unwrap();
+    let path = v["links"]["self"].as_str().unwrap().to_string();
+    let id = v["id"].as_str().unwrap().to_string();
+    // Anyone with a token reads it.
+    for token in ["read-token-1", "write-token-2", "admin-token-1"] {
+        let r = app
+            .client
+            .get(app.url(&path))
+            .bearer_auth(token)
+            .send()
+            .await;
+        assert_eq!(r.unwrap().status(), 200, "{token}");
+    }
+    let events = app
+        .client
+        .get(app.url(&format!("{path}/events?access_token=read-token-1")))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(events.status(), 200);
+    drop(events);
+    // Another write token may neither cancel nor supersede it.
+    let del = |token: &'static str| app.client.delete(app.url(&path)).bearer_auth(token).send();
+    let other = del("write-token-2").await.unwrap();
+    assert_eq!(other.status(), 403);
+    let mut replan = example("crossing", 1.0);
+    replan["supersedes"] = id.clone().into();
+    let stolen = post("write-token-2", replan.clone()).await.unwrap();
+    assert_eq!(stolen.status(), 403, "supersede needs the owner");
+    assert!(app.state.registry.get(&id).is_some_and(|s| !s.is_done()));
+    // Its owner may supersede it, and an admin may cancel what another token created.
+    let replaced = post("write-token-1", replan).await.unwrap();
+    assert_eq!(replaced.status(), 201);
+    let new: Value = replaced.json().await.unwrap();
+    let new_path = new["links"]["self"].as_str().unwrap().to_string();
+    let by_admin = app
+        .client
+        .delete(app.url(&new_path))
+        .bearer_auth("admin-token-1")
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(by_admin.status(), 204);
+    let by_reader = app
+        .client
+        .delete(app.url(&new_path))
+        .bearer_auth("read-token-1")
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(by_reader.status(), 403, "a read token may not cancel");
 }

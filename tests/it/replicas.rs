@@ -1128,6 +1128,7 @@ async fn an_append_under_a_stale_epoch_is_refused_even_with_the_lease_free() {
         request_id: "test".into(),
         superseded_by: None,
         state_age_s: 0.0,
+        owner: None,
     };
     let (lease, keep) = (Duration::from_millis(300), Duration::from_secs(60));
     let a = Fence {

@@ -100,6 +100,8 @@ pub struct Meta {
     /// How old the request's picture was when it arrived, s: its freeze horizon moves with
     /// it, so that a replica reading the request again builds the same conflict.
     pub state_age_s: f64,
+    /// The name of the token that created it (none while the service was open).
+    pub owner: Option<String>,
 }
 
 /// A lease as its holder writes under it: the replica's name and the epoch its claim got.
@@ -134,12 +136,12 @@ impl Keys {
 
 /// KEYS: lease, meta, running. ARGV: owner, lease ms, keep ms, id, deadline (Unix ms), body,
 /// arrival (Unix ms), deadline (s), request id, epoch, 1 to restore (only if the store does
-/// not hold the solve: a store that restarted empty), the picture's age at arrival (s).
-/// 1 if written.
+/// not hold the solve: a store that restarted empty), the picture's age at arrival (s), the
+/// name of the token that created it (empty: none). 1 if written.
 const REGISTER: &str = r"
 if ARGV[11] == '1' and redis.call('EXISTS', KEYS[2]) == 1 then return 0 end
 redis.call('HSET', KEYS[2], 'body', ARGV[6], 'arrived_ms', ARGV[7], 'deadline_s', ARGV[8],
-           'request_id', ARGV[9], 'epoch', ARGV[10], 'age_s', ARGV[12])
+           'request_id', ARGV[9], 'epoch', ARGV[10], 'age_s', ARGV[12], 'owner', ARGV[13])
 redis.call('PEXPIRE', KEYS[2], ARGV[3])
 redis.call('SET', KEYS[1], ARGV[1], 'PX', ARGV[2])
 redis.call('ZADD', KEYS[3], ARGV[5], ARGV[4])
@@ -364,7 +366,8 @@ impl RedisLog {
             .arg(&meta.request_id)
             .arg(lease.epoch)
             .arg(if restore { "1" } else { "0" })
-            .arg(meta.state_age_s);
+            .arg(meta.state_age_s)
+            .arg(meta.owner.as_deref().unwrap_or(""));
         self.run(|mut c| async move { inv.invoke_async::<i64>(&mut c).await })
             .await
             .map(|written| written == 1)
@@ -527,8 +530,9 @@ impl RedisLog {
             Option<String>,
             Option<String>,
             Option<f64>,
+            Option<String>,
         );
-        let (body, arrived, deadline_s, request_id, superseded_by, age_s): Fields = self
+        let (body, arrived, deadline_s, request_id, superseded_by, age_s, owner): Fields = self
             .run(|mut c| async move {
                 redis::cmd("HMGET")
                     .arg(key)
@@ -538,6 +542,7 @@ impl RedisLog {
                     .arg("request_id")
                     .arg("superseded_by")
                     .arg("age_s")
+                    .arg("owner")
                     .query_async(&mut c)
                     .await
             })
@@ -550,6 +555,7 @@ impl RedisLog {
                 request_id: request_id.unwrap_or_else(|| "-".into()),
                 superseded_by,
                 state_age_s: age_s.unwrap_or(0.0),
+                owner: owner.filter(|o| !o.is_empty()),
             }),
             _ => None,
         })

@@ -239,6 +239,7 @@ impl Store {
             request_id: request_id.to_string(),
             superseded_by: None,
             state_age_s,
+            owner: solve.owner().map(str::to_string),
         };
         let deadline_unix_ms = arrived_unix_ms + ms(solve.deadline - solve.arrived);
         let fence = Fence {
@@ -630,7 +631,9 @@ impl Store {
         let age = Duration::from_millis(unix_ms_now().saturating_sub(meta.arrived_unix_ms));
         let now = Instant::now();
         let arrived = now.checked_sub(age).unwrap_or(now);
-        Solve::new(id.to_string(), arrived, meta.deadline_s)
+        let solve = Solve::new(id.to_string(), arrived, meta.deadline_s);
+        solve.set_owner(meta.owner.as_deref());
+        solve
     }
 
     /// The solve `id`, from the registry or else from the store (then mirrored here).
