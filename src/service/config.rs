@@ -59,6 +59,10 @@ pub struct ServeArgs {
     /// create, read, cancel and supersede any solve).
     #[arg(long, env = "LUMBERJACK_INSECURE_NO_AUTH")]
     pub insecure_no_auth: bool,
+    /// Serve `/metrics` on this address (`HOST:PORT`) only, not on `--listen` (unset: on
+    /// `--listen`, with the API).
+    #[arg(long, env = "LUMBERJACK_METRICS_LISTEN")]
+    pub metrics_listen: Option<String>,
     /// Origin allowed by CORS, e.g. `https://display.example` (unset: no CORS headers).
     #[arg(long, env = "LUMBERJACK_CORS_ORIGIN")]
     pub cors_origin: Option<String>,
@@ -84,6 +88,8 @@ pub enum LogFormat {
 #[derive(Clone)]
 pub struct Config {
     pub listen: SocketAddr,
+    /// Where `/metrics` is served instead of `listen`, if set.
+    pub metrics_listen: Option<SocketAddr>,
     pub workers: usize,
     pub max_concurrent_solves: usize,
     pub deadline_max_s: f64,
@@ -118,6 +124,7 @@ impl std::fmt::Debug for Config {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Config")
             .field("listen", &self.listen)
+            .field("metrics_listen", &self.metrics_listen)
             .field("workers", &self.workers)
             .field("max_concurrent_solves", &self.max_concurrent_solves)
             .field("deadline_max_s", &self.deadline_max_s)
@@ -157,6 +164,7 @@ impl Default for Config {
     fn default() -> Self {
         Self {
             listen: SocketAddr::from(([127, 0, 0, 1], 0)),
+            metrics_listen: None,
             workers: available_cores(),
             max_concurrent_solves: 4,
             deadline_max_s: 20.0,
@@ -212,8 +220,21 @@ impl TryFrom<ServeArgs> for Config {
                  --insecure-no-auth to let anyone who reaches the port do anything"
             );
         }
+        let metrics_listen = a
+            .metrics_listen
+            .as_deref()
+            .map(|m| {
+                m.trim().parse::<SocketAddr>().map_err(|_| {
+                    anyhow::anyhow!(
+                        "--metrics-listen (LUMBERJACK_METRICS_LISTEN) must be an IP address and \
+                         port such as 127.0.0.1:9090, got {m:?}"
+                    )
+                })
+            })
+            .transpose()?;
         Ok(Self {
             listen,
+            metrics_listen,
             tokens,
             workers: in_range("workers", "LUMBERJACK_WORKERS", workers, 1, MAX_WORKERS)?,
             max_concurrent_solves: in_range(

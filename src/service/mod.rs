@@ -75,6 +75,9 @@ pub fn serve(args: ServeArgs) -> anyhow::Result<()> {
         out.flush()?;
         drop(out);
         tracing::info!(%addr, "listening");
+        if let Some(metrics) = server.metrics_addr() {
+            tracing::info!(%metrics, "metrics listening");
+        }
         tokio::spawn(signals(server.shutdown_handle()));
         server.run().await
     })

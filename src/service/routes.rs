@@ -56,6 +56,15 @@ pub const ROUTES: &[(&str, &str)] = &[
 
 const REQUEST_ID: HeaderName = HeaderName::from_static("x-request-id");
 
+/// The router of `--metrics-listen`: `/metrics` alone (for a scraper on another network
+/// than the API's clients).
+pub fn metrics_app(state: AppState) -> Router {
+    Router::new()
+        .route("/metrics", get(metrics_text))
+        .fallback(no_route)
+        .with_state(state)
+}
+
 /// The router with all its layers: request ids, tracing, request metrics, CORS.
 pub fn app(state: AppState) -> Router {
     let router = Router::new()
@@ -69,12 +78,17 @@ pub fn app(state: AppState) -> Router {
         .route("/v1/examples/{name}", get(get_example))
         .route("/healthz", get(healthz))
         .route("/readyz", get(readyz))
-        .route("/metrics", get(metrics_text))
         .route("/", get(super::assets::index))
         .route("/assets/app.js", get(super::assets::app_js))
         .route("/assets/style.css", get(super::assets::style_css))
         .fallback(no_route)
-        .method_not_allowed_fallback(method_not_allowed)
+        .method_not_allowed_fallback(method_not_allowed);
+    // With `--metrics-listen`, `/metrics` is served there only ([`metrics_app`]).
+    let router = match state.config.metrics_listen {
+        Some(_) => router,
+        None => router.route("/metrics", get(metrics_text)),
+    };
+    let router = router
         .layer(axum::middleware::from_fn_with_state(
             state.clone(),
             count_requests,

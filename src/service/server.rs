@@ -31,7 +31,7 @@ use tokio::net::TcpListener;
 use tokio::task::JoinHandle;
 
 use super::config::Config;
-use super::routes::app;
+use super::routes::{app, metrics_app};
 use super::stage::Stage;
 use super::state::{AppState, ShutdownHandle};
 
@@ -43,6 +43,8 @@ const FINISH_GRACE: Duration = Duration::from_secs(3);
 pub struct Server {
     listener: TcpListener,
     addr: SocketAddr,
+    /// `--metrics-listen`'s socket, if set.
+    metrics: Option<(TcpListener, SocketAddr)>,
     state: AppState,
 }
 
@@ -53,11 +55,27 @@ impl Server {
             .await
             .map_err(|e| anyhow::anyhow!("cannot listen on {}: {e}", config.listen))?;
         let addr = listener.local_addr()?;
+        let metrics = match config.metrics_listen {
+            Some(at) => {
+                let l = TcpListener::bind(at)
+                    .await
+                    .map_err(|e| anyhow::anyhow!("cannot listen on {at} (metrics): {e}"))?;
+                let bound = l.local_addr()?;
+                Some((l, bound))
+            }
+            None => None,
+        };
         Ok(Self {
             listener,
             addr,
+            metrics,
             state: AppState::new(config),
         })
+    }
+
+    /// The address `/metrics` is served on, when `--metrics-listen` is set.
+    pub fn metrics_addr(&self) -> Option<SocketAddr> {
+        self.metrics.as_ref().map(|m| m.1)
     }
 
     /// The address really bound.
@@ -78,9 +96,18 @@ impl Server {
         let Server {
             listener,
             addr,
+            metrics,
             state,
         } = self;
         let router = app(state.clone());
+        let metrics_task = metrics.map(|(l, _)| {
+            let router = metrics_app(state.clone());
+            tokio::spawn(async move {
+                if let Err(e) = axum::serve(l, router).await {
+                    tracing::error!(error = %e, "the metrics listener stopped");
+                }
+            })
+        });
         let mut http = http1::Builder::new();
         http.timer(TokioTimer::new())
             .header_read_timeout(state.config.header_read_timeout)
@@ -117,6 +144,9 @@ impl Server {
         }
         sweeper.abort();
         store_tasks.iter().for_each(JoinHandle::abort);
+        if let Some(t) = metrics_task {
+            t.abort();
+        }
         tracing::info!(%addr, "stopped");
         Ok(())
     }

@@ -779,3 +779,55 @@ async fn cors_answers_the_configured_origin_only() {
         Some("https://evil.example")
     );
 }
+
+/// `--metrics-listen` (issue 22): `/metrics` moves to its own listener, for a scraper on
+/// another network than the API's clients; the API's listener no longer serves it.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn metrics_can_move_to_their_own_listener() {
+    use lumberjack::service::{Config, Server};
+    let server = Server::bind(Config {
+        listen: "127.0.0.1:0".parse().unwrap(),
+        metrics_listen: Some("127.0.0.1:0".parse().unwrap()),
+        ..test_config()
+    })
+    .await
+    .expect("binds");
+    let api = format!("http://{}", server.local_addr());
+    let metrics = format!(
+        "http://{}",
+        server.metrics_addr().expect("a metrics address")
+    );
+    let shutdown = server.shutdown_handle();
+    let run = tokio::spawn(server.run());
+    let client = reqwest::Client::new();
+    let there = client
+        .get(format!("{metrics}/metrics"))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(there.status(), 200);
+    assert!(there.text().await.unwrap().contains("lumberjack_"));
+    let not_here = client.get(format!("{api}/metrics")).send().await.unwrap();
+    assert_eq!(not_here.status(), 404, "not on the API's listener");
+    let api_only = client
+        .get(format!("{metrics}/v1/examples"))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(
+        api_only.status(),
+        404,
+        "the metrics listener serves nothing else"
+    );
+    assert_eq!(
+        client
+            .get(format!("{api}/healthz"))
+            .send()
+            .await
+            .unwrap()
+            .status(),
+        200
+    );
+    shutdown.cut();
+    let _ = tokio::time::timeout(std::time::Duration::from_secs(10), run).await;
+}
