@@ -14,6 +14,7 @@
 //! - [`registry`]: solves by id and their event logs (`watch` channels), retention.
 //! - [`sse`]: a log as an event stream; a POST stream's drop cancels its solve.
 //! - [`error`]: `ApiError`, the problem+json answers. [`metrics`]: Prometheus.
+//! - [`auth`]: bearer tokens with scopes (`read`, `write`, `admin`) and whose a solve is.
 //! - [`memory`]: the process's memory limit (flag, cgroup, RAM) and resident memory.
 //! - [`server`]: the socket, timeouts and graceful shutdown. [`assets`]: the display.
 //!

@@ -595,6 +595,23 @@ async fn find(st: &AppState, id: &str) -> Result<Arc<Solve>, ApiError> {
     })
 }
 
+/// The name of the token that created `id`: from this replica, or the store's record
+/// (without loading the solve here); 404 when nobody knows it.
+async fn owner_of(st: &AppState, id: &str) -> Result<Option<String>, ApiError> {
+    if let Some(s) = st.registry.get(id) {
+        return Ok(s.owner().map(str::to_string));
+    }
+    let Some(store) = &st.store else {
+        return find(st, id).await.map(|s| s.owner().map(str::to_string));
+    };
+    match store.owner_of(id).await {
+        Ok(Some(owner)) => Ok(owner),
+        Ok(None) => find(st, id).await.map(|s| s.owner().map(str::to_string)),
+        Err(StoreError::Unreachable(_)) => Err(store_unreachable()),
+        Err(other) => Err(ApiError::Internal(other.to_string())),
+    }
+}
+
 #[derive(Debug, Serialize)]
 struct ConflictState<'a> {
     id: &'a str,
@@ -652,7 +669,7 @@ async fn delete_conflict(
 ) -> Result<StatusCode, ApiError> {
     let who = caller(&st, &headers, None, Scope::Write)?;
     // Whose it is, wherever it runs (the store records the creator's name).
-    who.may_act_on(find(&st, &id).await?.owner())
+    who.may_act_on(owner_of(&st, &id).await?.as_deref())
         .map_err(denied)?;
     if let Some(store) = st.store.as_ref().filter(|s| !s.runs_here(&id)) {
         // Run elsewhere (or nowhere any more): its replica stops it through the store.

@@ -659,6 +659,12 @@ impl Store {
         Ok(Some(kept))
     }
 
+    /// Whose `id` is as the store records it (the name of the token that created it): None
+    /// if the store does not know `id`.
+    pub async fn owner_of(&self, id: &str) -> Result<Option<Option<String>>, StoreError> {
+        Ok(self.log.meta(id).await?.map(|m| m.owner))
+    }
+
     /// The solve `id` for a request that supersedes it: [`Store::find`], with the plan of its
     /// last advisory as the store holds it when another replica runs it (this replica's own
     /// plan is the freshest when it runs it).
