@@ -218,6 +218,33 @@ impl Launcher {
         self.slots.capacity() - self.slots.in_use()
     }
 
+    /// Whether a solve would be admitted now (serving, a free slot, its memory reserve
+    /// left), taking nothing: asked before a request's body is read, so that a full service
+    /// refuses at once without reading (or holding) the body. [`Launcher::submit`] still
+    /// decides: a slot may go in between.
+    pub fn precheck(&self) -> Result<(), Refused> {
+        if *self.stage.borrow() != Stage::Serving {
+            self.metrics.refused(RefusedCause::Draining);
+            return Err(Refused::Draining);
+        }
+        if self.free_slots() == 0 {
+            self.metrics.refused(RefusedCause::Saturated);
+            return Err(Refused::Saturated {
+                slots: self.slots.capacity(),
+                retry_after_s: self.retry_after_s(),
+            });
+        }
+        if self.memory.available_bytes() < SOLVE_RESERVE_BYTES {
+            self.metrics.refused(RefusedCause::Memory);
+            return Err(Refused::Memory {
+                available_mib: self.memory.available_bytes() >> 20,
+                account_mib: self.memory.limit_bytes() >> 20,
+                retry_after_s: self.retry_after_s(),
+            });
+        }
+        Ok(())
+    }
+
     /// A slot and the memory reserve of one solve, or why not.
     fn admit(&self) -> Result<(OwnedSemaphorePermit, Charge), Refused> {
         if *self.stage.borrow() != Stage::Serving {

@@ -354,6 +354,8 @@ async fn create_conflict(
     let arrival = Arrival::checked(WireTime::now(), st.config.max_state_age_s);
     let who = caller(&st, &headers, None, Scope::Write)?;
     require_json(&headers)?;
+    // Admission before the body (issue 22): a full service reads none of it.
+    st.launcher.precheck().map_err(refusal)?;
     let bytes = read_body(&headers, body, &st).await?;
     let limits = Limits {
         max_aircraft: st.config.max_aircraft,

@@ -831,3 +831,49 @@ async fn metrics_can_move_to_their_own_listener() {
     shutdown.cut();
     let _ = tokio::time::timeout(std::time::Duration::from_secs(10), run).await;
 }
+
+/// Admission before the body (issue 22): with every slot taken, a POST announcing a large
+/// body that it never sends is refused with 503 and `Retry-After` at once, without waiting
+/// for (or reading) the body.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_full_service_refuses_before_reading_the_body() {
+    use std::io::{Read, Write};
+    let _solves = solves().await;
+    let app = spawn_app(Config {
+        max_concurrent_solves: 1,
+        ..test_config()
+    })
+    .await;
+    let busy = app.post(&example("roundabout", 5.0)).await;
+    assert_eq!(busy.status(), 201);
+    let addr = app.base.trim_start_matches("http://").to_string();
+    let answer = tokio::task::spawn_blocking(move || {
+        let mut s = std::net::TcpStream::connect(addr).expect("connects");
+        s.set_read_timeout(Some(std::time::Duration::from_secs(5)))
+            .expect("timeout");
+        let t0 = std::time::Instant::now();
+        write!(
+            s,
+            "POST /v1/conflicts HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n\
+             Content-Length: 500000\r\n\r\n{{\"aircraft\": ["
+        )
+        .expect("writes");
+        let mut buf = [0u8; 4096];
+        let n = s.read(&mut buf).expect("an answer before the body");
+        (String::from_utf8_lossy(&buf[..n]).to_string(), t0.elapsed())
+    })
+    .await
+    .expect("joins");
+    let (text, took) = answer;
+    assert!(text.starts_with("HTTP/1.1 503"), "{text}");
+    assert!(text.to_ascii_lowercase().contains("retry-after"), "{text}");
+    assert!(
+        took < slack(),
+        "answered in {took:?}, not after the body timeout"
+    );
+    let _ = app
+        .client
+        .delete(app.url(busy.headers()["location"].to_str().unwrap()))
+        .send()
+        .await;
+}

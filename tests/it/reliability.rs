@@ -50,6 +50,13 @@ impl Edge {
     }
 
     async fn post(&self, body: Body) -> (StatusCode, axum::http::HeaderMap, Vec<u8>) {
+        // A full service refuses before it reads a body (issue 22), so that a bad document
+        // would get 503 rather than its 4xx: wait (bounded) for a slot, as the tests ask
+        // what the body gets.
+        wait_for(Duration::from_secs(2), || async {
+            self.state.launcher.free_slots() > 0
+        })
+        .await;
         let req = Request::post("/v1/conflicts")
             .header(header::CONTENT_TYPE, "application/json")
             .body(body)
