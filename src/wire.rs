@@ -29,6 +29,8 @@ use lumberjack_core::model::{
 use lumberjack_core::model::{LevelsSpec, OrderWeights, MAX_RAW_NAME_CHARS};
 use lumberjack_core::search::StopReason;
 use lumberjack_core::trajectory::{Discretisation, OrderKind};
+use std::borrow::Cow;
+
 use serde::de::value::{MapAccessDeserializer, SeqAccessDeserializer};
 use serde::{Deserialize, Deserializer, Serialize};
 use time::format_description::well_known::Rfc3339;
@@ -730,6 +732,24 @@ pub fn parse_request_at(
     Ok((req, deadline_s, conflict))
 }
 
+/// [`parse_request`] of a request accepted before (the event store's copy, its `state_time`
+/// explicit) whose picture was `age_s` old when it first arrived: the same conflict as then,
+/// whenever it is read again (a takeover resuming it, a mirror checking its advisories).
+pub fn parse_stored_request(
+    bytes: &[u8],
+    max_deadline_s: f64,
+    limits: &Limits,
+    age_s: f64,
+) -> Result<(ConflictRequest, f64, Conflict), RequestError> {
+    let req = parse_conflict(bytes)?;
+    let deadline_s = req.deadline_s(max_deadline_s)?;
+    req.min_improvement_kg()?;
+    req.min_improvement_pct()?;
+    req.min_interval_s()?;
+    let conflict = req.to_conflict_at(limits, age_s)?;
+    Ok((req, deadline_s, conflict))
+}
+
 /// Validates a spec made from a request: the core's errors as the request's, and, for a
 /// lat/lon request, each aircraft's `track_deg` (true at the aircraft) turned into a heading
 /// of the core's plane first. The plane is the one the core picks for the spec's positions,
@@ -1157,7 +1177,7 @@ pub fn warnings_of(conflict: &Conflict) -> Vec<WarningDto> {
     conflict.warnings.iter().map(WarningDto::from).collect()
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct DiscretisationDto {
     pub segments: u8,
     pub max_orders: u8,
@@ -1174,14 +1194,14 @@ impl From<Discretisation> for DiscretisationDto {
     }
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct OrderDto {
     /// Seconds from the state time.
     pub t_s: f64,
     /// The state time plus `t_s`, UTC.
     pub at: WireTime,
     pub kind: OrderKindName,
-    pub turn_direction: Option<&'static str>,
+    pub turn_direction: Option<Cow<'static, str>>,
     pub turn_deg: Option<f64>,
     /// True at the aircraft when the request was in lat/lon, else in the request's plane.
     pub heading_deg: Option<f64>,
@@ -1196,7 +1216,7 @@ pub struct OrderDto {
     pub text: String,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrajectoryPointDto {
     pub t_s: f64,
     pub x_nm: f64,
@@ -1229,14 +1249,14 @@ pub struct TrajectoryPointDto {
 }
 
 /// The altitudes held during a level change, ft.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct VerticalBandDto {
     pub min_ft: f64,
     pub max_ft: f64,
 }
 
 /// A loss of separation of a best-effort advisory: a pair closer than both minima at once.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LossDto {
     /// The two callsigns, in request order.
     pub pair: [String; 2],
@@ -1247,7 +1267,7 @@ pub struct LossDto {
 }
 
 /// Which performance model an aircraft was flown with.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PerformanceModelDto {
     pub source: ModelSourceName,
     /// The table row's designator, or the requested type when the request gave the figures.
@@ -1283,7 +1303,7 @@ impl From<&PerformanceModel> for PerformanceModelDto {
     }
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AircraftAdvisoryDto {
     pub callsign: String,
     pub performance_model: PerformanceModelDto,
@@ -1296,7 +1316,7 @@ pub struct AircraftAdvisoryDto {
 }
 
 /// What an advisory was planned for: how it will be flown, and from when.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct AssumptionsDto {
     /// No order is earlier than the advisory's `emitted_at` plus this; null: the idealised
     /// world, orders from T+0.
@@ -1348,13 +1368,13 @@ impl AdvisoryContext {
 }
 
 /// Data of the `advisory` event.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AdvisoryDto {
     pub seq: u64,
     pub elapsed_ms: u64,
     /// When the event log sent it, UTC.
     pub emitted_at: WireTime,
-    pub solver: &'static str,
+    pub solver: Cow<'static, str>,
     pub discretisation: DiscretisationDto,
     pub proven_optimal: bool,
     /// Integer cost in grams, as used by every solver and the `.wcsp` export.
@@ -1380,7 +1400,7 @@ pub struct AdvisoryDto {
 /// The `sector` of an advisory: a partial one (`complete: false`) carries the orders of the
 /// `resolved` clusters only; the others fly their nominal trajectories in it, and their
 /// conflicts are its `losses`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SectorDto {
     /// Every cluster has a plan (resolved, or a flagged best effort).
     pub complete: bool,
@@ -1391,7 +1411,7 @@ pub struct SectorDto {
 }
 
 /// One cluster of an advisory's `sector`: the cluster and its aircraft.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SectorClusterDto {
     #[serde(flatten)]
     pub cluster: ClusterDto,
@@ -1400,7 +1420,7 @@ pub struct SectorClusterDto {
 }
 
 /// A cluster of a sector, as advisories and progress events name it.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ClusterDto {
     /// Its place in the order of urgency (0: the earliest loss of separation).
     pub id: usize,
@@ -1481,7 +1501,7 @@ fn position_at(trajectory: &[Breakpoint], t_s: f64) -> PointNm {
 }
 
 fn order_dto(o: &SpokenOrder, ctx: &AdvisoryContext, trajectory: &[Breakpoint]) -> OrderDto {
-    let side = |d: i16| Some(if d < 0 { "left" } else { "right" });
+    let side = |d: i16| Some(Cow::Borrowed(if d < 0 { "left" } else { "right" }));
     let heading =
         |plane_deg: f64| Some(ctx.heading_deg(position_at(trajectory, o.order.t_s), plane_deg));
     let base = OrderDto {
@@ -1556,6 +1576,12 @@ fn order_dto(o: &SpokenOrder, ctx: &AdvisoryContext, trajectory: &[Breakpoint]) 
 }
 
 impl AdvisoryDto {
+    /// An advisory as sent, read back from its JSON (the event store's copy, checked again
+    /// before a mirror or a takeover sends it).
+    pub fn from_json(json: &str) -> Result<Self, String> {
+        serde_json::from_str(json).map_err(|e| e.to_string())
+    }
+
     /// The wire form of an improvement, not yet stamped: `seq` and `elapsed_ms` are 0 and
     /// `emitted_at` the state time until the event log sends it (the core stamps none of
     /// them; the log is the one place that does).
@@ -1565,7 +1591,7 @@ impl AdvisoryDto {
             seq: 0,
             elapsed_ms: 0,
             emitted_at: ctx.assumptions.state_time,
-            solver: imp.producer.name(),
+            solver: imp.producer.name().into(),
             discretisation: imp.discretisation.into(),
             proven_optimal: imp.proven_optimal,
             cost_g: imp.cost_g,
@@ -1660,7 +1686,7 @@ macro_rules! wire_names {
         pub enum $name:ident { $($(#[$vmeta:meta])* $variant:ident => $wire:literal,)+ }
     ) => {
         $(#[$meta])*
-        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
         pub enum $name {
             $($(#[$vmeta])* #[serde(rename = $wire)] $variant,)+
         }
@@ -1942,6 +1968,67 @@ pub struct DoneDto {
     /// The superseding conflict's id (reason `superseded`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub superseded_by: Option<String>,
+}
+
+/// Data of the `warning` event: an advisory the independent check refused, so not sent (what
+/// it was and why, without its trajectories).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RefusedDto {
+    /// Where the advisory came from: this replica's search, or the event store (a solve run
+    /// or begun on another replica).
+    pub source: RefusedSource,
+    /// The seq it was stored with (`source: store`); null for one of the search's own.
+    pub seq: Option<u64>,
+    pub solver: String,
+    pub cost_g: i64,
+    pub extra_fuel_kg: f64,
+    pub separated: bool,
+    /// Which promise it broke.
+    pub check: RefusedCheck,
+    /// Why, in words (callsigns, times, distances).
+    pub message: String,
+    /// Since the request's arrival.
+    pub elapsed_ms: u64,
+}
+
+wire_names! {
+    /// Where a refused advisory came from: the `source` of a `warning` event.
+    pub enum RefusedSource {
+        Search => "search",
+        Store => "store",
+    }
+}
+
+wire_names! {
+    /// The promise a refused advisory broke: the `check` of a `warning` event.
+    pub enum RefusedCheck {
+        /// Not the request's aircraft, in its order.
+        Aircraft => "aircraft",
+        /// A trajectory that does not follow the motion rule, or one unreadable.
+        Malformed => "malformed",
+        /// Two aircraft closer than the minima, or too close to them to prove.
+        Separation => "separation",
+        /// An order before the freeze horizon, or for a locked aircraft.
+        Orders => "orders",
+        /// A level order the request does not allow.
+        Level => "level",
+        /// A best effort's losses or `separated` flag not as flown.
+        Losses => "losses",
+        /// Not the requested start state.
+        Start => "start",
+        /// Not at its exit by its due time.
+        Exit => "exit",
+        /// A speed outside the aircraft's envelope.
+        Envelope => "envelope",
+        /// Into a forbidden zone.
+        Zone => "zone",
+        /// An order turning more than 90 degrees.
+        Turn => "turn",
+        /// Planned for other assumptions (delay, reaction time, freeze horizon).
+        Assumptions => "assumptions",
+        /// The check could not be run (too costly, or the request cannot be read here).
+        Unchecked => "unchecked",
+    }
 }
 
 #[cfg(test)]
@@ -2343,6 +2430,56 @@ mod tests {
         let json = serde_json::to_string(&req).expect("serialises");
         assert!(json.contains("\"bank_deg\":null"), "{json}");
         assert!(!json.contains("reaction_s"), "{json}");
+    }
+
+    /// What the event store keeps of an advisory is read back as it was sent (a mirror or a
+    /// takeover checks and sends that copy): every advisory of a sector solve, partial ones
+    /// with their `sector` and clusters, and their performance models, round-trips.
+    #[test]
+    fn sector_advisories_read_back_as_sent() {
+        use lumberjack_core::anytime::{AnytimeConfig, Collect};
+        use lumberjack_core::scenario::{self, Noise};
+        use lumberjack_core::search::Budget;
+        let mut spec = scenario::airway_grid(200, 240.0, 1, Noise::PAPER);
+        spec.levels = Some(lumberjack_core::model::LevelsSpec::default());
+        let req = ConflictRequest::from_spec(&spec);
+        let limits = Limits {
+            max_aircraft: 200,
+            ..Limits::default()
+        };
+        let conflict = req.to_conflict(&limits).expect("valid");
+        let sink = Collect::default();
+        let cfg = AnytimeConfig {
+            workers: 1,
+            ..AnytimeConfig::default()
+        };
+        let budget = Budget::unlimited().with_step_limit(50_000);
+        lumberjack_core::sector::solve_sector(&conflict, &cfg, &budget, &sink);
+        let imps = sink.improvements();
+        assert!(
+            imps.iter().any(|i| i.clusters.len() >= 2),
+            "a sector: {:?}",
+            imps.iter().map(|i| i.clusters.len()).collect::<Vec<_>>()
+        );
+        let ctx = AdvisoryContext::new(&req, &conflict, WireTime::now());
+        for imp in &imps {
+            let dto = AdvisoryDto::from_improvement(imp, &ctx);
+            let json = serde_json::to_string(&dto).expect("serialises");
+            let back = AdvisoryDto::from_json(&json).expect("reads back");
+            let again = serde_json::to_string(&back).expect("serialises");
+            let at = json
+                .bytes()
+                .zip(again.bytes())
+                .position(|(a, b)| a != b)
+                .unwrap_or(json.len().min(again.len()));
+            assert!(
+                again == json,
+                "differs at {at}: {:?} against {:?}",
+                &json[at.saturating_sub(80)..(at + 40).min(json.len())],
+                &again[at.saturating_sub(80)..(at + 40).min(again.len())]
+            );
+            assert_eq!(back.sector.is_some(), !imp.clusters.is_empty());
+        }
     }
 
     /// With a lat/lon request, headings go out true and tracks come in true: a track due east

@@ -11,6 +11,7 @@ use lumberjack_core::model::FuelModel;
 use lumberjack_core::scenario::Profile;
 use lumberjack_core::sector::SECTOR_MAX_AIRCRAFT;
 
+use super::auth::Tokens;
 use super::job::{anytime_runner, Runner};
 use super::memory::{self, LimitSource, MemoryLimit, MIN_MEMORY_LIMIT_BYTES};
 
@@ -46,9 +47,24 @@ pub struct ServeArgs {
     /// How long a finished solve stays readable, seconds.
     #[arg(long, env = "LUMBERJACK_RETAIN_S", default_value_t = 300)]
     pub retain_s: u64,
-    /// Bearer token required on POST and DELETE (unset: no authentication).
+    /// One bearer token with every right (an `admin` token named `default`; see
+    /// `--auth-tokens`).
     #[arg(long, env = "LUMBERJACK_AUTH_TOKEN", hide_env_values = true)]
     pub auth_token: Option<String>,
+    /// Bearer tokens with scopes, `NAME:SCOPE:TOKEN` separated by commas or newlines, SCOPE
+    /// `read` (GET a conflict and its stream), `write` (also POST, and DELETE or supersede
+    /// the token's own solves) or `admin` (everything). Unset, with no `--auth-token`:
+    /// everything is open, on a loopback address only.
+    #[arg(long, env = "LUMBERJACK_AUTH_TOKENS", hide_env_values = true)]
+    pub auth_tokens: Option<String>,
+    /// Listen on a non-loopback address without any token (anyone who reaches the port may
+    /// create, read, cancel and supersede any solve).
+    #[arg(long, env = "LUMBERJACK_INSECURE_NO_AUTH")]
+    pub insecure_no_auth: bool,
+    /// Serve `/metrics` on this address (`HOST:PORT`) only, not on `--listen` (unset: on
+    /// `--listen`, with the API).
+    #[arg(long, env = "LUMBERJACK_METRICS_LISTEN")]
+    pub metrics_listen: Option<String>,
     /// Origin allowed by CORS, e.g. `https://display.example` (unset: no CORS headers).
     #[arg(long, env = "LUMBERJACK_CORS_ORIGIN")]
     pub cors_origin: Option<String>,
@@ -78,6 +94,8 @@ pub enum LogFormat {
 #[derive(Clone)]
 pub struct Config {
     pub listen: SocketAddr,
+    /// Where `/metrics` is served instead of `listen`, if set.
+    pub metrics_listen: Option<SocketAddr>,
     pub workers: usize,
     pub max_concurrent_solves: usize,
     pub deadline_max_s: f64,
@@ -88,6 +106,8 @@ pub struct Config {
     pub log_format: LogFormat,
     pub retain: Duration,
     pub auth_token: Option<String>,
+    /// `--auth-tokens` (the service adds `auth_token` to them as an admin token).
+    pub tokens: Tokens,
     pub cors_origin: Option<HeaderValue>,
     /// The process's memory limit: the solves share it, less a reserve
     /// ([`memory::account_bytes`]).
@@ -112,6 +132,7 @@ impl std::fmt::Debug for Config {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Config")
             .field("listen", &self.listen)
+            .field("metrics_listen", &self.metrics_listen)
             .field("workers", &self.workers)
             .field("max_concurrent_solves", &self.max_concurrent_solves)
             .field("deadline_max_s", &self.deadline_max_s)
@@ -121,6 +142,7 @@ impl std::fmt::Debug for Config {
             .field("log_format", &self.log_format)
             .field("retain", &self.retain)
             .field("auth_token", &self.auth_token.as_ref().map(|_| "<set>"))
+            .field("tokens", &self.tokens)
             .field("cors_origin", &self.cors_origin)
             .field("memory_limit", &self.memory_limit)
             .field("event_store", &self.event_store.as_ref().map(|_| "<set>"))
@@ -151,6 +173,7 @@ impl Default for Config {
     fn default() -> Self {
         Self {
             listen: SocketAddr::from(([127, 0, 0, 1], 0)),
+            metrics_listen: None,
             workers: available_cores(),
             max_concurrent_solves: 4,
             deadline_max_s: 20.0,
@@ -160,6 +183,7 @@ impl Default for Config {
             log_format: LogFormat::Text,
             retain: Duration::from_secs(300),
             auth_token: None,
+            tokens: Tokens::default(),
             cors_origin: None,
             memory_limit: memory::detect_limit(),
             event_store: None,
@@ -189,8 +213,39 @@ impl TryFrom<ServeArgs> for Config {
 
     fn try_from(a: ServeArgs) -> anyhow::Result<Self> {
         let workers = a.workers.unwrap_or_else(available_cores);
+        let listen = parse_listen(&a.listen)?;
+        let tokens = match &a.auth_tokens {
+            Some(text) => Tokens::parse(text)
+                .map_err(|e| anyhow::anyhow!("--auth-tokens (LUMBERJACK_AUTH_TOKENS): {e}"))?,
+            None => Tokens::default(),
+        };
+        if !listen.ip().is_loopback()
+            && tokens.is_empty()
+            && a.auth_token.is_none()
+            && !a.insecure_no_auth
+        {
+            anyhow::bail!(
+                "--listen {listen} is not a loopback address and no token is given: set \
+                 --auth-tokens (LUMBERJACK_AUTH_TOKENS) or --auth-token, or pass \
+                 --insecure-no-auth to let anyone who reaches the port do anything"
+            );
+        }
+        let metrics_listen = a
+            .metrics_listen
+            .as_deref()
+            .map(|m| {
+                m.trim().parse::<SocketAddr>().map_err(|_| {
+                    anyhow::anyhow!(
+                        "--metrics-listen (LUMBERJACK_METRICS_LISTEN) must be an IP address and \
+                         port such as 127.0.0.1:9090, got {m:?}"
+                    )
+                })
+            })
+            .transpose()?;
         Ok(Self {
-            listen: parse_listen(&a.listen)?,
+            listen,
+            metrics_listen,
+            tokens,
             workers: in_range("workers", "LUMBERJACK_WORKERS", workers, 1, MAX_WORKERS)?,
             max_concurrent_solves: in_range(
                 "max-concurrent-solves",
@@ -404,6 +459,28 @@ mod tests {
                 source: LimitSource::Flag
             }
         );
+    }
+
+    /// Open to anyone only on a loopback address, unless asked for by name.
+    #[test]
+    fn a_public_address_needs_tokens_or_insecure_no_auth() {
+        let e = parse(&["--listen", "0.0.0.0:8080"]).expect_err("refused");
+        assert!(e.to_string().contains("--insecure-no-auth"), "{e}");
+        assert!(parse(&["--listen", "[::]:8080"]).is_err());
+        parse(&["--listen", "0.0.0.0:8080", "--insecure-no-auth"]).expect("asked for");
+        parse(&["--listen", "0.0.0.0:8080", "--auth-token", "s3cret-token"]).expect("a token");
+        let c = parse(&[
+            "--listen",
+            "0.0.0.0:8080",
+            "--auth-tokens",
+            "ops:admin:admin-secret-1,acc:write:write-secret-1",
+        ])
+        .expect("tokens");
+        assert_eq!(c.tokens.len(), 2);
+        let e = parse(&["--auth-tokens", "ops:root:admin-secret-1"]).expect_err("bad scope");
+        assert!(e.to_string().contains("--auth-tokens"), "{e}");
+        assert!(!e.to_string().contains("admin-secret-1"), "{e}");
+        parse(&["--listen", "127.0.0.1:8080"]).expect("loopback stays open");
     }
 
     #[test]

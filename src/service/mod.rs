@@ -14,6 +14,7 @@
 //! - [`registry`]: solves by id and their event logs (`watch` channels), retention.
 //! - [`sse`]: a log as an event stream; a POST stream's drop cancels its solve.
 //! - [`error`]: `ApiError`, the problem+json answers. [`metrics`]: Prometheus.
+//! - [`auth`]: bearer tokens with scopes (`read`, `write`, `admin`) and whose a solve is.
 //! - [`memory`]: the process's memory limit (flag, cgroup, RAM) and resident memory.
 //! - [`server`]: the socket, timeouts and graceful shutdown. [`assets`]: the display.
 //!
@@ -33,6 +34,7 @@
 //! after [`verify`] has accepted it, and `extra_fuel_kg` never rises along a log.
 
 pub mod assets;
+pub mod auth;
 pub mod config;
 pub mod error;
 pub mod job;
@@ -74,6 +76,9 @@ pub fn serve(args: ServeArgs) -> anyhow::Result<()> {
         out.flush()?;
         drop(out);
         tracing::info!(%addr, "listening");
+        if let Some(metrics) = server.metrics_addr() {
+            tracing::info!(%metrics, "metrics listening");
+        }
         tokio::spawn(signals(server.shutdown_handle()));
         server.run().await
     })

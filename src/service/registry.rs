@@ -155,6 +155,8 @@ pub enum Event {
     Progress(Arc<str>),
     /// `{"message": ...}` JSON.
     Error(Arc<str>),
+    /// `RefusedDto` JSON: an advisory the independent check refused, in its place.
+    Warning(Arc<str>),
 }
 
 /// The end of a solve.
@@ -241,6 +243,14 @@ impl Log {
         })
     }
 
+    /// Advisories the independent check refused that readers may see (`warning` events).
+    pub fn visible_refused(&self) -> usize {
+        self.visible_events()
+            .iter()
+            .filter(|e| matches!(e, Event::Warning(_)))
+            .count()
+    }
+
     /// Visible advisories with `seq` above `after`, in order.
     pub fn advisories_after(&self, after: u64) -> impl Iterator<Item = &Arc<SentAdvisory>> {
         self.visible_events().iter().filter_map(move |e| match e {
@@ -291,6 +301,8 @@ pub struct Solve {
     warnings: OnceLock<Vec<WarningDto>>,
     /// The solve that superseded this one (set once).
     superseded_by: OnceLock<String>,
+    /// The name of the token that created it (set once; none while the service is open).
+    owner: OnceLock<String>,
     /// Woken when a held advisory gets a time to be sent, and at `done`.
     hold_changed: Notify,
     /// T+0 of its orders (set once, when the request is answered).
@@ -311,6 +323,7 @@ impl Solve {
             log: watch::Sender::new(Log::default()),
             warnings: OnceLock::new(),
             superseded_by: OnceLock::new(),
+            owner: OnceLock::new(),
             hold_changed: Notify::new(),
             state_time: OnceLock::new(),
         }
@@ -323,6 +336,18 @@ impl Solve {
 
     /// Records the solve that superseded this one without ending it here (a mirror: its
     /// `done` comes from the store); only the first call counts.
+    /// Records the name of the token that created the solve (once).
+    pub fn set_owner(&self, owner: Option<&str>) {
+        if let Some(o) = owner {
+            let _first = self.owner.set(o.to_string());
+        }
+    }
+
+    /// The name of the token that created the solve, if one did.
+    pub fn owner(&self) -> Option<&str> {
+        self.owner.get().map(String::as_str)
+    }
+
     pub fn set_superseded_by(&self, new_id: &str) {
         let _first = self.superseded_by.set(new_id.to_string());
     }
@@ -580,7 +605,7 @@ impl Solve {
         })
     }
 
-    /// Appends a progress or error event; false once the solve is over.
+    /// Appends a progress, error or warning event; false once the solve is over.
     pub fn push_event(&self, event: Event) -> bool {
         self.log.send_if_modified(|log| {
             if log.done.is_some() || self.is_handed_over() {
@@ -647,15 +672,54 @@ impl Solve {
     }
 
     /// The store holds the first `events` events (and `done`, when `done`). A gate that is
-    /// open stays open.
+    /// open stays open, and a gate never hides what it showed (after an outage readers may
+    /// have seen more than the store holds: the journal writes it next).
     pub fn mark_durable(&self, events: usize, done: bool) {
         self.log.send_if_modified(|log| match log.gate {
             Gate::Open => false,
-            Gate::Durable { .. } => {
-                log.gate = Gate::Durable { events, done };
+            Gate::Durable {
+                events: shown,
+                done: done_shown,
+            } => {
+                log.gate = Gate::Durable {
+                    events: events.max(shown),
+                    done: done || done_shown,
+                };
                 true
             }
         });
+    }
+
+    /// Readers see nothing more than they may have seen already until the store confirms it
+    /// ([`Solve::mark_durable`]): an open gate closes on what the log holds now. True if it
+    /// was open (an owner whose lease may have run out stops streaming until it has heard
+    /// from the store again).
+    pub fn hold_what_is_shown(&self) -> bool {
+        self.log.send_if_modified(|log| {
+            if log.gate != Gate::Open {
+                return false;
+            }
+            log.gate = Gate::Durable {
+                events: log.events.len(),
+                done: log.done.is_some(),
+            };
+            true
+        })
+    }
+
+    /// Ends the solve here with an `error` event (`error_json`) after what readers were shown,
+    /// dropping what they were not (the store never confirmed it): a replica that can no
+    /// longer reach the store ends its readers' wait. None if `done` was shown already.
+    pub fn abandon(&self, error_json: String) -> Option<DoneDto> {
+        let (shown, done_shown) =
+            self.read(|log| (log.visible_events().len(), log.visible_done().is_some()));
+        if done_shown {
+            return None;
+        }
+        self.hand_over();
+        self.truncate_to(shown);
+        self.apply(Record::Event(Event::Error(error_json.into())));
+        self.close(DoneReason::Error)
     }
 
     /// Readers see everything in the log from now on (the store is out of reach).
@@ -1044,7 +1108,7 @@ mod tests {
                 earliest_order_s: 31.0,
                 state_time: WireTime::now(),
             },
-            solver: "greedy",
+            solver: "greedy".into(),
             discretisation: DiscretisationDto {
                 segments: 2,
                 max_orders: 1,

@@ -23,6 +23,7 @@ use tower_http::cors::CorsLayer;
 use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
 use tower_http::trace::{DefaultOnResponse, TraceLayer};
 
+use super::auth::{Caller, Denied, Scope};
 use super::error::ApiError;
 use super::metrics::{self, CancelCause, RequestLabels};
 use super::pool::{Job, Refused};
@@ -55,6 +56,15 @@ pub const ROUTES: &[(&str, &str)] = &[
 
 const REQUEST_ID: HeaderName = HeaderName::from_static("x-request-id");
 
+/// The router of `--metrics-listen`: `/metrics` alone (for a scraper on another network
+/// than the API's clients).
+pub fn metrics_app(state: AppState) -> Router {
+    Router::new()
+        .route("/metrics", get(metrics_text))
+        .fallback(no_route)
+        .with_state(state)
+}
+
 /// The router with all its layers: request ids, tracing, request metrics, CORS.
 pub fn app(state: AppState) -> Router {
     let router = Router::new()
@@ -68,12 +78,17 @@ pub fn app(state: AppState) -> Router {
         .route("/v1/examples/{name}", get(get_example))
         .route("/healthz", get(healthz))
         .route("/readyz", get(readyz))
-        .route("/metrics", get(metrics_text))
         .route("/", get(super::assets::index))
         .route("/assets/app.js", get(super::assets::app_js))
         .route("/assets/style.css", get(super::assets::style_css))
         .fallback(no_route)
-        .method_not_allowed_fallback(method_not_allowed)
+        .method_not_allowed_fallback(method_not_allowed);
+    // With `--metrics-listen`, `/metrics` is served there only ([`metrics_app`]).
+    let router = match state.config.metrics_listen {
+        Some(_) => router,
+        None => router.route("/metrics", get(metrics_text)),
+    };
+    let router = router
         .layer(axum::middleware::from_fn_with_state(
             state.clone(),
             count_requests,
@@ -192,37 +207,53 @@ impl<S: Send + Sync> FromRequestParts<S> for Param {
     }
 }
 
-/// Bearer-token check of POST and DELETE, when a token is configured. By hand rather than
-/// with tower-http's `ValidateRequestHeaderLayer::bearer`, which compares with `==` (its
-/// time tells how much of a guess was right) and answers a bare 401, not a problem.
-fn authorize(st: &AppState, headers: &HeaderMap) -> Result<(), ApiError> {
-    let Some(expected) = &st.config.auth_token else {
-        return Ok(());
-    };
-    let given = headers
-        .get(header::AUTHORIZATION)
-        .and_then(|v| v.to_str().ok())
-        .and_then(|v| {
-            let (scheme, token) = v.trim().split_once(' ')?;
-            scheme.eq_ignore_ascii_case("bearer").then(|| token.trim())
-        })
-        .unwrap_or("");
-    if constant_time_eq(given.as_bytes(), expected.as_bytes()) {
-        Ok(())
-    } else {
-        Err(ApiError::Unauthorized)
+/// Who is calling, needing at least `need` ([`auth`]): 401 without a known token, 403 with
+/// one whose scope is too small. `query` is the request's query string: a GET may carry its
+/// token as `access_token` (a client that cannot set a header).
+fn caller(
+    st: &AppState,
+    headers: &HeaderMap,
+    query: Option<&str>,
+    need: Scope,
+) -> Result<Caller, ApiError> {
+    let from_query = query.and_then(access_token);
+    st.tokens
+        .caller(headers, from_query.as_deref(), need)
+        .map_err(denied)
+}
+
+fn denied(d: Denied) -> ApiError {
+    match d {
+        Denied::Unauthenticated => ApiError::Unauthorized,
+        Denied::Forbidden(why) => ApiError::Forbidden(why),
     }
 }
 
-/// Compares every byte of `expected` whatever `given` holds, so that the time taken tells
-/// nothing about how much of a guess was right. (A length mismatch is still refused; the
-/// length of the token is not the secret.)
-fn constant_time_eq(given: &[u8], expected: &[u8]) -> bool {
-    let mut diff = u8::from(given.len() != expected.len());
-    for (i, &e) in expected.iter().enumerate() {
-        diff |= given.get(i).copied().unwrap_or(0) ^ e;
+/// The `access_token` of a query string, percent-decoded.
+fn access_token(query: &str) -> Option<String> {
+    let raw = query
+        .split('&')
+        .find_map(|kv| kv.strip_prefix("access_token="))?;
+    let bytes = raw.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while let Some(&b) = bytes.get(i) {
+        let hex = bytes
+            .get(i + 1..i + 3)
+            .and_then(|h| std::str::from_utf8(h).ok())
+            .and_then(|h| u8::from_str_radix(h, 16).ok());
+        match (b, hex) {
+            (b'%', Some(v)) => {
+                out.push(v);
+                i += 3;
+            }
+            _ => {
+                out.push(b);
+                i += 1;
+            }
+        }
     }
-    std::hint::black_box(diff) == 0
+    String::from_utf8(out).ok()
 }
 
 fn require_json(headers: &HeaderMap) -> Result<(), ApiError> {
@@ -321,8 +352,10 @@ async fn create_conflict(
     // The deadline counts from here: headers are in, the body is not read yet.
     let arrived = Instant::now();
     let arrival = Arrival::checked(WireTime::now(), st.config.max_state_age_s);
-    authorize(&st, &headers)?;
+    let who = caller(&st, &headers, None, Scope::Write)?;
     require_json(&headers)?;
+    // Admission before the body (issue 22): a full service reads none of it.
+    st.launcher.precheck().map_err(refusal)?;
     let bytes = read_body(&headers, body, &st).await?;
     let limits = Limits {
         max_aircraft: st.config.max_aircraft,
@@ -330,6 +363,8 @@ async fn create_conflict(
     };
     let (request, deadline_s, conflict) =
         wire::parse_request_at(&bytes, st.config.deadline_max_s, &limits, &arrival)?;
+    // Checked by the parse: the same age moves the same freeze horizon wherever it is read.
+    let state_age_s = arrival.state_age_s(&request).unwrap_or(0.0);
     // Recorded with its state time made explicit: a replica resuming it reads the same T+0.
     let stored = match &st.store {
         Some(_) => serde_json::to_vec(&request).unwrap_or(bytes),
@@ -349,6 +384,9 @@ async fn create_conflict(
         })?),
         None => None,
     };
+    if let Some(old) = &superseded {
+        who.may_act_on(old.owner()).map_err(denied)?;
+    }
     let conflict = match &superseded {
         Some(old) => carry_over(&request, conflict, old, &arrival, &limits),
         None => conflict,
@@ -366,6 +404,7 @@ async fn create_conflict(
         request_id: request_id.clone(),
     };
     let solve = st.launcher.submit(job).map_err(refusal)?;
+    solve.set_owner(who.owner());
     solve.set_warnings(warnings);
     solve.set_state_time(state_time);
     if let Some(old) = superseded {
@@ -384,7 +423,10 @@ async fn create_conflict(
     }
     if let Some(store) = &st.store {
         // Recorded before it is answered, so that any replica can serve it and take it over.
-        if let Err(e) = store.register(&solve, &stored, &request_id).await {
+        if let Err(e) = store
+            .register(&solve, &stored, &request_id, state_age_s)
+            .await
+        {
             tracing::warn!(conflict_id = %solve.id, error = %e, "solve refused: not recorded");
             solve.stop_driver();
             return Err(store_unreachable());
@@ -556,6 +598,23 @@ async fn find(st: &AppState, id: &str) -> Result<Arc<Solve>, ApiError> {
     })
 }
 
+/// The name of the token that created `id`: from this replica, or the store's record
+/// (without loading the solve here); 404 when nobody knows it.
+async fn owner_of(st: &AppState, id: &str) -> Result<Option<String>, ApiError> {
+    if let Some(s) = st.registry.get(id) {
+        return Ok(s.owner().map(str::to_string));
+    }
+    let Some(store) = &st.store else {
+        return find(st, id).await.map(|s| s.owner().map(str::to_string));
+    };
+    match store.owner_of(id).await {
+        Ok(Some(owner)) => Ok(owner),
+        Ok(None) => find(st, id).await.map(|s| s.owner().map(str::to_string)),
+        Err(StoreError::Unreachable(_)) => Err(store_unreachable()),
+        Err(other) => Err(ApiError::Internal(other.to_string())),
+    }
+}
+
 #[derive(Debug, Serialize)]
 struct ConflictState<'a> {
     id: &'a str,
@@ -569,11 +628,19 @@ struct ConflictState<'a> {
     #[serde(skip_serializing_if = "Option::is_none")]
     superseded_by: Option<&'a str>,
     warnings: &'a [WarningDto],
+    /// Advisories the independent check refused (each a `warning` event of the stream).
+    refused_advisories: usize,
     /// The latest discretisation bound, its gap against `best`.
     bound: Option<crate::wire::RungBoundDto>,
 }
 
-async fn get_conflict(State(st): State<AppState>, Param(id): Param) -> Result<Response, ApiError> {
+async fn get_conflict(
+    State(st): State<AppState>,
+    Param(id): Param,
+    headers: HeaderMap,
+    uri: axum::http::Uri,
+) -> Result<Response, ApiError> {
+    caller(&st, &headers, uri.query(), Scope::Read)?;
     let solve = find(&st, &id).await?;
     let body = solve.read(|log| {
         let done = log.visible_done().map(|d| &d.dto);
@@ -590,6 +657,7 @@ async fn get_conflict(State(st): State<AppState>, Param(id): Param) -> Result<Re
             done,
             superseded_by: solve.superseded_by(),
             warnings: solve.warnings(),
+            refused_advisories: log.visible_refused(),
             bound: log.bound_now(),
         })
     });
@@ -602,7 +670,10 @@ async fn delete_conflict(
     Param(id): Param,
     headers: HeaderMap,
 ) -> Result<StatusCode, ApiError> {
-    authorize(&st, &headers)?;
+    let who = caller(&st, &headers, None, Scope::Write)?;
+    // Whose it is, wherever it runs (the store records the creator's name).
+    who.may_act_on(owner_of(&st, &id).await?.as_deref())
+        .map_err(denied)?;
     if let Some(store) = st.store.as_ref().filter(|s| !s.runs_here(&id)) {
         // Run elsewhere (or nowhere any more): its replica stops it through the store.
         match store.cancel(&id).await {
@@ -626,7 +697,9 @@ async fn conflict_events(
     State(st): State<AppState>,
     Param(id): Param,
     headers: HeaderMap,
+    uri: axum::http::Uri,
 ) -> Result<Response, ApiError> {
+    caller(&st, &headers, uri.query(), Scope::Read)?;
     let solve = find(&st, &id).await?;
     let start = match headers.get("last-event-id") {
         None => Start::Latest,
@@ -704,6 +777,7 @@ async fn metrics_text(State(st): State<AppState>) -> Result<Response, ApiError> 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::service::auth::constant_time_eq;
     use crate::service::config::Config;
     use tower::ServiceExt;
 

@@ -11,7 +11,8 @@
 //! - **Mirrors.** A `GET` here for a solve run elsewhere loads it from the store into the
 //!   local registry and keeps it up to date from the store (woken by `lumberjack:events`,
 //!   polled every [`MIRROR_POLL`] in case a message was missed), so that streams, `GET` and
-//!   `Last-Event-ID` work exactly as for a local solve.
+//!   `Last-Event-ID` work exactly as for a local solve. Every advisory read from the store is
+//!   checked again here ([`super::checked`]) before it is sent; one refused is a `warning`.
 //! - **Takeover.** Every [`SCAN_EVERY`] the replica looks for running solves without a lease
 //!   (their replica died or let go) and claims one when it has a free slot: it parses the
 //!   stored request again and resumes the solve on the same log, so that seq numbers go on
@@ -44,8 +45,10 @@ use lumberjack_core::model::Limits;
 use tokio::sync::{watch, Notify};
 use tokio::task::JoinHandle;
 
+use super::checked::{checked, StoredCheck};
 use super::redis_log::{
-    Appended, Meta, RedisLog, StoreError, CANCEL_CHANNEL, EVENTS_CHANNEL, SUPERSEDE_CHANNEL,
+    Appended, Fence, Meta, RedisLog, StoreError, CANCEL_CHANNEL, EVENTS_CHANNEL, FIRST_EPOCH,
+    SUPERSEDE_CHANNEL,
 };
 use crate::service::config::Config;
 use crate::service::metrics::{CancelCause, Metrics};
@@ -57,6 +60,11 @@ use crate::wire::{self, DoneDto, DoneReason};
 pub const LEASE: Duration = Duration::from_millis(2000);
 /// How often an owner renews its leases (four chances per lease).
 pub const RENEW_EVERY: Duration = Duration::from_millis(500);
+/// How long after sending its last confirmed append an owner may show its readers what the
+/// store does not hold yet (while the store cannot be reached): less than [`LEASE`], which
+/// the store counts from when it ran that append, so that nobody can have claimed the solve
+/// meanwhile. Past it the owner stops streaming until the store answers again.
+pub const LEASE_SAFE: Duration = Duration::from_millis(1500);
 /// How often a replica looks for solves to take over.
 pub const SCAN_EVERY: Duration = Duration::from_millis(250);
 /// How often a replica checks that the store answers (`/readyz`).
@@ -68,8 +76,10 @@ const MIRROR_POLL: Duration = Duration::from_secs(1);
 /// After the store comes back, leases are left this long to their owners (whose renewals
 /// failed too) before anyone takes a solve over.
 const RECOVERY_GRACE: Duration = Duration::from_millis(4000);
-/// A mirror that has heard nothing this long after its solve's deadline ends it here.
-const MIRROR_GIVE_UP: Duration = Duration::from_secs(10);
+/// A mirror still without `done` this long after its solve's deadline ends it here with an
+/// `error` event; an owner that cannot reach the store this long after its deadline ends
+/// its readers' wait so too.
+pub const MIRROR_GIVE_UP: Duration = Duration::from_secs(10);
 /// How long a hand-over tries to write what the solve has.
 const HANDOVER_FLUSH: Duration = Duration::from_secs(2);
 /// `Retry-After` of a POST refused because the store cannot be reached.
@@ -84,8 +94,46 @@ enum Next {
     Retry,
     /// Append again at once, from the corrected position.
     Again,
+    /// The store does not hold the solve (it restarted empty): write it back, then append.
+    Restore,
     /// The journal is over.
     Stop,
+}
+
+/// Why a mirror ended its stream without the store's `done`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Stall {
+    /// The store cannot be reached.
+    Unreachable,
+    /// The store no longer holds the solve, and no replica wrote it back.
+    Gone,
+    /// The store holds the solve, but no replica ended it.
+    Silent,
+}
+
+impl Stall {
+    fn message(self) -> &'static str {
+        match self {
+            Self::Unreachable => {
+                "the event store has been unreachable past the solve's deadline; the best advisory so far stands"
+            }
+            Self::Gone => {
+                "the event store lost this solve and the replica running it did not write it back; the best advisory so far stands"
+            }
+            Self::Silent => {
+                "no replica ended this solve in the event store by its deadline; the best advisory so far stands"
+            }
+        }
+    }
+}
+
+/// A solve run here, as its journal holds it: the lease's epoch, and what it takes to write
+/// the solve back should the store lose it.
+#[derive(Debug)]
+struct Tenure {
+    epoch: u64,
+    meta: Arc<Meta>,
+    deadline_unix_ms: u64,
 }
 
 /// A mirror's wake-up and its task.
@@ -183,6 +231,7 @@ impl Store {
         solve: &Arc<Solve>,
         body: &[u8],
         request_id: &str,
+        state_age_s: f64,
     ) -> Result<(), StoreError> {
         let arrived_unix_ms = unix_ms_now().saturating_sub(ms(solve.arrived.elapsed()));
         let meta = Meta {
@@ -191,24 +240,44 @@ impl Store {
             deadline_s: solve.deadline_s,
             request_id: request_id.to_string(),
             superseded_by: None,
+            state_age_s,
+            owner: solve.owner().map(str::to_string),
         };
         let deadline_unix_ms = arrived_unix_ms + ms(solve.deadline - solve.arrived);
+        let fence = Fence {
+            owner: &self.owner,
+            epoch: FIRST_EPOCH,
+        };
+        let keep = self.keep(solve);
         self.log
             .register(
                 &solve.id,
-                &self.owner,
+                &fence,
                 &meta,
                 deadline_unix_ms,
                 LEASE,
-                self.keep(solve),
+                keep,
+                false,
             )
             .await?;
-        self.own(Arc::clone(solve), 0);
+        let tenure = Tenure {
+            epoch: FIRST_EPOCH,
+            meta: Arc::new(meta),
+            deadline_unix_ms,
+        };
+        self.own(Arc::clone(solve), 0, tenure);
         Ok(())
     }
 
+    fn fence<'a>(&'a self, tenure: &Tenure) -> Fence<'a> {
+        Fence {
+            owner: &self.owner,
+            epoch: tenure.epoch,
+        }
+    }
+
     /// Starts the journal of a solve run here, whose first `durable` events the store holds.
-    fn own(self: &Arc<Self>, solve: Arc<Solve>, durable: usize) {
+    fn own(self: &Arc<Self>, solve: Arc<Solve>, durable: usize, tenure: Tenure) {
         let (switch, handover) = watch::channel(false);
         let switch = Arc::new(switch);
         let mut owned = lock(&self.owned);
@@ -216,67 +285,121 @@ impl Store {
             switch.send_replace(true);
         }
         owned.insert(solve.id.clone(), Arc::clone(&switch));
-        tokio::spawn(Arc::clone(self).journal(solve, durable, (switch, handover)));
+        tokio::spawn(Arc::clone(self).journal(solve, durable, tenure, (switch, handover)));
     }
 
     /// Writes a solve's log to the store as it grows, renews its lease, hands it over when
-    /// told; ends with `done` written (or the solve lost to another replica).
+    /// told; ends with `done` written (or the solve lost to another replica). Readers see
+    /// what the store does not hold yet only within [`LEASE_SAFE`] of the last confirmed
+    /// append: past it, the solve's stream waits for the store.
     async fn journal(
         self: Arc<Self>,
         solve: Arc<Solve>,
         mut durable: usize,
+        tenure: Tenure,
         (_switch, mut handover): (Arc<watch::Sender<bool>>, watch::Receiver<bool>),
     ) {
         let id = solve.id.clone();
         let mut rx = solve.subscribe();
         let mut renewed = Instant::now();
+        // When the last append the store confirmed was sent (its lease runs from later).
+        let mut confirmed = Instant::now();
         loop {
-            if *handover.borrow_and_update() && self.hand_over(&solve, &mut durable).await {
+            if *handover.borrow_and_update() && self.hand_over(&solve, &mut durable, &tenure).await
+            {
                 break;
             }
             let (events, done) = solve.records_from(durable);
             if !events.is_empty() || done.is_some() || renewed.elapsed() >= RENEW_EVERY {
-                let keep = self.keep(&solve);
-                let result = self
-                    .log
-                    .append(
-                        &id,
-                        &self.owner,
-                        durable,
-                        &events,
-                        done.as_ref(),
-                        LEASE,
-                        keep,
-                    )
-                    .await;
-                match self.after_append(&solve, &mut durable, done.is_some(), result) {
+                let sent_at = Instant::now();
+                let fence = self.fence(&tenure);
+                let append = self.log.append(
+                    &id,
+                    &fence,
+                    durable,
+                    &events,
+                    done.as_ref(),
+                    LEASE,
+                    self.keep(&solve),
+                );
+                let result = fenced(&solve, append, confirmed + LEASE_SAFE).await;
+                if result.is_ok() {
+                    confirmed = sent_at;
+                }
+                let within_lease = confirmed.elapsed() < LEASE_SAFE;
+                let outcome = (done.is_some(), within_lease, result);
+                match self.after_append(&solve, &mut durable, &tenure, outcome) {
                     Next::Wait => renewed = Instant::now(),
                     Next::Retry => {
                         tokio::time::sleep(RETRY_EVERY).await;
                         continue;
                     }
                     Next::Again => continue,
+                    Next::Restore => {
+                        if self.restore(&solve, &tenure, &mut durable).await {
+                            continue;
+                        }
+                        break;
+                    }
                     Next::Stop => break,
                 }
             }
+            let overdue = tokio::time::Instant::from_std(confirmed + LEASE_SAFE);
+            let open = solve.read(|log| log.gate) == Gate::Open;
             tokio::select! {
                 changed = rx.changed() => if changed.is_err() { break },
                 _ = handover.changed() => {}
                 () = tokio::time::sleep(RENEW_EVERY) => {}
+                () = tokio::time::sleep_until(overdue), if open => stop_showing(&solve),
             }
         }
         lock(&self.owned).remove(&id);
     }
 
+    /// Writes back a solve the store lost (it restarted empty) from this replica's copy: its
+    /// request and lease, then (the journal's next append) its whole log. False when the
+    /// journal is over (the solve's time in the store is over anyway).
+    async fn restore(&self, solve: &Arc<Solve>, tenure: &Tenure, durable: &mut usize) -> bool {
+        if Instant::now() > solve.deadline + self.retain {
+            return false;
+        }
+        let fence = self.fence(tenure);
+        let keep = self.keep(solve);
+        let written = self
+            .log
+            .register(
+                &solve.id,
+                &fence,
+                &tenure.meta,
+                tenure.deadline_unix_ms,
+                LEASE,
+                keep,
+                true,
+            )
+            .await;
+        match written {
+            Ok(true) => {
+                tracing::warn!(conflict_id = %solve.id, events = solve.len(),
+                    "the event store lost this solve; writing it back");
+                *durable = 0;
+            }
+            // Written back by someone else meanwhile: the next append says where it stands.
+            Ok(false) => {}
+            Err(_) => tokio::time::sleep(RETRY_EVERY).await,
+        }
+        true
+    }
+
     /// What an append's result means for the journal: the store's count, a cancel asked
-    /// for elsewhere, an outage (serve from memory and retry), a store that lost entries
-    /// (write them again), a lease lost (follow the new owner).
+    /// for elsewhere, an outage (serve from memory within the lease, and retry), a store
+    /// that lost entries or the whole solve (write them again), a lease lost (follow the new
+    /// owner).
     fn after_append(
         self: &Arc<Self>,
         solve: &Arc<Solve>,
         durable: &mut usize,
-        sent_done: bool,
-        result: Result<Appended, StoreError>,
+        tenure: &Tenure,
+        (sent_done, within_lease, result): (bool, bool, Result<Appended, StoreError>),
     ) -> Next {
         let id = &solve.id;
         match result {
@@ -286,6 +409,8 @@ impl Store {
                 } else {
                     a.entries
                 };
+                // Heard from the store: readers see what it holds from now on.
+                solve.hold_what_is_shown();
                 solve.mark_durable(*durable, sent_done);
                 if let Some(new_id) = &a.superseded_by {
                     self.supersede_here(solve, new_id);
@@ -300,45 +425,68 @@ impl Store {
                     Next::Wait
                 }
             }
-            Err(StoreError::Unreachable(e)) => {
-                if solve.read(|log| log.gate) != Gate::Open {
-                    tracing::warn!(conflict_id = %id, error = %e,
-                        "event store unreachable: serving this solve from memory");
-                }
-                solve.open_gate();
-                if Instant::now() > solve.deadline + self.retain {
-                    // Forgotten by now anyway: nothing left to write for.
-                    return Next::Stop;
-                }
-                Next::Retry
-            }
+            Err(StoreError::Unreachable(e)) => self.unreachable(solve, within_lease, &e),
             Err(StoreError::Lost { held }) => {
-                // The store restarted without its data: write it again from memory.
+                // The store restarted without some of its data: write it again from memory.
                 tracing::warn!(conflict_id = %id, held, durable = *durable,
                     "event store lost entries; writing them again");
-                solve.open_gate();
                 *durable = held;
                 Next::Again
             }
+            Err(StoreError::Gone) => Next::Restore,
             Err(StoreError::LeaseLost) => {
                 tracing::warn!(conflict_id = %id, "lease taken by another replica; following it");
                 solve.hand_over();
                 solve.truncate_to(*durable);
-                self.follow(Arc::clone(solve));
+                self.follow(Arc::clone(solve), self.check_of(&tenure.meta));
                 Next::Stop
             }
             Err(e) => {
                 tracing::error!(conflict_id = %id, error = %e, "solve no longer journaled");
-                solve.open_gate();
+                solve.abandon(error_json(&format!(
+                    "the event store refused this solve: {e}"
+                )));
                 Next::Stop
             }
         }
     }
 
+    /// The store did not answer an append: within the lease, readers are shown the log from
+    /// memory; past it they wait for the store, and past the deadline and
+    /// [`MIRROR_GIVE_UP`] their streams end with an `error` event.
+    fn unreachable(&self, solve: &Arc<Solve>, within_lease: bool, e: &str) -> Next {
+        let id = &solve.id;
+        if within_lease {
+            if solve.read(|log| log.gate) != Gate::Open {
+                tracing::warn!(conflict_id = %id, error = %e,
+                    "event store unreachable: serving this solve from memory within its lease");
+            }
+            solve.open_gate();
+        } else {
+            stop_showing(solve);
+        }
+        if Instant::now() > solve.deadline + MIRROR_GIVE_UP && !within_lease {
+            if solve
+                .abandon(error_json(Stall::Unreachable.message()))
+                .is_some()
+            {
+                tracing::error!(conflict_id = %id, error = %e,
+                    "event store unreachable past the deadline; streams ended with an error");
+            }
+            return Next::Stop;
+        }
+        Next::Retry
+    }
+
     /// Stops running `solve` here: the driver stops, the store gets what the log has, the
     /// lease is given up and the solve is mirrored from then on. False (nothing done) when
     /// the solve is over already: its `done` is then written as usual.
-    async fn hand_over(self: &Arc<Self>, solve: &Arc<Solve>, durable: &mut usize) -> bool {
+    async fn hand_over(
+        self: &Arc<Self>,
+        solve: &Arc<Solve>,
+        durable: &mut usize,
+        tenure: &Tenure,
+    ) -> bool {
         if solve.is_done() {
             return false;
         }
@@ -357,7 +505,15 @@ impl Store {
             let keep = self.keep(solve);
             match self
                 .log
-                .append(&solve.id, &self.owner, *durable, &events, None, LEASE, keep)
+                .append(
+                    &solve.id,
+                    &self.fence(tenure),
+                    *durable,
+                    &events,
+                    None,
+                    LEASE,
+                    keep,
+                )
                 .await
             {
                 Ok(a) => *durable = a.entries,
@@ -372,7 +528,7 @@ impl Store {
         }
         solve.truncate_to(*durable);
         tracing::info!(conflict_id = %solve.id, events = *durable, "solve handed over");
-        self.follow(Arc::clone(solve));
+        self.follow(Arc::clone(solve), self.check_of(&tenure.meta));
         true
     }
 
@@ -384,12 +540,34 @@ impl Store {
         }
     }
 
-    /// Keeps `solve` up to date from the store until its `done`.
-    fn follow(self: &Arc<Self>, solve: Arc<Solve>) {
+    /// The independent check of what the store holds of the solve whose request is `meta`.
+    fn check_of(&self, meta: &Meta) -> Arc<StoredCheck> {
+        let limits = Limits {
+            max_aircraft: self.max_aircraft,
+            fuel_model: self.fuel_model,
+        };
+        Arc::new(StoredCheck::of(meta, self.deadline_max_s, &limits))
+    }
+
+    /// `records` of `solve` read from the store, checked, applied to its log.
+    async fn apply_checked(&self, solve: &Solve, check: &Arc<StoredCheck>, records: Vec<Record>) {
+        let records = checked(
+            Arc::clone(check),
+            solve.id.clone(),
+            records,
+            solve.elapsed_ms(),
+            Arc::clone(&self.metrics),
+        )
+        .await;
+        records.into_iter().for_each(|r| solve.apply(r));
+    }
+
+    /// Keeps `solve` up to date from the store until its `done`, each advisory checked.
+    fn follow(self: &Arc<Self>, solve: Arc<Solve>, check: Arc<StoredCheck>) {
         let wake = Arc::new(Notify::new());
         let mut mirrors = lock(&self.mirrors);
         let id = solve.id.clone();
-        let task = tokio::spawn(Arc::clone(self).mirror(solve, Arc::clone(&wake)));
+        let task = tokio::spawn(Arc::clone(self).mirror(solve, Arc::clone(&wake), check));
         mirrors.insert(
             id,
             Mirror {
@@ -399,24 +577,41 @@ impl Store {
         );
     }
 
-    async fn mirror(self: Arc<Self>, solve: Arc<Solve>, wake: Arc<Notify>) {
+    /// Applies the store's records of `solve` as they come, until its `done`; a solve still
+    /// without one [`MIRROR_GIVE_UP`] after its deadline is ended here with an `error` event
+    /// saying why, so that no reader waits forever.
+    async fn mirror(
+        self: Arc<Self>,
+        solve: Arc<Solve>,
+        wake: Arc<Notify>,
+        check: Arc<StoredCheck>,
+    ) {
         while !solve.is_done() {
-            match self.log.read_from(&solve.id, solve.len()).await {
-                Ok(records) => records.into_iter().for_each(|r| solve.apply(r)),
-                Err(e) => {
-                    if Instant::now() > solve.deadline + MIRROR_GIVE_UP {
-                        tracing::error!(conflict_id = %solve.id, error = %e,
-                            "no word from the event store past the deadline; stream ended");
-                        let json = serde_json::json!({
-                            "message": "the event store is unreachable; the best advisory so far stands"
-                        });
-                        solve.apply(Record::Event(Event::Error(json.to_string().into())));
-                        solve.close(DoneReason::Error);
-                        break;
-                    }
+            let stall = match self.log.read_from(&solve.id, solve.len()).await {
+                Ok(records) => {
+                    self.apply_checked(&solve, &check, records).await;
+                    None
                 }
-            }
+                Err(_) => Some(Stall::Unreachable),
+            };
             if solve.is_done() {
+                break;
+            }
+            if Instant::now() > solve.deadline + MIRROR_GIVE_UP {
+                let stall = match stall {
+                    Some(s) => s,
+                    None => match self.log.meta(&solve.id).await {
+                        Ok(Some(_)) => Stall::Silent,
+                        Ok(None) => Stall::Gone,
+                        Err(_) => Stall::Unreachable,
+                    },
+                };
+                tracing::error!(conflict_id = %solve.id, ?stall,
+                    "no done from the event store past the deadline; stream ended");
+                solve.apply(Record::Event(Event::Error(
+                    error_json(stall.message()).into(),
+                )));
+                solve.close(DoneReason::Error);
                 break;
             }
             tokio::select! {
@@ -439,7 +634,9 @@ impl Store {
         let age = Duration::from_millis(unix_ms_now().saturating_sub(meta.arrived_unix_ms));
         let now = Instant::now();
         let arrived = now.checked_sub(age).unwrap_or(now);
-        Solve::new(id.to_string(), arrived, meta.deadline_s)
+        let solve = Solve::new(id.to_string(), arrived, meta.deadline_s);
+        solve.set_owner(meta.owner.as_deref());
+        solve
     }
 
     /// The solve `id`, from the registry or else from the store (then mirrored here).
@@ -454,15 +651,21 @@ impl Store {
         if let Some(new_id) = &meta.superseded_by {
             solve.set_superseded_by(new_id);
         }
-        for r in self.log.read_from(id, 0).await? {
-            solve.apply(r);
-        }
+        let check = self.check_of(&meta);
+        let records = self.log.read_from(id, 0).await?;
+        self.apply_checked(&solve, &check, records).await;
         // Inserted whole, so that no reader ever starts on a half-loaded log.
         let (kept, inserted) = self.registry.insert_mirror(solve);
         if inserted && !kept.is_done() {
-            self.follow(Arc::clone(&kept));
+            self.follow(Arc::clone(&kept), check);
         }
         Ok(Some(kept))
+    }
+
+    /// Whose `id` is as the store records it (the name of the token that created it): None
+    /// if the store does not know `id`.
+    pub async fn owner_of(&self, id: &str) -> Result<Option<Option<String>>, StoreError> {
+        Ok(self.log.meta(id).await?.map(|m| m.owner))
     }
 
     /// The solve `id` for a request that supersedes it: [`Store::find`], with the plan of its
@@ -608,8 +811,8 @@ impl Store {
                 if self.runs_here(&id) || (!overdue && self.launcher.free_slots() == 0) {
                     continue;
                 }
-                if let Ok(true) = self.log.claim(&id, &self.owner, LEASE).await {
-                    if let Err(e) = self.take_over(&id).await {
+                if let Ok(Some(epoch)) = self.log.claim(&id, &self.owner, LEASE).await {
+                    if let Err(e) = self.take_over(&id, epoch).await {
                         tracing::warn!(conflict_id = %id, error = %e, "takeover failed");
                         let _ = self.log.release(&id, &self.owner).await;
                     }
@@ -618,9 +821,16 @@ impl Store {
         }
     }
 
-    /// Resumes `id`, whose lease this replica has just claimed.
-    async fn take_over(self: &Arc<Self>, id: &str) -> anyhow::Result<()> {
+    /// Resumes `id`, whose lease this replica has just claimed with `epoch`.
+    async fn take_over(self: &Arc<Self>, id: &str, epoch: u64) -> anyhow::Result<()> {
         let meta = self.log.meta(id).await?.ok_or(StoreError::Gone)?;
+        let tenure = Tenure {
+            epoch,
+            deadline_unix_ms: meta.arrived_unix_ms
+                + ms(Duration::try_from_secs_f64(meta.deadline_s).unwrap_or_default()),
+            meta: Arc::new(meta.clone()),
+        };
+        let check = self.check_of(&meta);
         let solve = match self.registry.get(id) {
             Some(s) => {
                 self.stop_mirror(id);
@@ -629,21 +839,19 @@ impl Store {
             None => {
                 // Filled before it is inserted: a reader never starts on a half-loaded log.
                 let fresh = Arc::new(Self::solve_of(id, &meta));
-                for r in self.log.read_from(id, 0).await? {
-                    fresh.apply(r);
-                }
+                let records = self.log.read_from(id, 0).await?;
+                self.apply_checked(&fresh, &check, records).await;
                 self.registry.insert_mirror(fresh).0
             }
         };
-        for r in self.log.read_from(id, solve.len()).await? {
-            solve.apply(r);
-        }
+        let records = self.log.read_from(id, solve.len()).await?;
+        self.apply_checked(&solve, &check, records).await;
         let stored = solve.len();
         solve.take_back();
         solve.hold_until_durable();
         if solve.is_done() {
             // Over already: the journal only drops the lease and the running entry.
-            self.own(solve, stored);
+            self.own(solve, stored, tenure);
             return Ok(());
         }
         if let Some(new_id) = &meta.superseded_by {
@@ -655,11 +863,11 @@ impl Store {
         } else if let Err(e) = self.resume(&solve, &meta) {
             solve.hand_over();
             solve.open_gate();
-            self.follow(Arc::clone(&solve));
+            self.follow(Arc::clone(&solve), check);
             return Err(e);
         }
-        tracing::info!(conflict_id = %id, events = stored, "solve taken over");
-        self.own(solve, stored);
+        tracing::info!(conflict_id = %id, events = stored, epoch, "solve taken over");
+        self.own(solve, stored, tenure);
         Ok(())
     }
 
@@ -670,7 +878,8 @@ impl Store {
             fuel_model: self.fuel_model,
         };
         let max_deadline_s = meta.deadline_s.max(self.deadline_max_s);
-        let parsed = wire::parse_request(&meta.body, max_deadline_s, &limits);
+        let parsed =
+            wire::parse_stored_request(&meta.body, max_deadline_s, &limits, meta.state_age_s);
         let (request, _, conflict) = match parsed {
             Ok(p) => p,
             Err(e) => {
@@ -690,4 +899,32 @@ impl Store {
         };
         Ok(self.launcher.resume(job, solve)?)
     }
+}
+
+/// An `error` event's JSON.
+fn error_json(message: &str) -> String {
+    serde_json::json!({ "message": message }).to_string()
+}
+
+/// Stops showing readers what the store does not hold (the lease may have run out).
+fn stop_showing(solve: &Solve) {
+    if solve.hold_what_is_shown() {
+        tracing::warn!(conflict_id = %solve.id,
+            "lease overdue: streams wait for the event store");
+    }
+}
+
+/// `append`, and readers stopped from seeing what the store does not hold should it not
+/// answer by `overdue`.
+async fn fenced(
+    solve: &Solve,
+    append: impl std::future::Future<Output = Result<Appended, StoreError>>,
+    overdue: Instant,
+) -> Result<Appended, StoreError> {
+    tokio::pin!(append);
+    tokio::select! {
+        r = &mut append => return r,
+        () = tokio::time::sleep_until(tokio::time::Instant::from_std(overdue)) => stop_showing(solve),
+    }
+    append.await
 }
