@@ -425,11 +425,14 @@ async fn a_solve_survives_the_sigkill_of_its_replica() {
     a.served.child.kill().expect("SIGKILL");
     a.served.child.wait().expect("A is gone");
     drop(on_a);
+    // A flagged best effort may come first (the first rung of this ladder has no separated
+    // set) and cost less than the first separated plan: the rule is among separated ones.
+    let separated = |e: &&Received| e.data["separated"] != false;
     let from_a = advisories(&seen)
         .iter()
-        .map(|e| (seq(e), fuel(e)))
+        .map(|e| (seq(e), fuel(e), separated(e)))
         .collect::<Vec<_>>();
-    let (last_seq, best_on_a) = *from_a.last().expect("two");
+    let (last_seq, best_on_a, _) = *from_a.last().expect("two");
 
     let mut on_b = events_from(&client, &b, &id, Some(last_seq)).await;
     let rest = rest_of(&mut on_b).await;
@@ -449,12 +452,13 @@ async fn a_solve_survives_the_sigkill_of_its_replica() {
     assert_eq!(seqs.last().copied(), done["advisories"].as_u64());
     let fuels: Vec<f64> = from_a
         .iter()
+        .filter(|x| x.2)
         .map(|x| x.1)
-        .chain(after.iter().map(|e| fuel(e)))
+        .chain(after.iter().filter(|e| separated(e)).map(|e| fuel(e)))
         .collect();
     assert!(
         fuels.windows(2).all(|w| w[1] <= w[0]),
-        "the best never rises: {fuels:?}"
+        "the best never rises among separated advisories: {fuels:?}"
     );
     assert!(
         after.iter().any(|e| fuel(e) < best_on_a),
