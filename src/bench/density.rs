@@ -18,7 +18,8 @@ use lumberjack_core::search::budget::MemoryAccount;
 use lumberjack_core::search::{Budget, Solver};
 use lumberjack_core::sector;
 
-use super::{peak_rss, table_head, threads, BenchArgs, Recorder};
+use super::compare::table_head;
+use super::{peak_rss, threads, BenchArgs, Recorder};
 
 /// The clusters the 1 s budget is about: at most this many aircraft.
 pub const SMALL_CLUSTER: usize = 8;
