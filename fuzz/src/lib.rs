@@ -46,7 +46,8 @@ pub fn classify(data: &[u8]) -> Verdict {
 /// Runs the edge on `data` and asserts its properties; panics when one is broken.
 pub fn check(data: &[u8]) -> Verdict {
     match parse_request(data, MAX_DEADLINE_S, &Limits::default()) {
-        Ok((req, _, _)) => {
+        Ok(parsed) => {
+            let req = parsed.request;
             // Written back out, it is accepted again. (Not always bit for bit the same: without
             // its `float_roundtrip` feature serde_json may round a long decimal one ulp off.)
             let again = serde_json::to_vec(&req).expect("an accepted request serialises");

@@ -31,6 +31,7 @@
 //!
 //! This module does not know HTTP.
 
+use crate::wire::ParsedRequest;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -47,13 +48,14 @@ use super::config::Config;
 use super::job::{Runner, SolveInput};
 use super::memory::{account_bytes, SOLVE_RESERVE_BYTES};
 use super::metrics::{CancelCause, Metrics, RefusedCause};
-use super::registry::{AircraftPlan, Event, Plan, Pushed, Registry, Solve, StreamPolicy};
+use super::registry::{Event, Pushed, Registry, Solve};
 use super::stage::Stage;
 use super::verify::{verify, VerifySpec};
 use crate::wire::{
     AdvisoryContext, AdvisoryDto, ConflictRequest, DoneReason, ProgressDto, RefusedDto,
     RefusedSource, WireTime,
 };
+use lumberjack_core::model::{AircraftPlan, Plan};
 
 /// The driver's budget ends this long before the request's deadline, so that it returns in
 /// time and its own `done` (with its own reason) is the one sent.
@@ -106,9 +108,7 @@ pub enum ThreadEnd {
 /// A parsed, valid `POST /v1/conflicts`: what the handler submits.
 #[derive(Debug)]
 pub struct Job {
-    pub request: ConflictRequest,
-    pub conflict: Conflict,
-    pub deadline_s: f64,
+    pub parsed: ParsedRequest,
     /// When the request's headers were in: `t = 0` of the deadline.
     pub arrived: Instant,
     /// For the solve's log lines (`x-request-id`).
@@ -199,7 +199,7 @@ impl Launcher {
     pub fn submit(&self, job: Job) -> Result<Arc<Solve>, Refused> {
         let admitted = self.admit()?;
         let id = uuid::Uuid::new_v4().simple().to_string();
-        let solve = Arc::new(Solve::new(id, job.arrived, job.deadline_s));
+        let solve = Arc::new(Solve::new(id, job.arrived, job.parsed.deadline_s));
         self.registry.insert(Arc::clone(&solve));
         self.start(job, &solve, admitted)?;
         Ok(solve)
@@ -275,18 +275,25 @@ impl Launcher {
         solve: &Arc<Solve>,
         (permit, reserve): (OwnedSemaphorePermit, Charge),
     ) -> Result<(), Refused> {
-        let aircraft = job.request.aircraft.len();
-        solve.set_policy(stream_policy(&job.request));
+        let ParsedRequest {
+            request,
+            conflict,
+            stream,
+            deadline_s,
+            ..
+        } = job.parsed;
+        let aircraft = request.aircraft.len();
+        solve.set_policy(stream);
         // A request parsed by the service has its state time; else it is the arrival.
         let arrived_at = WireTime::now().plus_s(-solve.arrived.elapsed().as_secs_f64());
         let sink = SolveSink {
             solve: Arc::clone(solve),
-            context: AdvisoryContext::new(&job.request, &job.conflict, arrived_at),
-            spec: VerifySpec::new(&job.request, &job.conflict),
+            context: AdvisoryContext::new(&request, &conflict, arrived_at),
+            spec: VerifySpec::new(&request, &conflict),
             metrics: Arc::clone(&self.metrics),
-            route_lens: job.request.aircraft.iter().map(|a| a.route.len()).collect(),
+            route_lens: request.aircraft.iter().map(|a| a.route.len()).collect(),
         };
-        let input = self.input_of(solve, job.request, job.conflict);
+        let input = self.input_of(solve, request, conflict);
         let thread = SolveThread {
             runner: Arc::clone(&self.runner.0),
             input,
@@ -316,7 +323,7 @@ impl Launcher {
             conflict_id = %solve.id,
             request_id = %job.request_id,
             aircraft,
-            deadline_s = job.deadline_s,
+            deadline_s,
             "solve admitted"
         );
         Ok(())
@@ -350,23 +357,6 @@ impl Launcher {
             .soonest_deadline_in(Instant::now())
             .map_or(1, |d| d.as_secs_f64().ceil() as u64)
             .clamp(1, self.deadline_max_s.ceil() as u64)
-    }
-}
-
-/// The request's stability fields (checked at parsing; a default stands in otherwise).
-fn stream_policy(request: &ConflictRequest) -> StreamPolicy {
-    StreamPolicy {
-        min_improvement_kg: request
-            .min_improvement_kg()
-            .unwrap_or(ConflictRequest::DEFAULT_MIN_IMPROVEMENT_KG),
-        min_improvement_pct: request
-            .min_improvement_pct()
-            .unwrap_or(ConflictRequest::DEFAULT_MIN_IMPROVEMENT_PCT),
-        min_interval: Duration::from_secs_f64(
-            request
-                .min_interval_s()
-                .unwrap_or(ConflictRequest::DEFAULT_MIN_INTERVAL_S),
-        ),
     }
 }
 
@@ -666,7 +656,8 @@ mod tests {
     use super::*;
     use crate::service::job::anytime_runner;
     use crate::service::memory::{LimitSource, MemoryLimit};
-    use crate::wire::parse_conflict;
+
+    use crate::wire::parse_request;
     use lumberjack_core::model::Limits;
     use std::sync::atomic::Ordering;
 
@@ -701,12 +692,11 @@ mod tests {
     }
 
     fn job(deadline_s: f64) -> Job {
-        let request = parse_conflict(CROSSING.as_bytes()).expect("example");
-        let conflict = request.to_conflict(&Limits::default()).expect("valid");
+        let mut parsed =
+            parse_request(CROSSING.as_bytes(), 20.0, &Limits::default()).expect("example");
+        parsed.deadline_s = deadline_s;
         Job {
-            request,
-            conflict,
-            deadline_s,
+            parsed,
             arrived: Instant::now(),
             request_id: "test".into(),
         }
@@ -841,7 +831,7 @@ mod tests {
         let s = setup(anytime_runner(), 1);
         // The solver separates by 5 NM; the check asks for 60: every advisory fails it.
         let mut j = job(0.5);
-        j.request.separation_nm = Some(60.0);
+        j.parsed.request.separation_nm = Some(60.0);
         let solve = s.launcher.submit(j).expect("admitted");
         wait_done(&solve).await;
         solve.read(|log| {

@@ -4,6 +4,7 @@
 //! failure is an [`ApiError`]. Handlers never block: the search runs on solve threads, and
 //! nothing here waits for it.
 
+use crate::wire::ParsedRequest;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -16,7 +17,7 @@ use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
 use axum::{Json, Router};
 use futures_util::StreamExt;
-use lumberjack_core::model::{Conflict, Limits, PlannedKind, PlannedOrder};
+use lumberjack_core::model::Limits;
 use serde::Serialize;
 use tower_http::classify::ServerErrorsFailureClass;
 use tower_http::cors::CorsLayer;
@@ -361,13 +362,17 @@ async fn create_conflict(
         max_aircraft: st.config.max_aircraft,
         fuel_model: st.config.fuel_model,
     };
-    let (request, deadline_s, conflict) =
-        wire::parse_request_at(&bytes, st.config.deadline_max_s, &limits, &arrival)?;
-    // Checked by the parse: the same age moves the same freeze horizon wherever it is read.
-    let state_age_s = arrival.state_age_s(&request).unwrap_or(0.0);
+    let mut parsed = wire::parse_request_at(&bytes, st.config.deadline_max_s, &limits, &arrival)?;
+    let superseded = superseded_solve(&st, &parsed.request, &who).await?;
+    if let Some(old) = &superseded {
+        carry_over(&mut parsed, old, &limits);
+    }
+    if st.store.as_ref().is_some_and(|s| !s.is_healthy()) {
+        return Err(store_unreachable());
+    }
     // Recorded with its state time made explicit: a replica resuming it reads the same T+0.
     let stored = match &st.store {
-        Some(_) => serde_json::to_vec(&request).unwrap_or(bytes),
+        Some(_) => serde_json::to_vec(&parsed.request).unwrap_or(bytes),
         None => bytes,
     };
     let request_id = headers
@@ -375,31 +380,10 @@ async fn create_conflict(
         .and_then(|v| v.to_str().ok())
         .unwrap_or("-")
         .to_string();
-    let superseded = match &request.supersedes {
-        Some(old_id) => Some(find_superseded(&st, old_id).await?.ok_or_else(|| {
-            ApiError::from(RequestError::Semantic(FieldError {
-                pointer: "/supersedes".into(),
-                reason: format!("no such conflict {old_id:?}"),
-            }))
-        })?),
-        None => None,
-    };
-    if let Some(old) = &superseded {
-        who.may_act_on(old.owner()).map_err(denied)?;
-    }
-    let conflict = match &superseded {
-        Some(old) => carry_over(&request, conflict, old, &arrival, &limits),
-        None => conflict,
-    };
-    let warnings = wire::warnings_of(&conflict);
-    if st.store.as_ref().is_some_and(|s| !s.is_healthy()) {
-        return Err(store_unreachable());
-    }
-    let state_time = request.state_time.unwrap_or(arrival.at);
+    let (warnings, state_time) = (wire::warnings_of(&parsed.conflict), parsed.state_time);
+    let state_age_s = parsed.state_age_s;
     let job = Job {
-        request,
-        conflict,
-        deadline_s,
+        parsed,
         arrived,
         request_id: request_id.clone(),
     };
@@ -407,22 +391,9 @@ async fn create_conflict(
     solve.set_owner(who.owner());
     solve.set_warnings(warnings);
     solve.set_state_time(state_time);
-    if let Some(old) = superseded {
-        let done = match &st.store {
-            Some(store) => store.supersede(&old, &solve.id, &st.metrics).await,
-            None => old.supersede(&solve.id, &st.metrics),
-        };
-        if let Some(done) = done {
-            tracing::info!(
-                conflict_id = %old.id,
-                superseded_by = %solve.id,
-                advisories = done.advisories,
-                "solve done: superseded"
-            );
-        }
-    }
     if let Some(store) = &st.store {
-        // Recorded before it is answered, so that any replica can serve it and take it over.
+        // Recorded before it is answered, so that any replica can serve it and take it over,
+        // and before the old solve is superseded, so that a store failure leaves it running.
         if let Err(e) = store
             .register(&solve, &stored, &request_id, state_age_s)
             .await
@@ -432,10 +403,80 @@ async fn create_conflict(
             return Err(store_unreachable());
         }
     }
+    if let Some(old) = superseded {
+        supersede(&st, &old, &solve).await;
+    }
+    Ok(created(&headers, solve, &st))
+}
+
+/// The solve `request` supersedes, if it names one the caller may act on: on this replica,
+/// or with a store on any (issue 12). 422 on `/supersedes` when there is no such solve.
+async fn superseded_solve(
+    st: &AppState,
+    request: &ConflictRequest,
+    who: &Caller,
+) -> Result<Option<Arc<Solve>>, ApiError> {
+    let Some(old_id) = &request.supersedes else {
+        return Ok(None);
+    };
+    let found = match &st.store {
+        Some(store) => store.find_superseded(old_id).await.map_err(|e| match e {
+            StoreError::Unreachable(_) => store_unreachable(),
+            other => ApiError::Internal(other.to_string()),
+        })?,
+        None => st.registry.get(old_id),
+    };
+    let old = found.ok_or_else(|| {
+        ApiError::from(RequestError::Semantic(FieldError {
+            pointer: "/supersedes".into(),
+            reason: format!("no such conflict {old_id:?}"),
+        }))
+    })?;
+    who.may_act_on(old.owner()).map_err(denied)?;
+    Ok(Some(old))
+}
+
+/// `parsed` with the plan of the solve it supersedes (its last advisory sent: the one a
+/// controller may be giving), re-timed to the new picture ([`ParsedRequest::carry_over`]; the
+/// core offers those orders first when they are still legal and separated). A plan that no
+/// longer fits is left out, with a log line: the new solve then starts from nothing, as
+/// without `supersedes`.
+fn carry_over(parsed: &mut ParsedRequest, old: &Solve, limits: &Limits) {
+    let (Some(plan), Some(planned_at)) = (old.best_plan(), old.state_time()) else {
+        return;
+    };
+    if let Err(e) = parsed.carry_over(&plan, planned_at, limits) {
+        tracing::warn!(
+            conflict_id = %old.id,
+            error = %e.field().reason,
+            pointer = %e.field().pointer,
+            "the superseded plan does not fit the new request; not carried over"
+        );
+    }
+}
+
+/// Ends `old`, superseded by `new` (with a store: on every replica).
+async fn supersede(st: &AppState, old: &Solve, new: &Solve) {
+    let done = match &st.store {
+        Some(store) => store.supersede(old, &new.id, &st.metrics).await,
+        None => old.supersede(&new.id, &st.metrics),
+    };
+    if let Some(done) = done {
+        tracing::info!(
+            conflict_id = %old.id,
+            superseded_by = %new.id,
+            advisories = done.advisories,
+            "solve done: superseded"
+        );
+    }
+}
+
+/// The answer to an admitted POST: its event stream, or 201 with its links.
+fn created(headers: &HeaderMap, solve: Arc<Solve>, st: &AppState) -> Response {
     let location = format!("/v1/conflicts/{}", solve.id);
-    if wants_event_stream(&headers) {
+    if wants_event_stream(headers) {
         let events = sse::stream(solve, Start::Beginning, true, Arc::clone(&st.metrics));
-        return Ok(sse::response(events, Some(&location)));
+        return sse::response(events, Some(&location));
     }
     let body = Created {
         id: solve.id.clone(),
@@ -450,101 +491,7 @@ async fn create_conflict(
     if let Ok(v) = HeaderValue::from_str(&location) {
         resp.headers_mut().insert(header::LOCATION, v);
     }
-    Ok(resp)
-}
-
-/// The solve a request supersedes: on this replica, or with a store on any (issue 12).
-async fn find_superseded(st: &AppState, id: &str) -> Result<Option<Arc<Solve>>, ApiError> {
-    match &st.store {
-        Some(store) => store.find_superseded(id).await.map_err(|e| match e {
-            StoreError::Unreachable(_) => store_unreachable(),
-            other => ApiError::Internal(other.to_string()),
-        }),
-        None => Ok(st.registry.get(id)),
-    }
-}
-
-/// `conflict` with the plan of the solve it supersedes (its last advisory sent: the one a
-/// controller may be giving): each aircraft matched by
-/// callsign is given the orders it is still to fly, re-timed to the new request (the core
-/// offers them first when they are still legal and separated). A plan that no longer fits
-/// (its route point passed, or refused by the model) is left out, with a log line: the new
-/// solve then starts from nothing, as without `supersedes`.
-fn carry_over(
-    request: &ConflictRequest,
-    conflict: Conflict,
-    old: &Solve,
-    arrival: &Arrival,
-    limits: &Limits,
-) -> Conflict {
-    let (Some(plan), Some(old_state_time)) = (old.best_plan(), old.state_time()) else {
-        return conflict;
-    };
-    let Ok(mut spec) = arrival
-        .state_age_s(request)
-        .and_then(|age_s| request.to_spec_at(age_s))
-    else {
-        return conflict;
-    };
-    // The old orders count from the old picture's time, the new ones from the new one's.
-    let shift_s = request
-        .state_time
-        .unwrap_or(arrival.at)
-        .seconds_since(old_state_time);
-    for ac in &mut spec.aircraft {
-        let Some(old_ac) = plan.iter().find(|p| p.callsign == ac.callsign) else {
-            continue;
-        };
-        // Routes list the points still ahead: passed ones leave from the front.
-        let Some(passed) = old_ac.route_len.checked_sub(ac.motion.route.len()) else {
-            continue;
-        };
-        ac.motion.planned = reindex(retime(&old_ac.orders, shift_s), passed);
-    }
-    match wire::validate_spec(&spec, limits) {
-        Ok(carried) => carried,
-        Err(e) => {
-            tracing::warn!(
-                conflict_id = %old.id,
-                error = %e.field().reason,
-                pointer = %e.field().pointer,
-                "the superseded plan does not fit the new request; not carried over"
-            );
-            conflict
-        }
-    }
-}
-
-/// The orders of an old plan as seen `shift_s` later: times moved back by it, and those
-/// already given (now in the past: the new state reflects them) dropped.
-fn retime(old_orders: &[PlannedOrder], shift_s: f64) -> Vec<PlannedOrder> {
-    old_orders
-        .iter()
-        .map(|o| PlannedOrder {
-            t_s: o.t_s - shift_s,
-            kind: o.kind,
-        })
-        .filter(|o| o.t_s >= 0.0)
-        .collect()
-}
-
-/// `orders` with their `Direct` route points re-indexed after `passed` points were passed;
-/// none when a direct order's point is among them.
-fn reindex(orders: Vec<PlannedOrder>, passed: usize) -> Vec<PlannedOrder> {
-    let mut out = Vec::with_capacity(orders.len());
-    for mut o in orders {
-        if let PlannedKind::Direct { to, speed_kt } = o.kind {
-            let Some(to) = usize::from(to)
-                .checked_sub(passed)
-                .and_then(|t| u8::try_from(t).ok())
-            else {
-                return Vec::new();
-            };
-            o.kind = PlannedKind::Direct { to, speed_kt };
-        }
-        out.push(o);
-    }
-    out
+    resp
 }
 
 /// The answer to a job the solver did not start.
@@ -888,27 +835,6 @@ mod tests {
             .body(Body::empty())
             .expect("req");
         assert_eq!(call(&app, get).await.status(), StatusCode::OK);
-    }
-
-    /// Re-timing drops the orders already given and moves the rest back; a direct order
-    /// follows its route point as points are passed, and a plan whose point was passed goes.
-    #[test]
-    fn an_old_plan_is_retimed_and_reindexed() {
-        let order = |t_s, kind| PlannedOrder { t_s, kind };
-        let turn = PlannedKind::Turn { turn_deg: 10.0 };
-        let direct = |to| PlannedKind::Direct {
-            to,
-            speed_kt: 450.0,
-        };
-        let old = [order(0.0, turn), order(60.0, turn), order(120.0, direct(2))];
-        let shifted = retime(&old, 30.0);
-        assert_eq!(shifted, vec![order(30.0, turn), order(90.0, direct(2))]);
-        assert_eq!(
-            reindex(shifted.clone(), 1),
-            vec![order(30.0, turn), order(90.0, direct(1))]
-        );
-        assert!(reindex(shifted, 3).is_empty());
-        assert!(retime(&old, 121.0).is_empty());
     }
 
     #[test]

@@ -9,11 +9,12 @@ use super::time::WireTime;
 use lumberjack_core::anytime::RungSolver;
 
 use lumberjack_core::geometry::{GeoPoint, PointNm};
+use lumberjack_core::model::{carry_over, LevelsSpec, OrderWeights, Plan, MAX_RAW_NAME_CHARS};
 use lumberjack_core::model::{
     AircraftSpec, Conflict, ConflictSpec, ExecutionSpec, Limits, MotionSpec, Performance, Position,
     WaypointSpec, WindSpec, WindSpecs, ZoneSpec,
 };
-use lumberjack_core::model::{LevelsSpec, OrderWeights, MAX_RAW_NAME_CHARS};
+use std::time::Duration;
 
 use serde::de::value::{MapAccessDeserializer, SeqAccessDeserializer};
 use serde::{Deserialize, Deserializer, Serialize};
@@ -569,7 +570,7 @@ pub fn parse_request(
     bytes: &[u8],
     max_deadline_s: f64,
     limits: &Limits,
-) -> Result<(ConflictRequest, f64, Conflict), RequestError> {
+) -> Result<ParsedRequest, RequestError> {
     parse_request_at(
         bytes,
         max_deadline_s,
@@ -587,37 +588,117 @@ pub fn parse_request_at(
     max_deadline_s: f64,
     limits: &Limits,
     arrival: &Arrival,
-) -> Result<(ConflictRequest, f64, Conflict), RequestError> {
-    let mut req = parse_conflict(bytes).map_err(|e| match e {
+) -> Result<ParsedRequest, RequestError> {
+    let mut request = parse_conflict(bytes).map_err(|e| match e {
         RequestError::Shape(_) => not_json(bytes).unwrap_or(e),
         other => other,
     })?;
-    let deadline_s = req.deadline_s(max_deadline_s)?;
-    req.min_improvement_kg()?;
-    req.min_improvement_pct()?;
-    req.min_interval_s()?;
-    let age_s = arrival.state_age_s(&req)?;
-    let conflict = req.to_conflict_at(limits, age_s)?;
-    req.state_time.get_or_insert(arrival.at);
-    Ok((req, deadline_s, conflict))
+    let state_age_s = arrival.state_age_s(&request)?;
+    let state_time = *request.state_time.get_or_insert(arrival.at);
+    ParsedRequest::new(request, state_time, max_deadline_s, limits, state_age_s)
 }
 
 /// [`parse_request`] of a request accepted before (the event store's copy, its `state_time`
 /// explicit) whose picture was `age_s` old when it first arrived: the same conflict as then,
 /// whenever it is read again (a takeover resuming it, a mirror checking its advisories).
+/// A copy without its `state_time` is refused: its orders' instants would not be the ones sent.
 pub fn parse_stored_request(
     bytes: &[u8],
     max_deadline_s: f64,
     limits: &Limits,
     age_s: f64,
-) -> Result<(ConflictRequest, f64, Conflict), RequestError> {
-    let req = parse_conflict(bytes)?;
-    let deadline_s = req.deadline_s(max_deadline_s)?;
-    req.min_improvement_kg()?;
-    req.min_improvement_pct()?;
-    req.min_interval_s()?;
-    let conflict = req.to_conflict_at(limits, age_s)?;
-    Ok((req, deadline_s, conflict))
+) -> Result<ParsedRequest, RequestError> {
+    let request = parse_conflict(bytes)?;
+    let state_time = request.state_time.ok_or_else(|| {
+        RequestError::Semantic(FieldError {
+            pointer: "/state_time".into(),
+            reason: "a stored request carries the state time it was accepted with".into(),
+        })
+    })?;
+    ParsedRequest::new(request, state_time, max_deadline_s, limits, age_s)
+}
+
+/// A request as accepted: the document (its `state_time` explicit) and what its fields mean
+/// once checked. The service runs it as it is; nothing in it is checked or defaulted again.
+#[derive(Debug, Clone)]
+pub struct ParsedRequest {
+    pub request: ConflictRequest,
+    pub conflict: Conflict,
+    pub deadline_s: f64,
+    /// When a new advisory replaces the one streamed (the stability fields).
+    pub stream: StreamPolicy,
+    /// T+0 of its `t_s` and of its orders.
+    pub state_time: WireTime,
+    /// How old its picture was when it arrived, s (it moves the freeze horizon).
+    pub state_age_s: f64,
+}
+
+impl ParsedRequest {
+    fn new(
+        request: ConflictRequest,
+        state_time: WireTime,
+        max_deadline_s: f64,
+        limits: &Limits,
+        state_age_s: f64,
+    ) -> Result<Self, RequestError> {
+        let deadline_s = request.deadline_s(max_deadline_s)?;
+        let stream = StreamPolicy {
+            min_improvement_kg: request.min_improvement_kg()?,
+            min_improvement_pct: request.min_improvement_pct()?,
+            min_interval: Duration::from_secs_f64(request.min_interval_s()?),
+        };
+        let conflict = request.to_conflict_at(limits, state_age_s)?;
+        Ok(Self {
+            request,
+            conflict,
+            deadline_s,
+            stream,
+            state_time,
+            state_age_s,
+        })
+    }
+
+    /// Carries over `plan`, solved for the picture of `planned_at` (a superseded solve's last
+    /// advisory): each aircraft the orders it is still to fly ([`carry_over`]), and the
+    /// conflict validated again with them. On an error (the plan no longer fits: its point
+    /// passed, or the model refuses it) the request is left as it was.
+    pub fn carry_over(
+        &mut self,
+        plan: &Plan,
+        planned_at: WireTime,
+        limits: &Limits,
+    ) -> Result<(), RequestError> {
+        let mut spec = self.request.to_spec_at(self.state_age_s)?;
+        carry_over(&mut spec, plan, self.state_time.seconds_since(planned_at));
+        self.conflict = validate_spec(&spec, limits)?;
+        Ok(())
+    }
+}
+
+/// When a new advisory replaces the one streamed: a request's stability fields, checked.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StreamPolicy {
+    /// Smallest saving, kg.
+    pub min_improvement_kg: f64,
+    /// Smallest saving, percent of the streamed advisory's extra fuel.
+    pub min_improvement_pct: f64,
+    /// Shortest time between two streamed advisories.
+    pub min_interval: Duration,
+}
+
+impl StreamPolicy {
+    /// Every improvement streamed at once (a log's policy until set).
+    pub const EVERY: Self = Self {
+        min_improvement_kg: 0.0,
+        min_improvement_pct: 0.0,
+        min_interval: Duration::ZERO,
+    };
+
+    /// Smallest saving over an advisory of `shown_kg` extra fuel worth streaming.
+    pub fn threshold_kg(&self, shown_kg: f64) -> f64 {
+        self.min_improvement_kg
+            .max(self.min_improvement_pct / 100.0 * shown_kg.max(0.0))
+    }
 }
 
 /// Validates a spec made from a request: the core's errors as the request's, and, for a
@@ -1337,16 +1418,25 @@ mod tests {
         let parse =
             |body: &str| parse_request_at(body.as_bytes(), 20.0, &Limits::default(), &arrival);
         // Left out: the arrival, made explicit; the real world by default.
-        let (req, _, c) = parse(CROSSING).expect("valid");
+        let ParsedRequest {
+            request: req,
+            conflict: c,
+            ..
+        } = parse(CROSSING).expect("valid");
         assert_eq!(req.state_time, Some(now));
         assert_eq!(c.execution.earliest_order_s, 31.0);
         assert_eq!(c.execution.execution_delay_s, 10.0);
         assert_eq!(c.execution.bank_deg, Some(25.0));
         // 20 s old: the orders move 20 s later, as T+0 is 20 s earlier.
-        let (req, _, c) = parse(&with(r#""state_time": "2026-12-15T11:59:40Z""#)).expect("ok");
+        let ParsedRequest {
+            request: req,
+            conflict: c,
+            ..
+        } = parse(&with(r#""state_time": "2026-12-15T11:59:40Z""#)).expect("ok");
         assert_eq!(req.state_time, Some(now.plus_s(-20.0)));
         assert_eq!(c.execution.earliest_order_s, 51.0);
-        let (_, _, c) = parse(&with(r#""state_time": "2026-12-15T12:00:00.5Z""#)).expect("ok");
+        let ParsedRequest { conflict: c, .. } =
+            parse(&with(r#""state_time": "2026-12-15T12:00:00.5Z""#)).expect("ok");
         assert_eq!(c.execution.earliest_order_s, 31.0);
         let refused = [
             (r#""state_time": "2026-12-15T11:59:29Z""#, "older than 30 s"),
@@ -1361,7 +1451,9 @@ mod tests {
         }
         // Offline nothing is checked, and the picture is taken as current.
         let old = with(r#""state_time": "2020-01-01T00:00:00Z""#);
-        let (_, _, c) = parse_request(old.as_bytes(), 20.0, &Limits::default()).expect("ok");
+        let c = parse_request(old.as_bytes(), 20.0, &Limits::default())
+            .expect("ok")
+            .conflict;
         assert_eq!(c.execution.earliest_order_s, 31.0);
     }
 

@@ -318,7 +318,7 @@ fn the_name_limits_are_the_schemas() {
     let limits = lumberjack_core::model::Limits::default();
     let parse = |v: &Value| {
         lumberjack::wire::parse_request(v.to_string().as_bytes(), 20.0, &limits)
-            .map(|(req, _, conflict)| (req, conflict))
+            .map(|p| (p.request, p.conflict))
     };
     type Edit = fn(&mut Value, Value);
     let zone = |v: &mut Value, name: Value| {

@@ -1,6 +1,6 @@
 //! Advisories to push in the registry's tests.
 
-use super::StreamPolicy;
+use crate::wire::StreamPolicy;
 
 use crate::wire::{AdvisoryDto, WireTime};
 use crate::wire::{AircraftAdvisoryDto, AssumptionsDto, DiscretisationDto, OrderDto};

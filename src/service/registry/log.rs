@@ -2,12 +2,12 @@
 //! it ([`Gate`]), and the records the event store keeps ([`Record`]).
 
 use super::policy::Rank;
-use super::StreamPolicy;
+use crate::wire::StreamPolicy;
+use lumberjack_core::model::Plan;
 use std::sync::Arc;
 use std::time::Instant;
 
 use crate::wire::{AdvisoryDto, DoneDto, RungBoundDto};
-use lumberjack_core::model::PlannedOrder;
 
 /// What a log shows its readers (streams, `GET`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -45,20 +45,6 @@ impl SentAdvisory {
         }
     }
 }
-
-/// An advisory's orders as core data, per aircraft, for a superseding solve to carry over.
-#[derive(Debug, Clone, PartialEq)]
-pub struct AircraftPlan {
-    pub callsign: String,
-    /// Length of the aircraft's route (points before the exit) in the request it was solved
-    /// for: `Direct` orders index it.
-    pub route_len: usize,
-    /// Seconds from the request's arrival, as solved.
-    pub orders: Vec<PlannedOrder>,
-}
-
-/// The plan of an advisory: every aircraft's orders.
-pub type Plan = Vec<AircraftPlan>;
 
 /// One event of a solve's log.
 #[derive(Debug, Clone)]

@@ -20,8 +20,7 @@ mod mirror;
 mod policy;
 mod solve;
 
-pub use log::{AircraftPlan, Done, Event, Gate, Log, Plan, Record, SentAdvisory};
-pub use policy::StreamPolicy;
+pub use log::{Done, Event, Gate, Log, Record, SentAdvisory};
 pub use solve::{Pushed, Solve};
 
 /// Most finished solves kept, whatever `--retain-s` says: bounds memory under a flood of

@@ -1,4 +1,4 @@
-//! Stability (the service's stream policy, [`StreamPolicy`]; the core pushes every
+//! Stability (the service's stream policy, [`StreamPolicy`], the request's fields as parsed; the core pushes every
 //! improvement and knows nothing of it): a controller cannot re-read a plan every half
 //! second, so a new advisory replaces the last one streamed only when
 //! - it is the first, or follows a best effort (safety first: a controller facing a
@@ -16,35 +16,9 @@
 //!
 //! Why these defaults (measured): `docs/benchmarks.md`, "The stream's defaults".
 
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
-use crate::wire::AdvisoryDto;
-
-/// When a new advisory replaces the one streamed: the request's stability fields.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StreamPolicy {
-    /// Smallest saving, kg.
-    pub min_improvement_kg: f64,
-    /// Smallest saving, percent of the streamed advisory's extra fuel.
-    pub min_improvement_pct: f64,
-    /// Shortest time between two streamed advisories.
-    pub min_interval: Duration,
-}
-
-impl StreamPolicy {
-    /// Every improvement streamed at once (a log's policy until set).
-    pub const EVERY: Self = Self {
-        min_improvement_kg: 0.0,
-        min_improvement_pct: 0.0,
-        min_interval: Duration::ZERO,
-    };
-
-    /// Smallest saving over an advisory of `shown_kg` extra fuel worth streaming.
-    pub(super) fn threshold_kg(&self, shown_kg: f64) -> f64 {
-        self.min_improvement_kg
-            .max(self.min_improvement_pct / 100.0 * shown_kg.max(0.0))
-    }
-}
+use crate::wire::{AdvisoryDto, StreamPolicy};
 
 /// What to do with an advisory that may replace the last one sent.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -124,6 +98,7 @@ mod tests {
     use crate::service::registry::*;
     use crate::wire::DoneReason;
     use crate::wire::WireTime;
+    use lumberjack_core::model::AircraftPlan;
 
     /// An advisory is stamped with its emission, and one whose order would be due sooner
     /// than `reaction_s` after it is not sent (nor when held and released by `done`).

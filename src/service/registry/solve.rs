@@ -9,7 +9,9 @@
 
 use super::log::Held;
 use super::policy::{replaces, verdict, Rank, Verdict};
-use super::{Done, Event, Log, Plan, SentAdvisory, StreamPolicy};
+use super::{Done, Event, Log, SentAdvisory};
+use crate::wire::StreamPolicy;
+use lumberjack_core::model::Plan;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
 use std::time::{Duration, Instant};

@@ -30,7 +30,7 @@ impl StoredCheck {
     pub fn of(meta: &Meta, deadline_max_s: f64, limits: &Limits) -> Self {
         let max_deadline_s = meta.deadline_s.max(deadline_max_s);
         let spec = wire::parse_stored_request(&meta.body, max_deadline_s, limits, meta.state_age_s)
-            .map(|(request, _, conflict)| VerifySpec::new(&request, &conflict))
+            .map(|p| VerifySpec::new(&p.request, &p.conflict))
             .map_err(|e| format!("the stored request cannot be read here: {e}"));
         Self { spec }
     }

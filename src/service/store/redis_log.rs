@@ -39,8 +39,9 @@ use redis::Script;
 use lumberjack_core::model::{PlannedKind, PlannedOrder};
 use serde::{Deserialize, Serialize};
 
-use crate::service::registry::{AircraftPlan, Event, Plan, Record, SentAdvisory};
+use crate::service::registry::{Event, Record, SentAdvisory};
 use crate::wire::{DoneDto, DoneReason};
+use lumberjack_core::model::{AircraftPlan, Plan};
 
 /// Channel of "a solve's log grew" (payload: the id).
 pub const EVENTS_CHANNEL: &str = "lumberjack:events";

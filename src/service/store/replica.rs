@@ -35,6 +35,7 @@
 //! runs searches only through the [`Launcher`] and never writes a log but through the
 //! registry's methods.
 
+use crate::wire::ParsedRequest;
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
@@ -880,8 +881,11 @@ impl Store {
         let max_deadline_s = meta.deadline_s.max(self.deadline_max_s);
         let parsed =
             wire::parse_stored_request(&meta.body, max_deadline_s, &limits, meta.state_age_s);
-        let (request, _, conflict) = match parsed {
-            Ok(p) => p,
+        let parsed = match parsed {
+            Ok(p) => ParsedRequest {
+                deadline_s: meta.deadline_s,
+                ..p
+            },
             Err(e) => {
                 // Another version of the service accepted it; this one cannot run it.
                 let json = serde_json::json!({ "message": format!("cannot resume: {e}") });
@@ -891,9 +895,7 @@ impl Store {
             }
         };
         let job = Job {
-            request,
-            conflict,
-            deadline_s: meta.deadline_s,
+            parsed,
             arrived: solve.arrived,
             request_id: meta.request_id.clone(),
         };

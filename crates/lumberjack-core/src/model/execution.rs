@@ -92,6 +92,72 @@ pub enum PlannedKind {
     },
 }
 
+/// An advisory's orders as core data, for one aircraft: what a superseding request carries
+/// over.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AircraftPlan {
+    pub callsign: String,
+    /// Length of the aircraft's route (points before the exit) in the request it was solved
+    /// for: `Direct` orders index it.
+    pub route_len: usize,
+    /// Seconds from the state time of the request it was solved for.
+    pub orders: Vec<PlannedOrder>,
+}
+
+/// The plan of an advisory: every aircraft's orders.
+pub type Plan = Vec<AircraftPlan>;
+
+/// Gives each aircraft of `spec` matched by callsign in `plan` (solved for a picture taken
+/// `shift_s` earlier) the orders it is still to fly: re-timed to the new picture, those
+/// already given dropped (the new state reflects them), direct orders re-indexed on the
+/// route points still ahead. An aircraft whose old direct point has been passed keeps no
+/// plan. The spec is then validated as any other: a plan that no longer fits is refused
+/// there, and the caller decides what to do without it.
+pub fn carry_over(spec: &mut super::ConflictSpec, plan: &[AircraftPlan], shift_s: f64) {
+    for ac in &mut spec.aircraft {
+        let Some(old) = plan.iter().find(|p| p.callsign == ac.callsign) else {
+            continue;
+        };
+        // Routes list the points still ahead: passed ones leave from the front.
+        let Some(passed) = old.route_len.checked_sub(ac.motion.route.len()) else {
+            continue;
+        };
+        ac.motion.planned = reindex(retime(&old.orders, shift_s), passed);
+    }
+}
+
+/// The orders of an old plan as seen `shift_s` later: times moved back by it, and those
+/// already given (now in the past) dropped.
+fn retime(old_orders: &[PlannedOrder], shift_s: f64) -> Vec<PlannedOrder> {
+    old_orders
+        .iter()
+        .map(|o| PlannedOrder {
+            t_s: o.t_s - shift_s,
+            kind: o.kind,
+        })
+        .filter(|o| o.t_s >= 0.0)
+        .collect()
+}
+
+/// `orders` with their `Direct` route points re-indexed after `passed` points were passed;
+/// none when a direct order's point is among them.
+fn reindex(orders: Vec<PlannedOrder>, passed: usize) -> Vec<PlannedOrder> {
+    let mut out = Vec::with_capacity(orders.len());
+    for mut o in orders {
+        if let PlannedKind::Direct { to, speed_kt } = o.kind {
+            let Some(to) = usize::from(to)
+                .checked_sub(passed)
+                .and_then(|t| u8::try_from(t).ok())
+            else {
+                return Vec::new();
+            };
+            o.kind = PlannedKind::Direct { to, speed_kt };
+        }
+        out.push(o);
+    }
+    out
+}
+
 /// The largest turn a planned order may give, as for the solver's own orders.
 pub const MAX_PLANNED_TURN_DEG: f64 = 90.0;
 
@@ -146,5 +212,31 @@ pub(super) fn validate_planned(
             format!("planned/{}", planned.len() - 1),
             "the last planned order must be a direct order back to the route",
         )),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Re-timing drops the orders already given and moves the rest back; a direct order
+    /// follows its route point as points are passed, and a plan whose point was passed goes.
+    #[test]
+    fn an_old_plan_is_retimed_and_reindexed() {
+        let order = |t_s, kind| PlannedOrder { t_s, kind };
+        let turn = PlannedKind::Turn { turn_deg: 10.0 };
+        let direct = |to| PlannedKind::Direct {
+            to,
+            speed_kt: 450.0,
+        };
+        let old = [order(0.0, turn), order(60.0, turn), order(120.0, direct(2))];
+        let shifted = retime(&old, 30.0);
+        assert_eq!(shifted, vec![order(30.0, turn), order(90.0, direct(2))]);
+        assert_eq!(
+            reindex(shifted.clone(), 1),
+            vec![order(30.0, turn), order(90.0, direct(1))]
+        );
+        assert!(reindex(shifted, 3).is_empty());
+        assert!(retime(&old, 121.0).is_empty());
     }
 }

@@ -13,7 +13,9 @@ pub mod performance;
 
 use crate::geometry::{self, GeoPoint, LocalProjection, PointNm};
 pub use air::{Vertical, Waypoint, Wind, WindLayer};
-pub use execution::{Execution, ExecutionSpec, PlannedKind, PlannedOrder};
+pub use execution::{
+    carry_over, AircraftPlan, Execution, ExecutionSpec, Plan, PlannedKind, PlannedOrder,
+};
 pub use fuel::{AircraftFuel, FuelModel};
 pub use levels::{LevelChoice, LevelsSpec, OrderWeights};
 pub use performance::{ModelSource, Performance, PerformanceModel, MAX_TAS_KT};
