@@ -30,11 +30,12 @@ use crate::advisory::Advisory;
 use crate::best_effort::{best_effort, BestEffort, Effort, EVERYONE_SLICE};
 use crate::instance::Instance;
 use crate::model::Conflict;
+use crate::search::budget::Meter;
 use crate::search::exact::{exact_shared_bounded, SharedBound};
 use crate::search::greedy::greedy_best;
 use crate::search::lns::{lns, LnsConfig};
 use crate::search::sbf_classic::sbf_classic;
-use crate::search::{Budget, SearchStats, Solution, Solver, StopReason};
+use crate::search::{Budget, Outcome, SearchStats, Solution, Solver, StopReason};
 use crate::separation::Separation;
 use crate::trajectory::Discretisation;
 
@@ -856,22 +857,9 @@ fn run_rung(
             return Err(r);
         }
     }
-    let outcome = match solver {
-        RungSolver::Exact => exact_shared_bounded(
-            &sep,
-            &driver.bound,
-            &mut meter,
-            &mut |lb| driver.bounded(disc, lb, &sep),
-            &mut |sol| {
-                improved |= offer(sol, searcher, false);
-            },
-        ),
-        // Below the bound as it stands when the rung starts: SBF takes a fixed one.
-        RungSolver::SbfClassic => {
-            let ub = Some(driver.bound.get()).filter(|&b| b < i64::MAX);
-            sbf_classic(&sep, ub, &mut meter)
-        }
-    };
+    let outcome = search_below_bound(driver, &sep, disc, solver, &mut meter, &mut |sol| {
+        improved |= offer(sol, searcher, false);
+    });
     match outcome.stopped {
         None => {
             if let Some(sol) = &outcome.best {
@@ -904,6 +892,31 @@ fn run_rung(
         Some(r) => {
             abandon(r, counts, outcome.stats);
             Err(r)
+        }
+    }
+}
+
+/// The rung's own search, below the shared bound; each improvement to `on_improve`.
+fn search_below_bound(
+    driver: &Driver<'_>,
+    sep: &Separation<'_>,
+    disc: Discretisation,
+    solver: RungSolver,
+    meter: &mut Meter<'_>,
+    on_improve: &mut dyn FnMut(&Solution),
+) -> Outcome {
+    match solver {
+        RungSolver::Exact => exact_shared_bounded(
+            sep,
+            &driver.bound,
+            meter,
+            &mut |lb| driver.bounded(disc, lb, sep),
+            on_improve,
+        ),
+        // Below the bound as it stands when the rung starts: SBF takes a fixed one.
+        RungSolver::SbfClassic => {
+            let ub = Some(driver.bound.get()).filter(|&b| b < i64::MAX);
+            sbf_classic(sep, ub, meter)
         }
     }
 }

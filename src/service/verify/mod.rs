@@ -62,7 +62,8 @@ use lumberjack_core::geometry::{LocalProjection, PointNm};
 use lumberjack_core::model::Conflict;
 
 use crate::wire::{
-    AdvisoryDto, ConflictRequest, LossDto, RefusedCheck, TrajectoryPointDto, WindRequest,
+    AdvisoryDto, AircraftAdvisoryDto, ConflictRequest, LossDto, RefusedCheck, TrajectoryPointDto,
+    WindRequest,
 };
 use request::Against;
 pub use request::{Place, Requested, RequestedSpeed, ZoneVolume, MAX_ORDER_TURN_DEG};
@@ -847,64 +848,90 @@ pub fn verify(spec: &VerifySpec, adv: &AdvisoryDto) -> Result<Verified, VerifyEr
             want: spec.aircraft.len(),
         });
     }
-    let mut tracks = Vec::with_capacity(adv.aircraft.len());
-    for (index, (a, start)) in adv.aircraft.iter().zip(&spec.aircraft).enumerate() {
-        if a.callsign != start.callsign {
-            return Err(VerifyError::Callsign {
-                index,
-                got: a.callsign.clone(),
-                want: start.callsign.clone(),
-            });
-        }
-        if !start.manoeuvrable && !a.orders.is_empty() {
-            return Err(VerifyError::LockedOrdered {
-                callsign: a.callsign.clone(),
-                orders: a.orders.len(),
-            });
-        }
-        if let Some(o) = a
-            .orders
-            .iter()
-            .find(|o| o.t_s.is_nan() || o.t_s < spec.earliest_order_s)
-        {
-            return Err(VerifyError::OrderTooEarly {
-                callsign: a.callsign.clone(),
-                t_s: o.t_s,
-                earliest_s: spec.earliest_order_s,
-            });
-        }
-        level_orders_flown(spec, a)?;
-        let reader = Reader {
-            callsign: &a.callsign,
-            wind: &spec.wind,
-        };
-        let plane = a
-            .trajectory
-            .iter()
-            .enumerate()
-            .map(|(k, p)| {
-                spec.in_plane(p).ok_or_else(|| VerifyError::Malformed {
-                    callsign: a.callsign.clone(),
-                    reason: format!("point {k}'s plane_heading_deg is not its heading_deg's"),
-                })
-            })
-            .collect::<Result<Vec<_>, _>>()?;
-        let mut track = reader.track(&plane, start, a.exit_t_s)?;
-        track.set_bands(a, spec.execution_delay_s)?;
-        let against = Against {
-            callsign: &a.callsign,
-            requested: &start.requested,
-            manoeuvrable: start.manoeuvrable,
-        };
-        if let (Some(wire), Some(first)) = (a.trajectory.first(), plane.first()) {
-            against.start(a, wire, first)?;
-        }
-        against.exit(a)?;
-        against.envelope(&a.trajectory)?;
-        against.turns(a)?;
-        against.zones(&track, &spec.zones)?;
-        tracks.push(track);
+    let tracks = adv
+        .aircraft
+        .iter()
+        .zip(&spec.aircraft)
+        .enumerate()
+        .map(|(index, (a, start))| aircraft_track(spec, index, a, start))
+        .collect::<Result<Vec<_>, _>>()?;
+    separation(spec, adv, &tracks)
+}
+
+/// The track aircraft `index` of an advisory flies, once every check of its own is passed:
+/// the request's aircraft and state, its orders (none for a locked one, none before the
+/// freeze horizon, levels allowed), a trajectory that reads and follows the motion rule, its
+/// exit, its envelope, its turns and the forbidden zones.
+fn aircraft_track(
+    spec: &VerifySpec,
+    index: usize,
+    a: &AircraftAdvisoryDto,
+    start: &StartState,
+) -> Result<Track, VerifyError> {
+    if a.callsign != start.callsign {
+        return Err(VerifyError::Callsign {
+            index,
+            got: a.callsign.clone(),
+            want: start.callsign.clone(),
+        });
     }
+    if !start.manoeuvrable && !a.orders.is_empty() {
+        return Err(VerifyError::LockedOrdered {
+            callsign: a.callsign.clone(),
+            orders: a.orders.len(),
+        });
+    }
+    if let Some(o) = a
+        .orders
+        .iter()
+        .find(|o| o.t_s.is_nan() || o.t_s < spec.earliest_order_s)
+    {
+        return Err(VerifyError::OrderTooEarly {
+            callsign: a.callsign.clone(),
+            t_s: o.t_s,
+            earliest_s: spec.earliest_order_s,
+        });
+    }
+    level_orders_flown(spec, a)?;
+    let reader = Reader {
+        callsign: &a.callsign,
+        wind: &spec.wind,
+    };
+    let plane = a
+        .trajectory
+        .iter()
+        .enumerate()
+        .map(|(k, p)| {
+            spec.in_plane(p).ok_or_else(|| VerifyError::Malformed {
+                callsign: a.callsign.clone(),
+                reason: format!("point {k}'s plane_heading_deg is not its heading_deg's"),
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut track = reader.track(&plane, start, a.exit_t_s)?;
+    track.set_bands(a, spec.execution_delay_s)?;
+    let against = Against {
+        callsign: &a.callsign,
+        requested: &start.requested,
+        manoeuvrable: start.manoeuvrable,
+    };
+    if let (Some(wire), Some(first)) = (a.trajectory.first(), plane.first()) {
+        against.start(a, wire, first)?;
+    }
+    against.exit(a)?;
+    against.envelope(&a.trajectory)?;
+    against.turns(a)?;
+    against.zones(&track, &spec.zones)?;
+    Ok(track)
+}
+
+/// Every pair of `tracks` separated over the whole horizon, except the losses the advisory
+/// declares (a best effort), each of which must be real.
+fn separation(
+    spec: &VerifySpec,
+    adv: &AdvisoryDto,
+    tracks: &[Track],
+) -> Result<Verified, VerifyError> {
     let losses = loss_pairs(spec, adv)?;
     let minima = Minima {
         horizontal_nm: spec.separation_nm,
@@ -952,7 +979,6 @@ pub fn verify(spec: &VerifySpec, adv: &AdvisoryDto) -> Result<Verified, VerifyEr
     }
     Ok(out)
 }
-
 /// The losses of an advisory as `(index in losses, [i, j])` with `i < j` aircraft indices,
 /// checked well formed and consistent with `separated`.
 fn loss_pairs(

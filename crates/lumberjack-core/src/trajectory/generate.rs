@@ -429,17 +429,9 @@ impl Builder<'_> {
         t_s + remaining_nm * 3600.0 / fastest_kt > self.ac.due_s
     }
 
-    /// Enumerates every choice at slot `k` (Straight-to-end to each route point it may rejoin,
-    /// Do-Nothing, each manoeuvre) and recurses into the next slot.
-    fn visit(&mut self, k: usize, used: u8, state: Clearance) {
-        if self.interrupted {
-            return;
-        }
-        let t = self.slot_s[k];
-        let mark = self.mark();
-        if self.too_late(t) {
-            return;
-        }
+    /// The direct orders at slot `k` (time `t`): to each route point the aircraft may rejoin
+    /// from `state`, each then flown to the exit.
+    fn directs(&mut self, k: usize, used: u8, state: Clearance, t: f64, mark: &Mark) {
         // Without a manoeuvre, a direct order later than t_0 is the same path as the
         // navigation's, except for an aircraft on a heading, which holds it until told.
         if used > 0 || k == 0 || self.ac.on_heading {
@@ -464,9 +456,23 @@ impl Builder<'_> {
                 }
                 let mut s = state;
                 self.straight_to_end(&mut s, t, to, used, k == 0);
-                self.restore(&mark);
+                self.restore(mark);
             }
         }
+    }
+
+    /// Enumerates every choice at slot `k` (Straight-to-end to each route point it may rejoin,
+    /// Do-Nothing, each manoeuvre) and recurses into the next slot.
+    fn visit(&mut self, k: usize, used: u8, state: Clearance) {
+        if self.interrupted {
+            return;
+        }
+        let t = self.slot_s[k];
+        let mark = self.mark();
+        if self.too_late(t) {
+            return;
+        }
+        self.directs(k, used, state, t, &mark);
         let last = self.slot_s.len() - 1;
         if k == last {
             return;
