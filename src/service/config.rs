@@ -41,6 +41,10 @@ pub struct ServeArgs {
     /// Largest request body, bytes.
     #[arg(long, env = "LUMBERJACK_BODY_LIMIT_BYTES", default_value_t = 1 << 20)]
     pub body_limit_bytes: usize,
+    /// Most connections open at once on `--listen` (each SSE reader holds one); at the limit
+    /// no more are accepted until one closes.
+    #[arg(long, env = "LUMBERJACK_MAX_CONNECTIONS", default_value_t = 1024)]
+    pub max_connections: usize,
     /// Log format: `text` or `json`.
     #[arg(long, env = "LUMBERJACK_LOG_FORMAT", default_value = "text")]
     pub log_format: String,
@@ -57,6 +61,10 @@ pub struct ServeArgs {
     /// everything is open, on a loopback address only.
     #[arg(long, env = "LUMBERJACK_AUTH_TOKENS", hide_env_values = true)]
     pub auth_tokens: Option<String>,
+    /// A file of `--auth-tokens` entries, one per line (`#` lines are comments): a mounted
+    /// Secret, read once at start. Not with `--auth-tokens`.
+    #[arg(long, env = "LUMBERJACK_AUTH_TOKENS_FILE")]
+    pub auth_tokens_file: Option<std::path::PathBuf>,
     /// Listen on a non-loopback address without any token (anyone who reaches the port may
     /// create, read, cancel and supersede any solve).
     #[arg(long, env = "LUMBERJACK_INSECURE_NO_AUTH")]
@@ -103,6 +111,7 @@ pub struct Config {
     pub max_state_age_s: f64,
     pub max_aircraft: usize,
     pub body_limit_bytes: usize,
+    pub max_connections: usize,
     pub log_format: LogFormat,
     pub retain: Duration,
     pub auth_token: Option<String>,
@@ -139,6 +148,7 @@ impl std::fmt::Debug for Config {
             .field("max_state_age_s", &self.max_state_age_s)
             .field("max_aircraft", &self.max_aircraft)
             .field("body_limit_bytes", &self.body_limit_bytes)
+            .field("max_connections", &self.max_connections)
             .field("log_format", &self.log_format)
             .field("retain", &self.retain)
             .field("auth_token", &self.auth_token.as_ref().map(|_| "<set>"))
@@ -163,6 +173,8 @@ const MAX_AIRCRAFT: usize = 200;
 const MIN_BODY_LIMIT_BYTES: usize = 1024;
 const MAX_BODY_LIMIT_BYTES: usize = 64 << 20;
 const MAX_RETAIN_S: u64 = 7 * 24 * 3600;
+/// Far beyond what one process serves: a bound on the setting, not a tuning.
+const MAX_CONNECTIONS: usize = 1 << 20;
 
 fn available_cores() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
@@ -180,6 +192,7 @@ impl Default for Config {
             max_state_age_s: 30.0,
             max_aircraft: SECTOR_MAX_AIRCRAFT,
             body_limit_bytes: 1 << 20,
+            max_connections: 1024,
             log_format: LogFormat::Text,
             retain: Duration::from_secs(300),
             auth_token: None,
@@ -208,17 +221,37 @@ fn in_range<T: PartialOrd + std::fmt::Display + Copy>(
     Ok(v)
 }
 
+/// The scoped tokens of `--auth-tokens` or `--auth-tokens-file` (at most one of them).
+fn tokens_of(a: &ServeArgs) -> anyhow::Result<Tokens> {
+    match (&a.auth_tokens, &a.auth_tokens_file) {
+        (Some(_), Some(_)) => anyhow::bail!(
+            "--auth-tokens (LUMBERJACK_AUTH_TOKENS) and --auth-tokens-file \
+             (LUMBERJACK_AUTH_TOKENS_FILE) are both set: give the tokens one way"
+        ),
+        (Some(text), None) => Tokens::parse(text)
+            .map_err(|e| anyhow::anyhow!("--auth-tokens (LUMBERJACK_AUTH_TOKENS): {e}")),
+        (None, Some(path)) => {
+            let text = std::fs::read_to_string(path).map_err(|e| {
+                anyhow::anyhow!("--auth-tokens-file {}: cannot be read: {e}", path.display())
+            })?;
+            let tokens = Tokens::parse(&text)
+                .map_err(|e| anyhow::anyhow!("--auth-tokens-file {}: {e}", path.display()))?;
+            if tokens.is_empty() {
+                anyhow::bail!("--auth-tokens-file {}: holds no token", path.display());
+            }
+            Ok(tokens)
+        }
+        (None, None) => Ok(Tokens::default()),
+    }
+}
+
 impl TryFrom<ServeArgs> for Config {
     type Error = anyhow::Error;
 
     fn try_from(a: ServeArgs) -> anyhow::Result<Self> {
         let workers = a.workers.unwrap_or_else(available_cores);
         let listen = parse_listen(&a.listen)?;
-        let tokens = match &a.auth_tokens {
-            Some(text) => Tokens::parse(text)
-                .map_err(|e| anyhow::anyhow!("--auth-tokens (LUMBERJACK_AUTH_TOKENS): {e}"))?,
-            None => Tokens::default(),
-        };
+        let tokens = tokens_of(&a)?;
         if !listen.ip().is_loopback()
             && tokens.is_empty()
             && a.auth_token.is_none()
@@ -233,14 +266,7 @@ impl TryFrom<ServeArgs> for Config {
         let metrics_listen = a
             .metrics_listen
             .as_deref()
-            .map(|m| {
-                m.trim().parse::<SocketAddr>().map_err(|_| {
-                    anyhow::anyhow!(
-                        "--metrics-listen (LUMBERJACK_METRICS_LISTEN) must be an IP address and \
-                         port such as 127.0.0.1:9090, got {m:?}"
-                    )
-                })
-            })
+            .map(parse_metrics_listen)
             .transpose()?;
         Ok(Self {
             listen,
@@ -270,6 +296,13 @@ impl TryFrom<ServeArgs> for Config {
                 MIN_BODY_LIMIT_BYTES,
                 MAX_BODY_LIMIT_BYTES,
             )?,
+            max_connections: in_range(
+                "max-connections",
+                "LUMBERJACK_MAX_CONNECTIONS",
+                a.max_connections,
+                1,
+                MAX_CONNECTIONS,
+            )?,
             log_format: parse_log_format(&a.log_format)?,
             retain: Duration::from_secs(in_range(
                 "retain-s",
@@ -290,6 +323,15 @@ impl TryFrom<ServeArgs> for Config {
             ..Config::default()
         })
     }
+}
+
+fn parse_metrics_listen(m: &str) -> anyhow::Result<SocketAddr> {
+    m.trim().parse().map_err(|_| {
+        anyhow::anyhow!(
+            "--metrics-listen (LUMBERJACK_METRICS_LISTEN) must be an IP address and port such \
+             as 127.0.0.1:9090, got {m:?}"
+        )
+    })
 }
 
 fn parse_listen(listen: &str) -> anyhow::Result<SocketAddr> {
@@ -483,6 +525,46 @@ mod tests {
         parse(&["--listen", "127.0.0.1:8080"]).expect("loopback stays open");
     }
 
+    /// Tokens from a file (a mounted Secret): one entry per line, comments skipped; the file
+    /// named in every error, never a secret; not together with `--auth-tokens`.
+    #[test]
+    fn tokens_come_from_a_file() {
+        let dir = std::env::temp_dir().join(format!("lj-tokens-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("tmp");
+        let good = dir.join("tokens");
+        std::fs::write(
+            &good,
+            "# ops and the display\nops:admin:admin-secret-1\ndisplay:read:read-secret-1\n",
+        )
+        .expect("write");
+        let path = good.to_str().expect("utf-8");
+        let c = parse(&["--listen", "0.0.0.0:8080", "--auth-tokens-file", path]).expect("file");
+        assert_eq!(c.tokens.len(), 2);
+        let bad = dir.join("bad");
+        std::fs::write(&bad, "ops:root:admin-secret-1\n").expect("write");
+        let e = parse(&["--auth-tokens-file", bad.to_str().expect("utf-8")]).expect_err("scope");
+        assert!(e.to_string().contains("--auth-tokens-file"), "{e}");
+        assert!(!e.to_string().contains("admin-secret-1"), "{e}");
+        let empty = dir.join("empty");
+        std::fs::write(&empty, "# nothing yet\n").expect("write");
+        let e = parse(&["--auth-tokens-file", empty.to_str().expect("utf-8")]).expect_err("none");
+        assert!(e.to_string().contains("no token"), "{e}");
+        let missing = dir.join("missing");
+        let e = parse(&["--auth-tokens-file", missing.to_str().expect("utf-8")]).expect_err("gone");
+        assert!(e.to_string().contains("cannot be read"), "{e}");
+        let both = [
+            "--auth-tokens",
+            "ops:admin:admin-secret-1",
+            "--auth-tokens-file",
+            path,
+        ];
+        assert!(parse(&both)
+            .expect_err("both")
+            .to_string()
+            .contains("one way"));
+        std::fs::remove_dir_all(&dir).expect("clean");
+    }
+
     #[test]
     fn bad_settings_name_their_flag() {
         let cases: &[(&[&str], &str)] = &[
@@ -492,6 +574,7 @@ mod tests {
             (&["--deadline-max-s", "NaN"], "--deadline-max-s"),
             (&["--deadline-max-s=-1"], "--deadline-max-s"),
             (&["--max-aircraft", "0"], "--max-aircraft"),
+            (&["--max-connections", "0"], "--max-connections"),
             (&["--max-state-age-s=-1"], "--max-state-age-s"),
             (&["--max-state-age-s", "inf"], "--max-state-age-s"),
             (&["--body-limit-bytes", "10"], "--body-limit-bytes"),

@@ -98,6 +98,7 @@ pub struct Metrics {
     pub fuel_saved_kg: Histogram,
     pub busy_workers: Gauge,
     pub solves_running: Gauge,
+    pub connections_open: Gauge,
     pub admissions_refused: Family<CauseLabels, Counter>,
     pub deadline_overrun_seconds: Histogram,
     pub verify_failures: Counter,
@@ -266,6 +267,13 @@ impl Metrics {
                 "solves_running",
                 "Solve threads running (one told to stop may outlive its done, and its slot, by \
                  a few ms)",
+                Gauge::default(),
+            ),
+            connections_open: add(
+                r,
+                "connections_open",
+                "Open connections on the API listener (at --max-connections, no more are \
+                 accepted until one closes)",
                 Gauge::default(),
             ),
             admissions_refused: add(

@@ -21,6 +21,7 @@
 //! registry, to know when draining is over.
 
 use std::net::SocketAddr;
+use std::sync::Arc;
 use std::time::Duration;
 
 use hyper::server::conn::http1;
@@ -28,6 +29,7 @@ use hyper_util::rt::{TokioIo, TokioTimer};
 use hyper_util::server::graceful::GracefulShutdown;
 use hyper_util::service::TowerToHyperService;
 use tokio::net::TcpListener;
+use tokio::sync::{OwnedSemaphorePermit, Semaphore};
 use tokio::task::JoinHandle;
 
 use super::config::Config;
@@ -116,16 +118,21 @@ impl Server {
         let sweeper = tokio::spawn(sweep(state.clone()));
         let store_tasks = state.store.as_ref().map(|s| s.start()).unwrap_or_default();
 
-        let accept = |stream: tokio::net::TcpStream| {
+        let open = Arc::clone(&state.metrics);
+        let accept = |stream: tokio::net::TcpStream, permit: OwnedSemaphorePermit| {
             // Events are small and must not wait for Nagle.
             let _ = stream.set_nodelay(true);
             let svc = TowerToHyperService::new(router.clone());
             let conn = http.serve_connection(TokioIo::new(stream), svc);
             let conn = graceful.watch(conn);
+            let open = Arc::clone(&open);
+            open.connections_open.inc();
             tokio::spawn(async move {
                 if let Err(e) = conn.await {
                     tracing::debug!(error = %e, "connection ended with an error");
                 }
+                open.connections_open.dec();
+                drop(permit);
             });
         };
 
@@ -153,12 +160,15 @@ impl Server {
 }
 
 /// Accepts connections while serving and while draining, until no solve runs or the drain
-/// bound is reached (then running solves are cut).
+/// bound is reached (then running solves are cut). At most `--max-connections` are open at
+/// once: at the limit none is accepted (new ones wait in the kernel's backlog) until one
+/// closes, so that a flood of idle or slow clients cannot take every file descriptor.
 async fn accept_until_drained(
     listener: &TcpListener,
     state: &AppState,
-    mut accept: impl FnMut(tokio::net::TcpStream),
+    mut accept: impl FnMut(tokio::net::TcpStream, OwnedSemaphorePermit),
 ) {
+    let slots = Arc::new(Semaphore::new(state.config.max_connections));
     let mut stage = state.stage.subscribe();
     let mut drain_bound = None;
     loop {
@@ -169,9 +179,10 @@ async fn accept_until_drained(
             }
         };
         tokio::select! {
-            accepted = listener.accept() => match accepted {
-                Ok((stream, _peer)) => accept(stream),
-                Err(e) => {
+            (permit, accepted) = next_connection(listener, &slots) => match (permit, accepted) {
+                (Some(permit), Ok((stream, _peer))) => accept(stream, permit),
+                (None, _) => break,
+                (Some(_), Err(e)) => {
                     // Out of file descriptors, typically: back off instead of spinning.
                     tracing::warn!(error = %e, "accept failed");
                     tokio::time::sleep(Duration::from_millis(50)).await;
@@ -206,6 +217,18 @@ async fn accept_until_drained(
             }
         }
     }
+}
+
+/// The next connection, once a connection slot is free (`None`: the slots are closed).
+async fn next_connection(
+    listener: &TcpListener,
+    slots: &Arc<Semaphore>,
+) -> (
+    Option<OwnedSemaphorePermit>,
+    std::io::Result<(tokio::net::TcpStream, SocketAddr)>,
+) {
+    let permit = Arc::clone(slots).acquire_owned().await.ok();
+    (permit, listener.accept().await)
 }
 
 /// Forgets finished solves after their retention.

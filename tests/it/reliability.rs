@@ -1667,3 +1667,62 @@ async fn scoped_tokens_and_owned_solves() {
         .unwrap();
     assert_eq!(by_reader.status(), 403, "a read token may not cancel");
 }
+
+// ------------------------------------------------------------------------ connections
+
+/// `--max-connections`: at the limit the server accepts no more connections, so a new client
+/// waits (in the kernel's backlog) instead of taking a file descriptor; once one closes, the
+/// waiting client is served. The open connections are a gauge of `/metrics`.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn connections_beyond_the_limit_wait_until_one_closes() {
+    let app = spawn_app(Config {
+        max_connections: 2,
+        ..test_config()
+    })
+    .await;
+    let addr = app.base.trim_start_matches("http://").to_string();
+    // Two clients, each served once and holding its keep-alive connection open.
+    let held = tokio::task::spawn_blocking({
+        let addr = addr.clone();
+        move || {
+            (0..2)
+                .map(|_| {
+                    let mut conn = TcpStream::connect(&addr).expect("connects");
+                    conn.set_read_timeout(Some(Duration::from_secs(10)))
+                        .expect("timeout");
+                    conn.write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n")
+                        .expect("writes");
+                    let mut buf = [0u8; 512];
+                    let n = conn.read(&mut buf).expect("an answer");
+                    assert!(buf[..n].starts_with(b"HTTP/1.1 200"), "{:?}", &buf[..n]);
+                    conn
+                })
+                .collect::<Vec<_>>()
+        }
+    })
+    .await
+    .expect("two clients");
+    let client = || {
+        reqwest::Client::builder()
+            .pool_max_idle_per_host(0)
+            .build()
+            .expect("client")
+    };
+    let third = client()
+        .get(app.url("/healthz"))
+        .timeout(Duration::from_millis(1500))
+        .send()
+        .await;
+    assert!(third.is_err(), "a third connection was served: {third:?}");
+    drop(held);
+    let after = client()
+        .get(app.url("/metrics"))
+        .timeout(Duration::from_secs(5) + slack())
+        .send()
+        .await
+        .expect("served once a connection closed");
+    assert_eq!(after.status(), 200);
+    let text = after.text().await.expect("metrics");
+    let open = metric_value(&text, "lumberjack_connections_open");
+    assert!((1.0..=2.0).contains(&open), "open connections {open}");
+}
