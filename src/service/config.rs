@@ -81,7 +81,8 @@ pub struct ServeArgs {
     /// refused with 503 [default: the cgroup's limit, else half the RAM].
     #[arg(long, env = "LUMBERJACK_MEMORY_LIMIT")]
     pub memory_limit: Option<String>,
-    /// Event store shared by the replicas, `redis://[:PASSWORD@]HOST:PORT[/DB]` (unset: this
+    /// Event store shared by the replicas, `redis://[[USER]:PASSWORD@]HOST:PORT[/DB]` (a Redis
+    /// ACL user needs `~lumberjack:*`, `&lumberjack:*` and the commands it runs; unset: this
     /// process alone, in memory).
     #[arg(long, env = "LUMBERJACK_EVENT_STORE", hide_env_values = true)]
     pub event_store: Option<String>,

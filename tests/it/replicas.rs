@@ -46,11 +46,18 @@ struct Redis {
     child: Option<Child>,
     port: u16,
     dir: PathBuf,
+    /// Settings of its own (`--user ...`).
+    settings: Vec<String>,
 }
 
 impl Redis {
     /// None (with a message) when redis-server is not installed, outside CI.
     fn start() -> Option<Self> {
+        Self::start_with(&[])
+    }
+
+    /// [`Redis::start`] with more settings on its command line.
+    fn start_with(settings: &[&str]) -> Option<Self> {
         let installed = Command::new("redis-server")
             .arg("--version")
             .output()
@@ -66,6 +73,7 @@ impl Redis {
             child: None,
             port,
             dir,
+            settings: settings.iter().map(|s| s.to_string()).collect(),
         };
         redis.run();
         Some(redis)
@@ -84,6 +92,7 @@ impl Redis {
             ])
             .arg("--dir")
             .arg(&self.dir)
+            .args(&self.settings)
             .stdout(Stdio::null())
             .stderr(Stdio::null())
             .spawn()
@@ -102,7 +111,10 @@ impl Redis {
         };
         let _ = s.set_read_timeout(Some(Duration::from_secs(1)));
         let mut buf = [0u8; 7];
-        s.write_all(b"PING\r\n").is_ok() && s.read_exact(&mut buf).is_ok() && &buf == b"+PONG\r\n"
+        // Without a password, a server that wants one still answers: NOAUTH.
+        s.write_all(b"PING\r\n").is_ok()
+            && s.read_exact(&mut buf).is_ok()
+            && (&buf == b"+PONG\r\n" || &buf == b"-NOAUTH")
     }
 
     fn url(&self) -> String {
@@ -1347,4 +1359,49 @@ async fn an_advisory_spoiled_in_the_store_is_a_warning_on_the_mirror() {
         advisories(&mirrored).len() as u64,
         done_of(&on_a)["advisories"].as_u64().expect("count")
     );
+}
+
+/// A store behind a Redis ACL user (the default user switched off), as a managed Redis is
+/// run: with the user and its password in the URL a replica is ready and serves a solve
+/// through the store; with a wrong password it is never ready, and says why.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_store_behind_an_acl_user_is_used_with_its_password_and_refused_without() {
+    let _solves = solves().await;
+    let Some(redis) = Redis::start_with(&[
+        "--user",
+        "default",
+        "off",
+        "--user",
+        "lumberjack",
+        "on",
+        ">acl-pass-1",
+        // Its own keys and channels only, as a least-privilege user would be given.
+        "~lumberjack:*",
+        "&lumberjack:*",
+        "+@all",
+    ]) else {
+        return;
+    };
+    let client = reqwest::Client::new();
+    let as_user = format!("redis://lumberjack:acl-pass-1@127.0.0.1:{}", redis.port);
+    let a = Replica::start(&as_user, "acl");
+    let ready = wait_for(PATIENCE, || a.ready(&client)).await;
+    assert!(ready.is_some(), "the ACL user's replica is not ready");
+    let id = post_id(&client, &a, &example("crossing", 2.0)).await;
+    let events = rest_of(&mut events_from(&client, &a, &id, Some(0)).await).await;
+    assert!(
+        !advisories(&events).is_empty(),
+        "no advisory through the store"
+    );
+    let wrong = format!("redis://lumberjack:wrong-pass@127.0.0.1:{}", redis.port);
+    let b = Replica::start(&wrong, "acl-wrong");
+    tokio::time::sleep(Duration::from_secs(2)).await;
+    assert!(!b.ready(&client).await, "ready with a wrong password");
+    let log = std::fs::read_to_string(&b.log).unwrap_or_default();
+    assert!(
+        log.contains("WRONGPASS") || log.contains("invalid username-password"),
+        "the log does not say why: {}",
+        without_colours(&log)
+    );
+    assert!(!log.contains("wrong-pass"), "the password is in the log");
 }

@@ -733,13 +733,17 @@ impl Store {
     async fn watch_health(self: Arc<Self>) {
         let mut was_ok = None;
         loop {
-            let ok = self.log.ping().await.is_ok();
+            let ping = self.log.ping().await;
+            let ok = ping.is_ok();
             if was_ok != Some(ok) {
-                if ok {
-                    *lock(&self.recovered_at) = Some(Instant::now());
-                    tracing::info!("event store reachable");
-                } else {
-                    tracing::warn!("event store unreachable: not ready, new solves refused");
+                match ping {
+                    Ok(()) => {
+                        *lock(&self.recovered_at) = Some(Instant::now());
+                        tracing::info!("event store reachable");
+                    }
+                    // Why (refused, timed out, WRONGPASS, NOPERM): what an operator needs first.
+                    Err(e) => tracing::warn!(error = %e,
+                        "event store unreachable: not ready, new solves refused"),
                 }
                 was_ok = Some(ok);
             }
