@@ -2,9 +2,8 @@
 //!
 //! Its allocator is jemalloc, with background threads and a 1 s decay (`Cargo.toml`,
 //! `.cargo/config.toml`): solve threads come and go and each rung frees hundreds of MiB at
-//! once, which glibc's malloc keeps in its arenas (four concurrent 24-aircraft solves left the
-//! process at 239 to 808 MiB resident with glibc, 20 MiB with jemalloc so configured;
-//! docs/benchmarks.md, "Memory"). Memory the process keeps but no solve holds is invisible to
+//! once, which glibc's malloc keeps in its arenas (measured in docs/benchmarks.md, "Memory").
+//! Memory the process keeps but no solve holds is invisible to
 //! the memory budget, so an allocator that gives it back is what lets the budget keep the
 //! process under its limit.
 

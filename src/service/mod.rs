@@ -16,18 +16,15 @@
 //! - [`error`]: `ApiError`, the problem+json answers. [`metrics`]: Prometheus.
 //! - [`auth`]: bearer tokens with scopes (`read`, `write`, `admin`) and whose a solve is.
 //! - [`memory`]: the process's memory limit (flag, cgroup, RAM) and resident memory.
-//! - [`server`]: the socket, timeouts and graceful shutdown. [`assets`]: the display.
-//!
-//! Dependencies point one way: `server` -> `routes` -> `state` -> `pool` -> {`registry`,
-//! `verify`, `job`, `stage`, `metrics`, `config`} -> `memory`; `stage`, `verify`, `error`,
-//! `assets` and `memory` import nothing of the service.
 //! - [`store`]: the event store shared by replicas (`--event-store`): journal, mirrors,
 //!   leases and takeover, cancel across replicas. Absent by default (memory only).
-//! - [`server`]: the socket, timeouts and graceful shutdown. [`assets`]: the display.
+//! - [`server`]: the socket, timeouts, the connection limit and graceful shutdown.
+//!   [`assets`]: the display.
 //!
 //! Dependencies point one way: `server` -> `routes` -> `state` -> `store` -> `pool` ->
-//! {`registry`, `verify`, `job`, `stage`, `metrics`, `config`}; `stage`, `verify`, `error` and
-//! `assets` import nothing of the service.
+//! {`registry`, `verify`, `job`, `stage`, `config`} -> {`metrics`, `auth`, `memory`} (`sse` and
+//! `error` serve `routes`); `assets`, `auth`, `error`, `job`, `memory`, `stage` and `verify`
+//! import nothing of the service.
 //!
 //! **Architecture Invariant:** no search runs on a tokio thread; handlers and streams only
 //! read logs and flip flags. **Architecture Invariant:** an advisory reaches a client only

@@ -2,8 +2,11 @@
 //! Pralet ("Tackling Air Traffic Conflicts as a Weighted CSP", `shared/paper`).
 //!
 //! The modules follow the paper's steps: [`model`] (the conflict), [`trajectory`] (Step 1),
-//! [`separation`] (Step 2), [`search`] (Step 3), [`anytime`] (Section 5), plus [`advisory`]
-//! (orders in ATC phrasing), [`best_effort`] (conflicts no separated set resolves) and [`scenario`] (the benchmarks).
+//! [`separation`] (Step 2), [`search`] (Step 3), [`instance`] (one conflict at one
+//! discretisation: Steps 1 to 3), [`anytime`] (Section 5), plus [`sector`] (a whole sector,
+//! split into clusters solved by urgency), [`advisory`] (orders in ATC phrasing),
+//! [`best_effort`] (conflicts no separated set resolves), [`geometry`] and [`kinematics`]
+//! (the plane and straight legs) and [`scenario`] (the benchmarks).
 //!
 //! **Invariant:** nothing here does I/O, spawns processes, reads the clock except through
 //! [`search::Budget`], or knows about HTTP.
