@@ -54,6 +54,8 @@ impl AppState {
             Arc::clone(&metrics),
             stage.subscribe(),
         ));
+        // Logs take memory too: counted in the account the solves draw on (issue 22).
+        registry.count_logs_in(Arc::clone(launcher.memory()));
         let store = config.event_store.as_deref().map(|url| {
             Arc::new(Store::new(
                 url,

@@ -16,9 +16,12 @@ use lumberjack::service::Config;
 
 const LIMIT_BYTES: u64 = 64 << 20;
 
+/// Finished solves are forgotten at once: their logs, counted in the account once over,
+/// then give back what they hold.
 fn tight_config() -> Config {
     Config {
         max_concurrent_solves: 8,
+        retain: Duration::ZERO,
         memory_limit: MemoryLimit {
             bytes: LIMIT_BYTES,
             source: LimitSource::Flag,
@@ -28,7 +31,7 @@ fn tight_config() -> Config {
 }
 
 /// Waits until every solve has given back what it charged (threads return just after
-/// `done`); bounded by a generous count of polls, so a busy machine only makes it slower.
+/// `done`, logs once forgotten); bounded by a generous count of polls, so a busy machine only makes it slower.
 async fn wait_all_given_back(app: &TestApp) {
     for _ in 0..1000 {
         if app.metric("lumberjack_memory_charged_bytes").await == 0.0 {

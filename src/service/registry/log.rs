@@ -58,6 +58,16 @@ pub enum Event {
     Warning(Arc<str>),
 }
 
+impl Event {
+    /// Its JSON, as sent.
+    pub fn json(&self) -> &str {
+        match self {
+            Event::Advisory(a) => &a.json,
+            Event::Progress(j) | Event::Error(j) | Event::Warning(j) => j,
+        }
+    }
+}
+
 /// The end of a solve.
 #[derive(Debug, Clone)]
 pub struct Done {

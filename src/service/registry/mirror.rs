@@ -163,6 +163,7 @@ impl Solve {
                         dto,
                         at: Instant::now(),
                     });
+                    self.count_retained(log);
                 }
             }
             true

@@ -10,7 +10,9 @@
 //! verify advisories (the sink does, before pushing) and does not talk to the store.
 
 use std::collections::HashMap;
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, OnceLock};
+
+use lumberjack_core::search::budget::MemoryAccount;
 use std::time::{Duration, Instant};
 
 #[cfg(test)]
@@ -33,6 +35,8 @@ pub struct Registry {
     solves: Mutex<HashMap<String, Arc<Solve>>>,
     retain: Duration,
     gated: bool,
+    /// The account every log registered here is counted in, once set.
+    memory: OnceLock<Arc<MemoryAccount>>,
 }
 
 impl Registry {
@@ -41,7 +45,14 @@ impl Registry {
             solves: Mutex::new(HashMap::new()),
             retain,
             gated: false,
+            memory: OnceLock::new(),
         }
+    }
+
+    /// Counts every log registered from now on in `account` (the solves' memory budget), so
+    /// that retained logs and logs held by readers leave less to new solves.
+    pub fn count_logs_in(&self, account: Arc<MemoryAccount>) {
+        let _first = self.memory.set(account);
     }
 
     fn map(&self) -> std::sync::MutexGuard<'_, HashMap<String, Arc<Solve>>> {
@@ -63,6 +74,9 @@ impl Registry {
         if self.gated {
             solve.hold_until_durable();
         }
+        if let Some(account) = self.memory.get() {
+            solve.count_log_in(account);
+        }
         self.map().insert(solve.id.clone(), solve);
     }
 
@@ -72,6 +86,9 @@ impl Registry {
         let mut map = self.map();
         if let Some(known) = map.get(&solve.id) {
             return (Arc::clone(known), false);
+        }
+        if let Some(account) = self.memory.get() {
+            solve.count_log_in(account);
         }
         map.insert(solve.id.clone(), Arc::clone(&solve));
         (solve, true)
@@ -134,6 +151,7 @@ impl Registry {
 mod tests {
     use super::*;
     use crate::service::metrics::Metrics;
+    use crate::service::registry::fixtures::adv;
     use crate::wire::DoneReason;
 
     #[test]
@@ -152,5 +170,33 @@ mod tests {
         assert!(r
             .soonest_deadline_in(Instant::now())
             .is_some_and(|d| d <= Duration::from_secs(5)));
+    }
+
+    /// A finished log is counted in the memory account: the charge stays while the solve is
+    /// retained or a reader holds it, and is given back once it is forgotten and let go.
+    #[test]
+    fn a_log_is_counted_in_the_memory_account_until_it_is_let_go() {
+        let account = Arc::new(MemoryAccount::new(1 << 30));
+        let r = Registry::new(Duration::ZERO);
+        r.count_logs_in(Arc::clone(&account));
+        let m = Metrics::new();
+        let s = Arc::new(Solve::new("a".into(), Instant::now(), 5.0));
+        s.push_event(Event::Progress(r#"{"phase":"started"}"#.into()));
+        r.insert(Arc::clone(&s));
+        s.push_advisory(adv(10.0), &m);
+        assert_eq!(
+            account.used_bytes(),
+            0,
+            "a running solve's log is in its reserve"
+        );
+        s.finish(DoneReason::Exhausted, &m);
+        assert!(account.used_bytes() > 200, "a finished log is counted");
+        // An SSE stream holds its solve (`sse::stream` takes an `Arc<Solve>`).
+        let stream = Arc::clone(&s);
+        assert_eq!(r.sweep(Instant::now() + Duration::from_secs(1)), 1);
+        drop(s);
+        assert!(account.used_bytes() > 0, "a stream still holds the log");
+        drop(stream);
+        assert_eq!(account.used_bytes(), 0);
     }
 }

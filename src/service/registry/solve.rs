@@ -12,6 +12,7 @@ use super::policy::{replaces, verdict, Rank, Verdict};
 use super::{Done, Event, Log, SentAdvisory};
 use crate::wire::StreamPolicy;
 use lumberjack_core::model::Plan;
+use lumberjack_core::search::budget::{Charge, MemoryAccount};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
 use std::time::{Duration, Instant};
@@ -61,6 +62,10 @@ pub struct Solve {
     pub(super) hold_changed: Notify,
     /// T+0 of its orders (set once, when the request is answered).
     pub(super) state_time: OnceLock<WireTime>,
+    /// The account its log is counted in once it is over ([`Solve::count_log_in`]).
+    pub(super) memory: OnceLock<Arc<MemoryAccount>>,
+    /// What its log holds once over, in that account, until the last reader lets it go.
+    pub(super) log_bytes: Mutex<Charge>,
 }
 
 impl Solve {
@@ -80,6 +85,8 @@ impl Solve {
             owner: OnceLock::new(),
             hold_changed: Notify::new(),
             state_time: OnceLock::new(),
+            memory: OnceLock::new(),
+            log_bytes: Mutex::new(Charge::default()),
         }
     }
 
@@ -403,6 +410,7 @@ impl Solve {
                 dto: dto.clone(),
                 at: Instant::now(),
             });
+            self.count_retained(log);
             out = Some(dto);
             true
         });
@@ -411,10 +419,47 @@ impl Solve {
         out
     }
 
+    /// Counts this log in `account` once the solve is over (now, if it is): a retained log,
+    /// and one a reader holds after it is forgotten, take memory the solves' budget must see.
+    /// While the solve runs its log is covered by the solve's reserve.
+    pub fn count_log_in(&self, account: &Arc<MemoryAccount>) {
+        let _first = self.memory.set(Arc::clone(account));
+        self.read(|log| {
+            if log.done.is_some() {
+                self.count_retained(log);
+            }
+        });
+    }
+
+    /// Charges what `log` holds, the solve being over, to the account if one is set.
+    pub(super) fn count_retained(&self, log: &Log) {
+        let Some(account) = self.memory.get() else {
+            return;
+        };
+        let mut charge = account.tally();
+        charge.grow_past_limit(log.events.iter().map(|e| event_bytes(e.json())).sum());
+        *lock(&self.log_bytes) = charge;
+    }
+
     /// When the solve ended, if it has.
     pub(super) fn done_at(&self) -> Option<Instant> {
         self.log.borrow().done.as_ref().map(|d| d.at)
     }
+}
+
+/// What an event of `json` takes in a log: its text and the event around it.
+fn event_bytes(json: &str) -> usize {
+    json.len() + EVENT_OVERHEAD_BYTES
+}
+
+/// An event's own size beyond its JSON (the enum, the `Arc`, the log's slot), rounded up.
+const EVENT_OVERHEAD_BYTES: usize = 128;
+
+fn lock(charge: &Mutex<Charge>) -> std::sync::MutexGuard<'_, Charge> {
+    // A charge is a number: a panic elsewhere cannot leave it half-written.
+    charge
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
 #[cfg(test)]

@@ -323,6 +323,15 @@ impl MemoryAccount {
         })
     }
 
+    /// A charge of nothing yet on this account that [`Charge::grow_past_limit`] grows: memory
+    /// the service holds whatever the limit (event logs), counted so that new work sees it.
+    pub fn tally(self: &Arc<Self>) -> Charge {
+        Charge {
+            account: Some(Arc::clone(self)),
+            bytes: 0,
+        }
+    }
+
     /// Adds `bytes` if they fit under the limit, all or nothing, whatever other threads do.
     fn try_add(&self, bytes: usize) -> bool {
         let grown = self
@@ -347,8 +356,8 @@ impl MemoryAccount {
     }
 }
 
-/// Bytes charged to a [`MemoryAccount`] (or to none), given back when dropped.
-#[derive(Debug)]
+/// Bytes charged to a [`MemoryAccount`] (or to none, the default), given back when dropped.
+#[derive(Debug, Default)]
 pub struct Charge {
     account: Option<Arc<MemoryAccount>>,
     bytes: usize,
@@ -357,6 +366,18 @@ pub struct Charge {
 impl Charge {
     pub fn bytes(&self) -> usize {
         self.bytes
+    }
+
+    /// Grows the charge by `bytes` even past the account's limit: for memory already in use,
+    /// which must be counted, not refused.
+    pub fn grow_past_limit(&mut self, bytes: usize) {
+        if let Some(account) = &self.account {
+            let before = account.used_bytes.fetch_add(bytes, Ordering::AcqRel);
+            account
+                .peak_bytes
+                .fetch_max(before + bytes, Ordering::Relaxed);
+        }
+        self.bytes += bytes;
     }
 
     /// Grows or shrinks the charge to `bytes`; a growth the account cannot cover is refused
