@@ -152,7 +152,8 @@ impl MemoryMetrics {
             charged_bytes: add(
                 r,
                 "memory_charged_bytes",
-                "Bytes charged now by solves (trajectory sets, oracles, search memos, reserves) and by finished logs kept for readers",
+                "Bytes charged now by solves (trajectory sets, oracles, search memos, reserves) \
+                 and by finished logs kept for readers",
                 Gauge::default(),
             ),
             charged_peak_bytes: add(
