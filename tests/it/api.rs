@@ -77,8 +77,9 @@ async fn streams_give_safe_improving_advisories_and_end_in_time() {
     assert!(["deadline", "exhausted"]
         .contains(&events.last().unwrap().data["reason"].as_str().unwrap()));
     assert!(events.iter().any(|e| e.event == "progress"));
-    // Four aircraft, three seconds: runs to its deadline.
-    let events = check_stream(&app, &example("roundabout", 3.0)).await;
+    // Four aircraft, 1.5 s: runs to its deadline (its whole ladder takes about 3 s here, so
+    // a 3 s deadline would sometimes see it exhausted just before).
+    let events = check_stream(&app, &example("roundabout", 1.5)).await;
     assert_eq!(events.last().unwrap().data["reason"], "deadline");
     // Positions in WGS84: the output carries them too.
     let events = check_stream(&app, &example("crossing-geo", 1.0)).await;
