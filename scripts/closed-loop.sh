@@ -10,7 +10,7 @@
 #
 # Installs BlueSky and OpenAP (pinned) in target/closed-loop-venv, builds the release binary if
 # it is missing, starts it on a free port of 127.0.0.1, and flies each scenario headless four
-# ways in the same run: lumberjack with its orders executed on time, lumberjack with every
+# ways in one BlueSky process, LUMBERJACK_CLOSED_LOOP_JOBS (2) such processes at once: lumberjack with its orders executed on time, lumberjack with every
 # order executed LUMBERJACK_CLOSED_LOOP_LATE_S (10) late, BlueSky's MVP (ASAS ON, RESO MVP),
 # and no resolution; BlueSky's OpenAP performance envelope is on throughout. Writes the table
 # into docs/closed-loop.md (between its markers) and the per-run JSON into
@@ -26,7 +26,10 @@
 # reported but do not fail (LUMBERJACK_CLOSED_LOOP_STRICT=on to enforce anyway). The
 # requests assume reaction 10 s, execution delay 10 s, bank 25 degrees (BlueSky's own).
 #
-# Environment: LUMBERJACK_CLOSED_LOOP_DEADLINE_S (2), LUMBERJACK_CLOSED_LOOP_LATE_S (10),
+# Environment: LUMBERJACK_CLOSED_LOOP_JOBS (2: BlueSky processes at once; each holds its
+# simulation while a solve runs, so a second one uses the core the first leaves idle, and both
+# run at a lower priority than the service so that a solve gets the CPU it would alone),
+# LUMBERJACK_CLOSED_LOOP_DEADLINE_S (2), LUMBERJACK_CLOSED_LOOP_LATE_S (10),
 # LUMBERJACK_CLOSED_LOOP_API (auto|v1|v1+execution|v2), LUMBERJACK_CLOSED_LOOP_STRICT (auto|on|off),
 # LUMBERJACK_CLOSED_LOOP_TURNS (true: a turn's heading_deg made true with the plan's own
 # breakpoints; absolute: heading_deg as it is),
@@ -46,6 +49,7 @@ LATE_S="${LUMBERJACK_CLOSED_LOOP_LATE_S:-10}"
 API="${LUMBERJACK_CLOSED_LOOP_API:-auto}"
 STRICT="${LUMBERJACK_CLOSED_LOOP_STRICT:-auto}"
 TURNS="${LUMBERJACK_CLOSED_LOOP_TURNS:-true}"
+JOBS="${LUMBERJACK_CLOSED_LOOP_JOBS:-2}"
 CI_SCENARIOS=(crossing head-on four-way roundabout-8 climb-crossing)
 VERTICAL_SCENARIOS=(vertical-head-on vertical-crossing vertical-crossing-pair)
 
@@ -108,7 +112,7 @@ done
 [ -n "$URL" ] || { log "the service printed no address"; exit 1; }
 log "lumberjack at $URL (log: $SERVER_LOG)"
 
-# --- the runs: one BlueSky per scenario, four runs in it ---------------------------------------
+# --- the runs: one BlueSky per scenario, four runs in it, JOBS BlueSkys at once -----------------
 PY="$VENV/bin/python"
 RESULTS="$OUT/results"
 rm -f "$RESULTS"/*.json
@@ -117,11 +121,41 @@ verbose=()
 if [ "$mode" = demo ]; then
     runs="lumberjack:0"
     verbose=(--verbose)
+    JOBS=1
 fi
-for s in "${scenarios[@]}"; do
-    "$PY" "$CLIENT/closed_loop.py" run "$CLIENT/scenarios/$s.scn" --runs "$runs" --url "$URL" --api "$API" \
-        --deadline-s "$DEADLINE_S" --turns "$TURNS" --workdir "$OUT/work" --out-dir "$RESULTS" "${verbose[@]}"
+# Each worker takes the next scenario nobody has claimed (mkdir is atomic), flies it in a
+# work directory of its own (BlueSky writes its settings, plugin copy and output there; the
+# navigation cache is copied so that it is not parsed again) and prints its lines when the
+# scenario is done, so that two scenarios' lines do not interleave.
+CLAIMS="$OUT/claims"
+rm -rf "$CLAIMS" "$OUT/logs"
+mkdir -p "$CLAIMS" "$OUT/logs"
+worker() {
+    local slot="$1" s status=0
+    local work="$OUT/work/slot$slot"
+    mkdir -p "$work/cache"
+    [ -f "$OUT/work/cache/navdata.p" ] && [ ! -f "$work/cache/navdata.p" ] && cp "$OUT/work/cache/navdata.p" "$work/cache/"
+    for s in "${scenarios[@]}"; do
+        mkdir "$CLAIMS/$s" 2>/dev/null || continue
+        nice -n 5 "$PY" "$CLIENT/closed_loop.py" run "$CLIENT/scenarios/$s.scn" --runs "$runs" --url "$URL" --api "$API" \
+            --deadline-s "$DEADLINE_S" --turns "$TURNS" --workdir "$work" --out-dir "$RESULTS" "${verbose[@]}" \
+            >"$OUT/logs/$s.log" 2>&1 || status=1
+        cat "$OUT/logs/$s.log"
+        [ "$status" -eq 0 ] || { log "$s: closed_loop.py failed"; return 1; }
+    done
+}
+t0=$SECONDS
+pids=()
+for slot in $(seq 1 "$JOBS"); do
+    worker "$slot" &
+    pids+=($!)
 done
+failed=0
+for pid in "${pids[@]}"; do
+    wait "$pid" || failed=1
+done
+log "${#scenarios[@]} scenarios flown in $((SECONDS - t0)) s by $JOBS BlueSky processes at once"
+[ "$failed" -eq 0 ] || exit 1
 
 suffix="${ARGS:+ $ARGS}"
 doc=(--out "$ROOT/docs/closed-loop.md")

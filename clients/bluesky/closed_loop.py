@@ -77,8 +77,12 @@ def last_creation_s(scn):
 class Metrics:
     """Separation, losses, fuel, exits and MVP manoeuvres from BlueSky's arrays, per step."""
 
-    def __init__(self, bs):
+    def __init__(self, bs, vertical_tolerance_ft=0.5):
         self.bs = bs
+        # A pair is vertically too close below 1,000 ft less this: half a foot for the
+        # metre's rounding; with NOISE ON more, as its turbulence moves a level aircraft by a
+        # fraction of a foot every step (monte_carlo.py).
+        self.vertical_tolerance_ft = vertical_tolerance_ft
         self.min_sep_nm = math.inf
         self.min_sep_at = None
         self.closest = None  # (ratio, NM, {pair, t_s, nm, ft})
@@ -93,6 +97,7 @@ class Metrics:
         self.openap_kg = {}
         self.openap_models = {}
         self.openap_last_t = None
+        self.flight_s = 0.0  # aircraft-seconds flown, to the exit
 
     def openap_fuel(self):
         """OpenAP's own fuel flow (openap.FuelFlow.enroute: drag polar, thrust, engine fuel
@@ -141,6 +146,7 @@ class Metrics:
             if acid in self.deleted:
                 continue
             self.types.setdefault(acid, traf.type[i])
+            self.flight_s += dt
             self.fuel_kg[acid] = self.fuel_kg.get(acid, 0.0) + float(ff[i]) * dt
             was = self.mvp_active.get(acid, False)
             if active[i] and not was:
@@ -163,7 +169,8 @@ class Metrics:
         dx = (lon[:, None] - lon[None, :]) * 60.0 * np.cos(mlat)
         dy = (lat[:, None] - lat[None, :]) * 60.0
         d = np.hypot(dx, dy)
-        dz = np.abs(alt_ft[:, None] - alt_ft[None, :])
+        # The tolerance beyond the metre's half foot counts as height difference.
+        dz = np.abs(alt_ft[:, None] - alt_ft[None, :]) + (self.vertical_tolerance_ft - 0.5)
         close_v = dz < VSEP_FT - 0.5
         iu, ju = np.triu_indices(n, 1)
         alive = np.array([a not in self.deleted for a in ids])
@@ -227,8 +234,25 @@ def start_bluesky(workdir):
     return bs, sys.modules["bluesky.plugins.lumberjack_plugin"].client
 
 
-def fly(bs, plugin, scn, method, late_s, args):
-    """One run of one scenario, in a BlueSky already started (IC resets the simulation)."""
+def apply_world(bs, world):
+    """The world of a Monte Carlo run (monte_carlo.py), after `IC`: the time step, the seed of
+    BlueSky's own draws (turbulence, ADS-B noise), `NOISE ON`, and the actual wind, uniform
+    (it replaces the scenario's)."""
+    from bluesky.tools.aero import kts
+
+    bs.stack.stack(f"DT {world['dt_s']}")
+    bs.stack.stack("NOISE ON")
+    bs.sim.step()
+    bs.sim.setseed(world["seed"])
+    wind = world["actual_wind"]
+    bs.traf.wind.clear()
+    if wind["speed_kt"] > 0.0:
+        bs.traf.wind.addpoint(47.0, 8.0, wind["from_deg"], wind["speed_kt"] * kts)
+
+
+def fly(bs, plugin, scn, method, late_s, args, world=None):
+    """One run of one scenario, in a BlueSky already started (IC resets the simulation);
+    `world` (monte_carlo.py) makes it differ from the picture the requests give."""
     extra = request_fields(scn)
     plugin.service = None
     bs.stack.stack(f"IC {scn}")
@@ -237,10 +261,13 @@ def fly(bs, plugin, scn, method, late_s, args):
     bs.stack.stack("ASAS ON")
     bs.stack.stack("RESO MVP" if method == "mvp" else "RESO OFF")
     bs.sim.step()
+    if world is not None:
+        apply_world(bs, world)
     api = None
     if method == "lumberjack":
         api = plugin.configure(args.url, args.api, args.deadline_s, late_s, args.verbose, args.turns, extra)
-    metrics = Metrics(bs)
+    plugin.perturb(world)
+    metrics = Metrics(bs) if world is None else Metrics(bs, world["vertical_tolerance_ft"])
     expected = count_aircraft(scn)
     t_end = last_creation_s(scn) + args.max_after_s
     wall0 = time.time()
@@ -280,6 +307,7 @@ def fly(bs, plugin, scn, method, late_s, args):
         "exit_s": {k: round(v, 1) for k, v in sorted(metrics.exited.items())},
         "orders": orders,
         "types": metrics.types,
+        "flight_h": round(metrics.flight_s / 3600.0, 4),
     }
     if method == "lumberjack":
         result["lumberjack"] = {k: stats[k] for k in ("orders_in_past", "orders_checked", "advisories",
@@ -289,6 +317,7 @@ def fly(bs, plugin, scn, method, late_s, args):
         result["lumberjack"]["min_lead_s"] = None if math.isinf(lead) else round(lead, 3)
         result["lumberjack"]["failed_requests"] = sum(1 for q in stats["requests"] if q["status"] != 200)
         result["lumberjack"]["replans"] = stats["replans"]
+        result["lumberjack"]["changed_orders"] = stats["changed_orders"]
         result["vertical_orders"] = {
             "advised": stats["vertical_advised"],
             "flown": sum(1 for o in stats["orders"] if o.get("kind") in ("climb", "descend"))}

@@ -45,6 +45,7 @@ import datetime
 import http.client
 import json
 import math
+import random
 import time
 import urllib.parse
 
@@ -134,6 +135,49 @@ def planned_band_ft(pts, t_s, delay_s):
         if start_s <= t_s <= end_s + delay_s + rate_fpm / VS_ACCEL_FPM_PER_S:
             lo, hi = min(lo, from_ft, to_ft), max(hi, from_ft, to_ft)
     return lo, hi
+
+
+# With NOISE ON, BlueSky's ADS-B altitudes carry a 100 ft standard error (adsbmodel.py,
+# `transerror`), redrawn every step: the client tracks each altitude (TRACK_TAU_S).
+TRACK_TAU_S = 10.0
+
+
+class Tracker:
+    """What the client sees of each aircraft with `NOISE ON`: BlueSky's ADS-B positions as
+    they are (their noise, 1e-4 degrees, is 0.006 NM) and an altitude filtered from the noisy
+    ADS-B ones, predicted with the reported vertical rate and pulled towards each report with
+    time constant TRACK_TAU_S (its error about 16 ft at 0.5 s steps, lagging a level-off by
+    less than that). Without noise, the simulation's own state."""
+
+    def __init__(self):
+        self.alt_ft = {}
+        self.t_s = None
+
+    def update(self):
+        adsb = bs.traf.adsb
+        if not adsb.transnoise:
+            return
+        now = bs.sim.simt
+        dt = 0.0 if self.t_s is None else max(now - self.t_s, 0.0)
+        self.t_s = now
+        k = 1.0 - math.exp(-dt / TRACK_TAU_S)
+        seen = {}
+        for i, acid in enumerate(bs.traf.id):
+            meas = float(adsb.alt[i] / FT_M)
+            if acid not in self.alt_ft:
+                seen[acid] = meas
+                continue
+            pred = self.alt_ft[acid] + float(adsb.vs[i] / FPM_MS) * dt / 60.0
+            seen[acid] = pred + k * (meas - pred)
+        self.alt_ft = seen
+
+    def __call__(self, i):
+        """(lat deg, lon deg, altitude ft) of aircraft `i`."""
+        if not bs.traf.adsb.transnoise:
+            return float(bs.traf.lat[i]), float(bs.traf.lon[i]), float(bs.traf.alt[i] / FT_M)
+        adsb = bs.traf.adsb
+        alt_ft = self.alt_ft.get(bs.traf.id[i], float(adsb.alt[i] / FT_M))
+        return float(adsb.lat[i]), float(adsb.lon[i]), alt_ft
 
 
 def parse_rfc3339(text):
@@ -272,19 +316,57 @@ class LumberjackClient(core.Entity):
         self.replan_nm = 1.5
         # RVSM's large height deviation: 300 ft from the cleared level.
         self.replan_ft = 300.0
+        # A true airspeed this far off the plan's (a Mach held through a level change, a
+        # pilot's own speed) re-plans: 10 kt is 1.7 NM in ten minutes.
+        self.replan_kt = 10.0
+        # A plan re-posted for drift is not re-posted again for this long (simulated s): its
+        # successor needs its first advisory current before it can be judged.
+        self.replan_every_s = 60.0
         self.request_extra = {}
         self.verbose = False
+        self.perturb(None)
         self.reset_state()
+
+    def perturb(self, world):
+        """The world differing from the picture (closed_loop.py's Monte Carlo, issue 23), or
+        None for the plain runs: `forecast_wind` (the wind every request states, instead of
+        BlueSky's actual one), `delay_max_s` (each order executed late by a delay drawn from
+        0 to it, instead of `late_s`), `rate_factor` (callsign -> the fraction of an order's
+        `vertical_rate_fpm` that aircraft climbs or descends at), `seed` (of the draws)."""
+        world = world or {}
+        self.forecast_wind = world.get("forecast_wind")
+        self.delay_max_s = world.get("delay_max_s")
+        self.rate_factor = dict(world.get("rate_factor") or {})
+        self.rng = random.Random(world.get("seed", 0))
+        self.delays = {}
+
+    @property
+    def max_late_s(self):
+        """The latest any order of this run is executed."""
+        return self.late_s if self.delay_max_s is None else max(self.late_s, float(self.delay_max_s))
+
+    def delay_s(self, plan, acid, order):
+        """How late the pilot executes an order: `late_s`, or with `delay_max_s` a delay drawn
+        once per order from [0, delay_max_s] (the same order, at the same time, in a later
+        advisory of the stream keeps its draw: it is one instruction)."""
+        if self.delay_max_s is None:
+            return self.late_s
+        key = (plan.id, acid, round(plan.t0 + order["t_s"], 1), order["text"])
+        if key not in self.delays:
+            self.delays[key] = self.rng.uniform(0.0, float(self.delay_max_s))
+        return self.delays[key]
 
     def reset_state(self):
         self.plans = {}
         self.queue = []  # [due sim time, counter, callable]
         self.counter = 0
         self.next_check = 0.0
+        self.surveilled = Tracker()
         self.cooldown = {}  # frozenset(cluster) -> sim time before which it is not re-requested
+        self.replanned = {}  # plan id -> sim time it was last re-posted for drift
         self.stats = {"requests": [], "orders": [], "orders_in_past": 0, "orders_checked": 0,
                       "advisories": 0, "best_effort": 0, "errors": [], "wire_errors": 0, "min_lead_s": math.inf,
-                      "vertical_advised": 0, "replans": []}
+                      "vertical_advised": 0, "replans": [], "changed_orders": 0}
 
     def reset(self):
         super().reset()
@@ -320,6 +402,7 @@ class LumberjackClient(core.Entity):
     @core.timed_function(name="LUMBERJACK", dt=0.0)
     def update(self):
         now = bs.sim.simt
+        self.surveilled.update()
         while self.queue and self.queue[0][0] <= now + 1e-9:
             _, _, action = self.queue.pop(0)
             action()
@@ -328,9 +411,9 @@ class LumberjackClient(core.Entity):
         self.next_check = now + self.check_s
         for pid in [p for p, plan in self.plans.items() if plan.cover_until <= now]:
             del self.plans[pid]
-        cluster, pairs = self.uncovered_cluster(now)
+        cluster, pairs, why = self.uncovered_cluster(now)
         if cluster:
-            self.request(cluster, pairs, now)
+            self.request(cluster, pairs, now, why)
 
     def schedule(self, due, action):
         self.counter += 1
@@ -380,8 +463,9 @@ class LumberjackClient(core.Entity):
             d_nm = p0["ground_speed_kt"] * (t - p0["t_s"]) / 3600.0
             lat = p0["lat_deg"] + d_nm * math.cos(math.radians(p0["track_deg"])) / 60.0
             lon = p0["lon_deg"] + d_nm * math.sin(math.radians(p0["track_deg"])) / (60.0 * math.cos(math.radians(lat)))
-        dy = (bs.traf.lat[idx] - lat) * 60.0
-        dx = (bs.traf.lon[idx] - lon) * 60.0 * math.cos(math.radians(lat))
+        seen_lat, seen_lon, _ = self.surveilled(idx)
+        dy = (seen_lat - lat) * 60.0
+        dx = (seen_lon - lon) * 60.0 * math.cos(math.radians(lat))
         return max(0.0, math.hypot(dx, dy) - float(p0.get("buffer_nm", 0.0)))
 
     def off_plan_ft(self, acid, now):
@@ -392,13 +476,53 @@ class LumberjackClient(core.Entity):
             return 0.0
         plan, adv, pts = found
         delay_s = float((adv.get("assumptions") or {}).get("execution_delay_s", self.execution_delay_s) or 0.0)
-        lo, hi = planned_band_ft(pts, now - plan.t0, max(delay_s, self.late_s))
-        alt_ft = float(bs.traf.alt[bs.traf.id2idx(acid)] / FT_M)
+        lo, hi = planned_band_ft(pts, now - plan.t0, max(delay_s, self.max_late_s))
+        alt_ft = self.surveilled(bs.traf.id2idx(acid))[2]
         return max(0.0, lo - alt_ft, alt_ft - hi)
 
+    def off_plan_kt(self, acid, now):
+        """How far (kt) an aircraft's true airspeed is outside the speeds its plan's current
+        advisory has it at around now: from `max_late_s` plus 10 s before (an order executed
+        late, BlueSky's acceleration) to 60 s after (BlueSky accelerates faster than the plan)."""
+        found = self.planned(acid)
+        if found is None:
+            return 0.0
+        plan, _, pts = found
+        t = now - plan.t0
+        lo_t, hi_t = t - self.max_late_s - 10.0, t + 60.0
+        window = [p["speed_kt"] for p in pts if lo_t <= p["t_s"] <= hi_t and "speed_kt" in p]
+        before = [p for p in pts if p["t_s"] <= lo_t and "speed_kt" in p]
+        if before:
+            window.append(before[-1]["speed_kt"])
+        if not window:
+            return 0.0
+        tas_kt = float(bs.traf.tas[bs.traf.id2idx(acid)] / KT_MS)
+        return max(0.0, min(window) - tas_kt, tas_kt - max(window))
+
+    def drifted(self, now):
+        """The first plan (by id) one of whose aircraft has drifted off it: beyond its buffer by
+        more than `replan_nm`, outside its levels by more than `replan_ft`, or off its speeds
+        by more than `replan_kt` (`off_plan`, `off_plan_ft`, `off_plan_kt`), with that
+        aircraft and how far; None. A plan re-posted for drift waits `replan_every_s`."""
+        for pid in sorted(self.plans):
+            plan = self.plans[pid]
+            if plan.current is None or self.replanned.get(pid, -math.inf) + self.replan_every_s > now:
+                continue
+            for acid in sorted(plan.members):
+                if bs.traf.id2idx(acid) < 0:
+                    continue
+                off = (self.off_plan(acid, now), self.off_plan_ft(acid, now), self.off_plan_kt(acid, now))
+                if off[0] > self.replan_nm or off[1] > self.replan_ft or off[2] > self.replan_kt:
+                    return plan, acid, off
+        return None
+
     def uncovered_cluster(self, now):
+        """(cluster, its trigger pairs, why): the next cluster to request, `why` "conflict" (a
+        conflict pair no plan covers), "off-plan" (a pair of one plan in conflict with one of
+        them off it) or "drift" (`drift_cluster`); ([], [], None) when there is none."""
         pairs = sorted({tuple(sorted(pair)) for pair in bs.traf.cd.confpairs})
         trigger = []
+        off_plan_pairs = set()
         for a, b in pairs:
             pa, pb = self.plan_of(a), self.plan_of(b)
             if pa is None or pa is not pb:
@@ -407,10 +531,11 @@ class LumberjackClient(core.Entity):
                 off = {acid: (self.off_plan(acid, now), self.off_plan_ft(acid, now)) for acid in (a, b)}
                 if any(nm > self.replan_nm or ft > self.replan_ft for nm, ft in off.values()):
                     trigger.append((a, b))
-                    self.stats["replans"].append({"t_sim": round(now, 1), "pair": [a, b],
+                    off_plan_pairs.add((a, b))
+                    self.stats["replans"].append({"t_sim": round(now, 1), "pair": [a, b], "why": "conflict",
                                                   "off": {k: [round(nm, 2), round(ft)] for k, (nm, ft) in off.items()}})
         if not trigger:
-            return [], []
+            return self.drift_cluster(now)
         # The pairs connected to the first one; any other conflict is taken at the next check.
         seed = set(trigger[0])
         grown = True
@@ -426,8 +551,25 @@ class LumberjackClient(core.Entity):
             cluster = set(sorted(cluster, key=lambda acid: (acid not in seed, acid))[:MAX_REQUEST_AIRCRAFT])
         key = frozenset(cluster)
         if self.cooldown.get(key, -1.0) > now:
-            return [], []
-        return sorted(cluster), trigger
+            return [], [], None
+        return sorted(cluster), trigger, "off-plan" if off_plan_pairs & set(trigger) else "conflict"
+
+    def drift_cluster(self, now):
+        """With no conflict to take: the cluster of a plan one of whose aircraft drifted off it
+        (`drifted`), re-posted with `supersedes` so that the service's carry-over keeps what
+        still holds; else nothing."""
+        found = self.drifted(now)
+        if found is None:
+            return [], [], None
+        plan, acid, (nm, ft, kt) = found
+        seed = {m for m in plan.members if bs.traf.id2idx(m) >= 0}
+        cluster = self.grow(seed)
+        if len(cluster) > MAX_REQUEST_AIRCRAFT:
+            cluster = set(sorted(cluster, key=lambda a: (a not in seed, a))[:MAX_REQUEST_AIRCRAFT])
+        self.replanned[plan.id] = now
+        self.stats["replans"].append({"t_sim": round(now, 1), "plan": plan.id, "why": "drift",
+                                      "off": {acid: [round(nm, 2), round(ft), round(kt, 1)]}})
+        return sorted(cluster), [], "drift"
 
     def grow(self, seed):
         """The seed, plus the members of the plans it touches, plus aircraft whose
@@ -486,11 +628,12 @@ class LumberjackClient(core.Entity):
         for name, lat, lon in wps:
             names[name.upper()] = name
             points.append({"name": name.upper(), "lat_deg": round(float(lat), 6), "lon_deg": round(float(lon), 6)})
+        seen_lat, seen_lon, seen_ft = self.surveilled(i)
         state = {
             "callsign": acid,
             "type": bs.traf.type[i],
-            "position": {"lat_deg": round(float(bs.traf.lat[i]), 6), "lon_deg": round(float(bs.traf.lon[i]), 6)},
-            "altitude_ft": round(float(bs.traf.alt[i] / FT_M), 1),
+            "position": {"lat_deg": round(seen_lat, 6), "lon_deg": round(seen_lon, 6)},
+            "altitude_ft": round(seen_ft, 1),
             "speed_kt": round(float(bs.traf.tas[i] / KT_MS), 2),
             "ground_speed_kt": round(float(bs.traf.gs[i] / KT_MS), 2),
             "track_deg": round(float(bs.traf.trk[i]) % 360.0, 2),
@@ -537,7 +680,7 @@ class LumberjackClient(core.Entity):
             levels["max_ft"] = min(float(levels.get("max_ft", top_ft)), top_ft)
         return extra
 
-    def request(self, cluster, pairs, now):
+    def request(self, cluster, pairs, now, why="conflict"):
         idx = [bs.traf.id2idx(a) for a in cluster]
         states, names, nominal = [], {}, {}
         for acid in cluster:
@@ -547,7 +690,7 @@ class LumberjackClient(core.Entity):
         body = {"separation_nm": 5.0, "vertical_separation_ft": 1000.0, "deadline_s": self.deadline_s,
                 "aircraft": states}
         body.update(self.vertical_fields(idx))
-        wind = self.wind(idx)
+        wind = self.forecast_wind if self.forecast_wind is not None else self.wind(idx)
         if wind:
             body["wind"] = wind
         touched = [p for p in self.plans.values() if p.members & set(cluster)]
@@ -565,7 +708,7 @@ class LumberjackClient(core.Entity):
         if status in (404, 409, 422) and "supersedes" in body and "supersedes" in err:
             del body["supersedes"]
             status, cid, events, err = self.service.stream(body)
-        record = {"t_sim": now, "aircraft": cluster, "pairs": pairs, "status": status, "id": cid,
+        record = {"t_sim": now, "aircraft": cluster, "pairs": pairs, "why": why, "status": status, "id": cid,
                   "supersedes": body.get("supersedes"), "api": self.service.label,
                   "solve_wall_s": round(time.time() - w0, 3)}
         self.stats["requests"].append(record)
@@ -593,12 +736,18 @@ class LumberjackClient(core.Entity):
                        "solver": final.get("solver"), "assumptions": final.get("assumptions")})
         if not final.get("separated", True):
             self.stats["best_effort"] += 1
+        if why != "conflict" and old is not None:
+            record["changed_orders"] = self.changed_orders(old, final, now, now)
+            self.stats["changed_orders"] += record["changed_orders"]
+        if why == "drift" and old is not None:
+            # The successor of a plan re-posted for drift waits as long before its own.
+            self.replanned[cid] = self.replanned.get(old.id, now)
         for plan in touched:
             plan.alive = False
             self.plans.pop(plan.id, None)
         last_t = max([o["t_s"] for _, adv in advisories for a in adv["aircraft"] for o in a["orders"]] or [0.0])
         tcpa = max([0.0] + [float(t) for t in getattr(bs.traf.cd, "tcpa", [])[:len(bs.traf.cd.confpairs)]])
-        cover = now + max(last_t + self.late_s, min(tcpa, 600.0)) + 60.0
+        cover = now + max(last_t + self.max_late_s, min(tcpa, 600.0)) + 60.0
         plan = Plan(cid, now, w0, body, cluster, names, nominal, advisories, cover)
         self.plans[cid] = plan
         for emit_s, adv in advisories:
@@ -606,6 +755,22 @@ class LumberjackClient(core.Entity):
         self.say(f"t={now:.1f}s {cid}: {', '.join(cluster)}; {len(advisories)} advisories in "
                  f"{record['solve_wall_s']} s, extra {final.get('extra_fuel_kg', 0):.1f} kg, "
                  f"min {final.get('min_separation_nm')} NM, done {done and done.get('reason')}")
+
+    @staticmethod
+    def changed_orders(old, new_adv, now, new_t0):
+        """How many orders a re-plan changed: the new advisory's orders that the superseded
+        plan's current advisory did not hold (same aircraft and text, within 15 s), plus that
+        plan's orders still to come that the new one dropped."""
+        cur = next((a for _, a in old.advisories if a["seq"] == old.current), None)
+        pending = [] if cur is None else [
+            (a["callsign"], old.t0 + o["t_s"], o["text"]) for a in cur["aircraft"] for o in a["orders"]
+            if old.t0 + o["t_s"] > now]
+        fresh = [(a["callsign"], new_t0 + o["t_s"], o["text"]) for a in new_adv["aircraft"] for o in a["orders"]]
+
+        def held(x, pool):
+            return any(x[0] == y[0] and x[2] == y[2] and abs(x[1] - y[1]) <= 15.0 for y in pool)
+
+        return sum(not held(f, pending) for f in fresh) + sum(not held(q, fresh) for q in pending)
 
     def check_times(self, adv, emit_s, state_time, w0):
         """Counts the orders of one advisory event timed before its emission + reaction_s;
@@ -647,7 +812,7 @@ class LumberjackClient(core.Entity):
             if acid not in plan.members or bs.traf.id2idx(acid) < 0:
                 continue
             orders = sorted(a["orders"], key=lambda o: o["t_s"])
-            due = [o for o in orders if plan.t0 + o["t_s"] + self.late_s <= now]
+            due = [o for o in orders if plan.t0 + o["t_s"] + self.delay_s(plan, acid, o) <= now]
             issued = plan.issued[acid]
             if [(o["t_s"], o["text"]) for o in due] != issued:
                 if not due:
@@ -658,7 +823,7 @@ class LumberjackClient(core.Entity):
                         self.issue(plan, acid, o, late=True)
                 plan.issued[acid] = [(o["t_s"], o["text"]) for o in due]
             for o in orders[len(due):]:
-                self.schedule(plan.t0 + o["t_s"] + self.late_s,
+                self.schedule(plan.t0 + o["t_s"] + self.delay_s(plan, acid, o),
                               lambda p=plan, s=adv["seq"], ac=acid, order=o: self.issue_if_current(p, s, ac, order))
 
     def issue_if_current(self, plan, seq, acid, order):
@@ -685,8 +850,10 @@ class LumberjackClient(core.Entity):
     def send(self, acid, cmds, order, plan, late):
         for cmd in cmds:
             stack.stack(cmd)
+        drawn = None if order["t_s"] is None else round(self.delay_s(plan, acid, order), 2)
         self.stats["orders"].append({"t_sim": bs.sim.simt, "acid": acid, "commands": cmds, "text": order["text"],
-                                     "kind": order.get("kind"), "t_s": order["t_s"], "plan": plan.id, "late": late})
+                                     "kind": order.get("kind"), "t_s": order["t_s"], "plan": plan.id, "late": late,
+                                     "delay_s": drawn})
         t_txt = "" if order["t_s"] is None else f" (T+{order['t_s']:.0f}s)"
         self.say(f"t={bs.sim.simt:.1f}s {order['text']}{t_txt}{' LATE' if late else ''} -> {'; '.join(cmds)}")
 
@@ -717,6 +884,7 @@ class LumberjackClient(core.Entity):
             # BlueSky's ALT takes the altitude in ft and the vertical speed in ft/min, signed
             # (its autopilot drops a rate of the wrong sign for its own default).
             rate = abs(float(order["vertical_rate_fpm"])) * (1.0 if kind == "climb" else -1.0)
+            rate *= self.rate_factor.get(acid, 1.0)
             cmds.append(f"ALT {acid} {float(level_ft):.0f} {rate:.0f}")
         elif level_ft is not None:
             cmds.append(f"ALT {acid} {float(level_ft):.0f}")

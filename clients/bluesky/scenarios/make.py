@@ -75,10 +75,12 @@ class Scenario:
             self.cmd(t_s, f"ALT {acid} FL{climb_to_fl}")
             self.cmd(t_s, f"VS {acid} {vs_fpm}")
 
-    def write(self, name):
+    def write(self, name, directory=HERE):
         # Waypoints first: an aircraft's ADDWPT needs them defined.
         lines = self.lines[:2] + self.defs + self.lines[2:]
-        (HERE / f"{name}.scn").write_text("\n".join(lines) + "\n")
+        path = pathlib.Path(directory) / f"{name}.scn"
+        path.write_text("\n".join(lines) + "\n")
+        return path
 
 
 def crossing():
@@ -180,15 +182,16 @@ SECTOR_NM = 70.0
 APPEAR_NM = 110.0
 
 
-def sector_hour():
-    s = Scenario(f"A seeded sector hour (seed {SEED}): 30 aircraft through a 70 NM sector with wind 290/60 kt, "
-                 f"each appearing {APPEAR_NM - SECTOR_NM:.0f} NM before its entry")
-    rng = random.Random(SEED)
+def sector(title, seed, count, window_s):
+    """`count` aircraft through the 70 NM sector with wind 290/60 kt, appearing at seeded times
+    over `window_s`, each from a seeded direction through one of its four inner points."""
+    s = Scenario(title)
+    rng = random.Random(seed)
     s.cmd(0, f"WIND {CENTRE[0]:.5f} {CENTRE[1]:.5f} 290 60")
     inner = {"ALPHA": (-15, 10), "BRAVO": (15, 10), "CHARL": (0, -15), "DELTA": (0, 0)}
     types = ["A320", "B738", "A333", "E190", "B77W", "A20N", "B739"]
     levels = [340, 350, 350, 360]
-    times = sorted(rng.uniform(0, 3000) for _ in range(30))
+    times = sorted(rng.uniform(0, window_s) for _ in range(count))
     for k, t in enumerate(times):
         a_in = rng.uniform(0, 360)
         a_out = (a_in + 180 + rng.uniform(-60, 60)) % 360
@@ -201,6 +204,18 @@ def sector_hour():
     return s
 
 
+def sector_hour():
+    return sector(f"A seeded sector hour (seed {SEED}): 30 aircraft through a 70 NM sector with wind 290/60 kt, "
+                  f"each appearing {APPEAR_NM - SECTOR_NM:.0f} NM before its entry", SEED, 30, 3000)
+
+
+def dense_sector(seed=SEED):
+    """The sector hour's sector at more than twice its rate: 20 aircraft in 15 minutes (the
+    Monte Carlo flies one of these per seed, monte_carlo.py)."""
+    return sector(f"A seeded dense sector (seed {seed}): 20 aircraft in 15 minutes through a 70 NM sector with "
+                  f"wind 290/60 kt, each appearing {APPEAR_NM - SECTOR_NM:.0f} NM before its entry", seed, 20, 900)
+
+
 SCENARIOS = {
     "crossing": crossing,
     "head-on": head_on,
@@ -208,6 +223,7 @@ SCENARIOS = {
     "roundabout-8": roundabout,
     "climb-crossing": climb_crossing,
     "sector-hour": sector_hour,
+    "dense-sector": dense_sector,
     "vertical-head-on": vertical_head_on,
     "vertical-crossing": vertical_crossing,
     "vertical-crossing-pair": vertical_crossing_pair,
