@@ -14,7 +14,9 @@
 # interrupted run resumes; --fresh starts over), the sample in target/monte-carlo/sample/.
 # Environment: LUMBERJACK_MONTE_CARLO_JOBS (2: BlueSky processes at once, below the service's
 # priority), LUMBERJACK_MONTE_CARLO_DT_S (0.5: BlueSky's time step; the CI closed loop's is
-# 0.05), LUMBERJACK_CLOSED_LOOP_DEADLINE_S (2), LUMBERJACK_BIN (the test build).
+# 0.05), LUMBERJACK_MONTE_CARLO_TIMEOUT_S (the sample's bound, 1500: a hung BlueSky or service
+# fails the sample instead of stalling CI; about 3 minutes quiet, 6 under load),
+# LUMBERJACK_CLOSED_LOOP_DEADLINE_S (2), LUMBERJACK_BIN (the test build).
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -90,13 +92,15 @@ done
 [ -n "$URL" ] || { log "the service printed no address"; exit 1; }
 log "lumberjack at $URL; seeds $seeds, $JOBS BlueSky processes, time step $DT_S s"
 
+bound=()
+[ "$sample" -eq 1 ] && bound=(timeout "${LUMBERJACK_MONTE_CARLO_TIMEOUT_S:-1500}")
 t0=$SECONDS
 for worker in $(seq 0 $((JOBS - 1))); do
     work="$OUT/work/slot$worker"
     mkdir -p "$work/cache"
     nav="$ROOT/target/closed-loop/work/cache/navdata.p"
     if [ -f "$nav" ] && [ ! -f "$work/cache/navdata.p" ]; then cp "$nav" "$work/cache/"; fi
-    nice -n 5 "$PY" "$CLIENT/monte_carlo.py" run --seeds "$seeds" --methods "$methods" --url "$URL" \
+    "${bound[@]}" nice -n 5 "$PY" "$CLIENT/monte_carlo.py" run --seeds "$seeds" --methods "$methods" --url "$URL" \
         --out-dir "$RESULTS" --workdir "$work" \
         --deadline-s "$DEADLINE_S" --dt-s "$DT_S" &
     pids+=($!)

@@ -5,7 +5,9 @@
 #   1. the Rust tests named slow_ (.config/nextest.toml, profile slow: one at a time): full
 #      20 s streams, the minute of load on one server and through three replicas on Redis
 #   2. schemathesis: the API against api/openapi.yaml
-#   3. BlueSky in closed loop (scripts/closed-loop.sh --vertical)
+#   3. BlueSky in closed loop (scripts/closed-loop.sh --vertical), then the Monte Carlo's seeded
+#      sample (scripts/monte-carlo.sh --sample: ten lumberjack runs with noise, wind error, late
+#      and slow pilots; no loss in a run inside the assumptions)
 #   4. the fuel tables against OpenAP on the examples' advisories (scripts/fuel-check.sh)
 set -euo pipefail
 
@@ -29,6 +31,7 @@ ensure_test_bin
 export LUMBERJACK_BIN="${LUMBERJACK_BIN:-$TEST_BIN}"
 step scripts/schemathesis.sh
 step scripts/closed-loop.sh --vertical
+step scripts/monte-carlo.sh --sample
 step scripts/fuel-check.sh
 
 echo "test-slow.sh: the slow tier passed in ${SECONDS} s"
