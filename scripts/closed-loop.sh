@@ -27,8 +27,9 @@
 # requests assume reaction 10 s, execution delay 10 s, bank 25 degrees (BlueSky's own).
 #
 # Environment: LUMBERJACK_CLOSED_LOOP_JOBS (2: BlueSky processes at once; each holds its
-# simulation while a solve runs, so a second one uses the core the first leaves idle, and both
-# run at a lower priority than the service so that a solve gets the CPU it would alone),
+# simulation while a solve runs, so a second one uses the core the first leaves idle; not
+# niced: on a shared machine a niced BlueSky lost its core to every other build, 4 times
+# slower),
 # LUMBERJACK_CLOSED_LOOP_DEADLINE_S (2), LUMBERJACK_CLOSED_LOOP_LATE_S (10),
 # LUMBERJACK_CLOSED_LOOP_API (auto|v1|v1+execution|v2), LUMBERJACK_CLOSED_LOOP_STRICT (auto|on|off),
 # LUMBERJACK_CLOSED_LOOP_TURNS (true: a turn's heading_deg made true with the plan's own
@@ -137,7 +138,7 @@ worker() {
     [ -f "$OUT/work/cache/navdata.p" ] && [ ! -f "$work/cache/navdata.p" ] && cp "$OUT/work/cache/navdata.p" "$work/cache/"
     for s in "${scenarios[@]}"; do
         mkdir "$CLAIMS/$s" 2>/dev/null || continue
-        nice -n 5 "$PY" "$CLIENT/closed_loop.py" run "$CLIENT/scenarios/$s.scn" --runs "$runs" --url "$URL" --api "$API" \
+        "$PY" "$CLIENT/closed_loop.py" run "$CLIENT/scenarios/$s.scn" --runs "$runs" --url "$URL" --api "$API" \
             --deadline-s "$DEADLINE_S" --turns "$TURNS" --workdir "$work" --out-dir "$RESULTS" "${verbose[@]}" \
             >"$OUT/logs/$s.log" 2>&1 || status=1
         cat "$OUT/logs/$s.log"

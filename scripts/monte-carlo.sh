@@ -12,8 +12,7 @@
 #
 # Results: target/monte-carlo/results/seed-NNNN-METHOD.json (kept between invocations, so an
 # interrupted run resumes; --fresh starts over), the sample in target/monte-carlo/sample/.
-# Environment: LUMBERJACK_MONTE_CARLO_JOBS (2: BlueSky processes at once, below the service's
-# priority), LUMBERJACK_MONTE_CARLO_DT_S (0.5: BlueSky's time step; the CI closed loop's is
+# Environment: LUMBERJACK_MONTE_CARLO_JOBS (2: BlueSky processes at once), LUMBERJACK_MONTE_CARLO_DT_S (0.5: BlueSky's time step; the CI closed loop's is
 # 0.05), LUMBERJACK_MONTE_CARLO_TIMEOUT_S (the sample's bound, 1500: a hung BlueSky or service
 # fails the sample instead of stalling CI; about 3 minutes quiet, 6 under load),
 # LUMBERJACK_CLOSED_LOOP_DEADLINE_S (2), LUMBERJACK_BIN (the test build).
@@ -100,7 +99,7 @@ for worker in $(seq 0 $((JOBS - 1))); do
     mkdir -p "$work/cache"
     nav="$ROOT/target/closed-loop/work/cache/navdata.p"
     if [ -f "$nav" ] && [ ! -f "$work/cache/navdata.p" ]; then cp "$nav" "$work/cache/"; fi
-    "${bound[@]}" nice -n 5 "$PY" "$CLIENT/monte_carlo.py" run --seeds "$seeds" --methods "$methods" --url "$URL" \
+    "${bound[@]}" "$PY" "$CLIENT/monte_carlo.py" run --seeds "$seeds" --methods "$methods" --url "$URL" \
         --out-dir "$RESULTS" --workdir "$work" \
         --deadline-s "$DEADLINE_S" --dt-s "$DT_S" &
     pids+=($!)

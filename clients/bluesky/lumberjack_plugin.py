@@ -19,8 +19,12 @@ airspeed at the aircraft's altitude, DIRECT, and `ALT acid level vspd` for a `cl
 `descend`: the order's `level_ft` at its `vertical_rate_fpm`, negative down). When the picture
 changes (a conflict pair outside the plan, a planned aircraft in a conflict pair more than
 `replan_nm` off its planned track beyond the plan's `buffer_nm`, or more than `replan_ft` off
-its planned levels: see `off_plan_ft`) it re-plans, superseding its own request
-(`"supersedes": "<id>"`, API v2). The fields of `request_extra` (a scenario's
+its planned levels: see `off_plan_ft`; or, with no conflict to take, an aircraft of a plan
+drifts off it in position, level or speed: `drifted`) it re-plans, superseding its own request
+(`"supersedes": "<id>"`, API v2), and counts the re-plans and the orders they changed. For the
+Monte Carlo (`perturb`) the requests can state a wind other than BlueSky's, each order can be
+executed after a drawn delay and each aircraft climb slower than ordered; with `NOISE ON` it
+sees BlueSky's ADS-B reports, altitudes tracked (`Tracker`). The fields of `request_extra` (a scenario's
 `vertical_orders` and `levels`) go into every request; the `levels` band is capped at the
 highest whole thousand of feet every aircraft of the cluster can fly in BlueSky (its `hmax`).
 

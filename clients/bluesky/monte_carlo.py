@@ -152,6 +152,8 @@ def run(args):
                                   turns="true", max_after_s=args.max_after_s)
     try:
         bs, plugin = closed_loop.start_bluesky(workdir)
+        if args.replan_nm is not None:
+            plugin.replan_nm = args.replan_nm
         failed = 0
         for seed in seeds:
             if all(result_path(out_dir, seed, m).exists() for m in methods):
@@ -161,7 +163,7 @@ def run(args):
             except FileExistsError:
                 continue
             scn = scenario_of(seed, workdir / "scenario")
-            world = draw_world(seed, scn, args.dt_s)
+            world = dict(draw_world(seed, scn, args.dt_s), replan_nm=plugin.replan_nm)
             for method in methods:
                 path = result_path(out_dir, seed, method)
                 if path.exists():
@@ -176,7 +178,7 @@ def run(args):
                     break
                 result["seed"] = seed
                 result["world"] = world
-                result["scenario"] = re.sub(r"-\d+$", "", scn.stem)
+                result["scenario"] = CYCLE[seed % len(CYCLE)]  # a dense sector's file is named by its seed
                 if method == "lumberjack":
                     drawn = [o["delay_s"] for o in plugin.stats["orders"] if o.get("delay_s") is not None]
                     result["lumberjack"]["max_delay_s"] = max(drawn, default=0.0)
@@ -340,6 +342,7 @@ def main():
     r.add_argument("--deadline-s", type=float, default=2.0)
     r.add_argument("--dt-s", type=float, default=0.1, help="BlueSky's time step (s)")
     r.add_argument("--max-after-s", type=float, default=1800.0)
+    r.add_argument("--replan-nm", type=float, help="the plugin's re-planning distance beyond the buffer (1.5 NM)")
     t = sub.add_parser("table")
     t.add_argument("out_dir")
     t.add_argument("--out")
