@@ -536,7 +536,7 @@ class LumberjackClient(core.Entity):
                 if any(nm > self.replan_nm or ft > self.replan_ft for nm, ft in off.values()):
                     trigger.append((a, b))
                     off_plan_pairs.add((a, b))
-                    self.stats["replans"].append({"t_sim": round(now, 1), "pair": [a, b], "why": "conflict",
+                    self.stats["replans"].append({"t_sim": round(now, 1), "pair": [a, b], "why": "off-plan",
                                                   "off": {k: [round(nm, 2), round(ft)] for k, (nm, ft) in off.items()}})
         if not trigger:
             return self.drift_cluster(now)

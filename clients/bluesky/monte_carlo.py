@@ -204,9 +204,11 @@ def load(out_dir):
     for p in sorted(pathlib.Path(out_dir).glob("seed-*.json")):
         r = json.loads(p.read_text())
         runs.setdefault(r["seed"], {})[r["method"]] = r
-    # The seeds lumberjack flew; a seed's other methods are compared when they were flown too
-    # (all three in the full run, lumberjack alone in the slow tier's sample).
-    return {s: m for s, m in runs.items() if "lumberjack" in m}
+    # The seeds flown every way the directory holds (all three in the full run, lumberjack
+    # alone in the slow tier's sample): a seed still being flown is left out, so that every
+    # method is counted on the same seeds.
+    methods = {k for m in runs.values() for k in m}
+    return {s: m for s, m in runs.items() if "lumberjack" in m and methods <= set(m)}
 
 
 def summary(runs):
@@ -236,7 +238,10 @@ def summary(runs):
                 "worst_nm": min(losses, default=None), "median_loss_nm": statistics.median(losses) if losses else None,
                 "min_closest_nm": min(closest, default=None),
                 "orders_per_ac": orders / max(aircraft, 1),
-                "replans_per_h": sum(len(x["replans"]) for x in lj) / hours if lj and hours else None,
+                # Re-plans: the requests made for an aircraft off its plan (`why`), not the
+                # checks that found one (a cluster is asked once per its cooldown).
+                "replans_per_h": sum(1 for x in lj for q in x["requests"] if q.get("why") in ("off-plan", "drift"))
+                / hours if lj and hours else None,
                 "changed_orders": sum(x.get("changed_orders", 0) for x in lj) if lj else None,
                 "failed": sum(x["failed_requests"] + len(r["not_exited"]) for x, r in zip(lj, sel)) if lj else None,
                 "fuel_kg": statistics.mean(fuel) if fuel else None,
@@ -272,7 +277,7 @@ def markdown(runs, rows, command):
             lines.append("| " + " | ".join([
                 {"inside": "inside the assumptions", "outside": "outside", "all": "all"}[group], label[method],
                 f"{r['runs']} ({r['flight_h']:.1f})", losses, f"{r['per_h']:.3f}",
-                f"{fmt(r['worst_nm'], '.2f')} / {fmt(r['median_loss_nm'], '.2f')}", fmt(r["min_closest_nm"], ".2f"),
+                f"{fmt(r['worst_nm'], '.3f')} / {fmt(r['median_loss_nm'], '.3f')}", fmt(r["min_closest_nm"], ".3f"),
                 f"{r['orders_per_ac']:.2f}", replans,
                 f"{fmt(r['fuel_kg'], '+.1f')} / {fmt(r['fuel_bs_kg'], '+.1f')}"]) + " |")
     by_scn = {}
