@@ -1457,7 +1457,7 @@ components:
             OpenAP: at the level it starts from for a climb).
         text:
           type: string
-          description: The order in ATC phrasing, e.g. "AFR123 TURN LEFT 20 DEGREES", "AFR123 PROCEED DIRECT TOP", "AFR123 DESCEND TO FL340".
+          description: The order in ATC phrasing, e.g. "AFR123 TURN LEFT 20 DEGREES", "AFR123 PROCEED DIRECT TOP", "AFR123 DESCEND TO FL340, AT 1200 FEET PER MINUTE OR GREATER" (a level change's `vertical_rate_fpm` rounded up to 100 ft/min, the least its vertical band assumes).
     TrajectoryPoint:
       type: object
       description: |

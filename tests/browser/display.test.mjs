@@ -406,7 +406,7 @@ test('lists and draws the level change of a head-on resolved vertically (real st
     assert.ok(entries.length >= 1, `the best advisory holds a climb or descend order (${status})`);
     for (const o of entries) {
       const fl = flOf(o.levelFt);
-      assert.equal(o.text, `${o.cs} ${o.kind === 'climb' ? 'CLIMB' : 'DESCEND'} TO ${fl}`);
+      assert.match(o.text, new RegExp(`^${o.cs} ${o.kind === 'climb' ? 'CLIMB' : 'DESCEND'} TO ${fl}, AT \\d+00 FEET PER MINUTE OR GREATER$`));
       assert.match(o.time, /^T\+\d{2,}:\d{2}$/);
       assert.match(o.detail, new RegExp(`^${o.kind === 'climb' ? '↑' : '↓'} ${fl} at \\d+ ft/min$`));
     }

@@ -118,7 +118,8 @@ pub struct Voice<'a> {
 
 /// Phrases an order as a controller gives it: turns in degrees, speeds as a Mach number or
 /// knots IAS ([`SpokenSpeed`]), the direct order with its route point, and with the speed
-/// change it carries ("RESUME NORMAL SPEED" for the aircraft's own).
+/// change it carries ("RESUME NORMAL SPEED" for the aircraft's own), a level change with the
+/// rate its vertical band assumes ([`spoken_rate_fpm`]).
 pub fn phrase(v: &Voice<'_>, order: &Order) -> String {
     let callsign = v.callsign;
     let turn = |deg: i16| {
@@ -140,12 +141,16 @@ pub fn phrase(v: &Voice<'_>, order: &Order) -> String {
         OrderKind::TurnAndSpeed {
             turn_deg, speed_kt, ..
         } => format!("{callsign} {} AND {}", turn(turn_deg), speed(speed_kt)),
-        OrderKind::Climb { level_ft, .. } => {
-            format!("{callsign} CLIMB TO {}", flight_level(level_ft))
-        }
-        OrderKind::Descend { level_ft, .. } => {
-            format!("{callsign} DESCEND TO {}", flight_level(level_ft))
-        }
+        OrderKind::Climb { level_ft, rate_fpm } => format!(
+            "{callsign} CLIMB TO {}, AT {} FEET PER MINUTE OR GREATER",
+            flight_level(level_ft),
+            spoken_rate_fpm(rate_fpm)
+        ),
+        OrderKind::Descend { level_ft, rate_fpm } => format!(
+            "{callsign} DESCEND TO {}, AT {} FEET PER MINUTE OR GREATER",
+            flight_level(level_ft),
+            spoken_rate_fpm(rate_fpm)
+        ),
         OrderKind::Direct {
             to: k, speed_kt, ..
         } => {
@@ -159,6 +164,17 @@ pub fn phrase(v: &Voice<'_>, order: &Order) -> String {
             }
         }
     }
+}
+
+/// A level change's rate as spoken (Doc 4444's "AT 1100 FEET PER MINUTE OR GREATER"): the
+/// planned rate rounded up to a hundred ft/min. The vertical band counts every level between
+/// the two from the order on, for a pilot at least at the planned rate
+/// ([`crate::trajectory::VerticalBand`]); one told a rounded-down rate could climb slower and
+/// leave the band late, one told this one is at or above it.
+pub fn spoken_rate_fpm(rate_fpm: f64) -> i64 {
+    // Less a hair, so that a plan's 1,100.0000001 ft/min (a rate computed in m/s) is spoken
+    // 1100, not 1200.
+    ((rate_fpm.abs() - 1e-6) / 100.0).ceil().max(1.0) as i64 * 100
 }
 
 /// A level as spoken: `FL340` (hundreds of feet, three digits).
@@ -382,6 +398,37 @@ mod tests {
             phrase(&fl350, &both),
             "AFR123 TURN RIGHT 10 DEGREES AND INCREASE SPEED TO MACH .80"
         );
+        let climb = o(OrderKind::Climb {
+            level_ft: 36_000.0,
+            rate_fpm: 1_039.2,
+        });
+        assert_eq!(
+            phrase(&fl350, &climb),
+            "AFR123 CLIMB TO FL360, AT 1100 FEET PER MINUTE OR GREATER"
+        );
+        let descend = o(OrderKind::Descend {
+            level_ft: 34_000.0,
+            rate_fpm: 1_500.0,
+        });
+        assert_eq!(
+            phrase(&fl350, &descend),
+            "AFR123 DESCEND TO FL340, AT 1500 FEET PER MINUTE OR GREATER"
+        );
+    }
+
+    /// The spoken rate is never below the planned one (the band's assumption) and at most
+    /// 100 ft/min above it.
+    #[test]
+    fn spoken_rates_are_at_or_above_the_plan() {
+        for k in 0..=4000 {
+            let rate = 400.0 + f64::from(k) * 0.7;
+            let spoken = spoken_rate_fpm(rate) as f64;
+            assert!(spoken >= rate - 1e-6, "{rate} spoken {spoken}");
+            assert!(spoken < rate + 100.0, "{rate} spoken {spoken}");
+            assert_eq!(spoken % 100.0, 0.0);
+        }
+        assert_eq!(spoken_rate_fpm(1_100.0), 1_100);
+        assert_eq!(spoken_rate_fpm(-898.0), 900);
     }
 
     /// Replaying the orders from the start reproduces the breakpoints.
