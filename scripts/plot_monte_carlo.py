@@ -3,8 +3,8 @@
 behind the table in docs/closed-loop.md.
 
 Left: each run's smallest separation while within 1,000 ft (NM), per method, inside and
-outside the assumptions (a dot a run, the 5 NM minimum drawn; a run with no pair ever within
-1,000 ft has no dot). Right: losses of separation per flight hour, per method, inside,
+outside the assumptions (a dot a run, the 5 NM minimum drawn, runs above TOP_NM drawn at it;
+a run with no pair ever within 1,000 ft has no dot). Right: losses of separation per flight hour, per method, inside,
 outside and over all runs.
 
     target/plot-venv/bin/python scripts/plot_monte_carlo.py target/monte-carlo/results docs/monte-carlo.svg
@@ -24,6 +24,7 @@ import monte_carlo  # noqa: E402
 
 LABEL = {"lumberjack": "lumberjack", "mvp": "BlueSky MVP", "none": "no resolution"}
 COLOUR = {"inside": "tab:blue", "outside": "tab:orange"}
+TOP_NM = 12.0  # the region of interest: losses and near misses, not pairs far apart
 
 
 def main(src, dst):
@@ -37,10 +38,12 @@ def main(src, dst):
             ys = [m[method]["min_separation_nm"] for m in runs.values()
                   if method in m and m[method]["min_separation_nm"] is not None
                   and (group == "inside") == monte_carlo.inside(m["lumberjack"])]
+            ys = [min(y, TOP_NM) for y in ys]
             xs = [k + offset + jitter.uniform(-0.08, 0.08) for _ in ys]
             left.scatter(xs, ys, s=10, alpha=0.6, color=COLOUR[group],
                          label=f"{group} the assumptions" if k == 0 else None)
     left.axhline(5.0, color="black", linewidth=0.8, linestyle="--")
+    left.set_ylim(0.0, TOP_NM + 0.5)
     left.set_xticks(range(len(methods)), [LABEL[m] for m in methods])
     left.set_ylabel("smallest separation within 1,000 ft (NM)")
     left.set_title("each run's closest pair")
