@@ -148,9 +148,20 @@ async fn a_head_on_is_resolved_vertically_when_cheapest_and_by_turns_when_weight
             .expect("a level change");
         let fl = level["level_ft"].as_f64().unwrap() / 100.0;
         let text = level["text"].as_str().unwrap();
+        let rate = level["vertical_rate_fpm"].as_f64().unwrap();
+        // The phrase carries the rate the band assumes, rounded up: "..., AT 700 FEET PER
+        // MINUTE OR GREATER" for 693 ft/min.
+        let spoken: f64 = text
+            .split(", AT ")
+            .nth(1)
+            .and_then(|rest| rest.strip_suffix(" FEET PER MINUTE OR GREATER"))
+            .and_then(|n| n.parse().ok())
+            .unwrap_or(0.0);
         assert!(
-            text.ends_with(&format!("TO FL{fl:03.0}"))
-                && level["vertical_rate_fpm"].as_f64().unwrap() > 0.0,
+            text.contains(&format!("TO FL{fl:03.0}, AT "))
+                && rate > 0.0
+                && spoken >= rate
+                && spoken < rate + 100.0,
             "{level}"
         );
         assert_band_held(&vertical);
