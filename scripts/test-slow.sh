@@ -30,7 +30,10 @@ step nextest slow
 ensure_test_bin
 export LUMBERJACK_BIN="${LUMBERJACK_BIN:-$TEST_BIN}"
 step scripts/schemathesis.sh
-step scripts/closed-loop.sh --vertical
+# One BlueSky process at a time in CI: with two, the service's 2 s solves get less of the two
+# cores, and one such run (climb-crossing, orders 10 s late) passed at 4.999 NM / 999 ft
+# (issue 23's note). Two at once stays a local option (LUMBERJACK_CLOSED_LOOP_JOBS=2).
+LUMBERJACK_CLOSED_LOOP_JOBS="${LUMBERJACK_CLOSED_LOOP_JOBS:-1}" step scripts/closed-loop.sh --vertical
 step scripts/monte-carlo.sh --sample
 step scripts/fuel-check.sh
 
