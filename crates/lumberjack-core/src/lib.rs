@@ -3,12 +3,13 @@
 //!
 //! The modules follow the paper's steps: [`model`] (the conflict), [`trajectory`] (Step 1),
 //! [`separation`] (Step 2), [`search`] (Step 3), [`anytime`] (Section 5), plus [`advisory`]
-//! (orders in ATC phrasing), [`best_effort`] (conflicts no separated set resolves) and [`scenario`] (the benchmarks).
+//! (orders in ATC phrasing), [`alternatives`] (the controller's choice of other plans), [`best_effort`] (conflicts no separated set resolves) and [`scenario`] (the benchmarks).
 //!
 //! **Invariant:** nothing here does I/O, spawns processes, reads the clock except through
 //! [`search::Budget`], or knows about HTTP.
 
 pub mod advisory;
+pub mod alternatives;
 pub mod anytime;
 pub mod best_effort;
 pub mod geometry;

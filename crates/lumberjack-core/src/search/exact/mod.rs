@@ -22,6 +22,8 @@
 //! - **For the anytime driver and the large-neighbourhood search**: [`exact_shared_bounded`]
 //!   reports the root's lower bound as soon as it is known, and [`exact_restricted`]
 //!   searches some aircraft with the others held at one trajectory each.
+//! - **For the controller's alternatives**: [`exact_within`], the same search with each
+//!   aircraft limited to a subset of its trajectories (one manoeuvre type, named movers).
 //!
 //! Like all of `search`, this module may not do I/O; `parallel` spawns scoped threads only.
 
@@ -313,6 +315,86 @@ pub fn exact_restricted(
     meter: &mut Meter<'_>,
     on_improve: &mut dyn FnMut(&Solution),
 ) -> Outcome {
+    let held = Held {
+        fixed,
+        allowed: None,
+        pair_term: false,
+    };
+    restricted(sep, &held, ub, rows, meter, on_improve)
+}
+
+/// The exact search with each aircraft's trajectories limited to `allowed[i]` (a bitset over
+/// its set, trajectory `v` at bit `v % 64` of word `v / 64`): the cheapest solution strictly
+/// below `ub` whose every value is allowed, the other costs of the same space (the
+/// alternatives of [`crate::alternatives`]: one manoeuvre type, named movers). An aircraft
+/// allowed one trajectory is held there, as in [`exact_restricted`]; the others are searched
+/// with the pair term, since they may be all of them. No solution when some aircraft is
+/// allowed nothing or two held ones lose separation.
+pub fn exact_within(
+    sep: &Separation<'_>,
+    allowed: &[Vec<u64>],
+    ub: Option<i64>,
+    rows: &mut HeldRows,
+    meter: &mut Meter<'_>,
+) -> Outcome {
+    let none = Outcome {
+        best: None,
+        stopped: None,
+        stats: SearchStats::default(),
+    };
+    let fixed: Vec<Option<usize>> = allowed.iter().map(|m| only_bit(m)).collect();
+    if allowed.iter().any(|m| m.iter().all(|&w| w == 0)) {
+        return none;
+    }
+    let held: Vec<(usize, usize)> = fixed
+        .iter()
+        .enumerate()
+        .filter_map(|(i, v)| v.map(|v| (i, v)))
+        .collect();
+    for (k, &(i, a)) in held.iter().enumerate() {
+        if held[k + 1..]
+            .iter()
+            .any(|&(j, b)| !sep.compatible(i, a, j, b))
+        {
+            return none;
+        }
+    }
+    let held = Held {
+        fixed: &fixed,
+        allowed: Some(allowed),
+        pair_term: true,
+    };
+    restricted(sep, &held, ub.unwrap_or(i64::MAX), rows, meter, &mut |_| {})
+}
+
+/// The index of the one bit set in `mask`, when exactly one is.
+fn only_bit(mask: &[u64]) -> Option<usize> {
+    let ones: u32 = mask.iter().map(|w| w.count_ones()).sum();
+    if ones != 1 {
+        return None;
+    }
+    let w = mask.iter().position(|&w| w != 0)?;
+    Some(w * 64 + mask[w].trailing_zeros() as usize)
+}
+
+/// What a restricted search holds: the aircraft at one trajectory, what the free ones may
+/// take, and whether the bound adds the pair term.
+struct Held<'h> {
+    fixed: &'h [Option<usize>],
+    allowed: Option<&'h [Vec<u64>]>,
+    pair_term: bool,
+}
+
+/// [`exact_restricted`] and [`exact_within`]: the search over the free aircraft of `held`.
+fn restricted(
+    sep: &Separation<'_>,
+    spec: &Held<'_>,
+    ub: i64,
+    rows: &mut HeldRows,
+    meter: &mut Meter<'_>,
+    on_improve: &mut dyn FnMut(&Solution),
+) -> Outcome {
+    let fixed = spec.fixed;
     let free: Vec<usize> = (0..sep.aircraft())
         .filter(|&i| fixed[i].is_none())
         .collect();
@@ -340,19 +422,27 @@ pub fn exact_restricted(
             stats: SearchStats::default(),
         };
     }
-    let masks = match held_masks(sep, &free, &held, ub - held_cost, rows, meter) {
+    let mut masks = match held_masks(sep, &free, &held, ub - held_cost, rows, meter) {
         Ok(masks) => masks,
         Err(r) => return Outcome::stopped(r),
     };
+    if let Some(allowed) = spec.allowed {
+        for (mask, &x) in masks.iter_mut().zip(&free) {
+            for (m, a) in mask.iter_mut().zip(&allowed[x]) {
+                *m &= a;
+            }
+        }
+    }
     let bound = SharedBound::new(Some(ub));
     let limit = Limit {
         shared: &bound,
         others: held_cost,
         halt: None,
     };
-    let mut search = Component::new(sep, free.clone())
-        .with_root_masks(masks)
-        .without_pair_term();
+    let mut search = Component::new(sep, free.clone()).with_root_masks(masks);
+    if !spec.pair_term {
+        search = search.without_pair_term();
+    }
     let result = search.run(&limit, meter, &mut |local, cost| {
         on_improve(&Solution {
             choice: full(local),
