@@ -60,25 +60,43 @@ impl<'c> Instance<'c> {
         discretisation: Discretisation,
         budget: &Budget,
     ) -> Result<Self, StopReason> {
+        Self::generate_holding(conflict, discretisation, &[], budget)
+    }
+
+    /// [`Instance::generate`] with some aircraft held: `held[i]`, when given, is aircraft
+    /// `i`'s set as it stands (a probe's trial orders, flown: [`crate::probe`]), the others
+    /// generated. The held sets are charged with the rest.
+    pub fn generate_holding(
+        conflict: &'c Conflict,
+        discretisation: Discretisation,
+        held: &[Option<TrajectorySet>],
+        budget: &Budget,
+    ) -> Result<Self, StopReason> {
         let stop = || budget.check().is_err();
         let mut sets = Vec::with_capacity(conflict.aircraft.len());
         let mut charge = budget.no_charge();
         let mut bytes = 0;
-        for aircraft in &conflict.aircraft {
-            let generated = generate(
-                aircraft,
-                &conflict.zones,
-                &conflict.wind,
-                &conflict.execution,
-                &discretisation,
-                &stop,
-            );
-            if generated.interrupted {
-                budget.check()?;
-            }
-            bytes += set_bytes(&generated.set);
+        for (i, aircraft) in conflict.aircraft.iter().enumerate() {
+            let set = match held.get(i).and_then(Option::as_ref) {
+                Some(set) => set.clone(),
+                None => {
+                    let generated = generate(
+                        aircraft,
+                        &conflict.zones,
+                        &conflict.wind,
+                        &conflict.execution,
+                        &discretisation,
+                        &stop,
+                    );
+                    if generated.interrupted {
+                        budget.check()?;
+                    }
+                    generated.set
+                }
+            };
+            bytes += set_bytes(&set);
             budget.recharge(&mut charge, bytes)?;
-            sets.push(generated.set);
+            sets.push(set);
         }
         Ok(Self {
             conflict,

@@ -3,7 +3,7 @@
 //!
 //! The modules follow the paper's steps: [`model`] (the conflict), [`trajectory`] (Step 1),
 //! [`separation`] (Step 2), [`search`] (Step 3), [`anytime`] (Section 5), plus [`advisory`]
-//! (orders in ATC phrasing), [`alternatives`] (the controller's choice of other plans), [`best_effort`] (conflicts no separated set resolves) and [`scenario`] (the benchmarks).
+//! (orders in ATC phrasing), [`alternatives`] (the controller's choice of other plans), [`best_effort`] (conflicts no separated set resolves), [`probe`] (a controller's trial orders) and [`scenario`] (the benchmarks).
 //!
 //! **Invariant:** nothing here does I/O, spawns processes, reads the clock except through
 //! [`search::Budget`], or knows about HTTP.
@@ -16,6 +16,7 @@ pub mod geometry;
 pub mod instance;
 pub mod kinematics;
 pub mod model;
+pub mod probe;
 pub mod scenario;
 pub mod search;
 pub mod sector;

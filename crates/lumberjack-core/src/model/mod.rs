@@ -310,6 +310,24 @@ pub const PASSING_NM: f64 = 0.5;
 pub const RESOLUTION_FRACTION: f64 = 0.6;
 
 impl Aircraft {
+    /// Checks orders proposed for this aircraft, aircraft `index` of its conflict (a what-if
+    /// probe's), as a carried-over plan is checked: times ascending from 0, turns of at most
+    /// 90 degrees, speeds positive and subsonic, route points that exist, a direct order
+    /// last. The error's field is `planned/{order}/{field}`.
+    pub fn check_plan(
+        &self,
+        index: usize,
+        planned: &[PlannedOrder],
+    ) -> Result<Vec<PlannedOrder>, ModelError> {
+        let c = Checker {
+            location: Location::Aircraft {
+                index,
+                callsign: self.callsign.clone(),
+            },
+        };
+        execution::validate_planned(&c, planned, self.route.len())
+    }
+
     pub fn altitude_ft(&self) -> f64 {
         self.vertical.altitude_ft
     }
