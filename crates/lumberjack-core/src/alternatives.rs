@@ -166,9 +166,15 @@ pub struct Plan {
 
 impl Plan {
     fn new(sep: &Separation<'_>, label: Label, solution: Solution) -> Self {
+        let sets: Vec<&TrajectorySet> = (0..sep.aircraft()).map(|i| sep.set(i)).collect();
+        Self::of(&sets, label, solution)
+    }
+
+    /// The plan `solution` over `sets`, counted for `label`.
+    pub fn of(sets: &[&TrajectorySet], label: Label, solution: Solution) -> Self {
         let (mut aircraft_moved, mut orders) = (0, 0);
-        for (i, &v) in solution.choice.iter().enumerate() {
-            let o = orders_of(sep.set(i), v);
+        for (&set, &v) in sets.iter().zip(&solution.choice) {
+            let o = orders_of(set, v);
             aircraft_moved += usize::from(o > 0);
             orders += o;
         }
@@ -220,6 +226,22 @@ fn all_of_kind(set: &TrajectorySet, v: usize, kind: Kind) -> bool {
         OrderKind::Climb { .. } | OrderKind::Descend { .. } => kind == Kind::Vertical,
         OrderKind::TurnAndSpeed { .. } => false,
     })
+}
+
+/// True when `choice` over `sets` is a plan `label` allows (every plan is one of the fewest
+/// clearances' candidates): the least-fuel plan then stands for the label when it beats the
+/// label's own, so that no alternative shown is worse by its measure than the plan beside it.
+pub fn qualifies(sets: &[&TrajectorySet], label: Label, movers: &Movers, choice: &[usize]) -> bool {
+    sets.iter()
+        .zip(choice)
+        .enumerate()
+        .all(|(i, (&set, &v))| match label {
+            Label::FewestClearances => true,
+            Label::PreferredMovers => movers.may_move(i) || set.direct_index == Some(v),
+            Label::HorizontalOnly | Label::VerticalOnly | Label::SpeedOnly => {
+                label.kind().is_some_and(|k| all_of_kind(set, v, k))
+            }
+        })
 }
 
 /// The bitset of the trajectories of `set` that `keep` accepts.
@@ -400,20 +422,6 @@ fn splits(total: usize, k: usize, most: usize) -> Vec<Vec<usize>> {
     out
 }
 
-/// Every plan of `labels` over the rung `sep`, in order; each label's search is given the
-/// same meter, so a budget that runs out leaves the later labels unsearched (stopped).
-pub fn search_all(
-    sep: &Separation<'_>,
-    labels: &[Label],
-    movers: &Movers,
-    meter: &mut Meter<'_>,
-) -> Vec<Searched> {
-    labels
-        .iter()
-        .map(|&label| search(sep, label, movers, meter))
-        .collect()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -473,6 +481,11 @@ mod tests {
             assert_eq!(rank(&got.plan), rank(&want), "{label:?} at {d}");
             if let Some(p) = &got.plan {
                 assert!(p.solution.is_feasible(&sep), "{label:?}");
+                let sets: Vec<&TrajectorySet> = (0..sep.aircraft()).map(|i| sep.set(i)).collect();
+                assert!(
+                    qualifies(&sets, label, movers, &p.solution.choice),
+                    "{label:?}"
+                );
                 let again = Plan::new(&sep, label, p.solution.clone());
                 assert_eq!(again.rank(), p.rank(), "{label:?}: its figures add up");
             }

@@ -27,6 +27,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
 use crate::advisory::Advisory;
+use crate::alternatives::{self, Choice, Label, Movers, Plan};
 use crate::best_effort::{best_effort, BestEffort, Effort, EVERYONE_SLICE};
 use crate::instance::Instance;
 use crate::model::Conflict;
@@ -92,6 +93,28 @@ pub struct Improvement {
     /// this advisory, in order of urgency. Empty for a conflict solved as one instance.
     pub clusters: Vec<ClusterView>,
 }
+
+/// A better plan of one alternative's label ([`crate::alternatives`]), as pushed to the
+/// sink: strictly better by the label's measure than the last one of its label, and pushed
+/// after the improvement it stands beside. Like an [`Improvement`], no time and no number.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Alternative {
+    pub label: Label,
+    pub discretisation: Discretisation,
+    pub cost_g: i64,
+    /// Aircraft given at least one order.
+    pub aircraft_moved: usize,
+    /// Orders over every aircraft (manoeuvres and resumptions).
+    pub orders: usize,
+    /// The label's best within its discretisation (its search finished).
+    pub proven_optimal: bool,
+    pub advisory: Advisory,
+}
+
+/// How long the alternatives of one finished rung may search, all labels together: they
+/// run on the worker that finished the rung, before it takes the next, so this is what they
+/// may hold the least-fuel search back per rung (measured: `docs/alternatives.md`).
+pub const ALTERNATIVES_SLICE: std::time::Duration = std::time::Duration::from_millis(200);
 
 /// What a cluster of a sector stands at, as its advisories and progress name it.
 #[derive(Debug, Clone, PartialEq)]
@@ -238,6 +261,8 @@ impl Progress {
 pub trait Sink: Sync {
     fn improvement(&self, improvement: &Improvement);
     fn progress(&self, _progress: &Progress) {}
+    /// A better alternative of one label (only for solves that ask for them).
+    fn alternative(&self, _alternative: &Alternative) {}
 }
 
 /// A [`Sink`] that keeps everything it is given, in order: for callers that read the reports
@@ -246,6 +271,7 @@ pub trait Sink: Sync {
 pub struct Collect {
     improvements: Mutex<Vec<Improvement>>,
     progress: Mutex<Vec<Progress>>,
+    alternatives: Mutex<Vec<Alternative>>,
 }
 
 impl Collect {
@@ -258,6 +284,11 @@ impl Collect {
     pub fn progress(&self) -> Vec<Progress> {
         lock_or_recover(&self.progress).clone()
     }
+
+    /// The alternatives so far, in the order they were pushed.
+    pub fn alternatives(&self) -> Vec<Alternative> {
+        lock_or_recover(&self.alternatives).clone()
+    }
 }
 
 impl Sink for Collect {
@@ -266,6 +297,9 @@ impl Sink for Collect {
     }
     fn progress(&self, progress: &Progress) {
         lock_or_recover(&self.progress).push(progress.clone());
+    }
+    fn alternative(&self, alternative: &Alternative) {
+        lock_or_recover(&self.alternatives).push(alternative.clone());
     }
 }
 
@@ -410,6 +444,9 @@ struct Driver<'a> {
     /// each next one gets twice as long, so that traffic no rung can separate still gets
     /// a best effort, while one the next rung resolves is not held up behind it.
     efforts_cut: AtomicUsize,
+    /// The alternatives asked for (none: the least-fuel stream alone), and the movers.
+    labels: Vec<Label>,
+    movers: Movers,
 }
 
 /// The best improvement so far.
@@ -422,6 +459,8 @@ struct Best {
     /// Set while the best is a best effort: the minimum its relaxed pairs keep, NM. Any
     /// separated solution beats it, whatever its cost.
     effort_kept_nm: Option<f64>,
+    /// Per label, the rank of the last alternative pushed ([`Plan::rank`]).
+    alternatives: Vec<(Label, (usize, usize, i64))>,
 }
 
 impl Best {
@@ -471,7 +510,72 @@ impl Driver<'_> {
         best.improvement = Some(imp);
         best.rung = Some(from.rung);
         best.effort_kept_nm = None;
+        if from.producer != Producer::Direct {
+            let sets = from.instance.sets();
+            for &label in &self.labels {
+                if alternatives::qualifies(&sets, label, &self.movers, &sol.choice) {
+                    let plan = Plan::of(&sets, label, sol.clone());
+                    // The rung's least fuel is its least fuel of one kind or movers too,
+                    // not its fewest clearances.
+                    let proven = from.proven_optimal && label != Label::FewestClearances;
+                    self.push_alternative(&mut best, &plan, proven, from.instance);
+                }
+            }
+        }
         true
+    }
+
+    /// Pushes `plan` if it beats the last alternative of its label; under the best's lock,
+    /// so that alternatives reach the sink in order with the improvements.
+    fn push_alternative(
+        &self,
+        best: &mut Best,
+        plan: &Plan,
+        proven: bool,
+        instance: &Instance<'_>,
+    ) {
+        let rank = plan.rank();
+        let last = best.alternatives.iter_mut().find(|(l, _)| *l == plan.label);
+        if last.as_ref().is_some_and(|(_, r)| *r <= rank) {
+            return;
+        }
+        match last {
+            Some(entry) => entry.1 = rank,
+            None => best.alternatives.push((plan.label, rank)),
+        }
+        self.sink.alternative(&Alternative {
+            label: plan.label,
+            discretisation: instance.discretisation(),
+            cost_g: plan.solution.cost_g,
+            aircraft_moved: plan.aircraft_moved,
+            orders: plan.orders,
+            proven_optimal: proven,
+            advisory: instance.advisory(&plan.solution.choice),
+        });
+    }
+
+    /// The alternatives of a rung whose search finished, within [`ALTERNATIVES_SLICE`]:
+    /// each label's search over the rung's own sets and oracle, its plan pushed when it
+    /// beats the last of its label. Only beside a separated least-fuel plan (a rung with no
+    /// separated set has no alternative either).
+    fn rung_alternatives(&self, instance: &Instance<'_>, sep: &Separation<'_>, budget: &Budget) {
+        if self.labels.is_empty() || self.lacks_separated() {
+            return;
+        }
+        let part = budget.sliced(ALTERNATIVES_SLICE);
+        let mut meter = part.as_ref().unwrap_or(budget).meter();
+        for &label in &self.labels {
+            let searched = alternatives::search(sep, label, &self.movers, &mut meter);
+            if let Some(plan) = &searched.plan {
+                if let Ok(mut best) = self.best.lock() {
+                    let proven = searched.stopped.is_none();
+                    self.push_alternative(&mut best, plan, proven, instance);
+                }
+            }
+            if searched.stopped.is_some() {
+                return;
+            }
+        }
     }
 
     /// Pushes a best effort if there is no separated solution yet and it keeps a larger
@@ -590,12 +694,27 @@ pub fn solve_anytime_with(
     budget: &Budget,
     sink: &dyn Sink,
 ) -> AnytimeResult {
+    solve_anytime_choosing(conflict, cfg, policy, &Choice::none(), budget, sink)
+}
+
+/// [`solve_anytime_with`], pushing to the sink the alternatives `choice` asks for beside the
+/// least-fuel stream ([`Sink::alternative`]).
+pub fn solve_anytime_choosing(
+    conflict: &Conflict,
+    cfg: &AnytimeConfig,
+    policy: LnsPolicy,
+    choice: &Choice,
+    budget: &Budget,
+    sink: &dyn Sink,
+) -> AnytimeResult {
     let driver = Driver {
         conflict,
         sink,
         bound: SharedBound::new(None),
         best: Mutex::new(Best::default()),
         efforts_cut: AtomicUsize::new(0),
+        labels: choice.labels(),
+        movers: choice.movers(conflict),
     };
     match direct_flights(&driver, budget) {
         Ok(true) => return driver.finish(DriverStop::Exhausted),
@@ -895,6 +1014,7 @@ fn run_rung(
                 bound,
                 ..Progress::started(disc)
             });
+            driver.rung_alternatives(&instance, &sep, budget);
             Ok(())
         }
         Some(StopReason::Memory) => {
@@ -955,6 +1075,86 @@ mod tests {
                 .count(),
             5
         );
+    }
+
+    /// Improvements and alternatives in the one order the sink saw them.
+    #[derive(Default)]
+    struct Sequence(Mutex<Vec<Result<i64, Alternative>>>);
+
+    impl Sink for Sequence {
+        fn improvement(&self, i: &Improvement) {
+            lock_or_recover(&self.0).push(Ok(i.cost_g));
+        }
+        fn alternative(&self, a: &Alternative) {
+            lock_or_recover(&self.0).push(Err(a.clone()));
+        }
+    }
+
+    /// The stream's rules for each label: an alternative comes after a least-fuel plan at
+    /// most as costly, is separated, and beats the last one of its label by its measure; the
+    /// fewest clearances move no more aircraft than the least-fuel plan; asked for nothing,
+    /// the driver streams none.
+    #[test]
+    fn alternatives_follow_the_stream_rules_per_label() {
+        let c = Conflict::new(
+            &scenario::roundabout(3, 5, Noise::PAPER),
+            &Limits::default(),
+        )
+        .expect("valid");
+        // Aircraft 2 kept on its direct flight: the other two can still make room for it.
+        let choice = Choice::all(Vec::new(), vec![c.aircraft[2].callsign.clone()]);
+        let sink = Sequence::default();
+        let r = solve_anytime_choosing(
+            &c,
+            &small_ladder(),
+            LnsPolicy::Off,
+            &choice,
+            &Budget::unlimited(),
+            &sink,
+        );
+        let events = lock_or_recover(&sink.0).clone();
+        let (mut least, mut ranks) = (None::<i64>, Vec::<(Label, (usize, usize, i64))>::new());
+        for e in &events {
+            match e {
+                Ok(cost) => least = Some(*cost),
+                Err(a) => {
+                    let shown = least.expect("an alternative follows a least-fuel plan");
+                    assert!(a.cost_g >= shown, "{a:?} is cheaper than {shown}");
+                    assert!(a.advisory.separated, "{:?}", a.label);
+                    assert!(a.advisory.min_separation_nm.is_none_or(|m| m >= 5.0));
+                    let rank = match a.label {
+                        Label::FewestClearances => (a.aircraft_moved, a.orders, a.cost_g),
+                        _ => (0, 0, a.cost_g),
+                    };
+                    if let Some((_, last)) = ranks.iter_mut().find(|(l, _)| *l == a.label) {
+                        assert!(rank < *last, "{:?}: {rank:?} after {last:?}", a.label);
+                        *last = rank;
+                    } else {
+                        ranks.push((a.label, rank));
+                    }
+                }
+            }
+        }
+        let alts: Vec<&Alternative> = events.iter().filter_map(|e| e.as_ref().err()).collect();
+        let last_of = |l: Label| alts.iter().rev().find(|a| a.label == l).copied();
+        let fewest = last_of(Label::FewestClearances).expect("a fewest-clearances plan");
+        let best = r.best.expect("solved");
+        let moved = best
+            .advisory
+            .aircraft
+            .iter()
+            .filter(|a| !a.orders.is_empty())
+            .count();
+        assert!(fewest.aircraft_moved <= moved);
+        let preferred = last_of(Label::PreferredMovers).expect("two movers resolve it");
+        assert!(
+            preferred.advisory.aircraft[2].orders.is_empty(),
+            "the avoided one moved"
+        );
+
+        let plain = Sequence::default();
+        solve_anytime(&c, &small_ladder(), &Budget::unlimited(), &plain);
+        assert!(lock_or_recover(&plain.0).iter().all(Result::is_ok));
     }
 
     #[test]

@@ -105,9 +105,10 @@ use std::sync::{Arc, Condvar, Mutex};
 use std::time::Duration;
 
 use crate::advisory::{self, Advisory, AircraftAdvisory, MinNm};
+use crate::alternatives::Choice;
 use crate::anytime::{
-    solve_anytime, AnytimeConfig, AnytimeResult, ClusterState, ClusterView, DriverStop,
-    Improvement, Phase, Producer, Progress, RungSolver, Sink,
+    solve_anytime, solve_anytime_choosing, AnytimeConfig, AnytimeResult, ClusterState, ClusterView,
+    DriverStop, Improvement, LnsPolicy, Phase, Producer, Progress, RungSolver, Sink,
 };
 use crate::geometry::PointNm;
 use crate::instance::Instance;
@@ -225,8 +226,21 @@ pub fn solve_sector_detailed(
     budget: &Budget,
     sink: &dyn Sink,
 ) -> SectorResult {
+    solve_sector_choosing(conflict, cfg, &Choice::none(), budget, sink)
+}
+
+/// [`solve_sector_detailed`] with the alternatives `choice` asks for, when the request is
+/// solved as one instance; a sector split into clusters streams none (a whole-sector
+/// alternative would need every cluster's, composed as its advisories are: not done).
+pub fn solve_sector_choosing(
+    conflict: &Conflict,
+    cfg: &AnytimeConfig,
+    choice: &Choice,
+    budget: &Budget,
+    sink: &dyn Sink,
+) -> SectorResult {
     let whole = || SectorResult {
-        result: solve_anytime(conflict, cfg, budget, sink),
+        result: solve_anytime_choosing(conflict, cfg, LnsPolicy::default(), choice, budget, sink),
         partition: None,
         clusters: Vec::new(),
     };
