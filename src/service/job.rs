@@ -10,7 +10,7 @@ use std::sync::Arc;
 use lumberjack_core::anytime::{AnytimeConfig, AnytimeResult, Sink};
 use lumberjack_core::model::Conflict;
 use lumberjack_core::search::Budget;
-use lumberjack_core::sector::solve_sector;
+use lumberjack_core::sector::solve_sector_choosing;
 
 use crate::wire::ConflictRequest;
 
@@ -29,9 +29,18 @@ pub struct SolveInput {
 /// panic in it is caught there.
 pub type Runner = Arc<dyn Fn(&SolveInput, &dyn Sink) -> AnytimeResult + Send + Sync>;
 
-/// The production runner: the anytime driver, on each independent cluster of the request.
+/// The production runner: the anytime driver, on each independent cluster of the request,
+/// with the alternatives the request asks for (issue 24).
 pub fn run_anytime(input: &SolveInput, sink: &dyn Sink) -> AnytimeResult {
-    solve_sector(&input.conflict, &input.anytime, &input.budget, sink)
+    let choice = input.request.choice();
+    solve_sector_choosing(
+        &input.conflict,
+        &input.anytime,
+        &choice,
+        &input.budget,
+        sink,
+    )
+    .result
 }
 
 /// [`run_anytime`] as a [`Runner`].

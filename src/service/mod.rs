@@ -11,6 +11,8 @@
 //!   `done` by the deadline. [`job`]: what a solve thread runs (the runner seam).
 //! - [`state`]: what every handler shares; [`stage`]: serving, draining, cutting.
 //! - [`verify`]: the independent re-check every advisory passes before it is sent.
+//! - [`probe`]: `POST /v1/probe` past its parse: the core's what-if probe on a blocking
+//!   thread, its answer checked by [`verify`] (issue 24).
 //! - [`registry`]: solves by id and their event logs (`watch` channels), retention.
 //! - [`sse`]: a log as an event stream; a POST stream's drop cancels its solve.
 //! - [`error`]: `ApiError`, the problem+json answers. [`metrics`]: Prometheus.
@@ -41,6 +43,7 @@ pub mod job;
 pub mod memory;
 pub mod metrics;
 pub mod pool;
+pub mod probe;
 pub mod registry;
 pub mod routes;
 pub mod server;

@@ -35,8 +35,9 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use lumberjack_core::alternatives::Label;
 use lumberjack_core::anytime::{
-    AnytimeConfig, AnytimeResult, DriverStop, Improvement, Progress, Sink,
+    Alternative, AnytimeConfig, AnytimeResult, DriverStop, Improvement, Progress, Sink,
 };
 use lumberjack_core::model::{Conflict, PlannedOrder};
 use lumberjack_core::search::budget::{Charge, MemoryAccount};
@@ -49,10 +50,10 @@ use super::memory::{account_bytes, SOLVE_RESERVE_BYTES};
 use super::metrics::{CancelCause, Metrics, RefusedCause};
 use super::registry::{AircraftPlan, Event, Plan, Pushed, Registry, Solve, StreamPolicy};
 use super::stage::Stage;
-use super::verify::{verify, VerifySpec};
+use super::verify::{verify, VerifyError, VerifySpec};
 use crate::wire::{
-    AdvisoryContext, AdvisoryDto, ConflictRequest, DoneReason, ProgressDto, RefusedDto,
-    RefusedSource, WireTime,
+    AdvisoryContext, AdvisoryDto, AlternativeDto, ConflictRequest, DoneReason, ProgressDto,
+    RefusedDto, RefusedSource, WireTime,
 };
 
 /// The driver's budget ends this long before the request's deadline, so that it returns in
@@ -421,33 +422,46 @@ fn plan_of(imp: &Improvement, route_lens: &[usize]) -> Plan {
         .collect()
 }
 
+impl SolveSink {
+    /// Reports an advisory the independent check refused (the least-fuel plan's, or an
+    /// `alternative`'s): counted, logged, and told to the client as a `warning` (what was
+    /// refused and why, without its trajectories).
+    fn refused(&self, dto: &AdvisoryDto, e: &VerifyError, alternative: Option<Label>) {
+        self.metrics.verify_failures.inc();
+        let what = alternative.map_or("advisory", Label::name);
+        tracing::error!(
+            conflict_id = %self.solve.id,
+            cost_g = dto.cost_g,
+            solver = %dto.solver,
+            error = %e,
+            "{what} failed the independent re-check; not sent"
+        );
+        let message = match alternative {
+            None => e.to_string(),
+            Some(l) => format!("alternative {}: {e}", l.name()),
+        };
+        let refused = RefusedDto {
+            source: RefusedSource::Search,
+            seq: None,
+            solver: dto.solver.to_string(),
+            cost_g: dto.cost_g,
+            extra_fuel_kg: dto.extra_fuel_kg,
+            separated: dto.separated,
+            check: e.check(),
+            message,
+            elapsed_ms: self.solve.elapsed_ms(),
+        };
+        if let Ok(json) = serde_json::to_string(&refused) {
+            self.solve.push_event(Event::Warning(json.into()));
+        }
+    }
+}
+
 impl Sink for SolveSink {
     fn improvement(&self, imp: &Improvement) {
         let dto = AdvisoryDto::from_improvement(imp, &self.context);
         if let Err(e) = verify(&self.spec, &dto) {
-            self.metrics.verify_failures.inc();
-            tracing::error!(
-                conflict_id = %self.solve.id,
-                cost_g = imp.cost_g,
-                solver = %dto.solver,
-                error = %e,
-                "advisory failed the independent re-check; not sent"
-            );
-            // The client hears of it: what was refused and why, without its trajectories.
-            let refused = RefusedDto {
-                source: RefusedSource::Search,
-                seq: None,
-                solver: dto.solver.to_string(),
-                cost_g: dto.cost_g,
-                extra_fuel_kg: dto.extra_fuel_kg,
-                separated: dto.separated,
-                check: e.check(),
-                message: e.to_string(),
-                elapsed_ms: self.solve.elapsed_ms(),
-            };
-            if let Ok(json) = serde_json::to_string(&refused) {
-                self.solve.push_event(Event::Warning(json.into()));
-            }
+            self.refused(&dto, &e, None);
             return;
         }
         let plan = Arc::new(plan_of(imp, &self.route_lens));
@@ -477,6 +491,22 @@ impl Sink for SolveSink {
 
     fn progress(&self, p: &Progress) {
         self.solve.push_progress(ProgressDto::from(p));
+    }
+
+    /// An alternative passes the same check as an advisory before the log may send it.
+    fn alternative(&self, alt: &Alternative) {
+        let dto = AlternativeDto::from_alternative(alt, &self.context);
+        if let Err(e) = verify(&self.spec, &dto.advisory) {
+            self.refused(&dto.advisory, &e, Some(alt.label));
+            return;
+        }
+        if !self.solve.push_alternative(dto) {
+            tracing::debug!(
+                conflict_id = %self.solve.id,
+                label = alt.label.name(),
+                "alternative not sent: no better than the last of its label, or too late"
+            );
+        }
     }
 }
 

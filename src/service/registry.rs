@@ -55,7 +55,8 @@ use tokio::sync::{watch, Notify};
 
 use super::metrics::{CancelCause, Metrics};
 use crate::wire::{
-    AdvisoryDto, DoneDto, DoneReason, ProgressDto, RungBoundDto, WarningDto, WireTime,
+    AdvisoryDto, AlternativeDto, DoneDto, DoneReason, ProgressDto, RungBoundDto, WarningDto,
+    WireTime,
 };
 use lumberjack_core::model::PlannedOrder;
 
@@ -147,10 +148,19 @@ enum Verdict {
     HoldToEnd,
 }
 
+/// An alternative as sent (issue 24): its data, and its JSON as streamed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SentAlternative {
+    pub dto: AlternativeDto,
+    pub json: String,
+}
+
 /// One event of a solve's log.
 #[derive(Debug, Clone)]
 pub enum Event {
     Advisory(Arc<SentAdvisory>),
+    /// An `alternative` event: the latest plan of one label.
+    Alternative(Arc<SentAlternative>),
     /// `ProgressDto` JSON.
     Progress(Arc<str>),
     /// `{"message": ...}` JSON.
@@ -186,6 +196,9 @@ pub struct Log {
     /// The plan of the last advisory sent (what a controller may be giving): this
     /// replica's, or the store's for a mirror.
     best_plan: Option<Arc<Plan>>,
+    /// The latest alternative sent of each label, and how many were sent.
+    alternatives: Vec<Arc<SentAlternative>>,
+    alternatives_sent: u64,
 }
 
 impl Default for Log {
@@ -202,6 +215,8 @@ impl Default for Log {
             held: None,
             last_sent_at: None,
             best_plan: None,
+            alternatives: Vec::new(),
+            alternatives_sent: 0,
         }
     }
 }
@@ -241,6 +256,20 @@ impl Log {
             Event::Advisory(a) => Some(a),
             _ => None,
         })
+    }
+
+    /// The latest visible alternative of each label, for a stream that starts late.
+    pub fn visible_alternatives(&self) -> Vec<&Arc<SentAlternative>> {
+        let mut out: Vec<&Arc<SentAlternative>> = Vec::new();
+        for e in self.visible_events().iter().rev() {
+            if let Event::Alternative(a) = e {
+                if out.iter().all(|o| o.dto.label != a.dto.label) {
+                    out.push(a);
+                }
+            }
+        }
+        out.reverse();
+        out
     }
 
     /// Advisories the independent check refused that readers may see (`warning` events).
@@ -561,6 +590,11 @@ impl Solve {
         dto.seq = log.advisories + 1;
         dto.elapsed_ms = self.elapsed_ms();
         dto.emitted_at = now;
+        dto.alternatives = log
+            .alternatives
+            .iter()
+            .map(|a| a.dto.summary(dto.extra_fuel_kg))
+            .collect();
         let json = serde_json::to_string(&dto).ok()?;
         log.advisories += 1;
         if log.advisories == 1 {
@@ -584,6 +618,49 @@ impl Solve {
         log.latest = Some(Arc::clone(&sent));
         log.events.push(Event::Advisory(sent));
         Some(log.advisories)
+    }
+
+    /// Appends an `alternative` event when `dto` is better by its label's measure than the
+    /// last one sent of its label (never worse, never the same again) and none of its orders
+    /// is due within `reaction_s` of now; stamped here as advisories are, against the
+    /// advisory shown. True when sent.
+    pub fn push_alternative(&self, mut dto: AlternativeDto) -> bool {
+        self.log.send_if_modified(|log| {
+            if log.done.is_some() || self.is_handed_over() {
+                return false;
+            }
+            let rank = dto.rank();
+            let same = log
+                .alternatives
+                .iter()
+                .position(|a| a.dto.label == dto.label);
+            if same.is_some_and(|k| log.alternatives[k].dto.rank() <= rank) {
+                return false;
+            }
+            let now = WireTime::now();
+            if dto.advisory.too_late_to_send_at(now) {
+                return false;
+            }
+            dto.alternative_seq = log.alternatives_sent + 1;
+            dto.advisory.elapsed_ms = self.elapsed_ms();
+            dto.advisory.emitted_at = now;
+            dto.against_seq = log.latest.as_ref().map(|a| a.seq);
+            dto.extra_fuel_kg = log
+                .latest
+                .as_ref()
+                .map(|a| dto.advisory.extra_fuel_kg - a.extra_fuel_kg);
+            let Ok(json) = serde_json::to_string(&dto) else {
+                return false;
+            };
+            log.alternatives_sent += 1;
+            let sent = Arc::new(SentAlternative { dto, json });
+            match same {
+                Some(k) => log.alternatives[k] = Arc::clone(&sent),
+                None => log.alternatives.push(Arc::clone(&sent)),
+            }
+            log.events.push(Event::Alternative(sent));
+            true
+        })
     }
 
     /// Appends a progress event, stamped with the time since the request's arrival (this
@@ -1124,6 +1201,7 @@ mod tests {
             losses: Vec::new(),
             aircraft: Vec::new(),
             sector: None,
+            alternatives: Vec::new(),
         }
     }
 

@@ -74,6 +74,7 @@ pub fn app(state: AppState) -> Router {
             get(get_conflict).delete(delete_conflict),
         )
         .route("/v1/conflicts/{id}/events", get(conflict_events))
+        .route("/v1/probe", post(probe_orders))
         .route("/v1/examples", get(list_examples))
         .route("/v1/examples/{name}", get(get_example))
         .route("/healthz", get(healthz))
@@ -451,6 +452,36 @@ async fn create_conflict(
         resp.headers_mut().insert(header::LOCATION, v);
     }
     Ok(resp)
+}
+
+/// `POST /v1/probe`: a controller's trial orders flown against a conflict (issue 24), with
+/// the best completion when asked; answered at once, within [`super::probe::PROBE_BUDGET`].
+/// Admitted as a solve is (a full service answers 503), but it holds no slot.
+async fn probe_orders(
+    State(st): State<AppState>,
+    headers: HeaderMap,
+    body: Body,
+) -> Result<Response, ApiError> {
+    let arrived = Instant::now();
+    let arrival = Arrival::checked(WireTime::now(), st.config.max_state_age_s);
+    caller(&st, &headers, None, Scope::Write)?;
+    require_json(&headers)?;
+    st.launcher.precheck().map_err(refusal)?;
+    let bytes = read_body(&headers, body, &st).await?;
+    let limits = Limits {
+        max_aircraft: st.config.max_aircraft,
+        fuel_model: st.config.fuel_model,
+    };
+    let (request, conflict, trials, complete) =
+        wire::parse_probe(&bytes, st.config.deadline_max_s, &limits, &arrival)?;
+    let job = super::probe::ProbeJob {
+        request,
+        conflict,
+        trials,
+        complete,
+        arrived,
+    };
+    Ok(Json(super::probe::answer(job).await?).into_response())
 }
 
 /// The solve a request supersedes: on this replica, or with a store on any (issue 12).

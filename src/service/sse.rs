@@ -94,6 +94,10 @@ impl StreamCursor {
                     if let Some(a) = latest {
                         queue.push_back(Event::Advisory(Arc::clone(a)));
                     }
+                    // The plans its alternatives' summaries refer to.
+                    for a in log.visible_alternatives() {
+                        queue.push_back(Event::Alternative(Arc::clone(a)));
+                    }
                     (log.visible_events().len(), seq, live)
                 }
                 Start::After(n) => {
@@ -101,6 +105,9 @@ impl StreamCursor {
                     for a in log.advisories_after(n) {
                         seq = seq.max(a.seq);
                         queue.push_back(Event::Advisory(Arc::clone(a)));
+                    }
+                    for a in log.visible_alternatives() {
+                        queue.push_back(Event::Alternative(Arc::clone(a)));
                     }
                     (log.visible_events().len(), seq, live)
                 }
@@ -153,6 +160,9 @@ fn render(e: &Event) -> SseEvent {
         Event::Advisory(a) => SseEvent::default()
             .event("advisory")
             .id(a.seq.to_string())
+            .data(a.json.as_str()),
+        Event::Alternative(a) => SseEvent::default()
+            .event("alternative")
             .data(a.json.as_str()),
         Event::Progress(json) => SseEvent::default().event("progress").data(json.as_ref()),
         Event::Error(json) => SseEvent::default().event("error").data(json.as_ref()),

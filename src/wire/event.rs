@@ -9,7 +9,7 @@ use super::names::{
 };
 use super::request::ConflictRequest;
 use super::time::WireTime;
-use lumberjack_core::advisory::{AircraftAdvisory, Breakpoint, SpokenOrder};
+use lumberjack_core::advisory::{Advisory, AircraftAdvisory, Breakpoint, SpokenOrder};
 use lumberjack_core::anytime::{
     ClusterState, ClusterView, Improvement, Phase, Progress, RungBound,
 };
@@ -261,6 +261,10 @@ pub struct AdvisoryDto {
     /// solved as one instance.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub sector: Option<SectorDto>,
+    /// The latest alternative of each label shown so far (issue 24), against this
+    /// advisory; stamped by the event log when it sends it.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub alternatives: Vec<super::choice::AlternativeSummaryDto>,
 }
 
 /// The `sector` of an advisory: a partial one (`complete: false`) carries the orders of the
@@ -441,6 +445,15 @@ fn order_dto(o: &SpokenOrder, ctx: &AdvisoryContext, trajectory: &[Breakpoint]) 
     }
 }
 
+/// What found an advisory, for its wire form.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Found {
+    pub solver: &'static str,
+    pub discretisation: Discretisation,
+    pub proven_optimal: bool,
+    pub cost_g: i64,
+}
+
 impl AdvisoryDto {
     /// An advisory as sent, read back from its JSON (the event store's copy, checked again
     /// before a mirror or a takeover sends it).
@@ -452,15 +465,29 @@ impl AdvisoryDto {
     /// `emitted_at` the state time until the event log sends it (the core stamps none of
     /// them; the log is the one place that does).
     pub fn from_improvement(imp: &Improvement, ctx: &AdvisoryContext) -> Self {
-        let a = &imp.advisory;
+        let found = Found {
+            solver: imp.producer.name(),
+            discretisation: imp.discretisation,
+            proven_optimal: imp.proven_optimal,
+            cost_g: imp.cost_g,
+        };
+        AdvisoryDto {
+            sector: SectorDto::of(imp),
+            ..Self::from_advisory(&imp.advisory, found, ctx)
+        }
+    }
+
+    /// The wire form of an advisory found as `found` says (an improvement's, an
+    /// alternative's, a probe's), not yet stamped, with no sector.
+    pub fn from_advisory(a: &Advisory, found: Found, ctx: &AdvisoryContext) -> Self {
         AdvisoryDto {
             seq: 0,
             elapsed_ms: 0,
             emitted_at: ctx.assumptions.state_time,
-            solver: imp.producer.name().into(),
-            discretisation: imp.discretisation.into(),
-            proven_optimal: imp.proven_optimal,
-            cost_g: imp.cost_g,
+            solver: found.solver.into(),
+            discretisation: found.discretisation.into(),
+            proven_optimal: found.proven_optimal,
+            cost_g: found.cost_g,
             total_fuel_kg: a.total_fuel_kg,
             extra_fuel_kg: a.extra_fuel_kg,
             min_separation_nm: a.min_separation_nm,
@@ -515,7 +542,8 @@ impl AdvisoryDto {
                 })
                 .collect(),
             assumptions: ctx.assumptions,
-            sector: SectorDto::of(imp),
+            sector: None,
+            alternatives: Vec::new(),
         }
     }
 

@@ -15,14 +15,17 @@
 //! for the whole conflict, as the core flies it.
 //!
 //! `time` (instants), `names` (the wire's enums), `request` (documents in, parsed and
-//! converted) and `event` (payloads out); the parent re-exports all four, so callers say
+//! converted), `event` (payloads out) and `choice` (the controller's choice, issue 24: the
+//! movers, alternatives, the what-if probe); the parent re-exports all five, so callers say
 //! `wire::ConflictRequest`.
 
+mod choice;
 mod event;
 mod names;
 mod request;
 mod time;
 
+pub use choice::*;
 pub use event::*;
 pub use names::*;
 pub use request::*;

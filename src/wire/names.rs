@@ -3,6 +3,7 @@
 //! and the contract test (`tests/it/openapi_contract.rs`) hold them to `api/openapi.yaml`.
 //! Depends on nothing else of the wire.
 
+use lumberjack_core::alternatives::Label;
 use lumberjack_core::anytime::{ClusterState, DriverStop, RungSolver};
 
 use lumberjack_core::model::{FuelModel, ModelSource};
@@ -288,6 +289,34 @@ wire_names! {
     }
 }
 
+wire_names! {
+    /// What an alternative optimises (issue 24): the `label` of an `alternative` event.
+    pub enum AlternativeLabel {
+        /// Fewest aircraft manoeuvred, then fewest orders, then the least fuel.
+        FewestClearances => "fewest-clearances",
+        /// The least fuel with turns only (and the direct orders back to the route).
+        HorizontalOnly => "horizontal-only",
+        /// The least fuel with level changes only.
+        VerticalOnly => "vertical-only",
+        /// The least fuel with speed changes only.
+        SpeedOnly => "speed-only",
+        /// The least fuel moving only the request's `prefer_moving`, never `avoid_moving`.
+        PreferredMovers => "preferred-movers",
+    }
+}
+
+impl From<Label> for AlternativeLabel {
+    fn from(l: Label) -> Self {
+        match l {
+            Label::FewestClearances => AlternativeLabel::FewestClearances,
+            Label::HorizontalOnly => AlternativeLabel::HorizontalOnly,
+            Label::VerticalOnly => AlternativeLabel::VerticalOnly,
+            Label::SpeedOnly => AlternativeLabel::SpeedOnly,
+            Label::PreferredMovers => AlternativeLabel::PreferredMovers,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -303,6 +332,14 @@ mod tests {
         check(ProgressPhase::ALL, |p| p.as_str());
         check(AbandonReason::ALL, |r| r.as_str());
         check(OrderKindName::ALL, |k| k.as_str());
+        check(AlternativeLabel::ALL, |k| k.as_str());
+        for l in Label::ALL {
+            assert_eq!(
+                AlternativeLabel::from(l).as_str(),
+                l.name(),
+                "the core's name"
+            );
+        }
         assert_eq!(DoneReason::from(DriverStop::Steps), DoneReason::Deadline);
         assert_eq!(AbandonReason::from(StopReason::Steps), AbandonReason::Steps);
     }

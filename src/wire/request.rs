@@ -434,6 +434,16 @@ pub struct ConflictRequest {
     pub levels: Option<LevelsRequest>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub order_weights: Option<OrderWeightsRequest>,
+    // The controller's choice (issue 24).
+    /// `true` (the default): alternatives stream beside the least-fuel plan; `false`: none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alternatives: Option<bool>,
+    /// Callsigns the `preferred-movers` alternative may move (empty: any).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub prefer_moving: Vec<String>,
+    /// Callsigns the `preferred-movers` alternative keeps on their direct flights.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub avoid_moving: Vec<String>,
 }
 
 /// The longest reaction time accepted, s.
@@ -598,6 +608,7 @@ pub fn parse_request_at(
     req.min_interval_s()?;
     let age_s = arrival.state_age_s(&req)?;
     let conflict = req.to_conflict_at(limits, age_s)?;
+    req.check_movers()?;
     req.state_time.get_or_insert(arrival.at);
     Ok((req, deadline_s, conflict))
 }
@@ -659,7 +670,7 @@ fn not_json(bytes: &[u8]) -> Option<RequestError> {
     })
 }
 
-fn pointer_of(path: &serde_path_to_error::Path) -> String {
+pub(super) fn pointer_of(path: &serde_path_to_error::Path) -> String {
     use serde_path_to_error::Segment;
     let mut out = String::new();
     for seg in path.iter() {
@@ -937,6 +948,9 @@ impl ConflictRequest {
                 semicircular: Some(l.semicircular),
             }),
             order_weights: OrderWeightsRequest::from_weights(&spec.order_weights),
+            alternatives: None,
+            prefer_moving: Vec::new(),
+            avoid_moving: Vec::new(),
         }
     }
 }

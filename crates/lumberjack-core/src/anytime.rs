@@ -100,6 +100,9 @@ pub struct Improvement {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Alternative {
     pub label: Label,
+    /// What found it: the exact search of the label, or the search whose least-fuel plan
+    /// stands for the label.
+    pub producer: Producer,
     pub discretisation: Discretisation,
     pub cost_g: i64,
     /// Aircraft given at least one order.
@@ -481,6 +484,13 @@ struct Offer<'i> {
     proven_optimal: bool,
 }
 
+/// Where an alternative was found, and whether it is its label's best in that rung.
+struct Found<'i> {
+    instance: &'i Instance<'i>,
+    producer: Producer,
+    proven: bool,
+}
+
 impl Driver<'_> {
     /// Pushes `sol` if it is strictly cheaper than the best, or the best itself now proven
     /// optimal by its own rung; true when it pushed.
@@ -517,8 +527,12 @@ impl Driver<'_> {
                     let plan = Plan::of(&sets, label, sol.clone());
                     // The rung's least fuel is its least fuel of one kind or movers too,
                     // not its fewest clearances.
-                    let proven = from.proven_optimal && label != Label::FewestClearances;
-                    self.push_alternative(&mut best, &plan, proven, from.instance);
+                    let found = Found {
+                        instance: from.instance,
+                        producer: from.producer,
+                        proven: from.proven_optimal && label != Label::FewestClearances,
+                    };
+                    self.push_alternative(&mut best, &plan, found);
                 }
             }
         }
@@ -527,13 +541,7 @@ impl Driver<'_> {
 
     /// Pushes `plan` if it beats the last alternative of its label; under the best's lock,
     /// so that alternatives reach the sink in order with the improvements.
-    fn push_alternative(
-        &self,
-        best: &mut Best,
-        plan: &Plan,
-        proven: bool,
-        instance: &Instance<'_>,
-    ) {
+    fn push_alternative(&self, best: &mut Best, plan: &Plan, found: Found<'_>) {
         let rank = plan.rank();
         let last = best.alternatives.iter_mut().find(|(l, _)| *l == plan.label);
         if last.as_ref().is_some_and(|(_, r)| *r <= rank) {
@@ -545,12 +553,13 @@ impl Driver<'_> {
         }
         self.sink.alternative(&Alternative {
             label: plan.label,
-            discretisation: instance.discretisation(),
+            producer: found.producer,
+            discretisation: found.instance.discretisation(),
             cost_g: plan.solution.cost_g,
             aircraft_moved: plan.aircraft_moved,
             orders: plan.orders,
-            proven_optimal: proven,
-            advisory: instance.advisory(&plan.solution.choice),
+            proven_optimal: found.proven,
+            advisory: found.instance.advisory(&plan.solution.choice),
         });
     }
 
@@ -568,8 +577,12 @@ impl Driver<'_> {
             let searched = alternatives::search(sep, label, &self.movers, &mut meter);
             if let Some(plan) = &searched.plan {
                 if let Ok(mut best) = self.best.lock() {
-                    let proven = searched.stopped.is_none();
-                    self.push_alternative(&mut best, plan, proven, instance);
+                    let found = Found {
+                        instance,
+                        producer: Producer::Solver(Solver::Exact),
+                        proven: searched.stopped.is_none(),
+                    };
+                    self.push_alternative(&mut best, plan, found);
                 }
             }
             if searched.stopped.is_some() {

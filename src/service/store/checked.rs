@@ -14,7 +14,7 @@ use lumberjack_core::model::Limits;
 
 use super::redis_log::Meta;
 use crate::service::metrics::Metrics;
-use crate::service::registry::{Event, Record, SentAdvisory};
+use crate::service::registry::{Event, Record, SentAdvisory, SentAlternative};
 use crate::service::verify::{verify, VerifySpec};
 use crate::wire::{self, AdvisoryDto, RefusedCheck, RefusedDto, RefusedSource};
 
@@ -52,6 +52,21 @@ impl StoredCheck {
         verify(spec, &dto).err().map(|e| (e.check(), e.to_string()))
     }
 
+    /// Why alternative `a` may not be sent, if it may not: its plan is checked as an
+    /// advisory is.
+    fn alternative_refusal(&self, a: &SentAlternative) -> Option<(RefusedCheck, String)> {
+        let spec = match &self.spec {
+            Ok(spec) => spec,
+            Err(why) => return Some((RefusedCheck::Unchecked, why.clone())),
+        };
+        verify(spec, &a.dto.advisory).err().map(|e| {
+            (
+                e.check(),
+                format!("alternative {}: {e}", a.dto.label.as_str()),
+            )
+        })
+    }
+
     /// `records` with every advisory the check refuses replaced by its `warning`.
     pub fn records(
         &self,
@@ -72,6 +87,29 @@ impl StoredCheck {
                         Record::Event(Event::Warning(warning_json(&a, check, message, elapsed_ms)))
                     }
                 },
+                Record::Event(Event::Alternative(a)) => match self.alternative_refusal(&a) {
+                    None => Record::Event(Event::Alternative(a)),
+                    Some((check, message)) => {
+                        metrics.verify_failures.inc();
+                        tracing::error!(conflict_id = %id, label = a.dto.label.as_str(), ?check,
+                            error = %message,
+                            "alternative from the event store failed the independent re-check; not sent");
+                        let adv = &a.dto.advisory;
+                        let dto = RefusedDto {
+                            source: RefusedSource::Store,
+                            seq: None,
+                            solver: adv.solver.to_string(),
+                            cost_g: adv.cost_g,
+                            extra_fuel_kg: adv.extra_fuel_kg,
+                            separated: adv.separated,
+                            check,
+                            message,
+                            elapsed_ms,
+                        };
+                        let json = serde_json::to_string(&dto).unwrap_or_else(|_| "{}".into());
+                        Record::Event(Event::Warning(json.into()))
+                    }
+                },
                 other => other,
             })
             .collect()
@@ -88,7 +126,7 @@ pub async fn checked(
 ) -> Vec<Record> {
     if !records
         .iter()
-        .any(|r| matches!(r, Record::Event(Event::Advisory(_))))
+        .any(|r| matches!(r, Record::Event(Event::Advisory(_) | Event::Alternative(_))))
     {
         return records;
     }

@@ -39,7 +39,7 @@ use redis::Script;
 use lumberjack_core::model::{PlannedKind, PlannedOrder};
 use serde::{Deserialize, Serialize};
 
-use crate::service::registry::{AircraftPlan, Event, Plan, Record, SentAdvisory};
+use crate::service::registry::{AircraftPlan, Event, Plan, Record, SentAdvisory, SentAlternative};
 use crate::wire::{DoneDto, DoneReason};
 
 /// Channel of "a solve's log grew" (payload: the id).
@@ -698,6 +698,7 @@ fn encode_event(e: &Event) -> [String; 6] {
             u8::from(a.proven_optimal).to_string(),
             a.json.clone(),
         ],
+        Event::Alternative(a) => plain("alternative", &a.json),
         Event::Progress(json) => plain("progress", json),
         Event::Error(json) => plain("error", json),
         Event::Warning(json) => plain("warning", json),
@@ -787,6 +788,10 @@ fn decode_fields(
             proven_optimal: o == "1",
             json,
             plan: None,
+        }))),
+        "alternative" => Record::Event(Event::Alternative(Arc::new(SentAlternative {
+            dto: serde_json::from_str(&json).map_err(|_| bad("alternative"))?,
+            json,
         }))),
         "progress" => Record::Event(Event::Progress(json.into())),
         "error" => Record::Event(Event::Error(json.into())),

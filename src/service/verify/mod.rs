@@ -1402,6 +1402,7 @@ mod tests {
                 })
                 .collect(),
             sector: None,
+            alternatives: Vec::new(),
         }
     }
 
