@@ -340,6 +340,7 @@ paths:
         | `done`     | `DoneEvent`     | none         | the search is over (`reason`); the stream ends after it |
         | `error`    | `ErrorEvent`    | none         | an internal error of the search (the stream may then end with `done`), or a replica that cannot get the rest of the stream from the event store (10 s past the deadline; `done` with reason `error` follows) |
         | `warning`  | `WarningEvent`  | none         | an advisory the independent check refused, not sent: what it was and why, without its trajectories (from this replica's search, or read from the event store) |
+        | `alternative` | `AlternativeEvent` | none  | a better plan of one label of the controller's choice (`alternatives` of the request); a stream that starts late or reconnects gets the latest of each label after the advisories |
 
         Example:
 
@@ -413,6 +414,78 @@ paths:
                 $ref: "#/components/schemas/Problem"
         "503":
           description: The shared event store (several replicas) cannot be reached; retry after `Retry-After` seconds.
+          headers:
+            Retry-After:
+              description: Seconds to wait before retrying.
+              required: true
+              schema:
+                type: integer
+                minimum: 1
+          content:
+            application/problem+json:
+              schema:
+                $ref: "#/components/schemas/Problem"
+  /v1/probe:
+    post:
+      tags: [conflicts]
+      operationId: probeOrders
+      summary: What if? A controller's trial orders flown against a conflict.
+      security:
+        - {}
+        - bearer: []
+      description: |
+        Stateless: the conflict comes with the orders. The answer says whether the
+        picture is separated over the horizon with the trial orders flown and every
+        other aircraft on its direct flight, with every loss (pair, times, 3-D),
+        the fuel, and with `complete: true` the best completion: the least-fuel plan
+        of the others with the trial orders held. Answered within about 100 ms of
+        arrival (the completion searches for at most 80 ms); it holds no solve slot,
+        but a full service refuses it (503) as it refuses a solve.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: "#/components/schemas/ProbeRequest"
+      responses:
+        "200":
+          description: The probe's answer, checked.
+          content:
+            application/json:
+              schema:
+                $ref: "#/components/schemas/ProbeResult"
+        "400":
+          description: Not JSON.
+          content:
+            application/problem+json:
+              schema:
+                $ref: "#/components/schemas/Problem"
+        "401":
+          description: Tokens are configured and the request carries none of them.
+          content:
+            application/problem+json:
+              schema:
+                $ref: "#/components/schemas/Problem"
+        "415":
+          description: Not `application/json`.
+          content:
+            application/problem+json:
+              schema:
+                $ref: "#/components/schemas/Problem"
+        "422":
+          description: A conflict or a trial that cannot be probed; `errors` names the field.
+          content:
+            application/problem+json:
+              schema:
+                $ref: "#/components/schemas/Problem"
+        "500":
+          description: The probe's answer failed the independent re-check (logged); nothing unchecked is sent.
+          content:
+            application/problem+json:
+              schema:
+                $ref: "#/components/schemas/Problem"
+        "503":
+          description: Saturated or draining; retry after `Retry-After` seconds.
           headers:
             Retry-After:
               description: Seconds to wait before retrying.
@@ -765,6 +838,37 @@ components:
             turn_and_speed: {type: number, minimum: 0, maximum: 10000}
             climb: {type: number, minimum: 0, maximum: 10000}
             descend: {type: number, minimum: 0, maximum: 10000}
+        alternatives:
+          type: boolean
+          default: true
+          description: |
+            The controller's choice (issue 24): beside the least-fuel plan, the best
+            plan of each label streams as `alternative` events, each checked by the
+            same independent verify as an advisory: `fewest-clearances` (fewest
+            aircraft manoeuvred, then fewest orders, then fuel), `horizontal-only`,
+            `vertical-only`, `speed-only` (the least fuel with manoeuvres of that one
+            kind, the direct order back to the route counting as the resumption),
+            and `preferred-movers` when the request names movers. Each label is
+            searched over the discretisations the least-fuel search finished, with
+            their own trajectories, for at most 200 ms per discretisation; a
+            conflict the service splits into clusters (a sector) streams none.
+            `false`: the least-fuel stream alone.
+        prefer_moving:
+          type: array
+          description: |
+            Callsigns the `preferred-movers` alternative may move (empty: any). A
+            callsign not in `aircraft`, listed twice, locked (`manoeuvrable: false`)
+            or also in `avoid_moving` is a 422 pointing at `/prefer_moving/<i>`.
+          items:
+            type: string
+        avoid_moving:
+          type: array
+          description: |
+            Callsigns the `preferred-movers` alternative keeps on their direct
+            flights. A callsign not in `aircraft` or listed twice is a 422
+            pointing at `/avoid_moving/<i>`.
+          items:
+            type: string
         wind:
           description: |
             The wind over the conflict; absent: still air. One object is a uniform
@@ -1140,8 +1244,12 @@ components:
       properties:
         seq:
           type: integer
-          minimum: 1
-          description: 1, 2, 3, ... within a conflict; each advisory is better than the previous one (or the same one, now `proven_optimal`).
+          minimum: 0
+          description: |
+            1, 2, 3, ... within a conflict; each advisory is better than the previous
+            one (or the same one, now `proven_optimal`). 0 for the plan of an
+            `alternative` event and for a probe's answer, which are not advisories of
+            the stream.
         elapsed_ms:
           type: integer
           minimum: 0
@@ -1156,9 +1264,10 @@ components:
           $ref: "#/components/schemas/Assumptions"
         solver:
           type: string
-          enum: [greedy, exact, sbf-classic, direct, lns, best_effort, carried_over]
+          enum: [greedy, exact, sbf-classic, direct, lns, best_effort, carried_over, probe]
           description: |
-            What found it: `carried_over` (the plan of the solve this request
+            What found it: `probe` (the trial orders of `POST /v1/probe`, flown as
+            given, the other aircraft on their direct flights), `carried_over` (the plan of the solve this request
             `supersedes`, re-timed, offered first when still legal and separated),
             `greedy`, `exact` (the exact search of `discretisation`),
             `sbf-classic` (the paper's SBF on `discretisation`, when the request asked
@@ -1213,6 +1322,202 @@ components:
             $ref: "#/components/schemas/AircraftAdvisory"
         sector:
           $ref: "#/components/schemas/SectorState"
+        alternatives:
+          type: array
+          description: |
+            The latest `alternative` sent of each label before this advisory
+            (absent when none), against this advisory; its plan is in the
+            `alternative` event of that `alternative_seq`.
+          items:
+            $ref: "#/components/schemas/AlternativeSummary"
+    AlternativeSummary:
+      type: object
+      additionalProperties: false
+      required: [label, alternative_seq, aircraft_moved, orders, cost_g, extra_fuel_kg]
+      properties:
+        label:
+          $ref: "#/components/schemas/AlternativeLabel"
+        alternative_seq:
+          type: integer
+          minimum: 1
+        aircraft_moved:
+          type: integer
+          minimum: 0
+        orders:
+          type: integer
+          minimum: 0
+        cost_g:
+          type: integer
+        extra_fuel_kg:
+          type: number
+          description: Its fuel less the advisory's that carries it, kg.
+    AlternativeLabel:
+      type: string
+      enum: [fewest-clearances, horizontal-only, vertical-only, speed-only, preferred-movers]
+      description: |
+        What an alternative optimises: `fewest-clearances` (fewest aircraft
+        manoeuvred, then fewest orders, then fuel), `horizontal-only` (turns only),
+        `vertical-only` (level changes only), `speed-only` (speed changes only), each
+        the least fuel with its one kind of manoeuvre (and the direct orders back to
+        the route); `preferred-movers` (the least fuel moving only the request's
+        `prefer_moving`, never its `avoid_moving`).
+    AlternativeEvent:
+      type: object
+      description: |
+        Data of the `alternative` SSE event (issue 24): a plan of one label, strictly
+        better by its label's measure than the last `alternative` of the same label
+        (fewest aircraft, then orders, then `cost_g` for `fewest-clearances`;
+        `cost_g` for the others), checked by the independent verify as an advisory
+        is, and never with an order due within `reaction_s` of its sending. When the
+        least-fuel plan itself is of a label and better by its measure, it is sent
+        as that label's alternative, so that no label shows worse than the plan
+        beside it.
+      additionalProperties: false
+      required: [label, alternative_seq, against_seq, extra_fuel_kg, aircraft_moved, orders, advisory]
+      properties:
+        label:
+          $ref: "#/components/schemas/AlternativeLabel"
+        alternative_seq:
+          type: integer
+          minimum: 1
+          description: 1, 2, 3, ... over every label of the conflict.
+        against_seq:
+          type: [integer, "null"]
+          description: The `seq` of the advisory shown when it was sent (null before the first).
+        extra_fuel_kg:
+          type: [number, "null"]
+          description: |
+            Its fuel less that advisory's, kg; negative only while a cheaper
+            least-fuel plan is held back by `min_improvement_*` (null before the
+            first advisory).
+        aircraft_moved:
+          type: integer
+          minimum: 0
+          description: Aircraft given at least one order.
+        orders:
+          type: integer
+          minimum: 0
+          description: Orders over every aircraft, the direct orders back to the route included.
+        advisory:
+          $ref: "#/components/schemas/Advisory"
+    ProbeRequest:
+      type: object
+      description: |
+        `POST /v1/probe` body: a conflict as `POST /v1/conflicts` takes it (checked
+        the same way: its errors point under `/conflict`) and the orders a
+        controller wants to try.
+      additionalProperties: false
+      required: [conflict, orders]
+      properties:
+        conflict:
+          $ref: "#/components/schemas/ConflictRequest"
+        orders:
+          type: array
+          items:
+            $ref: "#/components/schemas/Trial"
+        complete:
+          type: boolean
+          default: false
+          description: Also search the least-fuel plan of the other aircraft with these orders held.
+    Trial:
+      type: object
+      additionalProperties: false
+      required: [callsign, orders]
+      description: |
+        The orders tried for one aircraft, in time order, the last a `direct` back to
+        the route. 422 on `/orders/<k>/callsign` for a callsign not in the conflict, a
+        locked aircraft or a second trial of one aircraft; on
+        `/orders/<k>/orders/<j>/t_s` for an order in the past (before T+0) or before
+        the freeze horizon (`assumptions.earliest_order_s`); on the order's field for
+        one missing or out of range; on `/orders/<k>/orders` for a plan that cannot be
+        flown legally (envelope, forbidden zone, due time).
+      properties:
+        callsign:
+          type: string
+        orders:
+          type: array
+          items:
+            $ref: "#/components/schemas/TrialOrder"
+    TrialOrder:
+      type: object
+      additionalProperties: false
+      required: [t_s, kind]
+      description: One order, as an advisory's `Order` gives it, by its effect.
+      properties:
+        t_s:
+          type: number
+          description: Seconds since T+0.
+        kind:
+          type: string
+          enum: [turn, speed, turn_and_speed, direct, climb, descend]
+        turn_direction:
+          type: string
+          enum: [left, right]
+          description: For a turn.
+        turn_deg:
+          type: number
+          description: For a turn, degrees, positive (at most 90).
+        speed_kt:
+          type: number
+          description: |
+            True airspeed for a speed change; for a `direct`, the speed to resume
+            (absent: the aircraft's exit speed).
+        waypoint:
+          type: string
+          description: "The route point of a `direct`, by name (absent: the exit)."
+        level_ft:
+          type: number
+          description: For a climb or a descent.
+    ProbeResult:
+      type: object
+      description: |
+        The answer of `POST /v1/probe`: the trial orders flown as given, every other
+        aircraft on its direct flight, over the horizon (until the later exit of
+        each pair, in 3-D). `flown` is that picture as an advisory, checked by the
+        independent verify before the answer leaves (its losses real, every other
+        pair separated); an answer the check does not confirm is a 500.
+      additionalProperties: false
+      required: [separated, losses, total_fuel_kg, extra_fuel_kg, min_separation_nm, flown]
+      properties:
+        separated:
+          type: boolean
+        losses:
+          type: array
+          description: Every loss of separation, pair and times (to the millisecond).
+          items:
+            $ref: "#/components/schemas/Loss"
+        total_fuel_kg:
+          type: number
+        extra_fuel_kg:
+          type: number
+          description: Over every aircraft's direct flight.
+        min_separation_nm:
+          type: [number, "null"]
+        flown:
+          $ref: "#/components/schemas/Advisory"
+        completion:
+          $ref: "#/components/schemas/Completion"
+    Completion:
+      type: object
+      description: |
+        The least-fuel plan of the other aircraft with the trial orders held, searched
+        on the first discretisations of the ladder within the probe's 80 ms.
+      additionalProperties: false
+      required: [found, stopped]
+      properties:
+        found:
+          type: boolean
+        stopped:
+          description: "Why the search stopped before finding one (null: it searched them all, or found one)."
+          oneOf:
+            - type: "null"
+            - type: string
+              enum: [deadline, cancelled, steps, memory]
+        advisory:
+          $ref: "#/components/schemas/Advisory"
+        extra_fuel_kg:
+          type: number
+          description: Its fuel less the trial picture's, kg.
     SectorState:
       type: object
       description: |
@@ -1704,7 +2009,7 @@ components:
       properties:
         event:
           type: string
-          enum: [advisory, progress, done, error, warning]
+          enum: [advisory, progress, done, error, warning, alternative]
         data:
           type: string
           contentMediaType: application/json
@@ -1736,6 +2041,10 @@ components:
             event: {const: warning}
             data:
               contentSchema: {$ref: "#/components/schemas/WarningEvent"}
+        - properties:
+            event: {const: alternative}
+            data:
+              contentSchema: {$ref: "#/components/schemas/AlternativeEvent"}
     Problem:
       type: object
       description: RFC 9457 problem details.

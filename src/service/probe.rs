@@ -16,7 +16,7 @@ use super::error::ApiError;
 use super::verify::{verify, VerifySpec};
 use crate::wire::{
     probe_error, AbandonReason, AdvisoryContext, AdvisoryDto, CompletionDto, ConflictRequest,
-    Found, ProbeDto, WireTime,
+    Found, ProbeDto, WireTime, PROBE_SOLVER,
 };
 
 /// How long the probe may take from the request's arrival: the 100 ms, less room
@@ -59,7 +59,7 @@ fn run(job: &ProbeJob) -> Result<ProbeDto, ApiError> {
     let ctx = AdvisoryContext::new(&job.request, &job.conflict, WireTime::now());
     let spec = VerifySpec::new(&job.request, &job.conflict);
     let flown_found = Found {
-        solver: "probe",
+        solver: PROBE_SOLVER,
         discretisation: Discretisation::new(1, 0, 1),
         proven_optimal: false,
         cost_g: answer.cost_g,

@@ -44,6 +44,7 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("GET", "/v1/conflicts/{id}"),
     ("DELETE", "/v1/conflicts/{id}"),
     ("GET", "/v1/conflicts/{id}/events"),
+    ("POST", "/v1/probe"),
     ("GET", "/v1/examples"),
     ("GET", "/v1/examples/{name}"),
     ("GET", "/healthz"),

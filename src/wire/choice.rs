@@ -15,6 +15,9 @@ use lumberjack_core::probe::{ProbeError, Trial, TrialError};
 
 use serde::{Deserialize, Serialize};
 
+/// The `solver` of the picture a probe flies: the trial orders as given.
+pub const PROBE_SOLVER: &str = "probe";
+
 fn semantic(pointer: String, reason: impl Into<String>) -> RequestError {
     RequestError::Semantic(FieldError {
         pointer,

@@ -14,6 +14,7 @@ mod common;
 mod fuzz_check;
 
 mod api;
+mod choice;
 mod cli;
 mod dense;
 mod deploy_manifests;

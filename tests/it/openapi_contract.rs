@@ -169,10 +169,16 @@ fn serde_names<T: serde::Serialize>(all: &[T]) -> Vec<String> {
 #[test]
 fn every_variant_of_every_wire_enum_is_documented() {
     use lumberjack::wire::{
-        AbandonReason, DoneReason, FuelModelName, ModelSourceName, OrderKindName, ProgressPhase,
-        RefusedCheck, RefusedDto, RefusedSource, SolverName,
+        AbandonReason, AlternativeLabel, DoneReason, FuelModelName, ModelSourceName, OrderKindName,
+        ProgressPhase, RefusedCheck, RefusedDto, RefusedSource, SolverName,
     };
     let doc = document();
+    let labels = doc["components"]["schemas"]["AlternativeLabel"]["enum"].clone();
+    assert_eq!(
+        labels,
+        json!(serde_names(AlternativeLabel::ALL)),
+        "AlternativeLabel: api/openapi.yaml against the wire enum"
+    );
     for (schema, property, names) in [
         ("DoneEvent", "reason", serde_names(DoneReason::ALL)),
         ("ProgressEvent", "phase", serde_names(ProgressPhase::ALL)),
@@ -198,10 +204,12 @@ fn every_variant_of_every_wire_enum_is_documented() {
             "{schema}.{property}: api/openapi.yaml against the wire enum"
         );
     }
-    // What an advisory's `solver` can name: every producer of the anytime driver.
+    // What an advisory's `solver` can name: every producer of the anytime driver, and the
+    // picture a probe flies.
     let producers: Vec<String> = lumberjack_core::anytime::Producer::ANYTIME
         .iter()
         .map(|p| p.name().to_string())
+        .chain([lumberjack::wire::PROBE_SOLVER.to_string()])
         .collect();
     assert_eq!(
         documented_enum(&doc, "Advisory", "solver"),
@@ -583,6 +591,7 @@ async fn check_events(s: &Schemas, resp: reqwest::Response) -> Vec<Received> {
             "done" => "DoneEvent",
             "error" => "ErrorEvent",
             "warning" => "WarningEvent",
+            "alternative" => "AlternativeEvent",
             other => panic!("undocumented event {other}"),
         };
         s.check(schema, &e.data);
@@ -672,6 +681,28 @@ async fn real_responses_validate_against_their_schemas() {
         assert_eq!(resp.status(), 200);
         let events = check_events(&s, resp).await;
         assert_eq!(events.last().unwrap().event, "done");
+    }
+
+    // The what-if probe: an answer with its completion, and a trial it refuses.
+    const PROBE: &str = "/v1/probe";
+    let with_orders = |orders: Value| json!({"conflict": example("head-on", 1.0), "orders": orders, "complete": true});
+    let unknown = json!([{"callsign": "NOPE", "orders": [{"t_s": 60, "kind": "direct"}]}]);
+    for (body, status) in [(with_orders(json!([])), 200), (with_orders(unknown), 422)] {
+        let resp = app
+            .client
+            .post(app.url(PROBE))
+            .json(&body)
+            .send()
+            .await
+            .unwrap();
+        seen.record("post", PROBE, &resp);
+        assert_eq!(resp.status(), status);
+        let schema = if status == 200 {
+            "ProbeResult"
+        } else {
+            "Problem"
+        };
+        s.check(schema, &resp.json().await.unwrap());
     }
 
     // Problems.
