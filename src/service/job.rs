@@ -17,7 +17,7 @@ use crate::wire::ConflictRequest;
 /// Everything one solve thread needs.
 #[derive(Debug)]
 pub struct SolveInput {
-    /// The document as received (a runner may look at it; the production one does not).
+    /// The document as received (the production runner reads its choice of alternatives).
     pub request: ConflictRequest,
     pub conflict: Conflict,
     pub anytime: AnytimeConfig,

@@ -240,8 +240,9 @@ pub fn parse_probe(
     // Through the conflict's own parse, so that it is checked (and trimmed) the same way.
     let body = serde_json::to_vec(&probe.conflict)
         .map_err(|e| semantic("/conflict".into(), format!("cannot be read back: {e}")))?;
-    let (req, _, conflict) =
+    let parsed =
         super::request::parse_request_at(&body, max_deadline_s, limits, arrival).map_err(under)?;
+    let (req, conflict) = (parsed.request, parsed.conflict);
     let trials = probe
         .orders
         .iter()
