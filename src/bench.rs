@@ -1,7 +1,7 @@
 //! The paper's experiments and ours, measured side by side on this machine (`lumberjack
 //! bench <experiment>`), one module each: `separation` (`separation`), `paper` (`table1`,
-//! `table2`, `graph1`, `graph2`), `anytime` (`section43`, `anytime`), `sector`, `density`
-//! and `vertical`; `compare` holds the methods-side-by-side cells and tables they share.
+//! `table2`, `graph1`, `graph2`), `anytime` (`section43`, `anytime`), `sector`, `density`,
+//! `vertical` and `choice` (the controller's alternatives and the probe, issue 24); `compare` holds the methods-side-by-side cells and tables they share.
 //! This file holds the flags, the dispatch and the recording sink.
 //!
 //! Every method runs on the same seeded noisy instances in one process; times include
@@ -17,6 +17,7 @@ use lumberjack_core::scenario::Profile;
 use lumberjack_core::search::{Budget, Solver};
 
 mod anytime;
+mod choice;
 mod compare;
 mod density;
 mod paper;
@@ -32,7 +33,7 @@ use vertical::vertical_bench;
 
 #[derive(Debug, clap::Args)]
 pub struct BenchArgs {
-    /// Which experiment: separation, table1, table2, graph1, graph2, section43, anytime, sector, density, vertical, or all.
+    /// Which experiment: separation, table1, table2, graph1, graph2, section43, anytime, sector, density, vertical, choice, or all.
     #[arg(default_value = "all")]
     pub experiment: String,
     /// Noisy instances per row (the paper uses 100).
@@ -87,6 +88,9 @@ pub struct BenchArgs {
     /// `vertical`: a discretisation every method solves, `p,m,g`; repeat the flag for more.
     #[arg(long, default_values = ["2,2,2", "4,2,2"])]
     pub vertical_disc: Vec<String>,
+    /// `choice`: the instances' sizes, comma-separated.
+    #[arg(long, default_value = "2,3,4,5,6")]
+    pub aircraft_choice: String,
     /// Which instances: `realistic` (the service's envelope and due times, the Crossing Flows'
     /// streams 3 NM apart) or `paper` (the paper's geometry and trajectory counts).
     #[arg(long, default_value = "realistic")]
@@ -136,6 +140,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         ("sector", sector_bench),
         ("density", density::density_bench),
         ("vertical", vertical_bench),
+        ("choice", choice::choice_bench),
     ] {
         if all || args.experiment == name {
             known = true;
