@@ -566,9 +566,21 @@ impl Driver<'_> {
     /// The alternatives of a rung whose search finished, within [`ALTERNATIVES_SLICE`]:
     /// each label's search over the rung's own sets and oracle, its plan pushed when it
     /// beats the last of its label. Only beside a separated least-fuel plan (a rung with no
-    /// separated set has no alternative either).
-    fn rung_alternatives(&self, instance: &Instance<'_>, sep: &Separation<'_>, budget: &Budget) {
+    /// separated set has no alternative either), and only on a rung that `improved` the
+    /// least fuel or before any alternative was found: run after every finished rung they
+    /// cost the least-fuel search up to 0.4 kg at 5 s on the Roundabout of 4 to 6
+    /// (`bench choice`, docs/alternatives.md).
+    fn rung_alternatives(
+        &self,
+        (instance, sep): (&Instance<'_>, &Separation<'_>),
+        improved: bool,
+        budget: &Budget,
+    ) {
         if self.labels.is_empty() || self.lacks_separated() {
+            return;
+        }
+        let none_yet = self.best.lock().is_ok_and(|b| b.alternatives.is_empty());
+        if !improved && !none_yet {
             return;
         }
         let part = budget.sliced(ALTERNATIVES_SLICE);
@@ -1027,7 +1039,7 @@ fn run_rung(
                 bound,
                 ..Progress::started(disc)
             });
-            driver.rung_alternatives(&instance, &sep, budget);
+            driver.rung_alternatives((&instance, &sep), improved, budget);
             Ok(())
         }
         Some(StopReason::Memory) => {
