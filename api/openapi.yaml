@@ -340,7 +340,7 @@ paths:
         | `done`     | `DoneEvent`     | none         | the search is over (`reason`); the stream ends after it |
         | `error`    | `ErrorEvent`    | none         | an internal error of the search (the stream may then end with `done`), or a replica that cannot get the rest of the stream from the event store (10 s past the deadline; `done` with reason `error` follows) |
         | `warning`  | `WarningEvent`  | none         | an advisory the independent check refused, not sent: what it was and why, without its trajectories (from this replica's search, or read from the event store) |
-        | `alternative` | `AlternativeEvent` | none  | a better plan of one label of the controller's choice (`alternatives` of the request); a stream that starts late or reconnects gets the latest of each label after the advisories |
+        | `alternative` | `AlternativeEvent` | none  | a better plan of one label of the controller's choice (`alternatives` of the request); a stream without `Last-Event-ID` gets the latest of each label after the latest advisory (a reconnect with it gets the advisories after it, as before) |
 
         Example:
 

@@ -106,9 +106,6 @@ impl StreamCursor {
                         seq = seq.max(a.seq);
                         queue.push_back(Event::Advisory(Arc::clone(a)));
                     }
-                    for a in log.visible_alternatives() {
-                        queue.push_back(Event::Alternative(Arc::clone(a)));
-                    }
                     (log.visible_events().len(), seq, live)
                 }
             }

@@ -4,9 +4,9 @@
 //! Builds no search and checks nothing the independent verify checks: it parses, converts,
 //! and names the field of every refusal.
 
-use super::event::{AdvisoryContext, AdvisoryDto, Found, LossDto};
+use super::event::{AdvisoryContext, AdvisoryDto, AlternativeSummaryDto, Found, LossDto};
 use super::names::{AbandonReason, AlternativeLabel, OrderKindName};
-use super::request::{pointer_of, Arrival, ConflictRequest, FieldError, RequestError};
+use super::request::{document, Arrival, ConflictRequest, FieldError, RequestError};
 use lumberjack_core::advisory::waypoint_name;
 use lumberjack_core::alternatives::Choice;
 use lumberjack_core::anytime::Alternative;
@@ -137,19 +137,6 @@ impl AlternativeDto {
     }
 }
 
-/// One label's latest alternative, as each advisory lists it (its plan is in the
-/// `alternative` event of that `alternative_seq`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct AlternativeSummaryDto {
-    pub label: AlternativeLabel,
-    pub alternative_seq: u64,
-    pub aircraft_moved: usize,
-    pub orders: usize,
-    pub cost_g: i64,
-    /// Against the advisory that carries it, kg.
-    pub extra_fuel_kg: f64,
-}
-
 /// `POST /v1/probe` body: a conflict as `POST /v1/conflicts` takes it, and the orders a
 /// controller wants to try.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
@@ -212,19 +199,12 @@ pub fn parse_probe(
     arrival: &Arrival,
 ) -> Result<(ConflictRequest, Conflict, Vec<Trial>, bool), RequestError> {
     let mut de = serde_json::Deserializer::from_slice(bytes);
-    let parsed: Result<ProbeRequest, _> = serde_path_to_error::deserialize(&mut de);
-    let probe = parsed.map_err(|e| {
-        let pointer = pointer_of(e.path());
-        let inner = e.into_inner();
-        let field = FieldError {
-            pointer,
-            reason: inner.to_string(),
-        };
-        if inner.is_syntax() || inner.is_eof() {
-            RequestError::Syntax(field)
-        } else {
-            RequestError::Shape(field)
-        }
+    let probe: ProbeRequest = document(&mut de)?;
+    de.end().map_err(|e| {
+        RequestError::Syntax(FieldError {
+            pointer: String::new(),
+            reason: e.to_string(),
+        })
     })?;
     let under = |e: RequestError| {
         let prefix = |f: FieldError| FieldError {

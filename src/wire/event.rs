@@ -4,8 +4,8 @@
 //! nothing.
 
 use super::names::{
-    AbandonReason, ClusterStateName, DoneReason, FuelModelName, MassSourceName, ModelSourceName,
-    OrderKindName, ProgressPhase, RefusedCheck, RefusedSource,
+    AbandonReason, AlternativeLabel, ClusterStateName, DoneReason, FuelModelName, MassSourceName,
+    ModelSourceName, OrderKindName, ProgressPhase, RefusedCheck, RefusedSource,
 };
 use super::request::ConflictRequest;
 use super::time::WireTime;
@@ -264,7 +264,20 @@ pub struct AdvisoryDto {
     /// The latest alternative of each label shown so far (issue 24), against this
     /// advisory; stamped by the event log when it sends it.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub alternatives: Vec<super::choice::AlternativeSummaryDto>,
+    pub alternatives: Vec<AlternativeSummaryDto>,
+}
+
+/// One label's latest alternative, as each advisory lists it (its plan is in the
+/// `alternative` event of that `alternative_seq`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AlternativeSummaryDto {
+    pub label: AlternativeLabel,
+    pub alternative_seq: u64,
+    pub aircraft_moved: usize,
+    pub orders: usize,
+    pub cost_g: i64,
+    /// Against the advisory that carries it, kg.
+    pub extra_fuel_kg: f64,
 }
 
 /// The `sector` of an advisory: a partial one (`complete: false`) carries the orders of the

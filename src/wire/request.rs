@@ -513,6 +513,29 @@ impl Arrival {
 /// Default and largest deadline of a solve.
 pub const DEFAULT_DEADLINE_S: f64 = 20.0;
 
+/// One document from `de`: a syntax error (the line and column in its reason), or a shape
+/// error at the pointer of its field. Deep nesting is refused by serde_json's recursion
+/// limit (128) as a syntax error.
+pub(super) fn document<'de, T, R>(de: &mut serde_json::Deserializer<R>) -> Result<T, RequestError>
+where
+    T: Deserialize<'de>,
+    R: serde_json::de::Read<'de>,
+{
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let pointer = pointer_of(e.path());
+        let inner = e.into_inner();
+        let field = FieldError {
+            pointer,
+            reason: inner.to_string(),
+        };
+        if inner.is_syntax() || inner.is_eof() {
+            RequestError::Syntax(field)
+        } else {
+            RequestError::Shape(field)
+        }
+    })
+}
+
 /// Parses a request body. Syntax errors point at the line and column; shape errors at the
 /// field. Callsigns come out trimmed.
 pub fn parse_conflict(body: &[u8]) -> Result<ConflictRequest, RequestError> {
@@ -526,21 +549,7 @@ pub fn parse_conflict(body: &[u8]) -> Result<ConflictRequest, RequestError> {
         })
     })?;
     let mut de = serde_json::Deserializer::from_str(text);
-    // Deep nesting is refused by serde_json's recursion limit (128) as a syntax error.
-    let parsed: Result<ConflictRequest, _> = serde_path_to_error::deserialize(&mut de);
-    let mut req = parsed.map_err(|e| {
-        let pointer = pointer_of(e.path());
-        let inner = e.into_inner();
-        let field = FieldError {
-            pointer,
-            reason: inner.to_string(),
-        };
-        if inner.is_syntax() || inner.is_eof() {
-            RequestError::Syntax(field)
-        } else {
-            RequestError::Shape(field)
-        }
-    })?;
+    let mut req: ConflictRequest = document(&mut de)?;
     de.end().map_err(|e| {
         RequestError::Syntax(FieldError {
             pointer: String::new(),
@@ -751,7 +760,7 @@ fn not_json(bytes: &[u8]) -> Option<RequestError> {
     })
 }
 
-pub(super) fn pointer_of(path: &serde_path_to_error::Path) -> String {
+fn pointer_of(path: &serde_path_to_error::Path) -> String {
     use serde_path_to_error::Segment;
     let mut out = String::new();
     for seg in path.iter() {

@@ -5,16 +5,9 @@
 
 use std::sync::Arc;
 
-use super::log::{Event, Log};
+use super::log::{Event, Log, SentAlternative};
 use super::solve::Solve;
 use crate::wire::{AlternativeDto, AlternativeSummaryDto, WireTime};
-
-/// An alternative as sent: its data, and its JSON as streamed.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SentAlternative {
-    pub dto: AlternativeDto,
-    pub json: String,
-}
 
 impl Log {
     /// The latest visible alternative of each label, in the order they were sent.

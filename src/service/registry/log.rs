@@ -1,14 +1,13 @@
 //! What a solve has said so far: its [`Log`] of events and `done`, what readers may see of
 //! it ([`Gate`]), and the records the event store keeps ([`Record`]).
 
-use super::choice::SentAlternative;
 use super::policy::Rank;
 use crate::wire::StreamPolicy;
 use lumberjack_core::model::Plan;
 use std::sync::Arc;
 use std::time::Instant;
 
-use crate::wire::{AdvisoryDto, DoneDto, RungBoundDto};
+use crate::wire::{AdvisoryDto, AlternativeDto, DoneDto, RungBoundDto};
 
 /// What a log shows its readers (streams, `GET`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -45,6 +44,13 @@ impl SentAdvisory {
             proven_optimal: self.proven_optimal,
         }
     }
+}
+
+/// An alternative as sent (issue 24): its data, and its JSON as streamed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SentAlternative {
+    pub dto: AlternativeDto,
+    pub json: String,
 }
 
 /// One event of a solve's log.

@@ -22,8 +22,7 @@ mod mirror;
 mod policy;
 mod solve;
 
-pub use choice::SentAlternative;
-pub use log::{Done, Event, Gate, Log, Record, SentAdvisory};
+pub use log::{Done, Event, Gate, Log, Record, SentAdvisory, SentAlternative};
 pub use solve::{Pushed, Solve};
 
 /// Most finished solves kept, whatever `--retain-s` says: bounds memory under a flood of
