@@ -98,6 +98,7 @@ pub struct Metrics {
     pub fuel_saved_kg: Histogram,
     pub busy_workers: Gauge,
     pub solves_running: Gauge,
+    pub connections_open: Gauge,
     pub admissions_refused: Family<CauseLabels, Counter>,
     pub deadline_overrun_seconds: Histogram,
     pub verify_failures: Counter,
@@ -151,7 +152,8 @@ impl MemoryMetrics {
             charged_bytes: add(
                 r,
                 "memory_charged_bytes",
-                "Bytes charged now by solves (trajectory sets, oracles, search memos, reserves)",
+                "Bytes charged now by solves (trajectory sets, oracles, search memos, reserves) \
+                 and by finished logs kept for readers",
                 Gauge::default(),
             ),
             charged_peak_bytes: add(
@@ -266,6 +268,13 @@ impl Metrics {
                 "solves_running",
                 "Solve threads running (one told to stop may outlive its done, and its slot, by \
                  a few ms)",
+                Gauge::default(),
+            ),
+            connections_open: add(
+                r,
+                "connections_open",
+                "Open connections on the API listener (at --max-connections, no more are \
+                 accepted until one closes)",
                 Gauge::default(),
             ),
             admissions_refused: add(
