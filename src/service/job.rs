@@ -10,14 +10,14 @@ use std::sync::Arc;
 use lumberjack_core::anytime::{AnytimeConfig, AnytimeResult, Sink};
 use lumberjack_core::model::Conflict;
 use lumberjack_core::search::Budget;
-use lumberjack_core::sector::solve_sector;
+use lumberjack_core::sector::solve_sector_choosing;
 
 use crate::wire::ConflictRequest;
 
 /// Everything one solve thread needs.
 #[derive(Debug)]
 pub struct SolveInput {
-    /// The document as received (a runner may look at it; the production one does not).
+    /// The document as received (the production runner reads its choice of alternatives).
     pub request: ConflictRequest,
     pub conflict: Conflict,
     pub anytime: AnytimeConfig,
@@ -29,9 +29,18 @@ pub struct SolveInput {
 /// panic in it is caught there.
 pub type Runner = Arc<dyn Fn(&SolveInput, &dyn Sink) -> AnytimeResult + Send + Sync>;
 
-/// The production runner: the anytime driver, on each independent cluster of the request.
+/// The production runner: the anytime driver, on each independent cluster of the request,
+/// with the alternatives the request asks for (issue 24).
 pub fn run_anytime(input: &SolveInput, sink: &dyn Sink) -> AnytimeResult {
-    solve_sector(&input.conflict, &input.anytime, &input.budget, sink)
+    let choice = input.request.choice();
+    solve_sector_choosing(
+        &input.conflict,
+        &input.anytime,
+        &choice,
+        &input.budget,
+        sink,
+    )
+    .result
 }
 
 /// [`run_anytime`] as a [`Runner`].

@@ -435,6 +435,16 @@ pub struct ConflictRequest {
     pub levels: Option<LevelsRequest>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub order_weights: Option<OrderWeightsRequest>,
+    // The controller's choice (issue 24).
+    /// `true` (the default): alternatives stream beside the least-fuel plan; `false`: none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alternatives: Option<bool>,
+    /// Callsigns the `preferred-movers` alternative may move (empty: any).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub prefer_moving: Vec<String>,
+    /// Callsigns the `preferred-movers` alternative keeps on their direct flights.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub avoid_moving: Vec<String>,
 }
 
 /// The longest reaction time accepted, s.
@@ -503,6 +513,29 @@ impl Arrival {
 /// Default and largest deadline of a solve.
 pub const DEFAULT_DEADLINE_S: f64 = 20.0;
 
+/// One document from `de`: a syntax error (the line and column in its reason), or a shape
+/// error at the pointer of its field. Deep nesting is refused by serde_json's recursion
+/// limit (128) as a syntax error.
+pub(super) fn document<'de, T, R>(de: &mut serde_json::Deserializer<R>) -> Result<T, RequestError>
+where
+    T: Deserialize<'de>,
+    R: serde_json::de::Read<'de>,
+{
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let pointer = pointer_of(e.path());
+        let inner = e.into_inner();
+        let field = FieldError {
+            pointer,
+            reason: inner.to_string(),
+        };
+        if inner.is_syntax() || inner.is_eof() {
+            RequestError::Syntax(field)
+        } else {
+            RequestError::Shape(field)
+        }
+    })
+}
+
 /// Parses a request body. Syntax errors point at the line and column; shape errors at the
 /// field. Callsigns come out trimmed.
 pub fn parse_conflict(body: &[u8]) -> Result<ConflictRequest, RequestError> {
@@ -516,21 +549,7 @@ pub fn parse_conflict(body: &[u8]) -> Result<ConflictRequest, RequestError> {
         })
     })?;
     let mut de = serde_json::Deserializer::from_str(text);
-    // Deep nesting is refused by serde_json's recursion limit (128) as a syntax error.
-    let parsed: Result<ConflictRequest, _> = serde_path_to_error::deserialize(&mut de);
-    let mut req = parsed.map_err(|e| {
-        let pointer = pointer_of(e.path());
-        let inner = e.into_inner();
-        let field = FieldError {
-            pointer,
-            reason: inner.to_string(),
-        };
-        if inner.is_syntax() || inner.is_eof() {
-            RequestError::Syntax(field)
-        } else {
-            RequestError::Shape(field)
-        }
-    })?;
+    let mut req: ConflictRequest = document(&mut de)?;
     de.end().map_err(|e| {
         RequestError::Syntax(FieldError {
             pointer: String::new(),
@@ -648,6 +667,7 @@ impl ParsedRequest {
             min_interval: Duration::from_secs_f64(request.min_interval_s()?),
         };
         let conflict = request.to_conflict_at(limits, state_age_s)?;
+        request.check_movers()?;
         Ok(Self {
             request,
             conflict,
@@ -1018,6 +1038,9 @@ impl ConflictRequest {
                 semicircular: Some(l.semicircular),
             }),
             order_weights: OrderWeightsRequest::from_weights(&spec.order_weights),
+            alternatives: None,
+            prefer_moving: Vec::new(),
+            avoid_moving: Vec::new(),
         }
     }
 }

@@ -79,5 +79,6 @@ pub(super) fn adv_proven(extra_fuel_kg: f64, proven_optimal: bool) -> AdvisoryDt
         losses: Vec::new(),
         aircraft: Vec::new(),
         sector: None,
+        alternatives: Vec::new(),
     }
 }

@@ -7,7 +7,7 @@ use lumberjack_core::model::Plan;
 use std::sync::Arc;
 use std::time::Instant;
 
-use crate::wire::{AdvisoryDto, DoneDto, RungBoundDto};
+use crate::wire::{AdvisoryDto, AlternativeDto, DoneDto, RungBoundDto};
 
 /// What a log shows its readers (streams, `GET`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -46,10 +46,19 @@ impl SentAdvisory {
     }
 }
 
+/// An alternative as sent (issue 24): its data, and its JSON as streamed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SentAlternative {
+    pub dto: AlternativeDto,
+    pub json: String,
+}
+
 /// One event of a solve's log.
 #[derive(Debug, Clone)]
 pub enum Event {
     Advisory(Arc<SentAdvisory>),
+    /// An `alternative` event: the latest plan of one label (issue 24).
+    Alternative(Arc<SentAlternative>),
     /// `ProgressDto` JSON.
     Progress(Arc<str>),
     /// `{"message": ...}` JSON.
@@ -63,6 +72,7 @@ impl Event {
     pub fn json(&self) -> &str {
         match self {
             Event::Advisory(a) => &a.json,
+            Event::Alternative(a) => &a.json,
             Event::Progress(j) | Event::Error(j) | Event::Warning(j) => j,
         }
     }
@@ -95,6 +105,9 @@ pub struct Log {
     /// The plan of the last advisory sent (what a controller may be giving): this
     /// replica's, or the store's for a mirror.
     pub(super) best_plan: Option<Arc<Plan>>,
+    /// The latest alternative sent of each label, and how many were sent.
+    pub(super) alternatives: Vec<Arc<SentAlternative>>,
+    pub(super) alternatives_sent: u64,
 }
 
 impl Default for Log {
@@ -111,6 +124,8 @@ impl Default for Log {
             held: None,
             last_sent_at: None,
             best_plan: None,
+            alternatives: Vec::new(),
+            alternatives_sent: 0,
         }
     }
 }

@@ -1,7 +1,8 @@
 //! The solves the service knows, by id ([`Registry`]), and what each has said so far: `log`
 //! (the events, what readers see, the store's records), `solve` (one solve: its log, what its
 //! thread pushes, cancel, `done`), `policy` (when a new advisory replaces the one streamed),
-//! `mirror` (a solve's part in the shared event store: the gate, hand-over, records applied).
+//! `mirror` (a solve's part in the shared event store: the gate, hand-over, records applied),
+//! `choice` (the `alternative` events of issue 24 and each label's rule).
 //! Two rules hold here: nothing is added after `done`, and `extra_fuel_kg` never rises along
 //! the log among separated advisories.
 //!
@@ -15,6 +16,7 @@ use std::sync::{Arc, Mutex, OnceLock};
 use lumberjack_core::search::budget::MemoryAccount;
 use std::time::{Duration, Instant};
 
+mod choice;
 #[cfg(test)]
 mod fixtures;
 mod log;
@@ -22,7 +24,7 @@ mod mirror;
 mod policy;
 mod solve;
 
-pub use log::{Done, Event, Gate, Log, Record, SentAdvisory};
+pub use log::{Done, Event, Gate, Log, Record, SentAdvisory, SentAlternative};
 pub use solve::{Pushed, Solve};
 
 /// Most finished solves kept, whatever `--retain-s` says: bounds memory under a flood of

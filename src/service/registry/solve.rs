@@ -319,6 +319,7 @@ impl Solve {
         dto.seq = log.advisories + 1;
         dto.elapsed_ms = self.elapsed_ms();
         dto.emitted_at = now;
+        dto.alternatives = log.alternative_summaries(dto.extra_fuel_kg);
         let json = serde_json::to_string(&dto).ok()?;
         log.advisories += 1;
         if log.advisories == 1 {

@@ -1428,6 +1428,7 @@ mod tests {
                 })
                 .collect(),
             sector: None,
+            alternatives: Vec::new(),
         }
     }
 
