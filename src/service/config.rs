@@ -7,7 +7,7 @@ use std::net::SocketAddr;
 use std::time::Duration;
 
 use axum::http::HeaderValue;
-use lumberjack_core::model::FuelModel;
+use lumberjack_core::model::{FuelModel, Limits};
 use lumberjack_core::scenario::Profile;
 use lumberjack_core::sector::SECTOR_MAX_AIRCRAFT;
 
@@ -243,6 +243,17 @@ fn tokens_of(a: &ServeArgs) -> anyhow::Result<Tokens> {
             Ok(tokens)
         }
         (None, None) => Ok(Tokens::default()),
+    }
+}
+
+impl Config {
+    /// What a request is validated under: the same for a new solve, a probe, a takeover and a
+    /// mirror's check.
+    pub fn limits(&self) -> Limits {
+        Limits {
+            max_aircraft: self.max_aircraft,
+            fuel_model: self.fuel_model,
+        }
     }
 }
 

@@ -360,10 +360,7 @@ async fn create_conflict(
     // Admission before the body (issue 22): a full service reads none of it.
     st.launcher.precheck().map_err(refusal)?;
     let bytes = read_body(&headers, body, &st).await?;
-    let limits = Limits {
-        max_aircraft: st.config.max_aircraft,
-        fuel_model: st.config.fuel_model,
-    };
+    let limits = st.config.limits();
     let mut parsed = wire::parse_request_at(&bytes, st.config.deadline_max_s, &limits, &arrival)?;
     let superseded = superseded_solve(&st, &parsed.request, &who).await?;
     if let Some(old) = &superseded {
@@ -424,11 +421,18 @@ async fn probe_orders(
     caller(&st, &headers, None, Scope::Write)?;
     require_json(&headers)?;
     st.launcher.precheck().map_err(refusal)?;
+    // Held until answered; taken before the body is read, as a solve's slot is.
+    let _probe = Arc::clone(&st.probes)
+        .try_acquire_owned()
+        .map_err(|_| ApiError::Unavailable {
+            detail: format!(
+                "all {} probe slots are busy; retry in a second",
+                st.config.workers
+            ),
+            retry_after_s: 1,
+        })?;
     let bytes = read_body(&headers, body, &st).await?;
-    let limits = Limits {
-        max_aircraft: st.config.max_aircraft,
-        fuel_model: st.config.fuel_model,
-    };
+    let limits = st.config.limits();
     let (request, conflict, trials, complete) =
         wire::parse_probe(&bytes, st.config.deadline_max_s, &limits, &arrival)?;
     let job = super::probe::ProbeJob {

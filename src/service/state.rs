@@ -4,7 +4,7 @@
 
 use std::sync::Arc;
 
-use tokio::sync::watch;
+use tokio::sync::{watch, Semaphore};
 
 use super::auth::Tokens;
 use super::config::Config;
@@ -26,6 +26,9 @@ pub struct ServiceState {
     pub tokens: Tokens,
     /// The shared event store (`--event-store`); `None`: this process alone, in memory.
     pub store: Option<Arc<Store>>,
+    /// One permit per probe running (`POST /v1/probe`), `--workers` of them: a probe holds
+    /// no solve slot, so this is what keeps a burst of probes from taking every core.
+    pub probes: Arc<Semaphore>,
 }
 
 #[derive(Debug, Clone)]
@@ -69,7 +72,9 @@ impl AppState {
             Some(t) => config.tokens.clone().with_admin(t),
             None => config.tokens.clone(),
         };
+        let probes = Arc::new(Semaphore::new(config.workers));
         Self(Arc::new(ServiceState {
+            probes,
             tokens,
             registry,
             launcher,

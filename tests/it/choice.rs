@@ -5,6 +5,7 @@
 //! hand-built loss exactly, completes around a trial, and refuses bad input with a 422 that
 //! names the field.
 
+use std::sync::Arc;
 use std::time::Duration;
 
 use crate::common::*;
@@ -268,4 +269,30 @@ async fn bad_probes_are_422s_naming_the_field() {
             .starts_with("/conflict"),
         "{problem}"
     );
+}
+
+/// At most `--workers` probes run at once (a probe holds no solve slot): with every probe
+/// slot taken a probe gets 503 with `Retry-After` before its body is read; once one is free,
+/// it is answered.
+#[tokio::test]
+async fn probes_beyond_the_workers_get_503_until_one_is_free() {
+    let app = spawn_app(test_config()).await;
+    let slots = app.state.config.workers as u32;
+    let held = Arc::clone(&app.state.probes)
+        .acquire_many_owned(slots)
+        .await
+        .expect("the probe slots");
+    let body = json!({"conflict": ideal_head_on(), "orders": []});
+    let resp = app
+        .client
+        .post(app.url("/v1/probe"))
+        .json(&body)
+        .send()
+        .await
+        .expect("post");
+    assert_eq!(resp.status(), 503);
+    assert_eq!(resp.headers()["retry-after"], "1");
+    drop(held);
+    let (status, answer) = probe(&app, &body).await;
+    assert_eq!(status, 200, "{answer}");
 }

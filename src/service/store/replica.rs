@@ -155,8 +155,8 @@ pub struct Store {
     metrics: Arc<Metrics>,
     retain: Duration,
     deadline_max_s: f64,
-    max_aircraft: usize,
-    fuel_model: lumberjack_core::model::FuelModel,
+    /// What the stored requests are validated under (the service's own).
+    limits: Limits,
     /// Solves run here, with the switch that hands each over (its journal holds it too, so
     /// that the switch outlives any change to this map).
     owned: Mutex<HashMap<String, Arc<watch::Sender<bool>>>>,
@@ -201,8 +201,7 @@ impl Store {
             metrics,
             retain: config.retain,
             deadline_max_s: config.deadline_max_s,
-            max_aircraft: config.max_aircraft,
-            fuel_model: config.fuel_model,
+            limits: config.limits(),
             owned: Mutex::new(HashMap::new()),
             mirrors: Mutex::new(HashMap::new()),
             draining: AtomicBool::new(false),
@@ -543,10 +542,7 @@ impl Store {
 
     /// The independent check of what the store holds of the solve whose request is `meta`.
     fn check_of(&self, meta: &Meta) -> Arc<StoredCheck> {
-        let limits = Limits {
-            max_aircraft: self.max_aircraft,
-            fuel_model: self.fuel_model,
-        };
+        let limits = self.limits;
         Arc::new(StoredCheck::of(meta, self.deadline_max_s, &limits))
     }
 
@@ -878,10 +874,7 @@ impl Store {
 
     /// Starts the stored request again on `solve`'s log.
     fn resume(&self, solve: &Arc<Solve>, meta: &Meta) -> anyhow::Result<()> {
-        let limits = Limits {
-            max_aircraft: self.max_aircraft,
-            fuel_model: self.fuel_model,
-        };
+        let limits = self.limits;
         let max_deadline_s = meta.deadline_s.max(self.deadline_max_s);
         let parsed =
             wire::parse_stored_request(&meta.body, max_deadline_s, &limits, meta.state_age_s);
