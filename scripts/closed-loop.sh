@@ -103,14 +103,7 @@ SERVER_LOG="$OUT/server.log"
 "$BIN" serve --listen 127.0.0.1:0 >"$SERVER_LOG" 2>&1 &
 SERVER_PID=$!
 trap 'kill "$SERVER_PID" 2>/dev/null || true; wait "$SERVER_PID" 2>/dev/null || true' EXIT
-URL=""
-for _ in $(seq 1 100); do
-    URL="$(sed -n 's/^listening on \(http:\/\/127\.0\.0\.1:[0-9]*\).*/\1/p' "$SERVER_LOG" | head -n 1)"
-    [ -n "$URL" ] && break
-    kill -0 "$SERVER_PID" 2>/dev/null || { cat "$SERVER_LOG"; log "the service did not start"; exit 1; }
-    sleep 0.1
-done
-[ -n "$URL" ] || { log "the service printed no address"; exit 1; }
+URL="$(service_url "$SERVER_LOG" "$SERVER_PID")" || exit 1
 log "lumberjack at $URL (log: $SERVER_LOG)"
 
 # --- the runs: one BlueSky per scenario, four runs in it, JOBS BlueSkys at once -----------------

@@ -6,6 +6,7 @@
 #   TEST_BIN         the service binary of that profile, built by the test run itself
 #   ensure_test_bin  builds TEST_BIN when it is not there yet
 #   nextest ARGS     cargo nextest run with the profile, then the slowest ten tests
+#   service_url LOG PID  the address a background `lumberjack serve` printed in LOG
 
 # 2-core machine: keep cargo from oversubscribing it.
 export CARGO_BUILD_JOBS="${CARGO_BUILD_JOBS:-2}"
@@ -42,4 +43,25 @@ nextest() {
     python3 "$(dirname "${BASH_SOURCE[0]}")/slowest-tests.py" \
         "$TARGET_DIR/nextest/$profile/junit.xml" 10 || true
     return "$status"
+}
+
+# The address a `lumberjack serve` started in the background (process PID) prints in LOG,
+# waited for up to 10 s; fails, with LOG on stderr, when the service dies or prints none.
+service_url() {
+    local log_file="$1" pid="$2" url=""
+    for _ in $(seq 1 100); do
+        url="$(sed -n 's/^listening on \(http:\/\/127\.0\.0\.1:[0-9]*\).*/\1/p' "$log_file" | head -n 1)"
+        if [ -n "$url" ]; then
+            echo "$url"
+            return 0
+        fi
+        if ! kill -0 "$pid" 2>/dev/null; then
+            cat "$log_file" >&2
+            echo "the service did not start" >&2
+            return 1
+        fi
+        sleep 0.1
+    done
+    echo "the service printed no address" >&2
+    return 1
 }
