@@ -1,7 +1,8 @@
 //! Settings of `lumberjack serve`: the flags and environment variables ([`ServeArgs`]) and the
 //! validated [`Config`] the rest of the service is built from. Everything is checked once, at
 //! start, with an error that names the flag and its variable; nothing below this module ever
-//! sees an unchecked setting. This module reads no files and starts nothing.
+//! sees an unchecked setting. This module reads only the files its flags name (tokens, the
+//! event store's certificates), once, and starts nothing.
 
 use std::net::SocketAddr;
 use std::time::Duration;
@@ -81,11 +82,24 @@ pub struct ServeArgs {
     /// refused with 503 [default: the cgroup's limit, else half the RAM].
     #[arg(long, env = "LUMBERJACK_MEMORY_LIMIT")]
     pub memory_limit: Option<String>,
-    /// Event store shared by the replicas, `redis://[[USER]:PASSWORD@]HOST:PORT[/DB]` (a Redis
-    /// ACL user needs `~lumberjack:*`, `&lumberjack:*` and the commands it runs; unset: this
-    /// process alone, in memory).
+    /// Event store shared by the replicas, `redis://[[USER]:PASSWORD@]HOST:PORT[/DB]`, or
+    /// `rediss://` for TLS (the server's certificate checked against the system's roots, or
+    /// `--event-store-ca-file`); a Redis ACL user needs `~lumberjack:*`, `&lumberjack:*` and
+    /// the commands it runs. Unset: this process alone, in memory.
     #[arg(long, env = "LUMBERJACK_EVENT_STORE", hide_env_values = true)]
     pub event_store: Option<String>,
+    /// PEM file of the certificate authorities a `rediss://` store's certificate is checked
+    /// against, instead of the system's roots (a private CA).
+    #[arg(long, env = "LUMBERJACK_EVENT_STORE_CA_FILE")]
+    pub event_store_ca_file: Option<std::path::PathBuf>,
+    /// PEM file of this replica's client certificate (chain), for a `rediss://` store that
+    /// asks for one (Redis's `tls-auth-clients yes`, its default). With
+    /// `--event-store-key-file`.
+    #[arg(long, env = "LUMBERJACK_EVENT_STORE_CERT_FILE")]
+    pub event_store_cert_file: Option<std::path::PathBuf>,
+    /// PEM file of the client certificate's private key.
+    #[arg(long, env = "LUMBERJACK_EVENT_STORE_KEY_FILE")]
+    pub event_store_key_file: Option<std::path::PathBuf>,
     /// `realistic` (fuel from the per-type tables, OpenAP 2.6.2) or `paper` (the paper's
     /// fuel model, for the paper's comparisons).
     #[arg(long, env = "LUMBERJACK_PROFILE", default_value = "realistic")]
@@ -126,8 +140,8 @@ pub struct Config {
     pub header_read_timeout: Duration,
     /// A client must send its request body within this time (slowloris).
     pub body_read_timeout: Duration,
-    /// The shared event store's URL (it may hold a password: never logged).
-    pub event_store: Option<String>,
+    /// The shared event store (its URL may hold a password: never logged).
+    pub event_store: Option<EventStore>,
     /// How fuel is costed (`--profile`).
     pub fuel_model: FuelModel,
     /// What a solve thread runs: always [`anytime_runner`] from flags
@@ -156,7 +170,7 @@ impl std::fmt::Debug for Config {
             .field("tokens", &self.tokens)
             .field("cors_origin", &self.cors_origin)
             .field("memory_limit", &self.memory_limit)
-            .field("event_store", &self.event_store.as_ref().map(|_| "<set>"))
+            .field("event_store", &self.event_store)
             .field("fuel_model", &self.fuel_model)
             .field("header_read_timeout", &self.header_read_timeout)
             .field("body_read_timeout", &self.body_read_timeout)
@@ -280,10 +294,12 @@ impl TryFrom<ServeArgs> for Config {
             .as_deref()
             .map(parse_metrics_listen)
             .transpose()?;
+        let event_store = event_store_of(&a)?;
         Ok(Self {
             listen,
             metrics_listen,
             tokens,
+            event_store,
             workers: in_range("workers", "LUMBERJACK_WORKERS", workers, 1, MAX_WORKERS)?,
             max_concurrent_solves: in_range(
                 "max-concurrent-solves",
@@ -329,7 +345,6 @@ impl TryFrom<ServeArgs> for Config {
                 Some(text) => parse_memory_limit(&text)?,
                 None => memory::detect_limit(),
             },
-            event_store: a.event_store.map(parse_event_store).transpose()?,
             fuel_model: a.profile.fuel_model(),
             // The timeouts have no flags; the runner is never set from the outside.
             ..Config::default()
@@ -432,17 +447,135 @@ fn parse_auth_token(t: String) -> anyhow::Result<String> {
     Ok(t)
 }
 
-/// A `redis://` URL the client library accepts (checked here so that a typo stops the
-/// start, not the first solve). The URL is not echoed: it may hold the password.
-fn parse_event_store(url: String) -> anyhow::Result<String> {
-    let url = url.trim().to_string();
-    if !url.starts_with("redis://") || redis::Client::open(url.as_str()).is_err() {
-        anyhow::bail!(
-            "--event-store (LUMBERJACK_EVENT_STORE) must be a URL such as \
-             redis://redis:6379 or redis://:PASSWORD@redis:6379/0"
-        );
+/// Where the event store is and how it is reached: a URL the client library accepts and,
+/// for `rediss://`, the certificates read from the files the flags name.
+#[derive(Clone)]
+pub struct EventStore {
+    /// `redis://` or `rediss://`; it may hold the password.
+    url: String,
+    /// None: plain TCP, or TLS against the system's roots without a client certificate.
+    tls: Option<redis::TlsCertificates>,
+}
+
+// By hand: the URL may hold the password.
+impl std::fmt::Debug for EventStore {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("EventStore")
+            .field("tls", &self.is_tls())
+            .finish_non_exhaustive()
     }
-    Ok(url)
+}
+
+impl EventStore {
+    /// The store at `url` (`redis://` or `rediss://`), with `tls`'s certificates (only for
+    /// `rediss://`).
+    pub fn new(url: &str, tls: Option<redis::TlsCertificates>) -> anyhow::Result<Self> {
+        let store = EventStore {
+            url: url.to_string(),
+            tls,
+        };
+        let plain = url.starts_with("redis://");
+        if plain && store.tls.is_some() {
+            anyhow::bail!(
+                "--event-store-ca-file and --event-store-cert-file are for a TLS store: \
+                 --event-store (LUMBERJACK_EVENT_STORE) must then start with rediss://"
+            );
+        }
+        if !(plain || store.is_tls()) || store.client().is_err() {
+            anyhow::bail!(
+                "--event-store (LUMBERJACK_EVENT_STORE) must be a URL such as \
+                 redis://redis:6379, redis://:PASSWORD@redis:6379/0 or rediss://redis:6380"
+            );
+        }
+        Ok(store)
+    }
+
+    /// The client of this store (checked at start, so it only fails on a hand-built one).
+    pub fn client(&self) -> redis::RedisResult<redis::Client> {
+        match &self.tls {
+            Some(certificates) => {
+                redis::Client::build_with_tls(self.url.as_str(), certificates.clone())
+            }
+            None => redis::Client::open(self.url.as_str()),
+        }
+    }
+
+    /// Whether the store is reached over TLS.
+    pub fn is_tls(&self) -> bool {
+        self.url.starts_with("rediss://")
+    }
+}
+
+/// The store of `--event-store` and its certificate flags, checked here so that a typo or a
+/// missing file stops the start, not the first solve. The URL is not echoed: it may hold the
+/// password.
+fn event_store_of(a: &ServeArgs) -> anyhow::Result<Option<EventStore>> {
+    let Some(url) = a.event_store.as_deref().map(str::trim) else {
+        let files = [
+            &a.event_store_ca_file,
+            &a.event_store_cert_file,
+            &a.event_store_key_file,
+        ];
+        if files.iter().any(|f| f.is_some()) {
+            anyhow::bail!(
+                "--event-store-ca-file, --event-store-cert-file and --event-store-key-file \
+                 need --event-store (LUMBERJACK_EVENT_STORE)"
+            );
+        }
+        return Ok(None);
+    };
+    EventStore::new(url, store_certificates(a)?).map(Some)
+}
+
+/// The certificates of `--event-store-ca-file`, `--event-store-cert-file` and
+/// `--event-store-key-file`; None when no file is named.
+fn store_certificates(a: &ServeArgs) -> anyhow::Result<Option<redis::TlsCertificates>> {
+    let root_cert = match &a.event_store_ca_file {
+        Some(path) => Some(pem_certificates("--event-store-ca-file", path)?),
+        None => None,
+    };
+    let client_tls = match (&a.event_store_cert_file, &a.event_store_key_file) {
+        (Some(cert), Some(key)) => Some(redis::ClientTlsConfig {
+            client_cert: pem_certificates("--event-store-cert-file", cert)?,
+            client_key: pem_key("--event-store-key-file", key)?,
+        }),
+        (None, None) => None,
+        _ => anyhow::bail!(
+            "--event-store-cert-file (LUMBERJACK_EVENT_STORE_CERT_FILE) and \
+             --event-store-key-file (LUMBERJACK_EVENT_STORE_KEY_FILE) go together"
+        ),
+    };
+    Ok(
+        (root_cert.is_some() || client_tls.is_some()).then_some(redis::TlsCertificates {
+            client_tls,
+            root_cert,
+        }),
+    )
+}
+
+/// The file's bytes if it holds at least one PEM certificate and nothing unreadable.
+fn pem_certificates(flag: &str, path: &std::path::Path) -> anyhow::Result<Vec<u8>> {
+    use rustls::pki_types::{pem::PemObject, CertificateDer};
+    let pem = std::fs::read(path)
+        .map_err(|e| anyhow::anyhow!("{flag} {}: cannot be read: {e}", path.display()))?;
+    let certificates = CertificateDer::pem_slice_iter(&pem)
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| anyhow::anyhow!("{flag} {}: not PEM certificates: {e}", path.display()))?;
+    if certificates.is_empty() {
+        anyhow::bail!("{flag} {}: holds no PEM certificate", path.display());
+    }
+    Ok(pem)
+}
+
+/// The file's bytes if it holds a PEM private key.
+fn pem_key(flag: &str, path: &std::path::Path) -> anyhow::Result<Vec<u8>> {
+    use rustls::pki_types::{pem::PemObject, PrivateKeyDer};
+    let pem = std::fs::read(path)
+        .map_err(|e| anyhow::anyhow!("{flag} {}: cannot be read: {e}", path.display()))?;
+    // The key is not echoed, and neither is the parser's message about it.
+    PrivateKeyDer::from_pem_slice(&pem)
+        .map_err(|_| anyhow::anyhow!("{flag} {}: holds no PEM private key", path.display()))?;
+    Ok(pem)
 }
 
 /// `*`, or `scheme://host[:port]` with no path: what a browser sends in `Origin`.
@@ -602,6 +735,26 @@ mod tests {
             (&["--memory-limit", "1Mi"], "--memory-limit"),
             (&["--event-store", "http://redis:6379"], "--event-store"),
             (&["--event-store", "redis://"], "--event-store"),
+            (&["--event-store", "rediss://"], "--event-store"),
+            (&["--event-store-ca-file", "/etc/hostname"], "--event-store"),
+            (
+                &[
+                    "--event-store",
+                    "rediss://redis:6380",
+                    "--event-store-ca-file",
+                    "/nowhere",
+                ],
+                "--event-store-ca-file",
+            ),
+            (
+                &[
+                    "--event-store",
+                    "rediss://redis:6380",
+                    "--event-store-cert-file",
+                    "/x",
+                ],
+                "--event-store-key-file",
+            ),
         ];
         for (flags, name) in cases {
             let e = parse(flags).expect_err("invalid");
@@ -617,5 +770,78 @@ mod tests {
         assert!(c.cors_origin.is_some());
         let c = parse(&["--event-store", "redis://:pa55word@redis:6379/0"]).expect("valid");
         assert!(c.event_store.is_some() && !format!("{c:?}").contains("pa55word"));
+        let c = parse(&["--event-store", "rediss://:pa55word@redis:6380"]).expect("valid");
+        assert!(c.event_store.as_ref().is_some_and(EventStore::is_tls));
+        assert!(!format!("{c:?}").contains("pa55word"));
+    }
+
+    /// The certificate files are read at start: a file that holds no certificate (or no
+    /// key) stops the start with the flag's name, good ones are taken, and only for
+    /// `rediss://`.
+    #[test]
+    fn store_certificates_are_checked_at_start() {
+        let dir =
+            std::env::temp_dir().join(format!("lumberjack-config-pem-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("dir");
+        let write = |name: &str, text: &str| {
+            let path = dir.join(name);
+            std::fs::write(&path, text).expect("file");
+            path.display().to_string()
+        };
+        // A certificate and key rustls parses (rcgen's, made once for this test).
+        let key = rcgen::KeyPair::generate().expect("key");
+        let cert = rcgen::CertificateParams::new(vec!["redis".to_string()])
+            .expect("params")
+            .self_signed(&key)
+            .expect("cert");
+        let ca = write("ca.pem", &cert.pem());
+        let key_file = write("client.key", &key.serialize_pem());
+        let empty = write("empty.pem", "no certificate here\n");
+        let store = ["--event-store", "rediss://redis:6380"];
+        let with = |more: &[&str]| parse(&[&store[..], more].concat());
+        let c = with(&["--event-store-ca-file", &ca]).expect("a CA file");
+        assert!(c.event_store.as_ref().is_some_and(|s| s.client().is_ok()));
+        with(&["--event-store-ca-file", &ca, "--event-store-cert-file", &ca])
+            .map(|_| ())
+            .expect_err("a certificate without its key");
+        with(&[
+            "--event-store-cert-file",
+            &ca,
+            "--event-store-key-file",
+            &key_file,
+        ])
+        .expect("a client certificate and its key");
+        for (more, flag) in [
+            (["--event-store-ca-file", &empty], "--event-store-ca-file"),
+            (
+                ["--event-store-ca-file", &key_file],
+                "--event-store-ca-file",
+            ),
+        ] {
+            let e = with(&more).map(|_| ()).expect_err("refused");
+            assert!(
+                e.to_string().contains(flag) && e.to_string().contains("no PEM"),
+                "{e}"
+            );
+        }
+        let e = with(&[
+            "--event-store-cert-file",
+            &ca,
+            "--event-store-key-file",
+            &ca,
+        ])
+        .map(|_| ())
+        .expect_err("a certificate is not a key");
+        assert!(e.to_string().contains("--event-store-key-file"), "{e}");
+        let e = parse(&[
+            "--event-store",
+            "redis://redis:6379",
+            "--event-store-ca-file",
+            &ca,
+        ])
+        .map(|_| ())
+        .expect_err("certificates for a plain store");
+        assert!(e.to_string().contains("rediss://"), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -59,9 +59,9 @@ impl AppState {
         ));
         // Logs take memory too: counted in the account the solves draw on (issue 22).
         registry.count_logs_in(Arc::clone(launcher.memory()));
-        let store = config.event_store.as_deref().map(|url| {
+        let store = config.event_store.as_ref().map(|at| {
             Arc::new(Store::new(
-                url,
+                at,
                 &config,
                 Arc::clone(&registry),
                 Arc::clone(&launcher),

@@ -18,6 +18,7 @@ use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+use lumberjack::service::config::EventStore;
 use lumberjack::service::registry::{Event, Record};
 use lumberjack::service::store::redis_log::{Fence, Meta, RedisLog, StoreError, FIRST_EPOCH};
 use lumberjack::wire::{DoneDto, DoneReason};
@@ -48,6 +49,8 @@ struct Redis {
     dir: PathBuf,
     /// Settings of its own (`--user ...`).
     settings: Vec<String>,
+    /// Only TLS, on `port` (no plain port), with these certificates.
+    tls: Option<Pki>,
 }
 
 impl Redis {
@@ -74,14 +77,47 @@ impl Redis {
             port,
             dir,
             settings: settings.iter().map(|s| s.to_string()).collect(),
+            tls: None,
         };
         redis.run();
         Some(redis)
     }
 
+    /// A redis-server that speaks TLS only, its certificate issued by `pki`'s authority,
+    /// asking every client for a certificate of that authority (`tls-auth-clients yes`).
+    fn start_tls(pki: Pki) -> Option<Self> {
+        let mut redis = Self::start_with(&[])?;
+        redis.stop();
+        redis.tls = Some(pki);
+        redis.run();
+        Some(redis)
+    }
+
+    /// `--port P`, or `--port 0 --tls-port P` and the certificates.
+    fn listen_args(&self) -> Vec<std::ffi::OsString> {
+        let port = self.port.to_string();
+        let Some(pki) = &self.tls else {
+            return ["--port", &port].map(Into::into).to_vec();
+        };
+        let mut args: Vec<std::ffi::OsString> = ["--port", "0", "--tls-port", &port]
+            .map(Into::into)
+            .to_vec();
+        for (flag, file) in [
+            ("--tls-cert-file", "server.pem"),
+            ("--tls-key-file", "server.key"),
+            ("--tls-ca-cert-file", "ca.pem"),
+        ] {
+            args.push(flag.into());
+            args.push(pki.file(file).into());
+        }
+        args.extend(["--tls-auth-clients", "yes"].map(Into::into));
+        args
+    }
+
     fn run(&mut self) {
         let child = Command::new("redis-server")
-            .args(["--bind", "127.0.0.1", "--port", &self.port.to_string()])
+            .args(["--bind", "127.0.0.1"])
+            .args(self.listen_args())
             .args([
                 "--save",
                 "",
@@ -109,6 +145,10 @@ impl Redis {
         let Ok(mut s) = TcpStream::connect(("127.0.0.1", self.port)) else {
             return false;
         };
+        if self.tls.is_some() {
+            // Listening is all a plain socket can tell of a TLS port.
+            return true;
+        }
         let _ = s.set_read_timeout(Some(Duration::from_secs(1)));
         let mut buf = [0u8; 7];
         // Without a password, a server that wants one still answers: NOAUTH.
@@ -118,7 +158,12 @@ impl Redis {
     }
 
     fn url(&self) -> String {
-        format!("redis://127.0.0.1:{}", self.port)
+        let scheme = if self.tls.is_some() {
+            "rediss"
+        } else {
+            "redis"
+        };
+        format!("{scheme}://127.0.0.1:{}", self.port)
     }
 
     /// SIGTERM (redis writes its append-only file and exits), and waits.
@@ -158,6 +203,75 @@ impl Drop for Redis {
     }
 }
 
+/// A certificate authority of the test's own and what it issued, as PEM files in a directory
+/// of their own: `ca.pem`, `server.pem`/`server.key` (for 127.0.0.1 and localhost),
+/// `client.pem`/`client.key`, and `stranger-ca.pem`, an authority that issued neither.
+struct Pki {
+    dir: PathBuf,
+}
+
+impl Pki {
+    fn new() -> Self {
+        use rcgen::{
+            BasicConstraints, CertificateParams, CertifiedIssuer, DistinguishedName, DnType, IsCa,
+            KeyPair,
+        };
+        let dir = std::env::temp_dir().join(format!(
+            "lumberjack-pki-{}-{}",
+            std::process::id(),
+            free_port()
+        ));
+        std::fs::create_dir_all(&dir).expect("pki directory");
+        // Distinct names: OpenSSL (redis's side) takes a certificate whose subject is its
+        // issuer's for a self-signed one.
+        let named = |names: Vec<&str>, common_name: &str| {
+            let names: Vec<String> = names.into_iter().map(String::from).collect();
+            let mut params = CertificateParams::new(names).expect("params");
+            params.distinguished_name = DistinguishedName::new();
+            params
+                .distinguished_name
+                .push(DnType::CommonName, common_name);
+            params
+        };
+        let authority = |common_name: &str| {
+            let mut params = named(vec![], common_name);
+            params.is_ca = IsCa::Ca(BasicConstraints::Unconstrained);
+            CertifiedIssuer::self_signed(params, KeyPair::generate().expect("CA key"))
+                .expect("CA certificate")
+        };
+        let ca = authority("lumberjack test CA");
+        let pki = Self { dir };
+        pki.write("ca.pem", &ca.pem());
+        pki.write("stranger-ca.pem", &authority("a stranger CA").pem());
+        for (name, names) in [
+            ("server", vec!["127.0.0.1", "localhost"]),
+            ("client", vec![]),
+        ] {
+            let key = KeyPair::generate().expect("key");
+            let cert = named(names, name)
+                .signed_by(&key, &ca)
+                .expect("certificate");
+            pki.write(&format!("{name}.pem"), &cert.pem());
+            pki.write(&format!("{name}.key"), &key.serialize_pem());
+        }
+        pki
+    }
+
+    fn write(&self, name: &str, pem: &str) {
+        std::fs::write(self.file(name), pem).expect("PEM file");
+    }
+
+    fn file(&self, name: &str) -> PathBuf {
+        self.dir.join(name)
+    }
+}
+
+impl Drop for Pki {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
+
 /// One `lumberjack serve` process, its log in a file of its own.
 struct Replica {
     served: Served,
@@ -167,6 +281,11 @@ struct Replica {
 
 impl Replica {
     fn start(store_url: &str, name: &str) -> Self {
+        Self::start_with(store_url, name, &[])
+    }
+
+    /// [`Replica::start`] with more environment (`LUMBERJACK_EVENT_STORE_CA_FILE`, ...).
+    fn start_with(store_url: &str, name: &str, env: &[(&str, PathBuf)]) -> Self {
         let log = std::env::temp_dir().join(format!(
             "lumberjack-replica-{}-{name}-{}.log",
             std::process::id(),
@@ -177,6 +296,7 @@ impl Replica {
                 .args(["serve", "--listen", "127.0.0.1:0", "--workers", "1"])
                 .args(["--max-concurrent-solves", "4", "--retain-s", "120"])
                 .env("LUMBERJACK_EVENT_STORE", store_url)
+                .envs(env.iter().map(|(k, v)| (k, v)))
                 .env("RUST_LOG", "info")
                 .stderr(std::fs::File::create(&log).expect("log file")),
         );
@@ -1132,7 +1252,7 @@ async fn an_owner_frozen_past_its_lease_writes_nothing_and_its_readers_follow_th
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn an_append_under_a_stale_epoch_is_refused_even_with_the_lease_free() {
     let redis = need_redis!();
-    let log = RedisLog::new(&redis.url());
+    let log = RedisLog::new(&EventStore::new(&redis.url(), None).expect("a redis:// URL"));
     let now_ms = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .expect("after 1970")
@@ -1264,7 +1384,7 @@ async fn an_advisory_spoiled_in_the_store_is_a_warning_on_the_mirror() {
     let on_a = rest_of(&mut events_of(resp)).await;
     done_of(&on_a);
     // A copy of A's solve under a new id, written to the store as an owner would.
-    let log = RedisLog::new(&redis.url());
+    let log = RedisLog::new(&EventStore::new(&redis.url(), None).expect("a redis:// URL"));
     let meta = log.meta(&id).await.expect("answers").expect("stored");
     let mut events = Vec::new();
     let mut done = None;
@@ -1404,4 +1524,63 @@ async fn a_store_behind_an_acl_user_is_used_with_its_password_and_refused_withou
         without_colours(&log)
     );
     assert!(!log.contains("wrong-pass"), "the password is in the log");
+}
+
+/// `rediss://` (issue 22): a store that speaks TLS only and asks for client certificates.
+/// With its authority and a client certificate a replica is ready and serves a solve
+/// through it; against the system's roots, or without a client certificate, a replica is
+/// never ready and its log says why.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_tls_store_is_used_with_its_authority_and_a_client_certificate_and_refused_without() {
+    let _solves = solves().await;
+    let pki = Pki::new();
+    let files = |names: &[(&'static str, &str)]| -> Vec<(&'static str, PathBuf)> {
+        names.iter().map(|(k, f)| (*k, pki.file(f))).collect()
+    };
+    let trusted = files(&[
+        ("LUMBERJACK_EVENT_STORE_CA_FILE", "ca.pem"),
+        ("LUMBERJACK_EVENT_STORE_CERT_FILE", "client.pem"),
+        ("LUMBERJACK_EVENT_STORE_KEY_FILE", "client.key"),
+    ]);
+    let stranger = files(&[
+        ("LUMBERJACK_EVENT_STORE_CA_FILE", "stranger-ca.pem"),
+        ("LUMBERJACK_EVENT_STORE_CERT_FILE", "client.pem"),
+        ("LUMBERJACK_EVENT_STORE_KEY_FILE", "client.key"),
+    ]);
+    let no_client_cert = files(&[("LUMBERJACK_EVENT_STORE_CA_FILE", "ca.pem")]);
+    let Some(redis) = Redis::start_tls(pki) else {
+        return;
+    };
+    let client = reqwest::Client::new();
+    let a = Replica::start_with(&redis.url(), "tls", &trusted);
+    let ready = wait_for(PATIENCE, || a.ready(&client)).await;
+    assert!(
+        ready.is_some(),
+        "the TLS replica is not ready: {}",
+        without_colours(&std::fs::read_to_string(&a.log).unwrap_or_default())
+    );
+    let id = post_id(&client, &a, &example("crossing", 2.0)).await;
+    let events = rest_of(&mut events_from(&client, &a, &id, Some(0)).await).await;
+    assert!(
+        !advisories(&events).is_empty(),
+        "no advisory through the TLS store"
+    );
+    let b = Replica::start_with(&redis.url(), "tls-stranger", &stranger);
+    let c = Replica::start_with(&redis.url(), "tls-anonymous", &no_client_cert);
+    let d = Replica::start_with(&redis.url(), "tls-system-roots", &[]);
+    tokio::time::sleep(Duration::from_secs(3)).await;
+    for (r, why) in [
+        (&b, "UnknownIssuer"),
+        (&c, "CertificateRequired"),
+        (&d, "UnknownIssuer"),
+    ] {
+        assert!(!r.ready(&client).await, "{} ready without trust", r.base);
+        let log = std::fs::read_to_string(&r.log).unwrap_or_default();
+        assert!(
+            log.contains(why),
+            "{}'s log does not say {why}: {}",
+            r.base,
+            without_colours(&log)
+        );
+    }
 }

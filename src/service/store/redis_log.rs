@@ -39,6 +39,7 @@ use redis::Script;
 use lumberjack_core::model::{PlannedKind, PlannedOrder};
 use serde::{Deserialize, Serialize};
 
+use crate::service::config::EventStore;
 use crate::service::registry::{Event, Record, SentAdvisory, SentAlternative};
 use crate::wire::{DoneDto, DoneReason};
 use lumberjack_core::model::{AircraftPlan, Plan};
@@ -250,10 +251,10 @@ impl std::fmt::Debug for RedisLog {
 }
 
 impl RedisLog {
-    /// A client for `url` (checked by the config); connects on first use.
-    pub fn new(url: &str) -> Self {
+    /// A client for the store `at` (checked by the config); connects on first use.
+    pub fn new(at: &EventStore) -> Self {
         Self {
-            client: redis::Client::open(url).ok(),
+            client: at.client().ok(),
             conn: tokio::sync::Mutex::new(None),
             healthy: AtomicBool::new(false),
             register: Script::new(REGISTER),

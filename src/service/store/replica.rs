@@ -51,7 +51,7 @@ use super::redis_log::{
     Appended, Fence, Meta, RedisLog, StoreError, CANCEL_CHANNEL, EVENTS_CHANNEL, FIRST_EPOCH,
     SUPERSEDE_CHANNEL,
 };
-use crate::service::config::Config;
+use crate::service::config::{Config, EventStore};
 use crate::service::metrics::{CancelCause, Metrics};
 use crate::service::pool::{Job, Launcher};
 use crate::service::registry::{Event, Gate, Record, Registry, Solve};
@@ -182,10 +182,10 @@ fn ms(d: Duration) -> u64 {
 }
 
 impl Store {
-    /// The store of `url` (connected on first use: a replica starts, unready, while the
-    /// store is down).
+    /// The store `at` (connected on first use: a replica starts, unready, while the store
+    /// is down).
     pub fn new(
-        url: &str,
+        at: &EventStore,
         config: &Config,
         registry: Arc<Registry>,
         launcher: Arc<Launcher>,
@@ -194,7 +194,7 @@ impl Store {
         let host = std::env::var("HOSTNAME").unwrap_or_else(|_| "replica".into());
         let tag = uuid::Uuid::new_v4().simple().to_string();
         Self {
-            log: RedisLog::new(url),
+            log: RedisLog::new(at),
             owner: format!("{host}-{}", tag.get(..8).unwrap_or(&tag)),
             registry,
             launcher,
