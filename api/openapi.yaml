@@ -728,14 +728,15 @@ components:
             $ref: "#/components/schemas/ForbiddenZone"
         solver:
           type: string
-          enum: [exact, sbf]
+          enum: [exact, sbf-classic]
           default: exact
           description: |
             The search each discretisation of the anytime ladder runs after its
-            greedy: `exact` (the fastest exact search, the default) or `sbf` (the
-            paper's smart brute force, Algorithm 1: the "anytime iterative SBF" of
-            its Section 5, slower from about 4 aircraft; its advisories carry
-            `solver: sbf-classic`). Any other value is a 422 pointing at `/solver`.
+            greedy: `exact` (the fastest exact search, the default) or `sbf-classic`
+            (the paper's smart brute force, Algorithm 1: the "anytime iterative SBF"
+            of its Section 5, slower from about 4 aircraft). The advisories it finds
+            carry the same word in their `solver`. Any other value (the old `sbf`
+            among them) is a 422 pointing at `/solver`.
         min_improvement_kg:
           type: number
           minimum: 0
@@ -1264,14 +1265,15 @@ components:
           $ref: "#/components/schemas/Assumptions"
         solver:
           type: string
-          enum: [greedy, exact, sbf-classic, direct, lns, best_effort, carried_over, probe]
+          enum: [greedy, exact, sbf-classic, toulbar2, direct, lns, best_effort, carried_over, probe]
           description: |
             What found it: `probe` (the trial orders of `POST /v1/probe`, flown as
             given, the other aircraft on their direct flights), `carried_over` (the plan of the solve this request
             `supersedes`, re-timed, offered first when still legal and separated),
             `greedy`, `exact` (the exact search of `discretisation`),
             `sbf-classic` (the paper's SBF on `discretisation`, when the request asked
-            for `solver: sbf`),
+            for `solver: sbf-classic`), `toulbar2` (only offline, `lumberjack solve
+            --solver toulbar2`),
             `direct` (the direct flights are already separated), `lns` (the
             large-neighbourhood search that improves an answer of a discretisation the
             exact search cannot close, from 10 aircraft), `best_effort` (no separated set
@@ -1920,7 +1922,7 @@ components:
       properties:
         reason:
           type: string
-          enum: [deadline, exhausted, cancelled, no_solution, shutdown, error, superseded]
+          enum: [deadline, exhausted, cancelled, no_solution, shutdown, error, superseded, steps]
           description: |
             `superseded`: a request with `supersedes` naming this conflict replaced
             it (`superseded_by` names it); `deadline`: the deadline was reached; `exhausted`: every discretisation
@@ -1929,7 +1931,8 @@ components:
             has a solution (a conflict already under way gets a best-effort advisory,
             `separated: false`, instead); `shutdown`: the service was stopping and cut the search
             short; `error`: the search failed (an `error` event came first; the best
-            advisory so far stands).
+            advisory so far stands); `steps`: the step budget ran out (only offline,
+            `lumberjack solve` and `bench`: the service sets none).
         elapsed_ms:
           type: integer
           minimum: 0
@@ -1967,7 +1970,11 @@ components:
           minimum: 1
           description: The `seq` it was stored with (`source` `store`); null for one of the search's own.
         solver:
-          type: string
+          description: What found it (an advisory's `solver`); null when the stored copy does not read as an advisory.
+          oneOf:
+            - type: "null"
+            - type: string
+              enum: [greedy, exact, sbf-classic, toulbar2, direct, lns, best_effort, carried_over, probe]
         cost_g:
           type: integer
         extra_fuel_kg:

@@ -67,26 +67,6 @@ pub struct CauseLabels {
     pub cause: &'static str,
 }
 
-#[derive(Debug, Clone, Copy, Hash, PartialEq, Eq)]
-pub enum RefusedCause {
-    /// Every permit is taken.
-    Saturated,
-    /// The service is shutting down.
-    Draining,
-    /// The memory account cannot give a new solve its reserve.
-    Memory,
-}
-
-impl RefusedCause {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            RefusedCause::Saturated => "saturated",
-            RefusedCause::Draining => "draining",
-            RefusedCause::Memory => "memory",
-        }
-    }
-}
-
 /// Every metric of the service.
 #[derive(Debug)]
 pub struct Metrics {
@@ -344,11 +324,10 @@ impl Metrics {
             .inc();
     }
 
-    pub fn refused(&self, cause: RefusedCause) {
+    /// One admission refused, by its cause ([`super::pool::Refused::cause`]).
+    pub fn refused(&self, cause: &'static str) {
         self.admissions_refused
-            .get_or_create(&CauseLabels {
-                cause: cause.as_str(),
-            })
+            .get_or_create(&CauseLabels { cause })
             .inc();
     }
 }
@@ -365,7 +344,7 @@ mod tests {
     fn renders_every_family() {
         let m = Metrics::new();
         m.cancelled(CancelCause::Disconnect);
-        m.refused(RefusedCause::Saturated);
+        m.refused("saturated");
         m.requests
             .get_or_create(&RequestLabels {
                 route: "/healthz".into(),

@@ -48,7 +48,7 @@ use tokio::sync::{oneshot, watch, OwnedSemaphorePermit, Semaphore};
 use super::config::Config;
 use super::job::{Runner, SolveInput};
 use super::memory::{account_bytes, SOLVE_RESERVE_BYTES};
-use super::metrics::{CancelCause, Metrics, RefusedCause};
+use super::metrics::{CancelCause, Metrics};
 use super::registry::{Event, Pushed, Registry, Solve};
 use super::stage::Stage;
 use super::verify::{verify, VerifyError, VerifySpec};
@@ -134,6 +134,18 @@ pub enum Refused {
     },
     #[error("cannot start a solve thread: {0}")]
     NoThread(std::io::Error),
+}
+
+impl Refused {
+    /// The `cause` label of `lumberjack_admissions_refused_total`.
+    pub fn cause(&self) -> &'static str {
+        match self {
+            Refused::Draining => "draining",
+            Refused::Saturated { .. } => "saturated",
+            Refused::Memory { .. } => "memory",
+            Refused::NoThread(_) => "no_thread",
+        }
+    }
 }
 
 /// Runs admitted solves: the admission, the settings every solve shares and the runner.
@@ -224,50 +236,53 @@ impl Launcher {
     /// refuses at once without reading (or holding) the body. [`Launcher::submit`] still
     /// decides: a slot may go in between.
     pub fn precheck(&self) -> Result<(), Refused> {
-        if *self.stage.borrow() != Stage::Serving {
-            self.metrics.refused(RefusedCause::Draining);
-            return Err(Refused::Draining);
+        let memory_left = self.memory.available_bytes() >= SOLVE_RESERVE_BYTES;
+        match self.refusal(self.free_slots() > 0, memory_left) {
+            Some(refused) => Err(self.refuse(refused)),
+            None => Ok(()),
         }
-        if self.free_slots() == 0 {
-            self.metrics.refused(RefusedCause::Saturated);
-            return Err(Refused::Saturated {
-                slots: self.slots.capacity(),
-                retry_after_s: self.retry_after_s(),
-            });
-        }
-        if self.memory.available_bytes() < SOLVE_RESERVE_BYTES {
-            self.metrics.refused(RefusedCause::Memory);
-            return Err(Refused::Memory {
-                available_mib: self.memory.available_bytes() >> 20,
-                account_mib: self.memory.limit_bytes() >> 20,
-                retry_after_s: self.retry_after_s(),
-            });
-        }
-        Ok(())
     }
 
     /// A slot and the memory reserve of one solve, or why not.
     fn admit(&self) -> Result<(OwnedSemaphorePermit, Charge), Refused> {
-        if *self.stage.borrow() != Stage::Serving {
-            self.metrics.refused(RefusedCause::Draining);
-            return Err(Refused::Draining);
+        let serving = *self.stage.borrow() == Stage::Serving;
+        let permit = serving.then(|| self.slots.try_take()).flatten();
+        let reserve = permit
+            .as_ref()
+            .and_then(|_| self.memory.try_charge(SOLVE_RESERVE_BYTES));
+        match (permit, reserve) {
+            (Some(permit), Some(reserve)) => Ok((permit, reserve)),
+            (permit, _) => {
+                let refused = self.refusal(permit.is_some(), false);
+                Err(self.refuse(refused.unwrap_or(Refused::Draining)))
+            }
         }
-        let Some(permit) = self.slots.try_take() else {
-            self.metrics.refused(RefusedCause::Saturated);
-            return Err(Refused::Saturated {
+    }
+
+    /// Why a solve is refused, in the order a client can act on: stopping, then no slot,
+    /// then no memory; None if it would be admitted.
+    fn refusal(&self, slot_free: bool, memory_left: bool) -> Option<Refused> {
+        if *self.stage.borrow() != Stage::Serving {
+            return Some(Refused::Draining);
+        }
+        let retry_after_s = self.retry_after_s();
+        if !slot_free {
+            return Some(Refused::Saturated {
                 slots: self.slots.capacity(),
-                retry_after_s: self.retry_after_s(),
+                retry_after_s,
             });
-        };
-        let Some(reserve) = self.memory.try_charge(SOLVE_RESERVE_BYTES) else {
-            self.metrics.refused(RefusedCause::Memory);
-            return Err(Refused::Memory {
-                available_mib: self.memory.available_bytes() >> 20,
-                account_mib: self.memory.limit_bytes() >> 20,
-                retry_after_s: self.retry_after_s(),
-            });
-        };
-        Ok((permit, reserve))
+        }
+        (!memory_left).then(|| Refused::Memory {
+            available_mib: self.memory.available_bytes() >> 20,
+            account_mib: self.memory.limit_bytes() >> 20,
+            retry_after_s,
+        })
+    }
+
+    /// Counts a refusal (`lumberjack_admissions_refused_total`) and gives it back.
+    fn refuse(&self, refused: Refused) -> Refused {
+        self.metrics.refused(refused.cause());
+        refused
     }
 
     fn start(
@@ -433,7 +448,7 @@ impl SolveSink {
         let refused = RefusedDto {
             source: RefusedSource::Search,
             seq: None,
-            solver: dto.solver.to_string(),
+            solver: Some(dto.solver),
             cost_g: dto.cost_g,
             extra_fuel_kg: dto.extra_fuel_kg,
             separated: dto.separated,

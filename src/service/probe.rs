@@ -16,7 +16,7 @@ use super::error::ApiError;
 use super::verify::{verify, VerifySpec};
 use crate::wire::{
     probe_error, AbandonReason, AdvisoryContext, AdvisoryDto, CompletionDto, ConflictRequest,
-    Found, ProbeDto, WireTime, PROBE_SOLVER,
+    Found, ProbeDto, ProducerName, WireTime,
 };
 
 /// How long the probe may take from the request's arrival: the 100 ms, less room
@@ -59,7 +59,7 @@ fn run(job: &ProbeJob) -> Result<ProbeDto, ApiError> {
     let ctx = AdvisoryContext::new(&job.request, &job.conflict, WireTime::now());
     let spec = VerifySpec::new(&job.request, &job.conflict);
     let flown_found = Found {
-        solver: PROBE_SOLVER,
+        solver: ProducerName::Probe,
         discretisation: Discretisation::new(1, 0, 1),
         proven_optimal: false,
         cost_g: answer.cost_g,
@@ -79,7 +79,7 @@ fn run(job: &ProbeJob) -> Result<ProbeDto, ApiError> {
                     proven,
                 } => {
                     let found = Found {
-                        solver: "exact",
+                        solver: ProducerName::Exact,
                         discretisation,
                         proven_optimal: proven,
                         cost_g,

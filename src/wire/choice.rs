@@ -15,9 +15,6 @@ use lumberjack_core::probe::{ProbeError, Trial, TrialError};
 
 use serde::{Deserialize, Serialize};
 
-/// The `solver` of the picture a probe flies: the trial orders as given.
-pub const PROBE_SOLVER: &str = "probe";
-
 fn semantic(pointer: String, reason: impl Into<String>) -> RequestError {
     RequestError::Semantic(FieldError {
         pointer,
@@ -96,7 +93,7 @@ impl AlternativeDto {
     /// The wire form of an alternative, not yet stamped.
     pub fn from_alternative(a: &Alternative, ctx: &AdvisoryContext) -> Self {
         let found = Found {
-            solver: a.producer.name(),
+            solver: a.producer.into(),
             discretisation: a.discretisation,
             proven_optimal: a.proven_optimal,
             cost_g: a.cost_g,

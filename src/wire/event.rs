@@ -5,7 +5,7 @@
 
 use super::names::{
     AbandonReason, AlternativeLabel, ClusterStateName, DoneReason, FuelModelName, MassSourceName,
-    ModelSourceName, OrderKindName, ProgressPhase, RefusedCheck, RefusedSource,
+    ModelSourceName, OrderKindName, ProducerName, ProgressPhase, RefusedCheck, RefusedSource,
 };
 use super::request::ConflictRequest;
 use super::time::WireTime;
@@ -240,7 +240,7 @@ pub struct AdvisoryDto {
     pub elapsed_ms: u64,
     /// When the event log sent it, UTC.
     pub emitted_at: WireTime,
-    pub solver: Cow<'static, str>,
+    pub solver: ProducerName,
     pub discretisation: DiscretisationDto,
     pub proven_optimal: bool,
     /// Integer cost in grams, as used by every solver and the `.wcsp` export.
@@ -461,7 +461,7 @@ fn order_dto(o: &SpokenOrder, ctx: &AdvisoryContext, trajectory: &[Breakpoint]) 
 /// What found an advisory, for its wire form.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Found {
-    pub solver: &'static str,
+    pub solver: ProducerName,
     pub discretisation: Discretisation,
     pub proven_optimal: bool,
     pub cost_g: i64,
@@ -479,7 +479,7 @@ impl AdvisoryDto {
     /// them; the log is the one place that does).
     pub fn from_improvement(imp: &Improvement, ctx: &AdvisoryContext) -> Self {
         let found = Found {
-            solver: imp.producer.name(),
+            solver: imp.producer.into(),
             discretisation: imp.discretisation,
             proven_optimal: imp.proven_optimal,
             cost_g: imp.cost_g,
@@ -497,7 +497,7 @@ impl AdvisoryDto {
             seq: 0,
             elapsed_ms: 0,
             emitted_at: ctx.assumptions.state_time,
-            solver: found.solver.into(),
+            solver: found.solver,
             discretisation: found.discretisation.into(),
             proven_optimal: found.proven_optimal,
             cost_g: found.cost_g,
@@ -689,7 +689,8 @@ pub struct RefusedDto {
     pub source: RefusedSource,
     /// The seq it was stored with (`source: store`); null for one of the search's own.
     pub seq: Option<u64>,
-    pub solver: String,
+    /// What found it; None when the stored copy does not read as an advisory.
+    pub solver: Option<ProducerName>,
     pub cost_g: i64,
     pub extra_fuel_kg: f64,
     pub separated: bool,

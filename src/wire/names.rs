@@ -4,53 +4,12 @@
 //! Depends on nothing else of the wire.
 
 use lumberjack_core::alternatives::Label;
-use lumberjack_core::anytime::{ClusterState, DriverStop, RungSolver};
+use lumberjack_core::anytime::{ClusterState, DriverStop, Producer, RungSolver};
 
 use lumberjack_core::model::{FuelModel, ModelSource};
-use lumberjack_core::search::StopReason;
+use lumberjack_core::search::{Solver, StopReason};
 
 use serde::{Deserialize, Serialize};
-
-/// The search a request asks each rung of the anytime ladder to run (`solver`).
-/// Read from a string first, so that anything else is a shape error of the field (a 422),
-/// whatever its JSON type.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
-#[serde(rename_all = "snake_case", try_from = "String")]
-pub enum SolverName {
-    /// The fastest exact search (the default).
-    Exact,
-    /// The paper's SBF (Algorithm 1): the design's "anytime iterative SBF".
-    Sbf,
-}
-
-impl TryFrom<String> for SolverName {
-    type Error = String;
-    fn try_from(s: String) -> Result<Self, String> {
-        SolverName::ALL
-            .iter()
-            .copied()
-            .find(|n| n.name() == s)
-            .ok_or_else(|| format!("unknown solver '{s}': expected `exact` or `sbf`"))
-    }
-}
-
-impl SolverName {
-    pub const ALL: &'static [SolverName] = &[SolverName::Exact, SolverName::Sbf];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            SolverName::Exact => "exact",
-            SolverName::Sbf => "sbf",
-        }
-    }
-
-    pub fn rung_solver(self) -> RungSolver {
-        match self {
-            SolverName::Exact => RungSolver::Exact,
-            SolverName::Sbf => RungSolver::SbfClassic,
-        }
-    }
-}
 
 /// A closed set of names on the wire: the enum, its [`ALL`](DoneReason::ALL) list and the
 /// name of each variant (its serde name and its `as_str`) are written once, here, so that
@@ -63,8 +22,22 @@ macro_rules! wire_names {
     ) => {
         $(#[$meta])*
         #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+        // Read from a string first, so that a value of any other JSON type is a shape
+        // error of its field (a 422 with its pointer), as an unknown word is.
+        #[serde(try_from = "String")]
         pub enum $name {
             $($(#[$vmeta])* #[serde(rename = $wire)] $variant,)+
+        }
+
+        impl TryFrom<String> for $name {
+            type Error = String;
+            fn try_from(s: String) -> Result<Self, String> {
+                $name::ALL
+                    .iter()
+                    .copied()
+                    .find(|v| v.as_str() == s)
+                    .ok_or_else(|| unknown_word(&s, $name::ALL.iter().map(|v| v.as_str())))
+            }
         }
 
         impl $name {
@@ -78,7 +51,81 @@ macro_rules! wire_names {
                 }
             }
         }
+
+        impl std::fmt::Display for $name {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str(self.as_str())
+            }
+        }
     };
+}
+
+/// The refusal of a word outside a closed set, in serde's words for an unknown variant.
+fn unknown_word<'a>(got: &str, words: impl Iterator<Item = &'a str>) -> String {
+    let quoted: Vec<String> = words.map(|w| format!("`{w}`")).collect();
+    match quoted.as_slice() {
+        [one] => format!("unknown variant `{got}`, expected {one}"),
+        [a, b] => format!("unknown variant `{got}`, expected {a} or {b}"),
+        _ => format!(
+            "unknown variant `{got}`, expected one of {}",
+            quoted.join(", ")
+        ),
+    }
+}
+
+wire_names! {
+    /// The search a request asks each rung of the anytime ladder to run (`solver`): the
+    /// same words an advisory's `solver` ([`ProducerName`]) answers with.
+    pub enum SolverName {
+        /// The fastest exact search (the default).
+        Exact => "exact",
+        /// The paper's SBF (Algorithm 1): the design's "anytime iterative SBF".
+        SbfClassic => "sbf-classic",
+    }
+}
+
+/// The one mapping to the core's rung search.
+impl From<SolverName> for RungSolver {
+    fn from(name: SolverName) -> Self {
+        match name {
+            SolverName::Exact => RungSolver::Exact,
+            SolverName::SbfClassic => RungSolver::SbfClassic,
+        }
+    }
+}
+
+wire_names! {
+    /// What found an advisory: its `solver`.
+    pub enum ProducerName {
+        Greedy => "greedy",
+        Exact => "exact",
+        SbfClassic => "sbf-classic",
+        /// Only from `lumberjack solve --solver toulbar2` (one discretisation, offline).
+        Toulbar2 => "toulbar2",
+        /// The direct flights are already separated.
+        Direct => "direct",
+        Lns => "lns",
+        BestEffort => "best_effort",
+        CarriedOver => "carried_over",
+        /// The trial orders of `POST /v1/probe`, flown as given.
+        Probe => "probe",
+    }
+}
+
+/// The one mapping from the core's producers.
+impl From<Producer> for ProducerName {
+    fn from(p: Producer) -> Self {
+        match p {
+            Producer::Solver(Solver::Greedy) => ProducerName::Greedy,
+            Producer::Solver(Solver::Exact) => ProducerName::Exact,
+            Producer::Solver(Solver::SbfClassic) => ProducerName::SbfClassic,
+            Producer::Solver(Solver::Toulbar2) => ProducerName::Toulbar2,
+            Producer::Direct => ProducerName::Direct,
+            Producer::Lns => ProducerName::Lns,
+            Producer::BestEffort => ProducerName::BestEffort,
+            Producer::CarriedOver => ProducerName::CarriedOver,
+        }
+    }
 }
 
 wire_names! {
@@ -114,16 +161,18 @@ wire_names! {
         Error => "error",
         /// A new request superseded this one (`superseded_by` names it).
         Superseded => "superseded",
+        /// The step budget ran out: only offline (`lumberjack solve`, `bench`), as the
+        /// service never sets a step budget. The same word as a rung's `progress` reason.
+        Steps => "steps",
     }
 }
 
-/// The one mapping from the driver's stop. A step budget exists only offline (`lumberjack
-/// solve`, `bench`; the service never sets one): running out of it is running out of the
-/// time the caller gave, so it reads as a deadline.
+/// The one mapping from the driver's stop.
 impl From<DriverStop> for DoneReason {
     fn from(stop: DriverStop) -> Self {
         match stop {
-            DriverStop::Deadline | DriverStop::Steps => DoneReason::Deadline,
+            DriverStop::Deadline => DoneReason::Deadline,
+            DriverStop::Steps => DoneReason::Steps,
             DriverStop::Exhausted => DoneReason::Exhausted,
             DriverStop::Cancelled => DoneReason::Cancelled,
             DriverStop::NoSolution => DoneReason::NoSolution,
@@ -340,7 +389,26 @@ mod tests {
                 "the core's name"
             );
         }
-        assert_eq!(DoneReason::from(DriverStop::Steps), DoneReason::Deadline);
+        check(SolverName::ALL, |k| k.as_str());
+        check(ProducerName::ALL, |k| k.as_str());
+        // One spelling: the core's name of a solver (the CLI's `--solver`, results) is the
+        // wire's, for a request and for the advisory it produces.
+        for s in Solver::ALL {
+            assert_eq!(ProducerName::from(Producer::Solver(s)).as_str(), s.name());
+        }
+        for n in SolverName::ALL {
+            let searched = Producer::Solver(RungSolver::from(*n).solver());
+            assert_eq!(ProducerName::from(searched).as_str(), n.as_str());
+        }
+        for p in [
+            Producer::Direct,
+            Producer::Lns,
+            Producer::BestEffort,
+            Producer::CarriedOver,
+        ] {
+            assert_eq!(ProducerName::from(p).as_str(), p.name());
+        }
+        assert_eq!(DoneReason::from(DriverStop::Steps), DoneReason::Steps);
         assert_eq!(AbandonReason::from(StopReason::Steps), AbandonReason::Steps);
     }
 }

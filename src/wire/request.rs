@@ -795,8 +795,7 @@ fn position(p: &PositionRequest, pointer: String) -> Result<Position, RequestErr
 impl ConflictRequest {
     /// The search each rung runs: the request's `solver`, else the exact search.
     pub fn rung_solver(&self) -> RungSolver {
-        self.solver
-            .map_or(RungSolver::Exact, SolverName::rung_solver)
+        self.solver.map_or(RungSolver::Exact, RungSolver::from)
     }
 
     /// The deadline this request asks for, checked against the configured maximum.
@@ -1196,26 +1195,30 @@ mod tests {
     }
 
     #[test]
-    fn solver_is_exact_unless_sbf_is_asked_for() {
+    fn solver_is_exact_unless_sbf_classic_is_asked_for() {
         let with = |solver: &str| CROSSING.replacen('{', &format!("{{\"solver\": {solver}, "), 1);
         let default = parse_conflict(CROSSING.as_bytes()).expect("parses");
         assert_eq!(default.solver, None);
         assert_eq!(default.rung_solver(), RungSolver::Exact);
         let exact = parse_conflict(with("\"exact\"").as_bytes()).expect("parses");
         assert_eq!(exact.rung_solver(), RungSolver::Exact);
-        let sbf = parse_conflict(with("\"sbf\"").as_bytes()).expect("parses");
-        assert_eq!(sbf.solver, Some(SolverName::Sbf));
+        let sbf = parse_conflict(with("\"sbf-classic\"").as_bytes()).expect("parses");
+        assert_eq!(sbf.solver, Some(SolverName::SbfClassic));
         assert_eq!(sbf.rung_solver(), RungSolver::SbfClassic);
         // The field goes back out as it came in (the shared event store keeps requests).
         let text = serde_json::to_string(&sbf).expect("serialises");
-        assert!(text.contains("\"solver\":\"sbf\""), "{text}");
-        for bad in ["\"toulbar2\"", "\"SBF\"", "[\"sbf\"]", "1"] {
+        assert!(text.contains("\"solver\":\"sbf-classic\""), "{text}");
+        // One spelling: the advisory's `sbf-classic`, not the old `sbf`.
+        for bad in ["\"sbf\"", "\"toulbar2\"", "\"SBF\"", "[\"sbf\"]", "1"] {
             let e = parse_conflict(with(bad).as_bytes()).expect_err(bad);
             assert!(matches!(e, RequestError::Shape(_)), "{bad}: {e:?}");
             assert_eq!(e.field().pointer, "/solver", "{bad}");
         }
         let e = parse_conflict(with("\"greedy\"").as_bytes()).expect_err("greedy");
-        assert!(e.field().reason.contains("`exact` or `sbf`"), "{e:?}");
+        assert!(
+            e.field().reason.contains("`exact` or `sbf-classic`"),
+            "{e:?}"
+        );
     }
 
     #[test]

@@ -170,7 +170,7 @@ fn serde_names<T: serde::Serialize>(all: &[T]) -> Vec<String> {
 fn every_variant_of_every_wire_enum_is_documented() {
     use lumberjack::wire::{
         AbandonReason, AlternativeLabel, DoneReason, FuelModelName, ModelSourceName, OrderKindName,
-        ProgressPhase, RefusedCheck, RefusedDto, RefusedSource, SolverName,
+        ProducerName, ProgressPhase, RefusedCheck, RefusedDto, RefusedSource, SolverName,
     };
     let doc = document();
     let labels = doc["components"]["schemas"]["AlternativeLabel"]["enum"].clone();
@@ -195,6 +195,7 @@ fn every_variant_of_every_wire_enum_is_documented() {
         ),
         ("Order", "kind", serde_names(OrderKindName::ALL)),
         ("ConflictRequest", "solver", serde_names(SolverName::ALL)),
+        ("Advisory", "solver", serde_names(ProducerName::ALL)),
         ("WarningEvent", "source", serde_names(RefusedSource::ALL)),
         ("WarningEvent", "check", serde_names(RefusedCheck::ALL)),
     ] {
@@ -204,18 +205,6 @@ fn every_variant_of_every_wire_enum_is_documented() {
             "{schema}.{property}: api/openapi.yaml against the wire enum"
         );
     }
-    // What an advisory's `solver` can name: every producer of the anytime driver, and the
-    // picture a probe flies.
-    let producers: Vec<String> = lumberjack_core::anytime::Producer::ANYTIME
-        .iter()
-        .map(|p| p.name().to_string())
-        .chain([lumberjack::wire::PROBE_SOLVER.to_string()])
-        .collect();
-    assert_eq!(
-        documented_enum(&doc, "Advisory", "solver"),
-        producers,
-        "Advisory.solver: api/openapi.yaml against Producer::ANYTIME"
-    );
     // And each documented value validates, null only where the schema says so.
     let s = Schemas::new(&doc);
     let progress = |phase: &str, reason: Value| {
@@ -252,7 +241,7 @@ fn every_variant_of_every_wire_enum_is_documented() {
         let warning = RefusedDto {
             source,
             seq,
-            solver: "exact".into(),
+            solver: Some(ProducerName::Exact),
             cost_g: 1000,
             extra_fuel_kg: 1.0,
             separated: true,

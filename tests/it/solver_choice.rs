@@ -1,5 +1,5 @@
 //! `"solver"` in a request, against a real server on 127.0.0.1 port 0 and a real SSE client:
-//! `"sbf"` runs the paper's SBF (Algorithm 1) on every rung of the anytime ladder, the
+//! `"sbf-classic"` runs the paper's SBF (Algorithm 1) on every rung of the anytime ladder, the
 //! default the exact search, and on a small conflict whose whole ladder both finish they
 //! reach the same optimum; an unknown solver is a 422 that names the field.
 
@@ -44,7 +44,7 @@ async fn sbf_and_the_exact_search_reach_the_same_optimum() {
     .await;
     let exact_req = example("crossing", 20.0);
     let mut sbf_req = exact_req.clone();
-    sbf_req["solver"] = json!("sbf");
+    sbf_req["solver"] = json!("sbf-classic");
 
     let (exact_advs, exact_done) = solve(&app, &exact_req).await;
     let (sbf_advs, sbf_done) = solve(&app, &sbf_req).await;
@@ -67,12 +67,13 @@ async fn sbf_and_the_exact_search_reach_the_same_optimum() {
 async fn an_unknown_solver_is_refused_with_its_field() {
     let app = spawn_app(test_config()).await;
     let mut bad = example("crossing", 2.0);
-    bad["solver"] = json!("toulbar2");
+    // The old spelling too: one word for it, the advisory's `sbf-classic`.
+    bad["solver"] = json!("sbf");
     let resp = app.post(&bad).await;
     assert_eq!(resp.status(), 422);
     assert_eq!(resp.headers()["content-type"], "application/problem+json");
     let v: Value = resp.json().await.expect("problem json");
     assert_eq!(v["errors"][0]["pointer"], "/solver", "{v}");
     let reason = v["errors"][0]["reason"].as_str().unwrap();
-    assert!(reason.contains("`exact` or `sbf`"), "{reason}");
+    assert!(reason.contains("`exact` or `sbf-classic`"), "{reason}");
 }

@@ -55,17 +55,6 @@ pub enum Producer {
 }
 
 impl Producer {
-    /// Every producer of the anytime driver: the names an advisory's `solver` can carry.
-    pub const ANYTIME: [Producer; 7] = [
-        Producer::Solver(Solver::Greedy),
-        Producer::Solver(Solver::Exact),
-        Producer::Solver(Solver::SbfClassic),
-        Producer::Direct,
-        Producer::Lns,
-        Producer::BestEffort,
-        Producer::CarriedOver,
-    ];
-
     /// The name in results and on the wire: `direct`, `lns`, `best_effort`, or the solver's
     /// name.
     pub fn name(self) -> &'static str {
@@ -362,7 +351,7 @@ pub enum RungSolver {
 
 impl RungSolver {
     /// The search it names.
-    fn solver(self) -> Solver {
+    pub fn solver(self) -> Solver {
         match self {
             RungSolver::Exact => Solver::Exact,
             RungSolver::SbfClassic => Solver::SbfClassic,

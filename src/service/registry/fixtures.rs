@@ -63,7 +63,7 @@ pub(super) fn adv_proven(extra_fuel_kg: f64, proven_optimal: bool) -> AdvisoryDt
             earliest_order_s: 31.0,
             state_time: WireTime::now(),
         },
-        solver: "greedy".into(),
+        solver: crate::wire::ProducerName::Greedy,
         discretisation: DiscretisationDto {
             segments: 2,
             max_orders: 1,

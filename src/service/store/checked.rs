@@ -98,7 +98,7 @@ impl StoredCheck {
                         let dto = RefusedDto {
                             source: RefusedSource::Store,
                             seq: None,
-                            solver: adv.solver.to_string(),
+                            solver: Some(adv.solver),
                             cost_g: adv.cost_g,
                             extra_fuel_kg: adv.extra_fuel_kg,
                             separated: adv.separated,
@@ -141,8 +141,8 @@ fn warning_json(
     message: String,
     elapsed_ms: u64,
 ) -> Arc<str> {
-    let solver = AdvisoryDto::from_json(&a.json)
-        .map_or_else(|_| "unknown".into(), |d| d.solver.into_owned());
+    // None: the stored copy does not even read as an advisory.
+    let solver = AdvisoryDto::from_json(&a.json).ok().map(|d| d.solver);
     let dto = RefusedDto {
         source: RefusedSource::Store,
         seq: Some(a.seq),

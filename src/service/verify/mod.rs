@@ -1394,7 +1394,7 @@ mod tests {
                 earliest_order_s: 0.0,
                 state_time,
             },
-            solver: "exact".into(),
+            solver: crate::wire::ProducerName::Exact,
             discretisation: DiscretisationDto {
                 segments: 1,
                 max_orders: 0,
