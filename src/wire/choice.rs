@@ -5,7 +5,7 @@
 //! and names the field of every refusal.
 
 use super::event::{AdvisoryContext, AdvisoryDto, AlternativeSummaryDto, Found, LossDto};
-use super::names::{AbandonReason, AlternativeLabel, OrderKindName};
+use super::names::{AbandonReason, AlternativeLabel, OrderKindName, TurnDirection};
 use super::request::{document, Arrival, ConflictRequest, FieldError, RequestError};
 use lumberjack_core::advisory::waypoint_name;
 use lumberjack_core::alternatives::Choice;
@@ -163,7 +163,7 @@ pub struct TrialOrderRequest {
     pub kind: OrderKindName,
     /// `left` or `right`, for a turn.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub turn_direction: Option<TurnSide>,
+    pub turn_direction: Option<TurnDirection>,
     /// Degrees, positive, for a turn.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub turn_deg: Option<f64>,
@@ -177,13 +177,6 @@ pub struct TrialOrderRequest {
     /// The level of a `climb` or `descend`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub level_ft: Option<f64>,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum TurnSide {
-    Left,
-    Right,
 }
 
 /// Parses a probe body: its conflict checked exactly as `POST /v1/conflicts` checks one
@@ -261,8 +254,8 @@ fn planned(ac: &Aircraft, o: &TrialOrderRequest, at: &str) -> Result<PlannedOrde
     let turn = || -> Result<f64, RequestError> {
         let deg = need(o.turn_deg, "turn_deg")?;
         match o.turn_direction {
-            Some(TurnSide::Left) => Ok(-deg),
-            Some(TurnSide::Right) => Ok(deg),
+            Some(TurnDirection::Left) => Ok(-deg),
+            Some(TurnDirection::Right) => Ok(deg),
             None => Err(semantic(
                 format!("{at}/turn_direction"),
                 "is required for a turn",

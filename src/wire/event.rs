@@ -6,6 +6,7 @@
 use super::names::{
     AbandonReason, AlternativeLabel, ClusterStateName, DoneReason, FuelModelName, MassSourceName,
     ModelSourceName, OrderKindName, ProducerName, ProgressPhase, RefusedCheck, RefusedSource,
+    TurnDirection,
 };
 use super::request::ConflictRequest;
 use super::time::WireTime;
@@ -17,7 +18,6 @@ use lumberjack_core::anytime::{
 use lumberjack_core::geometry::{LocalProjection, PointNm};
 use lumberjack_core::model::{Conflict, ModelWarning, PerformanceModel};
 use lumberjack_core::trajectory::{Discretisation, OrderKind};
-use std::borrow::Cow;
 
 use serde::{Deserialize, Serialize};
 
@@ -67,7 +67,7 @@ pub struct OrderDto {
     /// The state time plus `t_s`, UTC.
     pub at: WireTime,
     pub kind: OrderKindName,
-    pub turn_direction: Option<Cow<'static, str>>,
+    pub turn_direction: Option<TurnDirection>,
     pub turn_deg: Option<f64>,
     /// True at the aircraft when the request was in lat/lon, else in the request's plane.
     pub heading_deg: Option<f64>,
@@ -384,7 +384,7 @@ fn position_at(trajectory: &[Breakpoint], t_s: f64) -> PointNm {
 }
 
 fn order_dto(o: &SpokenOrder, ctx: &AdvisoryContext, trajectory: &[Breakpoint]) -> OrderDto {
-    let side = |d: i16| Some(Cow::Borrowed(if d < 0 { "left" } else { "right" }));
+    let side = |d: i16| Some(TurnDirection::of_turn_deg(f64::from(d)));
     let heading =
         |plane_deg: f64| Some(ctx.heading_deg(position_at(trajectory, o.order.t_s), plane_deg));
     let base = OrderDto {

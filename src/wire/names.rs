@@ -144,6 +144,25 @@ wire_names! {
 }
 
 wire_names! {
+    /// Which way a turn goes: the `turn_direction` of an order (its `turn_deg` is unsigned).
+    pub enum TurnDirection {
+        Left => "left",
+        Right => "right",
+    }
+}
+
+impl TurnDirection {
+    /// The side of a signed turn (positive right, as the core signs them).
+    pub fn of_turn_deg(turn_deg: f64) -> Self {
+        if turn_deg < 0.0 {
+            TurnDirection::Left
+        } else {
+            TurnDirection::Right
+        }
+    }
+}
+
+wire_names! {
     /// How a solve ended: the `reason` of the `done` event, and the `reason` label of
     /// `lumberjack_solves_total`.
     pub enum DoneReason {
@@ -390,6 +409,7 @@ mod tests {
             );
         }
         check(SolverName::ALL, |k| k.as_str());
+        check(TurnDirection::ALL, |k| k.as_str());
         check(ProducerName::ALL, |k| k.as_str());
         // One spelling: the core's name of a solver (the CLI's `--solver`, results) is the
         // wire's, for a request and for the advisory it produces.

@@ -171,6 +171,7 @@ fn every_variant_of_every_wire_enum_is_documented() {
     use lumberjack::wire::{
         AbandonReason, AlternativeLabel, DoneReason, FuelModelName, ModelSourceName, OrderKindName,
         ProducerName, ProgressPhase, RefusedCheck, RefusedDto, RefusedSource, SolverName,
+        TurnDirection,
     };
     let doc = document();
     let labels = doc["components"]["schemas"]["AlternativeLabel"]["enum"].clone();
@@ -196,6 +197,12 @@ fn every_variant_of_every_wire_enum_is_documented() {
         ("Order", "kind", serde_names(OrderKindName::ALL)),
         ("ConflictRequest", "solver", serde_names(SolverName::ALL)),
         ("Advisory", "solver", serde_names(ProducerName::ALL)),
+        ("Order", "turn_direction", serde_names(TurnDirection::ALL)),
+        (
+            "TrialOrder",
+            "turn_direction",
+            serde_names(TurnDirection::ALL),
+        ),
         ("WarningEvent", "source", serde_names(RefusedSource::ALL)),
         ("WarningEvent", "check", serde_names(RefusedCheck::ALL)),
     ] {
