@@ -31,6 +31,7 @@ use super::pool::{Job, Refused};
 use super::registry::Solve;
 use super::sse::{self, Start};
 use super::state::AppState;
+use super::store::checked::StoredCheck;
 use super::store::{StoreError, STORE_RETRY_AFTER_S};
 use crate::examples;
 use crate::wire::{
@@ -379,6 +380,12 @@ async fn create_conflict(
         .and_then(|v| v.to_str().ok())
         .unwrap_or("-")
         .to_string();
+    // The check other replicas' copies of this solve get, should this one hand it over:
+    // made from this parse, not from the stored copy parsed again.
+    let check = st
+        .store
+        .as_ref()
+        .map(|_| Arc::new(StoredCheck::new(&parsed)));
     let (warnings, state_time) = (wire::warnings_of(&parsed.conflict), parsed.state_time);
     let state_age_s = parsed.state_age_s;
     let job = Job {
@@ -390,11 +397,11 @@ async fn create_conflict(
     solve.set_owner(who.owner());
     solve.set_warnings(warnings);
     solve.set_state_time(state_time);
-    if let Some(store) = &st.store {
+    if let (Some(store), Some(check)) = (&st.store, check) {
         // Recorded before it is answered, so that any replica can serve it and take it over,
         // and before the old solve is superseded, so that a store failure leaves it running.
         if let Err(e) = store
-            .register(&solve, &stored, &request_id, state_age_s)
+            .register(&solve, &stored, check, &request_id, state_age_s)
             .await
         {
             tracing::warn!(conflict_id = %solve.id, error = %e, "solve refused: not recorded");

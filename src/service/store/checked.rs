@@ -16,7 +16,25 @@ use super::redis_log::Meta;
 use crate::service::metrics::Metrics;
 use crate::service::registry::{Event, Record, SentAdvisory, SentAlternative};
 use crate::service::verify::{verify, VerifySpec};
-use crate::wire::{self, AdvisoryDto, RefusedCheck, RefusedDto, RefusedSource};
+use crate::wire::{
+    self, AdvisoryDto, ParsedRequest, RefusedCheck, RefusedDto, RefusedSource, RequestError,
+};
+
+/// The request the store keeps as `meta`, read as it was first read (its picture's age kept,
+/// its deadline the one it was given): once per solve a replica mirrors or takes over.
+pub fn read_stored(
+    meta: &Meta,
+    deadline_max_s: f64,
+    limits: &Limits,
+) -> Result<ParsedRequest, RequestError> {
+    let max_deadline_s = meta.deadline_s.max(deadline_max_s);
+    wire::parse_stored_request(&meta.body, max_deadline_s, limits, meta.state_age_s).map(|p| {
+        ParsedRequest {
+            deadline_s: meta.deadline_s,
+            ..p
+        }
+    })
+}
 
 /// The spec every stored advisory of one solve is checked against.
 #[derive(Debug)]
@@ -26,13 +44,21 @@ pub struct StoredCheck {
 }
 
 impl StoredCheck {
-    /// The check of the solve whose request the store keeps as `meta`.
-    pub fn of(meta: &Meta, deadline_max_s: f64, limits: &Limits) -> Self {
-        let max_deadline_s = meta.deadline_s.max(deadline_max_s);
-        let spec = wire::parse_stored_request(&meta.body, max_deadline_s, limits, meta.state_age_s)
-            .map(|p| VerifySpec::new(&p.request, &p.conflict))
-            .map_err(|e| format!("the stored request cannot be read here: {e}"));
-        Self { spec }
+    /// The check of a request this replica has parsed (its own, or the store's read once).
+    pub fn new(parsed: &ParsedRequest) -> Self {
+        Self {
+            spec: Ok(VerifySpec::new(&parsed.request, &parsed.conflict)),
+        }
+    }
+
+    /// The check of the solve whose stored request read as `read` ([`read_stored`]).
+    pub fn of(read: &Result<ParsedRequest, RequestError>) -> Self {
+        match read {
+            Ok(parsed) => Self::new(parsed),
+            Err(e) => Self {
+                spec: Err(format!("the stored request cannot be read here: {e}")),
+            },
+        }
     }
 
     /// Why `a` may not be sent, if it may not.

@@ -35,7 +35,7 @@
 //! runs searches only through the [`Launcher`] and never writes a log but through the
 //! registry's methods.
 
-use crate::wire::ParsedRequest;
+use crate::wire::{ParsedRequest, RequestError};
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
@@ -46,7 +46,7 @@ use lumberjack_core::model::Limits;
 use tokio::sync::{watch, Notify};
 use tokio::task::JoinHandle;
 
-use super::checked::{checked, StoredCheck};
+use super::checked::{checked, read_stored, StoredCheck};
 use super::redis_log::{
     Appended, Fence, Meta, RedisLog, StoreError, CANCEL_CHANNEL, EVENTS_CHANNEL, FIRST_EPOCH,
     SUPERSEDE_CHANNEL,
@@ -55,7 +55,7 @@ use crate::service::config::{Config, EventStore};
 use crate::service::metrics::{CancelCause, Metrics};
 use crate::service::pool::{Job, Launcher};
 use crate::service::registry::{Event, Gate, Record, Registry, Solve};
-use crate::wire::{self, DoneDto, DoneReason};
+use crate::wire::{DoneDto, DoneReason};
 
 /// A lease lives this long unless renewed: how long a dead replica's solves wait.
 pub const LEASE: Duration = Duration::from_millis(2000);
@@ -135,6 +135,9 @@ struct Tenure {
     epoch: u64,
     meta: Arc<Meta>,
     deadline_unix_ms: u64,
+    /// The check of its request, for following the solve once it is handed over: made from
+    /// the request as parsed when it was admitted or taken over, not parsed again.
+    check: Arc<StoredCheck>,
 }
 
 /// A mirror's wake-up and its task.
@@ -230,6 +233,7 @@ impl Store {
         self: &Arc<Self>,
         solve: &Arc<Solve>,
         body: &[u8],
+        check: Arc<StoredCheck>,
         request_id: &str,
         state_age_s: f64,
     ) -> Result<(), StoreError> {
@@ -264,6 +268,7 @@ impl Store {
             epoch: FIRST_EPOCH,
             meta: Arc::new(meta),
             deadline_unix_ms,
+            check,
         };
         self.own(Arc::clone(solve), 0, tenure);
         Ok(())
@@ -438,7 +443,7 @@ impl Store {
                 tracing::warn!(conflict_id = %id, "lease taken by another replica; following it");
                 solve.hand_over();
                 solve.truncate_to(*durable);
-                self.follow(Arc::clone(solve), self.check_of(&tenure.meta));
+                self.follow(Arc::clone(solve), Arc::clone(&tenure.check));
                 Next::Stop
             }
             Err(e) => {
@@ -528,7 +533,7 @@ impl Store {
         }
         solve.truncate_to(*durable);
         tracing::info!(conflict_id = %solve.id, events = *durable, "solve handed over");
-        self.follow(Arc::clone(solve), self.check_of(&tenure.meta));
+        self.follow(Arc::clone(solve), Arc::clone(&tenure.check));
         true
     }
 
@@ -540,10 +545,14 @@ impl Store {
         }
     }
 
+    /// The request the store keeps as `meta`, read here.
+    fn read(&self, meta: &Meta) -> Result<ParsedRequest, RequestError> {
+        read_stored(meta, self.deadline_max_s, &self.limits)
+    }
+
     /// The independent check of what the store holds of the solve whose request is `meta`.
     fn check_of(&self, meta: &Meta) -> Arc<StoredCheck> {
-        let limits = self.limits;
-        Arc::new(StoredCheck::of(meta, self.deadline_max_s, &limits))
+        Arc::new(StoredCheck::of(&self.read(meta)))
     }
 
     /// `records` of `solve` read from the store, checked, applied to its log.
@@ -825,13 +834,16 @@ impl Store {
     /// Resumes `id`, whose lease this replica has just claimed with `epoch`.
     async fn take_over(self: &Arc<Self>, id: &str, epoch: u64) -> anyhow::Result<()> {
         let meta = self.log.meta(id).await?.ok_or(StoreError::Gone)?;
+        // Read once: for the check of what is stored and for the search resumed.
+        let read = self.read(&meta);
+        let check = Arc::new(StoredCheck::of(&read));
         let tenure = Tenure {
             epoch,
             deadline_unix_ms: meta.arrived_unix_ms
                 + ms(Duration::try_from_secs_f64(meta.deadline_s).unwrap_or_default()),
             meta: Arc::new(meta.clone()),
+            check: Arc::clone(&check),
         };
-        let check = self.check_of(&meta);
         let solve = match self.registry.get(id) {
             Some(s) => {
                 self.stop_mirror(id);
@@ -861,7 +873,7 @@ impl Store {
             solve.finish(DoneReason::Cancelled, &self.metrics);
         } else if Instant::now() >= solve.deadline {
             solve.finish(DoneReason::Deadline, &self.metrics);
-        } else if let Err(e) = self.resume(&solve, &meta) {
+        } else if let Err(e) = self.resume(&solve, &meta, read) {
             solve.hand_over();
             solve.open_gate();
             self.follow(Arc::clone(&solve), check);
@@ -873,16 +885,14 @@ impl Store {
     }
 
     /// Starts the stored request again on `solve`'s log.
-    fn resume(&self, solve: &Arc<Solve>, meta: &Meta) -> anyhow::Result<()> {
-        let limits = self.limits;
-        let max_deadline_s = meta.deadline_s.max(self.deadline_max_s);
-        let parsed =
-            wire::parse_stored_request(&meta.body, max_deadline_s, &limits, meta.state_age_s);
-        let parsed = match parsed {
-            Ok(p) => ParsedRequest {
-                deadline_s: meta.deadline_s,
-                ..p
-            },
+    fn resume(
+        &self,
+        solve: &Arc<Solve>,
+        meta: &Meta,
+        read: Result<ParsedRequest, RequestError>,
+    ) -> anyhow::Result<()> {
+        let parsed = match read {
+            Ok(parsed) => parsed,
             Err(e) => {
                 // Another version of the service accepted it; this one cannot run it.
                 let json = serde_json::json!({ "message": format!("cannot resume: {e}") });

@@ -399,7 +399,7 @@ impl<'s, 'a> Component<'s, 'a> {
         let hi = self.dom.hi(depth, x);
         let mut rank = 0usize;
         for w in 0..hi {
-            // Read word by word: the recursion rewrites deeper levels only.
+            // Read word by word: the recursion rewrites deeper depths only.
             let mut word = self.dom.word(depth, x, w);
             while word != 0 {
                 let a = w * 64 + word.trailing_zeros() as usize;
@@ -424,7 +424,7 @@ impl<'s, 'a> Component<'s, 'a> {
         Ok(())
     }
 
-    /// Builds level `depth + 1` from level `depth` with `x = a` (`ga` the cost so far with
+    /// Builds depth `depth + 1` from depth `depth` with `x = a` (`ga` the cost so far with
     /// it); false when a domain empties or the bound cannot be beaten any more.
     fn forward(
         &mut self,
@@ -464,19 +464,19 @@ impl<'s, 'a> Component<'s, 'a> {
         Ok(lb < ub)
     }
 
-    /// ANDs the row of `x = a` into `y`'s domain at `level`, filling the row's unknown bits
+    /// ANDs the row of `x = a` into `y`'s domain at `depth`, filling the row's unknown bits
     /// that the domain still holds; false when the domain empties.
     #[inline]
     fn and_row(
         &mut self,
-        level: usize,
+        depth: usize,
         x: usize,
         a: usize,
         y: usize,
         meter: &mut Meter<'_>,
     ) -> Result<bool, StopReason> {
-        let base = self.rows.ensure(x, a, y, self.dom.dom(level, y), meter)?;
-        let dst = self.dom.dom_mut(level, y);
+        let base = self.rows.ensure(x, a, y, self.dom.dom(depth, y), meter)?;
+        let dst = self.dom.dom_mut(depth, y);
         let compat = self.rows.compat(x, base, dst.len());
         let mut any = false;
         for (d, c) in dst.iter_mut().zip(compat) {

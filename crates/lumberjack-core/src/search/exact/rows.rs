@@ -33,12 +33,12 @@ pub(super) struct RowMemo<'s, 'a> {
     rows: Vec<Rows>,
     /// The unknown bits of the row being filled.
     scratch: Vec<u64>,
-    /// Bytes held besides the rows (the levels), for the memory budget.
+    /// Bytes held besides the rows (the domains by depth), for the memory budget.
     fixed_bytes: usize,
     memo_bytes: usize,
     /// Calls of the compatibility predicate.
     pub(super) compat_checks: u64,
-    /// The most bytes held at once, rows and levels.
+    /// The most bytes held at once, rows and domains by depth.
     pub(super) peak_bytes: usize,
 }
 
