@@ -1469,7 +1469,10 @@ components:
           description: "The route point of a `direct`, by name (absent: the exit)."
         level_ft:
           type: number
-          description: For a climb or a descent.
+          description: |
+            For a climb or a descent: one of the aircraft's levels (or its requested
+            one), above it for a `climb`, below it for a `descend` (otherwise a 422:
+            the trial cannot be flown as given).
     ProbeResult:
       type: object
       description: |

@@ -271,7 +271,10 @@ fn planned(ac: &Aircraft, o: &TrialOrderRequest, at: &str) -> Result<PlannedOrde
             turn_deg: turn()?,
             speed_kt: need(o.speed_kt, "speed_kt")?,
         },
-        OrderKindName::Climb | OrderKindName::Descend => PlannedKind::Level {
+        OrderKindName::Climb => PlannedKind::Climb {
+            level_ft: need(o.level_ft, "level_ft")?,
+        },
+        OrderKindName::Descend => PlannedKind::Descend {
             level_ft: need(o.level_ft, "level_ft")?,
         },
         OrderKindName::Direct => {

@@ -311,6 +311,39 @@ mod tests {
         }
     }
 
+    /// A level order says which way: a descent to a level below is flown, a "climb" to the
+    /// same level is refused, not flown as a descent.
+    #[test]
+    fn a_climb_to_a_lower_level_is_refused_and_the_descent_flown() {
+        let c = conflict(&scenario::vertical(
+            scenario::roundabout(2, 1, Noise::PAPER),
+            1,
+        ));
+        let ac = &c.aircraft[0];
+        let t0 = c.execution.earliest_order_s.ceil();
+        let below = ac
+            .levels
+            .iter()
+            .map(|l| l.level_ft)
+            .find(|&l| l < ac.requested_level_ft)
+            .expect("a level below");
+        let trial = |kind| Trial {
+            aircraft: 0,
+            orders: vec![
+                PlannedOrder { t_s: t0, kind },
+                back_to_exit(ac, t0 + 0.5 * ac.resolution_period_s()),
+            ],
+        };
+        let descent = trial(PlannedKind::Descend { level_ft: below });
+        let p = probe(&c, &[descent], None, &Budget::unlimited()).expect("flown");
+        assert!(!p.flown.aircraft[0].orders.is_empty());
+        let climb = trial(PlannedKind::Climb { level_ft: below });
+        match probe(&c, &[climb], None, &Budget::unlimited()) {
+            Err(ProbeFailure::Refused(e)) => assert_eq!(e.error, TrialError::Unflyable),
+            other => panic!("a climb to a lower level is refused, got {other:?}"),
+        }
+    }
+
     #[test]
     fn bad_trials_are_refused_naming_the_trial() {
         let mut spec = scenario::roundabout(3, 1, Noise::PAPER);

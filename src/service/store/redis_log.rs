@@ -606,7 +606,8 @@ enum StoredKind {
     Speed { speed_kt: f64 },
     TurnAndSpeed { turn_deg: f64, speed_kt: f64 },
     Direct { to: u8, speed_kt: f64 },
-    Level { level_ft: f64 },
+    Climb { level_ft: f64 },
+    Descend { level_ft: f64 },
 }
 
 impl From<PlannedKind> for StoredKind {
@@ -618,7 +619,8 @@ impl From<PlannedKind> for StoredKind {
                 Self::TurnAndSpeed { turn_deg, speed_kt }
             }
             PlannedKind::Direct { to, speed_kt } => Self::Direct { to, speed_kt },
-            PlannedKind::Level { level_ft } => Self::Level { level_ft },
+            PlannedKind::Climb { level_ft } => Self::Climb { level_ft },
+            PlannedKind::Descend { level_ft } => Self::Descend { level_ft },
         }
     }
 }
@@ -632,7 +634,8 @@ impl From<StoredKind> for PlannedKind {
                 Self::TurnAndSpeed { turn_deg, speed_kt }
             }
             StoredKind::Direct { to, speed_kt } => Self::Direct { to, speed_kt },
-            StoredKind::Level { level_ft } => Self::Level { level_ft },
+            StoredKind::Climb { level_ft } => Self::Climb { level_ft },
+            StoredKind::Descend { level_ft } => Self::Descend { level_ft },
         }
     }
 }

@@ -86,8 +86,12 @@ pub enum PlannedKind {
         to: u8,
         speed_kt: f64,
     },
-    /// Climb or descend to `level_ft` (issue 13).
-    Level {
+    /// Climb to `level_ft` (issue 13): refused if the aircraft would have to descend.
+    Climb {
+        level_ft: f64,
+    },
+    /// Descend to `level_ft`: refused if the aircraft would have to climb.
+    Descend {
         level_ft: f64,
     },
 }
@@ -177,7 +181,7 @@ pub(super) fn validate_planned(
             PlannedKind::Turn { turn_deg } => (Some(turn_deg), None),
             PlannedKind::Speed { speed_kt } => (None, Some(speed_kt)),
             PlannedKind::TurnAndSpeed { turn_deg, speed_kt } => (Some(turn_deg), Some(speed_kt)),
-            PlannedKind::Level { level_ft } => {
+            PlannedKind::Climb { level_ft } | PlannedKind::Descend { level_ft } => {
                 c.range(
                     &at("level_ft"),
                     level_ft,

@@ -848,6 +848,28 @@ impl Builder<'_> {
         self.out.weight_g.push(weight_g);
     }
 
+    /// Flies a planned climb (`up` 1) or descent (`up` -1) to `level_ft` at `t_s`; `None`
+    /// when it is no longer legal.
+    fn fly_planned_level(
+        &mut self,
+        state: &mut Clearance,
+        t_s: f64,
+        level_ft: f64,
+        up: f64,
+    ) -> Option<()> {
+        // Still one of its levels (or its own): the band or the ceiling may differ now.
+        let known = self.ac.levels.iter().any(|c| c.level_ft == level_ft)
+            || (level_ft - self.ac.requested_level_ft).abs() < 1.0;
+        let alt_ft = state.altitude_at_ft(t_s);
+        // And the way the order says: a climb to a level below is not this plan.
+        if !known || up * (level_ft - alt_ft) < 0.0 {
+            return None;
+        }
+        let kind = self.vertical_kind(level_ft, alt_ft);
+        self.fly_level(state, t_s, kind);
+        Some(())
+    }
+
     /// Flies `plan` from `state` and keeps it when it is legal; `None` when it is not.
     fn fly_plan(&mut self, mut state: Clearance, plan: &[PlannedOrder]) -> Option<()> {
         let perf = self.ac.perf;
@@ -860,15 +882,13 @@ impl Builder<'_> {
             let pct = |kt: f64| ((kt / v_now - 1.0) * 100.0).round() as i16;
             // Turns are spoken in whole degrees, so flown in whole degrees.
             let turned = |deg: f64| normalise_heading_deg(state.heading_deg + deg.round());
-            if let PlannedKind::Level { level_ft } = o.kind {
-                // Still one of its levels (or its own): the band or the ceiling may differ now.
-                let known = self.ac.levels.iter().any(|c| c.level_ft == level_ft)
-                    || (level_ft - self.ac.requested_level_ft).abs() < 1.0;
-                if !known {
-                    return None;
-                }
-                let kind = self.vertical_kind(level_ft, state.altitude_at_ft(o.t_s));
-                self.fly_level(&mut state, o.t_s, kind);
+            let level = match o.kind {
+                PlannedKind::Climb { level_ft } => Some((level_ft, 1.0)),
+                PlannedKind::Descend { level_ft } => Some((level_ft, -1.0)),
+                _ => None,
+            };
+            if let Some((level_ft, up)) = level {
+                self.fly_planned_level(&mut state, o.t_s, level_ft, up)?;
                 continue;
             }
             let kind = match o.kind {
@@ -907,7 +927,8 @@ impl Builder<'_> {
                 }
                 PlannedKind::Speed { .. }
                 | PlannedKind::TurnAndSpeed { .. }
-                | PlannedKind::Level { .. } => return None,
+                | PlannedKind::Climb { .. }
+                | PlannedKind::Descend { .. } => return None,
             };
             let (heading, target) = match kind {
                 OrderKind::Turn { heading_deg, .. } => (heading_deg, state.target_kt),

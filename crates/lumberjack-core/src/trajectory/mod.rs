@@ -232,9 +232,8 @@ impl From<&Order> for crate::model::PlannedOrder {
                 speed_kt,
             },
             OrderKind::Direct { to, speed_kt, .. } => PlannedKind::Direct { to, speed_kt },
-            OrderKind::Climb { level_ft, .. } | OrderKind::Descend { level_ft, .. } => {
-                PlannedKind::Level { level_ft }
-            }
+            OrderKind::Climb { level_ft, .. } => PlannedKind::Climb { level_ft },
+            OrderKind::Descend { level_ft, .. } => PlannedKind::Descend { level_ft },
         };
         Self { t_s: o.t_s, kind }
     }
