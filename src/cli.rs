@@ -606,16 +606,11 @@ fn scenario(args: ScenarioArgs) -> Result<(), CliError> {
     if args.aircraft == 0 || args.aircraft > 64 {
         return Err(CliError::Usage("--aircraft must be in 1..=64".into()));
     }
-    let spec = match args.kind.as_str() {
-        "roundabout" => scenario::roundabout_in(args.profile, args.aircraft, args.seed, noise),
-        "crossing" => scenario::crossing_flows_in(args.profile, args.aircraft, args.seed, noise),
-        "overtake" => scenario::overtake(args.seed, noise),
-        other => {
-            return Err(CliError::Usage(format!(
-                "unknown scenario '{other}': expected roundabout, crossing or overtake"
-            )))
-        }
-    };
+    let spec = args
+        .kind
+        .parse::<scenario::Benchmark>()
+        .map_err(CliError::Usage)?
+        .spec_in(args.profile, args.aircraft, args.seed, noise);
     let doc = wire::ConflictRequest::from_spec(&spec);
     let json = serde_json::to_string_pretty(&doc).map_err(|e| CliError::Other(e.to_string()))?;
     emit(&format!("{json}\n"))

@@ -504,11 +504,7 @@ mod tests {
             segments in 1u8..3,
             named in 0usize..3,
         ) {
-            let spec = match kind {
-                0 => scenario::roundabout(n, seed, Noise::PAPER),
-                1 => scenario::crossing_flows(n, seed, Noise::PAPER),
-                _ => scenario::overtake(seed, Noise::PAPER),
-            };
+            let spec = scenario::Benchmark::ALL[kind].spec(n, seed);
             let movers = match named {
                 0 => Movers { prefer: vec![0], avoid: Vec::new() },
                 1 => Movers { prefer: Vec::new(), avoid: vec![1] },

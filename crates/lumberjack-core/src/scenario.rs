@@ -219,6 +219,60 @@ impl PaperShape {
     }
 }
 
+/// The paper's three benchmark conflicts, by name (`lumberjack scenario KIND`, and the
+/// property tests that draw instances from them).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Benchmark {
+    Roundabout,
+    CrossingFlows,
+    /// Always two aircraft.
+    Overtake,
+}
+
+impl Benchmark {
+    pub const ALL: [Benchmark; 3] = [
+        Benchmark::Roundabout,
+        Benchmark::CrossingFlows,
+        Benchmark::Overtake,
+    ];
+
+    /// The name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Benchmark::Roundabout => "roundabout",
+            Benchmark::CrossingFlows => "crossing",
+            Benchmark::Overtake => "overtake",
+        }
+    }
+
+    /// Its conflict of `n` aircraft (the Overtake has two whatever `n`), seeded.
+    pub fn spec_in(self, profile: Profile, n: usize, seed: u64, noise: Noise) -> ConflictSpec {
+        match self {
+            Benchmark::Roundabout => roundabout_in(profile, n, seed, noise),
+            Benchmark::CrossingFlows => crossing_flows_in(profile, n, seed, noise),
+            Benchmark::Overtake => overtake(seed, noise),
+        }
+    }
+
+    /// [`Benchmark::spec_in`] the realistic profile with the paper's noise: what the property
+    /// tests draw (`Benchmark::ALL[k]` for a drawn `k`).
+    pub fn spec(self, n: usize, seed: u64) -> ConflictSpec {
+        self.spec_in(Profile::Realistic, n, seed, Noise::PAPER)
+    }
+}
+
+impl std::str::FromStr for Benchmark {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Benchmark::ALL
+            .into_iter()
+            .find(|b| b.name() == s)
+            .ok_or_else(|| {
+                format!("unknown scenario '{s}': expected roundabout, crossing or overtake")
+            })
+    }
+}
+
 /// The Roundabout of `profile`.
 pub fn roundabout_in(profile: Profile, n: usize, seed: u64, noise: Noise) -> ConflictSpec {
     let mut c = roundabout(n, seed, noise);

@@ -443,10 +443,7 @@ mod tests {
             n in 2usize..5,
             segments in 1u8..4,
         ) {
-            let spec = match kind {
-                0 => scenario::roundabout(n, seed, Noise::PAPER),
-                _ => scenario::crossing_flows(n, seed, Noise::PAPER),
-            };
+            let spec = scenario::Benchmark::ALL[kind].spec(n, seed);
             let (c, sets) = sets(&spec, Discretisation::new(segments, 1, 1));
             let sep = Separation::new(&c, sets.iter().collect(), 5.0);
             let cfg = LnsConfig { seed, k_min: n, step_limit: None };

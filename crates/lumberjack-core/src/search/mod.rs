@@ -134,7 +134,7 @@ pub use sbf_classic::sbf_classic;
 pub(crate) mod tests {
     use super::*;
     use crate::model::{Conflict, Limits};
-    use crate::scenario::{self, Noise};
+    use crate::scenario;
     use crate::search::exact::{exact_shared, SharedBound};
     use crate::trajectory::{generate, Discretisation, TrajectorySet};
 
@@ -243,11 +243,7 @@ pub(crate) mod tests {
             n in 2usize..4,
             segments in 1u8..5,
         ) {
-            let spec = match kind {
-                0 => scenario::roundabout(n, seed, Noise::PAPER),
-                1 => scenario::crossing_flows(n, seed, Noise::PAPER),
-                _ => scenario::overtake(seed, Noise::PAPER),
-            };
+            let spec = scenario::Benchmark::ALL[kind].spec(n, seed);
             check_agreement(&spec, Discretisation::new(segments, 1, 1));
         }
     }
@@ -302,10 +298,7 @@ pub(crate) mod tests {
             n in 5usize..7,
             segments in 1u8..3,
         ) {
-            let spec = match kind {
-                0 => scenario::roundabout(n, seed, Noise::PAPER),
-                _ => scenario::crossing_flows(n, seed, Noise::PAPER),
-            };
+            let spec = scenario::Benchmark::ALL[kind].spec(n, seed);
             let c = Conflict::new(&spec, &Limits::default()).expect("valid");
             let sets = sets_for(&c, Discretisation::new(segments, 1, 1));
             let sep = Separation::new(&c, sets.iter().collect(), 5.0);
