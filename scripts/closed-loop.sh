@@ -7,6 +7,12 @@
 #   scripts/closed-loop.sh --vertical      # also the level-change scenarios (issue 13: vertical_orders on)
 #   scripts/closed-loop.sh --demo          # the crossing alone, with lumberjack, every order printed
 #   scripts/closed-loop.sh crossing head-on   # some scenarios (clients/bluesky/scenarios/NAME.scn)
+#   scripts/closed-loop.sh --labels --vertical  # the controller's choice (issue 24): each label flown
+#
+# --labels flies lumberjack once per label on time (the least-fuel advisories, then each of
+# LUMBERJACK_CLOSED_LOOP_LABELS: the latest alternative of that label, the advisories when the
+# label never came), MVP and no resolution, and writes the per-label table into
+# docs/alternatives.md (not docs/closed-loop.md), the JSON into target/closed-loop/labels/.
 #
 # Installs BlueSky and OpenAP (pinned) in target/closed-loop-venv, builds the release binary if
 # it is missing, starts it on a free port of 127.0.0.1, and flies each scenario headless four
@@ -51,6 +57,7 @@ API="${LUMBERJACK_CLOSED_LOOP_API:-auto}"
 STRICT="${LUMBERJACK_CLOSED_LOOP_STRICT:-auto}"
 TURNS="${LUMBERJACK_CLOSED_LOOP_TURNS:-true}"
 JOBS="${LUMBERJACK_CLOSED_LOOP_JOBS:-2}"
+LABELS="${LUMBERJACK_CLOSED_LOOP_LABELS:-fewest-clearances,horizontal-only,vertical-only,speed-only}"
 CI_SCENARIOS=(crossing head-on four-way roundabout-8 climb-crossing)
 VERTICAL_SCENARIOS=(vertical-head-on vertical-crossing vertical-crossing-pair)
 
@@ -60,8 +67,10 @@ ARGS="$*"
 mode=ci
 vertical=()
 scenarios=()
+labels=off
 for arg in "$@"; do
     case "$arg" in
+        --labels) labels=on ;;
         --full) mode=full ;;
         --vertical) vertical=("${VERTICAL_SCENARIOS[@]}") ;;
         --demo) mode=demo ;;
@@ -109,8 +118,15 @@ log "lumberjack at $URL (log: $SERVER_LOG)"
 # --- the runs: one BlueSky per scenario, four runs in it, JOBS BlueSkys at once -----------------
 PY="$VENV/bin/python"
 RESULTS="$OUT/results"
-rm -f "$RESULTS"/*.json
 runs="lumberjack:0,lumberjack:$LATE_S,mvp,none"
+if [ "$labels" = on ]; then
+    RESULTS="$OUT/labels"
+    runs="lumberjack:0"
+    for label in ${LABELS//,/ }; do runs="$runs,lumberjack@$label:0"; done
+    runs="$runs,mvp,none"
+fi
+mkdir -p "$RESULTS"
+rm -f "$RESULTS"/*.json
 verbose=()
 if [ "$mode" = demo ]; then
     runs="lumberjack:0"
@@ -152,6 +168,10 @@ log "${#scenarios[@]} scenarios flown in $((SECONDS - t0)) s by $JOBS BlueSky pr
 [ "$failed" -eq 0 ] || exit 1
 
 suffix="${ARGS:+ $ARGS}"
+if [ "$labels" = on ]; then
+    "$PY" "$CLIENT/closed_loop.py" labels "$RESULTS"/*.json --out "$ROOT/docs/alternatives.md" --command-suffix "$suffix"
+    exit 0
+fi
 doc=(--out "$ROOT/docs/closed-loop.md")
 [ "$mode" = demo ] && doc=()
 "$PY" "$CLIENT/closed_loop.py" table "$RESULTS"/*.json "${doc[@]}" --strict "$STRICT" --command-suffix "$suffix"

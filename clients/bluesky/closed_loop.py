@@ -5,6 +5,11 @@ measures it from BlueSky's own states; writes the closed-loop table.
   closed_loop.py run SCENARIO.scn --url http://127.0.0.1:8080 --out-dir DIR \\
       [--runs lumberjack:0,lumberjack:10,mvp,none] [--deadline-s 2] [--api auto|v1|v2]
   closed_loop.py table RESULT.json... --out docs/closed-loop.md [--strict auto|on|off]
+  closed_loop.py labels RESULT.json... --out docs/alternatives.md
+
+A lumberjack run may fly a label of the service's alternatives (issue 24) instead of the
+least-fuel advisories: `--runs lumberjack@fewest-clearances:0` or `--choose LABEL`
+(lumberjack_plugin.py's `choose`); `labels` writes one row per label flown, with MVP's.
 
 `run` starts BlueSky once and flies the scenario once per run (`IC` between them), writing
 DIR/SCENARIO-METHOD-lateL.json. It steps the simulation itself (`bs.sim.step()`, BlueSky's detached mode: as fast as the
@@ -49,6 +54,7 @@ FUEL_DT_S = 1.0
 # The APIs that promise every order reaction_s after its advisory: the runs against them fail
 # the table on a loss or an order in the past (v1 without the execution fields does not).
 PROMISING_APIS = ("v2", "v1+execution")
+LEAST_FUEL = "least-fuel"
 
 
 def count_aircraft(scn):
@@ -250,9 +256,10 @@ def apply_world(bs, world):
         bs.traf.wind.addpoint(47.0, 8.0, wind["from_deg"], wind["speed_kt"] * kts)
 
 
-def fly(bs, plugin, scn, method, late_s, args, world=None):
+def fly(bs, plugin, scn, method, late_s, args, world=None, choose=None):
     """One run of one scenario, in a BlueSky already started (IC resets the simulation);
-    `world` (monte_carlo.py) makes it differ from the picture the requests give."""
+    `world` (monte_carlo.py) makes it differ from the picture the requests give; `choose`,
+    the label of the alternatives lumberjack's runs fly (None: the least-fuel advisories)."""
     extra = request_fields(scn)
     plugin.service = None
     bs.stack.stack(f"IC {scn}")
@@ -265,7 +272,8 @@ def fly(bs, plugin, scn, method, late_s, args, world=None):
         apply_world(bs, world)
     api = None
     if method == "lumberjack":
-        api = plugin.configure(args.url, args.api, args.deadline_s, late_s, args.verbose, args.turns, extra)
+        api = plugin.configure(args.url, args.api, args.deadline_s, late_s, args.verbose, args.turns, extra,
+                               choose=choose)
     plugin.perturb(world)
     metrics = Metrics(bs) if world is None else Metrics(bs, world["vertical_tolerance_ft"])
     expected = count_aircraft(scn)
@@ -291,6 +299,7 @@ def fly(bs, plugin, scn, method, late_s, args, world=None):
         "api": api,
         "deadline_s": args.deadline_s if method == "lumberjack" else None,
         "turns": args.turns if method == "lumberjack" else None,
+        "choose": (choose or LEAST_FUEL) if method == "lumberjack" else None,
         "aircraft": expected,
         "exited": len(metrics.exited),
         "sim_s": round(bs.sim.simt, 1),
@@ -318,6 +327,8 @@ def fly(bs, plugin, scn, method, late_s, args, world=None):
         result["lumberjack"]["failed_requests"] = sum(1 for q in stats["requests"] if q["status"] != 200)
         result["lumberjack"]["replans"] = stats["replans"]
         result["lumberjack"]["changed_orders"] = stats["changed_orders"]
+        result["lumberjack"]["choice_flown"] = stats["choice_flown"]
+        result["lumberjack"]["choice_fallbacks"] = stats["choice_fallbacks"]
         result["vertical_orders"] = {
             "advised": stats["vertical_advised"],
             "flown": sum(1 for o in stats["orders"] if o.get("kind") in ("climb", "descend"))}
@@ -335,12 +346,12 @@ def run(args):
     try:
         bs, plugin = start_bluesky(workdir)
         for spec in args.runs.split(","):
-            method, _, late = spec.partition(":")
-            late_s = float(late or 0.0)
+            method, choose, late_s = parse_run(spec, args.choose)
             if args.verbose:
                 sys.stdout = real_stdout
-            result = fly(bs, plugin, scn, method, late_s, args)
-            name = f"{scn.stem}-{method}-late{late_s:g}.json"
+            result = fly(bs, plugin, scn, method, late_s, args, choose=choose)
+            chosen = f"@{choose}" if choose and choose != LEAST_FUEL else ""
+            name = f"{scn.stem}-{method}{chosen}-late{late_s:g}.json"
             (out_dir / name).write_text(json.dumps(result, indent=1))
             lj = result.get("lumberjack")
             extra = f", {lj['orders_in_past']} orders in the past, {len(lj['requests'])} requests" if lj else ""
@@ -350,16 +361,31 @@ def run(args):
             ca = result["closest_approach"]
             if ca:
                 extra += f", closest {ca['nm']:.2f} NM / {ca['ft']} ft ({'-'.join(ca['pair'])})"
-            label = f"{method}{' ' + format(late_s, 'g') + ' s late' if lj else ''}"
+            label = f"{method}{chosen}{' ' + format(late_s, 'g') + ' s late' if lj else ''}"
+            if lj and chosen:
+                extra += f", {choose} flown for {lj['choice_flown']} requests ({lj['choice_fallbacks']} fell back)"
             print(f"closed-loop: {scn.stem} {label}: {len(result['losses'])} losses, min "
                   f"{result['min_separation_nm']} NM{extra}, {result['wall_s']:.0f} s wall", file=real_stdout, flush=True)
     finally:
         sys.stdout = real_stdout
 
 
+def parse_run(spec, default_choose=None):
+    """(method, label, late_s) of a run spec METHOD[@LABEL][:LATE_S]: `lumberjack@fewest-clearances:10`
+    flies that label's alternatives 10 s late; a lumberjack run without @LABEL flies
+    `default_choose` (None: the least-fuel advisories)."""
+    head, _, late = spec.partition(":")
+    method, _, choose = head.partition("@")
+    if method != "lumberjack":
+        choose = ""
+    return method, choose or (default_choose if method == "lumberjack" else None), float(late or 0.0)
+
+
 def row_label(r):
     if r["method"] == "lumberjack":
-        return "lumberjack, on time" if r["late_s"] == 0 else f"lumberjack, {r['late_s']:g} s late"
+        choice = r.get("choose") or LEAST_FUEL
+        label = "lumberjack" if choice == LEAST_FUEL else f"lumberjack ({choice})"
+        return f"{label}, on time" if r["late_s"] == 0 else f"{label}, {r['late_s']:g} s late"
     return {"mvp": "BlueSky MVP", "none": "no resolution"}[r["method"]]
 
 
@@ -444,7 +470,8 @@ def table(args):
     results = [json.loads(pathlib.Path(p).read_text()) for p in args.results]
     order = {"lumberjack": 0, "mvp": 1, "none": 2}
     rank = {name: k for k, name in enumerate(SCENARIOS)}
-    results.sort(key=lambda r: (rank.get(r["scenario"], len(rank)), r["scenario"], order[r["method"]], r["late_s"]))
+    results.sort(key=lambda r: (rank.get(r["scenario"], len(rank)), r["scenario"], order[r["method"]], r["late_s"],
+                                r.get("choose") or ""))
     base = {r["scenario"]: r for r in results if r["method"] == "none"}
     strict_failures, report_failures = [], []
     for r in results:
@@ -476,13 +503,95 @@ def table(args):
     return 1 if strict_failures else 0
 
 
+def fuel_kg(r):
+    return sum(r["fuel_kg"].values())
+
+
+def label_rows(results):
+    """Per flown label (and MVP): over every scenario it flew, the losses, the orders per
+    aircraft, the fuel (OpenAP) against MVP, the least-fuel runs and no resolution of the
+    same scenarios, and the requests that flew the label or fell back to the least fuel."""
+    by = {}
+    for r in results:
+        key = f"{r.get('choose') or LEAST_FUEL}" if r["method"] == "lumberjack" else r["method"]
+        if r["method"] == "lumberjack" and r["late_s"]:
+            key += f", {r['late_s']:g} s late"
+        by.setdefault(key, {})[r["scenario"]] = r
+    least, mvp, none = by.get(LEAST_FUEL, {}), by.get("mvp", {}), by.get("none", {})
+
+    def against(runs, base):
+        both = [s for s in runs if s in base]
+        if not both:
+            return "n/a"
+        return f"{sum(fuel_kg(runs[s]) - fuel_kg(base[s]) for s in both):+.1f} ({len(both)})"
+
+    rows = []
+    for key, runs in by.items():
+        if key == "none":
+            continue
+        losses = sum(len(r["losses"]) for r in runs.values())
+        lossy = sorted(s for s, r in runs.items() if r["losses"])
+        per = [r["orders"].get(a, 0) for r in runs.values() for a in r["fuel_kg"]]
+        moved = [n for n in per if n]
+        flown = sum(r.get("lumberjack", {}).get("choice_flown", 0) for r in runs.values())
+        fell = sum(r.get("lumberjack", {}).get("choice_fallbacks", 0) for r in runs.values())
+        requests = sum(len(r.get("lumberjack", {}).get("requests", [])) for r in runs.values())
+        rows.append({
+            "label": "BlueSky MVP (manoeuvres)" if key == "mvp" else key,
+            "scenarios": len(runs),
+            "losses": f"{losses}" + (f" ({', '.join(lossy)})" if lossy else ""),
+            "orders": f"{sum(per) / max(len(per), 1):.2f} / {sum(moved) / max(len(moved), 1):.2f} / {max(per, default=0)}",
+            "vs_none": against(runs, none),
+            "vs_mvp": "-" if key == "mvp" else against(runs, mvp),
+            "vs_least": "-" if key == LEAST_FUEL else against(runs, least),
+            "flown": "-" if key in (LEAST_FUEL, "mvp") else f"{flown} / {fell} of {requests}",
+        })
+    order = {LEAST_FUEL: 0, "BlueSky MVP (manoeuvres)": 99}
+    rows.sort(key=lambda x: (order.get(x["label"], 1), x["label"]))
+    return rows
+
+
+LABEL_COLUMNS = [("label flown", "label"), ("scenarios", "scenarios"), ("losses of separation", "losses"),
+                 ("orders per aircraft (all / moved / max)", "orders"),
+                 ("fuel vs no resolution, kg (scenarios)", "vs_none"), ("fuel vs MVP, kg (scenarios)", "vs_mvp"),
+                 ("fuel vs least fuel, kg (scenarios)", "vs_least"),
+                 ("requests flying the label / fallen back, of requests", "flown")]
+
+
+def labels(args):
+    """The closed loop per label: one row per label flown (closed-loop.sh --labels)."""
+    results = [json.loads(pathlib.Path(p).read_text()) for p in args.results]
+    rows = label_rows(results)
+    lines = ["| " + " | ".join(c for c, _ in LABEL_COLUMNS) + " |", "|" + "---|" * len(LABEL_COLUMNS)]
+    lines += ["| " + " | ".join(str(x[k]) for _, k in LABEL_COLUMNS) + " |" for x in rows]
+    scenarios = sorted({r["scenario"] for r in results}, key=lambda s: (SCENARIOS.index(s) if s in SCENARIOS else 99, s))
+    text = "\n".join(lines) + "\n"
+    if args.out:
+        doc = pathlib.Path(args.out)
+        stamp = (f"Scenarios: {', '.join(scenarios)}; deadline_s "
+                 f"{', '.join(sorted({str(r['deadline_s']) for r in results if r['deadline_s']}))}; written "
+                 f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} by `scripts/closed-loop.sh{args.command_suffix}`.")
+        doc.write_text(replace_between(doc.read_text(), "closed-loop-labels", stamp + "\n\n" + text))
+    print(text)
+    for r in results:
+        why = fails(r) if r["method"] == "lumberjack" else None
+        if why:
+            print(f"closed-loop: {r['scenario']} {row_label(r)}: {why}")
+    return 0
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("run")
     r.add_argument("scenario")
     r.add_argument("--runs", default="lumberjack:0,lumberjack:10,mvp,none",
-                   help="comma-separated METHOD[:LATE_S], METHOD one of lumberjack, mvp, none")
+                   help="comma-separated METHOD[@LABEL][:LATE_S], METHOD one of lumberjack, mvp, none; "
+                        "lumberjack@LABEL flies that label's alternatives")
+    r.add_argument("--choose", default=None,
+                   help="the label of the alternatives every lumberjack run without @LABEL flies "
+                        "(fewest-clearances, horizontal-only, vertical-only, speed-only, preferred-movers; "
+                        "default least-fuel: the advisories)")
     r.add_argument("--url", default="http://127.0.0.1:8080")
     r.add_argument("--api", choices=["auto", "v1", "v1+execution", "v2"], default="auto",
                    help="auto: detected; v1+execution: v1 that takes reaction_s, execution_delay_s, bank_deg")
@@ -498,11 +607,15 @@ def main():
     t.add_argument("--out")
     t.add_argument("--strict", choices=["auto", "on", "off"], default="auto")
     t.add_argument("--command-suffix", default="")
+    lb = sub.add_parser("labels", help="the per-label table of runs flying alternatives (closed-loop.sh --labels)")
+    lb.add_argument("results", nargs="+")
+    lb.add_argument("--out")
+    lb.add_argument("--command-suffix", default="")
     args = p.parse_args()
     if args.cmd == "run":
         run(args)
         return 0
-    return table(args)
+    return table(args) if args.cmd == "table" else labels(args)
 
 
 if __name__ == "__main__":

@@ -41,6 +41,14 @@ emission plus `reaction_s` (less DELIVERY_S, as the emission is the client's rec
 in the past: it is counted (`orders_in_past`), and if it belongs to the current plan it is
 issued as soon as it is known.
 
+The controller's choice (issue 24). With `choose` set to a label of the service's
+alternatives (`fewest-clearances`, `horizontal-only`, `vertical-only`, `speed-only`,
+`preferred-movers`; `least-fuel`, the default, is the advisory stream itself), a request's
+plan is the stream of that label's `alternative` events instead of its advisories, each made
+current when it was received, exactly as advisories are; a request whose stream carried no
+alternative of that label flies its least-fuel advisories, and is counted
+(`choice_fallbacks`, beside `choice_flown`).
+
 Only the standard library, numpy and BlueSky are used. `closed_loop.py` beside this file
 drives it headless and measures; README.md says how.
 """
@@ -75,6 +83,8 @@ VS_ACCEL_FPM_PER_S = 300.0
 # The emission time of an event is taken when the client receives it, so a loopback delivery
 # delay is allowed before an order counts as arrived in the past.
 DELIVERY_S = 0.25
+# The plan the client flies by default: the advisories themselves.
+LEAST_FUEL = "least-fuel"
 
 
 def init_plugin():
@@ -328,6 +338,7 @@ class LumberjackClient(core.Entity):
         self.replan_every_s = 60.0
         self.request_extra = {}
         self.verbose = False
+        self.choose = LEAST_FUEL  # the label flown (`chosen`)
         self.perturb(None)
         self.reset_state()
 
@@ -370,14 +381,17 @@ class LumberjackClient(core.Entity):
         self.replanned = {}  # plan id -> sim time it was last re-posted for drift
         self.stats = {"requests": [], "orders": [], "orders_in_past": 0, "orders_checked": 0,
                       "advisories": 0, "best_effort": 0, "errors": [], "wire_errors": 0, "min_lead_s": math.inf,
-                      "vertical_advised": 0, "replans": [], "changed_orders": 0}
+                      "vertical_advised": 0, "replans": [], "changed_orders": 0,
+                      "choice_flown": 0, "choice_fallbacks": 0}
 
     def reset(self):
         super().reset()
         self.reset_state()
 
-    def configure(self, url, api="auto", deadline_s=2.0, late_s=0.0, verbose=False, turns="true", request_extra=None):
+    def configure(self, url, api="auto", deadline_s=2.0, late_s=0.0, verbose=False, turns="true", request_extra=None,
+                  choose=LEAST_FUEL):
         self.service = Service(url, api, timeout_s=deadline_s + 30.0)
+        self.choose = (choose or LEAST_FUEL).lower()
         self.request_extra = dict(request_extra or {})
         self.turns = turns
         self.deadline_s = float(deadline_s)
@@ -387,20 +401,27 @@ class LumberjackClient(core.Entity):
 
     @stack.command(name="LUMBERJACK")
     def lumberjack(self, url: "txt" = "", deadline_s: float = 2.0, late_s: float = 0.0, api: "txt" = "auto",
-                   vertical: "txt" = ""):
-        """LUMBERJACK url [deadline_s] [late_s] [api] [VERTICAL]: resolve BlueSky's conflicts with
-        lumberjack at url (ASAS ON for the detection, RESO OFF); late_s delays every order;
-        VERTICAL asks for climb/descend orders too (`vertical_orders`)."""
+                   option: "txt" = "", option2: "txt" = ""):
+        """LUMBERJACK url [deadline_s] [late_s] [api] [VERTICAL] [LABEL]: resolve BlueSky's conflicts
+        with lumberjack at url (ASAS ON for the detection, RESO OFF); late_s delays every order;
+        VERTICAL asks for climb/descend orders too (`vertical_orders`); LABEL flies the latest
+        alternative of that label (e.g. fewest-clearances) instead of the least-fuel advisory,
+        the advisory when the label never came."""
         if not url:
             state = f"on, {self.service.host}:{self.service.port}, API {self.service.label}" if self.service else "off"
-            return True, f"LUMBERJACK is {state}"
+            return True, f"LUMBERJACK is {state}, flying {self.choose}"
         if url.upper() == "OFF":
             self.service = None
             return True, "LUMBERJACK off"
-        extra = {"vertical_orders": True} if vertical.upper() == "VERTICAL" else {}
-        api = self.configure(url, api.lower(), deadline_s, late_s, request_extra=extra)
+        options = [o for o in (option, option2) if o]
+        vertical = any(o.upper() == "VERTICAL" for o in options)
+        labels = [o.lower() for o in options if o.upper() != "VERTICAL"]
+        extra = {"vertical_orders": True} if vertical else {}
+        choose = labels[0] if labels else LEAST_FUEL
+        api = self.configure(url, api.lower(), deadline_s, late_s, request_extra=extra, choose=choose)
         levels = ", level changes on" if extra else ""
-        return True, f"LUMBERJACK on: {url}, API {api}, deadline {deadline_s} s, orders {late_s} s late{levels}"
+        return True, (f"LUMBERJACK on: {url}, API {api}, deadline {deadline_s} s, orders {late_s} s late{levels}, "
+                      f"flying {choose}")
 
     # ------------------------------------------------------------------------- the loop
     @core.timed_function(name="LUMBERJACK", dt=0.0)
@@ -724,6 +745,8 @@ class LumberjackClient(core.Entity):
         done = next((data for _, name, data in events if name == "done"), None)
         record.update({"advisories": len(advisories), "done": done and done.get("reason")})
         self.stats["advisories"] += len(advisories)
+        if advisories and self.choose != LEAST_FUEL:
+            advisories = self.chosen(events, w0, advisories, record)
         for emit_s, adv in advisories:
             self.check_times(adv, emit_s, body.get("state_time"), w0)
         if not advisories:
@@ -759,6 +782,23 @@ class LumberjackClient(core.Entity):
         self.say(f"t={now:.1f}s {cid}: {', '.join(cluster)}; {len(advisories)} advisories in "
                  f"{record['solve_wall_s']} s, extra {final.get('extra_fuel_kg', 0):.1f} kg, "
                  f"min {final.get('min_separation_nm')} NM, done {done and done.get('reason')}")
+
+    def chosen(self, events, w0, advisories, record):
+        """The plan flown for `choose`: the `alternative` events of that label, each as the
+        advisory it carries, keyed by its `alternative_seq` (the advisory inside carries no
+        `seq` of its own), at the time it was received; the least-fuel advisories when the
+        stream carried none of that label (counted)."""
+        alternatives = [(w - w0, dict(data["advisory"], seq=data["alternative_seq"], label=data["label"]))
+                        for w, name, data in events if name == "alternative" and data.get("label") == self.choose]
+        record["alternatives"] = sum(1 for _, name, _ in events if name == "alternative")
+        record["chosen"] = len(alternatives)
+        if not alternatives:
+            self.stats["choice_fallbacks"] += 1
+            record["flown"] = LEAST_FUEL
+            return advisories
+        self.stats["choice_flown"] += 1
+        record["flown"] = self.choose
+        return alternatives
 
     @staticmethod
     def changed_orders(old, new_adv, now, new_t0):
