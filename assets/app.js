@@ -38,12 +38,23 @@
     losses: $('#losses'),
     warnings: $('#warnings'),
     orders: $('#orders'),
+    choice: $('#choice'),
+    summaryTitle: $('#summary-title'),
+    probeOrders: $('#probe-orders'),
+    probeComplete: $('#probe-complete'),
+    probeLoad: $('#probe-load'),
+    probe: $('#probe'),
+    probeResult: $('#probe-result'),
   };
 
   const st = {
     req: null,          // parsed conflict request
     world: null,        // derived geometry of the request (see buildWorld)
-    advisory: null,     // latest (best) advisory
+    advisory: null,     // the plan shown: the latest advisory, or the picked alternative
+    latest: null,       // the latest (least-fuel) advisory
+    alternatives: new Map(), // label -> latest `alternative` event of that label
+    picked: 'least-fuel', // the label of the plan shown
+    probeEdited: false, // the trial orders were edited since they were filled from the plan
     tracks: null,       // tracks of the best advisory (or nominal ones), by callsign
     cpa: null,          // closest pair at closest approach
     fuel: [],           // [{t_ms, kg}]
@@ -445,6 +456,10 @@
 
   function resetResults() {
     st.advisory = null;
+    st.latest = null;
+    st.alternatives = new Map();
+    st.picked = LEAST_FUEL;
+    st.probeEdited = false;
     st.fuel = [];
     st.progress = null;
     st.done = null;
@@ -924,6 +939,7 @@
   // ------------------------------------------------------------ side panel
 
   function renderSummary() {
+    ui.summaryTitle.textContent = st.picked === LEAST_FUEL ? 'Best advisory' : 'Picked plan';
     const dl = ui.summary;
     dl.replaceChildren();
     const a = st.advisory;
@@ -931,8 +947,10 @@
       dl.append(el('dt', null, 'Advisory'), el('dd', null, 'none yet'));
     } else {
       const sep = st.world ? st.world.sep : DEFAULT_SEPARATION_NM;
+      const alt = st.picked !== LEAST_FUEL ? st.alternatives.get(st.picked) : null;
       const rows = [
-        ['Advisory', `#${a.seq} at ${fmt(a.elapsed_ms / 1000, 2)} s`],
+        ['Plan', alt ? `${alt.label} (alternative #${alt.alternative_seq})` : 'least fuel'],
+        ['Advisory', alt ? `beside #${alt.against_seq ?? '—'} at ${fmt(a.elapsed_ms / 1000, 2)} s` : `#${a.seq} at ${fmt(a.elapsed_ms / 1000, 2)} s`],
         ['Solver', `${a.solver}${a.proven_optimal ? ' (proven optimal)' : ''}`],
         ['Found with', discText(a.discretisation)],
         ['Total fuel', `${fmt(a.total_fuel_kg)} kg`],
@@ -1091,8 +1109,185 @@
     renderLosses();
     renderSummary();
     renderOrders();
+    renderChoice();
     renderDiscretisation();
     renderFuel();
+  }
+
+  // ------------------------------------------------- the controller's choice (issue 24)
+
+  // Beside the least-fuel advisory, the latest `alternative` of each label. One row per
+  // distinct plan (labels whose plans have the same orders share a row, the least fuel's
+  // included), the least fuel first, then the others ranked as a controller reads them:
+  // fewest aircraft moved, then fewest orders, then fuel; MAX_ALTERNATIVES rows shown, the
+  // rest folded under "more". The picked plan is what the map, the summary and the orders show.
+  const LEAST_FUEL = 'least-fuel';
+  const MAX_ALTERNATIVES = 3;
+
+  function pickedPlan() {
+    const alt = st.picked !== LEAST_FUEL ? st.alternatives.get(st.picked) : null;
+    return alt ? alt.advisory : st.latest;
+  }
+
+  function showPicked() {
+    st.advisory = pickedPlan();
+    computeTracks();
+    renderMap();
+    renderSummary();
+    renderOrders();
+    renderChoice();
+    if (!st.probeEdited) fillProbe();
+  }
+
+  function pick(label) {
+    st.picked = label;
+    st.probeEdited = false;
+    showPicked();
+  }
+
+  // What makes two plans the same for a controller: every aircraft's orders, as spoken and when.
+  function planKey(adv) {
+    return JSON.stringify(arr(adv && adv.aircraft).map((a) => [a.callsign,
+      arr(a.orders).map((o) => [Math.round(o.t_s), o.text]).sort()]).sort());
+  }
+
+  function planCounts(adv) {
+    const per = arr(adv && adv.aircraft).map((a) => ({ cs: a.callsign, n: arr(a.orders).length }));
+    return { per, moved: per.filter((p) => p.n > 0).length, orders: per.reduce((s, p) => s + p.n, 0) };
+  }
+
+  function choiceRows() {
+    const rows = [];
+    const add = (label, adv) => {
+      const key = planKey(adv);
+      const same = rows.find((r) => r.key === key);
+      if (same) { same.labels.push(label); return; }
+      rows.push({ labels: [label], key, adv, ...planCounts(adv) });
+    };
+    if (st.latest) add(LEAST_FUEL, st.latest);
+    const fuel = (a) => (isNum(a.advisory.total_fuel_kg) ? a.advisory.total_fuel_kg : Infinity);
+    [...st.alternatives.values()]
+      .sort((x, y) => x.aircraft_moved - y.aircraft_moved || x.orders - y.orders || fuel(x) - fuel(y) || x.label.localeCompare(y.label))
+      .forEach((a) => add(a.label, a.advisory));
+    return rows;
+  }
+
+  function renderChoice() {
+    const root = ui.choice;
+    root.replaceChildren();
+    const rows = choiceRows();
+    if (!rows.length) { root.append(el('p', { class: 'muted' }, 'No plan yet.')); return; }
+    const base = st.latest && isNum(st.latest.total_fuel_kg) ? st.latest.total_fuel_kg : null;
+    const head = el('tr', null, ...['', 'plan', 'orders per aircraft', 'orders / aircraft moved', 'fuel vs least fuel']
+      .map((h) => el('th', null, h)));
+    const table = (list) => el('table', { class: 'choice-table' }, el('thead', null, head.cloneNode(true)),
+      el('tbody', null, ...list.map((r) => choiceRow(r, base))));
+    root.append(table(rows.slice(0, MAX_ALTERNATIVES + 1)));
+    const rest = rows.slice(MAX_ALTERNATIVES + 1);
+    if (rest.length) {
+      const more = el('details', { class: 'choice-more' }, el('summary', null, `${plural(rest.length, 'more plan', 'more plans')}`), table(rest));
+      if (rest.some((r) => r.labels.includes(st.picked))) more.open = true;
+      root.append(more);
+    }
+  }
+
+  function choiceRow(r, base) {
+    const picked = r.labels.includes(st.picked);
+    const id = `pick-${r.labels[0]}`;
+    const radio = el('input', { type: 'radio', name: 'pick', id, value: r.labels[0] });
+    radio.checked = picked;
+    radio.addEventListener('change', () => pick(r.labels[0]));
+    const fuel = base !== null && isNum(r.adv.total_fuel_kg) ? r.adv.total_fuel_kg - base : null;
+    const perAc = r.per.map((p) => el('span', { class: 'per-ac', 'data-callsign': p.cs, 'data-orders': p.n }, `${p.cs} ${p.n}`));
+    return el('tr', { 'data-labels': r.labels.join(' '), 'data-picked': String(picked), 'data-moved': r.moved, 'data-orders': r.orders },
+      el('td', null, radio),
+      el('td', null, el('label', { for: id, class: 'plan-label' }, r.labels.join(' = '))),
+      el('td', null, ...perAc.flatMap((s, k) => (k ? [' · ', s] : [s]))),
+      el('td', { class: 'num' }, `${r.orders} / ${r.moved}`),
+      el('td', { class: 'num', 'data-extra-kg': fuel === null ? null : fuel.toFixed(3) },
+        fuel === null ? '—' : `${fuel >= 0 ? '+' : ''}${fmt(fuel)} kg`));
+  }
+
+  // ------------------------------------------------------------ the probe (issue 24)
+
+  // An order of an advisory as the probe takes it back (`TrialOrder`: its effect, not its words).
+  const TRIAL_FIELDS = ['t_s', 'kind', 'turn_direction', 'turn_deg', 'speed_kt', 'waypoint', 'level_ft'];
+  function trialOf(adv) {
+    const locked = new Set(st.world ? st.world.aircraft.filter((a) => a.locked).map((a) => a.cs) : []);
+    return arr(adv && adv.aircraft).filter((a) => arr(a.orders).length && !locked.has(a.callsign))
+      .map((a) => ({
+        callsign: a.callsign,
+        orders: arr(a.orders).map((o) => Object.fromEntries(TRIAL_FIELDS.filter((f) => o[f] !== undefined && o[f] !== null).map((f) => [f, o[f]]))),
+      }));
+  }
+
+  function fillProbe() {
+    ui.probeOrders.value = st.advisory ? JSON.stringify(trialOf(st.advisory), null, 1) : '';
+  }
+
+  async function probe() {
+    const result = ui.probeResult;
+    result.hidden = false;
+    result.replaceChildren(el('p', { class: 'muted' }, 'Probing…'));
+    delete result.dataset.separated;
+    result.dataset.state = 'probing';
+    let conflict = null;
+    let orders = null;
+    try { conflict = JSON.parse(ui.request.value); } catch (_) { conflict = st.req; }
+    try { orders = JSON.parse(ui.probeOrders.value || '[]'); } catch (e) {
+      result.replaceChildren(el('p', { class: 'probe-error' }, `The trial orders are not JSON: ${e.message}`));
+      result.dataset.state = 'error';
+      return;
+    }
+    const body = JSON.stringify({ conflict, orders, complete: ui.probeComplete.checked });
+    try {
+      const resp = await fetch('/v1/probe', { method: 'POST', headers: withToken({ 'Content-Type': 'application/json', Accept: 'application/json' }), body });
+      if (!resp.ok) {
+        result.replaceChildren(el('div', { class: 'probe-error' }, ...(await problemNodes(resp))));
+        result.dataset.state = 'error';
+        return;
+      }
+      renderProbe(await resp.json());
+    } catch (e) {
+      result.replaceChildren(el('p', { class: 'probe-error' }, `Network error: ${String(e && e.message ? e.message : e)}`));
+      result.dataset.state = 'error';
+    }
+  }
+
+  function renderProbe(r) {
+    const root = ui.probeResult;
+    root.dataset.state = 'answered';
+    root.dataset.separated = String(!!r.separated);
+    const dl = el('dl', { class: 'summary' });
+    const row = (k, v, attrs) => dl.append(el('dt', null, k), el('dd', attrs || null, v));
+    row('Separated', r.separated ? 'yes' : `NO — ${plural(arr(r.losses).length, 'loss', 'losses')}`, { class: r.separated ? 'separated' : 'best-effort', id: 'probe-separated' });
+    row('Min separation', `${isNum(r.min_separation_nm) ? fmt(r.min_separation_nm, 2) : '—'} NM`);
+    row('Total fuel', `${fmt(r.total_fuel_kg)} kg`);
+    row('Extra fuel', `${fmt(r.extra_fuel_kg)} kg over the direct flights`);
+    root.replaceChildren(dl);
+    if (arr(r.losses).length) {
+      root.append(el('ul', { class: 'loss-list probe-losses' }, ...arr(r.losses).map((l) => {
+        const pair = arr(l.pair).map(String).join('/');
+        const min = isNum(l.min_separation_nm) ? `min ${l.min_separation_nm.toFixed(2)} NM` : 'min —';
+        return el('li', { 'data-pair': pair, 'data-from-s': l.from_s, 'data-to-s': l.to_s },
+          el('strong', null, pair), ` ${fmtT(l.from_s)}–${fmtT(l.to_s)} ${min}`);
+      })));
+    }
+    const c = r.completion;
+    if (c) {
+      const sec = el('div', { class: 'probe-completion', 'data-found': String(!!c.found) });
+      if (!c.found) {
+        sec.append(el('p', { class: 'muted' }, `No completion found${c.stopped ? ` (stopped: ${c.stopped})` : ''}.`));
+      } else {
+        sec.append(el('p', null, el('strong', null, 'Completion'), ` (the others around the trial): ${isNum(c.extra_fuel_kg) ? `${c.extra_fuel_kg >= 0 ? '+' : ''}${fmt(c.extra_fuel_kg)} kg` : '—'}`));
+        for (const a of arr(c.advisory && c.advisory.aircraft)) {
+          const orders = arr(a.orders);
+          sec.append(el('p', { class: 'mono', 'data-callsign': a.callsign }, `${a.callsign}: `,
+            orders.length ? orders.map((o) => `${fmtT(o.t_s)} ${o.text}`).join('; ') : 'no orders'));
+        }
+      }
+      root.append(sec);
+    }
   }
 
   // ---------------------------------------------------------------- errors
@@ -1120,6 +1315,12 @@
   }
 
   async function showHttpError(resp) {
+    showError(...(await problemNodes(resp)));
+  }
+
+  // The problem details of an error response as display nodes: status, title, detail, the
+  // pointer and reason of every error, and Retry-After.
+  async function problemNodes(resp) {
     const ct = (resp.headers.get('Content-Type') || '').toLowerCase();
     let body = null;
     let text = '';
@@ -1144,8 +1345,7 @@
       const ra = resp.headers.get('Retry-After');
       parts.push(el('div', { class: 'retry' }, ra ? `Service saturated or draining: retry after ${ra} s (Retry-After).` : 'Service saturated or draining: retry later.'));
     }
-    showError(...parts);
-    return body;
+    return parts;
   }
 
   // ------------------------------------------------------------------- SSE
@@ -1200,16 +1400,20 @@
     }
     switch (ev.event) {
       case 'advisory':
-        st.advisory = d;
+        st.latest = d;
         st.count += 1;
         if (isNum(d.elapsed_ms) && isNum(d.extra_fuel_kg)) st.fuel.push({ t: d.elapsed_ms, kg: d.extra_fuel_kg });
-        computeTracks();
-        renderMap();
-        renderSummary();
-        renderOrders();
+        showPicked();
         renderFuel();
         setStatus('running', `Running — ${plural(st.count, 'advisory', 'advisories')}${isBestEffort(d) ? ' (best effort: NOT separated)' : ''}`);
         ui.status.dataset.bestEffort = String(isBestEffort(d));
+        break;
+      case 'alternative':
+        if (d && typeof d.label === 'string' && d.advisory) {
+          st.alternatives.set(d.label, d);
+          if (st.picked === d.label) showPicked();
+          else renderChoice();
+        }
         break;
       case 'progress':
         st.progress = d;
@@ -1443,6 +1647,9 @@
     onRequestEdited();
   });
   ui.resolve.addEventListener('click', resolve);
+  ui.probe.addEventListener('click', probe);
+  ui.probeLoad.addEventListener('click', () => { st.probeEdited = false; fillProbe(); });
+  ui.probeOrders.addEventListener('input', () => { st.probeEdited = true; });
   ui.cancel.addEventListener('click', cancel);
   ui.time.addEventListener('input', renderNow);
   ui.play.addEventListener('click', togglePlay);

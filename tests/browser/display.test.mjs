@@ -577,3 +577,179 @@ for (const name of ['wind-climb-locked', 'swiss-fl380']) {
     }
   });
 }
+
+// ------------------------------------------------------ the controller's choice (issue 24)
+
+// The events of a recorded SSE body: [{event, data}] with the data parsed.
+function parseSse(text) {
+  const events = [];
+  for (const block of text.split(/\r?\n\r?\n/)) {
+    let event = 'message';
+    const data = [];
+    for (const line of block.split(/\r?\n/)) {
+      if (line.startsWith('event:')) event = line.slice(6).trim();
+      else if (line.startsWith('data:')) data.push(line.slice(5).replace(/^ /, ''));
+    }
+    if (data.length) events.push({ event, data: JSON.parse(data.join('\n')) });
+  }
+  return events;
+}
+
+// Every aircraft's orders as the display lists them: "T+mm:ss TEXT", in time order.
+const orderLines = (adv) => adv.aircraft.flatMap((a) => a.orders.slice().sort((u, w) => u.t_s - w.t_s)
+  .map((o) => `${o.text}`));
+const planText = (adv) => JSON.stringify(adv.aircraft.map((a) => [a.callsign, a.orders.map((o) => [Math.round(o.t_s), o.text]).sort()]).sort());
+
+async function shownOrders(page) {
+  return page.$$eval('#orders li .order-text', (els) => els.map((e) => e.textContent.trim()));
+}
+
+test('lists the alternatives of a real solve, shows the plan picked and probes it', { timeout: 90_000 }, async () => {
+  const { context, page, pageErrors } = await newPage();
+  try {
+    // The real server's stream, recorded on its way to the page (the page gets it whole at
+    // the end, the test reads the same events).
+    let recorded = null;
+    await page.route('**/v1/conflicts', async (route) => {
+      const resp = await route.fetch({ timeout: 60_000 });
+      recorded = await resp.text();
+      await route.fulfill({ response: resp, body: recorded });
+    });
+    await page.goto(`${baseUrl}/`);
+    const req = JSON.parse(await fs.readFile(path.join(EXAMPLES_DIR, 'crossing.json'), 'utf8'));
+    req.deadline_s = 3;
+    req.vertical_orders = true;
+    await fillRequest(page, req);
+    await page.click('#resolve');
+    await page.waitForSelector('#status[data-state="done"]', { timeout: 60_000 });
+    assert.ok(recorded, 'the stream was recorded');
+
+    const events = parseSse(recorded);
+    const advisories = events.filter((e) => e.event === 'advisory').map((e) => e.data);
+    const latest = new Map();
+    for (const e of events) if (e.event === 'alternative') latest.set(e.data.label, e.data);
+    const least = advisories[advisories.length - 1];
+    assert.ok(least, 'the solve sent an advisory');
+    assert.ok(latest.has('fewest-clearances'), `the solve sent a fewest-clearances alternative (labels: ${[...latest.keys()]})`);
+
+    // One row per distinct plan, every label of the stream in one of them, each row's
+    // counts and fuel those of its plan.
+    const rows = await page.$$eval('#choice tr[data-labels]', (els) => els.map((e) => ({
+      labels: e.dataset.labels.split(' '),
+      orders: +e.dataset.orders,
+      moved: +e.dataset.moved,
+      extra: e.querySelector('[data-extra-kg]') ? +e.querySelector('[data-extra-kg]').dataset.extraKg : null,
+      perAc: [...e.querySelectorAll('.per-ac')].map((s) => [s.dataset.callsign, +s.dataset.orders]),
+    })));
+    assert.deepEqual(rows.flatMap((r) => r.labels).sort(), ['least-fuel', ...latest.keys()].sort());
+    assert.deepEqual(rows[0].labels[0], 'least-fuel');
+    const planOf = (label) => (label === 'least-fuel' ? least : latest.get(label).advisory);
+    for (const r of rows) {
+      const adv = planOf(r.labels[0]);
+      for (const label of r.labels) assert.equal(planText(planOf(label)), planText(adv), `${label} shares ${r.labels[0]}'s row`);
+      assert.deepEqual(r.perAc, adv.aircraft.map((a) => [a.callsign, a.orders.length]));
+      assert.equal(r.orders, adv.aircraft.reduce((s, a) => s + a.orders.length, 0));
+      assert.equal(r.moved, adv.aircraft.filter((a) => a.orders.length).length);
+      assert.ok(Math.abs(r.extra - (adv.total_fuel_kg - least.total_fuel_kg)) < 0.002, `${r.labels}: ${r.extra} kg`);
+    }
+    assert.equal(new Set(rows.map((r) => planText(planOf(r.labels[0])))).size, rows.length, 'no two rows show the same plan');
+
+    // The least fuel is shown until another plan is picked; picking one shows its orders.
+    assert.deepEqual(await shownOrders(page), orderLines(least));
+    const other = rows.find((r) => r.labels[0] !== 'least-fuel');
+    assert.ok(other, `some label differs from the least fuel (${rows.map((r) => r.labels.join('=')).join(', ')})`);
+    const label = other.labels[0];
+    const before = await page.$$eval('#map path.trajectory', (els) => els.map((e) => e.getAttribute('d')).join(' '));
+    await page.check(`#choice input[name="pick"][value="${label}"]`);
+    assert.deepEqual(await shownOrders(page), orderLines(latest.get(label).advisory));
+    assert.notDeepEqual(orderLines(latest.get(label).advisory), orderLines(least));
+    assert.equal(await page.getAttribute(`#choice tr[data-labels~="${label}"]`, 'data-picked'), 'true');
+    assert.equal((await page.textContent('#summary-title')).trim(), 'Picked plan');
+    const after = await page.$$eval('#map path.trajectory', (els) => els.map((e) => e.getAttribute('d')).join(' '));
+    assert.notEqual(after, before, 'the map draws the picked plan');
+
+    // The probe's trial is the picked plan's orders; flown as given it is separated.
+    const trial = JSON.parse(await page.inputValue('#probe-orders'));
+    const moved = latest.get(label).advisory.aircraft.filter((a) => a.orders.length);
+    assert.deepEqual(trial.map((t) => [t.callsign, t.orders.length]), moved.map((a) => [a.callsign, a.orders.length]));
+    await page.click('#probe');
+    await page.waitForSelector('#probe-result[data-state="answered"]', { timeout: 15_000 });
+    assert.equal(await page.getAttribute('#probe-result', 'data-separated'), 'true',
+      `the picked plan probed: ${await page.textContent('#probe-result')}`);
+    assert.equal((await page.textContent('#probe-separated')).trim(), 'yes');
+
+    // Back to the least fuel.
+    await page.check('#choice input[name="pick"][value="least-fuel"]');
+    assert.deepEqual(await shownOrders(page), orderLines(least));
+    assert.equal((await page.textContent('#summary-title')).trim(), 'Best advisory');
+    await page.screenshot({ path: path.join(repoRoot, 'artifacts', 'display-choice.png'), fullPage: true });
+    assert.deepEqual(pageErrors.map(String), []);
+  } finally {
+    await context.close();
+  }
+});
+
+// Two A320s head-on at FL350, 100 NM apart at 450 kt in still air: they close at 900 kt,
+// so with both on their direct flights they are within 5 NM from (100 - 5) / 900 h = 380 s
+// to (100 + 5) / 900 h = 420 s, and meet at 400 s.
+const HEAD_ON = {
+  separation_nm: 5.0, vertical_separation_ft: 1000, deadline_s: 3,
+  aircraft: [
+    { callsign: 'EAST1', type: 'A320', position: { x_nm: -50.0, y_nm: 0.0 }, altitude_ft: 35000, speed_kt: 450, exit: { x_nm: 50.0, y_nm: 0.0 } },
+    { callsign: 'WEST2', type: 'A320', position: { x_nm: 50.0, y_nm: 0.0 }, altitude_ft: 35000, speed_kt: 450, exit: { x_nm: -50.0, y_nm: 0.0 } },
+  ],
+};
+
+test('probes a hand-built loss and shows it with its pair and times', { timeout: 30_000 }, async () => {
+  const { context, page, pageErrors } = await newPage();
+  try {
+    await page.goto(`${baseUrl}/`);
+    await fillRequest(page, HEAD_ON);
+    // EAST1 told to fly direct to its exit, which it already does: the loss stays.
+    await page.fill('#probe-orders', JSON.stringify([{ callsign: 'EAST1', orders: [{ t_s: 30, kind: 'direct' }] }]));
+    await page.check('#probe-complete');
+    await page.click('#probe');
+    await page.waitForSelector('#probe-result[data-state="answered"]', { timeout: 15_000 });
+    assert.equal(await page.getAttribute('#probe-result', 'data-separated'), 'false');
+    assert.equal((await page.textContent('#probe-separated')).trim(), 'NO — 1 loss');
+    const losses = await page.$$eval('#probe-result .probe-losses li', (els) => els.map((e) => ({
+      pair: e.dataset.pair, from: +e.dataset.fromS, to: +e.dataset.toS, text: e.textContent.trim(),
+    })));
+    assert.equal(losses.length, 1);
+    assert.equal(losses[0].pair, 'EAST1/WEST2');
+    assert.ok(Math.abs(losses[0].from - 380) < 0.01, `from ${losses[0].from} s`);
+    assert.ok(Math.abs(losses[0].to - 420) < 0.01, `to ${losses[0].to} s`);
+    assert.equal(losses[0].text, 'EAST1/WEST2 T+06:20–T+07:00 min 0.00 NM');
+    // The completion moves WEST2 around EAST1's trial, for some fuel.
+    assert.equal(await page.getAttribute('#probe-result .probe-completion', 'data-found'), 'true');
+    assert.match(await page.textContent('#probe-result .probe-completion [data-callsign="WEST2"]'), /^WEST2: T\+\d{2}:\d{2} WEST2 /);
+    assert.deepEqual(pageErrors.map(String), []);
+  } finally {
+    await context.close();
+  }
+});
+
+test('shows the field of a refused probe (422)', { timeout: 30_000 }, async () => {
+  const { context, page, pageErrors } = await newPage();
+  try {
+    await page.goto(`${baseUrl}/`);
+    await fillRequest(page, HEAD_ON);
+    const cases = [
+      [[{ callsign: 'NOPE9', orders: [{ t_s: 30, kind: 'direct' }] }], '/orders/0/callsign', /NOPE9/],
+      [[{ callsign: 'WEST2', orders: [{ t_s: -5, kind: 'direct' }] }], '/orders/0/orders/0/t_s', /past/],
+    ];
+    for (const [orders, pointer, reason] of cases) {
+      await page.fill('#probe-orders', JSON.stringify(orders));
+      await page.click('#probe');
+      await page.waitForSelector('#probe-result[data-state="error"]', { timeout: 15_000 });
+      assert.match(await page.textContent('#probe-result .probe-error strong'), /^HTTP 422/);
+      const errors = await page.$$eval('#probe-result .problem-errors li', (els) => els.map((e) => [e.querySelector('code').textContent, e.textContent]));
+      assert.deepEqual(errors.map(([p]) => p), [pointer]);
+      assert.match(errors[0][1], reason);
+    }
+    assert.equal(await page.isVisible('#error'), false, 'a refused probe is shown in the probe, not as the request error');
+    assert.deepEqual(pageErrors.map(String), []);
+  } finally {
+    await context.close();
+  }
+});
