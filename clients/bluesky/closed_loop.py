@@ -558,13 +558,48 @@ LABEL_COLUMNS = [("label flown", "label"), ("scenarios", "scenarios"), ("losses 
                  ("requests flying the label / fallen back, of requests", "flown")]
 
 
+def scenario_lines(results, scenarios):
+    """Per scenario, per label flown: losses, orders per aircraft, fuel against the least-fuel
+    run (OpenAP, kg), and `(fallback)` when no request of it flew the label."""
+    runs = {}
+    for r in results:
+        if r["method"] == "lumberjack" and not r["late_s"]:
+            runs.setdefault(r["scenario"], {})[r.get("choose") or LEAST_FUEL] = r
+    labels_flown = sorted({k for v in runs.values() for k in v}, key=lambda k: (k != LEAST_FUEL, k))
+    lines = ["| scenario (aircraft) | " + " | ".join(labels_flown) + " |", "|" + "---|" * (len(labels_flown) + 1)]
+    for scenario in scenarios:
+        mine = runs.get(scenario, {})
+        least = mine.get(LEAST_FUEL)
+        cells = []
+        for label in labels_flown:
+            r = mine.get(label)
+            if r is None:
+                cells.append("-")
+                continue
+            per = [r["orders"].get(a, 0) for a in r["fuel_kg"]]
+            cell = f"{len(r['losses'])} · {sum(per) / max(len(per), 1):.2f}"
+            if least is not None and label != LEAST_FUEL:
+                cell += f" · {fuel_kg(r) - fuel_kg(least):+.1f} kg"
+            lj = r.get("lumberjack", {})
+            if label != LEAST_FUEL and not lj.get("choice_flown") and lj.get("choice_fallbacks"):
+                cell += " (fallback)"
+            cells.append(cell)
+        aircraft = next(iter(mine.values()))["aircraft"] if mine else "?"
+        lines.append(f"| {scenario} ({aircraft}) | " + " | ".join(cells) + " |")
+    return lines
+
+
 def labels(args):
-    """The closed loop per label: one row per label flown (closed-loop.sh --labels)."""
+    """The closed loop per label: one row per label flown (closed-loop.sh --labels), then
+    one row per scenario."""
     results = [json.loads(pathlib.Path(p).read_text()) for p in args.results]
     rows = label_rows(results)
     lines = ["| " + " | ".join(c for c, _ in LABEL_COLUMNS) + " |", "|" + "---|" * len(LABEL_COLUMNS)]
     lines += ["| " + " | ".join(str(x[k]) for _, k in LABEL_COLUMNS) + " |" for x in rows]
     scenarios = sorted({r["scenario"] for r in results}, key=lambda s: (SCENARIOS.index(s) if s in SCENARIOS else 99, s))
+    lines += ["", "Per scenario, each label on time: losses · orders per aircraft · fuel against the least-fuel run "
+              "(OpenAP); `(fallback)`: no request of the run received that label, so it flew the least-fuel plan.", ""]
+    lines += scenario_lines(results, scenarios)
     text = "\n".join(lines) + "\n"
     if args.out:
         doc = pathlib.Path(args.out)
