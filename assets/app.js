@@ -45,6 +45,12 @@
     probeLoad: $('#probe-load'),
     probe: $('#probe'),
     probeResult: $('#probe-result'),
+    probeCallsign: $('#probe-callsign'),
+    probeT: $('#probe-t'),
+    probeKind: $('#probe-kind'),
+    probeValue: $('#probe-value'),
+    probeAdd: $('#probe-add'),
+    probeHint: $('#probe-hint'),
   };
 
   const st = {
@@ -53,7 +59,8 @@
     advisory: null,     // the plan shown: the latest advisory, or the picked alternative
     latest: null,       // the latest (least-fuel) advisory
     alternatives: new Map(), // label -> latest `alternative` event of that label
-    picked: 'least-fuel', // the label of the plan shown
+    picked: 'least-fuel', // the label of the plan shown ('probe': a probe's picture)
+    probed: null,       // the probe's picture or completion shown when picked is 'probe'
     probeEdited: false, // the trial orders were edited since they were filled from the plan
     tracks: null,       // tracks of the best advisory (or nominal ones), by callsign
     cpa: null,          // closest pair at closest approach
@@ -450,6 +457,7 @@
     st.req = req;
     st.world = buildWorld(req);
     resetResults();
+    fillProbeCallsigns();
     ui.legendHalfSep.textContent = String(+(st.world.sep / 2).toFixed(2));
     renderAll();
   }
@@ -459,6 +467,7 @@
     st.latest = null;
     st.alternatives = new Map();
     st.picked = LEAST_FUEL;
+    st.probed = null;
     st.probeEdited = false;
     st.fuel = [];
     st.progress = null;
@@ -939,7 +948,7 @@
   // ------------------------------------------------------------ side panel
 
   function renderSummary() {
-    ui.summaryTitle.textContent = st.picked === LEAST_FUEL ? 'Best advisory' : 'Picked plan';
+    ui.summaryTitle.textContent = st.picked === LEAST_FUEL ? 'Best advisory' : st.picked === PROBED ? 'Probed plan' : 'Picked plan';
     const dl = ui.summary;
     dl.replaceChildren();
     const a = st.advisory;
@@ -949,7 +958,8 @@
       const sep = st.world ? st.world.sep : DEFAULT_SEPARATION_NM;
       const alt = st.picked !== LEAST_FUEL ? st.alternatives.get(st.picked) : null;
       const rows = [
-        ['Plan', alt ? `${alt.label} (alternative #${alt.alternative_seq})` : 'least fuel'],
+        ['Plan', st.picked === PROBED ? `probe (${a.solver === 'probe' ? 'the trial orders, the others direct' : 'the completion around the trial'})`
+          : alt ? `${alt.label} (alternative #${alt.alternative_seq})` : 'least fuel'],
         ['Advisory', alt ? `beside #${alt.against_seq ?? '—'} at ${fmt(a.elapsed_ms / 1000, 2)} s` : `#${a.seq} at ${fmt(a.elapsed_ms / 1000, 2)} s`],
         ['Solver', `${a.solver}${a.proven_optimal ? ' (proven optimal)' : ''}`],
         ['Found with', discText(a.discretisation)],
@@ -1122,9 +1132,11 @@
   // fewest aircraft moved, then fewest orders, then fuel; MAX_ALTERNATIVES rows shown, the
   // rest folded under "more". The picked plan is what the map, the summary and the orders show.
   const LEAST_FUEL = 'least-fuel';
+  const PROBED = 'probe';
   const MAX_ALTERNATIVES = 3;
 
   function pickedPlan() {
+    if (st.picked === PROBED && st.probed) return st.probed;
     const alt = st.picked !== LEAST_FUEL ? st.alternatives.get(st.picked) : null;
     return alt ? alt.advisory : st.latest;
   }
@@ -1288,6 +1300,66 @@
       }
       root.append(sec);
     }
+    const show = (label, adv) => {
+      const b = el('button', { type: 'button', class: 'probe-show', 'data-show': label }, label === 'flown' ? 'Show the trial on the map' : 'Show the completion on the map');
+      b.addEventListener('click', () => { st.picked = PROBED; st.probed = adv; showPicked(); });
+      return b;
+    };
+    const buttons = el('div', { class: 'buttons' }, r.flown ? show('flown', r.flown) : null, c && c.found && c.advisory ? show('completion', c.advisory) : null);
+    root.append(buttons);
+  }
+
+  // The aircraft an order can be added for: the request's, locked ones left out.
+  function fillProbeCallsigns() {
+    const keep = ui.probeCallsign.value;
+    const list = st.world ? st.world.aircraft.filter((a) => !a.locked).map((a) => a.cs) : [];
+    ui.probeCallsign.replaceChildren(...list.map((cs) => el('option', { value: cs }, cs)));
+    if (list.includes(keep)) ui.probeCallsign.value = keep;
+  }
+
+  // One order from the add form, as a `TrialOrder`, or an Error saying what is wrong.
+  function formOrder() {
+    const t = ui.probeT.value.trim() === '' ? NaN : +ui.probeT.value;
+    if (!Number.isFinite(t)) return new Error('give the order a time, s after T+0');
+    const kind = ui.probeKind.value;
+    const v = ui.probeValue.value.trim();
+    const o = { t_s: t, kind };
+    if (kind === 'turn') {
+      const m = v.match(/^([LR])\s*(\d+(?:\.\d+)?)$/i);
+      if (!m) return new Error('a turn is L or R and degrees: L20, R15');
+      o.turn_direction = m[1].toUpperCase() === 'L' ? 'left' : 'right';
+      o.turn_deg = +m[2];
+    } else if (kind === 'speed') {
+      if (!/^\d+(\.\d+)?$/.test(v)) return new Error('a speed is a true airspeed in kt: 430');
+      o.speed_kt = +v;
+    } else if (kind === 'climb' || kind === 'descend') {
+      const m = v.match(/^(FL)?\s*(\d+)$/i);
+      if (!m) return new Error('a level is FL370 or feet: 37000');
+      o.level_ft = m[1] ? +m[2] * 100 : +m[2];
+    } else if (v) {
+      o.waypoint = v;
+    }
+    return o;
+  }
+
+  // Adds the form's order to the trial JSON: to that aircraft's orders, in time order.
+  function addProbeOrder() {
+    ui.probeHint.hidden = true;
+    const o = formOrder();
+    let trial = null;
+    try { trial = JSON.parse(ui.probeOrders.value || '[]'); } catch (_) { trial = null; }
+    const why = o instanceof Error ? o.message : !Array.isArray(trial) ? 'the trial orders are not a JSON list' : !ui.probeCallsign.value ? 'no aircraft to give it to' : null;
+    if (why) {
+      ui.probeHint.textContent = why;
+      ui.probeHint.hidden = false;
+      return;
+    }
+    const cs = ui.probeCallsign.value;
+    let mine = trial.find((x) => x && x.callsign === cs);
+    if (!mine) { mine = { callsign: cs, orders: [] }; trial.push(mine); }
+    mine.orders = arr(mine.orders).concat([o]).sort((u, w) => u.t_s - w.t_s);
+    ui.probeOrders.value = JSON.stringify(trial, null, 1);
+    st.probeEdited = true;
   }
 
   // ---------------------------------------------------------------- errors
@@ -1648,6 +1720,7 @@
   });
   ui.resolve.addEventListener('click', resolve);
   ui.probe.addEventListener('click', probe);
+  ui.probeAdd.addEventListener('click', addProbeOrder);
   ui.probeLoad.addEventListener('click', () => { st.probeEdited = false; fillProbe(); });
   ui.probeOrders.addEventListener('input', () => { st.probeEdited = true; });
   ui.cancel.addEventListener('click', cancel);

@@ -703,13 +703,31 @@ const HEAD_ON = {
 test('probes a hand-built loss and shows it with its pair and times', { timeout: 30_000 }, async () => {
   const { context, page, pageErrors } = await newPage();
   try {
+    // The token typed in goes with the probe (the server here asks for none).
+    const auth = [];
+    await page.route('**/v1/probe', (route) => {
+      auth.push(route.request().headers().authorization);
+      return route.continue();
+    });
     await page.goto(`${baseUrl}/`);
+    await page.fill('#token', 'probe-token-1');
     await fillRequest(page, HEAD_ON);
-    // EAST1 told to fly direct to its exit, which it already does: the loss stays.
-    await page.fill('#probe-orders', JSON.stringify([{ callsign: 'EAST1', orders: [{ t_s: 30, kind: 'direct' }] }]));
+    // EAST1 told to fly direct to its exit, which it already does: the loss stays. The
+    // order is added with the form: the trial's JSON gets it.
+    await page.selectOption('#probe-callsign', 'EAST1');
+    await page.fill('#probe-t', '30');
+    await page.selectOption('#probe-kind', 'direct');
+    await page.click('#probe-add');
+    assert.deepEqual(JSON.parse(await page.inputValue('#probe-orders')), [{ callsign: 'EAST1', orders: [{ t_s: 30, kind: 'direct' }] }]);
+    // A turn without its side is refused by the form, not sent.
+    await page.selectOption('#probe-kind', 'turn');
+    await page.fill('#probe-value', '20');
+    await page.click('#probe-add');
+    assert.match(await page.textContent('#probe-hint'), /L or R/);
     await page.check('#probe-complete');
     await page.click('#probe');
     await page.waitForSelector('#probe-result[data-state="answered"]', { timeout: 15_000 });
+    assert.deepEqual(auth, ['Bearer probe-token-1']);
     assert.equal(await page.getAttribute('#probe-result', 'data-separated'), 'false');
     assert.equal((await page.textContent('#probe-separated')).trim(), 'NO — 1 loss');
     const losses = await page.$$eval('#probe-result .probe-losses li', (els) => els.map((e) => ({
@@ -723,6 +741,16 @@ test('probes a hand-built loss and shows it with its pair and times', { timeout:
     // The completion moves WEST2 around EAST1's trial, for some fuel.
     assert.equal(await page.getAttribute('#probe-result .probe-completion', 'data-found'), 'true');
     assert.match(await page.textContent('#probe-result .probe-completion [data-callsign="WEST2"]'), /^WEST2: T\+\d{2}:\d{2} WEST2 /);
+    // The trial's picture on the map: a best effort, its loss listed as the advisory's are.
+    await page.click('#probe-result button[data-show="flown"]');
+    assert.equal((await page.textContent('#summary-title')).trim(), 'Probed plan');
+    assert.match(await page.textContent('#separated'), /^NO/);
+    assert.deepEqual(await page.$$eval('#losses li', (els) => els.map((e) => e.textContent.trim())), ['EAST1/WEST2 T+06:20–T+07:00 min 0.00 NM']);
+    assert.equal(await page.$$eval('#map .best-effort-banner', (els) => els.length), 1);
+    // The completion's: separated, WEST2 moved.
+    await page.click('#probe-result button[data-show="completion"]');
+    assert.equal((await page.textContent('#separated')).trim(), 'yes');
+    assert.ok((await page.$$eval('#orders section[data-callsign="WEST2"] li', (els) => els.length)) >= 1);
     assert.deepEqual(pageErrors.map(String), []);
   } finally {
     await context.close();
