@@ -536,6 +536,8 @@ def label_rows(results):
         flown = sum(r.get("lumberjack", {}).get("choice_flown", 0) for r in runs.values())
         fell = sum(r.get("lumberjack", {}).get("choice_fallbacks", 0) for r in runs.values())
         requests = sum(len(r.get("lumberjack", {}).get("requests", [])) for r in runs.values())
+        same = sum(1 for r in runs.values() for q in r.get("lumberjack", {}).get("requests", [])
+                   if q.get("same_as_least_fuel"))
         rows.append({
             "label": "BlueSky MVP (manoeuvres)" if key == "mvp" else key,
             "scenarios": len(runs),
@@ -545,6 +547,7 @@ def label_rows(results):
             "vs_mvp": "-" if key == "mvp" else against(runs, mvp),
             "vs_least": "-" if key == LEAST_FUEL else against(runs, least),
             "flown": "-" if key in (LEAST_FUEL, "mvp") else f"{flown} / {fell} of {requests}",
+            "same": "-" if key in (LEAST_FUEL, "mvp") else f"{same} of {flown}",
         })
     order = {LEAST_FUEL: 0, "BlueSky MVP (manoeuvres)": 99}
     rows.sort(key=lambda x: (order.get(x["label"], 1), x["label"]))
@@ -555,7 +558,8 @@ LABEL_COLUMNS = [("label flown", "label"), ("scenarios", "scenarios"), ("losses 
                  ("orders per aircraft (all / moved / max)", "orders"),
                  ("fuel vs no resolution, kg (scenarios)", "vs_none"), ("fuel vs MVP, kg (scenarios)", "vs_mvp"),
                  ("fuel vs least fuel, kg (scenarios)", "vs_least"),
-                 ("requests flying the label / fallen back, of requests", "flown")]
+                 ("requests flying the label / fallen back, of requests", "flown"),
+                 ("label's plan = the least-fuel plan, of the requests flying it", "same")]
 
 
 def scenario_lines(results, scenarios):

@@ -94,6 +94,11 @@ def init_plugin():
     return {"plugin_name": "LUMBERJACK", "plugin_type": "sim"}
 
 
+def plan_key(adv):
+    """What makes two plans the same: every aircraft's orders, as worded, at their times."""
+    return sorted((a["callsign"], sorted((round(o["t_s"]), o["text"]) for o in a["orders"])) for a in adv["aircraft"])
+
+
 def utc_rfc3339(wall_s):
     """A wall time (s since the epoch) as RFC 3339 UTC with milliseconds."""
     t = datetime.datetime.fromtimestamp(wall_s, tz=datetime.timezone.utc)
@@ -798,6 +803,8 @@ class LumberjackClient(core.Entity):
             return advisories
         self.stats["choice_flown"] += 1
         record["flown"] = self.choose
+        # Whether the label's last plan is the least-fuel plan itself (same orders, same times).
+        record["same_as_least_fuel"] = plan_key(alternatives[-1][1]) == plan_key(advisories[-1][1])
         return alternatives
 
     @staticmethod
