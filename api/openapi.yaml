@@ -1429,8 +1429,9 @@ components:
         locked aircraft or a second trial of one aircraft; on
         `/orders/<k>/orders/<j>/t_s` for an order in the past (before T+0) or before
         the freeze horizon (`assumptions.earliest_order_s`); on the order's field for
-        one missing or out of range; on `/orders/<k>/orders` for a plan that cannot be
-        flown legally (envelope, forbidden zone, due time).
+        one missing or out of range; on `/orders/<k>/orders` for no orders at all (an
+        aircraft left out flies its direct flight) or a plan that cannot be flown
+        legally (envelope, forbidden zone, due time).
       properties:
         callsign:
           type: string

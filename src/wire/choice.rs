@@ -241,6 +241,12 @@ fn trial(conflict: &Conflict, k: usize, t: &TrialRequest) -> Result<Trial, Reque
             format!("'{name}' is not a callsign of the conflict"),
         ));
     };
+    if t.orders.is_empty() {
+        return Err(semantic(
+            format!("/orders/{k}/orders"),
+            "has no orders: leave the aircraft out to keep it on its direct flight",
+        ));
+    }
     let ac = &conflict.aircraft[aircraft];
     let orders = t
         .orders
@@ -435,6 +441,10 @@ mod tests {
                 serde_json::json!([{"callsign": cs, "orders": [{"t_s": 60, "kind": "hover"}]}])
             ),
             "/orders/0/orders/0/kind"
+        );
+        assert_eq!(
+            refused(serde_json::json!([{"callsign": cs, "orders": []}])),
+            "/orders/0/orders"
         );
     }
 }
