@@ -32,7 +32,9 @@
 //! levelling off at 300 ft/min per second; the delay is the request's, and the advisory's
 //! `assumptions` must say the same); a
 //! second order while the first's band is held widens the band to cover both and lasts until
-//! the later of the first's end and `t2 + width / r2 + r2 / 300 + delay`. The motion is checked in the plane of the request: for a lat/lon request the
+//! the later of the first's end and `t2 + width / r2 + r2 / 300 + delay`. A level change
+//! already under way in the request (a rate and a `cleared_level_ft`) holds its band the
+//! same way, as an order at `t = 0` at its first point's rate. The motion is checked in the plane of the request: for a lat/lon request the
 //! wire's headings and tracks are true at their point, and are turned back into the plane's
 //! at the point's `x_nm`/`y_nm` first.
 //!
@@ -112,6 +114,8 @@ pub struct StartState {
     pub callsign: String,
     pub altitude_ft: f64,
     pub vertical_rate_fpm: Option<f64>,
+    /// The level a climb or descent under way in the request is cleared to.
+    pub cleared_level_ft: Option<f64>,
     /// False for locked traffic, which may be given no orders.
     pub manoeuvrable: bool,
     /// Its position, track and speed, its exit, due time and envelope.
@@ -229,6 +233,7 @@ impl VerifySpec {
                     callsign: a.callsign.clone(),
                     altitude_ft: a.altitude_ft,
                     vertical_rate_fpm: a.vertical_rate_fpm,
+                    cleared_level_ft: a.cleared_level_ft,
                     manoeuvrable: a.manoeuvrable,
                     requested: Requested::of(a, i, conflict),
                 })
@@ -702,15 +707,38 @@ impl Track {
             .map(|b| (b.lo_ft, b.hi_ft))
     }
 
-    /// Sets the bands of the aircraft's `climb`/`descend` orders (module docs), flown after
-    /// up to `delay_s`.
+    /// The band of a level change under way in the request (module docs): from its altitude
+    /// to its cleared level, at the rate its first point flies, as an order at `t = 0`.
+    fn own_band(
+        a: &crate::wire::AircraftAdvisoryDto,
+        start: &StartState,
+        delay_s: f64,
+    ) -> Option<Band> {
+        let (z, level_ft) = (start.altitude_ft, start.cleared_level_ft?);
+        let rate_fpm = a.trajectory.first()?.vertical_rate_fpm.abs();
+        if rate_fpm == 0.0 || (level_ft - z).abs() < ALTITUDE_TOLERANCE_FT {
+            return None;
+        }
+        let (lo_ft, hi_ft) = (z.min(level_ft), z.max(level_ft));
+        let ramp_s = rate_fpm / RAMP_FPM_PER_S;
+        Some(Band {
+            from_s: 0.0,
+            until_s: (hi_ft - lo_ft) / rate_fpm * 60.0 + ramp_s + delay_s - BAND_ROUNDING_S,
+            lo_ft,
+            hi_ft,
+        })
+    }
+
+    /// Sets the bands of a level change under way in the request and of the aircraft's
+    /// `climb`/`descend` orders (module docs), flown after up to `delay_s`.
     fn set_bands(
         &mut self,
         a: &crate::wire::AircraftAdvisoryDto,
+        start: &StartState,
         delay_s: f64,
     ) -> Result<(), VerifyError> {
         use crate::wire::OrderKindName;
-        let mut bands: Vec<Band> = Vec::new();
+        let mut bands: Vec<Band> = Self::own_band(a, start, delay_s).into_iter().collect();
         for o in &a.orders {
             if !matches!(o.kind, OrderKindName::Climb | OrderKindName::Descend) {
                 continue;
@@ -909,7 +937,7 @@ fn aircraft_track(
         })
         .collect::<Result<Vec<_>, _>>()?;
     let mut track = reader.track(&plane, start, a.exit_t_s)?;
-    track.set_bands(a, spec.execution_delay_s)?;
+    track.set_bands(a, start, spec.execution_delay_s)?;
     let against = Against {
         callsign: &a.callsign,
         requested: &start.requested,
@@ -1502,6 +1530,7 @@ mod tests {
                     callsign: format!("AC{i}"),
                     altitude_ft: a,
                     vertical_rate_fpm: None,
+                    cleared_level_ft: None,
                     manoeuvrable: true,
                     requested: unknown(),
                 })
@@ -1978,6 +2007,17 @@ mod tests {
             crossing.replacen(
                 "\"aircraft\"",
                 "\"reaction_s\": null, \"execution_delay_s\": 0, \"bank_deg\": null, \"aircraft\"",
+                1,
+            ),
+        ));
+        // The same, level: its plans turn at T+0 (the climb a Mach number held makes
+        // cheapest there is no turn at all).
+        out.push((
+            "crossing in the idealised world, level".into(),
+            crossing.replacen(
+                "\"aircraft\"",
+                "\"reaction_s\": null, \"execution_delay_s\": 0, \"bank_deg\": null, \
+                 \"vertical_orders\": false, \"aircraft\"",
                 1,
             ),
         ));
