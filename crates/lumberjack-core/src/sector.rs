@@ -2005,10 +2005,7 @@ mod tests {
 
     /// All clusters draw on the caller's memory account: under a small one the large rungs
     /// are abandoned (refused charges), the account never goes over its limit, and every
-    /// cluster is still resolved on the rungs that fit, but for those already in loss at
-    /// T+0: a climber of the scenario cleared through the level of traffic within 5 NM holds
-    /// every level it crosses from T+0 (its band, `trajectory::flight`), which no plan
-    /// undoes.
+    /// cluster is still resolved on the rungs that fit.
     #[test]
     fn clusters_share_the_memory_account() {
         let c = sector_conflict(100, 3);
@@ -2024,14 +2021,11 @@ mod tests {
         assert!(account.peak_bytes() <= limit_bytes);
         assert_eq!(account.used_bytes(), 0);
         assert!(
-            out.clusters
-                .iter()
-                .all(|o| o.separated || o.cluster.first_loss_s == 0.0),
+            out.clusters.iter().all(|o| o.separated),
             "{:?}",
             out.clusters
         );
-        assert!(out.clusters.iter().filter(|o| o.separated).count() >= 2);
-        assert!(out.result.best.is_some());
+        assert!(out.result.best.expect("a solution").advisory.separated);
     }
 
     #[test]

@@ -33,8 +33,10 @@
 //! `assumptions` must say the same); a
 //! second order while the first's band is held widens the band to cover both and lasts until
 //! the later of the first's end and `t2 + width / r2 + r2 / 300 + delay`. A level change
-//! already under way in the request (a rate and a `cleared_level_ft`) holds its band the
-//! same way, as an order at `t = 0` at its first point's rate. The motion is checked in the plane of the request: for a lat/lon request the
+//! already under way in the request (a rate `r` and a `cleared_level_ft` `L`, planned level
+//! at `T`) holds a band around its level-off: from `T - r / 300 - delay` (or 0) until
+//! `T + r / 300 + delay`, between its altitude at the start (at its first point's rate) and
+//! `L`; an order while it is held widens it as above. The motion is checked in the plane of the request: for a lat/lon request the
 //! wire's headings and tracks are true at their point, and are turned back into the plane's
 //! at the point's `x_nm`/`y_nm` first.
 //!
@@ -707,8 +709,8 @@ impl Track {
             .map(|b| (b.lo_ft, b.hi_ft))
     }
 
-    /// The band of a level change under way in the request (module docs): from its altitude
-    /// to its cleared level, at the rate its first point flies, as an order at `t = 0`.
+    /// The band of a level change under way in the request (module docs), at the rate its
+    /// first point flies: around its level-off.
     fn own_band(
         a: &crate::wire::AircraftAdvisoryDto,
         start: &StartState,
@@ -719,13 +721,15 @@ impl Track {
         if rate_fpm == 0.0 || (level_ft - z).abs() < ALTITUDE_TOLERANCE_FT {
             return None;
         }
-        let (lo_ft, hi_ft) = (z.min(level_ft), z.max(level_ft));
         let ramp_s = rate_fpm / RAMP_FPM_PER_S;
+        let off_s = (level_ft - z).abs() / rate_fpm * 60.0;
+        let from_s = (off_s - ramp_s - delay_s).max(0.0);
+        let from_ft = z + (level_ft - z).signum() * rate_fpm * from_s / 60.0;
         Some(Band {
-            from_s: 0.0,
-            until_s: (hi_ft - lo_ft) / rate_fpm * 60.0 + ramp_s + delay_s - BAND_ROUNDING_S,
-            lo_ft,
-            hi_ft,
+            from_s,
+            until_s: off_s + ramp_s + delay_s - BAND_ROUNDING_S,
+            lo_ft: from_ft.min(level_ft),
+            hi_ft: from_ft.max(level_ft),
         })
     }
 

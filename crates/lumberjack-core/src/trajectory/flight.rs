@@ -63,11 +63,13 @@ pub const LEVEL_CHANGE_RAMP_FPM_PER_S: f64 = 300.0;
 /// airspeed computed through the atmosphere.
 const SAME_SPEED_KT: f64 = 1e-6;
 
-/// A [`VerticalBand`] being held: from the lowest to the highest altitude, until a time.
+/// A [`VerticalBand`] being held: from the lowest to the highest altitude, from a time
+/// until a time.
 #[derive(Debug, Clone, Copy)]
 struct Band {
     lo_ft: f64,
     hi_ft: f64,
+    from_s: f64,
     until_s: f64,
 }
 
@@ -95,14 +97,17 @@ impl Clearance {
     /// The band held on a leg starting at `t_s`.
     fn band_at(&self, t_s: f64) -> VerticalBand {
         match self.band {
-            Some(b) if b.until_s > t_s => VerticalBand::between(b.lo_ft, b.hi_ft),
+            Some(b) if b.from_s <= t_s && b.until_s > t_s => {
+                VerticalBand::between(b.lo_ft, b.hi_ft)
+            }
             _ => VerticalBand::NONE,
         }
     }
 
-    /// When the band held after `t_s` ends (`INFINITY`: none is held).
+    /// When the band held after `t_s` starts or ends (`INFINITY`: none is held).
     fn band_end_after(&self, t_s: f64) -> f64 {
         match self.band {
+            Some(b) if b.from_s > t_s => b.from_s,
             Some(b) if b.until_s > t_s => b.until_s,
             _ => f64::INFINITY,
         }
@@ -207,20 +212,26 @@ impl<'a> Flight<'a> {
     }
 
     /// The band of a level change already under way in the request (a rate and a cleared
-    /// level): held as an ordered one's is ([`Flight::level_order`]), from its altitude to
-    /// its cleared level until its planned level-off plus the delay and the ramp, since the
-    /// aircraft's rate is a report, and its level-off as uncertain as an ordered one's.
+    /// level), around its level-off: its instant is as uncertain as an ordered change's
+    /// (the ramp of levelling off, a rate read from a report), so from the delay plus the
+    /// ramp before the planned level-off until as long after it ([`Flight::level_order`]'s
+    /// end), every altitude between the plan's then and the cleared level. Before, the
+    /// aircraft is where its reported rate takes it (not from T+0, which would hold a
+    /// climber cleared through traffic's level in loss at once).
     fn own_band(ac: &Aircraft, delay_s: f64) -> Option<Band> {
         let v = &ac.vertical;
         if v.is_level() || (v.cleared_ft - v.altitude_ft).abs() < 1e-9 {
             return None;
         }
-        let (lo_ft, hi_ft) = v.band_ft();
         let ramp_s = v.rate_fpm.abs() / LEVEL_CHANGE_RAMP_FPM_PER_S;
+        let off_s = v.level_off_s();
+        let from_s = (off_s - ramp_s - delay_s).max(0.0);
+        let from_ft = v.altitude_at_ft(from_s);
         Some(Band {
-            lo_ft,
-            hi_ft,
-            until_s: v.level_off_s() + ramp_s + delay_s,
+            lo_ft: from_ft.min(v.cleared_ft),
+            hi_ft: from_ft.max(v.cleared_ft),
+            from_s,
+            until_s: off_s + ramp_s + delay_s,
         })
     }
 
@@ -421,6 +432,7 @@ impl<'a> Flight<'a> {
         state.band = Some(Band {
             lo_ft,
             hi_ft,
+            from_s: t_s,
             until_s: until_s.max(t_s + crossing_s + ramp_s + self.delay_s),
         });
         state.vertical = Vertical {

@@ -1800,9 +1800,10 @@ mod tests {
     }
 
     /// An aircraft already climbing in the request (a rate and a cleared level) holds a band
-    /// from its altitude to its cleared level until its planned level-off plus the ramp and
-    /// the delay, as an ordered level change does, on every trajectory: its level-off is as
-    /// uncertain as an ordered one's (the climb-crossing's 4.999 NM, docs/closed-loop.md).
+    /// around its level-off, on every trajectory: from the ramp and the delay before the
+    /// planned level-off, between the plan's altitude then and its cleared level, until as
+    /// long after, as an ordered level change ends: its level-off is as uncertain as an
+    /// ordered one's (the climb-crossing's 4.999 NM at 999 ft, docs/closed-loop.md).
     #[test]
     fn a_climb_under_way_in_the_request_holds_its_band() {
         let mut spec = crossing_spec();
@@ -1821,14 +1822,23 @@ mod tests {
             &|| false,
         )
         .set;
-        // Level at 120 s; the band until 120 + 1000 / 300 + 10 s.
-        let until_s = 120.0 + 1000.0 / 300.0 + 10.0;
+        // Level at 120 s; the band from 120 - 1000 / 300 - 10 s (at 34,777.8 ft) until as
+        // long after.
+        let ramp_s = 1000.0 / 300.0;
+        let (from_s, until_s) = (120.0 - ramp_s - 10.0, 120.0 + ramp_s + 10.0);
+        let from_ft = 33_000.0 + 1000.0 * from_s / 60.0;
         assert!(!set.is_empty());
         for i in 0..set.len() {
             let t = set.get(i);
-            for at in [0.0, 60.0, 119.0, 125.0, until_s - 0.01] {
-                let band = t.leg_at(at).band.range_ft();
-                assert_eq!(band, Some((33_000.0, 35_000.0)), "{i} at {at}: {band:?}");
+            for at in [0.0, 60.0, from_s - 0.01] {
+                assert_eq!(t.leg_at(at).band.range_ft(), None, "{i} at {at}");
+            }
+            for at in [from_s + 0.01, 119.0, 125.0, until_s - 0.01] {
+                let (lo, hi) = t.leg_at(at).band.range_ft().expect("a band");
+                assert!(
+                    (lo - from_ft).abs() < 0.01 && hi == 35_000.0,
+                    "{i} at {at}: {lo} {hi}"
+                );
             }
             assert_eq!(t.leg_at(until_s + 0.01).band.range_ft(), None, "{i}");
         }
