@@ -256,12 +256,12 @@ const fn rec(
     v: f64,
     ff: f64,
     (acc, dec): (f64, f64),
-    limits: Limits,
+    limits: SpeedLimits,
     openap: bool,
 ) -> TypeRecord {
     let (max_mach, max_cas_kt) = match limits {
-        Limits::Wrap(m, cas) | Limits::Cruise(m, cas) => (m, cas),
-        Limits::Certified(mmo, vmo) => (mmo - MMO_MARGIN, vmo - VMO_MARGIN_KT),
+        SpeedLimits::Wrap(m, cas) | SpeedLimits::Cruise(m, cas) => (m, cas),
+        SpeedLimits::Certified(mmo, vmo) => (mmo - MMO_MARGIN, vmo - VMO_MARGIN_KT),
     };
     TypeRecord {
         icao,
@@ -276,7 +276,7 @@ const fn rec(
 }
 
 /// Where a row's speed limits come from.
-enum Limits {
+enum SpeedLimits {
     /// OpenAP WRAP's cruise maxima: Mach, CAS (kt).
     Wrap(f64, f64),
     /// The type certificate's MMO and VMO (kt CAS).
@@ -285,7 +285,7 @@ enum Limits {
     /// a Mach number and a CAS (kt): the CAS binds at its usual cruise level, the Mach above.
     Cruise(f64, f64),
 }
-use Limits::{Certified, Cruise, Wrap};
+use SpeedLimits::{Certified, Cruise, Wrap};
 
 /// The type table, in ICAO designator order.
 pub const TYPES: &[TypeRecord] = &[
