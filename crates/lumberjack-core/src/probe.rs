@@ -311,22 +311,22 @@ mod tests {
         }
     }
 
-    /// A level order says which way: a descent to a level below is flown, a "climb" to the
-    /// same level is refused, not flown as a descent.
+    /// A level order says which way: a climb to a level above is flown, a "descent" to the
+    /// same level is refused, not flown as a climb.
     #[test]
-    fn a_climb_to_a_lower_level_is_refused_and_the_descent_flown() {
+    fn a_descent_to_a_higher_level_is_refused_and_the_climb_flown() {
         let c = conflict(&scenario::vertical(
             scenario::roundabout(2, 1, Noise::PAPER),
             1,
         ));
         let ac = &c.aircraft[0];
         let t0 = c.execution.earliest_order_s.ceil();
-        let below = ac
+        let above = ac
             .levels
             .iter()
             .map(|l| l.level_ft)
-            .find(|&l| l < ac.requested_level_ft)
-            .expect("a level below");
+            .find(|&l| l > ac.requested_level_ft)
+            .expect("a level above");
         let trial = |kind| Trial {
             aircraft: 0,
             orders: vec![
@@ -334,13 +334,13 @@ mod tests {
                 back_to_exit(ac, t0 + 0.5 * ac.resolution_period_s()),
             ],
         };
-        let descent = trial(PlannedKind::Descend { level_ft: below });
-        let p = probe(&c, &[descent], None, &Budget::unlimited()).expect("flown");
+        let climb = trial(PlannedKind::Climb { level_ft: above });
+        let p = probe(&c, &[climb], None, &Budget::unlimited()).expect("flown");
         assert!(!p.flown.aircraft[0].orders.is_empty());
-        let climb = trial(PlannedKind::Climb { level_ft: below });
-        match probe(&c, &[climb], None, &Budget::unlimited()) {
+        let descent = trial(PlannedKind::Descend { level_ft: above });
+        match probe(&c, &[descent], None, &Budget::unlimited()) {
             Err(ProbeFailure::Refused(e)) => assert_eq!(e.error, TrialError::Unflyable),
-            other => panic!("a climb to a lower level is refused, got {other:?}"),
+            other => panic!("a descent to a higher level is refused, got {other:?}"),
         }
     }
 
