@@ -72,12 +72,9 @@ FT_M = 0.3048
 KT_MS = 1852.0 / 3600.0
 FPM_MS = 0.3048 / 60.0
 LEVEL_FPM = 300.0  # below this the service counts a rate as level (ADS-B noise)
-# Speed orders as Mach from this altitude up, as CAS below: the service's crossover
-# (lumberjack_core::model::isa::MACH_FROM_FT), where its plans switch from a held CAS to a held
-# Mach through a level change.
-MACH_FROM_FT = 24500.0
-EXIT_AHEAD_NM = 60.0  # exit given to an aircraft already past its last waypoint
-MAX_REQUEST_AIRCRAFT = 24  # the service's default --max-aircraft
+MACH_FROM_FT = 28000.0
+EXIT_AHEAD_NM = 60.0
+MAX_REQUEST_AIRCRAFT = 24  # the service's default --max-aircraft  # exit given to an aircraft already past its last waypoint  # speed orders as Mach from this altitude up, as CAS below
 VERTICAL_KINDS = ("climb", "descend")
 # BlueSky's vertical acceleration (traffic.py, update_airspeed: 300 ft/min gained per second),
 # so that a level change flown on time is behind a plan that starts it at full rate by up to
