@@ -108,8 +108,7 @@ pub struct Voice<'a> {
     pub callsign: &'a str,
     /// The route points a direct order may go to (the last is the exit).
     pub route: &'a [Waypoint],
-    /// The speed the aircraft was flying when the conflict was posted, at the order's
-    /// level ([`crate::model::Aircraft::own_speed_at_kt`]): "normal speed".
+    /// The speed the aircraft was flying when the conflict was posted: "normal speed".
     pub own_speed_kt: f64,
     /// True airspeed just before the order.
     pub speed_before_kt: f64,
@@ -240,7 +239,7 @@ pub fn build(conflict: &Conflict, sets: &[&TrajectorySet], choice: &[usize]) -> 
                         &Voice {
                             callsign: &ac.callsign,
                             route: &ac.route,
-                            own_speed_kt: ac.own_speed_at_kt(t.leg_at(o.t_s).altitude_at(o.t_s)),
+                            own_speed_kt: ac.speed_kt,
                             speed_before_kt: t.leg_at(o.t_s - 1e-9).speed_at(o.t_s),
                             alt_ft: t.leg_at(o.t_s).altitude_at(o.t_s),
                         },

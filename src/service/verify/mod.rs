@@ -32,11 +32,7 @@
 //! levelling off at 300 ft/min per second; the delay is the request's, and the advisory's
 //! `assumptions` must say the same); a
 //! second order while the first's band is held widens the band to cover both and lasts until
-//! the later of the first's end and `t2 + width / r2 + r2 / 300 + delay`. A level change
-//! already under way in the request (a rate `r` and a `cleared_level_ft` `L`, planned level
-//! at `T`) holds a band around its level-off: from `T - r / 300 - delay` (or 0) until
-//! `T + r / 300 + delay`, between its altitude at the start (at its first point's rate) and
-//! `L`; an order while it is held widens it as above. The motion is checked in the plane of the request: for a lat/lon request the
+//! the later of the first's end and `t2 + width / r2 + r2 / 300 + delay`. The motion is checked in the plane of the request: for a lat/lon request the
 //! wire's headings and tracks are true at their point, and are turned back into the plane's
 //! at the point's `x_nm`/`y_nm` first.
 //!
@@ -116,8 +112,6 @@ pub struct StartState {
     pub callsign: String,
     pub altitude_ft: f64,
     pub vertical_rate_fpm: Option<f64>,
-    /// The level a climb or descent under way in the request is cleared to.
-    pub cleared_level_ft: Option<f64>,
     /// False for locked traffic, which may be given no orders.
     pub manoeuvrable: bool,
     /// Its position, track and speed, its exit, due time and envelope.
@@ -235,7 +229,6 @@ impl VerifySpec {
                     callsign: a.callsign.clone(),
                     altitude_ft: a.altitude_ft,
                     vertical_rate_fpm: a.vertical_rate_fpm,
-                    cleared_level_ft: a.cleared_level_ft,
                     manoeuvrable: a.manoeuvrable,
                     requested: Requested::of(a, i, conflict),
                 })
@@ -709,40 +702,15 @@ impl Track {
             .map(|b| (b.lo_ft, b.hi_ft))
     }
 
-    /// The band of a level change under way in the request (module docs), at the rate its
-    /// first point flies: around its level-off.
-    fn own_band(
-        a: &crate::wire::AircraftAdvisoryDto,
-        start: &StartState,
-        delay_s: f64,
-    ) -> Option<Band> {
-        let (z, level_ft) = (start.altitude_ft, start.cleared_level_ft?);
-        let rate_fpm = a.trajectory.first()?.vertical_rate_fpm.abs();
-        if rate_fpm == 0.0 || (level_ft - z).abs() < ALTITUDE_TOLERANCE_FT {
-            return None;
-        }
-        let ramp_s = rate_fpm / RAMP_FPM_PER_S;
-        let off_s = (level_ft - z).abs() / rate_fpm * 60.0;
-        let from_s = (off_s - ramp_s - delay_s).max(0.0);
-        let from_ft = z + (level_ft - z).signum() * rate_fpm * from_s / 60.0;
-        Some(Band {
-            from_s,
-            until_s: off_s + ramp_s + delay_s - BAND_ROUNDING_S,
-            lo_ft: from_ft.min(level_ft),
-            hi_ft: from_ft.max(level_ft),
-        })
-    }
-
-    /// Sets the bands of a level change under way in the request and of the aircraft's
-    /// `climb`/`descend` orders (module docs), flown after up to `delay_s`.
+    /// Sets the bands of the aircraft's `climb`/`descend` orders (module docs), flown after
+    /// up to `delay_s`.
     fn set_bands(
         &mut self,
         a: &crate::wire::AircraftAdvisoryDto,
-        start: &StartState,
         delay_s: f64,
     ) -> Result<(), VerifyError> {
         use crate::wire::OrderKindName;
-        let mut bands: Vec<Band> = Self::own_band(a, start, delay_s).into_iter().collect();
+        let mut bands: Vec<Band> = Vec::new();
         for o in &a.orders {
             if !matches!(o.kind, OrderKindName::Climb | OrderKindName::Descend) {
                 continue;
@@ -941,7 +909,7 @@ fn aircraft_track(
         })
         .collect::<Result<Vec<_>, _>>()?;
     let mut track = reader.track(&plane, start, a.exit_t_s)?;
-    track.set_bands(a, start, spec.execution_delay_s)?;
+    track.set_bands(a, spec.execution_delay_s)?;
     let against = Against {
         callsign: &a.callsign,
         requested: &start.requested,
@@ -1534,7 +1502,6 @@ mod tests {
                     callsign: format!("AC{i}"),
                     altitude_ft: a,
                     vertical_rate_fpm: None,
-                    cleared_level_ft: None,
                     manoeuvrable: true,
                     requested: unknown(),
                 })
@@ -2011,17 +1978,6 @@ mod tests {
             crossing.replacen(
                 "\"aircraft\"",
                 "\"reaction_s\": null, \"execution_delay_s\": 0, \"bank_deg\": null, \"aircraft\"",
-                1,
-            ),
-        ));
-        // The same, level: its plans turn at T+0 (the climb a Mach number held makes
-        // cheapest there is no turn at all).
-        out.push((
-            "crossing in the idealised world, level".into(),
-            crossing.replacen(
-                "\"aircraft\"",
-                "\"reaction_s\": null, \"execution_delay_s\": 0, \"bank_deg\": null, \
-                 \"vertical_orders\": false, \"aircraft\"",
                 1,
             ),
         ));

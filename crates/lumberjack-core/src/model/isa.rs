@@ -17,9 +17,6 @@ const KT_PER_MPS: f64 = 3600.0 / 1852.0;
 /// switch to Mach at the upper airspace boundary, FL245 in most of Europe).
 pub const MACH_FROM_FT: f64 = 24_500.0;
 
-/// The tropopause (11 km): above it the temperature, so the speed of sound, is constant.
-pub const TROPOPAUSE_FT: f64 = TROPOPAUSE_M / M_PER_FT;
-
 fn temperature_k(alt_ft: f64) -> f64 {
     let h = (alt_ft * M_PER_FT).min(TROPOPAUSE_M);
     T0_K - LAPSE_K_PER_M * h
@@ -108,49 +105,6 @@ impl SpokenSpeed {
         }
     }
 
-    /// What a pilot holds flying `tas_kt` at `alt_ft`, unrounded: its Mach number from
-    /// [`MACH_FROM_FT`] up, its calibrated airspeed below.
-    pub fn held(tas_kt: f64, alt_ft: f64) -> Self {
-        if alt_ft >= MACH_FROM_FT {
-            SpokenSpeed::Mach(mach_of_tas(tas_kt, alt_ft))
-        } else {
-            SpokenSpeed::IasKt(cas_of_tas_kt(tas_kt, alt_ft))
-        }
-    }
-
-    /// The true airspeed of this speed held through a level change to `alt_ft`: the Mach
-    /// number from [`MACH_FROM_FT`] up, the calibrated airspeed below, a pilot crossing
-    /// [`MACH_FROM_FT`] going on with the other one it makes there (the crossover). Continuous
-    /// in `alt_ft`; `held(v, h).held_tas_kt(h)` is `v`.
-    pub fn held_tas_kt(self, alt_ft: f64) -> f64 {
-        match self {
-            SpokenSpeed::Mach(m) if alt_ft >= MACH_FROM_FT => tas_of_mach_kt(m, alt_ft),
-            SpokenSpeed::Mach(m) => {
-                let cas = cas_of_tas_kt(tas_of_mach_kt(m, MACH_FROM_FT), MACH_FROM_FT);
-                tas_of_cas_kt(cas, alt_ft)
-            }
-            SpokenSpeed::IasKt(cas) if alt_ft < MACH_FROM_FT => tas_of_cas_kt(cas, alt_ft),
-            SpokenSpeed::IasKt(cas) => {
-                let m = mach_of_tas(tas_of_cas_kt(cas, MACH_FROM_FT), MACH_FROM_FT);
-                tas_of_mach_kt(m, alt_ft)
-            }
-        }
-    }
-
-    /// The lowest and highest true airspeeds of this speed held anywhere from `lo_ft` to
-    /// `hi_ft`: [`SpokenSpeed::held_tas_kt`] is monotonic between the crossover and the
-    /// tropopause, so its extremes are at the ends and at those two levels.
-    pub fn held_range_kt(self, lo_ft: f64, hi_ft: f64) -> (f64, f64) {
-        let (lo_ft, hi_ft) = (lo_ft.min(hi_ft), lo_ft.max(hi_ft));
-        [lo_ft, hi_ft, MACH_FROM_FT, TROPOPAUSE_FT]
-            .into_iter()
-            .filter(|h| (lo_ft..=hi_ft).contains(h))
-            .map(|h| self.held_tas_kt(h))
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-                (a.min(v), b.max(v))
-            })
-    }
-
     /// The true airspeed flown at `alt_ft`.
     pub fn tas_kt(self, alt_ft: f64) -> f64 {
         match self {
@@ -169,41 +123,6 @@ impl SpokenSpeed {
             SpokenSpeed::Mach(m) => format!("MACH {m:.2}"),
             SpokenSpeed::IasKt(cas) => format!("{cas:.0} KNOTS"),
         }
-    }
-}
-
-/// A speed a pilot holds ([`SpokenSpeed::held`]) and the true airspeed it was given as, at
-/// the altitude it was given at: at that altitude its true airspeed is that one exactly, not
-/// its round trip through the atmosphere (level flight stays bit for bit what it was).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct HeldSpeed {
-    speed: SpokenSpeed,
-    tas_kt: f64,
-    alt_ft: f64,
-}
-
-impl HeldSpeed {
-    pub fn new(tas_kt: f64, alt_ft: f64) -> Self {
-        Self {
-            speed: SpokenSpeed::held(tas_kt, alt_ft),
-            tas_kt,
-            alt_ft,
-        }
-    }
-
-    /// Its true airspeed at `alt_ft` ([`SpokenSpeed::held_tas_kt`]).
-    pub fn tas_kt(&self, alt_ft: f64) -> f64 {
-        if alt_ft == self.alt_ft {
-            self.tas_kt
-        } else {
-            self.speed.held_tas_kt(alt_ft)
-        }
-    }
-
-    /// Its lowest and highest true airspeeds from `lo_ft` to `hi_ft`
-    /// ([`SpokenSpeed::held_range_kt`]).
-    pub fn range_kt(&self, lo_ft: f64, hi_ft: f64) -> (f64, f64) {
-        self.speed.held_range_kt(lo_ft, hi_ft)
     }
 }
 
@@ -261,35 +180,5 @@ mod tests {
         assert!(matches!(ias, SpokenSpeed::IasKt(k) if k % 5.0 == 0.0));
         assert!(ias.phrase().ends_with(" KNOTS"));
         assert!((ias.tas_kt(20_000.0) - 400.0).abs() < 4.0);
-    }
-
-    /// A held speed is the Mach number above the crossover and the calibrated airspeed below,
-    /// continuous through it; its true airspeed falls climbing at a Mach number in the
-    /// troposphere, is constant above the tropopause, and rises climbing at a CAS.
-    #[test]
-    fn held_speeds_follow_the_atmosphere() {
-        for (tas, alt) in [(450.0, 35_000.0), (300.0, 20_000.0), (420.0, 24_500.0)] {
-            let held = SpokenSpeed::held(tas, alt);
-            assert!((held.held_tas_kt(alt) - tas).abs() < 1e-9, "{held:?}");
-            assert_eq!(matches!(held, SpokenSpeed::Mach(_)), alt >= MACH_FROM_FT);
-        }
-        let m78 = SpokenSpeed::Mach(0.78);
-        assert!(m78.held_tas_kt(34_000.0) > m78.held_tas_kt(36_000.0));
-        assert!((m78.held_tas_kt(38_000.0) - m78.held_tas_kt(40_000.0)).abs() < 1e-9);
-        // Below the crossover: the calibrated airspeed M.78 makes at FL245.
-        let cas = cas_of_tas_kt(tas_of_mach_kt(0.78, MACH_FROM_FT), MACH_FROM_FT);
-        let below = m78.held_tas_kt(20_000.0);
-        assert!((below - tas_of_cas_kt(cas, 20_000.0)).abs() < 1e-9);
-        let c280 = SpokenSpeed::IasKt(280.0);
-        assert!(c280.held_tas_kt(22_000.0) > c280.held_tas_kt(20_000.0));
-        let eps = 1e-6;
-        for s in [m78, c280] {
-            let jump = s.held_tas_kt(MACH_FROM_FT - eps) - s.held_tas_kt(MACH_FROM_FT);
-            assert!(jump.abs() < 1e-6, "{s:?}: {jump}");
-        }
-        // The range over a band holds its extremes, the crossover among them.
-        let (lo, hi) = c280.held_range_kt(20_000.0, 30_000.0);
-        assert!((hi - c280.held_tas_kt(MACH_FROM_FT)).abs() < 1e-9);
-        assert!(lo <= c280.held_tas_kt(20_000.0) && lo <= c280.held_tas_kt(30_000.0));
     }
 }

@@ -312,18 +312,6 @@ pub const PASSING_NM: f64 = 0.5;
 pub const RESOLUTION_FRACTION: f64 = 0.6;
 
 impl Aircraft {
-    /// Its own speed ("normal speed") as a true airspeed at `alt_ft`: the one reported at its
-    /// own level, elsewhere the Mach number (below the crossover, the calibrated airspeed) it
-    /// makes, held there ([`isa::SpokenSpeed::held`]).
-    pub fn own_speed_at_kt(&self, alt_ft: f64) -> f64 {
-        let own_ft = self.vertical.altitude_ft;
-        if (alt_ft - own_ft).abs() < 1.0 {
-            self.speed_kt
-        } else {
-            isa::SpokenSpeed::held(self.speed_kt, own_ft).held_tas_kt(alt_ft)
-        }
-    }
-
     /// Checks orders proposed for this aircraft, aircraft `index` of its conflict (a what-if
     /// probe's), as a carried-over plan is checked: times ascending from 0, turns of at most
     /// 90 degrees, speeds positive and subsonic, route points that exist, a direct order
@@ -620,29 +608,6 @@ impl ToPlane {
     }
 }
 
-/// The envelope flown: the table's, widened to the state, which is admissible whatever the
-/// table says (the envelope only bounds the orders): its speed and its exit speed, and,
-/// climbing or descending in the request, the true airspeeds they make on the way, held (a
-/// Mach number, a calibrated airspeed: [`isa::SpokenSpeed::held`]).
-fn flown_envelope(
-    table: Performance,
-    vertical: &Vertical,
-    speed_kt: f64,
-    exit_speed_kt: f64,
-) -> Performance {
-    let perf = table.widened_to(speed_kt).widened_to(exit_speed_kt);
-    if vertical.is_level() {
-        return perf;
-    }
-    [speed_kt, exit_speed_kt]
-        .map(|kt| {
-            isa::SpokenSpeed::held(kt, vertical.altitude_ft)
-                .held_range_kt(vertical.altitude_ft, vertical.cleared_ft)
-        })
-        .into_iter()
-        .fold(perf, |p, (lo, hi)| p.widened_to(lo).widened_to(hi))
-}
-
 /// Validates aircraft `index`; `earlier` are the aircraft before it, already valid. What is
 /// accepted with a remark goes to `warnings`.
 fn validate_aircraft(
@@ -674,7 +639,10 @@ fn validate_aircraft(
     let vertical = c.vertical(&a.motion, altitude_ft)?;
     let air = c.air_state(a, route[0].point - start, wind.at_kt(altitude_ft), warnings)?;
     let exit_speed_kt = c.airspeed("exit_speed_kt", a.exit_speed_kt.unwrap_or(air.speed_kt))?;
-    let perf = flown_envelope(table_perf, &vertical, air.speed_kt, exit_speed_kt);
+    // The state is admissible whatever the table says: the envelope only bounds the orders.
+    let perf = table_perf
+        .widened_to(air.speed_kt)
+        .widened_to(exit_speed_kt);
     let exit = route[route.len() - 1].point;
     let route_time_s = motion::route_time_s(
         start,

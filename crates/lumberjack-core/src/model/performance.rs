@@ -61,11 +61,7 @@
 //! cruise levels and how the fuel flow changes with the level and the vertical rate. All from
 //! OpenAP 2.6.2 (`pip install openap==2.6.2`; `scripts/openap_vertical.py` prints the figures),
 //! at mid mass (OEW plus half of MTOW less OEW) and the type's cruise TAS:
-//! - the ceiling: OpenAP's `ceiling` (`prop.aircraft`), rounded to the foot, which shapes the
-//!   climb rate (below); the levels an aircraft may be cleared to stop at the lower of it and
-//!   the type's published maximum operating altitude ([`SERVICE_CEILINGS`]: OpenAP's lies
-//!   above what some types hold, an A320's 41,010 ft where its type certificate says
-//!   39,800 ft);
+//! - the ceiling: OpenAP's `ceiling` (`prop.aircraft`), rounded to the foot;
 //! - the rates: WRAP's constant-Mach climb and descent (`climb_vs_conmach`,
 //!   `descent_vs_conmach`, their default), the phase flown above the crossover altitude
 //!   (about FL290), so at the levels orders are given. The climb rate is taken at FL350 and
@@ -578,11 +574,7 @@ pub const IDLE_DESCENT_FPM: f64 = 2_000.0;
 /// How a type climbs, descends and burns fuel away from FL350 (see the module doc).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct VerticalPerformance {
-    /// OpenAP's ceiling: where the climb rate's model falls to its floor.
     pub ceiling_ft: f64,
-    /// The published maximum operating altitude of the row ([`SERVICE_CEILINGS`]; OpenAP's
-    /// ceiling for a row not listed there).
-    pub service_ceiling_ft: f64,
     /// Climb rate at FL350, ft/min.
     pub climb_fpm: f64,
     /// Descent rate, ft/min (positive).
@@ -608,7 +600,6 @@ const fn vrec(
         icao,
         VerticalPerformance {
             ceiling_ft,
-            service_ceiling_ft: ceiling_ft,
             climb_fpm,
             descent_fpm,
             fuel_per_kft,
@@ -711,75 +702,9 @@ pub const VERTICAL_NEIGHBOURS: &[(&str, &str)] = &[
     ("E195", "E190"),
 ];
 
-/// The published maximum operating altitude (ft, pressure altitude) of each row of
-/// [`TYPES`], from its type certificate data sheet (EASA, FAA or Transport Canada, as
-/// named), the limitation "maximum operating altitude". Entered by hand (no document is
-/// read at build time); `service_ceilings_are_listed` holds every row to one.
-pub const SERVICE_CEILINGS: &[(&str, f64)] = &[
-    // EASA TCDS EASA.A.064 (A318/A319/A320/A321, ceo and neo): 39,800 ft.
-    ("A19N", 39_800.0),
-    ("A20N", 39_800.0),
-    ("A21N", 39_800.0),
-    ("A319", 39_800.0),
-    ("A320", 39_800.0),
-    ("A321", 39_800.0),
-    // EASA TCDS EASA.A.004 (A330): 41,450 ft for the -200, 41,100 ft for the -300.
-    ("A332", 41_450.0),
-    ("A333", 41_100.0),
-    // EASA TCDS EASA.A.151 (A350-900): 43,100 ft.
-    ("A359", 43_100.0),
-    // EASA TCDS EASA.A.110 (A380-800): 43,100 ft.
-    ("A388", 43_100.0),
-    // EASA TCDS EASA.A.084 (ATR 42 / ATR 72): 25,000 ft.
-    ("AT45", 25_000.0),
-    ("AT76", 25_000.0),
-    // FAA TCDS A16WE (737-600/700/800/900, 737 MAX): 41,000 ft.
-    ("B737", 41_000.0),
-    ("B738", 41_000.0),
-    ("B739", 41_000.0),
-    ("B38M", 41_000.0),
-    // FAA TCDS A20WE (747-400 45,100 ft, 747-8 43,100 ft).
-    ("B744", 45_100.0),
-    ("B748", 43_100.0),
-    // FAA TCDS T00001SE (777-200, 777-300ER): 43,100 ft.
-    ("B772", 43_100.0),
-    ("B77W", 43_100.0),
-    // FAA TCDS T00021SE (787-8, 787-9): 43,100 ft.
-    ("B788", 43_100.0),
-    ("B789", 43_100.0),
-    // The EASA TCDS of the A220 (BD-500): 41,000 ft.
-    ("BCS3", 41_000.0),
-    // FAA TCDS A22CE (Cessna 550 Citation II/Bravo): 43,000 ft.
-    ("C550", 43_000.0),
-    // The Transport Canada TCDS of the CL-600-2D24 (CRJ900): 41,000 ft.
-    ("CRJ9", 41_000.0),
-    // The EASA TCDS of the DHC-8-400: 27,000 ft.
-    ("DH8D", 27_000.0),
-    // The EASA TCDS of the ERJ 170/190 (E170 to E195): 41,000 ft.
-    ("E170", 41_000.0),
-    ("E190", 41_000.0),
-    ("E195", 41_000.0),
-];
-
-/// The published maximum operating altitude of a row, ft ([`SERVICE_CEILINGS`]).
-pub fn service_ceiling_ft(row_icao: &str) -> Option<f64> {
-    SERVICE_CEILINGS
-        .iter()
-        .find(|(t, _)| t.eq_ignore_ascii_case(row_icao))
-        .map(|&(_, ft)| ft)
-}
-
 /// The vertical figures of a row of [`TYPES`] (by its designator); the A320's for a row
-/// with neither figures nor neighbour (none: `every_row_has_vertical_figures`). Its
-/// service ceiling is the row's own published one ([`SERVICE_CEILINGS`]).
+/// with neither figures nor neighbour (none: `every_row_has_vertical_figures`).
 pub fn vertical_of(row_icao: &str) -> VerticalPerformance {
-    let mut vp = shared_vertical_of(row_icao);
-    vp.service_ceiling_ft = service_ceiling_ft(row_icao).unwrap_or(vp.ceiling_ft);
-    vp
-}
-
-/// The figures of a row of [`VERTICAL_TYPES`], its own or its neighbour's.
-fn shared_vertical_of(row_icao: &str) -> VerticalPerformance {
     let own = |icao: &str| {
         VERTICAL_TYPES
             .iter()
@@ -797,10 +722,9 @@ fn shared_vertical_of(row_icao: &str) -> VerticalPerformance {
 }
 
 impl VerticalPerformance {
-    /// The highest whole thousand of feet at or below both ceilings: the published one and
-    /// OpenAP's (where its climb-rate model stops).
+    /// The highest whole thousand of feet at or below the ceiling.
     pub fn highest_level_ft(&self) -> f64 {
-        (self.service_ceiling_ft.min(self.ceiling_ft) / 1000.0).floor() * 1000.0
+        (self.ceiling_ft / 1000.0).floor() * 1000.0
     }
 
     /// Climb rate at `alt_ft`, ft/min.
@@ -1001,28 +925,6 @@ mod tests {
             );
             assert!(vp.climb_fpm_at(vp.ceiling_ft) >= MIN_CLIMB_FPM);
         }
-    }
-
-    /// Every row has a published ceiling, and the levels offered stop at it: an A320 (and an
-    /// A321, which flies the A320's figures) no higher than FL390 where OpenAP's 41,010 ft
-    /// allowed FL410; a B789 at OpenAP's 42,979 ft, below its published 43,100 ft.
-    #[test]
-    fn service_ceilings_are_listed() {
-        for t in TYPES {
-            let ft = service_ceiling_ft(t.icao);
-            assert!(
-                ft.is_some_and(|f| (20_000.0..=46_000.0).contains(&f)),
-                "{}",
-                t.icao
-            );
-            assert_eq!(vertical_of(t.icao).service_ceiling_ft, ft.unwrap_or(0.0));
-        }
-        assert_eq!(vertical_of("A320").highest_level_ft(), 39_000.0);
-        assert_eq!(vertical_of("A321").highest_level_ft(), 39_000.0);
-        assert_eq!(vertical_of("A333").highest_level_ft(), 41_000.0);
-        assert_eq!(vertical_of("B789").highest_level_ft(), 42_000.0);
-        // The climb rate keeps OpenAP's shape.
-        assert_eq!(vertical_of("A320").ceiling_ft, 41_010.0);
     }
 
     /// The fuel of a climbing or descending leg integrates the flow exactly where it is a

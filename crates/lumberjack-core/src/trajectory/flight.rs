@@ -17,8 +17,6 @@
 use super::{Leg, VerticalBand};
 use crate::geometry::{self, direction_of_heading, Direction, PointNm, VectorNm};
 use crate::kinematics;
-use crate::model::air::BREAK_EPS_S;
-use crate::model::isa::{HeldSpeed, MACH_FROM_FT, TROPOPAUSE_FT};
 use crate::model::{Aircraft, Vertical, Wind};
 use nalgebra::Unit;
 
@@ -36,10 +34,8 @@ pub(super) enum Nav {
 pub(super) struct Clearance {
     /// The heading flown on the current leg (held under [`Nav::Heading`]).
     pub heading_deg: f64,
-    /// The speed the pilot holds, or is changing to: a Mach number from
-    /// [`MACH_FROM_FT`] up, a calibrated airspeed below ([`HeldSpeed`]), so that its true
-    /// airspeed follows the temperature and the pressure through a level change.
-    target: HeldSpeed,
+    /// Target of the speed change in progress (equal to the speed when none).
+    pub target_kt: f64,
     /// When the speed change in progress ends (the leg start when there is none).
     pub change_end_s: f64,
     pub nav: Nav,
@@ -59,29 +55,17 @@ pub(super) struct Clearance {
 /// at most `rate / this` seconds against the plan's instant rate, which its band adds.
 pub const LEVEL_CHANGE_RAMP_FPM_PER_S: f64 = 300.0;
 
-/// Two true airspeeds closer than this (kt) are one: the rounding of a held speed's true
-/// airspeed computed through the atmosphere.
-const SAME_SPEED_KT: f64 = 1e-6;
-
-/// A [`VerticalBand`] being held: from the lowest to the highest altitude, from a time
-/// until a time.
+/// A [`VerticalBand`] being held: from the lowest to the highest altitude, until a time.
 #[derive(Debug, Clone, Copy)]
 struct Band {
     lo_ft: f64,
     hi_ft: f64,
-    from_s: f64,
     until_s: f64,
 }
 
 impl Clearance {
     pub fn altitude_at_ft(&self, t_s: f64) -> f64 {
         self.vertical.altitude_at_ft(t_s - self.vertical_t0_s)
-    }
-
-    /// The true airspeed of the speed held (or being changed to) at `t_s`, at the altitude
-    /// of the plan there.
-    pub fn target_kt(&self, t_s: f64) -> f64 {
-        self.target.tas_kt(self.altitude_at_ft(t_s))
     }
 
     /// The level the aircraft is cleared to.
@@ -97,42 +81,25 @@ impl Clearance {
     /// The band held on a leg starting at `t_s`.
     fn band_at(&self, t_s: f64) -> VerticalBand {
         match self.band {
-            Some(b) if b.from_s <= t_s && b.until_s > t_s => {
-                VerticalBand::between(b.lo_ft, b.hi_ft)
-            }
+            Some(b) if b.until_s > t_s => VerticalBand::between(b.lo_ft, b.hi_ft),
             _ => VerticalBand::NONE,
         }
     }
 
-    /// When the band held after `t_s` starts or ends (`INFINITY`: none is held).
+    /// When the band held after `t_s` ends (`INFINITY`: none is held).
     fn band_end_after(&self, t_s: f64) -> f64 {
         match self.band {
-            Some(b) if b.from_s > t_s => b.from_s,
             Some(b) if b.until_s > t_s => b.until_s,
             _ => f64::INFINITY,
         }
     }
 
-    /// The next level-off, layer base, crossover or tropopause crossed after `t_s`
-    /// (`INFINITY`: none). The last two change how the true airspeed of a held speed varies
-    /// with the altitude ([`crate::model::isa::SpokenSpeed::held_tas_kt`]): a leg ends there, so that its
-    /// straight-line true airspeed stays within a hair of the held speed's.
+    /// The next level-off or layer base crossed after `t_s` (`INFINITY`: none).
     fn next_break_after(&self, wind: &Wind, t_s: f64) -> f64 {
-        let v = &self.vertical;
-        let mut next = self.vertical_t0_s + v.next_break_after_s(wind, t_s - self.vertical_t0_s);
-        if v.is_level() {
-            return next;
-        }
-        let (lo_ft, hi_ft) = v.band_ft();
-        for h in [MACH_FROM_FT, TROPOPAUSE_FT] {
-            if h > lo_ft && h < hi_ft {
-                let t = self.vertical_t0_s + (h - v.altitude_ft) / v.rate_fpm * 60.0;
-                if t > t_s + BREAK_EPS_S && t < next {
-                    next = t;
-                }
-            }
-        }
-        next
+        self.vertical_t0_s
+            + self
+                .vertical
+                .next_break_after_s(wind, t_s - self.vertical_t0_s)
     }
 
     /// Altitude and rate at `t_s`, and the wind of the vertical piece holding it (the layer of
@@ -194,7 +161,7 @@ impl<'a> Flight<'a> {
         };
         let mut state = Clearance {
             heading_deg: ac.heading_deg,
-            target: HeldSpeed::new(ac.speed_kt, ac.vertical.altitude_ft),
+            target_kt: ac.speed_kt,
             change_end_s: 0.0,
             nav: if ac.on_heading {
                 Nav::Heading
@@ -205,34 +172,10 @@ impl<'a> Flight<'a> {
             reach_s: f64::INFINITY,
             vertical: ac.vertical,
             vertical_t0_s: 0.0,
-            band: Self::own_band(ac, delay_s),
+            band: None,
         };
         f.start_leg(&mut state, 0.0, ac.start, ac.speed_kt);
         (f, state)
-    }
-
-    /// The band of a level change already under way in the request (a rate and a cleared
-    /// level), around its level-off: its instant is as uncertain as an ordered change's
-    /// (the ramp of levelling off, a rate read from a report), so from the delay plus the
-    /// ramp before the planned level-off until as long after it ([`Flight::level_order`]'s
-    /// end), every altitude between the plan's then and the cleared level. Before, the
-    /// aircraft is where its reported rate takes it (not from T+0, which would hold a
-    /// climber cleared through traffic's level in loss at once).
-    fn own_band(ac: &Aircraft, delay_s: f64) -> Option<Band> {
-        let v = &ac.vertical;
-        if v.is_level() || (v.cleared_ft - v.altitude_ft).abs() < 1e-9 {
-            return None;
-        }
-        let ramp_s = v.rate_fpm.abs() / LEVEL_CHANGE_RAMP_FPM_PER_S;
-        let off_s = v.level_off_s();
-        let from_s = (off_s - ramp_s - delay_s).max(0.0);
-        let from_ft = v.altitude_at_ft(from_s);
-        Some(Band {
-            lo_ft: from_ft.min(v.cleared_ft),
-            hi_ft: from_ft.max(v.cleared_ft),
-            from_s,
-            until_s: off_s + ramp_s + delay_s,
-        })
     }
 
     pub fn wind(&self) -> &'a Wind {
@@ -244,12 +187,11 @@ impl<'a> Flight<'a> {
         self.legs[self.legs.len() - 1]
     }
 
-    /// True airspeed at `t_s` on the current leg (the speed changed to, exactly, once a
-    /// change that ends on the leg is over).
+    /// True airspeed at `t_s` on the current leg.
     pub fn speed_now(&self, state: &Clearance, t_s: f64) -> f64 {
         let leg = self.last_leg();
-        if state.change_end_s > leg.t0_s && t_s >= state.change_end_s {
-            state.target_kt(t_s)
+        if leg.a_kt_per_s != 0.0 && t_s >= state.change_end_s {
+            state.target_kt
         } else {
             leg.speed_at(t_s)
         }
@@ -258,7 +200,7 @@ impl<'a> Flight<'a> {
     /// The next time the motion changes by itself after the current leg's start.
     fn next_event(&self, state: &Clearance) -> f64 {
         let leg = self.last_leg();
-        let speed = if state.change_end_s > leg.t0_s {
+        let speed = if leg.a_kt_per_s != 0.0 {
             state.change_end_s
         } else {
             f64::INFINITY
@@ -309,53 +251,24 @@ impl<'a> Flight<'a> {
         false
     }
 
-    /// The rate of change of the true airspeed on a leg starting at `t_s` at `v_kt` (kt/s).
-    /// Level: the type's acceleration or deceleration while a speed change is under way, 0
-    /// otherwise. Climbing or descending, the held speed's true airspeed changes with the
-    /// altitude ([`HeldSpeed::tas_kt`]): the leg's is the straight line from `v_kt` to
-    /// the held speed's at the end of the vertical piece (or of the speed change, if
-    /// sooner), less what is left of the change there (its lag, closed at the type's rate).
-    fn airspeed_rate(&self, state: &Clearance, t_s: f64, v_kt: f64, rate_fpm: f64) -> f64 {
-        let perf = &self.ac.perf;
-        let changing = t_s < state.change_end_s;
-        if !changing && rate_fpm == 0.0 {
-            return 0.0;
-        }
-        let target_kt = state.target_kt(t_s);
-        let accel = if changing {
-            kinematics::rate_towards(v_kt, target_kt, perf.accel_kt_per_s, perf.decel_kt_per_s)
-        } else {
-            0.0
-        };
-        if rate_fpm == 0.0 {
-            return accel;
-        }
-        let change_end = if changing {
-            state.change_end_s
-        } else {
-            f64::INFINITY
-        };
-        let t1 = state.next_break_after(self.wind, t_s).min(change_end);
-        if !t1.is_finite() || t1 - t_s < 1e-6 {
-            return accel;
-        }
-        let lag_kt = if t1 >= change_end {
-            0.0
-        } else {
-            (target_kt - v_kt) - accel * (t1 - t_s)
-        };
-        let v1_kt = state.target_kt(t1) - lag_kt;
-        (v1_kt - v_kt) / (t1 - t_s)
-    }
-
     /// Starts a leg at `t_s` from `p` at `v_kt`, steering by `state`.
     fn start_leg(&mut self, state: &mut Clearance, t_s: f64, p: PointNm, v_kt: f64) {
+        let perf = &self.ac.perf;
+        let a = if v_kt == state.target_kt || t_s >= state.change_end_s {
+            0.0
+        } else {
+            kinematics::rate_towards(
+                v_kt,
+                state.target_kt,
+                perf.accel_kt_per_s,
+                perf.decel_kt_per_s,
+            )
+        };
         let (alt_ft, rate_fpm, wind_kt) = state.air_at(self.wind, t_s);
-        let a = self.airspeed_rate(state, t_s, v_kt, rate_fpm);
         let dir = match state.nav {
             Nav::Heading => direction_of_heading(state.heading_deg),
             Nav::Route { to } => {
-                let piece_end = if state.change_end_s > t_s {
+                let piece_end = if a != 0.0 {
                     state.change_end_s
                 } else {
                     f64::INFINITY
@@ -388,23 +301,15 @@ impl<'a> Flight<'a> {
         }
     }
 
-    /// An order at `t_s`: fly `heading_deg` (the navigation stops steering) and, when it
-    /// gives one, change speed towards `target_kt` (a true airspeed there).
-    pub fn order(
-        &mut self,
-        state: &mut Clearance,
-        t_s: f64,
-        heading_deg: f64,
-        target_kt: Option<f64>,
-    ) {
+    /// An order at `t_s`: fly `heading_deg` (the navigation stops steering) and change speed
+    /// towards `target_kt`.
+    pub fn order(&mut self, state: &mut Clearance, t_s: f64, heading_deg: f64, target_kt: f64) {
         let p = self.last_leg().position_at(t_s);
         let v = self.speed_now(state, t_s);
         state.nav = Nav::Heading;
         state.reach_s = f64::INFINITY;
         state.heading_deg = heading_deg;
-        if let Some(kt) = target_kt {
-            self.set_target(state, t_s, v, kt);
-        }
+        self.set_target(state, t_s, v, target_kt);
         self.start_leg(state, t_s, p, v);
     }
 
@@ -432,7 +337,6 @@ impl<'a> Flight<'a> {
         state.band = Some(Band {
             lo_ft,
             hi_ft,
-            from_s: t_s,
             until_s: until_s.max(t_s + crossing_s + ramp_s + self.delay_s),
         });
         state.vertical = Vertical {
@@ -444,19 +348,10 @@ impl<'a> Flight<'a> {
         self.start_leg(state, t_s, p, v);
     }
 
-    /// A speed order at `t_s` at `v_kt` to `target_kt` (true airspeed there): held from
-    /// then on as the pilot holds it ([`HeldSpeed`]), reached at the type's rate.
     fn set_target(&self, state: &mut Clearance, t_s: f64, v_kt: f64, target_kt: f64) {
         let perf = &self.ac.perf;
-        // A target within a rounding of the speed flown (a held speed's true airspeed
-        // computed another way) is that speed: no change, no leg of a femtosecond, whose
-        // breakpoint the wire could not tell from the order's.
-        let a = if (target_kt - v_kt).abs() < SAME_SPEED_KT {
-            0.0
-        } else {
-            kinematics::rate_towards(v_kt, target_kt, perf.accel_kt_per_s, perf.decel_kt_per_s)
-        };
-        state.target = HeldSpeed::new(target_kt, state.altitude_at_ft(t_s));
+        let a = kinematics::rate_towards(v_kt, target_kt, perf.accel_kt_per_s, perf.decel_kt_per_s);
+        state.target_kt = target_kt;
         state.change_end_s = if a == 0.0 {
             t_s
         } else {
@@ -492,10 +387,14 @@ impl<'a> Flight<'a> {
     /// rest of its vertical profile: the other aircraft of a pair may still be flying.
     fn past_exit(&mut self, state: &mut Clearance, t_exit: f64) {
         let leg = self.last_leg();
-        let v = self.speed_now(state, t_exit);
+        let v = if leg.a_kt_per_s != 0.0 && t_exit >= state.change_end_s {
+            state.target_kt
+        } else {
+            leg.speed_at(t_exit)
+        };
         state.nav = Nav::Heading;
         state.heading_deg = geometry::heading_deg_of(&leg.dir);
-        state.target = HeldSpeed::new(v, state.altitude_at_ft(t_exit));
+        state.target_kt = v;
         state.change_end_s = t_exit;
         state.reach_s = f64::INFINITY;
         self.start_leg(state, t_exit, self.ac.exit, v);

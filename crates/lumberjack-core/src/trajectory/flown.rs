@@ -23,17 +23,8 @@
 //! - a level change (`climb`/`descend`): vertically, the aircraft holds its band
 //!   ([`super::VerticalBand`]) until the planned level-off plus `delay`; horizontally, at an
 //!   altitude other than the plan's it meets another wind: at most the largest difference
-//!   `w_spread` between two winds of the band, for as long as the band lasts (`T`); and it
-//!   flies another true airspeed, the pilot holding a Mach number or a calibrated airspeed
-//!   (`isa::HeldSpeed`, as the plan does): at most the largest difference `v_spread`
-//!   between two true airspeeds of one speed held anywhere in the band (over every speed the
-//!   trajectory holds: its first and each one ordered). The plan's own straight-line true
-//!   airspeed on a climbing leg (the chord of the held speed's, `flight`) is between two of
-//!   those, so the same bound covers it: `(w_spread + v_spread) * T` off. A speed change
-//!   under way meanwhile closes its lag (the held speed's true airspeed less the flown one)
-//!   at the type's rate, as level; its steps, taken at the order's altitude, are worth up to
-//!   `v_spread / v_min` more elsewhere in the band, so its deviation (below) is scaled by
-//!   `(1 + v_spread / v_min)^2` on a trajectory with a level change.
+//!   `w_spread` between two winds of the band, for as long as the band lasts (`T`), so
+//!   `w_spread * T` off.
 //! - the deviation is kept until the end (conservatively: a later direct order converges).
 //!
 //! # Speed changes
@@ -69,7 +60,6 @@
 
 use super::{Leg, Order, OrderKind};
 use crate::geometry::VectorNm;
-use crate::model::isa::HeldSpeed;
 use crate::model::{Execution, Wind};
 
 const G_MPS2: f64 = 9.80665;
@@ -198,31 +188,9 @@ pub fn wind_spread_kt(wind: &Wind, lo_ft: f64, hi_ft: f64) -> f64 {
     spread
 }
 
-/// The speeds a trajectory holds ([`HeldSpeed`]): its first, and each one ordered, at the
-/// altitude of its order.
-fn held_speeds<'a>(legs: &'a [Leg], orders: &'a [Order]) -> impl Iterator<Item = HeldSpeed> + 'a {
-    let first = legs.first().map(|l| HeldSpeed::new(l.v0_kt, l.alt_ft));
-    first.into_iter().chain(orders.iter().filter_map(move |o| {
-        let kt = commanded_kt(&o.kind)?;
-        let k = legs.partition_point(|l| l.t0_s <= o.t_s).saturating_sub(1);
-        Some(HeldSpeed::new(kt, legs[k].altitude_at(o.t_s)))
-    }))
-}
-
-/// The largest difference between two true airspeeds of one held speed of the trajectory
-/// anywhere between `lo_ft` and `hi_ft`, kt, and the lowest of those airspeeds.
-fn held_spread_kt(legs: &[Leg], orders: &[Order], lo_ft: f64, hi_ft: f64) -> (f64, f64) {
-    held_speeds(legs, orders)
-        .map(|s| s.range_kt(lo_ft, hi_ft))
-        .fold((0.0, f64::INFINITY), |(spread, low), (a, b)| {
-            (spread.max(b - a), low.min(a))
-        })
-}
-
 /// How far (NM) a level change ordered at leg `k` may carry the aircraft off its planned
-/// track through other winds and other true airspeeds: the wind spread and the held speeds'
-/// spread of its band for as long as it is held.
-fn level_change_deviation_nm(legs: &[Leg], orders: &[Order], k: usize, wind: &Wind) -> f64 {
+/// track through other winds: the wind spread of its band for as long as it is held.
+fn level_change_deviation_nm(legs: &[Leg], k: usize, wind: &Wind) -> f64 {
     let band = legs[k].band;
     let Some((lo_ft, hi_ft)) = band.range_ft() else {
         return 0.0;
@@ -231,54 +199,23 @@ fn level_change_deviation_nm(legs: &[Leg], orders: &[Order], k: usize, wind: &Wi
         .iter()
         .find(|l| l.band != band)
         .map_or(f64::INFINITY, |l| l.t0_s);
-    let spread_kt =
-        wind_spread_kt(wind, lo_ft, hi_ft) + held_spread_kt(legs, orders, lo_ft, hi_ft).0;
+    let spread_kt = wind_spread_kt(wind, lo_ft, hi_ft);
     if spread_kt == 0.0 {
         return 0.0;
     }
     spread_kt * (until_s - legs[k].t0_s) / 3600.0
 }
 
-/// How much more a speed step may be worth elsewhere in a band than at its order's altitude
-/// (module docs), over every band of the trajectory: the factor on speed deviations.
-fn band_speed_factor(legs: &[Leg], orders: &[Order]) -> f64 {
-    let mut rel: f64 = 0.0;
-    for o in orders.iter().filter(|o| o.is_vertical()) {
-        let k = legs.partition_point(|l| l.t0_s <= o.t_s).saturating_sub(1);
-        if let Some((lo_ft, hi_ft)) = legs[k].band.range_ft() {
-            let (spread, low) = held_spread_kt(legs, orders, lo_ft, hi_ft);
-            rel = rel.max(spread / low);
-        }
-    }
-    (1.0 + rel) * (1.0 + rel)
-}
-
-/// A change of the commanded speed smaller than this (kt) is none: the rounding of a held
-/// speed's true airspeed computed back at its own level.
-const SAME_SPEED_KT: f64 = 1e-6;
-
-/// Sets `buffer_nm` on every leg of one trajectory, flown in `wind`, by an aircraft whose
-/// speed changes are planned at `rates_kt_per_s` (acceleration, deceleration): the
-/// deviations of every change that has started before the leg ends.
-pub fn set_buffers(
-    legs: &mut [Leg],
-    orders: &[Order],
-    exec: &Execution,
-    wind: &Wind,
-    rates_kt_per_s: (f64, f64),
-) {
+/// Sets `buffer_nm` on every leg of one trajectory, flown in `wind`: the deviations of every
+/// change that has started before the leg ends.
+pub fn set_buffers(legs: &mut [Leg], orders: &[Order], exec: &Execution, wind: &Wind) {
     let delay_s = exec.execution_delay_s;
     if delay_s == 0.0 && exec.bank_deg.is_none() {
         return;
     }
     // (from_s, dev_nm) of each change, in time order.
     let mut changes: Vec<(f64, f64)> = Vec::new();
-    let mut commanded = legs.first().map(|l| HeldSpeed::new(l.v0_kt, l.alt_ft));
-    let speed_factor = if orders.iter().any(Order::is_vertical) {
-        band_speed_factor(legs, orders)
-    } else {
-        1.0
-    };
+    let mut commanded = legs.first().map_or(0.0, |l| l.v0_kt);
     let mut group = SpeedGroup::EMPTY;
     for k in 1..legs.len() {
         let (before, after) = (&legs[k - 1], &legs[k]);
@@ -288,32 +225,22 @@ pub fn set_buffers(
         let theta = cos.acos();
         match orders.iter().find(|o| o.t_s == t) {
             Some(o) => {
-                // The speed commanded before the order, as a true airspeed where it is given.
-                let held_kt = commanded.map_or(v, |c| c.tas_kt(after.alt_ft));
-                let target = commanded_kt(&o.kind).unwrap_or(held_kt);
-                let v_hi = v.max(held_kt).max(target);
+                let target = commanded_kt(&o.kind).unwrap_or(commanded);
+                let v_hi = v.max(commanded).max(target);
                 let radius = exec.bank_deg.map_or(0.0, |b| turn_radius_nm(v_hi, b));
                 let late = delay_s / 3600.0 * 2.0 * v_hi * (0.5 * theta).sin();
-                let dv = (target - held_kt).abs();
+                let dv = (target - commanded).abs();
                 let mut speed_nm = 0.0;
-                if dv > SAME_SPEED_KT {
+                if dv > 0.0 {
                     // The last group's deviation is already counted, by its orders.
                     if t >= group.settled_s {
                         group = SpeedGroup::EMPTY;
                     }
-                    // Planned at the type's rate; 0 when the plan is already at the command.
-                    let rate = if after.a_kt_per_s == 0.0 {
-                        0.0
-                    } else if target > v {
-                        rates_kt_per_s.0
-                    } else {
-                        rates_kt_per_s.1
-                    };
-                    speed_nm = speed_factor * group.add(t, dv, rate, delay_s);
-                    commanded = Some(HeldSpeed::new(target, after.alt_ft));
+                    speed_nm = group.add(t, dv, after.a_kt_per_s.abs(), delay_s);
                 }
+                commanded = target;
                 let level_nm = if o.is_vertical() {
-                    level_change_deviation_nm(legs, orders, k, wind)
+                    level_change_deviation_nm(legs, k, wind)
                 } else {
                     0.0
                 };
@@ -323,7 +250,7 @@ pub fn set_buffers(
                 ));
             }
             None if theta > 0.0 && exec.bank_deg.is_some() => {
-                let v_hi = commanded.map_or(v, |c| v.max(c.tas_kt(after.alt_ft)));
+                let v_hi = v.max(commanded);
                 let radius = exec.bank_deg.map_or(0.0, |b| turn_radius_nm(v_hi, b));
                 let (dev, anticipation_s) = fly_by_deviation(radius, theta, v);
                 changes.push((t - anticipation_s, dev));
@@ -452,13 +379,7 @@ mod tests {
         // of the plan once it is at the new speed, three times the 10 s delay's 0.125 NM.
         let steps = [(60.0, 495.0)];
         let (mut legs, orders) = speed_plan(450.0, &steps, 0.7, 0.9);
-        set_buffers(
-            &mut legs,
-            &orders,
-            &with_delay(10.0),
-            &Wind::calm(),
-            (0.7, 0.9),
-        );
+        set_buffers(&mut legs, &orders, &with_delay(10.0), &Wind::calm());
         let last = legs.last().map_or(0.0, |l| l.buffer_nm);
         let expected = 45.0 * 45.0 / (2.0 * 0.7) / 3600.0;
         assert!((last - expected).abs() < 1e-9, "{last} vs {expected}");
@@ -617,7 +538,7 @@ mod tests {
             }
             let down = up + 0.2;
             let (mut legs, orders) = speed_plan(v0, &steps, up, down);
-            set_buffers(&mut legs, &orders, &with_delay(delay_s), &Wind::calm(), (up, down));
+            set_buffers(&mut legs, &orders, &with_delay(delay_s), &Wind::calm());
             let excess = worst_speed_excess(&legs, &steps, &delays, down * faster);
             prop_assert!(excess <= 1e-6, "flown {excess} NM beyond the buffer");
         }

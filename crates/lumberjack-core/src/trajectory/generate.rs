@@ -571,15 +571,14 @@ impl Builder<'_> {
         self.orders.push(Order { t_s, kind });
     }
 
-    /// The heading, the speed target (when it changes the speed) and the order of manoeuvre
-    /// `m` given at `t_s`; `None` when it asks for a speed outside the envelope (or too slow
-    /// for the wind met).
+    /// The heading, the speed target and the order of manoeuvre `m` given at `t_s`; `None`
+    /// when it asks for a speed outside the envelope (or too slow for the wind met).
     fn manoeuvre_order(
         &self,
         m: Manoeuvre,
         state: &Clearance,
         t_s: f64,
-    ) -> Option<(f64, Option<f64>, OrderKind)> {
+    ) -> Option<(f64, f64, OrderKind)> {
         let perf = &self.ac.perf;
         let v_now = self.flight.speed_now(state, t_s);
         let (turn, pct) = match m {
@@ -592,9 +591,8 @@ impl Builder<'_> {
         // A speed is ordered as a controller gives it (Mach or IAS, see `SpokenSpeed`), and
         // flown as the true airspeed that makes at the level.
         let alt_ft = self.flight.last_leg().altitude_at(t_s);
-        // A turn alone keeps the speed held: its target is not used.
         let target = if pct == 0 {
-            v_now
+            state.target_kt
         } else {
             let asked = v_now * (1.0 + f64::from(pct) / 100.0);
             SpokenSpeed::of_tas(asked, alt_ft, Rounding::Nearest).tas_kt(alt_ft)
@@ -623,7 +621,7 @@ impl Builder<'_> {
             },
             Manoeuvre::Level { .. } | Manoeuvre::Resume => return None,
         };
-        Some((heading, (pct != 0).then_some(target), kind))
+        Some((heading, target, kind))
     }
 
     /// Fuel of the direct order at the first slot to the next route point, whatever its
@@ -657,13 +655,12 @@ impl Builder<'_> {
             *state = before;
             b.flight.fly_direct(state, t_s, to, target_kt)
         };
-        // The aircraft's own speed is resumed as it is ("resume normal speed"): at another
-        // level, the Mach number (or calibrated airspeed) it had, as it holds it; any other
+        // The aircraft's own speed is resumed as it is ("resume normal speed"); any other
         // speed is spoken, so flown as spoken.
         let alt_ft = self.flight.last_leg().altitude_at(t_s);
         let spoken = |kt: f64, r: Rounding| SpokenSpeed::of_tas(kt, alt_ft, r).tas_kt(alt_ft);
         let mut target = if ac.exit_speed_kt == ac.speed_kt {
-            ac.own_speed_at_kt(alt_ft)
+            ac.exit_speed_kt
         } else {
             spoken(ac.exit_speed_kt, Rounding::Nearest)
         };
@@ -824,20 +821,13 @@ impl Builder<'_> {
         let mut legs = std::mem::take(&mut self.scratch);
         legs.clear();
         legs.extend_from_slice(&self.flight.legs);
-        let rates = (self.ac.perf.accel_kt_per_s, self.ac.perf.decel_kt_per_s);
-        flown::set_buffers(
-            &mut legs,
-            &self.orders,
-            self.exec,
-            self.flight.wind(),
-            rates,
-        );
+        flown::set_buffers(&mut legs, &self.orders, self.exec, self.flight.wind());
         let room_nm = legs.last().map_or(0.0, |l| l.buffer_nm);
         // Buffers only grow along a trajectory: the last leg's is the largest.
         let nominal = is_direct || !self.ac.manoeuvrable;
         let outside = |c: &CorridorCheck| !c.holds(&legs);
         if self.ac.manoeuvrable && self.corridor.as_ref().is_some_and(outside)
-            || !nominal && (room_nm > MAX_PLAN_BUFFER_NM || self.leaves_envelope(&legs, t_exit))
+            || !nominal && room_nm > MAX_PLAN_BUFFER_NM
         {
             self.scratch = legs;
             return;
@@ -878,19 +868,6 @@ impl Builder<'_> {
         let kind = self.vertical_kind(level_ft, alt_ft);
         self.fly_level(state, t_s, kind);
         Some(())
-    }
-
-    /// True when a leg before `t_exit` flies a true airspeed outside the envelope: a speed
-    /// held through a level change (a Mach number descending, a calibrated airspeed
-    /// climbing) gains true airspeed on the way. Legs flown level keep between the speeds
-    /// ordered, which are within it.
-    fn leaves_envelope(&self, legs: &[Leg], t_exit: f64) -> bool {
-        let perf = &self.ac.perf;
-        let outside = |v: f64| v < perf.min_speed_kt || v > perf.max_speed_kt;
-        legs.iter().enumerate().any(|(k, l)| {
-            let t1 = legs.get(k + 1).map_or(t_exit, |n| n.t0_s).min(t_exit);
-            l.rate_fpm != 0.0 && l.t0_s < t_exit && (outside(l.v0_kt) || outside(l.speed_at(t1)))
-        })
     }
 
     /// Flies `plan` from `state` and keeps it when it is legal; `None` when it is not.
@@ -954,13 +931,13 @@ impl Builder<'_> {
                 | PlannedKind::Descend { .. } => return None,
             };
             let (heading, target) = match kind {
-                OrderKind::Turn { heading_deg, .. } => (heading_deg, None),
-                OrderKind::Speed { speed_kt, .. } => (state.heading_deg, Some(speed_kt)),
+                OrderKind::Turn { heading_deg, .. } => (heading_deg, state.target_kt),
+                OrderKind::Speed { speed_kt, .. } => (state.heading_deg, speed_kt),
                 OrderKind::TurnAndSpeed {
                     heading_deg,
                     speed_kt,
                     ..
-                } => (heading_deg, Some(speed_kt)),
+                } => (heading_deg, speed_kt),
                 OrderKind::Climb { .. } | OrderKind::Descend { .. } | OrderKind::Direct { .. } => {
                     return None
                 }
@@ -1755,163 +1732,5 @@ mod tests {
             ..exec
         };
         assert!(fly_planned(&c.aircraft[0], &[], &Wind::calm(), &late).is_none());
-    }
-
-    /// Issue 23: a level change holds the Mach number (the pilot's), not the true airspeed.
-    /// Against an exact integration of the ISA (the true airspeed `M a(h(t))` summed every
-    /// 10 ms along the planned altitude profile), the legs' straight-line airspeeds keep
-    /// within 0.01 kt of it and the position within 2e-4 NM (measured: 0.0014 kt and 1.6e-5
-    /// NM climbing FL350 to FL370 through the tropopause, 0.0045 kt and 8.9e-5 NM descending
-    /// FL350 to FL330, where one chord spans the whole descent); the speed held level after is the Mach
-    /// of before at the new level, not the true airspeed of before.
-    #[test]
-    fn a_level_change_holds_its_mach_as_the_isa_gives_it() {
-        use crate::model::isa;
-        let c = with_levels();
-        let ac = &c.aircraft[0];
-        let set = generate(
-            ac,
-            &[],
-            &Wind::calm(),
-            &c.execution,
-            &Discretisation::new(2, 1, 1),
-            &|| false,
-        )
-        .set;
-        let mach = isa::mach_of_tas(ac.speed_kt, 35_000.0);
-        let mut checked = Vec::new();
-        for i in 0..set.len() {
-            let t = set.get(i);
-            let o = t.orders;
-            let (level_ft, rate) = match o[0].kind {
-                OrderKind::Climb { level_ft, rate_fpm } => (level_ft, rate_fpm),
-                OrderKind::Descend { level_ft, rate_fpm } => (level_ft, -rate_fpm),
-                _ => continue,
-            };
-            if o.len() != 2 || o[0].t_s != 0.0 || ![37_000.0, 33_000.0].contains(&level_ft) {
-                continue;
-            }
-            let off_s = (level_ft - 35_000.0) / rate * 60.0;
-            let alt = |s: f64| 35_000.0 + rate * s.min(off_s) / 60.0;
-            let (dt, steps) = (0.01, ((off_s + 120.0) / 0.01).round() as usize);
-            let end_s = steps as f64 * dt;
-            let (mut exact_nm, mut worst_kt) = (0.0, 0.0f64);
-            let start = t.position_at(0.0);
-            for n in 0..steps {
-                let s = n as f64 * dt;
-                let exact_kt = |s: f64| isa::tas_of_mach_kt(mach, alt(s));
-                exact_nm += 0.5 * (exact_kt(s) + exact_kt(s + dt)) * dt / 3600.0;
-                worst_kt = worst_kt.max((t.leg_at(s).speed_at(s) - exact_kt(s)).abs());
-            }
-            // Straight along the route to the exit, so the distance flown is the distance.
-            let planned_nm = (t.position_at(end_s) - start).norm();
-            assert!(worst_kt < 0.01, "{level_ft}: {worst_kt} kt");
-            assert!(
-                (planned_nm - exact_nm).abs() < 2e-4,
-                "{planned_nm} {exact_nm}"
-            );
-            let level_kt = t.leg_at(end_s).speed_at(end_s);
-            assert!((level_kt - isa::tas_of_mach_kt(mach, level_ft)).abs() < 1e-6);
-            assert!((level_kt - ac.speed_kt).abs() > 1.0, "{level_kt}");
-            checked.push(level_ft);
-        }
-        checked.sort_by(f64::total_cmp);
-        checked.dedup();
-        assert_eq!(checked, [33_000.0, 37_000.0]);
-    }
-
-    /// An aircraft already climbing in the request (a rate and a cleared level) holds a band
-    /// around its level-off, on every trajectory: from the ramp and the delay before the
-    /// planned level-off, between the plan's altitude then and its cleared level, until as
-    /// long after, as an ordered level change ends: its level-off is as uncertain as an
-    /// ordered one's (the climb-crossing's 4.999 NM at 999 ft, docs/closed-loop.md).
-    #[test]
-    fn a_climb_under_way_in_the_request_holds_its_band() {
-        let mut spec = crossing_spec();
-        spec.aircraft[0].altitude_ft = 33_000.0;
-        spec.aircraft[0].motion.vertical_rate_fpm = Some(1_000.0);
-        spec.aircraft[0].motion.cleared_level_ft = Some(35_000.0);
-        spec.execution.execution_delay_s = 10.0;
-        let c = Conflict::new(&spec, &Limits::default()).expect("valid");
-        let ac = &c.aircraft[0];
-        let set = generate(
-            ac,
-            &[],
-            &c.wind,
-            &c.execution,
-            &Discretisation::new(2, 1, 1),
-            &|| false,
-        )
-        .set;
-        // Level at 120 s; the band from 120 - 1000 / 300 - 10 s (at 34,777.8 ft) until as
-        // long after.
-        let ramp_s = 1000.0 / 300.0;
-        let (from_s, until_s) = (120.0 - ramp_s - 10.0, 120.0 + ramp_s + 10.0);
-        let from_ft = 33_000.0 + 1000.0 * from_s / 60.0;
-        assert!(!set.is_empty());
-        for i in 0..set.len() {
-            let t = set.get(i);
-            for at in [0.0, 60.0, from_s - 0.01] {
-                assert_eq!(t.leg_at(at).band.range_ft(), None, "{i} at {at}");
-            }
-            for at in [from_s + 0.01, 119.0, 125.0, until_s - 0.01] {
-                let (lo, hi) = t.leg_at(at).band.range_ft().expect("a band");
-                assert!(
-                    (lo - from_ft).abs() < 0.01 && hi == 35_000.0,
-                    "{i} at {at}: {lo} {hi}"
-                );
-            }
-            assert_eq!(t.leg_at(until_s + 0.01).band.range_ft(), None, "{i}");
-        }
-    }
-
-    /// A level change flown late is elsewhere in its band than the plan, so at another true
-    /// airspeed of the Mach number held: its buffer keeps that spread for as long as the band
-    /// is held, even in still air (where the wind's spread is nothing).
-    #[test]
-    fn a_level_change_keeps_room_for_the_airspeeds_of_its_band() {
-        use crate::model::isa;
-        let mut spec = crossing_spec();
-        spec.levels = Some(crate::model::LevelsSpec::default());
-        spec.execution.execution_delay_s = 10.0;
-        spec.execution.earliest_order_s = 30.0;
-        let c = Conflict::new(&spec, &Limits::default()).expect("valid");
-        let ac = &c.aircraft[0];
-        let set = generate(
-            ac,
-            &[],
-            &Wind::calm(),
-            &c.execution,
-            &Discretisation::new(2, 1, 1),
-            &|| false,
-        )
-        .set;
-        let mach = isa::mach_of_tas(ac.speed_kt, 35_000.0);
-        let mut checked = 0;
-        for i in 0..set.len() {
-            let t = set.get(i);
-            let OrderKind::Climb { level_ft, .. } = t.orders[0].kind else {
-                continue;
-            };
-            let band = t.legs.iter().find(|l| l.band.range_ft().is_some());
-            let band_s = t
-                .legs
-                .iter()
-                .rev()
-                .find(|l| l.band.range_ft().is_some())
-                .zip(band)
-                .map(|(last, first)| {
-                    let k = t.legs.partition_point(|l| l.t0_s <= last.t0_s);
-                    t.legs[k].t0_s - first.t0_s
-                })
-                .expect("a band");
-            let spread_kt =
-                isa::tas_of_mach_kt(mach, 35_000.0) - isa::tas_of_mach_kt(mach, level_ft);
-            let room = t.legs[t.legs.len() - 1].buffer_nm;
-            assert!(spread_kt > 1.0, "{spread_kt}");
-            assert!(room >= spread_kt * band_s / 3600.0 - 1e-9, "{i}: {room}");
-            checked += 1;
-        }
-        assert!(checked > 0);
     }
 }
